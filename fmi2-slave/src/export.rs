@@ -1,0 +1,661 @@
+//! The exported C API. [`export_fmi2!`](crate::export_fmi2) defines every common and
+//! Co-Simulation function of the FMI 2.0 headers with `#[no_mangle]`, each forwarding
+//! to a generic function here, which checks the pointer, catches panics and turns
+//! errors into a logged `fmi2Error`.
+
+use crate::instance::{Instance, Outcome, Status, INSTANCE_MAGIC};
+use crate::sys::*;
+use crate::{Logger, Model, Value};
+use model_description::VarType;
+use std::ffi::{CStr, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::Ordering;
+
+fn status(s: Status) -> fmi2Status {
+    match s {
+        Status::Ok => fmi2Status_fmi2OK,
+        Status::Warning => fmi2Status_fmi2Warning,
+        Status::Discard => fmi2Status_fmi2Discard,
+        Status::Error => fmi2Status_fmi2Error,
+        Status::Fatal => fmi2Status_fmi2Fatal,
+    }
+}
+
+fn panic_text(p: &Box<dyn std::any::Any + Send>) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic".into()
+    }
+}
+
+/// Runs `f` on the instance behind `c`: checks the pointer, refuses concurrent calls
+/// on one instance, catches panics, logs errors.
+///
+/// # Safety
+/// `c` must be NULL or a pointer returned by `fmi2Instantiate` of this FMU.
+pub unsafe fn with<M: Model>(c: fmi2Component, func: &str, f: impl FnOnce(&mut Instance<M>) -> Outcome) -> fmi2Status {
+    if c.is_null() {
+        return fmi2Status_fmi2Error;
+    }
+    let p = c as *mut Instance<M>;
+    if std::ptr::addr_of!((*p).magic).read() != INSTANCE_MAGIC {
+        return fmi2Status_fmi2Error;
+    }
+    let busy = &*std::ptr::addr_of!((*p).busy);
+    if busy.swap(true, Ordering::Acquire) {
+        // Another thread is inside this instance: touching it would race.
+        return fmi2Status_fmi2Error;
+    }
+    let inst = &mut *p;
+    let r = catch_unwind(AssertUnwindSafe(|| f(inst)));
+    let s = match r {
+        Ok(Ok(s)) => status(s),
+        Ok(Err(msg)) => {
+            inst.logger.error(&msg);
+            fmi2Status_fmi2Error
+        }
+        Err(panic) => {
+            inst.mark_fatal();
+            inst.logger.fatal(&format!(
+                "{func}: internal error ({}); the instance is unusable, free it",
+                panic_text(&panic)
+            ));
+            fmi2Status_fmi2Fatal
+        }
+    };
+    busy.store(false, Ordering::Release);
+    s
+}
+
+unsafe fn opt_str<'a>(s: fmi2String) -> Option<&'a str> {
+    if s.is_null() {
+        None
+    } else {
+        CStr::from_ptr(s).to_str().ok()
+    }
+}
+
+/// # Safety
+/// C caller contract of `fmi2Instantiate`.
+pub unsafe fn instantiate<M: Model>(
+    instance_name: fmi2String,
+    fmu_type: fmi2Type,
+    guid: fmi2String,
+    _resource_location: fmi2String,
+    functions: *const fmi2CallbackFunctions,
+    _visible: fmi2Boolean,
+    logging_on: fmi2Boolean,
+) -> fmi2Component {
+    let r = catch_unwind(|| {
+        if functions.is_null() {
+            return std::ptr::null_mut();
+        }
+        let f = &*functions;
+        if f.logger.is_none() {
+            // FMI 2.0 requires a logger; without one no error could ever be reported.
+            return std::ptr::null_mut();
+        }
+        let info = M::info();
+        let name = opt_str(instance_name).unwrap_or("");
+        let logger = Logger::new(f.logger, f.componentEnvironment, if name.is_empty() { "?" } else { name }, logging_on != 0);
+        if instance_name.is_null() || name.is_empty() {
+            logger.error("fmi2Instantiate: instanceName must be a non-empty string");
+            return std::ptr::null_mut();
+        }
+        if fmu_type != fmi2Type_fmi2CoSimulation {
+            logger.error(&format!(
+                "fmi2Instantiate: {} is a Co-Simulation FMU; fmuType {fmu_type} (Model Exchange) is not supported",
+                info.model_identifier
+            ));
+            return std::ptr::null_mut();
+        }
+        match opt_str(guid) {
+            Some(g) if g == info.guid => {}
+            g => {
+                logger.error(&format!(
+                    "fmi2Instantiate: GUID mismatch: this binary implements {} {}, the model description in use says {}",
+                    info.model_identifier,
+                    info.guid,
+                    g.unwrap_or("(none)")
+                ));
+                return std::ptr::null_mut();
+            }
+        }
+        if logger.calls_enabled() {
+            logger.call(&format!("fmi2Instantiate(instanceName=\"{name}\")"));
+        }
+        Box::into_raw(Box::new(Instance::<M>::new(logger))) as fmi2Component
+    });
+    r.unwrap_or(std::ptr::null_mut())
+}
+
+/// # Safety
+/// `c` must be NULL or an instance of this FMU that is not used afterwards.
+pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
+    if c.is_null() {
+        return;
+    }
+    let p = c as *mut Instance<M>;
+    if std::ptr::addr_of!((*p).magic).read() != INSTANCE_MAGIC {
+        return;
+    }
+    let busy = &*std::ptr::addr_of!((*p).busy);
+    if busy.swap(true, Ordering::Acquire) {
+        return;
+    }
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        let inst = Box::from_raw(p);
+        if inst.logger.calls_enabled() {
+            inst.logger.call("fmi2FreeInstance()");
+        }
+        drop(inst);
+    }));
+}
+
+fn call_log<M: Model>(inst: &Instance<M>, text: impl FnOnce() -> String) {
+    if inst.logger.calls_enabled() {
+        inst.logger.call(&text());
+    }
+}
+
+pub unsafe fn set_debug_logging<M: Model>(c: fmi2Component, on: fmi2Boolean, n: usize, cats: *const fmi2String) -> fmi2Status {
+    with::<M>(c, "fmi2SetDebugLogging", |inst| {
+        if inst.state() == crate::FmiState::Fatal {
+            return Err("fmi2SetDebugLogging is not allowed in state Fatal".into());
+        }
+        if n > 0 && cats.is_null() {
+            return Err("fmi2SetDebugLogging: nCategories > 0 but categories is NULL".into());
+        }
+        let mut chosen = Vec::new();
+        for k in 0..n {
+            let name = opt_str(*cats.add(k)).unwrap_or("");
+            match crate::logger::Category::from_name(name) {
+                Some(cat) => chosen.push(cat),
+                None => {
+                    return Err(format!(
+                        "fmi2SetDebugLogging: unknown log category \"{name}\" (categories: {})",
+                        M::info().log_categories.join(", ")
+                    ))
+                }
+            }
+        }
+        if n == 0 {
+            inst.logger.set_all(on != 0);
+        } else {
+            for cat in chosen {
+                inst.logger.set(cat, on != 0);
+            }
+        }
+        call_log(inst, || format!("fmi2SetDebugLogging(loggingOn={on}, nCategories={n})"));
+        Ok(Status::Ok)
+    })
+}
+
+pub unsafe fn setup_experiment<M: Model>(c: fmi2Component, tol_defined: fmi2Boolean, tol: f64, start: f64, stop_defined: fmi2Boolean, stop: f64) -> fmi2Status {
+    with::<M>(c, "fmi2SetupExperiment", |inst| {
+        call_log(inst, || format!("fmi2SetupExperiment(toleranceDefined={tol_defined}, tolerance={tol}, startTime={start}, stopTimeDefined={stop_defined}, stopTime={stop})"));
+        inst.setup_experiment((tol_defined != 0).then_some(tol), start, (stop_defined != 0).then_some(stop))
+    })
+}
+
+macro_rules! simple {
+    ($name:ident, $cname:literal, $method:ident) => {
+        pub unsafe fn $name<M: Model>(c: fmi2Component) -> fmi2Status {
+            with::<M>(c, $cname, |inst| {
+                call_log(inst, || concat!($cname, "()").to_string());
+                inst.$method()
+            })
+        }
+    };
+}
+simple!(enter_initialization_mode, "fmi2EnterInitializationMode", enter_initialization_mode);
+simple!(exit_initialization_mode, "fmi2ExitInitializationMode", exit_initialization_mode);
+simple!(terminate, "fmi2Terminate", terminate);
+simple!(reset, "fmi2Reset", reset);
+
+unsafe fn vr_slice<'a>(vr: *const fmi2ValueReference, n: usize, func: &str) -> Result<&'a [u32], String> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if vr.is_null() {
+        return Err(format!("{func}: vr is NULL with nvr = {n}"));
+    }
+    Ok(std::slice::from_raw_parts(vr, n))
+}
+
+pub unsafe fn get<M: Model, T: Copy>(
+    c: fmi2Component,
+    func: &'static str,
+    ty: VarType,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    out: *mut T,
+    conv: fn(&Value) -> T,
+) -> fmi2Status {
+    with::<M>(c, func, |inst| {
+        let vrs = vr_slice(vr, n, func)?;
+        if n > 0 && out.is_null() {
+            return Err(format!("{func}: value is NULL with nvr = {n}"));
+        }
+        call_log(inst, || format!("{func}(vr={vrs:?})"));
+        inst.get(func, ty, vrs, &mut |k, v| *out.add(k) = conv(v))
+    })
+}
+
+pub unsafe fn set<M: Model, T: Copy>(
+    c: fmi2Component,
+    func: &'static str,
+    ty: VarType,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    input: *const T,
+    conv: fn(T) -> Result<Value, String>,
+) -> fmi2Status {
+    with::<M>(c, func, |inst| {
+        let vrs = vr_slice(vr, n, func)?;
+        if n > 0 && input.is_null() {
+            return Err(format!("{func}: value is NULL with nvr = {n}"));
+        }
+        let values = (0..n)
+            .map(|k| conv(*input.add(k)))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| format!("{func}: {e}"))?;
+        call_log(inst, || format!("{func}(vr={vrs:?}, value={values:?})"));
+        inst.set(func, ty, vrs, &values)
+    })
+}
+
+pub fn real_of(v: &Value) -> f64 {
+    if let Value::Real(x) = v { *x } else { f64::NAN }
+}
+pub fn int_of(v: &Value) -> i32 {
+    if let Value::Integer(x) = v { *x } else { 0 }
+}
+pub fn bool_of(v: &Value) -> fmi2Boolean {
+    matches!(v, Value::Boolean(true)) as fmi2Boolean
+}
+pub fn real_in(x: f64) -> Result<Value, String> {
+    Ok(Value::Real(x))
+}
+pub fn int_in(x: i32) -> Result<Value, String> {
+    Ok(Value::Integer(x))
+}
+pub fn bool_in(x: fmi2Boolean) -> Result<Value, String> {
+    Ok(Value::Boolean(x != 0))
+}
+pub fn string_in(x: fmi2String) -> Result<Value, String> {
+    if x.is_null() {
+        return Err("a String value is NULL".into());
+    }
+    unsafe { CStr::from_ptr(x) }
+        .to_str()
+        .map(|s| Value::String(s.to_owned()))
+        .map_err(|_| "a String value is not UTF-8".into())
+}
+
+pub unsafe fn get_string<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, out: *mut fmi2String) -> fmi2Status {
+    const F: &str = "fmi2GetString";
+    with::<M>(c, F, |inst| {
+        let vrs = vr_slice(vr, n, F)?;
+        if n > 0 && out.is_null() {
+            return Err(format!("{F}: value is NULL with nvr = {n}"));
+        }
+        let mut texts = Vec::with_capacity(n);
+        let r = inst.get(F, VarType::String, vrs, &mut |_, v| {
+            if let Value::String(s) = v {
+                texts.push(CString::new(s.replace('\0', "")).unwrap_or_default());
+            }
+        })?;
+        inst.string_buf = texts;
+        for (k, s) in inst.string_buf.iter().enumerate() {
+            *out.add(k) = s.as_ptr();
+        }
+        Ok(r)
+    })
+}
+
+pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi2Boolean) -> fmi2Status {
+    with::<M>(c, "fmi2DoStep", |inst| {
+        call_log(inst, || format!("fmi2DoStep(currentCommunicationPoint={t}, communicationStepSize={h})"));
+        inst.do_step(t, h)
+    })
+}
+
+pub unsafe fn cancel_step<M: Model>(c: fmi2Component) -> fmi2Status {
+    with::<M>(c, "fmi2CancelStep", |inst| {
+        Err(format!(
+            "fmi2CancelStep is only allowed while an asynchronous step is in progress; this FMU computes fmi2DoStep synchronously (state {})",
+            inst.state()
+        ))
+    })
+}
+
+pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
+    with::<M>(c, "fmi2GetStatus", |inst| {
+        inst_status_state(inst, "fmi2GetStatus")?;
+        if value.is_null() {
+            return Err("fmi2GetStatus: value is NULL".into());
+        }
+        inst.logger.warning(&format!(
+            "fmi2GetStatus: status kind {kind} is not available: fmi2DoStep never returns fmi2Pending"
+        ));
+        Ok(Status::Discard)
+    })
+}
+
+fn inst_status_state<M: Model>(inst: &Instance<M>, func: &str) -> Result<(), String> {
+    let allowed = crate::instance::allowed::STATUS;
+    if allowed.contains(&inst.state()) {
+        Ok(())
+    } else {
+        Err(format!("{func} is not allowed in state {}", inst.state()))
+    }
+}
+
+pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut f64) -> fmi2Status {
+    with::<M>(c, "fmi2GetRealStatus", |inst| {
+        inst_status_state(inst, "fmi2GetRealStatus")?;
+        if value.is_null() {
+            return Err("fmi2GetRealStatus: value is NULL".into());
+        }
+        if kind == fmi2StatusKind_fmi2LastSuccessfulTime {
+            *value = inst.time();
+            Ok(Status::Ok)
+        } else {
+            inst.logger.warning(&format!("fmi2GetRealStatus: status kind {kind} has no Real value"));
+            Ok(Status::Discard)
+        }
+    })
+}
+
+pub unsafe fn get_integer_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut i32) -> fmi2Status {
+    with::<M>(c, "fmi2GetIntegerStatus", |inst| {
+        inst_status_state(inst, "fmi2GetIntegerStatus")?;
+        if value.is_null() {
+            return Err("fmi2GetIntegerStatus: value is NULL".into());
+        }
+        inst.logger.warning(&format!("fmi2GetIntegerStatus: status kind {kind} has no Integer value"));
+        Ok(Status::Discard)
+    })
+}
+
+pub unsafe fn get_boolean_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2Boolean) -> fmi2Status {
+    with::<M>(c, "fmi2GetBooleanStatus", |inst| {
+        inst_status_state(inst, "fmi2GetBooleanStatus")?;
+        if value.is_null() {
+            return Err("fmi2GetBooleanStatus: value is NULL".into());
+        }
+        if kind == fmi2StatusKind_fmi2Terminated {
+            // The model never asks to end the simulation.
+            *value = fmi2False as fmi2Boolean;
+            Ok(Status::Ok)
+        } else {
+            inst.logger.warning(&format!("fmi2GetBooleanStatus: status kind {kind} has no Boolean value"));
+            Ok(Status::Discard)
+        }
+    })
+}
+
+pub unsafe fn get_string_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2String) -> fmi2Status {
+    with::<M>(c, "fmi2GetStringStatus", |inst| {
+        inst_status_state(inst, "fmi2GetStringStatus")?;
+        if value.is_null() {
+            return Err("fmi2GetStringStatus: value is NULL".into());
+        }
+        inst.logger.warning(&format!(
+            "fmi2GetStringStatus: status kind {kind} is not available: fmi2DoStep never returns fmi2Pending"
+        ));
+        Ok(Status::Discard)
+    })
+}
+
+pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    with::<M>(c, "fmi2GetFMUstate", |inst| {
+        if state.is_null() {
+            return Err("fmi2GetFMUstate: FMUstate is NULL".into());
+        }
+        call_log(inst, || "fmi2GetFMUstate()".into());
+        *state = inst.get_fmu_state(*state)?;
+        Ok(Status::Ok)
+    })
+}
+
+pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
+    with::<M>(c, "fmi2SetFMUstate", |inst| {
+        call_log(inst, || "fmi2SetFMUstate()".into());
+        inst.set_fmu_state(state)
+    })
+}
+
+pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    with::<M>(c, "fmi2FreeFMUstate", |inst| {
+        if state.is_null() {
+            return Err("fmi2FreeFMUstate: FMUstate is NULL".into());
+        }
+        call_log(inst, || "fmi2FreeFMUstate()".into());
+        let r = inst.free_fmu_state(*state)?;
+        *state = std::ptr::null_mut();
+        Ok(r)
+    })
+}
+
+pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi2Component, state: fmi2FMUstate, size: *mut usize) -> fmi2Status {
+    const F: &str = "fmi2SerializedFMUstateSize";
+    with::<M>(c, F, |inst| {
+        if size.is_null() {
+            return Err(format!("{F}: size is NULL"));
+        }
+        *size = inst.serialize_fmu_state(state, F)?.len();
+        Ok(Status::Ok)
+    })
+}
+
+pub unsafe fn serialize_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate, buf: *mut fmi2Byte, size: usize) -> fmi2Status {
+    const F: &str = "fmi2SerializeFMUstate";
+    with::<M>(c, F, |inst| {
+        let bytes = inst.serialize_fmu_state(state, F)?;
+        if buf.is_null() {
+            return Err(format!("{F}: serializedState is NULL"));
+        }
+        if size < bytes.len() {
+            return Err(format!("{F}: the buffer has {size} bytes, the state needs {} (ask fmi2SerializedFMUstateSize)", bytes.len()));
+        }
+        std::ptr::copy_nonoverlapping(bytes.as_ptr(), buf as *mut u8, bytes.len());
+        Ok(Status::Ok)
+    })
+}
+
+pub unsafe fn deserialize_fmu_state<M: Model>(c: fmi2Component, buf: *const fmi2Byte, size: usize, state: *mut fmi2FMUstate) -> fmi2Status {
+    const F: &str = "fmi2DeSerializeFMUstate";
+    with::<M>(c, F, |inst| {
+        if state.is_null() {
+            return Err(format!("{F}: FMUstate is NULL"));
+        }
+        if buf.is_null() && size > 0 {
+            return Err(format!("{F}: serializedState is NULL"));
+        }
+        let data: &[u8] = if size == 0 { &[] } else { std::slice::from_raw_parts(buf as *const u8, size) };
+        call_log(inst, || format!("{F}(size={size})"));
+        *state = inst.deserialize_fmu_state(data, *state)?;
+        Ok(Status::Ok)
+    })
+}
+
+/// Functions whose capability flag is false: they exist (every CS FMU exports them)
+/// and say why they cannot be used.
+pub unsafe fn unsupported<M: Model>(c: fmi2Component, func: &'static str, why: &'static str) -> fmi2Status {
+    with::<M>(c, func, |inst| {
+        if !crate::instance::allowed::DERIVATIVES.contains(&inst.state()) && inst.state() != crate::FmiState::Instantiated {
+            return Err(format!("{func} is not allowed in state {}", inst.state()));
+        }
+        Err(format!("{func}: not supported by {}: {why}", M::info().model_identifier))
+    })
+}
+
+pub const TYPES_PLATFORM: &CStr = c"default";
+pub const VERSION: &CStr = c"2.0";
+
+
+/// Exports the FMI 2.0 common and Co-Simulation functions for model type `$m`.
+#[macro_export]
+macro_rules! export_fmi2 {
+    ($m:ty) => {
+        mod __fmi2_exports {
+            use super::*;
+            use $crate::export as e;
+            use $crate::sys::*;
+            use $crate::model_description_types::VarType;
+            type M = $m;
+
+            #[no_mangle]
+            pub extern "C" fn fmi2GetTypesPlatform() -> *const ::std::ffi::c_char {
+                e::TYPES_PLATFORM.as_ptr()
+            }
+            #[no_mangle]
+            pub extern "C" fn fmi2GetVersion() -> *const ::std::ffi::c_char {
+                e::VERSION.as_ptr()
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetDebugLogging(c: fmi2Component, on: fmi2Boolean, n: usize, cats: *const fmi2String) -> fmi2Status {
+                e::set_debug_logging::<M>(c, on, n, cats)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2Instantiate(
+                name: fmi2String, ty: fmi2Type, guid: fmi2String, res: fmi2String,
+                functions: *const fmi2CallbackFunctions, visible: fmi2Boolean, logging_on: fmi2Boolean,
+            ) -> fmi2Component {
+                e::instantiate::<M>(name, ty, guid, res, functions, visible, logging_on)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+                e::free_instance::<M>(c)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetupExperiment(c: fmi2Component, td: fmi2Boolean, tol: fmi2Real, start: fmi2Real, sd: fmi2Boolean, stop: fmi2Real) -> fmi2Status {
+                e::setup_experiment::<M>(c, td, tol, start, sd, stop)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+                e::enter_initialization_mode::<M>(c)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+                e::exit_initialization_mode::<M>(c)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+                e::terminate::<M>(c)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+                e::reset::<M>(c)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Real) -> fmi2Status {
+                e::get::<M, f64>(c, "fmi2GetReal", VarType::Real, vr, n, v, e::real_of)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetInteger(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Integer) -> fmi2Status {
+                e::get::<M, i32>(c, "fmi2GetInteger", VarType::Integer, vr, n, v, e::int_of)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetBoolean(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Boolean) -> fmi2Status {
+                e::get::<M, fmi2Boolean>(c, "fmi2GetBoolean", VarType::Boolean, vr, n, v, e::bool_of)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetString(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2String) -> fmi2Status {
+                e::get_string::<M>(c, vr, n, v)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetReal(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Real) -> fmi2Status {
+                e::set::<M, f64>(c, "fmi2SetReal", VarType::Real, vr, n, v, e::real_in)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetInteger(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Integer) -> fmi2Status {
+                e::set::<M, i32>(c, "fmi2SetInteger", VarType::Integer, vr, n, v, e::int_in)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetBoolean(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Boolean) -> fmi2Status {
+                e::set::<M, fmi2Boolean>(c, "fmi2SetBoolean", VarType::Boolean, vr, n, v, e::bool_in)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetString(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2String) -> fmi2Status {
+                e::set::<M, fmi2String>(c, "fmi2SetString", VarType::String, vr, n, v, e::string_in)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
+                e::get_fmu_state::<M>(c, s)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, s: fmi2FMUstate) -> fmi2Status {
+                e::set_fmu_state::<M>(c, s)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
+                e::free_fmu_state::<M>(c, s)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, s: fmi2FMUstate, size: *mut usize) -> fmi2Status {
+                e::serialized_fmu_state_size::<M>(c, s, size)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SerializeFMUstate(c: fmi2Component, s: fmi2FMUstate, b: *mut fmi2Byte, size: usize) -> fmi2Status {
+                e::serialize_fmu_state::<M>(c, s, b, size)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(c: fmi2Component, b: *const fmi2Byte, size: usize, s: *mut fmi2FMUstate) -> fmi2Status {
+                e::deserialize_fmu_state::<M>(c, b, size, s)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+                c: fmi2Component, _u: *const fmi2ValueReference, _nu: usize, _z: *const fmi2ValueReference, _nz: usize,
+                _dv: *const fmi2Real, _dz: *mut fmi2Real,
+            ) -> fmi2Status {
+                e::unsupported::<M>(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative=\"false\"")
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+                c: fmi2Component, _vr: *const fmi2ValueReference, _n: usize, _order: *const fmi2Integer, _v: *const fmi2Real,
+            ) -> fmi2Status {
+                e::unsupported::<M>(c, "fmi2SetRealInputDerivatives", "canInterpolateInputs=\"false\": inputs are held over a step")
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+                c: fmi2Component, _vr: *const fmi2ValueReference, _n: usize, _order: *const fmi2Integer, _v: *mut fmi2Real,
+            ) -> fmi2Status {
+                e::unsupported::<M>(c, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder=\"0\"")
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2DoStep(c: fmi2Component, t: fmi2Real, h: fmi2Real, no_prior: fmi2Boolean) -> fmi2Status {
+                e::do_step::<M>(c, t, h, no_prior)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+                e::cancel_step::<M>(c)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, k: fmi2StatusKind, v: *mut fmi2Status) -> fmi2Status {
+                e::get_status::<M>(c, k, v)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, k: fmi2StatusKind, v: *mut fmi2Real) -> fmi2Status {
+                e::get_real_status::<M>(c, k, v)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, k: fmi2StatusKind, v: *mut fmi2Integer) -> fmi2Status {
+                e::get_integer_status::<M>(c, k, v)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, k: fmi2StatusKind, v: *mut fmi2Boolean) -> fmi2Status {
+                e::get_boolean_status::<M>(c, k, v)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, k: fmi2StatusKind, v: *mut fmi2String) -> fmi2Status {
+                e::get_string_status::<M>(c, k, v)
+            }
+        }
+    };
+}

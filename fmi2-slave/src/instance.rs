@@ -1,0 +1,573 @@
+//! One FMU instance: the FMI 2.0 Co-Simulation state machine around a [`Model`].
+
+use crate::serial::{self, Reader, Writer};
+use crate::{Logger, Model, Store, Value};
+use model_description::{Causality, Initial, ScalarVariable, VarType, Variability};
+use std::fmt;
+
+/// The states of FMI 2.0 section 4.2.4 (a synchronous slave never shows
+/// `stepInProgress`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FmiState {
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    StepFailed,
+    StepCanceled,
+    Terminated,
+    Error,
+    Fatal,
+}
+
+impl fmt::Display for FmiState {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let s = match self {
+            FmiState::Instantiated => "Instantiated",
+            FmiState::InitializationMode => "InitializationMode",
+            FmiState::StepComplete => "StepComplete",
+            FmiState::StepFailed => "StepFailed",
+            FmiState::StepCanceled => "StepCanceled",
+            FmiState::Terminated => "Terminated",
+            FmiState::Error => "Error",
+            FmiState::Fatal => "Fatal",
+        };
+        f.write_str(s)
+    }
+}
+
+impl FmiState {
+    fn code(self) -> u8 {
+        self as u8
+    }
+    fn from_code(c: u8) -> Option<Self> {
+        use FmiState::*;
+        [Instantiated, InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error, Fatal]
+            .get(c as usize)
+            .copied()
+    }
+}
+
+/// What an FMI call returns, before it becomes an `fmi2Status`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    Ok,
+    Warning,
+    Discard,
+    Error,
+    Fatal,
+}
+
+pub type Outcome = Result<Status, String>;
+
+use FmiState as S;
+
+/// States in which a group of functions may be called (FMI 2.0, table in 4.2.4).
+pub mod allowed {
+    use super::FmiState::{self, *};
+    pub const SETUP: &[FmiState] = &[Instantiated];
+    pub const EXIT_INIT: &[FmiState] = &[InitializationMode];
+    pub const TERMINATE: &[FmiState] = &[StepComplete, StepFailed];
+    pub const RESET: &[FmiState] = &[Instantiated, InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error];
+    pub const GET: &[FmiState] = &[InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error];
+    pub const SET: &[FmiState] = &[Instantiated, InitializationMode, StepComplete];
+    pub const FMU_STATE: &[FmiState] = RESET;
+    pub const DO_STEP: &[FmiState] = &[StepComplete];
+    pub const STATUS: &[FmiState] = &[StepComplete, StepFailed, Terminated];
+    pub const DERIVATIVES: &[FmiState] = &[InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error];
+}
+
+/// Everything an FMU state snapshot holds.
+#[derive(Clone)]
+struct Core<M> {
+    state: FmiState,
+    store: Store,
+    model: Option<M>,
+    /// Parameters or inputs changed before the end of initialisation: rebuild the model.
+    model_stale: bool,
+    /// Inputs changed since the outputs were computed (direct feedthrough).
+    outputs_dirty: bool,
+    time: f64,
+    start_time: f64,
+    stop_time: Option<f64>,
+}
+
+impl<M: Model> Core<M> {
+    fn new() -> Self {
+        Core {
+            state: S::Instantiated,
+            store: Store::from_start(M::info()),
+            model: None,
+            model_stale: true,
+            outputs_dirty: true,
+            time: 0.0,
+            start_time: 0.0,
+            stop_time: None,
+        }
+    }
+}
+
+pub(crate) const INSTANCE_MAGIC: u64 = 0x4246_4d55_494e_5354; // "BFMUINST"
+
+pub struct Instance<M: Model> {
+    pub(crate) magic: u64,
+    pub(crate) busy: std::sync::atomic::AtomicBool,
+    pub logger: Logger,
+    core: Core<M>,
+    /// Addresses of the FMU states this instance created and has not freed.
+    fmu_states: Vec<usize>,
+    /// Keeps the strings returned by fmi2GetString alive until the next call.
+    pub(crate) string_buf: Vec<std::ffi::CString>,
+}
+
+fn state_ok(state: FmiState, allowed: &[FmiState], func: &str) -> Result<(), String> {
+    if allowed.contains(&state) {
+        Ok(())
+    } else {
+        let names: Vec<String> = allowed.iter().map(|s| s.to_string()).collect();
+        Err(format!("{func} is not allowed in state {state} (allowed in: {})", names.join(", ")))
+    }
+}
+
+/// Whether `v` may be set in `state` (FMI 2.0, conditions (1)–(3) of the state table).
+fn settable(state: FmiState, v: &ScalarVariable) -> bool {
+    if v.variability == Variability::Constant {
+        return false;
+    }
+    let input = v.causality == Causality::Input;
+    match state {
+        S::Instantiated => input || matches!(v.initial, Some(Initial::Exact | Initial::Approx)),
+        S::InitializationMode => input || v.initial == Some(Initial::Exact),
+        S::StepComplete => input || (v.causality == Causality::Parameter && v.variability == Variability::Tunable),
+        _ => false,
+    }
+}
+
+fn type_name(t: VarType) -> &'static str {
+    match t {
+        VarType::Real => "Real",
+        VarType::Integer => "Integer",
+        VarType::Boolean => "Boolean",
+        VarType::String => "String",
+    }
+}
+
+/// Range and finiteness of a value against its variable's declaration.
+fn check_range(v: &ScalarVariable, x: &Value) -> Result<(), String> {
+    let num = match x {
+        Value::Real(r) => {
+            if !r.is_finite() {
+                return Err(format!("\"{}\" = {r} is not a finite number", v.name));
+            }
+            *r
+        }
+        Value::Integer(i) => *i as f64,
+        _ => return Ok(()),
+    };
+    let unit = v.unit.as_deref().map(|u| format!(" {u}")).unwrap_or_default();
+    if let Some(min) = v.min {
+        if num < min {
+            return Err(format!("\"{}\" = {num}{unit} is below its minimum {min}{unit}", v.name));
+        }
+    }
+    if let Some(max) = v.max {
+        if num > max {
+            return Err(format!("\"{}\" = {num}{unit} is above its maximum {max}{unit}", v.name));
+        }
+    }
+    Ok(())
+}
+
+impl<M: Model> Instance<M> {
+    pub fn new(logger: Logger) -> Self {
+        Instance {
+            magic: INSTANCE_MAGIC,
+            busy: std::sync::atomic::AtomicBool::new(false),
+            logger,
+            core: Core::new(),
+            fmu_states: Vec::new(),
+            string_buf: Vec::new(),
+        }
+    }
+
+    pub fn state(&self) -> FmiState {
+        self.core.state
+    }
+
+    pub fn time(&self) -> f64 {
+        self.core.time
+    }
+
+    pub fn store(&self) -> &Store {
+        &self.core.store
+    }
+
+    pub fn model(&self) -> Option<&M> {
+        self.core.model.as_ref()
+    }
+
+    fn check_state(&self, allowed: &[FmiState], func: &str) -> Result<(), String> {
+        state_ok(self.core.state, allowed, func)
+    }
+
+    /// Builds the model if parameters changed, then recomputes outputs if inputs did.
+    fn ensure_outputs(&mut self) -> Result<(), String> {
+        let c = &mut self.core;
+        if c.model.is_none() || c.model_stale {
+            c.model = Some(M::new(&c.store, &self.logger)?);
+            c.model_stale = false;
+            c.outputs_dirty = true;
+        }
+        if c.outputs_dirty {
+            if let Some(m) = c.model.as_mut() {
+                m.outputs(&mut c.store);
+            }
+            c.outputs_dirty = false;
+        }
+        Ok(())
+    }
+
+    pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Outcome {
+        self.check_state(allowed::SETUP, "fmi2SetupExperiment")?;
+        if !start.is_finite() {
+            return Err(format!("fmi2SetupExperiment: startTime = {start} is not finite"));
+        }
+        if let Some(stop) = stop {
+            if !stop.is_finite() || stop < start {
+                return Err(format!("fmi2SetupExperiment: stopTime = {stop} is not a finite time after startTime = {start}"));
+            }
+        }
+        if let Some(t) = tolerance {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(format!("fmi2SetupExperiment: tolerance = {t} must be a positive number"));
+            }
+            // The model is integrated exactly; the tolerance has nothing to tune.
+        }
+        self.core.start_time = start;
+        self.core.time = start;
+        self.core.stop_time = stop;
+        Ok(Status::Ok)
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> Outcome {
+        self.check_state(allowed::SETUP, "fmi2EnterInitializationMode")?;
+        self.core.state = S::InitializationMode;
+        Ok(Status::Ok)
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> Outcome {
+        self.check_state(allowed::EXIT_INIT, "fmi2ExitInitializationMode")?;
+        self.ensure_outputs()
+            .map_err(|e| format!("fmi2ExitInitializationMode: initialisation failed: {e}"))?;
+        self.core.state = S::StepComplete;
+        Ok(Status::Ok)
+    }
+
+    pub fn terminate(&mut self) -> Outcome {
+        self.check_state(allowed::TERMINATE, "fmi2Terminate")?;
+        self.core.state = S::Terminated;
+        Ok(Status::Ok)
+    }
+
+    pub fn reset(&mut self) -> Outcome {
+        self.check_state(allowed::RESET, "fmi2Reset")?;
+        self.core = Core::new();
+        Ok(Status::Ok)
+    }
+
+    /// All-or-nothing setter: every value is checked before any is applied.
+    pub fn set(&mut self, func: &str, ty: VarType, vrs: &[u32], values: &[Value]) -> Outcome {
+        self.check_state(allowed::SET, func)?;
+        let info = M::info();
+        let state = self.core.state;
+        let mut indices = Vec::with_capacity(vrs.len());
+        let mut tunable = false;
+        for (&vr, x) in vrs.iter().zip(values) {
+            let i = info
+                .index_of(vr)
+                .ok_or_else(|| format!("{func}: value reference {vr} is not a variable of {}", info.model_name))?;
+            let v = &info.variables[i];
+            if v.ty != ty {
+                return Err(format!("{func}: value reference {vr} is \"{}\", a {} variable", v.name, type_name(v.ty)));
+            }
+            if !settable(state, v) {
+                let var = match v.causality {
+                    Causality::Parameter => format!("parameter {:?}", v.variability).to_lowercase(),
+                    _ => v.causality_name().to_string(),
+                };
+                return Err(format!("{func}: \"{}\" ({var}) cannot be set in state {state}", v.name));
+            }
+            check_range(v, x).map_err(|e| format!("{func}: {e}; value not applied"))?;
+            if v.causality == Causality::Input {
+                M::check_input(vr, x).map_err(|e| format!("{func}: {e}; value not applied"))?;
+            }
+            tunable |= state == S::StepComplete && v.causality == Causality::Parameter;
+            indices.push(i);
+        }
+        let c = &mut self.core;
+        if tunable {
+            // Tunable parameters between steps: the model checks and applies them now,
+            // on a copy of the store, so a rejected value changes nothing.
+            let mut next = c.store.clone();
+            for (&i, x) in indices.iter().zip(values) {
+                next.put(i, x.clone());
+            }
+            let model = c.model.as_mut().ok_or("no model after initialisation")?;
+            model.tune(&next, &self.logger).map_err(|e| format!("{func}: {e}; value not applied"))?;
+            c.store = next;
+        } else {
+            for (&i, x) in indices.iter().zip(values) {
+                c.store.put(i, x.clone());
+            }
+        }
+        if state != S::StepComplete {
+            c.model_stale = true;
+        }
+        c.outputs_dirty = true;
+        Ok(Status::Ok)
+    }
+
+    /// Reads values; computes outputs first if anything they depend on changed.
+    pub fn get(&mut self, func: &str, ty: VarType, vrs: &[u32], out: &mut dyn FnMut(usize, &Value)) -> Outcome {
+        self.check_state(allowed::GET, func)?;
+        let info = M::info();
+        let mut needs_model = false;
+        for &vr in vrs {
+            let i = info
+                .index_of(vr)
+                .ok_or_else(|| format!("{func}: value reference {vr} is not a variable of {}", info.model_name))?;
+            let v = &info.variables[i];
+            if v.ty != ty {
+                return Err(format!("{func}: value reference {vr} is \"{}\", a {} variable", v.name, type_name(v.ty)));
+            }
+            needs_model |= matches!(v.causality, Causality::Output | Causality::Local | Causality::CalculatedParameter);
+        }
+        if needs_model {
+            self.ensure_outputs().map_err(|e| format!("{func}: cannot compute the outputs: {e}"))?;
+        }
+        let values = self.core.store.values();
+        for (k, &vr) in vrs.iter().enumerate() {
+            out(k, &values[info.index_of(vr).unwrap_or(0)]);
+        }
+        Ok(Status::Ok)
+    }
+
+    pub fn do_step(&mut self, t: f64, h: f64) -> Outcome {
+        self.check_state(allowed::DO_STEP, "fmi2DoStep")?;
+        if !(h.is_finite() && h > 0.0) {
+            return Err(format!("fmi2DoStep: communicationStepSize = {h} must be a positive finite number"));
+        }
+        let c = &mut self.core;
+        let tol = 1e-8 * c.time.abs().max(1.0);
+        if !t.is_finite() || (t - c.time).abs() > tol {
+            return Err(format!(
+                "fmi2DoStep: currentCommunicationPoint = {t} s does not match the FMU's time {} s",
+                c.time
+            ));
+        }
+        let model = c.model.as_mut().ok_or("fmi2DoStep: no model after initialisation")?;
+        if let Err(e) = model.step(&c.store, t, h, &self.logger) {
+            c.state = S::Error;
+            return Err(format!("fmi2DoStep: step from t = {t} s failed: {e}. The instance kept the state of t = {t} s; restore a saved FMU state or reset it"));
+        }
+        model.outputs(&mut c.store);
+        c.outputs_dirty = false;
+        // Take the master's clock as the reference, so rounding cannot accumulate.
+        c.time = t + h;
+        Ok(Status::Ok)
+    }
+
+    // ---- FMU state -------------------------------------------------------------
+
+    fn owns(&self, p: usize) -> bool {
+        p != 0 && self.fmu_states.contains(&p)
+    }
+
+    /// `fmi2GetFMUstate`: a new snapshot, or an update of one this instance made.
+    pub fn get_fmu_state(&mut self, current: *mut std::ffi::c_void) -> Result<*mut std::ffi::c_void, String> {
+        self.check_state(allowed::FMU_STATE, "fmi2GetFMUstate")?;
+        let snap = self.core.clone();
+        if current.is_null() {
+            let p = Box::into_raw(Box::new(snap)) as usize;
+            self.fmu_states.push(p);
+            Ok(p as *mut _)
+        } else if self.owns(current as usize) {
+            unsafe { *(current as *mut Core<M>) = snap };
+            Ok(current)
+        } else {
+            Err("fmi2GetFMUstate: *FMUstate is neither NULL nor a state of this instance".into())
+        }
+    }
+
+    fn snapshot(&self, p: *mut std::ffi::c_void, func: &str) -> Result<&Core<M>, String> {
+        if self.owns(p as usize) {
+            Ok(unsafe { &*(p as *const Core<M>) })
+        } else if p.is_null() {
+            Err(format!("{func}: FMUstate is NULL"))
+        } else {
+            Err(format!(
+                "{func}: FMUstate was not created by this instance (or was freed); states move between instances through fmi2SerializeFMUstate / fmi2DeSerializeFMUstate"
+            ))
+        }
+    }
+
+    pub fn set_fmu_state(&mut self, p: *mut std::ffi::c_void) -> Outcome {
+        self.check_state(allowed::FMU_STATE, "fmi2SetFMUstate")?;
+        let snap = self.snapshot(p, "fmi2SetFMUstate")?.clone();
+        self.core = snap;
+        Ok(Status::Ok)
+    }
+
+    pub fn free_fmu_state(&mut self, p: *mut std::ffi::c_void) -> Outcome {
+        if p.is_null() {
+            return Ok(Status::Ok);
+        }
+        if !self.owns(p as usize) {
+            return Err("fmi2FreeFMUstate: FMUstate was not created by this instance (or was already freed)".into());
+        }
+        self.fmu_states.retain(|&q| q != p as usize);
+        drop(unsafe { Box::from_raw(p as *mut Core<M>) });
+        Ok(Status::Ok)
+    }
+
+    pub fn serialize_fmu_state(&self, p: *mut std::ffi::c_void, func: &str) -> Result<Vec<u8>, String> {
+        self.check_state(allowed::FMU_STATE, func)?;
+        let core = self.snapshot(p, func)?;
+        let mut w = Writer::default();
+        w.u8(core.state.code());
+        w.f64(core.time);
+        w.f64(core.start_time);
+        match core.stop_time {
+            Some(t) => {
+                w.u8(1);
+                w.f64(t)
+            }
+            None => {
+                w.u8(0);
+                w.f64(0.0)
+            }
+        }
+        w.u32(core.store.values().len() as u32);
+        for v in core.store.values() {
+            match v {
+                Value::Real(x) => {
+                    w.u8(0);
+                    w.f64(*x)
+                }
+                Value::Integer(i) => {
+                    w.u8(1);
+                    w.i32(*i)
+                }
+                Value::Boolean(b) => {
+                    w.u8(2);
+                    w.u8(*b as u8)
+                }
+                Value::String(s) => {
+                    w.u8(3);
+                    w.str(s)
+                }
+            }
+        }
+        match (&core.model, core.model_stale) {
+            (Some(m), false) => {
+                w.u8(1);
+                let mut mw = Writer::default();
+                m.save(&mut mw);
+                w.bytes(&mw.buf);
+            }
+            _ => w.u8(0),
+        }
+        Ok(serial::seal(M::info().guid, &w.buf))
+    }
+
+    fn parse_core(&self, data: &[u8]) -> Result<Core<M>, String> {
+        let info = M::info();
+        let payload = serial::unseal(info.guid, data)?;
+        let mut r = Reader::new(payload);
+        let state = FmiState::from_code(r.u8()?).ok_or("unknown instance state")?;
+        if state == S::Fatal {
+            return Err("the state was saved from a Fatal instance".into());
+        }
+        let time = r.finite("time")?;
+        let start_time = r.finite("start time")?;
+        let has_stop = r.u8()?;
+        let stop = r.f64()?;
+        let stop_time = match has_stop {
+            0 => None,
+            1 if stop.is_finite() => Some(stop),
+            _ => return Err("bad stop time".into()),
+        };
+        let n = r.u32()? as usize;
+        if n != info.variables.len() {
+            return Err(format!("{n} variables, {} has {}", info.model_name, info.variables.len()));
+        }
+        let mut values = Vec::with_capacity(n);
+        for v in info.variables {
+            let x = match r.u8()? {
+                0 => Value::Real(r.f64()?),
+                1 => Value::Integer(r.i32()?),
+                2 => match r.u8()? {
+                    0 => Value::Boolean(false),
+                    1 => Value::Boolean(true),
+                    b => return Err(format!("\"{}\": {b} is not a Boolean", v.name)),
+                },
+                3 => Value::String(r.str()?.to_owned()),
+                t => return Err(format!("\"{}\": unknown value tag {t}", v.name)),
+            };
+            if v.causality != Causality::Output {
+                check_range(v, &x)?;
+            }
+            values.push(x);
+        }
+        let store = Store::from_values(info, values)?;
+        let model = match r.u8()? {
+            0 => None,
+            1 => {
+                let blob = r.bytes()?;
+                let mut m = M::new(&store, &self.logger).map_err(|e| format!("parameters in the state: {e}"))?;
+                let mut mr = Reader::new(blob);
+                m.load(&mut mr)?;
+                mr.end()?;
+                Some(m)
+            }
+            t => return Err(format!("bad model flag {t}")),
+        };
+        r.end()?;
+        let needs_model = !matches!(state, S::Instantiated | S::InitializationMode);
+        if needs_model && model.is_none() {
+            return Err(format!("state {state} without model data"));
+        }
+        let model_stale = model.is_none();
+        Ok(Core { state, store, model, model_stale, outputs_dirty: true, time, start_time, stop_time })
+    }
+
+    /// `fmi2DeSerializeFMUstate`: the bytes are fully checked before anything is kept.
+    pub fn deserialize_fmu_state(&mut self, data: &[u8], current: *mut std::ffi::c_void) -> Result<*mut std::ffi::c_void, String> {
+        self.check_state(allowed::FMU_STATE, "fmi2DeSerializeFMUstate")?;
+        let core = self
+            .parse_core(data)
+            .map_err(|e| format!("fmi2DeSerializeFMUstate: rejected: {e}"))?;
+        if current.is_null() {
+            let p = Box::into_raw(Box::new(core)) as usize;
+            self.fmu_states.push(p);
+            Ok(p as *mut _)
+        } else if self.owns(current as usize) {
+            unsafe { *(current as *mut Core<M>) = core };
+            Ok(current)
+        } else {
+            Err("fmi2DeSerializeFMUstate: *FMUstate is neither NULL nor a state of this instance".into())
+        }
+    }
+
+    pub(crate) fn mark_fatal(&mut self) {
+        self.core.state = S::Fatal;
+    }
+}
+
+impl<M: Model> Drop for Instance<M> {
+    fn drop(&mut self) {
+        self.magic = 0;
+        for p in self.fmu_states.drain(..) {
+            drop(unsafe { Box::from_raw(p as *mut Core<M>) });
+        }
+    }
+}

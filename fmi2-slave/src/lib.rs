@@ -1,0 +1,68 @@
+//! FMI 2.0 Co-Simulation plumbing shared by the project's FMUs.
+//!
+//! A model crate supplies physics only: it implements [`Model`] and calls
+//! [`export_fmi2!`] once. This crate provides the exported `fmi2*` C functions, the
+//! state machine of the standard (FMI 2.0.4, section 4.2.4), the logger, value
+//! dispatch by value reference (with type, state, range and finiteness checks driven by
+//! the model description), FMU-state get/set and serialisation.
+//!
+//! Rules every exported function follows:
+//! - no panic crosses the C boundary (each call runs under `catch_unwind`; a caught
+//!   panic is logged and the instance becomes `Fatal`);
+//! - a call in the wrong state, or with bad arguments, returns `fmi2Error` with a
+//!   message naming the function, and changes nothing (setters are all-or-nothing);
+//! - instances own all their data: there is no global mutable state, so any number of
+//!   instances may live in any number of threads.
+
+pub mod export;
+pub mod instance;
+pub mod logger;
+pub mod serial;
+pub mod store;
+
+pub use fmi_sys::fmi2 as sys;
+pub use instance::{FmiState, Instance};
+pub use logger::Logger;
+pub use model_description::{ModelInfo, ScalarVariable};
+pub use serial::{Reader, Writer};
+pub use store::{Store, Value};
+/// Re-exported for generated code and the export macro.
+pub use model_description as model_description_types;
+
+/// The physics side of an FMU.
+///
+/// The plumbing keeps every variable's value in a [`Store`] (value reference =
+/// index); a model reads parameters and inputs from it and writes its outputs into it.
+pub trait Model: Sized + Clone + Send + 'static {
+    /// The model description, generated from the XML at build time.
+    fn info() -> &'static ModelInfo;
+
+    /// Builds the model from the parameter values in `store`: called when
+    /// initialisation ends (and when outputs are read during initialisation). An
+    /// `Err` is a message for the user, e.g. which parameter is out of range.
+    fn new(store: &Store, log: &Logger) -> Result<Self, String>;
+
+    /// Writes every output for the current state and the inputs in `store`.
+    fn outputs(&mut self, store: &mut Store);
+
+    /// Tunable parameters were changed between steps: check and apply them.
+    fn tune(&mut self, store: &Store, log: &Logger) -> Result<(), String>;
+
+    /// Advances the model from `t` to `t + h`, inputs held at their values in `store`.
+    /// On `Err` the model must be left as it was before the call.
+    fn step(&mut self, store: &Store, t: f64, h: f64, log: &Logger) -> Result<(), String>;
+
+    /// Checks an input value beyond the min/max of the model description
+    /// (called before a setter changes anything).
+    fn check_input(_vr: u32, _value: &Value) -> Result<(), String> {
+        Ok(())
+    }
+
+    /// Appends the dynamic state (whatever [`Model::new`] does not rebuild from the
+    /// parameters) for FMU-state serialisation.
+    fn save(&self, w: &mut Writer);
+
+    /// Restores what [`Model::save`] wrote, into a model freshly built by
+    /// [`Model::new`] from the same parameters. Must reject inconsistent data.
+    fn load(&mut self, r: &mut Reader) -> Result<(), String>;
+}

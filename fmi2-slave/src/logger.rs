@@ -1,0 +1,125 @@
+//! The FMU's side of the `fmi2CallbackLogger`.
+
+use crate::sys;
+use std::ffi::{c_char, CString};
+
+/// Bit positions of the log categories of our model descriptions. Errors and
+/// warnings are always reported (as the Reference-FMUs do); calls and events only
+/// when the master enabled them with `fmi2SetDebugLogging` or `loggingOn`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Category {
+    Error,
+    Warning,
+    Calls,
+    Events,
+}
+
+impl Category {
+    pub const ALL: [Category; 4] = [Category::Error, Category::Warning, Category::Calls, Category::Events];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Category::Error => "logStatusError",
+            Category::Warning => "logStatusWarning",
+            Category::Calls => "logCalls",
+            Category::Events => "logEvents",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Category> {
+        Self::ALL.into_iter().find(|c| c.name() == name)
+    }
+
+    fn bit(self) -> u8 {
+        1 << (self as u8)
+    }
+}
+
+pub struct Logger {
+    callback: sys::fmi2CallbackLogger,
+    env: sys::fmi2ComponentEnvironment,
+    instance_name: CString,
+    enabled: u8,
+}
+
+// The component environment is an opaque pointer owned by the master; the standard
+// lets an instance be used from any (one at a time) thread.
+unsafe impl Send for Logger {}
+
+impl Logger {
+    pub fn new(callback: sys::fmi2CallbackLogger, env: sys::fmi2ComponentEnvironment, instance_name: &str, logging_on: bool) -> Self {
+        let mut l = Logger {
+            callback,
+            env,
+            instance_name: CString::new(instance_name.replace('\0', "")).unwrap_or_default(),
+            enabled: 0,
+        };
+        l.set_all(logging_on);
+        l
+    }
+
+    /// A logger that drops everything (for tests and tools that use models directly).
+    pub fn silent() -> Self {
+        Logger { callback: None, env: std::ptr::null_mut(), instance_name: CString::default(), enabled: 0 }
+    }
+
+    pub fn instance_name(&self) -> &str {
+        self.instance_name.to_str().unwrap_or("")
+    }
+
+    pub fn set_all(&mut self, on: bool) {
+        self.enabled = if on { Category::ALL.iter().fold(0, |m, c| m | c.bit()) } else { 0 };
+    }
+
+    pub fn set(&mut self, c: Category, on: bool) {
+        if on {
+            self.enabled |= c.bit();
+        } else {
+            self.enabled &= !c.bit();
+        }
+    }
+
+    pub fn enabled(&self, c: Category) -> bool {
+        matches!(c, Category::Error | Category::Warning) || self.enabled & c.bit() != 0
+    }
+
+    fn emit(&self, status: sys::fmi2Status, c: Category, msg: &str) {
+        let Some(cb) = self.callback else { return };
+        if !self.enabled(c) {
+            return;
+        }
+        let category = CString::new(c.name()).unwrap_or_default();
+        let text = CString::new(msg.replace('\0', " ")).unwrap_or_default();
+        // The message goes through "%s": a '%' in it is never read as a format.
+        unsafe {
+            cb(
+                self.env,
+                self.instance_name.as_ptr(),
+                status,
+                category.as_ptr(),
+                c"%s".as_ptr() as *const c_char,
+                text.as_ptr(),
+            );
+        }
+    }
+
+    pub fn error(&self, msg: &str) {
+        self.emit(sys::fmi2Status_fmi2Error, Category::Error, msg);
+    }
+    pub fn fatal(&self, msg: &str) {
+        self.emit(sys::fmi2Status_fmi2Fatal, Category::Error, msg);
+    }
+    pub fn warning(&self, msg: &str) {
+        self.emit(sys::fmi2Status_fmi2Warning, Category::Warning, msg);
+    }
+    /// A model event (parameter change, cache rebuild, …), when `logEvents` is on.
+    pub fn event(&self, msg: &str) {
+        self.emit(sys::fmi2Status_fmi2OK, Category::Events, msg);
+    }
+    pub fn calls_enabled(&self) -> bool {
+        self.enabled(Category::Calls)
+    }
+    pub fn call(&self, msg: &str) {
+        self.emit(sys::fmi2Status_fmi2OK, Category::Calls, msg);
+    }
+}

@@ -1,0 +1,118 @@
+//! The values of all variables of one instance, indexed by value reference.
+
+use model_description::{ModelInfo, Start, VarType};
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Value {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+    String(String),
+}
+
+impl Value {
+    pub fn ty(&self) -> VarType {
+        match self {
+            Value::Real(_) => VarType::Real,
+            Value::Integer(_) => VarType::Integer,
+            Value::Boolean(_) => VarType::Boolean,
+            Value::String(_) => VarType::String,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Store {
+    info: &'static ModelInfo,
+    values: Vec<Value>,
+}
+
+impl Store {
+    /// Every variable at its start value from the model description (0, false or ""
+    /// where it has none).
+    pub fn from_start(info: &'static ModelInfo) -> Self {
+        let values = info
+            .variables
+            .iter()
+            .map(|v| match (v.ty, &v.start) {
+                (VarType::Real, Some(Start::Real(x))) => Value::Real(*x),
+                (VarType::Integer, Some(Start::Integer(i))) => Value::Integer(*i),
+                (VarType::Boolean, Some(Start::Boolean(b))) => Value::Boolean(*b),
+                (VarType::String, Some(Start::String(s))) => Value::String(s.to_string()),
+                (VarType::Real, _) => Value::Real(0.0),
+                (VarType::Integer, _) => Value::Integer(0),
+                (VarType::Boolean, _) => Value::Boolean(false),
+                (VarType::String, _) => Value::String(String::new()),
+            })
+            .collect();
+        Store { info, values }
+    }
+
+    pub fn info(&self) -> &'static ModelInfo {
+        self.info
+    }
+
+    pub fn values(&self) -> &[Value] {
+        &self.values
+    }
+
+    pub fn get(&self, vr: u32) -> Option<&Value> {
+        self.info.index_of(vr).map(|i| &self.values[i])
+    }
+
+    /// A Real by value reference (NaN if `vr` is not a Real: generated constants are).
+    pub fn real(&self, vr: u32) -> f64 {
+        match self.values.get(vr as usize) {
+            Some(Value::Real(x)) => *x,
+            _ => f64::NAN,
+        }
+    }
+
+    pub fn integer(&self, vr: u32) -> i32 {
+        match self.values.get(vr as usize) {
+            Some(Value::Integer(i)) => *i,
+            _ => 0,
+        }
+    }
+
+    pub fn boolean(&self, vr: u32) -> bool {
+        matches!(self.values.get(vr as usize), Some(Value::Boolean(true)))
+    }
+
+    /// Writes a Real output (no checks: for the model's own outputs).
+    pub fn set_real(&mut self, vr: u32, x: f64) {
+        if let Some(Value::Real(slot)) = self.values.get_mut(vr as usize) {
+            *slot = x;
+        }
+    }
+
+    pub fn set_integer(&mut self, vr: u32, i: i32) {
+        if let Some(Value::Integer(slot)) = self.values.get_mut(vr as usize) {
+            *slot = i;
+        }
+    }
+
+    pub fn set_boolean(&mut self, vr: u32, b: bool) {
+        if let Some(Value::Boolean(slot)) = self.values.get_mut(vr as usize) {
+            *slot = b;
+        }
+    }
+
+    /// Replaces a value of the same type (the caller checked it).
+    pub(crate) fn put(&mut self, index: usize, v: Value) {
+        self.values[index] = v;
+    }
+
+    /// Builds a store from deserialised values; they must match the variables' types.
+    pub(crate) fn from_values(info: &'static ModelInfo, values: Vec<Value>) -> Result<Self, String> {
+        if values.len() != info.variables.len() {
+            return Err(format!("{} values for {} variables", values.len(), info.variables.len()));
+        }
+        for (v, x) in info.variables.iter().zip(&values) {
+            if v.ty != x.ty() {
+                return Err(format!("value of \"{}\" has the wrong type", v.name));
+            }
+        }
+        Ok(Store { info, values })
+    }
+}

@@ -1,0 +1,362 @@
+//! Vertical track irregularities (paper eq. 1–6, SPEC §2.4).
+//!
+//! η(x) = K_η f(x) Σ_{k=0}^{N−1} U_k cos(Ω_k x + φ_k), x ≥ 0 (η = 0 before the track
+//! starts), with the ORE B176 spectrum Φ(Ω), N components whose wavelengths lie in
+//! [λ_min, λ_max], phases φ_k uniform in [0, 2π), and K_η chosen so that
+//! max_{0≤x≤L} |η(x)| = η_adm.
+//!
+//! **Determinism.** φ_k = 2π · (w_k >> 11) · 2⁻⁵³, where w_k is the k-th `u64` of the
+//! ChaCha8 keystream whose 32-byte key is the seed as little-endian `i64` followed by
+//! zeros; cos and sin come from `libm` (a pure-Rust port of musl's), so a seed gives
+//! bit-identical tracks on every platform and in every master.
+//!
+//! **Evaluation.** The sum is evaluated exactly on a grid of spacing
+//! Δx = λ_min/32 (value and slope, by phasor recurrence re-synchronised with exact
+//! cos/sin every 256 points), and read between grid points by cubic Hermite
+//! interpolation: the interpolation error is below 3·10⁻⁷ of the amplitude of the
+//! shortest wavelength, which itself is a small part of η.
+//!
+//! **Beyond the synthesised length L** the same harmonic sum continues (it is defined
+//! for every x): the grid is extended in chunks of 1024 points as the bogie reaches
+//! them, with the same K_η. Statistics stay those of the track; isolated peaks beyond
+//! L may exceed η_adm. Before x = 0 the track is flat.
+
+use rand_chacha::rand_core::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+/// ORE B176 constants (paper eq. 2), rad/m.
+pub const OMEGA_C: f64 = 0.8246;
+pub const OMEGA_R: f64 = 0.0206;
+/// QN2 track, V_max 140 km/h: standard deviation of the vertical alignment, m (paper §2.3).
+pub const SIGMA_QN2: f64 = 1.7e-3;
+/// Wavelength band over which σ_η is defined (paper eq. 3–4), m.
+pub const SIGMA_BAND: (f64, f64) = (3.0, 25.0);
+
+/// Grid points per shortest wavelength.
+const POINTS_PER_LAMBDA_MIN: f64 = 32.0;
+/// Points between exact re-synchronisations of the phasor recurrence.
+const RESYNC: usize = 256;
+/// Grid intervals per extension chunk beyond L.
+const CHUNK: usize = 1024;
+
+/// The parameters that define a track.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackSpec {
+    pub seed: i32,
+    pub components: usize,
+    /// m
+    pub lambda_min: f64,
+    /// m
+    pub lambda_max: f64,
+    /// Synthesised length L, m.
+    pub length: f64,
+    /// Fade-in length L_0, m.
+    pub fade_length: f64,
+    /// Admissible isolated defect η_adm, m.
+    pub eta_adm: f64,
+}
+
+impl TrackSpec {
+    /// The paper's QN2 track: 300 components, 3–120 m, 2000 m, η_adm = 10 mm.
+    pub fn paper(seed: i32) -> Self {
+        TrackSpec { seed, components: 300, lambda_min: 3.0, lambda_max: 120.0, length: 2000.0, fade_length: 100.0, eta_adm: 0.010 }
+    }
+
+    pub fn validate(&self) -> Vec<String> {
+        let mut p = Vec::new();
+        if self.components < 1 {
+            p.push(format!("track.components = {} must be at least 1", self.components));
+        }
+        if !(self.lambda_min > 0.0) {
+            p.push(format!("track.lambda_min = {} m must be positive", self.lambda_min));
+        }
+        if !(self.lambda_max > self.lambda_min) {
+            p.push(format!("track.lambda_max = {} m must exceed track.lambda_min = {} m", self.lambda_max, self.lambda_min));
+        }
+        if !(self.length > 0.0) {
+            p.push(format!("track.length = {} m must be positive", self.length));
+        }
+        if self.lambda_min > 0.0 && self.length / (self.lambda_min / POINTS_PER_LAMBDA_MIN) > 5.0e7 {
+            p.push(format!(
+                "track.length / track.lambda_min = {:.0} is too large (grid over 50 million points)",
+                self.length / self.lambda_min
+            ));
+        }
+        if !(self.fade_length >= 0.0) {
+            p.push(format!("track.fade_length = {} m must not be negative", self.fade_length));
+        }
+        if !(self.eta_adm >= 0.0) {
+            p.push(format!("track.eta_adm = {} m must not be negative", self.eta_adm));
+        }
+        p
+    }
+}
+
+/// The ORE B176 power spectral density Φ(Ω) = A Ω_c² / ((Ω² + Ω_r²)(Ω² + Ω_c²)), m³/rad.
+pub fn ore_b176(a: f64, omega: f64) -> f64 {
+    a * OMEGA_C * OMEGA_C / ((omega * omega + OMEGA_R * OMEGA_R) * (omega * omega + OMEGA_C * OMEGA_C))
+}
+
+/// ∫ dΩ / ((Ω² + Ω_r²)(Ω² + Ω_c²)) from Ω_a to Ω_b (closed form; paper eq. 4).
+pub fn ore_integral(omega_a: f64, omega_b: f64) -> f64 {
+    let (r, c) = (OMEGA_R, OMEGA_C);
+    let prim = |w: f64| (libm::atan(w / r) / r - libm::atan(w / c) / c) / (c * c - r * r);
+    prim(omega_b) - prim(omega_a)
+}
+
+/// The constant A for a standard deviation σ over 3–25 m (paper eq. 3), m.
+pub fn psd_constant(sigma: f64) -> f64 {
+    let (l1, l2) = SIGMA_BAND;
+    let i0 = ore_integral(2.0 * PI / l2, 2.0 * PI / l1);
+    2.0 * PI * sigma * sigma / (OMEGA_C * OMEGA_C * i0)
+}
+
+/// The fade-in f(x) = 6ξ⁵ − 15ξ⁴ + 10ξ³, ξ = x/L_0 (paper eq. 6), and its slope df/dx.
+pub fn fade(x: f64, l0: f64) -> (f64, f64) {
+    if x >= l0 {
+        (1.0, 0.0)
+    } else if x <= 0.0 {
+        (0.0, 0.0)
+    } else {
+        let s = x / l0;
+        let f = s * s * s * (10.0 + s * (-15.0 + 6.0 * s));
+        let df = 30.0 * s * s * (1.0 - s) * (1.0 - s) / l0;
+        (f, df)
+    }
+}
+
+/// The harmonic components, after scaling: η(x) = f(x) Σ amp_k cos(Ω_k x + φ_k).
+#[derive(Debug, Clone)]
+pub struct Components {
+    /// Ω_k, rad/m (log-spaced band centres).
+    pub omega: Vec<f64>,
+    /// ΔΩ_k, rad/m (band widths, summing to Ω_max − Ω_min).
+    pub d_omega: Vec<f64>,
+    /// U_k = sqrt(2 Φ(Ω_k) ΔΩ_k) before scaling, m.
+    pub u: Vec<f64>,
+    /// φ_k, rad.
+    pub phase: Vec<f64>,
+}
+
+impl Components {
+    /// Ω_k at the geometric centres of N log-spaced bands between 2π/λ_max and 2π/λ_min.
+    pub fn new(spec: &TrackSpec) -> Self {
+        let n = spec.components;
+        let (w0, w1) = (2.0 * PI / spec.lambda_max, 2.0 * PI / spec.lambda_min);
+        let edge = |i: usize| w0 * libm::pow(w1 / w0, i as f64 / n as f64);
+        let a = psd_constant(SIGMA_QN2);
+        let mut key = [0u8; 32];
+        key[..8].copy_from_slice(&(spec.seed as i64).to_le_bytes());
+        let mut rng = ChaCha8Rng::from_seed(key);
+        let mut c = Components { omega: Vec::with_capacity(n), d_omega: Vec::with_capacity(n), u: Vec::with_capacity(n), phase: Vec::with_capacity(n) };
+        for k in 0..n {
+            let (lo, hi) = (edge(k), edge(k + 1));
+            let w = libm::sqrt(lo * hi);
+            c.omega.push(w);
+            c.d_omega.push(hi - lo);
+            c.u.push(libm::sqrt(2.0 * ore_b176(a, w) * (hi - lo)));
+            c.phase.push(2.0 * PI * ((rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)));
+        }
+        c
+    }
+
+    /// Σ U_k cos(Ω_k x + φ_k) and its slope, evaluated directly (unscaled, no fade).
+    pub fn raw(&self, x: f64) -> (f64, f64) {
+        let (mut v, mut d) = (0.0, 0.0);
+        for k in 0..self.omega.len() {
+            let arg = self.omega[k] * x + self.phase[k];
+            v += self.u[k] * libm::cos(arg);
+            d -= self.u[k] * self.omega[k] * libm::sin(arg);
+        }
+        (v, d)
+    }
+
+    /// Fills `out[i] = (Σ, dΣ/dx)` at x = x_start + i·dx by phasor recurrence.
+    fn fill(&self, x_start: f64, dx: f64, out: &mut [[f64; 2]]) {
+        let n = self.omega.len();
+        let (mut re, mut im) = (vec![0.0; n], vec![0.0; n]);
+        let (mut rot_re, mut rot_im) = (vec![0.0; n], vec![0.0; n]);
+        let uw: Vec<f64> = (0..n).map(|k| self.u[k] * self.omega[k]).collect();
+        for k in 0..n {
+            rot_re[k] = libm::cos(self.omega[k] * dx);
+            rot_im[k] = libm::sin(self.omega[k] * dx);
+        }
+        for (i, o) in out.iter_mut().enumerate() {
+            if i % RESYNC == 0 {
+                let x = x_start + i as f64 * dx;
+                for k in 0..n {
+                    let arg = self.omega[k] * x + self.phase[k];
+                    re[k] = libm::cos(arg);
+                    im[k] = libm::sin(arg);
+                }
+            }
+            let (mut v, mut d) = (0.0, 0.0);
+            for k in 0..n {
+                v += self.u[k] * re[k];
+                d -= uw[k] * im[k];
+                let r = re[k] * rot_re[k] - im[k] * rot_im[k];
+                im[k] = re[k] * rot_im[k] + im[k] * rot_re[k];
+                re[k] = r;
+            }
+            *o = [v, d];
+        }
+    }
+}
+
+/// A synthesised track: immutable, shared between FMU states.
+#[derive(Debug)]
+pub struct Track {
+    pub spec: TrackSpec,
+    pub components: Components,
+    /// K_η (paper eq. 5).
+    pub k_eta: f64,
+    /// Grid spacing Δx, m.
+    pub dx: f64,
+    /// (η, dη/dx) at x_j = j Δx, j = 0 … n_base; covers [0, L].
+    base: Vec<[f64; 2]>,
+}
+
+impl Track {
+    pub fn new(spec: TrackSpec) -> Result<Self, String> {
+        let problems = spec.validate();
+        if !problems.is_empty() {
+            return Err(problems.join("; "));
+        }
+        let components = Components::new(&spec);
+        let dx = spec.lambda_min / POINTS_PER_LAMBDA_MIN;
+        let n_base = (spec.length / dx).ceil() as usize;
+        let mut base = vec![[0.0; 2]; n_base + 1];
+        components.fill(0.0, dx, &mut base);
+        // Apply the fade, then find max |f Σ| over [0, L]: on the grid, refined around
+        // the largest grid peaks with the exact sum (the true maximum lies between
+        // grid points).
+        let l0 = spec.fade_length;
+        for (j, g) in base.iter_mut().enumerate() {
+            let (f, df) = fade(j as f64 * dx, l0);
+            *g = [f * g[0], f * g[1] + df * g[0]];
+        }
+        let faded = |x: f64| fade(x, l0).0 * components.raw(x).0;
+        let mut peaks: Vec<(f64, usize)> = (0..base.len())
+            .filter(|&j| base[j][0].abs() >= base.get(j.wrapping_sub(1)).map_or(0.0, |g| g[0].abs()) && base[j][0].abs() >= base.get(j + 1).map_or(0.0, |g| g[0].abs()))
+            .map(|j| (base[j][0].abs(), j))
+            .collect();
+        peaks.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let mut max = 0.0f64;
+        for &(_, j) in peaks.iter().take(8) {
+            let lo = (j as f64 - 1.0) * dx;
+            let hi = ((j as f64 + 1.0) * dx).min(spec.length);
+            max = max.max(golden_max(|x| faded(x).abs(), lo.max(0.0), hi));
+        }
+        let k_eta = if max > 0.0 { spec.eta_adm / max } else { 0.0 };
+        for g in base.iter_mut() {
+            g[0] *= k_eta;
+            g[1] *= k_eta;
+        }
+        Ok(Track { spec, components, k_eta, dx, base })
+    }
+
+    /// Number of grid intervals precomputed over [0, L].
+    pub fn base_intervals(&self) -> usize {
+        self.base.len() - 1
+    }
+
+    /// η and its slope, computed directly from the sum (slow; for checks).
+    pub fn exact(&self, x: f64) -> (f64, f64) {
+        if x <= 0.0 {
+            return (0.0, 0.0);
+        }
+        let (f, df) = fade(x, self.spec.fade_length);
+        let (v, d) = self.components.raw(x);
+        (self.k_eta * f * v, self.k_eta * (f * d + df * v))
+    }
+
+    /// The grid values (η, dη/dx) over [0, L].
+    pub fn grid(&self) -> &[[f64; 2]] {
+        &self.base
+    }
+
+    fn fill_chunk(&self, chunk: usize, out: &mut [[f64; 2]]) {
+        let j0 = self.base_intervals() + chunk * CHUNK;
+        self.components.fill(j0 as f64 * self.dx, self.dx, out);
+        for (i, g) in out.iter_mut().enumerate() {
+            let (f, df) = fade((j0 + i) as f64 * self.dx, self.spec.fade_length);
+            *g = [self.k_eta * f * g[0], self.k_eta * (f * g[1] + df * g[0])];
+        }
+    }
+}
+
+/// Golden-section search for the maximum of a unimodal `f` on [a, b].
+fn golden_max(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..60 {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+    }
+    f(a).max(f(b)).max(fc).max(fd)
+}
+
+/// Reads a [`Track`] at any x ≥ 0, extending it beyond L in chunks as needed.
+/// Two chunk slots: both axles (2 a_b apart) and a forward-moving bogie never need
+/// more, and a jump back (restored FMU state) just recomputes.
+#[derive(Clone, Debug)]
+pub struct TrackReader {
+    pub track: Arc<Track>,
+    slots: [(usize, Vec<[f64; 2]>); 2],
+}
+
+impl TrackReader {
+    pub fn new(track: Arc<Track>) -> Self {
+        TrackReader { track, slots: [(usize::MAX, vec![[0.0; 2]; CHUNK + 1]), (usize::MAX, vec![[0.0; 2]; CHUNK + 1])] }
+    }
+
+    /// η(x), m.
+    #[inline]
+    pub fn eta(&mut self, x: f64) -> f64 {
+        if !(x > 0.0) {
+            return 0.0;
+        }
+        let dx = self.track.dx;
+        let pos = x / dx;
+        let j = pos.floor();
+        let t = pos - j;
+        let j = j as usize;
+        let nb = self.track.base_intervals();
+        let (g0, g1) = if j < nb {
+            (self.track.base[j], self.track.base[j + 1])
+        } else {
+            let c = (j - nb) / CHUNK;
+            let i = (j - nb) % CHUNK;
+            let s = c % 2;
+            if self.slots[s].0 != c {
+                let mut buf = std::mem::take(&mut self.slots[s].1);
+                self.track.fill_chunk(c, &mut buf);
+                self.slots[s] = (c, buf);
+            }
+            (self.slots[s].1[i], self.slots[s].1[i + 1])
+        };
+        hermite(t, dx, g0, g1)
+    }
+}
+
+/// Cubic Hermite interpolation on [x_j, x_j + Δx] at fraction t, from values and slopes.
+#[inline]
+fn hermite(t: f64, dx: f64, g0: [f64; 2], g1: [f64; 2]) -> f64 {
+    let t2 = t * t;
+    let t3 = t2 * t;
+    (2.0 * t3 - 3.0 * t2 + 1.0) * g0[0] + (t3 - 2.0 * t2 + t) * dx * g0[1] + (-2.0 * t3 + 3.0 * t2) * g1[0] + (t3 - t2) * dx * g1[1]
+}

@@ -1,0 +1,1 @@
+//! CccDetector: the CCC damper-fault detector (see the detector issue). Skeleton for now.

@@ -1,0 +1,139 @@
+//! The FMI 2.0 model description as data.
+//!
+//! The XML files beside this crate (`BogieTrack.xml`, `CccDetector.xml`) are the single
+//! source of truth for every variable's name, value reference, type, causality,
+//! variability, unit, start value and range. The FMU crates read them at build time
+//! (feature `parse`, [`codegen`]) into `static` tables of the types below, so the binary
+//! and the XML shipped next to it cannot drift apart.
+
+use std::borrow::Cow;
+
+#[cfg(feature = "parse")]
+mod parse;
+#[cfg(feature = "parse")]
+pub use parse::{codegen, ModelDescription, ParseError};
+
+pub type Str = Cow<'static, str>;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum VarType {
+    Real,
+    Integer,
+    Boolean,
+    String,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    CalculatedParameter,
+    Input,
+    Output,
+    Local,
+    Independent,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    Constant,
+    Fixed,
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Initial {
+    Exact,
+    Approx,
+    Calculated,
+}
+
+/// A start value as written in the XML.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Start {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+    String(Str),
+}
+
+/// One `<ScalarVariable>`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScalarVariable {
+    pub name: Str,
+    pub value_reference: u32,
+    pub description: Str,
+    pub ty: VarType,
+    pub causality: Causality,
+    pub variability: Variability,
+    /// The effective `initial` (the XML attribute or the standard's default for the
+    /// causality/variability pair); `None` for inputs and the independent variable.
+    pub initial: Option<Initial>,
+    pub start: Option<Start>,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    pub unit: Option<Str>,
+}
+
+impl ScalarVariable {
+    pub fn start_real(&self) -> f64 {
+        match self.start {
+            Some(Start::Real(v)) => v,
+            Some(Start::Integer(v)) => v as f64,
+            _ => 0.0,
+        }
+    }
+
+    /// Human-readable causality, for messages.
+    pub fn causality_name(&self) -> &'static str {
+        match self.causality {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculatedParameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+            Causality::Independent => "independent",
+        }
+    }
+}
+
+/// What an FMU binary knows about itself: generated from the XML at build time.
+#[derive(Debug)]
+pub struct ModelInfo {
+    pub model_name: &'static str,
+    pub model_identifier: &'static str,
+    pub guid: &'static str,
+    pub log_categories: &'static [&'static str],
+    pub variables: &'static [ScalarVariable],
+}
+
+impl ModelInfo {
+    /// Position of a variable in `variables` by value reference.
+    pub fn index_of(&self, vr: u32) -> Option<usize> {
+        // Value references are dense and ordered in our XML files (checked by the
+        // parser), so this is an index, with a fallback scan for safety.
+        match self.variables.get(vr as usize) {
+            Some(v) if v.value_reference == vr => Some(vr as usize),
+            _ => self.variables.iter().position(|v| v.value_reference == vr),
+        }
+    }
+
+    pub fn by_name(&self, name: &str) -> Option<&ScalarVariable> {
+        self.variables.iter().find(|v| v.name == name)
+    }
+}
+
+/// The standard's default for `initial` (FMI 2.0, section 2.2.7, table of
+/// causality × variability).
+pub fn default_initial(c: Causality, v: Variability) -> Option<Initial> {
+    use Causality as C;
+    use Variability as V;
+    match (c, v) {
+        (C::Parameter, _) => Some(Initial::Exact),
+        (C::CalculatedParameter, _) => Some(Initial::Calculated),
+        (C::Input, _) | (C::Independent, _) => None,
+        (C::Output, V::Constant) | (C::Local, V::Constant) => Some(Initial::Exact),
+        (C::Output, _) | (C::Local, _) => Some(Initial::Calculated),
+    }
+}

@@ -1,0 +1,407 @@
+//! Reading `modelDescription.xml` (roxmltree) and turning it into Rust source.
+
+use super::*;
+use std::collections::{HashMap, HashSet};
+use std::fmt::{self, Write};
+
+#[derive(Debug)]
+pub struct ParseError(pub String);
+
+impl fmt::Display for ParseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for ParseError {}
+
+fn err<T>(msg: impl Into<String>) -> Result<T, ParseError> {
+    Err(ParseError(msg.into()))
+}
+
+/// One entry of `ModelStructure/Outputs` or `InitialUnknowns`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unknown {
+    /// 1-based index into ModelVariables.
+    pub index: usize,
+    /// `None`: attribute absent (depends on everything).
+    pub dependencies: Option<Vec<usize>>,
+}
+
+/// A parsed FMI 2.0 model description (the parts this project uses and checks).
+#[derive(Debug, Clone)]
+pub struct ModelDescription {
+    pub fmi_version: String,
+    pub model_name: String,
+    pub guid: String,
+    pub description: String,
+    /// `CoSimulation/@modelIdentifier`; `None` if the FMU has no Co-Simulation interface.
+    pub cs_model_identifier: Option<String>,
+    pub me_model_identifier: Option<String>,
+    pub can_get_and_set_fmu_state: bool,
+    pub can_serialize_fmu_state: bool,
+    pub log_categories: Vec<String>,
+    pub default_start: Option<f64>,
+    pub default_stop: Option<f64>,
+    pub default_step: Option<f64>,
+    pub units: Vec<String>,
+    pub variables: Vec<ScalarVariable>,
+    pub outputs: Vec<Unknown>,
+    pub initial_unknowns: Vec<Unknown>,
+}
+
+fn parse_enum<T: Copy>(v: &str, what: &str, table: &[(&str, T)]) -> Result<T, ParseError> {
+    table
+        .iter()
+        .find(|(n, _)| *n == v)
+        .map(|(_, t)| *t)
+        .ok_or_else(|| ParseError(format!("unknown {what} \"{v}\"")))
+}
+
+fn parse_f64(s: &str, what: &str) -> Result<f64, ParseError> {
+    let v: f64 = s.trim().parse().map_err(|_| ParseError(format!("{what}: \"{s}\" is not a number")))?;
+    if !v.is_finite() {
+        return err(format!("{what}: \"{s}\" is not finite"));
+    }
+    Ok(v)
+}
+
+fn parse_indices(s: &str, what: &str) -> Result<Vec<usize>, ParseError> {
+    s.split_whitespace()
+        .map(|t| t.parse::<usize>().map_err(|_| ParseError(format!("{what}: \"{t}\" is not an index"))))
+        .collect()
+}
+
+impl ModelDescription {
+    pub fn parse(xml: &str) -> Result<Self, ParseError> {
+        let doc = roxmltree::Document::parse(xml).map_err(|e| ParseError(format!("not well-formed XML: {e}")))?;
+        let root = doc.root_element();
+        if root.tag_name().name() != "fmiModelDescription" {
+            return err(format!("root element is <{}>, expected <fmiModelDescription>", root.tag_name().name()));
+        }
+        let attr = |n: roxmltree::Node, a: &str| n.attribute(a).map(str::to_owned);
+        let fmi_version = attr(root, "fmiVersion").ok_or_else(|| ParseError("fmiVersion missing".into()))?;
+        let model_name = attr(root, "modelName").ok_or_else(|| ParseError("modelName missing".into()))?;
+        let guid = attr(root, "guid").ok_or_else(|| ParseError("guid missing".into()))?;
+        let description = attr(root, "description").unwrap_or_default();
+
+        let child = |name: &str| root.children().find(|c| c.is_element() && c.tag_name().name() == name);
+        let cs = child("CoSimulation");
+        let me = child("ModelExchange");
+        let flag = |n: Option<roxmltree::Node>, a: &str| n.and_then(|n| n.attribute(a)).map(|v| v == "true").unwrap_or(false);
+
+        let log_categories = child("LogCategories")
+            .map(|lc| {
+                lc.children()
+                    .filter(|c| c.has_tag_name("Category"))
+                    .filter_map(|c| c.attribute("name").map(str::to_owned))
+                    .collect()
+            })
+            .unwrap_or_default();
+
+        let de = child("DefaultExperiment");
+        let de_attr = |a: &str| -> Result<Option<f64>, ParseError> {
+            de.and_then(|d| d.attribute(a)).map(|s| parse_f64(s, a)).transpose()
+        };
+
+        let units = child("UnitDefinitions")
+            .map(|u| {
+                u.children()
+                    .filter(|c| c.has_tag_name("Unit"))
+                    .filter_map(|c| c.attribute("name").map(str::to_owned))
+                    .collect()
+            })
+            .unwrap_or_default();
+
+        let mut variables = Vec::new();
+        let mv = child("ModelVariables").ok_or_else(|| ParseError("ModelVariables missing".into()))?;
+        for sv in mv.children().filter(|c| c.has_tag_name("ScalarVariable")) {
+            variables.push(parse_variable(sv)?);
+        }
+
+        let mut outputs = Vec::new();
+        let mut initial_unknowns = Vec::new();
+        if let Some(ms) = child("ModelStructure") {
+            for (list, tag) in [(&mut outputs, "Outputs"), (&mut initial_unknowns, "InitialUnknowns")] {
+                if let Some(node) = ms.children().find(|c| c.has_tag_name(tag)) {
+                    for u in node.children().filter(|c| c.has_tag_name("Unknown")) {
+                        let index = u
+                            .attribute("index")
+                            .ok_or_else(|| ParseError(format!("{tag}/Unknown without index")))?;
+                        let index = parse_indices(index, tag)?.first().copied().unwrap_or(0);
+                        let dependencies = u.attribute("dependencies").map(|d| parse_indices(d, tag)).transpose()?;
+                        list.push(Unknown { index, dependencies });
+                    }
+                }
+            }
+        }
+
+        Ok(ModelDescription {
+            fmi_version,
+            model_name,
+            guid,
+            description,
+            cs_model_identifier: cs.and_then(|c| attr(c, "modelIdentifier")),
+            me_model_identifier: me.and_then(|c| attr(c, "modelIdentifier")),
+            can_get_and_set_fmu_state: flag(cs, "canGetAndSetFMUstate"),
+            can_serialize_fmu_state: flag(cs, "canSerializeFMUstate"),
+            log_categories,
+            default_start: de_attr("startTime")?,
+            default_stop: de_attr("stopTime")?,
+            default_step: de_attr("stepSize")?,
+            units,
+            variables,
+            outputs,
+            initial_unknowns,
+        })
+    }
+
+    /// Consistency checks beyond the XML schema: unique names and value references,
+    /// defined units, start values in range, and a ModelStructure that lists exactly
+    /// the outputs with dependencies on inputs only.
+    pub fn check(&self) -> Result<(), ParseError> {
+        let mut problems = Vec::new();
+        if self.fmi_version != "2.0" {
+            problems.push(format!("fmiVersion is \"{}\", expected \"2.0\"", self.fmi_version));
+        }
+        let mut names = HashSet::new();
+        let mut vrs = HashMap::new();
+        for v in &self.variables {
+            if !names.insert(v.name.as_ref()) {
+                problems.push(format!("variable name \"{}\" is not unique", v.name));
+            }
+            if let Some(other) = vrs.insert((v.value_reference, v.ty), v.name.as_ref()) {
+                problems.push(format!(
+                    "variables \"{other}\" and \"{}\" share value reference {} (aliases are not supported)",
+                    v.name, v.value_reference
+                ));
+            }
+            if let Some(u) = &v.unit {
+                if !self.units.iter().any(|d| d == u) {
+                    problems.push(format!("unit \"{u}\" of \"{}\" is not in UnitDefinitions", v.name));
+                }
+            }
+            let needs_start = v.causality == Causality::Input || matches!(v.initial, Some(Initial::Exact | Initial::Approx));
+            if needs_start && v.start.is_none() {
+                problems.push(format!("\"{}\" needs a start value", v.name));
+            }
+            if v.initial == Some(Initial::Calculated) && v.start.is_some() {
+                problems.push(format!("\"{}\" is calculated and must not have a start value", v.name));
+            }
+            if let Some(s) = &v.start {
+                let x = match s {
+                    Start::Real(x) => Some(*x),
+                    Start::Integer(i) => Some(*i as f64),
+                    _ => None,
+                };
+                if let Some(x) = x {
+                    if v.min.is_some_and(|m| x < m) || v.max.is_some_and(|m| x > m) {
+                        problems.push(format!("start value of \"{}\" is outside [min, max]", v.name));
+                    }
+                }
+            }
+        }
+        let n = self.variables.len();
+        let is = |i: usize, c: Causality| i >= 1 && i <= n && self.variables[i - 1].causality == c;
+        let listed: HashSet<usize> = self.outputs.iter().map(|u| u.index).collect();
+        for (i, v) in self.variables.iter().enumerate() {
+            if v.causality == Causality::Output && !listed.contains(&(i + 1)) {
+                problems.push(format!("output \"{}\" (index {}) missing from ModelStructure/Outputs", v.name, i + 1));
+            }
+        }
+        for u in &self.outputs {
+            if !is(u.index, Causality::Output) {
+                problems.push(format!("ModelStructure/Outputs index {} is not an output", u.index));
+            }
+            for d in u.dependencies.iter().flatten() {
+                if !is(*d, Causality::Input) {
+                    problems.push(format!("output index {} depends on index {d}, which is not an input", u.index));
+                }
+            }
+        }
+        for u in &self.initial_unknowns {
+            let ok = u.index >= 1
+                && u.index <= n
+                && matches!(self.variables[u.index - 1].initial, Some(Initial::Approx | Initial::Calculated));
+            if !ok {
+                problems.push(format!("InitialUnknowns index {} is not a calculated/approx variable", u.index));
+            }
+        }
+        if problems.is_empty() {
+            Ok(())
+        } else {
+            err(problems.join("; "))
+        }
+    }
+}
+
+fn parse_variable(sv: roxmltree::Node) -> Result<ScalarVariable, ParseError> {
+    let name = sv.attribute("name").ok_or_else(|| ParseError("ScalarVariable without name".into()))?;
+    let what = |a: &str| format!("variable \"{name}\": {a}");
+    let vr: u32 = sv
+        .attribute("valueReference")
+        .ok_or_else(|| ParseError(what("valueReference missing")))?
+        .trim()
+        .parse()
+        .map_err(|_| ParseError(what("valueReference is not an unsigned integer")))?;
+    let causality = parse_enum(
+        sv.attribute("causality").unwrap_or("local"),
+        &what("causality"),
+        &[
+            ("parameter", Causality::Parameter),
+            ("calculatedParameter", Causality::CalculatedParameter),
+            ("input", Causality::Input),
+            ("output", Causality::Output),
+            ("local", Causality::Local),
+            ("independent", Causality::Independent),
+        ],
+    )?;
+    let variability = parse_enum(
+        sv.attribute("variability").unwrap_or("continuous"),
+        &what("variability"),
+        &[
+            ("constant", Variability::Constant),
+            ("fixed", Variability::Fixed),
+            ("tunable", Variability::Tunable),
+            ("discrete", Variability::Discrete),
+            ("continuous", Variability::Continuous),
+        ],
+    )?;
+    let initial = match sv.attribute("initial") {
+        Some(i) => Some(parse_enum(
+            i,
+            &what("initial"),
+            &[("exact", Initial::Exact), ("approx", Initial::Approx), ("calculated", Initial::Calculated)],
+        )?),
+        None => default_initial(causality, variability),
+    };
+    let ty_node = sv
+        .children()
+        .find(|c| c.is_element())
+        .ok_or_else(|| ParseError(what("no type element")))?;
+    let ty = parse_enum(
+        ty_node.tag_name().name(),
+        &what("type"),
+        &[
+            ("Real", VarType::Real),
+            ("Integer", VarType::Integer),
+            ("Boolean", VarType::Boolean),
+            ("String", VarType::String),
+        ],
+    )?;
+    if ty != VarType::Real && variability == Variability::Continuous {
+        return err(what("only Real variables can be continuous"));
+    }
+    let start = match ty_node.attribute("start") {
+        None => None,
+        Some(s) => Some(match ty {
+            VarType::Real => Start::Real(parse_f64(s, &what("start"))?),
+            VarType::Integer => Start::Integer(s.trim().parse().map_err(|_| ParseError(what("start is not an Integer")))?),
+            VarType::Boolean => Start::Boolean(match s.trim() {
+                "true" | "1" => true,
+                "false" | "0" => false,
+                _ => return err(what("start is not a Boolean")),
+            }),
+            VarType::String => Start::String(Cow::Owned(s.to_owned())),
+        }),
+    };
+    let bound = |a: &str| ty_node.attribute(a).map(|s| parse_f64(s, &what(a))).transpose();
+    Ok(ScalarVariable {
+        name: Cow::Owned(name.to_owned()),
+        value_reference: vr,
+        description: Cow::Owned(sv.attribute("description").unwrap_or("").to_owned()),
+        ty,
+        causality,
+        variability,
+        initial,
+        start,
+        min: bound("min")?,
+        max: bound("max")?,
+        unit: ty_node.attribute("unit").map(|u| Cow::Owned(u.to_owned())),
+    })
+}
+
+/// The Rust identifier for a variable's value-reference constant: `track.seed` → `TRACK_SEED`.
+pub fn const_name(name: &str) -> String {
+    name.chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_uppercase() } else { '_' })
+        .collect()
+}
+
+/// Rust source with `pub static MODEL: ModelInfo` and `pub mod vr { … }` for an FMU
+/// crate's build script. The model description must pass [`ModelDescription::check`],
+/// and value references must be 0, 1, 2, … in document order (so a value reference is
+/// its variable's index at run time).
+pub fn codegen(xml: &str) -> Result<String, ParseError> {
+    let md = ModelDescription::parse(xml)?;
+    md.check()?;
+    for (i, v) in md.variables.iter().enumerate() {
+        if v.value_reference as usize != i {
+            return err(format!(
+                "variable \"{}\" has value reference {}, expected {i} (value references are dense, in document order)",
+                v.name, v.value_reference
+            ));
+        }
+    }
+    let mi = md
+        .cs_model_identifier
+        .clone()
+        .ok_or_else(|| ParseError("no CoSimulation element".into()))?;
+    let lit = |s: &str| format!("{s:?}");
+    let cow = |s: &str| format!("::std::borrow::Cow::Borrowed({s:?})");
+    let opt_f = |v: Option<f64>| match v {
+        Some(x) => format!("Some({x:?}_f64)"),
+        None => "None".into(),
+    };
+    let mut s = String::new();
+    let _ = writeln!(s, "// Generated by model-description from the model description XML. Do not edit.");
+    let _ = writeln!(s, "use ::model_description::*;");
+    let _ = writeln!(s, "pub static MODEL: ModelInfo = ModelInfo {{");
+    let _ = writeln!(s, "    model_name: {},", lit(&md.model_name));
+    let _ = writeln!(s, "    model_identifier: {},", lit(&mi));
+    let _ = writeln!(s, "    guid: {},", lit(&md.guid));
+    let cats: Vec<String> = md.log_categories.iter().map(|c| lit(c)).collect();
+    let _ = writeln!(s, "    log_categories: &[{}],", cats.join(", "));
+    let _ = writeln!(s, "    variables: &VARIABLES,");
+    let _ = writeln!(s, "}};");
+    let _ = writeln!(s, "static VARIABLES: [ScalarVariable; {}] = [", md.variables.len());
+    for v in &md.variables {
+        let start = match &v.start {
+            None => "None".to_string(),
+            Some(Start::Real(x)) => format!("Some(Start::Real({x:?}_f64))"),
+            Some(Start::Integer(i)) => format!("Some(Start::Integer({i}))"),
+            Some(Start::Boolean(b)) => format!("Some(Start::Boolean({b}))"),
+            Some(Start::String(t)) => format!("Some(Start::String({}))", cow(t)),
+        };
+        let _ = writeln!(
+            s,
+            "    ScalarVariable {{ name: {}, value_reference: {}, description: {}, ty: VarType::{:?}, causality: Causality::{:?}, variability: Variability::{:?}, initial: {}, start: {}, min: {}, max: {}, unit: {} }},",
+            cow(&v.name),
+            v.value_reference,
+            cow(&v.description),
+            v.ty,
+            v.causality,
+            v.variability,
+            match v.initial {
+                Some(i) => format!("Some(Initial::{i:?})"),
+                None => "None".into(),
+            },
+            start,
+            opt_f(v.min),
+            opt_f(v.max),
+            match &v.unit {
+                Some(u) => format!("Some({})", cow(u)),
+                None => "None".into(),
+            },
+        );
+    }
+    let _ = writeln!(s, "];");
+    let _ = writeln!(s, "/// Value references, one constant per variable (`track.seed` → `TRACK_SEED`).");
+    let _ = writeln!(s, "#[allow(dead_code)]");
+    let _ = writeln!(s, "pub mod vr {{");
+    for v in &md.variables {
+        let _ = writeln!(s, "    /// `{}`: {}", v.name, v.description);
+        let _ = writeln!(s, "    pub const {}: u32 = {};", const_name(&v.name), v.value_reference);
+    }
+    let _ = writeln!(s, "}}");
+    Ok(s)
+}
