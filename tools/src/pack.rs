@@ -1,0 +1,180 @@
+//! Packing FMUs: build the cdylib, check what it links against, write the archive.
+
+use anyhow::{bail, Context, Result};
+use model_description::{Causality, ModelDescription, Start, Variability};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+/// The FMUs of this workspace: (crate, model description, documentation template).
+pub const FMUS: &[(&str, &str, &str)] = &[("fmu-bogie", "modelDescription/BogieTrack.xml", "fmu-bogie/doc/index.html")];
+
+/// Shared libraries an FMU binary may need: glibc's own and libgcc_s.
+const ALLOWED_NEEDED: &[&str] = &["libc.so.6", "libm.so.6", "libpthread.so.0", "libdl.so.2", "librt.so.1", "libgcc_s.so.1", "ld-linux-x86-64.so.2"];
+
+#[derive(clap::Args)]
+pub struct PackArgs {
+    /// Output folder (default: <target>/fmu).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Use already built binaries instead of running `cargo build --release`.
+    #[arg(long)]
+    no_build: bool,
+}
+
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+pub fn target_dir() -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| workspace_root().join("target"))
+}
+
+pub fn run(args: &PackArgs) -> Result<()> {
+    let root = workspace_root();
+    let out = args.out.clone().unwrap_or_else(|| target_dir().join("fmu"));
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let t0 = Instant::now();
+    if !args.no_build {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let mut cmd = Command::new(cargo);
+        cmd.current_dir(&root).args(["build", "--release", "--lib"]);
+        for (krate, _, _) in FMUS {
+            cmd.args(["-p", krate]);
+        }
+        let st = cmd.status().context("running cargo build")?;
+        if !st.success() {
+            bail!("cargo build of the FMU crates failed");
+        }
+    }
+    let t_build = t0.elapsed();
+    for (krate, xml, doc) in FMUS {
+        let t1 = Instant::now();
+        let path = pack_one(&root, krate, &root.join(xml), &root.join(doc), &out)?;
+        let size = std::fs::metadata(&path)?.len();
+        println!(
+            "packed {} ({:.1} KiB) in {:.2} s (+ build {:.1} s)",
+            path.display(),
+            size as f64 / 1024.0,
+            t1.elapsed().as_secs_f64(),
+            t_build.as_secs_f64()
+        );
+    }
+    Ok(())
+}
+
+/// What `ldd` would need, from the ELF dynamic section, and the newest glibc
+/// symbol version the binary requires.
+pub struct Linkage {
+    pub needed: Vec<String>,
+    pub glibc: String,
+}
+
+pub fn linkage(so: &[u8]) -> Result<Linkage> {
+    let elf = goblin::elf::Elf::parse(so).context("parsing the shared library")?;
+    let needed: Vec<String> = elf.libraries.iter().map(|s| s.to_string()).collect();
+    let mut newest = (0u32, 0u32);
+    if let Some(vn) = &elf.verneed {
+        for need in vn.iter() {
+            for aux in need.iter() {
+                if let Some(name) = elf.dynstrtab.get_at(aux.vna_name) {
+                    if let Some(v) = name.strip_prefix("GLIBC_") {
+                        let mut it = v.split('.').map(|p| p.parse::<u32>().unwrap_or(0));
+                        let ver = (it.next().unwrap_or(0), it.next().unwrap_or(0));
+                        newest = newest.max(ver);
+                    }
+                }
+            }
+        }
+    }
+    Ok(Linkage { needed, glibc: format!("{}.{}", newest.0, newest.1) })
+}
+
+fn pack_one(root: &Path, krate: &str, xml_path: &Path, doc_path: &Path, out: &Path) -> Result<PathBuf> {
+    let xml = std::fs::read_to_string(xml_path).with_context(|| format!("reading {}", xml_path.display()))?;
+    let md = ModelDescription::parse(&xml).map_err(|e| anyhow::anyhow!("{}: {e}", xml_path.display()))?;
+    md.check().map_err(|e| anyhow::anyhow!("{}: {e}", xml_path.display()))?;
+    let id = md.cs_model_identifier.clone().context("no CoSimulation modelIdentifier")?;
+    let so_path = target_dir().join("release").join(format!("lib{}.so", krate.replace('-', "_")));
+    let so = std::fs::read(&so_path).with_context(|| format!("reading {} (build it first)", so_path.display()))?;
+    let link = linkage(&so)?;
+    let extra: Vec<&String> = link.needed.iter().filter(|n| !ALLOWED_NEEDED.contains(&n.as_str())).collect();
+    if !extra.is_empty() {
+        bail!("{} needs {extra:?}: an FMU binary may only depend on glibc and libgcc_s", so_path.display());
+    }
+    let template = std::fs::read_to_string(doc_path).with_context(|| format!("reading {}", doc_path.display()))?;
+    let html = documentation(&template, &md, &link);
+    let _ = root;
+
+    let fmu_path = out.join(format!("{id}.fmu"));
+    let tmp = out.join(format!(".{id}.fmu.tmp"));
+    {
+        let file = std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+        let mut zip = zip::ZipWriter::new(file);
+        // Fixed timestamps: the same sources give the same archive.
+        let opts = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated)
+            .last_modified_time(zip::DateTime::default())
+            .unix_permissions(0o644);
+        for (name, data) in [
+            ("modelDescription.xml".to_string(), xml.as_bytes()),
+            (format!("binaries/linux64/{id}.so"), &so[..]),
+            ("documentation/index.html".to_string(), html.as_bytes()),
+        ] {
+            zip.start_file(name, opts)?;
+            zip.write_all(data)?;
+        }
+        zip.finish()?;
+    }
+    std::fs::rename(&tmp, &fmu_path)?;
+    Ok(fmu_path)
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// Fills the template's `{{…}}` fields from the model description: the variable
+/// tables are generated, never written by hand.
+fn documentation(template: &str, md: &ModelDescription, link: &Linkage) -> String {
+    let table = |filter: &dyn Fn(&model_description::ScalarVariable) -> bool| {
+        let mut t = String::from("<table>\n<tr><th>name</th><th>unit</th><th>start</th><th>range</th><th>variability</th><th>description</th></tr>\n");
+        for v in md.variables.iter().filter(|v| filter(v)) {
+            let start = match &v.start {
+                Some(Start::Real(x)) => format!("{x}"),
+                Some(Start::Integer(i)) => format!("{i}"),
+                Some(Start::Boolean(b)) => format!("{b}"),
+                Some(Start::String(s)) => esc(s),
+                None => String::new(),
+            };
+            let range = match (v.min, v.max) {
+                (None, None) => String::new(),
+                (a, b) => format!("[{}, {}]", a.map_or("−∞".into(), |x| x.to_string()), b.map_or("∞".into(), |x| x.to_string())),
+            };
+            let var = match v.variability {
+                Variability::Tunable => "tunable",
+                Variability::Fixed => "fixed",
+                Variability::Constant => "constant",
+                Variability::Discrete => "discrete",
+                Variability::Continuous => "continuous",
+            };
+            t += &format!(
+                "<tr><td><code>{}</code></td><td>{}</td><td>{start}</td><td>{range}</td><td>{var}</td><td>{}</td></tr>\n",
+                esc(&v.name),
+                esc(v.unit.as_deref().unwrap_or("")),
+                esc(&v.description)
+            );
+        }
+        t + "</table>"
+    };
+    template
+        .replace("{{MODEL_NAME}}", &esc(&md.model_name))
+        .replace("{{DESCRIPTION}}", &esc(&md.description))
+        .replace("{{GUID}}", &esc(&md.guid))
+        .replace("{{GLIBC}}", &link.glibc)
+        .replace("{{NEEDED}}", &esc(&link.needed.join(", ")))
+        .replace("{{PARAMETERS}}", &table(&|v| v.causality == Causality::Parameter))
+        .replace("{{INPUTS}}", &table(&|v| v.causality == Causality::Input))
+        .replace("{{OUTPUTS}}", &table(&|v| v.causality == Causality::Output))
+}
