@@ -347,12 +347,7 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value
 }
 
 fn inst_status_state<M: Model>(inst: &Instance<M>, func: &str) -> Result<(), String> {
-    let allowed = crate::instance::allowed::STATUS;
-    if allowed.contains(&inst.state()) {
-        Ok(())
-    } else {
-        Err(format!("{func} is not allowed in state {}", inst.state()))
-    }
+    inst.check_state(crate::instance::allowed::STATUS, func)
 }
 
 pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut f64) -> fmi2Status {
@@ -488,9 +483,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(c: fmi2Component, buf: *const fmi2
 /// and say why they cannot be used.
 pub unsafe fn unsupported<M: Model>(c: fmi2Component, func: &'static str, why: &'static str) -> fmi2Status {
     with::<M>(c, func, |inst| {
-        if !crate::instance::allowed::DERIVATIVES.contains(&inst.state()) && inst.state() != crate::FmiState::Instantiated {
-            return Err(format!("{func} is not allowed in state {}", inst.state()));
-        }
+        inst.check_state(crate::instance::allowed::DERIVATIVES, func)?;
         Err(format!("{func}: not supported by {}: {why}", M::info().model_identifier))
     })
 }

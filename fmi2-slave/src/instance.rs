@@ -205,7 +205,7 @@ impl<M: Model> Instance<M> {
         self.core.model.as_ref()
     }
 
-    fn check_state(&self, allowed: &[FmiState], func: &str) -> Result<(), String> {
+    pub(crate) fn check_state(&self, allowed: &[FmiState], func: &str) -> Result<(), String> {
         state_ok(self.core.state, allowed, func)
     }
 
@@ -386,6 +386,11 @@ impl<M: Model> Instance<M> {
     pub fn get_fmu_state(&mut self, current: *mut std::ffi::c_void) -> Result<*mut std::ffi::c_void, String> {
         self.check_state(allowed::FMU_STATE, "fmi2GetFMUstate")?;
         let snap = self.core.clone();
+        self.keep_snapshot(snap, current, "fmi2GetFMUstate")
+    }
+
+    /// Stores a snapshot in a new FMU state, or in `current` if this instance made it.
+    fn keep_snapshot(&mut self, snap: Core<M>, current: *mut std::ffi::c_void, func: &str) -> Result<*mut std::ffi::c_void, String> {
         if current.is_null() {
             let p = Box::into_raw(Box::new(snap)) as usize;
             self.fmu_states.push(p);
@@ -394,7 +399,7 @@ impl<M: Model> Instance<M> {
             unsafe { *(current as *mut Core<M>) = snap };
             Ok(current)
         } else {
-            Err("fmi2GetFMUstate: *FMUstate is neither NULL nor a state of this instance".into())
+            Err(format!("{func}: *FMUstate is neither NULL nor a state of this instance"))
         }
     }
 
@@ -546,16 +551,7 @@ impl<M: Model> Instance<M> {
         let core = self
             .parse_core(data)
             .map_err(|e| format!("fmi2DeSerializeFMUstate: rejected: {e}"))?;
-        if current.is_null() {
-            let p = Box::into_raw(Box::new(core)) as usize;
-            self.fmu_states.push(p);
-            Ok(p as *mut _)
-        } else if self.owns(current as usize) {
-            unsafe { *(current as *mut Core<M>) = core };
-            Ok(current)
-        } else {
-            Err("fmi2DeSerializeFMUstate: *FMUstate is neither NULL nor a state of this instance".into())
-        }
+        self.keep_snapshot(core, current, "fmi2DeSerializeFMUstate")
     }
 
     pub(crate) fn mark_fatal(&mut self) {

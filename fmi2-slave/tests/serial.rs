@@ -1,0 +1,25 @@
+//! The serialised-state envelope: intact bytes round-trip, damaged bytes are refused
+//! (never a panic).
+use fmi2_slave::serial::{seal, unseal};
+
+#[test]
+fn seal_round_trips_and_rejects_damage() {
+    let payload: Vec<u8> = (0..200u32).map(|i| (i * 7) as u8).collect();
+    let sealed = seal("{guid}", &payload);
+    assert_eq!(unseal("{guid}", &sealed).unwrap(), &payload[..]);
+    assert!(unseal("{other}", &sealed).unwrap_err().contains("GUID"));
+    for cut in 0..sealed.len() {
+        assert!(unseal("{guid}", &sealed[..cut]).is_err(), "truncated at {cut}");
+    }
+    for i in 0..sealed.len() {
+        let mut b = sealed.clone();
+        b[i] ^= 0x01;
+        assert!(unseal("{guid}", &b).is_err(), "bit flipped at {i}");
+    }
+    // Pseudo-random garbage of every length up to 300 bytes.
+    let mut x: u64 = 0x9e3779b97f4a7c15;
+    for n in 0..300 {
+        let junk: Vec<u8> = (0..n).map(|_| { x ^= x << 13; x ^= x >> 7; x ^= x << 17; x as u8 }).collect();
+        assert!(unseal("{guid}", &junk).is_err());
+    }
+}
