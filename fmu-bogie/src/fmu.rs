@@ -2,7 +2,7 @@
 //! outputs back into the store. All FMI mechanics live in `fmi2-slave`.
 
 use crate::discrete::Cache;
-use crate::dynamics::{Bogie, Input, InputMatrix, State, StateMatrix};
+use crate::dynamics::{Bogie, Input, InputMatrix, Outputs, State, StateMatrix};
 use crate::track::{Track, TrackReader, TrackSpec};
 use crate::variables::{vr, MODEL};
 use fmi2_slave::{Logger, Model, ModelInfo, Reader, Store, Value, Writer};
@@ -44,6 +44,21 @@ pub fn track_spec_of(store: &Store) -> TrackSpec {
     }
 }
 
+/// The track input of the deviation system, u = [η_1, η_2, 0] after distance `s`:
+/// η_1 = η(x0 + s + 2 a_b), η_2 = η(x0 + s); the inputs eta1_ext, eta2_ext when the
+/// track is external. (A free function so the step loop can borrow the track and the
+/// discretisation cache side by side.)
+#[inline]
+fn track_input(track: &mut Option<TrackReader>, x0: f64, a_b: f64, store: &Store, s: f64) -> Input {
+    match track.as_mut() {
+        Some(t) => {
+            let x2 = x0 + s;
+            Input::new(t.eta(x2 + 2.0 * a_b), t.eta(x2), 0.0)
+        }
+        None => Input::new(store.real(vr::ETA1_EXT), store.real(vr::ETA2_EXT), 0.0),
+    }
+}
+
 #[derive(Clone)]
 pub struct BogieTrack {
     bogie: Bogie,
@@ -64,19 +79,13 @@ pub struct BogieTrack {
     dq: State,
     /// Distance run, m.
     s: f64,
+    /// The static parts of Q_i and F_bi at q_s (updated with q_s).
+    static_out: Outputs,
 }
 
 impl BogieTrack {
-    /// The track input of the deviation system, u = [η_1, η_2, 0] after distance `s`:
-    /// η_1 = η(x0 + s + 2 a_b), η_2 = η(x0 + s).
     fn input_at(&mut self, store: &Store, s: f64) -> Input {
-        match self.track.as_mut() {
-            Some(t) => {
-                let x2 = self.x0 + s;
-                Input::new(t.eta(x2 + 2.0 * self.bogie.a_b), t.eta(x2), 0.0)
-            }
-            None => Input::new(store.real(vr::ETA1_EXT), store.real(vr::ETA2_EXT), 0.0),
-        }
+        track_input(&mut self.track, self.x0, self.bogie.a_b, store, s)
     }
 
     /// Moves the reference equilibrium to the F_s in the store (a step in F_s: q is
@@ -88,6 +97,7 @@ impl BogieTrack {
             self.dq += self.q_s - q_s;
             self.q_s = q_s;
             self.f_s = f_s;
+            self.static_out = self.bogie.outputs(&self.a, &self.b, &q_s, &Input::zeros());
         }
     }
 
@@ -144,7 +154,8 @@ impl Model for BogieTrack {
         let (a, b) = bogie.state_space();
         let f_s = store.real(vr::F_S);
         let q_s = bogie.equilibrium(&Input::new(0.0, 0.0, f_s));
-        let mut m = BogieTrack { bogie, a, b, cache: Cache::default(), track, x0, f_s, q_s, dq: State::zeros(), s: 0.0 };
+        let static_out = bogie.outputs(&a, &b, &q_s, &Input::zeros());
+        let mut m = BogieTrack { bogie, a, b, cache: Cache::default(), track, x0, f_s, q_s, dq: State::zeros(), s: 0.0, static_out };
         // Start in the static equilibrium under the inputs at t = 0 (F_s, and η(0),
         // which is 0 where the track starts with its fade-in).
         let u = m.input_at(store, 0.0);
@@ -158,7 +169,7 @@ impl Model for BogieTrack {
         // Accelerations and dynamic forces from the deviation system; the static
         // parts (F_s/2 per axle in F_b, F_s/4 per wheel in Q) are added back.
         let mut o = self.bogie.outputs(&self.a, &self.b, &self.dq, &u);
-        let so = self.bogie.outputs(&self.a, &self.b, &self.q_s, &Input::new(0.0, 0.0, 0.0));
+        let so = self.static_out;
         o.q1 += so.q1;
         o.q2 += so.q2;
         o.f_b1 += so.f_b1;
@@ -209,14 +220,14 @@ impl Model for BogieTrack {
         let n = n as usize;
         let hs = h / n as f64;
         self.rebase(store);
-        let (a, b) = (self.a, self.b);
         let mut q = self.dq;
         let mut u0 = self.input_at(store, self.s);
         let mut s_end = self.s;
+        let disc = self.cache.get(&self.a, &self.b, hs);
         for i in 1..=n {
             s_end = self.s + v * h * (i as f64 / n as f64);
-            let u1 = self.input_at(store, s_end);
-            q = self.cache.get(&a, &b, hs).step(&q, &u0, &u1);
+            let u1 = track_input(&mut self.track, self.x0, self.bogie.a_b, store, s_end);
+            q = disc.step(&q, &u0, &u1);
             u0 = u1;
         }
         if !q.iter().all(|x| x.is_finite()) {
@@ -250,6 +261,7 @@ impl Model for BogieTrack {
         let s = r.finite("distance run")?;
         let f_s = r.finite("F_s of the reference equilibrium")?;
         self.q_s = self.bogie.equilibrium(&Input::new(0.0, 0.0, f_s));
+        self.static_out = self.bogie.outputs(&self.a, &self.b, &self.q_s, &Input::zeros());
         self.f_s = f_s;
         self.dq = State::from(q);
         self.s = s;
