@@ -4,7 +4,6 @@ drive them through fmpy with a logger that records what the FMU says."""
 import os
 import pathlib
 import shutil
-import tempfile
 
 import pytest
 from fmpy import extract, read_model_description
@@ -94,3 +93,16 @@ def slave(md, unzipdir, name="inst", recorder=None, logging_on=False):
     s.instantiate(callbacks=rec.callbacks(), loggingOn=logging_on)
     s.recorder = rec
     return s
+
+
+def initialize(s, start_time=0.0):
+    """setupExperiment, enter and exit initialisation."""
+    s.setupExperiment(startTime=start_time)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    return s
+
+
+def started(md, unzipdir, name="inst"):
+    """An instance past initialisation, at t = 0."""
+    return initialize(slave(md, unzipdir, name))

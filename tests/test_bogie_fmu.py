@@ -6,7 +6,7 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
-from conftest import Recorder, slave, vrs
+from conftest import Recorder, initialize, slave, started, vrs
 
 V137 = 137 / 3.6
 OUT = ["a_b1", "a_b2"]
@@ -44,7 +44,6 @@ def test_model_description_contract(bogie_md):
     assert bogie_md.coSimulation.canGetAndSetFMUstate and bogie_md.coSimulation.canSerializeFMUstate
     assert bogie_md.coSimulation.canHandleVariableCommunicationStepSize
     # F_s feeds through to the accelerations.
-    idx = {x.name: i + 1 for i, x in enumerate(bogie_md.modelVariables)}
     deps = {u.variable.name: [d.name for d in (u.dependencies or [])] for u in bogie_md.outputs}
     assert "F_s" in deps["a_b1"] and "F_s" in deps["a_b2"]
     assert deps["z_b"] == []
@@ -107,12 +106,6 @@ def test_same_result_for_different_step_sizes(bogie_fmu):
         assert np.max(np.abs(a[ch][ia] - c[ch][ic])) / rms(a[ch]) < 2e-3
 
 
-def _init(s, **reals):
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.exitInitializationMode()
-
-
 def _advance(s, vr, t, n, h=1 / 2048):
     out = []
     for _ in range(n):
@@ -125,8 +118,7 @@ def _advance(s, vr, t, n, h=1 / 2048):
 def test_fmu_state_get_set_and_serialize_continue_bit_for_bit(bogie_md, bogie_dir):
     v = vrs(bogie_md)
     vr = [v["a_b1"], v["a_b2"], v["z_b"], v["Q1"], v["x"]]
-    s = slave(bogie_md, bogie_dir, "a")
-    _init(s)
+    s = started(bogie_md, bogie_dir, "a")
     t, _ = _advance(s, vr, 0.0, 2048)  # 1 s into the run
     s.setReal([v["damper2_failure"]], [0.8])  # a tunable change is part of the state
     state = s.getFMUstate()
@@ -138,8 +130,7 @@ def test_fmu_state_get_set_and_serialize_continue_bit_for_bit(bogie_md, bogie_di
     assert np.array_equal(ref, again)
 
     # A fresh instance (another process would do the same) from the bytes.
-    s2 = slave(bogie_md, bogie_dir, "b")
-    _init(s2)
+    s2 = started(bogie_md, bogie_dir, "b")
     st2 = s2.deSerializeFMUstate(blob)
     s2.setFMUstate(st2)
     assert s2.getReal([v["damper2_failure"]]) == [0.8]
@@ -156,8 +147,7 @@ def test_damper_failure_set_mid_run(bogie_md, bogie_dir):
     vr = [v["a_b1"], v["a_b2"]]
     runs = {}
     for d in (0.0, 0.9):
-        s = slave(bogie_md, bogie_dir)
-        _init(s)
+        s = started(bogie_md, bogie_dir)
         t, before = _advance(s, vr, 0.0, 8 * 2048)
         s.setReal([v["damper2_failure"]], [d])
         _, after = _advance(s, vr, t, 8 * 2048)
@@ -210,7 +200,7 @@ def test_external_track_input(bogie_md, bogie_dir):
     v = vrs(bogie_md)
     s = slave(bogie_md, bogie_dir)
     s.setBoolean([v["track.external"]], [True])
-    _init(s)
+    initialize(s)
     q0 = s.getReal([v["Q1"]])[0]
     s.setReal([v["eta1_ext"]], [0.002])
     eta1, q1 = s.getReal([v["eta1"], v["Q1"]])

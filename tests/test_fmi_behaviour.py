@@ -8,17 +8,9 @@ import numpy as np
 import pytest
 from fmpy.fmi2 import fmi2ModelExchange
 
-from conftest import Recorder, slave, vrs
+from conftest import Recorder, initialize, slave, started, vrs
 
 H = 1 / 2048
-
-
-def started(md, d, name="i"):
-    s = slave(md, d, name)
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.exitInitializationMode()
-    return s
 
 
 def errors(s):
@@ -36,18 +28,14 @@ def test_wrong_call_order(bogie_md, bogie_dir):
     with pytest.raises(Exception):
         s.exitInitializationMode()
     # Still usable in the right order.
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.exitInitializationMode()
+    initialize(s)
     s.doStep(0.0, H)
     s.terminate()
     with pytest.raises(Exception):
         s.doStep(H, H)
     assert any("Terminated" in m for m in errors(s))
     s.reset()  # back to Instantiated with start values
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.exitInitializationMode()
+    initialize(s)
     s.doStep(0.0, H)
     s.freeInstance()
 
@@ -137,10 +125,7 @@ def test_model_exchange_is_refused(bogie_md, bogie_dir):
 
 
 def test_call_logging(bogie_md, bogie_dir):
-    s = slave(bogie_md, bogie_dir, logging_on=True)
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.exitInitializationMode()
+    s = initialize(slave(bogie_md, bogie_dir, logging_on=True))
     s.doStep(0.0, H)
     cats = {c for _, c, _ in s.recorder.messages}
     assert "logCalls" in cats and "logEvents" in cats

@@ -178,7 +178,7 @@ impl Bogie {
 }
 
 /// Everything the FMU reports at one instant, from the state and the inputs.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Outputs {
     /// Frame accelerations above axle 1 and 2, m/s².
     pub a_b1: f64,

@@ -93,12 +93,17 @@ impl BogieTrack {
     fn rebase(&mut self, store: &Store) {
         let f_s = store.real(vr::F_S);
         if f_s.to_bits() != self.f_s.to_bits() {
-            let q_s = self.bogie.equilibrium(&Input::new(0.0, 0.0, f_s));
-            self.dq += self.q_s - q_s;
-            self.q_s = q_s;
-            self.f_s = f_s;
-            self.static_out = self.bogie.outputs(&self.a, &self.b, &q_s, &Input::zeros());
+            let old = self.q_s;
+            self.set_reference(f_s);
+            self.dq += old - self.q_s;
         }
+    }
+
+    /// Sets the reference equilibrium q_s under `f_s` and its static forces.
+    fn set_reference(&mut self, f_s: f64) {
+        self.f_s = f_s;
+        self.q_s = self.bogie.equilibrium(&Input::new(0.0, 0.0, f_s));
+        self.static_out = self.bogie.outputs(&self.a, &self.b, &self.q_s, &Input::zeros());
     }
 
     /// The full state q = [p, ṗ].
@@ -152,10 +157,20 @@ impl Model for BogieTrack {
             Some(TrackReader::new(Arc::new(t)))
         };
         let (a, b) = bogie.state_space();
-        let f_s = store.real(vr::F_S);
-        let q_s = bogie.equilibrium(&Input::new(0.0, 0.0, f_s));
-        let static_out = bogie.outputs(&a, &b, &q_s, &Input::zeros());
-        let mut m = BogieTrack { bogie, a, b, cache: Cache::default(), track, x0, f_s, q_s, dq: State::zeros(), s: 0.0, static_out };
+        let mut m = BogieTrack {
+            bogie,
+            a,
+            b,
+            cache: Cache::default(),
+            track,
+            x0,
+            f_s: 0.0,
+            q_s: State::zeros(),
+            dq: State::zeros(),
+            s: 0.0,
+            static_out: Outputs::default(),
+        };
+        m.set_reference(store.real(vr::F_S));
         // Start in the static equilibrium under the inputs at t = 0 (F_s, and η(0),
         // which is 0 where the track starts with its fade-in).
         let u = m.input_at(store, 0.0);
@@ -260,9 +275,7 @@ impl Model for BogieTrack {
         r.f64s_into(&mut q, "state q")?;
         let s = r.finite("distance run")?;
         let f_s = r.finite("F_s of the reference equilibrium")?;
-        self.q_s = self.bogie.equilibrium(&Input::new(0.0, 0.0, f_s));
-        self.static_out = self.bogie.outputs(&self.a, &self.b, &self.q_s, &Input::zeros());
-        self.f_s = f_s;
+        self.set_reference(f_s);
         self.dq = State::from(q);
         self.s = s;
         Ok(())

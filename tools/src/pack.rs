@@ -51,7 +51,7 @@ pub fn run(args: &PackArgs) -> Result<()> {
     let t_build = t0.elapsed();
     for (krate, xml, doc) in FMUS {
         let t1 = Instant::now();
-        let path = pack_one(&root, krate, &root.join(xml), &root.join(doc), &out)?;
+        let path = pack_one(krate, &root.join(xml), &root.join(doc), &out)?;
         let size = std::fs::metadata(&path)?.len();
         println!(
             "packed {} ({:.1} KiB) in {:.2} s (+ build {:.1} s)",
@@ -91,7 +91,7 @@ pub fn linkage(so: &[u8]) -> Result<Linkage> {
     Ok(Linkage { needed, glibc: format!("{}.{}", newest.0, newest.1) })
 }
 
-fn pack_one(root: &Path, krate: &str, xml_path: &Path, doc_path: &Path, out: &Path) -> Result<PathBuf> {
+fn pack_one(krate: &str, xml_path: &Path, doc_path: &Path, out: &Path) -> Result<PathBuf> {
     let xml = std::fs::read_to_string(xml_path).with_context(|| format!("reading {}", xml_path.display()))?;
     let md = ModelDescription::parse(&xml).map_err(|e| anyhow::anyhow!("{}: {e}", xml_path.display()))?;
     md.check().map_err(|e| anyhow::anyhow!("{}: {e}", xml_path.display()))?;
@@ -105,7 +105,6 @@ fn pack_one(root: &Path, krate: &str, xml_path: &Path, doc_path: &Path, out: &Pa
     }
     let template = std::fs::read_to_string(doc_path).with_context(|| format!("reading {}", doc_path.display()))?;
     let html = documentation(&template, &md, &link);
-    let _ = root;
 
     let fmu_path = out.join(format!("{id}.fmu"));
     let tmp = out.join(format!(".{id}.fmu.tmp"));
