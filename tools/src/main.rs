@@ -1,9 +1,18 @@
 //! `bogie`: the project's command line.
 //!
-//! `bogie pack` builds the FMU binaries in release mode and writes
-//! `target/fmu/<Model>.fmu` (modelDescription.xml, binaries/linux64, documentation).
+//! - `bogie pack` builds the FMU binaries in release mode and writes
+//!   `target/fmu/<Model>.fmu` and the system package `target/fmu/BogieMonitoring.ssp`;
+//! - `bogie simulate` runs the monitoring system in our FMI 2.0 master;
+//! - `bogie run` runs any FMI 2.0 Co-Simulation FMU on its own.
 
+mod fmu;
+mod master;
 mod pack;
+mod paper;
+mod plot;
+mod run_fmu;
+mod simulate;
+mod ssp;
 
 use clap::{Parser, Subcommand};
 
@@ -18,12 +27,21 @@ struct Cli {
 enum Command {
     /// Build the FMU binaries (release) and pack them as FMI 2.0 .fmu archives.
     Pack(pack::PackArgs),
+    /// Run the monitoring system (BogieTrack → CccDetector) and report the verdict.
+    Simulate(simulate::SimulateArgs),
+    /// Reproduce the paper's Table 2 and Fig. 8 from the FMUs.
+    Paper(paper::PaperArgs),
+    /// Run any FMI 2.0 Co-Simulation FMU on its own and write its outputs to CSV.
+    Run(run_fmu::RunArgs),
 }
 
 fn main() {
     let cli = Cli::parse();
     let r = match cli.command {
         Command::Pack(a) => pack::run(&a),
+        Command::Simulate(a) => simulate::run(&a),
+        Command::Paper(a) => paper::run(&a),
+        Command::Run(a) => run_fmu::run(&a),
     };
     if let Err(e) = r {
         eprintln!("bogie: error: {e:#}");

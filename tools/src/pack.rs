@@ -61,6 +61,22 @@ pub fn run(args: &PackArgs) -> Result<()> {
             t_build.as_secs_f64()
         );
     }
+    // The monitoring system as an SSP 1.0 package: both FMUs, their connections and
+    // start values, for any SSP-capable master.
+    let ssp_path = out.join("BogieMonitoring.ssp");
+    let system = crate::ssp::monitoring_system(137.0 / 3.6);
+    let missing: Vec<_> = system
+        .components
+        .iter()
+        .map(|c| out.join(Path::new(&c.source).file_name().unwrap()))
+        .filter(|p| !p.exists())
+        .collect();
+    if missing.is_empty() {
+        crate::ssp::write(&ssp_path, &system, &out)?;
+        println!("packed {} (SystemStructure.ssd + both FMUs)", ssp_path.display());
+    } else {
+        println!("not packing {}: {} missing", ssp_path.display(), missing[0].display());
+    }
     Ok(())
 }
 

@@ -1,0 +1,369 @@
+//! A fixed-step FMI 2.0 Co-Simulation master (Jacobi exchange).
+//!
+//! The call sequence is the standard's (FMI 2.0.4 §4.2.4): instantiate → set start
+//! values → fmi2SetupExperiment → fmi2EnterInitializationMode → exchange values →
+//! fmi2ExitInitializationMode → at every communication point t_k = t_0 + k·h: get all
+//! outputs, apply scheduled changes and master inputs at t_k, set the connected inputs,
+//! fmi2DoStep(t_k, h) on every instance → fmi2Terminate → fmi2FreeInstance.
+//!
+//! An `fmi2Discard` or `fmi2Error` stops the run with the FMU's message; what was
+//! recorded up to the last good communication point is kept (the recorder has it).
+//! The master knows nothing about the models: names come from the model descriptions.
+
+use anyhow::{bail, Result};
+
+use fmi::fmi2::instance::Common;
+
+use crate::fmu::{Fmu, Kind, Slave, Value, Var};
+
+/// A named instance of an FMU in the system.
+pub struct Element<'a> {
+    pub name: String,
+    pub fmu: &'a Fmu,
+    /// Start values (parameters and inputs) applied before initialisation.
+    pub start: Vec<(String, Value)>,
+}
+
+/// output `from` of element `from.0` drives input `to` of element `to.0`.
+#[derive(Clone, Debug)]
+pub struct Connection {
+    pub from: (String, String),
+    pub to: (String, String),
+}
+
+/// A master-side input: `f(t)` is written to every listed (element, variable) at each
+/// communication point (e.g. the speed profile, fed to both FMUs).
+pub struct Signal {
+    pub targets: Vec<(String, String)>,
+    pub f: Box<dyn Fn(f64) -> f64>,
+}
+
+/// A change at a given time (e.g. a damper failure that starts mid-run: a tunable
+/// parameter set at the first communication point t_k ≥ `time`).
+#[derive(Clone, Debug)]
+pub struct Event {
+    pub time: f64,
+    pub element: String,
+    pub variable: String,
+    pub value: Value,
+}
+
+pub struct Experiment {
+    pub start: f64,
+    pub stop: f64,
+    pub step: f64,
+}
+
+/// Receives the outputs at each communication point: time, then for every element (in
+/// system order) its outputs in model-description order.
+pub trait Recorder {
+    fn record(&mut self, t: f64, values: &[f64]) -> Result<()>;
+}
+
+/// Keeps nothing (for benchmarks: the exchange without output writing).
+#[allow(dead_code)] // used by `bogie bench`
+pub struct NoRecorder;
+impl Recorder for NoRecorder {
+    fn record(&mut self, _: f64, _: &[f64]) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// Outputs in a Vec, every `every`-th communication point.
+pub struct MemoryRecorder {
+    pub every: usize,
+    pub rows: Vec<(f64, Vec<f64>)>,
+    n: usize,
+}
+impl MemoryRecorder {
+    pub fn new(every: usize) -> Self {
+        MemoryRecorder { every: every.max(1), rows: Vec::new(), n: 0 }
+    }
+}
+impl Recorder for MemoryRecorder {
+    fn record(&mut self, t: f64, v: &[f64]) -> Result<()> {
+        if self.n % self.every == 0 {
+            self.rows.push((t, v.to_vec()));
+        }
+        self.n += 1;
+        Ok(())
+    }
+}
+
+struct Node<'a> {
+    slave: Slave<'a>,
+    /// Outputs by kind: value references and their positions in the row.
+    real: (Vec<u32>, Vec<usize>),
+    int: (Vec<u32>, Vec<usize>),
+    boolean: (Vec<u32>, Vec<usize>),
+    buf_r: Vec<f64>,
+    buf_i: Vec<i32>,
+    buf_b: Vec<i32>,
+}
+
+/// Where an input gets its value each step.
+enum Source {
+    Row(usize),
+    Signal(usize),
+}
+
+struct Link<'a> {
+    node: usize,
+    var: &'a Var,
+    source: Source,
+}
+
+/// The inputs of one element of one kind, set in one call per step.
+struct InputBatch {
+    node: usize,
+    kind: Kind,
+    vrs: Vec<u32>,
+    sources: Vec<Source>,
+    real: Vec<f64>,
+    int: Vec<i32>,
+}
+
+/// The system ready to run: instantiated, wired.
+pub struct System<'a> {
+    nodes: Vec<Node<'a>>,
+    /// The column names of a row: `<element>.<output>`.
+    pub columns: Vec<String>,
+    batches: Vec<InputBatch>,
+    signals: Vec<Signal>,
+    events: Vec<(Event, usize, &'a Var)>,
+    row: Vec<f64>,
+    sig_values: Vec<f64>,
+}
+
+impl<'a> System<'a> {
+    pub fn new(elements: &[Element<'a>], connections: &[Connection], signals: Vec<Signal>, events: Vec<Event>) -> Result<Self> {
+        let index = |name: &str| -> Result<usize> {
+            elements
+                .iter()
+                .position(|e| e.name == name)
+                .ok_or_else(|| anyhow::anyhow!("no element '{name}' in the system"))
+        };
+        let mut nodes = Vec::new();
+        let mut columns = Vec::new();
+        for e in elements {
+            if elements.iter().filter(|o| o.name == e.name).count() > 1 {
+                bail!("element name '{}' used twice", e.name);
+            }
+            let mut slave = e.fmu.instantiate(&e.name, false)?;
+            for (name, value) in &e.start {
+                let v = e.fmu.var(name)?;
+                if !v.is_settable() {
+                    bail!("{}.{name} is not a parameter or an input", e.name);
+                }
+                slave.set(v, *value)?;
+            }
+            let mut node = Node {
+                slave,
+                real: Default::default(),
+                int: Default::default(),
+                boolean: Default::default(),
+                buf_r: vec![],
+                buf_i: vec![],
+                buf_b: vec![],
+            };
+            for v in e.fmu.outputs() {
+                let col = columns.len();
+                match v.kind {
+                    Kind::Real => {
+                        node.real.0.push(v.vr);
+                        node.real.1.push(col)
+                    }
+                    Kind::Integer | Kind::Enumeration => {
+                        node.int.0.push(v.vr);
+                        node.int.1.push(col)
+                    }
+                    Kind::Boolean => {
+                        node.boolean.0.push(v.vr);
+                        node.boolean.1.push(col)
+                    }
+                    Kind::String => continue,
+                }
+                columns.push(format!("{}.{}", e.name, v.name));
+            }
+            node.buf_r = vec![0.0; node.real.0.len()];
+            node.buf_i = vec![0; node.int.0.len()];
+            node.buf_b = vec![0; node.boolean.0.len()];
+            nodes.push(node);
+        }
+        let input = |(el, var): &(String, String)| -> Result<(usize, &'a Var)> {
+            let i = index(el)?;
+            let v = elements[i].fmu.var(var)?;
+            if v.causality != fmi::fmi2::schema::Causality::Input {
+                bail!("{el}.{var} is not an input");
+            }
+            Ok((i, v))
+        };
+        let mut links = Vec::new();
+        for c in connections {
+            let (node, var) = input(&c.to)?;
+            let col = format!("{}.{}", c.from.0, c.from.1);
+            let Some(pos) = columns.iter().position(|x| *x == col) else {
+                bail!("connection source {col} is not an output");
+            };
+            if links.iter().any(|l: &Link| l.node == node && l.var.vr == var.vr && l.var.kind == var.kind) {
+                bail!("input {}.{} is connected twice", c.to.0, c.to.1);
+            }
+            links.push(Link { node, var, source: Source::Row(pos) });
+        }
+        for (si, s) in signals.iter().enumerate() {
+            for t in &s.targets {
+                let (node, var) = input(t)?;
+                links.push(Link { node, var, source: Source::Signal(si) });
+            }
+        }
+        let mut evs = Vec::new();
+        for ev in events {
+            let i = index(&ev.element)?;
+            let v = elements[i].fmu.var(&ev.variable)?;
+            if !v.is_settable() {
+                bail!("{}.{} cannot be changed during the run", ev.element, ev.variable);
+            }
+            evs.push((ev, i, v));
+        }
+        evs.sort_by(|a, b| a.0.time.total_cmp(&b.0.time));
+        let n = columns.len();
+        let ns = signals.len();
+        let mut batches: Vec<InputBatch> = Vec::new();
+        for l in links {
+            let kind = match l.var.kind {
+                Kind::Enumeration => Kind::Integer,
+                k => k,
+            };
+            if kind == Kind::String {
+                bail!("String input {} cannot be connected", l.var.name);
+            }
+            let b = match batches.iter_mut().position(|b| b.node == l.node && b.kind == kind) {
+                Some(i) => &mut batches[i],
+                None => {
+                    batches.push(InputBatch { node: l.node, kind, vrs: vec![], sources: vec![], real: vec![], int: vec![] });
+                    batches.last_mut().unwrap()
+                }
+            };
+            b.vrs.push(l.var.vr);
+            b.sources.push(l.source);
+            b.real.push(0.0);
+            b.int.push(0);
+        }
+        Ok(System { nodes, columns, batches, signals, events: evs, row: vec![0.0; n], sig_values: vec![0.0; ns] })
+    }
+
+    fn read_outputs(&mut self) -> Result<()> {
+        for n in &mut self.nodes {
+            if !n.real.0.is_empty() {
+                let r = n.slave.inst.get_real(&n.real.0, &mut n.buf_r);
+                n.slave.check("fmi2GetReal", r)?;
+                for (v, &c) in n.buf_r.iter().zip(&n.real.1) {
+                    self.row[c] = *v;
+                }
+            }
+            if !n.int.0.is_empty() {
+                let r = n.slave.inst.get_integer(&n.int.0, &mut n.buf_i);
+                n.slave.check("fmi2GetInteger", r)?;
+                for (v, &c) in n.buf_i.iter().zip(&n.int.1) {
+                    self.row[c] = *v as f64;
+                }
+            }
+            if !n.boolean.0.is_empty() {
+                let r = n.slave.inst.get_boolean(&n.boolean.0, &mut n.buf_b);
+                n.slave.check("fmi2GetBoolean", r)?;
+                for (v, &c) in n.buf_b.iter().zip(&n.boolean.1) {
+                    self.row[c] = (*v != 0) as u8 as f64;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn write_inputs(&mut self, t: f64) -> Result<()> {
+        for (i, s) in self.signals.iter().enumerate() {
+            let v = (s.f)(t);
+            if !v.is_finite() {
+                bail!("master input is {v} at t = {t} s");
+            }
+            self.sig_values[i] = v;
+        }
+        for b in &mut self.batches {
+            for (i, src) in b.sources.iter().enumerate() {
+                let x = match *src {
+                    Source::Row(c) => self.row[c],
+                    Source::Signal(s) => self.sig_values[s],
+                };
+                b.real[i] = x;
+                b.int[i] = if b.kind == Kind::Boolean { (x != 0.0) as i32 } else { x.round() as i32 };
+            }
+            let slave = &mut self.nodes[b.node].slave;
+            let r = match b.kind {
+                Kind::Real => slave.inst.set_real(&b.vrs, &b.real),
+                Kind::Boolean => slave.inst.set_boolean(&b.vrs, &b.int),
+                _ => slave.inst.set_integer(&b.vrs, &b.int),
+            };
+            slave.check("setting the inputs", r)?;
+        }
+        Ok(())
+    }
+
+    fn apply_events(&mut self, t: f64, h: f64) -> Result<()> {
+        while let Some((ev, _, _)) = self.events.first() {
+            if ev.time > t + 1e-9 * h {
+                break;
+            }
+            let (ev, node, var) = self.events.remove(0);
+            self.nodes[node].slave.set(var, ev.value)?;
+        }
+        Ok(())
+    }
+
+    /// Runs the experiment; `progress(k, n)` is called now and then.
+    pub fn run(&mut self, exp: &Experiment, rec: &mut dyn Recorder, progress: &mut dyn FnMut(u64, u64)) -> Result<()> {
+        if !(exp.step > 0.0 && exp.step.is_finite() && exp.stop > exp.start) {
+            bail!("bad experiment: start {} s, stop {} s, step {} s", exp.start, exp.stop, exp.step);
+        }
+        // A constant step (the detector samples at 1/h): the run ends at t0 + n·h.
+        let steps = (exp.stop - exp.start) / exp.step;
+        let n = steps.round() as u64;
+        if n == 0 || (steps - n as f64).abs() > 1e-6 * steps.max(1.0) {
+            bail!("the duration {} s is not a whole number of steps of {} s", exp.stop - exp.start, exp.step);
+        }
+        // Initialisation: start values are set; master inputs and connections at t0.
+        for node in &mut self.nodes {
+            node.slave.setup(exp.start, exp.stop)?;
+        }
+        self.apply_events(exp.start, exp.step)?;
+        // Two passes so that a chain A → B sees A's initial outputs computed from the
+        // initial inputs (the system has no algebraic loops through direct feedthrough).
+        for _ in 0..2 {
+            self.read_outputs()?;
+            self.write_inputs(exp.start)?;
+        }
+        for node in &mut self.nodes {
+            node.slave.exit_init()?;
+        }
+        let every = (n / 200).max(1);
+        for k in 0..=n {
+            let t = exp.start + k as f64 * exp.step;
+            self.read_outputs()?;
+            rec.record(t, &self.row)?;
+            if k == n {
+                break;
+            }
+            self.apply_events(t, exp.step)?;
+            self.write_inputs(t)?;
+            for node in &mut self.nodes {
+                node.slave.do_step(t, exp.step)?;
+            }
+            if k % every == 0 {
+                progress(k, n);
+            }
+        }
+        progress(n, n);
+        for node in &mut self.nodes {
+            node.slave.terminate()?;
+        }
+        Ok(())
+    }
+}

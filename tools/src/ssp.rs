@@ -1,0 +1,279 @@
+//! The monitoring system as an SSP 1.0 package (System Structure and Parameterization).
+//!
+//! `BogieMonitoring.ssp` holds `SystemStructure.ssd` and the two FMUs under
+//! `resources/`. The system: element `bogie` (BogieTrack) drives element `detector`
+//! (CccDetector) with `a_b1 → a1`, `a_b2 → a2`; both get the same speed `V`, given as
+//! a parameter binding (start value) of each element, so that any SSP master runs the
+//! system as shipped; `bogie simulate` overrides it with `--speed`/`--speed-profile`.
+//! Writing and reading live together here so the two cannot drift apart.
+
+use std::{fs::File, io::Read, io::Write, path::Path};
+
+use anyhow::{anyhow, bail, Context, Result};
+
+use crate::{
+    fmu::{check_archive, Value},
+    master::Connection,
+};
+
+pub const SSD: &str = "SystemStructure.ssd";
+
+/// One component of the system: instance name, FMU file inside the package, start values.
+#[derive(Clone, Debug)]
+pub struct Component {
+    pub name: String,
+    pub source: String,
+    pub parameters: Vec<(String, Value)>,
+}
+
+#[derive(Clone, Debug)]
+pub struct Ssd {
+    pub name: String,
+    pub components: Vec<Component>,
+    pub connections: Vec<Connection>,
+    pub start: f64,
+    pub stop: f64,
+}
+
+/// The monitoring system (the connections users' masters rely on).
+pub fn monitoring_system(speed: f64) -> Ssd {
+    let conn = |a: &str, b: &str, c: &str, d: &str| Connection { from: (a.into(), b.into()), to: (c.into(), d.into()) };
+    Ssd {
+        name: "BogieMonitoring".into(),
+        components: vec![
+            Component {
+                name: "bogie".into(),
+                source: "resources/BogieTrack.fmu".into(),
+                parameters: vec![
+                    ("V".into(), Value::Real(speed)),
+                    ("damper1_failure".into(), Value::Real(0.0)),
+                    ("damper2_failure".into(), Value::Real(0.0)),
+                    ("track.seed".into(), Value::Integer(1)),
+                ],
+            },
+            Component { name: "detector".into(), source: "resources/CccDetector.fmu".into(), parameters: vec![("V".into(), Value::Real(speed))] },
+        ],
+        connections: vec![conn("bogie", "a_b1", "detector", "a1"), conn("bogie", "a_b2", "detector", "a2")],
+        start: 0.0,
+        stop: 20.0,
+    }
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// A connector of a component: name, type element (Real/Integer/Boolean), kind.
+pub type Connector = (String, &'static str, &'static str);
+
+/// The connectors of a component in the SSD: every output of its FMU (so that an SSP
+/// master can record them) and every connected input.
+pub fn connectors_of(ssd: &Ssd, component: &str, fmu: &crate::fmu::Fmu) -> Vec<Connector> {
+    use crate::fmu::Kind;
+    let ty = |k: Kind| match k {
+        Kind::Real => "Real",
+        Kind::Boolean => "Boolean",
+        _ => "Integer",
+    };
+    let mut out: Vec<Connector> = fmu.outputs().filter(|v| v.kind != Kind::String).map(|v| (v.name.clone(), ty(v.kind), "output")).collect();
+    for c in ssd.connections.iter().filter(|c| c.to.0 == component) {
+        if let Ok(v) = fmu.var(&c.to.1) {
+            out.push((v.name.clone(), ty(v.kind), "input"));
+        }
+    }
+    out
+}
+
+/// The SystemStructure.ssd text; `connectors[i]` belongs to `ssd.components[i]`.
+pub fn ssd_xml(ssd: &Ssd, connectors: &[Vec<Connector>]) -> String {
+    let mut x = String::new();
+    x += "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
+    x += "<ssd:SystemStructureDescription xmlns:ssc=\"http://ssp-standard.org/SSP1/SystemStructureCommon\" \
+          xmlns:ssd=\"http://ssp-standard.org/SSP1/SystemStructureDescription\" \
+          xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\" ";
+    x += &format!("version=\"1.0\" name=\"{}\" generationTool=\"bogie pack\">\n", esc(&ssd.name));
+    x += &format!("  <ssd:System name=\"{}\">\n    <ssd:Elements>\n", esc(&ssd.name));
+    for (c, conns) in ssd.components.iter().zip(connectors) {
+        x += &format!(
+            "      <ssd:Component name=\"{}\" type=\"application/x-fmu-sharedlibrary\" source=\"{}\">\n        <ssd:Connectors>\n",
+            esc(&c.name),
+            esc(&c.source)
+        );
+        for (name, ty, kind) in conns {
+            x += &format!("          <ssd:Connector name=\"{}\" kind=\"{kind}\"><ssc:{ty}/></ssd:Connector>\n", esc(name));
+        }
+    x += "        </ssd:Connectors>\n";
+        if !c.parameters.is_empty() {
+            x += "        <ssd:ParameterBindings>\n          <ssd:ParameterBinding>\n            <ssd:ParameterValues>\n";
+            x += &format!("              <ssv:ParameterSet version=\"1.0\" name=\"{}\">\n                <ssv:Parameters>\n", esc(&c.name));
+            for (n, v) in &c.parameters {
+                let val = match v {
+                    Value::Real(r) => format!("<ssv:Real value=\"{r:?}\"/>"),
+                    Value::Integer(i) => format!("<ssv:Integer value=\"{i}\"/>"),
+                    Value::Boolean(b) => format!("<ssv:Boolean value=\"{b}\"/>"),
+                };
+                x += &format!("                  <ssv:Parameter name=\"{}\">{val}</ssv:Parameter>\n", esc(n));
+            }
+            x += "                </ssv:Parameters>\n              </ssv:ParameterSet>\n            </ssd:ParameterValues>\n          </ssd:ParameterBinding>\n        </ssd:ParameterBindings>\n";
+        }
+        x += "      </ssd:Component>\n";
+    }
+    x += "    </ssd:Elements>\n    <ssd:Connections>\n";
+    for c in &ssd.connections {
+        x += &format!(
+            "      <ssd:Connection startElement=\"{}\" startConnector=\"{}\" endElement=\"{}\" endConnector=\"{}\"/>\n",
+            esc(&c.from.0),
+            esc(&c.from.1),
+            esc(&c.to.0),
+            esc(&c.to.1)
+        );
+    }
+    x += "    </ssd:Connections>\n  </ssd:System>\n";
+    x += &format!("  <ssd:DefaultExperiment startTime=\"{:?}\" stopTime=\"{:?}\"/>\n", ssd.start, ssd.stop);
+    x += "</ssd:SystemStructureDescription>\n";
+    x
+}
+
+/// Writes `out` (.ssp): the SSD and the FMUs found in `fmu_dir`.
+pub fn write(out: &Path, ssd: &Ssd, fmu_dir: &Path) -> Result<()> {
+    let mut zip = zip::ZipWriter::new(File::create(out).with_context(|| format!("creating {}", out.display()))?);
+    let opts = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Stored)
+        .last_modified_time(zip::DateTime::from_date_and_time(2026, 1, 1, 0, 0, 0).unwrap());
+    let mut files = Vec::new();
+    let mut connectors = Vec::new();
+    for c in &ssd.components {
+        let file = fmu_dir.join(Path::new(&c.source).file_name().ok_or_else(|| anyhow!("bad source {}", c.source))?);
+        let fmu = crate::fmu::Fmu::open(&file)?;
+        connectors.push(connectors_of(ssd, &c.name, &fmu));
+        files.push((c.source.clone(), std::fs::read(&file).with_context(|| format!("reading {}", file.display()))?));
+    }
+    zip.start_file(SSD, opts)?;
+    zip.write_all(ssd_xml(ssd, &connectors).as_bytes())?;
+    for (source, bytes) in files {
+        zip.start_file(source, opts)?;
+        zip.write_all(&bytes)?;
+    }
+    zip.finish()?;
+    Ok(())
+}
+
+fn value_of(p: roxmltree::Node) -> Result<Value> {
+    for c in p.children().filter(|c| c.is_element()) {
+        let v = c.attribute("value").ok_or_else(|| anyhow!("parameter without value"))?;
+        return Ok(match c.tag_name().name() {
+            "Real" => Value::Real(v.parse().with_context(|| format!("bad Real '{v}'"))?),
+            "Integer" => Value::Integer(v.parse().with_context(|| format!("bad Integer '{v}'"))?),
+            "Boolean" => Value::Boolean(match v {
+                "true" | "1" => true,
+                "false" | "0" => false,
+                _ => bail!("bad Boolean '{v}'"),
+            }),
+            t => bail!("parameter type {t} is not supported"),
+        });
+    }
+    bail!("parameter without a value element")
+}
+
+/// Parses SystemStructure.ssd (the subset this project writes: one system of FMU
+/// components, inline parameter values, component-to-component connections).
+pub fn parse_ssd(text: &str) -> Result<Ssd> {
+    let doc = roxmltree::Document::parse(text).context("SystemStructure.ssd is not XML")?;
+    let root = doc.root_element();
+    if root.tag_name().name() != "SystemStructureDescription" {
+        bail!("not an SSD: root element is {}", root.tag_name().name());
+    }
+    let sys = root
+        .children()
+        .find(|n| n.has_tag_name("System") || n.tag_name().name() == "System")
+        .ok_or_else(|| anyhow!("SSD has no System"))?;
+    fn child<'a, 'i>(n: roxmltree::Node<'a, 'i>, name: &str) -> Option<roxmltree::Node<'a, 'i>> {
+        n.children().find(|c| c.tag_name().name() == name)
+    }
+    let mut components = Vec::new();
+    if let Some(els) = child(sys, "Elements") {
+        for c in els.children().filter(|c| c.tag_name().name() == "Component") {
+            let name = c.attribute("name").ok_or_else(|| anyhow!("component without name"))?.to_string();
+            let source = c.attribute("source").ok_or_else(|| anyhow!("component {name} without source"))?.to_string();
+            let mut parameters = Vec::new();
+            for p in c.descendants().filter(|p| p.tag_name().name() == "Parameter") {
+                let pn = p.attribute("name").ok_or_else(|| anyhow!("parameter without name in {name}"))?;
+                parameters.push((pn.to_string(), value_of(p).with_context(|| format!("{name}.{pn}"))?));
+            }
+            components.push(Component { name, source, parameters });
+        }
+    }
+    let mut connections = Vec::new();
+    if let Some(cs) = child(sys, "Connections") {
+        for c in cs.children().filter(|c| c.tag_name().name() == "Connection") {
+            let a = |k: &str| c.attribute(k).map(str::to_string).ok_or_else(|| anyhow!("connection without {k}"));
+            connections.push(Connection { from: (a("startElement")?, a("startConnector")?), to: (a("endElement")?, a("endConnector")?) });
+        }
+    }
+    let de = root.children().find(|n| n.tag_name().name() == "DefaultExperiment");
+    let time = |k: &str, d: f64| de.and_then(|d| d.attribute(k)).and_then(|v| v.parse().ok()).unwrap_or(d);
+    Ok(Ssd {
+        name: sys.attribute("name").unwrap_or("system").to_string(),
+        components,
+        connections,
+        start: time("startTime", 0.0),
+        stop: time("stopTime", 20.0),
+    })
+}
+
+/// An unpacked .ssp: its SSD and the folder with its resources (removed on drop).
+pub struct Package {
+    pub ssd: Ssd,
+    pub dir: tempfile::TempDir,
+}
+
+pub fn open(path: &Path) -> Result<Package> {
+    (|| {
+        check_archive(File::open(path)?, SSD)?;
+        let dir = tempfile::Builder::new().prefix("bogie-ssp").tempdir()?;
+        let mut zip = zip::ZipArchive::new(File::open(path)?)?;
+        let mut text = String::new();
+        zip.by_name(SSD).map_err(|_| anyhow!("no {SSD} in the package"))?.read_to_string(&mut text)?;
+        zip.extract(dir.path())?;
+        let ssd = parse_ssd(&text)?;
+        for c in &ssd.components {
+            let p = Path::new(&c.source);
+            if p.is_absolute() || p.components().any(|c| matches!(c, std::path::Component::ParentDir)) {
+                bail!("component {} has a source outside the package: {}", c.name, c.source);
+            }
+        }
+        Ok(Package { ssd, dir })
+    })()
+    .with_context(|| format!("cannot open SSP {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ssd_round_trip() {
+        let ssd = monitoring_system(30.0);
+        let conns: Vec<Vec<Connector>> = vec![
+            vec![("a_b1".into(), "Real", "output"), ("a_b2".into(), "Real", "output")],
+            vec![("a1".into(), "Real", "input"), ("a2".into(), "Real", "input"), ("fault".into(), "Boolean", "output")],
+        ];
+        let back = parse_ssd(&ssd_xml(&ssd, &conns)).unwrap();
+        assert_eq!(back.name, "BogieMonitoring");
+        assert_eq!(back.components.len(), 2);
+        assert_eq!(back.components[0].source, "resources/BogieTrack.fmu");
+        assert_eq!(back.components[0].parameters, ssd.components[0].parameters);
+        assert_eq!(back.components[1].parameters, vec![("V".to_string(), Value::Real(30.0))]);
+        let pairs: Vec<_> = back.connections.iter().map(|c| (c.from.clone(), c.to.clone())).collect();
+        assert_eq!(pairs, ssd.connections.iter().map(|c| (c.from.clone(), c.to.clone())).collect::<Vec<_>>());
+        assert_eq!((back.start, back.stop), (0.0, 20.0));
+    }
+
+    #[test]
+    fn bad_ssd_is_refused() {
+        assert!(parse_ssd("<a/>").is_err());
+        assert!(parse_ssd("not xml").is_err());
+        let x = ssd_xml(&monitoring_system(1.0), &[vec![], vec![]]).replace("<ssv:Real value=\"1.0\"/>", "<ssv:Real value=\"fast\"/>");
+        assert!(parse_ssd(&x).is_err());
+    }
+}
