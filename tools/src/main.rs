@@ -5,6 +5,7 @@
 //! - `bogie simulate` runs the monitoring system in our FMI 2.0 master;
 //! - `bogie run` runs any FMI 2.0 Co-Simulation FMU on its own.
 
+mod detect;
 mod fmu;
 mod master;
 mod pack;
@@ -13,6 +14,7 @@ mod plot;
 mod run_fmu;
 mod simulate;
 mod ssp;
+mod study;
 
 use clap::{Parser, Subcommand};
 
@@ -33,6 +35,10 @@ enum Command {
     Paper(paper::PaperArgs),
     /// Run any FMI 2.0 Co-Simulation FMU on its own and write its outputs to CSV.
     Run(run_fmu::RunArgs),
+    /// Offline detector for a measured recording (CSV: time, a1, a2[, V]).
+    Detect(detect::DetectArgs),
+    /// Detection study (or --calibrate: the detector's healthy reference) in process.
+    Study(study::StudyArgs),
 }
 
 fn main() {
@@ -42,6 +48,8 @@ fn main() {
         Command::Simulate(a) => simulate::run(&a),
         Command::Paper(a) => paper::run(&a),
         Command::Run(a) => run_fmu::run(&a),
+        Command::Detect(a) => detect::run(&a),
+        Command::Study(a) => study::run(&a),
     };
     if let Err(e) = r {
         eprintln!("bogie: error: {e:#}");

@@ -58,6 +58,11 @@ pub struct Experiment {
 /// system order) its outputs in model-description order.
 pub trait Recorder {
     fn record(&mut self, t: f64, values: &[f64]) -> Result<()>;
+    /// Whether the recorder looks at every output; if not, the master reads only the
+    /// outputs that feed connections (the exchange alone, for benchmarks).
+    fn all_outputs(&self) -> bool {
+        true
+    }
 }
 
 /// Keeps nothing (for benchmarks: the exchange without output writing).
@@ -66,6 +71,9 @@ pub struct NoRecorder;
 impl Recorder for NoRecorder {
     fn record(&mut self, _: f64, _: &[f64]) -> Result<()> {
         Ok(())
+    }
+    fn all_outputs(&self) -> bool {
+        false
     }
 }
 
@@ -252,6 +260,32 @@ impl<'a> System<'a> {
         Ok(System { nodes, columns, batches, signals, events: evs, row: vec![0.0; n], sig_values: vec![0.0; ns] })
     }
 
+    /// From now on read only the outputs that feed a connection.
+    fn read_connected_only(&mut self) {
+        let used: Vec<usize> = self
+            .batches
+            .iter()
+            .flat_map(|b| b.sources.iter())
+            .filter_map(|s| match s {
+                Source::Row(c) => Some(*c),
+                Source::Signal(_) => None,
+            })
+            .collect();
+        let keep = |(vrs, cols): &mut (Vec<u32>, Vec<usize>)| {
+            let (v, c): (Vec<u32>, Vec<usize>) = vrs.iter().zip(cols.iter()).filter(|(_, c)| used.contains(c)).map(|(v, c)| (*v, *c)).unzip();
+            *vrs = v;
+            *cols = c;
+        };
+        for n in &mut self.nodes {
+            keep(&mut n.real);
+            keep(&mut n.int);
+            keep(&mut n.boolean);
+            n.buf_r.truncate(n.real.0.len());
+            n.buf_i.truncate(n.int.0.len());
+            n.buf_b.truncate(n.boolean.0.len());
+        }
+    }
+
     fn read_outputs(&mut self) -> Result<()> {
         for n in &mut self.nodes {
             if !n.real.0.is_empty() {
@@ -342,6 +376,9 @@ impl<'a> System<'a> {
         }
         for node in &mut self.nodes {
             node.slave.exit_init()?;
+        }
+        if !rec.all_outputs() {
+            self.read_connected_only();
         }
         let every = (n / 200).max(1);
         for k in 0..=n {

@@ -8,7 +8,10 @@ use std::process::Command;
 use std::time::Instant;
 
 /// The FMUs of this workspace: (crate, model description, documentation template).
-pub const FMUS: &[(&str, &str, &str)] = &[("fmu-bogie", "modelDescription/BogieTrack.xml", "fmu-bogie/doc/index.html")];
+pub const FMUS: &[(&str, &str, &str)] = &[
+    ("fmu-bogie", "modelDescription/BogieTrack.xml", "fmu-bogie/doc/index.html"),
+    ("fmu-detector", "modelDescription/CccDetector.xml", "fmu-detector/doc/index.html"),
+];
 
 /// Shared libraries an FMU binary may need: glibc's own and libgcc_s.
 const ALLOWED_NEEDED: &[&str] = &["libc.so.6", "libm.so.6", "libpthread.so.0", "libdl.so.2", "librt.so.1", "libgcc_s.so.1", "ld-linux-x86-64.so.2"];

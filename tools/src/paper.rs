@@ -128,6 +128,7 @@ pub fn run(a: &PaperArgs) -> Result<()> {
                 p.shade_below = Some((lowest_healthy, "area of failure"));
             }
             p.y_range = Some((0.0, 1.0));
+            p.legend = plotters::prelude::SeriesLabelPosition::LowerLeft;
             p
         })
         .collect();

@@ -25,15 +25,28 @@ pub struct Panel<'a> {
     pub y_range: Option<(f64, f64)>,
     /// Fixed x range (time plots span the whole run).
     pub x_range: Option<(f64, f64)>,
+    /// Where the legend goes (away from the curves).
+    pub legend: SeriesLabelPosition,
 }
 
 impl<'a> Panel<'a> {
     pub fn new(title: impl Into<String>, y_label: &'a str, series: Vec<Series<'a>>) -> Self {
-        Panel { title: title.into(), y_label, series, log_y: false, shade_below: None, markers: vec![], y_range: None, x_range: None }
+        Panel { title: title.into(), y_label, series, log_y: false, shade_below: None, markers: vec![], y_range: None, x_range: None, legend: SeriesLabelPosition::UpperRight }
     }
 }
 
-const COLORS: [RGBColor; 6] = [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(148, 103, 189), RGBColor(255, 127, 14), RGBColor(23, 190, 207)];
+const COLORS: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+];
 
 fn err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow!("plotting: {e:?}")
@@ -98,7 +111,7 @@ pub fn figure(path: &Path, x_label: &str, panels: &[Panel]) -> Result<()> {
                         .label(label.as_str())
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], col.stroke_width(2)));
                 }
-                c.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(err)?;
+                c.configure_series_labels().position(p.legend.clone()).background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(err)?;
             }};
         }
         if p.log_y {

@@ -415,6 +415,7 @@ pub fn plots(dir: &Path, run: &Run, sc: &Scenario, limits: &Limits) -> Result<()
     let mut pc = Panel::new("cross-correlation coefficient of the two accelerations (paper Fig. 8/18)", "CCC", series);
     pc.y_range = Some((0.0, 1.0));
     pc.x_range = span;
+    pc.legend = plotters::prelude::SeriesLabelPosition::LowerLeft;
     if let Some(limit) = limits.bare_limit {
         pc.shade_below = Some((limit, "area of failure of the bare method (CCC < limit)"));
     }

@@ -1,0 +1,232 @@
+//! The speed-tracking band-pass: a digital Butterworth band-pass designed like
+//! scipy's `butter(order, [f_lo, f_hi], btype="band", output="sos", fs=fs)`
+//! (analogue prototype, low-pass → band-pass transform, bilinear transform with
+//! pre-warped edges), run as a cascade of biquad sections in transposed direct form II.
+//!
+//! Both channels use the same [`Design`], so the filter delays them equally and the
+//! lag structure the CCC looks at is kept.
+
+/// A small complex number (only what the design needs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct C {
+    re: f64,
+    im: f64,
+}
+
+impl C {
+    fn new(re: f64, im: f64) -> Self {
+        C { re, im }
+    }
+    fn add(self, o: C) -> C {
+        C::new(self.re + o.re, self.im + o.im)
+    }
+    fn sub(self, o: C) -> C {
+        C::new(self.re - o.re, self.im - o.im)
+    }
+    fn mul(self, o: C) -> C {
+        C::new(self.re * o.re - self.im * o.im, self.re * o.im + self.im * o.re)
+    }
+    fn scale(self, s: f64) -> C {
+        C::new(self.re * s, self.im * s)
+    }
+    fn div(self, o: C) -> C {
+        let d = o.re * o.re + o.im * o.im;
+        C::new((self.re * o.re + self.im * o.im) / d, (self.im * o.re - self.re * o.im) / d)
+    }
+    fn sqrt(self) -> C {
+        let r = (self.re * self.re + self.im * self.im).sqrt();
+        let re = ((r + self.re) / 2.0).max(0.0).sqrt();
+        let im = ((r - self.re) / 2.0).max(0.0).sqrt();
+        C::new(re, if self.im < 0.0 { -im } else { im })
+    }
+}
+
+/// One second-order section: b0 + b1 z⁻¹ + b2 z⁻² over 1 + a1 z⁻¹ + a2 z⁻².
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Section {
+    pub b: [f64; 3],
+    pub a: [f64; 2],
+}
+
+/// A band-pass design: `order` sections (the band-pass has order 2·`order`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Design {
+    pub order: usize,
+    pub f_lo: f64,
+    pub f_hi: f64,
+    pub fs: f64,
+    pub sections: Vec<Section>,
+}
+
+/// Largest prototype order accepted (8 sections, a 16th-order band-pass).
+pub const MAX_ORDER: usize = 8;
+
+impl Design {
+    /// The Butterworth band-pass of prototype order `order` with edges `f_lo` < `f_hi`
+    /// (Hz, −3 dB) at sample rate `fs`.
+    pub fn butterworth(order: usize, f_lo: f64, f_hi: f64, fs: f64) -> Result<Design, String> {
+        if order == 0 || order > MAX_ORDER {
+            return Err(format!("band-pass order {order} is outside 1..={MAX_ORDER}"));
+        }
+        if !(fs.is_finite() && fs > 0.0) {
+            return Err(format!("sample rate {fs} Hz is not positive"));
+        }
+        if !(f_lo.is_finite() && f_hi.is_finite() && 0.0 < f_lo && f_lo < f_hi) {
+            return Err(format!("band edges {f_lo}–{f_hi} Hz: need 0 < f_lo < f_hi"));
+        }
+        if f_hi >= 0.5 * fs {
+            return Err(format!(
+                "upper band edge {f_hi:.3} Hz is not below the Nyquist frequency {:.3} Hz",
+                0.5 * fs
+            ));
+        }
+        let fs2 = 2.0 * fs;
+        let wl = fs2 * (std::f64::consts::PI * f_lo / fs).tan();
+        let wh = fs2 * (std::f64::consts::PI * f_hi / fs).tan();
+        let bw = wh - wl;
+        let w0sq = wl * wh;
+        let n = order as i32;
+        // Prototype poles −exp(iπm/(2N)), m = −N+1, −N+3, …, N−1; the band-pass has
+        // two poles per prototype pole and N zeros at s = 0 (and N at infinity).
+        let mut poles = Vec::with_capacity(2 * order);
+        let mut m = -n + 1;
+        while m < n {
+            let ang = std::f64::consts::PI * m as f64 / (2.0 * n as f64);
+            let p = C::new(-ang.cos(), -ang.sin());
+            let a = p.scale(bw / 2.0);
+            let d = a.mul(a).sub(C::new(w0sq, 0.0)).sqrt();
+            poles.push(a.add(d));
+            poles.push(a.sub(d));
+            m += 2;
+        }
+        // Bilinear transform.
+        let mut gain = C::new(bw.powi(n) * fs2.powi(n), 0.0);
+        let zp: Vec<C> = poles
+            .iter()
+            .map(|&p| {
+                gain = gain.div(C::new(fs2, 0.0).sub(p));
+                C::new(fs2, 0.0).add(p).div(C::new(fs2, 0.0).sub(p))
+            })
+            .collect();
+        let k = gain.re;
+        // Pair the poles: each with its conjugate; the real ones two by two.
+        let mut complex: Vec<C> = zp.iter().copied().filter(|p| p.im > 1e-300_f64.max(1e-14 * p.re.abs())).collect();
+        let mut real: Vec<f64> = zp.iter().filter(|p| p.im.abs() <= 1e-14 * p.re.abs().max(1e-300)).map(|p| p.re).collect();
+        complex.sort_by(|a, b| a.re.partial_cmp(&b.re).unwrap_or(std::cmp::Ordering::Equal));
+        real.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+        let mut sections = Vec::with_capacity(order);
+        for p in complex {
+            sections.push(Section { b: [1.0, 0.0, -1.0], a: [-2.0 * p.re, p.re * p.re + p.im * p.im] });
+        }
+        for pair in real.chunks(2) {
+            let (p1, p2) = (pair[0], *pair.get(1).unwrap_or(&0.0));
+            sections.push(Section { b: [1.0, 0.0, -1.0], a: [-(p1 + p2), p1 * p2] });
+        }
+        if sections.len() != order {
+            return Err(format!("band-pass design produced {} sections for order {order}", sections.len()));
+        }
+        for b in sections[0].b.iter_mut() {
+            *b *= k;
+        }
+        Ok(Design { order, f_lo, f_hi, fs, sections })
+    }
+
+    /// |H(e^{i 2π f / fs})| of the cascade.
+    pub fn magnitude(&self, f: f64) -> f64 {
+        let w = 2.0 * std::f64::consts::PI * f / self.fs;
+        let z1 = C::new(w.cos(), -w.sin()); // z⁻¹
+        let z2 = z1.mul(z1);
+        let mut h = C::new(1.0, 0.0);
+        for s in &self.sections {
+            let num = C::new(s.b[0], 0.0).add(z1.scale(s.b[1])).add(z2.scale(s.b[2]));
+            let den = C::new(1.0, 0.0).add(z1.scale(s.a[0])).add(z2.scale(s.a[1]));
+            h = h.mul(num.div(den));
+        }
+        (h.re * h.re + h.im * h.im).sqrt()
+    }
+}
+
+/// A notch (RBJ biquad) at `f0` Hz with quality `q` (−3 dB width f0/q), unit gain
+/// far from f0.
+pub fn notch(f0: f64, q: f64, fs: f64) -> Section {
+    let w0 = 2.0 * std::f64::consts::PI * f0 / fs;
+    let alpha = w0.sin() / (2.0 * q);
+    let c = w0.cos();
+    let a0 = 1.0 + alpha;
+    Section { b: [1.0 / a0, -2.0 * c / a0, 1.0 / a0], a: [-2.0 * c / a0, (1.0 - alpha) / a0] }
+}
+
+impl Design {
+    /// Appends a notch at `f0` Hz (if below 0.45 fs) to the cascade.
+    pub fn with_notch(mut self, f0: f64, q: f64) -> Design {
+        if f0.is_finite() && f0 > 0.0 && f0 < 0.45 * self.fs && self.sections.len() < MAX_SECTIONS {
+            self.sections.push(notch(f0, q, self.fs));
+        }
+        self
+    }
+}
+
+/// Sections a [`BandPass`] holds: the band-pass and one notch.
+pub const MAX_SECTIONS: usize = MAX_ORDER + 1;
+
+/// The band-pass of one channel: the sections of a [`Design`] and their states.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BandPass {
+    sections: [Section; MAX_SECTIONS],
+    state: [[f64; 2]; MAX_SECTIONS],
+    n: usize,
+}
+
+impl BandPass {
+    pub fn new(d: &Design) -> Self {
+        let mut f = BandPass { sections: [Section { b: [0.0; 3], a: [0.0; 2] }; MAX_SECTIONS], state: [[0.0; 2]; MAX_SECTIONS], n: 0 };
+        f.set_design(d);
+        f
+    }
+
+    /// New coefficients (speed changed), keeping the section states.
+    pub fn set_design(&mut self, d: &Design) {
+        self.n = d.sections.len();
+        self.sections[..self.n].copy_from_slice(&d.sections);
+    }
+
+    pub fn reset(&mut self) {
+        self.state = [[0.0; 2]; MAX_SECTIONS];
+    }
+
+    #[inline]
+    pub fn filter(&mut self, x: f64) -> f64 {
+        let mut y = x;
+        for (s, st) in self.sections[..self.n].iter().zip(self.state.iter_mut()) {
+            let out = s.b[0] * y + st[0];
+            st[0] = s.b[1] * y - s.a[0] * out + st[1];
+            st[1] = s.b[2] * y - s.a[1] * out;
+            y = out;
+        }
+        y
+    }
+
+    /// The section states, for saving (2 values per section).
+    pub fn states(&self) -> &[[f64; 2]] {
+        &self.state[..self.n]
+    }
+
+    /// Number of sections in use.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    pub fn set_states(&mut self, s: &[[f64; 2]]) {
+        let n = s.len().min(self.n);
+        self.state[..n].copy_from_slice(&s[..n]);
+    }
+}
+
+/// The band edges for wavelengths `lambda_min`…`lambda_max` at speed `v`: f = V/Λ.
+pub fn band(v: f64, lambda_min: f64, lambda_max: f64) -> (f64, f64) {
+    (v / lambda_max, v / lambda_min)
+}

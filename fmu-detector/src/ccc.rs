@@ -1,0 +1,108 @@
+//! The cross-correlation coefficient of SPEC §3 from the sliding sums of [`crate::window`].
+//!
+//! At an integer lag k (a1 delayed by k samples against a2, i.e. τ = −k/f_s), over the N
+//! samples of the window:
+//!
+//! C_k = cov / (σ1 σ2), cov = S_k/N − μ1 μ2, σ² = Q/N − μ², μ = W/N
+//!
+//! (the Pearson coefficient: means removed in the window). At the wheelbase lag
+//! L = f_s·2a_b/V, which is not an integer, C is interpolated linearly between
+//! C_⌊L⌋ and C_⌊L⌋+1. The peak is the largest C_k over the search range, refined by a
+//! parabola through its neighbours.
+
+use crate::window::CrossSums;
+
+/// What one window evaluation gives.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Evaluation {
+    /// CCC at τ = −L/f_s.
+    pub ccc: f64,
+    /// τ, s (negative: a2 trails a1).
+    pub tau: f64,
+    pub ccc_peak: f64,
+    pub tau_peak: f64,
+    /// RMS of the two (filtered) channels over the window.
+    pub rms1: f64,
+    pub rms2: f64,
+    /// Asymmetry of the correlation around τ: C(1.25 τ) − C(0.75 τ) (fractional lags).
+    pub asym: f64,
+}
+
+/// C_k, or `None` if a channel is constant over the window.
+#[inline]
+pub fn ccc_at(s: &CrossSums, k: usize) -> Option<f64> {
+    let n = s.window() as f64;
+    let (w1, q1) = s.a1_sums(k);
+    let (w2, q2) = s.a2_sums();
+    let m1 = w1 / n;
+    let m2 = w2 / n;
+    let v1 = q1 / n - m1 * m1;
+    let v2 = q2 / n - m2 * m2;
+    // Relative floor: below it the variance is rounding noise of the sums.
+    if !(v1 > 1e-12 * (q1 / n) && v2 > 1e-12 * (q2 / n)) || v1 <= 0.0 || v2 <= 0.0 {
+        return None;
+    }
+    let c = (s.cross(k) / n - m1 * m2) / (v1 * v2).sqrt();
+    Some(c.clamp(-1.0, 1.0))
+}
+
+/// C at a fractional lag (samples): linear interpolation between the integer lags.
+pub fn ccc_frac(s: &CrossSums, lag: f64) -> Option<f64> {
+    if !(lag >= 0.0 && lag < s.kmax() as f64) {
+        return None;
+    }
+    let k0 = lag.floor() as usize;
+    let f = lag - k0 as f64;
+    Some((1.0 - f) * ccc_at(s, k0)? + f * ccc_at(s, k0 + 1)?)
+}
+
+/// The lag range searched for the peak at lag `lag` (samples): ⌊lag/2⌋ ..= ⌈3 lag/2⌉,
+/// within 0 ..= kmax.
+pub fn search_range(lag: f64, kmax: usize) -> (usize, usize) {
+    let lo = (0.5 * lag).floor().max(0.0) as usize;
+    let hi = ((1.5 * lag).ceil() as usize).min(kmax);
+    (lo.min(hi), hi)
+}
+
+/// Evaluates the current window at the fractional lag `lag` (samples, 0 ≤ lag < kmax)
+/// with sample rate `fs`. `None` if a channel is constant.
+pub fn evaluate(s: &CrossSums, lag: f64, fs: f64) -> Option<Evaluation> {
+    let kmax = s.kmax();
+    if !(lag >= 0.0 && lag < kmax as f64) {
+        return None;
+    }
+    let ccc = ccc_frac(s, lag)?;
+    let asym = ccc_frac(s, (1.25 * lag).min((kmax - 1) as f64))? - ccc_frac(s, 0.75 * lag)?;
+    let (lo, hi) = search_range(lag, kmax);
+    let mut best = (lo, f64::NEG_INFINITY);
+    for k in lo..=hi {
+        let c = ccc_at(s, k)?;
+        if c > best.1 {
+            best = (k, c);
+        }
+    }
+    let (kp, cp) = best;
+    let (mut peak_lag, mut peak) = (kp as f64, cp);
+    if kp > lo && kp < hi {
+        let cm = ccc_at(s, kp - 1)?;
+        let cq = ccc_at(s, kp + 1)?;
+        let den = cm - 2.0 * cp + cq;
+        if den < 0.0 {
+            let d = (0.5 * (cm - cq) / den).clamp(-0.5, 0.5);
+            peak_lag += d;
+            peak = (cp - 0.25 * (cm - cq) * d).min(1.0);
+        }
+    }
+    let n = s.window() as f64;
+    let (_, q1) = s.a1_sums(0);
+    let (_, q2) = s.a2_sums();
+    Some(Evaluation {
+        ccc,
+        tau: -lag / fs,
+        ccc_peak: peak,
+        tau_peak: -peak_lag / fs,
+        rms1: (q1.max(0.0) / n).sqrt(),
+        rms2: (q2.max(0.0) / n).sqrt(),
+        asym,
+    })
+}

@@ -1,0 +1,381 @@
+//! The online detector: band-pass → sliding sums → window evaluation → verdict, one
+//! sample at a time. Used by the FMU (one sample per communication step), by
+//! `bogie detect` (CSV recordings) and by `bogie study`.
+
+use crate::bandpass::{band, BandPass, Design};
+use crate::ccc::{evaluate, Evaluation};
+use crate::reference::Reference;
+use crate::verdict::{features, scores, Alarm, Features, RefPoint, Verdict};
+use crate::window::CrossSums;
+
+/// The parameters (SPEC §4 names).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Config {
+    /// 2a_b, m.
+    pub wheelbase: f64,
+    /// Window length T, s.
+    pub window: f64,
+    /// Time between window evaluations, s.
+    pub update_interval: f64,
+    pub lambda_min: f64,
+    pub lambda_max: f64,
+    pub filter: bool,
+    /// Butterworth prototype order (the band-pass has twice this order).
+    pub filter_order: usize,
+    /// Limit of the fault score max(z1, z2).
+    pub threshold: f64,
+    pub alarm_windows: u32,
+    /// Lowest usable speed, m/s.
+    pub v_min: f64,
+    /// CCC limit of the bare method (output `fault_bare`).
+    pub bare_limit: f64,
+    /// Wheel diameter, m: a notch follows the wheel-rotation line V/(π D) on both
+    /// channels (when the filter is on); 0 for none.
+    pub wheel_diameter: f64,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            wheelbase: 2.5,
+            window: 8.0,
+            update_interval: 0.5,
+            lambda_min: 3.0,
+            lambda_max: 120.0,
+            filter: true,
+            filter_order: 4,
+            threshold: 6.0,
+            alarm_windows: 4,
+            v_min: 15.0,
+            bare_limit: 0.85,
+            wheel_diameter: 0.92,
+        }
+    }
+}
+
+/// Quality of the wheel-line notch (−3 dB width f/Q).
+pub const NOTCH_Q: f64 = 4.0;
+
+/// Relative speed change that triggers a new band-pass design.
+pub const REDESIGN: f64 = 0.005;
+
+impl Config {
+    /// Every problem with the parameters (empty if none).
+    pub fn validate(&self) -> Vec<String> {
+        let mut p = Vec::new();
+        let pos = |x: f64| x.is_finite() && x > 0.0;
+        if !pos(self.wheelbase) {
+            p.push(format!("wheelbase = {} m must be positive", self.wheelbase));
+        }
+        if !pos(self.window) {
+            p.push(format!("window = {} s must be positive", self.window));
+        }
+        if !pos(self.update_interval) {
+            p.push(format!("update_interval = {} s must be positive", self.update_interval));
+        }
+        if !pos(self.v_min) {
+            p.push(format!("v_min = {} m/s must be positive", self.v_min));
+        }
+        if !(pos(self.lambda_min) && pos(self.lambda_max) && self.lambda_min < self.lambda_max) {
+            p.push(format!(
+                "lambda_min = {} m must be positive and below lambda_max = {} m",
+                self.lambda_min, self.lambda_max
+            ));
+        }
+        if self.filter_order == 0 || self.filter_order > crate::bandpass::MAX_ORDER {
+            p.push(format!("filter_order = {} is outside 1..={}", self.filter_order, crate::bandpass::MAX_ORDER));
+        }
+        if !(self.wheel_diameter.is_finite() && self.wheel_diameter >= 0.0) {
+            p.push(format!("wheel_diameter = {} m must be >= 0 (0: no notch)", self.wheel_diameter));
+        }
+        if self.alarm_windows == 0 {
+            p.push("alarm_windows must be at least 1".into());
+        }
+        if !self.threshold.is_finite() {
+            p.push(format!("threshold = {} is not finite", self.threshold));
+        }
+        if pos(self.wheelbase) && pos(self.v_min) && pos(self.window) && self.window <= self.max_lag_time() {
+            p.push(format!(
+                "window = {} s is not longer than the largest lag searched, 1.5·wheelbase/v_min = {:.3} s (raise window or v_min)",
+                self.window,
+                self.max_lag_time()
+            ));
+        }
+        p
+    }
+
+    /// The largest |τ| the detector tracks: 1.5·2a_b/v_min (peak search up to 1.5 τ).
+    pub fn max_lag_time(&self) -> f64 {
+        1.5 * self.wheelbase / self.v_min
+    }
+}
+
+/// Everything the detector outputs after a sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Output {
+    pub eval: Evaluation,
+    pub features: Features,
+    pub verdict: Verdict,
+    /// The latest evaluation used a full window at a usable speed.
+    pub valid: bool,
+    /// Valid windows evaluated so far.
+    pub windows: u64,
+    /// Time (s since the first sample) of the newest sample of the latest window.
+    pub window_end: f64,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Detector {
+    pub cfg: Config,
+    pub fs: f64,
+    n_win: usize,
+    kmax: usize,
+    every: u64,
+    f1: BandPass,
+    f2: BandPass,
+    /// Speed of the current band-pass design (0: none yet).
+    v_design: f64,
+    sums: CrossSums,
+    /// Consecutive usable samples (finite, V ≥ v_min).
+    good: u64,
+    /// Samples seen.
+    n: u64,
+    /// Speed summed over the current window (for the lag and the reference).
+    alarm: Alarm,
+    pub out: Output,
+    reference: Option<&'static Reference>,
+    /// Speed at the newest sample.
+    v_now: f64,
+    /// The last band-pass design failed (speed too high for the sample rate).
+    pub design_error: Option<String>,
+}
+
+impl Detector {
+    /// A detector for sample rate `fs` (Hz), with the built-in reference.
+    pub fn new(cfg: Config, fs: f64) -> Result<Self, String> {
+        Self::with_reference(cfg, fs, Some(Reference::builtin()))
+    }
+
+    pub fn with_reference(cfg: Config, fs: f64, reference: Option<&'static Reference>) -> Result<Self, String> {
+        let problems = cfg.validate();
+        if !problems.is_empty() {
+            return Err(problems.join("; "));
+        }
+        if !(fs.is_finite() && fs > 0.0) {
+            return Err(format!("sample rate {fs} Hz must be positive"));
+        }
+        let n_win = (cfg.window * fs).round() as usize;
+        let kmax = (cfg.max_lag_time() * fs).ceil() as usize + 2;
+        if n_win < 2 || n_win <= kmax {
+            return Err(format!(
+                "window = {} s is {n_win} samples at {fs} Hz: too short for the lags up to {kmax} samples",
+                cfg.window
+            ));
+        }
+        if n_win > 50_000_000 {
+            return Err(format!("window = {} s at {fs} Hz is {n_win} samples: too long", cfg.window));
+        }
+        let every = ((cfg.update_interval * fs).round() as u64).max(1);
+        // A placeholder design; the real one follows the speed.
+        let d = Design::butterworth(cfg.filter_order, 0.1 * fs / 4.0, 0.2 * fs / 4.0, fs)?;
+        Ok(Detector {
+            cfg,
+            fs,
+            n_win,
+            kmax,
+            every,
+            f1: BandPass::new(&d),
+            f2: BandPass::new(&d),
+            v_design: 0.0,
+            sums: CrossSums::new(n_win, kmax),
+            good: 0,
+            n: 0,
+            alarm: Alarm::default(),
+            out: Output::default(),
+            reference,
+            v_now: 0.0,
+            design_error: None,
+        })
+    }
+
+    /// Window length in samples, largest lag in samples, samples between evaluations.
+    pub fn sizes(&self) -> (usize, usize, u64) {
+        (self.n_win, self.kmax, self.every)
+    }
+
+    /// The reference point at the current speed, if the reference has one.
+    pub fn reference_at(&self, v: f64) -> Option<RefPoint> {
+        self.reference?.at(self.cfg.filter, v, self.cfg.window)
+    }
+
+    /// The band-pass design for speed `v`, when the filter is on.
+    pub fn design_for(&self, v: f64) -> Result<Design, String> {
+        let (lo, hi) = band(v, self.cfg.lambda_min, self.cfg.lambda_max);
+        let d = Design::butterworth(self.cfg.filter_order, lo, hi, self.fs)?;
+        Ok(if self.cfg.wheel_diameter > 0.0 {
+            d.with_notch(v / (std::f64::consts::PI * self.cfg.wheel_diameter), NOTCH_Q)
+        } else {
+            d
+        })
+    }
+
+    /// Sections of the channel filters (band-pass and notch), for state sizes.
+    fn sections(&self) -> usize {
+        self.cfg.filter_order + (self.cfg.filter && self.cfg.wheel_diameter > 0.0) as usize
+    }
+
+    /// Adds one sample (a1, a2 in m/s², V in m/s). Returns `true` when a window was
+    /// evaluated (valid or not); the results are in [`Detector::out`].
+    pub fn push(&mut self, a1: f64, a2: f64, v: f64) -> bool {
+        let finite = a1.is_finite() && a2.is_finite() && v.is_finite();
+        let usable = finite && v >= self.cfg.v_min;
+        if usable {
+            self.v_now = v;
+        }
+        let (mut x1, mut x2) = if finite { (a1, a2) } else { (0.0, 0.0) };
+        if self.cfg.filter {
+            if usable && (self.v_design == 0.0 || (v - self.v_design).abs() > REDESIGN * self.v_design) {
+                match self.design_for(v) {
+                    Ok(d) => {
+                        self.f1.set_design(&d);
+                        self.f2.set_design(&d);
+                        self.v_design = v;
+                        self.design_error = None;
+                    }
+                    Err(e) => {
+                        self.design_error = Some(e);
+                    }
+                }
+            }
+            if !finite {
+                self.f1.reset();
+                self.f2.reset();
+            } else {
+                x1 = self.f1.filter(x1);
+                x2 = self.f2.filter(x2);
+            }
+        }
+        let usable = usable && self.design_error.is_none();
+        self.sums.push(x1, x2);
+        self.good = if usable { self.good + 1 } else { 0 };
+        self.n += 1;
+        if self.n % self.every != 0 {
+            return false;
+        }
+        self.evaluate();
+        true
+    }
+
+    fn evaluate(&mut self) {
+        self.out.window_end = (self.n - 1) as f64 / self.fs;
+        let need = (self.n_win + self.kmax + 1) as u64;
+        let v = self.v_now;
+        let e = if self.good >= need && v >= self.cfg.v_min {
+            let lag = self.cfg.wheelbase / v * self.fs;
+            evaluate(&self.sums, lag, self.fs)
+        } else {
+            None
+        };
+        let Some(e) = e else {
+            self.out.valid = false;
+            return;
+        };
+        let x = features(&e);
+        let z = match self.reference_at(v) {
+            Some(r) => scores(&r, &x),
+            None => (0.0, 0.0),
+        };
+        let verdict = self.alarm.update(z, e.ccc, self.cfg.threshold, self.cfg.alarm_windows, self.cfg.bare_limit);
+        self.out.eval = e;
+        self.out.features = x;
+        self.out.verdict = verdict;
+        self.out.valid = true;
+        self.out.windows += 1;
+    }
+
+    /// The dynamic state as numbers, for FMU-state serialisation (everything
+    /// [`Detector::new`] does not rebuild from the configuration and sample rate).
+    pub fn save(&self, f: &mut Vec<f64>, u: &mut Vec<u64>) {
+        self.sums.save(f);
+        u.extend_from_slice(&self.sums.counters());
+        let ns = self.sections();
+        for bp in [&self.f1, &self.f2] {
+            for i in 0..ns {
+                f.extend_from_slice(bp.states().get(i).unwrap_or(&[0.0, 0.0]));
+            }
+        }
+        f.push(self.v_design);
+        f.push(self.v_now);
+        let o = &self.out;
+        f.extend_from_slice(&[o.eval.ccc, o.eval.tau, o.eval.ccc_peak, o.eval.tau_peak, o.eval.rms1, o.eval.rms2, o.eval.asym]);
+        f.extend_from_slice(&o.features);
+        f.extend_from_slice(&[o.verdict.score1, o.verdict.score2, o.window_end, self.alarm.sum1, self.alarm.sum2]);
+        u.extend_from_slice(&[
+            self.good,
+            self.n,
+            o.windows,
+            o.valid as u64,
+            o.verdict.fault as u64,
+            o.verdict.suspect_axle as u64,
+            o.verdict.fault_bare as u64,
+            self.alarm.run as u64,
+            self.alarm.bare_run as u64,
+            self.design_error.is_some() as u64,
+        ]);
+    }
+
+    /// Restores what [`Detector::save`] wrote into a detector built with the same
+    /// configuration and sample rate.
+    pub fn load(&mut self, f: &[f64], u: &[u64]) -> Result<(), String> {
+        let ns = self.sums.saved_len();
+        let nsec = self.sections();
+        let nf = 2 * nsec * 2;
+        let expect_f = ns + nf + 2 + 7 + crate::verdict::N_FEATURES + 5;
+        if f.len() != expect_f || u.len() != 15 {
+            return Err(format!("detector state: {} + {} numbers, expected {expect_f} + 15", f.len(), u.len()));
+        }
+        self.sums.restore(&f[..ns], [u[0], u[1], u[2], u[3], u[4]])?;
+        let mut i = ns + nf;
+        self.v_design = f[i];
+        self.v_now = f[i + 1];
+        i += 2;
+        if self.cfg.filter && self.v_design > 0.0 {
+            let d = self.design_for(self.v_design)?;
+            self.f1.set_design(&d);
+            self.f2.set_design(&d);
+        }
+        let mut j = ns;
+        for bp in [&mut self.f1, &mut self.f2] {
+            let mut st = [[0.0; 2]; crate::bandpass::MAX_SECTIONS];
+            for s in st.iter_mut().take(nsec) {
+                *s = [f[j], f[j + 1]];
+                j += 2;
+            }
+            bp.set_states(&st[..nsec]);
+        }
+        let o = &mut self.out;
+        o.eval = Evaluation { ccc: f[i], tau: f[i + 1], ccc_peak: f[i + 2], tau_peak: f[i + 3], rms1: f[i + 4], rms2: f[i + 5], asym: f[i + 6] };
+        i += 7;
+        o.features.copy_from_slice(&f[i..i + crate::verdict::N_FEATURES]);
+        i += crate::verdict::N_FEATURES;
+        o.verdict.score1 = f[i];
+        o.verdict.score2 = f[i + 1];
+        o.window_end = f[i + 2];
+        self.alarm.sum1 = f[i + 3];
+        self.alarm.sum2 = f[i + 4];
+        self.good = u[5];
+        self.n = u[6];
+        o.windows = u[7];
+        o.valid = u[8] != 0;
+        o.verdict.fault = u[9] != 0;
+        o.verdict.suspect_axle = u[10] as i32;
+        o.verdict.fault_bare = u[11] != 0;
+        self.alarm.run = u[12] as u32;
+        self.alarm.bare_run = u[13] as u32;
+        self.design_error = if u[14] != 0 { Some("band-pass design failed before the state was saved".into()) } else { None };
+        if o.verdict.suspect_axle > 2 {
+            return Err("detector state: suspect_axle out of range".into());
+        }
+        Ok(())
+    }
+}

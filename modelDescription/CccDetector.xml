@@ -1,0 +1,145 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- The single source of truth for CccDetector's interface: fmu-detector reads this file at
+     build time (value references, start values, ranges, GUID), and `bogie pack` ships
+     it as the FMU's modelDescription.xml. Value references are dense, in document
+     order, unique across types. Change the GUID when the interface changes. -->
+<fmiModelDescription
+  fmiVersion="2.0"
+  modelName="CccDetector"
+  guid="{3c7d9a52-8e41-4f0b-b6a2-5d19c0e7f4a8}"
+  description="Damper-fault detector for a two-axle bogie: the cross-correlation coefficient of the frame accelerations above the two axles at the wheelbase lag (Dumitriu 2019), speed-tracking band-pass, peak-lag search, and a verdict against a healthy reference by speed that names the axle."
+  author="Bogie damper monitoring project"
+  version="1.0.0"
+  copyright="Bogie damper monitoring project"
+  license="MIT"
+  generationTool="model-description (hand-written XML)"
+  variableNamingConvention="structured"
+  numberOfEventIndicators="0">
+
+  <CoSimulation
+    modelIdentifier="CccDetector"
+    needsExecutionTool="false"
+    canHandleVariableCommunicationStepSize="true"
+    canInterpolateInputs="false"
+    maxOutputDerivativeOrder="0"
+    canRunAsynchronuously="false"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true"
+    canSerializeFMUstate="true"
+    providesDirectionalDerivative="false"/>
+
+  <UnitDefinitions>
+    <Unit name="1"/>
+    <Unit name="m"><BaseUnit m="1"/></Unit>
+    <Unit name="s"><BaseUnit s="1"/></Unit>
+    <Unit name="Hz"><BaseUnit s="-1"/></Unit>
+    <Unit name="m/s"><BaseUnit m="1" s="-1"/><DisplayUnit name="km/h" factor="3.6"/></Unit>
+    <Unit name="m/s2"><BaseUnit m="1" s="-2"/></Unit>
+  </UnitDefinitions>
+
+  <LogCategories>
+    <Category name="logStatusError" description="Errors: bad arguments, wrong call order, invalid parameters, failed steps"/>
+    <Category name="logStatusWarning" description="Warnings: a changed communication step size (detector restarted), unusable band-pass"/>
+    <Category name="logCalls" description="Every FMI function call with its arguments"/>
+    <Category name="logEvents" description="Model events: sample rate chosen, buffer sizes, alarms raised and cleared"/>
+  </LogCategories>
+
+  <DefaultExperiment startTime="0" stopTime="20" stepSize="0.00048828125"/>
+
+  <ModelVariables>
+    <!-- 1 --><ScalarVariable name="wheelbase" valueReference="0" causality="parameter" variability="fixed" description="Bogie wheelbase 2 a_b: the lag is tau = -wheelbase/V">
+      <Real unit="m" start="2.5" min="0"/></ScalarVariable>
+    <!-- 2 --><ScalarVariable name="window" valueReference="1" causality="parameter" variability="fixed" description="Window length T of the CCC (and of rms1, rms2); must exceed the largest lag 1.5 wheelbase/v_min">
+      <Real unit="s" start="8" min="0"/></ScalarVariable>
+    <!-- 3 --><ScalarVariable name="update_interval" valueReference="2" causality="parameter" variability="fixed" description="Time between window evaluations (rounded to whole samples, at least one)">
+      <Real unit="s" start="0.5" min="0"/></ScalarVariable>
+    <!-- 4 --><ScalarVariable name="lambda_min" valueReference="3" causality="parameter" variability="fixed" description="Shortest track wavelength of the band-pass: upper edge f = V/lambda_min">
+      <Real unit="m" start="3" min="0"/></ScalarVariable>
+    <!-- 5 --><ScalarVariable name="lambda_max" valueReference="4" causality="parameter" variability="fixed" description="Longest track wavelength of the band-pass: lower edge f = V/lambda_max">
+      <Real unit="m" start="120" min="0"/></ScalarVariable>
+    <!-- 6 --><ScalarVariable name="filter" valueReference="5" causality="parameter" variability="fixed" description="Band-pass both channels to the track-wavelength band at the current speed (Butterworth, filter_order sections)">
+      <Boolean start="true"/></ScalarVariable>
+    <!-- 7 --><ScalarVariable name="filter_order" valueReference="6" causality="parameter" variability="fixed" description="Butterworth prototype order of the band-pass (biquad sections; the band-pass has twice this order)">
+      <Integer start="4" min="1" max="8"/></ScalarVariable>
+    <!-- 8 --><ScalarVariable name="threshold" valueReference="7" causality="parameter" variability="tunable" description="Limit of the fault score max(score1, score2): a window above it is in the failure area">
+      <Real unit="1" start="6"/></ScalarVariable>
+    <!-- 9 --><ScalarVariable name="alarm_windows" valueReference="8" causality="parameter" variability="tunable" description="Consecutive windows in the failure area before fault (and fault_bare) is raised">
+      <Integer start="4" min="1"/></ScalarVariable>
+    <!-- 10 --><ScalarVariable name="v_min" valueReference="9" causality="parameter" variability="fixed" description="Lowest usable speed: below it windows are not valid (and the lag range is sized for it)">
+      <Real unit="m/s" start="15" min="0" max="150"/></ScalarVariable>
+    <!-- 11 --><ScalarVariable name="bare_limit" valueReference="10" causality="parameter" variability="tunable" description="CCC limit of the paper's bare method (output fault_bare): CCC at tau below it is in its failure area">
+      <Real unit="1" start="0.85" min="-1" max="1"/></ScalarVariable>
+    <!-- 12 --><ScalarVariable name="wheel_diameter" valueReference="11" causality="parameter" variability="fixed" description="Wheel diameter D: with the filter on, a notch (Q = 4) follows the wheel-rotation line V/(pi D) on both channels (0.92 m: the 13.15 Hz line at 137 km/h measured in the paper); 0 for no notch">
+      <Real unit="m" start="0.92" min="0"/></ScalarVariable>
+    <!-- 13 --><ScalarVariable name="a1" valueReference="12" causality="input" variability="continuous" description="Bogie frame vertical acceleration above axle 1 (leading), sampled once per communication step">
+      <Real unit="m/s2" start="0"/></ScalarVariable>
+    <!-- 14 --><ScalarVariable name="a2" valueReference="13" causality="input" variability="continuous" description="Bogie frame vertical acceleration above axle 2 (trailing), sampled once per communication step">
+      <Real unit="m/s2" start="0"/></ScalarVariable>
+    <!-- 15 --><ScalarVariable name="V" valueReference="14" causality="input" variability="continuous" description="Running speed; V = 0 or V below v_min gives valid = false">
+      <Real unit="m/s" displayUnit="km/h" start="38.05555555555556" min="0" max="150"/></ScalarVariable>
+    <!-- 16 --><ScalarVariable name="ccc" valueReference="15" causality="output" variability="continuous" description="CCC of the latest valid window at tau = -wheelbase/V (fractional lag, linear interpolation)">
+      <Real unit="1"/></ScalarVariable>
+    <!-- 17 --><ScalarVariable name="tau" valueReference="16" causality="output" variability="continuous" description="The lag tau = -wheelbase/V of the latest valid window">
+      <Real unit="s"/></ScalarVariable>
+    <!-- 18 --><ScalarVariable name="ccc_peak" valueReference="17" causality="output" variability="continuous" description="Largest CCC over lags 0.5 tau ... 1.5 tau (parabolic refinement)">
+      <Real unit="1"/></ScalarVariable>
+    <!-- 19 --><ScalarVariable name="tau_peak" valueReference="18" causality="output" variability="continuous" description="Lag of ccc_peak">
+      <Real unit="s"/></ScalarVariable>
+    <!-- 20 --><ScalarVariable name="rms1" valueReference="19" causality="output" variability="continuous" description="RMS of a1 (band-passed if filter) over the latest valid window">
+      <Real unit="m/s2"/></ScalarVariable>
+    <!-- 21 --><ScalarVariable name="rms2" valueReference="20" causality="output" variability="continuous" description="RMS of a2 (band-passed if filter) over the latest valid window">
+      <Real unit="m/s2"/></ScalarVariable>
+    <!-- 22 --><ScalarVariable name="valid" valueReference="21" causality="output" variability="discrete" description="The latest evaluation had a full window of finite samples at V &gt;= v_min (outputs hold the last valid window otherwise)">
+      <Boolean/></ScalarVariable>
+    <!-- 23 --><ScalarVariable name="fault" valueReference="22" causality="output" variability="discrete" description="Damper fault: alarm_windows consecutive windows with max(score1, score2) &gt; threshold">
+      <Boolean/></ScalarVariable>
+    <!-- 24 --><ScalarVariable name="suspect_axle" valueReference="23" causality="output" variability="discrete" description="Axle whose damper is suspected: 0 none, 1 or 2">
+      <Integer/></ScalarVariable>
+    <!-- 25 --><ScalarVariable name="windows" valueReference="24" causality="output" variability="discrete" description="Valid windows evaluated">
+      <Integer/></ScalarVariable>
+    <!-- 26 --><ScalarVariable name="score1" valueReference="25" causality="output" variability="continuous" description="Fault score for the axle-1 dampers (standard normal on a healthy bogie)">
+      <Real unit="1"/></ScalarVariable>
+    <!-- 27 --><ScalarVariable name="score2" valueReference="26" causality="output" variability="continuous" description="Fault score for the axle-2 dampers (standard normal on a healthy bogie)">
+      <Real unit="1"/></ScalarVariable>
+    <!-- 28 --><ScalarVariable name="fault_bare" valueReference="27" causality="output" variability="discrete" description="The paper's bare method: alarm_windows consecutive windows with ccc &lt; bare_limit">
+      <Boolean/></ScalarVariable>
+    <!-- 29 --><ScalarVariable name="sample_rate" valueReference="28" causality="output" variability="discrete" description="Sample rate the detector uses, 1/h of the first communication step (0 before it)">
+      <Real unit="Hz"/></ScalarVariable>
+  </ModelVariables>
+
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="16" dependencies=""/>
+      <Unknown index="17" dependencies=""/>
+      <Unknown index="18" dependencies=""/>
+      <Unknown index="19" dependencies=""/>
+      <Unknown index="20" dependencies=""/>
+      <Unknown index="21" dependencies=""/>
+      <Unknown index="22" dependencies=""/>
+      <Unknown index="23" dependencies=""/>
+      <Unknown index="24" dependencies=""/>
+      <Unknown index="25" dependencies=""/>
+      <Unknown index="26" dependencies=""/>
+      <Unknown index="27" dependencies=""/>
+      <Unknown index="28" dependencies=""/>
+      <Unknown index="29" dependencies=""/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="16"/>
+      <Unknown index="17"/>
+      <Unknown index="18"/>
+      <Unknown index="19"/>
+      <Unknown index="20"/>
+      <Unknown index="21"/>
+      <Unknown index="22"/>
+      <Unknown index="23"/>
+      <Unknown index="24"/>
+      <Unknown index="25"/>
+      <Unknown index="26"/>
+      <Unknown index="27"/>
+      <Unknown index="28"/>
+      <Unknown index="29"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

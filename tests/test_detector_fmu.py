@@ -1,0 +1,267 @@
+"""CccDetector.fmu through fmpy: the model-description contract, the CCC against an
+independent numpy computation of SPEC §3 (filter off: 1e-6; filter on: against
+scipy's Butterworth, 0.01), bad input, sampling and step-size changes, FMU state
+round trips."""
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, extract
+from fmpy.validation import validate_fmu
+from scipy import signal
+
+from conftest import Recorder, fmu_path, initialize, slave, vrs
+
+FS = 2048.0
+H = 1 / FS
+V137 = 137 / 3.6
+
+
+@pytest.fixture(scope="session")
+def det_fmu():
+    return fmu_path("CccDetector")
+
+
+@pytest.fixture(scope="session")
+def det_md(det_fmu):
+    return read_model_description(det_fmu)
+
+
+@pytest.fixture(scope="session")
+def det_dir(det_fmu):
+    import shutil
+
+    d = extract(det_fmu)
+    yield d
+    shutil.rmtree(d, ignore_errors=True)
+
+
+def test_validate_fmu_reports_nothing(det_fmu):
+    assert validate_fmu(det_fmu) == []
+
+
+def test_model_description_contract(det_md):
+    v = {x.name: x for x in det_md.modelVariables}
+    for p in ["wheelbase", "window", "update_interval", "lambda_min", "lambda_max", "filter", "threshold",
+              "alarm_windows", "v_min"]:
+        assert v[p].causality == "parameter", p
+    for i in ["a1", "a2", "V"]:
+        assert v[i].causality == "input", i
+    for o in ["ccc", "tau", "ccc_peak", "tau_peak", "rms1", "rms2", "valid", "fault", "suspect_axle", "windows"]:
+        assert v[o].causality == "output", o
+    assert float(v["wheelbase"].start) == 2.5
+    assert float(v["lambda_min"].start) == 3 and float(v["lambda_max"].start) == 120
+    assert v["filter"].type == "Boolean" and v["valid"].type == "Boolean" and v["fault"].type == "Boolean"
+    assert v["suspect_axle"].type == "Integer" and v["windows"].type == "Integer"
+    de = det_md.defaultExperiment
+    assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0, 20, 1 / 2048)
+    cs = det_md.coSimulation
+    assert cs.modelIdentifier == "CccDetector" and det_md.modelExchange is None
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    assert det_md.guid != read_model_description(fmu_path("BogieTrack")).guid
+
+
+def signals(n, lead, seed=1):
+    """a2 a resonant random process, a1 the same process `lead` samples earlier plus noise."""
+    rng = np.random.default_rng(seed)
+    e = rng.standard_normal(n + lead)
+    base = signal.lfilter([1.0], [1.0, -1.97, 0.9704], e)
+    a1 = base[lead:] + 0.3 * rng.standard_normal(n) + 0.1
+    a2 = 0.8 * base[:n] + 0.2 * rng.standard_normal(n) - 0.05
+    return a1, a2
+
+
+def pearson(x, y):
+    x = x - x.mean()
+    y = y - y.mean()
+    return float(np.dot(x, y) / np.sqrt(np.dot(x, x) * np.dot(y, y)))
+
+
+def ccc_spec(a1, a2, end, n, lag):
+    """SPEC §3 at the fractional lag `lag` (samples) for the window ending at `end`:
+    C(τ) over a2[end-n+1 .. end] and a1 delayed by lag, linear between integer lags."""
+    k0 = int(np.floor(lag))
+    f = lag - k0
+    c = [pearson(a1[end - n + 1 - k:end + 1 - k], a2[end - n + 1:end + 1]) for k in (k0, k0 + 1)]
+    return (1 - f) * c[0] + f * c[1]
+
+
+def run_detector(md, unzipdir, a1, a2, v, start=None, rec=None):
+    """Feeds the samples one per step; returns [(sample index, outputs)] per evaluation."""
+    s = slave(md, unzipdir, recorder=rec)
+    ids = vrs(md)
+    s.setupExperiment(startTime=0)
+    s.enterInitializationMode()
+    for name, val in (start or {}).items():
+        if isinstance(val, bool):
+            s.setBoolean([ids[name]], [val])
+        elif isinstance(val, int):
+            s.setInteger([ids[name]], [val])
+        else:
+            s.setReal([ids[name]], [val])
+    s.exitInitializationMode()
+    vin = [ids["a1"], ids["a2"], ids["V"]]
+    vout = [ids[n] for n in ["ccc", "tau", "ccc_peak", "tau_peak", "rms1", "rms2"]]
+    last = 0
+    out = []
+    for i in range(len(a1)):
+        s.setReal(vin, [a1[i], a2[i], v])
+        s.doStep(i * H, H)
+        w = s.getInteger([ids["windows"]])[0]
+        if w != last:
+            last = w
+            out.append((i, dict(zip(["ccc", "tau", "ccc_peak", "tau_peak", "rms1", "rms2"], s.getReal(vout)))))
+    s.terminate()
+    s.freeInstance()
+    return out
+
+
+def test_ccc_equals_numpy_spec_filter_off(det_md, det_dir):
+    window = 2.0
+    n = int(window * FS)
+    lag = 2.5 / V137 * FS
+    a1, a2 = signals(int(4 * FS), int(round(lag)) + 3)
+    res = run_detector(det_md, det_dir, a1, a2, V137, {"filter": False, "window": window, "update_interval": 0.25})
+    assert len(res) >= 6
+    worst = 0.0
+    for end, o in res:
+        want = ccc_spec(a1, a2, end, n, lag)
+        worst = max(worst, abs(o["ccc"] - want))
+        assert o["tau"] == pytest.approx(-2.5 / V137, rel=1e-12)
+        assert o["rms2"] == pytest.approx(np.sqrt(np.mean(a2[end - n + 1:end + 1] ** 2)), rel=1e-9)
+        # The peak is at least the best integer lag of the search range 0.5..1.5 lag.
+        ks = range(int(np.floor(0.5 * lag)), int(np.ceil(1.5 * lag)) + 1)
+        best = max(pearson(a1[end - n + 1 - k:end + 1 - k], a2[end - n + 1:end + 1]) for k in ks)
+        assert best - 1e-9 <= o["ccc_peak"] <= best + 1e-3
+    print(f"filter off: max |CCC(FMU) - CCC(numpy)| = {worst:.2e} over {len(res)} windows")
+    assert worst < 1e-6
+
+
+def test_ccc_with_filter_matches_scipy_butterworth(det_md, det_dir):
+    window, order = 2.0, 4
+    n = int(window * FS)
+    lag = 2.5 / V137 * FS
+    a1, a2 = signals(int(5 * FS), int(round(lag)) + 3, seed=2)
+    # Out-of-band content the filter must remove: a 60 Hz line, different phases.
+    t = np.arange(len(a1)) / FS
+    a1 = a1 / a1.std() + 1.0 * np.sin(2 * np.pi * 60 * t)
+    a2 = a2 / a2.std() + 1.0 * np.cos(2 * np.pi * 60 * t)
+    lo, hi = V137 / 120, V137 / 3
+    sos = signal.butter(order, [lo, hi], btype="band", fs=FS, output="sos")
+    f1, f2 = signal.sosfilt(sos, a1), signal.sosfilt(sos, a2)
+    res = run_detector(det_md, det_dir, a1, a2, V137,
+                       {"filter": True, "filter_order": order, "wheel_diameter": 0.0, "window": window, "update_interval": 0.5})
+    assert len(res) >= 4
+    worst = max(abs(o["ccc"] - ccc_spec(f1, f2, end, n, lag)) for end, o in res)
+    raw = max(abs(o["ccc"] - ccc_spec(a1, a2, end, n, lag)) for end, o in res)
+    print(f"filter on: max |CCC(FMU) - CCC(scipy sosfilt)| = {worst:.2e}; against unfiltered {raw:.2e}")
+    assert worst < 0.01
+    assert raw > 0.01  # the filter does something
+
+
+def test_nan_input_is_refused_with_a_message(det_md, det_dir):
+    s = initialize(slave(det_md, det_dir))
+    ids = vrs(det_md)
+    with pytest.raises(Exception):
+        s.setReal([ids["a1"]], [float("nan")])
+    assert "not a finite number" in s.recorder.text()
+    s.doStep(0.0, H)  # the instance is still usable
+    s.freeInstance()
+
+
+def test_negative_speed_is_refused_and_zero_speed_is_invalid(det_md, det_dir):
+    s = initialize(slave(det_md, det_dir))
+    ids = vrs(det_md)
+    with pytest.raises(Exception):
+        s.setReal([ids["V"]], [-1.0])
+    assert "\"V\" = -1 m/s is below its minimum 0" in s.recorder.text()
+    a1, a2 = signals(int(10 * FS), 100)
+    s.setReal([ids["V"]], [0.0])
+    for i in range(len(a1)):
+        s.setReal([ids["a1"], ids["a2"]], [a1[i], a2[i]])
+        s.doStep(i * H, H)
+    assert s.getBoolean([ids["valid"]]) == [False]
+    assert s.getInteger([ids["windows"]]) == [0]
+    assert all(np.isfinite(s.getReal([ids["ccc"], ids["tau"], ids["rms1"]])))
+    s.freeInstance()
+
+
+@pytest.mark.parametrize("start, words", [
+    ({"lambda_min": 120.0, "lambda_max": 3.0}, "lambda_min"),
+    ({"lambda_min": 10.0, "lambda_max": 10.0}, "lambda_min"),
+    ({"window": 0.2}, "window"),
+    ({"v_min": 1.0, "window": 3.0}, "window"),
+])
+def test_bad_parameters_fail_initialisation_with_a_message(det_md, det_dir, start, words):
+    rec = Recorder()
+    s = slave(det_md, det_dir, recorder=rec)
+    ids = vrs(det_md)
+    s.setupExperiment(startTime=0)
+    s.enterInitializationMode()
+    for k, v in start.items():
+        s.setReal([ids[k]], [v])
+    with pytest.raises(Exception):
+        s.exitInitializationMode()
+    text = rec.text()
+    print(text)
+    assert words in text and "fmi2ExitInitializationMode" in text
+
+
+def test_sample_rate_is_logged_and_a_step_change_warns(det_md, det_dir):
+    rec = Recorder()
+    s = initialize(slave(det_md, det_dir, recorder=rec, logging_on=True))
+    ids = vrs(det_md)
+    assert s.getReal([ids["sample_rate"]]) == [0.0]
+    t = 0.0
+    for _ in range(10):
+        s.doStep(t, H)
+        t += H
+    assert s.getReal([ids["sample_rate"]]) == [FS]
+    assert "sample rate 2048 Hz" in rec.text()
+    n_warn = sum(1 for st, _, _ in rec.messages if st == 1)
+    s.doStep(t, 1e-3)
+    assert s.getReal([ids["sample_rate"]]) == [1000.0]
+    warnings = [m for st, _, m in rec.messages if st == 1]
+    assert len(warnings) == n_warn + 1 and "communication step changed" in warnings[-1]
+    s.freeInstance()
+
+
+def test_fmu_state_get_set_and_serialize_continue_bit_for_bit(det_md, det_dir):
+    ids = vrs(det_md)
+    vout = [ids[n] for n in ["ccc", "tau", "ccc_peak", "tau_peak", "rms1", "rms2", "score1", "score2"]]
+    a1, a2 = signals(int(6 * FS), 140, seed=4)
+
+    def setup(s):
+        s.setupExperiment(startTime=0)
+        s.enterInitializationMode()
+        s.setReal([ids["window"]], [2.0])
+        s.setReal([ids["update_interval"]], [0.25])
+        s.exitInitializationMode()
+        return s
+
+    def steps(s, i0, i1):
+        out = []
+        for i in range(i0, i1):
+            s.setReal([ids["a1"], ids["a2"], ids["V"]], [a1[i], a2[i], V137])
+            s.doStep(i * H, H)
+            out.append(s.getReal(vout) + s.getInteger([ids["windows"]]) + s.getBoolean([ids["valid"]]))
+        return np.array(out, dtype=float)
+
+    s = setup(slave(det_md, det_dir, "a"))
+    half = int(3 * FS)
+    steps(s, 0, half)
+    state = s.getFMUstate()
+    blob = s.serializeFMUstate(state)
+    ref = steps(s, half, len(a1))
+    assert ref[-1, -1] == 1  # valid windows happened after the snapshot
+    s.setFMUstate(state)
+    again = steps(s, half, len(a1))
+    assert np.array_equal(ref.view(np.uint64), again.view(np.uint64))
+    other = setup(slave(det_md, det_dir, "b"))
+    st2 = other.deSerializeFMUstate(blob)
+    other.setFMUstate(st2)
+    third = steps(other, half, len(a1))
+    assert np.array_equal(ref.view(np.uint64), third.view(np.uint64))
+    s.freeFMUstate(state)
+    other.freeFMUstate(st2)
+    s.freeInstance()
+    other.freeInstance()

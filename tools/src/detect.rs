@@ -1,0 +1,385 @@
+//! `bogie detect FILE.csv`: the offline detector for measured recordings.
+//!
+//! Input: CSV with a header and columns `time` (s), `a1`, `a2` (m/s², frame above
+//! axle 1 and 2) and optionally `V` (m/s); without `V`, `--speed` (km/h) gives a
+//! constant speed. Output: one line per window, the verdict, `<out>.csv` with the
+//! detector outputs per window and `<out>.svg`, the CCC over time with the failure area
+//! (paper Fig. 17/18) and our fault score.
+
+use anyhow::{anyhow, bail, Context, Result};
+use fmu_detector::{Config, Detector, Output};
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args, Clone, Debug)]
+pub struct DetectArgs {
+    /// The recording (CSV: time, a1, a2[, V]).
+    pub file: PathBuf,
+    /// Constant speed in km/h (when the file has no V column; overrides it otherwise).
+    #[arg(long)]
+    pub speed: Option<f64>,
+    /// Units of a1, a2 in the file: m/s2 (default) or g (converted).
+    #[arg(long, default_value = "m/s2")]
+    pub units: String,
+    /// Output prefix (default: FILE without .csv, plus ".detect").
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Detector parameters (defaults: the FMU's).
+    #[arg(long)]
+    pub window: Option<f64>,
+    #[arg(long)]
+    pub update_interval: Option<f64>,
+    #[arg(long)]
+    pub threshold: Option<f64>,
+    #[arg(long)]
+    pub alarm_windows: Option<u32>,
+    #[arg(long)]
+    pub no_filter: bool,
+    /// Skip the check that a1, a2 look like m/s² rather than g.
+    #[arg(long)]
+    pub no_unit_check: bool,
+    /// Print only the verdict, not every window.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// A recording, checked.
+pub struct Recording {
+    pub time: Vec<f64>,
+    pub a1: Vec<f64>,
+    pub a2: Vec<f64>,
+    pub v: Option<Vec<f64>>,
+    pub fs: f64,
+}
+
+/// Reads and checks a recording; every problem is one clear line.
+pub fn read_recording(path: &Path, units_g: bool, unit_check: bool) -> Result<Recording> {
+    let name = path.display().to_string();
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_path(path)
+        .with_context(|| format!("{name}: cannot open"))?;
+    let headers: Vec<String> = rdr.headers().with_context(|| format!("{name}: no header line"))?.iter().map(|s| s.to_string()).collect();
+    let find = |want: &str| headers.iter().position(|h| h.eq_ignore_ascii_case(want));
+    let missing: Vec<&str> = ["time", "a1", "a2"].into_iter().filter(|c| find(c).is_none()).collect();
+    if !missing.is_empty() {
+        bail!("{name}: missing column(s) {} (found: {}; need time, a1, a2 and optionally V)", missing.join(", "), headers.join(", "));
+    }
+    let (it, i1, i2, iv) = (find("time").unwrap(), find("a1").unwrap(), find("a2").unwrap(), find("V"));
+    let mut rec = Recording { time: Vec::new(), a1: Vec::new(), a2: Vec::new(), v: iv.map(|_| Vec::new()), fs: 0.0 };
+    for (row, r) in rdr.records().enumerate() {
+        let line = row + 2;
+        let r = r.map_err(|e| anyhow!("{name}: line {line}: {e}"))?;
+        let get = |i: usize, col: &str| -> Result<f64> {
+            let s = r.get(i).ok_or_else(|| anyhow!("{name}: line {line}: no value for column {col}"))?;
+            let x: f64 = s.parse().map_err(|_| anyhow!("{name}: line {line}: column {col} = \"{s}\" is not a number"))?;
+            if !x.is_finite() {
+                bail!("{name}: line {line}: column {col} is {s} (NaN or infinite values are not allowed)");
+            }
+            Ok(x)
+        };
+        let t = get(it, "time")?;
+        if let Some(&prev) = rec.time.last() {
+            if t <= prev {
+                bail!("{name}: line {line}: time {t} s is not after the previous {prev} s (time must increase)");
+            }
+        }
+        rec.time.push(t);
+        let scale = if units_g { 9.80665 } else { 1.0 };
+        rec.a1.push(get(i1, "a1")? * scale);
+        rec.a2.push(get(i2, "a2")? * scale);
+        if let (Some(iv), Some(v)) = (iv, rec.v.as_mut()) {
+            v.push(get(iv, "V")?);
+        }
+    }
+    let n = rec.time.len();
+    if n < 3 {
+        bail!("{name}: {n} samples: too short for any window");
+    }
+    let dt = (rec.time[n - 1] - rec.time[0]) / (n - 1) as f64;
+    for i in 1..n {
+        let d = rec.time[i] - rec.time[i - 1];
+        if (d - dt).abs() > 0.01 * dt {
+            bail!(
+                "{name}: line {}: uneven time step {d:.6} s (mean {dt:.6} s): the detector needs a constant sample rate; resample first",
+                i + 2
+            );
+        }
+    }
+    rec.fs = 1.0 / dt;
+    if !units_g && unit_check {
+        let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
+        let peak = rec.a1.iter().chain(&rec.a2).fold(0.0f64, |m, x| m.max(x.abs()));
+        let (r1, r2) = (rms(&rec.a1), rms(&rec.a2));
+        if peak > 0.0 && peak < 1.5 && r1.max(r2) < 0.3 {
+            bail!(
+                "{name}: a1, a2 look like g, not m/s² (RMS {r1:.3} / {r2:.3}, peak {peak:.3}; a bogie frame at 80 km/h and more shows RMS of 0.5–3 m/s² and peaks of several m/s²): pass --units g to convert (or --no-unit-check if they really are m/s²)"
+            );
+        }
+    }
+    Ok(rec)
+}
+
+fn config(args: &DetectArgs) -> Config {
+    let mut c = Config::default();
+    if let Some(x) = args.window {
+        c.window = x;
+    }
+    if let Some(x) = args.update_interval {
+        c.update_interval = x;
+    }
+    if let Some(x) = args.threshold {
+        c.threshold = x;
+    }
+    if let Some(x) = args.alarm_windows {
+        c.alarm_windows = x;
+    }
+    c.filter = !args.no_filter;
+    c
+}
+
+pub fn run(args: &DetectArgs) -> Result<()> {
+    let units_g = match args.units.to_ascii_lowercase().as_str() {
+        "m/s2" | "m/s^2" | "ms2" | "m/s²" => false,
+        "g" => true,
+        u => bail!("--units {u}: use m/s2 or g"),
+    };
+    let rec = read_recording(&args.file, units_g, !args.no_unit_check)?;
+    let name = args.file.display().to_string();
+    let n = rec.time.len();
+    let speeds: Vec<f64> = match (args.speed, &rec.v) {
+        (Some(kmh), _) => {
+            if !(kmh.is_finite() && kmh > 0.0) {
+                bail!("--speed {kmh}: must be a positive speed in km/h");
+            }
+            vec![kmh / 3.6; n]
+        }
+        (None, Some(v)) => v.clone(),
+        (None, None) => bail!("{name}: no V column: give the speed with --speed KMH"),
+    };
+    let cfg = config(args);
+    let mut d = Detector::new(cfg, rec.fs).map_err(|e| anyhow!("{name}: {e}"))?;
+    let (nw, kmax, _) = d.sizes();
+    let need = nw + kmax + 1;
+    if n < need + 1 {
+        bail!(
+            "{name}: {:.2} s of data ({n} samples at {:.1} Hz) is too short for one window of {} s (+ {:.3} s of lag): need {:.2} s",
+            n as f64 / rec.fs,
+            rec.fs,
+            cfg.window,
+            kmax as f64 / rec.fs,
+            (need + 1) as f64 / rec.fs
+        );
+    }
+    let mut rows: Vec<(f64, Output)> = Vec::new();
+    let mut first_alarm = None;
+    for i in 0..n {
+        if d.push(rec.a1[i], rec.a2[i], speeds[i]) {
+            if let Some(e) = &d.design_error {
+                bail!("{name}: t = {} s: {e}", rec.time[i]);
+            }
+            if d.out.valid {
+                let centre = rec.time[i] - (nw as f64 - 1.0) / (2.0 * rec.fs);
+                if d.out.verdict.fault && first_alarm.is_none() {
+                    first_alarm = Some((rec.time[i], d.out.verdict.suspect_axle));
+                }
+                rows.push((centre, d.out));
+            }
+        }
+    }
+    if rows.is_empty() {
+        bail!("{name}: no valid window (speed below v_min = {} m/s = {:.0} km/h throughout?)", cfg.v_min, cfg.v_min * 3.6);
+    }
+    if !args.quiet {
+        println!("{:>9} {:>7} {:>8} {:>8} {:>9} {:>7} {:>7} {:>7} {:>7}  verdict", "t0 [s]", "ccc", "tau [s]", "peak", "tau_pk[s]", "rms1", "rms2", "score1", "score2");
+        for (c, o) in &rows {
+            println!(
+                "{:>9.3} {:>7.4} {:>8.4} {:>8.4} {:>9.4} {:>7.3} {:>7.3} {:>7.2} {:>7.2}  {}",
+                c,
+                o.eval.ccc,
+                o.eval.tau,
+                o.eval.ccc_peak,
+                o.eval.tau_peak,
+                o.eval.rms1,
+                o.eval.rms2,
+                o.verdict.score1,
+                o.verdict.score2,
+                if o.verdict.fault { format!("FAULT axle {}", o.verdict.suspect_axle) } else { "ok".into() }
+            );
+        }
+    }
+    let last = rows.last().unwrap().1;
+    let mean_ccc = rows.iter().map(|(_, o)| o.eval.ccc).sum::<f64>() / rows.len() as f64;
+    let verdict = if last.verdict.fault {
+        format!(
+            "DAMPER FAULT, suspect axle {} (alarm since t = {:.2} s)",
+            last.verdict.suspect_axle,
+            first_alarm.map(|(t, _)| t).unwrap_or(f64::NAN)
+        )
+    } else if first_alarm.is_some() {
+        "no fault at the end of the record (an alarm was raised and cleared)".into()
+    } else {
+        "no damper fault".into()
+    };
+    println!(
+        "{name}: {} windows of {} s, mean CCC {mean_ccc:.3} (bare method, limit {}: {}); verdict: {verdict}",
+        rows.len(),
+        cfg.window,
+        cfg.bare_limit,
+        if last.verdict.fault_bare { "fault" } else { "no fault" }
+    );
+    let prefix = args.out.clone().unwrap_or_else(|| {
+        let s = args.file.with_extension("");
+        PathBuf::from(format!("{}.detect", s.display()))
+    });
+    let csv_path = PathBuf::from(format!("{}.csv", prefix.display()));
+    let mut w = csv::Writer::from_path(&csv_path).with_context(|| format!("writing {}", csv_path.display()))?;
+    w.write_record(["t_centre", "ccc", "tau", "ccc_peak", "tau_peak", "rms1", "rms2", "score1", "score2", "fault", "suspect_axle", "fault_bare"])?;
+    for (c, o) in &rows {
+        w.write_record(&[
+            format!("{c}"),
+            format!("{}", o.eval.ccc),
+            format!("{}", o.eval.tau),
+            format!("{}", o.eval.ccc_peak),
+            format!("{}", o.eval.tau_peak),
+            format!("{}", o.eval.rms1),
+            format!("{}", o.eval.rms2),
+            format!("{}", o.verdict.score1),
+            format!("{}", o.verdict.score2),
+            format!("{}", o.verdict.fault as u8),
+            format!("{}", o.verdict.suspect_axle),
+            format!("{}", o.verdict.fault_bare as u8),
+        ])?;
+    }
+    w.flush()?;
+    let svg_path = PathBuf::from(format!("{}.svg", prefix.display()));
+    std::fs::write(&svg_path, svg(&name, &rows, &cfg)).with_context(|| format!("writing {}", svg_path.display()))?;
+    println!("wrote {} and {}", csv_path.display(), svg_path.display());
+    Ok(())
+}
+
+/// Two panels: CCC at τ over the window centre with the bare method's failure area
+/// (paper Fig. 17/18), and max(score1, score2) with our failure area.
+fn svg(title: &str, rows: &[(f64, Output)], cfg: &Config) -> String {
+    let (w, h, ml, mr, mt, ph, gap) = (800.0, 560.0, 70.0, 20.0, 40.0, 210.0, 60.0);
+    let t_lo = rows.first().map(|r| r.0).unwrap_or(0.0);
+    let t_hi = rows.last().map(|r| r.0).unwrap_or(1.0).max(t_lo + 1e-9);
+    let x = |t: f64| ml + (t - t_lo) / (t_hi - t_lo) * (w - ml - mr);
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<text x=\"{ml}\" y=\"20\" font-size=\"14\">{}</text>\n",
+        esc(title)
+    );
+    let score: Vec<f64> = rows.iter().map(|(_, o)| o.verdict.score1.max(o.verdict.score2)).collect();
+    let smax = score.iter().fold(cfg.threshold * 1.5, |m, &v| m.max(v)) * 1.1;
+    let smin = score.iter().fold(-3.0f64, |m, &v| m.min(v));
+    let panels: [(&str, f64, f64, f64, Vec<f64>, bool); 2] = [
+        ("CCC at τ = −2a_b/V (shaded: bare method's failure area)", 0.0_f64.min(rows.iter().fold(1.0f64, |m, r| m.min(r.1.eval.ccc)) - 0.05), 1.0, cfg.bare_limit, rows.iter().map(|r| r.1.eval.ccc).collect(), true),
+        ("fault score max(score1, score2) (shaded: failure area)", smin, smax, cfg.threshold, score, false),
+    ];
+    for (i, (label, lo, hi, limit, ys, below)) in panels.iter().enumerate() {
+        let top = mt + i as f64 * (ph + gap);
+        let y = |v: f64| top + (hi - v) / (hi - lo) * ph;
+        let (ya, yb) = if *below { (y(*limit), top + ph) } else { (top, y(*limit)) };
+        s += &format!("<rect x=\"{ml}\" y=\"{ya:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"#f4c7c3\"/>\n", w - ml - mr, (yb - ya).max(0.0));
+        s += &format!("<rect x=\"{ml}\" y=\"{top}\" width=\"{:.1}\" height=\"{ph}\" fill=\"none\" stroke=\"black\"/>\n", w - ml - mr);
+        s += &format!("<text x=\"{ml}\" y=\"{:.1}\">{}</text>\n", top - 6.0, esc(label));
+        for k in 0..=4 {
+            let v = lo + (hi - lo) * k as f64 / 4.0;
+            s += &format!("<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{v:.2}</text>\n", ml - 5.0, y(v) + 4.0);
+        }
+        let pts: Vec<String> = rows.iter().zip(ys).map(|(r, v)| format!("{:.1},{:.1}", x(r.0), y(v.clamp(*lo, *hi)))).collect();
+        s += &format!("<polyline fill=\"none\" stroke=\"#1f5fa8\" stroke-width=\"1.5\" points=\"{}\"/>\n", pts.join(" "));
+        let bottom = top + ph;
+        for k in 0..=5 {
+            let t = t_lo + (t_hi - t_lo) * k as f64 / 5.0;
+            s += &format!("<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{t:.1}</text>\n", x(t), bottom + 15.0);
+        }
+    }
+    s += &format!("<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">window centre t0 [s]</text>\n", (ml + w - mr) / 2.0, h - 8.0);
+    s + "</svg>\n"
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn file(text: &str) -> tempfile::NamedTempFile {
+        let mut f = tempfile::Builder::new().suffix(".csv").tempfile().unwrap();
+        std::io::Write::write_all(&mut f, text.as_bytes()).unwrap();
+        f
+    }
+
+    fn err(text: &str) -> String {
+        let f = file(text);
+        format!("{:#}", read_recording(f.path(), false, true).err().expect("should fail"))
+    }
+
+    #[test]
+    fn bad_files_get_one_clear_line() {
+        assert!(err("time,a1\n0,1\n").contains("missing column(s) a2"));
+        assert!(err("time,a1,a2\n0,1,2\n0.1,nan,1\n0.2,1,1\n").contains("column a1 is nan"));
+        assert!(err("time,a1,a2\n0,1,2\n0.1,x,1\n0.2,1,1\n").contains("not a number"));
+        assert!(err("time,a1,a2\n0,1,2\n0.1,1,1\n0.05,1,1\n").contains("time must increase"));
+        assert!(err("time,a1,a2\n0,1,2\n0.1,1,1\n0.3,1,1\n").contains("uneven time step"));
+        assert!(err("time,a1,a2\n0,1,2\n").contains("too short"));
+        let mut g = String::from("time,a1,a2\n");
+        for i in 0..1000 {
+            let t = i as f64 / 100.0;
+            g += &format!("{t},{},{}\n", 0.12 * (3.0 * t).sin(), 0.14 * (3.0 * t + 0.3).sin());
+        }
+        assert!(err(&g).contains("look like g"));
+        let f = file(&g);
+        let r = read_recording(f.path(), true, true).unwrap();
+        assert!((r.fs - 100.0).abs() < 1e-9);
+        assert!((r.a1[10] - 0.12 * 0.3f64.sin() * 9.80665).abs() < 1e-9);
+    }
+
+    #[test]
+    fn detect_runs_on_a_synthetic_recording() {
+        let fs = 256.0;
+        let mut text = String::from("time,a1,a2,V\n");
+        let mut s = 1u64;
+        let (mut y1, mut y2) = (0.0, 0.0);
+        let mut base = Vec::new();
+        for _ in 0..(30.0 * fs) as usize + 40 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let e = (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            let y = 1.8 * y1 - 0.85 * y2 + e;
+            y2 = y1;
+            y1 = y;
+            base.push(y);
+        }
+        // a2 trails a1 by 2.5 m / 30 m/s = 0.0833 s ≈ 21 samples.
+        for i in 0..(30.0 * fs) as usize {
+            text += &format!("{},{},{},30\n", i as f64 / fs, base[i + 21], base[i]);
+        }
+        let f = file(&text);
+        let out = tempfile::tempdir().unwrap();
+        let args = DetectArgs {
+            file: f.path().to_path_buf(),
+            speed: None,
+            units: "m/s2".into(),
+            out: Some(out.path().join("r")),
+            window: Some(4.0),
+            update_interval: None,
+            threshold: None,
+            alarm_windows: None,
+            no_filter: true,
+            no_unit_check: true,
+            quiet: true,
+        };
+        run(&args).unwrap();
+        let csv = std::fs::read_to_string(out.path().join("r.csv")).unwrap();
+        let lines: Vec<&str> = csv.lines().collect();
+        assert!(lines.len() > 10);
+        let ccc: f64 = lines[5].split(',').nth(1).unwrap().parse().unwrap();
+        assert!(ccc > 0.95, "{ccc}");
+        assert!(std::fs::read_to_string(out.path().join("r.svg")).unwrap().contains("<polyline"));
+    }
+}
