@@ -229,8 +229,10 @@ impl Model for BogieTrack {
     fn step(&mut self, store: &Store, _t: f64, h: f64, _log: &Logger) -> Result<(), String> {
         let v = store.real(vr::V);
         let n = (h / H_MAX * (1.0 - 1e-12)).ceil().max(1.0);
-        if n > 1e9 {
-            return Err(format!("communication step {h} s is too long ({n:e} internal steps)"));
+        // At most 2^24 internal steps (h ≤ 8192 s, ~2 s of computing): 1e9 let a
+        // single fmi2DoStep run for minutes inside the host.
+        if n > 16_777_216.0 {
+            return Err(format!("communication step {h:e} s is too long ({n:e} internal steps of at most 1/2048 s; the limit is 2^24, 8192 s)"));
         }
         let n = n as usize;
         let hs = h / n as f64;

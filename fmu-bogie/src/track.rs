@@ -40,6 +40,9 @@ const POINTS_PER_LAMBDA_MIN: f64 = 32.0;
 const RESYNC: usize = 256;
 /// Grid intervals per extension chunk beyond L.
 const CHUNK: usize = 1024;
+/// Most phasor updates (components × grid points) a track synthesis may take: about
+/// 2 s on a 2026 x86-64 core (the paper's track takes 6.4e6).
+pub const MAX_SYNTHESIS_WORK: f64 = 1e9;
 
 /// The parameters that define a track.
 #[derive(Debug, Clone, PartialEq)]
@@ -83,6 +86,19 @@ impl TrackSpec {
                 "track.length / track.lambda_min = {:.0} is too large (grid over 50 million points)",
                 self.length / self.lambda_min
             ));
+        }
+        // The synthesis costs components × grid points phasor updates (6.4e6 for the
+        // paper's track): cap it so that initialisation cannot stall the host for
+        // minutes (20000 components over 100 km would be 2e10, about a minute here).
+        if self.lambda_min > 0.0 && self.length > 0.0 {
+            let work = self.components as f64 * (self.length / (self.lambda_min / POINTS_PER_LAMBDA_MIN));
+            if work > MAX_SYNTHESIS_WORK {
+                p.push(format!(
+                    "track.components × grid points = {} × {:.0} = {work:.2e} exceeds {MAX_SYNTHESIS_WORK:.0e} (fewer components, a shorter track.length or a longer track.lambda_min)",
+                    self.components,
+                    self.length / (self.lambda_min / POINTS_PER_LAMBDA_MIN)
+                ));
+            }
         }
         if !(self.fade_length >= 0.0) {
             p.push(format!("track.fade_length = {} m must not be negative", self.fade_length));
@@ -173,16 +189,23 @@ impl Components {
         (v, d)
     }
 
-    /// Fills `out[i] = (Σ, dΣ/dx)` at x = x_start + i·dx by phasor recurrence.
-    fn fill(&self, x_start: f64, dx: f64, out: &mut [[f64; 2]]) {
+    /// The per-track constants of the phasor recurrence on a grid of spacing `dx`.
+    fn stepper(&self, dx: f64) -> Stepper {
         let n = self.omega.len();
-        let (mut re, mut im) = (vec![0.0; n], vec![0.0; n]);
-        let (mut rot_re, mut rot_im) = (vec![0.0; n], vec![0.0; n]);
         let uw: Vec<f64> = (0..n).map(|k| self.u[k] * self.omega[k]).collect();
-        for k in 0..n {
-            rot_re[k] = libm::cos(self.omega[k] * dx);
-            rot_im[k] = libm::sin(self.omega[k] * dx);
-        }
+        let rot_re = (0..n).map(|k| libm::cos(self.omega[k] * dx)).collect();
+        let rot_im = (0..n).map(|k| libm::sin(self.omega[k] * dx)).collect();
+        Stepper { dx, uw, rot_re, rot_im }
+    }
+
+    /// Fills `out[i] = (Σ, dΣ/dx)` at x = x_start + i·dx by phasor recurrence, with
+    /// the constants of `st` (made for this dx) and the caller's scratch phasors, so
+    /// nothing is allocated.
+    fn fill(&self, st: &Stepper, scratch: &mut Phasors, x_start: f64, out: &mut [[f64; 2]]) {
+        let n = self.omega.len();
+        let dx = st.dx;
+        let (re, im) = (&mut scratch.re[..n], &mut scratch.im[..n]);
+        let (uw, rot_re, rot_im) = (&st.uw[..n], &st.rot_re[..n], &st.rot_im[..n]);
         for (i, o) in out.iter_mut().enumerate() {
             if i % RESYNC == 0 {
                 let x = x_start + i as f64 * dx;
@@ -205,6 +228,30 @@ impl Components {
     }
 }
 
+/// The constants of the phasor recurrence: U_k Ω_k and the rotation e^{iΩ_k Δx}.
+/// Computed once per track (they depend on the components and Δx only).
+#[derive(Debug, Clone)]
+struct Stepper {
+    dx: f64,
+    uw: Vec<f64>,
+    rot_re: Vec<f64>,
+    rot_im: Vec<f64>,
+}
+
+/// The running phasors e^{i(Ω_k x + φ_k)} of one evaluation: scratch, one per reader,
+/// allocated with the reader so that reading beyond L allocates nothing.
+#[derive(Debug, Clone)]
+struct Phasors {
+    re: Vec<f64>,
+    im: Vec<f64>,
+}
+
+impl Phasors {
+    fn new(n: usize) -> Self {
+        Phasors { re: vec![0.0; n], im: vec![0.0; n] }
+    }
+}
+
 /// A synthesised track: immutable, shared between FMU states.
 #[derive(Debug)]
 pub struct Track {
@@ -216,6 +263,8 @@ pub struct Track {
     pub dx: f64,
     /// (η, dη/dx) at x_j = j Δx, j = 0 … n_base; covers [0, L].
     base: Vec<[f64; 2]>,
+    /// Recurrence constants for the chunks beyond L.
+    stepper: Stepper,
 }
 
 impl Track {
@@ -228,7 +277,8 @@ impl Track {
         let dx = spec.lambda_min / POINTS_PER_LAMBDA_MIN;
         let n_base = (spec.length / dx).ceil() as usize;
         let mut base = vec![[0.0; 2]; n_base + 1];
-        components.fill(0.0, dx, &mut base);
+        let stepper = components.stepper(dx);
+        components.fill(&stepper, &mut Phasors::new(spec.components), 0.0, &mut base);
         // Apply the fade, then find max |f Σ| over [0, L]: on the grid, refined around
         // the largest grid peaks with the exact sum (the true maximum lies between
         // grid points).
@@ -254,7 +304,7 @@ impl Track {
             g[0] *= k_eta;
             g[1] *= k_eta;
         }
-        Ok(Track { spec, components, k_eta, dx, base })
+        Ok(Track { spec, components, k_eta, dx, base, stepper })
     }
 
     /// Number of grid intervals precomputed over [0, L].
@@ -277,9 +327,9 @@ impl Track {
         &self.base
     }
 
-    fn fill_chunk(&self, chunk: usize, out: &mut [[f64; 2]]) {
+    fn fill_chunk(&self, chunk: usize, scratch: &mut Phasors, out: &mut [[f64; 2]]) {
         let j0 = self.base_intervals() + chunk * CHUNK;
-        self.components.fill(j0 as f64 * self.dx, self.dx, out);
+        self.components.fill(&self.stepper, scratch, j0 as f64 * self.dx, out);
         for (i, g) in out.iter_mut().enumerate() {
             let (f, df) = fade((j0 + i) as f64 * self.dx, self.spec.fade_length);
             *g = [self.k_eta * f * g[0], self.k_eta * (f * g[1] + df * g[0])];
@@ -313,15 +363,21 @@ fn golden_max(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
 /// Reads a [`Track`] at any x ≥ 0, extending it beyond L in chunks as needed.
 /// Two chunk slots: both axles (2 a_b apart) and a forward-moving bogie never need
 /// more, and a jump back (restored FMU state) just recomputes.
+///
+/// **No allocation after construction**: the chunk slots and the phasor scratch are
+/// allocated here, once; computing a chunk beyond L writes into them (real-time
+/// masters may call `fmi2DoStep` with a heap that must not be touched).
 #[derive(Clone, Debug)]
 pub struct TrackReader {
     pub track: Arc<Track>,
     slots: [(usize, Vec<[f64; 2]>); 2],
+    scratch: Phasors,
 }
 
 impl TrackReader {
     pub fn new(track: Arc<Track>) -> Self {
-        TrackReader { track, slots: [(usize::MAX, vec![[0.0; 2]; CHUNK + 1]), (usize::MAX, vec![[0.0; 2]; CHUNK + 1])] }
+        let scratch = Phasors::new(track.spec.components);
+        TrackReader { track, slots: [(usize::MAX, vec![[0.0; 2]; CHUNK + 1]), (usize::MAX, vec![[0.0; 2]; CHUNK + 1])], scratch }
     }
 
     /// η(x), m.
@@ -343,9 +399,9 @@ impl TrackReader {
             let i = (j - nb) % CHUNK;
             let s = c % 2;
             if self.slots[s].0 != c {
-                let mut buf = std::mem::take(&mut self.slots[s].1);
-                self.track.fill_chunk(c, &mut buf);
-                self.slots[s] = (c, buf);
+                let slot = &mut self.slots[s];
+                self.track.fill_chunk(c, &mut self.scratch, &mut slot.1);
+                slot.0 = c;
             }
             (self.slots[s].1[i], self.slots[s].1[i + 1])
         };

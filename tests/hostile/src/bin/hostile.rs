@@ -1,0 +1,63 @@
+//! `hostile [fuzz N] [cases] [--reduced]`: the suite as a program, for valgrind
+//! (`tools/memcheck.sh`). Exit status 1 on any violation.
+
+use hostile::{cases, fmu, fuzz};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let reduced = args.iter().any(|a| a == "--reduced");
+    let fmus = fmu::discover();
+    if fmus.is_empty() {
+        eprintln!("hostile: no FMUs in {}", fmu::fmu_dir().display());
+        std::process::exit(2);
+    }
+    let mut failed = false;
+    let mut i = 0;
+    while i < args.len() {
+        match args[i].as_str() {
+            "fuzz" => {
+                let n = args.get(i + 1).and_then(|s| s.parse().ok()).unwrap_or(1000);
+                i += 1;
+                let mut cfg = fuzz::Config::from_env(n);
+                if reduced {
+                    cfg.max_calls = cfg.max_calls.min(25);
+                }
+                let progress = Arc::new(AtomicU64::new(0));
+                let done = hostile::watchdog("fuzz", progress.clone(), Duration::from_secs(600));
+                let rep = fuzz::run(&fmus, &cfg, &progress);
+                done.store(1, Ordering::Relaxed);
+                println!("fuzz: {}", rep.summary());
+                if std::env::var_os("HOSTILE_PROFILE").is_some() {
+                    println!("{}", rep.profile());
+                }
+                for v in &rep.violations {
+                    println!("VIOLATION {v}");
+                }
+                failed |= !rep.violations.is_empty();
+            }
+            "cases" => {
+                let opts = cases::Options { reduced };
+                let mut all = Vec::new();
+                for f in &fmus {
+                    all.extend(cases::run_all(f, &fmus, &opts));
+                }
+                println!("{}", cases::table(&all));
+                let bad: Vec<_> = all.iter().filter(|c| !c.pass).collect();
+                for c in &bad {
+                    println!("FAILED {} / {}: {} — {}", c.fmu, c.name, c.status, c.message);
+                }
+                failed |= !bad.is_empty();
+            }
+            "--reduced" => {}
+            a => {
+                eprintln!("hostile: unknown argument {a}");
+                std::process::exit(2);
+            }
+        }
+        i += 1;
+    }
+    std::process::exit(failed as i32);
+}

@@ -1,0 +1,448 @@
+//! Loading the packed FMUs: discover `*.fmu` in the FMU folder, unzip each to a
+//! temporary directory, `dlopen` `binaries/linux64/<modelIdentifier>.so` and resolve
+//! every FMI 2.0 common and Co-Simulation function.
+
+use crate::md::ModelDesc;
+use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+pub type Comp = *mut c_void;
+pub type State = *mut c_void;
+pub type Status = c_int;
+
+pub const OK: Status = 0;
+pub const WARNING: Status = 1;
+pub const DISCARD: Status = 2;
+pub const ERROR: Status = 3;
+pub const FATAL: Status = 4;
+pub const PENDING: Status = 5;
+
+pub const MODEL_EXCHANGE: c_int = 0;
+pub const CO_SIMULATION: c_int = 1;
+
+pub fn status_name(s: Status) -> String {
+    match s {
+        OK => "fmi2OK".into(),
+        WARNING => "fmi2Warning".into(),
+        DISCARD => "fmi2Discard".into(),
+        ERROR => "fmi2Error".into(),
+        FATAL => "fmi2Fatal".into(),
+        PENDING => "fmi2Pending".into(),
+        s => format!("invalid status {s}"),
+    }
+}
+
+/// `fmi2CallbackLogger` is variadic. The FMUs of this project always log through the
+/// format "%s" with the text as the one variadic argument; on x86-64 System V a
+/// variadic call passes that pointer in the same register as a sixth fixed argument,
+/// so this non-variadic function receives it (stable Rust cannot define a variadic
+/// function). Any other format is recorded verbatim.
+pub type Logger = unsafe extern "C" fn(env: *mut c_void, name: *const c_char, status: Status, category: *const c_char, fmt: *const c_char, arg: *const c_char);
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct Callbacks {
+    pub logger: Option<Logger>,
+    pub allocate: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
+    pub free: Option<unsafe extern "C" fn(*mut c_void)>,
+    pub step_finished: Option<unsafe extern "C" fn(*mut c_void, Status)>,
+    pub env: *mut c_void,
+}
+
+#[derive(Debug, Clone)]
+pub struct Msg {
+    pub status: Status,
+    pub category: String,
+    pub text: String,
+}
+
+/// What one instance logged.
+#[derive(Default)]
+pub struct Recorder {
+    pub msgs: Mutex<Vec<Msg>>,
+    /// Keep every message (the fuzzer only needs counts and the last one).
+    pub keep_all: bool,
+    pub count: std::sync::atomic::AtomicUsize,
+    /// Messages with status fmi2Error or fmi2Fatal.
+    pub errors: std::sync::atomic::AtomicUsize,
+    /// Messages with status fmi2Warning or worse.
+    pub notable: std::sync::atomic::AtomicUsize,
+}
+
+impl Recorder {
+    pub fn len(&self) -> usize {
+        self.count.load(std::sync::atomic::Ordering::Relaxed)
+    }
+    pub fn error_count(&self) -> usize {
+        self.errors.load(std::sync::atomic::Ordering::Relaxed)
+    }
+    pub fn notable_count(&self) -> usize {
+        self.notable.load(std::sync::atomic::Ordering::Relaxed)
+    }
+    pub fn last(&self) -> Option<Msg> {
+        self.msgs.lock().unwrap().last().cloned()
+    }
+    /// Messages logged after the first `from` (as far as kept).
+    pub fn since(&self, from: usize) -> Vec<Msg> {
+        let m = self.msgs.lock().unwrap();
+        if self.keep_all {
+            m[from.min(m.len())..].to_vec()
+        } else {
+            m.last().cloned().into_iter().filter(|_| self.len() > from).collect()
+        }
+    }
+}
+
+unsafe fn cstr(p: *const c_char) -> String {
+    if p.is_null() {
+        String::new()
+    } else {
+        CStr::from_ptr(p).to_string_lossy().into_owned()
+    }
+}
+
+pub unsafe extern "C" fn record(env: *mut c_void, _name: *const c_char, status: Status, category: *const c_char, fmt: *const c_char, arg: *const c_char) {
+    if env.is_null() {
+        return;
+    }
+    let rec = &*(env as *const Recorder);
+    let f = cstr(fmt);
+    let text = if f == "%s" { cstr(arg) } else { f };
+    rec.count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    if status >= ERROR {
+        rec.errors.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+    if status >= WARNING {
+        rec.notable.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+    let mut m = rec.msgs.lock().unwrap();
+    if !rec.keep_all {
+        m.clear();
+    }
+    m.push(Msg { status, category: cstr(category), text });
+}
+
+/// Counts of the callback allocator (FMUs with canNotUseMemoryManagementFunctions
+/// should never call it).
+pub static CB_ALLOCS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+pub static CB_FREES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+extern "C" {
+    fn calloc(n: usize, size: usize) -> *mut c_void;
+    fn free(p: *mut c_void);
+}
+pub unsafe extern "C" fn cb_alloc(n: usize, size: usize) -> *mut c_void {
+    CB_ALLOCS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    calloc(n, size)
+}
+pub unsafe extern "C" fn cb_free(p: *mut c_void) {
+    if !p.is_null() {
+        CB_FREES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+    free(p)
+}
+
+macro_rules! api {
+    ($($field:ident : $sym:literal : fn($($arg:ty),*) $(-> $ret:ty)?;)*) => {
+        /// Every FMI 2.0 common and Co-Simulation function of one loaded binary.
+        #[allow(non_snake_case)]
+        #[derive(Clone, Copy)]
+        pub struct Api { $(pub $field: unsafe extern "C" fn($($arg),*) $(-> $ret)?,)* }
+        impl Api {
+            unsafe fn load(lib: &libloading::Library) -> Result<Api, String> {
+                Ok(Api { $($field: *lib.get::<unsafe extern "C" fn($($arg),*) $(-> $ret)?>(concat!($sym, "\0").as_bytes())
+                    .map_err(|e| format!("{}: {e}", $sym))?,)* })
+            }
+        }
+    };
+}
+
+type B = c_int;
+type Vr = c_uint;
+api! {
+    get_types_platform: "fmi2GetTypesPlatform": fn() -> *const c_char;
+    get_version: "fmi2GetVersion": fn() -> *const c_char;
+    set_debug_logging: "fmi2SetDebugLogging": fn(Comp, B, usize, *const *const c_char) -> Status;
+    instantiate: "fmi2Instantiate": fn(*const c_char, c_int, *const c_char, *const c_char, *const Callbacks, B, B) -> Comp;
+    free_instance: "fmi2FreeInstance": fn(Comp);
+    setup_experiment: "fmi2SetupExperiment": fn(Comp, B, f64, f64, B, f64) -> Status;
+    enter_init: "fmi2EnterInitializationMode": fn(Comp) -> Status;
+    exit_init: "fmi2ExitInitializationMode": fn(Comp) -> Status;
+    terminate: "fmi2Terminate": fn(Comp) -> Status;
+    reset: "fmi2Reset": fn(Comp) -> Status;
+    get_real: "fmi2GetReal": fn(Comp, *const Vr, usize, *mut f64) -> Status;
+    get_integer: "fmi2GetInteger": fn(Comp, *const Vr, usize, *mut c_int) -> Status;
+    get_boolean: "fmi2GetBoolean": fn(Comp, *const Vr, usize, *mut B) -> Status;
+    get_string: "fmi2GetString": fn(Comp, *const Vr, usize, *mut *const c_char) -> Status;
+    set_real: "fmi2SetReal": fn(Comp, *const Vr, usize, *const f64) -> Status;
+    set_integer: "fmi2SetInteger": fn(Comp, *const Vr, usize, *const c_int) -> Status;
+    set_boolean: "fmi2SetBoolean": fn(Comp, *const Vr, usize, *const B) -> Status;
+    set_string: "fmi2SetString": fn(Comp, *const Vr, usize, *const *const c_char) -> Status;
+    get_fmu_state: "fmi2GetFMUstate": fn(Comp, *mut State) -> Status;
+    set_fmu_state: "fmi2SetFMUstate": fn(Comp, State) -> Status;
+    free_fmu_state: "fmi2FreeFMUstate": fn(Comp, *mut State) -> Status;
+    serialized_size: "fmi2SerializedFMUstateSize": fn(Comp, State, *mut usize) -> Status;
+    serialize: "fmi2SerializeFMUstate": fn(Comp, State, *mut u8, usize) -> Status;
+    deserialize: "fmi2DeSerializeFMUstate": fn(Comp, *const u8, usize, *mut State) -> Status;
+    get_directional_derivative: "fmi2GetDirectionalDerivative": fn(Comp, *const Vr, usize, *const Vr, usize, *const f64, *mut f64) -> Status;
+    set_real_input_derivatives: "fmi2SetRealInputDerivatives": fn(Comp, *const Vr, usize, *const c_int, *const f64) -> Status;
+    get_real_output_derivatives: "fmi2GetRealOutputDerivatives": fn(Comp, *const Vr, usize, *const c_int, *mut f64) -> Status;
+    do_step: "fmi2DoStep": fn(Comp, f64, f64, B) -> Status;
+    cancel_step: "fmi2CancelStep": fn(Comp) -> Status;
+    get_status: "fmi2GetStatus": fn(Comp, c_int, *mut Status) -> Status;
+    get_real_status: "fmi2GetRealStatus": fn(Comp, c_int, *mut f64) -> Status;
+    get_integer_status: "fmi2GetIntegerStatus": fn(Comp, c_int, *mut c_int) -> Status;
+    get_boolean_status: "fmi2GetBooleanStatus": fn(Comp, c_int, *mut B) -> Status;
+    get_string_status: "fmi2GetStringStatus": fn(Comp, c_int, *mut *const c_char) -> Status;
+}
+
+/// One unpacked and loaded FMU.
+pub struct Fmu {
+    pub name: String,
+    pub md: ModelDesc,
+    pub api: Api,
+    pub so: PathBuf,
+    pub guid_c: CString,
+    pub resources: CString,
+    _lib: libloading::Library,
+    _dir: tempfile::TempDir,
+}
+
+// The function pointers and the library handle may be used from any thread.
+unsafe impl Send for Fmu {}
+unsafe impl Sync for Fmu {}
+
+/// The FMU folder: `FMU_DIR`, else `<target>/fmu` (`CARGO_TARGET_DIR` or the
+/// workspace's `target`).
+pub fn fmu_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("FMU_DIR") {
+        return PathBuf::from(d);
+    }
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target"));
+    target.join("fmu")
+}
+
+/// Unzips `fmu` and loads its binary. `copy_as` loads the binary from a renamed copy:
+/// the dynamic loader then maps a second, independent instance of the library (for
+/// "a state from another FMU").
+pub fn load(fmu: &Path, copy_as: Option<&str>) -> Result<Fmu, String> {
+    let dir = tempfile::Builder::new().prefix("hostile-fmu-").tempdir().map_err(|e| e.to_string())?;
+    let f = std::fs::File::open(fmu).map_err(|e| format!("{}: {e}", fmu.display()))?;
+    let mut z = zip::ZipArchive::new(f).map_err(|e| format!("{}: {e}", fmu.display()))?;
+    z.extract(dir.path()).map_err(|e| format!("{}: {e}", fmu.display()))?;
+    let xml = std::fs::read_to_string(dir.path().join("modelDescription.xml")).map_err(|e| e.to_string())?;
+    let md = ModelDesc::parse(&xml)?;
+    let mut so = dir.path().join("binaries/linux64").join(format!("{}.so", md.model_identifier));
+    if let Some(alias) = copy_as {
+        let other = dir.path().join("binaries/linux64").join(format!("{alias}.so"));
+        std::fs::copy(&so, &other).map_err(|e| e.to_string())?;
+        so = other;
+    }
+    let lib = unsafe { libloading::Library::new(&so) }.map_err(|e| format!("{}: {e}", so.display()))?;
+    let api = unsafe { Api::load(&lib)? };
+    let resources = CString::new(format!("file://{}/resources", dir.path().display())).unwrap();
+    Ok(Fmu {
+        name: md.model_identifier.clone(),
+        guid_c: CString::new(md.guid.clone()).unwrap(),
+        md,
+        api,
+        so,
+        resources,
+        _lib: lib,
+        _dir: dir,
+    })
+}
+
+/// Every `*.fmu` of the FMU folder, loaded, sorted by name. Prints what it found (and
+/// which expected FMUs are missing) so a skipped model is visible in the output.
+pub fn discover() -> Vec<Arc<Fmu>> {
+    let dir = fmu_dir();
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map(|r| r.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "fmu")).collect())
+        .unwrap_or_default();
+    paths.sort();
+    let mut out = Vec::new();
+    for p in &paths {
+        match load(p, None) {
+            Ok(f) => out.push(Arc::new(f)),
+            Err(e) => panic!("cannot load {}: {e}", p.display()),
+        }
+    }
+    let names: Vec<&str> = out.iter().map(|f| f.name.as_str()).collect();
+    eprintln!("hostile: FMU folder {}: {:?}", dir.display(), names);
+    for expected in ["BogieTrack", "CccDetector"] {
+        if !names.contains(&expected) {
+            eprintln!("hostile: SKIPPED {expected}: {expected}.fmu not found in {} (run `cargo run --release -p bogie -- pack`)", dir.display());
+        }
+    }
+    out
+}
+
+/// The FMUs, or `None` (with a message) when the folder has none: the tests then pass
+/// as skipped, as in `cargo test --workspace` before `bogie pack`.
+pub fn discover_or_skip(test: &str) -> Option<Vec<Arc<Fmu>>> {
+    let f = discover();
+    if f.is_empty() {
+        eprintln!("hostile: SKIPPED {test}: no .fmu in {}", fmu_dir().display());
+        None
+    } else {
+        Some(f)
+    }
+}
+
+/// An instance with its recorder and callback struct (kept alive for the FMU).
+pub struct Inst {
+    pub fmu: Arc<Fmu>,
+    pub c: Comp,
+    pub rec: Box<Recorder>,
+    pub cb: Box<Callbacks>,
+}
+
+unsafe impl Send for Inst {}
+
+impl Fmu {
+    pub fn callbacks(rec: &Recorder) -> Callbacks {
+        Callbacks {
+            logger: Some(record),
+            allocate: Some(cb_alloc),
+            free: Some(cb_free),
+            step_finished: None,
+            env: rec as *const Recorder as *mut c_void,
+        }
+    }
+
+    /// A valid instantiation; `None` if the FMU refused.
+    pub fn instantiate(self: &Arc<Self>, name: &str, keep_all: bool) -> Option<Inst> {
+        let rec = Box::new(Recorder { keep_all, ..Default::default() });
+        let cb = Box::new(Self::callbacks(&rec));
+        let n = CString::new(name).unwrap();
+        let c = unsafe { (self.api.instantiate)(n.as_ptr(), CO_SIMULATION, self.guid_c.as_ptr(), self.resources.as_ptr(), &*cb, 0, 0) };
+        if c.is_null() {
+            None
+        } else {
+            let i = Inst { fmu: self.clone(), c, rec, cb };
+            self.apply_preset(&i);
+            Some(i)
+        }
+    }
+
+    /// `HOSTILE_PRESET="name=value,…"`: parameter values set right after every valid
+    /// instantiation (names an FMU does not have are ignored). `tools/memcheck.sh`
+    /// uses it to make BogieTrack's track cheap to synthesise under valgrind.
+    fn apply_preset(&self, i: &Inst) {
+        let Ok(p) = std::env::var("HOSTILE_PRESET") else { return };
+        for item in p.split(',').filter(|s| !s.is_empty()) {
+            let Some((name, value)) = item.split_once('=') else { continue };
+            let Some(v) = self.md.var(name.trim()) else { continue };
+            let value = value.trim();
+            let s = match v.ty {
+                crate::md::Ty::Real => i.set_real(&[v.vr], &[value.parse().expect("a number")]),
+                crate::md::Ty::Integer => i.set_integer(&[v.vr], &[value.parse().expect("an integer")]),
+                crate::md::Ty::Boolean => i.set_boolean(&[v.vr], &[(value == "true" || value == "1") as i32]),
+                _ => continue,
+            };
+            assert_eq!(s, OK, "HOSTILE_PRESET {name}={value} refused by {}", self.name);
+        }
+    }
+}
+
+impl Drop for Inst {
+    fn drop(&mut self) {
+        unsafe { (self.fmu.api.free_instance)(self.c) }
+    }
+}
+
+impl Inst {
+    pub fn api(&self) -> &Api {
+        &self.fmu.api
+    }
+    pub fn setup(&self, start: f64) -> Status {
+        unsafe { (self.api().setup_experiment)(self.c, 0, 0.0, start, 0, 0.0) }
+    }
+    pub fn enter(&self) -> Status {
+        unsafe { (self.api().enter_init)(self.c) }
+    }
+    pub fn exit(&self) -> Status {
+        unsafe { (self.api().exit_init)(self.c) }
+    }
+    /// setupExperiment(start 0), enter and exit initialisation: the first non-OK status.
+    pub fn init(&self) -> Status {
+        for s in [self.setup(0.0), self.enter(), self.exit()] {
+            if s != OK {
+                return s;
+            }
+        }
+        OK
+    }
+    pub fn step(&self, t: f64, h: f64) -> Status {
+        unsafe { (self.api().do_step)(self.c, t, h, 1) }
+    }
+    pub fn set_real(&self, vr: &[u32], v: &[f64]) -> Status {
+        assert_eq!(vr.len(), v.len());
+        unsafe { (self.api().set_real)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }
+    }
+    pub fn set_integer(&self, vr: &[u32], v: &[i32]) -> Status {
+        unsafe { (self.api().set_integer)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }
+    }
+    pub fn set_boolean(&self, vr: &[u32], v: &[i32]) -> Status {
+        unsafe { (self.api().set_boolean)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }
+    }
+    pub fn get_real(&self, vr: &[u32]) -> (Status, Vec<f64>) {
+        let mut out = vec![f64::NAN; vr.len()];
+        let s = unsafe { (self.api().get_real)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
+        (s, out)
+    }
+    pub fn get_real_into(&self, vr: &[u32], out: &mut [f64]) -> Status {
+        unsafe { (self.api().get_real)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) }
+    }
+    pub fn get_integer(&self, vr: &[u32]) -> (Status, Vec<i32>) {
+        let mut out = vec![0; vr.len()];
+        let s = unsafe { (self.api().get_integer)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
+        (s, out)
+    }
+    pub fn get_boolean(&self, vr: &[u32]) -> (Status, Vec<i32>) {
+        let mut out = vec![0; vr.len()];
+        let s = unsafe { (self.api().get_boolean)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
+        (s, out)
+    }
+    pub fn get_state(&self) -> (Status, State) {
+        let mut st: State = std::ptr::null_mut();
+        let s = unsafe { (self.api().get_fmu_state)(self.c, &mut st) };
+        (s, st)
+    }
+    pub fn set_state(&self, st: State) -> Status {
+        unsafe { (self.api().set_fmu_state)(self.c, st) }
+    }
+    pub fn free_state(&self, st: State) -> Status {
+        let mut st = st;
+        unsafe { (self.api().free_fmu_state)(self.c, &mut st) }
+    }
+    pub fn serialize(&self, st: State) -> (Status, Vec<u8>) {
+        let mut n = 0usize;
+        let s = unsafe { (self.api().serialized_size)(self.c, st, &mut n) };
+        if s != OK {
+            return (s, Vec::new());
+        }
+        let mut buf = vec![0u8; n];
+        let s = unsafe { (self.api().serialize)(self.c, st, buf.as_mut_ptr(), n) };
+        (s, buf)
+    }
+    pub fn deserialize(&self, bytes: &[u8]) -> (Status, State) {
+        let mut st: State = std::ptr::null_mut();
+        let p = if bytes.is_empty() { std::ptr::null() } else { bytes.as_ptr() };
+        let s = unsafe { (self.api().deserialize)(self.c, p, bytes.len(), &mut st) };
+        (s, st)
+    }
+    pub fn last_time(&self) -> Option<f64> {
+        let mut t = f64::NAN;
+        let s = unsafe { (self.api().get_real_status)(self.c, 2, &mut t) };
+        (s == OK).then_some(t)
+    }
+    /// The last error message, if one was logged after `from` messages.
+    pub fn error_since(&self, from: usize) -> Option<String> {
+        self.rec.since(from).into_iter().rev().find(|m| m.status >= ERROR).map(|m| m.text)
+    }
+}

@@ -1,0 +1,49 @@
+//! Hostile-caller suite for the project's FMUs (issue 5).
+//!
+//! Everything here drives the *packed* binaries: every `*.fmu` in the FMU folder
+//! (`FMU_DIR`, default `<target>/fmu`) is unzipped, its `binaries/linux64/*.so`
+//! loaded with `dlopen`, and driven through the FMI 2.0 C API from what its
+//! `modelDescription.xml` declares (variables, causality, variability, types,
+//! min/max). A new FMU in the folder is covered without changes here.
+//!
+//! - [`fuzz`]: random call sequences with random arguments (tests/fuzz.rs);
+//! - [`cases`]: the named cases, each with the status and message it produced
+//!   (tests/named_cases.rs, printed as a table);
+//! - the `hostile` binary runs both, for `tools/memcheck.sh` (valgrind).
+//!
+//! Environment: `FMU_DIR`; `HOSTILE_SEQUENCES` (default 10 000), `HOSTILE_SEED`,
+//! `HOSTILE_MAX_CALLS` (default 40) for a longer or different fuzz run.
+
+pub mod cases;
+pub mod fmu;
+pub mod fuzz;
+pub mod md;
+pub mod rng;
+pub mod serial;
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Aborts the process when `progress` does not change for `limit`: a hung call must
+/// fail the run (with the position it hung at), not stall CI.
+pub fn watchdog(what: &'static str, progress: Arc<AtomicU64>, limit: Duration) -> Arc<AtomicU64> {
+    let done = Arc::new(AtomicU64::new(0));
+    let d = done.clone();
+    std::thread::spawn(move || {
+        let mut last = u64::MAX;
+        let mut since = std::time::Instant::now();
+        while d.load(Ordering::Relaxed) == 0 {
+            std::thread::sleep(Duration::from_millis(200));
+            let p = progress.load(Ordering::Relaxed);
+            if p != last {
+                last = p;
+                since = std::time::Instant::now();
+            } else if since.elapsed() > limit {
+                eprintln!("hostile: HANG in {what}: no progress for {limit:?} at item {p} (rerun with HOSTILE_SEED and the sequence number)");
+                std::process::abort();
+            }
+        }
+    });
+    done
+}
