@@ -8,4 +8,6 @@ cargo test --release --workspace --all-features --exclude hostile
 cargo run --release -q -p bogie -- pack
 cargo test --release -p hostile
 tools/memcheck.sh
+# Benchmarks are not timed tests: CI only checks that the quick run works.
+cargo run --release -q -p bogie -- bench --quick
 "$PY" -m pytest -q tests "$@"

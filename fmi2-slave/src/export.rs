@@ -259,12 +259,26 @@ pub unsafe fn set<M: Model, T: Copy>(
         if n > 0 && input.is_null() {
             return Err(format!("{func}: value is NULL with nvr = {n}"));
         }
-        let values = (0..n)
-            .map(|k| conv(*input.add(k)))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| format!("{func}: {e}"))?;
+        if n == 1 {
+            // The commonest call: one value.
+            let one = [conv(*input).map_err(|e| format!("{func}: {e}"))?];
+            call_log(inst, || format!("{func}(vr={vrs:?}, value={one:?})"));
+            return inst.set(func, ty, vrs, &one);
+        }
+        // Up to 8 values on the stack: no allocation.
+        let mut small: [Value; 8] = std::array::from_fn(|_| Value::Real(0.0));
+        let mut large = Vec::new();
+        let values: &mut [Value] = if n <= small.len() {
+            &mut small[..n]
+        } else {
+            large.resize(n, Value::Real(0.0));
+            &mut large
+        };
+        for (k, slot) in values.iter_mut().enumerate() {
+            *slot = conv(*input.add(k)).map_err(|e| format!("{func}: {e}"))?;
+        }
         call_log(inst, || format!("{func}(vr={vrs:?}, value={values:?})"));
-        inst.set(func, ty, vrs, &values)
+        inst.set(func, ty, vrs, values)
     })
 }
 

@@ -119,13 +119,20 @@ pub struct Instance<M: Model> {
     pub(crate) string_buf: Vec<std::ffi::CString>,
 }
 
+#[inline]
 fn state_ok(state: FmiState, allowed: &[FmiState], func: &str) -> Result<(), String> {
     if allowed.contains(&state) {
         Ok(())
     } else {
-        let names: Vec<String> = allowed.iter().map(|s| s.to_string()).collect();
-        Err(format!("{func} is not allowed in state {state} (allowed in: {})", names.join(", ")))
+        Err(state_error(state, allowed, func))
     }
+}
+
+#[cold]
+#[inline(never)]
+fn state_error(state: FmiState, allowed: &[FmiState], func: &str) -> String {
+    let names: Vec<String> = allowed.iter().map(|s| s.to_string()).collect();
+    format!("{func} is not allowed in state {state} (allowed in: {})", names.join(", "))
 }
 
 /// Whether `v` may be set in `state` (FMI 2.0, conditions (1)–(3) of the state table).
@@ -163,14 +170,17 @@ fn check_range(v: &ScalarVariable, x: &Value) -> Result<(), String> {
         Value::Integer(i) => *i as f64,
         _ => return Ok(()),
     };
-    let unit = v.unit.as_deref().map(|u| format!(" {u}")).unwrap_or_default();
+    // The unit text is made on the error paths only (no allocation per call).
+    let unit = || v.unit.as_deref().map(|u| format!(" {u}")).unwrap_or_default();
     if let Some(min) = v.min {
         if num < min {
+            let unit = unit();
             return Err(format!("\"{}\" = {num}{unit} is below its minimum {min}{unit}", v.name));
         }
     }
     if let Some(max) = v.max {
         if num > max {
+            let unit = unit();
             return Err(format!("\"{}\" = {num}{unit} is above its maximum {max}{unit}", v.name));
         }
     }
@@ -222,6 +232,24 @@ impl<M: Model> Instance<M> {
                 m.outputs(&mut c.store);
             }
             c.outputs_dirty = false;
+        }
+        Ok(())
+    }
+
+    /// Like `ensure_outputs`, but a lazy model computes only the outputs in `vrs`
+    /// (the others stay dirty).
+    fn ensure_outputs_for(&mut self, vrs: &[u32]) -> Result<(), String> {
+        if !M::LAZY_OUTPUTS {
+            return self.ensure_outputs();
+        }
+        let c = &mut self.core;
+        if c.model.is_none() || c.model_stale {
+            return self.ensure_outputs();
+        }
+        if c.outputs_dirty {
+            if let Some(m) = c.model.as_mut() {
+                c.outputs_dirty = !m.outputs_for(&mut c.store, vrs);
+            }
         }
         Ok(())
     }
@@ -279,7 +307,6 @@ impl<M: Model> Instance<M> {
         self.check_state(allowed::SET, func)?;
         let info = M::info();
         let state = self.core.state;
-        let mut indices = Vec::with_capacity(vrs.len());
         let mut tunable = false;
         for (&vr, x) in vrs.iter().zip(values) {
             let i = info
@@ -301,21 +328,22 @@ impl<M: Model> Instance<M> {
                 M::check_input(vr, x).map_err(|e| format!("{func}: {e}; value not applied"))?;
             }
             tunable |= state == S::StepComplete && v.causality == Causality::Parameter;
-            indices.push(i);
         }
+        // Every value reference was found above (no index vector: no allocation).
+        let indices = vrs.iter().map(|&vr| info.index_of(vr).unwrap_or(usize::MAX));
         let c = &mut self.core;
         if tunable {
             // Tunable parameters between steps: the model checks and applies them now,
             // on a copy of the store, so a rejected value changes nothing.
             let mut next = c.store.clone();
-            for (&i, x) in indices.iter().zip(values) {
+            for (i, x) in indices.zip(values) {
                 next.put(i, x.clone());
             }
             let model = c.model.as_mut().ok_or("no model after initialisation")?;
             model.tune(&next, &self.logger).map_err(|e| format!("{func}: {e}; value not applied"))?;
             c.store = next;
         } else {
-            for (&i, x) in indices.iter().zip(values) {
+            for (i, x) in indices.zip(values) {
                 c.store.put(i, x.clone());
             }
         }
@@ -327,7 +355,7 @@ impl<M: Model> Instance<M> {
     }
 
     /// Reads values; computes outputs first if anything they depend on changed.
-    pub fn get(&mut self, func: &str, ty: VarType, vrs: &[u32], out: &mut dyn FnMut(usize, &Value)) -> Outcome {
+    pub fn get<F: FnMut(usize, &Value) + ?Sized>(&mut self, func: &str, ty: VarType, vrs: &[u32], out: &mut F) -> Outcome {
         self.check_state(allowed::GET, func)?;
         let info = M::info();
         let mut needs_model = false;
@@ -342,7 +370,7 @@ impl<M: Model> Instance<M> {
             needs_model |= matches!(v.causality, Causality::Output | Causality::Local | Causality::CalculatedParameter);
         }
         if needs_model {
-            self.ensure_outputs().map_err(|e| format!("{func}: cannot compute the outputs: {e}"))?;
+            self.ensure_outputs_for(vrs).map_err(|e| format!("{func}: cannot compute the outputs: {e}"))?;
         }
         let values = self.core.store.values();
         for (k, &vr) in vrs.iter().enumerate() {
@@ -369,8 +397,12 @@ impl<M: Model> Instance<M> {
             c.state = S::Error;
             return Err(format!("fmi2DoStep: step from t = {t} s failed: {e}. The instance kept the state of t = {t} s; restore a saved FMU state or reset it"));
         }
-        model.outputs(&mut c.store);
-        c.outputs_dirty = false;
+        if M::LAZY_OUTPUTS {
+            c.outputs_dirty = true;
+        } else {
+            model.outputs(&mut c.store);
+            c.outputs_dirty = false;
+        }
         // Take the master's clock as the reference, so rounding cannot accumulate.
         c.time = t + h;
         Ok(Status::Ok)

@@ -45,6 +45,19 @@ pub trait Model: Sized + Clone + Send + 'static {
     /// Writes every output for the current state and the inputs in `store`.
     fn outputs(&mut self, store: &mut Store);
 
+    /// With `LAZY_OUTPUTS`, `fmi2DoStep` does not compute the outputs: they are computed
+    /// when read, by [`Model::outputs_for`]. Without it (the default) every step ends
+    /// with [`Model::outputs`].
+    const LAZY_OUTPUTS: bool = false;
+
+    /// Writes at least the outputs among `vrs` (the value references about to be
+    /// read); returns whether it wrote every output. The default writes all of them.
+    fn outputs_for(&mut self, store: &mut Store, vrs: &[u32]) -> bool {
+        let _ = vrs;
+        self.outputs(store);
+        true
+    }
+
     /// Tunable parameters were changed between steps: check and apply them.
     fn tune(&mut self, store: &Store, log: &Logger) -> Result<(), String>;
 

@@ -5,6 +5,7 @@
 //! - `bogie simulate` runs the monitoring system in our FMI 2.0 master;
 //! - `bogie run` runs any FMI 2.0 Co-Simulation FMU on its own.
 
+mod bench;
 mod detect;
 mod fmu;
 mod master;
@@ -35,6 +36,8 @@ enum Command {
     Paper(paper::PaperArgs),
     /// Run any FMI 2.0 Co-Simulation FMU on its own and write its outputs to CSV.
     Run(run_fmu::RunArgs),
+    /// Benchmarks: every row of the benchmark table in one run (medians, ratios to ours).
+    Bench(bench::BenchArgs),
     /// Offline detector for a measured recording (CSV: time, a1, a2[, V]).
     Detect(detect::DetectArgs),
     /// Detection study (or --calibrate: the detector's healthy reference) in process.
@@ -48,6 +51,7 @@ fn main() {
         Command::Simulate(a) => simulate::run(&a),
         Command::Paper(a) => paper::run(&a),
         Command::Run(a) => run_fmu::run(&a),
+        Command::Bench(a) => bench::run(&a),
         Command::Detect(a) => detect::run(&a),
         Command::Study(a) => study::run(&a),
     };

@@ -1,0 +1,111 @@
+//! Kernels of BogieTrack, from the inside out (`cargo bench -p fmu-bogie`):
+//! - `discrete_step`: one modal sub-step (12 states, 4 track inputs);
+//! - `eta_pair`: the track input of one sub-step (η under both axles, Hermite);
+//! - `model_step_and_accel`: `Model::step` over 1/2048 s plus a_b1, a_b2 (what the
+//!   plumbing asks after a step), through the Rust API;
+//! - `instance_2048`: the same through the FMI instance (state machine, value checks,
+//!   the store) without the C ABI: set V, doStep, get a_b1, a_b2;
+//! - `model_outputs_all`: every output (the full output computation).
+//! The C API on top (pointer checks, the busy flag, catch_unwind) is what
+//! `bogie bench` measures through the packed FMU.
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use fmi2_slave::{Instance, Logger, Model, Store, Value};
+use fmu_bogie::discrete::{Basis, Discrete};
+use fmu_bogie::dynamics::Bogie;
+use fmu_bogie::track::{Track, TrackReader, TrackSpec};
+use fmu_bogie::variables::{vr, MODEL};
+use fmu_bogie::BogieTrack;
+use model_description::VarType;
+use std::sync::Arc;
+
+const H: f64 = 1.0 / 2048.0;
+const V: f64 = 137.0 / 3.6;
+
+fn kernels(c: &mut Criterion) {
+    let (a, b) = Bogie::NOMINAL.state_space();
+    let basis = Basis::new(&a);
+    let d = Discrete::new(&a, &b, &basis, H);
+    let mut z = [1e-3; 12];
+    c.bench_function("discrete_step", |bch| {
+        bch.iter(|| {
+            d.step_in_place(&mut z, black_box(&[1e-3, 2e-3, 1.1e-3, 2.1e-3]));
+            // Keep the state bounded (the step is stable, but stay far from denormals).
+            if z[0].abs() < 1e-200 {
+                z = [1e-3; 12];
+            }
+        })
+    });
+    black_box(z);
+
+    let track = Arc::new(Track::new(TrackSpec::paper(1)).unwrap());
+    let mut r = TrackReader::new(track);
+    let mut x = 10.0;
+    c.bench_function("eta_pair", |bch| {
+        bch.iter(|| {
+            x += V * H;
+            if x > 1900.0 {
+                x = 10.0;
+            }
+            black_box(r.eta(x + 2.5) + r.eta(x))
+        })
+    });
+}
+
+fn model(c: &mut Criterion) {
+    let log = Logger::silent();
+    let mut store = Store::from_start(&MODEL);
+    let mut m = BogieTrack::new(&store, &log).unwrap();
+    let start = m.clone();
+    let mut t = 0.0;
+    c.bench_function("model_step_and_accel", |bch| {
+        bch.iter(|| {
+            if t > 40.0 {
+                m = start.clone();
+                t = 0.0;
+            }
+            m.step(&store, t, H, &log).unwrap();
+            t += H;
+            m.outputs_for(&mut store, &[vr::A_B1, vr::A_B2]);
+            black_box(store.real(vr::A_B1))
+        })
+    });
+    c.bench_function("model_outputs_all", |bch| bch.iter(|| m.outputs(black_box(&mut store))));
+}
+
+fn instance(c: &mut Criterion) {
+    let mut inst: Instance<BogieTrack> = Instance::new(Logger::silent());
+    inst.setup_experiment(None, 0.0, None).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    // Rewind through an FMU state (re-initialising would rebuild the track, ~50 ms).
+    let start = inst.get_fmu_state(std::ptr::null_mut()).unwrap();
+    let mut t = 0.0;
+    let mut out = [0.0; 2];
+    let v = [Value::Real(V)];
+    c.bench_function("instance_2048", |bch| {
+        bch.iter(|| {
+            if t > 40.0 {
+                inst.set_fmu_state(start).unwrap();
+                t = 0.0;
+            }
+            inst.set("fmi2SetReal", VarType::Real, &[vr::V], &v).unwrap();
+            inst.do_step(t, H).unwrap();
+            t += H;
+            inst.get("fmi2GetReal", VarType::Real, &[vr::A_B1, vr::A_B2], &mut |k, x| {
+                if let Value::Real(r) = x {
+                    out[k] = *r
+                }
+            })
+            .unwrap();
+            black_box(out)
+        })
+    });
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
+    targets = kernels, model, instance
+}
+criterion_main!(benches);

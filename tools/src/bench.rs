@@ -1,0 +1,593 @@
+//! `bogie bench [--quick]`: every row of the benchmark issue in one invocation.
+//!
+//! The FMUs are loaded from their packed `.fmu` archives through the FMI 2.0 C API
+//! (the `fmi` crate: unzip, parse, dlopen), exactly as any master would use them.
+//! Each Rust row runs in a child process (`bogie bench --row NAME`), so its peak
+//! memory (VmHWM) is its own; the fmpy and scipy rows come from
+//! `tools/python/bench.py` (Python from `$PY`, else `.venv/bin/python`).
+//!
+//! Timings are medians over repeats. The table gives ratios to our own row
+//! (BogieTrack alone at 2048 Hz, or the coupled system in the `bogie` master).
+
+use anyhow::{anyhow, bail, Context, Result};
+use fmi::fmi2::import::Fmi2Import;
+use fmi::fmi2::instance::{CoSimulation, Common, InstanceCS};
+use fmi::traits::{FmiImport, FmiStatus};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+/// Communication step of every 2048 Hz row, s.
+const H: f64 = 1.0 / 2048.0;
+/// Speed of every run, m/s (137 km/h).
+const V: f64 = 137.0 / 3.6;
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct BenchArgs {
+    /// Short runs and few repeats (< 60 s in all; what CI runs).
+    #[arg(long)]
+    quick: bool,
+    /// Folder of BogieTrack.fmu and CccDetector.fmu (default: <target>/fmu, then target/fmu).
+    #[arg(long)]
+    fmu_dir: Option<PathBuf>,
+    /// Skip the fmpy and scipy rows.
+    #[arg(long)]
+    no_python: bool,
+    /// Run one row in this process and print its result as one line (internal).
+    #[arg(long, hide = true)]
+    row: Option<String>,
+    /// Simulated seconds of the BogieTrack-alone rows (internal: for profiling).
+    #[arg(long, hide = true)]
+    sim: Option<f64>,
+}
+
+/// One measured row.
+#[derive(Debug, Clone, Default)]
+struct Row {
+    name: String,
+    /// Simulated seconds per run.
+    sim_s: f64,
+    /// Samples (2048 Hz communication points) per run.
+    samples: f64,
+    /// Median wall time of one run, s.
+    wall_s: f64,
+    /// Median CPU time of one run, s.
+    cpu_s: f64,
+    /// Peak resident memory of the process that ran the row, KiB.
+    peak_kib: f64,
+    /// Accuracy or remark.
+    note: String,
+}
+
+impl Row {
+    fn ns_per_sample(&self) -> f64 {
+        self.wall_s / self.samples * 1e9
+    }
+    fn cpu_ns_per_sample(&self) -> f64 {
+        self.cpu_s / self.samples * 1e9
+    }
+    /// CPU ns per sample where measured (the steadier number on a shared machine),
+    /// else wall.
+    fn steady_ns(&self) -> f64 {
+        if self.cpu_s.is_finite() && self.cpu_s > 0.0 {
+            self.cpu_ns_per_sample()
+        } else {
+            self.ns_per_sample()
+        }
+    }
+    fn line(&self) -> String {
+        format!(
+            "ROW\t{}\t{:e}\t{:e}\t{:e}\t{:e}\t{:e}\t{}",
+            self.name, self.sim_s, self.samples, self.wall_s, self.cpu_s, self.peak_kib, self.note
+        )
+    }
+    fn parse(l: &str) -> Option<Row> {
+        let f: Vec<&str> = l.strip_prefix("ROW\t")?.splitn(7, '\t').collect();
+        if f.len() < 6 {
+            return None;
+        }
+        Some(Row {
+            name: f[0].to_string(),
+            sim_s: f[1].parse().ok()?,
+            samples: f[2].parse().ok()?,
+            wall_s: f[3].parse().ok()?,
+            cpu_s: f[4].parse().ok()?,
+            peak_kib: f[5].parse().ok()?,
+            note: f.get(6).unwrap_or(&"").to_string(),
+        })
+    }
+}
+
+// ---- loading FMUs through the C API -----------------------------------------------
+
+/// An imported FMU (the unpacked archive and its variables by name).
+struct Fmu {
+    import: Fmi2Import,
+    vrs: BTreeMap<String, u32>,
+}
+
+impl Fmu {
+    fn load(path: &Path) -> Result<Fmu> {
+        let import: Fmi2Import = fmi::import::from_path(path).with_context(|| format!("importing {}", path.display()))?;
+        let vrs = import.model_description().get_model_variables().map(|v| (v.name.clone(), v.value_reference)).collect();
+        Ok(Fmu { import, vrs })
+    }
+
+    fn vr(&self, name: &str) -> Result<u32> {
+        self.vrs.get(name).copied().ok_or_else(|| anyhow!("no variable \"{name}\""))
+    }
+
+    fn has(&self, name: &str) -> bool {
+        self.vrs.contains_key(name)
+    }
+
+    /// A new instance, parameters set, initialised at t = 0.
+    fn start(&self, name: &str, reals: &[(&str, f64)]) -> Result<InstanceCS> {
+        let mut inst = InstanceCS::new(&self.import, name, false, false).map_err(|e| anyhow!("instantiating {name}: {e}"))?;
+        inst.setup_experiment(None, 0.0, None).map_err(|e| anyhow!("{name}: fmi2SetupExperiment: {e:?}"))?;
+        for &(n, x) in reals {
+            let vr = self.vr(n)?;
+            inst.set_real(&[vr], &[x]).map_err(|e| anyhow!("{name}: setting {n} = {x}: {e:?}"))?;
+        }
+        inst.enter_initialization_mode().map_err(|e| anyhow!("{name}: fmi2EnterInitializationMode: {e:?}"))?;
+        inst.exit_initialization_mode().map_err(|e| anyhow!("{name}: fmi2ExitInitializationMode: {e:?}"))?;
+        Ok(inst)
+    }
+}
+
+fn fmu_dir(args: &BenchArgs) -> PathBuf {
+    if let Some(d) = &args.fmu_dir {
+        return d.clone();
+    }
+    let own = crate::pack::target_dir().join("fmu");
+    if own.join("BogieTrack.fmu").exists() {
+        own
+    } else {
+        crate::pack::workspace_root().join("target").join("fmu")
+    }
+}
+
+/// Wall time and this thread's CPU time (the CPU time leaves out the time the
+/// thread waited for a core: on a loaded machine it is the steadier number).
+#[derive(Clone, Copy)]
+struct Clock {
+    wall: Instant,
+    cpu: f64,
+}
+
+#[repr(C)]
+struct Timespec {
+    tv_sec: i64,
+    tv_nsec: i64,
+}
+
+extern "C" {
+    fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
+}
+
+fn thread_cpu_s() -> f64 {
+    const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
+    let mut ts = Timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: a valid pointer to a timespec; Linux, 64-bit time_t.
+    if unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) } == 0 {
+        ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+    } else {
+        f64::NAN
+    }
+}
+
+impl Clock {
+    fn start() -> Clock {
+        Clock { wall: Instant::now(), cpu: thread_cpu_s() }
+    }
+    /// (wall, cpu) seconds since `start`.
+    fn stop(&self) -> (f64, f64) {
+        let cpu = thread_cpu_s() - self.cpu;
+        (self.wall.elapsed().as_secs_f64(), cpu)
+    }
+}
+
+/// Medians of (wall, cpu) pairs.
+fn medians(v: &[(f64, f64)]) -> (f64, f64) {
+    (median(v.iter().map(|x| x.0).collect()), median(v.iter().map(|x| x.1).collect()))
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Peak resident set size of this process, KiB.
+fn peak_kib() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse().ok()))
+        .unwrap_or(f64::NAN)
+}
+
+fn ok<T, E: std::fmt::Debug>(r: Result<T, E>, what: &str) -> Result<T> {
+    r.map_err(|e| anyhow!("{what}: {e:?}"))
+}
+
+// ---- the rows ---------------------------------------------------------------------
+
+/// What one row needs: durations and repeats.
+struct Plan {
+    quick: bool,
+    repeats: usize,
+    sim: Option<f64>,
+}
+
+/// BogieTrack alone at 2048 Hz: per sample set V, doStep, get a_b1 and a_b2.
+fn row_bogie(dir: &Path, p: &Plan) -> Result<Row> {
+    let fmu = Fmu::load(&dir.join("BogieTrack.fmu"))?;
+    let (v_vr, a1, a2) = (fmu.vr("V")?, fmu.vr("a_b1")?, fmu.vr("a_b2")?);
+    let sim = p.sim.unwrap_or(if p.quick { 5.0 } else { 20.0 });
+    let n = (sim / H).round() as usize;
+    let mut times = Vec::new();
+    let mut check = 0.0;
+    // One instance; each repeat rewinds it to t = 0 through an FMU state, so the
+    // repeats time the step loop only (building the track is not part of it).
+    let mut b = fmu.start("bogie", &[])?;
+    let start = ok(b.get_fmu_state(), "fmi2GetFMUstate")?;
+    let reps = if p.sim.is_some() { p.repeats * 5 } else { p.repeats };
+    for _ in 0..reps {
+        ok(b.set_fmu_state(&start).ok(), "fmi2SetFMUstate")?;
+        let mut out = [0.0; 2];
+        let t0 = Clock::start();
+        for k in 0..n {
+            ok(b.set_real(&[v_vr], &[V]), "set V")?;
+            ok(b.do_step(k as f64 * H, H, true), "doStep")?;
+            ok(b.get_real(&[a1, a2], &mut out), "get a_b")?;
+            check += out[0];
+        }
+        times.push(t0.stop());
+    }
+    std::hint::black_box(check);
+    Ok(Row { name: "bogie-2048".into(), sim_s: sim, samples: n as f64, wall_s: medians(&times).0, cpu_s: medians(&times).1, ..Default::default() })
+}
+
+/// BogieTrack alone, one doStep over the whole run (internal sub-steps only).
+fn row_bogie_big(dir: &Path, p: &Plan) -> Result<Row> {
+    let fmu = Fmu::load(&dir.join("BogieTrack.fmu"))?;
+    let a1 = fmu.vr("a_b1")?;
+    let sim = p.sim.unwrap_or(if p.quick { 5.0 } else { 20.0 });
+    let mut times = Vec::new();
+    for _ in 0..p.repeats {
+        let mut b = fmu.start("bogie", &[])?;
+        let mut out = [0.0];
+        let t0 = Clock::start();
+        ok(b.do_step(0.0, sim, true), "doStep")?;
+        ok(b.get_real(&[a1], &mut out), "get a_b1")?;
+        times.push(t0.stop());
+    }
+    Ok(Row { name: "bogie-1step".into(), sim_s: sim, samples: sim / H, wall_s: medians(&times).0, cpu_s: medians(&times).1, note: "sub-steps of 1/2048 s".into(), ..Default::default() })
+}
+
+/// The detector's variables the master uses.
+struct DetVars {
+    a1: u32,
+    a2: u32,
+    v: u32,
+    ccc: u32,
+}
+
+fn det_vars(fmu: &Fmu) -> Result<DetVars> {
+    Ok(DetVars { a1: fmu.vr("a1")?, a2: fmu.vr("a2")?, v: fmu.vr("V")?, ccc: fmu.vr("ccc")? })
+}
+
+/// Writes every output as a CSV row (the output-writing cost, timed on its own row).
+struct CsvRecorder<W: Write> {
+    w: W,
+    line: String,
+}
+
+impl<W: Write> crate::master::Recorder for CsvRecorder<W> {
+    fn record(&mut self, t: f64, values: &[f64]) -> Result<()> {
+        use std::fmt::Write as _;
+        self.line.clear();
+        let _ = write!(self.line, "{t}");
+        for x in values {
+            let _ = write!(self.line, ",{x}");
+        }
+        self.line.push('\n');
+        self.w.write_all(self.line.as_bytes())?;
+        Ok(())
+    }
+}
+
+/// BogieTrack → CccDetector at 2048 Hz exchange in the project's master
+/// (`master::System`, as `bogie simulate` runs it): a_b1, a_b2 → a1, a2, one speed
+/// to both. Without `csv` the master reads only the connected outputs and records
+/// nothing; with it, every output of both FMUs goes to a CSV file. The time is the
+/// whole `System::run` (initialisation included: building the track, ~ms).
+fn run_coupled(bogie: &crate::fmu::Fmu, det: &crate::fmu::Fmu, sim: f64, csv: Option<&Path>) -> Result<(f64, f64)> {
+    use crate::master::{Connection, Element, Experiment, NoRecorder, Signal, System};
+    let elements = [
+        Element { name: "bogie".into(), fmu: bogie, start: vec![] },
+        Element { name: "detector".into(), fmu: det, start: vec![] },
+    ];
+    let conn = |a: &str, b: &str| Connection { from: ("bogie".into(), a.into()), to: ("detector".into(), b.into()) };
+    let connections = [conn("a_b1", "a1"), conn("a_b2", "a2")];
+    let speed = Signal { targets: vec![("bogie".into(), "V".into()), ("detector".into(), "V".into())], f: Box::new(|_| V) };
+    let mut sys = System::new(&elements, &connections, vec![speed], vec![])?;
+    let exp = Experiment { start: 0.0, stop: sim, step: H };
+    let t0 = Clock::start();
+    match csv {
+        None => sys.run(&exp, &mut NoRecorder, &mut |_, _| {})?,
+        Some(path) => {
+            let w = std::io::BufWriter::new(std::fs::File::create(path)?);
+            let mut rec = CsvRecorder { w, line: String::new() };
+            sys.run(&exp, &mut rec, &mut |_, _| {})?;
+            rec.w.flush()?;
+        }
+    }
+    Ok(t0.stop())
+}
+
+fn row_coupled(dir: &Path, p: &Plan, sim: f64, csv: bool) -> Result<Row> {
+    let bogie = crate::fmu::Fmu::open(dir.join("BogieTrack.fmu"))?;
+    let det = crate::fmu::Fmu::open(dir.join("CccDetector.fmu"))?;
+    let reps = if sim > 500.0 { p.repeats.min(3) } else { p.repeats };
+    let mut times = Vec::new();
+    let tmp = tempfile::tempdir()?;
+    let path = tmp.path().join("results.csv");
+    for _ in 0..reps {
+        times.push(run_coupled(&bogie, &det, sim, csv.then_some(path.as_path()))?);
+    }
+    let name = if csv { format!("coupled-{sim}s+csv") } else { format!("coupled-{sim}s") };
+    let note = if csv { "bogie master, every output to a CSV file".to_string() } else { "bogie master, exchange only (init included)".to_string() };
+    Ok(Row { name, sim_s: sim, samples: sim / H, wall_s: medians(&times).0, cpu_s: medians(&times).1, note, ..Default::default() })
+}
+
+/// The same exchange as a minimal hand-written loop on the C API (no master
+/// bookkeeping): per step set a1, a2, V on the detector and V on the bogie, step
+/// both, get a_b1, a_b2 and ccc. Shows what the FMUs cost without the master.
+fn row_coupled_loop(dir: &Path, p: &Plan) -> Result<Row> {
+    let bogie = Fmu::load(&dir.join("BogieTrack.fmu"))?;
+    let det = Fmu::load(&dir.join("CccDetector.fmu"))?;
+    let (bv, ba1, ba2) = (bogie.vr("V")?, bogie.vr("a_b1")?, bogie.vr("a_b2")?);
+    let d = det_vars(&det)?;
+    let sim = 20.0;
+    let n = (sim / H).round() as usize;
+    let mut times = Vec::new();
+    for _ in 0..p.repeats {
+        let mut b = bogie.start("bogie", &[])?;
+        let mut c = det.start("detector", &[])?;
+        let (mut ab, mut ccc) = ([0.0; 2], [0.0]);
+        let t0 = Clock::start();
+        ok(b.get_real(&[ba1, ba2], &mut ab), "get a_b")?;
+        for k in 0..n {
+            let t = k as f64 * H;
+            ok(c.set_real(&[d.a1, d.a2, d.v], &[ab[0], ab[1], V]), "detector set")?;
+            ok(b.set_real(&[bv], &[V]), "bogie set V")?;
+            ok(b.do_step(t, H, true), "bogie doStep")?;
+            ok(c.do_step(t, H, true), "detector doStep")?;
+            ok(b.get_real(&[ba1, ba2], &mut ab), "get a_b")?;
+            ok(c.get_real(&[d.ccc], &mut ccc), "get ccc")?;
+        }
+        times.push(t0.stop());
+        std::hint::black_box(ccc);
+    }
+    Ok(Row { name: "coupled-loop-20s".into(), sim_s: sim, samples: n as f64, wall_s: medians(&times).0, cpu_s: medians(&times).1, note: "minimal C-API loop, no master".into(), ..Default::default() })
+}
+
+/// CccDetector alone: recorded accelerations in, per sample set a1, a2, V, doStep,
+/// get ccc. `window` and the other parameters from `params`.
+fn row_detector(dir: &Path, p: &Plan, name: &str, params: &[(&str, f64)]) -> Result<Row> {
+    let bogie = Fmu::load(&dir.join("BogieTrack.fmu"))?;
+    let det = Fmu::load(&dir.join("CccDetector.fmu"))?;
+    let d = det_vars(&det)?;
+    let sim = if p.quick { 20.0 } else { 60.0 };
+    let n = (sim / H).round() as usize;
+    // The input signals: BogieTrack's accelerations (computed once, not timed).
+    let (ba1, ba2) = (bogie.vr("a_b1")?, bogie.vr("a_b2")?);
+    let mut b = bogie.start("bogie", &[])?;
+    let mut sig = Vec::with_capacity(n);
+    let mut ab = [0.0; 2];
+    for k in 0..n {
+        ok(b.get_real(&[ba1, ba2], &mut ab), "get a_b")?;
+        sig.push(ab);
+        ok(b.do_step(k as f64 * H, H, true), "bogie doStep")?;
+    }
+    let mut times = Vec::new();
+    let mut ccc = [0.0];
+    for _ in 0..p.repeats {
+        let mut c = det.start("detector", params)?;
+        let t0 = Clock::start();
+        for (k, s) in sig.iter().enumerate() {
+            ok(c.set_real(&[d.a1, d.a2, d.v], &[s[0], s[1], V]), "detector set")?;
+            ok(c.do_step(k as f64 * H, H, true), "detector doStep")?;
+            ok(c.get_real(&[d.ccc], &mut ccc), "get ccc")?;
+        }
+        times.push(t0.stop());
+    }
+    let note = params.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ");
+    Ok(Row { name: name.into(), sim_s: sim, samples: n as f64, wall_s: medians(&times).0, cpu_s: medians(&times).1, note, ..Default::default() })
+}
+
+/// The rows run in child processes, in table order.
+fn rust_rows(quick: bool, detector: Option<&Fmu>) -> Vec<String> {
+    let mut r = vec!["bogie-2048".to_string(), "bogie-1step".to_string()];
+    if let Some(det) = detector {
+        for s in if quick { vec![20, 200] } else { vec![20, 200, 2000] } {
+            r.push(format!("coupled-{s}"));
+        }
+        r.push("coupled-loop-20".into());
+        r.push("coupled-20+csv".into());
+        r.push("detector".into());
+        if det.has("window") {
+            for w in [2, 5, 10, 20] {
+                r.push(format!("detector-window-{w}"));
+            }
+        }
+        // The lag range is sized for the lowest speed: 1.5 wheelbase / v_min.
+        if det.has("v_min") {
+            for v in ["7.5", "30"] {
+                r.push(format!("detector-vmin-{v}"));
+            }
+        }
+    }
+    r
+}
+
+fn run_row(dir: &Path, name: &str, p: &Plan) -> Result<Row> {
+    let mut row = match name {
+        "bogie-2048" => row_bogie(dir, p)?,
+        "bogie-1step" => row_bogie_big(dir, p)?,
+        "detector" => row_detector(dir, p, "detector", &[])?,
+        "coupled-20+csv" => row_coupled(dir, p, 20.0, true)?,
+        "coupled-loop-20" => row_coupled_loop(dir, p)?,
+        n if n.starts_with("coupled-") => row_coupled(dir, p, n["coupled-".len()..].parse()?, false)?,
+        n if n.starts_with("detector-vmin-") => {
+            let v: f64 = n["detector-vmin-".len()..].parse()?;
+            row_detector(dir, p, n, &[("v_min", v)])?
+        }
+        n if n.starts_with("detector-window-") => {
+            let w: f64 = n["detector-window-".len()..].parse()?;
+            row_detector(dir, p, n, &[("window", w)])?
+        }
+        _ => bail!("unknown row {name}"),
+    };
+    row.peak_kib = peak_kib();
+    Ok(row)
+}
+
+fn python() -> PathBuf {
+    if let Some(p) = std::env::var_os("PY") {
+        return PathBuf::from(p);
+    }
+    let venv = crate::pack::workspace_root().join(".venv/bin/python");
+    if venv.exists() {
+        venv
+    } else {
+        PathBuf::from("python3")
+    }
+}
+
+fn load_avg() -> String {
+    std::fs::read_to_string("/proc/loadavg").map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" ")).unwrap_or_default()
+}
+
+pub fn run(args: &BenchArgs) -> Result<()> {
+    let dir = fmu_dir(args);
+    let plan = Plan { quick: args.quick, repeats: if args.quick { 3 } else { 7 }, sim: args.sim };
+    if let Some(name) = &args.row {
+        let row = run_row(&dir, name, &plan)?;
+        println!("{}", row.line());
+        return Ok(());
+    }
+    let t_all = Instant::now();
+    if !dir.join("BogieTrack.fmu").exists() {
+        bail!("{} not found: run `bogie pack` first", dir.join("BogieTrack.fmu").display());
+    }
+    let det_path = dir.join("CccDetector.fmu");
+    let detector = if det_path.exists() { Some(Fmu::load(&det_path)?) } else { None };
+    println!("bogie bench{}: FMUs from {}", if args.quick { " --quick" } else { "" }, dir.display());
+    println!("machine: {}; load average before: {}", machine(), load_avg());
+    if detector.is_none() {
+        println!("note: {} does not exist: the coupled and detector rows are skipped", det_path.display());
+    }
+    let exe = std::env::current_exe()?;
+    let mut rows = Vec::new();
+    for name in rust_rows(args.quick, detector.as_ref()) {
+        let mut cmd = Command::new(&exe);
+        cmd.args(["bench", "--row", &name, "--fmu-dir"]).arg(&dir);
+        if args.quick {
+            cmd.arg("--quick");
+        }
+        let out = cmd.output().with_context(|| format!("running row {name}"))?;
+        let text = String::from_utf8_lossy(&out.stdout);
+        match text.lines().find_map(Row::parse) {
+            Some(r) if out.status.success() => {
+                eprintln!("  {:<22} {:>10.1} ns/sample  {:>10.0}x real time (CPU)", r.name, r.steady_ns(), 1e9 / r.steady_ns() / 2048.0);
+                rows.push(r)
+            }
+            _ => println!("row {name} failed: {}", String::from_utf8_lossy(&out.stderr).trim()),
+        }
+    }
+    if !args.no_python {
+        let script = crate::pack::workspace_root().join("tools/python/bench.py");
+        let mut cmd = Command::new(python());
+        cmd.arg(&script).arg("--fmu-dir").arg(&dir);
+        if args.quick {
+            cmd.arg("--quick");
+        }
+        match cmd.output() {
+            Ok(out) => {
+                let text = String::from_utf8_lossy(&out.stdout);
+                for r in text.lines().filter_map(Row::parse) {
+                    eprintln!("  {:<22} {:>10.1} ns/sample  {:>10.1}x real time (CPU)", r.name, r.steady_ns(), 1e9 / r.steady_ns() / 2048.0);
+                    rows.push(r);
+                }
+                for l in text.lines().filter(|l| l.starts_with("NOTE")) {
+                    println!("{}", l.trim_start_matches("NOTE").trim());
+                }
+                if !out.status.success() {
+                    println!("python rows: {} failed: {}", script.display(), String::from_utf8_lossy(&out.stderr).trim());
+                }
+            }
+            Err(e) => println!("python rows skipped: {} ({e})", python().display()),
+        }
+    }
+    print_table(&rows);
+    println!("load average after: {}; bench took {:.1} s", load_avg(), t_all.elapsed().as_secs_f64());
+    Ok(())
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .unwrap_or_else(|| "unknown CPU".into());
+    let n = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    format!("{cpu}, {n} cores (every row runs on one)")
+}
+
+/// The reference row a row is compared with: ours of the same kind (the coupled
+/// system at 200 s, where the initialisation no longer counts).
+fn reference(name: &str) -> &'static str {
+    if name.starts_with("detector") || name.starts_with("numpy-ccc") {
+        "detector"
+    } else if name.starts_with("coupled") || name.starts_with("fmpy-coupled") {
+        "coupled-200s"
+    } else {
+        "bogie-2048"
+    }
+}
+
+fn print_table(rows: &[Row]) {
+    println!();
+    println!(
+        "| {:<22} | {:>7} | {:>10} | {:>10} | {:>10} | {:>11} | {:>9} | {:>8} | {} |",
+        "row", "sim. s", "ns/sample", "CPU ns/s.", "samples/s", "x real time", "vs ours", "peak MiB", "note"
+    );
+    println!("|{:-<24}|{:->9}|{:->12}|{:->12}|{:->12}|{:->13}|{:->11}|{:->10}|------|", "", "", "", "", "", "", "", "");
+    for r in rows {
+        let base = rows.iter().find(|b| b.name == reference(&r.name));
+        let ratio = base.map(|b| format!("{:.3}x", r.steady_ns() / b.steady_ns())).unwrap_or_else(|| "-".into());
+        let cpu = if r.cpu_s.is_finite() && r.cpu_s > 0.0 { format!("{:.1}", r.cpu_ns_per_sample()) } else { "-".into() };
+        println!(
+            "| {:<22} | {:>7} | {:>10.1} | {:>10} | {:>10.3e} | {:>11.1} | {:>9} | {:>8.1} | {} |",
+            r.name,
+            r.sim_s,
+            r.ns_per_sample(),
+            cpu,
+            1e9 / r.steady_ns(),
+            1e9 / r.steady_ns() / 2048.0,
+            ratio,
+            r.peak_kib / 1024.0,
+            r.note
+        );
+    }
+    println!("ns/sample: wall time per 2048 Hz communication point (median of the repeats); CPU ns/s.: the same in thread CPU time;");
+    println!("samples/s, x real time and vs ours are from the CPU time (steadier on a shared machine; equal to wall on an idle one);");
+    println!("vs ours: time relative to our row of the same kind (bogie-2048, coupled-200s, detector), > 1 is slower.");
+}
