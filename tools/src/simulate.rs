@@ -481,7 +481,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         Speed::Profile(p) => format!("profile {:.1}–{:.1} km/h", p.iter().map(|x| x.1).fold(f64::INFINITY, f64::min) * 3.6, p.iter().map(|x| x.1).fold(0.0, f64::max) * 3.6),
     };
     let fails: Vec<String> = sc.failures.iter().map(|f| format!("axle {} {:.0} % from {} s", f.axle, 100.0 * f.degree, f.time)).collect();
-    s += &format!("scenario  : {speed}, {} s, step {} s, track seed {}, failures: {}\n", sc.duration, sc.step, sc.seed.map(|s| s.to_string()).unwrap_or("default".into()), if fails.is_empty() { "none".into() } else { fails.join(", ") });
+    s += &format!("scenario  : {speed}, {} s, step {} s, track seed {}, failures: {}\n", sc.duration, sc.step, sc.seed.map(|s| s.to_string()).unwrap_or_else(|| seed_of(&loaded)), if fails.is_empty() { "none".into() } else { fails.join(", ") });
     s += &format!("RMS       : a_b1 {:.3} m/s², a_b2 {:.3} m/s²\n", v.rms.0, v.rms.1);
     s += &format!("mean CCC  : {}\n", v.mean_ccc.map(|c| format!("{c:.3} (over valid windows)")).unwrap_or("no valid window".into()));
     s += &format!("verdict   : {}\n", v.text());
@@ -491,6 +491,14 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     std::fs::write(a.out.join("summary.txt"), &s)?;
     print!("{s}");
     Ok(())
+}
+
+/// The track seed the system's bogie runs with when --seed is not given.
+fn seed_of(loaded: &Loaded) -> String {
+    let bogie = loaded.ssd.components.iter().position(|c| c.name == "bogie");
+    let bound = bogie.and_then(|i| loaded.ssd.components[i].parameters.iter().find(|(n, _)| n == "track.seed").map(|(_, v)| v.as_f64()));
+    let start = bogie.and_then(|i| loaded.fmus[i].var("track.seed").ok()).and_then(|v| v.start).map(|v| v.as_f64());
+    bound.or(start).map(|s| format!("{s}")).unwrap_or_else(|| "?".into())
 }
 
 /// The detector's limits for the plots: its score threshold and the bare method's CCC limit.
