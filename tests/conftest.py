@@ -37,6 +37,23 @@ def bogie_dir(bogie_fmu):
     shutil.rmtree(d, ignore_errors=True)
 
 
+@pytest.fixture(scope="session")
+def det_fmu():
+    return fmu_path("CccDetector")
+
+
+@pytest.fixture(scope="session")
+def det_md(det_fmu):
+    return read_model_description(det_fmu)
+
+
+@pytest.fixture(scope="session")
+def det_dir(det_fmu):
+    d = extract(det_fmu)
+    yield d
+    shutil.rmtree(d, ignore_errors=True)
+
+
 _RECORDERS = {}
 
 

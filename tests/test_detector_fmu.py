@@ -5,7 +5,7 @@ round trips."""
 
 import numpy as np
 import pytest
-from fmpy import read_model_description, extract
+from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 from scipy import signal
 
@@ -14,25 +14,6 @@ from conftest import Recorder, fmu_path, initialize, slave, vrs
 FS = 2048.0
 H = 1 / FS
 V137 = 137 / 3.6
-
-
-@pytest.fixture(scope="session")
-def det_fmu():
-    return fmu_path("CccDetector")
-
-
-@pytest.fixture(scope="session")
-def det_md(det_fmu):
-    return read_model_description(det_fmu)
-
-
-@pytest.fixture(scope="session")
-def det_dir(det_fmu):
-    import shutil
-
-    d = extract(det_fmu)
-    yield d
-    shutil.rmtree(d, ignore_errors=True)
 
 
 def test_validate_fmu_reports_nothing(det_fmu):

@@ -37,8 +37,8 @@ def outputs(md):
 
 
 @pytest.fixture(scope="session")
-def detector_fmu():
-    return fmu_path("CccDetector")
+def detector_fmu(det_fmu):
+    return det_fmu
 
 
 @pytest.fixture(scope="session")
