@@ -108,6 +108,9 @@ fn parse_set(s: &str) -> Result<(String, String, f64), String> {
     Ok((e.to_string(), var.to_string(), v))
 }
 
+/// Memory the recorded rows of one run may take.
+const MAX_ROW_BYTES: f64 = 1.0 * (1u64 << 30) as f64;
+
 /// The speed of the run, m/s, as a function of time.
 pub enum Speed {
     Constant(f64),
@@ -293,6 +296,18 @@ impl Loaded {
             .map(|f| Event { time: f.time, element: "bogie".into(), variable: format!("damper{}_failure", f.axle), value: Value::Real(f.degree) })
             .collect();
         let mut sys = System::new(&elements, &self.ssd.connections, signals, events)?;
+        // The rows are kept for the verdict and the plots: refuse, with the way out,
+        // a run whose rows would not fit comfortably in memory.
+        let rows = sc.duration / sc.step / sc.every as f64;
+        let bytes = rows * (sys.columns.len() as f64 + 4.0) * 8.0;
+        if bytes > MAX_ROW_BYTES {
+            bail!(
+                "{rows:.0} rows of {} outputs would need {:.1} GiB: write fewer rows with --output-interval (e.g. {} s)",
+                sys.columns.len(),
+                bytes / (1u64 << 30) as f64,
+                (sc.step * sc.every as f64 * (bytes / MAX_ROW_BYTES).ceil()).max(sc.step)
+            );
+        }
         let mut rec = MemoryRecorder::new(sc.every);
         let exp = Experiment { start: 0.0, stop: sc.duration, step: sc.step };
         let r = sys.run(&exp, &mut rec as &mut dyn Recorder, progress);
@@ -394,7 +409,7 @@ pub fn plots(dir: &Path, run: &Run, sc: &Scenario, limits: &Limits) -> Result<()
     let fs = 1.0 / dt;
     let nfft = (fs * 4.0).round() as usize;
     let mut sp = Panel::new(
-        format!("power spectral density (Welch, {:.2} Hz resolution)", fs / nfft as f64),
+        format!("power spectral density (Welch, {:.2} Hz resolution, from the rows at {fs:.0} Hz)", fs / nfft as f64),
         "(m/s²)²/Hz",
         vec![
             Series { label: "a_b1", points: plot::welch(&run.series("bogie.a_b1")?, fs, nfft, 200f64.min(fs / 2.0)) },
