@@ -92,9 +92,14 @@ def row_fmpy_bogie(fmu_dir, quick):
         s.freeInstance()
         return t1[0] - t0[0], t1[1] - t0[1]
 
-    res = [run() for _ in range(3)]
-    wall, cpu = float(np.median([r[0] for r in res])), float(np.median([r[1] for r in res]))
+    wall, cpu = median_of(run)
     return row_line("fmpy-bogie", sim, n, wall, cpu, "plain fmpy loop, 2048 Hz")
+
+
+def median_of(run, repeats=3):
+    """Median (wall, CPU) seconds of `repeats` calls of run()."""
+    res = [run() for _ in range(repeats)]
+    return float(np.median([r[0] for r in res])), float(np.median([r[1] for r in res]))
 
 
 def row_fmpy_coupled(fmu_dir, quick):
@@ -122,8 +127,7 @@ def row_fmpy_coupled(fmu_dir, quick):
             s.freeInstance()
         return t1[0] - t0[0], t1[1] - t0[1]
 
-    res = [run() for _ in range(3)]
-    wall, cpu = float(np.median([r[0] for r in res])), float(np.median([r[1] for r in res]))
+    wall, cpu = median_of(run)
     return row_line("fmpy-coupled", sim, n, wall, cpu, "plain fmpy loop, 2048 Hz exchange")
 
 

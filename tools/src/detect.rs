@@ -253,54 +253,33 @@ pub fn run(args: &DetectArgs) -> Result<()> {
     }
     w.flush()?;
     let svg_path = PathBuf::from(format!("{}.svg", prefix.display()));
-    std::fs::write(&svg_path, svg(&name, &rows, &cfg)).with_context(|| format!("writing {}", svg_path.display()))?;
+    figure(&svg_path, &name, &rows, &cfg).with_context(|| format!("writing {}", svg_path.display()))?;
     println!("wrote {} and {}", csv_path.display(), svg_path.display());
     Ok(())
 }
 
 /// Two panels: CCC at τ over the window centre with the bare method's failure area
-/// (paper Fig. 17/18), and max(score1, score2) with our failure area.
-fn svg(title: &str, rows: &[(f64, Output)], cfg: &Config) -> String {
-    let (w, h, ml, mr, mt, ph, gap) = (800.0, 560.0, 70.0, 20.0, 40.0, 210.0, 60.0);
-    let t_lo = rows.first().map(|r| r.0).unwrap_or(0.0);
-    let t_hi = rows.last().map(|r| r.0).unwrap_or(1.0).max(t_lo + 1e-9);
-    let x = |t: f64| ml + (t - t_lo) / (t_hi - t_lo) * (w - ml - mr);
-    let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<text x=\"{ml}\" y=\"20\" font-size=\"14\">{}</text>\n",
-        esc(title)
+/// (paper Fig. 17/18), and max(score1, score2) with the detector's threshold.
+fn figure(path: &Path, title: &str, rows: &[(f64, Output)], cfg: &Config) -> Result<()> {
+    use crate::plot::{Panel, Series};
+    let pts = |f: &dyn Fn(&Output) -> f64| -> Vec<(f64, f64)> { rows.iter().map(|(t, o)| (*t, f(o))).collect() };
+    let span = (rows.first().map(|r| r.0).unwrap_or(0.0), rows.last().map(|r| r.0).unwrap_or(1.0));
+    let lowest = rows.iter().fold(1.0f64, |m, r| m.min(r.1.eval.ccc));
+    let mut pc = Panel::new(format!("{title}: CCC at τ = −2a_b/V"), "CCC", vec![Series { label: "CCC at τ", points: pts(&|o| o.eval.ccc) }]);
+    pc.shade_below = Some((cfg.bare_limit, "area of failure of the bare method (CCC < limit)"));
+    pc.y_range = Some((0.0f64.min(lowest - 0.05), 1.0));
+    pc.x_range = Some(span);
+    pc.legend = plotters::prelude::SeriesLabelPosition::LowerLeft;
+    let mut ps = Panel::new(
+        "fault score max(score1, score2)",
+        "score",
+        vec![
+            Series { label: "score", points: pts(&|o| o.verdict.score1.max(o.verdict.score2)) },
+            Series { label: "threshold", points: vec![(span.0, cfg.threshold), (span.1, cfg.threshold)] },
+        ],
     );
-    let score: Vec<f64> = rows.iter().map(|(_, o)| o.verdict.score1.max(o.verdict.score2)).collect();
-    let smax = score.iter().fold(cfg.threshold * 1.5, |m, &v| m.max(v)) * 1.1;
-    let smin = score.iter().fold(-3.0f64, |m, &v| m.min(v));
-    let panels: [(&str, f64, f64, f64, Vec<f64>, bool); 2] = [
-        ("CCC at τ = −2a_b/V (shaded: bare method's failure area)", 0.0_f64.min(rows.iter().fold(1.0f64, |m, r| m.min(r.1.eval.ccc)) - 0.05), 1.0, cfg.bare_limit, rows.iter().map(|r| r.1.eval.ccc).collect(), true),
-        ("fault score max(score1, score2) (shaded: failure area)", smin, smax, cfg.threshold, score, false),
-    ];
-    for (i, (label, lo, hi, limit, ys, below)) in panels.iter().enumerate() {
-        let top = mt + i as f64 * (ph + gap);
-        let y = |v: f64| top + (hi - v) / (hi - lo) * ph;
-        let (ya, yb) = if *below { (y(*limit), top + ph) } else { (top, y(*limit)) };
-        s += &format!("<rect x=\"{ml}\" y=\"{ya:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"#f4c7c3\"/>\n", w - ml - mr, (yb - ya).max(0.0));
-        s += &format!("<rect x=\"{ml}\" y=\"{top}\" width=\"{:.1}\" height=\"{ph}\" fill=\"none\" stroke=\"black\"/>\n", w - ml - mr);
-        s += &format!("<text x=\"{ml}\" y=\"{:.1}\">{}</text>\n", top - 6.0, esc(label));
-        for k in 0..=4 {
-            let v = lo + (hi - lo) * k as f64 / 4.0;
-            s += &format!("<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{v:.2}</text>\n", ml - 5.0, y(v) + 4.0);
-        }
-        let pts: Vec<String> = rows.iter().zip(ys).map(|(r, v)| format!("{:.1},{:.1}", x(r.0), y(v.clamp(*lo, *hi)))).collect();
-        s += &format!("<polyline fill=\"none\" stroke=\"#1f5fa8\" stroke-width=\"1.5\" points=\"{}\"/>\n", pts.join(" "));
-        let bottom = top + ph;
-        for k in 0..=5 {
-            let t = t_lo + (t_hi - t_lo) * k as f64 / 5.0;
-            s += &format!("<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{t:.1}</text>\n", x(t), bottom + 15.0);
-        }
-    }
-    s += &format!("<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">window centre t0 [s]</text>\n", (ml + w - mr) / 2.0, h - 8.0);
-    s + "</svg>\n"
-}
-
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    ps.x_range = Some(span);
+    crate::plot::figure(path, "window centre t₀ (s)", &[pc, ps])
 }
 
 #[cfg(test)]

@@ -149,7 +149,8 @@ fn pack_one(krate: &str, xml_path: &Path, doc_path: &Path, out: &Path) -> Result
     Ok(fmu_path)
 }
 
-fn esc(s: &str) -> String {
+/// Escapes text for XML/HTML content and attribute values.
+pub fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 

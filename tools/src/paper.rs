@@ -11,7 +11,7 @@ use anyhow::{Context, Result};
 
 use crate::{
     plot::{self, Panel, Series},
-    simulate::{Failure, Loaded, Scenario, Speed},
+    simulate::{detector_parameter, Failure, Loaded, Scenario, Speed},
 };
 
 #[derive(clap::Args)]
@@ -62,13 +62,8 @@ pub fn run(a: &PaperArgs) -> Result<()> {
     let total = (TABLE2.len() * SPEEDS.len()) as u64;
     let pb = if a.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(total) };
     pb.set_style(indicatif::ProgressStyle::with_template("paper [{bar:40}] {pos}/{len} runs {elapsed} {msg}").unwrap().progress_chars("=> "));
-    let window = a
-        .sets
-        .iter()
-        .find(|(k, _)| k == "window")
-        .map(|x| x.1)
-        .or_else(|| loaded.fmus[1].var("window").ok().and_then(|v| v.start).map(|v| v.as_f64()))
-        .unwrap_or(4.0);
+    let sets: Vec<(String, String, f64)> = a.sets.iter().map(|(k, v)| ("detector".to_string(), k.clone(), *v)).collect();
+    let window = detector_parameter(&loaded, &sets, "window").context("the detector has no parameter 'window'")?;
     let mut ours = vec![[f64::NAN; 2]; TABLE2.len()];
     let mut curves: Vec<Vec<(String, Vec<(f64, f64)>)>> = vec![vec![], vec![]];
     for (si, &kmh) in SPEEDS.iter().enumerate() {
@@ -82,7 +77,7 @@ pub fn run(a: &PaperArgs) -> Result<()> {
                 duration: 20.0,
                 step: 1.0 / 2048.0,
                 every: 1,
-                sets: a.sets.iter().map(|(k, v)| ("detector".to_string(), k.clone(), *v)).collect(),
+                sets: sets.clone(),
             };
             let run = loaded.run(&sc, &mut |_, _| {})?;
             if let Some(e) = run.error {

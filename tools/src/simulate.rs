@@ -265,14 +265,11 @@ impl Loaded {
             put("V", Value::Real(sc.speed.at(0.0)));
             for (e, var, v) in &sc.sets {
                 if *e == c.name {
-                    let kind = fmu.var(var)?.kind;
-                    let value = match kind {
-                        crate::fmu::Kind::Real => Value::Real(*v),
-                        crate::fmu::Kind::Boolean => Value::Boolean(*v != 0.0),
-                        _ => Value::Integer(*v as i32),
-                    };
+                    fmu.var(var)?;
+                    // Slave::set converts to the variable's type (and refuses 2.5 for
+                    // an Integer or 0.5 for a Boolean).
                     start.retain(|(n, _)| n != var);
-                    start.push((var.clone(), value));
+                    start.push((var.clone(), Value::Real(*v)));
                 }
             }
             elements.push(Element { name: c.name.clone(), fmu, start });
@@ -523,9 +520,9 @@ pub struct Limits {
 }
 
 /// A detector parameter as the run used it: --set, else the SSD binding, else the start value.
-pub fn detector_parameter(loaded: &Loaded, sc: &Scenario, name: &str) -> Option<f64> {
+pub fn detector_parameter(loaded: &Loaded, sets: &[(String, String, f64)], name: &str) -> Option<f64> {
     let i = loaded.ssd.components.iter().position(|c| c.name == "detector")?;
-    if let Some((_, _, v)) = sc.sets.iter().find(|(e, n, _)| e == "detector" && n == name) {
+    if let Some((_, _, v)) = sets.iter().find(|(e, n, _)| e == "detector" && n == name) {
         return Some(*v);
     }
     let ov: HashMap<_, _> = loaded.ssd.components[i].parameters.iter().cloned().collect();
@@ -536,7 +533,7 @@ pub fn detector_parameter(loaded: &Loaded, sc: &Scenario, name: &str) -> Option<
 }
 
 pub fn limits_of(loaded: &Loaded, sc: &Scenario) -> Limits {
-    Limits { threshold: detector_parameter(loaded, sc, "threshold"), bare_limit: detector_parameter(loaded, sc, "bare_limit") }
+    Limits { threshold: detector_parameter(loaded, &sc.sets, "threshold"), bare_limit: detector_parameter(loaded, &sc.sets, "bare_limit") }
 }
 
 #[cfg(test)]

@@ -13,6 +13,7 @@ use anyhow::{anyhow, bail, Context, Result};
 
 use crate::{
     fmu::{check_archive, Value},
+    pack::esc,
     master::Connection,
 };
 
@@ -57,10 +58,6 @@ pub fn monitoring_system(speed: f64) -> Ssd {
         start: 0.0,
         stop: 20.0,
     }
-}
-
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
 /// A connector of a component: name, type element (Real/Integer/Boolean), kind.
