@@ -31,11 +31,19 @@ fn panic_text(p: &Box<dyn std::any::Any + Send>) -> String {
     }
 }
 
-/// Runs `f` on the instance behind `c`: checks the pointer, refuses concurrent calls
-/// on one instance, catches panics, logs errors.
+/// Runs `f` on the instance behind `c`: checks the pointer, refuses re-entrant calls,
+/// catches panics, logs errors.
+///
+/// The busy flag catches a call made while another call on the same instance is
+/// still inside it: re-entry from a logger callback, or a second thread (which FMI
+/// 2.0 forbids for one instance, section 2.1.5). It is a relaxed load and store, not
+/// a locked exchange: the exchange cost ~20 cycles per call, a quarter of a 2048 Hz
+/// step of BogieTrack, for a race the standard already rules out; two threads
+/// entering in the same few nanoseconds would both pass it.
 ///
 /// # Safety
 /// `c` must be NULL or a pointer returned by `fmi2Instantiate` of this FMU.
+#[inline(always)]
 pub unsafe fn with<M: Model>(c: fmi2Component, func: &str, f: impl FnOnce(&mut Instance<M>) -> Outcome) -> fmi2Status {
     if c.is_null() {
         return fmi2Status_fmi2Error;
@@ -45,29 +53,39 @@ pub unsafe fn with<M: Model>(c: fmi2Component, func: &str, f: impl FnOnce(&mut I
         return fmi2Status_fmi2Error;
     }
     let busy = &*std::ptr::addr_of!((*p).busy);
-    if busy.swap(true, Ordering::Acquire) {
-        // Another thread is inside this instance: touching it would race.
+    if busy.load(Ordering::Relaxed) {
+        // Another call is inside this instance: touching it would race.
         return fmi2Status_fmi2Error;
     }
+    busy.store(true, Ordering::Relaxed);
     let inst = &mut *p;
     let r = catch_unwind(AssertUnwindSafe(|| f(inst)));
     let s = match r {
+        Ok(Ok(Status::Ok)) => fmi2Status_fmi2OK,
         Ok(Ok(s)) => status(s),
-        Ok(Err(msg)) => {
-            inst.logger.error(&msg);
-            fmi2Status_fmi2Error
-        }
-        Err(panic) => {
-            inst.mark_fatal();
-            inst.logger.fatal(&format!(
-                "{func}: internal error ({}); the instance is unusable, free it",
-                panic_text(&panic)
-            ));
-            fmi2Status_fmi2Fatal
-        }
+        Ok(Err(msg)) => failed(inst, &msg),
+        Err(panic) => panicked(inst, func, panic),
     };
-    busy.store(false, Ordering::Release);
+    busy.store(false, Ordering::Relaxed);
     s
+}
+
+#[cold]
+#[inline(never)]
+fn failed<M: Model>(inst: &Instance<M>, msg: &str) -> fmi2Status {
+    inst.logger.error(msg);
+    fmi2Status_fmi2Error
+}
+
+#[cold]
+#[inline(never)]
+fn panicked<M: Model>(inst: &mut Instance<M>, func: &str, panic: Box<dyn std::any::Any + Send>) -> fmi2Status {
+    inst.mark_fatal();
+    inst.logger.fatal(&format!(
+        "{func}: internal error ({}); the instance is unusable, free it",
+        panic_text(&panic)
+    ));
+    fmi2Status_fmi2Fatal
 }
 
 unsafe fn opt_str<'a>(s: fmi2String) -> Option<&'a str> {
@@ -143,9 +161,10 @@ pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
         return;
     }
     let busy = &*std::ptr::addr_of!((*p).busy);
-    if busy.swap(true, Ordering::Acquire) {
+    if busy.load(Ordering::Relaxed) {
         return;
     }
+    busy.store(true, Ordering::Relaxed);
     let _ = catch_unwind(AssertUnwindSafe(|| {
         let inst = Box::from_raw(p);
         if inst.logger.calls_enabled() {
@@ -216,6 +235,7 @@ simple!(exit_initialization_mode, "fmi2ExitInitializationMode", exit_initializat
 simple!(terminate, "fmi2Terminate", terminate);
 simple!(reset, "fmi2Reset", reset);
 
+#[inline(always)]
 unsafe fn vr_slice<'a>(vr: *const fmi2ValueReference, n: usize, func: &str) -> Result<&'a [u32], String> {
     if n == 0 {
         return Ok(&[]);
@@ -226,6 +246,7 @@ unsafe fn vr_slice<'a>(vr: *const fmi2ValueReference, n: usize, func: &str) -> R
     Ok(std::slice::from_raw_parts(vr, n))
 }
 
+#[inline(always)]
 pub unsafe fn get<M: Model, T: Copy>(
     c: fmi2Component,
     func: &'static str,
@@ -282,6 +303,21 @@ pub unsafe fn set<M: Model, T: Copy>(
     })
 }
 
+/// `fmi2SetReal`: as [`set`], on the values in place (no conversion to `Value`).
+#[inline(always)]
+pub unsafe fn set_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, input: *const f64) -> fmi2Status {
+    const F: &str = "fmi2SetReal";
+    with::<M>(c, F, |inst| {
+        let vrs = vr_slice(vr, n, F)?;
+        if n > 0 && input.is_null() {
+            return Err(format!("{F}: value is NULL with nvr = {n}"));
+        }
+        let xs: &[f64] = if n == 0 { &[] } else { std::slice::from_raw_parts(input, n) };
+        call_log(inst, || format!("{F}(vr={vrs:?}, value={xs:?})"));
+        inst.set_reals(F, vrs, xs)
+    })
+}
+
 pub fn real_of(v: &Value) -> f64 {
     if let Value::Real(x) = v { *x } else { f64::NAN }
 }
@@ -290,9 +326,6 @@ pub fn int_of(v: &Value) -> i32 {
 }
 pub fn bool_of(v: &Value) -> fmi2Boolean {
     matches!(v, Value::Boolean(true)) as fmi2Boolean
-}
-pub fn real_in(x: f64) -> Result<Value, String> {
-    Ok(Value::Real(x))
 }
 pub fn int_in(x: i32) -> Result<Value, String> {
     Ok(Value::Integer(x))
@@ -331,6 +364,7 @@ pub unsafe fn get_string<M: Model>(c: fmi2Component, vr: *const fmi2ValueReferen
     })
 }
 
+#[inline(always)]
 pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi2Boolean) -> fmi2Status {
     with::<M>(c, "fmi2DoStep", |inst| {
         call_log(inst, || format!("fmi2DoStep(currentCommunicationPoint={t}, communicationStepSize={h})"));
@@ -578,7 +612,7 @@ macro_rules! export_fmi2 {
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2SetReal(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Real) -> fmi2Status {
-                e::set::<M, f64>(c, "fmi2SetReal", VarType::Real, vr, n, v, e::real_in)
+                e::set_real::<M>(c, vr, n, v)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2SetInteger(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Integer) -> fmi2Status {

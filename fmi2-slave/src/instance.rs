@@ -2,7 +2,7 @@
 
 use crate::serial::{self, Reader, Writer};
 use crate::{Logger, Model, Store, Value};
-use model_description::{Causality, Initial, ScalarVariable, VarType, Variability};
+use model_description::{Causality, Initial, ModelInfo, ScalarVariable, VarType, Variability};
 use std::fmt;
 
 /// The states of FMI 2.0 section 4.2.4 (a synchronous slave never shows
@@ -61,19 +61,47 @@ pub type Outcome = Result<Status, String>;
 
 use FmiState as S;
 
+/// A set of [`FmiState`]s, one bit each: the membership test of every call is one
+/// `and`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct States(u8);
+
+impl States {
+    pub const fn of(states: &[FmiState]) -> Self {
+        let mut bits = 0u8;
+        let mut i = 0;
+        while i < states.len() {
+            bits |= 1 << states[i] as u8;
+            i += 1;
+        }
+        States(bits)
+    }
+
+    #[inline(always)]
+    pub fn contains(self, s: FmiState) -> bool {
+        self.0 & (1 << s as u8) != 0
+    }
+
+    /// The member states, in the order of [`FmiState`].
+    pub fn iter(self) -> impl Iterator<Item = FmiState> {
+        (0..8u8).filter(move |b| self.0 & (1 << b) != 0).filter_map(FmiState::from_code)
+    }
+}
+
 /// States in which a group of functions may be called (FMI 2.0, table in 4.2.4).
 pub mod allowed {
-    use super::FmiState::{self, *};
-    pub const SETUP: &[FmiState] = &[Instantiated];
-    pub const EXIT_INIT: &[FmiState] = &[InitializationMode];
-    pub const TERMINATE: &[FmiState] = &[StepComplete, StepFailed];
-    pub const RESET: &[FmiState] = &[Instantiated, InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error];
-    pub const GET: &[FmiState] = &[InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error];
-    pub const SET: &[FmiState] = &[Instantiated, InitializationMode, StepComplete];
-    pub const FMU_STATE: &[FmiState] = RESET;
-    pub const DO_STEP: &[FmiState] = &[StepComplete];
-    pub const STATUS: &[FmiState] = &[StepComplete, StepFailed, Terminated];
-    pub const DERIVATIVES: &[FmiState] = &[InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error];
+    use super::FmiState::*;
+    use super::States;
+    pub const SETUP: States = States::of(&[Instantiated]);
+    pub const EXIT_INIT: States = States::of(&[InitializationMode]);
+    pub const TERMINATE: States = States::of(&[StepComplete, StepFailed]);
+    pub const RESET: States = States::of(&[Instantiated, InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error]);
+    pub const GET: States = States::of(&[InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error]);
+    pub const SET: States = States::of(&[Instantiated, InitializationMode, StepComplete]);
+    pub const FMU_STATE: States = RESET;
+    pub const DO_STEP: States = States::of(&[StepComplete]);
+    pub const STATUS: States = States::of(&[StepComplete, StepFailed, Terminated]);
+    pub const DERIVATIVES: States = States::of(&[InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error]);
 }
 
 /// Everything an FMU state snapshot holds.
@@ -119,9 +147,9 @@ pub struct Instance<M: Model> {
     pub(crate) string_buf: Vec<std::ffi::CString>,
 }
 
-#[inline]
-fn state_ok(state: FmiState, allowed: &[FmiState], func: &str) -> Result<(), String> {
-    if allowed.contains(&state) {
+#[inline(always)]
+fn state_ok(state: FmiState, allowed: States, func: &str) -> Result<(), String> {
+    if allowed.contains(state) {
         Ok(())
     } else {
         Err(state_error(state, allowed, func))
@@ -130,12 +158,23 @@ fn state_ok(state: FmiState, allowed: &[FmiState], func: &str) -> Result<(), Str
 
 #[cold]
 #[inline(never)]
-fn state_error(state: FmiState, allowed: &[FmiState], func: &str) -> String {
+fn state_error(state: FmiState, allowed: States, func: &str) -> String {
     let names: Vec<String> = allowed.iter().map(|s| s.to_string()).collect();
     format!("{func} is not allowed in state {state} (allowed in: {})", names.join(", "))
 }
 
+/// Why a getter refused `vr`.
+#[cold]
+#[inline(never)]
+fn get_error(info: &ModelInfo, func: &str, vr: u32) -> String {
+    match info.index_of(vr).map(|i| &info.variables[i]) {
+        None => format!("{func}: value reference {vr} is not a variable of {}", info.model_name),
+        Some(v) => format!("{func}: value reference {vr} is \"{}\", a {} variable", v.name, type_name(v.ty)),
+    }
+}
+
 /// Whether `v` may be set in `state` (FMI 2.0, conditions (1)–(3) of the state table).
+#[inline(always)]
 fn settable(state: FmiState, v: &ScalarVariable) -> bool {
     if v.variability == Variability::Constant {
         return false;
@@ -156,6 +195,22 @@ fn type_name(t: VarType) -> &'static str {
         VarType::Boolean => "Boolean",
         VarType::String => "String",
     }
+}
+
+/// Whether [`check_range`] accepts `x` (the same test, without the message).
+#[inline(always)]
+fn in_range(v: &ScalarVariable, x: &Value) -> bool {
+    let num = match x {
+        Value::Real(r) => {
+            if !r.is_finite() {
+                return false;
+            }
+            *r
+        }
+        Value::Integer(i) => *i as f64,
+        _ => return true,
+    };
+    !v.min.is_some_and(|min| num < min) && !v.max.is_some_and(|max| num > max)
 }
 
 /// Range and finiteness of a value against its variable's declaration.
@@ -215,7 +270,8 @@ impl<M: Model> Instance<M> {
         self.core.model.as_ref()
     }
 
-    pub(crate) fn check_state(&self, allowed: &[FmiState], func: &str) -> Result<(), String> {
+    #[inline(always)]
+    pub(crate) fn check_state(&self, allowed: States, func: &str) -> Result<(), String> {
         state_ok(self.core.state, allowed, func)
     }
 
@@ -238,6 +294,7 @@ impl<M: Model> Instance<M> {
 
     /// Like `ensure_outputs`, but a lazy model computes only the outputs in `vrs`
     /// (the others stay dirty).
+    #[inline(always)]
     fn ensure_outputs_for(&mut self, vrs: &[u32]) -> Result<(), String> {
         if !M::LAZY_OUTPUTS {
             return self.ensure_outputs();
@@ -302,72 +359,134 @@ impl<M: Model> Instance<M> {
         Ok(Status::Ok)
     }
 
+    /// Checks that `x` may be set on `vr` now: the variable exists, has type `ty`, is
+    /// settable in this state and `x` is in its range. Returns its index and whether it
+    /// is a tunable parameter changed between steps. The checks run without building
+    /// any message; a refused value gets its message from [`Instance::set_error`].
+    #[inline(always)]
+    fn check_set(&self, func: &str, ty: VarType, vr: u32, x: &Value) -> Result<(usize, bool), String> {
+        let info = M::info();
+        let state = self.core.state;
+        if let Some(i) = info.index_of(vr) {
+            let v = &info.variables[i];
+            if v.ty == ty && settable(state, v) && in_range(v, x) && (v.causality != Causality::Input || M::check_input(vr, x).is_ok()) {
+                return Ok((i, state == S::StepComplete && v.causality == Causality::Parameter));
+            }
+        }
+        Err(self.set_error(func, ty, vr, x))
+    }
+
+    /// Why [`Instance::check_set`] refused `x` for `vr`.
+    #[cold]
+    #[inline(never)]
+    fn set_error(&self, func: &str, ty: VarType, vr: u32, x: &Value) -> String {
+        let info = M::info();
+        let state = self.core.state;
+        let Some(i) = info.index_of(vr) else {
+            return format!("{func}: value reference {vr} is not a variable of {}", info.model_name);
+        };
+        let v = &info.variables[i];
+        if v.ty != ty {
+            return format!("{func}: value reference {vr} is \"{}\", a {} variable", v.name, type_name(v.ty));
+        }
+        if !settable(state, v) {
+            let var = match v.causality {
+                Causality::Parameter => format!("parameter {:?}", v.variability).to_lowercase(),
+                _ => v.causality_name().to_string(),
+            };
+            return format!("{func}: \"{}\" ({var}) cannot be set in state {state}", v.name);
+        }
+        if let Err(e) = check_range(v, x) {
+            return format!("{func}: {e}; value not applied");
+        }
+        match M::check_input(vr, x) {
+            Err(e) => format!("{func}: {e}; value not applied"),
+            Ok(()) => format!("{func}: value reference {vr}: value refused"),
+        }
+    }
+
     /// All-or-nothing setter: every value is checked before any is applied.
     pub fn set(&mut self, func: &str, ty: VarType, vrs: &[u32], values: &[Value]) -> Outcome {
         self.check_state(allowed::SET, func)?;
-        let info = M::info();
-        let state = self.core.state;
         let mut tunable = false;
         for (&vr, x) in vrs.iter().zip(values) {
-            let i = info
-                .index_of(vr)
-                .ok_or_else(|| format!("{func}: value reference {vr} is not a variable of {}", info.model_name))?;
-            let v = &info.variables[i];
-            if v.ty != ty {
-                return Err(format!("{func}: value reference {vr} is \"{}\", a {} variable", v.name, type_name(v.ty)));
-            }
-            if !settable(state, v) {
-                let var = match v.causality {
-                    Causality::Parameter => format!("parameter {:?}", v.variability).to_lowercase(),
-                    _ => v.causality_name().to_string(),
-                };
-                return Err(format!("{func}: \"{}\" ({var}) cannot be set in state {state}", v.name));
-            }
-            check_range(v, x).map_err(|e| format!("{func}: {e}; value not applied"))?;
-            if v.causality == Causality::Input {
-                M::check_input(vr, x).map_err(|e| format!("{func}: {e}; value not applied"))?;
-            }
-            tunable |= state == S::StepComplete && v.causality == Causality::Parameter;
+            tunable |= self.check_set(func, ty, vr, x)?.1;
         }
         // Every value reference was found above (no index vector: no allocation).
+        let info = M::info();
         let indices = vrs.iter().map(|&vr| info.index_of(vr).unwrap_or(usize::MAX));
-        let c = &mut self.core;
         if tunable {
-            // Tunable parameters between steps: the model checks and applies them now,
-            // on a copy of the store, so a rejected value changes nothing.
-            let mut next = c.store.clone();
-            for (i, x) in indices.zip(values) {
-                next.put(i, x.clone());
-            }
-            let model = c.model.as_mut().ok_or("no model after initialisation")?;
-            model.tune(&next, &self.logger).map_err(|e| format!("{func}: {e}; value not applied"))?;
-            c.store = next;
-        } else {
-            for (i, x) in indices.zip(values) {
-                c.store.put(i, x.clone());
-            }
+            return self.tune(func, indices.zip(values.iter().cloned()));
         }
-        if state != S::StepComplete {
-            c.model_stale = true;
+        let c = &mut self.core;
+        for (i, x) in indices.zip(values) {
+            c.store.put(i, x.clone());
         }
-        c.outputs_dirty = true;
+        self.touched();
         Ok(Status::Ok)
     }
 
+    /// `fmi2SetReal`: [`Instance::set`] for Reals, without building a `Value` per
+    /// element (the commonest call of a co-simulation: inputs at every step). The same
+    /// checks in the same order, the same all-or-nothing rule.
+    pub fn set_reals(&mut self, func: &str, vrs: &[u32], xs: &[f64]) -> Outcome {
+        self.check_state(allowed::SET, func)?;
+        let mut tunable = false;
+        for (&vr, &x) in vrs.iter().zip(xs) {
+            tunable |= self.check_set(func, VarType::Real, vr, &Value::Real(x))?.1;
+        }
+        let info = M::info();
+        let indices = vrs.iter().map(|&vr| info.index_of(vr).unwrap_or(usize::MAX));
+        if tunable {
+            return self.tune(func, indices.zip(xs.iter().map(|&x| Value::Real(x))));
+        }
+        let c = &mut self.core;
+        for (i, &x) in indices.zip(xs) {
+            c.store.put_real(i, x);
+        }
+        self.touched();
+        Ok(Status::Ok)
+    }
+
+    /// Tunable parameters between steps: the model checks and applies them now, on a
+    /// copy of the store, so a rejected value changes nothing.
+    fn tune(&mut self, func: &str, values: impl Iterator<Item = (usize, Value)>) -> Outcome {
+        let c = &mut self.core;
+        let mut next = c.store.clone();
+        for (i, x) in values {
+            next.put(i, x);
+        }
+        let model = c.model.as_mut().ok_or("no model after initialisation")?;
+        model.tune(&next, &self.logger).map_err(|e| format!("{func}: {e}; value not applied"))?;
+        c.store = next;
+        self.touched();
+        Ok(Status::Ok)
+    }
+
+    /// After a set: the model is rebuilt before initialisation ends, and the outputs
+    /// are recomputed before they are read.
+    #[inline(always)]
+    fn touched(&mut self) {
+        let c = &mut self.core;
+        if c.state != S::StepComplete {
+            c.model_stale = true;
+        }
+        c.outputs_dirty = true;
+    }
+
     /// Reads values; computes outputs first if anything they depend on changed.
+    #[inline(always)]
     pub fn get<F: FnMut(usize, &Value) + ?Sized>(&mut self, func: &str, ty: VarType, vrs: &[u32], out: &mut F) -> Outcome {
         self.check_state(allowed::GET, func)?;
         let info = M::info();
         let mut needs_model = false;
         for &vr in vrs {
-            let i = info
-                .index_of(vr)
-                .ok_or_else(|| format!("{func}: value reference {vr} is not a variable of {}", info.model_name))?;
-            let v = &info.variables[i];
-            if v.ty != ty {
-                return Err(format!("{func}: value reference {vr} is \"{}\", a {} variable", v.name, type_name(v.ty)));
+            match info.index_of(vr).map(|i| &info.variables[i]) {
+                Some(v) if v.ty == ty => {
+                    needs_model |= matches!(v.causality, Causality::Output | Causality::Local | Causality::CalculatedParameter)
+                }
+                _ => return Err(get_error(info, func, vr)),
             }
-            needs_model |= matches!(v.causality, Causality::Output | Causality::Local | Causality::CalculatedParameter);
         }
         if needs_model {
             self.ensure_outputs_for(vrs).map_err(|e| format!("{func}: cannot compute the outputs: {e}"))?;
@@ -379,6 +498,7 @@ impl<M: Model> Instance<M> {
         Ok(Status::Ok)
     }
 
+    #[inline(always)]
     pub fn do_step(&mut self, t: f64, h: f64) -> Outcome {
         self.check_state(allowed::DO_STEP, "fmi2DoStep")?;
         if !(h.is_finite() && h > 0.0) {

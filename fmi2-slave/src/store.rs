@@ -103,6 +103,14 @@ impl Store {
         self.values[index] = v;
     }
 
+    /// Replaces a Real (the caller checked that variable `index` is one).
+    #[inline(always)]
+    pub(crate) fn put_real(&mut self, index: usize, x: f64) {
+        if let Some(Value::Real(slot)) = self.values.get_mut(index) {
+            *slot = x;
+        }
+    }
+
     /// Builds a store from deserialised values; they must match the variables' types.
     pub(crate) fn from_values(info: &'static ModelInfo, values: Vec<Value>) -> Result<Self, String> {
         if values.len() != info.variables.len() {

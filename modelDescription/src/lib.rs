@@ -110,6 +110,7 @@ pub struct ModelInfo {
 
 impl ModelInfo {
     /// Position of a variable in `variables` by value reference.
+    #[inline]
     pub fn index_of(&self, vr: u32) -> Option<usize> {
         // Value references are dense and ordered in our XML files (checked by the
         // parser), so this is an index, with a fallback scan for safety.

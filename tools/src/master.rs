@@ -129,6 +129,10 @@ struct InputBatch {
     sources: Vec<Source>,
     real: Vec<f64>,
     int: Vec<i32>,
+    /// The FMU holds `real` / `int` (set since, and nothing else set it): an
+    /// unchanged batch is not sent again. A constant master signal, such as the speed
+    /// of a constant-speed run, then costs no call per step.
+    sent: bool,
 }
 
 /// The system ready to run: instantiated, wired.
@@ -248,7 +252,7 @@ impl<'a> System<'a> {
             let b = match batches.iter_mut().position(|b| b.node == l.node && b.kind == kind) {
                 Some(i) => &mut batches[i],
                 None => {
-                    batches.push(InputBatch { node: l.node, kind, vrs: vec![], sources: vec![], real: vec![], int: vec![] });
+                    batches.push(InputBatch { node: l.node, kind, vrs: vec![], sources: vec![], real: vec![], int: vec![], sent: false });
                     batches.last_mut().unwrap()
                 }
             };
@@ -322,13 +326,20 @@ impl<'a> System<'a> {
             self.sig_values[i] = v;
         }
         for b in &mut self.batches {
+            let mut changed = !b.sent;
             for (i, src) in b.sources.iter().enumerate() {
                 let x = match *src {
                     Source::Row(c) => self.row[c],
                     Source::Signal(s) => self.sig_values[s],
                 };
+                changed |= x.to_bits() != b.real[i].to_bits();
                 b.real[i] = x;
-                b.int[i] = if b.kind == Kind::Boolean { (x != 0.0) as i32 } else { x.round() as i32 };
+                if b.kind != Kind::Real {
+                    b.int[i] = if b.kind == Kind::Boolean { (x != 0.0) as i32 } else { x.round() as i32 };
+                }
+            }
+            if !changed {
+                continue;
             }
             let slave = &mut self.nodes[b.node].slave;
             let r = match b.kind {
@@ -337,6 +348,7 @@ impl<'a> System<'a> {
                 _ => slave.inst.set_integer(&b.vrs, &b.int),
             };
             slave.check("setting the inputs", r)?;
+            b.sent = true;
         }
         Ok(())
     }
@@ -348,6 +360,10 @@ impl<'a> System<'a> {
             }
             let (ev, node, var) = self.events.remove(0);
             self.nodes[node].slave.set(var, ev.value)?;
+            // The event may have set a connected input: send that FMU's inputs again.
+            for b in self.batches.iter_mut().filter(|b| b.node == node) {
+                b.sent = false;
+            }
         }
         Ok(())
     }
