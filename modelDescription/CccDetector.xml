@@ -6,10 +6,10 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="CccDetector"
-  guid="{3c7d9a52-8e41-4f0b-b6a2-5d19c0e7f4a8}"
+  guid="{8ad372a0-bf71-4b90-9cee-4525a8ccc418}"
   description="Damper-fault detector for a two-axle bogie: the cross-correlation coefficient of the frame accelerations above the two axles at the wheelbase lag (Dumitriu 2019), speed-tracking band-pass, peak-lag search, and a verdict against a healthy reference by speed that names the axle."
   author="Bogie damper monitoring project"
-  version="1.0.0"
+  version="1.1.0"
   copyright="Bogie damper monitoring project"
   license="MIT"
   generationTool="model-description (hand-written XML)"
@@ -106,6 +106,8 @@
       <Boolean/></ScalarVariable>
     <!-- 29 --><ScalarVariable name="sample_rate" valueReference="28" causality="output" variability="discrete" description="Sample rate the detector uses, 1/h of the first communication step (0 before it)">
       <Real unit="Hz"/></ScalarVariable>
+    <!-- 30 --><ScalarVariable name="sum_rate" valueReference="29" causality="parameter" variability="fixed" description="Rate at which the lagged products a1(t+tau)*a2(t) enter the window sums after the band-pass: every D = max(1, floor(sample_rate/sum_rate))-th sample, every lag kept at full resolution. Alias-free while sum_rate exceeds 2 V/lambda_min, the top of the products' band (the default 128 Hz covers V up to 192 m/s with lambda_min = 3 m; a warning is logged once if V goes beyond); must exceed 2 v_min/lambda_min. 0: products at every sample. Ignored (every sample) with filter = false">
+      <Real unit="Hz" start="128" min="0"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>

@@ -117,7 +117,10 @@ def test_ccc_equals_numpy_spec_filter_off(det_md, det_dir):
     assert worst < 1e-6
 
 
-def test_ccc_with_filter_matches_scipy_butterworth(det_md, det_dir):
+@pytest.mark.parametrize("sum_rate", [128.0, 0.0])
+def test_ccc_with_filter_matches_scipy_butterworth(det_md, det_dir, sum_rate):
+    """Against the full-rate CCC of the scipy-filtered signals: with the products every
+    16 samples (sum_rate 128 Hz, the default) and at every sample (sum_rate 0)."""
     window, order = 2.0, 4
     n = int(window * FS)
     lag = 2.5 / V137 * FS
@@ -130,12 +133,14 @@ def test_ccc_with_filter_matches_scipy_butterworth(det_md, det_dir):
     sos = signal.butter(order, [lo, hi], btype="band", fs=FS, output="sos")
     f1, f2 = signal.sosfilt(sos, a1), signal.sosfilt(sos, a2)
     res = run_detector(det_md, det_dir, a1, a2, V137,
-                       {"filter": True, "filter_order": order, "wheel_diameter": 0.0, "window": window, "update_interval": 0.5})
+                       {"filter": True, "filter_order": order, "wheel_diameter": 0.0, "window": window, "update_interval": 0.5,
+                        "sum_rate": sum_rate})
     assert len(res) >= 4
     worst = max(abs(o["ccc"] - ccc_spec(f1, f2, end, n, lag)) for end, o in res)
     raw = max(abs(o["ccc"] - ccc_spec(a1, a2, end, n, lag)) for end, o in res)
-    print(f"filter on: max |CCC(FMU) - CCC(scipy sosfilt)| = {worst:.2e}; against unfiltered {raw:.2e}")
+    print(f"filter on, sum_rate {sum_rate} Hz: max |CCC(FMU) - CCC(scipy sosfilt)| = {worst:.2e}; against unfiltered {raw:.2e}")
     assert worst < 0.01
+    assert all(abs(o["ccc"]) <= 1 and abs(o["ccc_peak"]) <= 1 for _, o in res)
     assert raw > 0.01  # the filter does something
 
 
@@ -171,6 +176,7 @@ def test_negative_speed_is_refused_and_zero_speed_is_invalid(det_md, det_dir):
     ({"lambda_min": 10.0, "lambda_max": 10.0}, "lambda_min"),
     ({"window": 0.2}, "window"),
     ({"v_min": 1.0, "window": 3.0}, "window"),
+    ({"sum_rate": 5.0}, "sum_rate"),
 ])
 def test_bad_parameters_fail_initialisation_with_a_message(det_md, det_dir, start, words):
     rec = Recorder()
@@ -185,6 +191,19 @@ def test_bad_parameters_fail_initialisation_with_a_message(det_md, det_dir, star
     text = rec.text()
     print(text)
     assert words in text and "fmi2ExitInitializationMode" in text
+
+
+def test_negative_or_nan_sum_rate_is_refused(det_md, det_dir):
+    s = slave(det_md, det_dir)
+    ids = vrs(det_md)
+    s.setupExperiment(startTime=0)
+    s.enterInitializationMode()
+    for bad in (-1.0, float("nan")):
+        with pytest.raises(Exception):
+            s.setReal([ids["sum_rate"]], [bad])
+    assert "sum_rate" in s.recorder.text()
+    s.exitInitializationMode()  # the refused values changed nothing
+    s.freeInstance()
 
 
 def test_sample_rate_is_logged_and_a_step_change_warns(det_md, det_dir):

@@ -226,6 +226,86 @@ impl BandPass {
     }
 }
 
+/// The band-pass of both channels: one design, a state per channel, the two channels
+/// filtered together (the compiler packs them into one SSE2 register: every section
+/// is 5 packed multiplications and 4 additions for both). The operations and their
+/// order are those of [`BandPass::filter`], so each channel's output is bit-identical to
+/// a [`BandPass`] of its own.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StereoBandPass {
+    /// Coefficients per section: [b0, b1, b2, a1, a2], each for both channels.
+    coef: [[[f64; 2]; 5]; MAX_SECTIONS],
+    /// States per section: [s0, s1], each for both channels.
+    state: [[[f64; 2]; 2]; MAX_SECTIONS],
+    n: usize,
+}
+
+impl StereoBandPass {
+    pub fn new(d: &Design) -> Self {
+        let mut f = StereoBandPass { coef: [[[0.0; 2]; 5]; MAX_SECTIONS], state: [[[0.0; 2]; 2]; MAX_SECTIONS], n: 0 };
+        f.set_design(d);
+        f
+    }
+
+    /// New coefficients (speed changed), keeping the section states.
+    pub fn set_design(&mut self, d: &Design) {
+        self.n = d.sections.len().min(MAX_SECTIONS);
+        for (c, s) in self.coef.iter_mut().zip(&d.sections) {
+            let k = [s.b[0], s.b[1], s.b[2], s.a[0], s.a[1]];
+            for (ci, ki) in c.iter_mut().zip(k) {
+                *ci = [ki, ki];
+            }
+        }
+    }
+
+    pub fn reset(&mut self) {
+        self.state = [[[0.0; 2]; 2]; MAX_SECTIONS];
+    }
+
+    /// Filters one sample of each channel.
+    #[inline]
+    pub fn filter(&mut self, x: [f64; 2]) -> [f64; 2] {
+        let mut y = x;
+        for (c, st) in self.coef[..self.n].iter().zip(self.state.iter_mut()) {
+            let [b0, b1, b2, a1, a2] = *c;
+            let mut out = [0.0; 2];
+            let mut s0 = [0.0; 2];
+            let mut s1 = [0.0; 2];
+            for ch in 0..2 {
+                out[ch] = b0[ch] * y[ch] + st[0][ch];
+                s0[ch] = b1[ch] * y[ch] - a1[ch] * out[ch] + st[1][ch];
+                s1[ch] = b2[ch] * y[ch] - a2[ch] * out[ch];
+            }
+            *st = [s0, s1];
+            y = out;
+        }
+        y
+    }
+
+    /// Number of sections in use.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Section `i`'s state [s0, s1] of channel `ch` (0 or 1), for saving.
+    pub fn state(&self, ch: usize, i: usize) -> [f64; 2] {
+        let s = &self.state[i];
+        [s[0][ch], s[1][ch]]
+    }
+
+    /// Sets the states of channel `ch` (2 values per section; extra ones are ignored).
+    pub fn set_states(&mut self, ch: usize, s: &[[f64; 2]]) {
+        for (st, v) in self.state[..self.n].iter_mut().zip(s) {
+            st[0][ch] = v[0];
+            st[1][ch] = v[1];
+        }
+    }
+}
+
 /// The band edges for wavelengths `lambda_min`…`lambda_max` at speed `v`: f = V/Λ.
 pub fn band(v: f64, lambda_min: f64, lambda_max: f64) -> (f64, f64) {
     (v / lambda_max, v / lambda_min)

@@ -1,11 +1,13 @@
 //! The cross-correlation coefficient of SPEC §3 from the sliding sums of [`crate::window`].
 //!
-//! At an integer lag k (a1 delayed by k samples against a2, i.e. τ = −k/f_s), over the N
-//! samples of the window:
+//! At an integer lag k (a1 delayed by k samples against a2, i.e. τ = −k/f_s), over the M
+//! terms of the window sums (the M grid points of [`crate::window`]: every sample of
+//! the window when D = 1, every D-th after the band-pass):
 //!
-//! C_k = cov / (σ1 σ2), cov = S_k/N − μ1 μ2, σ² = Q/N − μ², μ = W/N
+//! C_k = cov / (σ1 σ2), cov = S_k/M − μ1 μ2, σ² = Q/M − μ², μ = W/M
 //!
-//! (the Pearson coefficient: means removed in the window). At the wheelbase lag
+//! (the Pearson coefficient: means removed in the window; cross sum and normalisation
+//! over the same M pairs, so |C_k| ≤ 1). At the wheelbase lag
 //! L = f_s·2a_b/V, which is not an integer, C is interpolated linearly between
 //! C_⌊L⌋ and C_⌊L⌋+1. The peak is the largest C_k over the search range, refined by a
 //! parabola through its neighbours.
@@ -31,7 +33,7 @@ pub struct Evaluation {
 /// C_k, or `None` if a channel is constant over the window.
 #[inline]
 pub fn ccc_at(s: &CrossSums, k: usize) -> Option<f64> {
-    let n = s.window() as f64;
+    let n = s.count() as f64;
     let (w1, q1) = s.a1_sums(k);
     let (w2, q2) = s.a2_sums();
     let m1 = w1 / n;
@@ -93,7 +95,7 @@ pub fn evaluate(s: &CrossSums, lag: f64, fs: f64) -> Option<Evaluation> {
             peak = (cp - 0.25 * (cm - cq) * d).min(1.0);
         }
     }
-    let n = s.window() as f64;
+    let n = s.count() as f64;
     let (_, q1) = s.a1_sums(0);
     let (_, q2) = s.a2_sums();
     Some(Evaluation {

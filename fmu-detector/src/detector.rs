@@ -2,7 +2,7 @@
 //! sample at a time. Used by the FMU (one sample per communication step), by
 //! `bogie detect` (CSV recordings) and by `bogie study`.
 
-use crate::bandpass::{band, BandPass, Design};
+use crate::bandpass::{band, Design, StereoBandPass};
 use crate::ccc::{evaluate, Evaluation};
 use crate::reference::Reference;
 use crate::verdict::{features, scores, Alarm, Features, RefPoint, Verdict};
@@ -32,6 +32,11 @@ pub struct Config {
     /// Wheel diameter, m: a notch follows the wheel-rotation line V/(π D) on both
     /// channels (when the filter is on); 0 for none.
     pub wheel_diameter: f64,
+    /// Rate (Hz) at which lagged products enter the window sums after the band-pass:
+    /// every D = max(1, ⌊f_s/sum_rate⌋)-th sample (see [`crate::window`]). Must exceed
+    /// 2·V/λ_min for the sums to be alias-free; 0: every sample. Ignored (every
+    /// sample) with the filter off.
+    pub sum_rate: f64,
 }
 
 impl Default for Config {
@@ -49,12 +54,18 @@ impl Default for Config {
             v_min: 15.0,
             bare_limit: 0.85,
             wheel_diameter: 0.92,
+            sum_rate: DEFAULT_SUM_RATE,
         }
     }
 }
 
 /// Quality of the wheel-line notch (−3 dB width f/Q).
 pub const NOTCH_Q: f64 = 4.0;
+
+/// Default `sum_rate`, Hz: above 2·V/λ_min = 100 Hz at the largest speed the interface
+/// accepts (V ≤ 150 m/s) with λ_min = 3 m, a power of two so that D = 16 divides the
+/// default window and hop at 2048 Hz.
+pub const DEFAULT_SUM_RATE: f64 = 128.0;
 
 /// Relative speed change that triggers a new band-pass design.
 pub const REDESIGN: f64 = 0.005;
@@ -88,6 +99,15 @@ impl Config {
         if !(self.wheel_diameter.is_finite() && self.wheel_diameter >= 0.0) {
             p.push(format!("wheel_diameter = {} m must be >= 0 (0: no notch)", self.wheel_diameter));
         }
+        if !(self.sum_rate.is_finite() && self.sum_rate >= 0.0) {
+            p.push(format!("sum_rate = {} Hz must be >= 0 (0: products at every sample)", self.sum_rate));
+        } else if self.filter && self.sum_rate > 0.0 && pos(self.v_min) && pos(self.lambda_min) && self.sum_rate <= self.min_sum_rate() {
+            p.push(format!(
+                "sum_rate = {} Hz must exceed 2·v_min/lambda_min = {} Hz (the products of the band-passed signals reach 2·V/lambda_min; sampled slower they alias at every usable speed) or be 0 (every sample)",
+                self.sum_rate,
+                self.min_sum_rate()
+            ));
+        }
         if self.alarm_windows == 0 {
             p.push("alarm_windows must be at least 1".into());
         }
@@ -102,6 +122,25 @@ impl Config {
             ));
         }
         p
+    }
+
+    /// 2·v_min/λ_min, Hz: the lowest `sum_rate` that is alias-free at the lowest usable speed.
+    pub fn min_sum_rate(&self) -> f64 {
+        2.0 * self.v_min / self.lambda_min
+    }
+
+    /// The decimation D of the product times at sample rate `fs` (1 with the filter off
+    /// or `sum_rate` = 0).
+    pub fn decimation(&self, fs: f64) -> usize {
+        if !self.filter || !(self.sum_rate > 0.0) || !(fs.is_finite() && fs > 0.0) {
+            return 1;
+        }
+        let d = (fs / self.sum_rate).floor();
+        if d >= 1.0 {
+            d.min(1e9) as usize
+        } else {
+            1
+        }
     }
 
     /// The largest |τ| the detector tracks: 1.5·2a_b/v_min (peak search up to 1.5 τ).
@@ -131,8 +170,15 @@ pub struct Detector {
     n_win: usize,
     kmax: usize,
     every: u64,
-    f1: BandPass,
-    f2: BandPass,
+    /// Samples until the next window evaluation (1 ..= every).
+    until_eval: u64,
+    /// Both channels' band-pass.
+    bp: StereoBandPass,
+    /// Speed from which the products alias in the decimated sums: 2·V/λ_min ≥ f_s/D
+    /// (infinite when D = 1).
+    alias_speed: f64,
+    /// A band-pass was designed at a speed ≥ `alias_speed` (sticky; the FMU warns once).
+    pub aliasing: bool,
     /// Speed of the current band-pass design (0: none yet).
     v_design: f64,
     sums: CrossSums,
@@ -176,6 +222,14 @@ impl Detector {
             return Err(format!("window = {} s at {fs} Hz is {n_win} samples: too long", cfg.window));
         }
         let every = ((cfg.update_interval * fs).round() as u64).max(1);
+        let dec = cfg.decimation(fs);
+        if (n_win + dec / 2) / dec < 2 {
+            return Err(format!(
+                "sum_rate = {} Hz takes the products every {dec} samples at {fs} Hz: fewer than 2 per window of {n_win} samples (raise sum_rate or window)",
+                cfg.sum_rate
+            ));
+        }
+        let alias_speed = if dec > 1 { fs / dec as f64 * cfg.lambda_min / 2.0 } else { f64::INFINITY };
         // A placeholder design; the real one follows the speed.
         let d = Design::butterworth(cfg.filter_order, 0.1 * fs / 4.0, 0.2 * fs / 4.0, fs)?;
         Ok(Detector {
@@ -184,10 +238,12 @@ impl Detector {
             n_win,
             kmax,
             every,
-            f1: BandPass::new(&d),
-            f2: BandPass::new(&d),
+            until_eval: every,
+            bp: StereoBandPass::new(&d),
+            alias_speed,
+            aliasing: false,
             v_design: 0.0,
-            sums: CrossSums::new(n_win, kmax),
+            sums: CrossSums::decimated(n_win, kmax, dec),
             good: 0,
             n: 0,
             alarm: Alarm::default(),
@@ -201,6 +257,18 @@ impl Detector {
     /// Window length in samples, largest lag in samples, samples between evaluations.
     pub fn sizes(&self) -> (usize, usize, u64) {
         (self.n_win, self.kmax, self.every)
+    }
+
+    /// The decimation D of the product times and the number M of products per window
+    /// sum (D = 1, M = window samples at full rate).
+    pub fn decimation(&self) -> (usize, usize) {
+        (self.sums.decimation(), self.sums.count())
+    }
+
+    /// The speed (m/s) from which the decimated sums alias: 2·V/λ_min ≥ f_s/D
+    /// (infinite when D = 1).
+    pub fn alias_speed(&self) -> f64 {
+        self.alias_speed
     }
 
     /// The reference point at the current speed, if the reference has one.
@@ -237,10 +305,12 @@ impl Detector {
             if usable && (self.v_design == 0.0 || (v - self.v_design).abs() > REDESIGN * self.v_design) {
                 match self.design_for(v) {
                     Ok(d) => {
-                        self.f1.set_design(&d);
-                        self.f2.set_design(&d);
+                        self.bp.set_design(&d);
                         self.v_design = v;
                         self.design_error = None;
+                        if v >= self.alias_speed {
+                            self.aliasing = true;
+                        }
                     }
                     Err(e) => {
                         self.design_error = Some(e);
@@ -248,27 +318,27 @@ impl Detector {
                 }
             }
             if !finite {
-                self.f1.reset();
-                self.f2.reset();
+                self.bp.reset();
             } else {
-                x1 = self.f1.filter(x1);
-                x2 = self.f2.filter(x2);
+                [x1, x2] = self.bp.filter([x1, x2]);
             }
         }
         let usable = usable && self.design_error.is_none();
         self.sums.push(x1, x2);
         self.good = if usable { self.good + 1 } else { 0 };
         self.n += 1;
-        if self.n % self.every != 0 {
+        self.until_eval -= 1;
+        if self.until_eval != 0 {
             return false;
         }
+        self.until_eval = self.every;
         self.evaluate();
         true
     }
 
     fn evaluate(&mut self) {
         self.out.window_end = (self.n - 1) as f64 / self.fs;
-        let need = (self.n_win + self.kmax + 1) as u64;
+        let need = self.sums.needed();
         let v = self.v_now;
         let e = if self.good >= need && v >= self.cfg.v_min {
             let lag = self.cfg.wheelbase / v * self.fs;
@@ -299,9 +369,9 @@ impl Detector {
         self.sums.save(f);
         u.extend_from_slice(&self.sums.counters());
         let ns = self.sections();
-        for bp in [&self.f1, &self.f2] {
+        for ch in 0..2 {
             for i in 0..ns {
-                f.extend_from_slice(bp.states().get(i).unwrap_or(&[0.0, 0.0]));
+                f.extend_from_slice(&if i < self.bp.len() { self.bp.state(ch, i) } else { [0.0, 0.0] });
             }
         }
         f.push(self.v_design);
@@ -321,6 +391,7 @@ impl Detector {
             self.alarm.run as u64,
             self.alarm.bare_run as u64,
             self.design_error.is_some() as u64,
+            self.aliasing as u64,
         ]);
     }
 
@@ -331,27 +402,27 @@ impl Detector {
         let nsec = self.sections();
         let nf = 2 * nsec * 2;
         let expect_f = ns + nf + 2 + 7 + crate::verdict::N_FEATURES + 5;
-        if f.len() != expect_f || u.len() != 15 {
-            return Err(format!("detector state: {} + {} numbers, expected {expect_f} + 15", f.len(), u.len()));
+        const NU: usize = 12;
+        if f.len() != expect_f || u.len() != NU {
+            return Err(format!("detector state: {} + {} numbers, expected {expect_f} + {NU}", f.len(), u.len()));
         }
-        self.sums.restore(&f[..ns], [u[0], u[1], u[2], u[3], u[4]])?;
+        self.sums.restore(&f[..ns], [u[0]])?;
         let mut i = ns + nf;
         self.v_design = f[i];
         self.v_now = f[i + 1];
         i += 2;
         if self.cfg.filter && self.v_design > 0.0 {
             let d = self.design_for(self.v_design)?;
-            self.f1.set_design(&d);
-            self.f2.set_design(&d);
+            self.bp.set_design(&d);
         }
         let mut j = ns;
-        for bp in [&mut self.f1, &mut self.f2] {
+        for ch in 0..2 {
             let mut st = [[0.0; 2]; crate::bandpass::MAX_SECTIONS];
             for s in st.iter_mut().take(nsec) {
                 *s = [f[j], f[j + 1]];
                 j += 2;
             }
-            bp.set_states(&st[..nsec]);
+            self.bp.set_states(ch, &st[..nsec]);
         }
         let o = &mut self.out;
         o.eval = Evaluation { ccc: f[i], tau: f[i + 1], ccc_peak: f[i + 2], tau_peak: f[i + 3], rms1: f[i + 4], rms2: f[i + 5], asym: f[i + 6] };
@@ -363,16 +434,21 @@ impl Detector {
         o.window_end = f[i + 2];
         self.alarm.sum1 = f[i + 3];
         self.alarm.sum2 = f[i + 4];
-        self.good = u[5];
-        self.n = u[6];
-        o.windows = u[7];
-        o.valid = u[8] != 0;
-        o.verdict.fault = u[9] != 0;
-        o.verdict.suspect_axle = u[10] as i32;
-        o.verdict.fault_bare = u[11] != 0;
-        self.alarm.run = u[12] as u32;
-        self.alarm.bare_run = u[13] as u32;
-        self.design_error = if u[14] != 0 { Some("band-pass design failed before the state was saved".into()) } else { None };
+        self.good = u[1];
+        self.n = u[2];
+        if self.n != self.sums.pushed() {
+            return Err("detector state: sample counters disagree".into());
+        }
+        self.until_eval = self.every - self.n % self.every;
+        o.windows = u[3];
+        o.valid = u[4] != 0;
+        o.verdict.fault = u[5] != 0;
+        o.verdict.suspect_axle = u[6] as i32;
+        o.verdict.fault_bare = u[7] != 0;
+        self.alarm.run = u[8] as u32;
+        self.alarm.bare_run = u[9] as u32;
+        self.design_error = if u[10] != 0 { Some("band-pass design failed before the state was saved".into()) } else { None };
+        self.aliasing = u[11] != 0;
         if o.verdict.suspect_axle > 2 {
             return Err("detector state: suspect_axle out of range".into());
         }

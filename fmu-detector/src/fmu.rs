@@ -29,6 +29,7 @@ pub fn config_of(store: &Store) -> Config {
         v_min: store.real(vr::V_MIN),
         bare_limit: store.real(vr::BARE_LIMIT),
         wheel_diameter: store.real(vr::WHEEL_DIAMETER),
+        sum_rate: store.real(vr::SUM_RATE),
     }
 }
 
@@ -41,11 +42,65 @@ pub struct CccDetector {
     h: f64,
     /// A band-pass problem was reported (reported once until it clears).
     design_warned: bool,
+    /// The aliasing of the decimated sums at a high speed was reported (once).
+    alias_warned: bool,
 }
+
+/// Every output's value reference.
+const OUTPUTS: &[u32] = &[
+    vr::SAMPLE_RATE,
+    vr::CCC,
+    vr::TAU,
+    vr::CCC_PEAK,
+    vr::TAU_PEAK,
+    vr::RMS1,
+    vr::RMS2,
+    vr::VALID,
+    vr::FAULT,
+    vr::SUSPECT_AXLE,
+    vr::WINDOWS,
+    vr::SCORE1,
+    vr::SCORE2,
+    vr::FAULT_BARE,
+];
 
 impl CccDetector {
     pub fn detector(&self) -> Option<&Detector> {
         self.det.as_ref()
+    }
+
+    /// Writes output `v` into the store (nothing for other value references). Before
+    /// the first step (no detector yet) the outputs keep their start values, except
+    /// `valid` = false and `sample_rate` = 0.
+    #[inline]
+    fn output(&self, store: &mut Store, v: u32) {
+        if v == vr::SAMPLE_RATE {
+            store.set_real(v, if self.h > 0.0 { 1.0 / self.h } else { 0.0 });
+            return;
+        }
+        let Some(d) = &self.det else {
+            if v == vr::VALID {
+                store.set_boolean(v, false);
+            }
+            return;
+        };
+        let o = &d.out;
+        match v {
+            vr::CCC => store.set_real(v, o.eval.ccc),
+            vr::TAU => store.set_real(v, o.eval.tau),
+            vr::CCC_PEAK => store.set_real(v, o.eval.ccc_peak),
+            vr::TAU_PEAK => store.set_real(v, o.eval.tau_peak),
+            vr::RMS1 => store.set_real(v, o.eval.rms1),
+            vr::RMS2 => store.set_real(v, o.eval.rms2),
+            vr::VALID => store.set_boolean(v, o.valid),
+            vr::FAULT => store.set_boolean(v, o.verdict.fault),
+            vr::SUSPECT_AXLE => store.set_integer(v, o.verdict.suspect_axle),
+            vr::WINDOWS => store.set_integer(v, o.windows.min(i32::MAX as u64) as i32),
+            vr::SCORE1 => store.set_real(v, o.verdict.score1),
+            vr::SCORE2 => store.set_real(v, o.verdict.score2),
+            vr::FAULT_BARE => store.set_boolean(v, o.verdict.fault_bare),
+            _ => {}
+        }
     }
 
     fn start(&mut self, h: f64, log: &Logger) -> Result<(), String> {
@@ -55,12 +110,23 @@ impl CccDetector {
             d.out.windows = old.out.windows;
         }
         let (n, k, m) = d.sizes();
+        let (dec, terms) = d.decimation();
+        let sums = if dec > 1 {
+            format!(
+                "products every {dec} samples ({} Hz, sum_rate = {} Hz): {terms} per window sum, alias-free below V = {:.1} m/s",
+                fs / dec as f64,
+                self.cfg.sum_rate,
+                d.alias_speed()
+            )
+        } else {
+            format!("products at every sample: {terms} per window sum")
+        };
         let reference = match d.reference_at(self.cfg.v_min) {
             Some(_) => "built-in healthy reference",
             None => "no healthy reference for this filter setting: score1 = score2 = 0, fault never raised",
         };
         log.event(&format!(
-            "sample rate {fs} Hz (1/h of the communication step h = {h} s): window {n} samples, lags 0..={k} samples, a window every {m} samples; filter {}; {reference}",
+            "sample rate {fs} Hz (1/h of the communication step h = {h} s): window {n} samples, lags 0..={k} samples, a window every {m} samples, {sums}; filter {}; {reference}",
             if self.cfg.filter { format!("on (Butterworth band-pass, {} sections, tracking V{})", self.cfg.filter_order, if self.cfg.wheel_diameter > 0.0 { format!(", notch at V/(pi {} m)", self.cfg.wheel_diameter) } else { String::new() }) } else { "off".into() }
         ));
         self.det = Some(d);
@@ -80,30 +146,24 @@ impl Model for CccDetector {
         if !problems.is_empty() {
             return Err(problems.join("; "));
         }
-        Ok(CccDetector { cfg, det: None, h: 0.0, design_warned: false })
+        Ok(CccDetector { cfg, det: None, h: 0.0, design_warned: false, alias_warned: false })
     }
 
     fn outputs(&mut self, store: &mut Store) {
-        let fs = if self.h > 0.0 { 1.0 / self.h } else { 0.0 };
-        store.set_real(vr::SAMPLE_RATE, fs);
-        let Some(d) = &self.det else {
-            store.set_boolean(vr::VALID, false);
-            return;
-        };
-        let o = &d.out;
-        store.set_real(vr::CCC, o.eval.ccc);
-        store.set_real(vr::TAU, o.eval.tau);
-        store.set_real(vr::CCC_PEAK, o.eval.ccc_peak);
-        store.set_real(vr::TAU_PEAK, o.eval.tau_peak);
-        store.set_real(vr::RMS1, o.eval.rms1);
-        store.set_real(vr::RMS2, o.eval.rms2);
-        store.set_boolean(vr::VALID, o.valid);
-        store.set_boolean(vr::FAULT, o.verdict.fault);
-        store.set_integer(vr::SUSPECT_AXLE, o.verdict.suspect_axle);
-        store.set_integer(vr::WINDOWS, o.windows.min(i32::MAX as u64) as i32);
-        store.set_real(vr::SCORE1, o.verdict.score1);
-        store.set_real(vr::SCORE2, o.verdict.score2);
-        store.set_boolean(vr::FAULT_BARE, o.verdict.fault_bare);
+        for &v in OUTPUTS {
+            self.output(store, v);
+        }
+    }
+
+    /// The outputs change only at window evaluations: they are written when read (most
+    /// masters read one or two per step), not after every step.
+    const LAZY_OUTPUTS: bool = true;
+
+    fn outputs_for(&mut self, store: &mut Store, vrs: &[u32]) -> bool {
+        for &v in vrs {
+            self.output(store, v);
+        }
+        false
     }
 
     fn tune(&mut self, store: &Store, log: &Logger) -> Result<(), String> {
@@ -149,6 +209,17 @@ impl Model for CccDetector {
             (None, true) => self.design_warned = false,
             _ => {}
         }
+        if d.aliasing && !self.alias_warned {
+            let (dec, _) = d.decimation();
+            log.warning(&format!(
+                "t = {t} s: V = {} m/s reaches {:.1} m/s, where the band-passed products (up to 2·V/lambda_min = {:.1} Hz) alias in window sums taken every {dec} samples ({:.1} Hz): CCC values may be biased; raise sum_rate (or set it to 0) for such speeds",
+                store.real(vr::V),
+                d.alias_speed(),
+                2.0 * store.real(vr::V) / self.cfg.lambda_min,
+                1.0 / (self.h * dec as f64)
+            ));
+            self.alias_warned = true;
+        }
         if evaluated && d.out.verdict.fault != was_fault {
             let o = &d.out;
             if o.verdict.fault {
@@ -176,7 +247,7 @@ impl Model for CccDetector {
 
     fn save(&self, w: &mut Writer) {
         w.f64(self.h);
-        w.u8(self.design_warned as u8);
+        w.u8(self.design_warned as u8 | (self.alias_warned as u8) << 1);
         match &self.det {
             None => w.u8(0),
             Some(d) => {
@@ -195,7 +266,10 @@ impl Model for CccDetector {
 
     fn load(&mut self, r: &mut Reader) -> Result<(), String> {
         let h = r.finite("sampling step")?;
-        let warned = r.u8()? != 0;
+        let warned = r.u8()?;
+        if warned > 3 {
+            return Err(format!("bad warning flags {warned}"));
+        }
         match r.u8()? {
             0 => {
                 self.det = None;
@@ -228,7 +302,8 @@ impl Model for CccDetector {
             }
             b => return Err(format!("bad detector flag {b}")),
         }
-        self.design_warned = warned;
+        self.design_warned = warned & 1 != 0;
+        self.alias_warned = warned & 2 != 0;
         Ok(())
     }
 }

@@ -3,7 +3,8 @@
 //!
 //! - [`bandpass`]: speed-tracking Butterworth band-pass (biquad sections), the same on
 //!   both channels;
-//! - [`window`]: ring buffers and sliding sums over the window, O(lags) per sample;
+//! - [`window`]: ring buffers and sliding sums over the window, O(lags/D) per sample
+//!   (products every D-th sample after the band-pass, `sum_rate`);
 //! - [`ccc`]: the CCC of SPEC §3 at τ = −2a_b/V (fractional lag) and the peak search;
 //! - [`verdict`]: features, scores against the healthy reference, alarm, suspect axle,
 //!   and the bare fixed-limit method;
