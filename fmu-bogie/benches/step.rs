@@ -1,6 +1,7 @@
 //! Kernels of BogieTrack, from the inside out (`cargo bench -p fmu-bogie`):
-//! - `discrete_step`: one modal sub-step (12 states, 4 track inputs);
-//! - `eta_pair`: the track input of one sub-step (η under both axles, Hermite);
+//! - `discrete_step`: one modal sub-step (12 states, the 4 hold inputs at its start);
+//! - `eta_pair`: η under both axles (Hermite), as the readers' slow path gives it;
+//! - `eta_slope_pair`: η and dη/dx under both axles (the hold input of one sub-step);
 //! - `model_step_and_accel`: `Model::step` over 1/2048 s plus a_b1, a_b2 (what the
 //!   plumbing asks after a step), through the Rust API;
 //! - `instance_2048`: the same through the FMI instance (state machine, value checks,
@@ -29,7 +30,7 @@ fn kernels(c: &mut Criterion) {
     let mut z = [1e-3; 12];
     c.bench_function("discrete_step", |bch| {
         bch.iter(|| {
-            d.step_in_place(&mut z, black_box(&[1e-3, 2e-3, 1.1e-3, 2.1e-3]));
+            d.step_in_place(&mut z, black_box(&[1e-3, 2e-3, 1.1e-2, 2.1e-2]));
             // Keep the state bounded (the step is stable, but stay far from denormals).
             if z[0].abs() < 1e-200 {
                 z = [1e-3; 12];
@@ -48,6 +49,16 @@ fn kernels(c: &mut Criterion) {
                 x = 10.0;
             }
             black_box(r.eta(x + 2.5) + r.eta(x))
+        })
+    });
+    c.bench_function("eta_slope_pair", |bch| {
+        bch.iter(|| {
+            x += V * H;
+            if x > 1900.0 {
+                x = 10.0;
+            }
+            let (a, b) = (r.eta_and_slope(x + 2.5), r.eta_and_slope(x));
+            black_box(a.0 + a.1 + b.0 + b.1)
         })
     });
 }

@@ -1,15 +1,29 @@
 //! BogieTrack as an FMI model: parameters and inputs from the store, exact sub-stepping,
 //! outputs back into the store. All FMI mechanics live in `fmi2-slave`.
+//!
+//! **Input hold.** Along a sub-step the speed V is constant, so the track input is
+//! u(t) = η(x(t)) with u̇ = V η'(x): the cubic Hermite hold of [`crate::discrete`] takes
+//! [η₁, η₂, V η₁', V η₂'] at both ends (the synthesised track is itself a cubic Hermite
+//! in x, so within one of its grid cells the hold is exact). With `track.external`
+//! the inputs eta1_ext, eta2_ext are held constant over the step (slopes 0).
+//!
+//! **Integrated state.** ξ = z − G₁ w (see [`crate::discrete`]): one step costs the
+//! 2×2 blocks of Φ and one 12×4 input product. ξ is relative to (sub-step, hold
+//! input w): at the start of each doStep, if either differs from the one ξ was formed
+//! with (a new step size, V changed, the external input changed, a rebuilt system),
+//! ξ is re-based through the true state z = ξ + G₁ w; at constant V and step size
+//! that check is all. The true state is formed only for the outputs that need it and
+//! for saved states.
 
-use crate::discrete::{StepInput, System};
+use crate::discrete::{HoldInput, System, NW};
 use crate::dynamics::{idx, Bogie, Input, Outputs, State, NQ};
-use crate::track::{Track, TrackReader, TrackSpec};
+use crate::track::{hermite, hermite_and_slope, Track, TrackReader, TrackSpec};
 use crate::variables::{vr, MODEL};
 use fmi2_slave::{Logger, Model, ModelInfo, Reader, Store, Value, Writer};
 use std::sync::Arc;
 
 /// Longest internal step, s. A communication step h is split into ⌈h/H_MAX⌉ equal
-/// sub-steps, so the first-order hold on the track input samples it at least at
+/// sub-steps, so the cubic Hermite hold on the track input samples it at least at
 /// 2048 Hz whatever the master's step; the state transition itself is exact.
 pub const H_MAX: f64 = 1.0 / 2048.0;
 
@@ -44,25 +58,39 @@ pub fn track_spec_of(store: &Store) -> TrackSpec {
     }
 }
 
-/// The track input of the deviation system, [η_1, η_2] after distance `s`:
-/// η_1 = η(x0 + s + 2 a_b), η_2 = η(x0 + s); the inputs eta1_ext, eta2_ext when the
-/// track is external. (A free function so the step loop can borrow the track and the
-/// discretisation cache side by side.)
-#[inline]
-fn track_input(track: &mut Option<TrackReader>, x0: f64, a_b: f64, store: &Store, s: f64) -> [f64; 2] {
+/// The track input of the deviation system and its slopes after distance `s`:
+/// [η_1, η_2, dη_1/dx, dη_2/dx] with η_1 = η(x0 + s + 2 a_b), η_2 = η(x0 + s); the
+/// inputs eta1_ext, eta2_ext (slopes 0) when the track is external. (A free function
+/// so the step loop can borrow the track and the discretisation cache side by side.)
+#[inline(always)]
+fn track_input(track: &mut Option<TrackReader>, x0: f64, a_b: f64, store: &Store, s: f64) -> [f64; 4] {
     match track.as_mut() {
         Some(t) => {
             let x2 = x0 + s;
-            [eta(t, x2 + 2.0 * a_b), eta(t, x2)]
+            let (e1, d1) = eta_and_slope(t, x2 + 2.0 * a_b);
+            let (e2, d2) = eta_and_slope(t, x2);
+            [e1, e2, d1, d2]
         }
-        None => [store.real(vr::ETA1_EXT), store.real(vr::ETA2_EXT)],
+        None => [store.real(vr::ETA1_EXT), store.real(vr::ETA2_EXT), 0.0, 0.0],
     }
+}
+
+/// The hold input at speed `v` from [η_1, η_2, η_1', η_2']: the slopes in time are V η'.
+#[inline(always)]
+fn hold_input(u: &[f64; 4], v: f64) -> HoldInput {
+    [u[0], u[1], v * u[2], v * u[3]]
+}
+
+#[inline(always)]
+fn same_bits<const N: usize>(a: &[f64; N], b: &[f64; N]) -> bool {
+    (0..N).all(|i| a[i].to_bits() == b[i].to_bits())
 }
 
 /// η(x): [`TrackReader::eta`], with its common case (x on the precomputed grid)
 /// inlined here; the same arithmetic, so the same bits (a test checks it). `pos as
 /// usize` is ⌊pos⌋ for pos ≥ 0 without a call to `floor` (x86-64 has no rounding
 /// instruction before SSE4.1).
+#[cfg_attr(not(test), allow(dead_code))]
 #[inline(always)]
 fn eta(r: &mut TrackReader, x: f64) -> f64 {
     if x > 0.0 {
@@ -74,18 +102,33 @@ fn eta(r: &mut TrackReader, x: f64) -> f64 {
         let j = pos as i64 as usize;
         if j + 1 < g.len() {
             let t = pos - j as i64 as f64;
-            let (g0, g1) = (g[j], g[j + 1]);
-            let t2 = t * t;
-            let t3 = t2 * t;
-            return (2.0 * t3 - 3.0 * t2 + 1.0) * g0[0] + (t3 - 2.0 * t2 + t) * dx * g0[1] + (-2.0 * t3 + 3.0 * t2) * g1[0] + (t3 - t2) * dx * g1[1];
+            return hermite(t, dx, g[j], g[j + 1]);
         }
     }
-    eta_slow(r, x)
+    r.eta(x)
+}
+
+/// η(x) and dη/dx: [`TrackReader::eta_and_slope`] with the same inlined fast path as
+/// [`eta`] (the same bits as the reader, a test checks it).
+#[inline(always)]
+fn eta_and_slope(r: &mut TrackReader, x: f64) -> (f64, f64) {
+    if x > 0.0 {
+        let track = &*r.track;
+        let dx = track.dx;
+        let g = track.grid();
+        let pos = x / dx;
+        let j = pos as i64 as usize;
+        if j + 1 < g.len() {
+            let t = pos - j as i64 as f64;
+            return hermite_and_slope(t, dx, track.inv_dx, g[j], g[j + 1]);
+        }
+    }
+    eta_and_slope_slow(r, x)
 }
 
 #[inline(never)]
-fn eta_slow(r: &mut TrackReader, x: f64) -> f64 {
-    r.eta(x)
+fn eta_and_slope_slow(r: &mut TrackReader, x: f64) -> (f64, f64) {
+    r.eta_and_slope(x)
 }
 
 /// a_b1 and a_b2 as linear functions of the modal state and the track input:
@@ -114,10 +157,21 @@ impl Accel {
         acc
     }
 
-    /// Four partial sums per output (lanes j mod 4), so the additions do not wait on
-    /// each other and the loop vectorises.
-    #[inline]
-    fn eval(&self, z: &[f64; NQ], u: &[f64; 2]) -> (f64, f64) {
+    /// e_i = c_i G₁ + [d_i, 0, 0]: a_bi = c_i · ξ + e_i · w when the track input now is
+    /// w[..2] (z = ξ + G₁ w).
+    fn combine(&self, g1: &[[f64; NQ]; NW]) -> ([f64; NW], [f64; NW]) {
+        let mut e = ([0.0; NW], [0.0; NW]);
+        for m in 0..NW {
+            e.0[m] = (0..NQ).map(|j| self.c1[j] * g1[m][j]).sum::<f64>() + if m < 2 { self.d1[m] } else { 0.0 };
+            e.1[m] = (0..NQ).map(|j| self.c2[j] * g1[m][j]).sum::<f64>() + if m < 2 { self.d2[m] } else { 0.0 };
+        }
+        e
+    }
+
+    /// c_1 · z, c_2 · z with four partial sums per output (lanes j mod 4), so the
+    /// additions do not wait on each other and the loop vectorises.
+    #[inline(always)]
+    fn dot(&self, z: &[f64; NQ]) -> (f64, f64) {
         let mut s1: [f64; 4] = std::array::from_fn(|l| self.c1[l] * z[l]);
         let mut s2: [f64; 4] = std::array::from_fn(|l| self.c2[l] * z[l]);
         for m in 1..NQ / 4 {
@@ -126,9 +180,52 @@ impl Accel {
                 s2[l] += self.c2[4 * m + l] * z[4 * m + l];
             }
         }
-        let a1 = ((s1[0] + s1[1]) + (s1[2] + s1[3])) + (self.d1[0] * u[0] + self.d1[1] * u[1]);
-        let a2 = ((s2[0] + s2[1]) + (s2[2] + s2[3])) + (self.d2[0] * u[0] + self.d2[1] * u[1]);
-        (a1, a2)
+        (((s1[0] + s1[1]) + (s1[2] + s1[3])), ((s2[0] + s2[1]) + (s2[2] + s2[3])))
+    }
+
+    /// From the true modal state z and the track input u.
+    #[inline]
+    fn eval(&self, z: &[f64; NQ], u: &[f64; 2]) -> (f64, f64) {
+        let (s1, s2) = self.dot(z);
+        (s1 + (self.d1[0] * u[0] + self.d1[1] * u[1]), s2 + (self.d2[0] * u[0] + self.d2[1] * u[1]))
+    }
+
+    /// From ξ and what it is relative to (valid when the track input now is r.w[..2]).
+    #[inline(always)]
+    fn eval_xi(&self, xi: &[f64; NQ], r: &XiRef) -> (f64, f64) {
+        let (s1, s2) = self.dot(xi);
+        let (e1, e2, w) = (&r.e1, &r.e2, &r.w);
+        (s1 + ((e1[0] * w[0] + e1[1] * w[1]) + (e1[2] * w[2] + e1[3] * w[3])), s2 + ((e2[0] * w[0] + e2[1] * w[1]) + (e2[2] * w[2] + e2[3] * w[3])))
+    }
+}
+
+/// What the integrated state ξ is relative to: z = ξ + G₁(hs) w.
+#[derive(Debug, Clone)]
+struct XiRef {
+    /// The sub-step of G₁, s; 0 for none (ξ = z: after instantiation, a rebuilt
+    /// system or a state of the earlier layout).
+    hs: f64,
+    /// The hold input [η₁, η₂, η̇₁, η̇₂] (zero for none).
+    w: HoldInput,
+    /// G₁ of `hs` (zero for none).
+    g1: [[f64; NQ]; NW],
+    /// [`Accel::combine`] of `g1`.
+    e1: [f64; NW],
+    e2: [f64; NW],
+}
+
+impl XiRef {
+    fn none(accel: &Accel) -> Self {
+        let g1 = [[0.0; NQ]; NW];
+        let (e1, e2) = accel.combine(&g1);
+        XiRef { hs: 0.0, w: [0.0; NW], g1, e1, e2 }
+    }
+
+    /// z = ξ + G₁ w (the expression of [`crate::discrete::Discrete::to_true`]).
+    #[inline]
+    fn to_true(&self, xi: &[f64; NQ]) -> [f64; NQ] {
+        let (g, w) = (&self.g1, &self.w);
+        std::array::from_fn(|i| xi[i] + ((g[0][i] * w[0] + g[1][i] * w[1]) + (g[2][i] * w[2] + g[3][i] * w[3])))
     }
 }
 
@@ -150,17 +247,21 @@ pub struct BogieTrack {
     f_s: f64,
     /// Static equilibrium q_s under F_s alone (flat track).
     q_s: State,
-    /// Deviation from it in modal coordinates: q = q_s + T z. Integrating the
-    /// deviation (driven by η only) keeps the 68 mm static deflection out of the
-    /// dynamics, so a flat track gives exactly zero motion and the millimetre-scale
-    /// response keeps full precision.
-    z: [f64; NQ],
+    /// The integrated state: the deviation from q_s in modal coordinates is
+    /// q − q_s = T z with z = ξ + G₁ w (see `xr`). Integrating the deviation (driven
+    /// by η only) keeps the 68 mm static deflection out of the dynamics, so a flat
+    /// track gives exactly zero motion and the millimetre-scale response keeps full
+    /// precision.
+    xi: [f64; NQ],
+    /// What ξ is relative to.
+    xr: XiRef,
     /// Distance run, m.
     s: f64,
-    /// The track input at distance `u_s` (the synthesised track is a function of
-    /// the distance, so the input at the end of a step is that of the next start).
+    /// The track input and slopes at distance `u_s` (the synthesised track is a
+    /// function of the distance, so the input at the end of a step is that of the
+    /// next start).
     u_s: f64,
-    u: [f64; 2],
+    u: [f64; 4],
     /// The last communication step: (its bits, sub-steps, sub-step).
     last_h: (u64, usize, f64),
     /// The static parts of Q_i and F_bi at q_s (updated with q_s).
@@ -168,8 +269,8 @@ pub struct BogieTrack {
 }
 
 impl BogieTrack {
-    #[inline]
-    fn input_at(&mut self, store: &Store, s: f64) -> [f64; 2] {
+    #[inline(always)]
+    fn input_at(&mut self, store: &Store, s: f64) -> [f64; 4] {
         if self.track.is_some() && s.to_bits() == self.u_s.to_bits() {
             return self.u;
         }
@@ -180,18 +281,67 @@ impl BogieTrack {
     }
 
     /// Moves the reference equilibrium to the F_s in the store (a step in F_s: q is
-    /// unchanged, δq absorbs the difference).
-    #[inline]
+    /// unchanged, δq absorbs the difference; z and ξ move together).
+    #[inline(always)]
     fn rebase(&mut self, store: &Store) {
         let f_s = store.real(vr::F_S);
         if f_s.to_bits() != self.f_s.to_bits() {
-            let old = self.q_s;
-            self.set_reference(f_s);
-            let dz = self.sys.basis.to_modal(&(old - self.q_s));
-            for i in 0..NQ {
-                self.z[i] += dz[i];
-            }
+            self.rebase_slow(f_s);
         }
+    }
+
+    #[inline(never)]
+    fn rebase_slow(&mut self, f_s: f64) {
+        let old = self.q_s;
+        self.set_reference(f_s);
+        let dz = self.sys.basis.to_modal(&(old - self.q_s));
+        for i in 0..NQ {
+            self.xi[i] += dz[i];
+        }
+    }
+
+    /// Makes ξ relative to sub-step `hs` and hold input `w` (through z), unless it is.
+    #[inline(always)]
+    fn rebase_xi(&mut self, hs: f64, w: &HoldInput) {
+        if hs.to_bits() == self.xr.hs.to_bits() && same_bits(w, &self.xr.w) {
+            return;
+        }
+        self.rebase_xi_slow(hs, w);
+    }
+
+    #[inline(never)]
+    fn rebase_xi_slow(&mut self, hs: f64, w: &HoldInput) {
+        let z = self.xr.to_true(&self.xi);
+        let disc = self.sys.get(hs);
+        if hs.to_bits() != self.xr.hs.to_bits() {
+            self.xr.g1 = *disc.g1();
+            self.xr.hs = hs;
+            (self.xr.e1, self.xr.e2) = self.accel.combine(&self.xr.g1);
+        }
+        self.xi = disc.from_true(&z, w);
+        self.xr.w = *w;
+    }
+
+    /// The true modal state z.
+    fn modal_state(&self) -> [f64; NQ] {
+        self.xr.to_true(&self.xi)
+    }
+
+    /// a_b1, a_b2 now, with the track input `u` now.
+    #[inline(always)]
+    fn accel_now(&self, u: &[f64; 4]) -> (f64, f64) {
+        if u[0].to_bits() == self.xr.w[0].to_bits() && u[1].to_bits() == self.xr.w[1].to_bits() {
+            self.accel.eval_xi(&self.xi, &self.xr)
+        } else {
+            self.accel_from_z(u)
+        }
+    }
+
+    /// [`BogieTrack::accel_now`] when the track input is not the one ξ is relative to
+    /// (an external input set after the step).
+    #[inline(never)]
+    fn accel_from_z(&self, u: &[f64; 4]) -> (f64, f64) {
+        self.accel.eval(&self.modal_state(), &[u[0], u[1]])
     }
 
     /// Sets the reference equilibrium q_s under `f_s` and its static forces.
@@ -203,7 +353,7 @@ impl BogieTrack {
 
     /// The deviation q − q_s in the original coordinates.
     fn deviation(&self) -> State {
-        self.sys.basis.from_modal(&self.z)
+        self.sys.basis.from_modal(&self.modal_state())
     }
 
     /// The full state q = [p, ṗ].
@@ -276,6 +426,7 @@ impl Model for BogieTrack {
             log.event("no well-conditioned modal basis for these parameters: dense steps");
         }
         let accel = Accel::new(&sys, bogie.a_b);
+        let xr = XiRef::none(&accel);
         let mut m = BogieTrack {
             bogie,
             sys,
@@ -284,10 +435,11 @@ impl Model for BogieTrack {
             x0,
             f_s: 0.0,
             q_s: State::zeros(),
-            z: [0.0; NQ],
+            xi: [0.0; NQ],
+            xr,
             s: 0.0,
             u_s: f64::NAN,
-            u: [0.0; 2],
+            u: [0.0; 4],
             last_h: (f64::NAN.to_bits(), 1, 0.0),
             static_out: Outputs::default(),
         };
@@ -296,7 +448,7 @@ impl Model for BogieTrack {
         // which is 0 where the track starts with its fade-in).
         let u = m.input_at(store, 0.0);
         let dq = bogie.equilibrium(&Input::new(u[0], u[1], 0.0));
-        m.z = m.sys.basis.to_modal(&dq);
+        m.xi = m.sys.basis.to_modal(&dq);
         Ok(m)
     }
 
@@ -308,13 +460,13 @@ impl Model for BogieTrack {
         // accelerations come from the modal state, exactly as in `outputs_for`.
         let dq = self.deviation();
         let mut o = self.bogie.outputs(&self.sys.a, &self.sys.b, &dq, &Input::new(u[0], u[1], 0.0));
-        (o.a_b1, o.a_b2) = self.accel.eval(&self.z, &u);
+        (o.a_b1, o.a_b2) = self.accel_now(&u);
         let so = self.static_out;
         o.q1 += so.q1;
         o.q2 += so.q2;
         o.f_b1 += so.f_b1;
         o.f_b2 += so.f_b2;
-        let q = &self.state();
+        let q = &(self.q_s + dq);
         store.set_real(vr::A_B1, o.a_b1);
         store.set_real(vr::A_B2, o.a_b2);
         store.set_real(vr::Z_B, q[0]);
@@ -343,7 +495,7 @@ impl Model for BogieTrack {
         }
         self.rebase(store);
         let u = self.input_at(store, self.s);
-        let (a1, a2) = self.accel.eval(&self.z, &u);
+        let (a1, a2) = self.accel_now(&u);
         store.set_real(vr::A_B1, a1);
         store.set_real(vr::A_B2, a2);
         store.set_real(vr::ETA1, u[0]);
@@ -360,14 +512,15 @@ impl Model for BogieTrack {
         }
         if next != self.bogie {
             log.event(&format!("damper failure d1 = {}, d2 = {}: system matrices rebuilt", next.d1, next.d2));
-            // The state moves to the new modal coordinates (q_s does not depend on
-            // the damping).
+            // The true state moves to the new modal coordinates (q_s does not depend
+            // on the damping); ξ = z until the next step re-bases it on the new G₁.
             let dq = self.deviation();
             self.bogie = next;
             let (a, b) = next.state_space();
             self.sys = System::new(a, b);
             self.accel = Accel::new(&self.sys, next.a_b);
-            self.z = self.sys.basis.to_modal(&dq);
+            self.xi = self.sys.basis.to_modal(&dq);
+            self.xr = XiRef::none(&self.accel);
         }
         Ok(())
     }
@@ -389,28 +542,33 @@ impl Model for BogieTrack {
             (n, hs)
         };
         self.rebase(store);
-        let mut z = self.z;
-        let mut u0 = self.input_at(store, self.s);
+        let mut u = self.input_at(store, self.s);
+        let mut w = hold_input(&u, v);
+        self.rebase_xi(hs, &w);
+        let mut xi = self.xi;
         let mut s_end = self.s;
         let disc = self.sys.get(hs);
         for i in 1..=n {
+            // ξ(t+h) needs the hold input at the start only; the one at the end is
+            // what the new ξ is relative to (and the start of the next sub-step).
+            disc.step_in_place(&mut xi, &w);
             // (i / n = 1 exactly for the last sub-step: no division for n = 1.)
             s_end = if i == n { self.s + v * h } else { self.s + v * h * (i as f64 / n as f64) };
-            let u1 = track_input(&mut self.track, self.x0, self.bogie.a_b, store, s_end);
-            let w: StepInput = [u0[0], u0[1], u1[0], u1[1]];
-            disc.step_in_place(&mut z, &w);
-            u0 = u1;
+            u = track_input(&mut self.track, self.x0, self.bogie.a_b, store, s_end);
+            w = hold_input(&u, v);
         }
         // A NaN or infinity anywhere makes the sum non-finite (so would an overflow
-        // of finite values past 1e308, which is as broken); summed as a tree.
-        let sum = ((z[0] + z[1]) + (z[2] + z[3])) + ((z[4] + z[5]) + (z[6] + z[7])) + ((z[8] + z[9]) + (z[10] + z[11]));
-        if !sum.is_finite() {
+        // of finite values past 1e308, which is as broken); summed as a tree, with the
+        // hold input (the true state z = ξ + G₁ w is finite with ξ and w).
+        let sum = ((xi[0] + xi[1]) + (xi[2] + xi[3])) + ((xi[4] + xi[5]) + (xi[6] + xi[7])) + ((xi[8] + xi[9]) + (xi[10] + xi[11]));
+        if !(sum + ((w[0] + w[1]) + (w[2] + w[3]))).is_finite() {
             return Err("the state became non-finite".into());
         }
-        self.z = z;
+        self.xi = xi;
+        self.xr.w = w;
         self.s = s_end;
         self.u_s = s_end;
-        self.u = u0;
+        self.u = u;
         Ok(())
     }
 
@@ -426,26 +584,64 @@ impl Model for BogieTrack {
     }
 
     fn save(&self, w: &mut Writer) {
-        // The modal state itself, so that a restored state continues bit for bit; the
-        // tag at the end says which coordinates (modal or the dense fallback's). A state
-        // of the earlier layout (q − q_s, no tag) is one byte shorter and is refused.
-        w.f64s(&self.z);
+        // The true modal state z, the distance and the reference F_s; then, so that a
+        // restored state continues bit for bit, ξ and what it is relative to (the
+        // sub-step, 0 for none, and the hold input); the tag at the end says which
+        // coordinates (modal or the dense fallback's). A state of the layout before ξ
+        // (z, s, F_s, tag) still loads (ξ = z, re-based on the next step); one of the
+        // earlier layout (q − q_s, no tag) is one byte shorter and is refused.
+        w.f64s(&self.modal_state());
         w.f64(self.s);
         w.f64(self.f_s);
+        w.f64s(&self.xi);
+        w.f64(self.xr.hs);
+        w.f64s(&self.xr.w);
         w.u8(self.state_tag());
     }
 
     fn load(&mut self, r: &mut Reader) -> Result<(), String> {
-        let mut q = [0.0; 12];
-        r.f64s_into(&mut q, "state z")?;
+        let mut z = [0.0; NQ];
+        r.f64s_into(&mut z, "state z")?;
         let s = r.finite("distance run")?;
         let f_s = r.finite("F_s of the reference equilibrium")?;
+        let (xi, xr) = if r.remaining() == 1 {
+            (z, XiRef::none(&self.accel))
+        } else {
+            let mut xi = [0.0; NQ];
+            r.f64s_into(&mut xi, "state xi")?;
+            let hs = r.finite("sub-step of xi")?;
+            let mut w = [0.0; NW];
+            r.f64s_into(&mut w, "hold input of xi")?;
+            let mut xr = XiRef::none(&self.accel);
+            if hs != 0.0 {
+                if !(hs > 0.0 && hs <= H_MAX * (1.0 + 1e-9)) {
+                    return Err(format!("sub-step of xi {hs:e} s is not in (0, 1/2048]"));
+                }
+                let disc = self.sys.get(hs);
+                xr.g1 = *disc.g1();
+                (xr.e1, xr.e2) = self.accel.combine(&xr.g1);
+                xr.hs = hs;
+                xr.w = w;
+            } else if w != [0.0; NW] {
+                return Err("hold input of xi without its sub-step".into());
+            }
+            // ξ must be z − G₁ w up to rounding: z is the state, ξ its exact companion.
+            let back = xr.to_true(&xi);
+            for i in 0..NQ {
+                let scale = z[i].abs().max(xi[i].abs()).max(back[i].abs());
+                if !((back[i] - z[i]).abs() <= 1e-12 * scale) {
+                    return Err(format!("state xi does not match state z (component {i})"));
+                }
+            }
+            (xi, xr)
+        };
         let tag = r.u8()?;
         if tag != self.state_tag() {
             return Err(format!("state coordinates tag {tag}, this model integrates in {}", self.state_tag()));
         }
         self.set_reference(f_s);
-        self.z = q;
+        self.xi = xi;
+        self.xr = xr;
         self.s = s;
         Ok(())
     }
@@ -460,11 +656,17 @@ mod tests {
     fn inlined_eta_is_the_readers_bit_for_bit() {
         let track = Arc::new(Track::new(TrackSpec::paper(7)).unwrap());
         let (mut a, mut b) = (TrackReader::new(track.clone()), TrackReader::new(track.clone()));
+        let (mut c, mut d) = (TrackReader::new(track.clone()), TrackReader::new(track.clone()));
         let end = track.spec.length + 300.0;
         let n = 200_000;
         for k in 0..=n {
             let x = -1.0 + (end + 1.0) * k as f64 / n as f64 + 1e-7 * (k % 13) as f64;
-            assert_eq!(eta(&mut a, x).to_bits(), b.eta(x).to_bits(), "x = {x}");
+            let v = b.eta(x);
+            assert_eq!(eta(&mut a, x).to_bits(), v.to_bits(), "x = {x}");
+            let (v1, d1) = eta_and_slope(&mut c, x);
+            let (v2, d2) = d.eta_and_slope(x);
+            assert_eq!((v1.to_bits(), d1.to_bits()), (v2.to_bits(), d2.to_bits()), "slope, x = {x}");
+            assert_eq!(v1.to_bits(), v.to_bits(), "value with slope, x = {x}");
         }
     }
 }

@@ -2,7 +2,7 @@
 //! Co-Simulation FMU.
 //!
 //! - [`dynamics`]: the equations of motion (SPEC §2.2), q̇ = A q + B u;
-//! - [`discrete`]: their exact discretisation (matrix exponential, first-order hold);
+//! - [`discrete`]: their exact discretisation (matrix exponential, cubic Hermite hold);
 //! - [`track`]: the synthesised ORE B176 track irregularities (SPEC §2.4);
 //! - [`fmu`]: the FMI model (parameters, inputs, outputs, sub-stepping);
 //! - [`variables`]: value references and the model description, generated at build

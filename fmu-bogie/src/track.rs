@@ -12,9 +12,13 @@
 //!
 //! **Evaluation.** The sum is evaluated exactly on a grid of spacing
 //! Δx = λ_min/32 (value and slope, by phasor recurrence re-synchronised with exact
-//! cos/sin every 256 points), and read between grid points by cubic Hermite
-//! interpolation: the interpolation error is below 3·10⁻⁷ of the amplitude of the
-//! shortest wavelength, which itself is a small part of η.
+//! cos/sin every 256 points; four points at a time, each with its own sums, which
+//! is the same arithmetic as one point at a time), and read between grid points by
+//! cubic Hermite interpolation: the interpolation error is below 3·10⁻⁷ of the
+//! amplitude of the shortest wavelength, which itself is a small part of η. The
+//! readers give the slope dη/dx of the same interpolant (the FMU's hold input). The
+//! maximum for K_η is refined around the largest grid peaks by Newton's method on the
+//! exact sum (golden-section search where Newton does not settle).
 //!
 //! **Beyond the synthesised length L** the same harmonic sum continues (it is defined
 //! for every x): the grid is extended in chunks of 1024 points as the bogie reaches
@@ -38,6 +42,9 @@ pub const SIGMA_BAND: (f64, f64) = (3.0, 25.0);
 const POINTS_PER_LAMBDA_MIN: f64 = 32.0;
 /// Points between exact re-synchronisations of the phasor recurrence.
 const RESYNC: usize = 256;
+/// Grid points per block of the synthesis (see `Components::fill`); divides RESYNC.
+const BLOCK: usize = 4;
+const _: () = assert!(RESYNC % BLOCK == 0);
 /// Grid intervals per extension chunk beyond L.
 const CHUNK: usize = 1024;
 /// Most phasor updates (components × grid points) a track synthesis may take: about
@@ -201,12 +208,21 @@ impl Components {
     /// Fills `out[i] = (Σ, dΣ/dx)` at x = x_start + i·dx by phasor recurrence, with
     /// the constants of `st` (made for this dx) and the caller's scratch phasors, so
     /// nothing is allocated.
+    ///
+    /// Points are computed [`BLOCK`] at a time: for each component, its phasor is
+    /// rotated through the block's points while each point keeps its own running sums.
+    /// Every point still sums its components in the order k = 0 … N−1 and every
+    /// phasor takes the same rotations as one point at a time would (the same IEEE
+    /// operations in the same order: the same bits), but the block's sums are
+    /// independent chains of additions instead of one, and each component's
+    /// constants are loaded once per block.
     fn fill(&self, st: &Stepper, scratch: &mut Phasors, x_start: f64, out: &mut [[f64; 2]]) {
         let n = self.omega.len();
         let dx = st.dx;
         let (re, im) = (&mut scratch.re[..n], &mut scratch.im[..n]);
-        let (uw, rot_re, rot_im) = (&st.uw[..n], &st.rot_re[..n], &st.rot_im[..n]);
-        for (i, o) in out.iter_mut().enumerate() {
+        let (u, uw, rot_re, rot_im) = (&self.u[..n], &st.uw[..n], &st.rot_re[..n], &st.rot_im[..n]);
+        let mut i = 0;
+        while i < out.len() {
             if i % RESYNC == 0 {
                 let x = x_start + i as f64 * dx;
                 for k in 0..n {
@@ -215,15 +231,39 @@ impl Components {
                     im[k] = libm::sin(arg);
                 }
             }
-            let (mut v, mut d) = (0.0, 0.0);
-            for k in 0..n {
-                v += self.u[k] * re[k];
-                d -= uw[k] * im[k];
-                let r = re[k] * rot_re[k] - im[k] * rot_im[k];
-                im[k] = re[k] * rot_im[k] + im[k] * rot_re[k];
-                re[k] = r;
+            // (RESYNC is a multiple of BLOCK: a block never straddles a re-synchronisation.)
+            if out.len() - i >= BLOCK {
+                let mut v = [0.0; BLOCK];
+                let mut d = [0.0; BLOCK];
+                for k in 0..n {
+                    let (mut r, mut s) = (re[k], im[k]);
+                    let (uk, wk, cr, ci) = (u[k], uw[k], rot_re[k], rot_im[k]);
+                    for p in 0..BLOCK {
+                        v[p] += uk * r;
+                        d[p] -= wk * s;
+                        let r2 = r * cr - s * ci;
+                        s = r * ci + s * cr;
+                        r = r2;
+                    }
+                    re[k] = r;
+                    im[k] = s;
+                }
+                for p in 0..BLOCK {
+                    out[i + p] = [v[p], d[p]];
+                }
+                i += BLOCK;
+            } else {
+                let (mut v, mut d) = (0.0, 0.0);
+                for k in 0..n {
+                    v += u[k] * re[k];
+                    d -= uw[k] * im[k];
+                    let r = re[k] * rot_re[k] - im[k] * rot_im[k];
+                    im[k] = re[k] * rot_im[k] + im[k] * rot_re[k];
+                    re[k] = r;
+                }
+                out[i] = [v, d];
+                i += 1;
             }
-            *o = [v, d];
         }
     }
 }
@@ -261,6 +301,8 @@ pub struct Track {
     pub k_eta: f64,
     /// Grid spacing Δx, m.
     pub dx: f64,
+    /// 1/Δx, 1/m.
+    pub(crate) inv_dx: f64,
     /// (η, dη/dx) at x_j = j Δx, j = 0 … n_base; covers [0, L].
     base: Vec<[f64; 2]>,
     /// Recurrence constants for the chunks beyond L.
@@ -295,16 +337,20 @@ impl Track {
         peaks.sort_by(|a, b| b.0.total_cmp(&a.0));
         let mut max = 0.0f64;
         for &(_, j) in peaks.iter().take(8) {
-            let lo = (j as f64 - 1.0) * dx;
+            let lo = ((j as f64 - 1.0) * dx).max(0.0);
             let hi = ((j as f64 + 1.0) * dx).min(spec.length);
-            max = max.max(golden_max(|x| faded(x).abs(), lo.max(0.0), hi));
+            // Newton on the derivative from the grid peak (a few exact sums); the
+            // golden-section search (~64 exact sums) where Newton does not settle
+            // inside the bracket on a maximum.
+            let peak = newton_max(&components, l0, lo, hi, j as f64 * dx).map(|x| faded(x).abs()).unwrap_or_else(|| golden_max(|x| faded(x).abs(), lo, hi));
+            max = max.max(peak);
         }
         let k_eta = if max > 0.0 { spec.eta_adm / max } else { 0.0 };
         for g in base.iter_mut() {
             g[0] *= k_eta;
             g[1] *= k_eta;
         }
-        Ok(Track { spec, components, k_eta, dx, base, stepper })
+        Ok(Track { spec, components, k_eta, dx, inv_dx: 1.0 / dx, base, stepper })
     }
 
     /// Number of grid intervals precomputed over [0, L].
@@ -335,6 +381,57 @@ impl Track {
             *g = [self.k_eta * f * g[0], self.k_eta * (f * g[1] + df * g[0])];
         }
     }
+}
+
+/// The fade-in and its first two derivatives.
+fn fade2(x: f64, l0: f64) -> (f64, f64, f64) {
+    if x >= l0 {
+        (1.0, 0.0, 0.0)
+    } else if x <= 0.0 {
+        (0.0, 0.0, 0.0)
+    } else {
+        let (f, df) = fade(x, l0);
+        let s = x / l0;
+        (f, df, 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / (l0 * l0))
+    }
+}
+
+/// Where |f Σ| (fade times the unscaled sum) has its maximum near `x0`, by Newton's
+/// method on its derivative with exact first and second derivatives of the sum;
+/// `None` if an iterate leaves [lo, hi], is not at a maximum of |f Σ| (f Σ and its
+/// second derivative of opposite signs) or the iteration does not settle.
+fn newton_max(c: &Components, l0: f64, lo: f64, hi: f64, x0: f64) -> Option<f64> {
+    let g = |x: f64| {
+        let (f, df, ddf) = fade2(x, l0);
+        let (mut v, mut d, mut dd) = (0.0, 0.0, 0.0);
+        for k in 0..c.omega.len() {
+            let (sn, cs) = libm::sincos(c.omega[k] * x + c.phase[k]);
+            let uw = c.u[k] * c.omega[k];
+            v += c.u[k] * cs;
+            d -= uw * sn;
+            dd -= uw * c.omega[k] * cs;
+        }
+        (f * v, df * v + f * d, ddf * v + 2.0 * df * d + f * dd)
+    };
+    let mut x = x0;
+    for _ in 0..16 {
+        let (v, d1, d2) = g(x);
+        if !(v * d2 < 0.0) {
+            return None;
+        }
+        let next = x - d1 / d2;
+        if !(next >= lo && next <= hi) {
+            return None;
+        }
+        // Quadratic convergence: a step below 1e-9 m leaves an error far below the
+        // rounding of x.
+        let settled = (next - x).abs() <= 1e-9;
+        x = next;
+        if settled {
+            return Some(x);
+        }
+    }
+    None
 }
 
 /// Golden-section search for the maximum of a unimodal `f` on [a, b].
@@ -380,12 +477,9 @@ impl TrackReader {
         TrackReader { track, slots: [(usize::MAX, vec![[0.0; 2]; CHUNK + 1]), (usize::MAX, vec![[0.0; 2]; CHUNK + 1])], scratch }
     }
 
-    /// η(x), m.
+    /// The grid cell of x > 0: (fraction t in it, its end values).
     #[inline]
-    pub fn eta(&mut self, x: f64) -> f64 {
-        if !(x > 0.0) {
-            return 0.0;
-        }
+    fn cell(&mut self, x: f64) -> (f64, [f64; 2], [f64; 2]) {
         let dx = self.track.dx;
         let pos = x / dx;
         let j = pos.floor();
@@ -405,14 +499,130 @@ impl TrackReader {
             }
             (self.slots[s].1[i], self.slots[s].1[i + 1])
         };
-        hermite(t, dx, g0, g1)
+        (t, g0, g1)
+    }
+
+    /// η(x), m.
+    #[inline]
+    pub fn eta(&mut self, x: f64) -> f64 {
+        if !(x > 0.0) {
+            return 0.0;
+        }
+        let (t, g0, g1) = self.cell(x);
+        hermite(t, self.track.dx, g0, g1)
+    }
+
+    /// η(x), m, and the slope dη/dx of the same interpolant (the value is [`TrackReader::eta`]'s, bit for bit).
+    #[inline]
+    pub fn eta_and_slope(&mut self, x: f64) -> (f64, f64) {
+        if !(x > 0.0) {
+            return (0.0, 0.0);
+        }
+        let (t, g0, g1) = self.cell(x);
+        hermite_and_slope(t, self.track.dx, self.track.inv_dx, g0, g1)
     }
 }
 
 /// Cubic Hermite interpolation on [x_j, x_j + Δx] at fraction t, from values and slopes.
-#[inline]
-fn hermite(t: f64, dx: f64, g0: [f64; 2], g1: [f64; 2]) -> f64 {
+/// (Shared with the inlined fast path of the FMU, so both give the same bits.)
+#[inline(always)]
+pub(crate) fn hermite(t: f64, dx: f64, g0: [f64; 2], g1: [f64; 2]) -> f64 {
     let t2 = t * t;
     let t3 = t2 * t;
     (2.0 * t3 - 3.0 * t2 + 1.0) * g0[0] + (t3 - 2.0 * t2 + t) * dx * g0[1] + (-2.0 * t3 + 3.0 * t2) * g1[0] + (t3 - t2) * dx * g1[1]
+}
+
+/// [`hermite`] (the same expression, the same bits) and its derivative d/dx (`inv_dx` = 1/Δx).
+#[inline(always)]
+pub(crate) fn hermite_and_slope(t: f64, dx: f64, inv_dx: f64, g0: [f64; 2], g1: [f64; 2]) -> (f64, f64) {
+    let t2 = t * t;
+    let t3 = t2 * t;
+    let v = (2.0 * t3 - 3.0 * t2 + 1.0) * g0[0] + (t3 - 2.0 * t2 + t) * dx * g0[1] + (-2.0 * t3 + 3.0 * t2) * g1[0] + (t3 - t2) * dx * g1[1];
+    let d = (6.0 * (t2 - t)) * ((g0[0] - g1[0]) * inv_dx) + (3.0 * t2 - 4.0 * t + 1.0) * g0[1] + (3.0 * t2 - 2.0 * t) * g1[1];
+    (v, d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The synthesis one grid point at a time (the algorithm before the blocked fill).
+    fn fill_reference(c: &Components, st: &Stepper, x_start: f64, out: &mut [[f64; 2]]) {
+        let n = c.omega.len();
+        let (mut re, mut im) = (vec![0.0; n], vec![0.0; n]);
+        for (i, o) in out.iter_mut().enumerate() {
+            if i % RESYNC == 0 {
+                let x = x_start + i as f64 * st.dx;
+                for k in 0..n {
+                    let arg = c.omega[k] * x + c.phase[k];
+                    re[k] = libm::cos(arg);
+                    im[k] = libm::sin(arg);
+                }
+            }
+            let (mut v, mut d) = (0.0, 0.0);
+            for k in 0..n {
+                v += c.u[k] * re[k];
+                d -= st.uw[k] * im[k];
+                let r = re[k] * st.rot_re[k] - im[k] * st.rot_im[k];
+                im[k] = re[k] * st.rot_im[k] + im[k] * st.rot_re[k];
+                re[k] = r;
+            }
+            *o = [v, d];
+        }
+    }
+
+    #[test]
+    fn blocked_fill_is_the_point_at_a_time_fill_bit_for_bit() {
+        for (spec, dx) in [(TrackSpec::paper(3), 3.0 / 32.0), (TrackSpec { components: 37, ..TrackSpec::paper(-9) }, 0.31)] {
+            let c = Components::new(&spec);
+            let st = c.stepper(dx);
+            // Lengths around the block and re-synchronisation sizes, and the paper's.
+            for len in [1, 3, 4, 5, 255, 256, 257, 258, 1025, 21334] {
+                let (mut a, mut b) = (vec![[0.0; 2]; len], vec![[0.0; 2]; len]);
+                c.fill(&st, &mut Phasors::new(spec.components), 12.5, &mut a);
+                fill_reference(&c, &st, 12.5, &mut b);
+                assert!(a.iter().zip(&b).all(|(x, y)| x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits()), "length {len}");
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod peak_search {
+    use super::*;
+
+    /// K_η from Newton (with the golden-section fallback) against the golden-section
+    /// search alone (the search before): the same to rounding for every seed, with
+    /// short faded tracks too.
+    #[test]
+    fn newton_peak_matches_the_golden_section_search() {
+        let mut worst = 0.0f64;
+        let mut fallbacks = 0;
+        for seed in -20..60 {
+            let spec = if seed % 3 == 0 { TrackSpec { components: 17, length: 300.0, fade_length: 250.0, ..TrackSpec::paper(seed) } } else { TrackSpec::paper(seed) };
+            let t = Track::new(spec.clone()).unwrap();
+            let l0 = spec.fade_length;
+            let faded = |x: f64| fade(x, l0).0 * t.components.raw(x).0;
+            let base: Vec<f64> = t.grid().iter().map(|g| g[0] / t.k_eta).collect();
+            let mut peaks: Vec<(f64, usize)> = (0..base.len())
+                .filter(|&j| base[j].abs() >= base.get(j.wrapping_sub(1)).map_or(0.0, |g| g.abs()) && base[j].abs() >= base.get(j + 1).map_or(0.0, |g| g.abs()))
+                .map(|j| (base[j].abs(), j))
+                .collect();
+            peaks.sort_by(|a, b| b.0.total_cmp(&a.0));
+            let mut max = 0.0f64;
+            for &(_, j) in peaks.iter().take(8) {
+                let lo = ((j as f64 - 1.0) * t.dx).max(0.0);
+                let hi = ((j as f64 + 1.0) * t.dx).min(spec.length);
+                max = max.max(golden_max(|x| faded(x).abs(), lo, hi));
+                fallbacks += newton_max(&t.components, l0, lo, hi, j as f64 * t.dx).is_none() as usize;
+            }
+            let k = spec.eta_adm / max;
+            worst = worst.max((k - t.k_eta).abs() / k);
+        }
+        println!("K_eta: Newton vs golden section, max relative difference {worst:e}; {fallbacks} fallbacks of 640");
+        // The exact sum evaluated near x = 1500 m carries rounding of ~1e-14 relative
+        // (its phase arguments are ~3000 rad), and the golden-section maximum, the
+        // largest of ~64 such evaluations, is biased up by about that.
+        assert!(worst <= 1e-13, "{worst:e}");
+    }
 }

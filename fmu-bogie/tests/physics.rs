@@ -142,72 +142,265 @@ fn rhs(b: &Bogie, q: &[f64; 12], eta1: f64, eta2: f64, fs: f64) -> [f64; 12] {
     ]
 }
 
-fn rk4(b: &Bogie, q: &mut [f64; 12], h: f64, u0: [f64; 3], u1: [f64; 3]) {
-    let lerp = |s: f64| -> [f64; 3] { std::array::from_fn(|i| u0[i] + s * (u1[i] - u0[i])) };
+/// One classical RK4 step of the force equations from time τ to τ + h (relative to
+/// whatever `u` measures from), with the input u(τ) = [η_1, η_2, F_s].
+fn rk4(b: &Bogie, q: &mut [f64; 12], tau: f64, h: f64, u: &impl Fn(f64) -> [f64; 3]) {
     let add = |q: &[f64; 12], k: &[f64; 12], c: f64| -> [f64; 12] { std::array::from_fn(|i| q[i] + c * k[i]) };
-    let f = |q: &[f64; 12], s: f64| {
-        let u = lerp(s);
+    let f = |q: &[f64; 12], t: f64| {
+        let u = u(t);
         rhs(b, q, u[0], u[1], u[2])
     };
-    let k1 = f(q, 0.0);
-    let k2 = f(&add(q, &k1, h / 2.0), 0.5);
-    let k3 = f(&add(q, &k2, h / 2.0), 0.5);
-    let k4 = f(&add(q, &k3, h), 1.0);
+    let k1 = f(q, tau);
+    let k2 = f(&add(q, &k1, h / 2.0), tau + h / 2.0);
+    let k3 = f(&add(q, &k2, h / 2.0), tau + h / 2.0);
+    let k4 = f(&add(q, &k3, h), tau + h);
     for i in 0..12 {
         q[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
     }
 }
 
-/// The FMU's exact discretisation against fine-step RK4 on the force equations, with
-/// the same input treatment (η linear between the sub-step points), on a failed
-/// damper so that the asymmetric terms count too.
+/// The cubic Hermite between (u0, u̇0) at 0 and (u1, u̇1) at h, at τ.
+fn hermite_in_time(tau: f64, h: f64, u0: f64, du0: f64, u1: f64, du1: f64) -> f64 {
+    let s = tau / h;
+    let (s2, s3) = (s * s, s * s * s);
+    (1.0 - 3.0 * s2 + 2.0 * s3) * u0 + (s - 2.0 * s2 + s3) * h * du0 + (3.0 * s2 - 2.0 * s3) * u1 + (s3 - s2) * h * du1
+}
+
+/// The FMU's exact discretisation against fine-step RK4 on the force equations (256
+/// RK4 steps per FMU sub-step), with the same input treatment: within each sub-step of
+/// ≤ 1/2048 s the cubic Hermite in time between η and V dη/dx at its ends. `speed(k)`
+/// and `failure(k)` give V and d_1 for communication step k (set, as a master would,
+/// before the step): a changing V re-bases ξ on every step, a changing d_1 rebuilds the
+/// discretisation through the true state. Returns the error relative to the motion.
+fn against_rk4(h: f64, duration: f64, speed: impl Fn(usize) -> f64, failure: impl Fn(usize) -> f64) -> f64 {
+    // Start 3 s into the track so that the irregularity is fully faded in.
+    let x0 = 3.0 * 137.0 / 3.6;
+    let mut store = store_with(&[(vr::DAMPER1_FAILURE, failure(0)), (vr::TRACK_X0, x0), (vr::V, speed(0))]);
+    let log = Logger::silent();
+    let mut m = BogieTrack::new(&store, &log).unwrap();
+    let track = m.track().unwrap().clone();
+    let mut reader = fmu_bogie::track::TrackReader::new(track);
+    let mut q: [f64; 12] = m.state().as_slice().try_into().unwrap();
+    let q_eq = q;
+    let steps = (duration / h).ceil() as usize;
+    let (mut max_err, mut max_dev) = (0.0f64, 0.0f64);
+    let mut s = 0.0;
+    for k in 0..steps {
+        let (v, d1) = (speed(k), failure(k));
+        store.set_real(vr::V, v);
+        if d1 != m.bogie().d1 {
+            let before = m.state();
+            store.set_real(vr::DAMPER1_FAILURE, d1);
+            m.tune(&store, &log).unwrap();
+            // The true state is continuous through the rebuilt system.
+            let jump = (m.state() - before).amax();
+            assert!(jump <= 1e-14 * before.amax(), "state jumps by {jump:e} when d1 changes");
+        }
+        let bogie = *m.bogie();
+        let n = (h / fmu_bogie::fmu::H_MAX * (1.0 - 1e-12)).ceil() as usize;
+        let hs = h / n as f64;
+        let s_start = s;
+        for i in 1..=n {
+            let sa = s_start + v * h * ((i - 1) as f64 / n as f64);
+            let sb = s_start + v * h * (i as f64 / n as f64);
+            let ends = |s: f64, r: &mut fmu_bogie::track::TrackReader| {
+                let (e1, d1) = r.eta_and_slope(x0 + s + 2.0 * bogie.a_b);
+                let (e2, d2) = r.eta_and_slope(x0 + s);
+                [e1, e2, v * d1, v * d2]
+            };
+            let (w0, w1) = (ends(sa, &mut reader), ends(sb, &mut reader));
+            let u = |tau: f64| -> [f64; 3] { [hermite_in_time(tau, hs, w0[0], w0[2], w1[0], w1[2]), hermite_in_time(tau, hs, w0[1], w0[3], w1[1], w1[3]), 167e3] };
+            let micro = 256;
+            for j in 0..micro {
+                rk4(&bogie, &mut q, hs * j as f64 / micro as f64, hs / micro as f64, &u);
+            }
+            s = sb;
+        }
+        m.step(&store, k as f64 * h, h, &log).unwrap();
+        for i in 0..12 {
+            max_err = max_err.max((m.state()[i] - q[i]).abs());
+            max_dev = max_dev.max((q[i] - q_eq[i]).abs());
+        }
+    }
+    assert!(max_dev > 1e-4, "the track must excite the model");
+    max_err / max_dev
+}
+
+/// On a failed damper, so that the asymmetric terms count too; steps of 1/2048 s (one
+/// sub-step each), longer ones split into sub-steps, and one not a multiple of 1/2048 s.
 #[test]
 fn exact_discretisation_matches_independent_rk4() {
-    let v = 137.0 / 3.6;
-    let d1 = 0.6;
-    let duration: f64 = 0.5;
-    // Start 3 s into the track so that the irregularity is fully faded in.
-    let x0 = 3.0 * v;
     for h in [1.0 / 2048.0, 1e-3, 0.1, 0.0123] {
-        let store = store_with(&[(vr::DAMPER1_FAILURE, d1), (vr::TRACK_X0, x0)]);
-        let log = Logger::silent();
-        let mut m = BogieTrack::new(&store, &log).unwrap();
-        let bogie = *m.bogie();
-        let track = m.track().unwrap().clone();
-        let mut reader = fmu_bogie::track::TrackReader::new(track);
-        let mut q: [f64; 12] = m.state().as_slice().try_into().unwrap();
-        let q_eq = q;
-        let steps = (duration / h).ceil() as usize;
-        let (mut max_err, mut max_dev) = (0.0f64, 0.0f64);
-        let mut s = 0.0;
-        for k in 0..steps {
-            let n = (h / fmu_bogie::fmu::H_MAX * (1.0 - 1e-12)).ceil() as usize;
-            let s_start = s;
-            for i in 1..=n {
-                let sa = s_start + v * h * ((i - 1) as f64 / n as f64);
-                let sb = s_start + v * h * (i as f64 / n as f64);
-                let u = |s: f64, r: &mut fmu_bogie::track::TrackReader| [r.eta(x0 + s + 2.0 * bogie.a_b), r.eta(x0 + s), 167e3];
-                let (u0, u1) = (u(sa, &mut reader), u(sb, &mut reader));
-                let micro = 64;
-                for j in 0..micro {
-                    let f0 = j as f64 / micro as f64;
-                    let f1 = (j + 1) as f64 / micro as f64;
-                    let ua: [f64; 3] = std::array::from_fn(|c| u0[c] + f0 * (u1[c] - u0[c]));
-                    let ub: [f64; 3] = std::array::from_fn(|c| u0[c] + f1 * (u1[c] - u0[c]));
-                    rk4(&bogie, &mut q, h / n as f64 / micro as f64, ua, ub);
-                }
-                s = sb;
-            }
-            m.step(&store, k as f64 * h, h, &log).unwrap();
-            for i in 0..12 {
-                max_err = max_err.max((m.state()[i] - q[i]).abs() / (1.0 + 0.0));
-                max_dev = max_dev.max((q[i] - q_eq[i]).abs());
-            }
-        }
-        // Compare per coordinate against its own dynamic range.
-        let rel = max_err / max_dev;
-        println!("h = {h}: max |q_fmu - q_rk4| = {max_err:.3e}, max |q - q_eq| = {max_dev:.3e}, relative {rel:.2e}");
-        assert!(max_dev > 1e-4, "the track must excite the model");
-        assert!(rel < 1e-6, "h = {h}: relative error {rel:e}");
+        let rel = against_rk4(h, 0.5, |_| 137.0 / 3.6, |_| 0.6);
+        println!("h = {h}: max |q_fmu - q_rk4| / max |q - q_eq| = {rel:.2e}");
+        assert!(rel < 1e-9, "h = {h}: relative error {rel:e}");
     }
+}
+
+/// V changing on every step (the hold slopes V η' change, so ξ is re-based through z
+/// every time), and a damper failing and recovering mid-run (the system and its
+/// discretisation rebuilt, the state carried over through z).
+#[test]
+fn changing_speed_and_damper_failure_match_independent_rk4() {
+    for h in [1.0 / 2048.0, 0.0123] {
+        let speed = |k: usize| 137.0 / 3.6 * (1.0 + 0.2 * (0.7 * k as f64).sin());
+        let failure = |k: usize| if (k / 64) % 3 == 1 { 0.9 } else { 0.2 };
+        let rel = against_rk4(h, 0.5, speed, if h < 1e-3 { &failure as &dyn Fn(usize) -> f64 } else { &|k: usize| if k >= 20 { 0.9 } else { 0.2 } });
+        println!("h = {h}: relative error {rel:.2e}");
+        assert!(rel < 1e-9, "h = {h}: relative error {rel:e}");
+    }
+}
+
+/// The steady response to a sinusoidal track at 12 Hz (η_1 = A sin ωt, η_2 the same
+/// 2 a_b / V later), from the exact harmonic solution Q = (iω − A)⁻¹ B U, against the
+/// discretisation stepping at 2048 Hz with the cubic Hermite hold (the library's ξ
+/// form, as the FMU steps): ≤ 1e-7 relative in a_b1, a_b2. The same exact transition
+/// with a first-order hold (Hermite with the chord as slopes: linear interpolation)
+/// is ~1e-4 off, so this would fail with it.
+#[test]
+fn sinusoidal_input_hermite_hold_is_exact_where_foh_is_not() {
+    use fmu_bogie::discrete::{Basis, Discrete};
+    use nalgebra::{SMatrix, SVector};
+    let bogie = Bogie { d1: 0.3, ..Bogie::NOMINAL };
+    let (a, b) = bogie.state_space();
+    let basis = Basis::new(&a);
+    assert!(basis.modal);
+    let h = 1.0 / 2048.0;
+    let d = Discrete::new(&a, &b, &basis, h);
+    let (phi, g0, g1) = Discrete::matrices(&a, &b, h);
+    let (amp, omega, tau) = (2e-3, 2.0 * std::f64::consts::PI * 12.0, 2.0 * bogie.a_b / (137.0 / 3.6));
+    // u_i(t) = Im(U_i e^{iωt}).
+    let uc = [Complex::new(amp, 0.0), Complex::new(amp, 0.0) * Complex::new(0.0, -omega * tau).exp()];
+    let mut m = SMatrix::<Complex<f64>, 12, 12>::from_fn(|i, j| Complex::new(-a[(i, j)], 0.0));
+    for i in 0..12 {
+        m[(i, i)] += Complex::new(0.0, omega);
+    }
+    let bu = SVector::<Complex<f64>, 12>::from_fn(|i, _| Complex::new(b[(i, 0)], 0.0) * uc[0] + Complex::new(b[(i, 1)], 0.0) * uc[1]);
+    let qc = m.lu().solve(&bu).unwrap();
+    let e = |t: f64| Complex::new(0.0, omega * t).exp();
+    let q_exact = |t: f64| SVector::<f64, 12>::from_fn(|i, _| (qc[i] * e(t)).im);
+    let w_at = |t: f64| [(uc[0] * e(t)).im, (uc[1] * e(t)).im, (uc[0] * Complex::new(0.0, omega) * e(t)).im, (uc[1] * Complex::new(0.0, omega) * e(t)).im];
+    // a_b1 = z̈_b + a_b θ̈_b from q̇ = A q + B u (the harmonic a_b1 is −ω² (Q_0 + a_b Q_1)).
+    let accel = |q: &SVector<f64, 12>, w: &[f64; 4]| {
+        let qd = a * q + b * SVector::<f64, 3>::new(w[0], w[1], 0.0);
+        [qd[6] + bogie.a_b * qd[7], qd[6] - bogie.a_b * qd[7]]
+    };
+    let a_exact = |t: f64| {
+        let c = (qc[0] + qc[1] * Complex::new(bogie.a_b, 0.0)) * e(t) * Complex::new(-omega * omega, 0.0);
+        let c2 = (qc[0] - qc[1] * Complex::new(bogie.a_b, 0.0)) * e(t) * Complex::new(-omega * omega, 0.0);
+        [c.im, c2.im]
+    };
+    // The two ways to a_b1 agree (checks the harmonic solution itself).
+    let t = 0.0123;
+    let (x, y) = (accel(&q_exact(t), &w_at(t)), a_exact(t));
+    assert!((x[0] - y[0]).abs() < 1e-9 * y[0].abs().max(1e-3), "{x:?} vs {y:?}");
+    let steps = 4096;
+    let mut xi = d.from_true(&basis.to_modal(&q_exact(0.0)), &w_at(0.0));
+    let mut q_foh = q_exact(0.0);
+    let (mut err, mut err_foh, mut scale) = (0.0f64, 0.0f64, 0.0f64);
+    for k in 0..steps {
+        let (t0, t1) = (k as f64 * h, (k + 1) as f64 * h);
+        let (w0, w1) = (w_at(t0), w_at(t1));
+        d.step_in_place(&mut xi, &w0);
+        let q = basis.from_modal(&d.to_true(&xi, &w1));
+        let chord = [(w1[0] - w0[0]) / h, (w1[1] - w0[1]) / h];
+        let (f0, f1) = ([w0[0], w0[1], chord[0], chord[1]], [w1[0], w1[1], chord[0], chord[1]]);
+        q_foh = phi * q_foh + g0 * SVector::<f64, 4>::from(f0) + g1 * SVector::<f64, 4>::from(f1);
+        let (ae, ah, af) = (a_exact(t1), accel(&q, &w1), accel(&q_foh, &w1));
+        for i in 0..2 {
+            scale = scale.max(ae[i].abs());
+            err = err.max((ah[i] - ae[i]).abs());
+            err_foh = err_foh.max((af[i] - ae[i]).abs());
+        }
+    }
+    let (rel, rel_foh) = (err / scale, err_foh / scale);
+    println!("sinusoid at 12 Hz, 2048 Hz steps: Hermite hold {rel:.2e}, first-order hold {rel_foh:.2e} (max |a_b| = {scale:.3e} m/s²)");
+    assert!(rel <= 1e-7, "Hermite hold: relative error {rel:e}");
+    assert!(rel_foh > 1e-5, "the first-order hold should be visibly off: {rel_foh:e}");
+}
+
+/// The FMU on the synthesised track at 2048 Hz against the same FMU with 16 times
+/// shorter steps (sub-steps of 1/32768 s): the hold is exact within a track grid cell,
+/// so what remains is where a sub-step crosses a grid node; ≤ 1e-7 relative in a_b1,
+/// a_b2 (a first-order hold gives ~1e-4).
+#[test]
+fn fmu_at_2048_hz_agrees_with_fine_steps() {
+    let x0 = 3.0 * 137.0 / 3.6;
+    let store = store_with(&[(vr::TRACK_X0, x0)]);
+    let coarse_h = 1.0 / 2048.0;
+    let fine = 16;
+    let (mut a, mut b) = (vec![], vec![]);
+    run(&store, coarse_h, 1024, |_, st| a.push([st.real(vr::A_B1), st.real(vr::A_B2)]));
+    run(&store, coarse_h / fine as f64, 1024 * fine, |k, st| {
+        if k % fine == 0 {
+            b.push([st.real(vr::A_B1), st.real(vr::A_B2)]);
+        }
+    });
+    assert_eq!(a.len(), b.len());
+    let scale = b.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+    let err = a.iter().flatten().zip(b.iter().flatten()).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    println!("2048 Hz vs 32768 Hz: max |Δa_b| / max |a_b| = {:.2e} (max |a_b| = {scale:.3e})", err / scale);
+    assert!(scale > 0.1);
+    assert!(err / scale <= 1e-7, "relative difference {:e}", err / scale);
+}
+
+/// A serialised state continues bit for bit (ξ and what it is relative to are saved
+/// next to the true state z); a state of the layout before ξ (z, s, F_s, tag) still
+/// loads and continues to rounding.
+#[test]
+fn saved_state_continues_bit_for_bit_and_the_previous_layout_loads() {
+    use fmi2_slave::{Reader, Writer};
+    let mut store = store_with(&[(vr::TRACK_X0, 50.0)]);
+    let log = Logger::silent();
+    let mut m = BogieTrack::new(&store, &log).unwrap();
+    let h = 1.0 / 2048.0;
+    for k in 0..300 {
+        store.set_real(vr::V, 30.0 + (k % 7) as f64);
+        m.step(&store, k as f64 * h, h, &log).unwrap();
+    }
+    let mut w = Writer::default();
+    m.save(&mut w);
+    let mut copy = BogieTrack::new(&store, &log).unwrap();
+    let mut r = Reader::new(&w.buf);
+    copy.load(&mut r).unwrap();
+    r.end().unwrap();
+    // The previous layout: z, s, F_s, tag.
+    let mut old = Writer::default();
+    let mut r = Reader::new(&w.buf);
+    let mut z = [0.0; 12];
+    r.f64s_into(&mut z, "z").unwrap();
+    old.f64s(&z);
+    old.f64(r.f64().unwrap());
+    old.f64(r.f64().unwrap());
+    old.u8(*w.buf.last().unwrap());
+    let mut legacy = BogieTrack::new(&store, &log).unwrap();
+    let mut r = Reader::new(&old.buf);
+    legacy.load(&mut r).unwrap();
+    r.end().unwrap();
+    assert!((legacy.state() - m.state()).amax() <= 1e-15 * m.state().amax());
+    let (mut s1, mut s2, mut s3) = (store.clone(), store.clone(), store.clone());
+    let mut worst = 0.0f64;
+    for k in 300..600 {
+        for s in [&mut s1, &mut s2, &mut s3] {
+            s.set_real(vr::V, 30.0 + (k % 5) as f64);
+        }
+        m.step(&s1, k as f64 * h, h, &log).unwrap();
+        copy.step(&s2, k as f64 * h, h, &log).unwrap();
+        legacy.step(&s3, k as f64 * h, h, &log).unwrap();
+        m.outputs(&mut s1);
+        copy.outputs(&mut s2);
+        legacy.outputs(&mut s3);
+        for v in [vr::A_B1, vr::A_B2, vr::Z_B, vr::Q1, vr::F_B2] {
+            assert_eq!(s1.real(v).to_bits(), s2.real(v).to_bits(), "step {k}, vr {v}");
+        }
+        worst = worst.max((s3.real(vr::A_B1) - s1.real(vr::A_B1)).abs());
+    }
+    assert!(worst <= 1e-12, "previous layout: a_b1 differs by {worst:e}");
+    // A ξ that does not belong to z is refused.
+    let mut bad = w.buf.clone();
+    let at = 4 + 12 * 8 + 16 + 4; // ξ[0]
+    let x = f64::from_le_bytes(bad[at..at + 8].try_into().unwrap());
+    bad[at..at + 8].copy_from_slice(&(x + 1e-3).to_le_bytes());
+    let mut r = Reader::new(&bad);
+    assert!(BogieTrack::new(&store, &log).unwrap().load(&mut r).is_err());
 }

@@ -39,6 +39,17 @@ fn interpolation_matches_the_exact_sum() {
         worst = worst.max((r.eta(x) - t.exact(x).0).abs());
     }
     assert!(worst <= bound, "max |interpolated - exact| = {worst:e} m, bound {bound:e} m");
+    // The slope of the same interpolant (the FMU's hold input): |error| <=
+    // sqrt(3)/216 dx^3 max|eta''''|; its value is eta's, bit for bit.
+    let slope_bound = 3f64.sqrt() / 216.0 * t.dx.powi(3) * t.k_eta * (0..t.components.u.len()).map(|k| t.components.u[k] * t.components.omega[k].powi(4)).sum::<f64>();
+    let mut worst = 0.0f64;
+    for i in 0..5000 {
+        let x = t.spec.fade_length + (i as f64 * 0.7071067811865476) % 3500.0;
+        let (v, d) = r.eta_and_slope(x);
+        assert_eq!(v.to_bits(), r.eta(x).to_bits());
+        worst = worst.max((d - t.exact(x).1).abs());
+    }
+    assert!(worst <= slope_bound, "max |interpolated slope - exact| = {worst:e}, bound {slope_bound:e}");
 }
 
 #[test]
@@ -152,4 +163,17 @@ fn eta2_is_eta1_delayed_by_the_wheelbase_transit_time() {
     for k in 0..4096 - 128 {
         assert!((e2[k + 128] - e1[k]).abs() <= 1e-9 * scale, "k = {k}: {} vs {}", e2[k + 128], e1[k]);
     }
+}
+
+/// The time to synthesise the paper's track (instantiation cost of BogieTrack):
+/// `cargo test --release -p fmu-bogie --test track -- --ignored --nocapture synthesis`.
+#[test]
+#[ignore]
+fn synthesis_time() {
+    let reps = 5;
+    let t0 = std::time::Instant::now();
+    for seed in 0..reps {
+        std::hint::black_box(Track::new(TrackSpec::paper(seed)).unwrap());
+    }
+    println!("Track::new(paper): {:.1} ms", t0.elapsed().as_secs_f64() * 1e3 / reps as f64);
 }
