@@ -225,8 +225,10 @@ struct Plan {
     sim: Option<f64>,
 }
 
-/// BogieTrack alone at 2048 Hz: per sample set V, doStep, get a_b1 and a_b2.
-fn row_bogie(dir: &Path, p: &Plan) -> Result<Row> {
+/// BogieTrack alone at 2048 Hz: per sample set V (with `set_v`), doStep, get a_b1
+/// and a_b2. Without `set_v` the speed stays at its start value, as when a master
+/// sends only inputs that changed.
+fn row_bogie(dir: &Path, p: &Plan, set_v: bool) -> Result<Row> {
     let fmu = Fmu::load(&dir.join("BogieTrack.fmu"))?;
     let (v_vr, a1, a2) = (fmu.vr("V")?, fmu.vr("a_b1")?, fmu.vr("a_b2")?);
     let sim = p.sim.unwrap_or(if p.quick { 5.0 } else { 20.0 });
@@ -243,7 +245,9 @@ fn row_bogie(dir: &Path, p: &Plan) -> Result<Row> {
         let mut out = [0.0; 2];
         let t0 = Clock::start();
         for k in 0..n {
-            ok(b.set_real(&[v_vr], &[V]), "set V")?;
+            if set_v {
+                ok(b.set_real(&[v_vr], &[V]), "set V")?;
+            }
             ok(b.do_step(k as f64 * H, H, true), "doStep")?;
             ok(b.get_real(&[a1, a2], &mut out), "get a_b")?;
             check += out[0];
@@ -251,7 +255,8 @@ fn row_bogie(dir: &Path, p: &Plan) -> Result<Row> {
         times.push(t0.stop());
     }
     std::hint::black_box(check);
-    Ok(Row { name: "bogie-2048".into(), sim_s: sim, samples: n as f64, wall_s: medians(&times).0, cpu_s: medians(&times).1, ..Default::default() })
+    let (name, note) = if set_v { ("bogie-2048", "set V, doStep, get a_b1 a_b2") } else { ("bogie-2048-noset", "doStep, get a_b1 a_b2 (V unchanged)") };
+    Ok(Row { name: name.into(), sim_s: sim, samples: n as f64, wall_s: medians(&times).0, cpu_s: medians(&times).1, note: note.into(), ..Default::default() })
 }
 
 /// BogieTrack alone, one doStep over the whole run (internal sub-steps only).
@@ -348,12 +353,13 @@ fn row_coupled(dir: &Path, p: &Plan, sim: f64, csv: bool) -> Result<Row> {
 }
 
 /// The same exchange as a minimal hand-written loop on the C API (no master
-/// bookkeeping): per step set a1, a2, V on the detector and V on the bogie, step
-/// both, get a_b1, a_b2 and ccc. Shows what the FMUs cost without the master.
+/// bookkeeping): per step set a1, a2, V on the detector, step both, get a_b1, a_b2
+/// and ccc (the bogie's V stays at its start value: the master does not re-send an
+/// unchanged input either). Shows what the FMUs cost without the master.
 fn row_coupled_loop(dir: &Path, p: &Plan) -> Result<Row> {
     let bogie = Fmu::load(&dir.join("BogieTrack.fmu"))?;
     let det = Fmu::load(&dir.join("CccDetector.fmu"))?;
-    let (bv, ba1, ba2) = (bogie.vr("V")?, bogie.vr("a_b1")?, bogie.vr("a_b2")?);
+    let (ba1, ba2) = (bogie.vr("a_b1")?, bogie.vr("a_b2")?);
     let d = det_vars(&det)?;
     let sim = 20.0;
     let n = (sim / H).round() as usize;
@@ -367,7 +373,6 @@ fn row_coupled_loop(dir: &Path, p: &Plan) -> Result<Row> {
         for k in 0..n {
             let t = k as f64 * H;
             ok(c.set_real(&[d.a1, d.a2, d.v], &[ab[0], ab[1], V]), "detector set")?;
-            ok(b.set_real(&[bv], &[V]), "bogie set V")?;
             ok(b.do_step(t, H, true), "bogie doStep")?;
             ok(c.do_step(t, H, true), "detector doStep")?;
             ok(b.get_real(&[ba1, ba2], &mut ab), "get a_b")?;
@@ -415,7 +420,7 @@ fn row_detector(dir: &Path, p: &Plan, name: &str, params: &[(&str, f64)]) -> Res
 
 /// The rows run in child processes, in table order.
 fn rust_rows(quick: bool, detector: Option<&Fmu>) -> Vec<String> {
-    let mut r = vec!["bogie-2048".to_string(), "bogie-1step".to_string()];
+    let mut r = vec!["bogie-2048".to_string(), "bogie-2048-noset".to_string(), "bogie-1step".to_string()];
     if let Some(det) = detector {
         for s in if quick { vec![20, 200] } else { vec![20, 200, 2000] } {
             r.push(format!("coupled-{s}"));
@@ -440,7 +445,8 @@ fn rust_rows(quick: bool, detector: Option<&Fmu>) -> Vec<String> {
 
 fn run_row(dir: &Path, name: &str, p: &Plan) -> Result<Row> {
     let mut row = match name {
-        "bogie-2048" => row_bogie(dir, p)?,
+        "bogie-2048" => row_bogie(dir, p, true)?,
+        "bogie-2048-noset" => row_bogie(dir, p, false)?,
         "bogie-1step" => row_bogie_big(dir, p)?,
         "detector" => row_detector(dir, p, "detector", &[])?,
         "coupled-20+csv" => row_coupled(dir, p, 20.0, true)?,
@@ -590,4 +596,28 @@ fn print_table(rows: &[Row]) {
     println!("ns/sample: wall time per 2048 Hz communication point (median of the repeats); CPU ns/s.: the same in thread CPU time;");
     println!("samples/s, x real time and vs ours are from the CPU time (steadier on a shared machine; equal to wall on an idle one);");
     println!("vs ours: time relative to our row of the same kind (bogie-2048, coupled-200s, detector), > 1 is slower.");
+    print_derived(rows);
+}
+
+/// The coupled system's cost split into a fixed initialisation (BogieTrack's track
+/// synthesis, the detector's buffers) and a cost per sample: a line through the two
+/// longest runs, whose slope is the steady-state cost.
+fn print_derived(rows: &[Row]) {
+    let coupled: Vec<&Row> = {
+        let mut v: Vec<&Row> = rows.iter().filter(|r| r.name.starts_with("coupled-") && r.name.ends_with('s') && !r.name.contains("loop")).collect();
+        v.sort_by(|a, b| a.samples.total_cmp(&b.samples));
+        v
+    };
+    if let [.., a, b] = coupled[..] {
+        let slope = (b.cpu_s - a.cpu_s) / (b.samples - a.samples);
+        let init = a.cpu_s - slope * a.samples;
+        println!(
+            "coupled system, line through {} and {}: {:.1} ns per sample ({:.0}x real time) plus {:.1} ms of initialisation per run",
+            a.name,
+            b.name,
+            slope * 1e9,
+            1.0 / (slope * 2048.0),
+            init * 1e3
+        );
+    }
 }
