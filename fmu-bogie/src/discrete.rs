@@ -315,21 +315,44 @@ impl Discrete {
     #[inline(always)]
     fn step_sse2(&self, xi: &mut [f64; NQ], w: &HoldInput) {
         use std::arch::x86_64::*;
-        // SAFETY: every load and store is of two f64 at index i ≤ NQ − 2 of arrays of
-        // NQ f64; SSE2 is always present on x86-64.
+        // SAFETY: loads and stores of two f64 at index i ≤ NQ − 2 of arrays of NQ
+        // f64 (and of w, NW = 4); SSE2 is always present on x86-64.
         unsafe {
-            let (w0, w1, w2, w3) = (_mm_set1_pd(w[0]), _mm_set1_pd(w[1]), _mm_set1_pd(w[2]), _mm_set1_pd(w[3]));
-            let ld = |a: &[f64; NQ], i: usize| _mm_loadu_pd(a.as_ptr().add(i));
-            for k in 0..NQ / 2 {
-                let i = 2 * k;
-                let zz = ld(xi, i);
-                let zs = _mm_shuffle_pd::<0b01>(zz, zz);
-                let a = _mm_add_pd(_mm_mul_pd(ld(&self.pd, i), zz), _mm_mul_pd(ld(&self.po, i), zs));
-                let b = _mm_add_pd(_mm_mul_pd(ld(&self.gx[0], i), w0), _mm_mul_pd(ld(&self.gx[1], i), w1));
-                let c = _mm_add_pd(_mm_mul_pd(ld(&self.gx[2], i), w2), _mm_mul_pd(ld(&self.gx[3], i), w3));
-                _mm_storeu_pd(xi.as_mut_ptr().add(i), _mm_add_pd(_mm_add_pd(a, b), c));
+            let mut z: [__m128d; NQ / 2] = std::array::from_fn(|k| _mm_loadu_pd(xi.as_ptr().add(2 * k)));
+            self.step_regs(&mut z, _mm_loadu_pd(w.as_ptr()), _mm_loadu_pd(w.as_ptr().add(2)));
+            for (k, r) in z.iter().enumerate() {
+                _mm_storeu_pd(xi.as_mut_ptr().add(2 * k), *r);
             }
         }
+    }
+
+    /// [`Discrete::step_sse2`] on ξ held in registers (block k: (ξ₂ₖ, ξ₂ₖ₊₁)), the hold
+    /// input as (w₀, w₁), (w₂, w₃). Modal only (the caller checks [`Discrete::is_modal`]).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    pub fn step_regs(&self, xi: &mut [std::arch::x86_64::__m128d; NQ / 2], w01: std::arch::x86_64::__m128d, w23: std::arch::x86_64::__m128d) {
+        use std::arch::x86_64::*;
+        // SAFETY: every load is of two f64 at index i ≤ NQ − 2 of arrays of NQ f64;
+        // SSE2 is always present on x86-64.
+        unsafe {
+            let (w0, w1) = (_mm_unpacklo_pd(w01, w01), _mm_unpackhi_pd(w01, w01));
+            let (w2, w3) = (_mm_unpacklo_pd(w23, w23), _mm_unpackhi_pd(w23, w23));
+            let ld = |a: &[f64; NQ], i: usize| _mm_loadu_pd(a.as_ptr().add(i));
+            for (k, zz) in xi.iter_mut().enumerate() {
+                let i = 2 * k;
+                let zs = _mm_shuffle_pd::<0b01>(*zz, *zz);
+                let a = _mm_add_pd(_mm_mul_pd(ld(&self.pd, i), *zz), _mm_mul_pd(ld(&self.po, i), zs));
+                let b = _mm_add_pd(_mm_mul_pd(ld(&self.gx[0], i), w0), _mm_mul_pd(ld(&self.gx[1], i), w1));
+                let c = _mm_add_pd(_mm_mul_pd(ld(&self.gx[2], i), w2), _mm_mul_pd(ld(&self.gx[3], i), w3));
+                *zz = _mm_add_pd(_mm_add_pd(a, b), c);
+            }
+        }
+    }
+
+    /// Whether the step is the modal one (else the dense fallback).
+    #[inline(always)]
+    pub fn is_modal(&self) -> bool {
+        self.dense.is_none()
     }
 
     /// ξ(t+h) from ξ(t) and the hold input at the start of the step.

@@ -81,6 +81,46 @@ fn hold_input(u: &[f64; 4], v: f64) -> HoldInput {
     [u[0], u[1], v * u[2], v * u[3]]
 }
 
+/// The check of [`Model::step`]: ξ and w summed as a tree are finite.
+#[inline(never)]
+fn finite_sum(xi: &[f64; NQ], w: &HoldInput) -> bool {
+    let sum = ((xi[0] + xi[1]) + (xi[2] + xi[3])) + ((xi[4] + xi[5]) + (xi[6] + xi[7])) + ((xi[8] + xi[9]) + (xi[10] + xi[11]));
+    (sum + ((w[0] + w[1]) + (w[2] + w[3]))).is_finite()
+}
+
+/// The track input of [`BogieTrack::step_modal`] at distance `s`: (η pair, η' pair).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn track_pair(track: &mut Option<TrackReader>, store: &Store, x0: f64, a_b: f64, s: f64) -> (std::arch::x86_64::__m128d, std::arch::x86_64::__m128d) {
+    use std::arch::x86_64::*;
+    match track.as_mut() {
+        Some(t) => {
+            let x2 = x0 + s;
+            eta_pair(t, x2 + 2.0 * a_b, x2)
+        }
+        // SAFETY: SSE2 is part of x86-64.
+        None => unsafe { (_mm_set_pd(store.real(vr::ETA2_EXT), store.real(vr::ETA1_EXT)), _mm_setzero_pd()) },
+    }
+}
+
+/// [`finite_sum`] of ξ and w in registers (the rare case of [`BogieTrack::step_modal`]).
+#[cfg(target_arch = "x86_64")]
+#[cold]
+#[inline(never)]
+fn finite_regs(xi: [std::arch::x86_64::__m128d; NQ / 2], w01: std::arch::x86_64::__m128d, w23: std::arch::x86_64::__m128d) -> bool {
+    use std::arch::x86_64::*;
+    let (mut x, mut w) = ([0.0; NQ], [0.0; NW]);
+    // SAFETY: stores of two f64 at index ≤ N − 2 of arrays of N f64; SSE2.
+    unsafe {
+        for (k, r) in xi.iter().enumerate() {
+            _mm_storeu_pd(x.as_mut_ptr().add(2 * k), *r);
+        }
+        _mm_storeu_pd(w.as_mut_ptr(), w01);
+        _mm_storeu_pd(w.as_mut_ptr().add(2), w23);
+    }
+    finite_sum(&x, &w)
+}
+
 #[inline(always)]
 fn same_bits<const N: usize>(a: &[f64; N], b: &[f64; N]) -> bool {
     (0..N).all(|i| a[i].to_bits() == b[i].to_bits())
@@ -131,6 +171,64 @@ fn eta_and_slope_slow(r: &mut TrackReader, x: f64) -> (f64, f64) {
     r.eta_and_slope(x)
 }
 
+/// Both axles at once, lane 0 axle 1 (x₁ = x₂ + 2 a_b), lane 1 axle 2: ((η₁, η₂),
+/// (η₁', η₂')). The fast path of [`eta_and_slope`] in SSE2, each lane the scalar
+/// expression of [`hermite_and_slope`] (a copy: track.rs is not touched) in the same
+/// order, without fused operations: the same bits (a test checks it). ⌊pos⌋ by
+/// `cvttpd2dq`: exact for 0 ≤ pos < 2³¹, and 2³¹ (no grid is that long) otherwise.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn eta_pair(r: &mut TrackReader, x1: f64, x2: f64) -> (std::arch::x86_64::__m128d, std::arch::x86_64::__m128d) {
+    use std::arch::x86_64::*;
+    let track = &*r.track;
+    let g = track.grid();
+    // SAFETY: SSE2 is part of x86-64; the grid reads are at j, j + 1 < g.len() (checked),
+    // each of two f64 ([f64; 2] rows).
+    unsafe {
+        let x = _mm_set_pd(x2, x1);
+        let dx = _mm_set1_pd(track.dx);
+        let pos = _mm_div_pd(x, dx);
+        let positive = _mm_movemask_pd(_mm_cmpgt_pd(x, _mm_setzero_pd())) == 3;
+        let ji = _mm_cvttpd_epi32(pos);
+        let jj = _mm_cvtsi128_si64(ji) as u64;
+        let (j1, j2) = (jj as u32 as usize, (jj >> 32) as usize);
+        if positive && j1 + 1 < g.len() && j2 + 1 < g.len() {
+            let t = _mm_sub_pd(pos, _mm_cvtepi32_pd(ji));
+            let row = |j: usize| _mm_loadu_pd(g.as_ptr().add(j) as *const f64);
+            let (a1, b1, a2, b2) = (row(j1), row(j1 + 1), row(j2), row(j2 + 1));
+            let (g00, g01) = (_mm_unpacklo_pd(a1, a2), _mm_unpackhi_pd(a1, a2));
+            let (g10, g11) = (_mm_unpacklo_pd(b1, b2), _mm_unpackhi_pd(b1, b2));
+            let c = |v: f64| _mm_set1_pd(v);
+            let (mul, add, sub) = (|a, b| _mm_mul_pd(a, b), |a, b| _mm_add_pd(a, b), |a, b| _mm_sub_pd(a, b));
+            let t2 = mul(t, t);
+            let t3 = mul(t2, t);
+            // (2t³ − 3t² + 1) g₀ + (t³ − 2t² + t) Δx g₀' + (−2t³ + 3t²) g₁ + (t³ − t²) Δx g₁'
+            let h00 = add(sub(mul(c(2.0), t3), mul(c(3.0), t2)), c(1.0));
+            let h10 = add(sub(t3, mul(c(2.0), t2)), t);
+            let h01 = add(mul(c(-2.0), t3), mul(c(3.0), t2));
+            let h11 = sub(t3, t2);
+            let v = add(add(add(mul(h00, g00), mul(mul(h10, dx), g01)), mul(h01, g10)), mul(mul(h11, dx), g11));
+            // (6 (t² − t)) ((g₀ − g₁) / Δx) + (3t² − 4t + 1) g₀' + (3t² − 2t) g₁'
+            let s0 = mul(mul(c(6.0), sub(t2, t)), mul(sub(g00, g10), c(track.inv_dx)));
+            let s1 = mul(add(sub(mul(c(3.0), t2), mul(c(4.0), t)), c(1.0)), g01);
+            let s2 = mul(sub(mul(c(3.0), t2), mul(c(2.0), t)), g11);
+            return (v, add(add(s0, s1), s2));
+        }
+    }
+    eta_pair_slow(r, x1, x2)
+}
+
+/// [`eta_pair`] through [`eta_and_slope`] axle by axle (x ≤ 0, beyond the base grid).
+#[cfg(target_arch = "x86_64")]
+#[inline(never)]
+fn eta_pair_slow(r: &mut TrackReader, x1: f64, x2: f64) -> (std::arch::x86_64::__m128d, std::arch::x86_64::__m128d) {
+    use std::arch::x86_64::*;
+    let (e1, d1) = eta_and_slope(r, x1);
+    let (e2, d2) = eta_and_slope(r, x2);
+    // SAFETY: SSE2 is part of x86-64.
+    unsafe { (_mm_set_pd(e2, e1), _mm_set_pd(d2, d1)) }
+}
+
 /// a_b1 and a_b2 as linear functions of the modal state and the track input:
 /// a_bi = c_i · z + d_i · [η_1, η_2] (rows 6 and 7 of A T and of B, combined).
 #[derive(Debug, Clone)]
@@ -158,12 +256,12 @@ impl Accel {
     }
 
     /// e_i = c_i G₁ + [d_i, 0, 0]: a_bi = c_i · ξ + e_i · w when the track input now is
-    /// w[..2] (z = ξ + G₁ w).
-    fn combine(&self, g1: &[[f64; NQ]; NW]) -> ([f64; NW], [f64; NW]) {
-        let mut e = ([0.0; NW], [0.0; NW]);
+    /// w[..2] (z = ξ + G₁ w); by input, both outputs side by side: e[m] = [e_1m, e_2m].
+    fn combine(&self, g1: &[[f64; NQ]; NW]) -> [[f64; 2]; NW] {
+        let mut e = [[0.0; 2]; NW];
         for m in 0..NW {
-            e.0[m] = (0..NQ).map(|j| self.c1[j] * g1[m][j]).sum::<f64>() + if m < 2 { self.d1[m] } else { 0.0 };
-            e.1[m] = (0..NQ).map(|j| self.c2[j] * g1[m][j]).sum::<f64>() + if m < 2 { self.d2[m] } else { 0.0 };
+            e[m][0] = (0..NQ).map(|j| self.c1[j] * g1[m][j]).sum::<f64>() + if m < 2 { self.d1[m] } else { 0.0 };
+            e[m][1] = (0..NQ).map(|j| self.c2[j] * g1[m][j]).sum::<f64>() + if m < 2 { self.d2[m] } else { 0.0 };
         }
         e
     }
@@ -191,11 +289,44 @@ impl Accel {
     }
 
     /// From ξ and what it is relative to (valid when the track input now is r.w[..2]).
+    #[cfg(not(target_arch = "x86_64"))]
     #[inline(always)]
     fn eval_xi(&self, xi: &[f64; NQ], r: &XiRef) -> (f64, f64) {
         let (s1, s2) = self.dot(xi);
-        let (e1, e2, w) = (&r.e1, &r.e2, &r.w);
-        (s1 + ((e1[0] * w[0] + e1[1] * w[1]) + (e1[2] * w[2] + e1[3] * w[3])), s2 + ((e2[0] * w[0] + e2[1] * w[1]) + (e2[2] * w[2] + e2[3] * w[3])))
+        let (e, w) = (&r.e, &r.w);
+        (s1 + ((e[0][0] * w[0] + e[1][0] * w[1]) + (e[2][0] * w[2] + e[3][0] * w[3])), s2 + ((e[0][1] * w[0] + e[1][1] * w[1]) + (e[2][1] * w[2] + e[3][1] * w[3])))
+    }
+
+    /// [`Accel::eval_xi`] in SSE2, the same expression per output and lane (lanes
+    /// (j mod 4) ∈ {0, 1} and {2, 3} of [`Accel::dot`] as two registers per output,
+    /// the two outputs side by side for e · w): the same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn eval_xi(&self, xi: &[f64; NQ], r: &XiRef) -> (f64, f64) {
+        use std::arch::x86_64::*;
+        // SAFETY: loads of two f64 at index ≤ NQ − 2 of arrays of NQ f64, of r.w (NW
+        // = 4) at 0 and 2 and of the [f64; 2] rows of r.e; SSE2 is part of x86-64.
+        unsafe {
+            let ld = |a: &[f64; NQ], i: usize| _mm_loadu_pd(a.as_ptr().add(i));
+            let z: [__m128d; NQ / 2] = std::array::from_fn(|k| ld(xi, 2 * k));
+            // Lanes l = 0, 1 (blocks 0, 2, 4) and l = 2, 3 (blocks 1, 3, 5).
+            let part = |c: &[f64; NQ], o: usize| {
+                let s = _mm_mul_pd(ld(c, o), z[o / 2]);
+                let s = _mm_add_pd(s, _mm_mul_pd(ld(c, o + 4), z[o / 2 + 2]));
+                _mm_add_pd(s, _mm_mul_pd(ld(c, o + 8), z[o / 2 + 4]))
+            };
+            let (p1, q1, p2, q2) = (part(&self.c1, 0), part(&self.c1, 2), part(&self.c2, 0), part(&self.c2, 2));
+            // (s0 + s1, s2 + s3) per output, then (s0 + s1) + (s2 + s3) for both.
+            let r1 = _mm_add_pd(_mm_unpacklo_pd(p1, q1), _mm_unpackhi_pd(p1, q1));
+            let r2 = _mm_add_pd(_mm_unpacklo_pd(p2, q2), _mm_unpackhi_pd(p2, q2));
+            let s = _mm_add_pd(_mm_unpacklo_pd(r1, r2), _mm_unpackhi_pd(r1, r2));
+            let (w01, w23) = (_mm_loadu_pd(r.w.as_ptr()), _mm_loadu_pd(r.w.as_ptr().add(2)));
+            let e = |m: usize| _mm_loadu_pd(r.e[m].as_ptr());
+            let ew01 = _mm_add_pd(_mm_mul_pd(e(0), _mm_unpacklo_pd(w01, w01)), _mm_mul_pd(e(1), _mm_unpackhi_pd(w01, w01)));
+            let ew23 = _mm_add_pd(_mm_mul_pd(e(2), _mm_unpacklo_pd(w23, w23)), _mm_mul_pd(e(3), _mm_unpackhi_pd(w23, w23)));
+            let a = _mm_add_pd(s, _mm_add_pd(ew01, ew23));
+            (_mm_cvtsd_f64(a), _mm_cvtsd_f64(_mm_unpackhi_pd(a, a)))
+        }
     }
 }
 
@@ -210,15 +341,14 @@ struct XiRef {
     /// G₁ of `hs` (zero for none).
     g1: [[f64; NQ]; NW],
     /// [`Accel::combine`] of `g1`.
-    e1: [f64; NW],
-    e2: [f64; NW],
+    e: [[f64; 2]; NW],
 }
 
 impl XiRef {
     fn none(accel: &Accel) -> Self {
         let g1 = [[0.0; NQ]; NW];
-        let (e1, e2) = accel.combine(&g1);
-        XiRef { hs: 0.0, w: [0.0; NW], g1, e1, e2 }
+        let e = accel.combine(&g1);
+        XiRef { hs: 0.0, w: [0.0; NW], g1, e }
     }
 
     /// z = ξ + G₁ w (the expression of [`crate::discrete::Discrete::to_true`]).
@@ -316,10 +446,88 @@ impl BogieTrack {
         if hs.to_bits() != self.xr.hs.to_bits() {
             self.xr.g1 = *disc.g1();
             self.xr.hs = hs;
-            (self.xr.e1, self.xr.e2) = self.accel.combine(&self.xr.g1);
+            self.xr.e = self.accel.combine(&self.xr.g1);
         }
         self.xi = disc.from_true(&z, w);
         self.xr.w = *w;
+    }
+
+    /// [`Model::step`] in modal coordinates on x86-64: the same arithmetic as the
+    /// generic loop (the step of [`crate::discrete::Discrete::step_regs`], the hold
+    /// input of [`hold_input`], the track of [`eta_pair`]), with ξ and w held in SSE2
+    /// registers through the sub-steps; the same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn step_modal<const ONE: bool>(&mut self, store: &Store, v: f64, h: f64, n: usize, hs: f64, u: &[f64; 4]) -> Result<(), String> {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of x86-64; loads and stores of two f64 at index ≤ N − 2 of
+        // arrays of N f64.
+        unsafe {
+            let vv = _mm_set1_pd(v);
+            // w = [η₁, η₂, V η₁', V η₂'].
+            let mut w01 = _mm_loadu_pd(u.as_ptr());
+            let mut w23 = _mm_mul_pd(vv, _mm_loadu_pd(u.as_ptr().add(2)));
+            // ξ relative to (hs, w)? (bit for bit: integer compare of the f64 patterns.)
+            let xw = &self.xr.w;
+            let same = _mm_and_si128(
+                _mm_cmpeq_epi32(_mm_castpd_si128(w01), _mm_loadu_si128(xw.as_ptr() as *const __m128i)),
+                _mm_cmpeq_epi32(_mm_castpd_si128(w23), _mm_loadu_si128(xw.as_ptr().add(2) as *const __m128i)),
+            );
+            if !(hs.to_bits() == self.xr.hs.to_bits() && _mm_movemask_epi8(same) == 0xffff) {
+                let mut w = [0.0; NW];
+                _mm_storeu_pd(w.as_mut_ptr(), w01);
+                _mm_storeu_pd(w.as_mut_ptr().add(2), w23);
+                self.rebase_xi_slow(hs, &w);
+            }
+            let (s0, x0, a_b) = (self.s, self.x0, self.bogie.a_b);
+            let disc = self.sys.get(hs);
+            let track = &mut self.track;
+            // The first sub-step outside the loop: the usual n = 1 runs straight through
+            // (a loop would have its invariant loads of Φ and G_ξ hoisted and spilled),
+            // and its track input comes first, before ξ is loaded: no register of ξ is
+            // live across the (possible) call of the slow track path.
+            // (i / n = 1 exactly for the last sub-step: no division for n = 1.)
+            let mut s_end = if ONE || n == 1 { s0 + v * h } else { s0 + v * h * (1.0 / n as f64) };
+            let (mut eta, mut slope) = track_pair(track, store, x0, a_b, s_end);
+            let mut xi: [__m128d; NQ / 2] = std::array::from_fn(|k| _mm_loadu_pd(self.xi.as_ptr().add(2 * k)));
+            disc.step_regs(&mut xi, w01, w23);
+            (w01, w23) = (eta, _mm_mul_pd(vv, slope));
+            for i in 2..=if ONE { 1 } else { n } {
+                s_end = if i == n { s0 + v * h } else { s0 + v * h * (i as f64 / n as f64) };
+                (eta, slope) = track_pair(track, store, x0, a_b, s_end);
+                disc.step_regs(&mut xi, w01, w23);
+                (w01, w23) = (eta, _mm_mul_pd(vv, slope));
+            }
+            // Non-finite (or past 1e308 in the sum of the generic loop's check)? Σ|·|
+            // below 8e307 bounds every partial sum of any order: finite, no overflow;
+            // otherwise the generic loop's sum decides.
+            let abs = _mm_castsi128_pd(_mm_set1_epi64x(i64::MAX));
+            let mut acc = _mm_add_pd(_mm_and_pd(abs, w01), _mm_and_pd(abs, w23));
+            for r in &xi {
+                acc = _mm_add_pd(acc, _mm_and_pd(abs, *r));
+            }
+            let bound = _mm_cvtsd_f64(_mm_add_sd(acc, _mm_unpackhi_pd(acc, acc)));
+            if !(bound < 8e307) && !finite_regs(xi, w01, w23) {
+                return Err("the state became non-finite".into());
+            }
+            for (k, r) in xi.iter().enumerate() {
+                _mm_storeu_pd(self.xi.as_mut_ptr().add(2 * k), *r);
+            }
+            _mm_storeu_pd(self.xr.w.as_mut_ptr(), w01);
+            _mm_storeu_pd(self.xr.w.as_mut_ptr().add(2), w23);
+            self.s = s_end;
+            self.u_s = s_end;
+            _mm_storeu_pd(self.u.as_mut_ptr(), eta);
+            _mm_storeu_pd(self.u.as_mut_ptr().add(2), slope);
+            Ok(())
+        }
+    }
+
+    /// [`BogieTrack::step_modal`] for several sub-steps.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(never)]
+    fn step_modal_loop(&mut self, store: &Store, v: f64, h: f64, n: usize, hs: f64, u: &[f64; 4]) -> Result<(), String> {
+        self.step_modal::<false>(store, v, h, n, hs, u)
     }
 
     /// The true modal state z.
@@ -543,6 +751,12 @@ impl Model for BogieTrack {
         };
         self.rebase(store);
         let mut u = self.input_at(store, self.s);
+        #[cfg(target_arch = "x86_64")]
+        if self.sys.basis.modal {
+            // n = 1 (the usual fixed-step master) straight through; several sub-steps
+            // in a loop of their own (its register pressure stays out of the n = 1 path).
+            return if n == 1 { self.step_modal::<true>(store, v, h, n, hs, &u) } else { self.step_modal_loop(store, v, h, n, hs, &u) };
+        }
         let mut w = hold_input(&u, v);
         self.rebase_xi(hs, &w);
         let mut xi = self.xi;
@@ -560,8 +774,7 @@ impl Model for BogieTrack {
         // A NaN or infinity anywhere makes the sum non-finite (so would an overflow
         // of finite values past 1e308, which is as broken); summed as a tree, with the
         // hold input (the true state z = ξ + G₁ w is finite with ξ and w).
-        let sum = ((xi[0] + xi[1]) + (xi[2] + xi[3])) + ((xi[4] + xi[5]) + (xi[6] + xi[7])) + ((xi[8] + xi[9]) + (xi[10] + xi[11]));
-        if !(sum + ((w[0] + w[1]) + (w[2] + w[3]))).is_finite() {
+        if !finite_sum(&xi, &w) {
             return Err("the state became non-finite".into());
         }
         self.xi = xi;
@@ -619,7 +832,7 @@ impl Model for BogieTrack {
                 }
                 let disc = self.sys.get(hs);
                 xr.g1 = *disc.g1();
-                (xr.e1, xr.e2) = self.accel.combine(&xr.g1);
+                xr.e = self.accel.combine(&xr.g1);
                 xr.hs = hs;
                 xr.w = w;
             } else if w != [0.0; NW] {
@@ -667,6 +880,33 @@ mod tests {
             let (v2, d2) = d.eta_and_slope(x);
             assert_eq!((v1.to_bits(), d1.to_bits()), (v2.to_bits(), d2.to_bits()), "slope, x = {x}");
             assert_eq!(v1.to_bits(), v.to_bits(), "value with slope, x = {x}");
+        }
+    }
+
+    /// The SSE2 pair of the step (both axles at once) is the reader's, lane by lane.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn eta_pair_is_the_readers_bit_for_bit() {
+        use std::arch::x86_64::*;
+        let track = Arc::new(Track::new(TrackSpec::paper(3)).unwrap());
+        let (mut a, mut b) = (TrackReader::new(track.clone()), TrackReader::new(track.clone()));
+        let end = track.spec.length + 300.0;
+        let n = 200_000;
+        let lanes = |v: __m128d| unsafe { (_mm_cvtsd_f64(v).to_bits(), _mm_cvtsd_f64(_mm_unpackhi_pd(v, v)).to_bits()) };
+        for k in 0..=n {
+            let x2 = -3.0 + (end + 3.0) * k as f64 / n as f64 + 1e-7 * (k % 11) as f64;
+            let x1 = x2 + 2.5;
+            let (e, d) = eta_pair(&mut a, x1, x2);
+            let (e1, d1) = b.eta_and_slope(x1);
+            let (e2, d2) = b.eta_and_slope(x2);
+            assert_eq!(lanes(e), (e1.to_bits(), e2.to_bits()), "x2 = {x2}");
+            assert_eq!(lanes(d), (d1.to_bits(), d2.to_bits()), "slope, x2 = {x2}");
+        }
+        for x in [0.0, -0.0, 1e-300, f64::MIN_POSITIVE, 1e30, f64::INFINITY, f64::NAN] {
+            let (e, d) = eta_pair(&mut a, x, x);
+            let (e1, d1) = b.eta_and_slope(x);
+            assert_eq!(lanes(e), (e1.to_bits(), e1.to_bits()), "x = {x}");
+            assert_eq!(lanes(d), (d1.to_bits(), d1.to_bits()), "x = {x}");
         }
     }
 }

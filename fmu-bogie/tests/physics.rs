@@ -404,3 +404,79 @@ fn saved_state_continues_bit_for_bit_and_the_previous_layout_loads() {
     let mut r = Reader::new(&bad);
     assert!(BogieTrack::new(&store, &log).unwrap().load(&mut r).is_err());
 }
+
+/// Fingerprint of the outputs over a few long runs (bit patterns, FNV-1a), pinned: the
+/// speed work on the step (SSE2 kernels, the ξ form's register paths, the blocked and
+/// vectorised track synthesis) is meant to give the same bits as the plain code it
+/// replaced, and this holds it to that. The values were recorded with the plain
+/// point-at-a-time code paths; the computation is IEEE basic operations and the
+/// pure-Rust libm only, so they are the same on every x86-64 machine. A change that is
+/// meant to alter results (physics, hold, track) must pass the accuracy tests above
+/// and then re-record them: `cargo test --release -p fmu-bogie --test physics
+/// fingerprint -- --nocapture` prints the new ones.
+#[test]
+fn fingerprint() {
+    fn fnv(h: &mut u64, x: f64) {
+        for b in x.to_bits().to_le_bytes() {
+            *h ^= b as u64;
+            *h = h.wrapping_mul(0x100000001b3);
+        }
+    }
+    let log = Logger::silent();
+    let all = [vr::A_B1, vr::A_B2, vr::Z_B, vr::THETA_B, vr::Z_W1, vr::Z_W2, vr::Z_R1, vr::Z_R2, vr::V_B, vr::OMEGA_B, vr::ETA1, vr::ETA2, vr::Q1, vr::Q2, vr::F_B1, vr::F_B2, vr::X];
+    // (name, store, h, steps, per-step store changes)
+    let scen: Vec<(&str, Store, f64, usize, Box<dyn Fn(usize, &mut Store)>)> = vec![
+        ("2048-const", store_with(&[]), 1.0 / 2048.0, 40960, Box::new(|_, _| {})),
+        ("500-varying", store_with(&[(vr::TRACK_X0, 30.0)]), 1.0 / 500.0, 10000, Box::new(|k, s| {
+            s.set_real(vr::V, 30.0 + (k % 7) as f64);
+            if k % 1000 == 0 {
+                s.set_real(vr::F_S, 167000.0 + 10.0 * k as f64);
+            }
+            if k == 5000 {
+                s.set_real(vr::DAMPER1_FAILURE, 0.5);
+            }
+        })),
+        ("one-step", store_with(&[]), 20.0, 1, Box::new(|_, _| {})),
+        ("beyond-L", store_with(&[(vr::TRACK_X0, 1800.0)]), 1.0 / 2048.0, 40960, Box::new(|_, _| {})),
+        ("external", store_with(&[(vr::TRACK_ETA_ADM, 0.0)]), 1.0 / 1000.0, 20000, Box::new(|k, s| {
+            s.set_real(vr::ETA1_EXT, 1e-3 * ((k as f64) * 0.01).sin());
+            s.set_real(vr::ETA2_EXT, 1e-3 * ((k as f64) * 0.013).cos());
+        })),
+    ];
+    let mut got = Vec::new();
+    for (name, store, h, steps, change) in scen {
+        let mut st = store.clone();
+        if name == "external" {
+            st.set_boolean(vr::TRACK_EXTERNAL, true);
+        }
+        let mut m = BogieTrack::new(&st, &log).unwrap();
+        let mut hash = 0xcbf29ce484222325u64;
+        for k in 0..steps {
+            let before = st.real(vr::DAMPER1_FAILURE);
+            change(k, &mut st);
+            if st.real(vr::DAMPER1_FAILURE) != before {
+                m.tune(&st, &log).unwrap();
+            }
+            m.step(&st, k as f64 * h, h, &log).unwrap();
+            m.outputs_for(&mut st, &[vr::A_B1, vr::A_B2]);
+            fnv(&mut hash, st.real(vr::A_B1));
+            fnv(&mut hash, st.real(vr::A_B2));
+            if k % 97 == 0 || k + 1 == steps {
+                m.outputs(&mut st);
+                for v in all {
+                    fnv(&mut hash, st.real(v));
+                }
+            }
+        }
+        println!("fingerprint {name}: {hash:016x}");
+        got.push((name, hash));
+    }
+    let expected = [
+        ("2048-const", 0xec2df4d47f3e0eb1u64),
+        ("500-varying", 0x71416d264a53624f),
+        ("one-step", 0x22e74882442a203a),
+        ("beyond-L", 0x91898b4383fcb9da),
+        ("external", 0x814c03ab4ecc1676),
+    ];
+    assert_eq!(got, expected, "output bits changed (hashes as name, value)");
+}

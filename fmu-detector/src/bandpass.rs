@@ -234,15 +234,22 @@ impl BandPass {
 #[derive(Clone, Debug, PartialEq)]
 pub struct StereoBandPass {
     /// Coefficients per section: [b0, b1, b2, a1, a2], each for both channels.
-    coef: [[[f64; 2]; 5]; MAX_SECTIONS],
+    coef: [[Pair; 5]; MAX_SECTIONS],
     /// States per section: [s0, s1], each for both channels.
-    state: [[[f64; 2]; 2]; MAX_SECTIONS],
+    state: [[Pair; 2]; MAX_SECTIONS],
     n: usize,
 }
 
+/// A value per channel, 16-byte aligned (an SSE2 memory operand as it is).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(16))]
+struct Pair([f64; 2]);
+
+const ZERO: Pair = Pair([0.0; 2]);
+
 impl StereoBandPass {
     pub fn new(d: &Design) -> Self {
-        let mut f = StereoBandPass { coef: [[[0.0; 2]; 5]; MAX_SECTIONS], state: [[[0.0; 2]; 2]; MAX_SECTIONS], n: 0 };
+        let mut f = StereoBandPass { coef: [[ZERO; 5]; MAX_SECTIONS], state: [[ZERO; 2]; MAX_SECTIONS], n: 0 };
         f.set_design(d);
         f
     }
@@ -253,30 +260,47 @@ impl StereoBandPass {
         for (c, s) in self.coef.iter_mut().zip(&d.sections) {
             let k = [s.b[0], s.b[1], s.b[2], s.a[0], s.a[1]];
             for (ci, ki) in c.iter_mut().zip(k) {
-                *ci = [ki, ki];
+                *ci = Pair([ki, ki]);
             }
         }
     }
 
     pub fn reset(&mut self) {
-        self.state = [[[0.0; 2]; 2]; MAX_SECTIONS];
+        self.state = [[ZERO; 2]; MAX_SECTIONS];
     }
 
     /// Filters one sample of each channel.
     #[inline]
     pub fn filter(&mut self, x: [f64; 2]) -> [f64; 2] {
+        // The usual cascades (4 sections, with or without the notch) unrolled; the
+        // same operations in the same order whatever the path.
+        match self.n {
+            4 => self.cascade::<4>(x),
+            5 => self.cascade::<5>(x),
+            n => self.cascade_n(x, n),
+        }
+    }
+
+    #[inline(always)]
+    fn cascade<const N: usize>(&mut self, x: [f64; 2]) -> [f64; 2] {
+        self.cascade_n(x, N)
+    }
+
+    #[inline(always)]
+    fn cascade_n(&mut self, x: [f64; 2], n: usize) -> [f64; 2] {
         let mut y = x;
-        for (c, st) in self.coef[..self.n].iter().zip(self.state.iter_mut()) {
-            let [b0, b1, b2, a1, a2] = *c;
+        for (c, st) in self.coef[..n].iter().zip(self.state.iter_mut()) {
+            let [b0, b1, b2, a1, a2] = c.map(|p| p.0);
+            let [t0, t1] = st.map(|p| p.0);
             let mut out = [0.0; 2];
             let mut s0 = [0.0; 2];
             let mut s1 = [0.0; 2];
             for ch in 0..2 {
-                out[ch] = b0[ch] * y[ch] + st[0][ch];
-                s0[ch] = b1[ch] * y[ch] - a1[ch] * out[ch] + st[1][ch];
+                out[ch] = b0[ch] * y[ch] + t0[ch];
+                s0[ch] = b1[ch] * y[ch] - a1[ch] * out[ch] + t1[ch];
                 s1[ch] = b2[ch] * y[ch] - a2[ch] * out[ch];
             }
-            *st = [s0, s1];
+            *st = [Pair(s0), Pair(s1)];
             y = out;
         }
         y
@@ -294,14 +318,14 @@ impl StereoBandPass {
     /// Section `i`'s state [s0, s1] of channel `ch` (0 or 1), for saving.
     pub fn state(&self, ch: usize, i: usize) -> [f64; 2] {
         let s = &self.state[i];
-        [s[0][ch], s[1][ch]]
+        [s[0].0[ch], s[1].0[ch]]
     }
 
     /// Sets the states of channel `ch` (2 values per section; extra ones are ignored).
     pub fn set_states(&mut self, ch: usize, s: &[[f64; 2]]) {
         for (st, v) in self.state[..self.n].iter_mut().zip(s) {
-            st[0][ch] = v[0];
-            st[1][ch] = v[1];
+            st[0].0[ch] = v[0];
+            st[1].0[ch] = v[1];
         }
     }
 }

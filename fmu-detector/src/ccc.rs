@@ -66,6 +66,18 @@ pub fn search_range(lag: f64, kmax: usize) -> (usize, usize) {
     (lo.min(hi), hi)
 }
 
+/// The lags [`evaluate`] reads at the fractional lag `lag` (samples): cross sums and
+/// a1 sums at lo ..= hi, and the a1 sums at lag 0 (for the RMS); what
+/// [`CrossSums::prepare`] must make readable.
+pub fn lags_used(lag: f64, kmax: usize) -> (usize, usize) {
+    let (lo, hi) = search_range(lag, kmax);
+    // ccc_frac reads ⌊x⌋ and ⌊x⌋ + 1 at x = lag, 0.75 lag (≥ lo) and 1.25 lag (at most
+    // kmax − 1).
+    let top = |x: f64| x.floor() as usize + 1;
+    let hi = hi.max(top(lag)).max(top((1.25 * lag).min(kmax.saturating_sub(1) as f64)));
+    (lo, hi.min(kmax))
+}
+
 /// Evaluates the current window at the fractional lag `lag` (samples, 0 ≤ lag < kmax)
 /// with sample rate `fs`. `None` if a channel is constant.
 pub fn evaluate(s: &CrossSums, lag: f64, fs: f64) -> Option<Evaluation> {

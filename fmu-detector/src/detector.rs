@@ -3,7 +3,7 @@
 //! `bogie detect` (CSV recordings) and by `bogie study`.
 
 use crate::bandpass::{band, Design, StereoBandPass};
-use crate::ccc::{evaluate, Evaluation};
+use crate::ccc::{evaluate, lags_used, Evaluation};
 use crate::reference::Reference;
 use crate::verdict::{features, scores, Alarm, Features, RefPoint, Verdict};
 use crate::window::CrossSums;
@@ -243,7 +243,7 @@ impl Detector {
             alias_speed,
             aliasing: false,
             v_design: 0.0,
-            sums: CrossSums::decimated(n_win, kmax, dec),
+            sums: CrossSums::with_hop(n_win, kmax, dec, every as usize),
             good: 0,
             n: 0,
             alarm: Alarm::default(),
@@ -263,6 +263,12 @@ impl Detector {
     /// sum (D = 1, M = window samples at full rate).
     pub fn decimation(&self) -> (usize, usize) {
         (self.sums.decimation(), self.sums.count())
+    }
+
+    /// Grid points per block when the window sums use the block form (see
+    /// [`crate::window`]), `None` for the running form.
+    pub fn block(&self) -> Option<usize> {
+        self.sums.block()
     }
 
     /// The speed (m/s) from which the decimated sums alias: 2·V/λ_min ≥ f_s/D
@@ -294,8 +300,10 @@ impl Detector {
 
     /// Adds one sample (a1, a2 in m/s², V in m/s). Returns `true` when a window was
     /// evaluated (valid or not); the results are in [`Detector::out`].
+    #[inline]
     pub fn push(&mut self, a1: f64, a2: f64, v: f64) -> bool {
-        let finite = a1.is_finite() && a2.is_finite() && v.is_finite();
+        // x − x is +0 for every finite x and NaN otherwise (one test for all three).
+        let finite = (a1 - a1) + (a2 - a2) + (v - v) == 0.0;
         let usable = finite && v >= self.cfg.v_min;
         if usable {
             self.v_now = v;
@@ -303,19 +311,7 @@ impl Detector {
         let (mut x1, mut x2) = if finite { (a1, a2) } else { (0.0, 0.0) };
         if self.cfg.filter {
             if usable && (self.v_design == 0.0 || (v - self.v_design).abs() > REDESIGN * self.v_design) {
-                match self.design_for(v) {
-                    Ok(d) => {
-                        self.bp.set_design(&d);
-                        self.v_design = v;
-                        self.design_error = None;
-                        if v >= self.alias_speed {
-                            self.aliasing = true;
-                        }
-                    }
-                    Err(e) => {
-                        self.design_error = Some(e);
-                    }
-                }
+                self.redesign(v);
             }
             if !finite {
                 self.bp.reset();
@@ -336,12 +332,35 @@ impl Detector {
         true
     }
 
+    /// A new band-pass design for speed `v` (rare: out of the per-sample path).
+    #[cold]
+    #[inline(never)]
+    fn redesign(&mut self, v: f64) {
+        match self.design_for(v) {
+            Ok(d) => {
+                self.bp.set_design(&d);
+                self.v_design = v;
+                self.design_error = None;
+                if v >= self.alias_speed {
+                    self.aliasing = true;
+                }
+            }
+            Err(e) => {
+                self.design_error = Some(e);
+            }
+        }
+    }
+
+    /// Once per hop: out of the per-sample path.
+    #[inline(never)]
     fn evaluate(&mut self) {
         self.out.window_end = (self.n - 1) as f64 / self.fs;
         let need = self.sums.needed();
         let v = self.v_now;
         let e = if self.good >= need && v >= self.cfg.v_min {
             let lag = self.cfg.wheelbase / v * self.fs;
+            let (lo, hi) = lags_used(lag, self.kmax);
+            self.sums.prepare(lo, hi);
             evaluate(&self.sums, lag, self.fs)
         } else {
             None

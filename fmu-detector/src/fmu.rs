@@ -133,6 +133,64 @@ impl CccDetector {
         self.h = h;
         Ok(())
     }
+
+    /// The first step (the sample rate follows from h), or a step of another size (the
+    /// detector restarts at the new rate). Rare: out of the per-step path.
+    #[cold]
+    #[inline(never)]
+    fn restart(&mut self, t: f64, h: f64, log: &Logger) -> Result<(), String> {
+        if self.det.is_none() {
+            return self.start(h, log);
+        }
+        let old = self.h;
+        let mut next = self.clone();
+        next.start(h, log)?;
+        log.warning(&format!(
+            "fmi2DoStep at t = {t} s: the communication step changed from {old} s to {h} s; the detector samples its inputs once per step, so it restarted at {} Hz (windows restart: valid = false until a new window is full)",
+            1.0 / h
+        ));
+        *self = next;
+        Ok(())
+    }
+
+    /// The log messages of a step: a band-pass problem (once until it clears), the
+    /// aliasing warning (once), the fault raised or cleared (`fault_changed`). Rare:
+    /// out of the per-step path.
+    #[cold]
+    #[inline(never)]
+    fn report(&mut self, store: &Store, t: f64, fault_changed: bool, log: &Logger) {
+        let Some(d) = &self.det else { return };
+        match (&d.design_error, self.design_warned) {
+            (Some(e), false) => {
+                log.warning(&format!("t = {t} s: band-pass unusable at V = {} m/s ({e}): windows are not valid", store.real(vr::V)));
+                self.design_warned = true;
+            }
+            (None, true) => self.design_warned = false,
+            _ => {}
+        }
+        if d.aliasing && !self.alias_warned {
+            let (dec, _) = d.decimation();
+            log.warning(&format!(
+                "t = {t} s: V = {} m/s reaches {:.1} m/s, where the band-passed products (up to 2·V/lambda_min = {:.1} Hz) alias in window sums taken every {dec} samples ({:.1} Hz): CCC values may be biased; raise sum_rate (or set it to 0) for such speeds",
+                store.real(vr::V),
+                d.alias_speed(),
+                2.0 * store.real(vr::V) / self.cfg.lambda_min,
+                1.0 / (self.h * dec as f64)
+            ));
+            self.alias_warned = true;
+        }
+        if fault_changed {
+            let o = &d.out;
+            if o.verdict.fault {
+                log.event(&format!(
+                    "t = {t} s: fault raised, suspect axle {} (score1 = {:.2}, score2 = {:.2}, ccc = {:.3})",
+                    o.verdict.suspect_axle, o.verdict.score1, o.verdict.score2, o.eval.ccc
+                ));
+            } else {
+                log.event(&format!("t = {t} s: fault cleared"));
+            }
+        }
+    }
 }
 
 impl Model for CccDetector {
@@ -186,50 +244,15 @@ impl Model for CccDetector {
     }
 
     fn step(&mut self, store: &Store, t: f64, h: f64, log: &Logger) -> Result<(), String> {
-        if self.det.is_none() {
-            self.start(h, log)?;
-        } else if (h - self.h).abs() > STEP_TOLERANCE * self.h {
-            let old = self.h;
-            let mut next = self.clone();
-            next.start(h, log)?;
-            log.warning(&format!(
-                "fmi2DoStep at t = {t} s: the communication step changed from {old} s to {h} s; the detector samples its inputs once per step, so it restarted at {} Hz (windows restart: valid = false until a new window is full)",
-                1.0 / h
-            ));
-            *self = next;
+        if self.det.is_none() || (h - self.h).abs() > STEP_TOLERANCE * self.h {
+            self.restart(t, h, log)?;
         }
         let d = self.det.as_mut().ok_or("no detector")?;
         let was_fault = d.out.verdict.fault;
         let evaluated = d.push(store.real(vr::A1), store.real(vr::A2), store.real(vr::V));
-        match (&d.design_error, self.design_warned) {
-            (Some(e), false) => {
-                log.warning(&format!("t = {t} s: band-pass unusable at V = {} m/s ({e}): windows are not valid", store.real(vr::V)));
-                self.design_warned = true;
-            }
-            (None, true) => self.design_warned = false,
-            _ => {}
-        }
-        if d.aliasing && !self.alias_warned {
-            let (dec, _) = d.decimation();
-            log.warning(&format!(
-                "t = {t} s: V = {} m/s reaches {:.1} m/s, where the band-passed products (up to 2·V/lambda_min = {:.1} Hz) alias in window sums taken every {dec} samples ({:.1} Hz): CCC values may be biased; raise sum_rate (or set it to 0) for such speeds",
-                store.real(vr::V),
-                d.alias_speed(),
-                2.0 * store.real(vr::V) / self.cfg.lambda_min,
-                1.0 / (self.h * dec as f64)
-            ));
-            self.alias_warned = true;
-        }
-        if evaluated && d.out.verdict.fault != was_fault {
-            let o = &d.out;
-            if o.verdict.fault {
-                log.event(&format!(
-                    "t = {t} s: fault raised, suspect axle {} (score1 = {:.2}, score2 = {:.2}, ccc = {:.3})",
-                    o.verdict.suspect_axle, o.verdict.score1, o.verdict.score2, o.eval.ccc
-                ));
-            } else {
-                log.event(&format!("t = {t} s: fault cleared"));
-            }
+        let fault_changed = evaluated && d.out.verdict.fault != was_fault;
+        if fault_changed || d.design_error.is_some() != self.design_warned || (d.aliasing && !self.alias_warned) {
+            self.report(store, t, fault_changed, log);
         }
         Ok(())
     }

@@ -379,6 +379,9 @@ fn decimated_ccc_is_the_pearson_coefficient_of_the_grid_points() {
         let mut d = Detector::with_reference(cfg, fs, None).unwrap();
         let (dec, m) = d.decimation();
         assert_eq!(dec, 16);
+        // Hop 512 samples = 32 grid points divides M = 256: blocks of 32 grid points;
+        // the other hops are not multiples of D: running sums.
+        assert_eq!(d.block(), if hop == 0.25 { Some(32) } else { None }, "window {window} s, hop {hop} s");
         assert_eq!(m, ((window * fs).round() as usize + 8) / 16);
         let (f1, f2) = filtered(&d, &a1, &a2, v);
         let (_, kmax, _) = d.sizes();
@@ -483,4 +486,47 @@ fn sum_rate_is_checked_and_aliasing_is_flagged() {
         assert_eq!(d.aliasing, flagged, "V = {v}");
     }
     assert!(Detector::new(Config::default(), 2048.0).unwrap().alias_speed() > 150.0);
+}
+
+#[test]
+fn block_sums_stay_exact_over_long_runs_and_after_a_huge_transient() {
+    // Block form (window 3 s = 384 grid points, hop 0.5 s = 64: blocks of 64, 6 per
+    // window), 40 s with a 1e6 burst at 5 s: every window at least one window after
+    // the burst equals the plain double loop on the grid (nothing carries over from
+    // one window to the next), through many turns of the block ring.
+    let fs = 2048.0;
+    let v = 137.0 / 3.6;
+    let cfg = Config { window: 3.0, update_interval: 0.5, wheel_diameter: 0.0, ..Config::default() };
+    let lag = cfg.wheelbase / v * fs;
+    let (mut a1, mut a2) = broadband(40 * 2048, (0.8 * lag) as usize, 51);
+    for i in 5 * 2048..5 * 2048 + 200 {
+        a1[i] *= 1e6;
+        a2[i] *= 1e6;
+    }
+    let mut d = Detector::with_reference(cfg, fs, None).unwrap();
+    assert_eq!(d.block(), Some(64));
+    let (dec, m) = d.decimation();
+    let (f1, f2) = filtered(&d, &a1, &a2, v);
+    let mut checked = 0;
+    for i in 0..a1.len() {
+        if d.push(a1[i], a2[i], v) && d.out.valid && i > 5 * 2048 + 200 + 3 * 2048 + 600 {
+            let k0 = lag.floor() as usize;
+            let f = lag - k0 as f64;
+            let want = (1.0 - f) * brute_grid_ccc(&f1, &f2, i, dec, m, k0) + f * brute_grid_ccc(&f1, &f2, i, dec, m, k0 + 1);
+            assert!((d.out.eval.ccc - want).abs() < 1e-9, "window ending at {i}: {} vs {want}", d.out.eval.ccc);
+            let rms2 = (brute_grid_sq(&f2, i, dec, m) / m as f64).sqrt();
+            assert!((d.out.eval.rms2 - rms2).abs() < 1e-9 * rms2);
+            checked += 1;
+        }
+    }
+    assert!(checked >= 50, "only {checked} windows checked");
+}
+
+/// Σ a[g]² over the `m` newest grid points g ≤ end (as in `brute_grid_ccc`).
+fn brute_grid_sq(a: &[f64], end: usize, dec: usize, m: usize) -> f64 {
+    let mut g = end;
+    while (g + 1 + dec / 2) % dec != 0 {
+        g -= 1;
+    }
+    (0..m).map(|j| a[g - j * dec] * a[g - j * dec]).sum()
 }
