@@ -6,7 +6,10 @@
 //!   plumbing asks after a step), through the Rust API;
 //! - `instance_2048`: the same through the FMI instance (state machine, value checks,
 //!   the store) without the C ABI: set V, doStep, get a_b1, a_b2;
-//! - `model_outputs_all`: every output (the full output computation).
+//! - `model_outputs_all`: every output (the full output computation);
+//! - `track_new`: the synthesis of the paper's track over [0, L] (most of an
+//!   instantiation);
+//! - `track_chunk`: one extension chunk beyond L (1024 grid intervals, ≈96 m).
 //! The C API on top (pointer checks, the busy flag, catch_unwind) is what
 //! `bogie bench` measures through the packed FMU.
 
@@ -114,9 +117,30 @@ fn instance(c: &mut Criterion) {
     });
 }
 
+fn track(c: &mut Criterion) {
+    let mut seed = 0;
+    c.bench_function("track_new", |bch| {
+        bch.iter(|| {
+            seed += 1;
+            black_box(Track::new(TrackSpec::paper(seed)).unwrap())
+        })
+    });
+    let t = Arc::new(Track::new(TrackSpec::paper(7)).unwrap());
+    let mut r = TrackReader::new(t.clone());
+    let xb = t.base_intervals() as f64 * t.dx;
+    let mut chunk = 0u64;
+    c.bench_function("track_chunk", |bch| {
+        bch.iter(|| {
+            // One read per chunk, forward: every read computes a new chunk.
+            chunk += 1;
+            black_box(r.eta(xb + (chunk as f64 + 0.5) * 1024.0 * t.dx))
+        })
+    });
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
-    targets = kernels, model, instance
+    targets = kernels, model, instance, track
 }
 criterion_main!(benches);

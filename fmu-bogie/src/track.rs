@@ -12,8 +12,9 @@
 //!
 //! **Evaluation.** The sum is evaluated exactly on a grid of spacing
 //! Δx = λ_min/32 (value and slope, by phasor recurrence re-synchronised with exact
-//! cos/sin every 256 points; four points at a time, each with its own sums, which
-//! is the same arithmetic as one point at a time), and read between grid points by
+//! cos/sin every 256 points; four points at a time, each with its own sums, and
+//! with AVX or SSE2 four or two 256-point segments side by side, one per SIMD lane:
+//! all the same arithmetic, bit for bit, as one point at a time), and read between grid points by
 //! cubic Hermite interpolation: the interpolation error is below 3·10⁻⁷ of the
 //! amplitude of the shortest wavelength, which itself is a small part of η. The
 //! readers give the slope dη/dx of the same interpolant (the FMU's hold input). The
@@ -45,6 +46,8 @@ const RESYNC: usize = 256;
 /// Grid points per block of the synthesis (see `Components::fill`); divides RESYNC.
 const BLOCK: usize = 4;
 const _: () = assert!(RESYNC % BLOCK == 0);
+/// Segments of RESYNC points synthesised side by side (AVX lanes; see `Components::fill`).
+const LANES: usize = 4;
 /// Grid intervals per extension chunk beyond L.
 const CHUNK: usize = 1024;
 /// Most phasor updates (components × grid points) a track synthesis may take: about
@@ -209,30 +212,73 @@ impl Components {
     /// the constants of `st` (made for this dx) and the caller's scratch phasors, so
     /// nothing is allocated.
     ///
-    /// Points are computed [`BLOCK`] at a time: for each component, its phasor is
-    /// rotated through the block's points while each point keeps its own running sums.
+    /// The points fall into re-synchronisation segments of [`RESYNC`] points, each
+    /// starting from exact phasors e^{i(Ω_k x_s + φ_k)} (x_s = x_start + i_s·dx, the
+    /// segment's first point) and independent of the others. Segments are computed
+    /// [`LANES`] at a time with AVX (one segment per SIMD lane; detected at run time),
+    /// else 2 at a time with SSE2 (x86-64), else one at a time; within a segment,
+    /// [`BLOCK`] points at a time: for each component, its phasor is rotated through
+    /// the block's points while each point keeps its own running sums.
+    ///
     /// Every point still sums its components in the order k = 0 … N−1 and every
-    /// phasor takes the same rotations as one point at a time would (the same IEEE
-    /// operations in the same order: the same bits), but the block's sums are
-    /// independent chains of additions instead of one, and each component's
-    /// constants are loaded once per block.
+    /// phasor takes the same rotations from the same re-synchronisation as one point
+    /// at a time would: the same IEEE operations (separate multiplies and adds, no
+    /// fused multiply-add) in the same order, so the same bits on every path and
+    /// every platform. Only independent work (points, segments) runs side by side.
     fn fill(&self, st: &Stepper, scratch: &mut Phasors, x_start: f64, out: &mut [[f64; 2]]) {
+        self.fill_lanes(st, scratch, x_start, out, LANES);
+    }
+
+    /// [`Components::fill`] with at most `max_lanes` segments side by side (1: the
+    /// portable path; 2: SSE2; 4: AVX where available), for the tests that compare
+    /// the paths.
+    fn fill_lanes(&self, st: &Stepper, scratch: &mut Phasors, x_start: f64, out: &mut [[f64; 2]], max_lanes: usize) {
+        let segments = out.len().div_ceil(RESYNC);
+        let mut seg = 0;
+        #[cfg(target_arch = "x86_64")]
+        if max_lanes >= 2 {
+            if max_lanes >= LANES && std::is_x86_feature_detected!("avx") {
+                // Three segments or more: a 4-lane pass (a missing 4th segment is a
+                // dummy lane whose results are dropped).
+                while segments.saturating_sub(seg) >= 3 {
+                    // SAFETY: AVX is available (checked just above).
+                    unsafe { simd::fill_avx(self, st, scratch, x_start, seg, out) };
+                    seg += LANES;
+                }
+            }
+            while segments.saturating_sub(seg) >= 2 {
+                // SAFETY: SSE2 is part of the x86-64 baseline.
+                unsafe { simd::fill_sse2(self, st, scratch, x_start, seg, out) };
+                seg += 2;
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = max_lanes;
+        while seg < segments {
+            self.fill_segment(st, scratch, x_start, seg, out);
+            seg += 1;
+        }
+    }
+
+    /// The points of segment `seg` of [`Components::fill`], one segment at a time
+    /// (the portable path, and the odd segment of the SIMD paths).
+    fn fill_segment(&self, st: &Stepper, scratch: &mut Phasors, x_start: f64, seg: usize, out: &mut [[f64; 2]]) {
         let n = self.omega.len();
         let dx = st.dx;
         let (re, im) = (&mut scratch.re[..n], &mut scratch.im[..n]);
         let (u, uw, rot_re, rot_im) = (&self.u[..n], &st.uw[..n], &st.rot_re[..n], &st.rot_im[..n]);
-        let mut i = 0;
-        while i < out.len() {
-            if i % RESYNC == 0 {
-                let x = x_start + i as f64 * dx;
-                for k in 0..n {
-                    let arg = self.omega[k] * x + self.phase[k];
-                    re[k] = libm::cos(arg);
-                    im[k] = libm::sin(arg);
-                }
-            }
+        let i0 = seg * RESYNC;
+        let end = out.len().min(i0 + RESYNC);
+        let x = x_start + i0 as f64 * dx;
+        for k in 0..n {
+            let (sn, cs) = libm::sincos(self.omega[k] * x + self.phase[k]);
+            re[k] = cs;
+            im[k] = sn;
+        }
+        let mut i = i0;
+        while i < end {
             // (RESYNC is a multiple of BLOCK: a block never straddles a re-synchronisation.)
-            if out.len() - i >= BLOCK {
+            if end - i >= BLOCK {
                 let mut v = [0.0; BLOCK];
                 let mut d = [0.0; BLOCK];
                 for k in 0..n {
@@ -266,7 +312,112 @@ impl Components {
             }
         }
     }
+
+    /// Exact phasors for the `L` segments from `seg` on, lane-interleaved
+    /// (`re[k·L + l]` for segment seg + l); lanes past the end of `out` get zeros.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn resync_lanes<const L: usize>(&self, dx: f64, scratch: &mut Phasors, x_start: f64, seg: usize, len: usize) {
+        let n = self.omega.len();
+        let (re, im) = (&mut scratch.re[..n * L], &mut scratch.im[..n * L]);
+        for l in 0..L {
+            let i0 = (seg + l) * RESYNC;
+            if i0 < len {
+                let x = x_start + i0 as f64 * dx;
+                for k in 0..n {
+                    let (sn, cs) = libm::sincos(self.omega[k] * x + self.phase[k]);
+                    re[k * L + l] = cs;
+                    im[k * L + l] = sn;
+                }
+            } else {
+                for k in 0..n {
+                    re[k * L + l] = 0.0;
+                    im[k * L + l] = 0.0;
+                }
+            }
+        }
+    }
 }
+
+/// Segments of the synthesis computed side by side, one per SIMD lane (x86-64).
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    use super::{Components, Phasors, Stepper, BLOCK, RESYNC};
+    use std::arch::x86_64::*;
+
+    /// The lane kernel: `$lanes` segments from `seg` on, `BLOCK` points per pass over
+    /// the components; per lane exactly the operations of `Components::fill_segment`.
+    macro_rules! lanes_kernel {
+        ($c:ident, $st:ident, $scratch:ident, $x_start:ident, $seg:ident, $out:ident, $lanes:literal, $vt:ty,
+         $zero:ident, $set1:ident, $load:ident, $store:ident, $add:ident, $sub:ident, $mul:ident) => {{
+            const L: usize = $lanes;
+            let n = $c.omega.len();
+            let len = $out.len();
+            $c.resync_lanes::<L>($st.dx, $scratch, $x_start, $seg, len);
+            let (re, im) = (&mut $scratch.re[..n * L], &mut $scratch.im[..n * L]);
+            let (u, uw, rot_re, rot_im) = (&$c.u[..n], &$st.uw[..n], &$st.rot_re[..n], &$st.rot_im[..n]);
+            let i0 = $seg * RESYNC;
+            // Points of the first (the longest) lane.
+            let m = (len - i0).min(RESYNC);
+            let mut b = 0;
+            while b < m {
+                let mut v: [$vt; BLOCK] = [$zero(); BLOCK];
+                let mut d: [$vt; BLOCK] = [$zero(); BLOCK];
+                for k in 0..n {
+                    // SAFETY: k·L + L ≤ n·L, the length of re and im.
+                    let (mut r, mut s) = unsafe { ($load(re.as_ptr().add(k * L)), $load(im.as_ptr().add(k * L))) };
+                    let (uk, wk, cr, ci) = ($set1(u[k]), $set1(uw[k]), $set1(rot_re[k]), $set1(rot_im[k]));
+                    for p in 0..BLOCK {
+                        v[p] = $add(v[p], $mul(uk, r));
+                        d[p] = $sub(d[p], $mul(wk, s));
+                        let r2 = $sub($mul(r, cr), $mul(s, ci));
+                        s = $add($mul(r, ci), $mul(s, cr));
+                        r = r2;
+                    }
+                    // SAFETY: as for the loads.
+                    unsafe {
+                        $store(re.as_mut_ptr().add(k * L), r);
+                        $store(im.as_mut_ptr().add(k * L), s);
+                    }
+                }
+                let (mut vl, mut dl) = ([[0.0f64; L]; BLOCK], [[0.0f64; L]; BLOCK]);
+                for p in 0..BLOCK {
+                    // SAFETY: [f64; L] holds one vector.
+                    unsafe {
+                        $store(vl[p].as_mut_ptr(), v[p]);
+                        $store(dl[p].as_mut_ptr(), d[p]);
+                    }
+                }
+                for l in 0..L {
+                    let base = i0 + l * RESYNC + b;
+                    for p in 0..BLOCK {
+                        // Points past the segment's end (or the end of `out`) are dropped.
+                        if b + p < RESYNC && base + p < len {
+                            $out[base + p] = [vl[p][l], dl[p][l]];
+                        }
+                    }
+                }
+                b += BLOCK;
+            }
+        }};
+    }
+
+    /// Four segments from `seg` on, one per AVX lane.
+    ///
+    /// # Safety
+    /// The CPU must support AVX.
+    #[target_feature(enable = "avx")]
+    pub(super) unsafe fn fill_avx(c: &Components, st: &Stepper, scratch: &mut Phasors, x_start: f64, seg: usize, out: &mut [[f64; 2]]) {
+        lanes_kernel!(c, st, scratch, x_start, seg, out, 4, __m256d, _mm256_setzero_pd, _mm256_set1_pd, _mm256_loadu_pd, _mm256_storeu_pd, _mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd);
+    }
+
+    /// Two segments from `seg` on, one per SSE2 lane (SSE2 is part of x86-64).
+    #[target_feature(enable = "sse2")]
+    pub(super) fn fill_sse2(c: &Components, st: &Stepper, scratch: &mut Phasors, x_start: f64, seg: usize, out: &mut [[f64; 2]]) {
+        lanes_kernel!(c, st, scratch, x_start, seg, out, 2, __m128d, _mm_setzero_pd, _mm_set1_pd, _mm_loadu_pd, _mm_storeu_pd, _mm_add_pd, _mm_sub_pd, _mm_mul_pd);
+    }
+}
+
 
 /// The constants of the phasor recurrence: U_k Ω_k and the rotation e^{iΩ_k Δx}.
 /// Computed once per track (they depend on the components and Δx only).
@@ -279,7 +430,8 @@ struct Stepper {
 }
 
 /// The running phasors e^{i(Ω_k x + φ_k)} of one evaluation: scratch, one per reader,
-/// allocated with the reader so that reading beyond L allocates nothing.
+/// allocated with the reader so that reading beyond L allocates nothing. Room for
+/// [`LANES`] segments side by side (lane-interleaved in the SIMD kernels).
 #[derive(Debug, Clone)]
 struct Phasors {
     re: Vec<f64>,
@@ -288,7 +440,7 @@ struct Phasors {
 
 impl Phasors {
     fn new(n: usize) -> Self {
-        Phasors { re: vec![0.0; n], im: vec![0.0; n] }
+        Phasors { re: vec![0.0; n * LANES], im: vec![0.0; n * LANES] }
     }
 }
 
@@ -573,16 +725,64 @@ mod tests {
 
     #[test]
     fn blocked_fill_is_the_point_at_a_time_fill_bit_for_bit() {
-        for (spec, dx) in [(TrackSpec::paper(3), 3.0 / 32.0), (TrackSpec { components: 37, ..TrackSpec::paper(-9) }, 0.31)] {
+        #[cfg(target_arch = "x86_64")]
+        println!("AVX: {}", std::is_x86_feature_detected!("avx"));
+        for (spec, dx) in [(TrackSpec::paper(3), 3.0 / 32.0), (TrackSpec { components: 37, ..TrackSpec::paper(-9) }, 0.31), (TrackSpec { components: 1, ..TrackSpec::paper(5) }, 0.02)] {
             let c = Components::new(&spec);
             let st = c.stepper(dx);
-            // Lengths around the block and re-synchronisation sizes, and the paper's.
-            for len in [1, 3, 4, 5, 255, 256, 257, 258, 1025, 21334] {
-                let (mut a, mut b) = (vec![[0.0; 2]; len], vec![[0.0; 2]; len]);
-                c.fill(&st, &mut Phasors::new(spec.components), 12.5, &mut a);
-                fill_reference(&c, &st, 12.5, &mut b);
-                assert!(a.iter().zip(&b).all(|(x, y)| x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits()), "length {len}");
+            // One scratch for all the calls (as a reader's), fresh ones for the reference.
+            let mut scratch = Phasors::new(spec.components);
+            // Lengths around the block, re-synchronisation, lane-group sizes (1–5
+            // segments and beyond, full and partial), a chunk (1025 points) and the
+            // paper's grid; starts at 0, at a fraction and where the chunks start.
+            for len in [1, 3, 4, 5, 255, 256, 257, 258, 511, 512, 513, 515, 767, 768, 769, 1023, 1024, 1025, 1026, 1279, 1280, 1281, 1537, 2049, 2303, 21335] {
+                for x_start in [0.0, 12.5, 21334.0 * dx, 1e5 + 1.0 / 3.0] {
+                    let mut b = vec![[0.0; 2]; len];
+                    fill_reference(&c, &st, x_start, &mut b);
+                    for lanes in [1, 2, 4] {
+                        let mut a = vec![[f64::NAN; 2]; len];
+                        c.fill_lanes(&st, &mut scratch, x_start, &mut a, lanes);
+                        assert!(
+                            a.iter().zip(&b).all(|(x, y)| x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits()),
+                            "length {len}, x_start {x_start}, {lanes} lanes"
+                        );
+                    }
+                    let mut a = vec![[f64::NAN; 2]; len];
+                    c.fill(&st, &mut scratch, x_start, &mut a);
+                    assert!(a.iter().zip(&b).all(|(x, y)| x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits()), "fill: length {len}, x_start {x_start}");
+                }
             }
+        }
+    }
+
+    /// The re-synchronisation takes libm's `sincos` (one argument reduction): the
+    /// same bits as libm's `sin` and `cos` (the point-at-a-time reference), here over
+    /// the arguments Ω_k x + φ_k of the tracks and over every range of libm's
+    /// branches (tiny, below π/4, the small multiples of π/2, medium, huge).
+    #[test]
+    fn sincos_is_sin_and_cos_bit_for_bit() {
+        let check = |a: f64| {
+            let (s, c) = libm::sincos(a);
+            assert_eq!((s.to_bits(), c.to_bits()), (libm::sin(a).to_bits(), libm::cos(a).to_bits()), "argument {a:e}");
+        };
+        let c = Components::new(&TrackSpec::paper(7));
+        for j in 0..4000 {
+            let x = j as f64 * 37.3;
+            for k in 0..c.omega.len() {
+                check(c.omega[k] * x + c.phase[k]);
+            }
+        }
+        let mut rng = ChaCha8Rng::from_seed([7; 32]);
+        for _ in 0..2_000_000 {
+            let w = rng.next_u64();
+            // Uniform exponents from 2^-40 to 2^40 and signs, uniform mantissas.
+            let e = (w >> 56) as i32 % 81 - 40;
+            let m = 1.0 + (w & ((1 << 52) - 1)) as f64 / (1u64 << 52) as f64;
+            let a = m * 2f64.powi(e);
+            check(if w & (1 << 55) != 0 { -a } else { a });
+        }
+        for a in [0.0, -0.0, 1e-300, 5e-324, 1.4e-8, 1.05e-8, PI / 4.0, PI / 2.0, PI, 3.0 * PI / 2.0, 2.0 * PI, 1e300, f64::MAX] {
+            check(a);
         }
     }
 }

@@ -165,15 +165,48 @@ fn eta2_is_eta1_delayed_by_the_wheelbase_transit_time() {
     }
 }
 
-/// The time to synthesise the paper's track (instantiation cost of BogieTrack):
-/// `cargo test --release -p fmu-bogie --test track -- --ignored --nocapture synthesis`.
-#[test]
-#[ignore]
-fn synthesis_time() {
-    let reps = 5;
-    let t0 = std::time::Instant::now();
-    for seed in 0..reps {
-        std::hint::black_box(Track::new(TrackSpec::paper(seed)).unwrap());
+/// FNV-1a over the bits of a sequence of f64.
+fn fnv(h: &mut u64, x: f64) {
+    for b in x.to_bits().to_le_bytes() {
+        *h ^= b as u64;
+        *h = h.wrapping_mul(0x100_0000_01b3);
     }
-    println!("Track::new(paper): {:.1} ms", t0.elapsed().as_secs_f64() * 1e3 / reps as f64);
 }
+
+/// The tracks' bits are pinned (computed with the point-at-a-time / 4-point blocked
+/// synthesis before the SIMD kernels): the grid over [0, L] and, through a reader,
+/// the extension chunks beyond L (values and slopes at points inside the first 40
+/// chunks, 3 per chunk). Any change of the synthesis arithmetic fails here.
+#[test]
+fn track_bits_are_pinned() {
+    let mut got = vec![];
+    for seed in [1, 7, 42] {
+        let t = paper(seed);
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        for g in t.grid() {
+            fnv(&mut h, g[0]);
+            fnv(&mut h, g[1]);
+        }
+        fnv(&mut h, t.k_eta);
+        let mut r = TrackReader::new(t.clone());
+        let mut hc = 0xcbf2_9ce4_8422_2325u64;
+        let xb = t.base_intervals() as f64 * t.dx;
+        for i in 0..120 {
+            let x = xb + (i as f64 + 0.37) * (1024.0 / 3.0) * t.dx;
+            let (v, d) = r.eta_and_slope(x);
+            fnv(&mut hc, v);
+            fnv(&mut hc, d);
+        }
+        // The last interval of each chunk (its 1025th point, re-synchronised alone).
+        for c in 0..40 {
+            let (v, d) = r.eta_and_slope(xb + (c as f64 * 1024.0 + 1023.5) * t.dx);
+            fnv(&mut hc, v);
+            fnv(&mut hc, d);
+        }
+        got.push((seed, h, hc));
+    }
+    println!("{got:#x?}");
+    let expected: [(i32, u64, u64); 3] = [(1, 8734346083218394361, 16253481145278384894), (7, 18248203208661173600, 8819445661561052730), (42, 15003133391326584609, 17436719372244045739)];
+    assert_eq!(got, expected);
+}
+
