@@ -4,7 +4,7 @@
 Run by `bogie bench`, or alone: `python tools/python/bench.py [--quick] [--fmu-dir DIR]`.
 Every row runs in its own subprocess (so its peak memory is its own) and prints one
 line `ROW<TAB>name<TAB>sim_s<TAB>samples<TAB>wall_s<TAB>cpu_s<TAB>peak_kib<TAB>note`;
-lines starting with NOTE are remarks for the table. Timings are medians of repeats.
+lines starting with NOTE are remarks for the table. Timings are the best (smallest) of the repeats, as in `bogie bench`.
 
 Rows:
 - fmpy-bogie: BogieTrack alone in a plain fmpy loop at 2048 Hz (set V, doStep, get
@@ -54,7 +54,7 @@ def timed(fn, repeats):
         out = fn()
         walls.append(time.perf_counter() - w0)
         cpus.append(time.thread_time() - c0)
-    return float(np.median(walls)), float(np.median(cpus)), out
+    return float(np.min(walls)), float(np.min(cpus)), out
 
 
 # ---- fmpy -----------------------------------------------------------------------
@@ -92,14 +92,14 @@ def row_fmpy_bogie(fmu_dir, quick):
         s.freeInstance()
         return t1[0] - t0[0], t1[1] - t0[1]
 
-    wall, cpu = median_of(run)
+    wall, cpu = best_of(run)
     return row_line("fmpy-bogie", sim, n, wall, cpu, "plain fmpy loop, 2048 Hz")
 
 
-def median_of(run, repeats=3):
-    """Median (wall, CPU) seconds of `repeats` calls of run()."""
+def best_of(run, repeats=3):
+    """Best (wall, CPU) seconds of `repeats` calls of run()."""
     res = [run() for _ in range(repeats)]
-    return float(np.median([r[0] for r in res])), float(np.median([r[1] for r in res]))
+    return float(np.min([r[0] for r in res])), float(np.min([r[1] for r in res]))
 
 
 def row_fmpy_coupled(fmu_dir, quick):
@@ -127,7 +127,7 @@ def row_fmpy_coupled(fmu_dir, quick):
             s.freeInstance()
         return t1[0] - t0[0], t1[1] - t0[1]
 
-    wall, cpu = median_of(run)
+    wall, cpu = best_of(run)
     return row_line("fmpy-coupled", sim, n, wall, cpu, "plain fmpy loop, 2048 Hz exchange")
 
 
@@ -262,12 +262,12 @@ def row_scipy(method, data_path, quick):
             break
     rtol, wall, cpu, err, nfev = chosen
     if not quick:
-        # Median of three at the chosen tolerance.
+        # Best of three at the chosen tolerance.
         kw = dict(method=method, t_eval=t_eval, rtol=rtol, atol=rtol * scale)
         if jac is not None:
             kw["jac"] = (lambda t, y: jac) if method == "LSODA" else jac
         w, c, _ = timed(lambda: solve_ivp(rhs, (0, sim), q0, **kw), 2)
-        wall, cpu = float(np.median([wall, w])), float(np.median([cpu, c]))
+        wall, cpu = min(wall, w), min(cpu, c)
     reached = "reaches" if err <= target else "does NOT reach"
     note = f"rtol={rtol:g}: error {err:.2e} ({reached} the FMU's {target:.2e}), {nfev} rhs calls"
     return row_line(f"scipy-{method}", sim, n, wall, cpu, note)

@@ -6,7 +6,7 @@
 //! memory (VmHWM) is its own; the fmpy and scipy rows come from
 //! `tools/python/bench.py` (Python from `$PY`, else `.venv/bin/python`).
 //!
-//! Timings are medians over repeats. The table gives ratios to our own row
+//! Timings are the best of the repeats. The table gives ratios to our own row
 //! (BogieTrack alone at 2048 Hz, or the coupled system in the `bogie` master).
 
 use anyhow::{anyhow, bail, Context, Result};
@@ -189,19 +189,14 @@ impl Clock {
     }
 }
 
-/// Medians of (wall, cpu) pairs.
-fn medians(v: &[(f64, f64)]) -> (f64, f64) {
-    (median(v.iter().map(|x| x.0).collect()), median(v.iter().map(|x| x.1).collect()))
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
+/// The best (smallest) wall and CPU times of the repeats. On this shared virtual
+/// machine the same run varies by up to 1.7x between processes (other guests, clock);
+/// interference only ever adds time, so the minimum is the reproducible estimate of
+/// what the code costs, as `timeit` recommends. Applied to every row, ours and the
+/// Python ones alike.
+fn bests(v: &[(f64, f64)]) -> (f64, f64) {
+    let best = |f: fn(&(f64, f64)) -> f64| v.iter().map(f).fold(f64::INFINITY, f64::min);
+    (best(|x| x.0), best(|x| x.1))
 }
 
 /// Peak resident set size of this process, KiB.
@@ -256,7 +251,7 @@ fn row_bogie(dir: &Path, p: &Plan, set_v: bool) -> Result<Row> {
     }
     std::hint::black_box(check);
     let (name, note) = if set_v { ("bogie-2048", "set V, doStep, get a_b1 a_b2") } else { ("bogie-2048-noset", "doStep, get a_b1 a_b2 (V unchanged)") };
-    Ok(Row { name: name.into(), sim_s: sim, samples: n as f64, wall_s: medians(&times).0, cpu_s: medians(&times).1, note: note.into(), ..Default::default() })
+    Ok(Row { name: name.into(), sim_s: sim, samples: n as f64, wall_s: bests(&times).0, cpu_s: bests(&times).1, note: note.into(), ..Default::default() })
 }
 
 /// BogieTrack alone, one doStep over the whole run (internal sub-steps only).
@@ -273,7 +268,7 @@ fn row_bogie_big(dir: &Path, p: &Plan) -> Result<Row> {
         ok(b.get_real(&[a1], &mut out), "get a_b1")?;
         times.push(t0.stop());
     }
-    Ok(Row { name: "bogie-1step".into(), sim_s: sim, samples: sim / H, wall_s: medians(&times).0, cpu_s: medians(&times).1, note: "sub-steps of 1/2048 s".into(), ..Default::default() })
+    Ok(Row { name: "bogie-1step".into(), sim_s: sim, samples: sim / H, wall_s: bests(&times).0, cpu_s: bests(&times).1, note: "sub-steps of 1/2048 s".into(), ..Default::default() })
 }
 
 /// The detector's variables the master uses.
@@ -349,7 +344,7 @@ fn row_coupled(dir: &Path, p: &Plan, sim: f64, csv: bool) -> Result<Row> {
     }
     let name = if csv { format!("coupled-{sim}s+csv") } else { format!("coupled-{sim}s") };
     let note = if csv { "bogie master, every output to a CSV file".to_string() } else { "bogie master, exchange only (init included)".to_string() };
-    Ok(Row { name, sim_s: sim, samples: sim / H, wall_s: medians(&times).0, cpu_s: medians(&times).1, note, ..Default::default() })
+    Ok(Row { name, sim_s: sim, samples: sim / H, wall_s: bests(&times).0, cpu_s: bests(&times).1, note, ..Default::default() })
 }
 
 /// The same exchange as a minimal hand-written loop on the C API (no master
@@ -381,7 +376,7 @@ fn row_coupled_loop(dir: &Path, p: &Plan) -> Result<Row> {
         times.push(t0.stop());
         std::hint::black_box(ccc);
     }
-    Ok(Row { name: "coupled-loop-20s".into(), sim_s: sim, samples: n as f64, wall_s: medians(&times).0, cpu_s: medians(&times).1, note: "minimal C-API loop, no master".into(), ..Default::default() })
+    Ok(Row { name: "coupled-loop-20s".into(), sim_s: sim, samples: n as f64, wall_s: bests(&times).0, cpu_s: bests(&times).1, note: "minimal C-API loop, no master".into(), ..Default::default() })
 }
 
 /// CccDetector alone: recorded accelerations in, per sample set a1, a2, V, doStep,
@@ -415,7 +410,7 @@ fn row_detector(dir: &Path, p: &Plan, name: &str, params: &[(&str, f64)]) -> Res
         times.push(t0.stop());
     }
     let note = params.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ");
-    Ok(Row { name: name.into(), sim_s: sim, samples: n as f64, wall_s: medians(&times).0, cpu_s: medians(&times).1, note, ..Default::default() })
+    Ok(Row { name: name.into(), sim_s: sim, samples: n as f64, wall_s: bests(&times).0, cpu_s: bests(&times).1, note, ..Default::default() })
 }
 
 /// The rows run in child processes, in table order.
@@ -593,7 +588,7 @@ fn print_table(rows: &[Row]) {
             r.note
         );
     }
-    println!("ns/sample: wall time per 2048 Hz communication point (median of the repeats); CPU ns/s.: the same in thread CPU time;");
+    println!("ns/sample: wall time per 2048 Hz communication point (best of the repeats); CPU ns/s.: the same in thread CPU time;");
     println!("samples/s, x real time and vs ours are from the CPU time (steadier on a shared machine; equal to wall on an idle one);");
     println!("vs ours: time relative to our row of the same kind (bogie-2048, coupled-200s, detector), > 1 is slower.");
     print_derived(rows);
