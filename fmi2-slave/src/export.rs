@@ -333,11 +333,13 @@ pub fn int_in(x: i32) -> Result<Value, String> {
 pub fn bool_in(x: fmi2Boolean) -> Result<Value, String> {
     Ok(Value::Boolean(x != 0))
 }
-pub fn string_in(x: fmi2String) -> Result<Value, String> {
+/// # Safety
+/// `x` is NULL or points to a NUL-terminated string (the `fmi2SetString` contract).
+pub unsafe fn string_in(x: fmi2String) -> Result<Value, String> {
     if x.is_null() {
         return Err("a String value is NULL".into());
     }
-    unsafe { CStr::from_ptr(x) }
+    CStr::from_ptr(x)
         .to_str()
         .map(|s| Value::String(s.to_owned()))
         .map_err(|_| "a String value is not UTF-8".into())
@@ -624,7 +626,7 @@ macro_rules! export_fmi2 {
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2SetString(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2String) -> fmi2Status {
-                e::set::<M, fmi2String>(c, "fmi2SetString", VarType::String, vr, n, v, e::string_in)
+                e::set::<M, fmi2String>(c, "fmi2SetString", VarType::String, vr, n, v, |x| unsafe { e::string_in(x) })
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {

@@ -35,7 +35,7 @@ fn interpolation_matches_the_exact_sum() {
     let mut worst = 0.0f64;
     for i in 0..5000 {
         // Irrational stride: points everywhere between grid nodes, past L too.
-        let x = t.spec.fade_length + (i as f64 * 0.7071067811865476) % 3500.0;
+        let x = t.spec.fade_length + (i as f64 * std::f64::consts::FRAC_1_SQRT_2) % 3500.0;
         worst = worst.max((r.eta(x) - t.exact(x).0).abs());
     }
     assert!(worst <= bound, "max |interpolated - exact| = {worst:e} m, bound {bound:e} m");
@@ -44,7 +44,7 @@ fn interpolation_matches_the_exact_sum() {
     let slope_bound = 3f64.sqrt() / 216.0 * t.dx.powi(3) * t.k_eta * (0..t.components.u.len()).map(|k| t.components.u[k] * t.components.omega[k].powi(4)).sum::<f64>();
     let mut worst = 0.0f64;
     for i in 0..5000 {
-        let x = t.spec.fade_length + (i as f64 * 0.7071067811865476) % 3500.0;
+        let x = t.spec.fade_length + (i as f64 * std::f64::consts::FRAC_1_SQRT_2) % 3500.0;
         let (v, d) = r.eta_and_slope(x);
         assert_eq!(v.to_bits(), r.eta(x).to_bits());
         worst = worst.max((d - t.exact(x).1).abs());

@@ -303,6 +303,7 @@ impl Detector {
     #[inline]
     pub fn push(&mut self, a1: f64, a2: f64, v: f64) -> bool {
         // x − x is +0 for every finite x and NaN otherwise (one test for all three).
+        #[allow(clippy::eq_op)]
         let finite = (a1 - a1) + (a2 - a2) + (v - v) == 0.0;
         let usable = finite && v >= self.cfg.v_min;
         if usable {

@@ -156,7 +156,8 @@ pub fn write(out: &Path, ssd: &Ssd, fmu_dir: &Path) -> Result<()> {
 }
 
 fn value_of(p: roxmltree::Node) -> Result<Value> {
-    for c in p.children().filter(|c| c.is_element()) {
+    // The first element child is the typed value (<ssv:Real value="…"/> …).
+    if let Some(c) = p.children().find(|c| c.is_element()) {
         let v = c.attribute("value").ok_or_else(|| anyhow!("parameter without value"))?;
         return Ok(match c.tag_name().name() {
             "Real" => Value::Real(v.parse().with_context(|| format!("bad Real '{v}'"))?),

@@ -14,6 +14,11 @@
 //! Environment: `FMU_DIR`; `HOSTILE_SEQUENCES` (default 10 000), `HOSTILE_SEED`,
 //! `HOSTILE_MAX_CALLS` (default 40) for a longer or different fuzz run.
 
+// The harness hands the FMU arbitrary FMU-state pointers (freed, foreign, forged) on
+// purpose: whether the FMU refuses them is what is tested, so these wrappers are safe
+// functions taking raw pointers.
+#![allow(clippy::not_unsafe_ptr_arg_deref)]
+
 pub mod cases;
 pub mod fmu;
 pub mod fuzz;
