@@ -17,7 +17,7 @@
 
 use crate::discrete::{HoldInput, System, NW};
 use crate::dynamics::{idx, Bogie, Input, Outputs, State, NQ};
-use crate::track::{hermite, hermite_and_slope, Track, TrackReader, TrackSpec};
+use crate::track::{hermite_and_slope, Track, TrackReader, TrackSpec};
 use crate::variables::{vr, MODEL};
 use fmi2_slave::{Logger, Model, ModelInfo, Reader, Store, Value, Writer};
 use std::sync::Arc;
@@ -126,30 +126,10 @@ fn same_bits<const N: usize>(a: &[f64; N], b: &[f64; N]) -> bool {
     (0..N).all(|i| a[i].to_bits() == b[i].to_bits())
 }
 
-/// η(x): [`TrackReader::eta`], with its common case (x on the precomputed grid)
-/// inlined here; the same arithmetic, so the same bits (a test checks it). `pos as
-/// usize` is ⌊pos⌋ for pos ≥ 0 without a call to `floor` (x86-64 has no rounding
-/// instruction before SSE4.1).
-#[cfg_attr(not(test), allow(dead_code))]
-#[inline(always)]
-fn eta(r: &mut TrackReader, x: f64) -> f64 {
-    if x > 0.0 {
-        let track = &*r.track;
-        let dx = track.dx;
-        let g = track.grid();
-        let pos = x / dx;
-        // ⌊pos⌋ for 0 ≤ pos < 2⁶³ (i64: one cvttsd2si; the reader's grid is far shorter).
-        let j = pos as i64 as usize;
-        if j + 1 < g.len() {
-            let t = pos - j as i64 as f64;
-            return hermite(t, dx, g[j], g[j + 1]);
-        }
-    }
-    r.eta(x)
-}
-
-/// η(x) and dη/dx: [`TrackReader::eta_and_slope`] with the same inlined fast path as
-/// [`eta`] (the same bits as the reader, a test checks it).
+/// η(x) and dη/dx: [`TrackReader::eta_and_slope`], with its common case (x on the
+/// precomputed grid) inlined here; the same arithmetic, so the same bits (a test checks
+/// it). `pos as i64` is ⌊pos⌋ for 0 ≤ pos < 2⁶³ without a call to `floor` (x86-64 has no
+/// rounding instruction before SSE4.1; the reader's grid is far shorter).
 #[inline(always)]
 fn eta_and_slope(r: &mut TrackReader, x: f64) -> (f64, f64) {
     if x > 0.0 {
@@ -868,14 +848,13 @@ mod tests {
     #[test]
     fn inlined_eta_is_the_readers_bit_for_bit() {
         let track = Arc::new(Track::new(TrackSpec::paper(7)).unwrap());
-        let (mut a, mut b) = (TrackReader::new(track.clone()), TrackReader::new(track.clone()));
+        let mut b = TrackReader::new(track.clone());
         let (mut c, mut d) = (TrackReader::new(track.clone()), TrackReader::new(track.clone()));
         let end = track.spec.length + 300.0;
         let n = 200_000;
         for k in 0..=n {
             let x = -1.0 + (end + 1.0) * k as f64 / n as f64 + 1e-7 * (k % 13) as f64;
             let v = b.eta(x);
-            assert_eq!(eta(&mut a, x).to_bits(), v.to_bits(), "x = {x}");
             let (v1, d1) = eta_and_slope(&mut c, x);
             let (v2, d2) = d.eta_and_slope(x);
             assert_eq!((v1.to_bits(), d1.to_bits()), (v2.to_bits(), d2.to_bits()), "slope, x = {x}");

@@ -34,10 +34,16 @@ fn signals(n: usize, lead: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
 fn brute_ccc(a1: &[f64], a2: &[f64], end: usize, n: usize, k: usize) -> f64 {
     let x: Vec<f64> = (end + 1 - n..=end).map(|m| a1[m - k]).collect();
     let y: Vec<f64> = (end + 1 - n..=end).map(|m| a2[m]).collect();
-    let mx = x.iter().sum::<f64>() / n as f64;
-    let my = y.iter().sum::<f64>() / n as f64;
+    pearson(&x, &y)
+}
+
+/// The Pearson coefficient of two equally long series, two-pass (means first).
+fn pearson(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let mx = x.iter().sum::<f64>() / n;
+    let my = y.iter().sum::<f64>() / n;
     let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for (a, b) in x.iter().zip(&y) {
+    for (a, b) in x.iter().zip(y) {
         sxy += (a - mx) * (b - my);
         sxx += (a - mx) * (a - mx);
         syy += (b - my) * (b - my);
@@ -342,15 +348,7 @@ fn brute_grid_ccc(a1: &[f64], a2: &[f64], end: usize, dec: usize, m: usize, k: u
     let idx: Vec<usize> = (0..m).map(|j| g - j * dec).collect();
     let x: Vec<f64> = idx.iter().map(|&g| a1[g - k]).collect();
     let y: Vec<f64> = idx.iter().map(|&g| a2[g]).collect();
-    let mx = x.iter().sum::<f64>() / m as f64;
-    let my = y.iter().sum::<f64>() / m as f64;
-    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for (a, b) in x.iter().zip(&y) {
-        sxy += (a - mx) * (b - my);
-        sxx += (a - mx) * (a - mx);
-        syy += (b - my) * (b - my);
-    }
-    sxy / (sxx * syy).sqrt()
+    pearson(&x, &y)
 }
 
 /// Broadband test signals with out-of-band content: the AR(2) process of `signals`
