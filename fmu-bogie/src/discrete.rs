@@ -274,38 +274,26 @@ impl Discrete {
     /// z = ξ + G₁ w: the true state from ξ and the hold input it is relative to.
     #[inline]
     pub fn to_true(&self, xi: &[f64; NQ], w: &HoldInput) -> [f64; NQ] {
-        let g = &self.g1;
-        std::array::from_fn(|i| xi[i] + ((g[0][i] * w[0] + g[1][i] * w[1]) + (g[2][i] * w[2] + g[3][i] * w[3])))
+        let p = g1_times(&self.g1, w);
+        std::array::from_fn(|i| xi[i] + p[i])
     }
 
     /// ξ = z − G₁ w.
     #[inline]
     pub fn from_true(&self, z: &[f64; NQ], w: &HoldInput) -> [f64; NQ] {
-        let g = &self.g1;
-        std::array::from_fn(|i| z[i] - ((g[0][i] * w[0] + g[1][i] * w[1]) + (g[2][i] * w[2] + g[3][i] * w[3])))
+        let p = g1_times(&self.g1, w);
+        std::array::from_fn(|i| z[i] - p[i])
     }
 
     /// ξ ← ξ(t+h) (see [`Discrete::step`]).
     #[inline(always)]
     pub fn step_in_place(&self, xi: &mut [f64; NQ], w: &HoldInput) {
+        #[cfg(target_arch = "x86_64")]
         if self.dense.is_none() {
-            #[cfg(target_arch = "x86_64")]
-            {
-                self.step_sse2(xi, w);
-                return;
-            }
-            // Pairs (ξ₂ₖ, ξ₂ₖ₊₁) of one 2×2 block each.
-            #[allow(unreachable_code)]
-            for k in 0..NQ / 2 {
-                let (i, j) = (2 * k, 2 * k + 1);
-                let (a, b) = (xi[i], xi[j]);
-                let g = &self.gx;
-                xi[i] = self.pd[i] * a + self.po[i] * b + (g[0][i] * w[0] + g[1][i] * w[1]) + (g[2][i] * w[2] + g[3][i] * w[3]);
-                xi[j] = self.pd[j] * b + self.po[j] * a + (g[0][j] * w[0] + g[1][j] * w[1]) + (g[2][j] * w[2] + g[3][j] * w[3]);
-            }
-        } else {
-            *xi = self.step(xi, w);
+            self.step_sse2(xi, w);
+            return;
         }
+        *xi = self.step(xi, w);
     }
 
     /// The modal step with one SSE2 register per 2×2 block (SSE2 is part of x86-64,
@@ -383,6 +371,13 @@ impl Discrete {
     }
 }
 
+/// G₁ w, the part of the true state z = ξ + G₁ w that ξ leaves out (G₁ by input, as
+/// [`Discrete::g1`] gives it).
+#[inline]
+pub fn g1_times(g: &[[f64; NQ]; NW], w: &HoldInput) -> [f64; NQ] {
+    std::array::from_fn(|i| (g[0][i] * w[0] + g[1][i] * w[1]) + (g[2][i] * w[2] + g[3][i] * w[3]))
+}
+
 /// The system matrices, their basis and the discretisations in use, by step size: a
 /// fixed-step master needs one (two with a shorter last step). Rebuilt when A or B
 /// change (a tunable parameter).
@@ -395,7 +390,7 @@ pub struct System {
 }
 
 /// How many discretisations to keep (a master alternating among more step sizes
-/// just recomputes; each costs one 18×18 matrix exponential).
+/// just recomputes; each costs one 20×20 matrix exponential).
 const CACHE_SIZE: usize = 4;
 
 impl System {

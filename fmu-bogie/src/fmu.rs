@@ -15,7 +15,7 @@
 //! that check is all. The true state is formed only for the outputs that need it and
 //! for saved states.
 
-use crate::discrete::{HoldInput, System, NW};
+use crate::discrete::{g1_times, HoldInput, System, NW};
 use crate::dynamics::{idx, Bogie, Input, Outputs, State, NQ};
 use crate::track::{hermite_and_slope, Track, TrackReader, TrackSpec};
 use crate::variables::{vr, MODEL};
@@ -153,8 +153,8 @@ fn eta_and_slope_slow(r: &mut TrackReader, x: f64) -> (f64, f64) {
 
 /// Both axles at once, lane 0 axle 1 (x₁ = x₂ + 2 a_b), lane 1 axle 2: ((η₁, η₂),
 /// (η₁', η₂')). The fast path of [`eta_and_slope`] in SSE2, each lane the scalar
-/// expression of [`hermite_and_slope`] (a copy: track.rs is not touched) in the same
-/// order, without fused operations: the same bits (a test checks it). ⌊pos⌋ by
+/// expression of [`hermite_and_slope`] in the same order, without fused operations:
+/// the same bits (a test checks it). ⌊pos⌋ by
 /// `cvttpd2dq`: exact for 0 ≤ pos < 2³¹, and 2³¹ (no grid is that long) otherwise.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
@@ -331,11 +331,16 @@ impl XiRef {
         XiRef { hs: 0.0, w: [0.0; NW], g1, e }
     }
 
-    /// z = ξ + G₁ w (the expression of [`crate::discrete::Discrete::to_true`]).
+    /// ξ relative to sub-step `hs` (whose G₁ is `g1`) and hold input `w`.
+    fn at(accel: &Accel, hs: f64, g1: &[[f64; NQ]; NW], w: HoldInput) -> Self {
+        XiRef { hs, w, g1: *g1, e: accel.combine(g1) }
+    }
+
+    /// z = ξ + G₁ w.
     #[inline]
     fn to_true(&self, xi: &[f64; NQ]) -> [f64; NQ] {
-        let (g, w) = (&self.g1, &self.w);
-        std::array::from_fn(|i| xi[i] + ((g[0][i] * w[0] + g[1][i] * w[1]) + (g[2][i] * w[2] + g[3][i] * w[3])))
+        let p = g1_times(&self.g1, &self.w);
+        std::array::from_fn(|i| xi[i] + p[i])
     }
 }
 
@@ -423,13 +428,12 @@ impl BogieTrack {
     fn rebase_xi_slow(&mut self, hs: f64, w: &HoldInput) {
         let z = self.xr.to_true(&self.xi);
         let disc = self.sys.get(hs);
-        if hs.to_bits() != self.xr.hs.to_bits() {
-            self.xr.g1 = *disc.g1();
-            self.xr.hs = hs;
-            self.xr.e = self.accel.combine(&self.xr.g1);
+        if hs.to_bits() == self.xr.hs.to_bits() {
+            self.xr.w = *w;
+        } else {
+            self.xr = XiRef::at(&self.accel, hs, disc.g1(), *w);
         }
         self.xi = disc.from_true(&z, w);
-        self.xr.w = *w;
     }
 
     /// [`Model::step`] in modal coordinates on x86-64: the same arithmetic as the
@@ -805,19 +809,16 @@ impl Model for BogieTrack {
             let hs = r.finite("sub-step of xi")?;
             let mut w = [0.0; NW];
             r.f64s_into(&mut w, "hold input of xi")?;
-            let mut xr = XiRef::none(&self.accel);
-            if hs != 0.0 {
+            let xr = if hs != 0.0 {
                 if !(hs > 0.0 && hs <= H_MAX * (1.0 + 1e-9)) {
                     return Err(format!("sub-step of xi {hs:e} s is not in (0, 1/2048]"));
                 }
-                let disc = self.sys.get(hs);
-                xr.g1 = *disc.g1();
-                xr.e = self.accel.combine(&xr.g1);
-                xr.hs = hs;
-                xr.w = w;
+                XiRef::at(&self.accel, hs, self.sys.get(hs).g1(), w)
             } else if w != [0.0; NW] {
                 return Err("hold input of xi without its sub-step".into());
-            }
+            } else {
+                XiRef::none(&self.accel)
+            };
             // ξ must be z − G₁ w up to rounding: z is the state, ξ its exact companion.
             let back = xr.to_true(&xi);
             for i in 0..NQ {
