@@ -10,6 +10,7 @@
 use crate::detector::{Config, Detector};
 use crate::variables::{vr, MODEL};
 use fmi2_slave::{Logger, Model, ModelInfo, Reader, Store, Value, Writer};
+use model_description::Causality;
 
 /// Relative tolerance on the communication step size before it counts as changed.
 pub const STEP_TOLERANCE: f64 = 1e-9;
@@ -45,24 +46,6 @@ pub struct CccDetector {
     /// The aliasing of the decimated sums at a high speed was reported (once).
     alias_warned: bool,
 }
-
-/// Every output's value reference.
-const OUTPUTS: &[u32] = &[
-    vr::SAMPLE_RATE,
-    vr::CCC,
-    vr::TAU,
-    vr::CCC_PEAK,
-    vr::TAU_PEAK,
-    vr::RMS1,
-    vr::RMS2,
-    vr::VALID,
-    vr::FAULT,
-    vr::SUSPECT_AXLE,
-    vr::WINDOWS,
-    vr::SCORE1,
-    vr::SCORE2,
-    vr::FAULT_BARE,
-];
 
 impl CccDetector {
     pub fn detector(&self) -> Option<&Detector> {
@@ -208,8 +191,9 @@ impl Model for CccDetector {
     }
 
     fn outputs(&mut self, store: &mut Store) {
-        for &v in OUTPUTS {
-            self.output(store, v);
+        // Every output the model description declares (the XML is the one list).
+        for v in MODEL.variables.iter().filter(|v| v.causality == Causality::Output) {
+            self.output(store, v.value_reference);
         }
     }
 
