@@ -52,7 +52,7 @@ def test_bad_arguments_change_nothing(bogie_md, bogie_dir):
         ("NaN input", lambda: s.setReal([v["V"]], [float("nan")]), "finite"),
         ("negative speed", lambda: s.setReal([v["V"]], [-1.0]), "V"),
         ("failure degree above 1, all-or-nothing", lambda: s.setReal([v["damper1_failure"], v["damper2_failure"]], [0.5, 1.5]), "damper2_failure"),
-        ("non-positive step", lambda: s.doStep(0.0, 0.0), "communicationStepSize"),
+        ("negative step (h = 0 is allowed: event iteration)", lambda: s.doStep(0.0, -H), "communicationStepSize"),
         ("infinite step", lambda: s.doStep(0.0, float("inf")), "communicationStepSize"),
         ("time that does not match", lambda: s.doStep(1.0, H), "currentCommunicationPoint"),
         ("directional derivative", lambda: s.getDirectionalDerivative([v["a_b1"]], [v["F_s"]], [1.0]), "fmi2GetDirectionalDerivative"),

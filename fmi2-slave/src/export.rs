@@ -102,7 +102,7 @@ pub unsafe fn instantiate<M: Model>(
     instance_name: fmi2String,
     fmu_type: fmi2Type,
     guid: fmi2String,
-    _resource_location: fmi2String,
+    resource_location: fmi2String,
     functions: *const fmi2CallbackFunctions,
     _visible: fmi2Boolean,
     logging_on: fmi2Boolean,
@@ -145,7 +145,10 @@ pub unsafe fn instantiate<M: Model>(
         if logger.calls_enabled() {
             logger.call(&format!("fmi2Instantiate(instanceName=\"{name}\")"));
         }
-        Box::into_raw(Box::new(Instance::<M>::new(logger))) as fmi2Component
+        // A missing or unreadable location is not an error here: only a model that
+        // needs its resources can say what it misses (at initialisation).
+        let resources = opt_str(resource_location).filter(|s| !s.is_empty()).and_then(|s| crate::resources::path_of(s).ok());
+        Box::into_raw(Box::new(Instance::<M>::with_resources(logger, resources))) as fmi2Component
     });
     r.unwrap_or(std::ptr::null_mut())
 }

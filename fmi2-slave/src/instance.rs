@@ -145,6 +145,8 @@ pub struct Instance<M: Model> {
     fmu_states: Vec<usize>,
     /// Keeps the strings returned by fmi2GetString alive until the next call.
     pub(crate) string_buf: Vec<std::ffi::CString>,
+    /// `fmuResourceLocation` as a path, if the master gave a `file:` URI.
+    resources: Option<std::path::PathBuf>,
 }
 
 #[inline(always)]
@@ -244,6 +246,12 @@ fn check_range(v: &ScalarVariable, x: &Value) -> Result<(), String> {
 
 impl<M: Model> Instance<M> {
     pub fn new(logger: Logger) -> Self {
+        Self::with_resources(logger, None)
+    }
+
+    /// An instance whose model may read files under `resources` (the FMU's
+    /// `resources/` folder).
+    pub fn with_resources(logger: Logger, resources: Option<std::path::PathBuf>) -> Self {
         Instance {
             magic: INSTANCE_MAGIC,
             busy: std::sync::atomic::AtomicBool::new(false),
@@ -251,6 +259,7 @@ impl<M: Model> Instance<M> {
             core: Core::new(),
             fmu_states: Vec::new(),
             string_buf: Vec::new(),
+            resources,
         }
     }
 
@@ -279,7 +288,7 @@ impl<M: Model> Instance<M> {
     fn ensure_outputs(&mut self) -> Result<(), String> {
         let c = &mut self.core;
         if c.model.is_none() || c.model_stale {
-            c.model = Some(M::new(&c.store, &self.logger)?);
+            c.model = Some(M::new_in(&c.store, &self.logger, self.resources.as_deref())?);
             c.model_stale = false;
             c.outputs_dirty = true;
         }
@@ -501,8 +510,8 @@ impl<M: Model> Instance<M> {
     #[inline(always)]
     pub fn do_step(&mut self, t: f64, h: f64) -> Outcome {
         self.check_state(allowed::DO_STEP, "fmi2DoStep")?;
-        if !(h.is_finite() && h > 0.0) {
-            return Err(format!("fmi2DoStep: communicationStepSize = {h} must be a positive finite number"));
+        if !(h.is_finite() && h >= 0.0) {
+            return Err(format!("fmi2DoStep: communicationStepSize = {h} must be a finite number >= 0"));
         }
         let c = &mut self.core;
         let tol = 1e-8 * c.time.abs().max(1.0);
@@ -511,6 +520,10 @@ impl<M: Model> Instance<M> {
                 "fmi2DoStep: currentCommunicationPoint = {t} s does not match the FMU's time {} s",
                 c.time
             ));
+        }
+        if h == 0.0 {
+            // A step of zero length (event iteration in some masters): nothing moves.
+            return Ok(Status::Ok);
         }
         let model = c.model.as_mut().ok_or("fmi2DoStep: no model after initialisation")?;
         if let Err(e) = model.step(&c.store, t, h, &self.logger) {
@@ -680,7 +693,7 @@ impl<M: Model> Instance<M> {
             0 => None,
             1 => {
                 let blob = r.bytes()?;
-                let mut m = M::new(&store, &self.logger).map_err(|e| format!("parameters in the state: {e}"))?;
+                let mut m = M::new_in(&store, &self.logger, self.resources.as_deref()).map_err(|e| format!("parameters in the state: {e}"))?;
                 let mut mr = Reader::new(blob);
                 m.load(&mut mr)?;
                 mr.end()?;

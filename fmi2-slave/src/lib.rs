@@ -17,6 +17,7 @@
 pub mod export;
 pub mod instance;
 pub mod logger;
+pub mod resources;
 pub mod serial;
 pub mod store;
 
@@ -41,6 +42,14 @@ pub trait Model: Sized + Clone + Send + 'static {
     /// initialisation ends (and when outputs are read during initialisation). An
     /// `Err` is a message for the user, e.g. which parameter is out of range.
     fn new(store: &Store, log: &Logger) -> Result<Self, String>;
+
+    /// [`Model::new`] for a model that reads files of its FMU: `resources` is the
+    /// `fmuResourceLocation` of `fmi2Instantiate` as a path (`None` if the master gave
+    /// none, or not a `file:` URI). The plumbing calls this one; the default ignores it.
+    fn new_in(store: &Store, log: &Logger, resources: Option<&std::path::Path>) -> Result<Self, String> {
+        let _ = resources;
+        Self::new(store, log)
+    }
 
     /// Writes every output for the current state and the inputs in `store`.
     fn outputs(&mut self, store: &mut Store);

@@ -98,6 +98,24 @@ impl Store {
         }
     }
 
+    /// A String by value reference ("" if `vr` is not a String).
+    pub fn string(&self, vr: u32) -> &str {
+        match self.values.get(vr as usize) {
+            Some(Value::String(s)) => s,
+            _ => "",
+        }
+    }
+
+    /// Writes a String output (no checks: for the model's own outputs).
+    pub fn set_string(&mut self, vr: u32, text: &str) {
+        if let Some(Value::String(slot)) = self.values.get_mut(vr as usize) {
+            if slot != text {
+                slot.clear();
+                slot.push_str(text);
+            }
+        }
+    }
+
     /// Replaces a value of the same type (the caller checked it).
     pub(crate) fn put(&mut self, index: usize, v: Value) {
         self.values[index] = v;
