@@ -6,7 +6,6 @@ fn main() {
     let dir = PathBuf::from(env::var("CARGO_MANIFEST_DIR").unwrap());
     let xml_path = dir.join("../modelDescription/CccDetector.xml");
     println!("cargo:rerun-if-changed={}", xml_path.display());
-    println!("cargo:rerun-if-changed={}", dir.join("src/reference.csv").display());
     let xml = fs::read_to_string(&xml_path).unwrap_or_else(|e| panic!("reading {}: {e}", xml_path.display()));
     let code = model_description::codegen(&xml).unwrap_or_else(|e| panic!("{}: {e}", xml_path.display()));
     fs::write(PathBuf::from(env::var("OUT_DIR").unwrap()).join("variables.rs"), code).unwrap();

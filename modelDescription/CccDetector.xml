@@ -6,10 +6,10 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="CccDetector"
-  guid="{8ad372a0-bf71-4b90-9cee-4525a8ccc418}"
-  description="Damper-fault detector for a two-axle bogie: the cross-correlation coefficient of the frame accelerations above the two axles at the wheelbase lag (Dumitriu 2019), speed-tracking band-pass, peak-lag search, and a verdict against a healthy reference by speed that names the axle."
+  guid="{3c5d0f7e-2a41-4f7b-9d1e-6b8a0c2e5f13}"
+  description="Damper-fault detector for a two-axle bogie: the cross-correlation coefficient of the frame accelerations above the two axles at the wheelbase lag (Dumitriu 2019), speed-tracking band-pass, peak-lag search, and a verdict against a healthy reference by speed (a data file: shipped, calibrated for the user&apos;s vehicle, or learned online) that names the axle or both."
   author="Bogie damper monitoring project"
-  version="1.1.0"
+  version="2.0.0"
   copyright="Bogie damper monitoring project"
   license="MIT"
   generationTool="model-description (hand-written XML)"
@@ -40,9 +40,9 @@
 
   <LogCategories>
     <Category name="logStatusError" description="Errors: bad arguments, wrong call order, invalid parameters, failed steps"/>
-    <Category name="logStatusWarning" description="Warnings: a changed communication step size (detector restarted), unusable band-pass"/>
+    <Category name="logStatusWarning" description="Warnings: a reference that does not fit, a speed outside the reference, unusable band-pass, aliasing"/>
     <Category name="logCalls" description="Every FMI function call with its arguments"/>
-    <Category name="logEvents" description="Model events: sample rate chosen, buffer sizes, alarms raised and cleared"/>
+    <Category name="logEvents" description="Model events: grid rate, buffer sizes, the reference loaded, learning done, alarms raised and cleared"/>
   </LogCategories>
 
   <DefaultExperiment startTime="0" stopTime="20" stepSize="0.00048828125"/>
@@ -72,9 +72,9 @@
       <Real unit="1" start="0.85" min="-1" max="1"/></ScalarVariable>
     <!-- 12 --><ScalarVariable name="wheel_diameter" valueReference="11" causality="parameter" variability="fixed" description="Wheel diameter D: with the filter on, a notch (Q = 4) follows the wheel-rotation line V/(pi D) on both channels (0.92 m: the 13.15 Hz line at 137 km/h measured in the paper); 0 for no notch">
       <Real unit="m" start="0.92" min="0"/></ScalarVariable>
-    <!-- 13 --><ScalarVariable name="a1" valueReference="12" causality="input" variability="continuous" description="Bogie frame vertical acceleration above axle 1 (leading), sampled once per communication step">
+    <!-- 13 --><ScalarVariable name="a1" valueReference="12" causality="input" variability="continuous" description="Bogie frame vertical acceleration above axle 1 (leading); held over each communication step and sampled on the detector&apos;s own grid (grid_rate)">
       <Real unit="m/s2" start="0"/></ScalarVariable>
-    <!-- 14 --><ScalarVariable name="a2" valueReference="13" causality="input" variability="continuous" description="Bogie frame vertical acceleration above axle 2 (trailing), sampled once per communication step">
+    <!-- 14 --><ScalarVariable name="a2" valueReference="13" causality="input" variability="continuous" description="Bogie frame vertical acceleration above axle 2 (trailing); held over each communication step and sampled on the detector&apos;s own grid (grid_rate)">
       <Real unit="m/s2" start="0"/></ScalarVariable>
     <!-- 15 --><ScalarVariable name="V" valueReference="14" causality="input" variability="continuous" description="Running speed; V = 0 or V below v_min gives valid = false">
       <Real unit="m/s" displayUnit="km/h" start="38.05555555555556" min="0" max="150"/></ScalarVariable>
@@ -90,24 +90,36 @@
       <Real unit="m/s2"/></ScalarVariable>
     <!-- 21 --><ScalarVariable name="rms2" valueReference="20" causality="output" variability="continuous" description="RMS of a2 (band-passed if filter) over the latest valid window">
       <Real unit="m/s2"/></ScalarVariable>
-    <!-- 22 --><ScalarVariable name="valid" valueReference="21" causality="output" variability="discrete" description="The latest evaluation had a full window of finite samples at V &gt;= v_min (outputs hold the last valid window otherwise)">
+    <!-- 22 --><ScalarVariable name="valid" valueReference="21" causality="output" variability="discrete" description="The latest evaluation had a full window of finite samples at V &gt;= v_min, at a speed the reference covers (outputs hold the last valid window otherwise)">
       <Boolean/></ScalarVariable>
-    <!-- 23 --><ScalarVariable name="fault" valueReference="22" causality="output" variability="discrete" description="Damper fault: alarm_windows consecutive windows with max(score1, score2) &gt; threshold">
+    <!-- 23 --><ScalarVariable name="fault" valueReference="22" causality="output" variability="discrete" description="Damper fault: alarm_windows consecutive windows with max(score1, score2, score_both) &gt; threshold">
       <Boolean/></ScalarVariable>
-    <!-- 24 --><ScalarVariable name="suspect_axle" valueReference="23" causality="output" variability="discrete" description="Axle whose damper is suspected: 0 none, 1 or 2">
+    <!-- 24 --><ScalarVariable name="suspect_axle" valueReference="23" causality="output" variability="discrete" description="Damper suspected: 0 none, 1 axle 1, 2 axle 2, 3 both axles (3 needs a reference with failure signatures: calibrated from the model, or the shipped one)">
       <Integer/></ScalarVariable>
     <!-- 25 --><ScalarVariable name="windows" valueReference="24" causality="output" variability="discrete" description="Valid windows evaluated">
       <Integer/></ScalarVariable>
-    <!-- 26 --><ScalarVariable name="score1" valueReference="25" causality="output" variability="continuous" description="Fault score for the axle-1 dampers (standard normal on a healthy bogie)">
+    <!-- 26 --><ScalarVariable name="score1" valueReference="25" causality="output" variability="continuous" description="Fault score for the axle-1 damper (standard normal on a healthy bogie)">
       <Real unit="1"/></ScalarVariable>
-    <!-- 27 --><ScalarVariable name="score2" valueReference="26" causality="output" variability="continuous" description="Fault score for the axle-2 dampers (standard normal on a healthy bogie)">
+    <!-- 27 --><ScalarVariable name="score2" valueReference="26" causality="output" variability="continuous" description="Fault score for the axle-2 damper (standard normal on a healthy bogie)">
       <Real unit="1"/></ScalarVariable>
     <!-- 28 --><ScalarVariable name="fault_bare" valueReference="27" causality="output" variability="discrete" description="The paper's bare method: alarm_windows consecutive windows with ccc &lt; bare_limit">
       <Boolean/></ScalarVariable>
-    <!-- 29 --><ScalarVariable name="sample_rate" valueReference="28" causality="output" variability="discrete" description="Sample rate the detector uses, 1/h of the first communication step (0 before it)">
+    <!-- 29 --><ScalarVariable name="sample_rate" valueReference="28" causality="output" variability="discrete" description="Rate of the detector&apos;s sample grid: grid_rate, or 1/h of the first communication step when grid_rate = 0 (0 before that step)">
       <Real unit="Hz"/></ScalarVariable>
     <!-- 30 --><ScalarVariable name="sum_rate" valueReference="29" causality="parameter" variability="fixed" description="Rate at which the lagged products a1(t+tau)*a2(t) enter the window sums after the band-pass: every D = max(1, floor(sample_rate/sum_rate))-th sample, every lag kept at full resolution. Alias-free while sum_rate exceeds 2 V/lambda_min, the top of the products' band (the default 128 Hz covers V up to 192 m/s with lambda_min = 3 m; a warning is logged once if V goes beyond); must exceed 2 v_min/lambda_min. 0: products at every sample. Ignored (every sample) with filter = false">
       <Real unit="Hz" start="128" min="0"/></ScalarVariable>
+    <!-- 31 --><ScalarVariable name="grid_rate" valueReference="30" causality="parameter" variability="fixed" description="Rate of the detector&apos;s own sample grid, independent of the master&apos;s steps: the inputs are held over each communication step, and every grid time in [t, t + h) takes them; window, hop and lags are counted on this grid. 0: the rate 1/h of the first communication step">
+      <Real unit="Hz" start="2048" min="0" max="65536"/></ScalarVariable>
+    <!-- 32 --><ScalarVariable name="reference" valueReference="31" causality="parameter" variability="fixed" description="The healthy reference (a CccDetector reference file, format version 2): a path or a file: URI. Empty: the one shipped in resources/ (Minden-Deutz bogie, ORE B176 track; used only if the detector&apos;s wheelbase, lambda band, filter, filter order and window are those it was made for, else no verdict and a warning). &quot;none&quot;: no verdict. A file given here must have been made for these parameters, or initialisation fails">
+      <String start=""/></ScalarVariable>
+    <!-- 33 --><ScalarVariable name="learn_time" valueReference="32" causality="parameter" variability="fixed" description="Commissioning: for this long from the start the input is taken as healthy and the detector learns its baseline by speed bin (10 km/h; at least 128 s of windows per bin); then it monitors the learned speeds. The failure signatures come from the reference if it covers them, else the vehicle-independent rule. 0: no learning">
+      <Real unit="s" start="0" min="0"/></ScalarVariable>
+    <!-- 34 --><ScalarVariable name="learning" valueReference="33" causality="output" variability="discrete" description="The detector is learning its healthy baseline (learn_time): no verdict yet">
+      <Boolean/></ScalarVariable>
+    <!-- 35 --><ScalarVariable name="score_both" valueReference="34" causality="output" variability="continuous" description="Fault score for a failure of both dampers (standard normal on a healthy bogie; 0 without failure signatures)">
+      <Real unit="1"/></ScalarVariable>
+    <!-- 36 --><ScalarVariable name="learned_reference" valueReference="35" causality="output" variability="discrete" description="After learning: the learned reference as a reference file (TOML text, save it and give it as reference); empty before">
+      <String/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
@@ -126,6 +138,9 @@
       <Unknown index="27" dependencies=""/>
       <Unknown index="28" dependencies=""/>
       <Unknown index="29" dependencies=""/>
+      <Unknown index="34" dependencies=""/>
+      <Unknown index="35" dependencies=""/>
+      <Unknown index="36" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="16"/>
@@ -142,6 +157,9 @@
       <Unknown index="27"/>
       <Unknown index="28"/>
       <Unknown index="29"/>
+      <Unknown index="34"/>
+      <Unknown index="35"/>
+      <Unknown index="36"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

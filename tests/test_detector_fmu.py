@@ -206,22 +206,36 @@ def test_negative_or_nan_sum_rate_is_refused(det_md, det_dir):
     s.freeInstance()
 
 
-def test_sample_rate_is_logged_and_a_step_change_warns(det_md, det_dir):
+def test_grid_rate_is_known_at_init_and_a_step_change_restarts_nothing(det_md, det_dir):
     rec = Recorder()
     s = initialize(slave(det_md, det_dir, recorder=rec, logging_on=True))
     ids = vrs(det_md)
-    assert s.getReal([ids["sample_rate"]]) == [0.0]
+    assert s.getReal([ids["sample_rate"]]) == [FS]  # grid_rate, before any step
     t = 0.0
     for _ in range(10):
         s.doStep(t, H)
         t += H
-    assert s.getReal([ids["sample_rate"]]) == [FS]
-    assert "sample rate 2048 Hz" in rec.text()
+    assert "grid of 2048 Hz" in rec.text()
     n_warn = sum(1 for st, _, _ in rec.messages if st == 1)
     s.doStep(t, 1e-3)
+    s.doStep(t + 1e-3, 0.0)
+    assert s.getReal([ids["sample_rate"]]) == [FS]
+    assert sum(1 for st, _, _ in rec.messages if st == 1) == n_warn
+    s.freeInstance()
+
+
+def test_grid_rate_zero_takes_the_first_step(det_md, det_dir):
+    rec = Recorder()
+    s = slave(det_md, det_dir, recorder=rec, logging_on=True)
+    ids = vrs(det_md)
+    s.setupExperiment(startTime=0)
+    s.enterInitializationMode()
+    s.setReal([ids["grid_rate"]], [0.0])
+    s.exitInitializationMode()
+    assert s.getReal([ids["sample_rate"]]) == [0.0]
+    s.doStep(0.0, 1e-3)
     assert s.getReal([ids["sample_rate"]]) == [1000.0]
-    warnings = [m for st, _, m in rec.messages if st == 1]
-    assert len(warnings) == n_warn + 1 and "communication step changed" in warnings[-1]
+    assert "1/h of the first step" in rec.text()
     s.freeInstance()
 
 

@@ -33,7 +33,9 @@ def bogie(*args, check=True, env=None, cwd=None):
 
 
 def outputs(md):
-    return [v for v in md.modelVariables if v.causality == "output"]
+    """The outputs our master writes to results.csv: all but Strings (CccDetector's
+    learned_reference; the master's CSV holds numbers)."""
+    return [v for v in md.modelVariables if v.causality == "output" and v.type != "String"]
 
 
 @pytest.fixture(scope="session")

@@ -28,6 +28,10 @@ pub struct Evaluation {
     pub rms2: f64,
     /// Asymmetry of the correlation around τ: C(1.25 τ) − C(0.75 τ) (fractional lags).
     pub asym: f64,
+    /// The correlation at lag 0, at τ/2 and at 3τ/2 (fractional lags).
+    pub c0: f64,
+    pub c_half: f64,
+    pub c_3half: f64,
 }
 
 /// C_k, or `None` if a channel is constant over the window.
@@ -67,15 +71,14 @@ pub fn search_range(lag: f64, kmax: usize) -> (usize, usize) {
 }
 
 /// The lags [`evaluate`] reads at the fractional lag `lag` (samples): cross sums and
-/// a1 sums at lo ..= hi, and the a1 sums at lag 0 (for the RMS); what
-/// [`CrossSums::prepare`] must make readable.
+/// a1 sums at 0 ..= hi; what [`CrossSums::prepare`] must make readable.
 pub fn lags_used(lag: f64, kmax: usize) -> (usize, usize) {
-    let (lo, hi) = search_range(lag, kmax);
-    // ccc_frac reads ⌊x⌋ and ⌊x⌋ + 1 at x = lag, 0.75 lag (≥ lo) and 1.25 lag (at most
-    // kmax − 1).
-    let top = |x: f64| x.floor() as usize + 1;
-    let hi = hi.max(top(lag)).max(top((1.25 * lag).min(kmax.saturating_sub(1) as f64)));
-    (lo, hi.min(kmax))
+    let (_, hi) = search_range(lag, kmax);
+    // ccc_frac reads ⌊x⌋ and ⌊x⌋ + 1 at x = 0, lag/2, 0.75 lag, lag, 1.25 lag and
+    // 1.5 lag (each at most kmax − 1).
+    let top = |x: f64| x.min(kmax.saturating_sub(1) as f64).floor() as usize + 1;
+    let hi = hi.max(top(lag)).max(top(1.25 * lag)).max(top(1.5 * lag));
+    (0, hi.min(kmax))
 }
 
 /// Evaluates the current window at the fractional lag `lag` (samples, 0 ≤ lag < kmax)
@@ -86,7 +89,11 @@ pub fn evaluate(s: &CrossSums, lag: f64, fs: f64) -> Option<Evaluation> {
         return None;
     }
     let ccc = ccc_frac(s, lag)?;
-    let asym = ccc_frac(s, (1.25 * lag).min((kmax - 1) as f64))? - ccc_frac(s, 0.75 * lag)?;
+    let clip = |x: f64| x.min((kmax - 1) as f64);
+    let asym = ccc_frac(s, clip(1.25 * lag))? - ccc_frac(s, 0.75 * lag)?;
+    let c0 = ccc_at(s, 0)?;
+    let c_half = ccc_frac(s, 0.5 * lag)?;
+    let c_3half = ccc_frac(s, clip(1.5 * lag))?;
     let (lo, hi) = search_range(lag, kmax);
     let mut best = (lo, f64::NEG_INFINITY);
     for k in lo..=hi {
@@ -118,5 +125,8 @@ pub fn evaluate(s: &CrossSums, lag: f64, fs: f64) -> Option<Evaluation> {
         rms1: (q1.max(0.0) / n).sqrt(),
         rms2: (q2.max(0.0) / n).sqrt(),
         asym,
+        c0,
+        c_half,
+        c_3half,
     })
 }

@@ -4,9 +4,11 @@
 
 use crate::bandpass::{band, Design, StereoBandPass};
 use crate::ccc::{evaluate, lags_used, Evaluation};
-use crate::reference::Reference;
-use crate::verdict::{features, scores, Alarm, Features, RefPoint, Verdict};
+use crate::learn::{reference_from_rows, Bins};
+use crate::reference::{RefPoint, Reference, Source};
+use crate::verdict::{features, scores, Alarm, Features, Verdict, N_FEATURES};
 use crate::window::CrossSums;
+use std::sync::Arc;
 
 /// The parameters (SPEC §4 names).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -37,6 +39,10 @@ pub struct Config {
     /// 2·V/λ_min for the sums to be alias-free; 0: every sample. Ignored (every
     /// sample) with the filter off.
     pub sum_rate: f64,
+    /// Learning phase, s from the first sample (0: none): the windows are taken as
+    /// healthy and build the baseline by speed bin ([`crate::learn`]); after it the
+    /// detector monitors the speeds it has learned.
+    pub learn_time: f64,
 }
 
 impl Default for Config {
@@ -55,6 +61,7 @@ impl Default for Config {
             bare_limit: 0.85,
             wheel_diameter: 0.92,
             sum_rate: DEFAULT_SUM_RATE,
+            learn_time: 0.0,
         }
     }
 }
@@ -107,6 +114,9 @@ impl Config {
                 self.sum_rate,
                 self.min_sum_rate()
             ));
+        }
+        if !(self.learn_time.is_finite() && self.learn_time >= 0.0) {
+            p.push(format!("learn_time = {} s must be >= 0 (0: no learning)", self.learn_time));
         }
         if self.alarm_windows == 0 {
             p.push("alarm_windows must be at least 1".into());
@@ -161,6 +171,23 @@ pub struct Output {
     pub windows: u64,
     /// Time (s since the first sample) of the newest sample of the latest window.
     pub window_end: f64,
+    /// The detector is in its learning phase (the windows build the baseline).
+    pub learning: bool,
+    /// The latest window's speed is outside the reference (no verdict: `valid` false).
+    pub outside: bool,
+}
+
+/// The learning phase: until which sample, what it gathered, and the reference whose
+/// failure signatures the learned rows take (if it covers them).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Learning {
+    pub until: u64,
+    pub bins: Box<Bins>,
+    pub base: Option<Arc<Reference>>,
+    /// The phase is over (with or without a learned reference).
+    pub done: bool,
+    /// Set when the phase ended: what came of it (for the log, taken once).
+    pub result: Option<Result<String, String>>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -189,7 +216,8 @@ pub struct Detector {
     /// Speed summed over the current window (for the lag and the reference).
     alarm: Alarm,
     pub out: Output,
-    reference: Option<&'static Reference>,
+    reference: Option<Arc<Reference>>,
+    learning: Option<Learning>,
     /// Speed at the newest sample.
     v_now: f64,
     /// The last band-pass design failed (speed too high for the sample rate).
@@ -197,12 +225,10 @@ pub struct Detector {
 }
 
 impl Detector {
-    /// A detector for sample rate `fs` (Hz), with the built-in reference.
-    pub fn new(cfg: Config, fs: f64) -> Result<Self, String> {
-        Self::with_reference(cfg, fs, Some(Reference::builtin()))
-    }
-
-    pub fn with_reference(cfg: Config, fs: f64, reference: Option<&'static Reference>) -> Result<Self, String> {
+    /// A detector for sample rate `fs` (Hz) scoring against `reference` (none: no
+    /// verdict, the CCC only). With `cfg.learn_time` > 0 it first learns the healthy
+    /// baseline; `reference` then only lends its failure signatures.
+    pub fn new(cfg: Config, fs: f64, reference: Option<Arc<Reference>>) -> Result<Self, String> {
         let problems = cfg.validate();
         if !problems.is_empty() {
             return Err(problems.join("; "));
@@ -248,10 +274,22 @@ impl Detector {
             n: 0,
             alarm: Alarm::default(),
             out: Output::default(),
-            reference,
+            learning: (cfg.learn_time > 0.0).then(|| Learning {
+                until: (cfg.learn_time * fs).round() as u64,
+                bins: Box::default(),
+                base: reference.clone(),
+                done: false,
+                result: None,
+            }),
+            reference: if cfg.learn_time > 0.0 { None } else { reference },
             v_now: 0.0,
             design_error: None,
         })
+    }
+
+    /// Samples pushed so far.
+    pub fn pushed(&self) -> u64 {
+        self.n
     }
 
     /// Window length in samples, largest lag in samples, samples between evaluations.
@@ -277,9 +315,24 @@ impl Detector {
         self.alias_speed
     }
 
-    /// The reference point at the current speed, if the reference has one.
+    /// The reference point at speed `v`, if the reference covers it.
     pub fn reference_at(&self, v: f64) -> Option<RefPoint> {
-        self.reference?.at(self.cfg.filter, v, self.cfg.window)
+        self.reference.as_ref()?.at(v)
+    }
+
+    /// The reference in use (after learning: the learned one).
+    pub fn reference(&self) -> Option<&Arc<Reference>> {
+        self.reference.as_ref()
+    }
+
+    /// The learning phase, if configured.
+    pub fn learning(&self) -> Option<&Learning> {
+        self.learning.as_ref()
+    }
+
+    /// Takes the result of a learning phase that just ended (once).
+    pub fn take_learning_result(&mut self) -> Option<Result<String, String>> {
+        self.learning.as_mut()?.result.take()
     }
 
     /// The band-pass design for speed `v`, when the filter is on.
@@ -371,20 +424,75 @@ impl Detector {
             return;
         };
         let x = features(&e);
-        let z = match self.reference_at(v) {
-            Some(r) => scores(&r, &x),
-            None => (0.0, 0.0),
+        if let Some(l) = self.learning.as_mut().filter(|l| !l.done) {
+            l.bins.add(v, &x);
+            self.out.eval = e;
+            self.out.features = x;
+            self.out.verdict = Verdict::default();
+            self.out.valid = true;
+            self.out.learning = true;
+            self.out.outside = false;
+            self.out.windows += 1;
+            if self.n >= l.until {
+                self.finish_learning();
+            }
+            return;
+        }
+        // After a learning phase, only the learned speeds have a verdict.
+        let learned = self.learning.is_some();
+        let z = match (&self.reference, self.reference_at(v)) {
+            (_, Some(r)) => scores(&r, &x),
+            (None, None) if !learned => [0.0; 3],
+            _ => {
+                // Outside the reference's speeds: no verdict.
+                self.out.valid = false;
+                self.out.outside = true;
+                self.out.learning = false;
+                return;
+            }
         };
         let verdict = self.alarm.update(z, e.ccc, self.cfg.threshold, self.cfg.alarm_windows, self.cfg.bare_limit);
         self.out.eval = e;
         self.out.features = x;
         self.out.verdict = verdict;
         self.out.valid = true;
+        self.out.learning = false;
+        self.out.outside = false;
         self.out.windows += 1;
     }
 
+    /// The end of the learning phase: the learned reference replaces none (rare, out
+    /// of the per-sample path; it allocates the rows once).
+    #[cold]
+    #[inline(never)]
+    fn finish_learning(&mut self) {
+        let Some(l) = self.learning.as_mut() else { return };
+        let hop = self.every as f64 / self.fs;
+        let (rows, short) = l.bins.rows(hop, self.cfg.window);
+        let skipped = if short.is_empty() {
+            String::new()
+        } else {
+            let s: Vec<String> = short.iter().map(|s| format!("{:.0} km/h ({:.0} of {:.0} s)", s.kmh, s.have_s, s.need_s)).collect();
+            format!("; too little data at {}", s.join(", "))
+        };
+        let note = format!("learned online over {:.1} s", self.cfg.learn_time);
+        match reference_from_rows(rows, &self.cfg, self.fs, Source::Learned, l.base.as_deref(), &note) {
+            Ok((r, how)) => {
+                let speeds: Vec<String> = r.file.speed.iter().map(|r| format!("{:.0} ± {:.0}", r.kmh, r.half_width_kmh)).collect();
+                l.result = Some(Ok(format!("learned the healthy baseline at {} km/h; {how}{skipped}", speeds.join(", "))));
+                self.reference = Some(Arc::new(r));
+            }
+            Err(e) => {
+                l.result = Some(Err(format!("learning gave no reference: {e}{skipped}; no verdict (valid = false)")));
+                self.reference = None;
+            }
+        }
+        l.done = true;
+    }
+
     /// The dynamic state as numbers, for FMU-state serialisation (everything
-    /// [`Detector::new`] does not rebuild from the configuration and sample rate).
+    /// [`Detector::new`] does not rebuild from the configuration, sample rate and
+    /// reference).
     pub fn save(&self, f: &mut Vec<f64>, u: &mut Vec<u64>) {
         self.sums.save(f);
         u.extend_from_slice(&self.sums.counters());
@@ -397,9 +505,12 @@ impl Detector {
         f.push(self.v_design);
         f.push(self.v_now);
         let o = &self.out;
-        f.extend_from_slice(&[o.eval.ccc, o.eval.tau, o.eval.ccc_peak, o.eval.tau_peak, o.eval.rms1, o.eval.rms2, o.eval.asym]);
+        let e = &o.eval;
+        f.extend_from_slice(&[e.ccc, e.tau, e.ccc_peak, e.tau_peak, e.rms1, e.rms2, e.asym, e.c0, e.c_half, e.c_3half]);
         f.extend_from_slice(&o.features);
-        f.extend_from_slice(&[o.verdict.score1, o.verdict.score2, o.window_end, self.alarm.sum1, self.alarm.sum2]);
+        f.extend_from_slice(&o.verdict.scores);
+        f.push(o.window_end);
+        f.extend_from_slice(&self.alarm.sums);
         u.extend_from_slice(&[
             self.good,
             self.n,
@@ -412,19 +523,32 @@ impl Detector {
             self.alarm.bare_run as u64,
             self.design_error.is_some() as u64,
             self.aliasing as u64,
+            o.learning as u64,
+            o.outside as u64,
         ]);
+        if let Some(l) = &self.learning {
+            u.push(l.done as u64);
+            for m in &l.bins.bins {
+                u.push(m.n);
+                f.extend_from_slice(&m.mean);
+                m.m2.iter().for_each(|r| f.extend_from_slice(r));
+            }
+        }
     }
 
     /// Restores what [`Detector::save`] wrote into a detector built with the same
-    /// configuration and sample rate.
+    /// configuration, sample rate and reference.
     pub fn load(&mut self, f: &[f64], u: &[u64]) -> Result<(), String> {
+        use crate::learn::N_BINS;
         let ns = self.sums.saved_len();
         let nsec = self.sections();
         let nf = 2 * nsec * 2;
-        let expect_f = ns + nf + 2 + 7 + crate::verdict::N_FEATURES + 5;
-        const NU: usize = 12;
-        if f.len() != expect_f || u.len() != NU {
-            return Err(format!("detector state: {} + {} numbers, expected {expect_f} + {NU}", f.len(), u.len()));
+        let learn = self.learning.is_some();
+        let per_bin = N_FEATURES * (1 + N_FEATURES);
+        let expect_f = ns + nf + 2 + 10 + N_FEATURES + 3 + 1 + 3 + if learn { N_BINS * per_bin } else { 0 };
+        let nu = 14 + if learn { 1 + N_BINS } else { 0 };
+        if f.len() != expect_f || u.len() != nu {
+            return Err(format!("detector state: {} + {} numbers, expected {expect_f} + {nu}", f.len(), u.len()));
         }
         self.sums.restore(&f[..ns], [u[0]])?;
         let mut i = ns + nf;
@@ -444,16 +568,29 @@ impl Detector {
             }
             self.bp.set_states(ch, &st[..nsec]);
         }
+        let mut take = |k: usize| {
+            let r = &f[i..i + k];
+            i += k;
+            r
+        };
         let o = &mut self.out;
-        o.eval = Evaluation { ccc: f[i], tau: f[i + 1], ccc_peak: f[i + 2], tau_peak: f[i + 3], rms1: f[i + 4], rms2: f[i + 5], asym: f[i + 6] };
-        i += 7;
-        o.features.copy_from_slice(&f[i..i + crate::verdict::N_FEATURES]);
-        i += crate::verdict::N_FEATURES;
-        o.verdict.score1 = f[i];
-        o.verdict.score2 = f[i + 1];
-        o.window_end = f[i + 2];
-        self.alarm.sum1 = f[i + 3];
-        self.alarm.sum2 = f[i + 4];
+        let e = take(10);
+        o.eval = Evaluation {
+            ccc: e[0],
+            tau: e[1],
+            ccc_peak: e[2],
+            tau_peak: e[3],
+            rms1: e[4],
+            rms2: e[5],
+            asym: e[6],
+            c0: e[7],
+            c_half: e[8],
+            c_3half: e[9],
+        };
+        o.features.copy_from_slice(take(N_FEATURES));
+        o.verdict.scores.copy_from_slice(take(3));
+        o.window_end = take(1)[0];
+        self.alarm.sums.copy_from_slice(take(3));
         self.good = u[1];
         self.n = u[2];
         if self.n != self.sums.pushed() {
@@ -469,8 +606,32 @@ impl Detector {
         self.alarm.bare_run = u[9] as u32;
         self.design_error = if u[10] != 0 { Some("band-pass design failed before the state was saved".into()) } else { None };
         self.aliasing = u[11] != 0;
-        if o.verdict.suspect_axle > 2 {
+        o.learning = u[12] != 0;
+        o.outside = u[13] != 0;
+        if !(0..=3).contains(&o.verdict.suspect_axle) {
             return Err("detector state: suspect_axle out of range".into());
+        }
+        if learn {
+            let done = u[14] != 0;
+            let l = self.learning.as_mut().ok_or("no learning")?;
+            for (b, m) in l.bins.bins.iter_mut().enumerate() {
+                m.n = u[15 + b];
+                let x = take(per_bin);
+                m.mean.copy_from_slice(&x[..N_FEATURES]);
+                for (r, row) in m.m2.iter_mut().enumerate() {
+                    row.copy_from_slice(&x[N_FEATURES * (1 + r)..N_FEATURES * (2 + r)]);
+                }
+            }
+            l.done = false;
+            l.result = None;
+            self.reference = None;
+            if done {
+                // The learned reference follows from the bins (and the base reference).
+                self.finish_learning();
+                if let Some(l) = self.learning.as_mut() {
+                    l.result = None;
+                }
+            }
         }
         Ok(())
     }

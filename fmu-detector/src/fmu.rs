@@ -1,19 +1,28 @@
-//! CccDetector as an FMI model: parameters from the store, one sample of the inputs
-//! per communication step into the [`Detector`], its outputs back into the store.
-//! All FMI mechanics live in `fmi2-slave`.
+//! CccDetector as an FMI model: parameters from the store, the inputs of each
+//! communication step onto the detector's own sample grid ([`crate::grid`]), the
+//! reference read from a file at initialisation, outputs back into the store. All FMI
+//! mechanics live in `fmi2-slave`.
 //!
-//! Sampling: the detector takes a1, a2, V once per `fmi2DoStep` (the values set for
-//! the step's start time). Its sample rate is 1/h of the first step; a step of another
-//! size later restarts the detector at the new rate (logged as a warning: the windows
-//! restart, `windows` keeps counting), so the signals are never silently mis-sampled.
+//! **The reference.** Parameter `reference` empty: the file shipped in the FMU's
+//! `resources/` ([`SHIPPED`], or [`SHIPPED_FILTER_OFF`] with `filter = false`), used
+//! only if it was made for the detector's parameters (else: no verdict, one warning).
+//! A path or `file:` URI: that file, which must be valid and made for these
+//! parameters, or `fmi2ExitInitializationMode` fails naming the file and line.
+//! `"none"`: no verdict (the CCC only).
 
 use crate::detector::{Config, Detector};
+use crate::grid::{Grid, MAX_SAMPLES_PER_STEP};
+use crate::reference::{Reference, Source};
 use crate::variables::{vr, MODEL};
 use fmi2_slave::{Logger, Model, ModelInfo, Reader, Store, Value, Writer};
 use model_description::Causality;
+use std::path::Path;
+use std::sync::Arc;
 
-/// Relative tolerance on the communication step size before it counts as changed.
-pub const STEP_TOLERANCE: f64 = 1e-9;
+/// The shipped reference (filter on), in the FMU's `resources/`.
+pub const SHIPPED: &str = "reference.toml";
+/// The shipped reference for `filter = false`.
+pub const SHIPPED_FILTER_OFF: &str = "reference-filter-off.toml";
 
 /// The detector parameters of the store.
 pub fn config_of(store: &Store) -> Config {
@@ -31,20 +40,92 @@ pub fn config_of(store: &Store) -> Config {
         bare_limit: store.real(vr::BARE_LIMIT),
         wheel_diameter: store.real(vr::WHEEL_DIAMETER),
         sum_rate: store.real(vr::SUM_RATE),
+        learn_time: store.real(vr::LEARN_TIME),
+    }
+}
+
+/// The reference a detector runs with, and how it was chosen (for messages).
+#[derive(Clone, Debug)]
+pub struct Chosen {
+    pub reference: Option<Arc<Reference>>,
+    /// The file, "the shipped reference", or "none".
+    pub name: String,
+    /// Remarks for the log (a shipped reference that does not fit, a notch mismatch).
+    pub remarks: Vec<String>,
+    /// CRC-32 of the reference text (0: none), so that a saved state is restored only
+    /// with the reference it was made with.
+    pub crc: u32,
+}
+
+/// Reads the reference the `reference` parameter names (see the module
+/// documentation). `Err` only for an explicitly given file that is missing, bad, or
+/// made for other parameters, and for a broken FMU (resources without the shipped file).
+pub fn choose_reference(param: &str, cfg: &Config, resources: Option<&Path>) -> Result<Chosen, String> {
+    let param = param.trim();
+    if param.eq_ignore_ascii_case("none") {
+        return Ok(Chosen { reference: None, name: "none".into(), remarks: vec![], crc: 0 });
+    }
+    let explicit = !param.is_empty();
+    let path = if explicit {
+        fmi2_slave::resources::path_of(param).map_err(|e| format!("reference = {e}"))?
+    } else {
+        let shipped = if cfg.filter { SHIPPED } else { SHIPPED_FILTER_OFF };
+        match resources {
+            Some(dir) => dir.join(shipped),
+            None => {
+                return Ok(Chosen {
+                    reference: None,
+                    name: "the shipped reference".into(),
+                    remarks: vec![format!(
+                        "the master gave no file: fmuResourceLocation, so the shipped resources/{shipped} cannot be read: no verdict (set reference to a file)"
+                    )],
+                    crc: 0,
+                })
+            }
+        }
+    };
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        if explicit {
+            format!("reference = \"{param}\": cannot read {name}: {e}")
+        } else {
+            format!("the FMU is incomplete: cannot read its shipped reference {name}: {e}")
+        }
+    })?;
+    let r = Reference::parse(&text, &name)?;
+    let crc = crc32fast::hash(text.as_bytes());
+    match r.check_fits(cfg) {
+        Ok(remarks) => Ok(Chosen { reference: Some(Arc::new(r)), name, remarks, crc }),
+        Err(m) if explicit => Err(format!(
+            "{name} was made for {}; calibrate one for these parameters (bogie calibrate) or set them as it says",
+            m.0.join(", ")
+        )),
+        Err(m) => Ok(Chosen {
+            reference: None,
+            name: "the shipped reference".into(),
+            remarks: vec![format!(
+                "the shipped reference {name} was made for {}: no verdict (score1 = score2 = score_both = 0, fault never raised); give reference = a file calibrated for these parameters (bogie calibrate), or learn_time",
+                m.0.join(", ")
+            )],
+            crc,
+        }),
     }
 }
 
 #[derive(Clone)]
 pub struct CccDetector {
     cfg: Config,
-    /// `None` until the first step fixes the sample rate.
+    /// The `grid_rate` parameter (0: 1/h of the first step).
+    grid_rate: f64,
+    chosen: Chosen,
+    /// `None` until the grid rate is known (at once for grid_rate > 0).
     det: Option<Detector>,
-    /// The communication step the sample rate came from, s.
-    h: f64,
-    /// A band-pass problem was reported (reported once until it clears).
+    /// `None` until the first step fixes the grid's origin.
+    grid: Option<Grid>,
+    /// Reported once (until they clear, for the band-pass).
     design_warned: bool,
-    /// The aliasing of the decimated sums at a high speed was reported (once).
     alias_warned: bool,
+    outside_warned: bool,
 }
 
 impl CccDetector {
@@ -52,18 +133,25 @@ impl CccDetector {
         self.det.as_ref()
     }
 
+    pub fn grid(&self) -> Option<&Grid> {
+        self.grid.as_ref()
+    }
+
+    fn build(&self, fs: f64) -> Result<Detector, String> {
+        crate::grid::check_rate(fs)?;
+        Detector::new(self.cfg, fs, self.chosen.reference.clone()).map_err(|e| format!("at the grid rate {fs} Hz: {e}"))
+    }
+
     /// Writes output `v` into the store (nothing for other value references). Before
-    /// the first step (no detector yet) the outputs keep their start values, except
-    /// `valid` = false and `sample_rate` = 0.
+    /// the detector exists (grid_rate = 0, before the first step) the outputs keep
+    /// their start values, except `valid` = false and `sample_rate` = 0.
     #[inline]
     fn output(&self, store: &mut Store, v: u32) {
-        if v == vr::SAMPLE_RATE {
-            store.set_real(v, if self.h > 0.0 { 1.0 / self.h } else { 0.0 });
-            return;
-        }
         let Some(d) = &self.det else {
-            if v == vr::VALID {
-                store.set_boolean(v, false);
+            match v {
+                vr::VALID | vr::LEARNING => store.set_boolean(v, false),
+                vr::SAMPLE_RATE => store.set_real(v, 0.0),
+                _ => {}
             }
             return;
         };
@@ -79,21 +167,29 @@ impl CccDetector {
             vr::FAULT => store.set_boolean(v, o.verdict.fault),
             vr::SUSPECT_AXLE => store.set_integer(v, o.verdict.suspect_axle),
             vr::WINDOWS => store.set_integer(v, o.windows.min(i32::MAX as u64) as i32),
-            vr::SCORE1 => store.set_real(v, o.verdict.score1),
-            vr::SCORE2 => store.set_real(v, o.verdict.score2),
+            vr::SCORE1 => store.set_real(v, o.verdict.score1()),
+            vr::SCORE2 => store.set_real(v, o.verdict.score2()),
+            vr::SCORE_BOTH => store.set_real(v, o.verdict.score_both()),
             vr::FAULT_BARE => store.set_boolean(v, o.verdict.fault_bare),
+            vr::SAMPLE_RATE => store.set_real(v, d.fs),
+            vr::LEARNING => store.set_boolean(v, d.learning().is_some_and(|l| !l.done)),
+            vr::LEARNED_REFERENCE => {
+                let text = match d.reference() {
+                    Some(r) if r.file.source == Source::Learned => r.to_toml(),
+                    _ => String::new(),
+                };
+                store.set_string(v, &text);
+            }
             _ => {}
         }
     }
 
-    fn start(&mut self, h: f64, log: &Logger) -> Result<(), String> {
-        let fs = 1.0 / h;
-        let mut d = Detector::new(self.cfg, fs).map_err(|e| format!("at the sample rate 1/h = {fs} Hz: {e}"))?;
-        if let Some(old) = &self.det {
-            d.out.windows = old.out.windows;
-        }
+    /// What the detector works with, for the log at the first step.
+    #[cold]
+    fn describe(&self, d: &Detector, t: f64) -> String {
         let (n, k, m) = d.sizes();
         let (dec, terms) = d.decimation();
+        let fs = d.fs;
         let sums = if dec > 1 {
             format!(
                 "products every {dec} samples ({} Hz, sum_rate = {} Hz): {terms} per window sum, alias-free below V = {:.1} m/s",
@@ -104,45 +200,39 @@ impl CccDetector {
         } else {
             format!("products at every sample: {terms} per window sum")
         };
-        let reference = match d.reference_at(self.cfg.v_min) {
-            Some(_) => "built-in healthy reference",
-            None => "no healthy reference for this filter setting: score1 = score2 = 0, fault never raised",
+        let reference = match (&self.chosen.reference, self.cfg.learn_time > 0.0) {
+            (_, true) => format!(
+                "learning the healthy baseline for {} s (failure signatures from {} where it covers the learned speeds)",
+                self.cfg.learn_time, self.chosen.name
+            ),
+            (Some(r), false) => {
+                let (lo, hi) = r.speed_range();
+                format!("reference {} ({:?}, {:.0}–{:.0} km/h, {:?} signatures)", self.chosen.name, r.file.source, lo * 3.6, hi * 3.6, r.file.signatures)
+            }
+            (None, false) => format!("no reference ({}): no verdict", self.chosen.name),
         };
-        log.event(&format!(
-            "sample rate {fs} Hz (1/h of the communication step h = {h} s): window {n} samples, lags 0..={k} samples, a window every {m} samples, {sums}; filter {}; {reference}",
-            if self.cfg.filter { format!("on (Butterworth band-pass, {} sections, tracking V{})", self.cfg.filter_order, if self.cfg.wheel_diameter > 0.0 { format!(", notch at V/(pi {} m)", self.cfg.wheel_diameter) } else { String::new() }) } else { "off".into() }
-        ));
-        self.det = Some(d);
-        self.h = h;
-        Ok(())
-    }
-
-    /// The first step (the sample rate follows from h), or a step of another size (the
-    /// detector restarts at the new rate). Rare: out of the per-step path.
-    #[cold]
-    #[inline(never)]
-    fn restart(&mut self, t: f64, h: f64, log: &Logger) -> Result<(), String> {
-        if self.det.is_none() {
-            return self.start(h, log);
-        }
-        let old = self.h;
-        let mut next = self.clone();
-        next.start(h, log)?;
-        log.warning(&format!(
-            "fmi2DoStep at t = {t} s: the communication step changed from {old} s to {h} s; the detector samples its inputs once per step, so it restarted at {} Hz (windows restart: valid = false until a new window is full)",
-            1.0 / h
-        ));
-        *self = next;
-        Ok(())
+        format!(
+            "grid of {fs} Hz from t = {t} s ({}): window {n} samples, lags 0..={k} samples, a window every {m} samples, {sums}; filter {}; {reference}",
+            if self.grid_rate > 0.0 { "grid_rate" } else { "1/h of the first step" },
+            if self.cfg.filter {
+                format!(
+                    "on (Butterworth band-pass, {} sections, tracking V{})",
+                    self.cfg.filter_order,
+                    if self.cfg.wheel_diameter > 0.0 { format!(", notch at V/(pi {} m)", self.cfg.wheel_diameter) } else { String::new() }
+                )
+            } else {
+                "off".into()
+            }
+        )
     }
 
     /// The log messages of a step: a band-pass problem (once until it clears), the
-    /// aliasing warning (once), the fault raised or cleared (`fault_changed`). Rare:
-    /// out of the per-step path.
+    /// aliasing warning (once), a speed outside the reference (once), the end of
+    /// learning, the fault raised or cleared. Rare: out of the per-step path.
     #[cold]
     #[inline(never)]
     fn report(&mut self, store: &Store, t: f64, fault_changed: bool, log: &Logger) {
-        let Some(d) = &self.det else { return };
+        let Some(d) = &mut self.det else { return };
         match (&d.design_error, self.design_warned) {
             (Some(e), false) => {
                 log.warning(&format!("t = {t} s: band-pass unusable at V = {} m/s ({e}): windows are not valid", store.real(vr::V)));
@@ -158,21 +248,68 @@ impl CccDetector {
                 store.real(vr::V),
                 d.alias_speed(),
                 2.0 * store.real(vr::V) / self.cfg.lambda_min,
-                1.0 / (self.h * dec as f64)
+                d.fs / dec as f64
             ));
             self.alias_warned = true;
+        }
+        if let Some(r) = d.take_learning_result() {
+            match r {
+                Ok(m) => log.event(&format!("t = {t} s: {m}")),
+                Err(m) => log.warning(&format!("t = {t} s: {m}")),
+            }
+        }
+        if d.out.outside && !self.outside_warned {
+            let range = match d.reference() {
+                Some(r) => {
+                    let (lo, hi) = r.speed_range();
+                    let rows: Vec<String> = r.file.speed.iter().map(|r| format!("{:.0}", r.kmh)).collect();
+                    format!("{:.0}–{:.0} km/h (rows at {} km/h)", lo * 3.6, hi * 3.6, rows.join(", "))
+                }
+                None => "none: learning gave no usable speed".into(),
+            };
+            log.warning(&format!(
+                "t = {t} s: V = {:.1} km/h is outside the speeds of the reference ({range}): valid = false, no verdict at such speeds (this is said once)",
+                store.real(vr::V) * 3.6
+            ));
+            self.outside_warned = true;
         }
         if fault_changed {
             let o = &d.out;
             if o.verdict.fault {
+                let which = match o.verdict.suspect_axle {
+                    3 => "both axles".to_string(),
+                    a => format!("axle {a}"),
+                };
                 log.event(&format!(
-                    "t = {t} s: fault raised, suspect axle {} (score1 = {:.2}, score2 = {:.2}, ccc = {:.3})",
-                    o.verdict.suspect_axle, o.verdict.score1, o.verdict.score2, o.eval.ccc
+                    "t = {t} s: fault raised, suspect {which} (score1 = {:.2}, score2 = {:.2}, score_both = {:.2}, ccc = {:.3})",
+                    o.verdict.score1(),
+                    o.verdict.score2(),
+                    o.verdict.score_both(),
+                    o.eval.ccc
                 ));
             } else {
                 log.event(&format!("t = {t} s: fault cleared"));
             }
         }
+    }
+
+    /// The first step: the grid's origin (and its rate when grid_rate = 0). Rare.
+    #[cold]
+    #[inline(never)]
+    fn first_step(&mut self, t: f64, h: f64, log: &Logger) -> Result<(), String> {
+        if self.det.is_none() {
+            let fs = 1.0 / h;
+            let d = self.build(fs).map_err(|e| format!("grid_rate = 0 takes the rate of the first communication step, 1/h = {fs} Hz: {e}"))?;
+            self.det = Some(d);
+        }
+        let d = self.det.as_ref().ok_or("no detector")?;
+        let g = Grid::new(d.fs, t)?;
+        log.event(&self.describe(d, t));
+        for r in &self.chosen.remarks {
+            log.warning(r);
+        }
+        self.grid = Some(g);
+        Ok(())
     }
 }
 
@@ -181,13 +318,26 @@ impl Model for CccDetector {
         &MODEL
     }
 
-    fn new(store: &Store, _log: &Logger) -> Result<Self, String> {
+    fn new(store: &Store, log: &Logger) -> Result<Self, String> {
+        Self::new_in(store, log, None)
+    }
+
+    fn new_in(store: &Store, _log: &Logger, resources: Option<&Path>) -> Result<Self, String> {
         let cfg = config_of(store);
         let problems = cfg.validate();
         if !problems.is_empty() {
             return Err(problems.join("; "));
         }
-        Ok(CccDetector { cfg, det: None, h: 0.0, design_warned: false, alias_warned: false })
+        let grid_rate = store.real(vr::GRID_RATE);
+        if grid_rate > 0.0 {
+            crate::grid::check_rate(grid_rate).map_err(|e| format!("grid_rate: {e}"))?;
+        }
+        let chosen = choose_reference(store.string(vr::REFERENCE), &cfg, resources)?;
+        let mut m = CccDetector { cfg, grid_rate, chosen, det: None, grid: None, design_warned: false, alias_warned: false, outside_warned: false };
+        if grid_rate > 0.0 {
+            m.det = Some(m.build(grid_rate)?);
+        }
+        Ok(m)
     }
 
     fn outputs(&mut self, store: &mut Store) {
@@ -228,14 +378,32 @@ impl Model for CccDetector {
     }
 
     fn step(&mut self, store: &Store, t: f64, h: f64, log: &Logger) -> Result<(), String> {
-        if self.det.is_none() || (h - self.h).abs() > STEP_TOLERANCE * self.h {
-            self.restart(t, h, log)?;
+        if self.grid.is_none() {
+            self.first_step(t, h, log)?;
         }
-        let d = self.det.as_mut().ok_or("no detector")?;
+        let (Some(d), Some(g)) = (self.det.as_mut(), self.grid.as_mut()) else { return Err("no detector".into()) };
+        let n = g.due(t + h);
+        if n > MAX_SAMPLES_PER_STEP {
+            return Err(format!(
+                "a step of h = {h} s covers {n} samples of the {} Hz grid; one fmi2DoStep may cover at most {MAX_SAMPLES_PER_STEP}",
+                d.fs
+            ));
+        }
+        g.take(n);
+        let (a1, a2, v) = (store.real(vr::A1), store.real(vr::A2), store.real(vr::V));
         let was_fault = d.out.verdict.fault;
-        let evaluated = d.push(store.real(vr::A1), store.real(vr::A2), store.real(vr::V));
+        let mut evaluated = false;
+        for _ in 0..n {
+            evaluated |= d.push(a1, a2, v);
+        }
         let fault_changed = evaluated && d.out.verdict.fault != was_fault;
-        if fault_changed || d.design_error.is_some() != self.design_warned || (d.aliasing && !self.alias_warned) {
+        let learning_ended = evaluated && d.learning().is_some_and(|l| l.result.is_some());
+        if fault_changed
+            || learning_ended
+            || d.design_error.is_some() != self.design_warned
+            || (d.aliasing && !self.alias_warned)
+            || (d.out.outside && !self.outside_warned)
+        {
             self.report(store, t, fault_changed, log);
         }
         Ok(())
@@ -253,11 +421,24 @@ impl Model for CccDetector {
     }
 
     fn save(&self, w: &mut Writer) {
-        w.f64(self.h);
-        w.u8(self.design_warned as u8 | (self.alias_warned as u8) << 1);
+        w.u32(self.chosen.crc);
+        w.u8(self.design_warned as u8 | (self.alias_warned as u8) << 1 | (self.outside_warned as u8) << 2);
+        match &self.grid {
+            None => {
+                w.u8(0);
+                w.f64(0.0);
+                w.f64(0.0);
+                w.u64(0);
+            }
+            Some(g) => {
+                w.u8(1);
+                w.f64(g.fs);
+                w.f64(g.t0);
+                w.u64(g.taken);
+            }
+        }
         match &self.det {
-            None => w.u8(0),
-            Some(d) => {
+            Some(d) if self.grid.is_some() => {
                 w.u8(1);
                 let mut f = Vec::new();
                 let mut u = Vec::new();
@@ -268,25 +449,43 @@ impl Model for CccDetector {
                     w.u64(x);
                 }
             }
+            _ => w.u8(0),
         }
     }
 
     fn load(&mut self, r: &mut Reader) -> Result<(), String> {
-        let h = r.finite("sampling step")?;
+        let crc = r.u32()?;
+        if crc != self.chosen.crc {
+            return Err(format!(
+                "the state was saved with another reference than {} (CRC {crc:08x}, now {:08x}): the file changed, or reference differs",
+                self.chosen.name, self.chosen.crc
+            ));
+        }
         let warned = r.u8()?;
-        if warned > 3 {
+        if warned > 7 {
             return Err(format!("bad warning flags {warned}"));
         }
-        match r.u8()? {
+        let has_grid = r.u8()?;
+        let (fs, t0, taken) = (r.finite("grid rate")?, r.finite("grid origin")?, r.u64()?);
+        let grid = match has_grid {
+            0 => None,
+            1 => Some(Grid { taken, ..Grid::new(fs, t0)? }),
+            b => return Err(format!("bad grid flag {b}")),
+        };
+        let det = match r.u8()? {
             0 => {
-                self.det = None;
-                self.h = 0.0;
+                if grid.is_some() {
+                    return Err("a grid without a detector".into());
+                }
+                // Before the first step: as built by new_in.
+                self.det.take()
             }
             1 => {
-                if !(h > 0.0) {
-                    return Err("detector state without a sampling step".into());
+                let g = grid.as_ref().ok_or("detector state without a grid")?;
+                if self.grid_rate > 0.0 && g.fs != self.grid_rate {
+                    return Err(format!("grid rate {} Hz in the state, grid_rate = {} Hz", g.fs, self.grid_rate));
                 }
-                let mut d = Detector::new(self.cfg, 1.0 / h)?;
+                let mut d = self.build(g.fs)?;
                 let n = r.u32()? as usize;
                 if n > 100_000_000 {
                     return Err("detector state too large".into());
@@ -296,7 +495,7 @@ impl Model for CccDetector {
                     *x = r.finite("detector state")?;
                 }
                 let m = r.u32()? as usize;
-                if m > 64 {
+                if m > 256 {
                     return Err("detector counters: too many".into());
                 }
                 let mut u = vec![0u64; m];
@@ -304,13 +503,18 @@ impl Model for CccDetector {
                     *x = r.u64()?;
                 }
                 d.load(&f, &u)?;
-                self.det = Some(d);
-                self.h = h;
+                if d.pushed() != g.taken {
+                    return Err(format!("the grid took {} samples, the detector has {}", g.taken, d.pushed()));
+                }
+                Some(d)
             }
             b => return Err(format!("bad detector flag {b}")),
-        }
+        };
+        self.det = det;
+        self.grid = grid;
         self.design_warned = warned & 1 != 0;
         self.alias_warned = warned & 2 != 0;
+        self.outside_warned = warned & 4 != 0;
         Ok(())
     }
 }

@@ -1,122 +1,273 @@
 //! From window evaluations to a verdict: features, their distance from the healthy
-//! reference, the alarm after consecutive windows, the suspect axle; and the bare
-//! method of the paper (CCC at τ below a fixed limit) for comparison.
+//! reference, the alarm after consecutive windows, the suspect axle (1, 2, or 3 for
+//! both); and the bare method of the paper (CCC at τ below a fixed limit).
 //!
-//! Features of a window (all dimensionless):
-//! - x0 = CCC at τ;
-//! - x1 = C(1.25 τ) − C(0.75 τ), the asymmetry of the correlation around τ (its sign
-//!   says which way the peak moved);
-//! - x2 = (τ_peak − τ)/τ, the relative shift of the peak lag (sign = direction);
-//! - x3 = ln(rms2/rms1): an axle-1 failure raises rms1 more, an axle-2 failure rms2.
+//! # Features of a window (all dimensionless, so a rougher or smoother track of the
+//! same spectrum shape gives the same values)
+//!
+//! - x0 = C(τ), the CCC at the wheelbase lag τ = −2a_b/V (the paper's quantity);
+//! - x1 = C(1.25 τ) − C(0.75 τ), the asymmetry of the correlation around τ;
+//! - x2 = (τ_peak − τ)/τ, the relative shift of the correlation peak;
+//! - x3 = ln(rms2/rms1): a failed damper leaves more vibration above its own axle;
+//! - x4 = C(0), x5 = C(τ/2), x6 = C(3τ/2): the shape of the correlation function
+//!   (C(0) weighs bounce against pitch).
+//!
+//! # Scores
 //!
 //! The reference ([`crate::reference`]) gives, at the current speed, the healthy mean
-//! μ and covariance Σ of x and the mean shifts Δ1, Δ2 that a failure of the axle-1 or
-//! axle-2 dampers causes (at failure degrees 50 % and 90 %: the effect is not linear
-//! in the degree). The score for axle i is the matched-filter statistic
-//! z_i = max over its directions Δ of Δᵀ Σ⁻¹ (x − μ) / √(Δᵀ Σ⁻¹ Δ); each term is
-//! standard normal (mean 0, variance 1) on a healthy bogie and grows linearly with the
-//! failure's effect. A
-//! window is in the failure area when max(z1, z2) > `threshold`; `alarm_windows`
-//! consecutive such windows raise `fault`, and `suspect_axle` is the axle whose z
-//! summed over those windows is larger.
-
-pub const N_FEATURES: usize = 4;
-/// Failure degrees of the calibrated failure directions (the effect of a failure is not
-/// linear in its degree: one direction per degree, the score takes the best match).
-pub const DEGREES: [f64; 2] = [0.5, 0.9];
-pub const N_DEGREES: usize = DEGREES.len();
-pub type Features = [f64; N_FEATURES];
-
+//! μ and covariance Σ = L Lᵀ of the features and, for a reference made with failure
+//! signatures (`signatures = "model"`), the mean feature shift S(d₁, d₂) of every
+//! pair of failure degrees on a grid ({0} ∪ D)², D = {0.25, 0.5, 0.75, 1} from
+//! `bogie calibrate` (S(0, 0) = 0; S(d, 0): the axle-1 damper alone; S(0, d): axle 2;
+//! the rest: both). Between grid points S is taken as linear (a polyline along each
+//! axis, triangles inside), so the signatures form a surface in feature space.
+//!
+//! In whitened coordinates (w = L⁻¹(x − μ), the same for S), each class is a part of
+//! that surface: axle 1 the polyline S(d, 0), axle 2 the polyline S(0, d), both the
+//! surface over d₁, d₂ ≥ the smallest degree of D. The score of a class is the
+//! generalised likelihood ratio against a healthy bogie,
+//!
+//! z_c = √(max(0, |w|² − dist(w, class c)²)),
+//!
+//! about the one-sided normal on a healthy bogie near the origin (the matched filter
+//! of the first segment), large when the class explains the deviation; the largest
+//! is the likelihood-ratio choice among the classes, which is what the alarm sums.
+//! The two-damper surface has one dimension more than the polylines and fits noise
+//! better; its distance is counted BOTH_MARGIN² (4²) higher, a penalty for the extra
+//! degree of freedom.
+//! Where an effect is not linear in the degree (it rarely is), the polylines and
+//! triangles follow it; rays through single signatures would not.
+//!
 use crate::ccc::Evaluation;
+use crate::reference::RefPoint;
+
+pub const N_FEATURES: usize = 7;
+pub type Features = [f64; N_FEATURES];
+/// Most failure degrees of a signature grid (per axle, without 0).
+pub const MAX_DEGREES: usize = 6;
+
+/// Feature names, in order (for tables and files).
+pub const FEATURE_NAMES: [&str; N_FEATURES] = ["ccc", "asym", "peak_shift", "ln_rms2_rms1", "c0", "c_half_tau", "c_1.5tau"];
+
+/// The odd pattern of the rule for an axle-1 failure (axle 2: the opposite).
+pub const RULE_PATTERN: Features = [0.0, -1.0, -1.0, -1.0, 0.0, 1.0, -1.0];
+/// The feature whose sign names the axle in the rule: ln(rms2/rms1).
+pub const RULE_AXLE_FEATURE: usize = 3;
 
 /// The features of a window evaluation.
 pub fn features(e: &Evaluation) -> Features {
     let shift = if e.tau != 0.0 { (e.tau_peak - e.tau) / e.tau } else { 0.0 };
     let ratio = if e.rms1 > 0.0 && e.rms2 > 0.0 { (e.rms2 / e.rms1).ln() } else { 0.0 };
-    [e.ccc, e.asym, shift, ratio]
+    [e.ccc, e.asym, shift, ratio, e.c0, e.c_half, e.c_3half]
 }
 
-/// The healthy statistics and failure directions at one speed.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RefPoint {
-    pub mean: Features,
-    /// Covariance, row-major.
-    pub cov: [[f64; N_FEATURES]; N_FEATURES],
-    /// Mean feature shift for a failure on axle 1 (`dir[0]`) and axle 2 (`dir[1]`), at
-    /// each calibration failure degree ([`DEGREES`]).
-    pub dir: [[Features; N_DEGREES]; 2],
-}
-
-/// Solves Σ y = b by Cholesky (Σ symmetric positive definite); `None` if it is not.
-pub fn solve_spd(a: &[[f64; N_FEATURES]; N_FEATURES], b: &Features) -> Option<Features> {
-    let n = N_FEATURES;
-    let mut l = [[0.0; N_FEATURES]; N_FEATURES];
-    for i in 0..n {
-        for j in 0..=i {
-            let mut s = a[i][j];
-            for k in 0..j {
-                s -= l[i][k] * l[j][k];
-            }
-            if i == j {
-                if !(s > 0.0) {
-                    return None;
-                }
-                l[i][i] = s.sqrt();
-            } else {
-                l[i][j] = s / l[j][j];
-            }
-        }
-    }
+/// Solves L y = b (L lower triangular).
+fn forward(l: &[Features; N_FEATURES], b: &Features) -> Features {
     let mut y = [0.0; N_FEATURES];
-    for i in 0..n {
+    for i in 0..N_FEATURES {
         let mut s = b[i];
         for k in 0..i {
             s -= l[i][k] * y[k];
         }
         y[i] = s / l[i][i];
     }
-    let mut x = [0.0; N_FEATURES];
-    for i in (0..n).rev() {
-        let mut s = y[i];
-        for k in i + 1..n {
-            s -= l[k][i] * x[k];
-        }
-        x[i] = s / l[i][i];
-    }
-    Some(x)
+    y
 }
 
 fn dot(a: &Features, b: &Features) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// The matched-filter scores (z1, z2) of features `x` against the reference point.
-pub fn scores(r: &RefPoint, x: &Features) -> (f64, f64) {
-    let mut dev = [0.0; N_FEATURES];
+fn sub(a: &Features, b: &Features) -> Features {
+    let mut d = [0.0; N_FEATURES];
     for i in 0..N_FEATURES {
-        dev[i] = x[i] - r.mean[i];
+        d[i] = a[i] - b[i];
     }
-    let Some(w) = solve_spd(&r.cov, &dev) else { return (0.0, 0.0) };
-    let z = |d: &Features| {
-        let Some(sd) = solve_spd(&r.cov, d) else { return 0.0 };
-        let norm = dot(d, &sd).sqrt();
-        if norm > 0.0 {
-            dot(d, &w) / norm
-        } else {
-            0.0
+    d
+}
+
+/// Squared distance from p to the segment a–b.
+fn dist2_segment(p: &Features, a: &Features, b: &Features) -> f64 {
+    let ab = sub(b, a);
+    let ap = sub(p, a);
+    let l = dot(&ab, &ab);
+    let t = if l > 0.0 { (dot(&ap, &ab) / l).clamp(0.0, 1.0) } else { 0.0 };
+    let mut q = ap;
+    for i in 0..N_FEATURES {
+        q[i] -= t * ab[i];
+    }
+    dot(&q, &q)
+}
+
+/// Squared distance from p to the triangle a, b, c (in any dimension): the closest
+/// point is inside, or on an edge.
+fn dist2_triangle(p: &Features, a: &Features, b: &Features, c: &Features) -> f64 {
+    let (ab, ac, ap) = (sub(b, a), sub(c, a), sub(p, a));
+    let (d00, d01, d11) = (dot(&ab, &ab), dot(&ab, &ac), dot(&ac, &ac));
+    let (d20, d21) = (dot(&ap, &ab), dot(&ap, &ac));
+    let den = d00 * d11 - d01 * d01;
+    if den > 1e-300 * (d00 * d11).max(1e-300) {
+        let v = (d11 * d20 - d01 * d21) / den;
+        let w = (d00 * d21 - d01 * d20) / den;
+        if v >= 0.0 && w >= 0.0 && v + w <= 1.0 {
+            let mut q = ap;
+            for i in 0..N_FEATURES {
+                q[i] -= v * ab[i] + w * ac[i];
+            }
+            return dot(&q, &q);
         }
+    }
+    dist2_segment(p, a, b).min(dist2_segment(p, a, c)).min(dist2_segment(p, b, c))
+}
+
+/// Sub-points per grid step of the smooth signature curves and surface.
+pub const REFINE: usize = 4;
+const MAX_FINE: usize = MAX_DEGREES * REFINE + 1;
+
+/// Cubic Hermite (Catmull-Rom) value between `p[k]` and `p[k + 1]` at fraction `t` of
+/// a uniform grid of `n` points, with one-sided tangents at the ends.
+fn catmull_rom(p: &[Features], n: usize, k: usize, t: f64) -> Features {
+    let tangent = |i: usize| -> Features {
+        let mut m = [0.0; N_FEATURES];
+        for f in 0..N_FEATURES {
+            m[f] = if n < 3 {
+                p[1][f] - p[0][f]
+            } else if i == 0 {
+                (-3.0 * p[0][f] + 4.0 * p[1][f] - p[2][f]) / 2.0
+            } else if i == n - 1 {
+                (3.0 * p[n - 1][f] - 4.0 * p[n - 2][f] + p[n - 3][f]) / 2.0
+            } else {
+                (p[i + 1][f] - p[i - 1][f]) / 2.0
+            };
+        }
+        m
     };
-    let best = |dirs: &[Features; N_DEGREES]| dirs.iter().map(|d| z(d)).fold(f64::NEG_INFINITY, f64::max);
-    (best(&r.dir[0]), best(&r.dir[1]))
+    let (m0, m1) = (tangent(k), tangent(k + 1));
+    let (t2, t3) = (t * t, t * t * t);
+    let (h00, h10, h01, h11) = (2.0 * t3 - 3.0 * t2 + 1.0, t3 - 2.0 * t2 + t, -2.0 * t3 + 3.0 * t2, t3 - t2);
+    let mut q = [0.0; N_FEATURES];
+    for f in 0..N_FEATURES {
+        q[f] = h00 * p[k][f] + h10 * m0[f] + h01 * p[k + 1][f] + h11 * m1[f];
+    }
+    q
+}
+
+/// Refines a line of `n` points to `(n − 1)·REFINE + 1`.
+fn refine_line(p: &[Features], n: usize, out: &mut [Features]) {
+    for k in 0..n - 1 {
+        for s in 0..REFINE {
+            out[k * REFINE + s] = catmull_rom(p, n, k, s as f64 / REFINE as f64);
+        }
+    }
+    out[(n - 1) * REFINE] = p[n - 1];
+}
+
+/// The scores (z1, z2, z_both) of features `x` against the reference point.
+pub fn scores(r: &RefPoint, x: &Features) -> [f64; 3] {
+    let dev = sub(x, &r.mean);
+    if r.rule {
+        return rule_scores(r, &dev);
+    }
+    if r.n < 2 {
+        return [0.0; 3];
+    }
+    let w = forward(&r.chol, &dev);
+    let n = r.n;
+    // Whitened grid (whitening is linear: it commutes with the interpolation).
+    let mut g = [[[0.0; N_FEATURES]; MAX_DEGREES + 1]; MAX_DEGREES + 1];
+    for i in 0..n {
+        for j in 0..n {
+            if (i, j) != (0, 0) {
+                g[i][j] = forward(&r.chol, &r.grid[i][j]);
+            }
+        }
+    }
+    // The smooth surface, sampled REFINE times finer: along j for each i, then along i.
+    let m = (n - 1) * REFINE + 1;
+    let mut rows = [[[0.0; N_FEATURES]; MAX_FINE]; MAX_DEGREES + 1];
+    for i in 0..n {
+        refine_line(&g[i][..n], n, &mut rows[i][..m]);
+    }
+    let mut fine = [[[0.0; N_FEATURES]; MAX_FINE]; MAX_FINE];
+    let mut col = [[0.0; N_FEATURES]; MAX_DEGREES + 1];
+    let mut out = [[0.0; N_FEATURES]; MAX_FINE];
+    for j in 0..m {
+        for i in 0..n {
+            col[i] = rows[i][j];
+        }
+        refine_line(&col[..n], n, &mut out[..m]);
+        for i in 0..m {
+            fine[i][j] = out[i];
+        }
+    }
+    let ww = dot(&w, &w);
+    let glr = |d2: f64| (ww - d2).max(0.0).sqrt();
+    let mut d1 = f64::INFINITY;
+    let mut d2 = f64::INFINITY;
+    for k in 0..m - 1 {
+        d1 = d1.min(dist2_segment(&w, &fine[k][0], &fine[k + 1][0]));
+        d2 = d2.min(dist2_segment(&w, &fine[0][k], &fine[0][k + 1]));
+    }
+    // Both: from the smallest failure degree on (fine index REFINE) on each axis.
+    let mut db = f64::INFINITY;
+    if m == REFINE + 1 {
+        db = sub(&w, &fine[REFINE][REFINE]).iter().map(|x| x * x).sum();
+    }
+    for i in REFINE..m - 1 {
+        for j in REFINE..m - 1 {
+            db = db
+                .min(dist2_triangle(&w, &fine[i][j], &fine[i + 1][j], &fine[i][j + 1]))
+                .min(dist2_triangle(&w, &fine[i + 1][j + 1], &fine[i + 1][j], &fine[i][j + 1]));
+        }
+    }
+    // Both dampers: a surface fits noise and the signatures' own errors better than a
+    // curve does (one more degree of freedom), so it must explain the deviation by a
+    // margin: BOTH_MARGIN standard deviations, plus BOTH_RELATIVE of the deviation.
+    let margin = BOTH_MARGIN * BOTH_MARGIN + BOTH_RELATIVE * BOTH_RELATIVE * ww;
+    [glr(d1), glr(d2), glr(db + margin)]
+}
+
+/// The relative part of the margin: interpolated and simulated signatures are
+/// uncertain in proportion to the shift.
+pub const BOTH_RELATIVE: f64 = 0.05;
+
+/// How much better (in whitened distance², as a square root: standard deviations)
+/// the two-damper surface must fit than its distance alone says before it counts:
+/// the surface has one degree of freedom more than each single-damper polyline.
+pub const BOTH_MARGIN: f64 = 4.0;
+
+/// The vehicle-independent rule (see the module documentation).
+fn rule_scores(r: &RefPoint, dev: &Features) -> [f64; 3] {
+    // σ_i from the Cholesky rows; sᵀ R s = |Lᵀ D⁻¹ s|².
+    let mut sd = [0.0; N_FEATURES];
+    for i in 0..N_FEATURES {
+        sd[i] = r.chol[i][..=i].iter().map(|x| x * x).sum::<f64>().sqrt();
+    }
+    let mut num = 0.0;
+    let mut v = [0.0; N_FEATURES];
+    for i in 0..N_FEATURES {
+        if RULE_PATTERN[i] != 0.0 {
+            num += RULE_PATTERN[i] * dev[i] / sd[i];
+            for (k, vk) in v.iter_mut().enumerate().take(i + 1) {
+                *vk += r.chol[i][k] * RULE_PATTERN[i] / sd[i];
+            }
+        }
+    }
+    let den = dot(&v, &v).sqrt();
+    let z = if den > 0.0 { num.abs() / den } else { 0.0 };
+    if dev[RULE_AXLE_FEATURE] < 0.0 {
+        [z, 0.0, 0.0]
+    } else {
+        [0.0, z, 0.0]
+    }
 }
 
 /// The alarm logic over consecutive windows.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Alarm {
-    /// Consecutive windows in the failure area, and their summed axle scores.
+    /// Consecutive windows in the failure area, and their summed class scores.
     pub run: u32,
-    pub sum1: f64,
-    pub sum2: f64,
+    pub sums: [f64; 3],
     /// Consecutive windows below the bare method's CCC limit.
     pub bare_run: u32,
 }
@@ -124,24 +275,37 @@ pub struct Alarm {
 /// The verdict after a window.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Verdict {
-    pub score1: f64,
-    pub score2: f64,
+    /// Scores of axle 1, axle 2 and both.
+    pub scores: [f64; 3],
     pub fault: bool,
+    /// 0 none, 1, 2, or 3 (both).
     pub suspect_axle: i32,
     pub fault_bare: bool,
 }
 
+impl Verdict {
+    pub fn score1(&self) -> f64 {
+        self.scores[0]
+    }
+    pub fn score2(&self) -> f64 {
+        self.scores[1]
+    }
+    pub fn score_both(&self) -> f64 {
+        self.scores[2]
+    }
+}
+
 impl Alarm {
     /// Updates with one valid window's scores and CCC.
-    pub fn update(&mut self, z: (f64, f64), ccc: f64, threshold: f64, alarm_windows: u32, bare_limit: f64) -> Verdict {
-        if z.0.max(z.1) > threshold {
+    pub fn update(&mut self, z: [f64; 3], ccc: f64, threshold: f64, alarm_windows: u32, bare_limit: f64) -> Verdict {
+        if z.iter().cloned().fold(f64::NEG_INFINITY, f64::max) > threshold {
             self.run = self.run.saturating_add(1);
-            self.sum1 += z.0;
-            self.sum2 += z.1;
+            for (s, x) in self.sums.iter_mut().zip(z) {
+                *s += x;
+            }
         } else {
             self.run = 0;
-            self.sum1 = 0.0;
-            self.sum2 = 0.0;
+            self.sums = [0.0; 3];
         }
         if ccc < bare_limit {
             self.bare_run = self.bare_run.saturating_add(1);
@@ -149,18 +313,7 @@ impl Alarm {
             self.bare_run = 0;
         }
         let fault = self.run >= alarm_windows.max(1);
-        Verdict {
-            score1: z.0,
-            score2: z.1,
-            fault,
-            suspect_axle: if !fault {
-                0
-            } else if self.sum2 > self.sum1 {
-                2
-            } else {
-                1
-            },
-            fault_bare: self.bare_run >= alarm_windows.max(1),
-        }
+        let best = (0..3).fold(0, |b, i| if self.sums[i] > self.sums[b] { i } else { b });
+        Verdict { scores: z, fault, suspect_axle: if fault { best as i32 + 1 } else { 0 }, fault_bare: self.bare_run >= alarm_windows.max(1) }
     }
 }

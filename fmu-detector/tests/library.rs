@@ -62,7 +62,7 @@ fn ccc_equals_brute_force_definition() {
     let cfg = raw_config(2.0);
     let lag = cfg.wheelbase / v * fs; // 134.5 samples
     let (a1, a2) = signals(6 * 2048, lag.round() as usize + 3, 7);
-    let mut d = Detector::with_reference(cfg, fs, None).unwrap();
+    let mut d = Detector::new(cfg, fs, None).unwrap();
     let (nw, kmax, _) = d.sizes();
     let mut checked = 0;
     for i in 0..a1.len() {
@@ -100,7 +100,7 @@ fn sums_do_not_drift_after_a_huge_transient() {
         a1[i] *= 1e6;
         a2[i] *= 1e6;
     }
-    let mut d = Detector::with_reference(cfg, fs, None).unwrap();
+    let mut d = Detector::new(cfg, fs, None).unwrap();
     let (nw, _, _) = d.sizes();
     let lag = cfg.wheelbase / v * fs;
     let mut worst: f64 = 0.0;
@@ -162,13 +162,13 @@ fn bandpass_time_response_matches_its_frequency_response() {
 fn bad_parameters_are_refused_with_a_message() {
     let mut c = Config::default();
     c.lambda_min = 120.0;
-    let e = Detector::new(c, 2048.0).unwrap_err();
+    let e = Detector::new(c, 2048.0, None).unwrap_err();
     assert!(e.contains("lambda_min"), "{e}");
     let mut c = Config::default();
     c.window = 0.2; // shorter than 1.5·2.5/15 = 0.25 s
-    let e = Detector::new(c, 2048.0).unwrap_err();
+    let e = Detector::new(c, 2048.0, None).unwrap_err();
     assert!(e.contains("window"), "{e}");
-    assert!(Detector::new(Config::default(), 0.0).is_err());
+    assert!(Detector::new(Config::default(), 0.0, None).is_err());
 }
 
 #[test]
@@ -176,7 +176,7 @@ fn zero_or_low_speed_and_nan_give_invalid_windows_not_panics() {
     let fs = 1024.0;
     let cfg = Config { window: 2.0, update_interval: 0.5, ..Config::default() };
     let (a1, a2) = signals(12 * 1024, 50, 3);
-    let mut d = Detector::with_reference(cfg, fs, None).unwrap();
+    let mut d = Detector::new(cfg, fs, None).unwrap();
     for i in 0..a1.len() {
         let v = if i < 4 * 1024 { 0.0 } else { 30.0 };
         let (x, y) = if i == 8 * 1024 { (f64::NAN, 1.0) } else { (a1[i], a2[i]) };
@@ -199,14 +199,14 @@ fn save_and_load_continue_bit_for_bit() {
     let cfg = Config { window: 2.0, update_interval: 0.25, ..Config::default() };
     let (a1, a2) = signals(8 * 2048, 140, 5);
     let v = 38.0;
-    let mut d = Detector::new(cfg, fs).unwrap();
+    let mut d = Detector::new(cfg, fs, None).unwrap();
     let half = a1.len() / 2;
     for i in 0..half {
         d.push(a1[i], a2[i], v + 1e-3 * i as f64);
     }
     let (mut f, mut u) = (Vec::new(), Vec::new());
     d.save(&mut f, &mut u);
-    let mut e = Detector::new(cfg, fs).unwrap();
+    let mut e = Detector::new(cfg, fs, None).unwrap();
     e.load(&f, &u).unwrap();
     for i in half..a1.len() {
         let v = v + 1e-3 * i as f64;
@@ -226,7 +226,7 @@ fn cost_per_sample_does_not_grow_with_the_window() {
         let cfg = Config { window, ..Config::default() };
         let mut best = f64::INFINITY;
         for _ in 0..5 {
-            let mut d = Detector::new(cfg, fs).unwrap();
+            let mut d = Detector::new(cfg, fs, None).unwrap();
             let t0 = std::time::Instant::now();
             for i in 0..a1.len() {
                 d.push(a1[i], a2[i], 38.0);
@@ -238,23 +238,37 @@ fn cost_per_sample_does_not_grow_with_the_window() {
     };
     let (t2, t16) = (time(2.0), time(16.0));
     println!("detector cost per sample (filter on, lags 0..{}): window 2 s {:.0} ns, 16 s {:.0} ns",
-        Detector::new(Config::default(), fs).unwrap().sizes().1, t2 * 1e9, t16 * 1e9);
+        Detector::new(Config::default(), fs, None).unwrap().sizes().1, t2 * 1e9, t16 * 1e9);
     assert!(t16 < 3.0 * t2, "16 s window costs {t16:e} s/sample against {t2:e} for 2 s");
 }
 
+/// The shipped references (resources/ of CccDetector.fmu): valid, made for the
+/// default parameters of their filter setting, covering the study's speeds, with a
+/// healthy CCC like the paper's and failure signatures on the whole grid.
 #[test]
-fn builtin_reference_covers_the_speeds_for_both_filter_settings() {
-    let r = fmu_detector::reference::Reference::builtin();
-    for filtered in [true, false] {
-        let (lo, hi) = r.speed_range(filtered).expect("reference rows");
-        assert!(lo * 3.6 <= 80.0 + 1e-9 && hi * 3.6 >= 160.0 - 1e-9, "{filtered}: {lo}..{hi} m/s");
+fn shipped_references_fit_the_defaults_and_cover_the_speeds() {
+    use fmu_detector::reference::Reference;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("resources");
+    for (file, filter) in [(fmu_detector::fmu::SHIPPED, true), (fmu_detector::fmu::SHIPPED_FILTER_OFF, false)] {
+        let path = dir.join(file);
+        let r = Reference::parse(&std::fs::read_to_string(&path).unwrap(), file).unwrap();
+        let cfg = Config { filter, ..Config::default() };
+        r.check_fits(&cfg).unwrap();
+        let (lo, hi) = r.speed_range();
+        assert!(lo * 3.6 <= 60.0 && hi * 3.6 >= 190.0, "{file}: {lo}..{hi} m/s");
         for kmh in [80.0, 117.0, 137.0, 160.0] {
-            let p = r.at(filtered, kmh / 3.6, 8.0).unwrap();
-            // Σ is positive definite and the failure directions are not zero.
-            assert!(fmu_detector::verdict::solve_spd(&p.cov, &[1.0; 4]).is_some());
-            assert!(p.dir.iter().flatten().all(|d| d.iter().any(|x| x.abs() > 1e-6)));
-            assert!(p.mean[0] > 0.8 && p.mean[0] < 1.0, "healthy CCC {} at {kmh} km/h", p.mean[0]);
+            let p = r.at(kmh / 3.6).unwrap();
+            assert!(!p.rule && p.n == 7, "{file}: the signature grid of 6 degrees");
+            assert!(p.mean[0] > 0.85 && p.mean[0] < 1.0, "healthy CCC {} at {kmh} km/h", p.mean[0]);
+            for i in 0..p.n {
+                for j in 0..p.n {
+                    if (i, j) != (0, 0) {
+                        assert!(p.grid[i][j].iter().any(|x| x.abs() > 1e-6), "{file}: zero signature at {i},{j}");
+                    }
+                }
+            }
         }
+        assert!(r.at(30.0 / 3.6).is_none() && r.at(250.0 / 3.6).is_none());
     }
 }
 
@@ -301,7 +315,7 @@ fn golden_run(sum_rate: f64) -> Vec<(usize, fmu_detector::ccc::Evaluation)> {
     let fs = 2048.0;
     let (a1, a2) = signals(20 * 2048, 140, 21);
     let cfg = Config { window: 4.0, update_interval: 0.5, sum_rate, ..Config::default() };
-    let mut d = Detector::with_reference(cfg, fs, None).unwrap();
+    let mut d = Detector::new(cfg, fs, None).unwrap();
     let mut out = Vec::new();
     for i in 0..a1.len() {
         let v = 36.0 + 4.0 * i as f64 / a1.len() as f64;
@@ -374,7 +388,7 @@ fn decimated_ccc_is_the_pearson_coefficient_of_the_grid_points() {
         let cfg = Config { window, update_interval: hop, wheel_diameter: 0.0, ..Config::default() };
         let lag = cfg.wheelbase / v * fs;
         let (a1, a2) = broadband(5 * 2048, (0.8 * lag) as usize, 31);
-        let mut d = Detector::with_reference(cfg, fs, None).unwrap();
+        let mut d = Detector::new(cfg, fs, None).unwrap();
         let (dec, m) = d.decimation();
         assert_eq!(dec, 16);
         // Hop 512 samples = 32 grid points divides M = 256: blocks of 32 grid points;
@@ -418,8 +432,8 @@ fn decimated_ccc_agrees_with_the_full_rate_ccc() {
         let cfg = Config { window: 4.0, update_interval: 0.25, ..Config::default() };
         let lag = cfg.wheelbase / v * fs;
         let (a1, a2) = broadband(10 * 2048, (0.8 * lag) as usize, seed);
-        let mut dec = Detector::with_reference(cfg, fs, None).unwrap();
-        let mut full = Detector::with_reference(Config { sum_rate: 0.0, ..cfg }, fs, None).unwrap();
+        let mut dec = Detector::new(cfg, fs, None).unwrap();
+        let mut full = Detector::new(Config { sum_rate: 0.0, ..cfg }, fs, None).unwrap();
         assert_eq!(dec.decimation().0, 16);
         assert_eq!(full.decimation(), (1, dec.sizes().0));
         let (f1, f2) = filtered(&dec, &a1, &a2, v);
@@ -464,26 +478,26 @@ fn decimated_ccc_agrees_with_the_full_rate_ccc() {
 fn sum_rate_is_checked_and_aliasing_is_flagged() {
     for bad in [-1.0, f64::NAN, f64::INFINITY, 5.0, 10.0] {
         let c = Config { sum_rate: bad, ..Config::default() };
-        let e = Detector::new(c, 2048.0).unwrap_err();
+        let e = Detector::new(c, 2048.0, None).unwrap_err();
         assert!(e.contains("sum_rate"), "{bad}: {e}");
     }
     // Ignored with the filter off; 0 = every sample; above fs = every sample.
     for (filter, rate, want) in [(false, 128.0, 1), (false, 5.0, 1), (true, 0.0, 1), (true, 4096.0, 1), (true, 128.0, 16), (true, 100.0, 20)] {
         let c = Config { filter, sum_rate: rate, ..Config::default() };
-        assert_eq!(Detector::new(c, 2048.0).unwrap().decimation().0, want, "filter {filter}, sum_rate {rate}");
+        assert_eq!(Detector::new(c, 2048.0, None).unwrap().decimation().0, want, "filter {filter}, sum_rate {rate}");
     }
     // Products every 102 samples (20.08 Hz): alias-free only below V = 30.1 m/s.
     let c = Config { sum_rate: 20.0, window: 2.0, ..Config::default() };
     let (a1, a2) = signals(2048, 50, 3);
     for (v, flagged) in [(25.0, false), (38.0, true)] {
-        let mut d = Detector::new(c, 2048.0).unwrap();
+        let mut d = Detector::new(c, 2048.0, None).unwrap();
         assert!((d.alias_speed() - 2048.0 / 102.0 * 1.5).abs() < 1e-9);
         for i in 0..a1.len() {
             d.push(a1[i], a2[i], v);
         }
         assert_eq!(d.aliasing, flagged, "V = {v}");
     }
-    assert!(Detector::new(Config::default(), 2048.0).unwrap().alias_speed() > 150.0);
+    assert!(Detector::new(Config::default(), 2048.0, None).unwrap().alias_speed() > 150.0);
 }
 
 #[test]
@@ -501,7 +515,7 @@ fn block_sums_stay_exact_over_long_runs_and_after_a_huge_transient() {
         a1[i] *= 1e6;
         a2[i] *= 1e6;
     }
-    let mut d = Detector::with_reference(cfg, fs, None).unwrap();
+    let mut d = Detector::new(cfg, fs, None).unwrap();
     assert_eq!(d.block(), Some(64));
     let (dec, m) = d.decimation();
     let (f1, f2) = filtered(&d, &a1, &a2, v);

@@ -40,6 +40,42 @@ pub struct DetectArgs {
     /// Print only the verdict, not every window.
     #[arg(long, short)]
     pub quiet: bool,
+    /// The reference file (default: the shipped one; "none": no verdict).
+    #[arg(long)]
+    pub reference: Option<String>,
+    /// A detector parameter: detector.NAME=VALUE (or a bogie.NAME for the wheelbase
+    /// through a_b).
+    #[arg(long = "set", value_name = "ELEMENT.NAME=VALUE")]
+    pub set: Vec<String>,
+    /// Column names: time,a1,a2[,V].
+    #[arg(long, default_value = "time,a1,a2,V")]
+    pub columns: String,
+}
+
+/// The names of the recording's columns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Columns {
+    pub time: String,
+    pub a1: String,
+    pub a2: String,
+    /// The speed (m/s); optional in the file.
+    pub v: Option<String>,
+}
+
+impl Columns {
+    pub fn parse(s: &str) -> Result<Columns> {
+        let f: Vec<&str> = s.split(',').map(str::trim).collect();
+        if !(f.len() == 3 || f.len() == 4) || f.iter().any(|x| x.is_empty()) {
+            bail!("--columns {s}: expected TIME,A1,A2 or TIME,A1,A2,V (column names)");
+        }
+        Ok(Columns { time: f[0].into(), a1: f[1].into(), a2: f[2].into(), v: f.get(3).map(|x| x.to_string()) })
+    }
+}
+
+impl Default for Columns {
+    fn default() -> Self {
+        Columns::parse("time,a1,a2,V").unwrap()
+    }
 }
 
 /// A recording, checked.
@@ -51,8 +87,14 @@ pub struct Recording {
     pub fs: f64,
 }
 
-/// Reads and checks a recording; every problem is one clear line.
+/// Reads and checks a recording with the columns time, a1, a2 and optionally V.
+#[cfg(test)]
 pub fn read_recording(path: &Path, units_g: bool, unit_check: bool) -> Result<Recording> {
+    read_recording_columns(path, &Columns::default(), units_g, unit_check)
+}
+
+/// Reads and checks a recording; every problem is one clear line.
+pub fn read_recording_columns(path: &Path, cols: &Columns, units_g: bool, unit_check: bool) -> Result<Recording> {
     let name = path.display().to_string();
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
@@ -61,11 +103,19 @@ pub fn read_recording(path: &Path, units_g: bool, unit_check: bool) -> Result<Re
         .with_context(|| format!("{name}: cannot open"))?;
     let headers: Vec<String> = rdr.headers().with_context(|| format!("{name}: no header line"))?.iter().map(|s| s.to_string()).collect();
     let find = |want: &str| headers.iter().position(|h| h.eq_ignore_ascii_case(want));
-    let missing: Vec<&str> = ["time", "a1", "a2"].into_iter().filter(|c| find(c).is_none()).collect();
+    let missing: Vec<&str> = [&cols.time, &cols.a1, &cols.a2].into_iter().map(|c| c.as_str()).filter(|c| find(c).is_none()).collect();
     if !missing.is_empty() {
-        bail!("{name}: missing column(s) {} (found: {}; need time, a1, a2 and optionally V)", missing.join(", "), headers.join(", "));
+        bail!(
+            "{name}: missing column(s) {} (found: {}; need {}, {}, {} and optionally {}; --columns names them)",
+            missing.join(", "),
+            headers.join(", "),
+            cols.time,
+            cols.a1,
+            cols.a2,
+            cols.v.as_deref().unwrap_or("V")
+        );
     }
-    let (it, i1, i2, iv) = (find("time").unwrap(), find("a1").unwrap(), find("a2").unwrap(), find("V"));
+    let (it, i1, i2, iv) = (find(&cols.time).unwrap(), find(&cols.a1).unwrap(), find(&cols.a2).unwrap(), cols.v.as_deref().and_then(find));
     let mut rec = Recording { time: Vec::new(), a1: Vec::new(), a2: Vec::new(), v: iv.map(|_| Vec::new()), fs: 0.0 };
     for (row, r) in rdr.records().enumerate() {
         let line = row + 2;
@@ -78,7 +128,7 @@ pub fn read_recording(path: &Path, units_g: bool, unit_check: bool) -> Result<Re
             }
             Ok(x)
         };
-        let t = get(it, "time")?;
+        let t = get(it, &cols.time)?;
         if let Some(&prev) = rec.time.last() {
             if t <= prev {
                 bail!("{name}: line {line}: time {t} s is not after the previous {prev} s (time must increase)");
@@ -86,10 +136,10 @@ pub fn read_recording(path: &Path, units_g: bool, unit_check: bool) -> Result<Re
         }
         rec.time.push(t);
         let scale = if units_g { 9.80665 } else { 1.0 };
-        rec.a1.push(get(i1, "a1")? * scale);
-        rec.a2.push(get(i2, "a2")? * scale);
+        rec.a1.push(get(i1, &cols.a1)? * scale);
+        rec.a2.push(get(i2, &cols.a2)? * scale);
         if let (Some(iv), Some(v)) = (iv, rec.v.as_mut()) {
-            v.push(get(iv, "V")?);
+            v.push(get(iv, cols.v.as_deref().unwrap_or("V"))?);
         }
     }
     let n = rec.time.len();
@@ -120,8 +170,12 @@ pub fn read_recording(path: &Path, units_g: bool, unit_check: bool) -> Result<Re
     Ok(rec)
 }
 
-fn config(args: &DetectArgs) -> Config {
-    let mut c = Config::default();
+fn config(args: &DetectArgs) -> Result<Config> {
+    let mut setup = crate::scenario::Setup::from_args(&[], &args.set)?;
+    if args.no_filter {
+        setup.set("detector.filter=false")?;
+    }
+    let mut c = setup.detector_config()?;
     if let Some(x) = args.window {
         c.window = x;
     }
@@ -134,8 +188,11 @@ fn config(args: &DetectArgs) -> Config {
     if let Some(x) = args.alarm_windows {
         c.alarm_windows = x;
     }
-    c.filter = !args.no_filter;
-    c
+    let p = c.validate();
+    if !p.is_empty() {
+        bail!("detector parameters: {}", p.join("; "));
+    }
+    Ok(c)
 }
 
 pub fn run(args: &DetectArgs) -> Result<()> {
@@ -144,7 +201,8 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         "g" => true,
         u => bail!("--units {u}: use m/s2 or g"),
     };
-    let rec = read_recording(&args.file, units_g, !args.no_unit_check)?;
+    let cols = Columns::parse(&args.columns)?;
+    let rec = read_recording_columns(&args.file, &cols, units_g, !args.no_unit_check)?;
     let name = args.file.display().to_string();
     let n = rec.time.len();
     let speeds: Vec<f64> = match (args.speed, &rec.v) {
@@ -157,8 +215,9 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         (None, Some(v)) => v.clone(),
         (None, None) => bail!("{name}: no V column: give the speed with --speed KMH"),
     };
-    let cfg = config(args);
-    let mut d = Detector::new(cfg, rec.fs).map_err(|e| anyhow!("{name}: {e}"))?;
+    let cfg = config(args)?;
+    let reference = crate::study::load_reference(args.reference.as_deref(), &cfg)?;
+    let mut d = Detector::new(cfg, rec.fs, reference).map_err(|e| anyhow!("{name}: {e}"))?;
     let (nw, kmax, _) = d.sizes();
     let need = nw + kmax + 1;
     if n < need + 1 {
@@ -191,10 +250,10 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         bail!("{name}: no valid window (speed below v_min = {} m/s = {:.0} km/h throughout?)", cfg.v_min, cfg.v_min * 3.6);
     }
     if !args.quiet {
-        println!("{:>9} {:>7} {:>8} {:>8} {:>9} {:>7} {:>7} {:>7} {:>7}  verdict", "t0 [s]", "ccc", "tau [s]", "peak", "tau_pk[s]", "rms1", "rms2", "score1", "score2");
+        println!("{:>9} {:>7} {:>8} {:>8} {:>9} {:>7} {:>7} {:>7} {:>7} {:>7}  verdict", "t0 [s]", "ccc", "tau [s]", "peak", "tau_pk[s]", "rms1", "rms2", "score1", "score2", "both");
         for (c, o) in &rows {
             println!(
-                "{:>9.3} {:>7.4} {:>8.4} {:>8.4} {:>9.4} {:>7.3} {:>7.3} {:>7.2} {:>7.2}  {}",
+                "{:>9.3} {:>7.4} {:>8.4} {:>8.4} {:>9.4} {:>7.3} {:>7.3} {:>7.2} {:>7.2} {:>7.2}  {}",
                 c,
                 o.eval.ccc,
                 o.eval.tau,
@@ -202,9 +261,10 @@ pub fn run(args: &DetectArgs) -> Result<()> {
                 o.eval.tau_peak,
                 o.eval.rms1,
                 o.eval.rms2,
-                o.verdict.score1,
-                o.verdict.score2,
-                if o.verdict.fault { format!("FAULT axle {}", o.verdict.suspect_axle) } else { "ok".into() }
+                o.verdict.score1(),
+                o.verdict.score2(),
+                o.verdict.score_both(),
+                if o.verdict.fault { format!("FAULT {}", axle_name(o.verdict.suspect_axle)) } else { "ok".into() }
             );
         }
     }
@@ -212,8 +272,8 @@ pub fn run(args: &DetectArgs) -> Result<()> {
     let mean_ccc = rows.iter().map(|(_, o)| o.eval.ccc).sum::<f64>() / rows.len() as f64;
     let verdict = if last.verdict.fault {
         format!(
-            "DAMPER FAULT, suspect axle {} (alarm since t = {:.2} s)",
-            last.verdict.suspect_axle,
+            "DAMPER FAULT, suspect {} (alarm since t = {:.2} s)",
+            axle_name(last.verdict.suspect_axle),
             first_alarm.map(|(t, _)| t).unwrap_or(f64::NAN)
         )
     } else if first_alarm.is_some() {
@@ -234,7 +294,7 @@ pub fn run(args: &DetectArgs) -> Result<()> {
     });
     let csv_path = PathBuf::from(format!("{}.csv", prefix.display()));
     let mut w = csv::Writer::from_path(&csv_path).with_context(|| format!("writing {}", csv_path.display()))?;
-    w.write_record(["t_centre", "ccc", "tau", "ccc_peak", "tau_peak", "rms1", "rms2", "score1", "score2", "fault", "suspect_axle", "fault_bare"])?;
+    w.write_record(["t_centre", "ccc", "tau", "ccc_peak", "tau_peak", "rms1", "rms2", "score1", "score2", "score_both", "fault", "suspect_axle", "fault_bare"])?;
     for (c, o) in &rows {
         w.write_record(&[
             format!("{c}"),
@@ -244,8 +304,9 @@ pub fn run(args: &DetectArgs) -> Result<()> {
             format!("{}", o.eval.tau_peak),
             format!("{}", o.eval.rms1),
             format!("{}", o.eval.rms2),
-            format!("{}", o.verdict.score1),
-            format!("{}", o.verdict.score2),
+            format!("{}", o.verdict.score1()),
+            format!("{}", o.verdict.score2()),
+            format!("{}", o.verdict.score_both()),
             format!("{}", o.verdict.fault as u8),
             format!("{}", o.verdict.suspect_axle),
             format!("{}", o.verdict.fault_bare as u8),
@@ -256,6 +317,15 @@ pub fn run(args: &DetectArgs) -> Result<()> {
     figure(&svg_path, &name, &rows, &cfg).with_context(|| format!("writing {}", svg_path.display()))?;
     println!("wrote {} and {}", csv_path.display(), svg_path.display());
     Ok(())
+}
+
+/// "axle 1", "axle 2", "both axles".
+pub fn axle_name(a: i32) -> String {
+    if a == 3 {
+        "both axles".into()
+    } else {
+        format!("axle {a}")
+    }
 }
 
 /// Two panels: CCC at τ over the window centre with the bare method's failure area
@@ -271,10 +341,10 @@ fn figure(path: &Path, title: &str, rows: &[(f64, Output)], cfg: &Config) -> Res
     pc.x_range = Some(span);
     pc.legend = plotters::prelude::SeriesLabelPosition::LowerLeft;
     let mut ps = Panel::new(
-        "fault score max(score1, score2)",
+        "fault score max(score1, score2, score_both)",
         "score",
         vec![
-            Series { label: "score", points: pts(&|o| o.verdict.score1.max(o.verdict.score2)) },
+            Series { label: "score", points: pts(&|o| o.verdict.scores.iter().cloned().fold(f64::NEG_INFINITY, f64::max)) },
             Series { label: "threshold", points: vec![(span.0, cfg.threshold), (span.1, cfg.threshold)] },
         ],
     );
@@ -352,6 +422,9 @@ mod tests {
             no_filter: true,
             no_unit_check: true,
             quiet: true,
+            reference: Some("none".into()),
+            set: vec![],
+            columns: "time,a1,a2,V".into(),
         };
         run(&args).unwrap();
         let csv = std::fs::read_to_string(out.path().join("r.csv")).unwrap();

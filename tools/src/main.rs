@@ -3,9 +3,12 @@
 //! - `bogie pack` builds the FMU binaries in release mode and writes
 //!   `target/fmu/<Model>.fmu` and the system package `target/fmu/BogieMonitoring.ssp`;
 //! - `bogie simulate` runs the monitoring system in our FMI 2.0 master;
-//! - `bogie run` runs any FMI 2.0 Co-Simulation FMU on its own.
+//! - `bogie run` runs any FMI 2.0 Co-Simulation FMU on its own;
+//! - `bogie calibrate` writes a detector reference for the user's vehicle;
+//! - `bogie study`, `bogie detect`, `bogie paper`, `bogie bench`.
 
 mod bench;
+mod calibrate;
 mod detect;
 mod fmu;
 mod master;
@@ -13,6 +16,7 @@ mod pack;
 mod paper;
 mod plot;
 mod run_fmu;
+mod scenario;
 mod simulate;
 mod ssp;
 mod study;
@@ -40,8 +44,11 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Offline detector for a measured recording (CSV: time, a1, a2[, V]).
     Detect(detect::DetectArgs),
-    /// Detection study (or --calibrate: the detector's healthy reference) in process.
+    /// Detection study in process, for any vehicle (--set, --ssv) and reference.
     Study(study::StudyArgs),
+    /// A reference file for your vehicle: from the model (--set, --ssv) or from
+    /// healthy recordings (--healthy); --fmu packs it into a CccDetector.fmu.
+    Calibrate(calibrate::CalibrateArgs),
 }
 
 fn main() {
@@ -54,6 +61,7 @@ fn main() {
         Command::Bench(a) => bench::run(&a),
         Command::Detect(a) => detect::run(&a),
         Command::Study(a) => study::run(&a),
+        Command::Calibrate(a) => calibrate::run(&a),
     };
     if let Err(e) = r {
         eprintln!("bogie: error: {e:#}");

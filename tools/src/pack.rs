@@ -24,6 +24,68 @@ pub struct PackArgs {
     /// Use already built binaries instead of running `cargo build --release`.
     #[arg(long)]
     no_build: bool,
+    /// Ship this reference file in CccDetector.fmu instead of the default one (as
+    /// resources/reference.toml, or reference-filter-off.toml if it was made for
+    /// filter = false).
+    #[arg(long)]
+    reference: Option<PathBuf>,
+}
+
+/// The files of `<crate>/resources/` (sorted), packed under the FMU's `resources/`.
+fn resources_of(krate_dir: &Path) -> Result<Vec<(String, Vec<u8>)>> {
+    let dir = krate_dir.join("resources");
+    let mut out = Vec::new();
+    if dir.is_dir() {
+        let mut names: Vec<_> = std::fs::read_dir(&dir)?.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_file()).collect();
+        names.sort();
+        for p in names {
+            let name = p.file_name().and_then(|n| n.to_str()).context("resource name")?.to_string();
+            out.push((name, std::fs::read(&p).with_context(|| format!("reading {}", p.display()))?));
+        }
+    }
+    Ok(out)
+}
+
+/// Reads and checks a reference file for shipping: its resource name (by its filter
+/// setting) and bytes.
+fn shipped_reference(path: &Path) -> Result<(String, Vec<u8>)> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let r = fmu_detector::reference::Reference::parse(&text, &path.display().to_string()).map_err(|e| anyhow::anyhow!(e))?;
+    let name = if r.file.made_for.filter { fmu_detector::fmu::SHIPPED } else { fmu_detector::fmu::SHIPPED_FILTER_OFF };
+    Ok((name.to_string(), text.into_bytes()))
+}
+
+/// Writes `out`: the packed CccDetector.fmu (of `bogie pack`) with `reference` as its
+/// shipped reference (what a supplier ships for a customer's vehicle).
+pub fn detector_with_reference(reference: &Path, out: &Path) -> Result<()> {
+    let src = target_dir().join("fmu").join("CccDetector.fmu");
+    let (name, bytes) = shipped_reference(reference)?;
+    let entry = format!("resources/{name}");
+    let mut zin = zip::ZipArchive::new(std::fs::File::open(&src).with_context(|| format!("reading {} (run `bogie pack` first)", src.display()))?)?;
+    let tmp = out.with_extension("fmu.tmp");
+    {
+        let mut zout = zip::ZipWriter::new(std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?);
+        let opts = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated)
+            .last_modified_time(zip::DateTime::default())
+            .unix_permissions(0o644);
+        for i in 0..zin.len() {
+            let mut f = zin.by_index(i)?;
+            let n = f.name()?.to_string();
+            if n == entry {
+                continue;
+            }
+            let mut data = Vec::new();
+            std::io::Read::read_to_end(&mut f, &mut data)?;
+            zout.start_file(n, opts)?;
+            zout.write_all(&data)?;
+        }
+        zout.start_file(entry, opts)?;
+        zout.write_all(&bytes)?;
+        zout.finish()?;
+    }
+    std::fs::rename(&tmp, out)?;
+    Ok(())
 }
 
 pub fn workspace_root() -> PathBuf {
@@ -54,7 +116,13 @@ pub fn run(args: &PackArgs) -> Result<()> {
     let t_build = t0.elapsed();
     for (krate, xml, doc) in FMUS {
         let t1 = Instant::now();
-        let path = pack_one(krate, &root.join(xml), &root.join(doc), &out)?;
+        let mut resources = resources_of(&root.join(krate))?;
+        if let (Some(r), "fmu-detector") = (&args.reference, *krate) {
+            let (name, bytes) = shipped_reference(r)?;
+            resources.retain(|(n, _)| *n != name);
+            resources.push((name, bytes));
+        }
+        let path = pack_one(krate, &root.join(xml), &root.join(doc), &out, &resources)?;
         let size = std::fs::metadata(&path)?.len();
         println!(
             "packed {} ({:.1} KiB) in {:.2} s (+ build {:.1} s)",
@@ -110,7 +178,7 @@ pub fn linkage(so: &[u8]) -> Result<Linkage> {
     Ok(Linkage { needed, glibc: format!("{}.{}", newest.0, newest.1) })
 }
 
-fn pack_one(krate: &str, xml_path: &Path, doc_path: &Path, out: &Path) -> Result<PathBuf> {
+fn pack_one(krate: &str, xml_path: &Path, doc_path: &Path, out: &Path, resources: &[(String, Vec<u8>)]) -> Result<PathBuf> {
     let xml = std::fs::read_to_string(xml_path).with_context(|| format!("reading {}", xml_path.display()))?;
     let md = ModelDescription::parse(&xml).map_err(|e| anyhow::anyhow!("{}: {e}", xml_path.display()))?;
     md.check().map_err(|e| anyhow::anyhow!("{}: {e}", xml_path.display()))?;
@@ -135,11 +203,13 @@ fn pack_one(krate: &str, xml_path: &Path, doc_path: &Path, out: &Path) -> Result
             .compression_method(zip::CompressionMethod::Deflated)
             .last_modified_time(zip::DateTime::default())
             .unix_permissions(0o644);
-        for (name, data) in [
+        let files = [
             ("modelDescription.xml".to_string(), xml.as_bytes()),
             (format!("binaries/linux64/{id}.so"), &so[..]),
             ("documentation/index.html".to_string(), html.as_bytes()),
-        ] {
+        ];
+        let res = resources.iter().map(|(n, d)| (format!("resources/{n}"), &d[..]));
+        for (name, data) in files.into_iter().chain(res) {
             zip.start_file(name, opts)?;
             zip.write_all(data)?;
         }

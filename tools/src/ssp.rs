@@ -173,6 +173,26 @@ fn value_of(p: roxmltree::Node) -> Result<Value> {
     bail!("parameter without a value element")
 }
 
+/// Parses an SSP parameter-value file (`.ssv`, SSP 1.0 `ssv:ParameterSet`): every
+/// `<ssv:Parameter name="…">` with its Real, Integer or Boolean value, in order.
+pub fn parse_ssv(text: &str) -> Result<Vec<(String, Value)>> {
+    let doc = roxmltree::Document::parse(text).context("not XML")?;
+    let root = doc.root_element();
+    if root.tag_name().name() != "ParameterSet" {
+        bail!("not an SSP parameter-value file: the root element is <{}>, expected <ssv:ParameterSet>", root.tag_name().name());
+    }
+    let mut out = Vec::new();
+    for p in root.descendants().filter(|p| p.is_element() && p.tag_name().name() == "Parameter") {
+        let line = doc.text_pos_at(p.range().start).row;
+        let name = p.attribute("name").ok_or_else(|| anyhow!("line {line}: <ssv:Parameter> without a name"))?;
+        out.push((name.to_string(), value_of(p).with_context(|| format!("line {line}: parameter {name}"))?));
+    }
+    if out.is_empty() {
+        bail!("no <ssv:Parameter> in the file");
+    }
+    Ok(out)
+}
+
 /// Parses SystemStructure.ssd (the subset this project writes: one system of FMU
 /// components, inline parameter values, component-to-component connections).
 pub fn parse_ssd(text: &str) -> Result<Ssd> {

@@ -1,23 +1,23 @@
 //! `bogie study`: the detection study, in process (BogieTrack model + detector library).
 //!
-//! For every speed × damper condition × track seed it runs the bogie model, adds sensor
-//! noise and wheel out-of-roundness lines (13.15 Hz at 137 km/h, i.e. a wheel of 0.92 m
-//! diameter, and harmonics), runs the detector with its default parameters, and reports
-//! per speed and failure: detection rate, false alarms, correct axle, for our verdict and
-//! for the bare method (CCC at τ below a fixed limit).
-//!
-//! `bogie study --calibrate` computes the healthy reference of the detector (on track
-//! seeds the study does not use) and writes `fmu-detector/src/reference.csv`.
+//! For every speed × damper condition × track seed it runs the bogie model of the
+//! setup (`--set bogie.NAME=VALUE`, `--ssv FILE`; default the Minden–Deutz bogie),
+//! adds sensor noise and wheel out-of-roundness lines, runs the detector (its
+//! parameters from `--set detector.NAME=VALUE`, its reference from `--reference`, or
+//! learning first with `--learn`), and reports per speed and condition: detection,
+//! the named axle (1, 2, 3 = both), false alarms, for our verdict and for the bare
+//! method (CCC at τ below a fixed limit), and, with a failure onset (`--onset`), the
+//! time from the onset to the alarm.
 
-use anyhow::{bail, Context, Result};
-use fmi2_slave::{Logger, Model, Store};
-use fmu_bogie::variables::vr as bvr;
-use fmu_detector::reference::{format_row, header};
-use fmu_detector::verdict::{Features, RefPoint, DEGREES, N_DEGREES, N_FEATURES};
+use crate::scenario::{simulate, RunSpec, Setup};
+use anyhow::{anyhow, bail, Context, Result};
+use fmu_detector::reference::Reference;
+use fmu_detector::verdict::{FEATURE_NAMES, N_FEATURES};
 use fmu_detector::{Config, Detector, Output};
 use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct StudyArgs {
@@ -27,12 +27,23 @@ pub struct StudyArgs {
     /// Failure degrees (comma separated); each on axle 1 and on axle 2, plus healthy runs.
     #[arg(long, value_delimiter = ',', default_value = "0.3,0.5,0.7,0.9")]
     pub failures: Vec<f64>,
-    /// Number of track seeds (1, 2, …).
+    /// Both dampers failing: pairs D1/D2 (comma separated).
+    #[arg(long, value_delimiter = ',', default_value = "0.3/0.3,0.5/0.5,0.7/0.7,0.9/0.9,0.5/0.9,0.9/0.5")]
+    pub both: Vec<String>,
+    /// Number of track seeds.
     #[arg(long, default_value_t = 5)]
     pub seeds: u32,
+    /// First track seed (the study uses first_seed, first_seed + 1, …; calibration
+    /// uses other seeds).
+    #[arg(long, default_value_t = 1)]
+    pub first_seed: i32,
     /// Record length, s.
     #[arg(long, default_value_t = 24.0)]
     pub duration: f64,
+    /// Failure onset, s (0: failed from the start). With an onset the table gives the
+    /// time from onset to alarm.
+    #[arg(long, default_value_t = 0.0)]
+    pub onset: f64,
     /// Sample rate, Hz.
     #[arg(long, default_value_t = 2048.0)]
     pub fs: f64,
@@ -42,108 +53,69 @@ pub struct StudyArgs {
     /// Filter off (the detector's `filter` parameter).
     #[arg(long)]
     pub no_filter: bool,
-    /// Override the detector's threshold / alarm_windows / window.
+    #[command(flatten)]
+    pub vehicle: crate::scenario::SetupArgs,
+    /// The detector's reference file (default: the shipped one; "none": no verdict).
     #[arg(long)]
-    pub threshold: Option<f64>,
+    pub reference: Option<String>,
+    /// Use the reference even if it was made for other detector parameters (to show
+    /// what an unfitting reference does; the FMU refuses such a file).
     #[arg(long)]
-    pub alarm_windows: Option<u32>,
+    pub any_reference: bool,
+    /// Commissioning: the detector learns the healthy baseline for this long (s) before
+    /// the failure (needs --onset after it and a duration after that).
     #[arg(long)]
-    pub window: Option<f64>,
-    /// Override the detector's wheel_diameter (0: no wheel-line notch).
-    #[arg(long)]
-    pub wheel_diameter: Option<f64>,
-    /// Compute the healthy reference and write fmu-detector/src/reference.csv.
-    #[arg(long)]
-    pub calibrate: bool,
+    pub learn: Option<f64>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub jobs: Option<usize>,
     /// Also print per-window feature statistics (mean ± sd) per speed and condition.
     #[arg(long)]
     pub features: bool,
+    /// Write the compact table (markdown) to this file too.
+    #[arg(long)]
+    pub table: Option<PathBuf>,
 }
 
-/// One simulated record.
-#[derive(Clone, Copy, Debug)]
-pub struct RunSpec {
-    pub speed_kmh: f64,
-    pub d1: f64,
-    pub d2: f64,
-    pub seed: i32,
-    pub duration: f64,
-    pub fs: f64,
-    pub nuisance: bool,
+/// The shipped reference of the detector for `filter` (the file `bogie pack` puts in
+/// CccDetector.fmu's resources/).
+pub fn shipped_reference_path(filter: bool) -> PathBuf {
+    let name = if filter { fmu_detector::fmu::SHIPPED } else { fmu_detector::fmu::SHIPPED_FILTER_OFF };
+    crate::pack::workspace_root().join("fmu-detector/resources").join(name)
 }
 
-/// SplitMix64: a small deterministic generator for the nuisance signals.
-struct Mix(u64);
-impl Mix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn uniform(&mut self) -> f64 {
-        ((self.next() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    fn gauss(&mut self) -> f64 {
-        let (u, v) = (self.uniform(), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
-    }
+/// Reads a reference file (checked, and made for `cfg`), or `None` for "none".
+pub fn load_reference(spec: Option<&str>, cfg: &Config) -> Result<Option<Arc<Reference>>> {
+    load_reference_checked(spec, cfg, true)
 }
 
-/// Sensor noise (white, σ = 0.1 m/s²) and wheel out-of-roundness lines.
-pub const NOISE_SD: f64 = 0.1;
-/// Wheel diameter giving the paper's 13.15 Hz at 137 km/h.
-pub const WHEEL_DIAMETER: f64 = 0.92;
-/// Amplitude of the first out-of-roundness line, m/s²; harmonic k has LINE_AMP/k.
-pub const LINE_AMP: f64 = 0.3;
-pub const HARMONICS: usize = 9;
-
-/// Simulates the bogie and returns (a1, a2) sampled at `fs` (with nuisance if asked).
-pub fn simulate(spec: &RunSpec) -> Result<(Vec<f64>, Vec<f64>)> {
-    let log = Logger::silent();
-    let mut store = Store::from_start(&fmu_bogie::variables::MODEL);
-    let v = spec.speed_kmh / 3.6;
-    store.set_real(bvr::V, v);
-    store.set_real(bvr::DAMPER1_FAILURE, spec.d1);
-    store.set_real(bvr::DAMPER2_FAILURE, spec.d2);
-    store.set_integer(bvr::TRACK_SEED, spec.seed);
-    let mut m = fmu_bogie::BogieTrack::new(&store, &log).map_err(|e| anyhow::anyhow!("BogieTrack: {e}"))?;
-    let n = (spec.duration * spec.fs).round() as usize;
-    let h = 1.0 / spec.fs;
-    let (mut a1, mut a2) = (Vec::with_capacity(n), Vec::with_capacity(n));
-    for i in 0..n {
-        m.outputs(&mut store);
-        a1.push(store.real(bvr::A_B1));
-        a2.push(store.real(bvr::A_B2));
-        m.step(&store, i as f64 * h, h, &log).map_err(|e| anyhow::anyhow!("BogieTrack step: {e}"))?;
+/// [`load_reference`], with the check that it was made for `cfg` optional.
+pub fn load_reference_checked(spec: Option<&str>, cfg: &Config, fits: bool) -> Result<Option<Arc<Reference>>> {
+    let path = match spec {
+        Some(s) if s.eq_ignore_ascii_case("none") => return Ok(None),
+        Some(s) => PathBuf::from(s),
+        None => shipped_reference_path(cfg.filter),
+    };
+    let r = read_reference(&path)?;
+    if let (Err(m), true) = (r.check_fits(cfg), fits) {
+        bail!(
+            "{} was made for {}; calibrate one for this detector (bogie calibrate) or use its parameters",
+            path.display(),
+            m.0.join(", ")
+        );
     }
-    if spec.nuisance {
-        let mut g = Mix(0x5EED_0000 ^ (spec.seed as u64) << 20 ^ (spec.speed_kmh * 10.0) as u64 ^ ((spec.d1 * 100.0) as u64) << 40 ^ ((spec.d2 * 100.0) as u64) << 48);
-        let fw = v / (std::f64::consts::PI * WHEEL_DIAMETER);
-        for ch in [&mut a1, &mut a2] {
-            let phases: Vec<f64> = (0..HARMONICS).map(|_| 2.0 * std::f64::consts::PI * g.uniform()).collect();
-            for (i, x) in ch.iter_mut().enumerate() {
-                let t = i as f64 * h;
-                let mut s = NOISE_SD * g.gauss();
-                for (k, ph) in phases.iter().enumerate() {
-                    let k1 = (k + 1) as f64;
-                    s += LINE_AMP / k1 * (2.0 * std::f64::consts::PI * k1 * fw * t + ph).sin();
-                }
-                *x += s;
-            }
-        }
-    }
-    Ok((a1, a2))
+    Ok(Some(Arc::new(r)))
 }
 
-/// Runs the detector over a record at constant speed; returns the output after every
-/// valid window.
-pub fn detect(cfg: Config, fs: f64, a1: &[f64], a2: &[f64], v: f64) -> Result<Vec<Output>> {
-    let mut d = Detector::new(cfg, fs).map_err(|e| anyhow::anyhow!("{e}"))?;
+pub fn read_reference(path: &Path) -> Result<Reference> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read the reference {}", path.display()))?;
+    Reference::parse(&text, &path.display().to_string()).map_err(|e| anyhow!(e))
+}
+
+/// Runs the detector over a record at constant speed `v`; returns the output after
+/// every valid window.
+pub fn detect(cfg: Config, fs: f64, reference: Option<Arc<Reference>>, a1: &[f64], a2: &[f64], v: f64) -> Result<Vec<Output>> {
+    let mut d = Detector::new(cfg, fs, reference).map_err(|e| anyhow!("{e}"))?;
     let mut out = Vec::new();
     for (&x, &y) in a1.iter().zip(a2) {
         if d.push(x, y, v) && d.out.valid {
@@ -153,9 +125,10 @@ pub fn detect(cfg: Config, fs: f64, a1: &[f64], a2: &[f64], v: f64) -> Result<Ve
     Ok(out)
 }
 
-fn parallel<T: Send + Sync, R: Send>(jobs: Vec<T>, threads: usize, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+/// Runs `f` over `jobs` on `threads` threads with a progress bar; results in order.
+pub fn parallel<T: Send + Sync, R: Send>(jobs: Vec<T>, threads: usize, what: &str, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
     let pb = ProgressBar::new(jobs.len() as u64);
-    pb.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {elapsed} elapsed, ETA {eta}").unwrap());
+    pb.set_style(ProgressStyle::with_template(&format!("{{bar:40}} {{pos}}/{{len}} {what}, {{elapsed}} elapsed, ETA {{eta}}")).unwrap());
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<R>>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
     std::thread::scope(|s| {
@@ -175,288 +148,384 @@ fn parallel<T: Send + Sync, R: Send>(jobs: Vec<T>, threads: usize, f: impl Fn(&T
     results.into_inner().unwrap().into_iter().map(|r| r.unwrap()).collect()
 }
 
-fn threads(args: &StudyArgs) -> usize {
-    args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1))
+pub fn threads(jobs: Option<usize>) -> usize {
+    jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1))
 }
 
-fn config(args: &StudyArgs) -> Config {
-    let mut c = Config::default();
-    c.filter = !args.no_filter;
-    if let Some(t) = args.threshold {
-        c.threshold = t;
-    }
-    if let Some(a) = args.alarm_windows {
-        c.alarm_windows = a;
-    }
-    if let Some(w) = args.window {
-        c.window = w;
-    }
-    if let Some(w) = args.wheel_diameter {
-        c.wheel_diameter = w;
-    }
-    c
+/// A damper condition: failure degrees of axle 1 and axle 2.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Condition {
+    pub d1: f64,
+    pub d2: f64,
 }
 
-pub fn run(args: &StudyArgs) -> Result<()> {
-    if args.calibrate {
-        return calibrate(args);
+impl Condition {
+    /// The suspect_axle a correct verdict gives: 0 healthy, 1, 2, 3 both.
+    pub fn axle(&self) -> i32 {
+        match (self.d1 > 0.0, self.d2 > 0.0) {
+            (false, false) => 0,
+            (true, false) => 1,
+            (false, true) => 2,
+            (true, true) => 3,
+        }
     }
-    if args.seeds == 0 || args.speeds.is_empty() {
-        bail!("need at least one speed and one seed");
+
+    /// The smaller non-zero degree (what "a failure of 50 % or more" refers to).
+    pub fn degree(&self) -> f64 {
+        match self.axle() {
+            1 => self.d1,
+            2 => self.d2,
+            3 => self.d1.min(self.d2),
+            _ => 0.0,
+        }
     }
-    let cfg = config(args);
-    let mut conditions = vec![(0u8, 0.0)];
-    for &d in &args.failures {
-        conditions.push((1, d));
-        conditions.push((2, d));
+
+    pub fn label(&self) -> String {
+        let p = |d: f64| format!("{:.0}", d * 100.0);
+        match self.axle() {
+            0 => "healthy".into(),
+            1 => format!("a1 {}%", p(self.d1)),
+            2 => format!("a2 {}%", p(self.d2)),
+            _ => format!("both {}/{}%", p(self.d1), p(self.d2)),
+        }
     }
+}
+
+/// The conditions of a study: healthy, each degree on each axle, the pairs.
+pub fn conditions(failures: &[f64], both: &[String]) -> Result<Vec<Condition>> {
+    let mut c = vec![Condition { d1: 0.0, d2: 0.0 }];
+    for &d in failures {
+        if !(d > 0.0 && d <= 1.0) {
+            bail!("--failures {d}: degrees are in (0, 1]");
+        }
+        c.push(Condition { d1: d, d2: 0.0 });
+        c.push(Condition { d1: 0.0, d2: d });
+    }
+    for p in both {
+        let (a, b) = p.split_once('/').ok_or_else(|| anyhow!("--both {p}: expected D1/D2, e.g. 0.5/0.9"))?;
+        let (d1, d2): (f64, f64) = (a.trim().parse().map_err(|_| anyhow!("--both {p}: D1 is not a number"))?, b.trim().parse().map_err(|_| anyhow!("--both {p}: D2 is not a number"))?);
+        if !(d1 > 0.0 && d1 <= 1.0 && d2 > 0.0 && d2 <= 1.0) {
+            bail!("--both {p}: degrees are in (0, 1]");
+        }
+        c.push(Condition { d1, d2 });
+    }
+    Ok(c)
+}
+
+/// What one study run gave.
+#[derive(Clone, Debug, Default)]
+pub struct Outcome {
+    /// Fault at the end of the run, and the suspect axle then.
+    pub fault: bool,
+    pub axle: i32,
+    pub bare: bool,
+    /// A fault at any window after learning (for healthy runs: a false alarm).
+    pub any_fault: bool,
+    pub any_bare: bool,
+    /// First window end (s) with the fault and the right axle, at or after the onset.
+    pub alarm: Option<f64>,
+    pub windows: Vec<Output>,
+}
+
+/// Runs one record and the detector over it.
+pub fn run_one(setup: &Setup, cfg: Config, reference: Option<Arc<Reference>>, spec: &RunSpec, want: i32) -> Result<Outcome> {
+    let (a1, a2) = simulate(setup, spec)?;
+    let outs = detect(cfg, spec.fs, reference, &a1, &a2, spec.speed_kmh / 3.6)?;
+    let monitored: Vec<&Output> = outs.iter().filter(|o| !o.learning).collect();
+    let last = monitored.last();
+    Ok(Outcome {
+        fault: last.is_some_and(|o| o.verdict.fault),
+        axle: last.map_or(0, |o| o.verdict.suspect_axle),
+        bare: last.is_some_and(|o| o.verdict.fault_bare),
+        any_fault: monitored.iter().any(|o| o.verdict.fault),
+        any_bare: monitored.iter().any(|o| o.verdict.fault_bare),
+        alarm: monitored
+            .iter()
+            .find(|o| o.verdict.fault && o.verdict.suspect_axle == want && o.window_end >= spec.onset)
+            .map(|o| o.window_end),
+        windows: outs,
+    })
+}
+
+/// The study's result grid: outcomes by (speed, condition).
+pub struct Results {
+    pub speeds: Vec<f64>,
+    pub conditions: Vec<Condition>,
+    pub seeds: usize,
+    /// [speed][condition][seed]
+    pub runs: Vec<Vec<Vec<Outcome>>>,
+}
+
+impl Results {
+    /// Cell text of the compact table: healthy "false alarms/n" (ours/bare), failures
+    /// "right axle/n" (ours) and "detected/n" (bare).
+    pub fn cell(&self, s: usize, c: usize) -> String {
+        let rs = &self.runs[s][c];
+        let n = rs.len();
+        let want = self.conditions[c].axle();
+        if want == 0 {
+            let fa = rs.iter().filter(|r| r.any_fault).count();
+            let bfa = rs.iter().filter(|r| r.any_bare).count();
+            format!("{fa}/{bfa}")
+        } else {
+            let right = rs.iter().filter(|r| r.fault && r.axle == want).count();
+            let bare = rs.iter().filter(|r| r.bare).count();
+            let _ = n;
+            format!("{right}/{bare}")
+        }
+    }
+
+    /// Rows that miss the target: a false alarm, or a failure of 50 % or more not
+    /// detected with the right axle.
+    pub fn misses(&self) -> Vec<String> {
+        let mut m = Vec::new();
+        for (s, &kmh) in self.speeds.iter().enumerate() {
+            for (c, cond) in self.conditions.iter().enumerate() {
+                let rs = &self.runs[s][c];
+                let want = cond.axle();
+                let bad = if want == 0 {
+                    rs.iter().filter(|r| r.any_fault).count()
+                } else if cond.degree() >= 0.5 - 1e-9 {
+                    rs.iter().filter(|r| !(r.fault && r.axle == want)).count()
+                } else {
+                    0
+                };
+                if bad > 0 {
+                    m.push(format!("{kmh} km/h {}: {bad}/{}", cond.label(), rs.len()));
+                }
+            }
+        }
+        m
+    }
+
+    pub fn markdown(&self) -> String {
+        let mut t = String::from("| km/h |");
+        for c in &self.conditions {
+            t += &format!(" {} |", c.label());
+        }
+        t += "\n|---|";
+        t += &"---|".repeat(self.conditions.len());
+        t += "\n";
+        for (s, kmh) in self.speeds.iter().enumerate() {
+            t += &format!("| {kmh} |");
+            for c in 0..self.conditions.len() {
+                t += &format!(" {} |", self.cell(s, c));
+            }
+            t += "\n";
+        }
+        t
+    }
+}
+
+/// Runs the study grid; `learn` sets the detector's learn_time.
+pub fn run_grid(args: &StudyArgs, setup: &Setup, cfg: Config, reference: Option<Arc<Reference>>) -> Result<Results> {
+    let conditions = conditions(&args.failures, &args.both)?;
     let mut jobs = Vec::new();
-    for &s in &args.speeds {
-        for &(axle, d) in &conditions {
-            for seed in 1..=args.seeds as i32 {
-                jobs.push((s, axle, d, seed));
+    for (s, &kmh) in args.speeds.iter().enumerate() {
+        for (c, cond) in conditions.iter().enumerate() {
+            for k in 0..args.seeds as i32 {
+                jobs.push((s, c, kmh, *cond, args.first_seed + k));
             }
         }
     }
-    let fs = args.fs;
-    let t0 = std::time::Instant::now();
-    let results = parallel(jobs.clone(), threads(args), |&(s, axle, d, seed)| -> Result<Vec<Output>> {
-        let spec = RunSpec {
-            speed_kmh: s,
-            d1: if axle == 1 { d } else { 0.0 },
-            d2: if axle == 2 { d } else { 0.0 },
-            seed,
-            duration: args.duration,
-            fs,
-            nuisance: !args.clean,
-        };
-        let (a1, a2) = simulate(&spec)?;
-        detect(cfg, fs, &a1, &a2, s / 3.6)
+    let results = parallel(jobs.clone(), threads(args.jobs), "runs", |&(_, _, kmh, cond, seed)| {
+        let spec = RunSpec { speed_kmh: kmh, d1: cond.d1, d2: cond.d2, onset: args.onset, seed, duration: args.duration, fs: args.fs, nuisance: !args.clean };
+        run_one(setup, cfg, reference.clone(), &spec, cond.axle())
     });
+    let mut runs: Vec<Vec<Vec<Outcome>>> = (0..args.speeds.len()).map(|_| (0..conditions.len()).map(|_| Vec::new()).collect()).collect();
+    for ((s, c, ..), r) in jobs.iter().zip(results) {
+        runs[*s][*c].push(r?);
+    }
+    Ok(Results { speeds: args.speeds.clone(), conditions, seeds: args.seeds as usize, runs })
+}
+
+pub fn run(args: &StudyArgs) -> Result<()> {
+    if args.seeds == 0 || args.speeds.is_empty() {
+        bail!("need at least one speed and one seed");
+    }
+    let mut setup = args.vehicle.setup()?;
+    if args.no_filter {
+        setup.set("detector.filter=false")?;
+    }
+    if let Some(l) = args.learn {
+        setup.set(&format!("detector.learn_time={l}"))?;
+        if args.onset < l {
+            bail!("--learn {l}: the failure onset (--onset, now {}) must come after the learning", args.onset);
+        }
+    }
+    let cfg = setup.detector_config()?;
+    let reference = if args.learn.is_some() {
+        // The base only lends its signatures (if it covers the learned speeds).
+        match args.reference.as_deref() {
+            None => None,
+            Some(s) => load_reference_checked(Some(s), &cfg, !args.any_reference)?,
+        }
+    } else {
+        load_reference_checked(args.reference.as_deref(), &cfg, !args.any_reference)?
+    };
+    let t0 = std::time::Instant::now();
+    let res = run_grid(args, &setup, cfg, reference.clone())?;
+    let n_runs = res.speeds.len() * res.conditions.len() * res.seeds;
     println!(
-        "bogie study: {} runs of {} s at {} Hz ({}), seeds 1..={}, detector: window {} s, update {} s, filter {} (notch D = {} m), threshold {}, alarm_windows {}, bare limit {}; {:.1} s",
-        jobs.len(),
+        "bogie study: {n_runs} runs of {} s at {} Hz ({}), seeds {}..={}, {}",
         args.duration,
-        fs,
+        args.fs,
         if args.clean { "clean signals" } else { "with sensor noise and out-of-roundness lines" },
-        args.seeds,
+        args.first_seed,
+        args.first_seed + args.seeds as i32 - 1,
+        setup.describe()
+    );
+    println!(
+        "detector: window {} s, update {} s, filter {} (notch D = {} m), wheelbase {} m, λ {}–{} m, threshold {}, alarm_windows {}, bare limit {}; reference: {}{}; {:.1} s",
         cfg.window,
         cfg.update_interval,
         cfg.filter,
         cfg.wheel_diameter,
+        cfg.wheelbase,
+        cfg.lambda_min,
+        cfg.lambda_max,
         cfg.threshold,
         cfg.alarm_windows,
         cfg.bare_limit,
+        match (&args.reference, &reference) {
+            (Some(s), _) => s.clone(),
+            (None, Some(_)) => "shipped".into(),
+            (None, None) => "none".into(),
+        },
+        args.learn.map(|l| format!(", learning {l} s first")).unwrap_or_default(),
         t0.elapsed().as_secs_f64()
     );
-    println!("detected = fault at the end of the run; axle = suspect_axle right (ours); false alarm = fault at any window of a healthy run");
+    println!("detected = fault at the end of the run with the right suspect_axle (3 = both); false alarm = fault at any window of a healthy run (after learning)");
     println!();
-    println!("| speed km/h | condition | ours: detected | ours: right axle | ours: false alarms | bare: detected | bare: false alarms | mean CCC | mean score1 / score2 | score: healthy max / failed min at end |");
+    println!("| speed km/h | condition | ours: right axle | ours: other verdict | ours: false alarms | bare: detected | bare: false alarms | mean CCC | mean score1 / score2 / both | onset → alarm (median, s) |");
     println!("|---|---|---|---|---|---|---|---|---|---|");
-    let mut fails_target = 0;
-    for &s in &args.speeds {
-        for &(axle, d) in &conditions {
-            let rs: Vec<&Vec<Output>> = jobs
-                .iter()
-                .zip(&results)
-                .filter(|((js, ja, jd, _), _)| *js == s && *ja == axle && *jd == d)
-                .map(|(_, r)| r.as_ref().map_err(|e| anyhow::anyhow!("{e}")))
-                .collect::<Result<_>>()?;
+    for (s, &kmh) in res.speeds.iter().enumerate() {
+        for (c, cond) in res.conditions.iter().enumerate() {
+            let rs = &res.runs[s][c];
             let n = rs.len();
-            let last = |r: &Vec<Output>| r.last().copied();
-            let det = rs.iter().filter(|r| last(r).is_some_and(|o| o.verdict.fault)).count();
-            let right = rs.iter().filter(|r| last(r).is_some_and(|o| o.verdict.fault && o.verdict.suspect_axle == axle as i32)).count();
-            let fa = rs.iter().filter(|r| r.iter().any(|o| o.verdict.fault)).count();
-            let bdet = rs.iter().filter(|r| last(r).is_some_and(|o| o.verdict.fault_bare)).count();
-            let bfa = rs.iter().filter(|r| r.iter().any(|o| o.verdict.fault_bare)).count();
-            let all: Vec<&Output> = rs.iter().flat_map(|r| r.iter()).collect();
+            let want = cond.axle();
+            let all: Vec<&Output> = rs.iter().flat_map(|r| r.windows.iter()).filter(|o| !o.learning).collect();
             let mean = |f: &dyn Fn(&Output) -> f64| all.iter().map(|o| f(o)).sum::<f64>() / all.len().max(1) as f64;
-            let cond = if axle == 0 { "healthy".to_string() } else { format!("axle {axle} {:.0} %", d * 100.0) };
-            let (ours_det, ours_axle, ours_fa, bare_det, bare_fa) = if axle == 0 {
-                ("–".to_string(), "–".to_string(), format!("{fa}/{n}"), "–".to_string(), format!("{bfa}/{n}"))
+            let right = rs.iter().filter(|r| r.fault && r.axle == want).count();
+            let other: Vec<String> = rs.iter().filter(|r| r.fault && r.axle != want).map(|r| r.axle.to_string()).collect();
+            let (ours, ours_other, fa, bare, bfa) = if want == 0 {
+                ("–".into(), "–".into(), format!("{}/{n}", rs.iter().filter(|r| r.any_fault).count()), "–".into(), format!("{}/{n}", rs.iter().filter(|r| r.any_bare).count()))
             } else {
-                (format!("{det}/{n}"), format!("{right}/{n}"), "–".into(), format!("{bdet}/{n}"), "–".into())
+                (format!("{right}/{n}"), if other.is_empty() { "–".into() } else { format!("axle {}", other.join(",")) }, "–".into(), format!("{}/{n}", rs.iter().filter(|r| r.bare).count()), "–".into())
             };
-            if (axle == 0 && fa > 0) || (axle != 0 && d >= 0.5 - 1e-9 && right < n) {
-                fails_target += 1;
-            }
-            let sc = |o: &Output| o.verdict.score1.max(o.verdict.score2);
-            let extreme = if axle == 0 {
-                all.iter().map(|o| sc(o)).fold(f64::NEG_INFINITY, f64::max)
-            } else {
-                rs.iter().filter_map(|r| last(r)).map(|o| sc(&o)).fold(f64::INFINITY, f64::min)
-            };
+            let mut delays: Vec<f64> = rs.iter().filter_map(|r| r.alarm).map(|t| t - args.onset).collect();
+            delays.sort_by(f64::total_cmp);
+            let delay = if want == 0 || delays.is_empty() { "–".into() } else { format!("{:.1}", delays[delays.len() / 2]) };
             println!(
-                "| {s} | {cond} | {ours_det} | {ours_axle} | {ours_fa} | {bare_det} | {bare_fa} | {:.3} | {:.1} / {:.1} | {extreme:.1} |",
+                "| {kmh} | {} | {ours} | {ours_other} | {fa} | {bare} | {bfa} | {:.3} | {:.1} / {:.1} / {:.1} | {delay} |",
+                cond.label(),
                 mean(&|o| o.eval.ccc),
-                mean(&|o| o.verdict.score1),
-                mean(&|o| o.verdict.score2)
+                mean(&|o| o.verdict.score1()),
+                mean(&|o| o.verdict.score2()),
+                mean(&|o| o.verdict.score_both()),
             );
             if args.features {
                 let fm: Vec<String> = (0..N_FEATURES)
                     .map(|i| {
                         let m = mean(&|o| o.features[i]);
                         let sd = (mean(&|o| (o.features[i] - m).powi(2))).sqrt();
-                        format!("{m:.4}±{sd:.4}")
+                        format!("{} {m:.4}±{sd:.4}", FEATURE_NAMES[i])
                     })
                     .collect();
-                println!("|   | features | {} | | | | | | |", fm.join(" "));
+                println!("|   | features | {} | | | | | | | |", fm.join(" "));
             }
         }
     }
     println!();
-    if fails_target == 0 {
-        println!("target met: no false alarm on healthy runs; every failure >= 50 % detected with the right axle");
+    println!("Compact table: healthy: false alarms ours/bare; failures: right axle ours / detected by the bare method (out of {}).", res.seeds);
+    println!();
+    let md = res.markdown();
+    print!("{md}");
+    println!();
+    early(&res, args);
+    let misses = res.misses();
+    if misses.is_empty() {
+        println!("target met: no false alarm on healthy runs; every failure >= 50 % detected with the right axle (3 = both)");
     } else {
-        println!("target NOT met in {fails_target} rows (false alarms, or failures >= 50 % missed / wrong axle)");
+        println!("target NOT met in {} cells: {}", misses.len(), misses.join("; "));
+    }
+    if let Some(p) = &args.table {
+        std::fs::write(p, &md).with_context(|| format!("writing {}", p.display()))?;
     }
     Ok(())
 }
 
-/// Calibration speeds, km/h (wider than the study's 80–160 so interpolation covers it).
-pub const CAL_SPEEDS: [f64; 14] = [60.0, 70.0, 80.0, 90.0, 100.0, 110.0, 120.0, 130.0, 140.0, 150.0, 160.0, 170.0, 180.0, 190.0];
-/// Calibration track seeds (the study uses 1, 2, …).
-pub const CAL_SEEDS: std::ops::RangeInclusive<i32> = 101..=116;
-/// Windows ending before this time are not used (fade-in of the track).
-pub const CAL_SKIP: f64 = 9.0;
-
-fn calibrate(args: &StudyArgs) -> Result<()> {
-    let fs = args.fs;
-    let base = config(args);
-    let mut jobs = Vec::new();
-    for filtered in [true, false] {
-        for &s in &CAL_SPEEDS {
-            // Condition 0: healthy; 1 + k: axle 1 at DEGREES[k]; 1 + N + k: axle 2.
-            for cond in 0..=(2 * N_DEGREES) as u8 {
-                for seed in CAL_SEEDS {
-                    jobs.push((filtered, s, cond, seed));
+/// Early detection: the share of 30 % failures (single) found with the right axle,
+/// and with an onset the median time from onset to alarm by speed.
+fn early(res: &Results, args: &StudyArgs) {
+    let mut hit = 0;
+    let mut n = 0;
+    for s in 0..res.speeds.len() {
+        for (c, cond) in res.conditions.iter().enumerate() {
+            if (cond.axle() == 1 || cond.axle() == 2) && (cond.degree() - 0.3).abs() < 1e-9 {
+                for r in &res.runs[s][c] {
+                    n += 1;
+                    hit += (r.fault && r.axle == cond.axle()) as usize;
                 }
             }
         }
     }
-    let duration = args.duration.max(30.0);
-    let results = parallel(jobs.clone(), threads(args), |&(filtered, s, cond, seed)| -> Result<Vec<Features>> {
-        let c = cond as usize;
-        let spec = RunSpec {
-            speed_kmh: s,
-            d1: if (1..=N_DEGREES).contains(&c) { DEGREES[c - 1] } else { 0.0 },
-            d2: if c > N_DEGREES { DEGREES[c - 1 - N_DEGREES] } else { 0.0 },
-            seed,
-            duration,
-            fs,
-            // The filtered reference sees what measured signals have; the unfiltered
-            // one is for clean (simulated) signals.
-            nuisance: filtered,
-        };
-        let (a1, a2) = simulate(&spec)?;
-        let mut cfg = base;
-        cfg.filter = filtered;
-        // Scores are not needed here: no reference.
-        let mut d = Detector::with_reference(cfg, fs, None).map_err(|e| anyhow::anyhow!("{e}"))?;
-        let mut f = Vec::new();
-        for (&x, &y) in a1.iter().zip(&a2) {
-            if d.push(x, y, s / 3.6) && d.out.valid && d.out.window_end >= CAL_SKIP {
-                f.push(d.out.features);
-            }
-        }
-        Ok(f)
-    });
-    let mut text = String::new();
-    text += "# Healthy reference of the CccDetector: generated by `bogie study --calibrate`; do not edit.\n";
-    text += &format!(
-        "# BogieTrack defaults, seeds {}..={}, {duration} s at {fs} Hz, windows ending after {CAL_SKIP} s, window {} s every {} s,\n",
-        CAL_SEEDS.start(),
-        CAL_SEEDS.end(),
-        base.window,
-        base.update_interval
-    );
-    text += &format!(
-        "# filter_order {}, lambda {}–{} m, wheel notch D = {} m; filter=1 rows with sensor noise (sd {NOISE_SD} m/s2) and out-of-roundness lines ({LINE_AMP}/k m/s2, k = 1..{HARMONICS}, wheel {WHEEL_DIAMETER} m); failure directions from d = {DEGREES:?}.\n",
-        base.filter_order, base.lambda_min, base.lambda_max, base.wheel_diameter
-    );
-    text += &header();
-    text += "\n";
-    for filtered in [true, false] {
-        for &s in &CAL_SPEEDS {
-            let pick = |axle: u8| -> Result<Vec<Features>> {
-                let mut v = Vec::new();
-                for ((jf, js, ja, _), r) in jobs.iter().zip(&results) {
-                    if *jf == filtered && *js == s && *ja == axle {
-                        v.extend(r.as_ref().map_err(|e| anyhow::anyhow!("{e}"))?.iter().copied());
-                    }
-                }
-                Ok(v)
-            };
-            let h = pick(0)?;
-            if h.len() < 10 {
-                bail!("calibration at {s} km/h: only {} healthy windows", h.len());
-            }
-            let mean = |v: &[Features]| {
-                let mut m = [0.0; N_FEATURES];
-                for x in v {
-                    for i in 0..N_FEATURES {
-                        m[i] += x[i] / v.len() as f64;
-                    }
-                }
-                m
-            };
-            let mu = mean(&h);
-            let mut cov = [[0.0; N_FEATURES]; N_FEATURES];
-            for x in &h {
-                for i in 0..N_FEATURES {
-                    for j in 0..N_FEATURES {
-                        cov[i][j] += (x[i] - mu[i]) * (x[j] - mu[j]) / (h.len() - 1) as f64;
-                    }
-                }
-            }
-            // A floor on the variances keeps Σ positive definite.
-            for i in 0..N_FEATURES {
-                cov[i][i] += 1e-10 + 1e-3 * cov[i][i];
-            }
-            let mut dir = [[[0.0; N_FEATURES]; N_DEGREES]; 2];
-            for axle in 0..2 {
-                for k in 0..N_DEGREES {
-                    let m = mean(&pick((1 + axle * N_DEGREES + k) as u8)?);
-                    for i in 0..N_FEATURES {
-                        dir[axle][k][i] = m[i] - mu[i];
-                    }
-                }
-            }
-            let p = RefPoint { mean: mu, cov, dir };
-            text += &format_row(filtered, s, base.window, &p);
-            text += "\n";
-        }
+    if n > 0 {
+        println!("early detection: 30 % single failures found with the right axle in {hit}/{n} runs ({:.0} %)", 100.0 * hit as f64 / n as f64);
     }
-    let path = crate::pack::workspace_root().join("fmu-detector/src/reference.csv");
-    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
-    println!("wrote {} ({} runs); rebuild to compile it into the detector", path.display(), jobs.len());
-    Ok(())
+    if args.onset > 0.0 {
+        let mut line = String::from("onset → alarm, median over failures >= 50 % (s):");
+        for (s, kmh) in res.speeds.iter().enumerate() {
+            let mut d: Vec<f64> = res
+                .conditions
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| c.axle() != 0 && c.degree() >= 0.5 - 1e-9)
+                .flat_map(|(c, _)| res.runs[s][c].iter().filter_map(|r| r.alarm))
+                .map(|t| t - args.onset)
+                .collect();
+            d.sort_by(f64::total_cmp);
+            line += &if d.is_empty() { format!(" {kmh}: –") } else { format!(" {kmh}: {:.1}", d[d.len() / 2]) };
+        }
+        println!("{line}");
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// A small study: one speed, one seed, the default detector (built-in reference),
-    /// with nuisance: no false alarm, both failures found with the right axle, and the
-    /// bare method blind to the axle-1 failure at this speed.
+    /// A small study: one speed, one seed, the default detector with the shipped
+    /// reference, with nuisance: no false alarm, both failures found with the right
+    /// axle, and the bare method blind to the axle-1 failure at this speed.
     #[test]
     fn default_detector_on_the_model_at_137_kmh() {
-        let cfg = Config::default();
+        let setup = Setup::default();
+        let cfg = setup.detector_config().unwrap();
+        let reference = load_reference(None, &cfg).unwrap();
         let run = |d1: f64, d2: f64| {
-            let spec = RunSpec { speed_kmh: 137.0, d1, d2, seed: 3, duration: 20.0, fs: 2048.0, nuisance: true };
-            let (a1, a2) = simulate(&spec).unwrap();
-            detect(cfg, 2048.0, &a1, &a2, 137.0 / 3.6).unwrap()
+            let spec = RunSpec { speed_kmh: 137.0, d1, d2, onset: 0.0, seed: 3, duration: 20.0, fs: 2048.0, nuisance: true };
+            let (a1, a2) = simulate(&setup, &spec).unwrap();
+            detect(cfg, 2048.0, reference.clone(), &a1, &a2, 137.0 / 3.6).unwrap()
         };
         let healthy = run(0.0, 0.0);
         assert!(healthy.len() > 10);
         assert!(healthy.iter().all(|o| !o.verdict.fault), "false alarm");
-        for (axle, (d1, d2)) in [(1, (0.5, 0.0)), (2, (0.0, 0.5))] {
+        for (axle, (d1, d2)) in [(1, (0.5, 0.0)), (2, (0.0, 0.5)), (3, (0.7, 0.7))] {
             let o = *run(d1, d2).last().unwrap();
             assert!(o.verdict.fault && o.verdict.suspect_axle == axle, "axle {axle}: {:?}", o.verdict);
             if axle == 1 {
                 assert!(!o.verdict.fault_bare, "the bare method was expected to miss it");
             }
         }
+    }
+
+    #[test]
+    fn conditions_and_their_expected_axles() {
+        let c = conditions(&[0.5], &["0.5/0.9".into()]).unwrap();
+        assert_eq!(c.iter().map(|c| c.axle()).collect::<Vec<_>>(), vec![0, 1, 2, 3]);
+        assert_eq!(c[3].degree(), 0.5);
+        assert!(conditions(&[1.5], &[]).is_err());
+        assert!(conditions(&[], &["0.5".into()]).is_err());
     }
 }

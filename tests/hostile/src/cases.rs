@@ -350,8 +350,29 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
     });
 
     // ---- fmi2DoStep ----------------------------------------------------------------
-    for (label, hh) in [("h = 0", 0.0), ("h = -0", -0.0), ("h < 0", -h), ("h = NaN", f64::NAN), ("h = +Inf", f64::INFINITY), ("h = 1e300", 1e300)] {
+    for (label, hh) in [("h < 0", -h), ("h = NaN", f64::NAN), ("h = +Inf", f64::INFINITY), ("h = 1e300", 1e300)] {
         cx.error(format!("fmi2DoStep with {label}"), Phase::Started, |i| i.step(0.0, hh));
+    }
+    // A step of zero length (event iteration in some masters) is allowed and moves
+    // nothing: the same time, the same outputs, bit for bit.
+    for (label, hh) in [("h = 0", 0.0), ("h = -0", -0.0)] {
+        cx.ok(format!("fmi2DoStep with {label} mid-run: fmi2OK, nothing changes"), Phase::Started, |i| {
+            cx_steps(i, h)?;
+            let t = i.last_time().ok_or("no time")?;
+            let outs = i.fmu.md.real_outputs();
+            let before: Vec<u64> = i.get_real(&outs).1.iter().map(|x| x.to_bits()).collect();
+            if i.step(t, hh) != OK {
+                return Err(format!("fmi2DoStep(t, {hh}): {}", i.error_since(0).unwrap_or_default()));
+            }
+            let after: Vec<u64> = i.get_real(&outs).1.iter().map(|x| x.to_bits()).collect();
+            if before != after {
+                return Err("outputs changed".into());
+            }
+            if i.step(t, h) != OK {
+                return Err(format!("the next step from the same t = {t}: {}", i.error_since(0).unwrap_or_default()));
+            }
+            Ok(())
+        });
     }
     for (label, t) in [("t = 1 s ahead", 1.0), ("t = -h (behind)", -h), ("t = NaN", f64::NAN), ("t = +Inf", f64::INFINITY)] {
         cx.error(format!("fmi2DoStep with a current time that does not match: {label}"), Phase::Started, |i| i.step(t, h));
@@ -428,8 +449,61 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
         let (win, x) = (win.clone(), lag / 4.0);
         cx.error_or_ok(format!("window = {x:.4} s, shorter than the lag 2a_b/V = {lag:.4} s"), Phase::Instantiated, |i| set_then_init(i, &[(&win, x)]));
     }
+    step_schedules(&mut cx);
     let _ = cx.all;
     cx.out
+}
+
+/// The step arithmetic of other masters (issue 12), for an FMU with the detector's
+/// names: 12 s of a test signal at V = 137 km/h in each schedule; none may give an
+/// error, and once a window is valid no later step may reset `valid`.
+fn step_schedules(cx: &mut Ctx) {
+    let md = cx.f.md.clone();
+    let (Some(a1), Some(a2), Some(valid)) = (md.var("a1"), md.var("a2"), md.var("valid")) else { return };
+    let (a1, a2, valid) = (a1.vr, a2.vr, valid.vr);
+    // Deterministic jitter of relative size 1e-9.
+    let jitter = |k: usize| 1.0 + 1e-9 * (((k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0;
+    let stop = 12.0;
+    let schedules: Vec<(&str, Box<dyn Fn(usize, f64) -> f64>)> = vec![
+        ("t += 1e-3, last step clipped to the stop time (OMSimulator)", Box::new(|_, _| 1e-3)),
+        ("1e-3 with relative jitter 1e-9 on every step", Box::new(move |k, _| 1e-3 * jitter(k))),
+        ("h = 1/8192: four steps per 2048 Hz sample", Box::new(|_, _| 1.0 / 8192.0)),
+        ("1/2048, then 1e-3 from 4 s, then 5e-3 from 8 s", Box::new(|_, t| if t < 4.0 { 1.0 / 2048.0 } else if t < 8.0 { 1e-3 } else { 5e-3 })),
+        ("1/2048 with a step of 1e-15 s and one of 0 every 100", Box::new(|k, _| match k % 100 { 50 => 1e-15, 51 => 0.0, _ => 1.0 / 2048.0 })),
+        ("steps of 0.25 s: 512 samples each", Box::new(|_, _| 0.25)),
+    ];
+    for (label, sched) in schedules {
+        cx.ok(format!("step schedule: {label}"), Phase::Started, |i| {
+            let mut t = 0.0;
+            let mut k = 0;
+            let mut was_valid = false;
+            while t < stop {
+                let h = sched(k, t).min(stop - t);
+                let x = 2.0 * std::f64::consts::PI * t;
+                let s = (3.0 * x).sin() + 0.5 * (7.3 * x).sin() + 0.3 * (1.7 * x).cos();
+                let d = 2.5 / 38.05;
+                let xd = 2.0 * std::f64::consts::PI * (t - d);
+                let s2 = (3.0 * xd).sin() + 0.5 * (7.3 * xd).sin() + 0.3 * (1.7 * xd).cos();
+                if i.set_real(&[a1, a2], &[s, s2]) != OK {
+                    return Err(format!("set at t = {t}: {}", i.error_since(0).unwrap_or_default()));
+                }
+                if i.step(t, h) != OK {
+                    return Err(format!("fmi2DoStep({t}, {h}): {}", i.error_since(0).unwrap_or_default()));
+                }
+                t += h;
+                k += 1;
+                let v = i.get_boolean(&[valid]).1[0] != 0;
+                if was_valid && !v {
+                    return Err(format!("valid went false at t = {t} s after a valid window"));
+                }
+                was_valid |= v;
+            }
+            if !was_valid {
+                return Err("no valid window in 12 s".into());
+            }
+            Ok(())
+        });
+    }
 }
 
 fn cx_steps(i: &Inst, h: f64) -> Result<(), String> {

@@ -1,0 +1,202 @@
+//! Healthy statistics from windows of features: the one place where a reference's
+//! rows are computed, for the detector's own learning phase (`learn_time`), for
+//! `bogie calibrate --healthy` (recordings) and for `bogie calibrate` from the model.
+//!
+//! Windows are gathered in speed bins of [`BIN_KMH`] (bin b covers
+//! [b·10, (b+1)·10) km/h and becomes a row at its centre). A bin becomes a row only
+//! with at least [`MIN_INDEPENDENT`] independent windows (recorded time / window
+//! length): the covariance of the [`N_FEATURES`] features needs that many to be
+//! trusted (with fewer, healthy windows would score too high and raise false alarms).
+//!
+//! The failure signatures of the rows come from a base reference with signatures
+//! (the shift at the row's speed) when it covers every row's speed, else the rows use
+//! the vehicle-independent rule of [`crate::verdict`].
+
+use crate::reference::{made_for, Failure, File, Reference, Row, Signatures, Source};
+use crate::verdict::{Features, N_FEATURES};
+use crate::Config;
+
+/// Width of a speed bin, km/h.
+pub const BIN_KMH: f64 = 10.0;
+/// Bins: 0 … 500 km/h.
+pub const N_BINS: usize = 50;
+/// Independent windows a bin needs to become a row.
+pub const MIN_INDEPENDENT: f64 = 16.0;
+
+/// Running mean and covariance (Welford), exact to rounding whatever the offset.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Moments {
+    pub n: u64,
+    pub mean: Features,
+    /// Σ (x − mean)(x − mean)ᵀ.
+    pub m2: [Features; N_FEATURES],
+}
+
+impl Default for Moments {
+    fn default() -> Self {
+        Moments { n: 0, mean: [0.0; N_FEATURES], m2: [[0.0; N_FEATURES]; N_FEATURES] }
+    }
+}
+
+impl Moments {
+    pub fn add(&mut self, x: &Features) {
+        self.n += 1;
+        let n = self.n as f64;
+        let mut d = [0.0; N_FEATURES];
+        for i in 0..N_FEATURES {
+            d[i] = x[i] - self.mean[i];
+            self.mean[i] += d[i] / n;
+        }
+        for i in 0..N_FEATURES {
+            for j in 0..N_FEATURES {
+                self.m2[i][j] += d[i] * (x[j] - self.mean[j]);
+            }
+        }
+    }
+
+    /// The sample covariance (n − 1), symmetrised, with a relative floor of 1e-3 on
+    /// the variances (keeps it positive definite when two features move together).
+    pub fn cov(&self) -> [Features; N_FEATURES] {
+        let k = (self.n.max(2) - 1) as f64;
+        let mut c = [[0.0; N_FEATURES]; N_FEATURES];
+        for i in 0..N_FEATURES {
+            for j in 0..N_FEATURES {
+                c[i][j] = 0.5 * (self.m2[i][j] + self.m2[j][i]) / k;
+            }
+        }
+        for (i, row) in c.iter_mut().enumerate() {
+            row[i] += 1e-3 * row[i] + 1e-12;
+        }
+        c
+    }
+
+    /// A healthy row (no failures yet) at `kmh` ± `half_width_kmh` from these windows,
+    /// `independent` of them independent.
+    pub fn row(&self, kmh: f64, half_width_kmh: f64, independent: f64) -> Row {
+        Row {
+            kmh,
+            half_width_kmh,
+            windows: self.n,
+            independent,
+            mean: self.mean,
+            cov: self.cov(),
+            failures: Vec::new(),
+        }
+    }
+}
+
+/// The bin of speed `v` (m/s).
+pub fn bin_of(v: f64) -> Option<usize> {
+    let b = (v * 3.6 / BIN_KMH).floor();
+    (b >= 0.0 && b < N_BINS as f64).then_some(b as usize)
+}
+
+/// Centre of bin `b`, km/h.
+pub fn bin_centre(b: usize) -> f64 {
+    (b as f64 + 0.5) * BIN_KMH
+}
+
+/// Windows by speed bin.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bins {
+    pub bins: [Moments; N_BINS],
+}
+
+impl Default for Bins {
+    fn default() -> Self {
+        Bins { bins: [Moments::default(); N_BINS] }
+    }
+}
+
+/// A bin with too few windows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Short {
+    pub kmh: f64,
+    /// Recorded time in the bin, s, and the time it needs in all.
+    pub have_s: f64,
+    pub need_s: f64,
+}
+
+impl Bins {
+    pub fn add(&mut self, v: f64, x: &Features) {
+        if let Some(b) = bin_of(v) {
+            self.bins[b].add(x);
+        }
+    }
+
+    /// Independent windows of bin `b` at `hop` s between windows of `window` s.
+    pub fn independent(&self, b: usize, hop: f64, window: f64) -> f64 {
+        self.bins[b].n as f64 * hop / window
+    }
+
+    /// The rows of the bins with enough windows, and the bins with some but too few.
+    pub fn rows(&self, hop: f64, window: f64) -> (Vec<Row>, Vec<Short>) {
+        let mut rows = Vec::new();
+        let mut short = Vec::new();
+        for b in 0..N_BINS {
+            if self.bins[b].n == 0 {
+                continue;
+            }
+            let ind = self.independent(b, hop, window);
+            if ind >= MIN_INDEPENDENT {
+                rows.push(self.bins[b].row(bin_centre(b), BIN_KMH / 2.0, ind));
+            } else {
+                short.push(Short { kmh: bin_centre(b), have_s: ind * window, need_s: MIN_INDEPENDENT * window });
+            }
+        }
+        (rows, short)
+    }
+}
+
+/// Failure signatures at each row's speed from `base`, if it has signatures and covers
+/// every row; `None` otherwise.
+pub fn signatures_from(base: &Reference, rows: &[Row]) -> Option<Vec<Vec<Failure>>> {
+    rows.iter().map(|r| base.failures_at(r.kmh / 3.6)).collect()
+}
+
+/// A reference from healthy rows: the signatures from `base` where it has them for
+/// every row's speed, else the rule. Returns it and a note on where the signatures
+/// came from.
+pub fn reference_from_rows(
+    mut rows: Vec<Row>,
+    cfg: &Config,
+    fs: f64,
+    source: Source,
+    base: Option<&Reference>,
+    note: &str,
+) -> Result<(Reference, String), String> {
+    if rows.is_empty() {
+        return Err("no speed with enough healthy data".into());
+    }
+    let sigs = base.and_then(|b| signatures_from(b, &rows));
+    let (signatures, how) = match sigs {
+        Some(s) => {
+            for (r, f) in rows.iter_mut().zip(s) {
+                r.failures = f;
+            }
+            (Signatures::Model, "failure signatures from the base reference".to_string())
+        }
+        None => (
+            Signatures::Rule,
+            match base {
+                Some(b) if b.file.signatures == Signatures::Model => {
+                    "the vehicle-independent rule (the base reference's signatures do not cover every learned speed)".into()
+                }
+                _ => "the vehicle-independent rule (no failure signatures)".into(),
+            },
+        ),
+    };
+    let lo = rows.first().map_or(0.0, |r| r.kmh - r.half_width_kmh);
+    let hi = rows.last().map_or(0.0, |r| r.kmh + r.half_width_kmh);
+    let file = File {
+        format: crate::reference::FORMAT.into(),
+        version: crate::reference::VERSION,
+        source,
+        signatures,
+        note: format!("{note}; {how}"),
+        made_for: made_for(cfg, fs, [lo, hi]),
+        vehicle: base.map(|b| b.file.vehicle.clone()).unwrap_or_default(),
+        speed: rows,
+    };
+    Ok((Reference::from_file(file)?, how))
+}

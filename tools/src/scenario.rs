@@ -1,0 +1,347 @@
+//! The vehicle and detector a study or calibration runs with, and the in-process
+//! simulation of one record.
+//!
+//! A [`Setup`] holds start values by name for the two elements of the monitoring
+//! system, `bogie.NAME` (BogieTrack: `m_b`, …, `track.eta_adm`, …) and `detector.NAME`
+//! (CccDetector: `wheelbase`, `lambda_min`, …), from `--set ELEMENT.NAME=VALUE` and
+//! SSP parameter-value files (`--ssv FILE.ssv`). Every name and value is checked
+//! against the model descriptions (the one source of truth for names, ranges and
+//! defaults): a bad one is refused before anything runs. The detector's `wheelbase`
+//! follows `2·bogie.a_b` unless set.
+//!
+//! [`simulate`] runs BogieTrack in process (the same model code as the FMU) and adds
+//! the nuisance of measured signals: white sensor noise and the wheel out-of-roundness
+//! lines at V/(πD) and harmonics.
+
+use anyhow::{anyhow, bail, Context, Result};
+use fmi2_slave::{Logger, Model, Store};
+use fmu_bogie::variables::vr as bvr;
+use fmu_detector::Config;
+use model_description::{Causality, ModelInfo, VarType};
+use std::path::Path;
+
+/// Sensor noise (white, σ, m/s²).
+pub const NOISE_SD: f64 = 0.1;
+/// Amplitude of the first out-of-roundness line, m/s²; harmonic k has LINE_AMP/k.
+pub const LINE_AMP: f64 = 0.3;
+pub const HARMONICS: usize = 9;
+
+/// The command-line options that make a [`Setup`] (`bogie study`, `bogie calibrate`).
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct SetupArgs {
+    /// A start value: bogie.NAME=VALUE (BogieTrack: the vehicle and track) or
+    /// detector.NAME=VALUE (CccDetector).
+    #[arg(long = "set", value_name = "ELEMENT.NAME=VALUE")]
+    pub set: Vec<String>,
+    /// SSP parameter-value files (.ssv) with start values (read before --set).
+    #[arg(long)]
+    pub ssv: Vec<std::path::PathBuf>,
+}
+
+impl SetupArgs {
+    pub fn setup(&self) -> Result<Setup> {
+        Setup::from_args(&self.ssv, &self.set)
+    }
+}
+
+/// Start values by element: (name, value) for BogieTrack and for CccDetector.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Setup {
+    pub bogie: Vec<(String, f64)>,
+    pub detector: Vec<(String, f64)>,
+    /// Detector String parameters (`reference`).
+    pub detector_strings: Vec<(String, String)>,
+}
+
+fn settable(info: &ModelInfo, name: &str) -> Option<VarType> {
+    let v = info.by_name(name)?;
+    (v.causality == Causality::Parameter || v.causality == Causality::Input).then_some(v.ty)
+}
+
+/// Checks `value` for variable `name` of `info` (type, range) and returns it as f64.
+fn checked(info: &ModelInfo, element: &str, name: &str, value: &str) -> Result<f64> {
+    let v = info.by_name(name).ok_or_else(|| {
+        let names: Vec<&str> = info
+            .variables
+            .iter()
+            .filter(|v| matches!(v.causality, Causality::Parameter | Causality::Input))
+            .map(|v| &*v.name)
+            .collect();
+        anyhow!("{element}.{name}: {} has no parameter or input {name} (it has: {})", info.model_name, names.join(", "))
+    })?;
+    if !matches!(v.causality, Causality::Parameter | Causality::Input) {
+        bail!("{element}.{name} is an output of {}; only parameters and inputs can be set", info.model_name);
+    }
+    let x: f64 = match v.ty {
+        VarType::Real => value.trim().parse().map_err(|_| anyhow!("{element}.{name} = {value}: not a number"))?,
+        VarType::Integer => value.trim().parse::<i32>().map_err(|_| anyhow!("{element}.{name} = {value}: {name} is an Integer"))? as f64,
+        VarType::Boolean => match value.trim().to_ascii_lowercase().as_str() {
+            "true" | "1" => 1.0,
+            "false" | "0" => 0.0,
+            _ => bail!("{element}.{name} = {value}: {name} is a Boolean (true/false)"),
+        },
+        VarType::String => bail!("{element}.{name} is a String"),
+    };
+    if !x.is_finite() {
+        bail!("{element}.{name} = {value} is not finite");
+    }
+    if let Some(min) = v.min.filter(|&m| x < m) {
+        bail!("{element}.{name} = {x} is below its minimum {min}");
+    }
+    if let Some(max) = v.max.filter(|&m| x > m) {
+        bail!("{element}.{name} = {x} is above its maximum {max}");
+    }
+    Ok(x)
+}
+
+impl Setup {
+    /// Adds one `ELEMENT.NAME=VALUE` (a bare NAME goes to BogieTrack if it has it,
+    /// else to CccDetector).
+    pub fn set(&mut self, assignment: &str) -> Result<()> {
+        let (k, v) = assignment.split_once('=').ok_or_else(|| anyhow!("--set {assignment}: expected ELEMENT.NAME=VALUE"))?;
+        self.set_value(k.trim(), v.trim())
+    }
+
+    pub fn set_value(&mut self, key: &str, value: &str) -> Result<()> {
+        let (bogie, det) = (&fmu_bogie::variables::MODEL, &fmu_detector::variables::MODEL);
+        let (element, name) = if let Some(n) = key.strip_prefix("bogie.") {
+            ("bogie", n)
+        } else if let Some(n) = key.strip_prefix("detector.") {
+            ("detector", n)
+        } else if settable(bogie, key).is_some() {
+            ("bogie", key)
+        } else if settable(det, key).is_some() {
+            ("detector", key)
+        } else {
+            bail!("{key}: neither bogie (BogieTrack) nor detector (CccDetector) has a parameter {key}; write bogie.NAME or detector.NAME")
+        };
+        if element == "detector" && settable(det, name) == Some(VarType::String) {
+            self.detector_strings.retain(|(n, _)| n != name);
+            self.detector_strings.push((name.to_string(), value.to_string()));
+            return Ok(());
+        }
+        let info = if element == "bogie" { bogie } else { det };
+        let x = checked(info, element, name, value)?;
+        let list = if element == "bogie" { &mut self.bogie } else { &mut self.detector };
+        list.retain(|(n, _)| n != name);
+        list.push((name.to_string(), x));
+        Ok(())
+    }
+
+    /// Reads an SSP parameter-value file (`.ssv`): every `<ssv:Parameter>` is a
+    /// start value (`bogie.m_b`, or a bare BogieTrack/CccDetector name).
+    pub fn read_ssv(&mut self, path: &Path) -> Result<()> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+        let params = crate::ssp::parse_ssv(&text).with_context(|| path.display().to_string())?;
+        for (name, value) in params {
+            let v = match value {
+                crate::fmu::Value::Real(x) => format!("{x:?}"),
+                crate::fmu::Value::Integer(i) => i.to_string(),
+                crate::fmu::Value::Boolean(b) => b.to_string(),
+            };
+            self.set_value(&name, &v).with_context(|| path.display().to_string())?;
+        }
+        Ok(())
+    }
+
+    /// From `--ssv` files, then `--set` assignments (later ones win).
+    pub fn from_args(ssv: &[std::path::PathBuf], sets: &[String]) -> Result<Setup> {
+        let mut s = Setup::default();
+        for f in ssv {
+            s.read_ssv(f)?;
+        }
+        for a in sets {
+            s.set(a)?;
+        }
+        Ok(s)
+    }
+
+    pub fn bogie_value(&self, name: &str) -> Option<f64> {
+        self.bogie.iter().find(|(n, _)| n == name).map(|(_, x)| *x)
+    }
+
+    /// The BogieTrack store: start values of the model description, then the setup's.
+    pub fn bogie_store(&self) -> Store {
+        let mut store = Store::from_start(&fmu_bogie::variables::MODEL);
+        for (name, x) in &self.bogie {
+            put(&mut store, &fmu_bogie::variables::MODEL, name, *x);
+        }
+        store
+    }
+
+    /// The CccDetector store (the defaults are the XML start values), with
+    /// `wheelbase = 2·bogie.a_b` unless the setup sets it.
+    pub fn detector_store(&self) -> Store {
+        let info = &fmu_detector::variables::MODEL;
+        let mut store = Store::from_start(info);
+        if let Some(a_b) = self.bogie_value("a_b") {
+            put(&mut store, info, "wheelbase", 2.0 * a_b);
+        }
+        for (name, x) in &self.detector {
+            put(&mut store, info, name, *x);
+        }
+        store
+    }
+
+    /// The detector configuration (checked).
+    pub fn detector_config(&self) -> Result<Config> {
+        let cfg = fmu_detector::fmu::config_of(&self.detector_store());
+        let p = cfg.validate();
+        if !p.is_empty() {
+            bail!("detector parameters: {}", p.join("; "));
+        }
+        Ok(cfg)
+    }
+
+    /// A one-line description for reports.
+    pub fn describe(&self) -> String {
+        if self.bogie.is_empty() && self.detector.is_empty() {
+            return "BogieTrack and CccDetector defaults (Minden–Deutz bogie, ORE B176 track)".into();
+        }
+        let b: Vec<String> = self.bogie.iter().map(|(n, x)| format!("{n}={x}")).collect();
+        let d: Vec<String> = self.detector.iter().map(|(n, x)| format!("{n}={x}")).collect();
+        format!("bogie: {}; detector: {}", if b.is_empty() { "defaults".into() } else { b.join(" ") }, if d.is_empty() { "defaults".into() } else { d.join(" ") })
+    }
+}
+
+fn put(store: &mut Store, info: &ModelInfo, name: &str, x: f64) {
+    if let Some(v) = info.by_name(name) {
+        let vr = v.value_reference;
+        match v.ty {
+            VarType::Real => store.set_real(vr, x),
+            VarType::Integer => store.set_integer(vr, x as i32),
+            VarType::Boolean => store.set_boolean(vr, x != 0.0),
+            VarType::String => {}
+        }
+    }
+}
+
+/// One simulated record: speed, failure degrees from `onset` s on, track seed, length,
+/// sample rate, and whether sensor noise and wheel lines are added.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunSpec {
+    pub speed_kmh: f64,
+    pub d1: f64,
+    pub d2: f64,
+    /// Time (s) from which the failure degrees apply (0: from the start).
+    pub onset: f64,
+    pub seed: i32,
+    pub duration: f64,
+    pub fs: f64,
+    pub nuisance: bool,
+}
+
+/// SplitMix64: a small deterministic generator for the nuisance signals.
+struct Mix(u64);
+impl Mix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn uniform(&mut self) -> f64 {
+        ((self.next() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn gauss(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    }
+}
+
+/// Simulates the bogie of `setup` and returns (a1, a2) sampled at `spec.fs`, with the
+/// nuisance if asked (its wheel lines at the detector's `wheel_diameter`).
+pub fn simulate(setup: &Setup, spec: &RunSpec) -> Result<(Vec<f64>, Vec<f64>)> {
+    let log = Logger::silent();
+    let mut store = setup.bogie_store();
+    let v = spec.speed_kmh / 3.6;
+    store.set_real(bvr::V, v);
+    let failed_from_start = spec.onset <= 0.0;
+    store.set_real(bvr::DAMPER1_FAILURE, if failed_from_start { spec.d1 } else { 0.0 });
+    store.set_real(bvr::DAMPER2_FAILURE, if failed_from_start { spec.d2 } else { 0.0 });
+    store.set_integer(bvr::TRACK_SEED, spec.seed);
+    let mut m = fmu_bogie::BogieTrack::new(&store, &log).map_err(|e| anyhow!("BogieTrack: {e}"))?;
+    let n = (spec.duration * spec.fs).round() as usize;
+    let h = 1.0 / spec.fs;
+    let onset_step = if failed_from_start { usize::MAX } else { (spec.onset * spec.fs).round() as usize };
+    let (mut a1, mut a2) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for i in 0..n {
+        if i == onset_step {
+            store.set_real(bvr::DAMPER1_FAILURE, spec.d1);
+            store.set_real(bvr::DAMPER2_FAILURE, spec.d2);
+            m.tune(&store, &log).map_err(|e| anyhow!("BogieTrack: {e}"))?;
+        }
+        m.outputs(&mut store);
+        a1.push(store.real(bvr::A_B1));
+        a2.push(store.real(bvr::A_B2));
+        m.step(&store, i as f64 * h, h, &log).map_err(|e| anyhow!("BogieTrack step: {e}"))?;
+    }
+    if spec.nuisance {
+        let wheel = setup.detector_config().map(|c| c.wheel_diameter).unwrap_or(0.92);
+        add_nuisance(&mut a1, &mut a2, spec, wheel);
+    }
+    Ok((a1, a2))
+}
+
+/// Sensor noise and out-of-roundness lines of a wheel of diameter `wheel` (m; none
+/// if 0), seeded by the record's speed, seed and failure degrees.
+pub fn add_nuisance(a1: &mut [f64], a2: &mut [f64], spec: &RunSpec, wheel: f64) {
+    let mut g = Mix(
+        0x5EED_0000 ^ (spec.seed as u64) << 20
+            ^ (spec.speed_kmh * 10.0) as u64
+            ^ ((spec.d1 * 100.0) as u64) << 40
+            ^ ((spec.d2 * 100.0) as u64) << 48,
+    );
+    let v = spec.speed_kmh / 3.6;
+    let fw = if wheel > 0.0 { v / (std::f64::consts::PI * wheel) } else { 0.0 };
+    let h = 1.0 / spec.fs;
+    for ch in [a1, a2] {
+        let phases: Vec<f64> = (0..HARMONICS).map(|_| 2.0 * std::f64::consts::PI * g.uniform()).collect();
+        for (i, x) in ch.iter_mut().enumerate() {
+            let t = i as f64 * h;
+            let mut s = NOISE_SD * g.gauss();
+            if fw > 0.0 {
+                for (k, ph) in phases.iter().enumerate() {
+                    let k1 = (k + 1) as f64;
+                    s += LINE_AMP / k1 * (2.0 * std::f64::consts::PI * k1 * fw * t + ph).sin();
+                }
+            }
+            *x += s;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_values_and_ranges_are_checked() {
+        let mut s = Setup::default();
+        s.set("bogie.m_b=3200").unwrap();
+        s.set("k_b=1.2e6").unwrap();
+        s.set("detector.lambda_min=2").unwrap();
+        s.set("bogie.track.seed=7").unwrap();
+        assert_eq!(s.bogie_value("m_b"), Some(3200.0));
+        assert_eq!(s.bogie_value("k_b"), Some(1.2e6));
+        assert_eq!(s.detector, vec![("lambda_min".to_string(), 2.0)]);
+        let e = |a: &str| format!("{:#}", Setup::default().set(a).unwrap_err());
+        assert!(e("bogie.m_x=1").contains("has no parameter or input m_x"));
+        assert!(e("bogie.m_b=heavy").contains("not a number"));
+        assert!(e("bogie.damper1_failure=2").contains("above its maximum 1"));
+        assert!(e("bogie.track.seed=1.5").contains("is an Integer"));
+        assert!(e("bogie.a_b1=1").contains("output"));
+        assert!(e("wheelbase").contains("expected ELEMENT.NAME=VALUE"));
+    }
+
+    #[test]
+    fn the_detector_wheelbase_follows_the_bogie_unless_set() {
+        let mut s = Setup::default();
+        assert_eq!(s.detector_config().unwrap().wheelbase, 2.5);
+        s.set("bogie.a_b=1.4").unwrap();
+        assert_eq!(s.detector_config().unwrap().wheelbase, 2.8);
+        s.set("detector.wheelbase=2.7").unwrap();
+        assert_eq!(s.detector_config().unwrap().wheelbase, 2.7);
+    }
+}
