@@ -6,7 +6,7 @@ use crate::bandpass::{band, Design, StereoBandPass};
 use crate::ccc::{evaluate, lags_used, Evaluation};
 use crate::learn::{reference_from_rows, Bins};
 use crate::reference::{RefPoint, Reference, Source};
-use crate::verdict::{features, scores, Alarm, Features, Verdict, N_FEATURES};
+use crate::verdict::{features, scores_with, Alarm, Features, Surface, Verdict, N_FEATURES};
 use crate::window::CrossSums;
 use std::sync::Arc;
 
@@ -218,6 +218,11 @@ pub struct Detector {
     pub out: Output,
     reference: Option<Arc<Reference>>,
     learning: Option<Learning>,
+    /// The reference point and its signature surface at the speed `cached_v` (the
+    /// bits of it; NaN: none yet): rebuilt only when the speed changes.
+    cached: Option<RefPoint>,
+    cached_v: u64,
+    surface: Surface,
     /// Speed at the newest sample.
     v_now: f64,
     /// The last band-pass design failed (speed too high for the sample rate).
@@ -282,6 +287,9 @@ impl Detector {
                 result: None,
             }),
             reference: if cfg.learn_time > 0.0 { None } else { reference },
+            cached: None,
+            cached_v: f64::NAN.to_bits(),
+            surface: Surface::default(),
             v_now: 0.0,
             design_error: None,
         })
@@ -440,8 +448,15 @@ impl Detector {
         }
         // After a learning phase, only the learned speeds have a verdict.
         let learned = self.learning.is_some();
-        let z = match (&self.reference, self.reference_at(v)) {
-            (_, Some(r)) => scores(&r, &x),
+        if v.to_bits() != self.cached_v {
+            self.cached = self.reference_at(v);
+            if let Some(r) = &self.cached {
+                self.surface.build(r);
+            }
+            self.cached_v = v.to_bits();
+        }
+        let z = match (&self.reference, &self.cached) {
+            (_, Some(r)) => scores_with(r, &self.surface, &x),
             (None, None) if !learned => [0.0; 3],
             _ => {
                 // Outside the reference's speeds: no verdict.
@@ -481,6 +496,7 @@ impl Detector {
                 let speeds: Vec<String> = r.file.speed.iter().map(|r| format!("{:.0} ± {:.0}", r.kmh, r.half_width_kmh)).collect();
                 l.result = Some(Ok(format!("learned the healthy baseline at {} km/h; {how}{skipped}", speeds.join(", "))));
                 self.reference = Some(Arc::new(r));
+                self.cached_v = f64::NAN.to_bits();
             }
             Err(e) => {
                 l.result = Some(Err(format!("learning gave no reference: {e}{skipped}; no verdict (valid = false)")));
@@ -528,8 +544,9 @@ impl Detector {
         ]);
         if let Some(l) = &self.learning {
             u.push(l.done as u64);
-            for m in &l.bins.bins {
+            for (m, v) in l.bins.bins.iter().zip(&l.bins.speed_sum) {
                 u.push(m.n);
+                f.push(*v);
                 f.extend_from_slice(&m.mean);
                 m.m2.iter().for_each(|r| f.extend_from_slice(r));
             }
@@ -544,7 +561,7 @@ impl Detector {
         let nsec = self.sections();
         let nf = 2 * nsec * 2;
         let learn = self.learning.is_some();
-        let per_bin = N_FEATURES * (1 + N_FEATURES);
+        let per_bin = 1 + N_FEATURES * (1 + N_FEATURES);
         let expect_f = ns + nf + 2 + 10 + N_FEATURES + 3 + 1 + 3 + if learn { N_BINS * per_bin } else { 0 };
         let nu = 14 + if learn { 1 + N_BINS } else { 0 };
         if f.len() != expect_f || u.len() != nu {
@@ -617,6 +634,8 @@ impl Detector {
             for (b, m) in l.bins.bins.iter_mut().enumerate() {
                 m.n = u[15 + b];
                 let x = take(per_bin);
+                l.bins.speed_sum[b] = x[0];
+                let x = &x[1..];
                 m.mean.copy_from_slice(&x[..N_FEATURES]);
                 for (r, row) in m.m2.iter_mut().enumerate() {
                     row.copy_from_slice(&x[N_FEATURES * (1 + r)..N_FEATURES * (2 + r)]);

@@ -55,6 +55,8 @@ pub struct Chosen {
     /// CRC-32 of the reference text (0: none), so that a saved state is restored only
     /// with the reference it was made with.
     pub crc: u32,
+    /// Given by the `reference` parameter (not the shipped one).
+    pub explicit: bool,
 }
 
 /// Reads the reference the `reference` parameter names (see the module
@@ -63,7 +65,7 @@ pub struct Chosen {
 pub fn choose_reference(param: &str, cfg: &Config, resources: Option<&Path>) -> Result<Chosen, String> {
     let param = param.trim();
     if param.eq_ignore_ascii_case("none") {
-        return Ok(Chosen { reference: None, name: "none".into(), remarks: vec![], crc: 0 });
+        return Ok(Chosen { reference: None, name: "none".into(), remarks: vec![], crc: 0, explicit: true });
     }
     let explicit = !param.is_empty();
     let path = if explicit {
@@ -80,6 +82,7 @@ pub fn choose_reference(param: &str, cfg: &Config, resources: Option<&Path>) -> 
                         "the master gave no file: fmuResourceLocation, so the shipped resources/{shipped} cannot be read: no verdict (set reference to a file)"
                     )],
                     crc: 0,
+                    explicit: false,
                 })
             }
         }
@@ -95,7 +98,7 @@ pub fn choose_reference(param: &str, cfg: &Config, resources: Option<&Path>) -> 
     let r = Reference::parse(&text, &name)?;
     let crc = crc32fast::hash(text.as_bytes());
     match r.check_fits(cfg) {
-        Ok(remarks) => Ok(Chosen { reference: Some(Arc::new(r)), name, remarks, crc }),
+        Ok(remarks) => Ok(Chosen { reference: Some(Arc::new(r)), name, remarks, crc, explicit }),
         Err(m) if explicit => Err(format!(
             "{name} was made for {}; calibrate one for these parameters (bogie calibrate) or set them as it says",
             m.0.join(", ")
@@ -108,6 +111,7 @@ pub fn choose_reference(param: &str, cfg: &Config, resources: Option<&Path>) -> 
                 m.0.join(", ")
             )],
             crc,
+            explicit,
         }),
     }
 }
@@ -139,7 +143,10 @@ impl CccDetector {
 
     fn build(&self, fs: f64) -> Result<Detector, String> {
         crate::grid::check_rate(fs)?;
-        Detector::new(self.cfg, fs, self.chosen.reference.clone()).map_err(|e| format!("at the grid rate {fs} Hz: {e}"))
+        // Learning assumes an unknown vehicle: it lends signatures only from a
+        // reference the user gave, not from the shipped one (Minden–Deutz).
+        let reference = if self.cfg.learn_time > 0.0 && !self.chosen.explicit { None } else { self.chosen.reference.clone() };
+        Detector::new(self.cfg, fs, reference).map_err(|e| format!("at the grid rate {fs} Hz: {e}"))
     }
 
     /// Writes output `v` into the store (nothing for other value references). Before
@@ -201,10 +208,11 @@ impl CccDetector {
             format!("products at every sample: {terms} per window sum")
         };
         let reference = match (&self.chosen.reference, self.cfg.learn_time > 0.0) {
-            (_, true) => format!(
-                "learning the healthy baseline for {} s (failure signatures from {} where it covers the learned speeds)",
+            (_, true) if self.chosen.explicit => format!(
+                "learning the healthy baseline for {} s (failure signatures from {} where it covers the learned speeds, else the vehicle-independent rule)",
                 self.cfg.learn_time, self.chosen.name
             ),
+            (_, true) => format!("learning the healthy baseline for {} s (failure signatures: the vehicle-independent rule)", self.cfg.learn_time),
             (Some(r), false) => {
                 let (lo, hi) = r.speed_range();
                 format!("reference {} ({:?}, {:.0}–{:.0} km/h, {:?} signatures)", self.chosen.name, r.file.source, lo * 3.6, hi * 3.6, r.file.signatures)

@@ -3,7 +3,8 @@
 //! `bogie calibrate --healthy` (recordings) and for `bogie calibrate` from the model.
 //!
 //! Windows are gathered in speed bins of [`BIN_KMH`] (bin b covers
-//! [b·10, (b+1)·10) km/h and becomes a row at its centre). A bin becomes a row only
+//! [b·10, (b+1)·10) km/h and becomes a row at the mean speed of its windows, covering
+//! ± 5 km/h or half the way to the next row). A bin becomes a row only
 //! with at least [`MIN_INDEPENDENT`] independent windows (recorded time / window
 //! length): the covariance of the [`N_FEATURES`] features needs that many to be
 //! trusted (with fewer, healthy windows would score too high and raise false alarms).
@@ -96,15 +97,16 @@ pub fn bin_centre(b: usize) -> f64 {
     (b as f64 + 0.5) * BIN_KMH
 }
 
-/// Windows by speed bin.
+/// Windows by speed bin, and the sum of their speeds (km/h).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bins {
     pub bins: [Moments; N_BINS],
+    pub speed_sum: [f64; N_BINS],
 }
 
 impl Default for Bins {
     fn default() -> Self {
-        Bins { bins: [Moments::default(); N_BINS] }
+        Bins { bins: [Moments::default(); N_BINS], speed_sum: [0.0; N_BINS] }
     }
 }
 
@@ -121,7 +123,13 @@ impl Bins {
     pub fn add(&mut self, v: f64, x: &Features) {
         if let Some(b) = bin_of(v) {
             self.bins[b].add(x);
+            self.speed_sum[b] += v * 3.6;
         }
+    }
+
+    /// Mean speed of the windows of bin `b`, km/h.
+    pub fn mean_kmh(&self, b: usize) -> f64 {
+        self.speed_sum[b] / self.bins[b].n.max(1) as f64
     }
 
     /// Independent windows of bin `b` at `hop` s between windows of `window` s.
@@ -139,10 +147,18 @@ impl Bins {
             }
             let ind = self.independent(b, hop, window);
             if ind >= MIN_INDEPENDENT {
-                rows.push(self.bins[b].row(bin_centre(b), BIN_KMH / 2.0, ind));
+                rows.push(self.bins[b].row(self.mean_kmh(b), BIN_KMH / 2.0, ind));
             } else {
                 short.push(Short { kmh: bin_centre(b), have_s: ind * window, need_s: MIN_INDEPENDENT * window });
             }
+        }
+        // Rows at their mean speeds: each covers ± 5 km/h, or half the way to its
+        // neighbours where they are closer.
+        let kmh: Vec<f64> = rows.iter().map(|r| r.kmh).collect();
+        for (i, r) in rows.iter_mut().enumerate() {
+            let left = if i > 0 { (kmh[i] - kmh[i - 1]) / 2.0 } else { BIN_KMH / 2.0 };
+            let right = if i + 1 < kmh.len() { (kmh[i + 1] - kmh[i]) / 2.0 } else { BIN_KMH / 2.0 };
+            r.half_width_kmh = left.min(right).min(BIN_KMH / 2.0);
         }
         (rows, short)
     }

@@ -558,3 +558,105 @@ pub fn made_for(cfg: &crate::Config, fs: f64, speed_range_kmh: [f64; 2]) -> Made
         speed_range_kmh,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Config;
+
+    /// A small valid reference: rows at 80 and 100 km/h (± 10: they touch), and one at
+    /// 150 (± 5: a gap before it), signatures on the grid {0, 0.5, 1}².
+    fn sample() -> Reference {
+        let degrees = [0.0, 0.5, 1.0];
+        let row = |kmh: f64, hw: f64, k: f64| {
+            let mut cov = [[0.0; N_FEATURES]; N_FEATURES];
+            for (i, r) in cov.iter_mut().enumerate() {
+                r[i] = 1e-4 * (1.0 + i as f64);
+                if i > 0 {
+                    r[i - 1] = 2e-5;
+                }
+                if i + 1 < N_FEATURES {
+                    r[i + 1] = 2e-5;
+                }
+            }
+            let mut failures = Vec::new();
+            for &a in &degrees {
+                for &b in &degrees {
+                    if (a, b) != (0.0, 0.0) {
+                        let axle = if b == 0.0 { 1 } else if a == 0.0 { 2 } else { 3 };
+                        failures.push(Failure { axle, degrees: [a, b], shift: [k * a - b, a, b, k, a * b, 0.1, -0.1] });
+                    }
+                }
+            }
+            Row { kmh, half_width_kmh: hw, windows: 100, independent: 20.0, mean: [0.9, k, 0.0, 0.1, 0.2, 0.3, 0.4], cov, failures }
+        };
+        let cfg = Config::default();
+        Reference::from_file(File {
+            format: FORMAT.into(),
+            version: VERSION,
+            source: Source::Model,
+            signatures: Signatures::Model,
+            note: "test".into(),
+            made_for: made_for(&cfg, 2048.0, [70.0, 155.0]),
+            vehicle: BTreeMap::new(),
+            speed: vec![row(80.0, 10.0, 1.0), row(100.0, 10.0, 3.0), row(150.0, 5.0, 5.0)],
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn the_file_round_trips_and_interpolates_between_touching_rows() {
+        let r = sample();
+        let again = Reference::parse(&r.to_toml(), "x").unwrap();
+        assert_eq!(again.file.speed.len(), 3);
+        let (a, b) = (again.at(90.0 / 3.6).unwrap(), r.at(90.0 / 3.6).unwrap());
+        assert_eq!((a.mean, a.grid, a.n), (b.mean, b.grid, b.n));
+        for (x, y) in a.chol.iter().flatten().zip(b.chol.iter().flatten()) {
+            assert!((x - y).abs() <= 1e-9 * y.abs(), "{x} {y}");
+        }
+        let p = r.at(90.0 / 3.6).unwrap();
+        assert!((p.mean[1] - 2.0).abs() < 1e-12, "linear between 80 and 100 km/h");
+        assert_eq!(p.n, 3);
+        assert!((p.grid[2][0][3] - 2.0).abs() < 1e-12);
+        assert!(r.at(69.0 / 3.6).is_none(), "below the first row's range");
+        assert!(r.at(125.0 / 3.6).is_none(), "in the gap between 110 and 145 km/h");
+        assert!(r.at(147.0 / 3.6).is_some() && r.at(156.0 / 3.6).is_none());
+    }
+
+    #[test]
+    fn made_for_is_compared_with_the_detector() {
+        let r = sample();
+        assert!(r.check_fits(&Config::default()).unwrap().is_empty());
+        let m = r.check_fits(&Config { wheelbase: 2.8, window: 4.0, ..Config::default() }).unwrap_err();
+        assert!(m.0[0].contains("wheelbase 2.5 m (the detector has 2.8 m)") && m.0[1].contains("window 8 s"), "{m:?}");
+        let remarks = r.check_fits(&Config { wheel_diameter: 0.84, ..Config::default() }).unwrap();
+        assert!(remarks[0].contains("D = 0.92 m"));
+    }
+
+    #[test]
+    fn problems_name_the_line() {
+        let text = sample().to_toml();
+        let row = text.lines().position(|l| l.starts_with("[[speed]]")).unwrap() + 1;
+        let nan = text.replacen("mean = [0.9,", "mean = [nan,", 1);
+        let e = Reference::parse(&nan, "f.toml").unwrap_err();
+        assert!(e.contains(&format!("f.toml: line {row}")) && e.contains("mean[0] = NaN is not finite"), "{e}");
+        let e = Reference::parse(&text.replacen("version = 2", "version = 1", 1), "f.toml").unwrap_err();
+        assert!(e.contains("format version 1"), "{e}");
+        let e = Reference::parse(&text.replacen("windows = 100", "windows = \"many\"", 1), "f.toml").unwrap_err();
+        assert!(e.contains("line"), "{e}");
+        assert!(Reference::parse("", "f").unwrap_err().contains("empty"));
+    }
+
+    #[test]
+    fn the_signature_grid_must_be_complete() {
+        let mut f = sample().file;
+        for r in &mut f.speed {
+            r.failures.retain(|x| x.degrees != [0.5, 1.0]);
+        }
+        let e = Reference::from_file(f).unwrap_err();
+        assert!(e.contains("no failure with degrees [0.5, 1]"), "{e}");
+        let mut f = sample().file;
+        f.speed[1].failures[0].axle = 1; // degrees [0, 0.5]: axle 2
+        assert!(Reference::from_file(f).unwrap_err().contains("axle = 1 but degrees"));
+    }
+}

@@ -162,69 +162,152 @@ fn refine_line(p: &[Features], n: usize, out: &mut [Features]) {
     out[(n - 1) * REFINE] = p[n - 1];
 }
 
-/// The scores (z1, z2, z_both) of features `x` against the reference point.
-pub fn scores(r: &RefPoint, x: &Features) -> [f64; 3] {
+/// The signature surface of a reference point in whitened coordinates, sampled
+/// [`REFINE`] times finer than its grid: built once per speed (the detector keeps it
+/// while the speed stays), so a window's scores cost a search of its points and a
+/// few triangles.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Surface {
+    /// Fine points per axis (0: no signatures).
+    m: usize,
+    fine: Box<[[Features; MAX_FINE]; MAX_FINE]>,
+    n: usize,
+}
+
+impl Default for Surface {
+    fn default() -> Self {
+        Surface {
+            m: 0,
+            fine: Box::new([[[0.0; N_FEATURES]; MAX_FINE]; MAX_FINE]),
+            n: 0,
+        }
+    }
+}
+
+impl Surface {
+    /// Rebuilds the surface for reference point `r` (no allocation).
+    pub fn build(&mut self, r: &RefPoint) {
+        let n = r.n;
+        self.n = n;
+        if r.rule || n < 2 {
+            self.m = 0;
+            return;
+        }
+        // Whitened grid (whitening is linear: it commutes with the interpolation).
+        let mut g = [[[0.0; N_FEATURES]; MAX_DEGREES + 1]; MAX_DEGREES + 1];
+        for i in 0..n {
+            for j in 0..n {
+                if (i, j) != (0, 0) {
+                    g[i][j] = forward(&r.chol, &r.grid[i][j]);
+                }
+            }
+        }
+        // The smooth surface, sampled REFINE times finer: along j for each i, then along i.
+        let m = (n - 1) * REFINE + 1;
+        self.m = m;
+        let mut rows = [[[0.0; N_FEATURES]; MAX_FINE]; MAX_DEGREES + 1];
+        for i in 0..n {
+            refine_line(&g[i][..n], n, &mut rows[i][..m]);
+        }
+        let mut col = [[0.0; N_FEATURES]; MAX_DEGREES + 1];
+        let mut out = [[0.0; N_FEATURES]; MAX_FINE];
+        for j in 0..m {
+            for i in 0..n {
+                col[i] = rows[i][j];
+            }
+            refine_line(&col[..n], n, &mut out[..m]);
+            for i in 0..m {
+                self.fine[i][j] = out[i];
+            }
+        }
+    }
+
+    /// Squared distances from the whitened deviation `w` to the axle-1 curve, the
+    /// axle-2 curve and the both-dampers region: the fine point nearest to `w`, then
+    /// the segments or triangles around it (on a surface this fine the closest point
+    /// lies next to the closest vertex).
+    fn distances(&self, w: &Features) -> [f64; 3] {
+        let (m, f) = (self.m, &self.fine);
+        let d2p = |p: &Features| {
+            let d = sub(w, p);
+            dot(&d, &d)
+        };
+        let mut axis1 = [[0.0; N_FEATURES]; MAX_FINE];
+        for (i, p) in axis1.iter_mut().enumerate().take(m) {
+            *p = f[i][0];
+        }
+        let d1 = polyline_dist2(w, &axis1[..m]);
+        let d2 = polyline_dist2(w, &f[0][..m]);
+        // Both: the region from the smallest failure degree on (fine index REFINE).
+        let lo = REFINE;
+        let (mut best, mut bi, mut bj) = (f64::INFINITY, lo, lo);
+        for (i, row) in f.iter().enumerate().take(m).skip(lo) {
+            for (j, p) in row.iter().enumerate().take(m).skip(lo) {
+                let d = d2p(p);
+                if d < best {
+                    (best, bi, bj) = (d, i, j);
+                }
+            }
+        }
+        let mut db = best;
+        for i in bi.saturating_sub(1).max(lo)..(bi + 1).min(m - 1) {
+            for j in bj.saturating_sub(1).max(lo)..(bj + 1).min(m - 1) {
+                db = db
+                    .min(dist2_triangle(w, &f[i][j], &f[i + 1][j], &f[i][j + 1]))
+                    .min(dist2_triangle(w, &f[i + 1][j + 1], &f[i + 1][j], &f[i][j + 1]));
+            }
+        }
+        [d1, d2, db]
+    }
+}
+
+/// Squared distance from `w` to the polyline through `pts`: the nearest vertex, then
+/// its two segments.
+fn polyline_dist2(w: &Features, pts: &[Features]) -> f64 {
+    let (mut best, mut k) = (f64::INFINITY, 0);
+    for (i, p) in pts.iter().enumerate() {
+        let d = sub(w, p);
+        let d = dot(&d, &d);
+        if d < best {
+            (best, k) = (d, i);
+        }
+    }
+    if k > 0 {
+        best = best.min(dist2_segment(w, &pts[k - 1], &pts[k]));
+    }
+    if k + 1 < pts.len() {
+        best = best.min(dist2_segment(w, &pts[k], &pts[k + 1]));
+    }
+    best
+}
+
+/// The scores (z1, z2, z_both) of features `x` against the reference point `r`, whose
+/// surface is `surf` (built from `r` by [`Surface::build`]).
+pub fn scores_with(r: &RefPoint, surf: &Surface, x: &Features) -> [f64; 3] {
     let dev = sub(x, &r.mean);
     if r.rule {
         return rule_scores(r, &dev);
     }
-    if r.n < 2 {
+    if surf.m == 0 {
         return [0.0; 3];
     }
     let w = forward(&r.chol, &dev);
-    let n = r.n;
-    // Whitened grid (whitening is linear: it commutes with the interpolation).
-    let mut g = [[[0.0; N_FEATURES]; MAX_DEGREES + 1]; MAX_DEGREES + 1];
-    for i in 0..n {
-        for j in 0..n {
-            if (i, j) != (0, 0) {
-                g[i][j] = forward(&r.chol, &r.grid[i][j]);
-            }
-        }
-    }
-    // The smooth surface, sampled REFINE times finer: along j for each i, then along i.
-    let m = (n - 1) * REFINE + 1;
-    let mut rows = [[[0.0; N_FEATURES]; MAX_FINE]; MAX_DEGREES + 1];
-    for i in 0..n {
-        refine_line(&g[i][..n], n, &mut rows[i][..m]);
-    }
-    let mut fine = [[[0.0; N_FEATURES]; MAX_FINE]; MAX_FINE];
-    let mut col = [[0.0; N_FEATURES]; MAX_DEGREES + 1];
-    let mut out = [[0.0; N_FEATURES]; MAX_FINE];
-    for j in 0..m {
-        for i in 0..n {
-            col[i] = rows[i][j];
-        }
-        refine_line(&col[..n], n, &mut out[..m]);
-        for i in 0..m {
-            fine[i][j] = out[i];
-        }
-    }
     let ww = dot(&w, &w);
     let glr = |d2: f64| (ww - d2).max(0.0).sqrt();
-    let mut d1 = f64::INFINITY;
-    let mut d2 = f64::INFINITY;
-    for k in 0..m - 1 {
-        d1 = d1.min(dist2_segment(&w, &fine[k][0], &fine[k + 1][0]));
-        d2 = d2.min(dist2_segment(&w, &fine[0][k], &fine[0][k + 1]));
-    }
-    // Both: from the smallest failure degree on (fine index REFINE) on each axis.
-    let mut db = f64::INFINITY;
-    if m == REFINE + 1 {
-        db = sub(&w, &fine[REFINE][REFINE]).iter().map(|x| x * x).sum();
-    }
-    for i in REFINE..m - 1 {
-        for j in REFINE..m - 1 {
-            db = db
-                .min(dist2_triangle(&w, &fine[i][j], &fine[i + 1][j], &fine[i][j + 1]))
-                .min(dist2_triangle(&w, &fine[i + 1][j + 1], &fine[i + 1][j], &fine[i][j + 1]));
-        }
-    }
+    let [d1, d2, db] = surf.distances(&w);
     // Both dampers: a surface fits noise and the signatures' own errors better than a
     // curve does (one more degree of freedom), so it must explain the deviation by a
     // margin: BOTH_MARGIN standard deviations, plus BOTH_RELATIVE of the deviation.
     let margin = BOTH_MARGIN * BOTH_MARGIN + BOTH_RELATIVE * BOTH_RELATIVE * ww;
     [glr(d1), glr(d2), glr(db + margin)]
+}
+
+/// The scores (z1, z2, z_both) of features `x` against the reference point (builds
+/// the surface; the detector keeps one per speed instead).
+pub fn scores(r: &RefPoint, x: &Features) -> [f64; 3] {
+    let mut s = Surface::default();
+    s.build(r);
+    scores_with(r, &s, x)
 }
 
 /// The relative part of the margin: interpolated and simulated signatures are

@@ -60,6 +60,11 @@ pub struct CalibrateArgs {
     /// Units of a1, a2 in the recordings: m/s2 or g.
     #[arg(long, default_value = "m/s2")]
     pub units: String,
+    /// With --healthy: where the failure signatures come from: "model" (the BogieTrack
+    /// model of the --set/--ssv vehicle; the default when one is given) or "rule" (the
+    /// vehicle-independent rule; the default without vehicle parameters).
+    #[arg(long)]
+    pub signatures: Option<String>,
     /// Leave out speed bins with too little data instead of refusing.
     #[arg(long)]
     pub skip_short: bool,
@@ -376,7 +381,13 @@ fn from_recordings(a: &CalibrateArgs, setup: &Setup, cfg: Config) -> Result<Refe
     let names: Vec<String> = a.healthy.iter().map(|p| p.display().to_string()).collect();
     let note = format!("bogie calibrate --healthy {}", names.join(" "));
     let vehicle_given = !setup.bogie.is_empty();
-    if vehicle_given {
+    let model = match a.signatures.as_deref() {
+        None => vehicle_given,
+        Some("model") => true,
+        Some("rule") => false,
+        Some(x) => bail!("--signatures {x}: model or rule"),
+    };
+    if model {
         // Signatures from the model of the vehicle at the rows' speeds: failure mean
         // minus healthy mean of the model, added to the measured healthy rows.
         let speeds: Vec<f64> = rows.iter().map(|r| r.kmh).collect();

@@ -15,6 +15,7 @@ mod master;
 mod pack;
 mod paper;
 mod plot;
+mod record;
 mod run_fmu;
 mod scenario;
 mod simulate;
@@ -49,6 +50,8 @@ enum Command {
     /// A reference file for your vehicle: from the model (--set, --ssv) or from
     /// healthy recordings (--healthy); --fmu packs it into a CccDetector.fmu.
     Calibrate(calibrate::CalibrateArgs),
+    /// A synthetic measured recording (BogieTrack + sensor noise + wheel lines) as CSV.
+    Record(record::RecordArgs),
 }
 
 fn main() {
@@ -62,6 +65,7 @@ fn main() {
         Command::Detect(a) => detect::run(&a),
         Command::Study(a) => study::run(&a),
         Command::Calibrate(a) => calibrate::run(&a),
+        Command::Record(a) => record::run(&a),
     };
     if let Err(e) = r {
         eprintln!("bogie: error: {e:#}");

@@ -385,7 +385,11 @@ pub fn verdict(run: &Run) -> Result<Verdict> {
 impl Verdict {
     pub fn text(&self) -> String {
         if self.fault {
-            format!("DAMPER FAILURE, axle {}", if self.axle > 0 { self.axle.to_string() } else { "?".into() })
+            match self.axle {
+                1 | 2 => format!("DAMPER FAILURE, axle {}", self.axle),
+                3 => "DAMPER FAILURE, both axles".into(),
+                _ => "DAMPER FAILURE, axle ?".into(),
+            }
         } else {
             "healthy".into()
         }

@@ -34,7 +34,15 @@ pub struct Ssd {
     pub connections: Vec<Connection>,
     pub start: f64,
     pub stop: f64,
+    /// The communication step the system was made for, s (SSP 1.0 has no field for
+    /// it: written as the annotations OSP libcosim and OMSimulator read).
+    pub step: Option<f64>,
 }
+
+/// The annotation type and namespace OSP libcosim reads its algorithm from.
+pub const OSP: (&str, &str) = ("com.opensimulationplatform", "http://opensimulationplatform.com/SSP/OSPAnnotations");
+/// The annotation type and namespace of OMSimulator.
+pub const OMS: (&str, &str) = ("org.openmodelica", "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd");
 
 /// The monitoring system (the connections users' masters rely on).
 pub fn monitoring_system(speed: f64) -> Ssd {
@@ -57,6 +65,7 @@ pub fn monitoring_system(speed: f64) -> Ssd {
         connections: vec![conn("bogie", "a_b1", "detector", "a1"), conn("bogie", "a_b2", "detector", "a2")],
         start: 0.0,
         stop: 20.0,
+        step: Some(1.0 / 2048.0),
     }
 }
 
@@ -125,8 +134,26 @@ pub fn ssd_xml(ssd: &Ssd, connectors: &[Vec<Connector>]) -> String {
             esc(&c.to.1)
         );
     }
-    x += "    </ssd:Connections>\n  </ssd:System>\n";
-    x += &format!("  <ssd:DefaultExperiment startTime=\"{:?}\" stopTime=\"{:?}\"/>\n", ssd.start, ssd.stop);
+    x += "    </ssd:Connections>\n";
+    if let Some(h) = ssd.step {
+        // OMSimulator: its fixed-step master, on the system.
+        x += &format!(
+            "    <ssd:Annotations>\n      <ssc:Annotation type=\"{}\">\n        <oms:Annotations xmlns:oms=\"{}\"><oms:SimulationInformation><oms:FixedStepMaster description=\"oms-ma\" stepSize=\"{h:?}\"/></oms:SimulationInformation></oms:Annotations>\n      </ssc:Annotation>\n    </ssd:Annotations>\n",
+            OMS.0, OMS.1
+        );
+    }
+    x += "  </ssd:System>\n";
+    match ssd.step {
+        Some(h) => {
+            // OSP libcosim: its fixed-step algorithm, on the default experiment.
+            x += &format!("  <ssd:DefaultExperiment startTime=\"{:?}\" stopTime=\"{:?}\">\n", ssd.start, ssd.stop);
+            x += &format!(
+                "    <ssd:Annotations>\n      <ssc:Annotation type=\"{}\">\n        <osp:Algorithm xmlns:osp=\"{}\"><osp:FixedStepAlgorithm baseStepSize=\"{h:?}\"/></osp:Algorithm>\n      </ssc:Annotation>\n    </ssd:Annotations>\n  </ssd:DefaultExperiment>\n",
+                OSP.0, OSP.1
+            );
+        }
+        None => x += &format!("  <ssd:DefaultExperiment startTime=\"{:?}\" stopTime=\"{:?}\"/>\n", ssd.start, ssd.stop),
+    }
     x += "</ssd:SystemStructureDescription>\n";
     x
 }
@@ -230,12 +257,21 @@ pub fn parse_ssd(text: &str) -> Result<Ssd> {
     }
     let de = root.children().find(|n| n.tag_name().name() == "DefaultExperiment");
     let time = |k: &str, d: f64| de.and_then(|d| d.attribute(k)).and_then(|v| v.parse().ok()).unwrap_or(d);
+    // The step of either annotation (libcosim's, then OMSimulator's).
+    let step = root
+        .descendants()
+        .find(|n| n.tag_name().name() == "FixedStepAlgorithm")
+        .and_then(|n| n.attribute("baseStepSize"))
+        .or_else(|| root.descendants().find(|n| n.tag_name().name() == "FixedStepMaster").and_then(|n| n.attribute("stepSize")))
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .filter(|h| h.is_finite() && *h > 0.0);
     Ok(Ssd {
         name: sys.attribute("name").unwrap_or("system").to_string(),
         components,
         connections,
         start: time("startTime", 0.0),
         stop: time("stopTime", 20.0),
+        step,
     })
 }
 
@@ -282,9 +318,27 @@ mod tests {
         assert_eq!(back.components[0].source, "resources/BogieTrack.fmu");
         assert_eq!(back.components[0].parameters, ssd.components[0].parameters);
         assert_eq!(back.components[1].parameters, vec![("V".to_string(), Value::Real(30.0))]);
+        assert_eq!(back.step, Some(1.0 / 2048.0), "the step annotation reads back");
+        let xml = ssd_xml(&ssd, &conns);
+        assert!(xml.contains("<osp:FixedStepAlgorithm baseStepSize=\"0.00048828125\"/>"));
+        assert!(xml.contains("<oms:FixedStepMaster description=\"oms-ma\" stepSize=\"0.00048828125\"/>"));
         let pairs: Vec<_> = back.connections.iter().map(|c| (c.from.clone(), c.to.clone())).collect();
         assert_eq!(pairs, ssd.connections.iter().map(|c| (c.from.clone(), c.to.clone())).collect::<Vec<_>>());
         assert_eq!((back.start, back.stop), (0.0, 20.0));
+    }
+
+    #[test]
+    fn ssv_files_are_read_with_their_lines() {
+        let ok = r#"<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="v">
+  <ssv:Parameters>
+    <ssv:Parameter name="bogie.m_b"><ssv:Real value="3200"/></ssv:Parameter>
+    <ssv:Parameter name="bogie.track.seed"><ssv:Integer value="4"/></ssv:Parameter>
+  </ssv:Parameters>
+</ssv:ParameterSet>"#;
+        assert_eq!(parse_ssv(ok).unwrap(), vec![("bogie.m_b".to_string(), Value::Real(3200.0)), ("bogie.track.seed".to_string(), Value::Integer(4))]);
+        let e = format!("{:#}", parse_ssv(&ok.replace("3200", "heavy")).unwrap_err());
+        assert!(e.contains("line 3") && e.contains("bogie.m_b"), "{e}");
+        assert!(parse_ssv("<a/>").is_err());
     }
 
     #[test]
