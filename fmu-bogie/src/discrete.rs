@@ -95,10 +95,17 @@ impl Basis {
     }
 }
 
+/// |c| by `libm::hypot`: `Complex::norm` calls the platform's `hypot`, which differs
+/// by an ulp between C libraries (glibc 2.31 / 2.36, Windows) and would make the modal
+/// basis, and so every output, depend on the machine the FMU runs on.
+pub fn modulus(c: Complex<f64>) -> f64 {
+    libm::hypot(c.re, c.im)
+}
+
 /// Eigenvector of `a` for the eigenvalue `lambda` by inverse iteration (complex LU).
 fn eigenvector(a: &StateMatrix, lambda: Complex<f64>, start: usize) -> Option<SVector<Complex<f64>, NQ>> {
     // A tiny shift keeps the LU regular; convergence per iteration is |shift| / gap.
-    let scale = lambda.norm().max(1e-300);
+    let scale = modulus(lambda).max(1e-300);
     let mu = lambda + Complex::new(1e-15 * scale, 1e-15 * scale);
     let mut m: SMatrix<Complex<f64>, NQ, NQ> = a.map(|x| Complex::new(x, 0.0));
     for i in 0..NQ {
@@ -118,8 +125,8 @@ fn eigenvector(a: &StateMatrix, lambda: Complex<f64>, start: usize) -> Option<SV
     }
     // Rotate the phase so that the largest component is real: Re v and Im v are then
     // as far from parallel as the vector allows.
-    let k = (0..NQ).max_by(|&i, &j| x[i].norm().total_cmp(&x[j].norm()))?;
-    let ph = x[k] / Complex::new(x[k].norm(), 0.0);
+    let k = (0..NQ).max_by(|&i, &j| modulus(x[i]).total_cmp(&modulus(x[j])))?;
+    let ph = x[k] / Complex::new(modulus(x[k]), 0.0);
     Some(x.map(|c| c / ph))
 }
 
@@ -141,7 +148,7 @@ fn modal_basis(a_orig: &StateMatrix) -> Option<Basis> {
     if 2 * pairs.len() + reals.len() != NQ || reals.len() % 2 != 0 {
         return None;
     }
-    pairs.sort_by(|x, y| x.norm().total_cmp(&y.norm()));
+    pairs.sort_by(|x, y| modulus(*x).total_cmp(&modulus(*y)));
     reals.sort_by(|x, y| x.total_cmp(y));
     let mut t = StateMatrix::zeros();
     let mut col = 0;

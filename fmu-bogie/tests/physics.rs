@@ -4,12 +4,18 @@ use fmi2_slave::{Logger, Model, Store};
 use fmu_bogie::dynamics::{Bogie, Input};
 use fmu_bogie::variables::{vr, MODEL};
 use fmu_bogie::BogieTrack;
+use fmu_bogie::discrete::modulus;
 use nalgebra::Complex;
+
+/// e^{iθ} with libm (the platform's sin/cos differ by an ulp between C libraries).
+fn cis(theta: f64) -> Complex<f64> {
+    Complex::new(libm::cos(theta), libm::sin(theta))
+}
 
 fn eigen(b: &Bogie) -> Vec<Complex<f64>> {
     let (a, _) = b.state_space();
     let mut ev: Vec<Complex<f64>> = a.complex_eigenvalues().iter().copied().filter(|l| l.im >= 0.0).collect();
-    ev.sort_by(|x, y| x.norm().total_cmp(&y.norm()));
+    ev.sort_by(|x, y| modulus(*x).total_cmp(&modulus(*y)));
     ev
 }
 
@@ -17,15 +23,15 @@ fn eigen(b: &Bogie) -> Vec<Complex<f64>> {
 fn eigenfrequencies_match_spec() {
     let ev = eigen(&Bogie::NOMINAL);
     assert_eq!(ev.len(), 6, "six oscillatory modes: {ev:?}");
-    let f: Vec<f64> = ev.iter().map(|l| l.norm() / (2.0 * std::f64::consts::PI)).collect();
-    let zeta: Vec<f64> = ev.iter().map(|l| -l.re / l.norm()).collect();
+    let f: Vec<f64> = ev.iter().map(|l| modulus(*l) / (2.0 * std::f64::consts::PI)).collect();
+    let zeta: Vec<f64> = ev.iter().map(|l| -l.re / modulus(*l)).collect();
     println!("f = {f:?} Hz, zeta = {zeta:?}");
     let expected = [(5.08, 0.23), (6.52, 0.30), (46.8, 0.14), (46.8, 0.14), (711.0, 0.07), (711.0, 0.07)];
     for (k, (fe, ze)) in expected.iter().enumerate() {
         assert!((f[k] - fe).abs() / fe < 0.01, "mode {k}: {} Hz, expected {fe} Hz", f[k]);
         assert!((zeta[k] - ze).abs() < 0.015, "mode {k}: zeta {}, expected {ze}", zeta[k]);
     }
-    let max = ev.iter().map(|l| l.norm()).fold(0.0, f64::max);
+    let max = ev.iter().map(|l| modulus(*l)).fold(0.0, f64::max);
     assert!((max - 4.47e3).abs() / 4.47e3 < 0.01, "largest |eigenvalue| {max}");
 }
 
@@ -34,7 +40,7 @@ fn failed_damper_lowers_damping_of_bounce_and_pitch() {
     let healthy = eigen(&Bogie::NOMINAL);
     let failed = eigen(&Bogie { d1: 0.9, ..Bogie::NOMINAL });
     for k in 0..2 {
-        let z = |l: &Complex<f64>| -l.re / l.norm();
+        let z = |l: &Complex<f64>| -l.re / modulus(*l);
         assert!(z(&failed[k]) < z(&healthy[k]) - 0.05, "mode {k}");
     }
 }
@@ -243,7 +249,7 @@ fn exact_discretisation_matches_independent_rk4() {
 #[test]
 fn changing_speed_and_damper_failure_match_independent_rk4() {
     for h in [1.0 / 2048.0, 0.0123] {
-        let speed = |k: usize| 137.0 / 3.6 * (1.0 + 0.2 * (0.7 * k as f64).sin());
+        let speed = |k: usize| 137.0 / 3.6 * (1.0 + 0.2 * libm::sin(0.7 * k as f64));
         let failure = |k: usize| if (k / 64) % 3 == 1 { 0.9 } else { 0.2 };
         let rel = against_rk4(h, 0.5, speed, if h < 1e-3 { &failure as &dyn Fn(usize) -> f64 } else { &|k: usize| if k >= 20 { 0.9 } else { 0.2 } });
         println!("h = {h}: relative error {rel:.2e}");
@@ -270,14 +276,14 @@ fn sinusoidal_input_hermite_hold_is_exact_where_foh_is_not() {
     let (phi, g0, g1) = Discrete::matrices(&a, &b, h);
     let (amp, omega, tau) = (2e-3, 2.0 * std::f64::consts::PI * 12.0, 2.0 * bogie.a_b / (137.0 / 3.6));
     // u_i(t) = Im(U_i e^{iωt}).
-    let uc = [Complex::new(amp, 0.0), Complex::new(amp, 0.0) * Complex::new(0.0, -omega * tau).exp()];
+    let uc = [Complex::new(amp, 0.0), Complex::new(amp, 0.0) * cis(-omega * tau)];
     let mut m = SMatrix::<Complex<f64>, 12, 12>::from_fn(|i, j| Complex::new(-a[(i, j)], 0.0));
     for i in 0..12 {
         m[(i, i)] += Complex::new(0.0, omega);
     }
     let bu = SVector::<Complex<f64>, 12>::from_fn(|i, _| Complex::new(b[(i, 0)], 0.0) * uc[0] + Complex::new(b[(i, 1)], 0.0) * uc[1]);
     let qc = m.lu().solve(&bu).unwrap();
-    let e = |t: f64| Complex::new(0.0, omega * t).exp();
+    let e = |t: f64| cis(omega * t);
     let q_exact = |t: f64| SVector::<f64, 12>::from_fn(|i, _| (qc[i] * e(t)).im);
     let w_at = |t: f64| [(uc[0] * e(t)).im, (uc[1] * e(t)).im, (uc[0] * Complex::new(0.0, omega) * e(t)).im, (uc[1] * Complex::new(0.0, omega) * e(t)).im];
     // a_b1 = z̈_b + a_b θ̈_b from q̇ = A q + B u (the harmonic a_b1 is −ω² (Q_0 + a_b Q_1)).
@@ -410,7 +416,14 @@ fn saved_state_continues_bit_for_bit_and_the_previous_layout_loads() {
 /// vectorised track synthesis) is meant to give the same bits as the plain code it
 /// replaced, and this holds it to that. The values were recorded with the plain
 /// point-at-a-time code paths; the computation is IEEE basic operations and the
-/// pure-Rust libm only, so they are the same on every x86-64 machine. A change that is
+/// pure-Rust libm only, so they are the same on every x86-64 machine and C library
+/// (linux64, win64, darwin64). Re-pinned once (issue 13) when `Complex::norm` (the
+/// platform's `hypot`) became `libm::hypot` in the modal basis and this test's own
+/// external track became `libm::sin`/`cos`: those primitives differ from glibc 2.36's
+/// by at most 1 ulp (4 of 48 eigenvalue moduli, 1231 of 40 000 sines and cosines), and
+/// the outputs moved by at most 8e-14 of each output's peak ("500-varying", a damper
+/// failing mid-run) and 1e-14 ("external"); the other three scenarios kept their bits.
+/// A change that is
 /// meant to alter results (physics, hold, track) must pass the accuracy tests above
 /// and then re-record them: `cargo test --release -p fmu-bogie --test physics
 /// fingerprint -- --nocapture` prints the new ones.
@@ -439,8 +452,8 @@ fn fingerprint() {
         ("one-step", store_with(&[]), 20.0, 1, Box::new(|_, _| {})),
         ("beyond-L", store_with(&[(vr::TRACK_X0, 1800.0)]), 1.0 / 2048.0, 40960, Box::new(|_, _| {})),
         ("external", store_with(&[(vr::TRACK_ETA_ADM, 0.0)]), 1.0 / 1000.0, 20000, Box::new(|k, s| {
-            s.set_real(vr::ETA1_EXT, 1e-3 * ((k as f64) * 0.01).sin());
-            s.set_real(vr::ETA2_EXT, 1e-3 * ((k as f64) * 0.013).cos());
+            s.set_real(vr::ETA1_EXT, 1e-3 * libm::sin((k as f64) * 0.01));
+            s.set_real(vr::ETA2_EXT, 1e-3 * libm::cos((k as f64) * 0.013));
         })),
     ];
     let mut got = Vec::new();
@@ -473,10 +486,10 @@ fn fingerprint() {
     }
     let expected = [
         ("2048-const", 0xec2df4d47f3e0eb1u64),
-        ("500-varying", 0x71416d264a53624f),
+        ("500-varying", 0xa568695a45686069),
         ("one-step", 0x22e74882442a203a),
         ("beyond-L", 0x91898b4383fcb9da),
-        ("external", 0x814c03ab4ecc1676),
+        ("external", 0x2bd9447085c59109),
     ];
     assert_eq!(got, expected, "output bits changed (hashes as name, value)");
 }

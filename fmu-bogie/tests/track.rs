@@ -112,7 +112,7 @@ fn spectrum_follows_ore_b176() {
     let n = ((t.spec.length - x_start) / dx) as usize;
     let mut buf: Vec<Complex<f64>> = (0..n)
         .map(|i| {
-            let w = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / n as f64).cos(); // Hann
+            let w = 0.5 - 0.5 * libm::cos(2.0 * std::f64::consts::PI * i as f64 / n as f64); // Hann
             Complex::new(r.eta(x_start + i as f64 * dx) * w, 0.0)
         })
         .collect();

@@ -81,8 +81,8 @@ impl Design {
             ));
         }
         let fs2 = 2.0 * fs;
-        let wl = fs2 * (std::f64::consts::PI * f_lo / fs).tan();
-        let wh = fs2 * (std::f64::consts::PI * f_hi / fs).tan();
+        let wl = fs2 * libm::tan(std::f64::consts::PI * f_lo / fs);
+        let wh = fs2 * libm::tan(std::f64::consts::PI * f_hi / fs);
         let bw = wh - wl;
         let w0sq = wl * wh;
         let n = order as i32;
@@ -92,7 +92,7 @@ impl Design {
         let mut m = -n + 1;
         while m < n {
             let ang = std::f64::consts::PI * m as f64 / (2.0 * n as f64);
-            let p = C::new(-ang.cos(), -ang.sin());
+            let p = C::new(-libm::cos(ang), -libm::sin(ang));
             let a = p.scale(bw / 2.0);
             let d = a.mul(a).sub(C::new(w0sq, 0.0)).sqrt();
             poles.push(a.add(d));
@@ -100,7 +100,7 @@ impl Design {
             m += 2;
         }
         // Bilinear transform.
-        let mut gain = C::new(bw.powi(n) * fs2.powi(n), 0.0);
+        let mut gain = C::new(powi(bw, n) * powi(fs2, n), 0.0);
         let zp: Vec<C> = poles
             .iter()
             .map(|&p| {
@@ -134,7 +134,7 @@ impl Design {
     /// |H(e^{i 2π f / fs})| of the cascade.
     pub fn magnitude(&self, f: f64) -> f64 {
         let w = 2.0 * std::f64::consts::PI * f / self.fs;
-        let z1 = C::new(w.cos(), -w.sin()); // z⁻¹
+        let z1 = C::new(libm::cos(w), -libm::sin(w)); // z⁻¹
         let z2 = z1.mul(z1);
         let mut h = C::new(1.0, 0.0);
         for s in &self.sections {
@@ -150,8 +150,8 @@ impl Design {
 /// far from f0.
 pub fn notch(f0: f64, q: f64, fs: f64) -> Section {
     let w0 = 2.0 * std::f64::consts::PI * f0 / fs;
-    let alpha = w0.sin() / (2.0 * q);
-    let c = w0.cos();
+    let alpha = libm::sin(w0) / (2.0 * q);
+    let c = libm::cos(w0);
     let a0 = 1.0 + alpha;
     Section { b: [1.0 / a0, -2.0 * c / a0, 1.0 / a0], a: [-2.0 * c / a0, (1.0 - alpha) / a0] }
 }
@@ -333,4 +333,28 @@ impl StereoBandPass {
 /// The band edges for wavelengths `lambda_min`…`lambda_max` at speed `v`: f = V/Λ.
 pub fn band(v: f64, lambda_min: f64, lambda_max: f64) -> (f64, f64) {
     (v / lambda_max, v / lambda_min)
+}
+
+/// x^n by repeated squaring, the same products in the same order as `f64::powi` gives on
+/// Linux (compiler-builtins' `__powidf2`). `f64::powi` itself becomes a call to the C
+/// library's `pow` on Windows targets (LLVM lowers it so for msvcrt), whose correctly
+/// rounded x^n differs from the squarings in the last bits.
+fn powi(mut x: f64, n: i32) -> f64 {
+    let mut k = n.unsigned_abs();
+    let mut r = 1.0;
+    loop {
+        if k & 1 != 0 {
+            r *= x;
+        }
+        k >>= 1;
+        if k == 0 {
+            break;
+        }
+        x *= x;
+    }
+    if n < 0 {
+        1.0 / r
+    } else {
+        r
+    }
 }

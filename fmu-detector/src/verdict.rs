@@ -32,7 +32,7 @@ use crate::ccc::Evaluation;
 /// The features of a window evaluation.
 pub fn features(e: &Evaluation) -> Features {
     let shift = if e.tau != 0.0 { (e.tau_peak - e.tau) / e.tau } else { 0.0 };
-    let ratio = if e.rms1 > 0.0 && e.rms2 > 0.0 { (e.rms2 / e.rms1).ln() } else { 0.0 };
+    let ratio = if e.rms1 > 0.0 && e.rms2 > 0.0 { libm::log(e.rms2 / e.rms1) } else { 0.0 };
     [e.ccc, e.asym, shift, ratio]
 }
 
