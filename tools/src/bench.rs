@@ -157,16 +157,26 @@ struct Clock {
     cpu: f64,
 }
 
+#[cfg(unix)]
 #[repr(C)]
 struct Timespec {
     tv_sec: i64,
     tv_nsec: i64,
 }
 
+#[cfg(unix)]
 extern "C" {
     fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
 }
 
+/// Benchmarks are Linux-only; the Windows build of `bogie` (run under Wine by the
+/// tests) has no thread CPU clock.
+#[cfg(not(unix))]
+fn thread_cpu_s() -> f64 {
+    f64::NAN
+}
+
+#[cfg(unix)]
 fn thread_cpu_s() -> f64 {
     const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
     let mut ts = Timespec { tv_sec: 0, tv_nsec: 0 };

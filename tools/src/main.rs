@@ -10,6 +10,7 @@ mod detect;
 mod fmu;
 mod master;
 mod pack;
+mod platforms;
 mod paper;
 mod plot;
 mod run_fmu;

@@ -1,10 +1,10 @@
-//! Packing FMUs: build the cdylib, check what it links against, write the archive.
+//! Packing FMUs: build the cdylib for every platform, check what each links against,
+//! write the archive (the platforms and their builds: [`crate::platforms`]).
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use model_description::{Causality, ModelDescription, Start, Variability};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::Instant;
 
 /// The FMUs of this workspace: (crate, model description, documentation template).
@@ -13,17 +13,25 @@ pub const FMUS: &[(&str, &str, &str)] = &[
     ("fmu-detector", "modelDescription/CccDetector.xml", "fmu-detector/doc/index.html"),
 ];
 
-/// Shared libraries an FMU binary may need: glibc's own and libgcc_s.
-const ALLOWED_NEEDED: &[&str] = &["libc.so.6", "libm.so.6", "libpthread.so.0", "libdl.so.2", "librt.so.1", "libgcc_s.so.1", "ld-linux-x86-64.so.2"];
+use crate::platforms::{self, Platform};
 
 #[derive(clap::Args)]
 pub struct PackArgs {
     /// Output folder (default: <target>/fmu).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Use already built binaries instead of running `cargo build --release`.
+    /// Use already built binaries instead of building them.
     #[arg(long)]
     no_build: bool,
+    /// The platforms each .fmu carries, comma-separated (default: all of them).
+    #[arg(long, default_value = "linux64,win64,darwin64")]
+    platforms: String,
+    /// Further crates to build with the same cross toolchains (not packed; tests use it).
+    #[arg(long, hide = true)]
+    also: Vec<String>,
+    /// Programs to build for win64 as well (tests run them under Wine).
+    #[arg(long, hide = true)]
+    win64_bins: Vec<String>,
 }
 
 pub fn workspace_root() -> PathBuf {
@@ -39,27 +47,35 @@ pub fn run(args: &PackArgs) -> Result<()> {
     let out = args.out.clone().unwrap_or_else(|| target_dir().join("fmu"));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let t0 = Instant::now();
+    let plats = platforms::parse_list(&args.platforms)?;
     if !args.no_build {
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let mut cmd = Command::new(cargo);
-        cmd.current_dir(&root).args(["build", "--release", "--lib"]);
-        for (krate, _, _) in FMUS {
-            cmd.args(["-p", krate]);
+        platforms::preflight(&plats)?;
+        let mut crates: Vec<(String, String)> = Vec::new();
+        for (krate, xml, _) in FMUS {
+            crates.push((krate.to_string(), model_identifier(&root.join(xml))?));
         }
-        let st = cmd.status().context("running cargo build")?;
-        if !st.success() {
-            bail!("cargo build of the FMU crates failed");
+        crates.extend(args.also.iter().map(|k| (k.clone(), k.clone())));
+        let crates: Vec<(&str, &str)> = crates.iter().map(|(k, i)| (k.as_str(), i.as_str())).collect();
+        for &p in &plats {
+            let secs = platforms::build(p, &crates, "--lib")?;
+            println!("built {} ({}) in {secs:.1} s", p.name(), p.cargo_target());
+        }
+        if !args.win64_bins.is_empty() {
+            let bins: Vec<(&str, &str)> = args.win64_bins.iter().map(|b| (b.as_str(), b.as_str())).collect();
+            let secs = platforms::build(Platform::Win64, &bins, "--bins")?;
+            println!("built {} for win64 in {secs:.1} s", args.win64_bins.join(", "));
         }
     }
     let t_build = t0.elapsed();
     for (krate, xml, doc) in FMUS {
         let t1 = Instant::now();
-        let path = pack_one(krate, &root.join(xml), &root.join(doc), &out)?;
+        let path = pack_one(krate, &root.join(xml), &root.join(doc), &out, &plats)?;
         let size = std::fs::metadata(&path)?.len();
         println!(
-            "packed {} ({:.1} KiB) in {:.2} s (+ build {:.1} s)",
+            "packed {} ({:.1} KiB, {}) in {:.2} s (+ build {:.1} s)",
             path.display(),
             size as f64 / 1024.0,
+            plats.iter().map(|p| p.name()).collect::<Vec<_>>().join(", "),
             t1.elapsed().as_secs_f64(),
             t_build.as_secs_f64()
         );
@@ -83,47 +99,30 @@ pub fn run(args: &PackArgs) -> Result<()> {
     Ok(())
 }
 
-/// What `ldd` would need, from the ELF dynamic section, and the newest glibc
-/// symbol version the binary requires.
-pub struct Linkage {
-    pub needed: Vec<String>,
-    pub glibc: String,
+fn model_identifier(xml_path: &Path) -> Result<String> {
+    let xml = std::fs::read_to_string(xml_path).with_context(|| format!("reading {}", xml_path.display()))?;
+    let md = ModelDescription::parse(&xml).map_err(|e| anyhow::anyhow!("{}: {e}", xml_path.display()))?;
+    md.cs_model_identifier.context("no CoSimulation modelIdentifier")
 }
 
-pub fn linkage(so: &[u8]) -> Result<Linkage> {
-    let elf = goblin::elf::Elf::parse(so).context("parsing the shared library")?;
-    let needed: Vec<String> = elf.libraries.iter().map(|s| s.to_string()).collect();
-    let mut newest = (0u32, 0u32);
-    if let Some(vn) = &elf.verneed {
-        for need in vn.iter() {
-            for aux in need.iter() {
-                if let Some(name) = elf.dynstrtab.get_at(aux.vna_name) {
-                    if let Some(v) = name.strip_prefix("GLIBC_") {
-                        let mut it = v.split('.').map(|p| p.parse::<u32>().unwrap_or(0));
-                        let ver = (it.next().unwrap_or(0), it.next().unwrap_or(0));
-                        newest = newest.max(ver);
-                    }
-                }
-            }
-        }
-    }
-    Ok(Linkage { needed, glibc: format!("{}.{}", newest.0, newest.1) })
-}
-
-fn pack_one(krate: &str, xml_path: &Path, doc_path: &Path, out: &Path) -> Result<PathBuf> {
+fn pack_one(krate: &str, xml_path: &Path, doc_path: &Path, out: &Path, plats: &[Platform]) -> Result<PathBuf> {
     let xml = std::fs::read_to_string(xml_path).with_context(|| format!("reading {}", xml_path.display()))?;
     let md = ModelDescription::parse(&xml).map_err(|e| anyhow::anyhow!("{}: {e}", xml_path.display()))?;
     md.check().map_err(|e| anyhow::anyhow!("{}: {e}", xml_path.display()))?;
     let id = md.cs_model_identifier.clone().context("no CoSimulation modelIdentifier")?;
-    let so_path = target_dir().join("release").join(format!("lib{}.so", krate.replace('-', "_")));
-    let so = std::fs::read(&so_path).with_context(|| format!("reading {} (build it first)", so_path.display()))?;
-    let link = linkage(&so)?;
-    let extra: Vec<&String> = link.needed.iter().filter(|n| !ALLOWED_NEEDED.contains(&n.as_str())).collect();
-    if !extra.is_empty() {
-        bail!("{} needs {extra:?}: an FMU binary may only depend on glibc and libgcc_s", so_path.display());
+    // Every binary is checked (format, dependencies, glibc / macOS version, exports, no
+    // platform libm) before anything is written.
+    let mut binaries = Vec::new();
+    let mut links = Vec::new();
+    for &p in plats {
+        let path = p.artifact(krate);
+        let bin = std::fs::read(&path).with_context(|| format!("reading {} (build it first: bogie pack --platforms {})", path.display(), p.name()))?;
+        let link = platforms::check(p, &bin, &id).with_context(|| format!("{}", path.display()))?;
+        binaries.push((p.archive_path(&id), bin));
+        links.push((p, link));
     }
     let template = std::fs::read_to_string(doc_path).with_context(|| format!("reading {}", doc_path.display()))?;
-    let html = documentation(&template, &md, &link);
+    let html = documentation(&template, &md, &links);
 
     let fmu_path = out.join(format!("{id}.fmu"));
     let tmp = out.join(format!(".{id}.fmu.tmp"));
@@ -135,11 +134,10 @@ fn pack_one(krate: &str, xml_path: &Path, doc_path: &Path, out: &Path) -> Result
             .compression_method(zip::CompressionMethod::Deflated)
             .last_modified_time(zip::DateTime::default())
             .unix_permissions(0o644);
-        for (name, data) in [
-            ("modelDescription.xml".to_string(), xml.as_bytes()),
-            (format!("binaries/linux64/{id}.so"), &so[..]),
-            ("documentation/index.html".to_string(), html.as_bytes()),
-        ] {
+        let mut entries = vec![("modelDescription.xml".to_string(), xml.as_bytes())];
+        entries.extend(binaries.iter().map(|(name, bin)| (name.clone(), &bin[..])));
+        entries.push(("documentation/index.html".to_string(), html.as_bytes()));
+        for (name, data) in entries {
             zip.start_file(name, opts)?;
             zip.write_all(data)?;
         }
@@ -156,7 +154,7 @@ pub fn esc(s: &str) -> String {
 
 /// Fills the template's `{{…}}` fields from the model description: the variable
 /// tables are generated, never written by hand.
-fn documentation(template: &str, md: &ModelDescription, link: &Linkage) -> String {
+fn documentation(template: &str, md: &ModelDescription, links: &[(Platform, platforms::Linkage)]) -> String {
     let table = |filter: &dyn Fn(&model_description::ScalarVariable) -> bool| {
         let mut t = String::from("<table>\n<tr><th>name</th><th>unit</th><th>start</th><th>range</th><th>variability</th><th>description</th></tr>\n");
         for v in md.variables.iter().filter(|v| filter(v)) {
@@ -191,8 +189,14 @@ fn documentation(template: &str, md: &ModelDescription, link: &Linkage) -> Strin
         .replace("{{MODEL_NAME}}", &esc(&md.model_name))
         .replace("{{DESCRIPTION}}", &esc(&md.description))
         .replace("{{GUID}}", &esc(&md.guid))
-        .replace("{{GLIBC}}", &link.glibc)
-        .replace("{{NEEDED}}", &esc(&link.needed.join(", ")))
+        .replace("{{PLATFORMS}}", &esc(&links.iter().map(|(p, _)| p.name()).collect::<Vec<_>>().join(", ")))
+        .replace(
+            "{{LINKAGE}}",
+            &links
+                .iter()
+                .map(|(p, l)| format!("<li><code>{}</code>: {}{}</li>", p.name(), esc(&l.needed.join(", ")), if l.min_version.is_empty() { String::new() } else { format!(" (needs {})", esc(&l.min_version)) }))
+                .collect::<String>(),
+        )
         .replace("{{PARAMETERS}}", &table(&|v| v.causality == Causality::Parameter))
         .replace("{{INPUTS}}", &table(&|v| v.causality == Causality::Input))
         .replace("{{OUTPUTS}}", &table(&|v| v.causality == Causality::Output))
