@@ -1,11 +1,15 @@
 //! Loading the packed FMUs: discover `*.fmu` in the FMU folder, unzip each to a
-//! temporary directory, `dlopen` `binaries/linux64/<modelIdentifier>.so` and resolve
-//! every FMI 2.0 common and Co-Simulation function.
+//! temporary directory, `dlopen` `binaries/linux64/<modelIdentifier>.so` (built for
+//! Windows: `binaries/win64/<modelIdentifier>.dll`, run under Wine by test.sh) and
+//! resolve every FMI 2.0 common and Co-Simulation function.
 
 use crate::md::ModelDesc;
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
+
+/// The archive folder and file extension of this build's platform.
+pub const PLATFORM: (&str, &str) = if cfg!(windows) { ("win64", "dll") } else { ("linux64", "so") };
 
 pub type Comp = *mut c_void;
 pub type State = *mut c_void;
@@ -235,9 +239,10 @@ pub fn load(fmu: &Path, copy_as: Option<&str>) -> Result<Fmu, String> {
     z.extract(dir.path()).map_err(|e| format!("{}: {e}", fmu.display()))?;
     let xml = std::fs::read_to_string(dir.path().join("modelDescription.xml")).map_err(|e| e.to_string())?;
     let md = ModelDesc::parse(&xml)?;
-    let mut so = dir.path().join("binaries/linux64").join(format!("{}.so", md.model_identifier));
+    let bin = dir.path().join("binaries").join(PLATFORM.0);
+    let mut so = bin.join(format!("{}.{}", md.model_identifier, PLATFORM.1));
     if let Some(alias) = copy_as {
-        let other = dir.path().join("binaries/linux64").join(format!("{alias}.so"));
+        let other = bin.join(format!("{alias}.{}", PLATFORM.1));
         std::fs::copy(&so, &other).map_err(|e| e.to_string())?;
         so = other;
     }

@@ -23,6 +23,7 @@ pub mod cases;
 pub mod fmu;
 pub mod fuzz;
 pub mod md;
+pub mod probe;
 pub mod rng;
 pub mod serial;
 

@@ -1,4 +1,4 @@
-//! `hostile [fuzz N] [cases] [--reduced]`: the suite as a program, for valgrind
+//! `hostile [fuzz N] [cases] [probe [FILE]] [--reduced]`: the suite as a program, for valgrind
 //! (`tools/memcheck.sh`). Exit status 1 on any violation.
 
 use hostile::{cases, fmu, fuzz};
@@ -50,6 +50,23 @@ fn main() {
                     println!("FAILED {} / {}: {} — {}", c.fmu, c.name, c.status, c.message);
                 }
                 failed |= !bad.is_empty();
+            }
+            "probe" => {
+                // `probe [FILE]`: the panic probe (default: this platform's build).
+                let bin = match args.get(i + 1).filter(|a| !["fuzz", "cases", "--reduced"].contains(&a.as_str())) {
+                    Some(f) => {
+                        i += 1;
+                        std::path::PathBuf::from(f)
+                    }
+                    None => hostile::probe::default_binary(),
+                };
+                match hostile::probe::check(&bin) {
+                    Ok(msg) => println!("probe: {}: panic in doStep caught, fmi2Fatal, logged {msg:?}", bin.display()),
+                    Err(e) => {
+                        println!("VIOLATION probe {}: {e}", bin.display());
+                        failed = true;
+                    }
+                }
             }
             "--reduced" => {}
             a => {
