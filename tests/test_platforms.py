@@ -25,6 +25,7 @@ from test_master import BOGIE, TARGET, bogie
 IDS = {"BogieTrack": "fmu_bogie", "CccDetector": "fmu_detector"}
 PLATFORMS = {"linux64": "so", "win64": "dll", "darwin64": "dylib"}
 WIN = TARGET / "x86_64-pc-windows-gnu" / "release"
+WIN_TOOLS = TARGET / "x86_64-pc-windows-gnu" / "wine-tools"
 WINE = ROOT / "tests" / "wine" / "run.sh"
 # Shared libraries a linux64 binary may need (glibc's own, libgcc_s).
 ELF_ALLOWED = {"libc.so.6", "libm.so.6", "libpthread.so.0", "libdl.so.2", "librt.so.1", "libgcc_s.so.1", "ld-linux-x86-64.so.2"}
@@ -209,7 +210,7 @@ def win(path):
 
 
 def win_exe(name):
-    exe = WIN / f"{name}.exe"
+    exe = WIN_TOOLS / f"{name}.exe"
     if not exe.exists():
         pytest.fail(f"{exe} missing: cargo run --release -p bogie -- pack --win64-bins {name}")
     return exe

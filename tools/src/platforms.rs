@@ -279,7 +279,9 @@ pub fn build(p: Platform, crates: &[(&str, &str)], kind: &str) -> Result<f64> {
         Platform::Win64 => cmd.arg("build"),
         _ => cmd.arg("zigbuild"),
     };
-    cmd.args(["--release", kind, "--target", p.cargo_target()]);
+    // Programs are test tools (run under Wine), built in a quicker profile.
+    let profile = if kind == "--bins" { "wine-tools" } else { "release" };
+    cmd.args(["--profile", profile, kind, "--target", p.cargo_target()]);
     for (krate, _) in crates {
         cmd.args(["-p", krate]);
     }
