@@ -361,8 +361,9 @@ impl Reference {
     pub fn to_toml(&self) -> String {
         let r = |x: &mut f64| {
             if *x != 0.0 && x.is_finite() {
-                let e = 9 - x.abs().log10().floor() as i32;
-                let p = 10f64.powi(e.clamp(-300, 300));
+                // libm: the same digits on every platform.
+                let e = 9 - libm::floor(libm::log10(x.abs())) as i32;
+                let p = libm::pow(10.0, e.clamp(-300, 300) as f64);
                 let y = (*x * p).round() / p;
                 if y.is_finite() {
                     *x = y;

@@ -13,6 +13,7 @@ mod detect;
 mod fmu;
 mod master;
 mod pack;
+mod platforms;
 mod paper;
 mod plot;
 mod record;
