@@ -378,3 +378,25 @@ def test_untrusted_archive_is_refused(case, tmp_path, bogie_fmu):
     assert not (tmp_path / "escaped.txt").exists() and not (work / "escaped.txt").exists()
     assert not pathlib.Path("/tmp/bogie_escaped_abs.txt").exists()
     assert not (work / "out.csv").exists()
+
+
+def test_ssp_states_its_step_in_the_annotations_libcosim_and_omsimulator_read(tmp_path, ssp_file):
+    """SSP 1.0 has no field for the communication step: the SSD carries it as the
+    annotations of OSP libcosim (its algorithm, on the default experiment) and of
+    OMSimulator (its fixed-step master, on the system). libcosim, given no step,
+    takes 1/2048 s from it (in integer nanoseconds)."""
+    import xml.etree.ElementTree as ET
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+    with zipfile.ZipFile(ssp_file) as z:
+        ssd = z.read("SystemStructure.ssd").decode()
+        z.extractall(tmp_path / "ssp")
+    root = ET.fromstring(ssd)
+    osp = root.find(".//{http://opensimulationplatform.com/SSP/OSPAnnotations}FixedStepAlgorithm")
+    oms = root.find(".//{https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd}FixedStepMaster")
+    assert float(osp.get("baseStepSize")) == 1 / 2048 and float(oms.get("stepSize")) == 1 / 2048
+    log_output_level(CosimLogLevel.WARNING)
+    ex = CosimExecution.from_ssp_file(str(tmp_path / "ssp"))
+    ex.step()
+    assert ex.status().current_time == 488281

@@ -149,7 +149,7 @@ impl Bins {
             if ind >= MIN_INDEPENDENT {
                 rows.push(self.bins[b].row(self.mean_kmh(b), BIN_KMH / 2.0, ind));
             } else {
-                short.push(Short { kmh: bin_centre(b), have_s: ind * window, need_s: MIN_INDEPENDENT * window });
+                short.push(Short { kmh: self.mean_kmh(b), have_s: ind * window, need_s: MIN_INDEPENDENT * window });
             }
         }
         // Rows at their mean speeds: each covers ± 5 km/h, or half the way to its

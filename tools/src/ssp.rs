@@ -97,6 +97,12 @@ pub fn ssd_xml(ssd: &Ssd, connectors: &[Vec<Connector>]) -> String {
     x += "<ssd:SystemStructureDescription xmlns:ssc=\"http://ssp-standard.org/SSP1/SystemStructureCommon\" \
           xmlns:ssd=\"http://ssp-standard.org/SSP1/SystemStructureDescription\" \
           xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\" ";
+    // The annotations' namespaces on the root: libcosim reads the annotation's
+    // children with boost's property tree, where an xmlns attribute on osp:Algorithm
+    // would be taken for an algorithm (\"Unknown algorithm: <xmlattr>\").
+    if ssd.step.is_some() {
+        x += &format!("xmlns:osp=\"{}\" xmlns:oms=\"{}\" ", OSP.1, OMS.1);
+    }
     x += &format!("version=\"1.0\" name=\"{}\" generationTool=\"bogie pack\">\n", esc(&ssd.name));
     x += &format!("  <ssd:System name=\"{}\">\n    <ssd:Elements>\n", esc(&ssd.name));
     for (c, conns) in ssd.components.iter().zip(connectors) {
@@ -138,8 +144,8 @@ pub fn ssd_xml(ssd: &Ssd, connectors: &[Vec<Connector>]) -> String {
     if let Some(h) = ssd.step {
         // OMSimulator: its fixed-step master, on the system.
         x += &format!(
-            "    <ssd:Annotations>\n      <ssc:Annotation type=\"{}\">\n        <oms:Annotations xmlns:oms=\"{}\"><oms:SimulationInformation><oms:FixedStepMaster description=\"oms-ma\" stepSize=\"{h:?}\"/></oms:SimulationInformation></oms:Annotations>\n      </ssc:Annotation>\n    </ssd:Annotations>\n",
-            OMS.0, OMS.1
+            "    <ssd:Annotations>\n      <ssc:Annotation type=\"{}\">\n        <oms:Annotations><oms:SimulationInformation><oms:FixedStepMaster description=\"oms-ma\" stepSize=\"{h:?}\"/></oms:SimulationInformation></oms:Annotations>\n      </ssc:Annotation>\n    </ssd:Annotations>\n",
+            OMS.0
         );
     }
     x += "  </ssd:System>\n";
@@ -148,8 +154,8 @@ pub fn ssd_xml(ssd: &Ssd, connectors: &[Vec<Connector>]) -> String {
             // OSP libcosim: its fixed-step algorithm, on the default experiment.
             x += &format!("  <ssd:DefaultExperiment startTime=\"{:?}\" stopTime=\"{:?}\">\n", ssd.start, ssd.stop);
             x += &format!(
-                "    <ssd:Annotations>\n      <ssc:Annotation type=\"{}\">\n        <osp:Algorithm xmlns:osp=\"{}\"><osp:FixedStepAlgorithm baseStepSize=\"{h:?}\"/></osp:Algorithm>\n      </ssc:Annotation>\n    </ssd:Annotations>\n  </ssd:DefaultExperiment>\n",
-                OSP.0, OSP.1
+                "    <ssd:Annotations>\n      <ssc:Annotation type=\"{}\">\n        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize=\"{h:?}\"/></osp:Algorithm>\n      </ssc:Annotation>\n    </ssd:Annotations>\n  </ssd:DefaultExperiment>\n",
+                OSP.0
             );
         }
         None => x += &format!("  <ssd:DefaultExperiment startTime=\"{:?}\" stopTime=\"{:?}\"/>\n", ssd.start, ssd.stop),
