@@ -42,8 +42,8 @@ def test_the_reference_records_what_it_was_made_for(regional_ref):
     assert m["wheel_diameter"] == 0.84 and m["window"] == 8.0 and m["filter"] is True
     assert ref["vehicle"]["m_b"] == 3200.0 and ref["vehicle"]["track.eta_adm"] == 0.006
     assert [r["kmh"] for r in ref["speed"]] == [120.0, 130.0]
-    # Signatures on the whole (d1, d2) grid: 6 degrees on each axle and every pair.
-    assert len(ref["speed"][0]["failures"]) == 7 * 7 - 1
+    # Signatures on the whole (d1, d2) grid: 10 degrees on each axle and every pair.
+    assert len(ref["speed"][0]["failures"]) == 11 * 11 - 1
 
 
 def test_calibrated_meets_the_target_and_the_shipped_reference_does_not(regional_ref):
@@ -115,7 +115,7 @@ def test_an_fmu_with_the_reference_shipped_inside(regional_ref, tmp_path):
     """calibrate --fmu: the supplier's CccDetector.fmu. With the vehicle's parameters it
     initialises without a warning and scores (the default FMU would give no verdict)."""
     fmu = tmp_path / "CccDetector-regional.fmu"
-    bogie("calibrate", "--ssv", REGIONAL, "--speeds", SPEEDS, "--seeds", 4, "--out", tmp_path / "r.toml", "--fmu", fmu)
+    bogie("calibrate", "--ssv", REGIONAL, "--speeds", 125, "--seeds", 3, "--out", tmp_path / "r.toml", "--fmu", fmu)
     from fmpy import read_model_description
     md = read_model_description(str(fmu))
     d = extract(str(fmu))

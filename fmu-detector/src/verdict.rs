@@ -17,7 +17,7 @@
 //! The reference ([`crate::reference`]) gives, at the current speed, the healthy mean
 //! μ and covariance Σ = L Lᵀ of the features and, for a reference made with failure
 //! signatures (`signatures = "model"`), the mean feature shift S(d₁, d₂) of every
-//! pair of failure degrees on a grid ({0} ∪ D)², D = {0.25, 0.5, 0.75, 1} from
+//! pair of failure degrees on a grid ({0} ∪ D)², D = {0.15, 0.25, …, 0.95, 1} from
 //! `bogie calibrate` (S(0, 0) = 0; S(d, 0): the axle-1 damper alone; S(0, d): axle 2;
 //! the rest: both). Between grid points S is taken as linear (a polyline along each
 //! axis, triangles inside), so the signatures form a surface in feature space.
@@ -44,7 +44,7 @@ use crate::reference::RefPoint;
 pub const N_FEATURES: usize = 7;
 pub type Features = [f64; N_FEATURES];
 /// Most failure degrees of a signature grid (per axle, without 0).
-pub const MAX_DEGREES: usize = 6;
+pub const MAX_DEGREES: usize = 10;
 
 /// Feature names, in order (for tables and files).
 pub const FEATURE_NAMES: [&str; N_FEATURES] = ["ccc", "asym", "peak_shift", "ln_rms2_rms1", "c0", "c_half_tau", "c_1.5tau"];
@@ -124,39 +124,48 @@ fn dist2_triangle(p: &Features, a: &Features, b: &Features, c: &Features) -> f64
 pub const REFINE: usize = 4;
 const MAX_FINE: usize = MAX_DEGREES * REFINE + 1;
 
-/// Cubic Hermite (Catmull-Rom) value between `p[k]` and `p[k + 1]` at fraction `t` of
-/// a uniform grid of `n` points, with one-sided tangents at the ends.
-fn catmull_rom(p: &[Features], n: usize, k: usize, t: f64) -> Features {
-    let tangent = |i: usize| -> Features {
-        let mut m = [0.0; N_FEATURES];
+/// The derivative of the signatures `p` at knot `i` of the degrees `d` (non-uniform
+/// spacing): the 3-point (quadratic) derivative inside, one-sided at the ends.
+fn tangent(p: &[Features], d: &[f64], i: usize) -> Features {
+    let n = p.len();
+    let mut m = [0.0; N_FEATURES];
+    if n < 3 {
         for f in 0..N_FEATURES {
-            m[f] = if n < 3 {
-                p[1][f] - p[0][f]
-            } else if i == 0 {
-                (-3.0 * p[0][f] + 4.0 * p[1][f] - p[2][f]) / 2.0
-            } else if i == n - 1 {
-                (3.0 * p[n - 1][f] - 4.0 * p[n - 2][f] + p[n - 3][f]) / 2.0
-            } else {
-                (p[i + 1][f] - p[i - 1][f]) / 2.0
-            };
+            m[f] = (p[1][f] - p[0][f]) / (d[1] - d[0]);
         }
-        m
-    };
-    let (m0, m1) = (tangent(k), tangent(k + 1));
-    let (t2, t3) = (t * t, t * t * t);
-    let (h00, h10, h01, h11) = (2.0 * t3 - 3.0 * t2 + 1.0, t3 - 2.0 * t2 + t, -2.0 * t3 + 3.0 * t2, t3 - t2);
-    let mut q = [0.0; N_FEATURES];
-    for f in 0..N_FEATURES {
-        q[f] = h00 * p[k][f] + h10 * m0[f] + h01 * p[k + 1][f] + h11 * m1[f];
+        return m;
     }
-    q
+    // The parabola through three neighbouring knots, differentiated at knot i.
+    let j = i.clamp(1, n - 2);
+    let (x0, x1, x2) = (d[j - 1], d[j], d[j + 1]);
+    let x = d[i];
+    let (l0, l1, l2) = (
+        (2.0 * x - x1 - x2) / ((x0 - x1) * (x0 - x2)),
+        (2.0 * x - x0 - x2) / ((x1 - x0) * (x1 - x2)),
+        (2.0 * x - x0 - x1) / ((x2 - x0) * (x2 - x1)),
+    );
+    for f in 0..N_FEATURES {
+        m[f] = l0 * p[j - 1][f] + l1 * p[j][f] + l2 * p[j + 1][f];
+    }
+    m
 }
 
-/// Refines a line of `n` points to `(n − 1)·REFINE + 1`.
-fn refine_line(p: &[Features], n: usize, out: &mut [Features]) {
+/// Refines the signatures `p` at the degrees `d` to `(n − 1)·REFINE + 1` points: a
+/// cubic Hermite spline (C¹, through every knot, tangents from [`tangent`]), sampled
+/// at REFINE equal steps of each interval.
+fn refine_line(p: &[Features], d: &[f64], out: &mut [Features]) {
+    let n = p.len();
     for k in 0..n - 1 {
+        let h = d[k + 1] - d[k];
+        let (m0, m1) = (tangent(p, d, k), tangent(p, d, k + 1));
         for s in 0..REFINE {
-            out[k * REFINE + s] = catmull_rom(p, n, k, s as f64 / REFINE as f64);
+            let t = s as f64 / REFINE as f64;
+            let (t2, t3) = (t * t, t * t * t);
+            let (h00, h10, h01, h11) = (2.0 * t3 - 3.0 * t2 + 1.0, t3 - 2.0 * t2 + t, -2.0 * t3 + 3.0 * t2, t3 - t2);
+            let q = &mut out[k * REFINE + s];
+            for f in 0..N_FEATURES {
+                q[f] = h00 * p[k][f] + h * h10 * m0[f] + h01 * p[k + 1][f] + h * h11 * m1[f];
+            }
         }
     }
     out[(n - 1) * REFINE] = p[n - 1];
@@ -207,7 +216,7 @@ impl Surface {
         self.m = m;
         let mut rows = [[[0.0; N_FEATURES]; MAX_FINE]; MAX_DEGREES + 1];
         for i in 0..n {
-            refine_line(&g[i][..n], n, &mut rows[i][..m]);
+            refine_line(&g[i][..n], &r.degree[..n], &mut rows[i][..m]);
         }
         let mut col = [[0.0; N_FEATURES]; MAX_DEGREES + 1];
         let mut out = [[0.0; N_FEATURES]; MAX_FINE];
@@ -215,7 +224,7 @@ impl Surface {
             for i in 0..n {
                 col[i] = rows[i][j];
             }
-            refine_line(&col[..n], n, &mut out[..m]);
+            refine_line(&col[..n], &r.degree[..n], &mut out[..m]);
             for i in 0..m {
                 self.fine[i][j] = out[i];
             }

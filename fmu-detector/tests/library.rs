@@ -258,7 +258,7 @@ fn shipped_references_fit_the_defaults_and_cover_the_speeds() {
         assert!(lo * 3.6 <= 60.0 && hi * 3.6 >= 190.0, "{file}: {lo}..{hi} m/s");
         for kmh in [80.0, 117.0, 137.0, 160.0] {
             let p = r.at(kmh / 3.6).unwrap();
-            assert!(!p.rule && p.n == 7, "{file}: the signature grid of 6 degrees");
+            assert!(!p.rule && p.n == 11, "{file}: the signature grid of 10 degrees");
             assert!(p.mean[0] > 0.85 && p.mean[0] < 1.0, "healthy CCC {} at {kmh} km/h", p.mean[0]);
             for i in 0..p.n {
                 for j in 0..p.n {

@@ -32,7 +32,7 @@ pub struct CalibrateArgs {
     /// Speeds of the reference rows, km/h (each covers ± half the spacing).
     #[arg(long, value_delimiter = ',', default_value = "60,70,80,90,100,110,120,130,140,150,160,170,180,190,200")]
     pub speeds: Vec<f64>,
-    /// Healthy track seeds per speed (failures: a quarter of them, at least 3).
+    /// Healthy track seeds per speed (failures: a fifth of them, at least 3).
     #[arg(long, default_value_t = 16)]
     pub seeds: u32,
     /// First track seed (the study uses 1 … 5: keep calibration seeds apart).
@@ -80,10 +80,10 @@ pub struct CalibrateArgs {
 }
 
 /// The failure degrees of a model calibration: every pair of ({0} ∪ DEGREES)² but
-/// (0, 0) is simulated, the signature grid of `fmu_detector::verdict`. Denser towards
-/// 1: as a damper's damping goes to nothing the response changes ever faster, and the
-/// signatures between grid points are interpolated.
-pub const DEGREES: [f64; 6] = [0.2, 0.4, 0.6, 0.75, 0.875, 1.0];
+/// (0, 0) is simulated, the signature grid of `fmu_detector::verdict`. Every 0.1: at
+/// some speeds a feature (the correlation peak's lag) jumps between two degrees, and a
+/// coarser grid interpolates across the jump; 1 for a damper that is gone.
+pub const DEGREES: [f64; 10] = [0.15, 0.25, 0.35, 0.45, 0.55, 0.65, 0.75, 0.85, 0.95, 1.0];
 
 /// The failure conditions: (class 1, 2 or 3, d1, d2), axle 1 alone, axle 2 alone,
 /// then both.
@@ -206,7 +206,7 @@ fn simulate_all(a: &CalibrateArgs, setup: &Setup, cfg: Config, speeds: &[f64], w
     if a.duration < SKIP + cfg.window + 1.0 {
         bail!("--duration {} s: at least {} s (windows count after {SKIP} s)", a.duration, SKIP + cfg.window + 1.0);
     }
-    let fail_seeds = (a.seeds / 4).max(3) as usize;
+    let fail_seeds = (a.seeds / 5).max(3) as usize;
     let healthy_seeds = if with_healthy { a.seeds as usize } else { fail_seeds };
     let fl = failures();
     let mut jobs = Vec::new();
@@ -315,7 +315,7 @@ fn from_model(a: &CalibrateArgs, setup: &Setup, cfg: Config) -> Result<Reference
             a.first_seed + a.seeds as i32 - 1,
             DEGREES,
             a.first_seed,
-            a.first_seed + (a.seeds / 4).max(3) as i32 - 1,
+            a.first_seed + (a.seeds / 5).max(3) as i32 - 1,
             a.duration,
             a.fs,
             if a.clean { "clean signals" } else { "with sensor noise (0.1 m/s2) and wheel lines (0.3/k m/s2, k = 1..9)" }
