@@ -12,7 +12,14 @@ export FMU_DIR="${FMU_DIR:-$TARGET/fmu}"
 SEQ="${HOSTILE_MEMCHECK_SEQUENCES:-1000}"
 # A short, sparse track: valgrind runs ~50x slower and the paper's track synthesis
 # (6.4e6 phasor updates) would dominate; every code path stays the same.
-export HOSTILE_PRESET="${HOSTILE_PRESET:-track.components=20,track.length=300,track.fade_length=20}"
+# And a small detector reference (one speed row at the suite's 137 km/h, a grid of two
+# degrees): parsing the shipped one (300 KB) takes ~1.5 s per initialisation under
+# valgrind; the parser and scorer run the same code on either.
+cargo build --release -q -p bogie
+SMALL="$TARGET/hostile/small-reference.toml"
+mkdir -p "$(dirname "$SMALL")"
+"$TARGET/release/bogie" calibrate --speeds 137 --degrees 0.5,1 --seeds 3 --duration 20 --jobs 2 --out "$SMALL" > /dev/null
+export HOSTILE_PRESET="${HOSTILE_PRESET:-track.components=20,track.length=300,track.fade_length=20,reference=$SMALL}"
 
 if ! command -v valgrind >/dev/null; then
     echo "memcheck: installing valgrind" >&2

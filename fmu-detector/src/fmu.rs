@@ -96,7 +96,7 @@ pub fn choose_reference(param: &str, cfg: &Config, resources: Option<&Path>) -> 
         }
     })?;
     let crc = crc32fast::hash(text.as_bytes());
-    let r = parsed(&text, &name, crc)?;
+    let r = Arc::new(Reference::parse(&text, &name)?);
     match r.check_fits(cfg) {
         Ok(remarks) => Ok(Chosen { reference: Some(r), name, remarks, crc, explicit }),
         Err(m) if explicit => Err(format!(
@@ -115,35 +115,6 @@ pub fn choose_reference(param: &str, cfg: &Config, resources: Option<&Path>) -> 
         }),
     }
 }
-
-/// A parsed reference, shared by the instances of this process that read the same
-/// text (parsing a reference takes ~15 ms, reading and comparing its text ~0.1 ms).
-/// Only immutable, fully checked references are kept, the [`CACHED`] most recently
-/// used (bounded memory); no instance sees another's state.
-fn parsed(text: &str, name: &str, crc: u32) -> Result<Arc<Reference>, String> {
-    use std::sync::{Mutex, OnceLock};
-    type Cache = Mutex<Vec<(u32, Arc<str>, Arc<Reference>)>>;
-    static CACHE: OnceLock<Cache> = OnceLock::new();
-    let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
-    if let Ok(mut c) = cache.lock() {
-        if let Some(i) = c.iter().position(|(k, t, _)| *k == crc && **t == *text) {
-            let hit = c.remove(i);
-            let r = hit.2.clone();
-            c.insert(0, hit);
-            return Ok(r);
-        }
-    }
-    // Errors name the file: parse under this name (nothing is cached then).
-    let r = Arc::new(Reference::parse(text, name)?);
-    if let Ok(mut c) = cache.lock() {
-        c.insert(0, (crc, Arc::from(text), r.clone()));
-        c.truncate(CACHED);
-    }
-    Ok(r)
-}
-
-/// References kept parsed per process.
-pub const CACHED: usize = 4;
 
 #[derive(Clone)]
 pub struct CccDetector {

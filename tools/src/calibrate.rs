@@ -32,6 +32,12 @@ pub struct CalibrateArgs {
     /// Speeds of the reference rows, km/h (each covers ± half the spacing).
     #[arg(long, value_delimiter = ',', default_value = "60,70,80,90,100,110,120,130,140,150,160,170,180,190,200")]
     pub speeds: Vec<f64>,
+    /// Failure degrees of the signature grid (ascending, in (0, 1]; every pair of
+    /// ({0} ∪ degrees)² but (0, 0) is simulated). Every 0.1 by default: at some speeds a
+    /// feature (the correlation peak's lag) jumps between two degrees and a coarser grid
+    /// interpolates across the jump. Fewer make a faster calibration and a smaller file.
+    #[arg(long, value_delimiter = ',', default_value = "0.15,0.25,0.35,0.45,0.55,0.65,0.75,0.85,0.95,1")]
+    pub degrees: Vec<f64>,
     /// Healthy track seeds per speed (failures: a fifth of them, at least 3).
     #[arg(long, default_value_t = 16)]
     pub seeds: u32,
@@ -79,28 +85,32 @@ pub struct CalibrateArgs {
     pub fmu: Option<PathBuf>,
 }
 
-/// The failure degrees of a model calibration: every pair of ({0} ∪ DEGREES)² but
-/// (0, 0) is simulated, the signature grid of `fmu_detector::verdict`. Every 0.1: at
-/// some speeds a feature (the correlation peak's lag) jumps between two degrees, and a
-/// coarser grid interpolates across the jump; 1 for a damper that is gone.
-pub const DEGREES: [f64; 10] = [0.15, 0.25, 0.35, 0.45, 0.55, 0.65, 0.75, 0.85, 0.95, 1.0];
-
-/// The failure conditions: (class 1, 2 or 3, d1, d2), axle 1 alone, axle 2 alone,
-/// then both.
-pub fn failures() -> Vec<(u8, f64, f64)> {
+/// The failure conditions on the grid of `degrees`: (class 1, 2 or 3, d1, d2), axle 1
+/// alone, axle 2 alone, then both.
+pub fn failures(degrees: &[f64]) -> Vec<(u8, f64, f64)> {
     let mut f = Vec::new();
-    for &d in &DEGREES {
+    for &d in degrees {
         f.push((1, d, 0.0));
     }
-    for &d in &DEGREES {
+    for &d in degrees {
         f.push((2, 0.0, d));
     }
-    for &a in &DEGREES {
-        for &b in &DEGREES {
+    for &a in degrees {
+        for &b in degrees {
             f.push((3, a, b));
         }
     }
     f
+}
+
+fn check_degrees(d: &[f64]) -> Result<()> {
+    if d.is_empty() || d.len() > fmu_detector::verdict::MAX_DEGREES {
+        bail!("--degrees: 1 to {} degrees", fmu_detector::verdict::MAX_DEGREES);
+    }
+    if !d.iter().all(|x| *x > 0.0 && *x <= 1.0) || d.windows(2).any(|w| !(w[1] > w[0])) {
+        bail!("--degrees {d:?}: ascending, each in (0, 1]");
+    }
+    Ok(())
 }
 
 /// Length of the failure runs, s.
@@ -208,7 +218,8 @@ fn simulate_all(a: &CalibrateArgs, setup: &Setup, cfg: Config, speeds: &[f64], w
     }
     let fail_seeds = (a.seeds / 5).max(3) as usize;
     let healthy_seeds = if with_healthy { a.seeds as usize } else { fail_seeds };
-    let fl = failures();
+    check_degrees(&a.degrees)?;
+    let fl = failures(&a.degrees);
     let mut jobs = Vec::new();
     for (s, &kmh) in speeds.iter().enumerate() {
         for k in 0..healthy_seeds {
@@ -244,8 +255,8 @@ fn simulate_all(a: &CalibrateArgs, setup: &Setup, cfg: Config, speeds: &[f64], w
 /// The failure signatures at speed index `s`: for each failure, the mean over its
 /// seeds of (failed − healthy) on the same track (paired: the track's own variation
 /// cancels, so a few seeds give a precise shift).
-fn signatures(sim: &Simulated, s: usize) -> Vec<Failure> {
-    failures()
+fn signatures(sim: &Simulated, s: usize, degrees: &[f64]) -> Vec<Failure> {
+    failures(degrees)
         .into_iter()
         .enumerate()
         .map(|(c, (axle, d1, d2))| {
@@ -298,7 +309,7 @@ fn from_model(a: &CalibrateArgs, setup: &Setup, cfg: Config) -> Result<Reference
         h.iter().for_each(|x| m.add(x));
         let independent = sim.healthy_seeds as f64 * (usable / cfg.window).max(hop / cfg.window);
         let mut row: Row = m.row(kmh, hw[s], independent);
-        row.failures = signatures(&sim, s);
+        row.failures = signatures(&sim, s, &a.degrees);
         rows.push(row);
     }
     let lo = a.speeds[0] - hw[0];
@@ -313,7 +324,7 @@ fn from_model(a: &CalibrateArgs, setup: &Setup, cfg: Config) -> Result<Reference
             setup.describe(),
             a.first_seed,
             a.first_seed + a.seeds as i32 - 1,
-            DEGREES,
+            a.degrees,
             a.first_seed,
             a.first_seed + (a.seeds / 5).max(3) as i32 - 1,
             a.duration,
@@ -394,7 +405,7 @@ fn from_recordings(a: &CalibrateArgs, setup: &Setup, cfg: Config) -> Result<Refe
         let sim = simulate_all(a, setup, cfg, &speeds, false)?;
         let mut rows = rows;
         for (s, r) in rows.iter_mut().enumerate() {
-            r.failures = signatures(&sim, s);
+            r.failures = signatures(&sim, s, &a.degrees);
         }
         let mut file = File {
             format: FORMAT.into(),

@@ -347,7 +347,12 @@ impl Fmu {
                 crate::md::Ty::Real => i.set_real(&[v.vr], &[value.parse().expect("a number")]),
                 crate::md::Ty::Integer => i.set_integer(&[v.vr], &[value.parse().expect("an integer")]),
                 crate::md::Ty::Boolean => i.set_boolean(&[v.vr], &[(value == "true" || value == "1") as i32]),
-                _ => continue,
+                crate::md::Ty::String => {
+                    let text = CString::new(value).expect("no NUL in a preset");
+                    let ptrs = [text.as_ptr()];
+                    unsafe { (self.api.set_string)(i.c, &v.vr, 1, ptrs.as_ptr()) }
+                }
+                crate::md::Ty::Enumeration => continue,
             };
             assert_eq!(s, OK, "HOSTILE_PRESET {name}={value} refused by {}", self.name);
         }
