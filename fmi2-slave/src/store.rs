@@ -1,25 +1,7 @@
 //! The values of all variables of one instance, indexed by value reference.
 
+pub use model_description::Value;
 use model_description::{ModelInfo, Start, VarType};
-
-#[derive(Debug, Clone, PartialEq)]
-pub enum Value {
-    Real(f64),
-    Integer(i32),
-    Boolean(bool),
-    String(String),
-}
-
-impl Value {
-    pub fn ty(&self) -> VarType {
-        match self {
-            Value::Real(_) => VarType::Real,
-            Value::Integer(_) => VarType::Integer,
-            Value::Boolean(_) => VarType::Boolean,
-            Value::String(_) => VarType::String,
-        }
-    }
-}
 
 #[derive(Debug, Clone)]
 pub struct Store {

@@ -300,7 +300,7 @@ struct CsvRecorder<W: Write> {
 }
 
 impl<W: Write> crate::master::Recorder for CsvRecorder<W> {
-    fn record(&mut self, t: f64, values: &[f64]) -> Result<()> {
+    fn record(&mut self, t: f64, values: &[f64], _: &[String]) -> Result<()> {
         use std::fmt::Write as _;
         self.line.clear();
         let _ = write!(self.line, "{t}");
@@ -331,7 +331,9 @@ fn run_coupled(bogie: &crate::fmu::Fmu, det: &crate::fmu::Fmu, sim: f64, csv: Op
     let exp = Experiment { start: 0.0, stop: sim, step: H };
     let t0 = Clock::start();
     match csv {
-        None => sys.run(&exp, &mut NoRecorder, &mut |_, _| {})?,
+        None => {
+            sys.run(&exp, &mut NoRecorder, &mut |_, _| {})?;
+        }
         Some(path) => {
             let w = std::io::BufWriter::new(std::fs::File::create(path)?);
             let mut rec = CsvRecorder { w, line: String::new() };

@@ -5,9 +5,11 @@
 //! *before* anything is extracted, and the model description after parsing:
 //! - no entry may escape the extraction folder (absolute paths, `..`), be a symlink,
 //!   or make the archive decompress to more than [`MAX_UNPACKED`] bytes;
-//! - `modelDescription.xml` must parse (unknown elements and types are refused by the
-//!   schema), be FMI 2.0 with a Co-Simulation interface, have unique variable names and
-//!   no value reference shared between variables that can be set;
+//! - `modelDescription.xml` is read for its `fmiVersion` first: an FMI 1.0 or 3.0 FMU
+//!   is named as such; then it must parse (unknown elements and types are refused by
+//!   the schema), have a Co-Simulation interface, unique variable names and no value
+//!   reference shared between variables that can be set (the variables themselves:
+//!   [`crate::variables`]);
 //! - the binary for this platform (`binaries/linux64/<modelIdentifier>.so`) must exist;
 //! - `fmi2Instantiate` must accept the GUID (an FMU built for another interface version
 //!   returns NULL; the message the FMU logged is reported).
@@ -16,6 +18,7 @@
 
 use std::{
     collections::HashMap,
+    ffi::CString,
     fs::File,
     io::{Read, Seek},
     path::{Path, PathBuf},
@@ -27,8 +30,7 @@ use fmi::{
     fmi2::{
         import::Fmi2Import,
         instance::{CoSimulation, Common, InstanceCS},
-        schema::{Causality, ScalarVariableElement},
-        Fmi2Error,
+        Fmi2Error, Fmi2Res,
     },
     traits::FmiImport,
 };
@@ -36,52 +38,7 @@ use fmi::{
 /// Refuse archives that would unpack to more than this (zip bombs).
 pub const MAX_UNPACKED: u64 = 2 << 30;
 
-/// The base type of a variable.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Kind {
-    Real,
-    Integer,
-    Boolean,
-    String,
-    Enumeration,
-}
-
-/// A value exchanged with an FMU (String variables are not exchanged by this master).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Value {
-    Real(f64),
-    Integer(i32),
-    Boolean(bool),
-}
-
-impl Value {
-    pub fn as_f64(self) -> f64 {
-        match self {
-            Value::Real(x) => x,
-            Value::Integer(i) => i as f64,
-            Value::Boolean(b) => b as u8 as f64,
-        }
-    }
-}
-
-/// One scalar variable of a model description.
-#[derive(Clone, Debug)]
-pub struct Var {
-    pub name: String,
-    pub vr: u32,
-    pub kind: Kind,
-    pub causality: Causality,
-    pub start: Option<Value>,
-}
-
-impl Var {
-    pub fn is_output(&self) -> bool {
-        self.causality == Causality::Output
-    }
-    pub fn is_settable(&self) -> bool {
-        matches!(self.causality, Causality::Input | Causality::Parameter)
-    }
-}
+pub use crate::variables::{Kind, Stage, Value, Var};
 
 /// An imported FMU: extracted, checked, ready to instantiate.
 pub struct Fmu {
@@ -134,6 +91,12 @@ impl Fmu {
 
     fn open_inner(path: &Path) -> Result<Fmu> {
         check_archive(File::open(path)?, "modelDescription.xml")?;
+        let mut xml = String::new();
+        zip::ZipArchive::new(File::open(path)?)?
+            .by_name("modelDescription.xml")?
+            .read_to_string(&mut xml)
+            .context("modelDescription.xml is not UTF-8 text")?;
+        crate::variables::check_version(&crate::variables::fmi_version(&xml)?)?;
         let import: Fmi2Import =
             fmi::import::new(File::open(path)?).map_err(|e| anyhow!("{e}").context("malformed modelDescription.xml"))?;
         let md = import.model_description();
@@ -152,26 +115,12 @@ impl Fmu {
         if !so.is_file() {
             bail!("no binary for this platform: {} is missing", import.shared_lib_path(&id)?.display());
         }
-        let mut vars = Vec::new();
+        let vars = crate::variables::read(&xml)?;
         let mut by_name = HashMap::new();
-        for sv in md.get_model_variables() {
-            let (kind, start) = match &sv.elem {
-                ScalarVariableElement::Real(r) => (Kind::Real, r.start.map(Value::Real)),
-                ScalarVariableElement::Integer(i) => (Kind::Integer, i.start.map(Value::Integer)),
-                ScalarVariableElement::Boolean(b) => (Kind::Boolean, b.start.map(Value::Boolean)),
-                ScalarVariableElement::String => (Kind::String, None),
-                ScalarVariableElement::Enumeration => (Kind::Enumeration, None),
-            };
-            if by_name.insert(sv.name.clone(), vars.len()).is_some() {
-                bail!("variable name '{}' is declared twice", sv.name);
+        for (i, v) in vars.iter().enumerate() {
+            if by_name.insert(v.name.clone(), i).is_some() {
+                bail!("variable name '{}' is declared twice", v.name);
             }
-            vars.push(Var {
-                name: sv.name.clone(),
-                vr: sv.value_reference,
-                kind,
-                causality: sv.causality.clone(),
-                start,
-            });
         }
         check_value_references(&vars)?;
         let de = md.default_experiment.as_ref();
@@ -225,7 +174,8 @@ fn check_value_references(vars: &[Var]) -> Result<()> {
     let mut seen: HashMap<(Kind, u32), &Var> = HashMap::new();
     for v in vars {
         if let Some(o) = seen.get(&(v.kind, v.vr)) {
-            if v.is_settable() || o.is_settable() {
+            let settable = |v: &Var| v.settable_at_start().is_ok() || v.settable(Stage::Step).is_ok();
+            if settable(v) || settable(o) {
                 bail!(
                     "duplicate value reference {} ({:?}) for '{}' and '{}'",
                     v.vr,
@@ -239,6 +189,14 @@ fn check_value_references(vars: &[Var]) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// How a communication step ended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StepEnd {
+    Done,
+    /// The FMU asked to end the simulation at this time (fmi2Terminated).
+    Terminated(f64),
 }
 
 /// A Co-Simulation instance of an [`Fmu`].
@@ -272,19 +230,37 @@ impl Slave<'_> {
         }
     }
 
-    pub fn set(&mut self, var: &Var, value: Value) -> Result<()> {
+    pub fn set(&mut self, var: &Var, value: &Value) -> Result<()> {
         let vr = [var.vr];
         let r = match (var.kind, value) {
-            (Kind::Real, v) => self.inst.set_real(&vr, &[v.as_f64()]),
-            (Kind::Integer | Kind::Enumeration, Value::Integer(i)) => self.inst.set_integer(&vr, &[i]),
-            (Kind::Integer | Kind::Enumeration, Value::Real(x)) if x.fract() == 0.0 && x.abs() < 2.1e9 => {
-                self.inst.set_integer(&vr, &[x as i32])
+            (Kind::String, Value::String(text)) => {
+                let c = CString::new(text.as_str())
+                    .map_err(|_| anyhow!("{}: the value for {} contains a NUL character", self.name, var.name))?;
+                let r = self.inst.set_string(&vr, &[c]);
+                return self.check_with(|| format!("setting '{}'", var.name), r.map(|_| Fmi2Res::OK));
             }
-            (Kind::Boolean, Value::Boolean(b)) => self.inst.set_boolean(&vr, &[b as i32]),
-            (Kind::Boolean, Value::Real(x)) if x == 0.0 || x == 1.0 => self.inst.set_boolean(&vr, &[(x == 1.0) as i32]),
-            (k, v) => bail!("{}: cannot set {:?} variable '{}' to {v:?}", self.name, k, var.name),
+            (Kind::Real, Value::Real(_) | Value::Integer(_) | Value::Boolean(_)) => self.inst.set_real(&vr, &[value.as_f64()]),
+            (Kind::Integer | Kind::Enumeration, Value::Integer(i)) => self.inst.set_integer(&vr, &[*i]),
+            (Kind::Integer | Kind::Enumeration, Value::Real(x)) if x.fract() == 0.0 && x.abs() < 2.1e9 => {
+                self.inst.set_integer(&vr, &[*x as i32])
+            }
+            (Kind::Boolean, Value::Boolean(b)) => self.inst.set_boolean(&vr, &[*b as i32]),
+            (Kind::Boolean, Value::Real(x)) if *x == 0.0 || *x == 1.0 => self.inst.set_boolean(&vr, &[(*x == 1.0) as i32]),
+            (k, v) => bail!("{}: cannot set the {} variable '{}' to {v:?}", self.name, k.name(), var.name),
         };
         self.check_with(|| format!("setting '{}'", var.name), r)
+    }
+
+    /// Reads String variables (a copy of each text: the FMU's buffer is valid only
+    /// until its next call).
+    pub fn get_strings(&mut self, vrs: &[u32], out: &mut [String]) -> Result<()> {
+        let mut buf = vec![CString::default(); vrs.len()];
+        let r = self.inst.get_string(vrs, &mut buf);
+        self.check("fmi2GetString", r.map(|_| Fmi2Res::OK))?;
+        for (o, c) in out.iter_mut().zip(buf) {
+            *o = c.to_string_lossy().into_owned();
+        }
+        Ok(())
     }
 
     pub fn setup(&mut self, start: f64, stop: f64) -> Result<()> {
@@ -299,9 +275,64 @@ impl Slave<'_> {
         self.check("fmi2ExitInitializationMode", r)
     }
 
-    pub fn do_step(&mut self, t: f64, h: f64) -> Result<()> {
-        let r = self.inst.do_step(t, h, true);
-        self.check_with(|| format!("fmi2DoStep at t = {t} s"), r)
+    /// One communication step. FMI 2.0 §4.2.3: `fmi2Discard` with
+    /// `fmi2GetBooleanStatus(fmi2Terminated)` true is the FMU asking to end the
+    /// simulation at `fmi2GetRealStatus(fmi2LastSuccessfulTime)`; a Discard without it
+    /// means the FMU could not do this step, which a fixed-step master cannot retry
+    /// with a smaller one; `fmi2Pending` (an asynchronous step) is not supported.
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<StepEnd> {
+        // The `fmi` crate knows fmi2OK…fmi2Fatal only: on fmi2Pending (or a status
+        // FMI 2.0 does not define) it panics, which is caught here and reported.
+        let inst = &mut self.inst;
+        let r = quietly(|| inst.do_step(t, h, true));
+        match r {
+            Ok(Ok(Fmi2Res::Pending)) | Err(()) => bail!(
+                "{} ({}): fmi2DoStep at t = {t} s returned fmi2Pending (or a status FMI 2.0 does not define): \
+                 this master does not run steps asynchronously (canRunAsynchronuously is not supported)",
+                self.name,
+                self.fmu.model_name
+            ),
+            Ok(r) => self.step_status(t, h, r),
+        }
+    }
+
+    fn step_status(&mut self, t: f64, h: f64, r: std::result::Result<Fmi2Res, Fmi2Error>) -> Result<StepEnd> {
+        match r {
+            Ok(_) => Ok(StepEnd::Done),
+            Err(Fmi2Error::Discard) => self.discarded(t, h),
+            Err(e) => Err(self.fail(&format!("fmi2DoStep at t = {t} s"), e)),
+        }
+    }
+
+    #[cold]
+    fn discarded(&mut self, t: f64, h: f64) -> Result<StepEnd> {
+        let said = take_messages(&self.name);
+        let said = if said.is_empty() { String::new() } else { format!(": {said}") };
+        let who = format!("{} ({})", self.name, self.fmu.model_name);
+        match self.inst.terminated() {
+            Ok(true) => match self.inst.last_successful_time() {
+                Ok(tl) if tl.is_finite() => Ok(StepEnd::Terminated(tl)),
+                Ok(tl) => bail!("{who}: asked to terminate at t = {t} s, but its fmi2LastSuccessfulTime is {tl}{said}"),
+                Err(e) => bail!(
+                    "{who}: asked to terminate at t = {t} s, but fmi2GetRealStatus(fmi2LastSuccessfulTime) returned {e}{said}"
+                ),
+            },
+            Ok(false) => {
+                let last = match self.inst.last_successful_time() {
+                    Ok(tl) => format!(", fmi2LastSuccessfulTime = {tl} s"),
+                    Err(_) => String::new(),
+                };
+                bail!(
+                    "{who}: fmi2DoStep from t = {t} s by h = {h} s returned fmi2Discard without asking to terminate \
+                     (fmi2Terminated = false{last}): the FMU could not do this step, and this fixed-step master does \
+                     not retry it with a smaller one; the results end at t = {t} s{said}"
+                )
+            }
+            Err(e) => bail!(
+                "{who}: fmi2DoStep at t = {t} s returned fmi2Discard, and fmi2GetBooleanStatus(fmi2Terminated) \
+                 returned {e}{said}"
+            ),
+        }
     }
 
     pub fn terminate(&mut self) -> Result<()> {
@@ -333,10 +364,14 @@ impl log::Log for FmuLog {
             return;
         }
         let msg = r.args().to_string();
-        if r.level() <= log::Level::Warn || VERBOSE.load(std::sync::atomic::Ordering::Relaxed) {
-            eprintln!("[{}] {}: {}", r.level().as_str().to_lowercase(), r.target(), msg);
+        // fmi-sys logs a message with status fmi2Discard at level Trace (FMI 2.0 has
+        // no trace status): it explains a Discard, so it is kept like a warning.
+        let discard = r.level() == log::Level::Trace;
+        let level = if discard { "discard" } else { r.level().as_str() };
+        if r.level() <= log::Level::Warn || discard || VERBOSE.load(std::sync::atomic::Ordering::Relaxed) {
+            eprintln!("[{}] {}: {}", level.to_lowercase(), r.target(), msg);
         }
-        if r.level() <= log::Level::Warn {
+        if r.level() <= log::Level::Warn || discard {
             let mut g = MESSAGES.lock().unwrap_or_else(|p| p.into_inner());
             let v = g.get_or_insert_with(HashMap::new).entry(r.target().to_string()).or_default();
             if v.len() < 16 {
@@ -347,9 +382,27 @@ impl log::Log for FmuLog {
     fn flush(&self) {}
 }
 
+thread_local! {
+    static QUIET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f`, turning a panic inside it into `Err(())` without printing it.
+fn quietly<T>(f: impl FnOnce() -> T) -> std::result::Result<T, ()> {
+    QUIET.with(|q| q.set(true));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    QUIET.with(|q| q.set(false));
+    r.map_err(|_| ())
+}
+
 fn install_logger() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
+        let default = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !QUIET.with(|q| q.get()) {
+                default(info)
+            }
+        }));
         if log::set_logger(&FmuLog).is_ok() {
             log::set_max_level(log::LevelFilter::Trace);
         }

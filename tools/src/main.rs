@@ -22,6 +22,7 @@ mod scenario;
 mod simulate;
 mod ssp;
 mod study;
+mod variables;
 
 use clap::{Parser, Subcommand};
 

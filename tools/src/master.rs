@@ -6,15 +6,21 @@
 //! outputs, apply scheduled changes and master inputs at t_k, set the connected inputs,
 //! fmi2DoStep(t_k, h) on every instance → fmi2Terminate → fmi2FreeInstance.
 //!
-//! An `fmi2Discard` or `fmi2Error` stops the run with the FMU's message; what was
-//! recorded up to the last good communication point is kept (the recorder has it).
+//! Start values are set at the stage FMI 2.0 allows for each (§2.2.7: before
+//! initialisation, or in initialisation mode for those only allowed there); timed
+//! changes during the run only to inputs and tunable parameters.
+//!
+//! An FMU that asks to terminate (`fmi2Discard` with `fmi2Terminated`) ends the run
+//! normally: the outputs are recorded once more at its `fmi2LastSuccessfulTime`.
+//! Any other `fmi2Discard`, or `fmi2Error`, stops the run with the FMU's message;
+//! what was recorded up to the last good communication point is kept.
 //! The master knows nothing about the models: names come from the model descriptions.
 
 use anyhow::{bail, Result};
 
 use fmi::fmi2::instance::Common;
 
-use crate::fmu::{Fmu, Kind, Slave, Value, Var};
+use crate::fmu::{Fmu, Kind, Slave, Stage, StepEnd, Value, Var};
 
 /// A named instance of an FMU in the system.
 pub struct Element<'a> {
@@ -55,9 +61,19 @@ pub struct Experiment {
 }
 
 /// Receives the outputs at each communication point: time, then for every element (in
-/// system order) its outputs in model-description order.
+/// system order) its outputs in model-description order: the Real, Integer, Boolean
+/// and Enumeration ones as numbers ([`System::columns`], [`System::kinds`]), the
+/// String ones apart ([`System::string_columns`]; empty unless [`Recorder::strings`]).
 pub trait Recorder {
-    fn record(&mut self, t: f64, values: &[f64]) -> Result<()>;
+    fn record(&mut self, t: f64, values: &[f64], strings: &[String]) -> Result<()>;
+    /// The last row, at the time an FMU asked to terminate: always kept.
+    fn record_final(&mut self, t: f64, values: &[f64], strings: &[String]) -> Result<()> {
+        self.record(t, values, strings)
+    }
+    /// Whether String outputs are read (each is a copy of a text, every step).
+    fn strings(&self) -> bool {
+        false
+    }
     /// Whether the recorder looks at every output; if not, the master reads only the
     /// outputs that feed connections (the exchange alone, for benchmarks).
     fn all_outputs(&self) -> bool {
@@ -69,7 +85,7 @@ pub trait Recorder {
 #[allow(dead_code)] // used by `bogie bench`
 pub struct NoRecorder;
 impl Recorder for NoRecorder {
-    fn record(&mut self, _: f64, _: &[f64]) -> Result<()> {
+    fn record(&mut self, _: f64, _: &[f64], _: &[String]) -> Result<()> {
         Ok(())
     }
     fn all_outputs(&self) -> bool {
@@ -77,25 +93,54 @@ impl Recorder for NoRecorder {
     }
 }
 
-/// Outputs in a Vec, every `every`-th communication point.
+/// Outputs in a Vec, every `every`-th communication point; String outputs too if
+/// made [`MemoryRecorder::with_strings`] (one Vec per row, in `texts`).
 pub struct MemoryRecorder {
     pub every: usize,
     pub rows: Vec<(f64, Vec<f64>)>,
+    pub texts: Vec<Vec<String>>,
+    strings: bool,
     n: usize,
 }
 impl MemoryRecorder {
     pub fn new(every: usize) -> Self {
-        MemoryRecorder { every: every.max(1), rows: Vec::new(), n: 0 }
+        MemoryRecorder { every: every.max(1), rows: Vec::new(), texts: Vec::new(), strings: false, n: 0 }
+    }
+    pub fn with_strings(mut self) -> Self {
+        self.strings = true;
+        self
+    }
+    fn push(&mut self, t: f64, v: &[f64], s: &[String]) {
+        self.rows.push((t, v.to_vec()));
+        if self.strings {
+            self.texts.push(s.to_vec());
+        }
     }
 }
 impl Recorder for MemoryRecorder {
-    fn record(&mut self, t: f64, v: &[f64]) -> Result<()> {
+    fn record(&mut self, t: f64, v: &[f64], s: &[String]) -> Result<()> {
         if self.n % self.every == 0 {
-            self.rows.push((t, v.to_vec()));
+            self.push(t, v, s);
         }
         self.n += 1;
         Ok(())
     }
+    fn record_final(&mut self, t: f64, v: &[f64], s: &[String]) -> Result<()> {
+        self.push(t, v, s);
+        Ok(())
+    }
+    fn strings(&self) -> bool {
+        self.strings
+    }
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum End {
+    /// At the stop time.
+    Stop,
+    /// An FMU asked to terminate (fmi2Terminated) at `time`, its last successful time.
+    Terminated { element: String, time: f64 },
 }
 
 struct Node<'a> {
@@ -104,9 +149,13 @@ struct Node<'a> {
     real: (Vec<u32>, Vec<usize>),
     int: (Vec<u32>, Vec<usize>),
     boolean: (Vec<u32>, Vec<usize>),
+    string: (Vec<u32>, Vec<usize>),
     buf_r: Vec<f64>,
     buf_i: Vec<i32>,
     buf_b: Vec<i32>,
+    buf_s: Vec<String>,
+    /// Start values FMI 2.0 allows only in initialisation mode, set there.
+    init_sets: Vec<(&'a Var, Value)>,
 }
 
 /// Where an input gets its value each step.
@@ -140,6 +189,11 @@ pub struct System<'a> {
     nodes: Vec<Node<'a>>,
     /// The column names of a row: `<element>.<output>`.
     pub columns: Vec<String>,
+    /// The type of each column (Real, Integer, Boolean or Enumeration).
+    pub kinds: Vec<Kind>,
+    /// The String outputs, `<element>.<output>`.
+    pub string_columns: Vec<String>,
+    strings_row: Vec<String>,
     batches: Vec<InputBatch>,
     signals: Vec<Signal>,
     events: Vec<(Event, usize, &'a Var)>,
@@ -157,55 +211,65 @@ impl<'a> System<'a> {
         };
         let mut nodes = Vec::new();
         let mut columns = Vec::new();
+        let mut kinds = Vec::new();
+        let mut string_columns = Vec::new();
         for e in elements {
             if elements.iter().filter(|o| o.name == e.name).count() > 1 {
                 bail!("element name '{}' used twice", e.name);
             }
             let mut slave = e.fmu.instantiate(&e.name, false)?;
+            let mut init_sets = Vec::new();
             for (name, value) in &e.start {
                 let v = e.fmu.var(name)?;
-                if !v.is_settable() {
-                    bail!("{}.{name} is not a parameter or an input", e.name);
+                if let Err(why) = v.settable_at_start() {
+                    bail!("{}.{name} cannot be given a start value: {why}", e.name);
                 }
-                slave.set(v, *value)?;
+                if v.settable(Stage::Instantiated).is_ok() {
+                    slave.set(v, value)?;
+                } else {
+                    init_sets.push((v, value.clone()));
+                }
             }
             let mut node = Node {
                 slave,
                 real: Default::default(),
                 int: Default::default(),
                 boolean: Default::default(),
+                string: Default::default(),
                 buf_r: vec![],
                 buf_i: vec![],
                 buf_b: vec![],
+                buf_s: vec![],
+                init_sets,
             };
             for v in e.fmu.outputs() {
                 let col = columns.len();
-                match v.kind {
-                    Kind::Real => {
-                        node.real.0.push(v.vr);
-                        node.real.1.push(col)
+                let list = match v.kind {
+                    Kind::Real => &mut node.real,
+                    Kind::Integer | Kind::Enumeration => &mut node.int,
+                    Kind::Boolean => &mut node.boolean,
+                    Kind::String => {
+                        node.string.0.push(v.vr);
+                        node.string.1.push(string_columns.len());
+                        string_columns.push(format!("{}.{}", e.name, v.name));
+                        continue;
                     }
-                    Kind::Integer | Kind::Enumeration => {
-                        node.int.0.push(v.vr);
-                        node.int.1.push(col)
-                    }
-                    Kind::Boolean => {
-                        node.boolean.0.push(v.vr);
-                        node.boolean.1.push(col)
-                    }
-                    Kind::String => continue,
-                }
+                };
+                list.0.push(v.vr);
+                list.1.push(col);
                 columns.push(format!("{}.{}", e.name, v.name));
+                kinds.push(v.kind);
             }
             node.buf_r = vec![0.0; node.real.0.len()];
             node.buf_i = vec![0; node.int.0.len()];
             node.buf_b = vec![0; node.boolean.0.len()];
+            node.buf_s = vec![String::new(); node.string.0.len()];
             nodes.push(node);
         }
         let input = |(el, var): &(String, String)| -> Result<(usize, &'a Var)> {
             let i = index(el)?;
             let v = elements[i].fmu.var(var)?;
-            if v.causality != fmi::fmi2::schema::Causality::Input {
+            if !v.is_input() {
                 bail!("{el}.{var} is not an input");
             }
             Ok((i, v))
@@ -232,8 +296,8 @@ impl<'a> System<'a> {
         for ev in events {
             let i = index(&ev.element)?;
             let v = elements[i].fmu.var(&ev.variable)?;
-            if !v.is_settable() {
-                bail!("{}.{} cannot be changed during the run", ev.element, ev.variable);
+            if let Err(why) = v.settable(Stage::Step) {
+                bail!("{}.{} cannot be changed during the run: {why}", ev.element, ev.variable);
             }
             evs.push((ev, i, v));
         }
@@ -261,7 +325,19 @@ impl<'a> System<'a> {
             b.real.push(0.0);
             b.int.push(0);
         }
-        Ok(System { nodes, columns, batches, signals, events: evs, row: vec![0.0; n], sig_values: vec![0.0; ns] })
+        let strings_row = vec![String::new(); string_columns.len()];
+        Ok(System {
+            nodes,
+            columns,
+            kinds,
+            string_columns,
+            strings_row,
+            batches,
+            signals,
+            events: evs,
+            row: vec![0.0; n],
+            sig_values: vec![0.0; ns],
+        })
     }
 
     /// From now on read only the outputs that feed a connection.
@@ -284,14 +360,21 @@ impl<'a> System<'a> {
             keep(&mut n.real);
             keep(&mut n.int);
             keep(&mut n.boolean);
+            n.string = Default::default();
             n.buf_r.truncate(n.real.0.len());
             n.buf_i.truncate(n.int.0.len());
             n.buf_b.truncate(n.boolean.0.len());
         }
     }
 
-    fn read_outputs(&mut self) -> Result<()> {
+    fn read_outputs(&mut self, strings: bool) -> Result<()> {
         for n in &mut self.nodes {
+            if strings && !n.string.0.is_empty() {
+                n.slave.get_strings(&n.string.0, &mut n.buf_s)?;
+                for (v, &c) in n.buf_s.iter().zip(&n.string.1) {
+                    self.strings_row[c].clone_from(v);
+                }
+            }
             if !n.real.0.is_empty() {
                 let r = n.slave.inst.get_real(&n.real.0, &mut n.buf_r);
                 n.slave.check("fmi2GetReal", r)?;
@@ -359,7 +442,7 @@ impl<'a> System<'a> {
                 break;
             }
             let (ev, node, var) = self.events.remove(0);
-            self.nodes[node].slave.set(var, ev.value)?;
+            self.nodes[node].slave.set(var, &ev.value)?;
             // The event may have set a connected input: send that FMU's inputs again.
             for b in self.batches.iter_mut().filter(|b| b.node == node) {
                 b.sent = false;
@@ -369,7 +452,7 @@ impl<'a> System<'a> {
     }
 
     /// Runs the experiment; `progress(k, n)` is called now and then.
-    pub fn run(&mut self, exp: &Experiment, rec: &mut dyn Recorder, progress: &mut dyn FnMut(u64, u64)) -> Result<()> {
+    pub fn run(&mut self, exp: &Experiment, rec: &mut dyn Recorder, progress: &mut dyn FnMut(u64, u64)) -> Result<End> {
         if !(exp.step > 0.0 && exp.step.is_finite() && exp.stop > exp.start) {
             bail!("bad experiment: start {} s, stop {} s, step {} s", exp.start, exp.stop, exp.step);
         }
@@ -379,15 +462,20 @@ impl<'a> System<'a> {
         if n == 0 || (steps - n as f64).abs() > 1e-6 * steps.max(1.0) {
             bail!("the duration {} s is not a whole number of steps of {} s", exp.stop - exp.start, exp.step);
         }
-        // Initialisation: start values are set; master inputs and connections at t0.
+        // Initialisation: start values are set (those allowed only in initialisation
+        // mode now); master inputs and connections at t0.
         for node in &mut self.nodes {
             node.slave.setup(exp.start, exp.stop)?;
+            for (var, value) in std::mem::take(&mut node.init_sets) {
+                node.slave.set(var, &value)?;
+            }
         }
         self.apply_events(exp.start, exp.step)?;
+        let strings = rec.strings();
         // Two passes so that a chain A → B sees A's initial outputs computed from the
         // initial inputs (the system has no algebraic loops through direct feedthrough).
         for _ in 0..2 {
-            self.read_outputs()?;
+            self.read_outputs(false)?;
             self.write_inputs(exp.start)?;
         }
         for node in &mut self.nodes {
@@ -397,17 +485,23 @@ impl<'a> System<'a> {
             self.read_connected_only();
         }
         let every = (n / 200).max(1);
-        for k in 0..=n {
+        let mut end = End::Stop;
+        'steps: for k in 0..=n {
             let t = exp.start + k as f64 * exp.step;
-            self.read_outputs()?;
-            rec.record(t, &self.row)?;
+            self.read_outputs(strings)?;
+            rec.record(t, &self.row, &self.strings_row)?;
             if k == n {
                 break;
             }
             self.apply_events(t, exp.step)?;
             self.write_inputs(t)?;
             for node in &mut self.nodes {
-                node.slave.do_step(t, exp.step)?;
+                if let StepEnd::Terminated(at) = node.slave.do_step(t, exp.step)? {
+                    end = End::Terminated { element: node.slave.name.clone(), time: at };
+                    self.read_outputs(strings)?;
+                    rec.record_final(at, &self.row, &self.strings_row)?;
+                    break 'steps;
+                }
             }
             if k % every == 0 {
                 progress(k, n);
@@ -417,6 +511,6 @@ impl<'a> System<'a> {
         for node in &mut self.nodes {
             node.slave.terminate()?;
         }
-        Ok(())
+        Ok(end)
     }
 }

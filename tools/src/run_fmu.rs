@@ -1,12 +1,18 @@
 //! `bogie run FMU`: any FMI 2.0 Co-Simulation FMU on its own, outputs to CSV.
+//!
+//! The same results as fmpy's `simulate_fmu` at the same settings: start values of
+//! every variable FMI 2.0 lets a master set (parameters, inputs, `initial="exact"`
+//! or `"approx"` states), at the stage it allows; every output of every type, the
+//! String ones included; an FMU that asks to terminate ends the run normally, with
+//! the row at its last successful time.
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Result};
+use anyhow::{anyhow, Result};
 
 use crate::{
-    fmu::{Fmu, Kind, Value},
-    master::{Element, Experiment, MemoryRecorder, System},
+    fmu::Fmu,
+    master::{Element, End, Experiment, MemoryRecorder, System},
     simulate::{progress_bar, write_csv, Run},
 };
 
@@ -14,7 +20,9 @@ use crate::{
 pub struct RunArgs {
     /// The .fmu file.
     pub fmu: PathBuf,
-    /// Start value NAME=VALUE (parameters and inputs; repeatable).
+    /// Start value NAME=VALUE (repeatable): parameters, inputs and initial="exact" or
+    /// "approx" variables; Booleans true/false/1/0, Enumerations by number or item
+    /// name, Strings as written.
     #[arg(long = "set", value_parser = parse_kv)]
     pub sets: Vec<(String, String)>,
     /// Simulated time in s (default: the FMU's DefaultExperiment, else 1 s).
@@ -23,7 +31,8 @@ pub struct RunArgs {
     /// Communication step in s (default: DefaultExperiment, else duration/500).
     #[arg(long)]
     pub step: Option<f64>,
-    /// CSV file to write (`time` and one column per output).
+    /// CSV file to write: `time`, one column per Real, Integer, Boolean (0/1) and
+    /// Enumeration output in model-description order, then the String outputs.
     #[arg(long, default_value = "out/run.csv")]
     pub out: PathBuf,
     /// Print every message the FMU logs.
@@ -40,30 +49,48 @@ pub fn run(a: &RunArgs) -> Result<()> {
     let fmu = Fmu::open(&a.fmu)?;
     let mut start = Vec::new();
     for (k, v) in &a.sets {
-        let var = fmu.var(k)?;
-        let value = match var.kind {
-            Kind::Real => Value::Real(v.parse()?),
-            Kind::Integer | Kind::Enumeration => Value::Integer(v.parse()?),
-            Kind::Boolean => Value::Boolean(matches!(v.as_str(), "true" | "1")),
-            Kind::String => bail!("String start values are not supported ({k})"),
-        };
-        start.push((k.clone(), value));
+        let bad = |why: String| anyhow!("--set {k}={v}: {why}");
+        let var = fmu.var(k).map_err(|e| bad(e.to_string()))?;
+        var.settable_at_start().map_err(bad)?;
+        start.push((k.clone(), var.parse(v).map_err(bad)?));
     }
     let duration = a.duration.or(fmu.default_stop).unwrap_or(1.0);
     let step = a.step.or(fmu.default_step).unwrap_or(duration / 500.0);
     let el = Element { name: fmu.model_identifier.clone(), fmu: &fmu, start };
     let mut sys = System::new(&[el], &[], vec![], vec![])?;
-    let mut rec = MemoryRecorder::new(1);
+    let mut rec = MemoryRecorder::new(1).with_strings();
     let mut pb = progress_bar(false, "run");
     let r = sys.run(&Experiment { start: 0.0, stop: duration, step }, &mut rec, &mut *pb);
+    let bare = |c: &String| c.split_once('.').map(|x| x.1.to_string()).unwrap_or(c.clone());
     let mut columns = vec!["time".to_string()];
-    columns.extend(sys.columns.iter().map(|c| c.split_once('.').map(|x| x.1.to_string()).unwrap_or(c.clone())));
-    let run = Run { columns, rows: rec.rows, error: None };
+    columns.extend(sys.columns.iter().map(bare));
+    let run = Run {
+        columns,
+        kinds: sys.kinds.clone(),
+        rows: rec.rows,
+        string_columns: sys.string_columns.iter().map(bare).collect(),
+        texts: rec.texts,
+        error: None,
+    };
     if let Some(dir) = a.out.parent() {
         std::fs::create_dir_all(dir)?;
     }
     write_csv(&a.out, &run)?;
-    r?;
-    println!("{} (GUID {}): {} s in steps of {} s, {} outputs, {} rows → {}", fmu.model_name, fmu.guid, duration, step, run.columns.len() - 1, run.rows.len(), a.out.display());
+    let end = r?;
+    let ended = match end {
+        End::Stop => format!("{duration} s"),
+        End::Terminated { time, .. } => {
+            println!("{} asked to terminate at t = {time} s (fmi2Terminated): the run ends there", fmu.model_name);
+            format!("{time} s of {duration} s")
+        }
+    };
+    println!(
+        "{} (GUID {}): {ended} in steps of {step} s, {} outputs, {} rows → {}",
+        fmu.model_name,
+        fmu.guid,
+        run.columns.len() - 1 + run.string_columns.len(),
+        run.rows.len(),
+        a.out.display()
+    );
     Ok(())
 }

@@ -138,6 +138,7 @@ impl Setup {
                 crate::fmu::Value::Real(x) => format!("{x:?}"),
                 crate::fmu::Value::Integer(i) => i.to_string(),
                 crate::fmu::Value::Boolean(b) => b.to_string(),
+                crate::fmu::Value::String(s) => s.clone(),
             };
             self.set_value(&name, &v).with_context(|| path.display().to_string())?;
         }

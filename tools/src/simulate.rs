@@ -12,7 +12,7 @@ use std::{
 use anyhow::{anyhow, bail, Context, Result};
 
 use crate::{
-    fmu::{Fmu, Value},
+    fmu::{Fmu, Kind, Value},
     master::{Element, Event, Experiment, MemoryRecorder, Recorder, Signal, System},
     pack::target_dir,
     plot::{self, Panel, Series},
@@ -179,10 +179,15 @@ pub struct Scenario {
     pub sets: Vec<(String, String, f64)>,
 }
 
-/// The results of a run: column names (`time` first) and rows.
+/// The results of a run: column names (`time` first), the type of each output
+/// column, and rows; String outputs apart (their names, and a row of texts per row,
+/// when they were recorded).
 pub struct Run {
     pub columns: Vec<String>,
+    pub kinds: Vec<Kind>,
     pub rows: Vec<(f64, Vec<f64>)>,
+    pub string_columns: Vec<String>,
+    pub texts: Vec<Vec<String>>,
     pub error: Option<anyhow::Error>,
 }
 
@@ -310,7 +315,7 @@ impl Loaded {
         let r = sys.run(&exp, &mut rec as &mut dyn Recorder, progress);
         let mut columns = vec!["time".to_string()];
         columns.extend(sys.columns.iter().cloned());
-        Ok(Run { columns, rows: rec.rows, error: r.err() })
+        Ok(Run { columns, kinds: sys.kinds.clone(), rows: rec.rows, string_columns: vec![], texts: vec![], error: r.err() })
     }
 }
 
@@ -338,14 +343,23 @@ pub fn scenario_of(a: &SimulateArgs) -> Result<Scenario> {
     Ok(Scenario { speed, failures: a.failures.clone(), seed: a.seed, eta_adm: a.eta_adm, duration: a.duration, step: a.step, every, sets: a.sets.clone() })
 }
 
+/// Writes the rows as CSV, each cell in its type's natural form: Reals as the
+/// shortest text that reads back to the same bits, Integers and Enumerations as
+/// integers, Booleans as 0 or 1 (so that numeric readers such as fmpy's `read_csv`
+/// take every column), Strings last, quoted by the CSV writer where they need it.
 pub fn write_csv(path: &Path, run: &Run) -> Result<()> {
     let mut w = csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
-    w.write_record(&run.columns)?;
-    let mut rec: Vec<String> = Vec::with_capacity(run.columns.len());
-    for (t, r) in &run.rows {
+    w.write_record(run.columns.iter().chain(&run.string_columns))?;
+    let mut rec: Vec<String> = Vec::with_capacity(run.columns.len() + run.string_columns.len());
+    let none = Vec::new();
+    for (i, (t, r)) in run.rows.iter().enumerate() {
         rec.clear();
         rec.push(format!("{t:?}"));
-        rec.extend(r.iter().map(|x| format!("{x:?}")));
+        rec.extend(r.iter().zip(&run.kinds).map(|(x, k)| match k {
+            Kind::Real | Kind::String => format!("{x:?}"),
+            Kind::Integer | Kind::Enumeration | Kind::Boolean => format!("{}", *x as i64),
+        }));
+        rec.extend(run.texts.get(i).unwrap_or(&none).iter().cloned());
         w.write_record(&rec)?;
     }
     w.flush()?;
@@ -513,7 +527,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
 fn seed_of(loaded: &Loaded) -> String {
     let bogie = loaded.ssd.components.iter().position(|c| c.name == "bogie");
     let bound = bogie.and_then(|i| loaded.ssd.components[i].parameters.iter().find(|(n, _)| n == "track.seed").map(|(_, v)| v.as_f64()));
-    let start = bogie.and_then(|i| loaded.fmus[i].var("track.seed").ok()).and_then(|v| v.start).map(|v| v.as_f64());
+    let start = bogie.and_then(|i| loaded.fmus[i].var("track.seed").ok()).and_then(|v| v.start.as_ref()).map(|v| v.as_f64());
     bound.or(start).map(|s| format!("{s}")).unwrap_or_else(|| "?".into())
 }
 
@@ -533,7 +547,7 @@ pub fn detector_parameter(loaded: &Loaded, sets: &[(String, String, f64)], name:
     if let Some(v) = ov.get(name) {
         return Some(v.as_f64());
     }
-    loaded.fmus[i].var(name).ok()?.start.map(|v| v.as_f64())
+    loaded.fmus[i].var(name).ok()?.start.as_ref().map(|v| v.as_f64())
 }
 
 pub fn limits_of(loaded: &Loaded, sc: &Scenario) -> Limits {

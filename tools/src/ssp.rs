@@ -123,6 +123,7 @@ pub fn ssd_xml(ssd: &Ssd, connectors: &[Vec<Connector>]) -> String {
                     Value::Real(r) => format!("<ssv:Real value=\"{r:?}\"/>"),
                     Value::Integer(i) => format!("<ssv:Integer value=\"{i}\"/>"),
                     Value::Boolean(b) => format!("<ssv:Boolean value=\"{b}\"/>"),
+                    Value::String(t) => format!("<ssv:String value=\"{}\"/>", esc(t)),
                 };
                 x += &format!("                  <ssv:Parameter name=\"{}\">{val}</ssv:Parameter>\n", esc(n));
             }
@@ -200,6 +201,7 @@ fn value_of(p: roxmltree::Node) -> Result<Value> {
                 "false" | "0" => false,
                 _ => bail!("bad Boolean '{v}'"),
             }),
+            "String" => Value::String(v.to_string()),
             t => bail!("parameter type {t} is not supported"),
         });
     }

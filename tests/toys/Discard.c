@@ -1,0 +1,26 @@
+/* Discard: y = time, until a step would pass `discard_at` (parameter, default 0.5 s):
+ * from then on every fmi2DoStep returns fmi2Discard without asking to terminate
+ * (fmi2Terminated false, fmi2LastSuccessfulTime = the start of the refused step),
+ * as a model whose solver fails there does. With `pending` true, every step returns
+ * fmi2Pending, as an asynchronous FMU would (canRunAsynchronuously is false: wrong). */
+#define MODEL_GUID "{5d1c0c4e-0b8e-4f0e-9a53-2f4d6a7b9c01}"
+#define N_REAL 2    /* 0: y, 1: discard_at */
+#define N_BOOLEAN 1 /* 0: pending */
+#include "toy.h"
+
+static void toy_start(Inst *m) {
+    m->r[0] = 0;
+    m->r[1] = 0.5;
+}
+
+static void toy_outputs(Inst *m) { m->r[0] = m->time; }
+
+static fmi2Status toy_step(Inst *m, double t, double h) {
+    if (m->b[0]) return fmi2Pending;
+    if (t + h > m->r[1] + 1e-12) {
+        m->last_successful_time = t;
+        say(m, fmi2Discard, "the step passes discard_at: refused");
+        return fmi2Discard;
+    }
+    return fmi2OK;
+}

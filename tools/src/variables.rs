@@ -1,0 +1,372 @@
+//! The model variables of an imported FMU as FMI 2.0 defines them: base type,
+//! causality, variability, `initial`, start value, declared type and, for an
+//! Enumeration, its items; which of them a master may set at which stage (FMI 2.0
+//! §2.2.7 and §4.2.4, the same rules as fmpy's `settable_in_instantiated` /
+//! `settable_in_initialization_mode`); and reading a value for a variable from text
+//! (`--set NAME=VALUE`), with a message that names the variable and the value.
+//!
+//! This reads `modelDescription.xml` itself (roxmltree) because the `fmi` crate's
+//! schema keeps neither String nor Enumeration start values, `declaredType` nor the
+//! type definitions.
+
+use std::collections::HashMap;
+
+use anyhow::{anyhow, bail, Result};
+pub use model_description::{default_initial, Causality, Initial, Value, Variability};
+
+/// The base type of a variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Kind {
+    Real,
+    Integer,
+    Boolean,
+    String,
+    Enumeration,
+}
+
+impl Kind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Real => "Real",
+            Kind::Integer => "Integer",
+            Kind::Boolean => "Boolean",
+            Kind::String => "String",
+            Kind::Enumeration => "Enumeration",
+        }
+    }
+}
+
+/// Where a master is in the FMI 2.0 Co-Simulation call sequence when it sets a value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// After fmi2Instantiate, before fmi2EnterInitializationMode.
+    Instantiated,
+    /// Between fmi2EnterInitializationMode and fmi2ExitInitializationMode.
+    Initialization,
+    /// Between communication steps.
+    Step,
+}
+
+/// One scalar variable of a model description.
+#[derive(Clone, Debug)]
+pub struct Var {
+    pub name: String,
+    pub vr: u32,
+    pub kind: Kind,
+    pub causality: Causality,
+    pub variability: Variability,
+    /// The effective `initial`: the attribute, or the standard's default.
+    pub initial: Option<Initial>,
+    pub start: Option<Value>,
+    pub declared_type: Option<String>,
+    /// An Enumeration's items (name, value), from its type definition.
+    pub items: Vec<(String, i32)>,
+}
+
+fn initial_name(i: Option<Initial>) -> &'static str {
+    i.map(Initial::name).unwrap_or("none")
+}
+
+impl Var {
+    pub fn is_output(&self) -> bool {
+        self.causality == Causality::Output
+    }
+
+    pub fn is_input(&self) -> bool {
+        self.causality == Causality::Input
+    }
+
+    /// Whether FMI 2.0 lets a master set this variable at `stage`; if not, the reason.
+    pub fn settable(&self, stage: Stage) -> Result<(), String> {
+        let n = &self.name;
+        let constant = self.variability == Variability::Constant;
+        let ok = match stage {
+            Stage::Instantiated => {
+                self.is_input() || (!constant && matches!(self.initial, Some(Initial::Exact | Initial::Approx)))
+            }
+            Stage::Initialization => {
+                self.is_input()
+                    || (self.causality != Causality::Parameter && self.variability == Variability::Tunable)
+                    || (!constant && self.initial == Some(Initial::Exact))
+            }
+            Stage::Step => {
+                self.is_input() || (self.causality == Causality::Parameter && self.variability == Variability::Tunable)
+            }
+        };
+        if ok {
+            return Ok(());
+        }
+        let what = format!("{n} is a {} {}", self.variability.name(), self.causality.name());
+        Err(match (self.causality, self.variability) {
+            (Causality::Independent, _) => format!("{n} is the independent variable (the time): no master sets it"),
+            (_, Variability::Constant) => format!("{what}: a constant is never set"),
+            (Causality::CalculatedParameter, _) => format!("{what}: the FMU computes it from the parameters"),
+            _ if self.initial == Some(Initial::Calculated) => format!(
+                "{what} with initial=\"calculated\": the FMU computes it; FMI 2.0 lets a master set only inputs and \
+                 variables with initial=\"exact\" or \"approx\""
+            ),
+            _ if stage == Stage::Step => format!(
+                "{what} (initial=\"{}\"): FMI 2.0 lets a master set it only before the end of initialisation; \
+                 during the run only inputs and tunable parameters can change",
+                initial_name(self.initial)
+            ),
+            _ => format!(
+                "{what} with initial=\"{}\": FMI 2.0 lets a master set it only before fmi2EnterInitializationMode",
+                initial_name(self.initial)
+            ),
+        })
+    }
+
+    /// Whether the variable can be given a start value before or at initialisation.
+    pub fn settable_at_start(&self) -> Result<(), String> {
+        self.settable(Stage::Instantiated).or_else(|_| self.settable(Stage::Initialization))
+    }
+
+    /// Reads a value for this variable from text: Real and Integer numbers,
+    /// Booleans `true/false/1/0` in any case, an Enumeration's number or item name,
+    /// any String. The error names the variable and the value.
+    pub fn parse(&self, text: &str) -> Result<Value, String> {
+        let n = &self.name;
+        let t = text.trim();
+        match self.kind {
+            Kind::Real => t
+                .parse::<f64>()
+                .map(Value::Real)
+                .map_err(|_| format!("{n} is a Real; {text:?} is not a number")),
+            Kind::Integer => parse_integer(t).map(Value::Integer).map_err(|why| format!("{n} is an Integer; {text:?} {why}")),
+            Kind::Boolean => match t.to_ascii_lowercase().as_str() {
+                "true" | "1" => Ok(Value::Boolean(true)),
+                "false" | "0" => Ok(Value::Boolean(false)),
+                _ => Err(format!("{n} is a Boolean; {text:?} is not one of true, false, 1, 0")),
+            },
+            Kind::String => Ok(Value::String(text.to_string())),
+            Kind::Enumeration => {
+                if let Some((_, v)) = self.items.iter().find(|(name, _)| name == t) {
+                    return Ok(Value::Integer(*v));
+                }
+                let items: Vec<String> = self.items.iter().map(|(name, v)| format!("{name} = {v}")).collect();
+                let of = self.declared_type.as_deref().map(|d| format!(" of type {d}")).unwrap_or_default();
+                match parse_integer(t) {
+                    Ok(v) if self.items.is_empty() || self.items.iter().any(|(_, x)| *x == v) => Ok(Value::Integer(v)),
+                    _ => Err(format!("{n} is an Enumeration{of}; {text:?} is not one of its items ({})", items.join(", "))),
+                }
+            }
+        }
+    }
+}
+
+fn parse_integer(t: &str) -> Result<i32, &'static str> {
+    if let Ok(i) = t.parse::<i32>() {
+        return Ok(i);
+    }
+    let digits = t.strip_prefix(['-', '+']).unwrap_or(t);
+    if !digits.is_empty() && digits.chars().all(|c| c.is_ascii_digit()) {
+        return Err("is outside the Integer range (32 bits)");
+    }
+    match t.parse::<f64>() {
+        // 2.0 or 1e3 name an integer; 2.5 does not.
+        Ok(x) if x.fract() == 0.0 && x.abs() <= i32::MAX as f64 => Ok(x as i32),
+        Ok(x) if x.fract() == 0.0 => Err("is outside the Integer range (32 bits)"),
+        _ => Err("is not an integer"),
+    }
+}
+
+/// The FMI version a model description declares, read before anything else so that
+/// an FMU of another FMI version is named as such.
+pub fn fmi_version(xml: &str) -> Result<String> {
+    let doc = roxmltree::Document::parse(xml).map_err(|e| anyhow!("malformed modelDescription.xml: not well-formed XML: {e}"))?;
+    let root = doc.root_element();
+    if root.tag_name().name() != "fmiModelDescription" {
+        bail!("modelDescription.xml has the root element <{}>, not <fmiModelDescription>", root.tag_name().name());
+    }
+    root.attribute("fmiVersion")
+        .map(str::to_string)
+        .ok_or_else(|| anyhow!("modelDescription.xml has no fmiVersion attribute"))
+}
+
+/// The refusal of a model description that is not FMI 2.0, naming what it is.
+pub fn check_version(version: &str) -> Result<()> {
+    let what = match version.split('.').next() {
+        Some("2") => return Ok(()),
+        Some("1") => "an FMI 1.0 FMU",
+        Some("3") => "an FMI 3.0 FMU",
+        _ => "an FMU of an unknown FMI version",
+    };
+    bail!("this is {what} (fmiVersion=\"{version}\"); this master imports FMI 2.0 Co-Simulation FMUs only")
+}
+
+fn attr_enum<T: Copy>(node: roxmltree::Node, attr: &str, default: Option<T>, table: &[(&str, T)]) -> Result<Option<T>> {
+    match node.attribute(attr) {
+        None => Ok(default),
+        Some(v) => table
+            .iter()
+            .find(|(n, _)| *n == v)
+            .map(|(_, t)| Some(*t))
+            .ok_or_else(|| anyhow!("{attr}=\"{v}\" is not an FMI 2.0 {attr}")),
+    }
+}
+
+/// The variables of an FMI 2.0 model description, in document order.
+pub fn read(xml: &str) -> Result<Vec<Var>> {
+    let doc = roxmltree::Document::parse(xml).map_err(|e| anyhow!("malformed modelDescription.xml: not well-formed XML: {e}"))?;
+    let root = doc.root_element();
+    let child = |name: &str| root.children().find(|c| c.is_element() && c.tag_name().name() == name);
+    // Enumeration types: name → items.
+    let mut types: HashMap<&str, Vec<(String, i32)>> = HashMap::new();
+    for st in child("TypeDefinitions").iter().flat_map(|t| t.children()).filter(|c| c.has_tag_name("SimpleType")) {
+        let Some(name) = st.attribute("name") else { continue };
+        if let Some(e) = st.children().find(|c| c.has_tag_name("Enumeration")) {
+            let mut items = Vec::new();
+            for it in e.children().filter(|c| c.has_tag_name("Item")) {
+                let item = it.attribute("name").unwrap_or_default().to_string();
+                let value = it
+                    .attribute("value")
+                    .and_then(|v| v.trim().parse().ok())
+                    .ok_or_else(|| anyhow!("type {name}: item {item} has no Integer value"))?;
+                items.push((item, value));
+            }
+            types.insert(name, items);
+        }
+    }
+    let mv = child("ModelVariables").ok_or_else(|| anyhow!("modelDescription.xml has no ModelVariables"))?;
+    let mut vars = Vec::new();
+    for sv in mv.children().filter(|c| c.has_tag_name("ScalarVariable")) {
+        let name = sv.attribute("name").ok_or_else(|| anyhow!("a ScalarVariable has no name"))?.to_string();
+        let ctx = |e: anyhow::Error| e.context(format!("variable '{name}'"));
+        let vr = sv
+            .attribute("valueReference")
+            .and_then(|v| v.trim().parse().ok())
+            .ok_or_else(|| anyhow!("variable '{name}' has no valueReference"))?;
+        use Causality as C;
+        use Variability as V;
+        let causality = attr_enum(
+            sv,
+            "causality",
+            Some(C::Local),
+            &[
+                ("parameter", C::Parameter),
+                ("calculatedParameter", C::CalculatedParameter),
+                ("input", C::Input),
+                ("output", C::Output),
+                ("local", C::Local),
+                ("independent", C::Independent),
+            ],
+        )
+        .map_err(ctx)?
+        .unwrap_or(C::Local);
+        let variability = attr_enum(
+            sv,
+            "variability",
+            Some(V::Continuous),
+            &[("constant", V::Constant), ("fixed", V::Fixed), ("tunable", V::Tunable), ("discrete", V::Discrete), ("continuous", V::Continuous)],
+        )
+        .map_err(ctx)?
+        .unwrap_or(V::Continuous);
+        let initial = attr_enum(
+            sv,
+            "initial",
+            default_initial(causality, variability),
+            &[("exact", Initial::Exact), ("approx", Initial::Approx), ("calculated", Initial::Calculated)],
+        )
+        .map_err(ctx)?;
+        let ty = sv.children().find(|c| c.is_element()).ok_or_else(|| anyhow!("variable '{name}' has no type element"))?;
+        let kind = match ty.tag_name().name() {
+            "Real" => Kind::Real,
+            "Integer" => Kind::Integer,
+            "Boolean" => Kind::Boolean,
+            "String" => Kind::String,
+            "Enumeration" => Kind::Enumeration,
+            t => bail!("variable '{name}' has the type <{t}>, not an FMI 2.0 type"),
+        };
+        let declared_type = ty.attribute("declaredType").map(str::to_string);
+        let items = match (kind, &declared_type) {
+            (Kind::Enumeration, Some(d)) => types.get(d.as_str()).cloned().unwrap_or_default(),
+            _ => vec![],
+        };
+        let mut var = Var { name: name.clone(), vr, kind, causality, variability, initial, start: None, declared_type, items };
+        if let Some(s) = ty.attribute("start") {
+            var.start = Some(var.parse(s).map_err(|why| anyhow!("the start value of {why}"))?);
+        }
+        vars.push(var);
+    }
+    Ok(vars)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MD: &str = r#"<fmiModelDescription fmiVersion="2.0" modelName="m" guid="g">
+      <TypeDefinitions><SimpleType name="Mode"><Enumeration><Item name="Off" value="1"/><Item name="On" value="2"/></Enumeration></SimpleType></TypeDefinitions>
+      <ModelVariables>
+        <ScalarVariable name="time" valueReference="0" causality="independent" variability="continuous"><Real/></ScalarVariable>
+        <ScalarVariable name="h" valueReference="1" causality="output" variability="continuous" initial="exact"><Real start="1"/></ScalarVariable>
+        <ScalarVariable name="v" valueReference="2" causality="output" variability="continuous"><Real/></ScalarVariable>
+        <ScalarVariable name="k" valueReference="3" causality="parameter" variability="fixed"><Integer start="3"/></ScalarVariable>
+        <ScalarVariable name="g" valueReference="4" causality="parameter" variability="tunable"><Real start="9.81"/></ScalarVariable>
+        <ScalarVariable name="c" valueReference="5" causality="local" variability="constant"><Real start="2"/></ScalarVariable>
+        <ScalarVariable name="mode" valueReference="6" causality="input" variability="discrete"><Enumeration declaredType="Mode" start="1"/></ScalarVariable>
+        <ScalarVariable name="s" valueReference="7" causality="parameter" variability="fixed"><String start="a b"/></ScalarVariable>
+        <ScalarVariable name="b" valueReference="8" causality="input" variability="discrete"><Boolean start="false"/></ScalarVariable>
+        <ScalarVariable name="a" valueReference="9" causality="local" variability="continuous" initial="approx"><Real start="0"/></ScalarVariable>
+        <ScalarVariable name="p" valueReference="10" causality="calculatedParameter" variability="fixed"><Real/></ScalarVariable>
+      </ModelVariables></fmiModelDescription>"#;
+
+    fn var<'a>(vars: &'a [Var], n: &str) -> &'a Var {
+        vars.iter().find(|v| v.name == n).unwrap()
+    }
+
+    #[test]
+    fn settable_follows_the_fmi2_table() {
+        let vars = read(MD).unwrap();
+        let at = |n: &str, s: Stage| var(&vars, n).settable(s).is_ok();
+        // An initial="exact" state (BouncingBall's h): before and in initialisation, not during the run.
+        assert!(at("h", Stage::Instantiated) && at("h", Stage::Initialization) && !at("h", Stage::Step));
+        // initial="approx": before initialisation only.
+        assert!(at("a", Stage::Instantiated) && !at("a", Stage::Initialization));
+        // Fixed parameter: until the run; tunable: also during it; inputs always.
+        assert!(at("k", Stage::Instantiated) && !at("k", Stage::Step));
+        assert!(at("g", Stage::Step) && at("mode", Stage::Step) && at("b", Stage::Instantiated));
+        for n in ["time", "v", "c", "p"] {
+            for s in [Stage::Instantiated, Stage::Initialization, Stage::Step] {
+                assert!(!at(n, s), "{n} must not be settable at {s:?}");
+            }
+        }
+        let why = var(&vars, "v").settable(Stage::Instantiated).unwrap_err();
+        assert!(why.contains("initial=\"calculated\""), "{why}");
+        let why = var(&vars, "k").settable(Stage::Step).unwrap_err();
+        assert!(why.contains("k is a fixed parameter") && why.contains("during the run"), "{why}");
+        assert!(var(&vars, "c").settable(Stage::Instantiated).unwrap_err().contains("constant"));
+    }
+
+    #[test]
+    fn values_are_read_by_type_with_named_errors() {
+        let vars = read(MD).unwrap();
+        let p = |n: &str, t: &str| var(&vars, n).parse(t);
+        assert_eq!(p("k", "2"), Ok(Value::Integer(2)));
+        assert_eq!(p("k", "2.5").unwrap_err(), "k is an Integer; \"2.5\" is not an integer");
+        assert!(p("k", "3000000000").unwrap_err().contains("outside the Integer range"));
+        assert_eq!(p("g", "abc").unwrap_err(), "g is a Real; \"abc\" is not a number");
+        for (t, b) in [("True", true), ("FALSE", false), ("1", true), ("0", false)] {
+            assert_eq!(p("b", t), Ok(Value::Boolean(b)));
+        }
+        assert!(p("b", "yes").unwrap_err().contains("b is a Boolean; \"yes\""));
+        assert_eq!(p("mode", "On"), Ok(Value::Integer(2)));
+        assert_eq!(p("mode", "1"), Ok(Value::Integer(1)));
+        let e = p("mode", "3").unwrap_err();
+        assert!(e.contains("Enumeration of type Mode") && e.contains("Off = 1, On = 2"), "{e}");
+        assert_eq!(p("s", " x "), Ok(Value::String(" x ".into())));
+        assert_eq!(var(&vars, "s").start, Some(Value::String("a b".into())));
+        assert_eq!(var(&vars, "mode").start, Some(Value::Integer(1)));
+    }
+
+    #[test]
+    fn other_fmi_versions_are_named() {
+        assert!(check_version("2.0").is_ok());
+        let e = check_version("3.0").unwrap_err().to_string();
+        assert!(e.contains("FMI 3.0 FMU") && e.contains("FMI 2.0 Co-Simulation"), "{e}");
+        assert!(check_version("1.0").unwrap_err().to_string().contains("FMI 1.0 FMU"));
+        let v = fmi_version(r#"<fmiModelDescription fmiVersion="3.0" instantiationToken="x"/>"#).unwrap();
+        assert_eq!(v, "3.0");
+    }
+}
