@@ -110,6 +110,14 @@ def test_a_discard_without_termination_is_reported_and_the_rows_kept(toy, tmp_pa
     assert_same_as_fmpy(header, rows, ref[:-1])
 
 
+def test_an_fmu_error_stops_the_run_with_its_message_and_keeps_the_rows(toy, tmp_path):
+    r, header, rows = run(toy["Discard"], tmp_path, "error_at=0.3", check=False)
+    err = error_lines(r)
+    assert r.returncode == 1 and len(err) == 1, r.stderr
+    assert "fmi2DoStep at t = 0.30000000000000004 s returned Error" in err[0] and "the model fails" in err[0], err[0]
+    assert [float(t) for t in column(header, rows, "time")] == [k * 0.1 for k in range(4)]
+
+
 def test_an_asynchronous_step_is_refused_clearly(toy, tmp_path):
     r, _, _ = run(toy["Discard"], tmp_path, "pending=true", check=False)
     assert r.returncode == 1 and "returned fmi2Pending" in r.stderr and "asynchronously" in r.stderr, r.stderr

@@ -2,6 +2,7 @@
 SSP package in independent masters (fmpy.ssp, OSP libcosim), any third-party FMU
 (pythonfmu), and untrusted archives."""
 
+import json
 import os
 import pathlib
 import shutil
@@ -301,13 +302,31 @@ def test_third_party_fmu_from_pythonfmu(tmp_path, harmonic_fmu):
     assert np.allclose(r["x"][1:], 3 * np.sin(2 * np.pi * 0.75 * r["time"][1:]), atol=1e-12)
 
 
-def test_master_stops_with_the_fmu_message_and_keeps_the_rows(tmp_path, harmonic_fmu):
+def test_a_pythonfmu_fmu_that_stops_ends_the_run_as_in_fmpy(tmp_path, harmonic_fmu):
+    # pythonfmu answers a do_step that returns False with fmi2Discard and
+    # fmi2Terminated = true: the FMU asks to end at its last successful time (0.5 s).
+    # (An FMU error, and a Discard without termination: tests/test_importer.py.)
     out = tmp_path / "h.csv"
     r = bogie("run", harmonic_fmu, "--duration", 2, "--step", 0.01, "--set", "fail_at=0.5", "--out", out, check=False, env=python_env())
-    assert r.returncode == 1
-    assert "fmi2DoStep at t = 0.5" in r.stderr, r.stderr
+    assert r.returncode == 0 and "asked to terminate at t = 0.5 s" in r.stdout, r.stderr
     kept = read_csv(str(out))
-    assert abs(kept["time"][-1] - 0.5) < 1e-9 and len(kept) == 51
+    ref = fmpy_in_subprocess(harmonic_fmu, {"fail_at": 0.5}, 2, 0.01)
+    assert list(kept["time"]) == ref["time"]
+    # Harmonic evaluates sin at current_time + step_size: fmpy's step is t_{k+1} - t_k,
+    # ours the constant h, so the two differ in the last bits of the argument.
+    assert np.allclose(kept["x"], ref["x"], rtol=0, atol=1e-13)
+    assert len(kept) == 52 and kept["time"][-1] == kept["time"][-2] == 0.5
+
+
+def fmpy_in_subprocess(fmu, start, stop, step):
+    """fmpy's simulate_fmu on a pythonfmu FMU, in its own process (the FMU embeds Python)."""
+    code = (
+        "import json, sys; from fmpy import simulate_fmu; "
+        f"r = simulate_fmu({str(fmu)!r}, start_values={start!r}, stop_time={stop}, output_interval={step}); "
+        "print(json.dumps({'time': [float(t) for t in r['time']], 'x': [float(x) for x in r['x']]}))"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return json.loads(p.stdout)
 
 
 # ---- untrusted archives: each refused with one clear error, nothing written outside

@@ -5,6 +5,7 @@
   <ModelVariables>
     <ScalarVariable name="y" valueReference="0" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>
     <ScalarVariable name="discard_at" valueReference="1" causality="parameter" variability="fixed"><Real start="0.5"/></ScalarVariable>
+    <ScalarVariable name="error_at" valueReference="2" causality="parameter" variability="fixed"><Real start="1e300"/></ScalarVariable>
     <ScalarVariable name="pending" valueReference="0" causality="parameter" variability="fixed"><Boolean start="false"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
