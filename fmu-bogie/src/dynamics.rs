@@ -7,6 +7,7 @@
 //! M p̈ + C ṗ + K p = G u,     q = [p, ṗ],     q̇ = A q + B u
 //! ```
 
+use crate::variables::start;
 use nalgebra::{SMatrix, SVector};
 
 pub const NP: usize = 6;
@@ -61,18 +62,18 @@ pub struct Bogie {
 
 impl Bogie {
     pub const NOMINAL: Bogie = Bogie {
-        m_b: 2400.0,
-        j_b: 2.28e3,
-        m_w: 1400.0,
-        m_r: 175.0,
-        a_b: 1.25,
-        k_b: 0.616e6,
-        c_b: 9.05e3,
-        k_r: 70e6,
-        c_r: 60e3,
-        k_h: 1500e6,
-        d1: 0.0,
-        d2: 0.0,
+        m_b: start::M_B,
+        j_b: start::J_B,
+        m_w: start::M_W,
+        m_r: start::M_R,
+        a_b: start::A_B,
+        k_b: start::K_B,
+        c_b: start::C_B,
+        k_r: start::K_R,
+        c_r: start::C_R,
+        k_h: start::K_H,
+        d1: start::DAMPER1_FAILURE,
+        d2: start::DAMPER2_FAILURE,
     };
 
     /// Damping per wheel of axle 1 and 2, N s/m.

@@ -74,7 +74,16 @@ pub struct TrackSpec {
 impl TrackSpec {
     /// The paper's QN2 track: 300 components, 3–120 m, 2000 m, η_adm = 10 mm.
     pub fn paper(seed: i32) -> Self {
-        TrackSpec { seed, components: 300, lambda_min: 3.0, lambda_max: 120.0, length: 2000.0, fade_length: 100.0, eta_adm: 0.010 }
+        use crate::variables::start;
+        TrackSpec {
+            seed,
+            components: start::TRACK_COMPONENTS as usize,
+            lambda_min: start::TRACK_LAMBDA_MIN,
+            lambda_max: start::TRACK_LAMBDA_MAX,
+            length: start::TRACK_LENGTH,
+            fade_length: start::TRACK_FADE_LENGTH,
+            eta_adm: start::TRACK_ETA_ADM,
+        }
     }
 
     pub fn validate(&self) -> Vec<String> {

@@ -47,21 +47,22 @@ pub struct Config {
 
 impl Default for Config {
     fn default() -> Self {
+        use crate::variables::start;
         Config {
-            wheelbase: 2.5,
-            window: 8.0,
-            update_interval: 0.5,
-            lambda_min: 3.0,
-            lambda_max: 120.0,
-            filter: true,
-            filter_order: 4,
-            threshold: 6.0,
-            alarm_windows: 4,
-            v_min: 15.0,
-            bare_limit: 0.85,
-            wheel_diameter: 0.92,
-            sum_rate: DEFAULT_SUM_RATE,
-            learn_time: 0.0,
+            wheelbase: start::WHEELBASE,
+            window: start::WINDOW,
+            update_interval: start::UPDATE_INTERVAL,
+            lambda_min: start::LAMBDA_MIN,
+            lambda_max: start::LAMBDA_MAX,
+            filter: start::FILTER,
+            filter_order: start::FILTER_ORDER as _,
+            threshold: start::THRESHOLD,
+            alarm_windows: start::ALARM_WINDOWS as _,
+            v_min: start::V_MIN,
+            bare_limit: start::BARE_LIMIT,
+            wheel_diameter: start::WHEEL_DIAMETER,
+            sum_rate: start::SUM_RATE,
+            learn_time: start::LEARN_TIME,
         }
     }
 }
@@ -72,7 +73,7 @@ pub const NOTCH_Q: f64 = 4.0;
 /// Default `sum_rate`, Hz: above 2·V/λ_min = 100 Hz at the largest speed the interface
 /// accepts (V ≤ 150 m/s) with λ_min = 3 m, a power of two so that D = 16 divides the
 /// default window and hop at 2048 Hz.
-pub const DEFAULT_SUM_RATE: f64 = 128.0;
+pub const DEFAULT_SUM_RATE: f64 = crate::variables::start::SUM_RATE;
 
 /// Relative speed change that triggers a new band-pass design.
 pub const REDESIGN: f64 = 0.005;

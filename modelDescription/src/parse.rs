@@ -403,5 +403,21 @@ pub fn codegen(xml: &str) -> Result<String, ParseError> {
         let _ = writeln!(s, "    pub const {}: u32 = {};", const_name(&v.name), v.value_reference);
     }
     let _ = writeln!(s, "}}");
+    let _ = writeln!(s, "/// Start values from the model description, one typed constant per variable that has one");
+    let _ = writeln!(s, "/// (the defaults of the model code: the XML is their one source).");
+    let _ = writeln!(s, "#[allow(dead_code)]");
+    let _ = writeln!(s, "pub mod start {{");
+    for v in &md.variables {
+        let (ty, value) = match &v.start {
+            None => continue,
+            Some(Start::Real(x)) => ("f64", format!("{x:?}")),
+            Some(Start::Integer(i)) => ("i32", i.to_string()),
+            Some(Start::Boolean(b)) => ("bool", b.to_string()),
+            Some(Start::String(t)) => ("&str", format!("{t:?}")),
+        };
+        let _ = writeln!(s, "    /// `{}`", v.name);
+        let _ = writeln!(s, "    pub const {}: {ty} = {value};", const_name(&v.name));
+    }
+    let _ = writeln!(s, "}}");
     Ok(s)
 }

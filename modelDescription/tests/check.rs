@@ -11,7 +11,15 @@ fn bogie_track_xml_passes_all_checks() {
     md.check().unwrap();
     assert_eq!(md.cs_model_identifier.as_deref(), Some("BogieTrack"));
     assert_eq!(md.variables.len(), 42);
-    assert!(codegen(BOGIE).unwrap().contains("pub const TRACK_SEED: u32 = 18;"));
+    let code = codegen(BOGIE).unwrap();
+    assert!(code.contains("pub const TRACK_SEED: u32 = 18;"));
+    // The start values the model code defaults to, typed, from the XML (m_b 2400 kg,
+    // the seed 1, track.external false): no hand copy of them is left in the code.
+    for line in ["pub const M_B: f64 = 2400.0;", "pub const TRACK_SEED: i32 = 1;", "pub const TRACK_EXTERNAL: bool = false;"] {
+        assert!(code.contains(line), "codegen lacks {line}");
+    }
+    let edited = broken(r#"<Real unit="kg" start="2400""#, r#"<Real unit="kg" start="2500""#);
+    assert!(codegen(&edited).unwrap().contains("pub const M_B: f64 = 2500.0;"));
 }
 
 fn broken(from: &str, to: &str) -> String {
