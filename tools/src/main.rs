@@ -22,6 +22,7 @@ mod scenario;
 mod simulate;
 mod ssp;
 mod study;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 
@@ -51,6 +52,9 @@ enum Command {
     /// A reference file for your vehicle: from the model (--set, --ssv) or from
     /// healthy recordings (--healthy); --fmu packs it into a CccDetector.fmu.
     Calibrate(calibrate::CalibrateArgs),
+    /// Many runs of any SSP system from a scenario table (CSV), on all cores, resumable;
+    /// a Parquet summary (`bogie sweep grid` writes full-factorial tables).
+    Sweep(sweep::SweepArgs),
     /// A synthetic measured recording (BogieTrack + sensor noise + wheel lines) as CSV.
     Record(record::RecordArgs),
 }
@@ -67,6 +71,7 @@ fn main() {
         Command::Study(a) => study::run(&a),
         Command::Calibrate(a) => calibrate::run(&a),
         Command::Record(a) => record::run(&a),
+        Command::Sweep(a) => sweep::run(&a),
     };
     if let Err(e) = r {
         eprintln!("bogie: error: {e:#}");

@@ -78,6 +78,7 @@ pub fn run(a: &PaperArgs) -> Result<()> {
                 step: 1.0 / 2048.0,
                 every: 1,
                 sets: sets.clone(),
+                events: vec![],
             };
             let run = loaded.run(&sc, &mut |_, _| {})?;
             if let Some(e) = run.error {

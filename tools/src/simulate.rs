@@ -177,6 +177,8 @@ pub struct Scenario {
     pub step: f64,
     pub every: usize,
     pub sets: Vec<(String, String, f64)>,
+    /// Timed changes of any variable (`bogie sweep`'s ELEMENT.VARIABLE@T columns).
+    pub events: Vec<Event>,
 }
 
 /// The results of a run: column names (`time` first) and rows.
@@ -291,6 +293,7 @@ impl Loaded {
             .iter()
             .filter(|f| f.time > 0.0)
             .map(|f| Event { time: f.time, element: "bogie".into(), variable: format!("damper{}_failure", f.axle), value: Value::Real(f.degree) })
+            .chain(sc.events.iter().cloned())
             .collect();
         let mut sys = System::new(&elements, &self.ssd.connections, signals, events)?;
         // The rows are kept for the verdict and the plots: refuse, with the way out,
@@ -335,7 +338,7 @@ pub fn scenario_of(a: &SimulateArgs) -> Result<Scenario> {
             k as usize
         }
     };
-    Ok(Scenario { speed, failures: a.failures.clone(), seed: a.seed, eta_adm: a.eta_adm, duration: a.duration, step: a.step, every, sets: a.sets.clone() })
+    Ok(Scenario { speed, failures: a.failures.clone(), seed: a.seed, eta_adm: a.eta_adm, duration: a.duration, step: a.step, every, sets: a.sets.clone(), events: vec![] })
 }
 
 pub fn write_csv(path: &Path, run: &Run) -> Result<()> {

@@ -14,9 +14,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use fmu_detector::reference::Reference;
 use fmu_detector::verdict::{FEATURE_NAMES, N_FEATURES};
 use fmu_detector::{Config, Detector, Output};
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 #[derive(clap::Args, Clone, Debug)]
@@ -75,6 +73,14 @@ pub struct StudyArgs {
     /// Write the compact table (markdown) to this file too.
     #[arg(long)]
     pub table: Option<PathBuf>,
+    /// Write the study's scenario table (CSV) here: `bogie sweep --in-process
+    /// --scenarios FILE` runs the same runs.
+    #[arg(long)]
+    pub scenarios_out: Option<PathBuf>,
+    /// Write the summary of every run to DIR/summary.parquet (the columns of `bogie
+    /// sweep --in-process`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// The shipped reference of the detector for `filter` (the file `bogie pack` puts in
@@ -127,24 +133,8 @@ pub fn detect(cfg: Config, fs: f64, reference: Option<Arc<Reference>>, a1: &[f64
 
 /// Runs `f` over `jobs` on `threads` threads with a progress bar; results in order.
 pub fn parallel<T: Send + Sync, R: Send>(jobs: Vec<T>, threads: usize, what: &str, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
-    let pb = ProgressBar::new(jobs.len() as u64);
-    pb.set_style(ProgressStyle::with_template(&format!("{{bar:40}} {{pos}}/{{len}} {what}, {{elapsed}} elapsed, ETA {{eta}}")).unwrap());
-    let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<R>>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
-    std::thread::scope(|s| {
-        for _ in 0..threads.max(1) {
-            s.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                if i >= jobs.len() {
-                    break;
-                }
-                let r = f(&jobs[i]);
-                results.lock().unwrap()[i] = Some(r);
-                pb.inc(1);
-            });
-        }
-    });
-    pb.finish_and_clear();
+    crate::sweep::pool(&jobs, threads, what, false, || (), |_, j| f(j), |i, r| results.lock().unwrap()[i] = Some(r));
     results.into_inner().unwrap().into_iter().map(|r| r.unwrap()).collect()
 }
 
@@ -317,26 +307,59 @@ impl Results {
     }
 }
 
-/// Runs the study grid; `learn` sets the detector's learn_time.
-pub fn run_grid(args: &StudyArgs, setup: &Setup, cfg: Config, reference: Option<Arc<Reference>>) -> Result<Results> {
-    let conditions = conditions(&args.failures, &args.both)?;
-    let mut jobs = Vec::new();
+/// A row of the study grid: speed index, condition index, the table's cells.
+pub type GridRow = (usize, usize, Vec<String>);
+
+/// The study grid as a scenario table: speeds × conditions × seeds, in that order.
+/// Returns the header and the rows with their (speed, condition) cells.
+pub fn grid_table(args: &StudyArgs, conditions: &[Condition]) -> (Vec<String>, Vec<GridRow>) {
+    let at = if args.onset > 0.0 { format!("@{}", args.onset) } else { String::new() };
+    let header = ["run", "speed", "duration", "step", "nuisance", &format!("bogie.damper1_failure{at}"), &format!("bogie.damper2_failure{at}"), "bogie.track.seed"];
+    let mut rows = Vec::new();
     for (s, &kmh) in args.speeds.iter().enumerate() {
         for (c, cond) in conditions.iter().enumerate() {
             for k in 0..args.seeds as i32 {
-                jobs.push((s, c, kmh, *cond, args.first_seed + k));
+                let seed = args.first_seed + k;
+                let id = format!("{kmh}kmh-d{}-{}-s{seed}", cond.d1, cond.d2);
+                let cells = vec![id, format!("{kmh}"), format!("{}", args.duration), format!("{}", 1.0 / args.fs), format!("{}", (!args.clean) as u8), format!("{}", cond.d1), format!("{}", cond.d2), format!("{seed}")];
+                rows.push((s, c, cells));
             }
         }
     }
-    let results = parallel(jobs.clone(), threads(args.jobs), "runs", |&(_, _, kmh, cond, seed)| {
-        let spec = RunSpec { speed_kmh: kmh, d1: cond.d1, d2: cond.d2, onset: args.onset, seed, duration: args.duration, fs: args.fs, nuisance: !args.clean };
-        run_one(setup, cfg, reference.clone(), &spec, cond.axle())
+    (header.iter().map(|h| h.to_string()).collect(), rows)
+}
+
+/// Runs the study grid; `learn` sets the detector's learn_time. The grid is a
+/// scenario table run by the sweep's in-process runner ([`crate::sweep::StudyRunner`]):
+/// `bogie sweep --in-process` on the table of `--scenarios-out` gives the same runs.
+pub fn run_grid(args: &StudyArgs, setup: &Setup, reference: Option<Arc<Reference>>, check_reference: bool) -> Result<(Results, Vec<crate::sweep::Summary>)> {
+    use crate::sweep::{read_table_text, StudyRunner};
+    let conditions = conditions(&args.failures, &args.both)?;
+    let (header, cells) = grid_table(args, &conditions);
+    let mut csv = header.join(",") + "\n";
+    for (_, _, c) in &cells {
+        csv += &(c.join(",") + "\n");
+    }
+    if let Some(p) = &args.scenarios_out {
+        std::fs::write(p, &csv).with_context(|| format!("writing {}", p.display()))?;
+    }
+    let (rows, _) = read_table_text(&csv, "the study grid")?;
+    let mut runner = StudyRunner::new(setup.clone(), reference);
+    runner.check_reference = check_reference;
+    let jobs: Vec<_> = rows.iter().zip(&cells).map(|(r, (s, c, _))| (*s, *c, r)).collect();
+    let results = parallel(jobs.clone(), threads(args.jobs), "runs", |&(_, _, row)| {
+        let t0 = std::time::Instant::now();
+        let r = runner.job(row).and_then(|j| runner.outcome(&j));
+        (r, t0.elapsed().as_secs_f64())
     });
     let mut runs: Vec<Vec<Vec<Outcome>>> = (0..args.speeds.len()).map(|_| (0..conditions.len()).map(|_| Vec::new()).collect()).collect();
-    for ((s, c, ..), r) in jobs.iter().zip(results) {
-        runs[*s][*c].push(r?);
+    let mut summary = Vec::new();
+    for ((s, c, row), (r, wall_s)) in jobs.iter().zip(results) {
+        let o = r?;
+        summary.push(crate::sweep::Summary { id: row.id.clone(), key: row.key.clone(), ok: true, error: None, wall_s, values: crate::sweep::study_values(&o) });
+        runs[*s][*c].push(o);
     }
-    Ok(Results { speeds: args.speeds.clone(), conditions, seeds: args.seeds as usize, runs })
+    Ok((Results { speeds: args.speeds.clone(), conditions, seeds: args.seeds as usize, runs }, summary))
 }
 
 pub fn run(args: &StudyArgs) -> Result<()> {
@@ -354,6 +377,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
         }
     }
     let cfg = setup.detector_config()?;
+    let check_reference = !args.any_reference && args.learn.is_none();
     let reference = if args.learn.is_some() {
         // The base only lends its signatures (if it covers the learned speeds).
         match args.reference.as_deref() {
@@ -364,7 +388,12 @@ pub fn run(args: &StudyArgs) -> Result<()> {
         load_reference_checked(args.reference.as_deref(), &cfg, !args.any_reference)?
     };
     let t0 = std::time::Instant::now();
-    let res = run_grid(args, &setup, cfg, reference.clone())?;
+    let (res, summary) = run_grid(args, &setup, reference.clone(), check_reference)?;
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let cols: Vec<String> = crate::sweep::STUDY_COLUMNS.iter().map(|c| c.to_string()).collect();
+        crate::sweep::write_summary(&dir.join("summary.parquet"), &cols, &summary.iter().collect::<Vec<_>>())?;
+    }
     let n_runs = res.speeds.len() * res.conditions.len() * res.seeds;
     println!(
         "bogie study: {n_runs} runs of {} s at {} Hz ({}), seeds {}..={}, {}",
