@@ -186,6 +186,26 @@ def run_sweep(client, table, out, bogie=None, ssp=None, chunk=None, extra=(), lo
     return summary, ran
 
 
+def bench(table, repeats=1, workers=2):
+    """For `bogie bench`: the in-process sweep of `table` on a LocalCluster of `workers`
+    processes, timed from submission to the written summary (best of `repeats`; the
+    cluster's start and a first task on each worker are not counted). Prints
+    SECONDS<TAB>s."""
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, protocol="tcp", host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        client.run(os.getpid)
+        best = float("inf")
+        for _ in range(repeats):
+            with tempfile.TemporaryDirectory() as d:
+                t0 = time.perf_counter()
+                s, _ = run_sweep(client, table, d, log=lambda *a, **k: None)
+                best = min(best, time.perf_counter() - t0)
+                assert all(x == "ok" for x in s.column("status").to_pylist())
+    print(f"SECONDS\t{best}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m bogie_sweep", description=__doc__.split("\n\n")[0])
     ap.add_argument("--scheduler", help="address of a running scheduler, tcp://HOST:8786 (default: a LocalCluster here)")

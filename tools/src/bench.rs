@@ -423,9 +423,134 @@ fn row_detector(dir: &Path, p: &Plan, name: &str, params: &[(&str, f64)]) -> Res
     Ok(Row { name: name.into(), sim_s: sim, samples: n as f64, wall_s: bests(&times).0, cpu_s: bests(&times).1, note, ..Default::default() })
 }
 
+// ---- sweeps ----------------------------------------------------------------------
+
+/// Runs of the default study grid (every k-th, so that speeds and conditions mix),
+/// as a scenario table.
+fn study_table(n: usize) -> Result<String> {
+    use clap::Parser;
+    #[derive(Parser)]
+    struct W {
+        #[command(flatten)]
+        a: crate::study::StudyArgs,
+    }
+    let a = W::parse_from(["study"]).a;
+    let (header, cells) = crate::study::grid_table(&a, &crate::study::conditions(&a.failures, &a.both)?);
+    let k = (cells.len() / n).max(1);
+    let mut csv = header.join(",") + "\n";
+    for (_, _, c) in cells.iter().step_by(k).take(n) {
+        csv += &(c.join(",") + "\n");
+    }
+    Ok(csv)
+}
+
+fn sweep_runs(quick: bool) -> usize {
+    if quick {
+        6
+    } else {
+        60
+    }
+}
+
+/// The default study's runs through the sweep engine (in-process runner, journal,
+/// Parquet summary) on `threads` threads: runs per second.
+fn row_sweep(p: &Plan, threads: usize) -> Result<Row> {
+    let n = sweep_runs(p.quick);
+    let (rows, _) = crate::sweep::read_table_text(&study_table(n)?, "bench")?;
+    let setup = crate::scenario::Setup::default();
+    let runner = crate::sweep::StudyRunner::new(setup.clone(), crate::study::load_reference(None, &setup.detector_config()?)?);
+    let mut walls = Vec::new();
+    for _ in 0..if p.quick { 1 } else { 2 } {
+        let tmp = tempfile::tempdir()?;
+        let t0 = Instant::now();
+        let r = crate::sweep::sweep(&runner, &rows, tmp.path(), threads, false, true)?;
+        walls.push(t0.elapsed().as_secs_f64());
+        if r.failed > 0 {
+            bail!("{} runs failed", r.failed);
+        }
+    }
+    let wall = walls.iter().copied().fold(f64::INFINITY, f64::min);
+    let sim = 24.0;
+    Ok(Row {
+        name: format!("sweep-{threads}core"),
+        sim_s: sim,
+        samples: n as f64 * sim / H,
+        wall_s: wall,
+        cpu_s: f64::NAN,
+        note: format!("{:.2} runs/s: {n} default-study runs, {threads} threads (wall)", n as f64 / wall),
+        ..Default::default()
+    })
+}
+
+/// The same runs on a Dask LocalCluster (2 worker processes, TCP), timed from
+/// submitting to the gathered summary (the cluster's start is not counted).
+fn row_sweep_dask(p: &Plan) -> Result<Row> {
+    let n = sweep_runs(p.quick);
+    let tmp = tempfile::tempdir()?;
+    let table = tmp.path().join("table.csv");
+    std::fs::write(&table, study_table(n)?)?;
+    let code = "import sys; sys.path.insert(0, sys.argv[1]); import bogie_sweep; bogie_sweep.bench(sys.argv[2], int(sys.argv[3]))";
+    let out = Command::new(python())
+        .args(["-c", code])
+        .arg(crate::pack::workspace_root().join("tools/python"))
+        .arg(&table)
+        .arg(if p.quick { "1" } else { "2" })
+        .env("BOGIE_BIN", std::env::current_exe()?)
+        .output()?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    let wall: f64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("SECONDS\t"))
+        .and_then(|s| s.trim().parse().ok())
+        .ok_or_else(|| anyhow!("bogie_sweep.bench: {}", String::from_utf8_lossy(&out.stderr).trim()))?;
+    let sim = 24.0;
+    Ok(Row {
+        name: "sweep-dask".into(),
+        sim_s: sim,
+        samples: n as f64 * sim / H,
+        wall_s: wall,
+        cpu_s: f64::NAN,
+        note: format!("{:.2} runs/s: the same runs, Dask LocalCluster of 2 worker processes (wall)", n as f64 / wall),
+        ..Default::default()
+    })
+}
+
+/// The summary's cost per run: a journal line written and flushed per run, then the
+/// Parquet summary of all of them. Here "samples" are runs: ns/sample is ns per run.
+fn row_sweep_summary(p: &Plan) -> Result<Row> {
+    use crate::sweep::{write_summary, Summary, STUDY_COLUMNS};
+    let n = if p.quick { 2000 } else { 20000 };
+    let cols: Vec<String> = STUDY_COLUMNS.iter().map(|c| c.to_string()).collect();
+    let rows: Vec<Summary> = (0..n)
+        .map(|i| Summary {
+            id: format!("run-{i}"),
+            key: format!("{i:016x}"),
+            ok: i % 50 != 0,
+            error: (i % 50 == 0).then(|| "detector (CccDetector): fmi2ExitInitializationMode returned Error".to_string()),
+            wall_s: 0.1 + i as f64 * 1e-6,
+            values: (0..cols.len()).map(|k| (k != 2 || i % 3 == 0).then_some(i as f64 * 0.37 + k as f64)).collect(),
+        })
+        .collect();
+    let mut times = Vec::new();
+    for _ in 0..p.repeats {
+        let tmp = tempfile::tempdir()?;
+        let c = Clock::start();
+        let mut j = std::fs::File::create(tmp.path().join("runs.tsv"))?;
+        for s in &rows {
+            j.write_all(s.line().as_bytes())?;
+            j.flush()?;
+        }
+        write_summary(&tmp.path().join("summary.parquet"), &cols, &rows.iter().collect::<Vec<_>>())?;
+        times.push(c.stop());
+    }
+    let (wall, cpu) = bests(&times);
+    Ok(Row { name: "sweep-summary".into(), sim_s: 0.0, samples: n as f64, wall_s: wall, cpu_s: cpu, note: format!("per run: journal line + share of the Parquet summary ({n} runs; ns/sample = ns per run)"), ..Default::default() })
+}
+
 /// The rows run in child processes, in table order.
 fn rust_rows(quick: bool, detector: Option<&Fmu>) -> Vec<String> {
     let mut r = vec!["bogie-2048".to_string(), "bogie-2048-noset".to_string(), "bogie-1step".to_string()];
+    r.extend(["sweep-1core", "sweep-2core", "sweep-dask", "sweep-summary"].map(String::from));
     if let Some(det) = detector {
         for s in if quick { vec![20, 200] } else { vec![20, 200, 2000] } {
             r.push(format!("coupled-{s}"));
@@ -456,6 +581,10 @@ fn run_row(dir: &Path, name: &str, p: &Plan) -> Result<Row> {
         "detector" => row_detector(dir, p, "detector", &[])?,
         "coupled-20+csv" => row_coupled(dir, p, 20.0, true)?,
         "coupled-loop-20" => row_coupled_loop(dir, p)?,
+        "sweep-1core" => row_sweep(p, 1)?,
+        "sweep-2core" => row_sweep(p, 2)?,
+        "sweep-dask" => row_sweep_dask(p)?,
+        "sweep-summary" => row_sweep_summary(p)?,
         n if n.starts_with("coupled-") => row_coupled(dir, p, n["coupled-".len()..].parse()?, false)?,
         n if n.starts_with("detector-vmin-") => {
             let v: f64 = n["detector-vmin-".len()..].parse()?;
@@ -565,7 +694,9 @@ fn machine() -> String {
 /// The reference row a row is compared with: ours of the same kind (the coupled
 /// system at 200 s, where the initialisation no longer counts).
 fn reference(name: &str) -> &'static str {
-    if name.starts_with("detector") || name.starts_with("numpy-ccc") {
+    if name.starts_with("sweep") {
+        "sweep-1core"
+    } else if name.starts_with("detector") || name.starts_with("numpy-ccc") {
         "detector"
     } else if name.starts_with("coupled") || name.starts_with("fmpy-coupled") {
         "coupled-200s"
@@ -608,6 +739,22 @@ fn print_table(rows: &[Row]) {
 /// synthesis, the detector's buffers) and a cost per sample: a line through the two
 /// longest runs, whose slope is the steady-state cost.
 fn print_derived(rows: &[Row]) {
+    let get = |n: &str| rows.iter().find(|r| r.name == n);
+    if let (Some(a), Some(b)) = (get("sweep-1core"), get("sweep-2core")) {
+        let runs = a.samples * H / a.sim_s;
+        println!(
+            "sweep, default study runs: {:.2} runs/s on 1 core, {:.2} runs/s on 2 ({:.2}x)",
+            runs / a.wall_s,
+            runs / b.wall_s,
+            a.wall_s / b.wall_s
+        );
+        if let Some(d) = get("sweep-dask") {
+            println!("sweep on a Dask LocalCluster (2 workers): {:.2} runs/s, overhead {:.1} ms per run against the local sweep on 2 cores", runs / d.wall_s, (d.wall_s - b.wall_s) / runs * 1e3);
+        }
+    }
+    if let Some(s) = get("sweep-summary") {
+        println!("sweep summary writing: {:.1} µs per run (journal line flushed + Parquet summary)", s.wall_s / s.samples * 1e6);
+    }
     let coupled: Vec<&Row> = {
         let mut v: Vec<&Row> = rows.iter().filter(|r| r.name.starts_with("coupled-") && r.name.ends_with('s') && !r.name.contains("loop")).collect();
         v.sort_by(|a, b| a.samples.total_cmp(&b.samples));

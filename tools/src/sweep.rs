@@ -723,7 +723,7 @@ fn unescape(s: &str) -> String {
 
 impl Summary {
     /// One journal line (ends with END: a line cut short by a kill is not taken).
-    fn line(&self) -> String {
+    pub fn line(&self) -> String {
         let mut f = vec![escape(&self.id), self.key.clone(), if self.ok { "ok".into() } else { "error".into() }, escape(self.error.as_deref().unwrap_or("")), format!("{:?}", self.wall_s)];
         f.extend(self.values.iter().map(|v| v.map(|x| format!("{x:?}")).unwrap_or_default()));
         f.push("END".into());
