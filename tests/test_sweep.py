@@ -142,7 +142,7 @@ def test_an_fmu_error_stays_in_its_row_and_a_killed_sweep_resumes(tmp_path, ssp)
     s = pq.read_table(out / "summary.parquet").to_pylist()
     assert [x["run"] for x in s] == [f"r{i}" for i in range(24)] + ["bad"], "each run once, in table order"
     bad = s[-1]
-    assert bad["status"] == "error" and "lambda" in bad["error"], bad
+    assert bad["status"] == "error" and "lambda" in bad["error"] and "detector (CccDetector)" in bad["error"], bad
     assert all(x["status"] == "ok" and x["error"] is None for x in s[:-1])
     again = [l.split("\t")[0] for l in journal.read_text().splitlines()[1:] if l.endswith("END")]
     assert sorted(again) == sorted(x["run"] for x in s), "the journal holds every run once"

@@ -390,6 +390,8 @@ pub struct SspRunner {
     pub outputs: Vec<OutputSpec>,
     pub default_step: f64,
     pub default_duration: f64,
+    /// Worker threads started (each loads the system once).
+    threads: AtomicUsize,
 }
 
 impl SspRunner {
@@ -424,7 +426,7 @@ impl SspRunner {
         let ssd = &loaded.ssd;
         let default_step = ssd.step.or(loaded.fmus.iter().find_map(|f| f.default_step)).unwrap_or(1.0 / 2048.0);
         let default_duration = if ssd.stop > ssd.start { ssd.stop - ssd.start } else { 20.0 };
-        Ok(SspRunner { ssp: ssp.to_path_buf(), elements, outputs, default_step, default_duration })
+        Ok(SspRunner { ssp: ssp.to_path_buf(), elements, outputs, default_step, default_duration, threads: AtomicUsize::new(0) })
     }
 
     fn var(&self, e: &str, n: &str) -> Result<&VarInfo> {
@@ -467,8 +469,14 @@ fn check_common(row: &Row, p: &mut Vec<String>) {
     }
 }
 
+/// A worker thread's copy of the system and the tag of its element names.
+pub struct SspState {
+    loaded: Loaded,
+    tag: String,
+}
+
 impl Runner for SspRunner {
-    type State = Loaded;
+    type State = SspState;
 
     fn columns(&self) -> Vec<String> {
         self.outputs.iter().map(|o| o.name.clone()).collect()
@@ -505,16 +513,50 @@ impl Runner for SspRunner {
         p
     }
 
-    fn state(&self) -> Result<Loaded> {
-        Loaded::open(Some(&self.ssp), None)
+    /// Each worker thread loads its own copy of the system. The importer keeps an
+    /// FMU's log messages by instance name, so the elements of thread k > 0 are named
+    /// `NAME~k` (the names are mapped back in the results and messages): one run's
+    /// messages are never taken for another's.
+    fn state(&self) -> Result<SspState> {
+        let k = self.threads.fetch_add(1, Ordering::Relaxed);
+        let tag = if k == 0 { String::new() } else { format!("~{k}") };
+        let mut loaded = Loaded::open(Some(&self.ssp), None)?;
+        for c in &mut loaded.ssd.components {
+            c.name += &tag;
+        }
+        for c in &mut loaded.ssd.connections {
+            c.from.0 += &tag;
+            c.to.0 += &tag;
+        }
+        Ok(SspState { loaded, tag })
     }
 
-    fn run(&self, st: &mut Loaded, row: &Row, series: bool) -> Result<(Vec<Option<f64>>, Option<crate::simulate::Run>)> {
-        let sc = self.scenario(row)?;
-        let mut run = st.run(&sc, &mut |_, _| {})?;
+    fn run(&self, st: &mut SspState, row: &Row, series: bool) -> Result<(Vec<Option<f64>>, Option<crate::simulate::Run>)> {
+        let mut sc = self.scenario(row)?;
+        let tag = st.tag.clone();
+        for s in &mut sc.sets {
+            s.0 += &tag;
+        }
+        for e in &mut sc.events {
+            e.element += &tag;
+        }
+        let untag = |text: String| -> String {
+            if tag.is_empty() {
+                return text;
+            }
+            self.elements.iter().fold(text, |t, (name, _)| t.replace(&format!("{name}{tag}"), name))
+        };
+        let mut run = st.loaded.run(&sc, &mut |_, _| {}).map_err(|e| anyhow!(untag(format!("{e:#}"))))?;
+        if !tag.is_empty() {
+            for c in &mut run.columns {
+                if let Some((e, v)) = c.split_once('.') {
+                    *c = format!("{}.{v}", e.strip_suffix(tag.as_str()).unwrap_or(e));
+                }
+            }
+        }
         if let Some(e) = run.error.take() {
             let last = run.rows.last().map(|r| r.0).unwrap_or(0.0);
-            return Err(e.context(format!("the run stopped at t = {last} s")));
+            bail!("{}; the run stopped at t = {last} s", untag(format!("{e:#}")));
         }
         let values = self.outputs.iter().map(|o| statistic(&run, o)).collect::<Result<_>>()?;
         Ok((values, series.then_some(run)))
@@ -857,6 +899,7 @@ pub fn sweep<R: Runner>(runner: &R, rows: &[Row], out: &Path, threads: usize, se
 // ---- Parquet ----------------------------------------------------------------------
 
 /// A column for [`write_parquet`].
+#[cfg_attr(windows, allow(dead_code))]
 pub enum Column<'a> {
     Str(Vec<&'a str>),
     OptStr(Vec<Option<&'a str>>),
@@ -864,8 +907,15 @@ pub enum Column<'a> {
     OptF64(Vec<Option<f64>>),
 }
 
+/// Windows: `bogie.exe` is a test tool (run under Wine) built without Parquet.
+#[cfg(windows)]
+pub fn write_parquet(path: &Path, _: &[(String, Column)]) -> Result<()> {
+    bail!("{}: this bogie.exe has no Parquet writer (run sweeps with the Linux build)", path.display())
+}
+
 /// Writes one row group of plain columns (the parquet crate's column writers, no
 /// Arrow), atomically: a temporary file renamed into place.
+#[cfg(not(windows))]
 pub fn write_parquet(path: &Path, cols: &[(String, Column)]) -> Result<()> {
     use parquet::basic::{LogicalType, Repetition, Type as Physical};
     use parquet::data_type::{ByteArray, ByteArrayType, DoubleType};
