@@ -470,16 +470,13 @@ fn row_sweep(p: &Plan, threads: usize) -> Result<Row> {
         }
     }
     let wall = walls.iter().copied().fold(f64::INFINITY, f64::min);
+    Ok(sweep_row(format!("sweep-{threads}core"), n, wall, &format!("{n} default-study runs, {threads} threads (wall)")))
+}
+
+/// A row of `n` study runs of 24 s in `wall` seconds (several threads: no CPU time).
+fn sweep_row(name: String, n: usize, wall: f64, what: &str) -> Row {
     let sim = 24.0;
-    Ok(Row {
-        name: format!("sweep-{threads}core"),
-        sim_s: sim,
-        samples: n as f64 * sim / H,
-        wall_s: wall,
-        cpu_s: f64::NAN,
-        note: format!("{:.2} runs/s: {n} default-study runs, {threads} threads (wall)", n as f64 / wall),
-        ..Default::default()
-    })
+    Row { name, sim_s: sim, samples: n as f64 * sim / H, wall_s: wall, cpu_s: f64::NAN, note: format!("{:.2} runs/s: {what}", n as f64 / wall), ..Default::default() }
 }
 
 /// The same runs on a Dask LocalCluster (2 worker processes, TCP), timed from
@@ -503,16 +500,7 @@ fn row_sweep_dask(p: &Plan) -> Result<Row> {
         .find_map(|l| l.strip_prefix("SECONDS\t"))
         .and_then(|s| s.trim().parse().ok())
         .ok_or_else(|| anyhow!("bogie_sweep.bench: {}", String::from_utf8_lossy(&out.stderr).trim()))?;
-    let sim = 24.0;
-    Ok(Row {
-        name: "sweep-dask".into(),
-        sim_s: sim,
-        samples: n as f64 * sim / H,
-        wall_s: wall,
-        cpu_s: f64::NAN,
-        note: format!("{:.2} runs/s: the same runs, Dask LocalCluster of 2 worker processes (wall)", n as f64 / wall),
-        ..Default::default()
-    })
+    Ok(sweep_row("sweep-dask".into(), n, wall, "the same runs, Dask LocalCluster of 2 worker processes (wall)"))
 }
 
 /// The summary's cost per run: a journal line written and flushed per run, then the
