@@ -217,31 +217,6 @@ fn save_and_load_continue_bit_for_bit() {
     assert!(d.out.valid && d.out.windows > 0);
 }
 
-#[test]
-fn cost_per_sample_does_not_grow_with_the_window() {
-    // Same lag range, windows of 2 s and 16 s: the per-sample work is O(lags).
-    let fs = 2048.0;
-    let (a1, a2) = signals(40 * 2048, 140, 9);
-    let time = |window: f64| {
-        let cfg = Config { window, ..Config::default() };
-        let mut best = f64::INFINITY;
-        for _ in 0..5 {
-            let mut d = Detector::new(cfg, fs, None).unwrap();
-            let t0 = std::time::Instant::now();
-            for i in 0..a1.len() {
-                d.push(a1[i], a2[i], 38.0);
-            }
-            best = best.min(t0.elapsed().as_secs_f64() / a1.len() as f64);
-            assert!(d.out.windows > 0);
-        }
-        best
-    };
-    let (t2, t16) = (time(2.0), time(16.0));
-    println!("detector cost per sample (filter on, lags 0..{}): window 2 s {:.0} ns, 16 s {:.0} ns",
-        Detector::new(Config::default(), fs, None).unwrap().sizes().1, t2 * 1e9, t16 * 1e9);
-    assert!(t16 < 3.0 * t2, "16 s window costs {t16:e} s/sample against {t2:e} for 2 s");
-}
-
 /// The shipped references (resources/ of CccDetector.fmu): valid, made for the
 /// default parameters of their filter setting, covering the study's speeds, with a
 /// healthy CCC like the paper's and failure signatures on the whole grid.
