@@ -2,14 +2,77 @@
 //! Co-Simulation function of the FMI 2.0 headers with `#[no_mangle]`, each forwarding
 //! to a generic function here, which checks the pointer, catches panics and turns
 //! errors into a logged `fmi2Error`.
+//!
+//! # Safety
+//!
+//! The `unsafe fn`s here are the bodies of the C functions, so their contract is the
+//! FMI 2.0 standard's contract for the caller (section 2.1, and each function's
+//! section), which every one of them assumes:
+//!
+//! - **the component** `c` is NULL or a value returned by [`instantiate`] of this FMU
+//!   (the same model `M`) and not yet passed to [`free_instance`]. NULL, and a pointer
+//!   whose first 8 bytes are not the instance magic number, are refused with
+//!   `fmi2Error`; any other pointer is undefined behaviour (the check reads it). Calls
+//!   on one instance are made one at a time (section 2.1.5); a call entered while
+//!   another is inside the same instance (from a logger callback, or a racing thread)
+//!   is refused, see [`with`].
+//! - **arrays**: a pointer paired with a count `n` (`vr`, `value`) is NULL or valid for
+//!   `n` elements, read or written as the function says; NULL with `n > 0` is refused.
+//! - **strings** (`fmi2String`) are NULL or point to a NUL-terminated string.
+//! - **FMU states** are NULL or values this instance's `fmi2GetFMUstate` /
+//!   `fmi2DeSerializeFMUstate` returned; any other value is refused by address,
+//!   never dereferenced.
+//! - **out-pointers** (`*mut fmi2FMUstate`, `size`, `value` of the status getters) are
+//!   NULL (refused) or valid for one write.
+//!
+//! Each function's `# Safety` section names what it takes on top of these.
 
-use crate::instance::{Instance, Outcome, Status, INSTANCE_MAGIC};
+use crate::instance::{Instance, Outcome, Status};
 use crate::sys::*;
 use crate::{Logger, Model, Value};
 use model_description::VarType;
+use std::cell::UnsafeCell;
 use std::ffi::{CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+const INSTANCE_MAGIC: u64 = 0x4246_4d55_494e_5354; // "BFMUINST"
+
+/// What an `fmi2Component` points to: the [`Instance`], behind the two fields every
+/// call checks before touching it.
+///
+/// The instance is in an `UnsafeCell` so that a call can hold `&Component` (for
+/// `magic` and `busy`) for its whole length while it hands the function body the only
+/// `&mut Instance`: the two never overlap, so a re-entrant call that reads `magic`
+/// and `busy` does not invalidate the `&mut` of the call it interrupts, and the
+/// `&mut` does not invalidate the `&AtomicBool` of its own call (Stacked Borrows).
+#[repr(C)]
+pub struct Component<M: Model> {
+    /// First, at offset 0: the check of a foreign pointer reads 8 bytes only.
+    magic: u64,
+    /// Set while a call is inside the instance.
+    busy: AtomicBool,
+    inner: UnsafeCell<Instance<M>>,
+}
+
+impl<M: Model> Component<M> {
+    pub fn new(inner: Instance<M>) -> Self {
+        Component { magic: INSTANCE_MAGIC, busy: AtomicBool::new(false), inner: UnsafeCell::new(inner) }
+    }
+
+    /// A heap component as the C API hands it out (what [`instantiate`] returns).
+    pub fn into_raw(inner: Instance<M>) -> fmi2Component {
+        Box::into_raw(Box::new(Self::new(inner))) as fmi2Component
+    }
+}
+
+impl<M: Model> Drop for Component<M> {
+    fn drop(&mut self) {
+        // A stale handle passed again is then refused by the magic check while the
+        // allocator has not reused the memory (a courtesy: the call is still UB).
+        self.magic = 0;
+    }
+}
 
 fn status(s: Status) -> fmi2Status {
     match s {
@@ -41,24 +104,38 @@ fn panic_text(p: &Box<dyn std::any::Any + Send>) -> String {
 /// step of BogieTrack, for a race the standard already rules out; two threads
 /// entering in the same few nanoseconds would both pass it.
 ///
+/// `f` gets the only `&mut Instance` there is while it runs: the component itself is
+/// only ever borrowed shared (`magic`, `busy`), the instance through its `UnsafeCell`
+/// once the busy flag is taken.
+///
 /// # Safety
-/// `c` must be NULL or a pointer returned by `fmi2Instantiate` of this FMU.
+/// `c` must be NULL or a live component of model `M` (see the [module](self)
+/// contract); the busy flag stands for the one-call-at-a-time rule only as far as
+/// described above.
 #[inline(always)]
 pub unsafe fn with<M: Model>(c: fmi2Component, func: &str, f: impl FnOnce(&mut Instance<M>) -> Outcome) -> fmi2Status {
     if c.is_null() {
         return fmi2Status_fmi2Error;
     }
-    let p = c as *mut Instance<M>;
-    if std::ptr::addr_of!((*p).magic).read() != INSTANCE_MAGIC {
+    let p = c as *const Component<M>;
+    // SAFETY: `c` is non-NULL and by the contract points to at least the 8 bytes of a
+    // component's magic (read through the raw pointer, before any reference exists).
+    if unsafe { std::ptr::addr_of!((*p).magic).read() } != INSTANCE_MAGIC {
         return fmi2Status_fmi2Error;
     }
-    let busy = &*std::ptr::addr_of!((*p).busy);
+    // SAFETY: the magic says `p` is a live `Component<M>`; all its fields a shared
+    // reference covers are either never written while it is live (`magic`) or
+    // interior-mutable (`busy`, `inner`).
+    let comp = unsafe { &*p };
+    let busy = &comp.busy;
     if busy.load(Ordering::Relaxed) {
         // Another call is inside this instance: touching it would race.
         return fmi2Status_fmi2Error;
     }
     busy.store(true, Ordering::Relaxed);
-    let inst = &mut *p;
+    // SAFETY: this call holds the busy flag, so no other `&mut`/`&` to the instance
+    // exists until it releases it: a re-entrant call stops at the check above.
+    let inst = unsafe { &mut *comp.inner.get() };
     let r = catch_unwind(AssertUnwindSafe(|| f(inst)));
     let s = match r {
         Ok(Ok(Status::Ok)) => fmi2Status_fmi2OK,
@@ -88,16 +165,23 @@ fn panicked<M: Model>(inst: &mut Instance<M>, func: &str, panic: Box<dyn std::an
     fmi2Status_fmi2Fatal
 }
 
+/// # Safety
+/// `s` is NULL or a NUL-terminated string that outlives `'a`.
 unsafe fn opt_str<'a>(s: fmi2String) -> Option<&'a str> {
     if s.is_null() {
         None
     } else {
-        CStr::from_ptr(s).to_str().ok()
+        // SAFETY: non-NULL, so NUL-terminated and live by the contract.
+        unsafe { CStr::from_ptr(s) }.to_str().ok()
     }
 }
 
+/// `fmi2Instantiate`: a new component, or NULL (logged when there is a logger).
+///
 /// # Safety
-/// C caller contract of `fmi2Instantiate`.
+/// `instance_name`, `guid` and `resource_location` are NULL or NUL-terminated strings;
+/// `functions` is NULL or points to a `fmi2CallbackFunctions` whose `logger` (if not
+/// NULL) may be called with `componentEnvironment` for the life of the instance.
 pub unsafe fn instantiate<M: Model>(
     instance_name: fmi2String,
     fmu_type: fmi2Type,
@@ -111,13 +195,15 @@ pub unsafe fn instantiate<M: Model>(
         if functions.is_null() {
             return std::ptr::null_mut();
         }
-        let f = &*functions;
+        // SAFETY: non-NULL, so a valid `fmi2CallbackFunctions` by the contract.
+        let f = unsafe { &*functions };
         if f.logger.is_none() {
             // FMI 2.0 requires a logger; without one no error could ever be reported.
             return std::ptr::null_mut();
         }
         let info = M::info();
-        let name = opt_str(instance_name).unwrap_or("");
+        // SAFETY (this and the other `opt_str`s): NULL or NUL-terminated, by the contract.
+        let name = unsafe { opt_str(instance_name) }.unwrap_or("");
         let logger = Logger::new(f.logger, f.componentEnvironment, if name.is_empty() { "?" } else { name }, logging_on != 0);
         if instance_name.is_null() || name.is_empty() {
             logger.error("fmi2Instantiate: instanceName must be a non-empty string");
@@ -130,7 +216,7 @@ pub unsafe fn instantiate<M: Model>(
             ));
             return std::ptr::null_mut();
         }
-        match opt_str(guid) {
+        match unsafe { opt_str(guid) } {
             Some(g) if g == info.guid => {}
             g => {
                 logger.error(&format!(
@@ -147,33 +233,44 @@ pub unsafe fn instantiate<M: Model>(
         }
         // A missing or unreadable location is not an error here: only a model that
         // needs its resources can say what it misses (at initialisation).
-        let resources = opt_str(resource_location).filter(|s| !s.is_empty()).and_then(|s| crate::resources::path_of(s).ok());
-        Box::into_raw(Box::new(Instance::<M>::with_resources(logger, resources))) as fmi2Component
+        let resources = unsafe { opt_str(resource_location) }.filter(|s| !s.is_empty()).and_then(|s| crate::resources::path_of(s).ok());
+        Component::into_raw(Instance::<M>::with_resources(logger, resources))
     });
     r.unwrap_or(std::ptr::null_mut())
 }
 
+/// `fmi2FreeInstance`: frees the component and the FMU states it still owns. A call
+/// made from inside another call on the same instance (a logger callback) does nothing.
+///
 /// # Safety
-/// `c` must be NULL or an instance of this FMU that is not used afterwards.
+/// The [module](self) contract for `c`; once this returns (unless it was refused as
+/// re-entrant) `c` must not be used again.
 pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
     if c.is_null() {
         return;
     }
-    let p = c as *mut Instance<M>;
-    if std::ptr::addr_of!((*p).magic).read() != INSTANCE_MAGIC {
+    let p = c as *mut Component<M>;
+    // SAFETY: as in `with`: non-NULL, at least the magic's 8 bytes, read raw.
+    if unsafe { std::ptr::addr_of!((*p).magic).read() } != INSTANCE_MAGIC {
         return;
     }
-    let busy = &*std::ptr::addr_of!((*p).busy);
-    if busy.load(Ordering::Relaxed) {
-        return;
+    {
+        // SAFETY: as in `with`; this borrow ends before the box is rebuilt below.
+        let busy = unsafe { &(*p).busy };
+        if busy.load(Ordering::Relaxed) {
+            return;
+        }
+        busy.store(true, Ordering::Relaxed);
     }
-    busy.store(true, Ordering::Relaxed);
     let _ = catch_unwind(AssertUnwindSafe(|| {
-        let inst = Box::from_raw(p);
+        // SAFETY: `p` came from `Box::into_raw` in `instantiate`, is live (magic), and
+        // no call is inside it (busy was clear): this is the only owner from here on.
+        let mut comp = unsafe { Box::from_raw(p) };
+        let inst = comp.inner.get_mut();
         if inst.logger.calls_enabled() {
             inst.logger.call("fmi2FreeInstance()");
         }
-        drop(inst);
+        drop(comp);
     }));
 }
 
@@ -183,8 +280,14 @@ fn call_log<M: Model>(inst: &Instance<M>, text: impl FnOnce() -> String) {
     }
 }
 
+/// `fmi2SetDebugLogging`.
+///
+/// # Safety
+/// The [module](self) contract: `cats` is valid for `n` strings (each NULL or
+/// NUL-terminated) when `n > 0`.
 pub unsafe fn set_debug_logging<M: Model>(c: fmi2Component, on: fmi2Boolean, n: usize, cats: *const fmi2String) -> fmi2Status {
-    with::<M>(c, "fmi2SetDebugLogging", |inst| {
+    // SAFETY: the caller's contract for `c`.
+    unsafe { with::<M>(c, "fmi2SetDebugLogging", |inst| {
         if inst.state() == crate::FmiState::Fatal {
             return Err("fmi2SetDebugLogging is not allowed in state Fatal".into());
         }
@@ -193,6 +296,8 @@ pub unsafe fn set_debug_logging<M: Model>(c: fmi2Component, on: fmi2Boolean, n: 
         }
         let mut chosen = Vec::new();
         for k in 0..n {
+            // SAFETY: `cats` is non-NULL here and valid for `n` entries, each NULL or
+            // NUL-terminated.
             let name = opt_str(*cats.add(k)).unwrap_or("");
             match crate::logger::Category::from_name(name) {
                 Some(cat) => chosen.push(cat),
@@ -213,23 +318,37 @@ pub unsafe fn set_debug_logging<M: Model>(c: fmi2Component, on: fmi2Boolean, n: 
         }
         call_log(inst, || format!("fmi2SetDebugLogging(loggingOn={on}, nCategories={n})"));
         Ok(Status::Ok)
-    })
+    }) }
 }
 
+/// `fmi2SetupExperiment`.
+///
+/// # Safety
+/// The [module](self) contract for `c`.
 pub unsafe fn setup_experiment<M: Model>(c: fmi2Component, tol_defined: fmi2Boolean, tol: f64, start: f64, stop_defined: fmi2Boolean, stop: f64) -> fmi2Status {
-    with::<M>(c, "fmi2SetupExperiment", |inst| {
-        call_log(inst, || format!("fmi2SetupExperiment(toleranceDefined={tol_defined}, tolerance={tol}, startTime={start}, stopTimeDefined={stop_defined}, stopTime={stop})"));
-        inst.setup_experiment((tol_defined != 0).then_some(tol), start, (stop_defined != 0).then_some(stop))
-    })
+    // SAFETY: the caller's contract for `c`.
+    unsafe {
+        with::<M>(c, "fmi2SetupExperiment", |inst| {
+            call_log(inst, || format!("fmi2SetupExperiment(toleranceDefined={tol_defined}, tolerance={tol}, startTime={start}, stopTimeDefined={stop_defined}, stopTime={stop})"));
+            inst.setup_experiment((tol_defined != 0).then_some(tol), start, (stop_defined != 0).then_some(stop))
+        })
+    }
 }
 
 macro_rules! simple {
     ($name:ident, $cname:literal, $method:ident) => {
+        #[doc = concat!("`", $cname, "`.")]
+        ///
+        /// # Safety
+        /// The [module](self) contract for `c`.
         pub unsafe fn $name<M: Model>(c: fmi2Component) -> fmi2Status {
-            with::<M>(c, $cname, |inst| {
-                call_log(inst, || concat!($cname, "()").to_string());
-                inst.$method()
-            })
+            // SAFETY: the caller's contract for `c`.
+            unsafe {
+                with::<M>(c, $cname, |inst| {
+                    call_log(inst, || concat!($cname, "()").to_string());
+                    inst.$method()
+                })
+            }
         }
     };
 }
@@ -238,6 +357,8 @@ simple!(exit_initialization_mode, "fmi2ExitInitializationMode", exit_initializat
 simple!(terminate, "fmi2Terminate", terminate);
 simple!(reset, "fmi2Reset", reset);
 
+/// # Safety
+/// `vr` is NULL or valid for reading `n` value references for `'a`.
 #[inline(always)]
 unsafe fn vr_slice<'a>(vr: *const fmi2ValueReference, n: usize, func: &str) -> Result<&'a [u32], String> {
     if n == 0 {
@@ -246,9 +367,16 @@ unsafe fn vr_slice<'a>(vr: *const fmi2ValueReference, n: usize, func: &str) -> R
     if vr.is_null() {
         return Err(format!("{func}: vr is NULL with nvr = {n}"));
     }
-    Ok(std::slice::from_raw_parts(vr, n))
+    // SAFETY: non-NULL, so valid for `n` elements by the contract.
+    Ok(unsafe { std::slice::from_raw_parts(vr, n) })
 }
 
+/// `fmi2GetReal`, `fmi2GetInteger`, `fmi2GetBoolean`: values of type `ty`, each
+/// converted by `conv`.
+///
+/// # Safety
+/// The [module](self) contract: `vr` is valid for reading and `out` for writing `n`
+/// elements (or NULL).
 #[inline(always)]
 pub unsafe fn get<M: Model, T: Copy>(
     c: fmi2Component,
@@ -259,16 +387,28 @@ pub unsafe fn get<M: Model, T: Copy>(
     out: *mut T,
     conv: fn(&Value) -> T,
 ) -> fmi2Status {
-    with::<M>(c, func, |inst| {
-        let vrs = vr_slice(vr, n, func)?;
-        if n > 0 && out.is_null() {
-            return Err(format!("{func}: value is NULL with nvr = {n}"));
-        }
-        call_log(inst, || format!("{func}(vr={vrs:?})"));
-        inst.get(func, ty, vrs, &mut |k, v| *out.add(k) = conv(v))
-    })
+    // SAFETY: the caller's contract for `c`.
+    unsafe {
+        with::<M>(c, func, |inst| {
+            // SAFETY: `vr` is NULL or valid for `n` elements.
+            let vrs = vr_slice(vr, n, func)?;
+            if n > 0 && out.is_null() {
+                return Err(format!("{func}: value is NULL with nvr = {n}"));
+            }
+            call_log(inst, || format!("{func}(vr={vrs:?})"));
+            // SAFETY: `out` is non-NULL (or `n` is 0 and this is never called) and valid
+            // for `n` writes; `k < n`.
+            inst.get(func, ty, vrs, &mut |k, v| *out.add(k) = conv(v))
+        })
+    }
 }
 
+/// `fmi2SetInteger`, `fmi2SetBoolean`, `fmi2SetString`: values of type `ty`, each
+/// converted by `conv` (all before any is applied).
+///
+/// # Safety
+/// The [module](self) contract: `vr` and `input` are valid for reading `n` elements
+/// (or NULL), and `conv` is safe to call on each of those elements.
 pub unsafe fn set<M: Model, T: Copy>(
     c: fmi2Component,
     func: &'static str,
@@ -278,7 +418,9 @@ pub unsafe fn set<M: Model, T: Copy>(
     input: *const T,
     conv: fn(T) -> Result<Value, String>,
 ) -> fmi2Status {
-    with::<M>(c, func, |inst| {
+    // SAFETY: the caller's contract for `c`; `vr` and `input` are NULL or valid for
+    // `n` reads, and are read only after the NULL checks, at indices `< n`.
+    unsafe { with::<M>(c, func, |inst| {
         let vrs = vr_slice(vr, n, func)?;
         if n > 0 && input.is_null() {
             return Err(format!("{func}: value is NULL with nvr = {n}"));
@@ -303,22 +445,30 @@ pub unsafe fn set<M: Model, T: Copy>(
         }
         call_log(inst, || format!("{func}(vr={vrs:?}, value={values:?})"));
         inst.set(func, ty, vrs, values)
-    })
+    }) }
 }
 
 /// `fmi2SetReal`: as [`set`], on the values in place (no conversion to `Value`).
+///
+/// # Safety
+/// The [module](self) contract: `vr` and `input` are valid for reading `n` elements
+/// (or NULL).
 #[inline(always)]
 pub unsafe fn set_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, input: *const f64) -> fmi2Status {
     const F: &str = "fmi2SetReal";
-    with::<M>(c, F, |inst| {
-        let vrs = vr_slice(vr, n, F)?;
-        if n > 0 && input.is_null() {
-            return Err(format!("{F}: value is NULL with nvr = {n}"));
-        }
-        let xs: &[f64] = if n == 0 { &[] } else { std::slice::from_raw_parts(input, n) };
-        call_log(inst, || format!("{F}(vr={vrs:?}, value={xs:?})"));
-        inst.set_reals(F, vrs, xs)
-    })
+    // SAFETY: the caller's contract for `c`; `vr` and `input` are NULL or valid for
+    // `n` reads, and are read only after the NULL checks.
+    unsafe {
+        with::<M>(c, F, |inst| {
+            let vrs = vr_slice(vr, n, F)?;
+            if n > 0 && input.is_null() {
+                return Err(format!("{F}: value is NULL with nvr = {n}"));
+            }
+            let xs: &[f64] = if n == 0 { &[] } else { std::slice::from_raw_parts(input, n) };
+            call_log(inst, || format!("{F}(vr={vrs:?}, value={xs:?})"));
+            inst.set_reals(F, vrs, xs)
+        })
+    }
 }
 
 pub fn real_of(v: &Value) -> f64 {
@@ -342,15 +492,23 @@ pub unsafe fn string_in(x: fmi2String) -> Result<Value, String> {
     if x.is_null() {
         return Err("a String value is NULL".into());
     }
-    CStr::from_ptr(x)
+    // SAFETY: non-NULL, so NUL-terminated by the contract.
+    unsafe { CStr::from_ptr(x) }
         .to_str()
         .map(|s| Value::String(s.to_owned()))
         .map_err(|_| "a String value is not UTF-8".into())
 }
 
+/// `fmi2GetString`: the strings stay valid until the next call on the instance.
+///
+/// # Safety
+/// The [module](self) contract: `vr` is valid for reading and `out` for writing `n`
+/// elements (or NULL).
 pub unsafe fn get_string<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, out: *mut fmi2String) -> fmi2Status {
     const F: &str = "fmi2GetString";
-    with::<M>(c, F, |inst| {
+    // SAFETY: the caller's contract for `c`; `vr` and `out` are NULL or valid for `n`
+    // elements, used only after the NULL checks, at indices `< n` (one string per vr).
+    unsafe { with::<M>(c, F, |inst| {
         let vrs = vr_slice(vr, n, F)?;
         if n > 0 && out.is_null() {
             return Err(format!("{F}: value is NULL with nvr = {n}"));
@@ -366,28 +524,48 @@ pub unsafe fn get_string<M: Model>(c: fmi2Component, vr: *const fmi2ValueReferen
             *out.add(k) = s.as_ptr();
         }
         Ok(r)
-    })
+    }) }
 }
 
+/// `fmi2DoStep`.
+///
+/// # Safety
+/// The [module](self) contract for `c`.
 #[inline(always)]
 pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi2Boolean) -> fmi2Status {
-    with::<M>(c, "fmi2DoStep", |inst| {
-        call_log(inst, || format!("fmi2DoStep(currentCommunicationPoint={t}, communicationStepSize={h})"));
-        inst.do_step(t, h)
-    })
+    // SAFETY: the caller's contract for `c`.
+    unsafe {
+        with::<M>(c, "fmi2DoStep", |inst| {
+            call_log(inst, || format!("fmi2DoStep(currentCommunicationPoint={t}, communicationStepSize={h})"));
+            inst.do_step(t, h)
+        })
+    }
 }
 
+/// `fmi2CancelStep`: always refused (steps are synchronous).
+///
+/// # Safety
+/// The [module](self) contract for `c`.
 pub unsafe fn cancel_step<M: Model>(c: fmi2Component) -> fmi2Status {
-    with::<M>(c, "fmi2CancelStep", |inst| {
-        Err(format!(
-            "fmi2CancelStep is only allowed while an asynchronous step is in progress; this FMU computes fmi2DoStep synchronously (state {})",
-            inst.state()
-        ))
-    })
+    // SAFETY: the caller's contract for `c`.
+    unsafe {
+        with::<M>(c, "fmi2CancelStep", |inst| {
+            Err(format!(
+                "fmi2CancelStep is only allowed while an asynchronous step is in progress; this FMU computes fmi2DoStep synchronously (state {})",
+                inst.state()
+            ))
+        })
+    }
 }
 
+/// `fmi2GetStatus`: no status kind is available (never `fmi2Pending`).
+///
+/// # Safety
+/// The [module](self) contract: `value` is NULL or valid for one write (it is not written).
 pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
-    with::<M>(c, "fmi2GetStatus", |inst| {
+    // SAFETY: the caller's contract for `c` and for the pointers, which are
+    // dereferenced only after their NULL checks.
+    unsafe { with::<M>(c, "fmi2GetStatus", |inst| {
         inst_status_state(inst, "fmi2GetStatus")?;
         if value.is_null() {
             return Err("fmi2GetStatus: value is NULL".into());
@@ -396,15 +574,21 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value
             "fmi2GetStatus: status kind {kind} is not available: fmi2DoStep never returns fmi2Pending"
         ));
         Ok(Status::Discard)
-    })
+    }) }
 }
 
 fn inst_status_state<M: Model>(inst: &Instance<M>, func: &str) -> Result<(), String> {
     inst.check_state(crate::instance::allowed::STATUS, func)
 }
 
+/// `fmi2GetRealStatus`: `fmi2LastSuccessfulTime`.
+///
+/// # Safety
+/// The [module](self) contract: `value` is NULL or valid for one write.
 pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut f64) -> fmi2Status {
-    with::<M>(c, "fmi2GetRealStatus", |inst| {
+    // SAFETY: the caller's contract for `c` and for the pointers, which are
+    // dereferenced only after their NULL checks.
+    unsafe { with::<M>(c, "fmi2GetRealStatus", |inst| {
         inst_status_state(inst, "fmi2GetRealStatus")?;
         if value.is_null() {
             return Err("fmi2GetRealStatus: value is NULL".into());
@@ -416,22 +600,34 @@ pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, 
             inst.logger.warning(&format!("fmi2GetRealStatus: status kind {kind} has no Real value"));
             Ok(Status::Discard)
         }
-    })
+    }) }
 }
 
+/// `fmi2GetIntegerStatus`: no Integer status exists.
+///
+/// # Safety
+/// The [module](self) contract: `value` is NULL or valid for one write (it is not written).
 pub unsafe fn get_integer_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut i32) -> fmi2Status {
-    with::<M>(c, "fmi2GetIntegerStatus", |inst| {
+    // SAFETY: the caller's contract for `c` and for the pointers, which are
+    // dereferenced only after their NULL checks.
+    unsafe { with::<M>(c, "fmi2GetIntegerStatus", |inst| {
         inst_status_state(inst, "fmi2GetIntegerStatus")?;
         if value.is_null() {
             return Err("fmi2GetIntegerStatus: value is NULL".into());
         }
         inst.logger.warning(&format!("fmi2GetIntegerStatus: status kind {kind} has no Integer value"));
         Ok(Status::Discard)
-    })
+    }) }
 }
 
+/// `fmi2GetBooleanStatus`: `fmi2Terminated` (always false).
+///
+/// # Safety
+/// The [module](self) contract: `value` is NULL or valid for one write.
 pub unsafe fn get_boolean_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2Boolean) -> fmi2Status {
-    with::<M>(c, "fmi2GetBooleanStatus", |inst| {
+    // SAFETY: the caller's contract for `c` and for the pointers, which are
+    // dereferenced only after their NULL checks.
+    unsafe { with::<M>(c, "fmi2GetBooleanStatus", |inst| {
         inst_status_state(inst, "fmi2GetBooleanStatus")?;
         if value.is_null() {
             return Err("fmi2GetBooleanStatus: value is NULL".into());
@@ -444,11 +640,17 @@ pub unsafe fn get_boolean_status<M: Model>(c: fmi2Component, kind: fmi2StatusKin
             inst.logger.warning(&format!("fmi2GetBooleanStatus: status kind {kind} has no Boolean value"));
             Ok(Status::Discard)
         }
-    })
+    }) }
 }
 
+/// `fmi2GetStringStatus`: no status kind is available (never `fmi2Pending`).
+///
+/// # Safety
+/// The [module](self) contract: `value` is NULL or valid for one write (it is not written).
 pub unsafe fn get_string_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2String) -> fmi2Status {
-    with::<M>(c, "fmi2GetStringStatus", |inst| {
+    // SAFETY: the caller's contract for `c` and for the pointers, which are
+    // dereferenced only after their NULL checks.
+    unsafe { with::<M>(c, "fmi2GetStringStatus", |inst| {
         inst_status_state(inst, "fmi2GetStringStatus")?;
         if value.is_null() {
             return Err("fmi2GetStringStatus: value is NULL".into());
@@ -457,29 +659,47 @@ pub unsafe fn get_string_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind
             "fmi2GetStringStatus: status kind {kind} is not available: fmi2DoStep never returns fmi2Pending"
         ));
         Ok(Status::Discard)
-    })
+    }) }
 }
 
+/// `fmi2GetFMUstate`: a new state if `*state` is NULL, else an update of that one.
+///
+/// # Safety
+/// The [module](self) contract: `state` is NULL or valid for reading and writing one `fmi2FMUstate`.
 pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    with::<M>(c, "fmi2GetFMUstate", |inst| {
+    // SAFETY: the caller's contract for `c` and for the pointers, which are
+    // dereferenced only after their NULL checks.
+    unsafe { with::<M>(c, "fmi2GetFMUstate", |inst| {
         if state.is_null() {
             return Err("fmi2GetFMUstate: FMUstate is NULL".into());
         }
         call_log(inst, || "fmi2GetFMUstate()".into());
         *state = inst.get_fmu_state(*state)?;
         Ok(Status::Ok)
-    })
+    }) }
 }
 
+/// `fmi2SetFMUstate`.
+///
+/// # Safety
+/// The [module](self) contract for `c` (`state` is only compared with the states this instance owns).
 pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
-    with::<M>(c, "fmi2SetFMUstate", |inst| {
+    // SAFETY: the caller's contract for `c` and for the pointers, which are
+    // dereferenced only after their NULL checks.
+    unsafe { with::<M>(c, "fmi2SetFMUstate", |inst| {
         call_log(inst, || "fmi2SetFMUstate()".into());
         inst.set_fmu_state(state)
-    })
+    }) }
 }
 
+/// `fmi2FreeFMUstate`: frees `*state` and sets it to NULL.
+///
+/// # Safety
+/// The [module](self) contract: `state` is NULL or valid for reading and writing one `fmi2FMUstate`.
 pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    with::<M>(c, "fmi2FreeFMUstate", |inst| {
+    // SAFETY: the caller's contract for `c` and for the pointers, which are
+    // dereferenced only after their NULL checks.
+    unsafe { with::<M>(c, "fmi2FreeFMUstate", |inst| {
         if state.is_null() {
             return Err("fmi2FreeFMUstate: FMUstate is NULL".into());
         }
@@ -487,23 +707,35 @@ pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstat
         let r = inst.free_fmu_state(*state)?;
         *state = std::ptr::null_mut();
         Ok(r)
-    })
+    }) }
 }
 
+/// `fmi2SerializedFMUstateSize`.
+///
+/// # Safety
+/// The [module](self) contract: `size` is NULL or valid for one write.
 pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi2Component, state: fmi2FMUstate, size: *mut usize) -> fmi2Status {
     const F: &str = "fmi2SerializedFMUstateSize";
-    with::<M>(c, F, |inst| {
+    // SAFETY: the caller's contract for `c` and for the pointers, which are
+    // dereferenced only after their NULL checks.
+    unsafe { with::<M>(c, F, |inst| {
         if size.is_null() {
             return Err(format!("{F}: size is NULL"));
         }
         *size = inst.serialize_fmu_state(state, F)?.len();
         Ok(Status::Ok)
-    })
+    }) }
 }
 
+/// `fmi2SerializeFMUstate`: writes the bytes of [`serialized_fmu_state_size`].
+///
+/// # Safety
+/// The [module](self) contract: `buf` is NULL or valid for writing `size` bytes.
 pub unsafe fn serialize_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate, buf: *mut fmi2Byte, size: usize) -> fmi2Status {
     const F: &str = "fmi2SerializeFMUstate";
-    with::<M>(c, F, |inst| {
+    // SAFETY: the caller's contract for `c` and for the pointers, which are
+    // dereferenced only after their NULL checks.
+    unsafe { with::<M>(c, F, |inst| {
         let bytes = inst.serialize_fmu_state(state, F)?;
         if buf.is_null() {
             return Err(format!("{F}: serializedState is NULL"));
@@ -513,12 +745,18 @@ pub unsafe fn serialize_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstat
         }
         std::ptr::copy_nonoverlapping(bytes.as_ptr(), buf as *mut u8, bytes.len());
         Ok(Status::Ok)
-    })
+    }) }
 }
 
+/// `fmi2DeSerializeFMUstate`: the bytes are checked in full before a state is made.
+///
+/// # Safety
+/// The [module](self) contract: `buf` is NULL or valid for reading `size` bytes, and `state` is NULL or valid for reading and writing one `fmi2FMUstate`.
 pub unsafe fn deserialize_fmu_state<M: Model>(c: fmi2Component, buf: *const fmi2Byte, size: usize, state: *mut fmi2FMUstate) -> fmi2Status {
     const F: &str = "fmi2DeSerializeFMUstate";
-    with::<M>(c, F, |inst| {
+    // SAFETY: the caller's contract for `c` and for the pointers, which are
+    // dereferenced only after their NULL checks.
+    unsafe { with::<M>(c, F, |inst| {
         if state.is_null() {
             return Err(format!("{F}: FMUstate is NULL"));
         }
@@ -529,16 +767,22 @@ pub unsafe fn deserialize_fmu_state<M: Model>(c: fmi2Component, buf: *const fmi2
         call_log(inst, || format!("{F}(size={size})"));
         *state = inst.deserialize_fmu_state(data, *state)?;
         Ok(Status::Ok)
-    })
+    }) }
 }
 
 /// Functions whose capability flag is false: they exist (every CS FMU exports them)
 /// and say why they cannot be used.
+///
+/// # Safety
+/// The [module](self) contract for `c` (no other argument is read).
 pub unsafe fn unsupported<M: Model>(c: fmi2Component, func: &'static str, why: &'static str) -> fmi2Status {
-    with::<M>(c, func, |inst| {
-        inst.check_state(crate::instance::allowed::DERIVATIVES, func)?;
-        Err(format!("{func}: not supported by {}: {why}", M::info().model_identifier))
-    })
+    // SAFETY: the caller's contract for `c`.
+    unsafe {
+        with::<M>(c, func, |inst| {
+            inst.check_state(crate::instance::allowed::DERIVATIVES, func)?;
+            Err(format!("{func}: not supported by {}: {why}", M::info().model_identifier))
+        })
+    }
 }
 
 pub const TYPES_PLATFORM: &CStr = c"default";

@@ -134,15 +134,15 @@ impl<M: Model> Core<M> {
     }
 }
 
-pub(crate) const INSTANCE_MAGIC: u64 = 0x4246_4d55_494e_5354; // "BFMUINST"
-
+/// What the FMI calls of one instance act on. The exported functions reach it through
+/// a [`Component`](crate::export::Component), which holds it in an `UnsafeCell` beside
+/// the magic number and the busy flag.
 pub struct Instance<M: Model> {
-    pub(crate) magic: u64,
-    pub(crate) busy: std::sync::atomic::AtomicBool,
     pub logger: Logger,
     core: Core<M>,
-    /// Addresses of the FMU states this instance created and has not freed.
-    fmu_states: Vec<usize>,
+    /// The FMU states this instance created and has not freed (from `Box::into_raw`;
+    /// the pointers kept here, not the caller's copies, are the ones dereferenced).
+    fmu_states: Vec<*mut Core<M>>,
     /// Keeps the strings returned by fmi2GetString alive until the next call.
     pub(crate) string_buf: Vec<std::ffi::CString>,
     /// `fmuResourceLocation` as a path, if the master gave a `file:` URI.
@@ -253,8 +253,6 @@ impl<M: Model> Instance<M> {
     /// `resources/` folder).
     pub fn with_resources(logger: Logger, resources: Option<std::path::PathBuf>) -> Self {
         Instance {
-            magic: INSTANCE_MAGIC,
-            busy: std::sync::atomic::AtomicBool::new(false),
             logger,
             core: Core::new(),
             fmu_states: Vec::new(),
@@ -543,8 +541,12 @@ impl<M: Model> Instance<M> {
 
     // ---- FMU state -------------------------------------------------------------
 
-    fn owns(&self, p: usize) -> bool {
-        p != 0 && self.fmu_states.contains(&p)
+    /// The state behind the caller's `p`, if this instance made it and has not freed it.
+    fn owned(&self, p: *mut std::ffi::c_void) -> Option<*mut Core<M>> {
+        if p.is_null() {
+            return None;
+        }
+        self.fmu_states.iter().copied().find(|&q| q as *mut std::ffi::c_void == p)
     }
 
     /// `fmi2GetFMUstate`: a new snapshot, or an update of one this instance made.
@@ -557,11 +559,13 @@ impl<M: Model> Instance<M> {
     /// Stores a snapshot in a new FMU state, or in `current` if this instance made it.
     fn keep_snapshot(&mut self, snap: Core<M>, current: *mut std::ffi::c_void, func: &str) -> Result<*mut std::ffi::c_void, String> {
         if current.is_null() {
-            let p = Box::into_raw(Box::new(snap)) as usize;
+            let p = Box::into_raw(Box::new(snap));
             self.fmu_states.push(p);
             Ok(p as *mut _)
-        } else if self.owns(current as usize) {
-            unsafe { *(current as *mut Core<M>) = snap };
+        } else if let Some(q) = self.owned(current) {
+            // SAFETY: `q` came from `Box::into_raw` and is still in `fmu_states`, so it
+            // is live; this instance is its only owner and `&mut self` is exclusive.
+            unsafe { *q = snap };
             Ok(current)
         } else {
             Err(format!("{func}: *FMUstate is neither NULL nor a state of this instance"))
@@ -569,8 +573,10 @@ impl<M: Model> Instance<M> {
     }
 
     fn snapshot(&self, p: *mut std::ffi::c_void, func: &str) -> Result<&Core<M>, String> {
-        if self.owns(p as usize) {
-            Ok(unsafe { &*(p as *const Core<M>) })
+        if let Some(q) = self.owned(p) {
+            // SAFETY: live and owned by this instance (see `keep_snapshot`); nothing
+            // writes to it while `&self` is borrowed.
+            Ok(unsafe { &*q })
         } else if p.is_null() {
             Err(format!("{func}: FMUstate is NULL"))
         } else {
@@ -591,11 +597,12 @@ impl<M: Model> Instance<M> {
         if p.is_null() {
             return Ok(Status::Ok);
         }
-        if !self.owns(p as usize) {
+        let Some(q) = self.owned(p) else {
             return Err("fmi2FreeFMUstate: FMUstate was not created by this instance (or was already freed)".into());
-        }
-        self.fmu_states.retain(|&q| q != p as usize);
-        drop(unsafe { Box::from_raw(p as *mut Core<M>) });
+        };
+        self.fmu_states.retain(|&r| r != q);
+        // SAFETY: from `Box::into_raw`, live, and no longer listed: freed exactly once.
+        drop(unsafe { Box::from_raw(q) });
         Ok(Status::Ok)
     }
 
@@ -724,11 +731,16 @@ impl<M: Model> Instance<M> {
     }
 }
 
+// SAFETY: the raw pointers in `fmu_states` are owned allocations of `Core<M>` (as a
+// `Box` would be), reached only through `&self`/`&mut self`; `Core<M>` is `Send`
+// because `M: Send`. So the instance may move to another thread like its fields.
+unsafe impl<M: Model> Send for Instance<M> {}
+
 impl<M: Model> Drop for Instance<M> {
     fn drop(&mut self) {
-        self.magic = 0;
         for p in self.fmu_states.drain(..) {
-            drop(unsafe { Box::from_raw(p as *mut Core<M>) });
+            // SAFETY: every pointer in `fmu_states` is a live `Box::into_raw`, freed once.
+            drop(unsafe { Box::from_raw(p) });
         }
     }
 }

@@ -14,6 +14,8 @@
 //! - instances own all their data: there is no global mutable state, so any number of
 //!   instances may live in any number of threads.
 
+#![deny(unsafe_op_in_unsafe_fn, clippy::missing_safety_doc)]
+
 pub mod export;
 pub mod instance;
 pub mod logger;
@@ -22,6 +24,7 @@ pub mod serial;
 pub mod store;
 
 pub use fmi_sys::fmi2 as sys;
+pub use export::Component;
 pub use instance::{FmiState, Instance};
 pub use logger::Logger;
 pub use model_description::{ModelInfo, ScalarVariable};
@@ -87,4 +90,5 @@ pub trait Model: Sized + Clone + Send + 'static {
     /// Restores what [`Model::save`] wrote, into a model freshly built by
     /// [`Model::new`] from the same parameters. Must reject inconsistent data.
     fn load(&mut self, r: &mut Reader) -> Result<(), String>;
+
 }
