@@ -1,0 +1,607 @@
+//! The export layer in process, on a toy model: the state machine, the busy flag,
+//! set/get, FMU states and their serialisation, panics and errors, all through the
+//! same `export::*` functions the `#[no_mangle]` symbols of an FMU forward to.
+//!
+//! These are the tests Miri runs (`cargo +nightly miri test -p fmi2-slave`): they
+//! need no shared library. Under Miri the logger is a real C-variadic function
+//! (nightly `c_variadic`); natively it is a non-variadic one that receives the one
+//! `%s` argument in the register of a sixth fixed argument (x86-64 System V), as the
+//! hostile suite's logger does: stable Rust cannot define a variadic function.
+#![cfg_attr(miri, feature(c_variadic))]
+
+use fmi2_slave::export as e;
+use fmi2_slave::model_description_types::{Causality, Initial, ModelInfo, ScalarVariable, Start, VarType, Variability};
+use fmi2_slave::sys::*;
+use fmi2_slave::{Logger, Model, Reader, Store, Value, Writer};
+use std::borrow::Cow;
+use std::cell::{Cell, RefCell};
+use std::ffi::{c_char, c_void, CStr};
+use std::ptr::{null, null_mut};
+
+// ---- the toy model -------------------------------------------------------------
+
+mod vr {
+    pub const K: u32 = 0; // fixed parameter
+    pub const G: u32 = 1; // tunable parameter
+    pub const U: u32 = 2; // Real input
+    pub const Y: u32 = 3; // Real output: k x + g u
+    pub const N: u32 = 4; // Integer output: steps taken
+    pub const BOOM: u32 = 5; // Boolean input: the next step panics
+    pub const LABEL: u32 = 6; // String parameter
+    pub const M: u32 = 7; // Integer input
+}
+
+#[allow(clippy::too_many_arguments)] // one row of the variable table
+const fn var(name: &'static str, vr: u32, ty: VarType, causality: Causality, variability: Variability, initial: Option<Initial>, start: Option<Start>, min: Option<f64>, max: Option<f64>) -> ScalarVariable {
+    ScalarVariable { name: Cow::Borrowed(name), value_reference: vr, description: Cow::Borrowed(""), ty, causality, variability, initial, start, min, max, unit: None }
+}
+
+use Causality as C;
+use Variability as V;
+static VARS: [ScalarVariable; 8] = [
+    var("k", vr::K, VarType::Real, C::Parameter, V::Fixed, Some(Initial::Exact), Some(Start::Real(2.0)), Some(0.0), Some(10.0)),
+    var("g", vr::G, VarType::Real, C::Parameter, V::Tunable, Some(Initial::Exact), Some(Start::Real(1.0)), None, None),
+    var("u", vr::U, VarType::Real, C::Input, V::Continuous, None, Some(Start::Real(0.0)), Some(-100.0), Some(100.0)),
+    var("y", vr::Y, VarType::Real, C::Output, V::Continuous, Some(Initial::Calculated), None, None, None),
+    var("n", vr::N, VarType::Integer, C::Output, V::Discrete, Some(Initial::Calculated), None, None, None),
+    var("boom", vr::BOOM, VarType::Boolean, C::Input, V::Discrete, None, Some(Start::Boolean(false)), None, None),
+    var("label", vr::LABEL, VarType::String, C::Parameter, V::Fixed, Some(Initial::Exact), Some(Start::String(Cow::Borrowed("toy"))), None, None),
+    var("m", vr::M, VarType::Integer, C::Input, V::Discrete, None, Some(Start::Integer(0)), Some(-5.0), Some(5.0)),
+];
+static INFO: ModelInfo = ModelInfo {
+    model_name: "Toy",
+    model_identifier: "Toy",
+    guid: "{toy-guid}",
+    log_categories: &["logStatusError", "logStatusWarning", "logCalls", "logEvents"],
+    variables: &VARS,
+};
+const GUID: &CStr = c"{toy-guid}";
+
+#[derive(Clone)]
+struct Toy {
+    k: f64,
+    g: f64,
+    x: f64,
+    steps: i32,
+}
+
+impl Model for Toy {
+    fn info() -> &'static ModelInfo {
+        &INFO
+    }
+    fn new(store: &Store, _log: &Logger) -> Result<Self, String> {
+        if store.string(vr::LABEL) == "bad" {
+            return Err("label \"bad\" is refused".into());
+        }
+        Ok(Toy { k: store.real(vr::K), g: store.real(vr::G), x: 0.0, steps: 0 })
+    }
+    fn outputs(&mut self, store: &mut Store) {
+        store.set_real(vr::Y, self.k * self.x + self.g * store.real(vr::U));
+        store.set_integer(vr::N, self.steps);
+    }
+    fn tune(&mut self, store: &Store, _log: &Logger) -> Result<(), String> {
+        let g = store.real(vr::G);
+        if g == 5.0 {
+            return Err("g = 5 is refused".into());
+        }
+        self.g = g;
+        Ok(())
+    }
+    fn step(&mut self, store: &Store, _t: f64, h: f64, log: &Logger) -> Result<(), String> {
+        if store.boolean(vr::BOOM) {
+            panic!("boom");
+        }
+        let u = store.real(vr::U);
+        if u > 50.0 {
+            return Err(format!("u = {u} is too large to step"));
+        }
+        log.event("stepping");
+        self.x += h * (u + store.integer(vr::M) as f64);
+        self.steps += 1;
+        Ok(())
+    }
+    fn check_input(vr: u32, value: &Value) -> Result<(), String> {
+        match (vr, value) {
+            (vr::U, Value::Real(x)) if *x == 13.0 => Err("u = 13 is unlucky".into()),
+            _ => Ok(()),
+        }
+    }
+    fn save(&self, w: &mut Writer) {
+        w.f64(self.x);
+        w.i32(self.steps);
+    }
+    fn load(&mut self, r: &mut Reader) -> Result<(), String> {
+        self.x = r.finite("x")?;
+        self.steps = r.i32()?;
+        Ok(())
+    }
+}
+
+// ---- a master ------------------------------------------------------------------
+
+/// What an instance logged, and a call to make from inside the logger (re-entry).
+#[derive(Default)]
+struct Env {
+    msgs: RefCell<Vec<(fmi2Status, String, String)>>,
+    /// If set: the logger calls fmi2GetReal / fmi2FreeInstance on it and records the
+    /// status of the re-entrant fmi2GetReal.
+    reenter: Cell<Option<fmi2Component>>,
+    reentry_status: Cell<Option<fmi2Status>>,
+}
+
+impl Env {
+    fn last(&self) -> String {
+        self.msgs.borrow().last().map(|m| m.2.clone()).unwrap_or_default()
+    }
+    fn take(&self) -> Vec<(fmi2Status, String, String)> {
+        std::mem::take(&mut *self.msgs.borrow_mut())
+    }
+}
+
+/// # Safety
+/// As a `fmi2CallbackLogger`: `env` is an `Env`, the strings are NUL-terminated.
+unsafe fn record(env: *mut c_void, status: fmi2Status, category: *const c_char, fmt: *const c_char, arg: *const c_char) {
+    let env = unsafe { &*(env as *const Env) };
+    let s = |p: *const c_char| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned();
+    let text = if s(fmt) == "%s" { s(arg) } else { s(fmt) };
+    env.msgs.borrow_mut().push((status, s(category), text));
+    if let Some(c) = env.reenter.get() {
+        let mut y = 0.0;
+        let st = unsafe { e::get::<Toy, f64>(c, "fmi2GetReal", VarType::Real, &vr::Y, 1, &mut y, e::real_of) };
+        env.reentry_status.set(Some(st));
+        // A free from inside a call must do nothing (the call is still using it).
+        unsafe { e::free_instance::<Toy>(c) };
+    }
+}
+
+#[cfg(miri)]
+unsafe extern "C" fn logger(env: fmi2ComponentEnvironment, _name: fmi2String, status: fmi2Status, category: fmi2String, fmt: fmi2String, mut args: ...) {
+    unsafe {
+        let arg: *const c_char = args.next_arg();
+        record(env, status, category, fmt, arg)
+    }
+}
+
+#[cfg(not(miri))]
+unsafe extern "C" fn logger_fixed(env: fmi2ComponentEnvironment, _name: fmi2String, status: fmi2Status, category: fmi2String, fmt: fmi2String, arg: *const c_char) {
+    unsafe { record(env, status, category, fmt, arg) }
+}
+
+fn callbacks(env: &Env) -> fmi2CallbackFunctions {
+    #[cfg(miri)]
+    let logger: fmi2CallbackLogger = Some(logger);
+    #[cfg(not(miri))]
+    // SAFETY: the FMU calls it as `(…, "%s", text)`; on x86-64 System V the text
+    // arrives in the sixth argument register either way.
+    let logger: fmi2CallbackLogger = Some(unsafe {
+        std::mem::transmute::<unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, *const c_char), unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...)>(logger_fixed)
+    });
+    fmi2CallbackFunctions { logger, allocateMemory: None, freeMemory: None, stepFinished: None, componentEnvironment: env as *const Env as *mut c_void }
+}
+
+const OK: fmi2Status = fmi2Status_fmi2OK;
+const WARNING: fmi2Status = fmi2Status_fmi2Warning;
+const DISCARD: fmi2Status = fmi2Status_fmi2Discard;
+const ERROR: fmi2Status = fmi2Status_fmi2Error;
+const FATAL: fmi2Status = fmi2Status_fmi2Fatal;
+
+/// One instance, driven as a master drives it.
+struct Sim<'a, M: Model = Toy> {
+    c: fmi2Component,
+    env: &'a Env,
+    model: std::marker::PhantomData<M>,
+}
+
+impl<'a> Sim<'a> {
+    fn new(env: &'a Env) -> Self {
+        Self::of(env)
+    }
+    fn initialized(env: &'a Env) -> Self {
+        Self::initialized_of(env)
+    }
+}
+
+impl<'a, M: Model> Sim<'a, M> {
+    fn of(env: &'a Env) -> Self {
+        let cb = callbacks(env);
+        let c = unsafe { e::instantiate::<M>(c"toy1".as_ptr(), fmi2Type_fmi2CoSimulation, GUID.as_ptr(), null(), &cb, 0, 0) };
+        assert!(!c.is_null(), "instantiate: {}", env.last());
+        Sim { c, env, model: std::marker::PhantomData }
+    }
+    fn initialized_of(env: &'a Env) -> Self {
+        let s = Self::of(env);
+        s.ok(unsafe { e::setup_experiment::<M>(s.c, 0, 0.0, 0.0, 0, 0.0) });
+        s.ok(unsafe { e::enter_initialization_mode::<M>(s.c) });
+        s.ok(unsafe { e::exit_initialization_mode::<M>(s.c) });
+        s
+    }
+    #[track_caller]
+    fn ok(&self, st: fmi2Status) {
+        assert_eq!(st, OK, "{}", self.env.last());
+    }
+    /// The call failed with `fmi2Error` and logged a message containing `text`.
+    #[track_caller]
+    fn refused(&self, st: fmi2Status, text: &str) {
+        assert_eq!(st, ERROR, "expected a refusal with {text:?}; last message {:?}", self.env.last());
+        let last = self.env.last();
+        assert!(last.contains(text), "message {last:?} lacks {text:?}");
+    }
+    fn set_reals(&self, vrs: &[u32], xs: &[f64]) -> fmi2Status {
+        unsafe { e::set_real::<M>(self.c, vrs.as_ptr(), vrs.len(), xs.as_ptr()) }
+    }
+    fn set_ints(&self, vrs: &[u32], xs: &[i32]) -> fmi2Status {
+        unsafe { e::set::<M, i32>(self.c, "fmi2SetInteger", VarType::Integer, vrs.as_ptr(), vrs.len(), xs.as_ptr(), e::int_in) }
+    }
+    fn set_bool(&self, vr: u32, b: bool) -> fmi2Status {
+        let x = b as fmi2Boolean;
+        unsafe { e::set::<M, fmi2Boolean>(self.c, "fmi2SetBoolean", VarType::Boolean, &vr, 1, &x, e::bool_in) }
+    }
+    fn set_string(&self, vr: u32, s: &CStr) -> fmi2Status {
+        let p = s.as_ptr();
+        unsafe { e::set::<M, fmi2String>(self.c, "fmi2SetString", VarType::String, &vr, 1, &p, |x| e::string_in(x)) }
+    }
+    fn reals(&self, vrs: &[u32]) -> Result<Vec<f64>, fmi2Status> {
+        let mut out = vec![f64::NAN; vrs.len()];
+        match unsafe { e::get::<M, f64>(self.c, "fmi2GetReal", VarType::Real, vrs.as_ptr(), vrs.len(), out.as_mut_ptr(), e::real_of) } {
+            OK => Ok(out),
+            s => Err(s),
+        }
+    }
+    fn real(&self, vr: u32) -> f64 {
+        self.reals(&[vr]).unwrap_or_else(|s| panic!("fmi2GetReal: status {s}: {}", self.env.last()))[0]
+    }
+    fn int(&self, vr: u32) -> i32 {
+        let mut x = -1;
+        self.ok(unsafe { e::get::<M, i32>(self.c, "fmi2GetInteger", VarType::Integer, &vr, 1, &mut x, e::int_of) });
+        x
+    }
+    fn step(&self, t: f64, h: f64) -> fmi2Status {
+        unsafe { e::do_step::<M>(self.c, t, h, 1) }
+    }
+    fn get_state(&self, s: &mut fmi2FMUstate) -> fmi2Status {
+        unsafe { e::get_fmu_state::<M>(self.c, s) }
+    }
+    fn set_state(&self, s: fmi2FMUstate) -> fmi2Status {
+        unsafe { e::set_fmu_state::<M>(self.c, s) }
+    }
+    fn free_state(&self, s: &mut fmi2FMUstate) -> fmi2Status {
+        unsafe { e::free_fmu_state::<M>(self.c, s) }
+    }
+    fn serialize(&self, s: fmi2FMUstate) -> Vec<u8> {
+        let mut n = 0usize;
+        self.ok(unsafe { e::serialized_fmu_state_size::<M>(self.c, s, &mut n) });
+        let mut buf = vec![0u8; n];
+        self.ok(unsafe { e::serialize_fmu_state::<M>(self.c, s, buf.as_mut_ptr() as *mut fmi2Byte, n) });
+        buf
+    }
+    fn deserialize(&self, bytes: &[u8], s: &mut fmi2FMUstate) -> fmi2Status {
+        unsafe { e::deserialize_fmu_state::<M>(self.c, bytes.as_ptr() as *const fmi2Byte, bytes.len(), s) }
+    }
+}
+
+impl<M: Model> Drop for Sim<'_, M> {
+    fn drop(&mut self) {
+        unsafe { e::free_instance::<M>(self.c) }
+    }
+}
+
+const H: f64 = 0.5;
+
+// ---- the tests -----------------------------------------------------------------
+
+#[test]
+fn instantiate_refuses_bad_arguments_by_name() {
+    let env = Env::default();
+    let cb = callbacks(&env);
+    let inst = |name: *const c_char, ty, guid: *const c_char, cb: *const fmi2CallbackFunctions| unsafe { e::instantiate::<Toy>(name, ty, guid, null(), cb, 0, 0) };
+    assert!(inst(c"a".as_ptr(), fmi2Type_fmi2CoSimulation, GUID.as_ptr(), null()).is_null());
+    let no_logger = fmi2CallbackFunctions { logger: None, ..cb };
+    assert!(inst(c"a".as_ptr(), fmi2Type_fmi2CoSimulation, GUID.as_ptr(), &no_logger).is_null());
+    assert!(env.take().is_empty(), "no logger: nothing to log to");
+    assert!(inst(c"".as_ptr(), fmi2Type_fmi2CoSimulation, GUID.as_ptr(), &cb).is_null());
+    assert!(env.last().contains("instanceName must be a non-empty string"), "{}", env.last());
+    assert!(inst(null(), fmi2Type_fmi2CoSimulation, GUID.as_ptr(), &cb).is_null());
+    assert!(inst(c"a".as_ptr(), fmi2Type_fmi2ModelExchange, GUID.as_ptr(), &cb).is_null());
+    assert!(env.last().contains("Toy is a Co-Simulation FMU"), "{}", env.last());
+    assert!(inst(c"a".as_ptr(), fmi2Type_fmi2CoSimulation, c"{other}".as_ptr(), &cb).is_null());
+    assert!(env.last().contains("GUID mismatch: this binary implements Toy {toy-guid}, the model description in use says {other}"), "{}", env.last());
+    assert!(inst(c"a".as_ptr(), fmi2Type_fmi2CoSimulation, null(), &cb).is_null());
+    assert!(env.last().ends_with("says (none)"), "{}", env.last());
+    assert!(env.take().iter().all(|m| m.0 == ERROR && m.1 == "logStatusError"));
+}
+
+#[test]
+fn null_and_foreign_components_are_refused() {
+    let foreign = [0u64; 8];
+    for c in [null_mut(), foreign.as_ptr() as fmi2Component] {
+        assert_eq!(unsafe { e::do_step::<Toy>(c, 0.0, H, 1) }, ERROR);
+        assert_eq!(unsafe { e::reset::<Toy>(c) }, ERROR);
+        let mut y = 0.0;
+        assert_eq!(unsafe { e::get::<Toy, f64>(c, "fmi2GetReal", VarType::Real, &vr::Y, 1, &mut y, e::real_of) }, ERROR);
+        unsafe { e::free_instance::<Toy>(c) };
+    }
+    assert_eq!(foreign, [0u64; 8], "a foreign pointer is read, never written");
+}
+
+#[test]
+fn the_state_machine_of_fmi_2_0() {
+    let env = Env::default();
+    let s = Sim::new(&env);
+    // Instantiated: no step, no get, no exit.
+    s.refused(s.step(0.0, H), "fmi2DoStep is not allowed in state Instantiated (allowed in: StepComplete)");
+    s.refused(s.reals(&[vr::Y]).unwrap_err(), "fmi2GetReal is not allowed in state Instantiated");
+    s.refused(unsafe { e::exit_initialization_mode::<Toy>(s.c) }, "fmi2ExitInitializationMode is not allowed in state Instantiated");
+    s.refused(unsafe { e::setup_experiment::<Toy>(s.c, 1, -1.0, 0.0, 0, 0.0) }, "tolerance = -1 must be a positive number");
+    s.refused(unsafe { e::setup_experiment::<Toy>(s.c, 0, 0.0, 1.0, 1, 0.5) }, "stopTime = 0.5 is not a finite time after startTime = 1");
+    s.ok(unsafe { e::setup_experiment::<Toy>(s.c, 1, 1e-6, 1.0, 1, 10.0) });
+    s.ok(s.set_reals(&[vr::K], &[3.0]));
+    s.ok(unsafe { e::enter_initialization_mode::<Toy>(s.c) });
+    s.refused(unsafe { e::setup_experiment::<Toy>(s.c, 0, 0.0, 0.0, 0, 0.0) }, "fmi2SetupExperiment is not allowed in state InitializationMode");
+    // Outputs are computed on demand during initialisation, from the parameters set.
+    s.ok(s.set_reals(&[vr::U], &[4.0]));
+    assert_eq!(s.real(vr::Y), 4.0);
+    s.ok(s.set_reals(&[vr::G], &[2.0]));
+    assert_eq!(s.real(vr::Y), 8.0, "a parameter set in initialisation rebuilds the model");
+    s.ok(unsafe { e::exit_initialization_mode::<Toy>(s.c) });
+    // Step complete: the time is the master's.
+    s.refused(s.step(0.0, H), "currentCommunicationPoint = 0 s does not match the FMU's time 1 s");
+    s.refused(s.step(1.0, -H), "communicationStepSize = -0.5 must be a finite number >= 0");
+    s.ok(s.step(1.0, 0.0));
+    assert_eq!(s.int(vr::N), 0, "a step of zero length does nothing");
+    s.ok(s.step(1.0, H));
+    s.ok(s.step(1.5, H));
+    assert_eq!(s.int(vr::N), 2);
+    assert_eq!(s.real(vr::Y), 3.0 * 4.0 + 2.0 * 4.0);
+    let mut t = 0.0;
+    s.ok(unsafe { e::get_real_status::<Toy>(s.c, fmi2StatusKind_fmi2LastSuccessfulTime, &mut t) });
+    assert_eq!(t, 2.0);
+    // A fixed parameter cannot change after initialisation; the input's range holds.
+    s.refused(s.set_reals(&[vr::K], &[1.0]), "fmi2SetReal: \"k\" (parameter fixed) cannot be set in state StepComplete");
+    s.refused(s.set_reals(&[vr::U], &[1000.0]), "fmi2SetReal: \"u\" = 1000 is above its maximum 100; value not applied");
+    s.refused(s.set_reals(&[vr::U], &[f64::NAN]), "\"u\" = NaN is not a finite number");
+    s.refused(s.set_reals(&[vr::U], &[13.0]), "fmi2SetReal: u = 13 is unlucky; value not applied");
+    s.refused(unsafe { e::cancel_step::<Toy>(s.c) }, "fmi2CancelStep is only allowed while an asynchronous step is in progress");
+    let mut status = OK;
+    assert_eq!(unsafe { e::get_status::<Toy>(s.c, fmi2StatusKind_fmi2DoStepStatus, &mut status) }, DISCARD);
+    assert_eq!(env.msgs.borrow().last().unwrap().0, WARNING);
+    let mut terminated = 1;
+    s.ok(unsafe { e::get_boolean_status::<Toy>(s.c, fmi2StatusKind_fmi2Terminated, &mut terminated) });
+    assert_eq!(terminated, 0);
+    s.refused(unsafe { e::unsupported::<Toy>(s.c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative=\"false\"") }, "fmi2GetDirectionalDerivative: not supported by Toy: providesDirectionalDerivative=\"false\"");
+    s.ok(unsafe { e::terminate::<Toy>(s.c) });
+    s.refused(s.step(2.0, H), "fmi2DoStep is not allowed in state Terminated");
+    assert_eq!(s.real(vr::Y), 20.0, "outputs can be read after terminate");
+    s.ok(unsafe { e::reset::<Toy>(s.c) });
+    s.refused(s.step(0.0, H), "fmi2DoStep is not allowed in state Instantiated");
+    s.ok(unsafe { e::enter_initialization_mode::<Toy>(s.c) });
+    assert_eq!(s.real(vr::Y), 0.0, "reset restores the start values");
+}
+
+#[test]
+fn setters_are_all_or_nothing_and_getters_check_types() {
+    let env = Env::default();
+    let s = Sim::initialized(&env);
+    // The second value is refused: the first is not applied either.
+    s.refused(s.set_reals(&[vr::U, vr::U], &[1.0, 200.0]), "above its maximum 100");
+    assert_eq!(s.real(vr::Y), 0.0);
+    s.refused(s.set_reals(&[vr::U, 99], &[1.0, 0.0]), "fmi2SetReal: value reference 99 is not a variable of Toy");
+    s.refused(s.set_reals(&[vr::N], &[1.0]), "fmi2SetReal: value reference 4 is \"n\", a Integer variable");
+    s.refused(s.set_ints(&[vr::M, vr::M], &[1, 6]), "fmi2SetInteger: \"m\" = 6 is above its maximum 5; value not applied");
+    assert_eq!(s.int(vr::N), 0);
+    // Many values at once (more than the setter's stack buffer holds).
+    let vrs = [vr::M; 12];
+    let mut xs = [1; 12];
+    xs[11] = -2;
+    s.ok(s.set_ints(&vrs, &xs));
+    s.ok(s.step(0.0, 1.0));
+    s.ok(s.set_reals(&[vr::U], &[3.0]));
+    assert_eq!(s.real(vr::Y), 2.0 * -2.0 + 3.0);
+    // NULL arrays with n > 0.
+    s.refused(unsafe { e::set_real::<Toy>(s.c, null(), 1, [1.0].as_ptr()) }, "fmi2SetReal: vr is NULL with nvr = 1");
+    s.refused(unsafe { e::set_real::<Toy>(s.c, &vr::U, 1, null()) }, "fmi2SetReal: value is NULL with nvr = 1");
+    s.refused(unsafe { e::get::<Toy, f64>(s.c, "fmi2GetReal", VarType::Real, &vr::Y, 1, null_mut(), e::real_of) }, "fmi2GetReal: value is NULL with nvr = 1");
+    s.ok(unsafe { e::set_real::<Toy>(s.c, null(), 0, null()) });
+    s.refused(s.reals(&[vr::Y, vr::N]).unwrap_err(), "fmi2GetReal: value reference 4 is \"n\", a Integer variable");
+    // Booleans and Strings.
+    s.refused(s.set_bool(vr::U, true), "fmi2SetBoolean: value reference 2 is \"u\", a Real variable");
+    s.refused(s.set_string(vr::LABEL, c"x"), "fmi2SetString: \"label\" (parameter fixed) cannot be set in state StepComplete");
+    s.refused(unsafe { e::set::<Toy, fmi2String>(s.c, "fmi2SetString", VarType::String, &vr::LABEL, 1, &null(), |x| e::string_in(x)) }, "fmi2SetString: a String value is NULL");
+    let mut p: fmi2String = null();
+    s.ok(unsafe { e::get_string::<Toy>(s.c, &vr::LABEL, 1, &mut p) });
+    assert_eq!(unsafe { CStr::from_ptr(p) }, c"toy");
+    // Tunable parameters between steps: the model may refuse them.
+    s.ok(s.set_reals(&[vr::G], &[4.0]));
+    assert_eq!(s.real(vr::Y), 2.0 * -2.0 + 4.0 * 3.0);
+    s.refused(s.set_reals(&[vr::G], &[5.0]), "fmi2SetReal: g = 5 is refused; value not applied");
+    assert_eq!(s.real(vr::G), 4.0);
+}
+
+#[test]
+fn a_string_parameter_the_model_refuses_fails_initialisation() {
+    let env = Env::default();
+    let s = Sim::new(&env);
+    s.ok(s.set_string(vr::LABEL, c"bad"));
+    s.ok(unsafe { e::enter_initialization_mode::<Toy>(s.c) });
+    s.refused(unsafe { e::exit_initialization_mode::<Toy>(s.c) }, "fmi2ExitInitializationMode: initialisation failed: label \"bad\" is refused");
+    s.ok(s.set_string(vr::LABEL, c"good"));
+    s.ok(unsafe { e::exit_initialization_mode::<Toy>(s.c) });
+    let mut p: fmi2String = null();
+    s.ok(unsafe { e::get_string::<Toy>(s.c, &vr::LABEL, 1, &mut p) });
+    assert_eq!(unsafe { CStr::from_ptr(p) }, c"good");
+}
+
+#[test]
+fn the_busy_flag_refuses_reentry_and_is_released() {
+    let env = Env::default();
+    let s = Sim::initialized(&env);
+    env.reenter.set(Some(s.c));
+    // This call logs an error; the logger calls fmi2GetReal and fmi2FreeInstance on
+    // the same instance from inside it: both are refused, the instance lives on.
+    s.refused(s.step(7.0, H), "does not match the FMU's time");
+    assert_eq!(env.reentry_status.get(), Some(ERROR));
+    env.reenter.set(None);
+    s.ok(s.step(0.0, H));
+    assert_eq!(s.int(vr::N), 1, "the flag is clear after the call");
+    // And after a call that panicked (below, another instance).
+}
+
+#[test]
+fn a_panic_is_caught_and_makes_the_instance_fatal() {
+    let env = Env::default();
+    let s = Sim::initialized(&env);
+    s.ok(s.set_bool(vr::BOOM, true));
+    assert_eq!(s.step(0.0, H), FATAL);
+    let (status, _, text) = env.msgs.borrow().last().cloned().unwrap();
+    assert_eq!(status, FATAL);
+    assert_eq!(text, "fmi2DoStep: internal error (boom); the instance is unusable, free it");
+    s.refused(s.step(0.0, H), "fmi2DoStep is not allowed in state Fatal");
+    s.refused(unsafe { e::reset::<Toy>(s.c) }, "fmi2Reset is not allowed in state Fatal");
+    s.refused(unsafe { e::set_debug_logging::<Toy>(s.c, 1, 0, null()) }, "fmi2SetDebugLogging is not allowed in state Fatal");
+}
+
+#[test]
+fn a_failed_step_keeps_the_state_and_enters_error() {
+    let env = Env::default();
+    let s = Sim::initialized(&env);
+    s.ok(s.set_reals(&[vr::U], &[2.0]));
+    s.ok(s.step(0.0, H));
+    s.ok(s.set_reals(&[vr::U], &[60.0]));
+    s.refused(s.step(H, H), "fmi2DoStep: step from t = 0.5 s failed: u = 60 is too large to step. The instance kept the state of t = 0.5 s");
+    s.refused(s.set_reals(&[vr::U], &[1.0]), "fmi2SetReal is not allowed in state Error");
+    assert_eq!(s.int(vr::N), 1);
+    s.ok(unsafe { e::reset::<Toy>(s.c) });
+}
+
+#[test]
+fn debug_logging_categories() {
+    let env = Env::default();
+    let s = Sim::initialized(&env);
+    env.take();
+    s.ok(s.step(0.0, H));
+    assert!(env.take().is_empty(), "calls and events are off by default");
+    let cats = [c"logEvents".as_ptr()];
+    s.ok(unsafe { e::set_debug_logging::<Toy>(s.c, 1, 1, cats.as_ptr()) });
+    s.ok(s.step(H, H));
+    let got = env.take();
+    assert_eq!(got.len(), 1);
+    assert_eq!((got[0].1.as_str(), got[0].2.as_str()), ("logEvents", "stepping"));
+    s.ok(unsafe { e::set_debug_logging::<Toy>(s.c, 1, 0, null()) });
+    assert_eq!(env.take()[0].2, "fmi2SetDebugLogging(loggingOn=1, nCategories=0)");
+    s.ok(s.step(2.0 * H, H));
+    let got = env.take();
+    assert_eq!(got[0].2, "fmi2DoStep(currentCommunicationPoint=1, communicationStepSize=0.5)");
+    assert_eq!(got.len(), 2);
+    let bad = [c"logNothing".as_ptr()];
+    s.refused(unsafe { e::set_debug_logging::<Toy>(s.c, 1, 1, bad.as_ptr()) }, "fmi2SetDebugLogging: unknown log category \"logNothing\" (categories: logStatusError, logStatusWarning, logCalls, logEvents)");
+    s.refused(unsafe { e::set_debug_logging::<Toy>(s.c, 1, 2, null()) }, "nCategories > 0 but categories is NULL");
+}
+
+#[test]
+fn fmu_states_save_restore_and_belong_to_their_instance() {
+    let env = Env::default();
+    let s = Sim::initialized(&env);
+    s.ok(s.set_reals(&[vr::U], &[2.0]));
+    s.ok(s.step(0.0, H));
+    let mut a: fmi2FMUstate = null_mut();
+    s.ok(s.get_state(&mut a));
+    assert!(!a.is_null());
+    let y_a = s.real(vr::Y);
+    s.ok(s.step(H, H));
+    s.ok(s.step(2.0 * H, H));
+    assert_ne!(s.real(vr::Y), y_a);
+    s.ok(s.set_state(a));
+    assert_eq!((s.real(vr::Y), s.int(vr::N)), (y_a, 1));
+    s.ok(s.step(H, H)); // the time came back too
+    // Updating a state in place keeps its address.
+    let before = a;
+    s.ok(s.get_state(&mut a));
+    assert_eq!(a, before);
+    // Another instance's state, a made-up one and a freed one are refused.
+    let env2 = Env::default();
+    let other = Sim::initialized(&env2);
+    let mut b: fmi2FMUstate = null_mut();
+    other.ok(other.get_state(&mut b));
+    s.refused(s.set_state(b), "fmi2SetFMUstate: FMUstate was not created by this instance (or was freed)");
+    let mut junk = [0u64; 4];
+    let mut fake = junk.as_mut_ptr() as fmi2FMUstate;
+    s.refused(s.set_state(fake), "was not created by this instance");
+    s.refused(s.get_state(&mut fake), "fmi2GetFMUstate: *FMUstate is neither NULL nor a state of this instance");
+    s.refused(s.free_state(&mut fake), "fmi2FreeFMUstate: FMUstate was not created by this instance");
+    assert_eq!(junk, [0; 4]);
+    let mut stale = a;
+    s.ok(s.free_state(&mut a));
+    assert!(a.is_null());
+    s.ok(s.free_state(&mut a)); // NULL: nothing to do
+    s.refused(s.set_state(stale), "was not created by this instance (or was freed)");
+    s.refused(s.free_state(&mut stale), "(or was already freed)");
+    s.refused(s.set_state(null_mut()), "fmi2SetFMUstate: FMUstate is NULL");
+    s.refused(unsafe { e::get_fmu_state::<Toy>(s.c, null_mut()) }, "fmi2GetFMUstate: FMUstate is NULL");
+    // States left to fmi2FreeInstance: freed with the instance (Miri checks for leaks).
+    let mut c: fmi2FMUstate = null_mut();
+    s.ok(s.get_state(&mut c));
+}
+
+#[test]
+fn serialized_states_move_between_instances() {
+    let env = Env::default();
+    let s = Sim::initialized(&env);
+    s.ok(s.set_reals(&[vr::U], &[2.0]));
+    s.ok(s.set_reals(&[vr::G], &[3.0]));
+    s.ok(s.step(0.0, H));
+    let mut a: fmi2FMUstate = null_mut();
+    s.ok(s.get_state(&mut a));
+    let bytes = s.serialize(a);
+    let (y, n) = (s.real(vr::Y), s.int(vr::N));
+
+    let env2 = Env::default();
+    let t = Sim::new(&env2);
+    let mut b: fmi2FMUstate = null_mut();
+    t.ok(t.deserialize(&bytes, &mut b));
+    t.ok(t.set_state(b));
+    assert_eq!((t.real(vr::Y), t.int(vr::N)), (y, n));
+    assert_eq!(t.serialize(b), bytes, "the bytes round-trip");
+    t.ok(t.step(H, H));
+    s.ok(s.step(H, H));
+    assert_eq!(t.real(vr::Y).to_bits(), s.real(vr::Y).to_bits());
+
+    // Too small a buffer, damaged or foreign bytes: refused, nothing kept.
+    let mut small = vec![0u8; bytes.len() - 1];
+    s.refused(unsafe { e::serialize_fmu_state::<Toy>(s.c, a, small.as_mut_ptr() as *mut fmi2Byte, small.len()) }, &format!("the buffer has {} bytes, the state needs {}", bytes.len() - 1, bytes.len()));
+    let mut c: fmi2FMUstate = null_mut();
+    let mut bad = bytes.clone();
+    let last = bad.len() - 1;
+    bad[last] ^= 1;
+    t.refused(t.deserialize(&bad, &mut c), "fmi2DeSerializeFMUstate: rejected: checksum mismatch");
+    t.refused(t.deserialize(&bytes[..bytes.len() / 2], &mut c), "fmi2DeSerializeFMUstate: rejected:");
+    t.refused(t.deserialize(&[], &mut c), "rejected: not a serialised FMU state of this FMU (bad magic number)");
+    t.refused(unsafe { e::deserialize_fmu_state::<Toy>(t.c, null(), 3, &mut c) }, "fmi2DeSerializeFMUstate: serializedState is NULL");
+    assert!(c.is_null());
+    let mut size = 0;
+    t.refused(unsafe { e::serialized_fmu_state_size::<Toy>(t.c, null_mut(), &mut size) }, "fmi2SerializedFMUstateSize: FMUstate is NULL");
+    let mut b2 = b;
+    t.ok(t.free_state(&mut b2));
+    s.ok(s.free_state(&mut a));
+}
+
+#[test]
+fn instances_in_threads_are_independent() {
+    // Each thread has its own instance and logger; nothing is shared.
+    let results: Vec<f64> = std::thread::scope(|sc| {
+        let hs: Vec<_> = (1..=2)
+            .map(|k| {
+                sc.spawn(move || {
+                    let env = Env::default();
+                    let s = Sim::initialized(&env);
+                    s.ok(s.set_reals(&[vr::U], &[k as f64]));
+                    for i in 0..4 {
+                        s.ok(s.step(i as f64 * H, H));
+                    }
+                    s.real(vr::Y)
+                })
+            })
+            .collect();
+        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert_eq!(results, [2.0 * 2.0 + 1.0, 2.0 * 4.0 + 2.0]);
+}
+
