@@ -653,12 +653,12 @@ impl<M: Model> Instance<M> {
             }
             _ => w.u8(0),
         }
-        Ok(serial::seal(M::info().guid, &w.buf))
+        Ok(serial::seal_layout(M::info().guid, M::STATE_LAYOUT, &w.buf))
     }
 
     fn parse_core(&self, data: &[u8]) -> Result<Core<M>, String> {
         let info = M::info();
-        let payload = serial::unseal(info.guid, data)?;
+        let (layout, payload) = serial::unseal_layout(info.guid, data)?;
         let mut r = Reader::new(payload);
         let state = FmiState::from_code(r.u8()?).ok_or("unknown instance state")?;
         if state == S::Fatal {
@@ -702,7 +702,7 @@ impl<M: Model> Instance<M> {
                 let blob = r.bytes()?;
                 let mut m = M::new_in(&store, &self.logger, self.resources.as_deref()).map_err(|e| format!("parameters in the state: {e}"))?;
                 let mut mr = Reader::new(blob);
-                m.load(&mut mr)?;
+                m.load_layout(layout, &mut mr)?;
                 mr.end()?;
                 Some(m)
             }

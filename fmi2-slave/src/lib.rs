@@ -91,4 +91,30 @@ pub trait Model: Sized + Clone + Send + 'static {
     /// [`Model::new`] from the same parameters. Must reject inconsistent data.
     fn load(&mut self, r: &mut Reader) -> Result<(), String>;
 
+    /// The layout of what [`Model::save`] writes: a version byte every serialised
+    /// state carries (see [`serial`]). Raise it when `save` changes, and say in
+    /// [`Model::load_layout`] what becomes of the older layouts. 0, the default, is the
+    /// layout of every state saved before the byte existed.
+    const STATE_LAYOUT: u8 = 0;
+
+    /// What the model calls its layout `layout` in messages (the default: "layout N").
+    fn layout_name(layout: u8) -> String {
+        format!("layout {layout}")
+    }
+
+    /// Restores a state whose model part is in `layout`: [`Model::load`] for
+    /// [`Model::STATE_LAYOUT`]; another layout (an older binary's, or a newer one) is
+    /// refused by name, unless the model overrides this to read it.
+    fn load_layout(&mut self, layout: u8, r: &mut Reader) -> Result<(), String> {
+        if layout == Self::STATE_LAYOUT {
+            self.load(r)
+        } else {
+            Err(format!(
+                "the model state of {} is in {}; this binary reads {}",
+                Self::info().model_name,
+                Self::layout_name(layout),
+                Self::layout_name(Self::STATE_LAYOUT)
+            ))
+        }
+    }
 }

@@ -1,10 +1,19 @@
 //! A small, explicit little-endian byte format for serialised FMU states.
 //!
-//! Layout: `MAGIC` · format version (u32) · GUID (length-prefixed) · payload length
+//! Layout: `MAGIC` · format version (4 bytes) · GUID (length-prefixed) · payload length
 //! (u64) · payload · CRC-32 of everything before it. Every read is bounds-checked, so
 //! truncated, random or hand-edited bytes give an `Err`, never a panic.
+//!
+//! The format version is two version bytes and two zero bytes: byte 0 is the layout
+//! of the envelope and of the plumbing's part of the payload ([`FORMAT_VERSION`], 1),
+//! byte 1 the layout of the model's part ([`Model::STATE_LAYOUT`](crate::Model::STATE_LAYOUT)),
+//! which the model is handed back on load, so that it can read an older layout of its
+//! own or refuse it by name. Every state written before the model byte existed has
+//! version `1, 0, 0, 0` (the u32 1): model layout 0, which is what a model writes
+//! unless it says otherwise, so those bytes are unchanged and still load.
 
 pub const MAGIC: &[u8; 8] = b"RBFMU2ST";
+/// The envelope and plumbing-payload layout (byte 0 of the format version).
 pub const FORMAT_VERSION: u32 = 1;
 
 #[derive(Default)]
@@ -125,11 +134,16 @@ impl<'a> Reader<'a> {
     }
 }
 
-/// Wraps a payload with magic, version, GUID and checksum.
+/// Wraps a payload with magic, version, GUID and checksum (model layout 0).
 pub fn seal(guid: &str, payload: &[u8]) -> Vec<u8> {
+    seal_layout(guid, 0, payload)
+}
+
+/// [`seal`] for a payload whose model part is in layout `model_layout`.
+pub fn seal_layout(guid: &str, model_layout: u8, payload: &[u8]) -> Vec<u8> {
     let mut w = Writer::default();
     w.buf.extend_from_slice(MAGIC);
-    w.u32(FORMAT_VERSION);
+    w.u32(FORMAT_VERSION | (model_layout as u32) << 8);
     w.str(guid);
     w.bytes(payload);
     let crc = crc32fast::hash(&w.buf);
@@ -137,8 +151,18 @@ pub fn seal(guid: &str, payload: &[u8]) -> Vec<u8> {
     w.buf
 }
 
-/// Checks magic, version, GUID and checksum and returns the payload.
+/// Checks magic, version, GUID and checksum and returns the payload of a state whose
+/// model part is in layout 0.
 pub fn unseal<'a>(guid: &str, data: &'a [u8]) -> Result<&'a [u8], String> {
+    match unseal_layout(guid, data)? {
+        (0, payload) => Ok(payload),
+        (layout, _) => Err(format!("model state layout {layout}, this reader reads layout 0")),
+    }
+}
+
+/// Checks magic, version, GUID and checksum and returns the model layout byte and the
+/// payload.
+pub fn unseal_layout<'a>(guid: &str, data: &'a [u8]) -> Result<(u8, &'a [u8]), String> {
     if data.len() < MAGIC.len() + 4 || &data[..MAGIC.len()] != MAGIC {
         return Err("not a serialised FMU state of this FMU (bad magic number)".into());
     }
@@ -146,9 +170,10 @@ pub fn unseal<'a>(guid: &str, data: &'a [u8]) -> Result<&'a [u8], String> {
     let crc = u32::from_le_bytes([crc[0], crc[1], crc[2], crc[3]]);
     let mut r = Reader::new(&body[MAGIC.len()..]);
     let version = r.u32()?;
-    if version != FORMAT_VERSION {
+    if version & !0xff00 != FORMAT_VERSION {
         return Err(format!("serialisation format {version}, this binary reads format {FORMAT_VERSION}"));
     }
+    let model_layout = (version >> 8) as u8;
     let their_guid = r.str()?;
     if their_guid != guid {
         return Err(format!("state belongs to GUID {their_guid}, this FMU is {guid}"));
@@ -158,5 +183,5 @@ pub fn unseal<'a>(guid: &str, data: &'a [u8]) -> Result<&'a [u8], String> {
     }
     let payload = r.bytes()?;
     r.end()?;
-    Ok(payload)
+    Ok((model_layout, payload))
 }

@@ -23,3 +23,19 @@ fn seal_round_trips_and_rejects_damage() {
         assert!(unseal("{guid}", &junk).is_err());
     }
 }
+
+#[test]
+fn the_model_layout_byte_round_trips() {
+    use fmi2_slave::serial::{seal_layout, unseal_layout};
+    let sealed = seal("{guid}", b"abc");
+    assert_eq!(sealed[8..12], [1, 0, 0, 0], "layout 0 is the format version of every older state");
+    assert_eq!(unseal_layout("{guid}", &sealed).unwrap(), (0, &b"abc"[..]));
+    let v3 = seal_layout("{guid}", 3, b"abc");
+    assert_eq!(v3[8..12], [1, 3, 0, 0]);
+    assert_eq!(unseal_layout("{guid}", &v3).unwrap(), (3, &b"abc"[..]));
+    assert_eq!(unseal("{guid}", &v3).unwrap_err(), "model state layout 3, this reader reads layout 0");
+    // The two bytes after the layouts are not free either.
+    let mut v = sealed.clone();
+    v[10] = 1;
+    assert!(unseal_layout("{guid}", &v).unwrap_err().starts_with("serialisation format 65537,"));
+}

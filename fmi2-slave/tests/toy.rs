@@ -605,3 +605,89 @@ fn instances_in_threads_are_independent() {
     assert_eq!(results, [2.0 * 2.0 + 1.0, 2.0 * 4.0 + 2.0]);
 }
 
+/// The toy with a new state layout (1: an extra value) that still reads layout 0.
+#[derive(Clone)]
+struct Toy2(Toy, f64);
+
+impl Model for Toy2 {
+    fn info() -> &'static ModelInfo {
+        &INFO
+    }
+    fn new(store: &Store, log: &Logger) -> Result<Self, String> {
+        Ok(Toy2(Toy::new(store, log)?, 0.0))
+    }
+    fn outputs(&mut self, store: &mut Store) {
+        self.0.outputs(store)
+    }
+    fn tune(&mut self, store: &Store, log: &Logger) -> Result<(), String> {
+        self.0.tune(store, log)
+    }
+    fn step(&mut self, store: &Store, t: f64, h: f64, log: &Logger) -> Result<(), String> {
+        self.1 += h;
+        self.0.step(store, t, h, log)
+    }
+    fn save(&self, w: &mut Writer) {
+        self.0.save(w);
+        w.f64(self.1);
+    }
+    fn load(&mut self, r: &mut Reader) -> Result<(), String> {
+        self.0.load(r)?;
+        self.1 = r.finite("extra")?;
+        Ok(())
+    }
+    const STATE_LAYOUT: u8 = 1;
+    fn layout_name(layout: u8) -> String {
+        match layout {
+            0 => "layout 0 (without the extra value)".into(),
+            1 => "layout 1 (with the extra value)".into(),
+            n => format!("layout {n} (unknown)"),
+        }
+    }
+    fn load_layout(&mut self, layout: u8, r: &mut Reader) -> Result<(), String> {
+        match layout {
+            0 => self.0.load(r), // the extra value starts at 0
+            _ if layout == Self::STATE_LAYOUT => self.load(r),
+            _ => Err(format!("{} is not readable", Self::layout_name(layout))),
+        }
+    }
+}
+
+#[test]
+fn serialized_states_carry_the_model_layout() {
+    // A state of today's toy (layout 0, as every state before the layout byte).
+    let env = Env::default();
+    let old = Sim::initialized(&env);
+    old.ok(old.set_reals(&[vr::U], &[2.0]));
+    old.ok(old.step(0.0, H));
+    let mut a: fmi2FMUstate = null_mut();
+    old.ok(old.get_state(&mut a));
+    let v0 = old.serialize(a);
+    assert_eq!(v0[8..12], [1, 0, 0, 0], "layout 0: the format version of every older state");
+    // The new layout reads it.
+    let env2 = Env::default();
+    let new = Sim::<Toy2>::of(&env2);
+    let mut b: fmi2FMUstate = null_mut();
+    new.ok(new.deserialize(&v0, &mut b));
+    new.ok(new.set_state(b));
+    assert_eq!(new.int(vr::N), 1);
+    let v1 = new.serialize(b);
+    assert_eq!(v1[8..12], [1, 1, 0, 0]);
+    assert_eq!(v1.len(), v0.len() + 8);
+    // The old one refuses the new layout, by name.
+    let mut c: fmi2FMUstate = null_mut();
+    old.refused(old.deserialize(&v1, &mut c), "fmi2DeSerializeFMUstate: rejected: the model state of Toy is in layout 1; this binary reads layout 0");
+    assert!(c.is_null());
+    // A layout the new one does not know: its own message.
+    let v9 = fmi2_slave::serial::seal_layout("{toy-guid}", 9, fmi2_slave::serial::unseal_layout("{toy-guid}", &v1).unwrap().1);
+    new.refused(new.deserialize(&v9, &mut c), "fmi2DeSerializeFMUstate: rejected: layout 9 (unknown) is not readable");
+    // The envelope's own byte is not the model's to read.
+    let mut v2 = v0.clone();
+    v2[8] = 2;
+    let body = v2.len() - 4;
+    let crc = crc32fast::hash(&v2[..body]);
+    v2[body..].copy_from_slice(&crc.to_le_bytes());
+    old.refused(old.deserialize(&v2, &mut c), "rejected: serialisation format 2, this binary reads format 1");
+    let mut b2 = b;
+    new.ok(new.free_state(&mut b2));
+}
+
