@@ -442,7 +442,23 @@ fn the_busy_flag_refuses_reentry_and_is_released() {
     env.reenter.set(None);
     s.ok(s.step(0.0, H));
     assert_eq!(s.int(vr::N), 1, "the flag is clear after the call");
-    // And after a call that panicked (below, another instance).
+}
+
+#[test]
+fn reentry_from_inside_the_model_is_refused() {
+    // The model logs an event from inside Model::step, while the call holds the
+    // instance as `&mut` (a protected function argument under Stacked Borrows): the
+    // logger's re-entrant calls must not touch the instance at all.
+    let env = Env::default();
+    let s = Sim::initialized(&env);
+    let cats = [c"logEvents".as_ptr()];
+    s.ok(unsafe { e::set_debug_logging::<Toy>(s.c, 1, 1, cats.as_ptr()) });
+    env.reenter.set(Some(s.c));
+    s.ok(s.step(0.0, H));
+    assert_eq!(env.reentry_status.get(), Some(ERROR));
+    assert_eq!(env.last(), "stepping");
+    env.reenter.set(None);
+    assert_eq!(s.int(vr::N), 1);
 }
 
 #[test]
