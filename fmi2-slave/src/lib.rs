@@ -14,6 +14,8 @@
 //! - instances own all their data: there is no global mutable state, so any number of
 //!   instances may live in any number of threads.
 
+#![deny(unsafe_op_in_unsafe_fn, clippy::missing_safety_doc)]
+
 pub mod export;
 pub mod instance;
 pub mod logger;
@@ -22,6 +24,7 @@ pub mod serial;
 pub mod store;
 
 pub use fmi_sys::fmi2 as sys;
+pub use export::Component;
 pub use instance::{FmiState, Instance};
 pub use logger::Logger;
 pub use model_description::{ModelInfo, ScalarVariable};
@@ -87,4 +90,31 @@ pub trait Model: Sized + Clone + Send + 'static {
     /// Restores what [`Model::save`] wrote, into a model freshly built by
     /// [`Model::new`] from the same parameters. Must reject inconsistent data.
     fn load(&mut self, r: &mut Reader) -> Result<(), String>;
+
+    /// The layout of what [`Model::save`] writes: a version byte every serialised
+    /// state carries (see [`serial`]). Raise it when `save` changes, and say in
+    /// [`Model::load_layout`] what becomes of the older layouts. 0, the default, is the
+    /// layout of every state saved before the byte existed.
+    const STATE_LAYOUT: u8 = 0;
+
+    /// What the model calls its layout `layout` in messages (the default: "layout N").
+    fn layout_name(layout: u8) -> String {
+        format!("layout {layout}")
+    }
+
+    /// Restores a state whose model part is in `layout`: [`Model::load`] for
+    /// [`Model::STATE_LAYOUT`]; another layout (an older binary's, or a newer one) is
+    /// refused by name, unless the model overrides this to read it.
+    fn load_layout(&mut self, layout: u8, r: &mut Reader) -> Result<(), String> {
+        if layout == Self::STATE_LAYOUT {
+            self.load(r)
+        } else {
+            Err(format!(
+                "the model state of {} is in {}; this binary reads {}",
+                Self::info().model_name,
+                Self::layout_name(layout),
+                Self::layout_name(Self::STATE_LAYOUT)
+            ))
+        }
+    }
 }
