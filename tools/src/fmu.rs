@@ -284,23 +284,16 @@ impl Slave<'_> {
         // The `fmi` crate knows fmi2OK…fmi2Fatal only: on fmi2Pending (or a status
         // FMI 2.0 does not define) it panics, which is caught here and reported.
         let inst = &mut self.inst;
-        let r = quietly(|| inst.do_step(t, h, true));
-        match r {
+        match quietly(|| inst.do_step(t, h, true)) {
             Ok(Ok(Fmi2Res::Pending)) | Err(()) => bail!(
                 "{} ({}): fmi2DoStep at t = {t} s returned fmi2Pending (or a status FMI 2.0 does not define): \
                  this master does not run steps asynchronously (canRunAsynchronuously is not supported)",
                 self.name,
                 self.fmu.model_name
             ),
-            Ok(r) => self.step_status(t, h, r),
-        }
-    }
-
-    fn step_status(&mut self, t: f64, h: f64, r: std::result::Result<Fmi2Res, Fmi2Error>) -> Result<StepEnd> {
-        match r {
-            Ok(_) => Ok(StepEnd::Done),
-            Err(Fmi2Error::Discard) => self.discarded(t, h),
-            Err(e) => Err(self.fail(&format!("fmi2DoStep at t = {t} s"), e)),
+            Ok(Ok(_)) => Ok(StepEnd::Done),
+            Ok(Err(Fmi2Error::Discard)) => self.discarded(t, h),
+            Ok(Err(e)) => Err(self.fail(&format!("fmi2DoStep at t = {t} s"), e)),
         }
     }
 

@@ -18,7 +18,8 @@
 //!   table order: run, status (`ok` / `error`), error, wall_s, then the outputs.
 //! - `--series`: the full time series of each run, `DIR/series/<run>.parquet`.
 
-use crate::fmu::Value;
+use crate::fmu::{Kind, Value, Var};
+use crate::variables::{Causality, Variability};
 use crate::simulate::{Loaded, Scenario, Speed};
 use anyhow::{anyhow, bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -237,58 +238,25 @@ pub trait Runner: Sync {
 
 // ---- the SSP runner ---------------------------------------------------------------
 
-/// A variable as the model description declares it (what the checks need).
-#[derive(Clone, Debug)]
-pub struct VarInfo {
-    pub kind: String,
-    pub causality: String,
-    pub variability: String,
-    pub min: Option<f64>,
-    pub max: Option<f64>,
-}
-
-/// The variables of an FMU's model description, read from the archive.
-pub fn model_variables(fmu: &Path) -> Result<HashMap<String, VarInfo>> {
-    let mut zip = zip::ZipArchive::new(std::fs::File::open(fmu)?)?;
-    let mut xml = String::new();
-    std::io::Read::read_to_string(&mut zip.by_name("modelDescription.xml")?, &mut xml)?;
-    let doc = roxmltree::Document::parse(&xml)?;
-    let mut vars = HashMap::new();
-    for sv in doc.descendants().filter(|n| n.has_tag_name("ScalarVariable")) {
-        let Some(ty) = sv.children().find(|c| c.is_element()) else { continue };
-        let num = |a: &str| ty.attribute(a).and_then(|x| x.parse::<f64>().ok());
-        vars.insert(
-            sv.attribute("name").unwrap_or_default().to_string(),
-            VarInfo {
-                kind: ty.tag_name().name().to_string(),
-                causality: sv.attribute("causality").unwrap_or("local").to_string(),
-                variability: sv.attribute("variability").unwrap_or("continuous").to_string(),
-                min: num("min"),
-                max: num("max"),
-            },
-        );
-    }
-    Ok(vars)
-}
-
-/// Checks a value for a variable: settable, type, range. Returns it as f64.
-pub fn check_value(element: &str, name: &str, v: &VarInfo, value: &str, timed: bool) -> Result<f64> {
+/// Checks a value for a variable (as the importer read it from the model
+/// description): settable, type, range. Returns it as f64.
+pub fn check_value(element: &str, name: &str, v: &Var, value: &str, timed: bool) -> Result<f64> {
     let full = format!("{element}.{name}");
-    match (v.causality.as_str(), timed, v.variability.as_str()) {
-        ("input", ..) | ("parameter", false, _) | ("parameter", true, "tunable") => {}
-        ("parameter", true, _) => bail!("{full} is a {} parameter: it cannot change during the run", v.variability),
-        (c, ..) => bail!("{full} is {c}: only parameters and inputs can be set"),
+    match (v.causality, timed, v.variability) {
+        (Causality::Input, ..) | (Causality::Parameter, false, _) | (Causality::Parameter, true, Variability::Tunable) => {}
+        (Causality::Parameter, true, var) => bail!("{full} is a {} parameter: it cannot change during the run", var.name()),
+        (c, ..) => bail!("{full} is {}: only parameters and inputs can be set", c.name()),
     }
     let s = value.trim();
-    let x = match v.kind.as_str() {
-        "Real" => s.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| anyhow!("{full} = {s}: not a number"))?,
-        "Integer" | "Enumeration" => s.parse::<i32>().map_err(|_| anyhow!("{full} = {s}: {name} is an Integer"))? as f64,
-        "Boolean" => match s.to_ascii_lowercase().as_str() {
+    let x = match v.kind {
+        Kind::Real => s.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| anyhow!("{full} = {s}: not a number"))?,
+        Kind::Integer | Kind::Enumeration => s.parse::<i32>().map_err(|_| anyhow!("{full} = {s}: {name} is an Integer"))? as f64,
+        Kind::Boolean => match s.to_ascii_lowercase().as_str() {
             "true" | "1" => 1.0,
             "false" | "0" => 0.0,
             _ => bail!("{full} = {s}: {name} is a Boolean (true/false)"),
         },
-        k => bail!("{full} is a {k}: the sweep sets numbers and Booleans"),
+        Kind::String => bail!("{full} is a String: the sweep sets numbers and Booleans"),
     };
     if let Some(min) = v.min.filter(|&m| x < m) {
         bail!("{full} = {s} is below its minimum {min}");
@@ -386,7 +354,7 @@ pub fn statistic(run: &crate::simulate::Run, o: &OutputSpec) -> Result<Option<f6
 pub struct SspRunner {
     pub ssp: PathBuf,
     /// Elements and their variables.
-    pub elements: Vec<(String, HashMap<String, VarInfo>)>,
+    pub elements: Vec<(String, HashMap<String, Var>)>,
     pub outputs: Vec<OutputSpec>,
     pub default_step: f64,
     pub default_duration: f64,
@@ -399,9 +367,9 @@ impl SspRunner {
         let loaded = Loaded::open(Some(ssp), None)?;
         let mut elements = Vec::new();
         for (c, f) in loaded.ssd.components.iter().zip(&loaded.fmus) {
-            elements.push((c.name.clone(), model_variables(&f.path).with_context(|| format!("{}: element {}", ssp.display(), c.name))?));
+            elements.push((c.name.clone(), f.vars.iter().map(|v| (v.name.clone(), v.clone())).collect::<HashMap<_, _>>()));
         }
-        let has = |e: &str, v: &str| elements.iter().any(|(n, vars)| n == e && vars.get(v).is_some_and(|x| x.causality == "output"));
+        let has = |e: &str, v: &str| elements.iter().any(|(n, vars)| n == e && vars.get(v).is_some_and(Var::is_output));
         let outputs: Vec<OutputSpec> = if !outputs.is_empty() {
             outputs.iter().map(|s| parse_output(s)).collect::<Result<_>>()?
         } else if ["fault", "suspect_axle", "ccc", "valid"].iter().all(|v| has("detector", v)) {
@@ -429,7 +397,7 @@ impl SspRunner {
         Ok(SspRunner { ssp: ssp.to_path_buf(), elements, outputs, default_step, default_duration, threads: AtomicUsize::new(0) })
     }
 
-    fn var(&self, e: &str, n: &str) -> Result<&VarInfo> {
+    fn var(&self, e: &str, n: &str) -> Result<&Var> {
         let (_, vars) = self.elements.iter().find(|(x, _)| x == e).ok_or_else(|| {
             anyhow!("{e}.{n}: the system has no element '{e}' (it has: {})", self.elements.iter().map(|x| x.0.as_str()).collect::<Vec<_>>().join(", "))
         })?;

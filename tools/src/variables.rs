@@ -61,6 +61,9 @@ pub struct Var {
     pub declared_type: Option<String>,
     /// An Enumeration's items (name, value), from its type definition.
     pub items: Vec<(String, i32)>,
+    /// The `min` and `max` attributes of a Real, Integer or Enumeration.
+    pub min: Option<f64>,
+    pub max: Option<f64>,
 }
 
 fn initial_name(i: Option<Initial>) -> &'static str {
@@ -283,7 +286,9 @@ pub fn read(xml: &str) -> Result<Vec<Var>> {
             (Kind::Enumeration, Some(d)) => types.get(d.as_str()).cloned().unwrap_or_default(),
             _ => vec![],
         };
-        let mut var = Var { name: name.clone(), vr, kind, causality, variability, initial, start: None, declared_type, items };
+        let bound = |a: &str| ty.attribute(a).and_then(|x| x.trim().parse::<f64>().ok());
+        let (min, max) = (bound("min"), bound("max"));
+        let mut var = Var { name: name.clone(), vr, kind, causality, variability, initial, start: None, declared_type, items, min, max };
         if let Some(s) = ty.attribute("start") {
             var.start = Some(var.parse(s).map_err(|why| anyhow!("the start value of {why}"))?);
         }
