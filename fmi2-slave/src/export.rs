@@ -158,10 +158,7 @@ fn failed<M: Model>(inst: &Instance<M>, msg: &str) -> fmi2Status {
 #[inline(never)]
 fn panicked<M: Model>(inst: &mut Instance<M>, func: &str, panic: Box<dyn std::any::Any + Send>) -> fmi2Status {
     inst.mark_fatal();
-    inst.logger.fatal(&format!(
-        "{func}: internal error ({}); the instance is unusable, free it",
-        panic_text(&panic)
-    ));
+    inst.logger.fatal(&format!("{func}: internal error ({}); the instance is unusable, free it", panic_text(&panic)));
     fmi2Status_fmi2Fatal
 }
 
@@ -204,7 +201,8 @@ pub unsafe fn instantiate<M: Model>(
         let info = M::info();
         // SAFETY (this and the other `opt_str`s): NULL or NUL-terminated, by the contract.
         let name = unsafe { opt_str(instance_name) }.unwrap_or("");
-        let logger = Logger::new(f.logger, f.componentEnvironment, if name.is_empty() { "?" } else { name }, logging_on != 0);
+        let logger =
+            Logger::new(f.logger, f.componentEnvironment, if name.is_empty() { "?" } else { name }, logging_on != 0);
         if instance_name.is_null() || name.is_empty() {
             logger.error("fmi2Instantiate: instanceName must be a non-empty string");
             return std::ptr::null_mut();
@@ -233,7 +231,9 @@ pub unsafe fn instantiate<M: Model>(
         }
         // A missing or unreadable location is not an error here: only a model that
         // needs its resources can say what it misses (at initialisation).
-        let resources = unsafe { opt_str(resource_location) }.filter(|s| !s.is_empty()).and_then(|s| crate::resources::path_of(s).ok());
+        let resources = unsafe { opt_str(resource_location) }
+            .filter(|s| !s.is_empty())
+            .and_then(|s| crate::resources::path_of(s).ok());
         Component::into_raw(Instance::<M>::with_resources(logger, resources))
     });
     r.unwrap_or(std::ptr::null_mut())
@@ -285,51 +285,67 @@ fn call_log<M: Model>(inst: &Instance<M>, text: impl FnOnce() -> String) {
 /// # Safety
 /// The [module](self) contract: `cats` is valid for `n` strings (each NULL or
 /// NUL-terminated) when `n > 0`.
-pub unsafe fn set_debug_logging<M: Model>(c: fmi2Component, on: fmi2Boolean, n: usize, cats: *const fmi2String) -> fmi2Status {
+pub unsafe fn set_debug_logging<M: Model>(
+    c: fmi2Component,
+    on: fmi2Boolean,
+    n: usize,
+    cats: *const fmi2String,
+) -> fmi2Status {
     // SAFETY: the caller's contract for `c`.
-    unsafe { with::<M>(c, "fmi2SetDebugLogging", |inst| {
-        if inst.state() == crate::FmiState::Fatal {
-            return Err("fmi2SetDebugLogging is not allowed in state Fatal".into());
-        }
-        if n > 0 && cats.is_null() {
-            return Err("fmi2SetDebugLogging: nCategories > 0 but categories is NULL".into());
-        }
-        let mut chosen = Vec::new();
-        for k in 0..n {
-            // SAFETY: `cats` is non-NULL here and valid for `n` entries, each NULL or
-            // NUL-terminated.
-            let name = opt_str(*cats.add(k)).unwrap_or("");
-            match crate::logger::Category::from_name(name) {
-                Some(cat) => chosen.push(cat),
-                None => {
-                    return Err(format!(
-                        "fmi2SetDebugLogging: unknown log category \"{name}\" (categories: {})",
-                        M::info().log_categories.join(", ")
-                    ))
+    unsafe {
+        with::<M>(c, "fmi2SetDebugLogging", |inst| {
+            if inst.state() == crate::FmiState::Fatal {
+                return Err("fmi2SetDebugLogging is not allowed in state Fatal".into());
+            }
+            if n > 0 && cats.is_null() {
+                return Err("fmi2SetDebugLogging: nCategories > 0 but categories is NULL".into());
+            }
+            let mut chosen = Vec::new();
+            for k in 0..n {
+                // SAFETY: `cats` is non-NULL here and valid for `n` entries, each NULL or
+                // NUL-terminated.
+                let name = opt_str(*cats.add(k)).unwrap_or("");
+                match crate::logger::Category::from_name(name) {
+                    Some(cat) => chosen.push(cat),
+                    None => {
+                        return Err(format!(
+                            "fmi2SetDebugLogging: unknown log category \"{name}\" (categories: {})",
+                            M::info().log_categories.join(", ")
+                        ))
+                    }
                 }
             }
-        }
-        if n == 0 {
-            inst.logger.set_all(on != 0);
-        } else {
-            for cat in chosen {
-                inst.logger.set(cat, on != 0);
+            if n == 0 {
+                inst.logger.set_all(on != 0);
+            } else {
+                for cat in chosen {
+                    inst.logger.set(cat, on != 0);
+                }
             }
-        }
-        call_log(inst, || format!("fmi2SetDebugLogging(loggingOn={on}, nCategories={n})"));
-        Ok(Status::Ok)
-    }) }
+            call_log(inst, || format!("fmi2SetDebugLogging(loggingOn={on}, nCategories={n})"));
+            Ok(Status::Ok)
+        })
+    }
 }
 
 /// `fmi2SetupExperiment`.
 ///
 /// # Safety
 /// The [module](self) contract for `c`.
-pub unsafe fn setup_experiment<M: Model>(c: fmi2Component, tol_defined: fmi2Boolean, tol: f64, start: f64, stop_defined: fmi2Boolean, stop: f64) -> fmi2Status {
+pub unsafe fn setup_experiment<M: Model>(
+    c: fmi2Component,
+    tol_defined: fmi2Boolean,
+    tol: f64,
+    start: f64,
+    stop_defined: fmi2Boolean,
+    stop: f64,
+) -> fmi2Status {
     // SAFETY: the caller's contract for `c`.
     unsafe {
         with::<M>(c, "fmi2SetupExperiment", |inst| {
-            call_log(inst, || format!("fmi2SetupExperiment(toleranceDefined={tol_defined}, tolerance={tol}, startTime={start}, stopTimeDefined={stop_defined}, stopTime={stop})"));
+            call_log(inst, || {
+                format!("fmi2SetupExperiment(toleranceDefined={tol_defined}, tolerance={tol}, startTime={start}, stopTimeDefined={stop_defined}, stopTime={stop})")
+            });
             inst.setup_experiment((tol_defined != 0).then_some(tol), start, (stop_defined != 0).then_some(stop))
         })
     }
@@ -420,32 +436,34 @@ pub unsafe fn set<M: Model, T: Copy>(
 ) -> fmi2Status {
     // SAFETY: the caller's contract for `c`; `vr` and `input` are NULL or valid for
     // `n` reads, and are read only after the NULL checks, at indices `< n`.
-    unsafe { with::<M>(c, func, |inst| {
-        let vrs = vr_slice(vr, n, func)?;
-        if n > 0 && input.is_null() {
-            return Err(format!("{func}: value is NULL with nvr = {n}"));
-        }
-        if n == 1 {
-            // The commonest call: one value.
-            let one = [conv(*input).map_err(|e| format!("{func}: {e}"))?];
-            call_log(inst, || format!("{func}(vr={vrs:?}, value={one:?})"));
-            return inst.set(func, ty, vrs, &one);
-        }
-        // Up to 8 values on the stack: no allocation.
-        let mut small: [Value; 8] = std::array::from_fn(|_| Value::Real(0.0));
-        let mut large = Vec::new();
-        let values: &mut [Value] = if n <= small.len() {
-            &mut small[..n]
-        } else {
-            large.resize(n, Value::Real(0.0));
-            &mut large
-        };
-        for (k, slot) in values.iter_mut().enumerate() {
-            *slot = conv(*input.add(k)).map_err(|e| format!("{func}: {e}"))?;
-        }
-        call_log(inst, || format!("{func}(vr={vrs:?}, value={values:?})"));
-        inst.set(func, ty, vrs, values)
-    }) }
+    unsafe {
+        with::<M>(c, func, |inst| {
+            let vrs = vr_slice(vr, n, func)?;
+            if n > 0 && input.is_null() {
+                return Err(format!("{func}: value is NULL with nvr = {n}"));
+            }
+            if n == 1 {
+                // The commonest call: one value.
+                let one = [conv(*input).map_err(|e| format!("{func}: {e}"))?];
+                call_log(inst, || format!("{func}(vr={vrs:?}, value={one:?})"));
+                return inst.set(func, ty, vrs, &one);
+            }
+            // Up to 8 values on the stack: no allocation.
+            let mut small: [Value; 8] = std::array::from_fn(|_| Value::Real(0.0));
+            let mut large = Vec::new();
+            let values: &mut [Value] = if n <= small.len() {
+                &mut small[..n]
+            } else {
+                large.resize(n, Value::Real(0.0));
+                &mut large
+            };
+            for (k, slot) in values.iter_mut().enumerate() {
+                *slot = conv(*input.add(k)).map_err(|e| format!("{func}: {e}"))?;
+            }
+            call_log(inst, || format!("{func}(vr={vrs:?}, value={values:?})"));
+            inst.set(func, ty, vrs, values)
+        })
+    }
 }
 
 /// `fmi2SetReal`: as [`set`], on the values in place (no conversion to `Value`).
@@ -454,7 +472,12 @@ pub unsafe fn set<M: Model, T: Copy>(
 /// The [module](self) contract: `vr` and `input` are valid for reading `n` elements
 /// (or NULL).
 #[inline(always)]
-pub unsafe fn set_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, input: *const f64) -> fmi2Status {
+pub unsafe fn set_real<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    input: *const f64,
+) -> fmi2Status {
     const F: &str = "fmi2SetReal";
     // SAFETY: the caller's contract for `c`; `vr` and `input` are NULL or valid for
     // `n` reads, and are read only after the NULL checks.
@@ -472,10 +495,18 @@ pub unsafe fn set_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference
 }
 
 pub fn real_of(v: &Value) -> f64 {
-    if let Value::Real(x) = v { *x } else { f64::NAN }
+    if let Value::Real(x) = v {
+        *x
+    } else {
+        f64::NAN
+    }
 }
 pub fn int_of(v: &Value) -> i32 {
-    if let Value::Integer(x) = v { *x } else { 0 }
+    if let Value::Integer(x) = v {
+        *x
+    } else {
+        0
+    }
 }
 pub fn bool_of(v: &Value) -> fmi2Boolean {
     matches!(v, Value::Boolean(true)) as fmi2Boolean
@@ -504,27 +535,34 @@ pub unsafe fn string_in(x: fmi2String) -> Result<Value, String> {
 /// # Safety
 /// The [module](self) contract: `vr` is valid for reading and `out` for writing `n`
 /// elements (or NULL).
-pub unsafe fn get_string<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, out: *mut fmi2String) -> fmi2Status {
+pub unsafe fn get_string<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    out: *mut fmi2String,
+) -> fmi2Status {
     const F: &str = "fmi2GetString";
     // SAFETY: the caller's contract for `c`; `vr` and `out` are NULL or valid for `n`
     // elements, used only after the NULL checks, at indices `< n` (one string per vr).
-    unsafe { with::<M>(c, F, |inst| {
-        let vrs = vr_slice(vr, n, F)?;
-        if n > 0 && out.is_null() {
-            return Err(format!("{F}: value is NULL with nvr = {n}"));
-        }
-        let mut texts = Vec::with_capacity(n);
-        let r = inst.get(F, VarType::String, vrs, &mut |_, v| {
-            if let Value::String(s) = v {
-                texts.push(CString::new(s.replace('\0', "")).unwrap_or_default());
+    unsafe {
+        with::<M>(c, F, |inst| {
+            let vrs = vr_slice(vr, n, F)?;
+            if n > 0 && out.is_null() {
+                return Err(format!("{F}: value is NULL with nvr = {n}"));
             }
-        })?;
-        inst.string_buf = texts;
-        for (k, s) in inst.string_buf.iter().enumerate() {
-            *out.add(k) = s.as_ptr();
-        }
-        Ok(r)
-    }) }
+            let mut texts = Vec::with_capacity(n);
+            let r = inst.get(F, VarType::String, vrs, &mut |_, v| {
+                if let Value::String(s) = v {
+                    texts.push(CString::new(s.replace('\0', "")).unwrap_or_default());
+                }
+            })?;
+            inst.string_buf = texts;
+            for (k, s) in inst.string_buf.iter().enumerate() {
+                *out.add(k) = s.as_ptr();
+            }
+            Ok(r)
+        })
+    }
 }
 
 /// `fmi2DoStep`.
@@ -565,16 +603,18 @@ pub unsafe fn cancel_step<M: Model>(c: fmi2Component) -> fmi2Status {
 pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
     // SAFETY: the caller's contract for `c` and for the pointers, which are
     // dereferenced only after their NULL checks.
-    unsafe { with::<M>(c, "fmi2GetStatus", |inst| {
-        inst_status_state(inst, "fmi2GetStatus")?;
-        if value.is_null() {
-            return Err("fmi2GetStatus: value is NULL".into());
-        }
-        inst.logger.warning(&format!(
-            "fmi2GetStatus: status kind {kind} is not available: fmi2DoStep never returns fmi2Pending"
-        ));
-        Ok(Status::Discard)
-    }) }
+    unsafe {
+        with::<M>(c, "fmi2GetStatus", |inst| {
+            inst_status_state(inst, "fmi2GetStatus")?;
+            if value.is_null() {
+                return Err("fmi2GetStatus: value is NULL".into());
+            }
+            inst.logger.warning(&format!(
+                "fmi2GetStatus: status kind {kind} is not available: fmi2DoStep never returns fmi2Pending"
+            ));
+            Ok(Status::Discard)
+        })
+    }
 }
 
 fn inst_status_state<M: Model>(inst: &Instance<M>, func: &str) -> Result<(), String> {
@@ -588,19 +628,21 @@ fn inst_status_state<M: Model>(inst: &Instance<M>, func: &str) -> Result<(), Str
 pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut f64) -> fmi2Status {
     // SAFETY: the caller's contract for `c` and for the pointers, which are
     // dereferenced only after their NULL checks.
-    unsafe { with::<M>(c, "fmi2GetRealStatus", |inst| {
-        inst_status_state(inst, "fmi2GetRealStatus")?;
-        if value.is_null() {
-            return Err("fmi2GetRealStatus: value is NULL".into());
-        }
-        if kind == fmi2StatusKind_fmi2LastSuccessfulTime {
-            *value = inst.time();
-            Ok(Status::Ok)
-        } else {
-            inst.logger.warning(&format!("fmi2GetRealStatus: status kind {kind} has no Real value"));
-            Ok(Status::Discard)
-        }
-    }) }
+    unsafe {
+        with::<M>(c, "fmi2GetRealStatus", |inst| {
+            inst_status_state(inst, "fmi2GetRealStatus")?;
+            if value.is_null() {
+                return Err("fmi2GetRealStatus: value is NULL".into());
+            }
+            if kind == fmi2StatusKind_fmi2LastSuccessfulTime {
+                *value = inst.time();
+                Ok(Status::Ok)
+            } else {
+                inst.logger.warning(&format!("fmi2GetRealStatus: status kind {kind} has no Real value"));
+                Ok(Status::Discard)
+            }
+        })
+    }
 }
 
 /// `fmi2GetIntegerStatus`: no Integer status exists.
@@ -610,56 +652,70 @@ pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, 
 pub unsafe fn get_integer_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut i32) -> fmi2Status {
     // SAFETY: the caller's contract for `c` and for the pointers, which are
     // dereferenced only after their NULL checks.
-    unsafe { with::<M>(c, "fmi2GetIntegerStatus", |inst| {
-        inst_status_state(inst, "fmi2GetIntegerStatus")?;
-        if value.is_null() {
-            return Err("fmi2GetIntegerStatus: value is NULL".into());
-        }
-        inst.logger.warning(&format!("fmi2GetIntegerStatus: status kind {kind} has no Integer value"));
-        Ok(Status::Discard)
-    }) }
+    unsafe {
+        with::<M>(c, "fmi2GetIntegerStatus", |inst| {
+            inst_status_state(inst, "fmi2GetIntegerStatus")?;
+            if value.is_null() {
+                return Err("fmi2GetIntegerStatus: value is NULL".into());
+            }
+            inst.logger.warning(&format!("fmi2GetIntegerStatus: status kind {kind} has no Integer value"));
+            Ok(Status::Discard)
+        })
+    }
 }
 
 /// `fmi2GetBooleanStatus`: `fmi2Terminated` (always false).
 ///
 /// # Safety
 /// The [module](self) contract: `value` is NULL or valid for one write.
-pub unsafe fn get_boolean_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2Boolean) -> fmi2Status {
+pub unsafe fn get_boolean_status<M: Model>(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
     // SAFETY: the caller's contract for `c` and for the pointers, which are
     // dereferenced only after their NULL checks.
-    unsafe { with::<M>(c, "fmi2GetBooleanStatus", |inst| {
-        inst_status_state(inst, "fmi2GetBooleanStatus")?;
-        if value.is_null() {
-            return Err("fmi2GetBooleanStatus: value is NULL".into());
-        }
-        if kind == fmi2StatusKind_fmi2Terminated {
-            // The model never asks to end the simulation.
-            *value = fmi2False as fmi2Boolean;
-            Ok(Status::Ok)
-        } else {
-            inst.logger.warning(&format!("fmi2GetBooleanStatus: status kind {kind} has no Boolean value"));
-            Ok(Status::Discard)
-        }
-    }) }
+    unsafe {
+        with::<M>(c, "fmi2GetBooleanStatus", |inst| {
+            inst_status_state(inst, "fmi2GetBooleanStatus")?;
+            if value.is_null() {
+                return Err("fmi2GetBooleanStatus: value is NULL".into());
+            }
+            if kind == fmi2StatusKind_fmi2Terminated {
+                // The model never asks to end the simulation.
+                *value = fmi2False as fmi2Boolean;
+                Ok(Status::Ok)
+            } else {
+                inst.logger.warning(&format!("fmi2GetBooleanStatus: status kind {kind} has no Boolean value"));
+                Ok(Status::Discard)
+            }
+        })
+    }
 }
 
 /// `fmi2GetStringStatus`: no status kind is available (never `fmi2Pending`).
 ///
 /// # Safety
 /// The [module](self) contract: `value` is NULL or valid for one write (it is not written).
-pub unsafe fn get_string_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2String) -> fmi2Status {
+pub unsafe fn get_string_status<M: Model>(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2String,
+) -> fmi2Status {
     // SAFETY: the caller's contract for `c` and for the pointers, which are
     // dereferenced only after their NULL checks.
-    unsafe { with::<M>(c, "fmi2GetStringStatus", |inst| {
-        inst_status_state(inst, "fmi2GetStringStatus")?;
-        if value.is_null() {
-            return Err("fmi2GetStringStatus: value is NULL".into());
-        }
-        inst.logger.warning(&format!(
-            "fmi2GetStringStatus: status kind {kind} is not available: fmi2DoStep never returns fmi2Pending"
-        ));
-        Ok(Status::Discard)
-    }) }
+    unsafe {
+        with::<M>(c, "fmi2GetStringStatus", |inst| {
+            inst_status_state(inst, "fmi2GetStringStatus")?;
+            if value.is_null() {
+                return Err("fmi2GetStringStatus: value is NULL".into());
+            }
+            inst.logger.warning(&format!(
+                "fmi2GetStringStatus: status kind {kind} is not available: fmi2DoStep never returns fmi2Pending"
+            ));
+            Ok(Status::Discard)
+        })
+    }
 }
 
 /// `fmi2GetFMUstate`: a new state if `*state` is NULL, else an update of that one.
@@ -669,14 +725,16 @@ pub unsafe fn get_string_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind
 pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     // SAFETY: the caller's contract for `c` and for the pointers, which are
     // dereferenced only after their NULL checks.
-    unsafe { with::<M>(c, "fmi2GetFMUstate", |inst| {
-        if state.is_null() {
-            return Err("fmi2GetFMUstate: FMUstate is NULL".into());
-        }
-        call_log(inst, || "fmi2GetFMUstate()".into());
-        *state = inst.get_fmu_state(*state)?;
-        Ok(Status::Ok)
-    }) }
+    unsafe {
+        with::<M>(c, "fmi2GetFMUstate", |inst| {
+            if state.is_null() {
+                return Err("fmi2GetFMUstate: FMUstate is NULL".into());
+            }
+            call_log(inst, || "fmi2GetFMUstate()".into());
+            *state = inst.get_fmu_state(*state)?;
+            Ok(Status::Ok)
+        })
+    }
 }
 
 /// `fmi2SetFMUstate`.
@@ -686,10 +744,12 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
 pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     // SAFETY: the caller's contract for `c` and for the pointers, which are
     // dereferenced only after their NULL checks.
-    unsafe { with::<M>(c, "fmi2SetFMUstate", |inst| {
-        call_log(inst, || "fmi2SetFMUstate()".into());
-        inst.set_fmu_state(state)
-    }) }
+    unsafe {
+        with::<M>(c, "fmi2SetFMUstate", |inst| {
+            call_log(inst, || "fmi2SetFMUstate()".into());
+            inst.set_fmu_state(state)
+        })
+    }
 }
 
 /// `fmi2FreeFMUstate`: frees `*state` and sets it to NULL.
@@ -699,75 +759,100 @@ pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> 
 pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     // SAFETY: the caller's contract for `c` and for the pointers, which are
     // dereferenced only after their NULL checks.
-    unsafe { with::<M>(c, "fmi2FreeFMUstate", |inst| {
-        if state.is_null() {
-            return Err("fmi2FreeFMUstate: FMUstate is NULL".into());
-        }
-        call_log(inst, || "fmi2FreeFMUstate()".into());
-        let r = inst.free_fmu_state(*state)?;
-        *state = std::ptr::null_mut();
-        Ok(r)
-    }) }
+    unsafe {
+        with::<M>(c, "fmi2FreeFMUstate", |inst| {
+            if state.is_null() {
+                return Err("fmi2FreeFMUstate: FMUstate is NULL".into());
+            }
+            call_log(inst, || "fmi2FreeFMUstate()".into());
+            let r = inst.free_fmu_state(*state)?;
+            *state = std::ptr::null_mut();
+            Ok(r)
+        })
+    }
 }
 
 /// `fmi2SerializedFMUstateSize`.
 ///
 /// # Safety
 /// The [module](self) contract: `size` is NULL or valid for one write.
-pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi2Component, state: fmi2FMUstate, size: *mut usize) -> fmi2Status {
+pub unsafe fn serialized_fmu_state_size<M: Model>(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    size: *mut usize,
+) -> fmi2Status {
     const F: &str = "fmi2SerializedFMUstateSize";
     // SAFETY: the caller's contract for `c` and for the pointers, which are
     // dereferenced only after their NULL checks.
-    unsafe { with::<M>(c, F, |inst| {
-        if size.is_null() {
-            return Err(format!("{F}: size is NULL"));
-        }
-        *size = inst.serialize_fmu_state(state, F)?.len();
-        Ok(Status::Ok)
-    }) }
+    unsafe {
+        with::<M>(c, F, |inst| {
+            if size.is_null() {
+                return Err(format!("{F}: size is NULL"));
+            }
+            *size = inst.serialize_fmu_state(state, F)?.len();
+            Ok(Status::Ok)
+        })
+    }
 }
 
 /// `fmi2SerializeFMUstate`: writes the bytes of [`serialized_fmu_state_size`].
 ///
 /// # Safety
 /// The [module](self) contract: `buf` is NULL or valid for writing `size` bytes.
-pub unsafe fn serialize_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate, buf: *mut fmi2Byte, size: usize) -> fmi2Status {
+pub unsafe fn serialize_fmu_state<M: Model>(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    buf: *mut fmi2Byte,
+    size: usize,
+) -> fmi2Status {
     const F: &str = "fmi2SerializeFMUstate";
     // SAFETY: the caller's contract for `c` and for the pointers, which are
     // dereferenced only after their NULL checks.
-    unsafe { with::<M>(c, F, |inst| {
-        let bytes = inst.serialize_fmu_state(state, F)?;
-        if buf.is_null() {
-            return Err(format!("{F}: serializedState is NULL"));
-        }
-        if size < bytes.len() {
-            return Err(format!("{F}: the buffer has {size} bytes, the state needs {} (ask fmi2SerializedFMUstateSize)", bytes.len()));
-        }
-        std::ptr::copy_nonoverlapping(bytes.as_ptr(), buf as *mut u8, bytes.len());
-        Ok(Status::Ok)
-    }) }
+    unsafe {
+        with::<M>(c, F, |inst| {
+            let bytes = inst.serialize_fmu_state(state, F)?;
+            if buf.is_null() {
+                return Err(format!("{F}: serializedState is NULL"));
+            }
+            if size < bytes.len() {
+                return Err(format!(
+                    "{F}: the buffer has {size} bytes, the state needs {} (ask fmi2SerializedFMUstateSize)",
+                    bytes.len()
+                ));
+            }
+            std::ptr::copy_nonoverlapping(bytes.as_ptr(), buf as *mut u8, bytes.len());
+            Ok(Status::Ok)
+        })
+    }
 }
 
 /// `fmi2DeSerializeFMUstate`: the bytes are checked in full before a state is made.
 ///
 /// # Safety
 /// The [module](self) contract: `buf` is NULL or valid for reading `size` bytes, and `state` is NULL or valid for reading and writing one `fmi2FMUstate`.
-pub unsafe fn deserialize_fmu_state<M: Model>(c: fmi2Component, buf: *const fmi2Byte, size: usize, state: *mut fmi2FMUstate) -> fmi2Status {
+pub unsafe fn deserialize_fmu_state<M: Model>(
+    c: fmi2Component,
+    buf: *const fmi2Byte,
+    size: usize,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
     const F: &str = "fmi2DeSerializeFMUstate";
     // SAFETY: the caller's contract for `c` and for the pointers, which are
     // dereferenced only after their NULL checks.
-    unsafe { with::<M>(c, F, |inst| {
-        if state.is_null() {
-            return Err(format!("{F}: FMUstate is NULL"));
-        }
-        if buf.is_null() && size > 0 {
-            return Err(format!("{F}: serializedState is NULL"));
-        }
-        let data: &[u8] = if size == 0 { &[] } else { std::slice::from_raw_parts(buf as *const u8, size) };
-        call_log(inst, || format!("{F}(size={size})"));
-        *state = inst.deserialize_fmu_state(data, *state)?;
-        Ok(Status::Ok)
-    }) }
+    unsafe {
+        with::<M>(c, F, |inst| {
+            if state.is_null() {
+                return Err(format!("{F}: FMUstate is NULL"));
+            }
+            if buf.is_null() && size > 0 {
+                return Err(format!("{F}: serializedState is NULL"));
+            }
+            let data: &[u8] = if size == 0 { &[] } else { std::slice::from_raw_parts(buf as *const u8, size) };
+            call_log(inst, || format!("{F}(size={size})"));
+            *state = inst.deserialize_fmu_state(data, *state)?;
+            Ok(Status::Ok)
+        })
+    }
 }
 
 /// Functions whose capability flag is false: they exist (every CS FMU exports them)
@@ -788,7 +873,6 @@ pub unsafe fn unsupported<M: Model>(c: fmi2Component, func: &'static str, why: &
 pub const TYPES_PLATFORM: &CStr = c"default";
 pub const VERSION: &CStr = c"2.0";
 
-
 /// Exports the FMI 2.0 common and Co-Simulation functions for model type `$m`.
 #[macro_export]
 macro_rules! export_fmi2 {
@@ -796,8 +880,8 @@ macro_rules! export_fmi2 {
         mod __fmi2_exports {
             use super::*;
             use $crate::export as e;
-            use $crate::sys::*;
             use $crate::model_description_types::VarType;
+            use $crate::sys::*;
             type M = $m;
 
             #[no_mangle]
@@ -809,13 +893,23 @@ macro_rules! export_fmi2 {
                 e::VERSION.as_ptr()
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetDebugLogging(c: fmi2Component, on: fmi2Boolean, n: usize, cats: *const fmi2String) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SetDebugLogging(
+                c: fmi2Component,
+                on: fmi2Boolean,
+                n: usize,
+                cats: *const fmi2String,
+            ) -> fmi2Status {
                 e::set_debug_logging::<M>(c, on, n, cats)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2Instantiate(
-                name: fmi2String, ty: fmi2Type, guid: fmi2String, res: fmi2String,
-                functions: *const fmi2CallbackFunctions, visible: fmi2Boolean, logging_on: fmi2Boolean,
+                name: fmi2String,
+                ty: fmi2Type,
+                guid: fmi2String,
+                res: fmi2String,
+                functions: *const fmi2CallbackFunctions,
+                visible: fmi2Boolean,
+                logging_on: fmi2Boolean,
             ) -> fmi2Component {
                 e::instantiate::<M>(name, ty, guid, res, functions, visible, logging_on)
             }
@@ -824,7 +918,14 @@ macro_rules! export_fmi2 {
                 e::free_instance::<M>(c)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetupExperiment(c: fmi2Component, td: fmi2Boolean, tol: fmi2Real, start: fmi2Real, sd: fmi2Boolean, stop: fmi2Real) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SetupExperiment(
+                c: fmi2Component,
+                td: fmi2Boolean,
+                tol: fmi2Real,
+                start: fmi2Real,
+                sd: fmi2Boolean,
+                stop: fmi2Real,
+            ) -> fmi2Status {
                 e::setup_experiment::<M>(c, td, tol, start, sd, stop)
             }
             #[no_mangle]
@@ -844,35 +945,75 @@ macro_rules! export_fmi2 {
                 e::reset::<M>(c)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Real) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetReal(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *mut fmi2Real,
+            ) -> fmi2Status {
                 e::get::<M, f64>(c, "fmi2GetReal", VarType::Real, vr, n, v, e::real_of)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetInteger(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Integer) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetInteger(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *mut fmi2Integer,
+            ) -> fmi2Status {
                 e::get::<M, i32>(c, "fmi2GetInteger", VarType::Integer, vr, n, v, e::int_of)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetBoolean(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Boolean) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetBoolean(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *mut fmi2Boolean,
+            ) -> fmi2Status {
                 e::get::<M, fmi2Boolean>(c, "fmi2GetBoolean", VarType::Boolean, vr, n, v, e::bool_of)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetString(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2String) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetString(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *mut fmi2String,
+            ) -> fmi2Status {
                 e::get_string::<M>(c, vr, n, v)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetReal(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Real) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SetReal(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2Real,
+            ) -> fmi2Status {
                 e::set_real::<M>(c, vr, n, v)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetInteger(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Integer) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SetInteger(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2Integer,
+            ) -> fmi2Status {
                 e::set::<M, i32>(c, "fmi2SetInteger", VarType::Integer, vr, n, v, e::int_in)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetBoolean(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Boolean) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SetBoolean(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2Boolean,
+            ) -> fmi2Status {
                 e::set::<M, fmi2Boolean>(c, "fmi2SetBoolean", VarType::Boolean, vr, n, v, e::bool_in)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetString(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2String) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SetString(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2String,
+            ) -> fmi2Status {
                 e::set::<M, fmi2String>(c, "fmi2SetString", VarType::String, vr, n, v, |x| unsafe { e::string_in(x) })
             }
             #[no_mangle]
@@ -888,38 +1029,74 @@ macro_rules! export_fmi2 {
                 e::free_fmu_state::<M>(c, s)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, s: fmi2FMUstate, size: *mut usize) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+                c: fmi2Component,
+                s: fmi2FMUstate,
+                size: *mut usize,
+            ) -> fmi2Status {
                 e::serialized_fmu_state_size::<M>(c, s, size)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SerializeFMUstate(c: fmi2Component, s: fmi2FMUstate, b: *mut fmi2Byte, size: usize) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SerializeFMUstate(
+                c: fmi2Component,
+                s: fmi2FMUstate,
+                b: *mut fmi2Byte,
+                size: usize,
+            ) -> fmi2Status {
                 e::serialize_fmu_state::<M>(c, s, b, size)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(c: fmi2Component, b: *const fmi2Byte, size: usize, s: *mut fmi2FMUstate) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+                c: fmi2Component,
+                b: *const fmi2Byte,
+                size: usize,
+                s: *mut fmi2FMUstate,
+            ) -> fmi2Status {
                 e::deserialize_fmu_state::<M>(c, b, size, s)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
-                c: fmi2Component, _u: *const fmi2ValueReference, _nu: usize, _z: *const fmi2ValueReference, _nz: usize,
-                _dv: *const fmi2Real, _dz: *mut fmi2Real,
+                c: fmi2Component,
+                _u: *const fmi2ValueReference,
+                _nu: usize,
+                _z: *const fmi2ValueReference,
+                _nz: usize,
+                _dv: *const fmi2Real,
+                _dz: *mut fmi2Real,
             ) -> fmi2Status {
                 e::unsupported::<M>(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative=\"false\"")
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
-                c: fmi2Component, _vr: *const fmi2ValueReference, _n: usize, _order: *const fmi2Integer, _v: *const fmi2Real,
+                c: fmi2Component,
+                _vr: *const fmi2ValueReference,
+                _n: usize,
+                _order: *const fmi2Integer,
+                _v: *const fmi2Real,
             ) -> fmi2Status {
-                e::unsupported::<M>(c, "fmi2SetRealInputDerivatives", "canInterpolateInputs=\"false\": inputs are held over a step")
+                e::unsupported::<M>(
+                    c,
+                    "fmi2SetRealInputDerivatives",
+                    "canInterpolateInputs=\"false\": inputs are held over a step",
+                )
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
-                c: fmi2Component, _vr: *const fmi2ValueReference, _n: usize, _order: *const fmi2Integer, _v: *mut fmi2Real,
+                c: fmi2Component,
+                _vr: *const fmi2ValueReference,
+                _n: usize,
+                _order: *const fmi2Integer,
+                _v: *mut fmi2Real,
             ) -> fmi2Status {
                 e::unsupported::<M>(c, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder=\"0\"")
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2DoStep(c: fmi2Component, t: fmi2Real, h: fmi2Real, no_prior: fmi2Boolean) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2DoStep(
+                c: fmi2Component,
+                t: fmi2Real,
+                h: fmi2Real,
+                no_prior: fmi2Boolean,
+            ) -> fmi2Status {
                 e::do_step::<M>(c, t, h, no_prior)
             }
             #[no_mangle]
@@ -927,23 +1104,43 @@ macro_rules! export_fmi2 {
                 e::cancel_step::<M>(c)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, k: fmi2StatusKind, v: *mut fmi2Status) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetStatus(
+                c: fmi2Component,
+                k: fmi2StatusKind,
+                v: *mut fmi2Status,
+            ) -> fmi2Status {
                 e::get_status::<M>(c, k, v)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, k: fmi2StatusKind, v: *mut fmi2Real) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetRealStatus(
+                c: fmi2Component,
+                k: fmi2StatusKind,
+                v: *mut fmi2Real,
+            ) -> fmi2Status {
                 e::get_real_status::<M>(c, k, v)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, k: fmi2StatusKind, v: *mut fmi2Integer) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetIntegerStatus(
+                c: fmi2Component,
+                k: fmi2StatusKind,
+                v: *mut fmi2Integer,
+            ) -> fmi2Status {
                 e::get_integer_status::<M>(c, k, v)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, k: fmi2StatusKind, v: *mut fmi2Boolean) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetBooleanStatus(
+                c: fmi2Component,
+                k: fmi2StatusKind,
+                v: *mut fmi2Boolean,
+            ) -> fmi2Status {
                 e::get_boolean_status::<M>(c, k, v)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, k: fmi2StatusKind, v: *mut fmi2String) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetStringStatus(
+                c: fmi2Component,
+                k: fmi2StatusKind,
+                v: *mut fmi2String,
+            ) -> fmi2Status {
                 e::get_string_status::<M>(c, k, v)
             }
         }

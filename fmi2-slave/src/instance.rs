@@ -95,13 +95,16 @@ pub mod allowed {
     pub const SETUP: States = States::of(&[Instantiated]);
     pub const EXIT_INIT: States = States::of(&[InitializationMode]);
     pub const TERMINATE: States = States::of(&[StepComplete, StepFailed]);
-    pub const RESET: States = States::of(&[Instantiated, InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error]);
-    pub const GET: States = States::of(&[InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error]);
+    pub const RESET: States =
+        States::of(&[Instantiated, InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error]);
+    pub const GET: States =
+        States::of(&[InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error]);
     pub const SET: States = States::of(&[Instantiated, InitializationMode, StepComplete]);
     pub const FMU_STATE: States = RESET;
     pub const DO_STEP: States = States::of(&[StepComplete]);
     pub const STATUS: States = States::of(&[StepComplete, StepFailed, Terminated]);
-    pub const DERIVATIVES: States = States::of(&[InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error]);
+    pub const DERIVATIVES: States =
+        States::of(&[InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error]);
 }
 
 /// Everything an FMU state snapshot holds.
@@ -252,13 +255,7 @@ impl<M: Model> Instance<M> {
     /// An instance whose model may read files under `resources` (the FMU's
     /// `resources/` folder).
     pub fn with_resources(logger: Logger, resources: Option<std::path::PathBuf>) -> Self {
-        Instance {
-            logger,
-            core: Core::new(),
-            fmu_states: Vec::new(),
-            string_buf: Vec::new(),
-            resources,
-        }
+        Instance { logger, core: Core::new(), fmu_states: Vec::new(), string_buf: Vec::new(), resources }
     }
 
     pub fn state(&self) -> FmiState {
@@ -325,7 +322,9 @@ impl<M: Model> Instance<M> {
         }
         if let Some(stop) = stop {
             if !stop.is_finite() || stop < start {
-                return Err(format!("fmi2SetupExperiment: stopTime = {stop} is not a finite time after startTime = {start}"));
+                return Err(format!(
+                    "fmi2SetupExperiment: stopTime = {stop} is not a finite time after startTime = {start}"
+                ));
             }
         }
         if let Some(t) = tolerance {
@@ -348,8 +347,7 @@ impl<M: Model> Instance<M> {
 
     pub fn exit_initialization_mode(&mut self) -> Outcome {
         self.check_state(allowed::EXIT_INIT, "fmi2ExitInitializationMode")?;
-        self.ensure_outputs()
-            .map_err(|e| format!("fmi2ExitInitializationMode: initialisation failed: {e}"))?;
+        self.ensure_outputs().map_err(|e| format!("fmi2ExitInitializationMode: initialisation failed: {e}"))?;
         self.core.state = S::StepComplete;
         Ok(Status::Ok)
     }
@@ -376,7 +374,11 @@ impl<M: Model> Instance<M> {
         let state = self.core.state;
         if let Some(i) = info.index_of(vr) {
             let v = &info.variables[i];
-            if v.ty == ty && settable(state, v) && in_range(v, x) && (v.causality != Causality::Input || M::check_input(vr, x).is_ok()) {
+            if v.ty == ty
+                && settable(state, v)
+                && in_range(v, x)
+                && (v.causality != Causality::Input || M::check_input(vr, x).is_ok())
+            {
                 return Ok((i, state == S::StepComplete && v.causality == Causality::Parameter));
             }
         }
@@ -483,14 +485,21 @@ impl<M: Model> Instance<M> {
 
     /// Reads values; computes outputs first if anything they depend on changed.
     #[inline(always)]
-    pub fn get<F: FnMut(usize, &Value) + ?Sized>(&mut self, func: &str, ty: VarType, vrs: &[u32], out: &mut F) -> Outcome {
+    pub fn get<F: FnMut(usize, &Value) + ?Sized>(
+        &mut self,
+        func: &str,
+        ty: VarType,
+        vrs: &[u32],
+        out: &mut F,
+    ) -> Outcome {
         self.check_state(allowed::GET, func)?;
         let info = M::info();
         let mut needs_model = false;
         for &vr in vrs {
             match info.index_of(vr).map(|i| &info.variables[i]) {
                 Some(v) if v.ty == ty => {
-                    needs_model |= matches!(v.causality, Causality::Output | Causality::Local | Causality::CalculatedParameter)
+                    needs_model |=
+                        matches!(v.causality, Causality::Output | Causality::Local | Causality::CalculatedParameter)
                 }
                 _ => return Err(get_error(info, func, vr)),
             }
@@ -557,7 +566,12 @@ impl<M: Model> Instance<M> {
     }
 
     /// Stores a snapshot in a new FMU state, or in `current` if this instance made it.
-    fn keep_snapshot(&mut self, snap: Core<M>, current: *mut std::ffi::c_void, func: &str) -> Result<*mut std::ffi::c_void, String> {
+    fn keep_snapshot(
+        &mut self,
+        snap: Core<M>,
+        current: *mut std::ffi::c_void,
+        func: &str,
+    ) -> Result<*mut std::ffi::c_void, String> {
         if current.is_null() {
             let p = Box::into_raw(Box::new(snap));
             self.fmu_states.push(p);
@@ -700,7 +714,8 @@ impl<M: Model> Instance<M> {
             0 => None,
             1 => {
                 let blob = r.bytes()?;
-                let mut m = M::new_in(&store, &self.logger, self.resources.as_deref()).map_err(|e| format!("parameters in the state: {e}"))?;
+                let mut m = M::new_in(&store, &self.logger, self.resources.as_deref())
+                    .map_err(|e| format!("parameters in the state: {e}"))?;
                 let mut mr = Reader::new(blob);
                 m.load_layout(layout, &mut mr)?;
                 mr.end()?;
@@ -718,11 +733,13 @@ impl<M: Model> Instance<M> {
     }
 
     /// `fmi2DeSerializeFMUstate`: the bytes are fully checked before anything is kept.
-    pub fn deserialize_fmu_state(&mut self, data: &[u8], current: *mut std::ffi::c_void) -> Result<*mut std::ffi::c_void, String> {
+    pub fn deserialize_fmu_state(
+        &mut self,
+        data: &[u8],
+        current: *mut std::ffi::c_void,
+    ) -> Result<*mut std::ffi::c_void, String> {
         self.check_state(allowed::FMU_STATE, "fmi2DeSerializeFMUstate")?;
-        let core = self
-            .parse_core(data)
-            .map_err(|e| format!("fmi2DeSerializeFMUstate: rejected: {e}"))?;
+        let core = self.parse_core(data).map_err(|e| format!("fmi2DeSerializeFMUstate: rejected: {e}"))?;
         self.keep_snapshot(core, current, "fmi2DeSerializeFMUstate")
     }
 

@@ -23,15 +23,15 @@ pub mod resources;
 pub mod serial;
 pub mod store;
 
-pub use fmi_sys::fmi2 as sys;
 pub use export::Component;
+pub use fmi_sys::fmi2 as sys;
 pub use instance::{FmiState, Instance};
 pub use logger::Logger;
+/// Re-exported for generated code and the export macro.
+pub use model_description as model_description_types;
 pub use model_description::{ModelInfo, ScalarVariable};
 pub use serial::{Reader, Writer};
 pub use store::{Store, Value};
-/// Re-exported for generated code and the export macro.
-pub use model_description as model_description_types;
 
 /// The physics side of an FMU.
 ///

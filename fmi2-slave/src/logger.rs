@@ -47,7 +47,12 @@ pub struct Logger {
 unsafe impl Send for Logger {}
 
 impl Logger {
-    pub fn new(callback: sys::fmi2CallbackLogger, env: sys::fmi2ComponentEnvironment, instance_name: &str, logging_on: bool) -> Self {
+    pub fn new(
+        callback: sys::fmi2CallbackLogger,
+        env: sys::fmi2ComponentEnvironment,
+        instance_name: &str,
+        logging_on: bool,
+    ) -> Self {
         let mut l = Logger {
             callback,
             env,

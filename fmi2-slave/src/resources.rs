@@ -15,7 +15,10 @@ pub fn path_of(uri_or_path: &str) -> Result<PathBuf, String> {
         if let Some(colon) = s.find(':') {
             let scheme = &s[..colon];
             // A URI of another scheme (but not a Windows drive letter C:\ or C:/).
-            if scheme.len() > 1 && scheme.chars().all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c)) && s[colon..].starts_with("://") {
+            if scheme.len() > 1
+                && scheme.chars().all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c))
+                && s[colon..].starts_with("://")
+            {
                 return Err(format!("\"{s}\": only file: URIs (or plain paths) can be read"));
             }
         }

@@ -19,7 +19,14 @@ fn seal_round_trips_and_rejects_damage() {
     // Pseudo-random garbage of every length up to 300 bytes.
     let mut x: u64 = 0x9e3779b97f4a7c15;
     for n in 0..300 {
-        let junk: Vec<u8> = (0..n).map(|_| { x ^= x << 13; x ^= x >> 7; x ^= x << 17; x as u8 }).collect();
+        let junk: Vec<u8> = (0..n)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                x as u8
+            })
+            .collect();
         assert!(unseal("{guid}", &junk).is_err());
     }
 }

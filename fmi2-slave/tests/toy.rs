@@ -32,20 +32,62 @@ mod vr {
 }
 
 #[allow(clippy::too_many_arguments)] // one row of the variable table
-const fn var(name: &'static str, vr: u32, ty: VarType, causality: Causality, variability: Variability, initial: Option<Initial>, start: Option<Start>, min: Option<f64>, max: Option<f64>) -> ScalarVariable {
-    ScalarVariable { name: Cow::Borrowed(name), value_reference: vr, description: Cow::Borrowed(""), ty, causality, variability, initial, start, min, max, unit: None }
+const fn var(
+    name: &'static str,
+    vr: u32,
+    ty: VarType,
+    causality: Causality,
+    variability: Variability,
+    initial: Option<Initial>,
+    start: Option<Start>,
+    min: Option<f64>,
+    max: Option<f64>,
+) -> ScalarVariable {
+    ScalarVariable {
+        name: Cow::Borrowed(name),
+        value_reference: vr,
+        description: Cow::Borrowed(""),
+        ty,
+        causality,
+        variability,
+        initial,
+        start,
+        min,
+        max,
+        unit: None,
+    }
 }
 
 use Causality as C;
 use Variability as V;
 static VARS: [ScalarVariable; 8] = [
-    var("k", vr::K, VarType::Real, C::Parameter, V::Fixed, Some(Initial::Exact), Some(Start::Real(2.0)), Some(0.0), Some(10.0)),
+    var(
+        "k",
+        vr::K,
+        VarType::Real,
+        C::Parameter,
+        V::Fixed,
+        Some(Initial::Exact),
+        Some(Start::Real(2.0)),
+        Some(0.0),
+        Some(10.0),
+    ),
     var("g", vr::G, VarType::Real, C::Parameter, V::Tunable, Some(Initial::Exact), Some(Start::Real(1.0)), None, None),
     var("u", vr::U, VarType::Real, C::Input, V::Continuous, None, Some(Start::Real(0.0)), Some(-100.0), Some(100.0)),
     var("y", vr::Y, VarType::Real, C::Output, V::Continuous, Some(Initial::Calculated), None, None, None),
     var("n", vr::N, VarType::Integer, C::Output, V::Discrete, Some(Initial::Calculated), None, None, None),
     var("boom", vr::BOOM, VarType::Boolean, C::Input, V::Discrete, None, Some(Start::Boolean(false)), None, None),
-    var("label", vr::LABEL, VarType::String, C::Parameter, V::Fixed, Some(Initial::Exact), Some(Start::String(Cow::Borrowed("toy"))), None, None),
+    var(
+        "label",
+        vr::LABEL,
+        VarType::String,
+        C::Parameter,
+        V::Fixed,
+        Some(Initial::Exact),
+        Some(Start::String(Cow::Borrowed("toy"))),
+        None,
+        None,
+    ),
     var("m", vr::M, VarType::Integer, C::Input, V::Discrete, None, Some(Start::Integer(0)), Some(-5.0), Some(5.0)),
 ];
 static INFO: ModelInfo = ModelInfo {
@@ -140,7 +182,13 @@ impl Env {
 
 /// # Safety
 /// As a `fmi2CallbackLogger`: `env` is an `Env`, the strings are NUL-terminated.
-unsafe fn record(env: *mut c_void, status: fmi2Status, category: *const c_char, fmt: *const c_char, arg: *const c_char) {
+unsafe fn record(
+    env: *mut c_void,
+    status: fmi2Status,
+    category: *const c_char,
+    fmt: *const c_char,
+    arg: *const c_char,
+) {
     let env = unsafe { &*(env as *const Env) };
     let s = |p: *const c_char| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned();
     let text = if s(fmt) == "%s" { s(arg) } else { s(fmt) };
@@ -155,7 +203,14 @@ unsafe fn record(env: *mut c_void, status: fmi2Status, category: *const c_char, 
 }
 
 #[cfg(miri)]
-unsafe extern "C" fn logger(env: fmi2ComponentEnvironment, _name: fmi2String, status: fmi2Status, category: fmi2String, fmt: fmi2String, mut args: ...) {
+unsafe extern "C" fn logger(
+    env: fmi2ComponentEnvironment,
+    _name: fmi2String,
+    status: fmi2Status,
+    category: fmi2String,
+    fmt: fmi2String,
+    mut args: ...
+) {
     unsafe {
         let arg: *const c_char = args.next_arg();
         record(env, status, category, fmt, arg)
@@ -163,7 +218,14 @@ unsafe extern "C" fn logger(env: fmi2ComponentEnvironment, _name: fmi2String, st
 }
 
 #[cfg(not(miri))]
-unsafe extern "C" fn logger_fixed(env: fmi2ComponentEnvironment, _name: fmi2String, status: fmi2Status, category: fmi2String, fmt: fmi2String, arg: *const c_char) {
+unsafe extern "C" fn logger_fixed(
+    env: fmi2ComponentEnvironment,
+    _name: fmi2String,
+    status: fmi2Status,
+    category: fmi2String,
+    fmt: fmi2String,
+    arg: *const c_char,
+) {
     unsafe { record(env, status, category, fmt, arg) }
 }
 
@@ -174,9 +236,25 @@ fn callbacks(env: &Env) -> fmi2CallbackFunctions {
     // SAFETY: the FMU calls it as `(…, "%s", text)`; on x86-64 System V the text
     // arrives in the sixth argument register either way.
     let logger: fmi2CallbackLogger = Some(unsafe {
-        std::mem::transmute::<unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, *const c_char), unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...)>(logger_fixed)
+        std::mem::transmute::<
+            unsafe extern "C" fn(
+                fmi2ComponentEnvironment,
+                fmi2String,
+                fmi2Status,
+                fmi2String,
+                fmi2String,
+                *const c_char,
+            ),
+            unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...),
+        >(logger_fixed)
     });
-    fmi2CallbackFunctions { logger, allocateMemory: None, freeMemory: None, stepFinished: None, componentEnvironment: env as *const Env as *mut c_void }
+    fmi2CallbackFunctions {
+        logger,
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: env as *const Env as *mut c_void,
+    }
 }
 
 const OK: fmi2Status = fmi2Status_fmi2OK;
@@ -204,7 +282,9 @@ impl<'a> Sim<'a> {
 impl<'a, M: Model> Sim<'a, M> {
     fn of(env: &'a Env) -> Self {
         let cb = callbacks(env);
-        let c = unsafe { e::instantiate::<M>(c"toy1".as_ptr(), fmi2Type_fmi2CoSimulation, GUID.as_ptr(), null(), &cb, 0, 0) };
+        let c = unsafe {
+            e::instantiate::<M>(c"toy1".as_ptr(), fmi2Type_fmi2CoSimulation, GUID.as_ptr(), null(), &cb, 0, 0)
+        };
         assert!(!c.is_null(), "instantiate: {}", env.last());
         Sim { c, env, model: std::marker::PhantomData }
     }
@@ -230,7 +310,17 @@ impl<'a, M: Model> Sim<'a, M> {
         unsafe { e::set_real::<M>(self.c, vrs.as_ptr(), vrs.len(), xs.as_ptr()) }
     }
     fn set_ints(&self, vrs: &[u32], xs: &[i32]) -> fmi2Status {
-        unsafe { e::set::<M, i32>(self.c, "fmi2SetInteger", VarType::Integer, vrs.as_ptr(), vrs.len(), xs.as_ptr(), e::int_in) }
+        unsafe {
+            e::set::<M, i32>(
+                self.c,
+                "fmi2SetInteger",
+                VarType::Integer,
+                vrs.as_ptr(),
+                vrs.len(),
+                xs.as_ptr(),
+                e::int_in,
+            )
+        }
     }
     fn set_bool(&self, vr: u32, b: bool) -> fmi2Status {
         let x = b as fmi2Boolean;
@@ -242,7 +332,17 @@ impl<'a, M: Model> Sim<'a, M> {
     }
     fn reals(&self, vrs: &[u32]) -> Result<Vec<f64>, fmi2Status> {
         let mut out = vec![f64::NAN; vrs.len()];
-        match unsafe { e::get::<M, f64>(self.c, "fmi2GetReal", VarType::Real, vrs.as_ptr(), vrs.len(), out.as_mut_ptr(), e::real_of) } {
+        match unsafe {
+            e::get::<M, f64>(
+                self.c,
+                "fmi2GetReal",
+                VarType::Real,
+                vrs.as_ptr(),
+                vrs.len(),
+                out.as_mut_ptr(),
+                e::real_of,
+            )
+        } {
             OK => Ok(out),
             s => Err(s),
         }
@@ -293,7 +393,9 @@ const H: f64 = 0.5;
 fn instantiate_refuses_bad_arguments_by_name() {
     let env = Env::default();
     let cb = callbacks(&env);
-    let inst = |name: *const c_char, ty, guid: *const c_char, cb: *const fmi2CallbackFunctions| unsafe { e::instantiate::<Toy>(name, ty, guid, null(), cb, 0, 0) };
+    let inst = |name: *const c_char, ty, guid: *const c_char, cb: *const fmi2CallbackFunctions| unsafe {
+        e::instantiate::<Toy>(name, ty, guid, null(), cb, 0, 0)
+    };
     assert!(inst(c"a".as_ptr(), fmi2Type_fmi2CoSimulation, GUID.as_ptr(), null()).is_null());
     let no_logger = fmi2CallbackFunctions { logger: None, ..cb };
     assert!(inst(c"a".as_ptr(), fmi2Type_fmi2CoSimulation, GUID.as_ptr(), &no_logger).is_null());
@@ -304,7 +406,13 @@ fn instantiate_refuses_bad_arguments_by_name() {
     assert!(inst(c"a".as_ptr(), fmi2Type_fmi2ModelExchange, GUID.as_ptr(), &cb).is_null());
     assert!(env.last().contains("Toy is a Co-Simulation FMU"), "{}", env.last());
     assert!(inst(c"a".as_ptr(), fmi2Type_fmi2CoSimulation, c"{other}".as_ptr(), &cb).is_null());
-    assert!(env.last().contains("GUID mismatch: this binary implements Toy {toy-guid}, the model description in use says {other}"), "{}", env.last());
+    assert!(
+        env.last().contains(
+            "GUID mismatch: this binary implements Toy {toy-guid}, the model description in use says {other}"
+        ),
+        "{}",
+        env.last()
+    );
     assert!(inst(c"a".as_ptr(), fmi2Type_fmi2CoSimulation, null(), &cb).is_null());
     assert!(env.last().ends_with("says (none)"), "{}", env.last());
     assert!(env.take().iter().all(|m| m.0 == ERROR && m.1 == "logStatusError"));
@@ -317,7 +425,10 @@ fn null_and_foreign_components_are_refused() {
         assert_eq!(unsafe { e::do_step::<Toy>(c, 0.0, H, 1) }, ERROR);
         assert_eq!(unsafe { e::reset::<Toy>(c) }, ERROR);
         let mut y = 0.0;
-        assert_eq!(unsafe { e::get::<Toy, f64>(c, "fmi2GetReal", VarType::Real, &vr::Y, 1, &mut y, e::real_of) }, ERROR);
+        assert_eq!(
+            unsafe { e::get::<Toy, f64>(c, "fmi2GetReal", VarType::Real, &vr::Y, 1, &mut y, e::real_of) },
+            ERROR
+        );
         unsafe { e::free_instance::<Toy>(c) };
     }
     assert_eq!(foreign, [0u64; 8], "a foreign pointer is read, never written");
@@ -330,13 +441,25 @@ fn the_state_machine_of_fmi_2_0() {
     // Instantiated: no step, no get, no exit.
     s.refused(s.step(0.0, H), "fmi2DoStep is not allowed in state Instantiated (allowed in: StepComplete)");
     s.refused(s.reals(&[vr::Y]).unwrap_err(), "fmi2GetReal is not allowed in state Instantiated");
-    s.refused(unsafe { e::exit_initialization_mode::<Toy>(s.c) }, "fmi2ExitInitializationMode is not allowed in state Instantiated");
-    s.refused(unsafe { e::setup_experiment::<Toy>(s.c, 1, -1.0, 0.0, 0, 0.0) }, "tolerance = -1 must be a positive number");
-    s.refused(unsafe { e::setup_experiment::<Toy>(s.c, 0, 0.0, 1.0, 1, 0.5) }, "stopTime = 0.5 is not a finite time after startTime = 1");
+    s.refused(
+        unsafe { e::exit_initialization_mode::<Toy>(s.c) },
+        "fmi2ExitInitializationMode is not allowed in state Instantiated",
+    );
+    s.refused(
+        unsafe { e::setup_experiment::<Toy>(s.c, 1, -1.0, 0.0, 0, 0.0) },
+        "tolerance = -1 must be a positive number",
+    );
+    s.refused(
+        unsafe { e::setup_experiment::<Toy>(s.c, 0, 0.0, 1.0, 1, 0.5) },
+        "stopTime = 0.5 is not a finite time after startTime = 1",
+    );
     s.ok(unsafe { e::setup_experiment::<Toy>(s.c, 1, 1e-6, 1.0, 1, 10.0) });
     s.ok(s.set_reals(&[vr::K], &[3.0]));
     s.ok(unsafe { e::enter_initialization_mode::<Toy>(s.c) });
-    s.refused(unsafe { e::setup_experiment::<Toy>(s.c, 0, 0.0, 0.0, 0, 0.0) }, "fmi2SetupExperiment is not allowed in state InitializationMode");
+    s.refused(
+        unsafe { e::setup_experiment::<Toy>(s.c, 0, 0.0, 0.0, 0, 0.0) },
+        "fmi2SetupExperiment is not allowed in state InitializationMode",
+    );
     // Outputs are computed on demand during initialisation, from the parameters set.
     s.ok(s.set_reals(&[vr::U], &[4.0]));
     assert_eq!(s.real(vr::Y), 4.0);
@@ -356,18 +479,32 @@ fn the_state_machine_of_fmi_2_0() {
     s.ok(unsafe { e::get_real_status::<Toy>(s.c, fmi2StatusKind_fmi2LastSuccessfulTime, &mut t) });
     assert_eq!(t, 2.0);
     // A fixed parameter cannot change after initialisation; the input's range holds.
-    s.refused(s.set_reals(&[vr::K], &[1.0]), "fmi2SetReal: \"k\" (parameter fixed) cannot be set in state StepComplete");
-    s.refused(s.set_reals(&[vr::U], &[1000.0]), "fmi2SetReal: \"u\" = 1000 is above its maximum 100; value not applied");
+    s.refused(
+        s.set_reals(&[vr::K], &[1.0]),
+        "fmi2SetReal: \"k\" (parameter fixed) cannot be set in state StepComplete",
+    );
+    s.refused(
+        s.set_reals(&[vr::U], &[1000.0]),
+        "fmi2SetReal: \"u\" = 1000 is above its maximum 100; value not applied",
+    );
     s.refused(s.set_reals(&[vr::U], &[f64::NAN]), "\"u\" = NaN is not a finite number");
     s.refused(s.set_reals(&[vr::U], &[13.0]), "fmi2SetReal: u = 13 is unlucky; value not applied");
-    s.refused(unsafe { e::cancel_step::<Toy>(s.c) }, "fmi2CancelStep is only allowed while an asynchronous step is in progress");
+    s.refused(
+        unsafe { e::cancel_step::<Toy>(s.c) },
+        "fmi2CancelStep is only allowed while an asynchronous step is in progress",
+    );
     let mut status = OK;
     assert_eq!(unsafe { e::get_status::<Toy>(s.c, fmi2StatusKind_fmi2DoStepStatus, &mut status) }, DISCARD);
     assert_eq!(env.msgs.borrow().last().unwrap().0, WARNING);
     let mut terminated = 1;
     s.ok(unsafe { e::get_boolean_status::<Toy>(s.c, fmi2StatusKind_fmi2Terminated, &mut terminated) });
     assert_eq!(terminated, 0);
-    s.refused(unsafe { e::unsupported::<Toy>(s.c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative=\"false\"") }, "fmi2GetDirectionalDerivative: not supported by Toy: providesDirectionalDerivative=\"false\"");
+    s.refused(
+        unsafe {
+            e::unsupported::<Toy>(s.c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative=\"false\"")
+        },
+        "fmi2GetDirectionalDerivative: not supported by Toy: providesDirectionalDerivative=\"false\"",
+    );
     s.ok(unsafe { e::terminate::<Toy>(s.c) });
     s.refused(s.step(2.0, H), "fmi2DoStep is not allowed in state Terminated");
     assert_eq!(s.real(vr::Y), 20.0, "outputs can be read after terminate");
@@ -386,7 +523,10 @@ fn setters_are_all_or_nothing_and_getters_check_types() {
     assert_eq!(s.real(vr::Y), 0.0);
     s.refused(s.set_reals(&[vr::U, 99], &[1.0, 0.0]), "fmi2SetReal: value reference 99 is not a variable of Toy");
     s.refused(s.set_reals(&[vr::N], &[1.0]), "fmi2SetReal: value reference 4 is \"n\", a Integer variable");
-    s.refused(s.set_ints(&[vr::M, vr::M], &[1, 6]), "fmi2SetInteger: \"m\" = 6 is above its maximum 5; value not applied");
+    s.refused(
+        s.set_ints(&[vr::M, vr::M], &[1, 6]),
+        "fmi2SetInteger: \"m\" = 6 is above its maximum 5; value not applied",
+    );
     assert_eq!(s.int(vr::N), 0);
     // Many values at once (more than the setter's stack buffer holds).
     let vrs = [vr::M; 12];
@@ -399,13 +539,26 @@ fn setters_are_all_or_nothing_and_getters_check_types() {
     // NULL arrays with n > 0.
     s.refused(unsafe { e::set_real::<Toy>(s.c, null(), 1, [1.0].as_ptr()) }, "fmi2SetReal: vr is NULL with nvr = 1");
     s.refused(unsafe { e::set_real::<Toy>(s.c, &vr::U, 1, null()) }, "fmi2SetReal: value is NULL with nvr = 1");
-    s.refused(unsafe { e::get::<Toy, f64>(s.c, "fmi2GetReal", VarType::Real, &vr::Y, 1, null_mut(), e::real_of) }, "fmi2GetReal: value is NULL with nvr = 1");
+    s.refused(
+        unsafe { e::get::<Toy, f64>(s.c, "fmi2GetReal", VarType::Real, &vr::Y, 1, null_mut(), e::real_of) },
+        "fmi2GetReal: value is NULL with nvr = 1",
+    );
     s.ok(unsafe { e::set_real::<Toy>(s.c, null(), 0, null()) });
     s.refused(s.reals(&[vr::Y, vr::N]).unwrap_err(), "fmi2GetReal: value reference 4 is \"n\", a Integer variable");
     // Booleans and Strings.
     s.refused(s.set_bool(vr::U, true), "fmi2SetBoolean: value reference 2 is \"u\", a Real variable");
-    s.refused(s.set_string(vr::LABEL, c"x"), "fmi2SetString: \"label\" (parameter fixed) cannot be set in state StepComplete");
-    s.refused(unsafe { e::set::<Toy, fmi2String>(s.c, "fmi2SetString", VarType::String, &vr::LABEL, 1, &null(), |x| e::string_in(x)) }, "fmi2SetString: a String value is NULL");
+    s.refused(
+        s.set_string(vr::LABEL, c"x"),
+        "fmi2SetString: \"label\" (parameter fixed) cannot be set in state StepComplete",
+    );
+    s.refused(
+        unsafe {
+            e::set::<Toy, fmi2String>(s.c, "fmi2SetString", VarType::String, &vr::LABEL, 1, &null(), |x| {
+                e::string_in(x)
+            })
+        },
+        "fmi2SetString: a String value is NULL",
+    );
     let mut p: fmi2String = null();
     s.ok(unsafe { e::get_string::<Toy>(s.c, &vr::LABEL, 1, &mut p) });
     assert_eq!(unsafe { CStr::from_ptr(p) }, c"toy");
@@ -422,7 +575,10 @@ fn a_string_parameter_the_model_refuses_fails_initialisation() {
     let s = Sim::new(&env);
     s.ok(s.set_string(vr::LABEL, c"bad"));
     s.ok(unsafe { e::enter_initialization_mode::<Toy>(s.c) });
-    s.refused(unsafe { e::exit_initialization_mode::<Toy>(s.c) }, "fmi2ExitInitializationMode: initialisation failed: label \"bad\" is refused");
+    s.refused(
+        unsafe { e::exit_initialization_mode::<Toy>(s.c) },
+        "fmi2ExitInitializationMode: initialisation failed: label \"bad\" is refused",
+    );
     s.ok(s.set_string(vr::LABEL, c"good"));
     s.ok(unsafe { e::exit_initialization_mode::<Toy>(s.c) });
     let mut p: fmi2String = null();
@@ -472,7 +628,10 @@ fn a_panic_is_caught_and_makes_the_instance_fatal() {
     assert_eq!(text, "fmi2DoStep: internal error (boom); the instance is unusable, free it");
     s.refused(s.step(0.0, H), "fmi2DoStep is not allowed in state Fatal");
     s.refused(unsafe { e::reset::<Toy>(s.c) }, "fmi2Reset is not allowed in state Fatal");
-    s.refused(unsafe { e::set_debug_logging::<Toy>(s.c, 1, 0, null()) }, "fmi2SetDebugLogging is not allowed in state Fatal");
+    s.refused(
+        unsafe { e::set_debug_logging::<Toy>(s.c, 1, 0, null()) },
+        "fmi2SetDebugLogging is not allowed in state Fatal",
+    );
 }
 
 #[test]
@@ -482,7 +641,10 @@ fn a_failed_step_keeps_the_state_and_enters_error() {
     s.ok(s.set_reals(&[vr::U], &[2.0]));
     s.ok(s.step(0.0, H));
     s.ok(s.set_reals(&[vr::U], &[60.0]));
-    s.refused(s.step(H, H), "fmi2DoStep: step from t = 0.5 s failed: u = 60 is too large to step. The instance kept the state of t = 0.5 s");
+    s.refused(
+        s.step(H, H),
+        "fmi2DoStep: step from t = 0.5 s failed: u = 60 is too large to step. The instance kept the state of t = 0.5 s",
+    );
     s.refused(s.set_reals(&[vr::U], &[1.0]), "fmi2SetReal is not allowed in state Error");
     assert_eq!(s.int(vr::N), 1);
     s.ok(unsafe { e::reset::<Toy>(s.c) });
@@ -528,7 +690,7 @@ fn fmu_states_save_restore_and_belong_to_their_instance() {
     s.ok(s.set_state(a));
     assert_eq!((s.real(vr::Y), s.int(vr::N)), (y_a, 1));
     s.ok(s.step(H, H)); // the time came back too
-    // Updating a state in place keeps its address.
+                        // Updating a state in place keeps its address.
     let before = a;
     s.ok(s.get_state(&mut a));
     assert_eq!(a, before);
@@ -582,7 +744,10 @@ fn serialized_states_move_between_instances() {
 
     // Too small a buffer, damaged or foreign bytes: refused, nothing kept.
     let mut small = vec![0u8; bytes.len() - 1];
-    s.refused(unsafe { e::serialize_fmu_state::<Toy>(s.c, a, small.as_mut_ptr() as *mut fmi2Byte, small.len()) }, &format!("the buffer has {} bytes, the state needs {}", bytes.len() - 1, bytes.len()));
+    s.refused(
+        unsafe { e::serialize_fmu_state::<Toy>(s.c, a, small.as_mut_ptr() as *mut fmi2Byte, small.len()) },
+        &format!("the buffer has {} bytes, the state needs {}", bytes.len() - 1, bytes.len()),
+    );
     let mut c: fmi2FMUstate = null_mut();
     let mut bad = bytes.clone();
     let last = bad.len() - 1;
@@ -590,10 +755,16 @@ fn serialized_states_move_between_instances() {
     t.refused(t.deserialize(&bad, &mut c), "fmi2DeSerializeFMUstate: rejected: checksum mismatch");
     t.refused(t.deserialize(&bytes[..bytes.len() / 2], &mut c), "fmi2DeSerializeFMUstate: rejected:");
     t.refused(t.deserialize(&[], &mut c), "rejected: not a serialised FMU state of this FMU (bad magic number)");
-    t.refused(unsafe { e::deserialize_fmu_state::<Toy>(t.c, null(), 3, &mut c) }, "fmi2DeSerializeFMUstate: serializedState is NULL");
+    t.refused(
+        unsafe { e::deserialize_fmu_state::<Toy>(t.c, null(), 3, &mut c) },
+        "fmi2DeSerializeFMUstate: serializedState is NULL",
+    );
     assert!(c.is_null());
     let mut size = 0;
-    t.refused(unsafe { e::serialized_fmu_state_size::<Toy>(t.c, null_mut(), &mut size) }, "fmi2SerializedFMUstateSize: FMUstate is NULL");
+    t.refused(
+        unsafe { e::serialized_fmu_state_size::<Toy>(t.c, null_mut(), &mut size) },
+        "fmi2SerializedFMUstateSize: FMUstate is NULL",
+    );
     let mut b2 = b;
     t.ok(t.free_state(&mut b2));
     s.ok(s.free_state(&mut a));
@@ -691,10 +862,17 @@ fn serialized_states_carry_the_model_layout() {
     assert_eq!(v1.len(), v0.len() + 8);
     // The old one refuses the new layout, by name.
     let mut c: fmi2FMUstate = null_mut();
-    old.refused(old.deserialize(&v1, &mut c), "fmi2DeSerializeFMUstate: rejected: the model state of Toy is in layout 1; this binary reads layout 0");
+    old.refused(
+        old.deserialize(&v1, &mut c),
+        "fmi2DeSerializeFMUstate: rejected: the model state of Toy is in layout 1; this binary reads layout 0",
+    );
     assert!(c.is_null());
     // A layout the new one does not know: its own message.
-    let v9 = fmi2_slave::serial::seal_layout("{toy-guid}", 9, fmi2_slave::serial::unseal_layout("{toy-guid}", &v1).unwrap().1);
+    let v9 = fmi2_slave::serial::seal_layout(
+        "{toy-guid}",
+        9,
+        fmi2_slave::serial::unseal_layout("{toy-guid}", &v1).unwrap().1,
+    );
     new.refused(new.deserialize(&v9, &mut c), "fmi2DeSerializeFMUstate: rejected: layout 9 (unknown) is not readable");
     // The envelope's own byte is not the model's to read.
     let mut v2 = v0.clone();
@@ -706,4 +884,3 @@ fn serialized_states_carry_the_model_layout() {
     let mut b2 = b;
     new.ok(new.free_state(&mut b2));
 }
-

@@ -72,7 +72,11 @@ pub struct Basis {
 impl Basis {
     /// The real modal basis of `a`, or the identity if `a` has none usable.
     pub fn new(a: &StateMatrix) -> Self {
-        modal_basis(a).unwrap_or_else(|| Basis { t: StateMatrix::identity(), t_inv: StateMatrix::identity(), modal: false })
+        modal_basis(a).unwrap_or_else(|| Basis {
+            t: StateMatrix::identity(),
+            t_inv: StateMatrix::identity(),
+            modal: false,
+        })
     }
 
     /// z = T⁻¹ x.
@@ -114,7 +118,9 @@ fn eigenvector(a: &StateMatrix, lambda: Complex<f64>, start: usize) -> Option<SV
     let lu = m.lu();
     // Different start vectors for different eigenvalues (a double eigenvalue with two
     // eigenvectors must not give the same vector twice).
-    let mut x = SVector::<Complex<f64>, NQ>::from_fn(|i, _| Complex::new(1.0 + 0.37 * ((i * (start + 3)) % 7) as f64, 0.1 * i as f64));
+    let mut x = SVector::<Complex<f64>, NQ>::from_fn(|i, _| {
+        Complex::new(1.0 + 0.37 * ((i * (start + 3)) % 7) as f64, 0.1 * i as f64)
+    });
     for _ in 0..4 {
         x = lu.solve(&x)?;
         let n = x.norm();
@@ -138,7 +144,8 @@ fn modal_basis(a_orig: &StateMatrix) -> Option<Basis> {
     // identity block 1): with D = diag(1, s), the eigenvectors of D⁻¹ A D come out
     // far more accurately, and T = D T̃.
     let half = NQ / 2;
-    let kmax = (half..NQ).flat_map(|i| (0..half).map(move |j| (i, j))).map(|(i, j)| a_orig[(i, j)].abs()).fold(0.0, f64::max);
+    let kmax =
+        (half..NQ).flat_map(|i| (0..half).map(move |j| (i, j))).map(|(i, j)| a_orig[(i, j)].abs()).fold(0.0, f64::max);
     let s = if kmax > 0.0 { kmax.sqrt() } else { 1.0 };
     let d = SVector::<f64, NQ>::from_fn(|i, _| if i < half { 1.0 } else { s });
     let a = &StateMatrix::from_fn(|i, j| a_orig[(i, j)] * d[j] / d[i]);
@@ -232,11 +239,8 @@ impl Discrete {
 
     pub fn new(a: &StateMatrix, b: &InputMatrix, basis: &Basis, h: f64) -> Self {
         let (phi, g0, g1) = Self::matrices(a, b, h);
-        let (phi_m, g0, g1) = if basis.modal {
-            (basis.t_inv * phi * basis.t, basis.t_inv * g0, basis.t_inv * g1)
-        } else {
-            (phi, g0, g1)
-        };
+        let (phi_m, g0, g1) =
+            if basis.modal { (basis.t_inv * phi * basis.t, basis.t_inv * g0, basis.t_inv * g1) } else { (phi, g0, g1) };
         let mut d = Discrete { h, pd: [0.0; NQ], po: [0.0; NQ], gx: [[0.0; NQ]; NW], g1: [[0.0; NQ]; NW], dense: None };
         for i in 0..NQ {
             d.pd[i] = phi_m[(i, i)];
@@ -325,7 +329,12 @@ impl Discrete {
     /// input as (w₀, w₁), (w₂, w₃). Modal only (the caller checks [`Discrete::is_modal`]).
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    pub fn step_regs(&self, xi: &mut [std::arch::x86_64::__m128d; NQ / 2], w01: std::arch::x86_64::__m128d, w23: std::arch::x86_64::__m128d) {
+    pub fn step_regs(
+        &self,
+        xi: &mut [std::arch::x86_64::__m128d; NQ / 2],
+        w01: std::arch::x86_64::__m128d,
+        w23: std::arch::x86_64::__m128d,
+    ) {
         use std::arch::x86_64::*;
         // SAFETY: every load is of two f64 at index i ≤ NQ − 2 of arrays of NQ f64;
         // SSE2 is always present on x86-64.
@@ -358,7 +367,10 @@ impl Discrete {
         match &self.dense {
             None => {
                 for i in 0..NQ {
-                    out[i] = self.pd[i] * xi[i] + self.po[i] * xi[i ^ 1] + (g[0][i] * w[0] + g[1][i] * w[1]) + (g[2][i] * w[2] + g[3][i] * w[3]);
+                    out[i] = self.pd[i] * xi[i]
+                        + self.po[i] * xi[i ^ 1]
+                        + (g[0][i] * w[0] + g[1][i] * w[1])
+                        + (g[2][i] * w[2] + g[3][i] * w[3]);
                 }
             }
             Some(phi) => {
@@ -425,7 +437,6 @@ impl System {
     }
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -444,7 +455,9 @@ mod tests {
             let (phi, g0, g1) = Discrete::matrices(&a, &bm, h);
             // One step from a few states and inputs, against the dense formula.
             for k in 0..4 {
-                let x = SVector::<f64, NQ>::from_fn(|i, _| ((i * 7 + k * 3) % 5) as f64 * 1e-3 - 2e-3 + if i >= 6 { 0.01 * (i as f64) } else { 0.0 });
+                let x = SVector::<f64, NQ>::from_fn(|i, _| {
+                    ((i * 7 + k * 3) % 5) as f64 * 1e-3 - 2e-3 + if i >= 6 { 0.01 * (i as f64) } else { 0.0 }
+                });
                 let w0 = [1e-3 * k as f64, -2e-3, 3e-2, 0.5e-2 * k as f64];
                 let w1 = [3e-3, 0.5e-3 * k as f64, -1e-2, 2e-2];
                 let dense = phi * x + g0 * hold(&w0) + g1 * hold(&w1);
@@ -509,7 +522,8 @@ mod tests {
         let slope = [(u1[0] - u0[0]) / h, (u1[1] - u0[1]) / h];
         let u3 = |u: [f64; 2]| SVector::<f64, NU>::new(u[0], u[1], 0.0);
         let foh = phi * x + gam0 * u3(u0) + gam1 * u3(u1);
-        let herm = phi * x + g0 * hold(&[u0[0], u0[1], slope[0], slope[1]]) + g1 * hold(&[u1[0], u1[1], slope[0], slope[1]]);
+        let herm =
+            phi * x + g0 * hold(&[u0[0], u0[1], slope[0], slope[1]]) + g1 * hold(&[u1[0], u1[1], slope[0], slope[1]]);
         let err = (foh - herm).amax() / (foh - phi * x).amax();
         assert!(err <= 1e-12, "FOH: {err:e}");
         let zoh = phi * x + (gam0 + gam1) * u3(u0);
@@ -539,7 +553,9 @@ mod tests {
             x0[NQ + 6 + i] = 6.0 * c[i][3];
         }
         let exact = (e * x0).fixed_rows::<NQ>(0).into_owned();
-        let herm = phi * x + g0 * hold(&[u(0, 0.0), u(1, 0.0), du(0, 0.0), du(1, 0.0)]) + g1 * hold(&[u(0, h), u(1, h), du(0, h), du(1, h)]);
+        let herm = phi * x
+            + g0 * hold(&[u(0, 0.0), u(1, 0.0), du(0, 0.0), du(1, 0.0)])
+            + g1 * hold(&[u(0, h), u(1, h), du(0, h), du(1, h)]);
         let err = (exact - herm).amax() / (exact - phi * x).amax();
         assert!(err < 1e-10, "cubic input: {err:e}");
     }

@@ -84,14 +84,22 @@ fn hold_input(u: &[f64; 4], v: f64) -> HoldInput {
 /// The check of [`Model::step`]: ξ and w summed as a tree are finite.
 #[inline(never)]
 fn finite_sum(xi: &[f64; NQ], w: &HoldInput) -> bool {
-    let sum = ((xi[0] + xi[1]) + (xi[2] + xi[3])) + ((xi[4] + xi[5]) + (xi[6] + xi[7])) + ((xi[8] + xi[9]) + (xi[10] + xi[11]));
+    let sum = ((xi[0] + xi[1]) + (xi[2] + xi[3]))
+        + ((xi[4] + xi[5]) + (xi[6] + xi[7]))
+        + ((xi[8] + xi[9]) + (xi[10] + xi[11]));
     (sum + ((w[0] + w[1]) + (w[2] + w[3]))).is_finite()
 }
 
 /// The track input of [`BogieTrack::step_modal`] at distance `s`: (η pair, η' pair).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn track_pair(track: &mut Option<TrackReader>, store: &Store, x0: f64, a_b: f64, s: f64) -> (std::arch::x86_64::__m128d, std::arch::x86_64::__m128d) {
+fn track_pair(
+    track: &mut Option<TrackReader>,
+    store: &Store,
+    x0: f64,
+    a_b: f64,
+    s: f64,
+) -> (std::arch::x86_64::__m128d, std::arch::x86_64::__m128d) {
     use std::arch::x86_64::*;
     match track.as_mut() {
         Some(t) => {
@@ -107,7 +115,11 @@ fn track_pair(track: &mut Option<TrackReader>, store: &Store, x0: f64, a_b: f64,
 #[cfg(target_arch = "x86_64")]
 #[cold]
 #[inline(never)]
-fn finite_regs(xi: [std::arch::x86_64::__m128d; NQ / 2], w01: std::arch::x86_64::__m128d, w23: std::arch::x86_64::__m128d) -> bool {
+fn finite_regs(
+    xi: [std::arch::x86_64::__m128d; NQ / 2],
+    w01: std::arch::x86_64::__m128d,
+    w23: std::arch::x86_64::__m128d,
+) -> bool {
     use std::arch::x86_64::*;
     let (mut x, mut w) = ([0.0; NQ], [0.0; NW]);
     // SAFETY: stores of two f64 at index ≤ N − 2 of arrays of N f64; SSE2.
@@ -274,7 +286,10 @@ impl Accel {
     fn eval_xi(&self, xi: &[f64; NQ], r: &XiRef) -> (f64, f64) {
         let (s1, s2) = self.dot(xi);
         let (e, w) = (&r.e, &r.w);
-        (s1 + ((e[0][0] * w[0] + e[1][0] * w[1]) + (e[2][0] * w[2] + e[3][0] * w[3])), s2 + ((e[0][1] * w[0] + e[1][1] * w[1]) + (e[2][1] * w[2] + e[3][1] * w[3])))
+        (
+            s1 + ((e[0][0] * w[0] + e[1][0] * w[1]) + (e[2][0] * w[2] + e[3][0] * w[3])),
+            s2 + ((e[0][1] * w[0] + e[1][1] * w[1]) + (e[2][1] * w[2] + e[3][1] * w[3])),
+        )
     }
 
     /// [`Accel::eval_xi`] in SSE2, the same expression per output and lane (lanes
@@ -302,8 +317,10 @@ impl Accel {
             let s = _mm_add_pd(_mm_unpacklo_pd(r1, r2), _mm_unpackhi_pd(r1, r2));
             let (w01, w23) = (_mm_loadu_pd(r.w.as_ptr()), _mm_loadu_pd(r.w.as_ptr().add(2)));
             let e = |m: usize| _mm_loadu_pd(r.e[m].as_ptr());
-            let ew01 = _mm_add_pd(_mm_mul_pd(e(0), _mm_unpacklo_pd(w01, w01)), _mm_mul_pd(e(1), _mm_unpackhi_pd(w01, w01)));
-            let ew23 = _mm_add_pd(_mm_mul_pd(e(2), _mm_unpacklo_pd(w23, w23)), _mm_mul_pd(e(3), _mm_unpackhi_pd(w23, w23)));
+            let ew01 =
+                _mm_add_pd(_mm_mul_pd(e(0), _mm_unpacklo_pd(w01, w01)), _mm_mul_pd(e(1), _mm_unpackhi_pd(w01, w01)));
+            let ew23 =
+                _mm_add_pd(_mm_mul_pd(e(2), _mm_unpacklo_pd(w23, w23)), _mm_mul_pd(e(3), _mm_unpackhi_pd(w23, w23)));
             let a = _mm_add_pd(s, _mm_add_pd(ew01, ew23));
             (_mm_cvtsd_f64(a), _mm_cvtsd_f64(_mm_unpackhi_pd(a, a)))
         }
@@ -442,7 +459,15 @@ impl BogieTrack {
     /// registers through the sub-steps; the same bits.
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    fn step_modal<const ONE: bool>(&mut self, store: &Store, v: f64, h: f64, n: usize, hs: f64, u: &[f64; 4]) -> Result<(), String> {
+    fn step_modal<const ONE: bool>(
+        &mut self,
+        store: &Store,
+        v: f64,
+        h: f64,
+        n: usize,
+        hs: f64,
+        u: &[f64; 4],
+    ) -> Result<(), String> {
         use std::arch::x86_64::*;
         // SAFETY: SSE2 is part of x86-64; loads and stores of two f64 at index ≤ N − 2 of
         // arrays of N f64.
@@ -510,7 +535,15 @@ impl BogieTrack {
     /// [`BogieTrack::step_modal`] for several sub-steps.
     #[cfg(target_arch = "x86_64")]
     #[inline(never)]
-    fn step_modal_loop(&mut self, store: &Store, v: f64, h: f64, n: usize, hs: f64, u: &[f64; 4]) -> Result<(), String> {
+    fn step_modal_loop(
+        &mut self,
+        store: &Store,
+        v: f64,
+        h: f64,
+        n: usize,
+        hs: f64,
+        u: &[f64; 4],
+    ) -> Result<(), String> {
         self.step_modal::<false>(store, v, h, n, hs, u)
     }
 
@@ -739,7 +772,11 @@ impl Model for BogieTrack {
         if self.sys.basis.modal {
             // n = 1 (the usual fixed-step master) straight through; several sub-steps
             // in a loop of their own (its register pressure stays out of the n = 1 path).
-            return if n == 1 { self.step_modal::<true>(store, v, h, n, hs, &u) } else { self.step_modal_loop(store, v, h, n, hs, &u) };
+            return if n == 1 {
+                self.step_modal::<true>(store, v, h, n, hs, &u)
+            } else {
+                self.step_modal_loop(store, v, h, n, hs, &u)
+            };
         }
         let mut w = hold_input(&u, v);
         self.rebase_xi(hs, &w);
@@ -872,7 +909,8 @@ mod tests {
         let (mut a, mut b) = (TrackReader::new(track.clone()), TrackReader::new(track.clone()));
         let end = track.spec.length + 300.0;
         let n = 200_000;
-        let lanes = |v: __m128d| unsafe { (_mm_cvtsd_f64(v).to_bits(), _mm_cvtsd_f64(_mm_unpackhi_pd(v, v)).to_bits()) };
+        let lanes =
+            |v: __m128d| unsafe { (_mm_cvtsd_f64(v).to_bits(), _mm_cvtsd_f64(_mm_unpackhi_pd(v, v)).to_bits()) };
         for k in 0..=n {
             let x2 = -3.0 + (end + 3.0) * k as f64 / n as f64 + 1e-7 * (k % 11) as f64;
             let x1 = x2 + 2.5;

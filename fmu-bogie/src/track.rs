@@ -95,7 +95,10 @@ impl TrackSpec {
             p.push(format!("track.lambda_min = {} m must be positive", self.lambda_min));
         }
         if !(self.lambda_max > self.lambda_min) {
-            p.push(format!("track.lambda_max = {} m must exceed track.lambda_min = {} m", self.lambda_max, self.lambda_min));
+            p.push(format!(
+                "track.lambda_max = {} m must exceed track.lambda_min = {} m",
+                self.lambda_max, self.lambda_min
+            ));
         }
         if !(self.length > 0.0) {
             p.push(format!("track.length = {} m must be positive", self.length));
@@ -185,7 +188,12 @@ impl Components {
         let mut key = [0u8; 32];
         key[..8].copy_from_slice(&(spec.seed as i64).to_le_bytes());
         let mut rng = ChaCha8Rng::from_seed(key);
-        let mut c = Components { omega: Vec::with_capacity(n), d_omega: Vec::with_capacity(n), u: Vec::with_capacity(n), phase: Vec::with_capacity(n) };
+        let mut c = Components {
+            omega: Vec::with_capacity(n),
+            d_omega: Vec::with_capacity(n),
+            u: Vec::with_capacity(n),
+            phase: Vec::with_capacity(n),
+        };
         for k in 0..n {
             let (lo, hi) = (edge(k), edge(k + 1));
             let w = libm::sqrt(lo * hi);
@@ -416,17 +424,62 @@ mod simd {
     /// # Safety
     /// The CPU must support AVX.
     #[target_feature(enable = "avx")]
-    pub(super) unsafe fn fill_avx(c: &Components, st: &Stepper, scratch: &mut Phasors, x_start: f64, seg: usize, out: &mut [[f64; 2]]) {
-        lanes_kernel!(c, st, scratch, x_start, seg, out, 4, __m256d, _mm256_setzero_pd, _mm256_set1_pd, _mm256_loadu_pd, _mm256_storeu_pd, _mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd);
+    pub(super) unsafe fn fill_avx(
+        c: &Components,
+        st: &Stepper,
+        scratch: &mut Phasors,
+        x_start: f64,
+        seg: usize,
+        out: &mut [[f64; 2]],
+    ) {
+        lanes_kernel!(
+            c,
+            st,
+            scratch,
+            x_start,
+            seg,
+            out,
+            4,
+            __m256d,
+            _mm256_setzero_pd,
+            _mm256_set1_pd,
+            _mm256_loadu_pd,
+            _mm256_storeu_pd,
+            _mm256_add_pd,
+            _mm256_sub_pd,
+            _mm256_mul_pd
+        );
     }
 
     /// Two segments from `seg` on, one per SSE2 lane (SSE2 is part of x86-64).
     #[target_feature(enable = "sse2")]
-    pub(super) fn fill_sse2(c: &Components, st: &Stepper, scratch: &mut Phasors, x_start: f64, seg: usize, out: &mut [[f64; 2]]) {
-        lanes_kernel!(c, st, scratch, x_start, seg, out, 2, __m128d, _mm_setzero_pd, _mm_set1_pd, _mm_loadu_pd, _mm_storeu_pd, _mm_add_pd, _mm_sub_pd, _mm_mul_pd);
+    pub(super) fn fill_sse2(
+        c: &Components,
+        st: &Stepper,
+        scratch: &mut Phasors,
+        x_start: f64,
+        seg: usize,
+        out: &mut [[f64; 2]],
+    ) {
+        lanes_kernel!(
+            c,
+            st,
+            scratch,
+            x_start,
+            seg,
+            out,
+            2,
+            __m128d,
+            _mm_setzero_pd,
+            _mm_set1_pd,
+            _mm_loadu_pd,
+            _mm_storeu_pd,
+            _mm_add_pd,
+            _mm_sub_pd,
+            _mm_mul_pd
+        );
     }
 }
-
 
 /// The constants of the phasor recurrence: U_k Ω_k and the rotation e^{iΩ_k Δx}.
 /// Computed once per track (they depend on the components and Δx only).
@@ -492,7 +545,10 @@ impl Track {
         }
         let faded = |x: f64| fade(x, l0).0 * components.raw(x).0;
         let mut peaks: Vec<(f64, usize)> = (0..base.len())
-            .filter(|&j| base[j][0].abs() >= base.get(j.wrapping_sub(1)).map_or(0.0, |g| g[0].abs()) && base[j][0].abs() >= base.get(j + 1).map_or(0.0, |g| g[0].abs()))
+            .filter(|&j| {
+                base[j][0].abs() >= base.get(j.wrapping_sub(1)).map_or(0.0, |g| g[0].abs())
+                    && base[j][0].abs() >= base.get(j + 1).map_or(0.0, |g| g[0].abs())
+            })
             .map(|j| (base[j][0].abs(), j))
             .collect();
         peaks.sort_by(|a, b| b.0.total_cmp(&a.0));
@@ -503,7 +559,9 @@ impl Track {
             // Newton on the derivative from the grid peak (a few exact sums); the
             // golden-section search (~64 exact sums) where Newton does not settle
             // inside the bracket on a maximum.
-            let peak = newton_max(&components, l0, lo, hi, j as f64 * dx).map(|x| faded(x).abs()).unwrap_or_else(|| golden_max(|x| faded(x).abs(), lo, hi));
+            let peak = newton_max(&components, l0, lo, hi, j as f64 * dx)
+                .map(|x| faded(x).abs())
+                .unwrap_or_else(|| golden_max(|x| faded(x).abs(), lo, hi));
             max = max.max(peak);
         }
         let k_eta = if max > 0.0 { spec.eta_adm / max } else { 0.0 };
@@ -635,7 +693,11 @@ pub struct TrackReader {
 impl TrackReader {
     pub fn new(track: Arc<Track>) -> Self {
         let scratch = Phasors::new(track.spec.components);
-        TrackReader { track, slots: [(usize::MAX, vec![[0.0; 2]; CHUNK + 1]), (usize::MAX, vec![[0.0; 2]; CHUNK + 1])], scratch }
+        TrackReader {
+            track,
+            slots: [(usize::MAX, vec![[0.0; 2]; CHUNK + 1]), (usize::MAX, vec![[0.0; 2]; CHUNK + 1])],
+            scratch,
+        }
     }
 
     /// The grid cell of x > 0: (fraction t in it, its end values).
@@ -690,7 +752,10 @@ impl TrackReader {
 pub(crate) fn hermite(t: f64, dx: f64, g0: [f64; 2], g1: [f64; 2]) -> f64 {
     let t2 = t * t;
     let t3 = t2 * t;
-    (2.0 * t3 - 3.0 * t2 + 1.0) * g0[0] + (t3 - 2.0 * t2 + t) * dx * g0[1] + (-2.0 * t3 + 3.0 * t2) * g1[0] + (t3 - t2) * dx * g1[1]
+    (2.0 * t3 - 3.0 * t2 + 1.0) * g0[0]
+        + (t3 - 2.0 * t2 + t) * dx * g0[1]
+        + (-2.0 * t3 + 3.0 * t2) * g1[0]
+        + (t3 - t2) * dx * g1[1]
 }
 
 /// [`hermite`] (the same expression, the same bits) and its derivative d/dx (`inv_dx` = 1/Δx).
@@ -698,8 +763,13 @@ pub(crate) fn hermite(t: f64, dx: f64, g0: [f64; 2], g1: [f64; 2]) -> f64 {
 pub(crate) fn hermite_and_slope(t: f64, dx: f64, inv_dx: f64, g0: [f64; 2], g1: [f64; 2]) -> (f64, f64) {
     let t2 = t * t;
     let t3 = t2 * t;
-    let v = (2.0 * t3 - 3.0 * t2 + 1.0) * g0[0] + (t3 - 2.0 * t2 + t) * dx * g0[1] + (-2.0 * t3 + 3.0 * t2) * g1[0] + (t3 - t2) * dx * g1[1];
-    let d = (6.0 * (t2 - t)) * ((g0[0] - g1[0]) * inv_dx) + (3.0 * t2 - 4.0 * t + 1.0) * g0[1] + (3.0 * t2 - 2.0 * t) * g1[1];
+    let v = (2.0 * t3 - 3.0 * t2 + 1.0) * g0[0]
+        + (t3 - 2.0 * t2 + t) * dx * g0[1]
+        + (-2.0 * t3 + 3.0 * t2) * g1[0]
+        + (t3 - t2) * dx * g1[1];
+    let d = (6.0 * (t2 - t)) * ((g0[0] - g1[0]) * inv_dx)
+        + (3.0 * t2 - 4.0 * t + 1.0) * g0[1]
+        + (3.0 * t2 - 2.0 * t) * g1[1];
     (v, d)
 }
 
@@ -736,7 +806,11 @@ mod tests {
     fn blocked_fill_is_the_point_at_a_time_fill_bit_for_bit() {
         #[cfg(target_arch = "x86_64")]
         println!("AVX: {}", std::is_x86_feature_detected!("avx"));
-        for (spec, dx) in [(TrackSpec::paper(3), 3.0 / 32.0), (TrackSpec { components: 37, ..TrackSpec::paper(-9) }, 0.31), (TrackSpec { components: 1, ..TrackSpec::paper(5) }, 0.02)] {
+        for (spec, dx) in [
+            (TrackSpec::paper(3), 3.0 / 32.0),
+            (TrackSpec { components: 37, ..TrackSpec::paper(-9) }, 0.31),
+            (TrackSpec { components: 1, ..TrackSpec::paper(5) }, 0.02),
+        ] {
             let c = Components::new(&spec);
             let st = c.stepper(dx);
             // One scratch for all the calls (as a reader's), fresh ones for the reference.
@@ -744,7 +818,10 @@ mod tests {
             // Lengths around the block, re-synchronisation, lane-group sizes (1–5
             // segments and beyond, full and partial), a chunk (1025 points) and the
             // paper's grid; starts at 0, at a fraction and where the chunks start.
-            for len in [1, 3, 4, 5, 255, 256, 257, 258, 511, 512, 513, 515, 767, 768, 769, 1023, 1024, 1025, 1026, 1279, 1280, 1281, 1537, 2049, 2303, 21335] {
+            for len in [
+                1, 3, 4, 5, 255, 256, 257, 258, 511, 512, 513, 515, 767, 768, 769, 1023, 1024, 1025, 1026, 1279, 1280,
+                1281, 1537, 2049, 2303, 21335,
+            ] {
                 for x_start in [0.0, 12.5, 21334.0 * dx, 1e5 + 1.0 / 3.0] {
                     let mut b = vec![[0.0; 2]; len];
                     fill_reference(&c, &st, x_start, &mut b);
@@ -752,13 +829,20 @@ mod tests {
                         let mut a = vec![[f64::NAN; 2]; len];
                         c.fill_lanes(&st, &mut scratch, x_start, &mut a, lanes);
                         assert!(
-                            a.iter().zip(&b).all(|(x, y)| x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits()),
+                            a.iter()
+                                .zip(&b)
+                                .all(|(x, y)| x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits()),
                             "length {len}, x_start {x_start}, {lanes} lanes"
                         );
                     }
                     let mut a = vec![[f64::NAN; 2]; len];
                     c.fill(&st, &mut scratch, x_start, &mut a);
-                    assert!(a.iter().zip(&b).all(|(x, y)| x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits()), "fill: length {len}, x_start {x_start}");
+                    assert!(
+                        a.iter()
+                            .zip(&b)
+                            .all(|(x, y)| x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits()),
+                        "fill: length {len}, x_start {x_start}"
+                    );
                 }
             }
         }
@@ -790,7 +874,21 @@ mod tests {
             let a = m * 2f64.powi(e);
             check(if w & (1 << 55) != 0 { -a } else { a });
         }
-        for a in [0.0, -0.0, 1e-300, 5e-324, 1.4e-8, 1.05e-8, PI / 4.0, PI / 2.0, PI, 3.0 * PI / 2.0, 2.0 * PI, 1e300, f64::MAX] {
+        for a in [
+            0.0,
+            -0.0,
+            1e-300,
+            5e-324,
+            1.4e-8,
+            1.05e-8,
+            PI / 4.0,
+            PI / 2.0,
+            PI,
+            3.0 * PI / 2.0,
+            2.0 * PI,
+            1e300,
+            f64::MAX,
+        ] {
             check(a);
         }
     }
@@ -808,13 +906,20 @@ mod peak_search {
         let mut worst = 0.0f64;
         let mut fallbacks = 0;
         for seed in -20..60 {
-            let spec = if seed % 3 == 0 { TrackSpec { components: 17, length: 300.0, fade_length: 250.0, ..TrackSpec::paper(seed) } } else { TrackSpec::paper(seed) };
+            let spec = if seed % 3 == 0 {
+                TrackSpec { components: 17, length: 300.0, fade_length: 250.0, ..TrackSpec::paper(seed) }
+            } else {
+                TrackSpec::paper(seed)
+            };
             let t = Track::new(spec.clone()).unwrap();
             let l0 = spec.fade_length;
             let faded = |x: f64| fade(x, l0).0 * t.components.raw(x).0;
             let base: Vec<f64> = t.grid().iter().map(|g| g[0] / t.k_eta).collect();
             let mut peaks: Vec<(f64, usize)> = (0..base.len())
-                .filter(|&j| base[j].abs() >= base.get(j.wrapping_sub(1)).map_or(0.0, |g| g.abs()) && base[j].abs() >= base.get(j + 1).map_or(0.0, |g| g.abs()))
+                .filter(|&j| {
+                    base[j].abs() >= base.get(j.wrapping_sub(1)).map_or(0.0, |g| g.abs())
+                        && base[j].abs() >= base.get(j + 1).map_or(0.0, |g| g.abs())
+                })
                 .map(|j| (base[j].abs(), j))
                 .collect();
             peaks.sort_by(|a, b| b.0.total_cmp(&a.0));

@@ -1,10 +1,10 @@
 //! Physics facts of SPEC §2.2 and an independent integration of the equations.
 
 use fmi2_slave::{Logger, Model, Store};
+use fmu_bogie::discrete::modulus;
 use fmu_bogie::dynamics::{Bogie, Input};
 use fmu_bogie::variables::{vr, MODEL};
 use fmu_bogie::BogieTrack;
-use fmu_bogie::discrete::modulus;
 use nalgebra::Complex;
 
 /// e^{iθ} with libm (the platform's sin/cos differ by an ulp between C libraries).
@@ -215,7 +215,13 @@ fn against_rk4(h: f64, duration: f64, speed: impl Fn(usize) -> f64, failure: imp
                 [e1, e2, v * d1, v * d2]
             };
             let (w0, w1) = (ends(sa, &mut reader), ends(sb, &mut reader));
-            let u = |tau: f64| -> [f64; 3] { [hermite_in_time(tau, hs, w0[0], w0[2], w1[0], w1[2]), hermite_in_time(tau, hs, w0[1], w0[3], w1[1], w1[3]), 167e3] };
+            let u = |tau: f64| -> [f64; 3] {
+                [
+                    hermite_in_time(tau, hs, w0[0], w0[2], w1[0], w1[2]),
+                    hermite_in_time(tau, hs, w0[1], w0[3], w1[1], w1[3]),
+                    167e3,
+                ]
+            };
             let micro = 256;
             for j in 0..micro {
                 rk4(&bogie, &mut q, hs * j as f64 / micro as f64, hs / micro as f64, &u);
@@ -251,7 +257,12 @@ fn changing_speed_and_damper_failure_match_independent_rk4() {
     for h in [1.0 / 2048.0, 0.0123] {
         let speed = |k: usize| 137.0 / 3.6 * (1.0 + 0.2 * libm::sin(0.7 * k as f64));
         let failure = |k: usize| if (k / 64) % 3 == 1 { 0.9 } else { 0.2 };
-        let rel = against_rk4(h, 0.5, speed, if h < 1e-3 { &failure as &dyn Fn(usize) -> f64 } else { &|k: usize| if k >= 20 { 0.9 } else { 0.2 } });
+        let rel = against_rk4(
+            h,
+            0.5,
+            speed,
+            if h < 1e-3 { &failure as &dyn Fn(usize) -> f64 } else { &|k: usize| if k >= 20 { 0.9 } else { 0.2 } },
+        );
         println!("h = {h}: relative error {rel:.2e}");
         assert!(rel < 1e-9, "h = {h}: relative error {rel:e}");
     }
@@ -281,11 +292,20 @@ fn sinusoidal_input_hermite_hold_is_exact_where_foh_is_not() {
     for i in 0..12 {
         m[(i, i)] += Complex::new(0.0, omega);
     }
-    let bu = SVector::<Complex<f64>, 12>::from_fn(|i, _| Complex::new(b[(i, 0)], 0.0) * uc[0] + Complex::new(b[(i, 1)], 0.0) * uc[1]);
+    let bu = SVector::<Complex<f64>, 12>::from_fn(|i, _| {
+        Complex::new(b[(i, 0)], 0.0) * uc[0] + Complex::new(b[(i, 1)], 0.0) * uc[1]
+    });
     let qc = m.lu().solve(&bu).unwrap();
     let e = |t: f64| cis(omega * t);
     let q_exact = |t: f64| SVector::<f64, 12>::from_fn(|i, _| (qc[i] * e(t)).im);
-    let w_at = |t: f64| [(uc[0] * e(t)).im, (uc[1] * e(t)).im, (uc[0] * Complex::new(0.0, omega) * e(t)).im, (uc[1] * Complex::new(0.0, omega) * e(t)).im];
+    let w_at = |t: f64| {
+        [
+            (uc[0] * e(t)).im,
+            (uc[1] * e(t)).im,
+            (uc[0] * Complex::new(0.0, omega) * e(t)).im,
+            (uc[1] * Complex::new(0.0, omega) * e(t)).im,
+        ]
+    };
     // a_b1 = z̈_b + a_b θ̈_b from q̇ = A q + B u (the harmonic a_b1 is −ω² (Q_0 + a_b Q_1)).
     let accel = |q: &SVector<f64, 12>, w: &[f64; 4]| {
         let qd = a * q + b * SVector::<f64, 3>::new(w[0], w[1], 0.0);
@@ -436,25 +456,55 @@ fn fingerprint() {
         }
     }
     let log = Logger::silent();
-    let all = [vr::A_B1, vr::A_B2, vr::Z_B, vr::THETA_B, vr::Z_W1, vr::Z_W2, vr::Z_R1, vr::Z_R2, vr::V_B, vr::OMEGA_B, vr::ETA1, vr::ETA2, vr::Q1, vr::Q2, vr::F_B1, vr::F_B2, vr::X];
+    let all = [
+        vr::A_B1,
+        vr::A_B2,
+        vr::Z_B,
+        vr::THETA_B,
+        vr::Z_W1,
+        vr::Z_W2,
+        vr::Z_R1,
+        vr::Z_R2,
+        vr::V_B,
+        vr::OMEGA_B,
+        vr::ETA1,
+        vr::ETA2,
+        vr::Q1,
+        vr::Q2,
+        vr::F_B1,
+        vr::F_B2,
+        vr::X,
+    ];
     // (name, store, h, steps, per-step store changes)
     let scen: Vec<(&str, Store, f64, usize, Box<dyn Fn(usize, &mut Store)>)> = vec![
         ("2048-const", store_with(&[]), 1.0 / 2048.0, 40960, Box::new(|_, _| {})),
-        ("500-varying", store_with(&[(vr::TRACK_X0, 30.0)]), 1.0 / 500.0, 10000, Box::new(|k, s| {
-            s.set_real(vr::V, 30.0 + (k % 7) as f64);
-            if k % 1000 == 0 {
-                s.set_real(vr::F_S, 167000.0 + 10.0 * k as f64);
-            }
-            if k == 5000 {
-                s.set_real(vr::DAMPER1_FAILURE, 0.5);
-            }
-        })),
+        (
+            "500-varying",
+            store_with(&[(vr::TRACK_X0, 30.0)]),
+            1.0 / 500.0,
+            10000,
+            Box::new(|k, s| {
+                s.set_real(vr::V, 30.0 + (k % 7) as f64);
+                if k % 1000 == 0 {
+                    s.set_real(vr::F_S, 167000.0 + 10.0 * k as f64);
+                }
+                if k == 5000 {
+                    s.set_real(vr::DAMPER1_FAILURE, 0.5);
+                }
+            }),
+        ),
         ("one-step", store_with(&[]), 20.0, 1, Box::new(|_, _| {})),
         ("beyond-L", store_with(&[(vr::TRACK_X0, 1800.0)]), 1.0 / 2048.0, 40960, Box::new(|_, _| {})),
-        ("external", store_with(&[(vr::TRACK_ETA_ADM, 0.0)]), 1.0 / 1000.0, 20000, Box::new(|k, s| {
-            s.set_real(vr::ETA1_EXT, 1e-3 * libm::sin((k as f64) * 0.01));
-            s.set_real(vr::ETA2_EXT, 1e-3 * libm::cos((k as f64) * 0.013));
-        })),
+        (
+            "external",
+            store_with(&[(vr::TRACK_ETA_ADM, 0.0)]),
+            1.0 / 1000.0,
+            20000,
+            Box::new(|k, s| {
+                s.set_real(vr::ETA1_EXT, 1e-3 * libm::sin((k as f64) * 0.01));
+                s.set_real(vr::ETA2_EXT, 1e-3 * libm::cos((k as f64) * 0.013));
+            }),
+        ),
     ];
     let mut got = Vec::new();
     for (name, store, h, steps, change) in scen {

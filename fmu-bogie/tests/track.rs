@@ -30,7 +30,9 @@ fn interpolation_matches_the_exact_sum() {
     let mut r = TrackReader::new(t.clone());
     // Cubic Hermite with exact slopes: |error| <= dx^4/384 max|eta''''|, and
     // max|eta''''| <= K_eta sum U_k Omega_k^4 (away from the fade-in).
-    let bound = t.dx.powi(4) / 384.0 * t.k_eta * (0..t.components.u.len()).map(|k| t.components.u[k] * t.components.omega[k].powi(4)).sum::<f64>();
+    let bound = t.dx.powi(4) / 384.0
+        * t.k_eta
+        * (0..t.components.u.len()).map(|k| t.components.u[k] * t.components.omega[k].powi(4)).sum::<f64>();
     assert!(bound < 1e-6 * t.spec.eta_adm, "bound {bound:e}");
     let mut worst = 0.0f64;
     for i in 0..5000 {
@@ -41,7 +43,10 @@ fn interpolation_matches_the_exact_sum() {
     assert!(worst <= bound, "max |interpolated - exact| = {worst:e} m, bound {bound:e} m");
     // The slope of the same interpolant (the FMU's hold input): |error| <=
     // sqrt(3)/216 dx^3 max|eta''''|; its value is eta's, bit for bit.
-    let slope_bound = 3f64.sqrt() / 216.0 * t.dx.powi(3) * t.k_eta * (0..t.components.u.len()).map(|k| t.components.u[k] * t.components.omega[k].powi(4)).sum::<f64>();
+    let slope_bound = 3f64.sqrt() / 216.0
+        * t.dx.powi(3)
+        * t.k_eta
+        * (0..t.components.u.len()).map(|k| t.components.u[k] * t.components.omega[k].powi(4)).sum::<f64>();
     let mut worst = 0.0f64;
     for i in 0..5000 {
         let x = t.spec.fade_length + (i as f64 * std::f64::consts::FRAC_1_SQRT_2) % 3500.0;
@@ -66,7 +71,9 @@ fn continues_beyond_the_synthesised_length() {
         assert!(v.is_finite() && (v - t.exact(x).0).abs() < 1e-8);
     }
     // Same statistics beyond L as before it.
-    let rms = |r: &mut TrackReader, a: f64| ((0..20000).map(|i| r.eta(a + i as f64 * 0.05).powi(2)).sum::<f64>() / 20000.0).sqrt();
+    let rms = |r: &mut TrackReader, a: f64| {
+        ((0..20000).map(|i| r.eta(a + i as f64 * 0.05).powi(2)).sum::<f64>() / 20000.0).sqrt()
+    };
     let (before, after) = (rms(&mut r, 500.0), rms(&mut r, 3.0 * l));
     assert!((after / before - 1.0).abs() < 0.35, "rms before {before}, after {after}");
     // Before the start the track is flat.
@@ -206,7 +213,10 @@ fn track_bits_are_pinned() {
         got.push((seed, h, hc));
     }
     println!("{got:#x?}");
-    let expected: [(i32, u64, u64); 3] = [(1, 8734346083218394361, 16253481145278384894), (7, 18248203208661173600, 8819445661561052730), (42, 15003133391326584609, 17436719372244045739)];
+    let expected: [(i32, u64, u64); 3] = [
+        (1, 8734346083218394361, 16253481145278384894),
+        (7, 18248203208661173600, 8819445661561052730),
+        (42, 15003133391326584609, 17436719372244045739),
+    ];
     assert_eq!(got, expected);
 }
-

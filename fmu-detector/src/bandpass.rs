@@ -75,10 +75,7 @@ impl Design {
             return Err(format!("band edges {f_lo}–{f_hi} Hz: need 0 < f_lo < f_hi"));
         }
         if f_hi >= 0.5 * fs {
-            return Err(format!(
-                "upper band edge {f_hi:.3} Hz is not below the Nyquist frequency {:.3} Hz",
-                0.5 * fs
-            ));
+            return Err(format!("upper band edge {f_hi:.3} Hz is not below the Nyquist frequency {:.3} Hz", 0.5 * fs));
         }
         let fs2 = 2.0 * fs;
         let wl = fs2 * libm::tan(std::f64::consts::PI * f_lo / fs);
@@ -111,7 +108,8 @@ impl Design {
         let k = gain.re;
         // Pair the poles: each with its conjugate; the real ones two by two.
         let mut complex: Vec<C> = zp.iter().copied().filter(|p| p.im > 1e-300_f64.max(1e-14 * p.re.abs())).collect();
-        let mut real: Vec<f64> = zp.iter().filter(|p| p.im.abs() <= 1e-14 * p.re.abs().max(1e-300)).map(|p| p.re).collect();
+        let mut real: Vec<f64> =
+            zp.iter().filter(|p| p.im.abs() <= 1e-14 * p.re.abs().max(1e-300)).map(|p| p.re).collect();
         complex.sort_by(|a, b| a.re.partial_cmp(&b.re).unwrap_or(std::cmp::Ordering::Equal));
         real.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
         let mut sections = Vec::with_capacity(order);
@@ -179,7 +177,11 @@ pub struct BandPass {
 
 impl BandPass {
     pub fn new(d: &Design) -> Self {
-        let mut f = BandPass { sections: [Section { b: [0.0; 3], a: [0.0; 2] }; MAX_SECTIONS], state: [[0.0; 2]; MAX_SECTIONS], n: 0 };
+        let mut f = BandPass {
+            sections: [Section { b: [0.0; 3], a: [0.0; 2] }; MAX_SECTIONS],
+            state: [[0.0; 2]; MAX_SECTIONS],
+            n: 0,
+        };
         f.set_design(d);
         f
     }

@@ -109,7 +109,12 @@ impl Config {
         }
         if !(self.sum_rate.is_finite() && self.sum_rate >= 0.0) {
             p.push(format!("sum_rate = {} Hz must be >= 0 (0: products at every sample)", self.sum_rate));
-        } else if self.filter && self.sum_rate > 0.0 && pos(self.v_min) && pos(self.lambda_min) && self.sum_rate <= self.min_sum_rate() {
+        } else if self.filter
+            && self.sum_rate > 0.0
+            && pos(self.v_min)
+            && pos(self.lambda_min)
+            && self.sum_rate <= self.min_sum_rate()
+        {
             p.push(format!(
                 "sum_rate = {} Hz must exceed 2·v_min/lambda_min = {} Hz (the products of the band-passed signals reach 2·V/lambda_min; sampled slower they alias at every usable speed) or be 0 (every sample)",
                 self.sum_rate,
@@ -488,14 +493,17 @@ impl Detector {
         let skipped = if short.is_empty() {
             String::new()
         } else {
-            let s: Vec<String> = short.iter().map(|s| format!("{:.0} km/h ({:.0} of {:.0} s)", s.kmh, s.have_s, s.need_s)).collect();
+            let s: Vec<String> =
+                short.iter().map(|s| format!("{:.0} km/h ({:.0} of {:.0} s)", s.kmh, s.have_s, s.need_s)).collect();
             format!("; too little data at {}", s.join(", "))
         };
         let note = format!("learned online over {:.1} s", self.cfg.learn_time);
         match reference_from_rows(rows, &self.cfg, self.fs, Source::Learned, l.base.as_deref(), &note) {
             Ok((r, how)) => {
-                let speeds: Vec<String> = r.file.speed.iter().map(|r| format!("{:.0} ± {:.0}", r.kmh, r.half_width_kmh)).collect();
-                l.result = Some(Ok(format!("learned the healthy baseline at {} km/h; {how}{skipped}", speeds.join(", "))));
+                let speeds: Vec<String> =
+                    r.file.speed.iter().map(|r| format!("{:.0} ± {:.0}", r.kmh, r.half_width_kmh)).collect();
+                l.result =
+                    Some(Ok(format!("learned the healthy baseline at {} km/h; {how}{skipped}", speeds.join(", "))));
                 self.reference = Some(Arc::new(r));
                 self.cached_v = f64::NAN.to_bits();
             }
@@ -622,7 +630,8 @@ impl Detector {
         o.verdict.fault_bare = u[7] != 0;
         self.alarm.run = u[8] as u32;
         self.alarm.bare_run = u[9] as u32;
-        self.design_error = if u[10] != 0 { Some("band-pass design failed before the state was saved".into()) } else { None };
+        self.design_error =
+            if u[10] != 0 { Some("band-pass design failed before the state was saved".into()) } else { None };
         self.aliasing = u[11] != 0;
         o.learning = u[12] != 0;
         o.outside = u[13] != 0;

@@ -145,7 +145,8 @@ impl CccDetector {
         crate::grid::check_rate(fs)?;
         // Learning assumes an unknown vehicle: it lends signatures only from a
         // reference the user gave, not from the shipped one (Minden–Deutz).
-        let reference = if self.cfg.learn_time > 0.0 && !self.chosen.explicit { None } else { self.chosen.reference.clone() };
+        let reference =
+            if self.cfg.learn_time > 0.0 && !self.chosen.explicit { None } else { self.chosen.reference.clone() };
         Detector::new(self.cfg, fs, reference).map_err(|e| format!("at the grid rate {fs} Hz: {e}"))
     }
 
@@ -243,7 +244,10 @@ impl CccDetector {
         let Some(d) = &mut self.det else { return };
         match (&d.design_error, self.design_warned) {
             (Some(e), false) => {
-                log.warning(&format!("t = {t} s: band-pass unusable at V = {} m/s ({e}): windows are not valid", store.real(vr::V)));
+                log.warning(&format!(
+                    "t = {t} s: band-pass unusable at V = {} m/s ({e}): windows are not valid",
+                    store.real(vr::V)
+                ));
                 self.design_warned = true;
             }
             (None, true) => self.design_warned = false,
@@ -307,7 +311,9 @@ impl CccDetector {
     fn first_step(&mut self, t: f64, h: f64, log: &Logger) -> Result<(), String> {
         if self.det.is_none() {
             let fs = 1.0 / h;
-            let d = self.build(fs).map_err(|e| format!("grid_rate = 0 takes the rate of the first communication step, 1/h = {fs} Hz: {e}"))?;
+            let d = self.build(fs).map_err(|e| {
+                format!("grid_rate = 0 takes the rate of the first communication step, 1/h = {fs} Hz: {e}")
+            })?;
             self.det = Some(d);
         }
         let d = self.det.as_ref().ok_or("no detector")?;
@@ -341,7 +347,16 @@ impl Model for CccDetector {
             crate::grid::check_rate(grid_rate).map_err(|e| format!("grid_rate: {e}"))?;
         }
         let chosen = choose_reference(store.string(vr::REFERENCE), &cfg, resources)?;
-        let mut m = CccDetector { cfg, grid_rate, chosen, det: None, grid: None, design_warned: false, alias_warned: false, outside_warned: false };
+        let mut m = CccDetector {
+            cfg,
+            grid_rate,
+            chosen,
+            det: None,
+            grid: None,
+            design_warned: false,
+            alias_warned: false,
+            outside_warned: false,
+        };
         if grid_rate > 0.0 {
             m.det = Some(m.build(grid_rate)?);
         }

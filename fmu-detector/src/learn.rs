@@ -196,7 +196,8 @@ pub fn reference_from_rows(
             Signatures::Rule,
             match base {
                 Some(b) if b.file.signatures == Signatures::Model => {
-                    "the vehicle-independent rule (the base reference's signatures do not cover every learned speed)".into()
+                    "the vehicle-independent rule (the base reference's signatures do not cover every learned speed)"
+                        .into()
                 }
                 _ => "the vehicle-independent rule (no failure signatures)".into(),
             },

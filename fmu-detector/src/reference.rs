@@ -205,7 +205,9 @@ impl Reference {
     /// each of which names the line.
     pub fn parse(text: &str, name: &str) -> Result<Reference, String> {
         if text.trim().is_empty() {
-            return Err(format!("{name}: the file is empty (expected a CccDetector reference, format version {VERSION})"));
+            return Err(format!(
+                "{name}: the file is empty (expected a CccDetector reference, format version {VERSION})"
+            ));
         }
         // The version first, so that another version gets that message and not a
         // field-by-field complaint.
@@ -215,7 +217,11 @@ impl Reference {
         })?;
         match doc.get("format").and_then(|v| v.as_str()) {
             Some(FORMAT) => {}
-            Some(other) => return Err(format!("{name}: format = \"{other}\": not a CccDetector reference (expected format = \"{FORMAT}\")")),
+            Some(other) => {
+                return Err(format!(
+                    "{name}: format = \"{other}\": not a CccDetector reference (expected format = \"{FORMAT}\")"
+                ))
+            }
             None => return Err(format!("{name}: no format = \"{FORMAT}\" line: not a CccDetector reference")),
         }
         match doc.get("version").and_then(|v| v.as_integer()) {
@@ -269,10 +275,16 @@ impl Reference {
             return Err(format!("{name}: made_for.wheel_diameter = {} must be >= 0", m.wheel_diameter));
         }
         if m.lambda_min >= m.lambda_max {
-            return Err(format!("{name}: made_for.lambda_min = {} m is not below lambda_max = {} m", m.lambda_min, m.lambda_max));
+            return Err(format!(
+                "{name}: made_for.lambda_min = {} m is not below lambda_max = {} m",
+                m.lambda_min, m.lambda_max
+            ));
         }
         if !(m.speed_range_kmh.iter().all(|x| x.is_finite()) && m.speed_range_kmh[0] < m.speed_range_kmh[1]) {
-            return Err(format!("{name}: made_for.speed_range_kmh = {:?} is not an increasing pair", m.speed_range_kmh));
+            return Err(format!(
+                "{name}: made_for.speed_range_kmh = {:?} is not an increasing pair",
+                m.speed_range_kmh
+            ));
         }
         for (k, v) in &file.vehicle {
             if !v.is_finite() {
@@ -287,16 +299,25 @@ impl Reference {
         for (i, r) in file.speed.iter().enumerate() {
             let here = at(i);
             if !(pos(r.kmh) && r.half_width_kmh.is_finite() && r.half_width_kmh >= 0.0) {
-                return Err(format!("{here}: kmh = {}, half_width_kmh = {}: a positive speed and a width >= 0", r.kmh, r.half_width_kmh));
+                return Err(format!(
+                    "{here}: kmh = {}, half_width_kmh = {}: a positive speed and a width >= 0",
+                    r.kmh, r.half_width_kmh
+                ));
             }
             if i > 0 {
                 let p = &file.speed[i - 1];
                 if r.kmh - r.half_width_kmh < p.kmh + p.half_width_kmh - 1e-9 {
-                    return Err(format!("{here}: {} ± {} km/h overlaps the row before ({} ± {} km/h); rows must ascend", r.kmh, r.half_width_kmh, p.kmh, p.half_width_kmh));
+                    return Err(format!(
+                        "{here}: {} ± {} km/h overlaps the row before ({} ± {} km/h); rows must ascend",
+                        r.kmh, r.half_width_kmh, p.kmh, p.half_width_kmh
+                    ));
                 }
             }
             if r.windows == 0 || !(r.independent.is_finite() && r.independent > 0.0) {
-                return Err(format!("{here}: windows = {}, independent = {}: both must be positive", r.windows, r.independent));
+                return Err(format!(
+                    "{here}: windows = {}, independent = {}: both must be positive",
+                    r.windows, r.independent
+                ));
             }
             if let Some(j) = r.mean.iter().position(|x| !x.is_finite()) {
                 return Err(format!("{here}: mean[{j}] = {} is not finite", r.mean[j]));
@@ -337,7 +358,10 @@ impl Reference {
                     (false, false) => return Err(format!("{here}: failures[{k}].degrees = [0, 0] is no failure")),
                 };
                 if f.axle != axle {
-                    return Err(format!("{here}: failures[{k}].axle = {} but degrees {:?} are axle {axle} (3: both)", f.axle, f.degrees));
+                    return Err(format!(
+                        "{here}: failures[{k}].axle = {} but degrees {:?} are axle {axle} (3: both)",
+                        f.axle, f.degrees
+                    ));
                 }
                 if let Some(j) = f.shift.iter().position(|x| !x.is_finite()) {
                     return Err(format!("{here}: failures[{k}].shift[{j}] = {} is not finite", f.shift[j]));
@@ -448,7 +472,14 @@ impl Reference {
         }
         let mut degree = [0.0; MAX_DEGREES + 1];
         degree[1..=self.degrees.len()].copy_from_slice(&self.degrees);
-        Some(RefPoint { mean, chol, grid, degree, n: self.degrees.len() + 1, rule: self.file.signatures == Signatures::Rule })
+        Some(RefPoint {
+            mean,
+            chol,
+            grid,
+            degree,
+            n: self.degrees.len() + 1,
+            rule: self.file.signatures == Signatures::Rule,
+        })
     }
 
     /// The failures of the rows interpolated at speed `v` (m/s), as in the file
@@ -584,12 +615,26 @@ mod tests {
             for &a in &degrees {
                 for &b in &degrees {
                     if (a, b) != (0.0, 0.0) {
-                        let axle = if b == 0.0 { 1 } else if a == 0.0 { 2 } else { 3 };
+                        let axle = if b == 0.0 {
+                            1
+                        } else if a == 0.0 {
+                            2
+                        } else {
+                            3
+                        };
                         failures.push(Failure { axle, degrees: [a, b], shift: [k * a - b, a, b, k, a * b, 0.1, -0.1] });
                     }
                 }
             }
-            Row { kmh, half_width_kmh: hw, windows: 100, independent: 20.0, mean: [0.9, k, 0.0, 0.1, 0.2, 0.3, 0.4], cov, failures }
+            Row {
+                kmh,
+                half_width_kmh: hw,
+                windows: 100,
+                independent: 20.0,
+                mean: [0.9, k, 0.0, 0.1, 0.2, 0.3, 0.4],
+                cov,
+                failures,
+            }
         };
         let cfg = Config::default();
         Reference::from_file(File {

@@ -47,7 +47,8 @@ pub type Features = [f64; N_FEATURES];
 pub const MAX_DEGREES: usize = 10;
 
 /// Feature names, in order (for tables and files).
-pub const FEATURE_NAMES: [&str; N_FEATURES] = ["ccc", "asym", "peak_shift", "ln_rms2_rms1", "c0", "c_half_tau", "c_1.5tau"];
+pub const FEATURE_NAMES: [&str; N_FEATURES] =
+    ["ccc", "asym", "peak_shift", "ln_rms2_rms1", "c0", "c_half_tau", "c_1.5tau"];
 
 /// The odd pattern of the rule for an axle-1 failure (axle 2: the opposite).
 pub const RULE_PATTERN: Features = [0.0, -1.0, -1.0, -1.0, 0.0, 1.0, -1.0];
@@ -185,11 +186,7 @@ pub struct Surface {
 
 impl Default for Surface {
     fn default() -> Self {
-        Surface {
-            m: 0,
-            fine: Box::new([[[0.0; N_FEATURES]; MAX_FINE]; MAX_FINE]),
-            n: 0,
-        }
+        Surface { m: 0, fine: Box::new([[[0.0; N_FEATURES]; MAX_FINE]; MAX_FINE]), n: 0 }
     }
 }
 
@@ -261,9 +258,12 @@ impl Surface {
         let mut db = best;
         for i in bi.saturating_sub(1).max(lo)..(bi + 1).min(m - 1) {
             for j in bj.saturating_sub(1).max(lo)..(bj + 1).min(m - 1) {
-                db = db
-                    .min(dist2_triangle(w, &f[i][j], &f[i + 1][j], &f[i][j + 1]))
-                    .min(dist2_triangle(w, &f[i + 1][j + 1], &f[i + 1][j], &f[i][j + 1]));
+                db = db.min(dist2_triangle(w, &f[i][j], &f[i + 1][j], &f[i][j + 1])).min(dist2_triangle(
+                    w,
+                    &f[i + 1][j + 1],
+                    &f[i + 1][j],
+                    &f[i][j + 1],
+                ));
             }
         }
         [d1, d2, db]
@@ -406,6 +406,11 @@ impl Alarm {
         }
         let fault = self.run >= alarm_windows.max(1);
         let best = (0..3).fold(0, |b, i| if self.sums[i] > self.sums[b] { i } else { b });
-        Verdict { scores: z, fault, suspect_axle: if fault { best as i32 + 1 } else { 0 }, fault_bare: self.bare_run >= alarm_windows.max(1) }
+        Verdict {
+            scores: z,
+            fault,
+            suspect_axle: if fault { best as i32 + 1 } else { 0 },
+            fault_bare: self.bare_run >= alarm_windows.max(1),
+        }
     }
 }

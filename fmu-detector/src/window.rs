@@ -862,7 +862,9 @@ impl Running {
         self.s_shadow.copy_from_slice(take(self.kmax + 1));
         self.m2.copy_from_slice(take(2));
         self.m2_shadow.copy_from_slice(take(2));
-        let pairs = |x: &[f64], out: &mut [[f64; 2]]| out.iter_mut().zip(x.chunks_exact(2)).for_each(|(o, p)| *o = [p[0], p[1]]);
+        let pairs = |x: &[f64], out: &mut [[f64; 2]]| {
+            out.iter_mut().zip(x.chunks_exact(2)).for_each(|(o, p)| *o = [p[0], p[1]])
+        };
         pairs(take(2 * d), &mut self.r1);
         pairs(take(2 * d), &mut self.r1_shadow);
         pairs(take(2 * lh), &mut self.u1h);

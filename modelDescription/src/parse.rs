@@ -50,11 +50,7 @@ pub struct ModelDescription {
 }
 
 fn parse_enum<T: Copy>(v: &str, what: &str, table: &[(&str, T)]) -> Result<T, ParseError> {
-    table
-        .iter()
-        .find(|(n, _)| *n == v)
-        .map(|(_, t)| *t)
-        .ok_or_else(|| ParseError(format!("unknown {what} \"{v}\"")))
+    table.iter().find(|(n, _)| *n == v).map(|(_, t)| *t).ok_or_else(|| ParseError(format!("unknown {what} \"{v}\"")))
 }
 
 fn parse_f64(s: &str, what: &str) -> Result<f64, ParseError> {
@@ -87,7 +83,8 @@ impl ModelDescription {
         let child = |name: &str| root.children().find(|c| c.is_element() && c.tag_name().name() == name);
         let cs = child("CoSimulation");
         let me = child("ModelExchange");
-        let flag = |n: Option<roxmltree::Node>, a: &str| n.and_then(|n| n.attribute(a)).map(|v| v == "true").unwrap_or(false);
+        let flag =
+            |n: Option<roxmltree::Node>, a: &str| n.and_then(|n| n.attribute(a)).map(|v| v == "true").unwrap_or(false);
 
         let log_categories = child("LogCategories")
             .map(|lc| {
@@ -124,9 +121,8 @@ impl ModelDescription {
             for (list, tag) in [(&mut outputs, "Outputs"), (&mut initial_unknowns, "InitialUnknowns")] {
                 if let Some(node) = ms.children().find(|c| c.has_tag_name(tag)) {
                     for u in node.children().filter(|c| c.has_tag_name("Unknown")) {
-                        let index = u
-                            .attribute("index")
-                            .ok_or_else(|| ParseError(format!("{tag}/Unknown without index")))?;
+                        let index =
+                            u.attribute("index").ok_or_else(|| ParseError(format!("{tag}/Unknown without index")))?;
                         let index = parse_indices(index, tag)?.first().copied().unwrap_or(0);
                         let dependencies = u.attribute("dependencies").map(|d| parse_indices(d, tag)).transpose()?;
                         list.push(Unknown { index, dependencies });
@@ -180,7 +176,8 @@ impl ModelDescription {
                     problems.push(format!("unit \"{u}\" of \"{}\" is not in UnitDefinitions", v.name));
                 }
             }
-            let needs_start = v.causality == Causality::Input || matches!(v.initial, Some(Initial::Exact | Initial::Approx));
+            let needs_start =
+                v.causality == Causality::Input || matches!(v.initial, Some(Initial::Exact | Initial::Approx));
             if needs_start && v.start.is_none() {
                 problems.push(format!("\"{}\" needs a start value", v.name));
             }
@@ -274,10 +271,7 @@ fn parse_variable(sv: roxmltree::Node) -> Result<ScalarVariable, ParseError> {
         )?),
         None => default_initial(causality, variability),
     };
-    let ty_node = sv
-        .children()
-        .find(|c| c.is_element())
-        .ok_or_else(|| ParseError(what("no type element")))?;
+    let ty_node = sv.children().find(|c| c.is_element()).ok_or_else(|| ParseError(what("no type element")))?;
     let ty = parse_enum(
         ty_node.tag_name().name(),
         &what("type"),
@@ -295,7 +289,9 @@ fn parse_variable(sv: roxmltree::Node) -> Result<ScalarVariable, ParseError> {
         None => None,
         Some(s) => Some(match ty {
             VarType::Real => Start::Real(parse_f64(s, &what("start"))?),
-            VarType::Integer => Start::Integer(s.trim().parse().map_err(|_| ParseError(what("start is not an Integer")))?),
+            VarType::Integer => {
+                Start::Integer(s.trim().parse().map_err(|_| ParseError(what("start is not an Integer")))?)
+            }
             VarType::Boolean => Start::Boolean(match s.trim() {
                 "true" | "1" => true,
                 "false" | "0" => false,
@@ -322,9 +318,7 @@ fn parse_variable(sv: roxmltree::Node) -> Result<ScalarVariable, ParseError> {
 
 /// The Rust identifier for a variable's value-reference constant: `track.seed` → `TRACK_SEED`.
 pub fn const_name(name: &str) -> String {
-    name.chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_uppercase() } else { '_' })
-        .collect()
+    name.chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_uppercase() } else { '_' }).collect()
 }
 
 /// Rust source with `pub static MODEL: ModelInfo` and `pub mod vr { … }` for an FMU
@@ -342,10 +336,7 @@ pub fn codegen(xml: &str) -> Result<String, ParseError> {
             ));
         }
     }
-    let mi = md
-        .cs_model_identifier
-        .clone()
-        .ok_or_else(|| ParseError("no CoSimulation element".into()))?;
+    let mi = md.cs_model_identifier.clone().ok_or_else(|| ParseError("no CoSimulation element".into()))?;
     let lit = |s: &str| format!("{s:?}");
     let cow = |s: &str| format!("::std::borrow::Cow::Borrowed({s:?})");
     let opt_f = |v: Option<f64>| match v {

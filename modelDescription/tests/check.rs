@@ -15,7 +15,9 @@ fn bogie_track_xml_passes_all_checks() {
     assert!(code.contains("pub const TRACK_SEED: u32 = 18;"));
     // The start values the model code defaults to, typed, from the XML (m_b 2400 kg,
     // the seed 1, track.external false): no hand copy of them is left in the code.
-    for line in ["pub const M_B: f64 = 2400.0;", "pub const TRACK_SEED: i32 = 1;", "pub const TRACK_EXTERNAL: bool = false;"] {
+    for line in
+        ["pub const M_B: f64 = 2400.0;", "pub const TRACK_SEED: i32 = 1;", "pub const TRACK_EXTERNAL: bool = false;"]
+    {
         assert!(code.contains(line), "codegen lacks {line}");
     }
     let edited = broken(r#"<Real unit="kg" start="2400""#, r#"<Real unit="kg" start="2500""#);
@@ -30,12 +32,31 @@ fn broken(from: &str, to: &str) -> String {
 #[test]
 fn inconsistent_descriptions_are_rejected() {
     let cases = [
-        ("duplicate value reference", broken(r#"name="J_b" valueReference="1""#, r#"name="J_b" valueReference="0""#), "share value reference"),
+        (
+            "duplicate value reference",
+            broken(r#"name="J_b" valueReference="1""#, r#"name="J_b" valueReference="0""#),
+            "share value reference",
+        ),
         ("duplicate name", broken(r#"name="J_b""#, r#"name="m_b""#), "not unique"),
         ("undefined unit", broken(r#"<Real unit="kg.m2""#, r#"<Real unit="kg.m3""#), "not in UnitDefinitions"),
-        ("output missing from ModelStructure", broken(r#"<Unknown index="42" dependencies=""/>"#, ""), "missing from ModelStructure"),
-        ("dependency on a non-input", broken(r#"<Unknown index="26" dependencies="23"/>"#, r#"<Unknown index="26" dependencies="1"/>"#), "not an input"),
-        ("start outside range", broken(r#"start="0" min="0" max="1"/></ScalarVariable>"#, r#"start="2" min="0" max="1"/></ScalarVariable>"#), "outside"),
+        (
+            "output missing from ModelStructure",
+            broken(r#"<Unknown index="42" dependencies=""/>"#, ""),
+            "missing from ModelStructure",
+        ),
+        (
+            "dependency on a non-input",
+            broken(r#"<Unknown index="26" dependencies="23"/>"#, r#"<Unknown index="26" dependencies="1"/>"#),
+            "not an input",
+        ),
+        (
+            "start outside range",
+            broken(
+                r#"start="0" min="0" max="1"/></ScalarVariable>"#,
+                r#"start="2" min="0" max="1"/></ScalarVariable>"#,
+            ),
+            "outside",
+        ),
     ];
     for (what, xml, msg) in cases {
         let err = ModelDescription::parse(&xml).and_then(|m| m.check()).expect_err(what);

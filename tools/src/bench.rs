@@ -110,8 +110,10 @@ struct Fmu {
 
 impl Fmu {
     fn load(path: &Path) -> Result<Fmu> {
-        let import: Fmi2Import = fmi::import::from_path(path).with_context(|| format!("importing {}", path.display()))?;
-        let vrs = import.model_description().get_model_variables().map(|v| (v.name.clone(), v.value_reference)).collect();
+        let import: Fmi2Import =
+            fmi::import::from_path(path).with_context(|| format!("importing {}", path.display()))?;
+        let vrs =
+            import.model_description().get_model_variables().map(|v| (v.name.clone(), v.value_reference)).collect();
         Ok(Fmu { import, vrs })
     }
 
@@ -125,7 +127,8 @@ impl Fmu {
 
     /// A new instance, parameters set, initialised at t = 0.
     fn start(&self, name: &str, reals: &[(&str, f64)]) -> Result<InstanceCS> {
-        let mut inst = InstanceCS::new(&self.import, name, false, false).map_err(|e| anyhow!("instantiating {name}: {e}"))?;
+        let mut inst =
+            InstanceCS::new(&self.import, name, false, false).map_err(|e| anyhow!("instantiating {name}: {e}"))?;
         inst.setup_experiment(None, 0.0, None).map_err(|e| anyhow!("{name}: fmi2SetupExperiment: {e:?}"))?;
         for &(n, x) in reals {
             let vr = self.vr(n)?;
@@ -213,7 +216,9 @@ fn bests(v: &[(f64, f64)]) -> (f64, f64) {
 fn peak_kib() -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse().ok()))
+        .and_then(|s| {
+            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
+        })
         .unwrap_or(f64::NAN)
 }
 
@@ -260,8 +265,20 @@ fn row_bogie(dir: &Path, p: &Plan, set_v: bool) -> Result<Row> {
         times.push(t0.stop());
     }
     std::hint::black_box(check);
-    let (name, note) = if set_v { ("bogie-2048", "set V, doStep, get a_b1 a_b2") } else { ("bogie-2048-noset", "doStep, get a_b1 a_b2 (V unchanged)") };
-    Ok(Row { name: name.into(), sim_s: sim, samples: n as f64, wall_s: bests(&times).0, cpu_s: bests(&times).1, note: note.into(), ..Default::default() })
+    let (name, note) = if set_v {
+        ("bogie-2048", "set V, doStep, get a_b1 a_b2")
+    } else {
+        ("bogie-2048-noset", "doStep, get a_b1 a_b2 (V unchanged)")
+    };
+    Ok(Row {
+        name: name.into(),
+        sim_s: sim,
+        samples: n as f64,
+        wall_s: bests(&times).0,
+        cpu_s: bests(&times).1,
+        note: note.into(),
+        ..Default::default()
+    })
 }
 
 /// BogieTrack alone, one doStep over the whole run (internal sub-steps only).
@@ -278,7 +295,15 @@ fn row_bogie_big(dir: &Path, p: &Plan) -> Result<Row> {
         ok(b.get_real(&[a1], &mut out), "get a_b1")?;
         times.push(t0.stop());
     }
-    Ok(Row { name: "bogie-1step".into(), sim_s: sim, samples: sim / H, wall_s: bests(&times).0, cpu_s: bests(&times).1, note: "sub-steps of 1/2048 s".into(), ..Default::default() })
+    Ok(Row {
+        name: "bogie-1step".into(),
+        sim_s: sim,
+        samples: sim / H,
+        wall_s: bests(&times).0,
+        cpu_s: bests(&times).1,
+        note: "sub-steps of 1/2048 s".into(),
+        ..Default::default()
+    })
 }
 
 /// The detector's variables the master uses.
@@ -326,7 +351,8 @@ fn run_coupled(bogie: &crate::fmu::Fmu, det: &crate::fmu::Fmu, sim: f64, csv: Op
     ];
     let conn = |a: &str, b: &str| Connection { from: ("bogie".into(), a.into()), to: ("detector".into(), b.into()) };
     let connections = [conn("a_b1", "a1"), conn("a_b2", "a2")];
-    let speed = Signal { targets: vec![("bogie".into(), "V".into()), ("detector".into(), "V".into())], f: Box::new(|_| V) };
+    let speed =
+        Signal { targets: vec![("bogie".into(), "V".into()), ("detector".into(), "V".into())], f: Box::new(|_| V) };
     let mut sys = System::new(&elements, &connections, vec![speed], vec![])?;
     let exp = Experiment { start: 0.0, stop: sim, step: H };
     let t0 = Clock::start();
@@ -355,8 +381,20 @@ fn row_coupled(dir: &Path, p: &Plan, sim: f64, csv: bool) -> Result<Row> {
         times.push(run_coupled(&bogie, &det, sim, csv.then_some(path.as_path()))?);
     }
     let name = if csv { format!("coupled-{sim}s+csv") } else { format!("coupled-{sim}s") };
-    let note = if csv { "bogie master, every output to a CSV file".to_string() } else { "bogie master, exchange only (init included)".to_string() };
-    Ok(Row { name, sim_s: sim, samples: sim / H, wall_s: bests(&times).0, cpu_s: bests(&times).1, note, ..Default::default() })
+    let note = if csv {
+        "bogie master, every output to a CSV file".to_string()
+    } else {
+        "bogie master, exchange only (init included)".to_string()
+    };
+    Ok(Row {
+        name,
+        sim_s: sim,
+        samples: sim / H,
+        wall_s: bests(&times).0,
+        cpu_s: bests(&times).1,
+        note,
+        ..Default::default()
+    })
 }
 
 /// The same exchange as a minimal hand-written loop on the C API (no master
@@ -388,7 +426,15 @@ fn row_coupled_loop(dir: &Path, p: &Plan) -> Result<Row> {
         times.push(t0.stop());
         std::hint::black_box(ccc);
     }
-    Ok(Row { name: "coupled-loop-20s".into(), sim_s: sim, samples: n as f64, wall_s: bests(&times).0, cpu_s: bests(&times).1, note: "minimal C-API loop, no master".into(), ..Default::default() })
+    Ok(Row {
+        name: "coupled-loop-20s".into(),
+        sim_s: sim,
+        samples: n as f64,
+        wall_s: bests(&times).0,
+        cpu_s: bests(&times).1,
+        note: "minimal C-API loop, no master".into(),
+        ..Default::default()
+    })
 }
 
 /// CccDetector alone: recorded accelerations in, per sample set a1, a2, V, doStep,
@@ -422,7 +468,15 @@ fn row_detector(dir: &Path, p: &Plan, name: &str, params: &[(&str, f64)]) -> Res
         times.push(t0.stop());
     }
     let note = params.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ");
-    Ok(Row { name: name.into(), sim_s: sim, samples: n as f64, wall_s: bests(&times).0, cpu_s: bests(&times).1, note, ..Default::default() })
+    Ok(Row {
+        name: name.into(),
+        sim_s: sim,
+        samples: n as f64,
+        wall_s: bests(&times).0,
+        cpu_s: bests(&times).1,
+        note,
+        ..Default::default()
+    })
 }
 
 // ---- sweeps ----------------------------------------------------------------------
@@ -460,7 +514,8 @@ fn row_sweep(p: &Plan, threads: usize) -> Result<Row> {
     let n = sweep_runs(p.quick);
     let (rows, _) = crate::sweep::read_table_text(&study_table(n)?, "bench")?;
     let setup = crate::scenario::Setup::default();
-    let runner = crate::sweep::StudyRunner::new(setup.clone(), crate::study::load_reference(None, &setup.detector_config()?)?);
+    let runner =
+        crate::sweep::StudyRunner::new(setup.clone(), crate::study::load_reference(None, &setup.detector_config()?)?);
     let mut walls = Vec::new();
     for _ in 0..if p.quick { 1 } else { 2 } {
         let tmp = tempfile::tempdir()?;
@@ -478,7 +533,15 @@ fn row_sweep(p: &Plan, threads: usize) -> Result<Row> {
 /// A row of `n` study runs of 24 s in `wall` seconds (several threads: no CPU time).
 fn sweep_row(name: String, n: usize, wall: f64, what: &str) -> Row {
     let sim = 24.0;
-    Row { name, sim_s: sim, samples: n as f64 * sim / H, wall_s: wall, cpu_s: f64::NAN, note: format!("{:.2} runs/s: {what}", n as f64 / wall), ..Default::default() }
+    Row {
+        name,
+        sim_s: sim,
+        samples: n as f64 * sim / H,
+        wall_s: wall,
+        cpu_s: f64::NAN,
+        note: format!("{:.2} runs/s: {what}", n as f64 / wall),
+        ..Default::default()
+    }
 }
 
 /// The same runs on a Dask LocalCluster (2 worker processes, TCP), timed from
@@ -516,7 +579,8 @@ fn row_sweep_summary(p: &Plan) -> Result<Row> {
             id: format!("run-{i}"),
             key: format!("{i:016x}"),
             ok: i % 50 != 0,
-            error: (i % 50 == 0).then(|| "detector (CccDetector): fmi2ExitInitializationMode returned Error".to_string()),
+            error: (i % 50 == 0)
+                .then(|| "detector (CccDetector): fmi2ExitInitializationMode returned Error".to_string()),
             wall_s: 0.1 + i as f64 * 1e-6,
             values: (0..cols.len()).map(|k| (k != 2 || i % 3 == 0).then_some(i as f64 * 0.37 + k as f64)).collect(),
         })
@@ -534,7 +598,15 @@ fn row_sweep_summary(p: &Plan) -> Result<Row> {
         times.push(c.stop());
     }
     let (wall, cpu) = bests(&times);
-    Ok(Row { name: "sweep-summary".into(), sim_s: 0.0, samples: n as f64, wall_s: wall, cpu_s: cpu, note: format!("per run: journal line + share of the Parquet summary ({n} runs; ns/sample = ns per run)"), ..Default::default() })
+    Ok(Row {
+        name: "sweep-summary".into(),
+        sim_s: 0.0,
+        samples: n as f64,
+        wall_s: wall,
+        cpu_s: cpu,
+        note: format!("per run: journal line + share of the Parquet summary ({n} runs; ns/sample = ns per run)"),
+        ..Default::default()
+    })
 }
 
 /// The rows run in child processes, in table order.
@@ -603,7 +675,9 @@ fn python() -> PathBuf {
 }
 
 fn load_avg() -> String {
-    std::fs::read_to_string("/proc/loadavg").map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" ")).unwrap_or_default()
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_default()
 }
 
 pub fn run(args: &BenchArgs) -> Result<()> {
@@ -637,7 +711,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let text = String::from_utf8_lossy(&out.stdout);
         match text.lines().find_map(Row::parse) {
             Some(r) if out.status.success() => {
-                eprintln!("  {:<22} {:>10.1} ns/sample  {:>10.0}x real time (CPU)", r.name, r.steady_ns(), 1e9 / r.steady_ns() / 2048.0);
+                eprintln!(
+                    "  {:<22} {:>10.1} ns/sample  {:>10.0}x real time (CPU)",
+                    r.name,
+                    r.steady_ns(),
+                    1e9 / r.steady_ns() / 2048.0
+                );
                 rows.push(r)
             }
             _ => println!("row {name} failed: {}", String::from_utf8_lossy(&out.stderr).trim()),
@@ -654,14 +733,23 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             Ok(out) => {
                 let text = String::from_utf8_lossy(&out.stdout);
                 for r in text.lines().filter_map(Row::parse) {
-                    eprintln!("  {:<22} {:>10.1} ns/sample  {:>10.1}x real time (CPU)", r.name, r.steady_ns(), 1e9 / r.steady_ns() / 2048.0);
+                    eprintln!(
+                        "  {:<22} {:>10.1} ns/sample  {:>10.1}x real time (CPU)",
+                        r.name,
+                        r.steady_ns(),
+                        1e9 / r.steady_ns() / 2048.0
+                    );
                     rows.push(r);
                 }
                 for l in text.lines().filter(|l| l.starts_with("NOTE")) {
                     println!("{}", l.trim_start_matches("NOTE").trim());
                 }
                 if !out.status.success() {
-                    println!("python rows: {} failed: {}", script.display(), String::from_utf8_lossy(&out.stderr).trim());
+                    println!(
+                        "python rows: {} failed: {}",
+                        script.display(),
+                        String::from_utf8_lossy(&out.stderr).trim()
+                    );
                 }
             }
             Err(e) => println!("python rows skipped: {} ({e})", python().display()),
@@ -675,7 +763,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
 fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
         .unwrap_or_else(|| "unknown CPU".into());
     let n = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     format!("{cpu}, {n} cores (every row runs on one)")
@@ -705,7 +797,8 @@ fn print_table(rows: &[Row]) {
     for r in rows {
         let base = rows.iter().find(|b| b.name == reference(&r.name));
         let ratio = base.map(|b| format!("{:.3}x", r.steady_ns() / b.steady_ns())).unwrap_or_else(|| "-".into());
-        let cpu = if r.cpu_s.is_finite() && r.cpu_s > 0.0 { format!("{:.1}", r.cpu_ns_per_sample()) } else { "-".into() };
+        let cpu =
+            if r.cpu_s.is_finite() && r.cpu_s > 0.0 { format!("{:.1}", r.cpu_ns_per_sample()) } else { "-".into() };
         println!(
             "| {:<22} | {:>7} | {:>10.1} | {:>10} | {:>10.3e} | {:>11.1} | {:>9} | {:>8.1} | {} |",
             r.name,
@@ -743,10 +836,16 @@ fn print_derived(rows: &[Row]) {
         }
     }
     if let Some(s) = get("sweep-summary") {
-        println!("sweep summary writing: {:.1} µs per run (journal line flushed + Parquet summary)", s.wall_s / s.samples * 1e6);
+        println!(
+            "sweep summary writing: {:.1} µs per run (journal line flushed + Parquet summary)",
+            s.wall_s / s.samples * 1e6
+        );
     }
     let coupled: Vec<&Row> = {
-        let mut v: Vec<&Row> = rows.iter().filter(|r| r.name.starts_with("coupled-") && r.name.ends_with('s') && !r.name.contains("loop")).collect();
+        let mut v: Vec<&Row> = rows
+            .iter()
+            .filter(|r| r.name.starts_with("coupled-") && r.name.ends_with('s') && !r.name.contains("loop"))
+            .collect();
         v.sort_by(|a, b| a.samples.total_cmp(&b.samples));
         v
     };

@@ -184,7 +184,13 @@ fn half_widths(speeds: &[f64]) -> Vec<f64> {
     let n = speeds.len();
     (0..n)
         .map(|i| {
-            let left = if i > 0 { speeds[i] - speeds[i - 1] } else if n > 1 { speeds[1] - speeds[0] } else { 10.0 };
+            let left = if i > 0 {
+                speeds[i] - speeds[i - 1]
+            } else if n > 1 {
+                speeds[1] - speeds[0]
+            } else {
+                10.0
+            };
             let right = if i + 1 < n { speeds[i + 1] - speeds[i] } else { left };
             0.5 * left.min(right)
         })
@@ -209,7 +215,13 @@ impl Simulated {
     }
 }
 
-fn simulate_all(a: &CalibrateArgs, setup: &Setup, cfg: Config, speeds: &[f64], with_healthy: bool) -> Result<Simulated> {
+fn simulate_all(
+    a: &CalibrateArgs,
+    setup: &Setup,
+    cfg: Config,
+    speeds: &[f64],
+    with_healthy: bool,
+) -> Result<Simulated> {
     if a.seeds == 0 {
         bail!("--seeds: at least 1");
     }
@@ -235,8 +247,18 @@ fn simulate_all(a: &CalibrateArgs, setup: &Setup, cfg: Config, speeds: &[f64], w
         let (d1, d2) = if c == usize::MAX { (0.0, 0.0) } else { (fl[c].1, fl[c].2) };
         // Failure runs only give a mean shift, paired with the healthy run of the same
         // track: shorter records do.
-        let duration = if c == usize::MAX { a.duration } else { a.duration.min(FAILURE_DURATION.max(SKIP + cfg.window + 3.0)) };
-        let spec = RunSpec { speed_kmh: kmh, d1, d2, onset: 0.0, seed: a.first_seed + k as i32, duration, fs: a.fs, nuisance: !a.clean };
+        let duration =
+            if c == usize::MAX { a.duration } else { a.duration.min(FAILURE_DURATION.max(SKIP + cfg.window + 3.0)) };
+        let spec = RunSpec {
+            speed_kmh: kmh,
+            d1,
+            d2,
+            onset: 0.0,
+            seed: a.first_seed + k as i32,
+            duration,
+            fs: a.fs,
+            nuisance: !a.clean,
+        };
         windows(setup, cfg, &spec)
     });
     let mut healthy = vec![vec![Vec::new(); healthy_seeds]; speeds.len()];
@@ -279,7 +301,9 @@ fn signatures(sim: &Simulated, s: usize, degrees: &[f64]) -> Vec<Failure> {
 fn vehicle_table(setup: &Setup) -> std::collections::BTreeMap<String, f64> {
     let store = setup.bogie_store();
     let mut t = std::collections::BTreeMap::new();
-    for v in fmu_bogie::variables::MODEL.variables.iter().filter(|v| v.causality == model_description::Causality::Parameter) {
+    for v in
+        fmu_bogie::variables::MODEL.variables.iter().filter(|v| v.causality == model_description::Causality::Parameter)
+    {
         let x = match v.ty {
             model_description::VarType::Real => store.real(v.value_reference),
             model_description::VarType::Integer => store.integer(v.value_reference) as f64,
@@ -303,7 +327,11 @@ fn from_model(a: &CalibrateArgs, setup: &Setup, cfg: Config) -> Result<Reference
     for (s, &kmh) in a.speeds.iter().enumerate() {
         let h = sim.healthy_windows(s);
         if h.len() < 10 {
-            bail!("calibration at {kmh} km/h: only {} healthy windows (is the speed above detector.v_min = {} m/s?)", h.len(), cfg.v_min);
+            bail!(
+                "calibration at {kmh} km/h: only {} healthy windows (is the speed above detector.v_min = {} m/s?)",
+                h.len(),
+                cfg.v_min
+            );
         }
         let mut m = Moments::default();
         h.iter().for_each(|x| m.add(x));
@@ -354,11 +382,17 @@ fn from_recordings(a: &CalibrateArgs, setup: &Setup, cfg: Config) -> Result<Refe
         let speeds: Vec<f64> = match (a.speed, &rec.v) {
             (Some(kmh), _) => vec![kmh / 3.6; rec.time.len()],
             (None, Some(v)) => v.clone(),
-            (None, None) => bail!("{name}: no speed column {}: give --speed KMH or --columns with a fourth name", cols.v.as_deref().unwrap_or("V")),
+            (None, None) => bail!(
+                "{name}: no speed column {}: give --speed KMH or --columns with a fourth name",
+                cols.v.as_deref().unwrap_or("V")
+            ),
         };
         match fs_all {
             None => fs_all = Some(rec.fs),
-            Some(f) if (f - rec.fs).abs() > 1e-6 * f => bail!("{name}: sampled at {:.3} Hz, the first recording at {f:.3} Hz: give recordings of one rate", rec.fs),
+            Some(f) if (f - rec.fs).abs() > 1e-6 * f => bail!(
+                "{name}: sampled at {:.3} Hz, the first recording at {f:.3} Hz: give recordings of one rate",
+                rec.fs
+            ),
             _ => {}
         }
         let mut d = Detector::new(cfg, rec.fs, None).map_err(|e| anyhow!("{name}: {e}"))?;
@@ -371,7 +405,11 @@ fn from_recordings(a: &CalibrateArgs, setup: &Setup, cfg: Config) -> Result<Refe
             }
         }
         if n == 0 {
-            bail!("{name}: no valid window (shorter than a window of {} s, or slower than v_min = {:.0} km/h throughout)", cfg.window, cfg.v_min * 3.6);
+            bail!(
+                "{name}: no valid window (shorter than a window of {} s, or slower than v_min = {:.0} km/h throughout)",
+                cfg.window,
+                cfg.v_min * 3.6
+            );
         }
     }
     let fs = fs_all.ok_or_else(|| anyhow!("--healthy: no recording"))?;
@@ -379,7 +417,9 @@ fn from_recordings(a: &CalibrateArgs, setup: &Setup, cfg: Config) -> Result<Refe
     if !short.is_empty() && (!a.skip_short || rows.is_empty()) {
         let s: Vec<String> = short
             .iter()
-            .map(|s| format!("{:.0} km/h: {:.0} s of windows, needs {:.0} s more", s.kmh, s.have_s, s.need_s - s.have_s))
+            .map(|s| {
+                format!("{:.0} km/h: {:.0} s of windows, needs {:.0} s more", s.kmh, s.have_s, s.need_s - s.have_s)
+            })
             .collect();
         bail!(
             "too little healthy data per speed bin (each 10 km/h bin needs {MIN_INDEPENDENT} independent windows, {:.0} s at window = {} s): {}{}",

@@ -101,9 +101,11 @@ pub fn read_recording_columns(path: &Path, cols: &Columns, units_g: bool, unit_c
         .comment(Some(b'#'))
         .from_path(path)
         .with_context(|| format!("{name}: cannot open"))?;
-    let headers: Vec<String> = rdr.headers().with_context(|| format!("{name}: no header line"))?.iter().map(|s| s.to_string()).collect();
+    let headers: Vec<String> =
+        rdr.headers().with_context(|| format!("{name}: no header line"))?.iter().map(|s| s.to_string()).collect();
     let find = |want: &str| headers.iter().position(|h| h.eq_ignore_ascii_case(want));
-    let missing: Vec<&str> = [&cols.time, &cols.a1, &cols.a2].into_iter().map(|c| c.as_str()).filter(|c| find(c).is_none()).collect();
+    let missing: Vec<&str> =
+        [&cols.time, &cols.a1, &cols.a2].into_iter().map(|c| c.as_str()).filter(|c| find(c).is_none()).collect();
     if !missing.is_empty() {
         bail!(
             "{name}: missing column(s) {} (found: {}; need {}, {}, {} and optionally {}; --columns names them)",
@@ -115,14 +117,16 @@ pub fn read_recording_columns(path: &Path, cols: &Columns, units_g: bool, unit_c
             cols.v.as_deref().unwrap_or("V")
         );
     }
-    let (it, i1, i2, iv) = (find(&cols.time).unwrap(), find(&cols.a1).unwrap(), find(&cols.a2).unwrap(), cols.v.as_deref().and_then(find));
+    let (it, i1, i2, iv) =
+        (find(&cols.time).unwrap(), find(&cols.a1).unwrap(), find(&cols.a2).unwrap(), cols.v.as_deref().and_then(find));
     let mut rec = Recording { time: Vec::new(), a1: Vec::new(), a2: Vec::new(), v: iv.map(|_| Vec::new()), fs: 0.0 };
     for (row, r) in rdr.records().enumerate() {
         let line = row + 2;
         let r = r.map_err(|e| anyhow!("{name}: line {line}: {e}"))?;
         let get = |i: usize, col: &str| -> Result<f64> {
             let s = r.get(i).ok_or_else(|| anyhow!("{name}: line {line}: no value for column {col}"))?;
-            let x: f64 = s.parse().map_err(|_| anyhow!("{name}: line {line}: column {col} = \"{s}\" is not a number"))?;
+            let x: f64 =
+                s.parse().map_err(|_| anyhow!("{name}: line {line}: column {col} = \"{s}\" is not a number"))?;
             if !x.is_finite() {
                 bail!("{name}: line {line}: column {col} is {s} (NaN or infinite values are not allowed)");
             }
@@ -247,10 +251,17 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         }
     }
     if rows.is_empty() {
-        bail!("{name}: no valid window (speed below v_min = {} m/s = {:.0} km/h throughout?)", cfg.v_min, cfg.v_min * 3.6);
+        bail!(
+            "{name}: no valid window (speed below v_min = {} m/s = {:.0} km/h throughout?)",
+            cfg.v_min,
+            cfg.v_min * 3.6
+        );
     }
     if !args.quiet {
-        println!("{:>9} {:>7} {:>8} {:>8} {:>9} {:>7} {:>7} {:>7} {:>7} {:>7}  verdict", "t0 [s]", "ccc", "tau [s]", "peak", "tau_pk[s]", "rms1", "rms2", "score1", "score2", "both");
+        println!(
+            "{:>9} {:>7} {:>8} {:>8} {:>9} {:>7} {:>7} {:>7} {:>7} {:>7}  verdict",
+            "t0 [s]", "ccc", "tau [s]", "peak", "tau_pk[s]", "rms1", "rms2", "score1", "score2", "both"
+        );
         for (c, o) in &rows {
             println!(
                 "{:>9.3} {:>7.4} {:>8.4} {:>8.4} {:>9.4} {:>7.3} {:>7.3} {:>7.2} {:>7.2} {:>7.2}  {}",
@@ -294,7 +305,21 @@ pub fn run(args: &DetectArgs) -> Result<()> {
     });
     let csv_path = PathBuf::from(format!("{}.csv", prefix.display()));
     let mut w = csv::Writer::from_path(&csv_path).with_context(|| format!("writing {}", csv_path.display()))?;
-    w.write_record(["t_centre", "ccc", "tau", "ccc_peak", "tau_peak", "rms1", "rms2", "score1", "score2", "score_both", "fault", "suspect_axle", "fault_bare"])?;
+    w.write_record([
+        "t_centre",
+        "ccc",
+        "tau",
+        "ccc_peak",
+        "tau_peak",
+        "rms1",
+        "rms2",
+        "score1",
+        "score2",
+        "score_both",
+        "fault",
+        "suspect_axle",
+        "fault_bare",
+    ])?;
     for (c, o) in &rows {
         w.write_record(&[
             format!("{c}"),
@@ -335,7 +360,11 @@ fn figure(path: &Path, title: &str, rows: &[(f64, Output)], cfg: &Config) -> Res
     let pts = |f: &dyn Fn(&Output) -> f64| -> Vec<(f64, f64)> { rows.iter().map(|(t, o)| (*t, f(o))).collect() };
     let span = (rows.first().map(|r| r.0).unwrap_or(0.0), rows.last().map(|r| r.0).unwrap_or(1.0));
     let lowest = rows.iter().fold(1.0f64, |m, r| m.min(r.1.eval.ccc));
-    let mut pc = Panel::new(format!("{title}: CCC at τ = −2a_b/V"), "CCC", vec![Series { label: "CCC at τ", points: pts(&|o| o.eval.ccc) }]);
+    let mut pc = Panel::new(
+        format!("{title}: CCC at τ = −2a_b/V"),
+        "CCC",
+        vec![Series { label: "CCC at τ", points: pts(&|o| o.eval.ccc) }],
+    );
     pc.shade_below = Some((cfg.bare_limit, "area of failure of the bare method (CCC < limit)"));
     pc.y_range = Some((0.0f64.min(lowest - 0.05), 1.0));
     pc.x_range = Some(span);
@@ -344,7 +373,10 @@ fn figure(path: &Path, title: &str, rows: &[(f64, Output)], cfg: &Config) -> Res
         "fault score max(score1, score2, score_both)",
         "score",
         vec![
-            Series { label: "score", points: pts(&|o| o.verdict.scores.iter().cloned().fold(f64::NEG_INFINITY, f64::max)) },
+            Series {
+                label: "score",
+                points: pts(&|o| o.verdict.scores.iter().cloned().fold(f64::NEG_INFINITY, f64::max)),
+            },
             Series { label: "threshold", points: vec![(span.0, cfg.threshold), (span.1, cfg.threshold)] },
         ],
     );

@@ -61,7 +61,8 @@ pub fn check_archive<R: Read + Seek>(reader: R, required: &str) -> Result<()> {
     let mut has_md = false;
     for i in 0..zip.len() {
         let e = zip.by_index_raw(i).context("unreadable archive entry")?;
-        let name = e.name().map(|n| n.into_owned()).map_err(|_| anyhow!("archive entry {i} has a name that is not UTF-8"))?;
+        let name =
+            e.name().map(|n| n.into_owned()).map_err(|_| anyhow!("archive entry {i} has a name that is not UTF-8"))?;
         let absolute = name.starts_with('/') || name.starts_with('\\') || name.as_bytes().get(1) == Some(&b':');
         if absolute || name.contains('\\') || e.enclosed_name().is_none() {
             bail!("archive entry '{name}' would be written outside the extraction folder (absolute path or '..')");
@@ -97,8 +98,8 @@ impl Fmu {
             .read_to_string(&mut xml)
             .context("modelDescription.xml is not UTF-8 text")?;
         crate::variables::check_version(&crate::variables::fmi_version(&xml)?)?;
-        let import: Fmi2Import =
-            fmi::import::new(File::open(path)?).map_err(|e| anyhow!("{e}").context("malformed modelDescription.xml"))?;
+        let import: Fmi2Import = fmi::import::new(File::open(path)?)
+            .map_err(|e| anyhow!("{e}").context("malformed modelDescription.xml"))?;
         let md = import.model_description();
         if !md.fmi_version.starts_with("2.") {
             bail!("fmiVersion is '{}', this master imports FMI 2.0", md.fmi_version);
@@ -176,13 +177,7 @@ fn check_value_references(vars: &[Var]) -> Result<()> {
         if let Some(o) = seen.get(&(v.kind, v.vr)) {
             let settable = |v: &Var| v.settable_at_start().is_ok() || v.settable(Stage::Step).is_ok();
             if settable(v) || settable(o) {
-                bail!(
-                    "duplicate value reference {} ({:?}) for '{}' and '{}'",
-                    v.vr,
-                    v.kind,
-                    o.name,
-                    v.name
-                );
+                bail!("duplicate value reference {} ({:?}) for '{}' and '{}'", v.vr, v.kind, o.name, v.name);
             }
         } else {
             seen.insert((v.kind, v.vr), v);
@@ -223,7 +218,11 @@ impl Slave<'_> {
     }
 
     /// Like [`Slave::check`], the message built only on failure (hot path).
-    fn check_with(&self, what: impl FnOnce() -> String, r: std::result::Result<fmi::fmi2::Fmi2Res, Fmi2Error>) -> Result<()> {
+    fn check_with(
+        &self,
+        what: impl FnOnce() -> String,
+        r: std::result::Result<fmi::fmi2::Fmi2Res, Fmi2Error>,
+    ) -> Result<()> {
         match r {
             Ok(_) => Ok(()),
             Err(e) => Err(self.fail(&what(), e)),
@@ -239,13 +238,17 @@ impl Slave<'_> {
                 let r = self.inst.set_string(&vr, &[c]);
                 return self.check_with(|| format!("setting '{}'", var.name), r.map(|_| Fmi2Res::OK));
             }
-            (Kind::Real, Value::Real(_) | Value::Integer(_) | Value::Boolean(_)) => self.inst.set_real(&vr, &[value.as_f64()]),
+            (Kind::Real, Value::Real(_) | Value::Integer(_) | Value::Boolean(_)) => {
+                self.inst.set_real(&vr, &[value.as_f64()])
+            }
             (Kind::Integer | Kind::Enumeration, Value::Integer(i)) => self.inst.set_integer(&vr, &[*i]),
             (Kind::Integer | Kind::Enumeration, Value::Real(x)) if x.fract() == 0.0 && x.abs() < 2.1e9 => {
                 self.inst.set_integer(&vr, &[*x as i32])
             }
             (Kind::Boolean, Value::Boolean(b)) => self.inst.set_boolean(&vr, &[*b as i32]),
-            (Kind::Boolean, Value::Real(x)) if *x == 0.0 || *x == 1.0 => self.inst.set_boolean(&vr, &[(*x == 1.0) as i32]),
+            (Kind::Boolean, Value::Real(x)) if *x == 0.0 || *x == 1.0 => {
+                self.inst.set_boolean(&vr, &[(*x == 1.0) as i32])
+            }
             (k, v) => bail!("{}: cannot set the {} variable '{}' to {v:?}", self.name, k.name(), var.name),
         };
         self.check_with(|| format!("setting '{}'", var.name), r)
@@ -413,4 +416,3 @@ fn take_messages(instance: &str) -> String {
     let mut g = MESSAGES.lock().unwrap_or_else(|p| p.into_inner());
     g.as_mut().and_then(|m| m.remove(instance)).map(|v| v.join(" | ")).unwrap_or_default()
 }
-

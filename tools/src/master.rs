@@ -202,7 +202,12 @@ pub struct System<'a> {
 }
 
 impl<'a> System<'a> {
-    pub fn new(elements: &[Element<'a>], connections: &[Connection], signals: Vec<Signal>, events: Vec<Event>) -> Result<Self> {
+    pub fn new(
+        elements: &[Element<'a>],
+        connections: &[Connection],
+        signals: Vec<Signal>,
+        events: Vec<Event>,
+    ) -> Result<Self> {
         let index = |name: &str| -> Result<usize> {
             elements
                 .iter()
@@ -316,7 +321,15 @@ impl<'a> System<'a> {
             let b = match batches.iter_mut().position(|b| b.node == l.node && b.kind == kind) {
                 Some(i) => &mut batches[i],
                 None => {
-                    batches.push(InputBatch { node: l.node, kind, vrs: vec![], sources: vec![], real: vec![], int: vec![], sent: false });
+                    batches.push(InputBatch {
+                        node: l.node,
+                        kind,
+                        vrs: vec![],
+                        sources: vec![],
+                        real: vec![],
+                        int: vec![],
+                        sent: false,
+                    });
                     batches.last_mut().unwrap()
                 }
             };
@@ -352,7 +365,8 @@ impl<'a> System<'a> {
             })
             .collect();
         let keep = |(vrs, cols): &mut (Vec<u32>, Vec<usize>)| {
-            let (v, c): (Vec<u32>, Vec<usize>) = vrs.iter().zip(cols.iter()).filter(|(_, c)| used.contains(c)).map(|(v, c)| (*v, *c)).unzip();
+            let (v, c): (Vec<u32>, Vec<usize>) =
+                vrs.iter().zip(cols.iter()).filter(|(_, c)| used.contains(c)).map(|(v, c)| (*v, *c)).unzip();
             *vrs = v;
             *cols = c;
         };

@@ -44,7 +44,8 @@ fn resources_of(krate_dir: &Path) -> Result<Vec<(String, Vec<u8>)>> {
     let dir = krate_dir.join("resources");
     let mut out = Vec::new();
     if dir.is_dir() {
-        let mut names: Vec<_> = std::fs::read_dir(&dir)?.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_file()).collect();
+        let mut names: Vec<_> =
+            std::fs::read_dir(&dir)?.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_file()).collect();
         names.sort();
         for p in names {
             let name = p.file_name().and_then(|n| n.to_str()).context("resource name")?.to_string();
@@ -58,7 +59,8 @@ fn resources_of(krate_dir: &Path) -> Result<Vec<(String, Vec<u8>)>> {
 /// setting) and bytes.
 fn shipped_reference(path: &Path) -> Result<(String, Vec<u8>)> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let r = fmu_detector::reference::Reference::parse(&text, &path.display().to_string()).map_err(|e| anyhow::anyhow!(e))?;
+    let r = fmu_detector::reference::Reference::parse(&text, &path.display().to_string())
+        .map_err(|e| anyhow::anyhow!(e))?;
     let name = if r.file.made_for.filter { fmu_detector::fmu::SHIPPED } else { fmu_detector::fmu::SHIPPED_FILTER_OFF };
     Ok((name.to_string(), text.into_bytes()))
 }
@@ -69,10 +71,13 @@ pub fn detector_with_reference(reference: &Path, out: &Path) -> Result<()> {
     let src = target_dir().join("fmu").join("CccDetector.fmu");
     let (name, bytes) = shipped_reference(reference)?;
     let entry = format!("resources/{name}");
-    let mut zin = zip::ZipArchive::new(std::fs::File::open(&src).with_context(|| format!("reading {} (run `bogie pack` first)", src.display()))?)?;
+    let mut zin = zip::ZipArchive::new(
+        std::fs::File::open(&src).with_context(|| format!("reading {} (run `bogie pack` first)", src.display()))?,
+    )?;
     let tmp = out.with_extension("fmu.tmp");
     {
-        let mut zout = zip::ZipWriter::new(std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?);
+        let mut zout =
+            zip::ZipWriter::new(std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?);
         let opts = zip::write::SimpleFileOptions::default()
             .compression_method(zip::CompressionMethod::Deflated)
             .last_modified_time(zip::DateTime::default())
@@ -173,7 +178,14 @@ fn model_identifier(xml_path: &Path) -> Result<String> {
     md.cs_model_identifier.context("no CoSimulation modelIdentifier")
 }
 
-fn pack_one(krate: &str, xml_path: &Path, doc_path: &Path, out: &Path, plats: &[Platform], resources: &[(String, Vec<u8>)]) -> Result<PathBuf> {
+fn pack_one(
+    krate: &str,
+    xml_path: &Path,
+    doc_path: &Path,
+    out: &Path,
+    plats: &[Platform],
+    resources: &[(String, Vec<u8>)],
+) -> Result<PathBuf> {
     let xml = std::fs::read_to_string(xml_path).with_context(|| format!("reading {}", xml_path.display()))?;
     let md = ModelDescription::parse(&xml).map_err(|e| anyhow::anyhow!("{}: {e}", xml_path.display()))?;
     md.check().map_err(|e| anyhow::anyhow!("{}: {e}", xml_path.display()))?;
@@ -184,7 +196,9 @@ fn pack_one(krate: &str, xml_path: &Path, doc_path: &Path, out: &Path, plats: &[
     let mut links = Vec::new();
     for &p in plats {
         let path = p.artifact(krate);
-        let bin = std::fs::read(&path).with_context(|| format!("reading {} (build it first: bogie pack --platforms {})", path.display(), p.name()))?;
+        let bin = std::fs::read(&path).with_context(|| {
+            format!("reading {} (build it first: bogie pack --platforms {})", path.display(), p.name())
+        })?;
         let link = platforms::check(p, &bin, &id).with_context(|| format!("{}", path.display()))?;
         binaries.push((p.archive_path(&id), bin));
         links.push((p, link));
@@ -237,7 +251,11 @@ fn documentation(template: &str, md: &ModelDescription, links: &[(Platform, plat
             };
             let range = match (v.min, v.max) {
                 (None, None) => String::new(),
-                (a, b) => format!("[{}, {}]", a.map_or("−∞".into(), |x| x.to_string()), b.map_or("∞".into(), |x| x.to_string())),
+                (a, b) => format!(
+                    "[{}, {}]",
+                    a.map_or("−∞".into(), |x| x.to_string()),
+                    b.map_or("∞".into(), |x| x.to_string())
+                ),
             };
             let var = match v.variability {
                 Variability::Tunable => "tunable",
@@ -264,7 +282,18 @@ fn documentation(template: &str, md: &ModelDescription, links: &[(Platform, plat
             "{{LINKAGE}}",
             &links
                 .iter()
-                .map(|(p, l)| format!("<li><code>{}</code>: {}{}</li>", p.name(), esc(&l.needed.join(", ")), if l.min_version.is_empty() { String::new() } else { format!(" (needs {})", esc(&l.min_version)) }))
+                .map(|(p, l)| {
+                    format!(
+                        "<li><code>{}</code>: {}{}</li>",
+                        p.name(),
+                        esc(&l.needed.join(", ")),
+                        if l.min_version.is_empty() {
+                            String::new()
+                        } else {
+                            format!(" (needs {})", esc(&l.min_version))
+                        }
+                    )
+                })
                 .collect::<String>(),
         )
         .replace("{{PARAMETERS}}", &table(&|v| v.causality == Causality::Parameter))

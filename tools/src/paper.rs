@@ -61,8 +61,13 @@ pub fn run(a: &PaperArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let total = (TABLE2.len() * SPEEDS.len()) as u64;
     let pb = if a.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(total) };
-    pb.set_style(indicatif::ProgressStyle::with_template("paper [{bar:40}] {pos}/{len} runs {elapsed} {msg}").unwrap().progress_chars("=> "));
-    let sets: Vec<(String, String, f64)> = a.sets.iter().map(|(k, v)| ("detector".to_string(), k.clone(), *v)).collect();
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("paper [{bar:40}] {pos}/{len} runs {elapsed} {msg}")
+            .unwrap()
+            .progress_chars("=> "),
+    );
+    let sets: Vec<(String, String, f64)> =
+        a.sets.iter().map(|(k, v)| ("detector".to_string(), k.clone(), *v)).collect();
     let window = detector_parameter(&loaded, &sets, "window").context("the detector has no parameter 'window'")?;
     let mut ours = vec![[f64::NAN; 2]; TABLE2.len()];
     let mut curves: Vec<Vec<(String, Vec<(f64, f64)>)>> = vec![vec![], vec![]];

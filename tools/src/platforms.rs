@@ -153,10 +153,16 @@ fn rust_lld() -> Result<PathBuf> {
     let out = Command::new("rustc").args(["--print", "sysroot"]).output().context("running rustc --print sysroot")?;
     let sysroot = String::from_utf8_lossy(&out.stdout).trim().to_string();
     let host = Command::new("rustc").arg("-vV").output().context("running rustc -vV")?;
-    let host = String::from_utf8_lossy(&host.stdout).lines().find_map(|l| l.strip_prefix("host: ").map(str::to_string)).unwrap_or_default();
+    let host = String::from_utf8_lossy(&host.stdout)
+        .lines()
+        .find_map(|l| l.strip_prefix("host: ").map(str::to_string))
+        .unwrap_or_default();
     let lld = Path::new(&sysroot).join("lib/rustlib").join(host).join("bin/rust-lld");
     if !lld.is_file() {
-        bail!("darwin64: rust-lld not found at {} (rustup component add rust-std, or reinstall the toolchain)", lld.display());
+        bail!(
+            "darwin64: rust-lld not found at {} (rustup component add rust-std, or reinstall the toolchain)",
+            lld.display()
+        );
     }
     Ok(lld)
 }
@@ -167,12 +173,22 @@ pub fn preflight(platforms: &[Platform]) -> Result<()> {
     let targets = installed_targets();
     for &p in platforms {
         if !targets.iter().any(|t| t == p.rust_target()) {
-            bail!("{}: Rust target {} is not installed: rustup target add {}", p.name(), p.rust_target(), p.rust_target());
+            bail!(
+                "{}: Rust target {} is not installed: rustup target add {}",
+                p.name(),
+                p.rust_target(),
+                p.rust_target()
+            );
         }
         match p {
             Platform::Linux64 | Platform::Darwin64 => {
                 if !zig_venv().join("bin/cargo-zigbuild").is_file() || !zig_venv().join("bin/python-zig").is_file() {
-                    bail!("{}: cargo-zigbuild and zig not found in {}: {}", p.name(), zig_venv().display(), zig_install_hint());
+                    bail!(
+                        "{}: cargo-zigbuild and zig not found in {}: {}",
+                        p.name(),
+                        zig_venv().display(),
+                        zig_install_hint()
+                    );
                 }
                 let root = crate::pack::workspace_root();
                 if zig_venv().starts_with(&root) {
@@ -230,7 +246,11 @@ fn configure(p: Platform, cmd: &mut Command) -> Result<()> {
 /// targets that lld's TAPI reader refuses (the x86_64 symbols are untouched), as
 /// libSystem, libc and libm (on macOS all three are libSystem).
 fn darwin_sdk() -> Result<PathBuf> {
-    let out = Command::new(zig_venv().join("bin/python-zig")).arg("env").current_dir(zig_venv()).output().context("running zig env")?;
+    let out = Command::new(zig_venv().join("bin/python-zig"))
+        .arg("env")
+        .current_dir(zig_venv())
+        .output()
+        .context("running zig env")?;
     let env = String::from_utf8_lossy(&out.stdout);
     // `zig env` prints JSON (older) or ZON (newer): find the lib_dir value either way.
     let lib = env
@@ -285,7 +305,8 @@ pub fn build(p: Platform, crates: &[(&str, &str)], kind: &str) -> Result<f64> {
     for (krate, _) in crates {
         cmd.args(["-p", krate]);
     }
-    let names: Vec<String> = crates.iter().map(|(k, id)| format!("lib{}.dylib={id}.dylib", k.replace('-', "_"))).collect();
+    let names: Vec<String> =
+        crates.iter().map(|(k, id)| format!("lib{}.dylib={id}.dylib", k.replace('-', "_"))).collect();
     cmd.env("BOGIE_DARWIN_INSTALL_NAMES", names.join(","));
     configure(p, &mut cmd)?;
     let st = cmd.status().with_context(|| format!("running cargo for {}", p.name()))?;
@@ -304,9 +325,19 @@ pub struct Linkage {
 }
 
 /// Shared libraries a linux64 binary may need: glibc's own and libgcc_s.
-pub const ELF_ALLOWED_NEEDED: &[&str] = &["libc.so.6", "libm.so.6", "libpthread.so.0", "libdl.so.2", "librt.so.1", "libgcc_s.so.1", "ld-linux-x86-64.so.2"];
+pub const ELF_ALLOWED_NEEDED: &[&str] =
+    &["libc.so.6", "libm.so.6", "libpthread.so.0", "libdl.so.2", "librt.so.1", "libgcc_s.so.1", "ld-linux-x86-64.so.2"];
 /// DLLs a win64 binary may import: Windows' own (no MinGW runtime DLLs).
-pub const PE_ALLOWED: &[&str] = &["kernel32.dll", "ntdll.dll", "msvcrt.dll", "userenv.dll", "ws2_32.dll", "bcryptprimitives.dll", "api-ms-win-core-synch-l1-2-0.dll", "advapi32.dll"];
+pub const PE_ALLOWED: &[&str] = &[
+    "kernel32.dll",
+    "ntdll.dll",
+    "msvcrt.dll",
+    "userenv.dll",
+    "ws2_32.dll",
+    "bcryptprimitives.dll",
+    "api-ms-win-core-synch-l1-2-0.dll",
+    "advapi32.dll",
+];
 
 /// The inexact libm functions: a binary that imports one of these from the platform
 /// would give results that depend on the C library it runs with. (Not listed, so
@@ -314,14 +345,20 @@ pub const PE_ALLOWED: &[&str] = &["kernel32.dll", "ntdll.dll", "msvcrt.dll", "us
 /// and exp2, log2, which nalgebra's matrix exponential calls only to form 2^-s for an
 /// integer s and to choose s by `ceil(log2(..))`.)
 pub const INEXACT_MATH: &[&str] = &[
-    "sin", "cos", "tan", "sincos", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh", "exp", "expm1", "log", "log10", "log1p", "pow",
-    "hypot", "cbrt", "erf", "erfc", "tgamma", "lgamma", "_hypot",
+    "sin", "cos", "tan", "sincos", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh",
+    "exp", "expm1", "log", "log10", "log1p", "pow", "hypot", "cbrt", "erf", "erfc", "tgamma", "lgamma", "_hypot",
 ];
 
 fn check_math(p: Platform, imports: &[String]) -> Result<()> {
-    let bad: Vec<&String> = imports.iter().filter(|s| INEXACT_MATH.contains(&s.trim_start_matches(if p == Platform::Darwin64 { "_" } else { "" }))).collect();
+    let bad: Vec<&String> = imports
+        .iter()
+        .filter(|s| INEXACT_MATH.contains(&s.trim_start_matches(if p == Platform::Darwin64 { "_" } else { "" })))
+        .collect();
     if !bad.is_empty() {
-        bail!("{}: imports the platform's {bad:?}: results would depend on its C library (use the libm crate)", p.name());
+        bail!(
+            "{}: imports the platform's {bad:?}: results would depend on its C library (use the libm crate)",
+            p.name()
+        );
     }
     Ok(())
 }
@@ -332,7 +369,9 @@ pub fn check(p: Platform, bytes: &[u8], id: &str) -> Result<Linkage> {
     let obj = Object::parse(bytes).context("parsing the binary")?;
     match (p, obj) {
         (Platform::Linux64, Object::Elf(elf)) => {
-            if elf.header.e_machine != goblin::elf::header::EM_X86_64 || elf.header.e_type != goblin::elf::header::ET_DYN {
+            if elf.header.e_machine != goblin::elf::header::EM_X86_64
+                || elf.header.e_type != goblin::elf::header::ET_DYN
+            {
                 bail!("linux64: not an x86-64 shared object");
             }
             let needed: Vec<String> = elf.libraries.iter().map(|s| s.to_string()).collect();
@@ -354,8 +393,13 @@ pub fn check(p: Platform, bytes: &[u8], id: &str) -> Result<Linkage> {
             if newest > GLIBC_MIN {
                 bail!("linux64: needs GLIBC_{}.{}, newer than {}.{}", newest.0, newest.1, GLIBC_MIN.0, GLIBC_MIN.1);
             }
-            let imports: Vec<String> =
-                elf.dynsyms.iter().filter(|s| s.is_import()).filter_map(|s| elf.dynstrtab.get_at(s.st_name)).map(str::to_string).collect();
+            let imports: Vec<String> = elf
+                .dynsyms
+                .iter()
+                .filter(|s| s.is_import())
+                .filter_map(|s| elf.dynstrtab.get_at(s.st_name))
+                .map(str::to_string)
+                .collect();
             check_math(p, &imports)?;
             Ok(Linkage { needed, min_version: format!("GLIBC_{}.{}", newest.0, newest.1) })
         }
@@ -364,7 +408,8 @@ pub fn check(p: Platform, bytes: &[u8], id: &str) -> Result<Linkage> {
                 bail!("win64: not a 64-bit DLL");
             }
             let needed: Vec<String> = pe.libraries.iter().map(|s| s.to_string()).collect();
-            let extra: Vec<&String> = needed.iter().filter(|n| !PE_ALLOWED.contains(&n.to_ascii_lowercase().as_str())).collect();
+            let extra: Vec<&String> =
+                needed.iter().filter(|n| !PE_ALLOWED.contains(&n.to_ascii_lowercase().as_str())).collect();
             if !extra.is_empty() {
                 bail!("win64: imports {extra:?}: the DLL may only depend on Windows' own DLLs");
             }
@@ -374,7 +419,9 @@ pub fn check(p: Platform, bytes: &[u8], id: &str) -> Result<Linkage> {
             Ok(Linkage { needed, min_version: String::new() })
         }
         (Platform::Darwin64, Object::Mach(goblin::mach::Mach::Binary(m))) => {
-            if m.header.filetype != goblin::mach::header::MH_DYLIB || m.header.cputype != goblin::mach::constants::cputype::CPU_TYPE_X86_64 {
+            if m.header.filetype != goblin::mach::header::MH_DYLIB
+                || m.header.cputype != goblin::mach::constants::cputype::CPU_TYPE_X86_64
+            {
                 bail!("darwin64: not an x86_64 Mach-O dylib");
             }
             let libs: Vec<String> = m.libs.iter().skip(1).map(|s| s.to_string()).collect(); // libs[0] is "self"
@@ -385,9 +432,11 @@ pub fn check(p: Platform, bytes: &[u8], id: &str) -> Result<Linkage> {
             if m.name != Some(want.as_str()) {
                 bail!("darwin64: install name {:?}, expected {want}", m.name);
             }
-            let imports: Vec<String> = m.imports().context("darwin64: bind info")?.iter().map(|i| i.name.to_string()).collect();
+            let imports: Vec<String> =
+                m.imports().context("darwin64: bind info")?.iter().map(|i| i.name.to_string()).collect();
             check_math(p, &imports)?;
-            let exports: Vec<String> = m.exports().context("darwin64: export trie")?.into_iter().map(|e| e.name).collect();
+            let exports: Vec<String> =
+                m.exports().context("darwin64: export trie")?.into_iter().map(|e| e.name).collect();
             check_exports(p, exports, true)?;
             Ok(Linkage { needed: libs, min_version: format!("macOS {MACOS_MIN}") })
         }
@@ -397,7 +446,8 @@ pub fn check(p: Platform, bytes: &[u8], id: &str) -> Result<Linkage> {
 
 /// darwin64 (`only`): exports exactly the FMI functions; otherwise at least them.
 fn check_exports(p: Platform, exports: Vec<String>, only: bool) -> Result<()> {
-    let names: Vec<&str> = exports.iter().map(|e| e.strip_prefix('_').filter(|_| p == Platform::Darwin64).unwrap_or(e)).collect();
+    let names: Vec<&str> =
+        exports.iter().map(|e| e.strip_prefix('_').filter(|_| p == Platform::Darwin64).unwrap_or(e)).collect();
     for f in ["fmi2Instantiate", "fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2FreeInstance", "fmi2GetVersion"] {
         if !names.contains(&f) {
             bail!("{}: does not export {f}", p.name());
@@ -406,7 +456,12 @@ fn check_exports(p: Platform, exports: Vec<String>, only: bool) -> Result<()> {
     if only {
         let other: Vec<&&str> = names.iter().filter(|n| !n.starts_with("fmi2")).collect();
         if !other.is_empty() {
-            bail!("{}: exports {} symbols besides fmi2*, e.g. {:?}", p.name(), other.len(), &other[..other.len().min(3)]);
+            bail!(
+                "{}: exports {} symbols besides fmi2*, e.g. {:?}",
+                p.name(),
+                other.len(),
+                &other[..other.len().min(3)]
+            );
         }
     }
     Ok(())

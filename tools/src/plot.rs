@@ -31,7 +31,17 @@ pub struct Panel<'a> {
 
 impl<'a> Panel<'a> {
     pub fn new(title: impl Into<String>, y_label: &'a str, series: Vec<Series<'a>>) -> Self {
-        Panel { title: title.into(), y_label, series, log_y: false, shade_below: None, markers: vec![], y_range: None, x_range: None, legend: SeriesLabelPosition::UpperRight }
+        Panel {
+            title: title.into(),
+            y_label,
+            series,
+            log_y: false,
+            shade_below: None,
+            markers: vec![],
+            y_range: None,
+            x_range: None,
+            legend: SeriesLabelPosition::UpperRight,
+        }
     }
 }
 
@@ -59,7 +69,11 @@ pub fn figure(path: &Path, x_label: &str, panels: &[Panel]) -> Result<()> {
     root.fill(&WHITE).map_err(err)?;
     let areas = root.split_evenly((panels.len(), 1));
     for (p, area) in panels.iter().zip(areas.iter()) {
-        let pts = p.series.iter().flat_map(|s| s.points.iter()).filter(|(x, y)| x.is_finite() && y.is_finite() && (!p.log_y || *y > 0.0));
+        let pts = p
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(|(x, y)| x.is_finite() && y.is_finite() && (!p.log_y || *y > 0.0));
         let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
         for &(x, y) in pts {
             x0 = x0.min(x);
@@ -90,19 +104,30 @@ pub fn figure(path: &Path, x_label: &str, panels: &[Panel]) -> Result<()> {
         macro_rules! draw {
             ($chart:expr) => {{
                 let mut c = $chart;
-                c.configure_mesh().x_desc(x_label).y_desc(p.y_label).y_label_formatter(&|y: &f64| fmt_tick(*y, p.log_y)).draw().map_err(err)?;
+                c.configure_mesh()
+                    .x_desc(x_label)
+                    .y_desc(p.y_label)
+                    .y_label_formatter(&|y: &f64| fmt_tick(*y, p.log_y))
+                    .draw()
+                    .map_err(err)?;
                 if let Some((s, label)) = p.shade_below {
-                    c.draw_series(std::iter::once(Rectangle::new([(x0, y0), (x1, s)], RGBColor(255, 200, 200).mix(0.5).filled())))
-                        .map_err(err)?
-                        .label(label)
-                        .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], RGBColor(255, 200, 200).filled()));
+                    c.draw_series(std::iter::once(Rectangle::new(
+                        [(x0, y0), (x1, s)],
+                        RGBColor(255, 200, 200).mix(0.5).filled(),
+                    )))
+                    .map_err(err)?
+                    .label(label)
+                    .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], RGBColor(255, 200, 200).filled()));
                 }
                 for (i, s) in p.series.iter().enumerate() {
                     let col = COLORS[i % COLORS.len()];
-                    c.draw_series(LineSeries::new(s.points.iter().copied().filter(|(_, y)| y.is_finite() && (!p.log_y || *y > 0.0)), col.stroke_width(1)))
-                        .map_err(err)?
-                        .label(s.label)
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], col.stroke_width(2)));
+                    c.draw_series(LineSeries::new(
+                        s.points.iter().copied().filter(|(_, y)| y.is_finite() && (!p.log_y || *y > 0.0)),
+                        col.stroke_width(1),
+                    ))
+                    .map_err(err)?
+                    .label(s.label)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], col.stroke_width(2)));
                 }
                 for (i, (x, label)) in p.markers.iter().enumerate() {
                     let col = if i % 2 == 0 { BLACK } else { RGBColor(200, 0, 0) };
@@ -111,7 +136,12 @@ pub fn figure(path: &Path, x_label: &str, panels: &[Panel]) -> Result<()> {
                         .label(label.as_str())
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], col.stroke_width(2)));
                 }
-                c.configure_series_labels().position(p.legend.clone()).background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(err)?;
+                c.configure_series_labels()
+                    .position(p.legend.clone())
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .draw()
+                    .map_err(err)?;
             }};
         }
         if p.log_y {
@@ -140,7 +170,8 @@ fn fmt_tick(y: f64, log: bool) -> String {
 pub fn welch(x: &[f64], fs: f64, nfft: usize, f_max: f64) -> Vec<(f64, f64)> {
     use rustfft::{num_complex::Complex, FftPlanner};
     let nfft = nfft.min(x.len()).max(8);
-    let w: Vec<f64> = (0..nfft).map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / nfft as f64).cos()).collect();
+    let w: Vec<f64> =
+        (0..nfft).map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / nfft as f64).cos()).collect();
     let u: f64 = w.iter().map(|v| v * v).sum::<f64>() * fs;
     let fft = FftPlanner::new().plan_fft_forward(nfft);
     let mut acc = vec![0.0; nfft / 2 + 1];

@@ -50,7 +50,16 @@ pub fn run(a: &RecordArgs) -> Result<()> {
         }
     }
     let setup = a.vehicle.setup()?;
-    let spec = RunSpec { speed_kmh: a.speed, d1: a.d1, d2: a.d2, onset: a.onset, seed: a.seed, duration: a.duration, fs: a.fs, nuisance: !a.clean };
+    let spec = RunSpec {
+        speed_kmh: a.speed,
+        d1: a.d1,
+        d2: a.d2,
+        onset: a.onset,
+        seed: a.seed,
+        duration: a.duration,
+        fs: a.fs,
+        nuisance: !a.clean,
+    };
     let (a1, a2) = simulate(&setup, &spec)?;
     let f = std::fs::File::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let mut w = std::io::BufWriter::new(f);
@@ -60,6 +69,16 @@ pub fn run(a: &RecordArgs) -> Result<()> {
         writeln!(w, "{},{x:e},{y:e},{v}", i as f64 / a.fs)?;
     }
     w.flush()?;
-    println!("wrote {} ({} samples at {} Hz, {} km/h, seed {}, d = {}/{}{})", a.out.display(), a1.len(), a.fs, a.speed, a.seed, a.d1, a.d2, if a.clean { ", clean" } else { ", with sensor noise and wheel lines" });
+    println!(
+        "wrote {} ({} samples at {} Hz, {} km/h, seed {}, d = {}/{}{})",
+        a.out.display(),
+        a1.len(),
+        a.fs,
+        a.speed,
+        a.seed,
+        a.d1,
+        a.d2,
+        if a.clean { ", clean" } else { ", with sensor noise and wheel lines" }
+    );
     Ok(())
 }

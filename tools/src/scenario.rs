@@ -74,7 +74,9 @@ fn checked(info: &ModelInfo, element: &str, name: &str, value: &str) -> Result<f
     }
     let x: f64 = match v.ty {
         VarType::Real => value.trim().parse().map_err(|_| anyhow!("{element}.{name} = {value}: not a number"))?,
-        VarType::Integer => value.trim().parse::<i32>().map_err(|_| anyhow!("{element}.{name} = {value}: {name} is an Integer"))? as f64,
+        VarType::Integer => {
+            value.trim().parse::<i32>().map_err(|_| anyhow!("{element}.{name} = {value}: {name} is an Integer"))? as f64
+        }
         VarType::Boolean => match value.trim().to_ascii_lowercase().as_str() {
             "true" | "1" => 1.0,
             "false" | "0" => 0.0,
@@ -98,7 +100,8 @@ impl Setup {
     /// Adds one `ELEMENT.NAME=VALUE` (a bare NAME goes to BogieTrack if it has it,
     /// else to CccDetector).
     pub fn set(&mut self, assignment: &str) -> Result<()> {
-        let (k, v) = assignment.split_once('=').ok_or_else(|| anyhow!("--set {assignment}: expected ELEMENT.NAME=VALUE"))?;
+        let (k, v) =
+            assignment.split_once('=').ok_or_else(|| anyhow!("--set {assignment}: expected ELEMENT.NAME=VALUE"))?;
         self.set_value(k.trim(), v.trim())
     }
 
@@ -201,7 +204,11 @@ impl Setup {
         }
         let b: Vec<String> = self.bogie.iter().map(|(n, x)| format!("{n}={x}")).collect();
         let d: Vec<String> = self.detector.iter().map(|(n, x)| format!("{n}={x}")).collect();
-        format!("bogie: {}; detector: {}", if b.is_empty() { "defaults".into() } else { b.join(" ") }, if d.is_empty() { "defaults".into() } else { d.join(" ") })
+        format!(
+            "bogie: {}; detector: {}",
+            if b.is_empty() { "defaults".into() } else { b.join(" ") },
+            if d.is_empty() { "defaults".into() } else { d.join(" ") }
+        )
     }
 }
 
@@ -288,12 +295,11 @@ pub fn simulate(setup: &Setup, spec: &RunSpec) -> Result<(Vec<f64>, Vec<f64>)> {
 /// Sensor noise and out-of-roundness lines of a wheel of diameter `wheel` (m; none
 /// if 0), seeded by the record's speed, seed and failure degrees.
 pub fn add_nuisance(a1: &mut [f64], a2: &mut [f64], spec: &RunSpec, wheel: f64) {
-    let mut g = Mix(
-        0x5EED_0000 ^ (spec.seed as u64) << 20
-            ^ (spec.speed_kmh * 10.0) as u64
-            ^ ((spec.d1 * 100.0) as u64) << 40
-            ^ ((spec.d2 * 100.0) as u64) << 48,
-    );
+    let mut g = Mix(0x5EED_0000
+        ^ (spec.seed as u64) << 20
+        ^ (spec.speed_kmh * 10.0) as u64
+        ^ ((spec.d1 * 100.0) as u64) << 40
+        ^ ((spec.d2 * 100.0) as u64) << 48);
     let v = spec.speed_kmh / 3.6;
     let fw = if wheel > 0.0 { v / (std::f64::consts::PI * wheel) } else { 0.0 };
     let h = 1.0 / spec.fs;

@@ -80,7 +80,8 @@ fn parse_failure(s: &str) -> Result<Failure, String> {
         return Err(format!("axle {axle}: the bogie has axles 1 and 2"));
     }
     let (d, t) = rest.split_once('@').map(|(d, t)| (d, Some(t))).unwrap_or((rest, None));
-    let mut degree: f64 = d.trim().trim_end_matches('%').parse().map_err(|_| format!("failure degree '{d}' is not a number"))?;
+    let mut degree: f64 =
+        d.trim().trim_end_matches('%').parse().map_err(|_| format!("failure degree '{d}' is not a number"))?;
     if d.trim().ends_with('%') || degree > 1.0 {
         degree /= 100.0; // 70 means 70 %
     }
@@ -88,7 +89,11 @@ fn parse_failure(s: &str) -> Result<Failure, String> {
         return Err(format!("failure degree {d} is outside 0–1 (or 0–100 %)"));
     }
     let time = match t {
-        Some(t) => t.trim().trim_end_matches('s').parse::<f64>().map_err(|_| format!("time '{t}' is not a number of seconds"))?,
+        Some(t) => t
+            .trim()
+            .trim_end_matches('s')
+            .parse::<f64>()
+            .map_err(|_| format!("time '{t}' is not a number of seconds"))?,
         None => 0.0,
     };
     if !(time >= 0.0 && time.is_finite()) {
@@ -137,17 +142,27 @@ impl Speed {
     }
 
     pub fn read_profile(path: &Path) -> Result<Speed> {
-        let mut rd = csv::ReaderBuilder::new().trim(csv::Trim::All).from_path(path).with_context(|| format!("reading {}", path.display()))?;
+        let mut rd = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_path(path)
+            .with_context(|| format!("reading {}", path.display()))?;
         let h = rd.headers()?.clone();
         let col = |n: &str| h.iter().position(|c| c.eq_ignore_ascii_case(n));
         let (Some(ti), Some(vi)) = (col("time"), col("speed")) else {
-            bail!("{}: a speed profile needs the columns 'time' (s) and 'speed' (km/h); found {:?}", path.display(), h.iter().collect::<Vec<_>>());
+            bail!(
+                "{}: a speed profile needs the columns 'time' (s) and 'speed' (km/h); found {:?}",
+                path.display(),
+                h.iter().collect::<Vec<_>>()
+            );
         };
         let mut p: Vec<(f64, f64)> = Vec::new();
         for (i, r) in rd.records().enumerate() {
             let r = r?;
             let num = |k: usize| -> Result<f64> {
-                r.get(k).and_then(|s| s.parse::<f64>().ok()).filter(|x| x.is_finite()).ok_or_else(|| anyhow!("{}: line {}: not a number", path.display(), i + 2))
+                r.get(k)
+                    .and_then(|s| s.parse::<f64>().ok())
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| anyhow!("{}: line {}: not a number", path.display(), i + 2))
             };
             let (t, v) = (num(ti)?, num(vi)?);
             if v < 0.0 {
@@ -196,11 +211,7 @@ pub struct Run {
 impl Run {
     /// Index of an output in a row (rows hold the outputs; the time is kept apart).
     pub fn col(&self, name: &str) -> Result<usize> {
-        self.columns
-            .iter()
-            .skip(1)
-            .position(|c| c == name)
-            .ok_or_else(|| anyhow!("no output {name} in the results"))
+        self.columns.iter().skip(1).position(|c| c == name).ok_or_else(|| anyhow!("no output {name} in the results"))
     }
     pub fn series(&self, name: &str) -> Result<Vec<f64>> {
         let i = self.col(name)?;
@@ -297,7 +308,12 @@ impl Loaded {
             .failures
             .iter()
             .filter(|f| f.time > 0.0)
-            .map(|f| Event { time: f.time, element: "bogie".into(), variable: format!("damper{}_failure", f.axle), value: Value::Real(f.degree) })
+            .map(|f| Event {
+                time: f.time,
+                element: "bogie".into(),
+                variable: format!("damper{}_failure", f.axle),
+                value: Value::Real(f.degree),
+            })
             .chain(sc.events.iter().cloned())
             .collect();
         let mut sys = System::new(&elements, &self.ssd.connections, signals, events)?;
@@ -318,7 +334,14 @@ impl Loaded {
         let r = sys.run(&exp, &mut rec as &mut dyn Recorder, progress);
         let mut columns = vec!["time".to_string()];
         columns.extend(sys.columns.iter().cloned());
-        Ok(Run { columns, kinds: sys.kinds.clone(), rows: rec.rows, string_columns: vec![], texts: vec![], error: r.err() })
+        Ok(Run {
+            columns,
+            kinds: sys.kinds.clone(),
+            rows: rec.rows,
+            string_columns: vec![],
+            texts: vec![],
+            error: r.err(),
+        })
     }
 }
 
@@ -343,7 +366,17 @@ pub fn scenario_of(a: &SimulateArgs) -> Result<Scenario> {
             k as usize
         }
     };
-    Ok(Scenario { speed, failures: a.failures.clone(), seed: a.seed, eta_adm: a.eta_adm, duration: a.duration, step: a.step, every, sets: a.sets.clone(), events: vec![] })
+    Ok(Scenario {
+        speed,
+        failures: a.failures.clone(),
+        seed: a.seed,
+        eta_adm: a.eta_adm,
+        duration: a.duration,
+        step: a.step,
+        every,
+        sets: a.sets.clone(),
+        events: vec![],
+    })
 }
 
 /// Writes the rows as CSV, each cell in its type's natural form: Reals as the
@@ -417,10 +450,19 @@ impl Verdict {
 pub fn plots(dir: &Path, run: &Run, sc: &Scenario, limits: &Limits) -> Result<()> {
     let t = run.times();
     let pts = |name: &str| -> Result<Vec<(f64, f64)>> { Ok(t.iter().copied().zip(run.series(name)?).collect()) };
-    let onset: Vec<(f64, String)> = sc.failures.iter().map(|f| (f.time, format!("damper {} fails ({:.0} %)", f.axle, 100.0 * f.degree))).collect();
-    let mut p1 = Panel::new("bogie frame acceleration above axle 1 (a_b1)", "m/s²", vec![Series { label: "a_b1", points: pts("bogie.a_b1")? }]);
+    let onset: Vec<(f64, String)> =
+        sc.failures.iter().map(|f| (f.time, format!("damper {} fails ({:.0} %)", f.axle, 100.0 * f.degree))).collect();
+    let mut p1 = Panel::new(
+        "bogie frame acceleration above axle 1 (a_b1)",
+        "m/s²",
+        vec![Series { label: "a_b1", points: pts("bogie.a_b1")? }],
+    );
     p1.markers = onset.clone();
-    let mut p2 = Panel::new("bogie frame acceleration above axle 2 (a_b2)", "m/s²", vec![Series { label: "a_b2", points: pts("bogie.a_b2")? }]);
+    let mut p2 = Panel::new(
+        "bogie frame acceleration above axle 2 (a_b2)",
+        "m/s²",
+        vec![Series { label: "a_b2", points: pts("bogie.a_b2")? }],
+    );
     p2.markers = onset.clone();
     plot::figure(&dir.join("accelerations.svg"), "time (s)", &[p1, p2])?;
     let dt = if t.len() > 1 { t[1] - t[0] } else { sc.step };
@@ -438,7 +480,12 @@ pub fn plots(dir: &Path, run: &Run, sc: &Scenario, limits: &Limits) -> Result<()
     plot::figure(&dir.join("spectra.svg"), "frequency (Hz)", &[sp])?;
     let valid = run.series("detector.valid")?;
     let mask = |name: &str| -> Result<Vec<(f64, f64)>> {
-        Ok(t.iter().copied().zip(run.series(name)?).zip(&valid).map(|((t, c), v)| (t, if *v != 0.0 { c } else { f64::NAN })).collect())
+        Ok(t.iter()
+            .copied()
+            .zip(run.series(name)?)
+            .zip(&valid)
+            .map(|((t, c), v)| (t, if *v != 0.0 { c } else { f64::NAN }))
+            .collect())
     };
     let span = Some((t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(1.0)));
     let mut series = vec![Series { label: "CCC at τ = −2a_b/V", points: mask("detector.ccc")? }];
@@ -480,7 +527,11 @@ pub fn progress_bar(quiet: bool, label: &str) -> Box<dyn FnMut(u64, u64)> {
         return Box::new(|_, _| {});
     }
     let pb = indicatif::ProgressBar::new(1);
-    pb.set_style(indicatif::ProgressStyle::with_template("{prefix} [{bar:40}] {percent:>3}% {elapsed}").unwrap().progress_chars("=> "));
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{prefix} [{bar:40}] {percent:>3}% {elapsed}")
+            .unwrap()
+            .progress_chars("=> "),
+    );
     pb.set_prefix(label.to_string());
     Box::new(move |k, n| {
         pb.set_length(n);
@@ -504,22 +555,45 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     write_csv(&csv_path, &run)?;
     if let Some(e) = run.error {
         let last = run.rows.last().map(|r| r.0).unwrap_or(0.0);
-        return Err(e.context(format!("the run stopped; {} rows up to t = {last} s kept in {}", run.rows.len(), csv_path.display())));
+        return Err(e.context(format!(
+            "the run stopped; {} rows up to t = {last} s kept in {}",
+            run.rows.len(),
+            csv_path.display()
+        )));
     }
     plots(&a.out, &run, &sc, &limits_of(&loaded, &sc))?;
     let v = verdict(&run)?;
     let mut s = String::new();
     let speed = match &sc.speed {
         Speed::Constant(v) => format!("{:.1} km/h", v * 3.6),
-        Speed::Profile(p) => format!("profile {:.1}–{:.1} km/h", p.iter().map(|x| x.1).fold(f64::INFINITY, f64::min) * 3.6, p.iter().map(|x| x.1).fold(0.0, f64::max) * 3.6),
+        Speed::Profile(p) => format!(
+            "profile {:.1}–{:.1} km/h",
+            p.iter().map(|x| x.1).fold(f64::INFINITY, f64::min) * 3.6,
+            p.iter().map(|x| x.1).fold(0.0, f64::max) * 3.6
+        ),
     };
-    let fails: Vec<String> = sc.failures.iter().map(|f| format!("axle {} {:.0} % from {} s", f.axle, 100.0 * f.degree, f.time)).collect();
-    s += &format!("scenario  : {speed}, {} s, step {} s, track seed {}, failures: {}\n", sc.duration, sc.step, sc.seed.map(|s| s.to_string()).unwrap_or_else(|| seed_of(&loaded)), if fails.is_empty() { "none".into() } else { fails.join(", ") });
+    let fails: Vec<String> =
+        sc.failures.iter().map(|f| format!("axle {} {:.0} % from {} s", f.axle, 100.0 * f.degree, f.time)).collect();
+    s += &format!(
+        "scenario  : {speed}, {} s, step {} s, track seed {}, failures: {}\n",
+        sc.duration,
+        sc.step,
+        sc.seed.map(|s| s.to_string()).unwrap_or_else(|| seed_of(&loaded)),
+        if fails.is_empty() { "none".into() } else { fails.join(", ") }
+    );
     s += &format!("RMS       : a_b1 {:.3} m/s², a_b2 {:.3} m/s²\n", v.rms.0, v.rms.1);
-    s += &format!("mean CCC  : {}\n", v.mean_ccc.map(|c| format!("{c:.3} (over valid windows)")).unwrap_or("no valid window".into()));
+    s += &format!(
+        "mean CCC  : {}\n",
+        v.mean_ccc.map(|c| format!("{c:.3} (over valid windows)")).unwrap_or("no valid window".into())
+    );
     s += &format!("verdict   : {}\n", v.text());
     s += &format!("alarm     : {}\n", v.alarm.map(|t| format!("at t = {t:.2} s")).unwrap_or("none".into()));
-    s += &format!("results   : {} ({} rows), accelerations.svg, spectra.svg, ccc.svg in {}\n", csv_path.display(), run.rows.len(), a.out.display());
+    s += &format!(
+        "results   : {} ({} rows), accelerations.svg, spectra.svg, ccc.svg in {}\n",
+        csv_path.display(),
+        run.rows.len(),
+        a.out.display()
+    );
     s += &format!("wall time : {wall:.2} s ({:.0}× real time)\n", sc.duration / wall);
     std::fs::write(a.out.join("summary.txt"), &s)?;
     print!("{s}");
@@ -529,8 +603,11 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
 /// The track seed the system's bogie runs with when --seed is not given.
 fn seed_of(loaded: &Loaded) -> String {
     let bogie = loaded.ssd.components.iter().position(|c| c.name == "bogie");
-    let bound = bogie.and_then(|i| loaded.ssd.components[i].parameters.iter().find(|(n, _)| n == "track.seed").map(|(_, v)| v.as_f64()));
-    let start = bogie.and_then(|i| loaded.fmus[i].var("track.seed").ok()).and_then(|v| v.start.as_ref()).map(|v| v.as_f64());
+    let bound = bogie.and_then(|i| {
+        loaded.ssd.components[i].parameters.iter().find(|(n, _)| n == "track.seed").map(|(_, v)| v.as_f64())
+    });
+    let start =
+        bogie.and_then(|i| loaded.fmus[i].var("track.seed").ok()).and_then(|v| v.start.as_ref()).map(|v| v.as_f64());
     bound.or(start).map(|s| format!("{s}")).unwrap_or_else(|| "?".into())
 }
 
@@ -554,7 +631,10 @@ pub fn detector_parameter(loaded: &Loaded, sets: &[(String, String, f64)], name:
 }
 
 pub fn limits_of(loaded: &Loaded, sc: &Scenario) -> Limits {
-    Limits { threshold: detector_parameter(loaded, &sc.sets, "threshold"), bare_limit: detector_parameter(loaded, &sc.sets, "bare_limit") }
+    Limits {
+        threshold: detector_parameter(loaded, &sc.sets, "threshold"),
+        bare_limit: detector_parameter(loaded, &sc.sets, "bare_limit"),
+    }
 }
 
 #[cfg(test)]

@@ -13,8 +13,8 @@ use anyhow::{anyhow, bail, Context, Result};
 
 use crate::{
     fmu::{check_archive, Value},
-    pack::esc,
     master::Connection,
+    pack::esc,
 };
 
 pub const SSD: &str = "SystemStructure.ssd";
@@ -42,7 +42,8 @@ pub struct Ssd {
 /// The annotation type and namespace OSP libcosim reads its algorithm from.
 pub const OSP: (&str, &str) = ("com.opensimulationplatform", "http://opensimulationplatform.com/SSP/OSPAnnotations");
 /// The annotation type and namespace of OMSimulator.
-pub const OMS: (&str, &str) = ("org.openmodelica", "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd");
+pub const OMS: (&str, &str) =
+    ("org.openmodelica", "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd");
 
 /// The monitoring system (the connections users' masters rely on).
 pub fn monitoring_system(speed: f64) -> Ssd {
@@ -60,7 +61,11 @@ pub fn monitoring_system(speed: f64) -> Ssd {
                     ("track.seed".into(), Value::Integer(1)),
                 ],
             },
-            Component { name: "detector".into(), source: "resources/CccDetector.fmu".into(), parameters: vec![("V".into(), Value::Real(speed))] },
+            Component {
+                name: "detector".into(),
+                source: "resources/CccDetector.fmu".into(),
+                parameters: vec![("V".into(), Value::Real(speed))],
+            },
         ],
         connections: vec![conn("bogie", "a_b1", "detector", "a1"), conn("bogie", "a_b2", "detector", "a2")],
         start: 0.0,
@@ -81,7 +86,8 @@ pub fn connectors_of(ssd: &Ssd, component: &str, fmu: &crate::fmu::Fmu) -> Vec<C
         Kind::Boolean => "Boolean",
         _ => "Integer",
     };
-    let mut out: Vec<Connector> = fmu.outputs().filter(|v| v.kind != Kind::String).map(|v| (v.name.clone(), ty(v.kind), "output")).collect();
+    let mut out: Vec<Connector> =
+        fmu.outputs().filter(|v| v.kind != Kind::String).map(|v| (v.name.clone(), ty(v.kind), "output")).collect();
     for c in ssd.connections.iter().filter(|c| c.to.0 == component) {
         if let Ok(v) = fmu.var(&c.to.1) {
             out.push((v.name.clone(), ty(v.kind), "input"));
@@ -112,12 +118,18 @@ pub fn ssd_xml(ssd: &Ssd, connectors: &[Vec<Connector>]) -> String {
             esc(&c.source)
         );
         for (name, ty, kind) in conns {
-            x += &format!("          <ssd:Connector name=\"{}\" kind=\"{kind}\"><ssc:{ty}/></ssd:Connector>\n", esc(name));
+            x += &format!(
+                "          <ssd:Connector name=\"{}\" kind=\"{kind}\"><ssc:{ty}/></ssd:Connector>\n",
+                esc(name)
+            );
         }
-    x += "        </ssd:Connectors>\n";
+        x += "        </ssd:Connectors>\n";
         if !c.parameters.is_empty() {
             x += "        <ssd:ParameterBindings>\n          <ssd:ParameterBinding>\n            <ssd:ParameterValues>\n";
-            x += &format!("              <ssv:ParameterSet version=\"1.0\" name=\"{}\">\n                <ssv:Parameters>\n", esc(&c.name));
+            x += &format!(
+                "              <ssv:ParameterSet version=\"1.0\" name=\"{}\">\n                <ssv:Parameters>\n",
+                esc(&c.name)
+            );
             for (n, v) in &c.parameters {
                 let val = match v {
                     Value::Real(r) => format!("<ssv:Real value=\"{r:?}\"/>"),
@@ -214,7 +226,10 @@ pub fn parse_ssv(text: &str) -> Result<Vec<(String, Value)>> {
     let doc = roxmltree::Document::parse(text).context("not XML")?;
     let root = doc.root_element();
     if root.tag_name().name() != "ParameterSet" {
-        bail!("not an SSP parameter-value file: the root element is <{}>, expected <ssv:ParameterSet>", root.tag_name().name());
+        bail!(
+            "not an SSP parameter-value file: the root element is <{}>, expected <ssv:ParameterSet>",
+            root.tag_name().name()
+        );
     }
     let mut out = Vec::new();
     for p in root.descendants().filter(|p| p.is_element() && p.tag_name().name() == "Parameter") {
@@ -260,7 +275,10 @@ pub fn parse_ssd(text: &str) -> Result<Ssd> {
     if let Some(cs) = child(sys, "Connections") {
         for c in cs.children().filter(|c| c.tag_name().name() == "Connection") {
             let a = |k: &str| c.attribute(k).map(str::to_string).ok_or_else(|| anyhow!("connection without {k}"));
-            connections.push(Connection { from: (a("startElement")?, a("startConnector")?), to: (a("endElement")?, a("endConnector")?) });
+            connections.push(Connection {
+                from: (a("startElement")?, a("startConnector")?),
+                to: (a("endElement")?, a("endConnector")?),
+            });
         }
     }
     let de = root.children().find(|n| n.tag_name().name() == "DefaultExperiment");
@@ -270,7 +288,9 @@ pub fn parse_ssd(text: &str) -> Result<Ssd> {
         .descendants()
         .find(|n| n.tag_name().name() == "FixedStepAlgorithm")
         .and_then(|n| n.attribute("baseStepSize"))
-        .or_else(|| root.descendants().find(|n| n.tag_name().name() == "FixedStepMaster").and_then(|n| n.attribute("stepSize")))
+        .or_else(|| {
+            root.descendants().find(|n| n.tag_name().name() == "FixedStepMaster").and_then(|n| n.attribute("stepSize"))
+        })
         .and_then(|v| v.trim().parse::<f64>().ok())
         .filter(|h| h.is_finite() && *h > 0.0);
     Ok(Ssd {
@@ -343,7 +363,10 @@ mod tests {
     <ssv:Parameter name="bogie.track.seed"><ssv:Integer value="4"/></ssv:Parameter>
   </ssv:Parameters>
 </ssv:ParameterSet>"#;
-        assert_eq!(parse_ssv(ok).unwrap(), vec![("bogie.m_b".to_string(), Value::Real(3200.0)), ("bogie.track.seed".to_string(), Value::Integer(4))]);
+        assert_eq!(
+            parse_ssv(ok).unwrap(),
+            vec![("bogie.m_b".to_string(), Value::Real(3200.0)), ("bogie.track.seed".to_string(), Value::Integer(4))]
+        );
         let e = format!("{:#}", parse_ssv(&ok.replace("3200", "heavy")).unwrap_err());
         assert!(e.contains("line 3") && e.contains("bogie.m_b"), "{e}");
         assert!(parse_ssv("<a/>").is_err());
@@ -353,7 +376,8 @@ mod tests {
     fn bad_ssd_is_refused() {
         assert!(parse_ssd("<a/>").is_err());
         assert!(parse_ssd("not xml").is_err());
-        let x = ssd_xml(&monitoring_system(1.0), &[vec![], vec![]]).replace("<ssv:Real value=\"1.0\"/>", "<ssv:Real value=\"fast\"/>");
+        let x = ssd_xml(&monitoring_system(1.0), &[vec![], vec![]])
+            .replace("<ssv:Real value=\"1.0\"/>", "<ssv:Real value=\"fast\"/>");
         assert!(parse_ssd(&x).is_err());
     }
 }

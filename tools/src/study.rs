@@ -114,13 +114,21 @@ pub fn load_reference_checked(spec: Option<&str>, cfg: &Config, fits: bool) -> R
 }
 
 pub fn read_reference(path: &Path) -> Result<Reference> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read the reference {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read the reference {}", path.display()))?;
     Reference::parse(&text, &path.display().to_string()).map_err(|e| anyhow!(e))
 }
 
 /// Runs the detector over a record at constant speed `v`; returns the output after
 /// every valid window.
-pub fn detect(cfg: Config, fs: f64, reference: Option<Arc<Reference>>, a1: &[f64], a2: &[f64], v: f64) -> Result<Vec<Output>> {
+pub fn detect(
+    cfg: Config,
+    fs: f64,
+    reference: Option<Arc<Reference>>,
+    a1: &[f64],
+    a2: &[f64],
+    v: f64,
+) -> Result<Vec<Output>> {
     let mut d = Detector::new(cfg, fs, reference).map_err(|e| anyhow!("{e}"))?;
     let mut out = Vec::new();
     for (&x, &y) in a1.iter().zip(a2) {
@@ -132,7 +140,12 @@ pub fn detect(cfg: Config, fs: f64, reference: Option<Arc<Reference>>, a1: &[f64
 }
 
 /// Runs `f` over `jobs` on `threads` threads with a progress bar; results in order.
-pub fn parallel<T: Send + Sync, R: Send>(jobs: Vec<T>, threads: usize, what: &str, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+pub fn parallel<T: Send + Sync, R: Send>(
+    jobs: Vec<T>,
+    threads: usize,
+    what: &str,
+    f: impl Fn(&T) -> R + Sync,
+) -> Vec<R> {
     let results: Mutex<Vec<Option<R>>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
     crate::sweep::pool(&jobs, threads, what, false, || (), |_, j| f(j), |i, r| results.lock().unwrap()[i] = Some(r));
     results.into_inner().unwrap().into_iter().map(|r| r.unwrap()).collect()
@@ -193,7 +206,10 @@ pub fn conditions(failures: &[f64], both: &[String]) -> Result<Vec<Condition>> {
     }
     for p in both {
         let (a, b) = p.split_once('/').ok_or_else(|| anyhow!("--both {p}: expected D1/D2, e.g. 0.5/0.9"))?;
-        let (d1, d2): (f64, f64) = (a.trim().parse().map_err(|_| anyhow!("--both {p}: D1 is not a number"))?, b.trim().parse().map_err(|_| anyhow!("--both {p}: D2 is not a number"))?);
+        let (d1, d2): (f64, f64) = (
+            a.trim().parse().map_err(|_| anyhow!("--both {p}: D1 is not a number"))?,
+            b.trim().parse().map_err(|_| anyhow!("--both {p}: D2 is not a number"))?,
+        );
         if !(d1 > 0.0 && d1 <= 1.0 && d2 > 0.0 && d2 <= 1.0) {
             bail!("--both {p}: degrees are in (0, 1]");
         }
@@ -218,7 +234,13 @@ pub struct Outcome {
 }
 
 /// Runs one record and the detector over it.
-pub fn run_one(setup: &Setup, cfg: Config, reference: Option<Arc<Reference>>, spec: &RunSpec, want: i32) -> Result<Outcome> {
+pub fn run_one(
+    setup: &Setup,
+    cfg: Config,
+    reference: Option<Arc<Reference>>,
+    spec: &RunSpec,
+    want: i32,
+) -> Result<Outcome> {
     let (a1, a2) = simulate(setup, spec)?;
     let outs = detect(cfg, spec.fs, reference, &a1, &a2, spec.speed_kmh / 3.6)?;
     let monitored: Vec<&Output> = outs.iter().filter(|o| !o.learning).collect();
@@ -314,14 +336,32 @@ pub type GridRow = (usize, usize, Vec<String>);
 /// Returns the header and the rows with their (speed, condition) cells.
 pub fn grid_table(args: &StudyArgs, conditions: &[Condition]) -> (Vec<String>, Vec<GridRow>) {
     let at = if args.onset > 0.0 { format!("@{}", args.onset) } else { String::new() };
-    let header = ["run", "speed", "duration", "step", "nuisance", &format!("bogie.damper1_failure{at}"), &format!("bogie.damper2_failure{at}"), "bogie.track.seed"];
+    let header = [
+        "run",
+        "speed",
+        "duration",
+        "step",
+        "nuisance",
+        &format!("bogie.damper1_failure{at}"),
+        &format!("bogie.damper2_failure{at}"),
+        "bogie.track.seed",
+    ];
     let mut rows = Vec::new();
     for (s, &kmh) in args.speeds.iter().enumerate() {
         for (c, cond) in conditions.iter().enumerate() {
             for k in 0..args.seeds as i32 {
                 let seed = args.first_seed + k;
                 let id = format!("{kmh}kmh-d{}-{}-s{seed}", cond.d1, cond.d2);
-                let cells = vec![id, format!("{kmh}"), format!("{}", args.duration), format!("{}", 1.0 / args.fs), format!("{}", (!args.clean) as u8), format!("{}", cond.d1), format!("{}", cond.d2), format!("{seed}")];
+                let cells = vec![
+                    id,
+                    format!("{kmh}"),
+                    format!("{}", args.duration),
+                    format!("{}", 1.0 / args.fs),
+                    format!("{}", (!args.clean) as u8),
+                    format!("{}", cond.d1),
+                    format!("{}", cond.d2),
+                    format!("{seed}"),
+                ];
                 rows.push((s, c, cells));
             }
         }
@@ -332,7 +372,12 @@ pub fn grid_table(args: &StudyArgs, conditions: &[Condition]) -> (Vec<String>, V
 /// Runs the study grid; `learn` sets the detector's learn_time. The grid is a
 /// scenario table run by the sweep's in-process runner ([`crate::sweep::StudyRunner`]):
 /// `bogie sweep --in-process` on the table of `--scenarios-out` gives the same runs.
-pub fn run_grid(args: &StudyArgs, setup: &Setup, reference: Option<Arc<Reference>>, check_reference: bool) -> Result<(Results, Vec<crate::sweep::Summary>)> {
+pub fn run_grid(
+    args: &StudyArgs,
+    setup: &Setup,
+    reference: Option<Arc<Reference>>,
+    check_reference: bool,
+) -> Result<(Results, Vec<crate::sweep::Summary>)> {
     use crate::sweep::{read_table_text, StudyRunner};
     let conditions = conditions(&args.failures, &args.both)?;
     let (header, cells) = grid_table(args, &conditions);
@@ -352,11 +397,19 @@ pub fn run_grid(args: &StudyArgs, setup: &Setup, reference: Option<Arc<Reference
         let r = runner.job(row).and_then(|j| runner.outcome(&j));
         (r, t0.elapsed().as_secs_f64())
     });
-    let mut runs: Vec<Vec<Vec<Outcome>>> = (0..args.speeds.len()).map(|_| (0..conditions.len()).map(|_| Vec::new()).collect()).collect();
+    let mut runs: Vec<Vec<Vec<Outcome>>> =
+        (0..args.speeds.len()).map(|_| (0..conditions.len()).map(|_| Vec::new()).collect()).collect();
     let mut summary = Vec::new();
     for ((s, c, row), (r, wall_s)) in jobs.iter().zip(results) {
         let o = r?;
-        summary.push(crate::sweep::Summary { id: row.id.clone(), key: row.key.clone(), ok: true, error: None, wall_s, values: crate::sweep::study_values(&o) });
+        summary.push(crate::sweep::Summary {
+            id: row.id.clone(),
+            key: row.key.clone(),
+            ok: true,
+            error: None,
+            wall_s,
+            values: crate::sweep::study_values(&o),
+        });
         runs[*s][*c].push(o);
     }
     Ok((Results { speeds: args.speeds.clone(), conditions, seeds: args.seeds as usize, runs }, summary))
@@ -436,15 +489,29 @@ pub fn run(args: &StudyArgs) -> Result<()> {
             let all: Vec<&Output> = rs.iter().flat_map(|r| r.windows.iter()).filter(|o| !o.learning).collect();
             let mean = |f: &dyn Fn(&Output) -> f64| all.iter().map(|o| f(o)).sum::<f64>() / all.len().max(1) as f64;
             let right = rs.iter().filter(|r| r.fault && r.axle == want).count();
-            let other: Vec<String> = rs.iter().filter(|r| r.fault && r.axle != want).map(|r| r.axle.to_string()).collect();
+            let other: Vec<String> =
+                rs.iter().filter(|r| r.fault && r.axle != want).map(|r| r.axle.to_string()).collect();
             let (ours, ours_other, fa, bare, bfa) = if want == 0 {
-                ("–".into(), "–".into(), format!("{}/{n}", rs.iter().filter(|r| r.any_fault).count()), "–".into(), format!("{}/{n}", rs.iter().filter(|r| r.any_bare).count()))
+                (
+                    "–".into(),
+                    "–".into(),
+                    format!("{}/{n}", rs.iter().filter(|r| r.any_fault).count()),
+                    "–".into(),
+                    format!("{}/{n}", rs.iter().filter(|r| r.any_bare).count()),
+                )
             } else {
-                (format!("{right}/{n}"), if other.is_empty() { "–".into() } else { format!("axle {}", other.join(",")) }, "–".into(), format!("{}/{n}", rs.iter().filter(|r| r.bare).count()), "–".into())
+                (
+                    format!("{right}/{n}"),
+                    if other.is_empty() { "–".into() } else { format!("axle {}", other.join(",")) },
+                    "–".into(),
+                    format!("{}/{n}", rs.iter().filter(|r| r.bare).count()),
+                    "–".into(),
+                )
             };
             let mut delays: Vec<f64> = rs.iter().filter_map(|r| r.alarm).map(|t| t - args.onset).collect();
             delays.sort_by(f64::total_cmp);
-            let delay = if want == 0 || delays.is_empty() { "–".into() } else { format!("{:.1}", delays[delays.len() / 2]) };
+            let delay =
+                if want == 0 || delays.is_empty() { "–".into() } else { format!("{:.1}", delays[delays.len() / 2]) };
             println!(
                 "| {kmh} | {} | {ours} | {ours_other} | {fa} | {bare} | {bfa} | {:.3} | {:.1} / {:.1} / {:.1} | {delay} |",
                 cond.label(),
@@ -474,7 +541,9 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     early(&res, args);
     let misses = res.misses();
     if misses.is_empty() {
-        println!("target met: no false alarm on healthy runs; every failure >= 50 % detected with the right axle (3 = both)");
+        println!(
+            "target met: no false alarm on healthy runs; every failure >= 50 % detected with the right axle (3 = both)"
+        );
     } else {
         println!("target NOT met in {} cells: {}", misses.len(), misses.join("; "));
     }
@@ -500,7 +569,10 @@ fn early(res: &Results, args: &StudyArgs) {
         }
     }
     if n > 0 {
-        println!("early detection: 30 % single failures found with the right axle in {hit}/{n} runs ({:.0} %)", 100.0 * hit as f64 / n as f64);
+        println!(
+            "early detection: 30 % single failures found with the right axle in {hit}/{n} runs ({:.0} %)",
+            100.0 * hit as f64 / n as f64
+        );
     }
     if args.onset > 0.0 {
         let mut line = String::from("onset → alarm, median over failures >= 50 % (s):");
@@ -533,7 +605,8 @@ mod tests {
         let cfg = setup.detector_config().unwrap();
         let reference = load_reference(None, &cfg).unwrap();
         let run = |d1: f64, d2: f64| {
-            let spec = RunSpec { speed_kmh: 137.0, d1, d2, onset: 0.0, seed: 3, duration: 20.0, fs: 2048.0, nuisance: true };
+            let spec =
+                RunSpec { speed_kmh: 137.0, d1, d2, onset: 0.0, seed: 3, duration: 20.0, fs: 2048.0, nuisance: true };
             let (a1, a2) = simulate(&setup, &spec).unwrap();
             detect(cfg, 2048.0, reference.clone(), &a1, &a2, 137.0 / 3.6).unwrap()
         };

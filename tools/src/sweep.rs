@@ -19,8 +19,8 @@
 //! - `--series`: the full time series of each run, `DIR/series/<run>.parquet`.
 
 use crate::fmu::{Kind, Value, Var};
-use crate::variables::{Causality, Variability};
 use crate::simulate::{Loaded, Scenario, Speed};
+use crate::variables::{Causality, Variability};
 use anyhow::{anyhow, bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::{HashMap, HashSet};
@@ -140,7 +140,11 @@ fn column(name: &str) -> Result<Col> {
         _ => {
             let (var, time) = match n.rsplit_once('@') {
                 Some((v, t)) => {
-                    let t: f64 = t.trim().trim_end_matches('s').parse().map_err(|_| anyhow!("column '{n}': the time after @ is not a number"))?;
+                    let t: f64 = t
+                        .trim()
+                        .trim_end_matches('s')
+                        .parse()
+                        .map_err(|_| anyhow!("column '{n}': the time after @ is not a number"))?;
                     if !(t >= 0.0 && t.is_finite()) {
                         bail!("column '{n}': the time must be ≥ 0");
                     }
@@ -233,7 +237,12 @@ pub trait Runner: Sync {
     fn state(&self) -> Result<Self::State>;
     /// Runs the row: the output values, or the error that stopped it; with `series`,
     /// also the time series (column names with `time` first, rows).
-    fn run(&self, st: &mut Self::State, row: &Row, series: bool) -> Result<(Vec<Option<f64>>, Option<crate::simulate::Run>)>;
+    fn run(
+        &self,
+        st: &mut Self::State,
+        row: &Row,
+        series: bool,
+    ) -> Result<(Vec<Option<f64>>, Option<crate::simulate::Run>)>;
 }
 
 // ---- the SSP runner ---------------------------------------------------------------
@@ -243,14 +252,22 @@ pub trait Runner: Sync {
 pub fn check_value(element: &str, name: &str, v: &Var, value: &str, timed: bool) -> Result<f64> {
     let full = format!("{element}.{name}");
     match (v.causality, timed, v.variability) {
-        (Causality::Input, ..) | (Causality::Parameter, false, _) | (Causality::Parameter, true, Variability::Tunable) => {}
-        (Causality::Parameter, true, var) => bail!("{full} is a {} parameter: it cannot change during the run", var.name()),
+        (Causality::Input, ..)
+        | (Causality::Parameter, false, _)
+        | (Causality::Parameter, true, Variability::Tunable) => {}
+        (Causality::Parameter, true, var) => {
+            bail!("{full} is a {} parameter: it cannot change during the run", var.name())
+        }
         (c, ..) => bail!("{full} is {}: only parameters and inputs can be set", c.name()),
     }
     let s = value.trim();
     let x = match v.kind {
-        Kind::Real => s.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| anyhow!("{full} = {s}: not a number"))?,
-        Kind::Integer | Kind::Enumeration => s.parse::<i32>().map_err(|_| anyhow!("{full} = {s}: {name} is an Integer"))? as f64,
+        Kind::Real => {
+            s.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| anyhow!("{full} = {s}: not a number"))?
+        }
+        Kind::Integer | Kind::Enumeration => {
+            s.parse::<i32>().map_err(|_| anyhow!("{full} = {s}: {name} is an Integer"))? as f64
+        }
         Kind::Boolean => match s.to_ascii_lowercase().as_str() {
             "true" | "1" => 1.0,
             "false" | "0" => 0.0,
@@ -291,7 +308,9 @@ pub fn parse_output(s: &str) -> Result<OutputSpec> {
         Some((n, r)) => (Some(n.trim().to_string()), r),
         None => (None, s),
     };
-    let (stat, var) = rest.split_once(':').ok_or_else(|| anyhow!("--output {s}: expected [NAME=]STAT:ELEMENT.VARIABLE[@ELEMENT.CONDITION]"))?;
+    let (stat, var) = rest
+        .split_once(':')
+        .ok_or_else(|| anyhow!("--output {s}: expected [NAME=]STAT:ELEMENT.VARIABLE[@ELEMENT.CONDITION]"))?;
     let stat = match stat.trim() {
         "final" => Stat::Final,
         "mean" => Stat::Mean,
@@ -327,10 +346,15 @@ impl Stat {
 
 /// The monitoring system's summary: verdict, suspect axle, alarm time, mean CCC.
 pub fn monitoring_outputs() -> Vec<OutputSpec> {
-    ["verdict=final:detector.fault", "suspect_axle=final:detector.suspect_axle", "alarm_time=first_true:detector.fault", "mean_ccc=mean:detector.ccc@detector.valid"]
-        .iter()
-        .map(|s| parse_output(s).unwrap())
-        .collect()
+    [
+        "verdict=final:detector.fault",
+        "suspect_axle=final:detector.suspect_axle",
+        "alarm_time=first_true:detector.fault",
+        "mean_ccc=mean:detector.ccc@detector.valid",
+    ]
+    .iter()
+    .map(|s| parse_output(s).unwrap())
+    .collect()
 }
 
 /// Computes one output statistic over the rows of a run.
@@ -367,7 +391,8 @@ impl SspRunner {
         let loaded = Loaded::open(Some(ssp), None)?;
         let mut elements = Vec::new();
         for (c, f) in loaded.ssd.components.iter().zip(&loaded.fmus) {
-            elements.push((c.name.clone(), f.vars.iter().map(|v| (v.name.clone(), v.clone())).collect::<HashMap<_, _>>()));
+            elements
+                .push((c.name.clone(), f.vars.iter().map(|v| (v.name.clone(), v.clone())).collect::<HashMap<_, _>>()));
         }
         let has = |e: &str, v: &str| elements.iter().any(|(n, vars)| n == e && vars.get(v).is_some_and(Var::is_output));
         let outputs: Vec<OutputSpec> = if !outputs.is_empty() {
@@ -385,7 +410,8 @@ impl SspRunner {
         };
         for o in &outputs {
             for v in std::iter::once(&o.var).chain(o.when.as_ref()) {
-                let (e, n) = v.split_once('.').ok_or_else(|| anyhow!("--output {}: {v} is not ELEMENT.VARIABLE", o.name))?;
+                let (e, n) =
+                    v.split_once('.').ok_or_else(|| anyhow!("--output {}: {v} is not ELEMENT.VARIABLE", o.name))?;
                 if !has(e, n) {
                     bail!("--output {}: {v} is not an output of the system", o.name);
                 }
@@ -394,12 +420,22 @@ impl SspRunner {
         let ssd = &loaded.ssd;
         let default_step = ssd.step.or(loaded.fmus.iter().find_map(|f| f.default_step)).unwrap_or(1.0 / 2048.0);
         let default_duration = if ssd.stop > ssd.start { ssd.stop - ssd.start } else { 20.0 };
-        Ok(SspRunner { ssp: ssp.to_path_buf(), elements, outputs, default_step, default_duration, threads: AtomicUsize::new(0) })
+        Ok(SspRunner {
+            ssp: ssp.to_path_buf(),
+            elements,
+            outputs,
+            default_step,
+            default_duration,
+            threads: AtomicUsize::new(0),
+        })
     }
 
     fn var(&self, e: &str, n: &str) -> Result<&Var> {
         let (_, vars) = self.elements.iter().find(|(x, _)| x == e).ok_or_else(|| {
-            anyhow!("{e}.{n}: the system has no element '{e}' (it has: {})", self.elements.iter().map(|x| x.0.as_str()).collect::<Vec<_>>().join(", "))
+            anyhow!(
+                "{e}.{n}: the system has no element '{e}' (it has: {})",
+                self.elements.iter().map(|x| x.0.as_str()).collect::<Vec<_>>().join(", ")
+            )
         })?;
         vars.get(n).ok_or_else(|| anyhow!("{e}.{n}: element {e} has no variable '{n}'"))
     }
@@ -417,7 +453,17 @@ impl SspRunner {
             let x = check_value(e, n, self.var(e, n)?, v, true)?;
             events.push(crate::master::Event { time: t, element: e.into(), variable: n.into(), value: Value::Real(x) });
         }
-        Ok(Scenario { speed: Speed::Constant(kmh / 3.6), failures: vec![], seed: None, eta_adm: None, duration, step, every: 1, sets, events })
+        Ok(Scenario {
+            speed: Speed::Constant(kmh / 3.6),
+            failures: vec![],
+            seed: None,
+            eta_adm: None,
+            duration,
+            step,
+            every: 1,
+            sets,
+            events,
+        })
     }
 }
 
@@ -499,7 +545,12 @@ impl Runner for SspRunner {
         Ok(SspState { loaded, tag })
     }
 
-    fn run(&self, st: &mut SspState, row: &Row, series: bool) -> Result<(Vec<Option<f64>>, Option<crate::simulate::Run>)> {
+    fn run(
+        &self,
+        st: &mut SspState,
+        row: &Row,
+        series: bool,
+    ) -> Result<(Vec<Option<f64>>, Option<crate::simulate::Run>)> {
         let mut sc = self.scenario(row)?;
         let tag = st.tag.clone();
         for s in &mut sc.sets {
@@ -545,7 +596,8 @@ pub struct StudyRunner {
 }
 
 /// The study runner's summary columns.
-pub const STUDY_COLUMNS: [&str; 8] = ["verdict", "suspect_axle", "alarm_time", "mean_ccc", "bare", "any_fault", "any_bare", "windows"];
+pub const STUDY_COLUMNS: [&str; 8] =
+    ["verdict", "suspect_axle", "alarm_time", "mean_ccc", "bare", "any_fault", "any_bare", "windows"];
 
 /// A study run: its record, its detector and the suspect axle a right verdict names.
 pub struct StudyJob {
@@ -556,8 +608,12 @@ pub struct StudyJob {
 }
 
 impl StudyRunner {
-    pub fn new(base: crate::scenario::Setup, reference: Option<Arc<fmu_detector::reference::Reference>>) -> StudyRunner {
-        let default_seed = fmu_bogie::variables::MODEL.by_name("track.seed").map(|v| v.start_real() as i32).unwrap_or(1);
+    pub fn new(
+        base: crate::scenario::Setup,
+        reference: Option<Arc<fmu_detector::reference::Reference>>,
+    ) -> StudyRunner {
+        let default_seed =
+            fmu_bogie::variables::MODEL.by_name("track.seed").map(|v| v.start_real() as i32).unwrap_or(1);
         StudyRunner { base, reference, check_reference: true, default_seed }
     }
 
@@ -593,7 +649,11 @@ impl StudyRunner {
             let mut s = crate::scenario::Setup::default();
             s.set_value(&format!("bogie.{n}"), v)?;
             let x = s.bogie_value(n).unwrap_or(0.0);
-            if n == "damper1_failure" { d1 = x } else { d2 = x }
+            if n == "damper1_failure" {
+                d1 = x
+            } else {
+                d2 = x
+            }
         }
         if onset.is_some() && (d1 != 0.0 || d2 != 0.0) && row.starts().any(|(_, n, _)| n.starts_with("damper")) {
             bail!("a failure from the start and one from an onset: the in-process runner has one onset per run");
@@ -610,7 +670,12 @@ impl StudyRunner {
         let fs = 1.0 / row.number(&Col::Step)?.unwrap_or(1.0 / 2048.0);
         let nuisance = row.number(&Col::Nuisance)?.is_none_or(|x| x != 0.0);
         let want = crate::study::Condition { d1, d2 }.axle();
-        Ok(StudyJob { setup, cfg, spec: crate::scenario::RunSpec { speed_kmh, d1, d2, onset, seed, duration, fs, nuisance }, want })
+        Ok(StudyJob {
+            setup,
+            cfg,
+            spec: crate::scenario::RunSpec { speed_kmh, d1, d2, onset, seed, duration, fs, nuisance },
+            want,
+        })
     }
 
     /// Runs the job: the study's outcome and the summary values.
@@ -622,10 +687,20 @@ impl StudyRunner {
 /// The summary values of a study outcome ([`STUDY_COLUMNS`]).
 pub fn study_values(o: &crate::study::Outcome) -> Vec<Option<f64>> {
     let monitored: Vec<&fmu_detector::Output> = o.windows.iter().filter(|w| !w.learning).collect();
-    let mean = (!monitored.is_empty()).then(|| monitored.iter().map(|w| w.eval.ccc).sum::<f64>() / monitored.len() as f64);
+    let mean =
+        (!monitored.is_empty()).then(|| monitored.iter().map(|w| w.eval.ccc).sum::<f64>() / monitored.len() as f64);
     let first = monitored.iter().find(|w| w.verdict.fault).map(|w| w.window_end);
     let b = |x: bool| Some(x as u8 as f64);
-    vec![b(o.fault), Some(o.axle as f64), first, mean, b(o.bare), b(o.any_fault), b(o.any_bare), Some(o.windows.len() as f64)]
+    vec![
+        b(o.fault),
+        Some(o.axle as f64),
+        first,
+        mean,
+        b(o.bare),
+        b(o.any_fault),
+        b(o.any_bare),
+        Some(o.windows.len() as f64),
+    ]
 }
 
 impl Runner for StudyRunner {
@@ -670,7 +745,10 @@ pub fn pool<T: Sync, S, R>(
     done: impl Fn(usize, R) + Sync,
 ) {
     let pb = if quiet { ProgressBar::hidden() } else { ProgressBar::new(jobs.len() as u64) };
-    pb.set_style(ProgressStyle::with_template(&format!("{{bar:40}} {{pos}}/{{len}} {what}, {{elapsed}} elapsed, ETA {{eta}}")).unwrap());
+    pb.set_style(
+        ProgressStyle::with_template(&format!("{{bar:40}} {{pos}}/{{len}} {what}, {{elapsed}} elapsed, ETA {{eta}}"))
+            .unwrap(),
+    );
     let next = AtomicUsize::new(0);
     std::thread::scope(|s| {
         for _ in 0..threads.max(1).min(jobs.len().max(1)) {
@@ -691,7 +769,12 @@ pub fn pool<T: Sync, S, R>(
 }
 
 /// Runs one row with a runner: the summary (and the time series if asked).
-pub fn run_row<R: Runner>(runner: &R, st: &mut Result<R::State>, row: &Row, series: bool) -> (Summary, Option<crate::simulate::Run>) {
+pub fn run_row<R: Runner>(
+    runner: &R,
+    st: &mut Result<R::State>,
+    row: &Row,
+    series: bool,
+) -> (Summary, Option<crate::simulate::Run>) {
     let t0 = Instant::now();
     let r = match st {
         Ok(s) => runner.run(s, row, series),
@@ -734,7 +817,13 @@ fn unescape(s: &str) -> String {
 impl Summary {
     /// One journal line (ends with END: a line cut short by a kill is not taken).
     pub fn line(&self) -> String {
-        let mut f = vec![escape(&self.id), self.key.clone(), if self.ok { "ok".into() } else { "error".into() }, escape(self.error.as_deref().unwrap_or("")), format!("{:?}", self.wall_s)];
+        let mut f = vec![
+            escape(&self.id),
+            self.key.clone(),
+            if self.ok { "ok".into() } else { "error".into() },
+            escape(self.error.as_deref().unwrap_or("")),
+            format!("{:?}", self.wall_s),
+        ];
         f.extend(self.values.iter().map(|v| v.map(|x| format!("{x:?}")).unwrap_or_default()));
         f.push("END".into());
         f.join("\t") + "\n"
@@ -745,7 +834,10 @@ impl Summary {
         if f.len() != n + 6 || f[n + 5] != "END" {
             return None;
         }
-        let values = f[5..5 + n].iter().map(|s| if s.is_empty() { Some(None) } else { s.parse().ok().map(Some) }).collect::<Option<Vec<_>>>()?;
+        let values = f[5..5 + n]
+            .iter()
+            .map(|s| if s.is_empty() { Some(None) } else { s.parse().ok().map(Some) })
+            .collect::<Option<Vec<_>>>()?;
         Some(Summary {
             id: unescape(f[0]),
             key: f[1].into(),
@@ -802,7 +894,14 @@ pub struct Report {
 }
 
 /// Runs the rows not done yet, journaling each, then writes the summary Parquet.
-pub fn sweep<R: Runner>(runner: &R, rows: &[Row], out: &Path, threads: usize, series: bool, quiet: bool) -> Result<Report> {
+pub fn sweep<R: Runner>(
+    runner: &R,
+    rows: &[Row],
+    out: &Path,
+    threads: usize,
+    series: bool,
+    quiet: bool,
+) -> Result<Report> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let columns = runner.columns();
     let (done, journal) = open_journal(out, &columns)?;
@@ -918,7 +1017,11 @@ pub fn write_parquet(path: &Path, cols: &[(String, Column)]) -> Result<()> {
             }
             Column::OptStr(v) => {
                 let b: Vec<ByteArray> = v.iter().flatten().map(|s| ByteArray::from(*s)).collect();
-                col.typed::<ByteArrayType>().write_batch(&b, Some(&def(v.iter().map(Option::is_some).collect())), None)?;
+                col.typed::<ByteArrayType>().write_batch(
+                    &b,
+                    Some(&def(v.iter().map(Option::is_some).collect())),
+                    None,
+                )?;
             }
             Column::F64(v) => {
                 col.typed::<DoubleType>().write_batch(v, None, None)?;
@@ -1006,7 +1109,10 @@ pub fn run(a: &SweepArgs) -> Result<()> {
         return grid(g);
     }
     let a = &a.run;
-    let table = a.scenarios.as_deref().ok_or_else(|| anyhow!("--scenarios TABLE.csv is needed (bogie sweep grid writes one)"))?;
+    let table = a
+        .scenarios
+        .as_deref()
+        .ok_or_else(|| anyhow!("--scenarios TABLE.csv is needed (bogie sweep grid writes one)"))?;
     let (rows, bad) = read_table(table)?;
     if rows.is_empty() {
         bail!("{}: no scenarios", table.display());
@@ -1021,7 +1127,9 @@ pub fn run(a: &SweepArgs) -> Result<()> {
             let reference = crate::study::load_reference(None, &base.detector_config()?)?;
             execute(&StudyRunner::new(base, reference), a, rows, bad)
         }
-        (None, false) => bail!("say what to run: --ssp FILE (any SSP system) or --in-process (bogie study's monitoring system)"),
+        (None, false) => {
+            bail!("say what to run: --ssp FILE (any SSP system) or --in-process (bogie study's monitoring system)")
+        }
     }
 }
 
@@ -1052,7 +1160,10 @@ pub fn values(s: &str) -> Result<Vec<String>> {
     let s = s.trim();
     let num = |x: &str| x.trim().parse::<f64>().map_err(|_| anyhow!("{s}: '{x}' is not a number"));
     if let Some((a, b)) = s.split_once("..") {
-        let (a, b) = (a.trim().parse::<i64>().map_err(|_| anyhow!("{s}: a..b takes integers"))?, b.trim().parse::<i64>().map_err(|_| anyhow!("{s}: a..b takes integers"))?);
+        let (a, b) = (
+            a.trim().parse::<i64>().map_err(|_| anyhow!("{s}: a..b takes integers"))?,
+            b.trim().parse::<i64>().map_err(|_| anyhow!("{s}: a..b takes integers"))?,
+        );
         if b < a {
             bail!("{s}: empty range");
         }
@@ -1089,7 +1200,9 @@ pub fn grid(g: &GridArgs) -> Result<()> {
     let n: usize = factors.iter().map(|f| f.1.len()).product();
     let width = n.to_string().len();
     let mut w = csv::Writer::from_writer(match &g.out {
-        Some(p) => Box::new(std::fs::File::create(p).with_context(|| format!("writing {}", p.display()))?) as Box<dyn Write>,
+        Some(p) => {
+            Box::new(std::fs::File::create(p).with_context(|| format!("writing {}", p.display()))?) as Box<dyn Write>
+        }
         None => Box::new(std::io::stdout()),
     });
     let mut header = vec!["run".to_string()];
@@ -1129,7 +1242,10 @@ mod tests {
 
     #[test]
     fn columns_of_a_table() {
-        assert_eq!(column("bogie.damper2_failure@8").unwrap(), Col::Timed("bogie".into(), "damper2_failure".into(), 8.0));
+        assert_eq!(
+            column("bogie.damper2_failure@8").unwrap(),
+            Col::Timed("bogie".into(), "damper2_failure".into(), 8.0)
+        );
         assert_eq!(column("bogie.track.seed").unwrap(), Col::Start("bogie".into(), "track.seed".into()));
         assert_eq!(column("run").unwrap(), Col::Run);
         assert!(column("seed").is_err());
@@ -1138,7 +1254,14 @@ mod tests {
 
     #[test]
     fn journal_lines_round_trip_and_cut_lines_are_refused() {
-        let s = Summary { id: "r1".into(), key: "k".into(), ok: false, error: Some("a\tb\nc \\ d".into()), wall_s: 0.25, values: vec![Some(0.1 + 0.2), None] };
+        let s = Summary {
+            id: "r1".into(),
+            key: "k".into(),
+            ok: false,
+            error: Some("a\tb\nc \\ d".into()),
+            wall_s: 0.25,
+            values: vec![Some(0.1 + 0.2), None],
+        };
         let l = s.line();
         assert_eq!(Summary::parse(l.trim_end_matches('\n'), 2), Some(s));
         assert_eq!(Summary::parse(&l[..l.len() - 3], 2), None, "a line without END is not taken");

@@ -132,11 +132,12 @@ impl Var {
         let n = &self.name;
         let t = text.trim();
         match self.kind {
-            Kind::Real => t
-                .parse::<f64>()
-                .map(Value::Real)
-                .map_err(|_| format!("{n} is a Real; {text:?} is not a number")),
-            Kind::Integer => parse_integer(t).map(Value::Integer).map_err(|why| format!("{n} is an Integer; {text:?} {why}")),
+            Kind::Real => {
+                t.parse::<f64>().map(Value::Real).map_err(|_| format!("{n} is a Real; {text:?} is not a number"))
+            }
+            Kind::Integer => {
+                parse_integer(t).map(Value::Integer).map_err(|why| format!("{n} is an Integer; {text:?} {why}"))
+            }
             Kind::Boolean => match t.to_ascii_lowercase().as_str() {
                 "true" | "1" => Ok(Value::Boolean(true)),
                 "false" | "0" => Ok(Value::Boolean(false)),
@@ -151,7 +152,10 @@ impl Var {
                 let of = self.declared_type.as_deref().map(|d| format!(" of type {d}")).unwrap_or_default();
                 match parse_integer(t) {
                     Ok(v) if self.items.is_empty() || self.items.iter().any(|(_, x)| *x == v) => Ok(Value::Integer(v)),
-                    _ => Err(format!("{n} is an Enumeration{of}; {text:?} is not one of its items ({})", items.join(", "))),
+                    _ => Err(format!(
+                        "{n} is an Enumeration{of}; {text:?} is not one of its items ({})",
+                        items.join(", ")
+                    )),
                 }
             }
         }
@@ -177,7 +181,8 @@ fn parse_integer(t: &str) -> Result<i32, &'static str> {
 /// The FMI version a model description declares, read before anything else so that
 /// an FMU of another FMI version is named as such.
 pub fn fmi_version(xml: &str) -> Result<String> {
-    let doc = roxmltree::Document::parse(xml).map_err(|e| anyhow!("malformed modelDescription.xml: not well-formed XML: {e}"))?;
+    let doc = roxmltree::Document::parse(xml)
+        .map_err(|e| anyhow!("malformed modelDescription.xml: not well-formed XML: {e}"))?;
     let root = doc.root_element();
     if root.tag_name().name() != "fmiModelDescription" {
         bail!("modelDescription.xml has the root element <{}>, not <fmiModelDescription>", root.tag_name().name());
@@ -211,7 +216,8 @@ fn attr_enum<T: Copy>(node: roxmltree::Node, attr: &str, default: Option<T>, tab
 
 /// The variables of an FMI 2.0 model description, in document order.
 pub fn read(xml: &str) -> Result<Vec<Var>> {
-    let doc = roxmltree::Document::parse(xml).map_err(|e| anyhow!("malformed modelDescription.xml: not well-formed XML: {e}"))?;
+    let doc = roxmltree::Document::parse(xml)
+        .map_err(|e| anyhow!("malformed modelDescription.xml: not well-formed XML: {e}"))?;
     let root = doc.root_element();
     let child = |name: &str| root.children().find(|c| c.is_element() && c.tag_name().name() == name);
     // Enumeration types: name → items.
@@ -261,7 +267,13 @@ pub fn read(xml: &str) -> Result<Vec<Var>> {
             sv,
             "variability",
             Some(V::Continuous),
-            &[("constant", V::Constant), ("fixed", V::Fixed), ("tunable", V::Tunable), ("discrete", V::Discrete), ("continuous", V::Continuous)],
+            &[
+                ("constant", V::Constant),
+                ("fixed", V::Fixed),
+                ("tunable", V::Tunable),
+                ("discrete", V::Discrete),
+                ("continuous", V::Continuous),
+            ],
         )
         .map_err(ctx)?
         .unwrap_or(V::Continuous);
@@ -272,7 +284,8 @@ pub fn read(xml: &str) -> Result<Vec<Var>> {
             &[("exact", Initial::Exact), ("approx", Initial::Approx), ("calculated", Initial::Calculated)],
         )
         .map_err(ctx)?;
-        let ty = sv.children().find(|c| c.is_element()).ok_or_else(|| anyhow!("variable '{name}' has no type element"))?;
+        let ty =
+            sv.children().find(|c| c.is_element()).ok_or_else(|| anyhow!("variable '{name}' has no type element"))?;
         let kind = match ty.tag_name().name() {
             "Real" => Kind::Real,
             "Integer" => Kind::Integer,
@@ -288,7 +301,19 @@ pub fn read(xml: &str) -> Result<Vec<Var>> {
         };
         let bound = |a: &str| ty.attribute(a).and_then(|x| x.trim().parse::<f64>().ok());
         let (min, max) = (bound("min"), bound("max"));
-        let mut var = Var { name: name.clone(), vr, kind, causality, variability, initial, start: None, declared_type, items, min, max };
+        let mut var = Var {
+            name: name.clone(),
+            vr,
+            kind,
+            causality,
+            variability,
+            initial,
+            start: None,
+            declared_type,
+            items,
+            min,
+            max,
+        };
         if let Some(s) = ty.attribute("start") {
             var.start = Some(var.parse(s).map_err(|why| anyhow!("the start value of {why}"))?);
         }

@@ -33,10 +33,19 @@ pub struct Case {
 }
 
 pub fn table(cases: &[Case]) -> String {
-    let mut s = String::from("| FMU | case | expected | status | logged message | result |\n|---|---|---|---|---|---|\n");
+    let mut s =
+        String::from("| FMU | case | expected | status | logged message | result |\n|---|---|---|---|---|---|\n");
     for c in cases {
         let msg = c.message.replace('|', "\\|").replace('\n', " ");
-        s += &format!("| {} | {} | {} | {} | {} | {} |\n", c.fmu, c.name, c.expected, c.status, msg, if c.pass { "pass" } else { "**FAIL**" });
+        s += &format!(
+            "| {} | {} | {} | {} | {} | {} |\n",
+            c.fmu,
+            c.name,
+            c.expected,
+            c.status,
+            msg,
+            if c.pass { "pass" } else { "**FAIL**" }
+        );
     }
     s
 }
@@ -78,7 +87,11 @@ impl Ctx<'_> {
     fn usable(&self, i: &Inst, phase: Phase) -> Result<&'static str, String> {
         let direct = if phase == Phase::Instantiated {
             let s = i.init();
-            if s == OK { self.steps_finite(i, 32) } else { Err(format!("initialisation afterwards: {}", status_name(s))) }
+            if s == OK {
+                self.steps_finite(i, 32)
+            } else {
+                Err(format!("initialisation afterwards: {}", status_name(s)))
+            }
         } else {
             self.steps_finite(i, 32)
         };
@@ -93,7 +106,9 @@ impl Ctx<'_> {
                 if s != OK {
                     return Err(format!("{e}; after fmi2Reset, initialisation: {}", status_name(s)));
                 }
-                self.steps_finite(i, 32).map(|_| " [usable after fmi2Reset]").map_err(|e2| format!("{e}; after fmi2Reset: {e2}"))
+                self.steps_finite(i, 32)
+                    .map(|_| " [usable after fmi2Reset]")
+                    .map_err(|e2| format!("{e}; after fmi2Reset: {e2}"))
             }
         }
     }
@@ -104,7 +119,11 @@ impl Ctx<'_> {
             let t = i.last_time().ok_or("fmi2GetRealStatus(LastSuccessfulTime) failed")?;
             let s = i.step(t, self.h);
             if s != OK {
-                return Err(format!("fmi2DoStep afterwards: {} {}", status_name(s), i.error_since(0).unwrap_or_default()));
+                return Err(format!(
+                    "fmi2DoStep afterwards: {} {}",
+                    status_name(s),
+                    i.error_since(0).unwrap_or_default()
+                ));
             }
         }
         let (s, v) = i.get_real(&outs);
@@ -178,7 +197,8 @@ impl Ctx<'_> {
         if !c.is_null() {
             unsafe { (self.f.api.free_instance)(c) };
         }
-        let message = msg.unwrap_or_else(|| if loggable { "(nothing logged)".into() } else { "(no logger to log to)".into() });
+        let message =
+            msg.unwrap_or_else(|| if loggable { "(nothing logged)".into() } else { "(no logger to log to)".into() });
         self.push(name.into(), "null", status, message, pass);
     }
 }
@@ -221,18 +241,64 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
 
     // ---- fmi2Instantiate ----------------------------------------------------------
     let res = f.resources.clone();
-    cx.instantiate_null("wrong GUID", |a, cb, _| unsafe { (a.instantiate)(name_c("x").as_ptr(), CO_SIMULATION, c"{00000000-0000-0000-0000-000000000000}".as_ptr(), res.as_ptr(), cb, 0, 0) }, true);
-    cx.instantiate_null("NULL GUID", |a, cb, _| unsafe { (a.instantiate)(name_c("x").as_ptr(), CO_SIMULATION, std::ptr::null(), res.as_ptr(), cb, 0, 0) }, true);
-    cx.instantiate_null("fmi2ModelExchange requested", |a, cb, g| unsafe { (a.instantiate)(name_c("x").as_ptr(), MODEL_EXCHANGE, g.as_ptr(), res.as_ptr(), cb, 0, 0) }, true);
-    cx.instantiate_null("fmuType = 7", |a, cb, g| unsafe { (a.instantiate)(name_c("x").as_ptr(), 7, g.as_ptr(), res.as_ptr(), cb, 0, 0) }, true);
-    cx.instantiate_null("NULL callback struct", |a, _, g| unsafe { (a.instantiate)(name_c("x").as_ptr(), CO_SIMULATION, g.as_ptr(), res.as_ptr(), std::ptr::null(), 0, 0) }, false);
-    cx.instantiate_null("partial callbacks: logger NULL", |a, cb, g| {
-        let mut c = *cb;
-        c.logger = None;
-        unsafe { (a.instantiate)(name_c("x").as_ptr(), CO_SIMULATION, g.as_ptr(), res.as_ptr(), &c, 0, 0) }
-    }, false);
-    cx.instantiate_null("NULL instanceName", |a, cb, g| unsafe { (a.instantiate)(std::ptr::null(), CO_SIMULATION, g.as_ptr(), res.as_ptr(), cb, 0, 0) }, true);
-    cx.instantiate_null("empty instanceName", |a, cb, g| unsafe { (a.instantiate)(name_c("").as_ptr(), CO_SIMULATION, g.as_ptr(), res.as_ptr(), cb, 0, 0) }, true);
+    cx.instantiate_null(
+        "wrong GUID",
+        |a, cb, _| unsafe {
+            (a.instantiate)(
+                name_c("x").as_ptr(),
+                CO_SIMULATION,
+                c"{00000000-0000-0000-0000-000000000000}".as_ptr(),
+                res.as_ptr(),
+                cb,
+                0,
+                0,
+            )
+        },
+        true,
+    );
+    cx.instantiate_null(
+        "NULL GUID",
+        |a, cb, _| unsafe {
+            (a.instantiate)(name_c("x").as_ptr(), CO_SIMULATION, std::ptr::null(), res.as_ptr(), cb, 0, 0)
+        },
+        true,
+    );
+    cx.instantiate_null(
+        "fmi2ModelExchange requested",
+        |a, cb, g| unsafe { (a.instantiate)(name_c("x").as_ptr(), MODEL_EXCHANGE, g.as_ptr(), res.as_ptr(), cb, 0, 0) },
+        true,
+    );
+    cx.instantiate_null(
+        "fmuType = 7",
+        |a, cb, g| unsafe { (a.instantiate)(name_c("x").as_ptr(), 7, g.as_ptr(), res.as_ptr(), cb, 0, 0) },
+        true,
+    );
+    cx.instantiate_null(
+        "NULL callback struct",
+        |a, _, g| unsafe {
+            (a.instantiate)(name_c("x").as_ptr(), CO_SIMULATION, g.as_ptr(), res.as_ptr(), std::ptr::null(), 0, 0)
+        },
+        false,
+    );
+    cx.instantiate_null(
+        "partial callbacks: logger NULL",
+        |a, cb, g| {
+            let mut c = *cb;
+            c.logger = None;
+            unsafe { (a.instantiate)(name_c("x").as_ptr(), CO_SIMULATION, g.as_ptr(), res.as_ptr(), &c, 0, 0) }
+        },
+        false,
+    );
+    cx.instantiate_null(
+        "NULL instanceName",
+        |a, cb, g| unsafe { (a.instantiate)(std::ptr::null(), CO_SIMULATION, g.as_ptr(), res.as_ptr(), cb, 0, 0) },
+        true,
+    );
+    cx.instantiate_null(
+        "empty instanceName",
+        |a, cb, g| unsafe { (a.instantiate)(name_c("").as_ptr(), CO_SIMULATION, g.as_ptr(), res.as_ptr(), cb, 0, 0) },
+        true,
+    );
     {
         // Partial callbacks with a logger: this FMU declares canNotUseMemoryManagementFunctions,
         // so missing allocate/free are acceptable; the instance must then work.
@@ -240,36 +306,75 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
         let mut cb = Fmu::callbacks(&rec);
         cb.allocate = None;
         cb.free = None;
-        let c = unsafe { (f.api.instantiate)(name_c("partial").as_ptr(), CO_SIMULATION, f.guid_c.as_ptr(), std::ptr::null(), &cb, 0, 0) };
+        let c = unsafe {
+            (f.api.instantiate)(
+                name_c("partial").as_ptr(),
+                CO_SIMULATION,
+                f.guid_c.as_ptr(),
+                std::ptr::null(),
+                &cb,
+                0,
+                0,
+            )
+        };
         let (status, pass, message) = if c.is_null() {
-            ("NULL".to_string(), rec.error_count() > 0, rec.since(0).last().map(|m| m.text.clone()).unwrap_or_else(|| "(nothing logged)".into()))
+            (
+                "NULL".to_string(),
+                rec.error_count() > 0,
+                rec.since(0).last().map(|m| m.text.clone()).unwrap_or_else(|| "(nothing logged)".into()),
+            )
         } else {
             let i = Inst { fmu: f.clone(), c, rec, cb: Box::new(cb) };
             let r = cx.usable(&i, Phase::Instantiated);
-            ("an instance".to_string(), r.is_ok(), r.err().unwrap_or_else(|| "(accepted: canNotUseMemoryManagementFunctions; it runs)".into()))
+            (
+                "an instance".to_string(),
+                r.is_ok(),
+                r.err().unwrap_or_else(|| "(accepted: canNotUseMemoryManagementFunctions; it runs)".into()),
+            )
         };
-        cx.push("partial callbacks: allocateMemory, freeMemory NULL, resourceLocation NULL".into(), "null-or-works", status, message, pass);
+        cx.push(
+            "partial callbacks: allocateMemory, freeMemory NULL, resourceLocation NULL".into(),
+            "null-or-works",
+            status,
+            message,
+            pass,
+        );
     }
 
     // ---- inputs: NaN, ±Inf --------------------------------------------------------
     let reals: Vec<Var> = md.vars.iter().filter(|v| v.ty == Ty::Real).cloned().collect();
     for v in reals.iter().filter(|v| v.is_input()).take(take(usize::MAX)) {
         for (label, x) in [("NaN", f64::NAN), ("+Inf", f64::INFINITY), ("-Inf", f64::NEG_INFINITY)] {
-            cx.error(format!("input {} = {label} between steps", v.name), Phase::Started, |i| i.set_real(&[v.vr], &[x]));
+            cx.error(format!("input {} = {label} between steps", v.name), Phase::Started, |i| {
+                i.set_real(&[v.vr], &[x])
+            });
         }
     }
     for v in reals.iter().filter(|v| v.is_parameter() && v.settable_before_init()).take(take(usize::MAX)) {
-        cx.error(format!("parameter {} = NaN before initialisation", v.name), Phase::Instantiated, |i| i.set_real(&[v.vr], &[f64::NAN]));
+        cx.error(format!("parameter {} = NaN before initialisation", v.name), Phase::Instantiated, |i| {
+            i.set_real(&[v.vr], &[f64::NAN])
+        });
     }
 
     // ---- every out-of-range value (min/max of the model description) --------------
-    let ranged: Vec<Var> = md.vars.iter().filter(|v| matches!(v.ty, Ty::Real | Ty::Integer) && v.settable_before_init() && (v.min.is_some() || v.max.is_some())).cloned().collect();
+    let ranged: Vec<Var> = md
+        .vars
+        .iter()
+        .filter(|v| {
+            matches!(v.ty, Ty::Real | Ty::Integer) && v.settable_before_init() && (v.min.is_some() || v.max.is_some())
+        })
+        .cloned()
+        .collect();
     for v in ranged.iter().take(take(usize::MAX)) {
         if let Some(x) = below(v) {
-            cx.error(format!("{} = {x} (below min {})", v.name, v.min.unwrap()), Phase::Instantiated, |i| set_num(i, v, x));
+            cx.error(format!("{} = {x} (below min {})", v.name, v.min.unwrap()), Phase::Instantiated, |i| {
+                set_num(i, v, x)
+            });
         }
         if let Some(x) = above(v) {
-            cx.error(format!("{} = {x} (above max {})", v.name, v.max.unwrap()), Phase::Instantiated, |i| set_num(i, v, x));
+            cx.error(format!("{} = {x} (above max {})", v.name, v.max.unwrap()), Phase::Instantiated, |i| {
+                set_num(i, v, x)
+            });
         }
     }
     // At the bounds (stiffness 0, mass 0, …): in range for the XML; the model may
@@ -277,18 +382,28 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
     for v in ranged.iter().filter(|v| v.is_parameter()).take(take(usize::MAX)) {
         for (label, b) in [("min", v.min), ("max", v.max)] {
             if let Some(x) = b {
-                cx.error_or_ok(format!("{} = {x} (its {label}), then initialise", v.name), Phase::Instantiated, |i| set_then_init(i, &[(v, x)]));
+                cx.error_or_ok(format!("{} = {x} (its {label}), then initialise", v.name), Phase::Instantiated, |i| {
+                    set_then_init(i, &[(v, x)])
+                });
             }
         }
     }
     // Pairs X_min / X_max: min ≥ max must be refused.
-    for lo in md.vars.iter().filter(|v| v.is_parameter() && v.name.ends_with("_min") && matches!(v.ty, Ty::Real | Ty::Integer)) {
+    for lo in md
+        .vars
+        .iter()
+        .filter(|v| v.is_parameter() && v.name.ends_with("_min") && matches!(v.ty, Ty::Real | Ty::Integer))
+    {
         let hi_name = format!("{}_max", &lo.name[..lo.name.len() - 4]);
         if let Some(hi) = md.var(&hi_name) {
             let x = hi.start_f64().unwrap_or(1.0);
-            cx.error(format!("{} = {} = {x} (min ≥ max)", lo.name, hi.name), Phase::Instantiated, |i| set_then_init(i, &[(lo, x), (hi, x)]));
+            cx.error(format!("{} = {} = {x} (min ≥ max)", lo.name, hi.name), Phase::Instantiated, |i| {
+                set_then_init(i, &[(lo, x), (hi, x)])
+            });
             let y = lo.start_f64().unwrap_or(1.0);
-            cx.error(format!("{} = {x} > {} = {y} (swapped)", lo.name, hi.name), Phase::Instantiated, |i| set_then_init(i, &[(lo, x), (hi, y)]));
+            cx.error(format!("{} = {x} > {} = {y} (swapped)", lo.name, hi.name), Phase::Instantiated, |i| {
+                set_then_init(i, &[(lo, x), (hi, y)])
+            });
         }
     }
 
@@ -313,10 +428,14 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
             cx_steps(i, h)
         });
         if let Some(x) = above(v) {
-            cx.error(format!("tunable {} = {x} between steps (above max)", v.name), Phase::Started, |i| i.set_real(&[v.vr], &[x]));
+            cx.error(format!("tunable {} = {x} between steps (above max)", v.name), Phase::Started, |i| {
+                i.set_real(&[v.vr], &[x])
+            });
         }
         if let Some(x) = below(v) {
-            cx.error(format!("tunable {} = {x} between steps (below min)", v.name), Phase::Started, |i| i.set_real(&[v.vr], &[x]));
+            cx.error(format!("tunable {} = {x} between steps (below min)", v.name), Phase::Started, |i| {
+                i.set_real(&[v.vr], &[x])
+            });
         }
     }
 
@@ -333,7 +452,9 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
     if let Some(r) = md.vars.iter().find(|v| v.ty == Ty::Real && v.is_input()) {
         let vr = r.vr;
         cx.error(format!("fmi2SetInteger on Real {}", r.name), Phase::Started, |i| i.set_integer(&[vr], &[1]));
-        cx.error(format!("fmi2SetReal of [{}, unknown]: all-or-nothing", r.name), Phase::Started, |i| i.set_real(&[vr, unknown], &[1.0, 1.0]));
+        cx.error(format!("fmi2SetReal of [{}, unknown]: all-or-nothing", r.name), Phase::Started, |i| {
+            i.set_real(&[vr, unknown], &[1.0, 1.0])
+        });
     }
     if let Some(o) = md.vars.iter().find(|v| v.is_output()) {
         let vr = o.vr;
@@ -343,7 +464,9 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
         let mut out = [0.0; 3];
         (i.api().get_real)(i.c, std::ptr::null(), 3, out.as_mut_ptr())
     });
-    cx.error("fmi2SetReal with value NULL, nvr = 1", Phase::Started, |i| unsafe { (i.api().set_real)(i.c, [0u32].as_ptr(), 1, std::ptr::null()) });
+    cx.error("fmi2SetReal with value NULL, nvr = 1", Phase::Started, |i| unsafe {
+        (i.api().set_real)(i.c, [0u32].as_ptr(), 1, std::ptr::null())
+    });
     cx.error("fmi2SetDebugLogging with an unknown category", Phase::Started, |i| unsafe {
         let cat = [c"noSuchCategory".as_ptr()];
         (i.api().set_debug_logging)(i.c, 1, 1, cat.as_ptr())
@@ -374,8 +497,12 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
             Ok(())
         });
     }
-    for (label, t) in [("t = 1 s ahead", 1.0), ("t = -h (behind)", -h), ("t = NaN", f64::NAN), ("t = +Inf", f64::INFINITY)] {
-        cx.error(format!("fmi2DoStep with a current time that does not match: {label}"), Phase::Started, |i| i.step(t, h));
+    for (label, t) in
+        [("t = 1 s ahead", 1.0), ("t = -h (behind)", -h), ("t = NaN", f64::NAN), ("t = +Inf", f64::INFINITY)]
+    {
+        cx.error(format!("fmi2DoStep with a current time that does not match: {label}"), Phase::Started, |i| {
+            i.step(t, h)
+        });
     }
     cx.error_or_ok("fmi2DoStep with h = 5e-324 (denormal)", Phase::Started, |i| i.step(0.0, 5e-324));
     cx.error("fmi2DoStep before initialisation", Phase::Instantiated, |i| i.step(0.0, h));
@@ -414,40 +541,48 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
         cx.error_or_ok("V = -0.0 between steps", Phase::Started, |i| i.set_real(&[v.vr], &[-0.0]));
         let vmax = v.max.unwrap_or(100.0);
         let x_vr = md.var("x").filter(|x| x.is_output()).map(|x| x.vr);
-        cx.ok(format!("V jumping mid-run: start → {vmax} → 0 → {vmax} → start, 0.5 s each"), Phase::Started, |i| {
-            let start = v.start_f64().unwrap_or(10.0);
-            let mut last_x = f64::NEG_INFINITY;
-            for speed in [start, vmax, 0.0, vmax, 0.0, start] {
-                let s = i.set_real(&[v.vr], &[speed]);
-                if s != OK {
-                    return Err(format!("set V = {speed}: {}", status_name(s)));
-                }
-                for _ in 0..(0.5 / h) as usize {
-                    let t = i.last_time().ok_or("no time")?;
-                    if i.step(t, h) != OK {
-                        return Err(format!("step at V = {speed}: {}", i.error_since(0).unwrap_or_default()));
+        cx.ok(
+            format!("V jumping mid-run: start → {vmax} → 0 → {vmax} → start, 0.5 s each"),
+            Phase::Started,
+            |i| {
+                let start = v.start_f64().unwrap_or(10.0);
+                let mut last_x = f64::NEG_INFINITY;
+                for speed in [start, vmax, 0.0, vmax, 0.0, start] {
+                    let s = i.set_real(&[v.vr], &[speed]);
+                    if s != OK {
+                        return Err(format!("set V = {speed}: {}", status_name(s)));
+                    }
+                    for _ in 0..(0.5 / h) as usize {
+                        let t = i.last_time().ok_or("no time")?;
+                        if i.step(t, h) != OK {
+                            return Err(format!("step at V = {speed}: {}", i.error_since(0).unwrap_or_default()));
+                        }
+                    }
+                    let (s, o) = i.get_real(&md.real_outputs());
+                    if s != OK || !o.iter().all(|x| x.is_finite()) {
+                        return Err(format!("outputs at V = {speed}: {o:?}"));
+                    }
+                    if let Some(x) = x_vr {
+                        let x = i.get_real(&[x]).1[0];
+                        if x < last_x {
+                            return Err(format!("distance went back: {x} < {last_x}"));
+                        }
+                        last_x = x;
                     }
                 }
-                let (s, o) = i.get_real(&md.real_outputs());
-                if s != OK || !o.iter().all(|x| x.is_finite()) {
-                    return Err(format!("outputs at V = {speed}: {o:?}"));
-                }
-                if let Some(x) = x_vr {
-                    let x = i.get_real(&[x]).1[0];
-                    if x < last_x {
-                        return Err(format!("distance went back: {x} < {last_x}"));
-                    }
-                    last_x = x;
-                }
-            }
-            Ok(())
-        });
+                Ok(())
+            },
+        );
     }
     // A detector window shorter than the wheelbase lag (names of SPEC §4).
     if let (Some(win), Some(wb), Some(v)) = (md.var("window"), md.var("wheelbase"), md.var("V")) {
         let lag = wb.start_f64().unwrap_or(2.5) / v.start_f64().unwrap_or(38.0);
         let (win, x) = (win.clone(), lag / 4.0);
-        cx.error_or_ok(format!("window = {x:.4} s, shorter than the lag 2a_b/V = {lag:.4} s"), Phase::Instantiated, |i| set_then_init(i, &[(&win, x)]));
+        cx.error_or_ok(
+            format!("window = {x:.4} s, shorter than the lag 2a_b/V = {lag:.4} s"),
+            Phase::Instantiated,
+            |i| set_then_init(i, &[(&win, x)]),
+        );
     }
     step_schedules(&mut cx);
     let _ = cx.all;
@@ -462,14 +597,34 @@ fn step_schedules(cx: &mut Ctx) {
     let (Some(a1), Some(a2), Some(valid)) = (md.var("a1"), md.var("a2"), md.var("valid")) else { return };
     let (a1, a2, valid) = (a1.vr, a2.vr, valid.vr);
     // Deterministic jitter of relative size 1e-9.
-    let jitter = |k: usize| 1.0 + 1e-9 * (((k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0;
+    let jitter = |k: usize| {
+        1.0 + 1e-9 * (((k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0
+    };
     let stop = 12.0;
     let schedules: Vec<(&str, Box<dyn Fn(usize, f64) -> f64>)> = vec![
         ("t += 1e-3, last step clipped to the stop time (OMSimulator)", Box::new(|_, _| 1e-3)),
         ("1e-3 with relative jitter 1e-9 on every step", Box::new(move |k, _| 1e-3 * jitter(k))),
         ("h = 1/8192: four steps per 2048 Hz sample", Box::new(|_, _| 1.0 / 8192.0)),
-        ("1/2048, then 1e-3 from 4 s, then 5e-3 from 8 s", Box::new(|_, t| if t < 4.0 { 1.0 / 2048.0 } else if t < 8.0 { 1e-3 } else { 5e-3 })),
-        ("1/2048 with a step of 1e-15 s and one of 0 every 100", Box::new(|k, _| match k % 100 { 50 => 1e-15, 51 => 0.0, _ => 1.0 / 2048.0 })),
+        (
+            "1/2048, then 1e-3 from 4 s, then 5e-3 from 8 s",
+            Box::new(|_, t| {
+                if t < 4.0 {
+                    1.0 / 2048.0
+                } else if t < 8.0 {
+                    1e-3
+                } else {
+                    5e-3
+                }
+            }),
+        ),
+        (
+            "1/2048 with a step of 1e-15 s and one of 0 every 100",
+            Box::new(|k, _| match k % 100 {
+                50 => 1e-15,
+                51 => 0.0,
+                _ => 1.0 / 2048.0,
+            }),
+        ),
         ("steps of 0.25 s: 512 samples each", Box::new(|_, _| 0.25)),
     ];
     for (label, sched) in schedules {
@@ -552,7 +707,8 @@ fn fmu_state_cases(cx: &mut Ctx, h: f64) {
     // Another FMU: a renamed copy of this binary (an independent library) and every
     // other FMU of the folder.
     let mut others: Vec<(String, Arc<Fmu>)> = Vec::new();
-    if let Ok(copy) = crate::fmu::load(&crate::fmu::fmu_dir().join(format!("{}.fmu", f.name)), Some("HostileCaseCopy")) {
+    if let Ok(copy) = crate::fmu::load(&crate::fmu::fmu_dir().join(format!("{}.fmu", f.name)), Some("HostileCaseCopy"))
+    {
         others.push(("a second copy of the library".into(), Arc::new(copy)));
     }
     for g in cx.all.iter().filter(|g| g.name != f.name) {
@@ -566,7 +722,9 @@ fn fmu_state_cases(cx: &mut Ctx, h: f64) {
         let (_, blob) = gi.serialize(st);
         cx.error(format!("fmi2SetFMUstate with a state of another FMU ({label})"), Phase::Started, |i| i.set_state(st));
         if g.name != f.name {
-            cx.error(format!("fmi2DeSerializeFMUstate of {label}'s serialised state"), Phase::Started, |i| i.deserialize(&blob).0);
+            cx.error(format!("fmi2DeSerializeFMUstate of {label}'s serialised state"), Phase::Started, |i| {
+                i.deserialize(&blob).0
+            });
         }
         keep.push(gi);
     }
@@ -581,7 +739,9 @@ fn fmu_state_cases(cx: &mut Ctx, h: f64) {
         i.free_state(st);
         i.free_state(st)
     });
-    cx.error("fmi2GetFMUstate(NULL pointer)", Phase::Started, |i| unsafe { (i.api().get_fmu_state)(i.c, std::ptr::null_mut()) });
+    cx.error("fmi2GetFMUstate(NULL pointer)", Phase::Started, |i| unsafe {
+        (i.api().get_fmu_state)(i.c, std::ptr::null_mut())
+    });
     cx.error("fmi2SerializeFMUstate into a buffer one byte short", Phase::Started, |i| unsafe {
         let (_, st) = i.get_state();
         let mut n = 0;
@@ -644,7 +804,10 @@ fn deserialize_cases(cx: &mut Ctx, h: f64, opts: &Options) {
     };
     let every = if positions.len() == n { "every" } else { "sampled" };
     for (label, blobs) in [
-        (format!("truncated ({every} prefix length of 0 … {})", n - 1), positions.iter().map(|&k| good[..k].to_vec()).collect::<Vec<_>>()),
+        (
+            format!("truncated ({every} prefix length of 0 … {})", n - 1),
+            positions.iter().map(|&k| good[..k].to_vec()).collect::<Vec<_>>(),
+        ),
         (
             format!("one byte changed ({every} position of {n}, xor 0x5a)"),
             positions
@@ -658,19 +821,23 @@ fn deserialize_cases(cx: &mut Ctx, h: f64, opts: &Options) {
         ),
         ("random bytes (200 blobs, 0 … 2n bytes)".to_string(), {
             let mut r = Rng::new(7);
-            (0..if opts.reduced { 20 } else { 200 }).map(|_| {
-                let len = r.below(2 * n);
-                r.bytes(len)
-            }).collect()
+            (0..if opts.reduced { 20 } else { 200 })
+                .map(|_| {
+                    let len = r.below(2 * n);
+                    r.bytes(len)
+                })
+                .collect()
         }),
         ("random bytes behind a valid magic number".to_string(), {
             let mut r = Rng::new(8);
-            (0..if opts.reduced { 20 } else { 200 }).map(|_| {
-                let mut b = serial::MAGIC.to_vec();
-                let len = r.below(2 * n);
-                b.extend(r.bytes(len));
-                b
-            }).collect()
+            (0..if opts.reduced { 20 } else { 200 })
+                .map(|_| {
+                    let mut b = serial::MAGIC.to_vec();
+                    let len = r.below(2 * n);
+                    b.extend(r.bytes(len));
+                    b
+                })
+                .collect()
         }),
     ] {
         let i = cx.inst(Phase::Started);
@@ -690,7 +857,8 @@ fn deserialize_cases(cx: &mut Ctx, h: f64, opts: &Options) {
         }
         let usable = cx.steps_finite(&i, 16);
         let pass = worst.is_none() && usable.is_ok();
-        let msg = worst.unwrap_or_else(|| format!("{} blobs, all fmi2Error; e.g. {}", blobs.len(), first_msg.unwrap_or_default()));
+        let msg = worst
+            .unwrap_or_else(|| format!("{} blobs, all fmi2Error; e.g. {}", blobs.len(), first_msg.unwrap_or_default()));
         cx.push(format!("fmi2DeSerializeFMUstate: {label}"), "error", "fmi2Error".into(), msg, pass);
     }
     // Hand-edited payloads, re-sealed with a correct checksum.
@@ -740,7 +908,9 @@ fn deserialize_cases(cx: &mut Ctx, h: f64, opts: &Options) {
         if let Some(k) = idx_of(v.vr) {
             let at = offs[k] + 1;
             let x = below(v).unwrap();
-            e(&format!("parameter {} := {x} (below min)", v.name), &|e| e.payload[at..at + 8].copy_from_slice(&x.to_le_bytes()));
+            e(&format!("parameter {} := {x} (below min)", v.name), &|e| {
+                e.payload[at..at + 8].copy_from_slice(&x.to_le_bytes())
+            });
         }
     }
     if let Some(v) = md.vars.iter().find(|v| v.is_input() && v.ty == Ty::Real) {

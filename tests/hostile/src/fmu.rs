@@ -42,7 +42,14 @@ pub fn status_name(s: Status) -> String {
 /// variadic call passes that pointer in the same register as a sixth fixed argument,
 /// so this non-variadic function receives it (stable Rust cannot define a variadic
 /// function). Any other format is recorded verbatim.
-pub type Logger = unsafe extern "C" fn(env: *mut c_void, name: *const c_char, status: Status, category: *const c_char, fmt: *const c_char, arg: *const c_char);
+pub type Logger = unsafe extern "C" fn(
+    env: *mut c_void,
+    name: *const c_char,
+    status: Status,
+    category: *const c_char,
+    fmt: *const c_char,
+    arg: *const c_char,
+);
 
 #[repr(C)]
 #[derive(Clone, Copy)]
@@ -106,7 +113,14 @@ unsafe fn cstr(p: *const c_char) -> String {
     }
 }
 
-pub unsafe extern "C" fn record(env: *mut c_void, _name: *const c_char, status: Status, category: *const c_char, fmt: *const c_char, arg: *const c_char) {
+pub unsafe extern "C" fn record(
+    env: *mut c_void,
+    _name: *const c_char,
+    status: Status,
+    category: *const c_char,
+    fmt: *const c_char,
+    arg: *const c_char,
+) {
     if env.is_null() {
         return;
     }
@@ -266,7 +280,9 @@ pub fn load(fmu: &Path, copy_as: Option<&str>) -> Result<Fmu, String> {
 pub fn discover() -> Vec<Arc<Fmu>> {
     let dir = fmu_dir();
     let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .map(|r| r.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "fmu")).collect())
+        .map(|r| {
+            r.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "fmu")).collect()
+        })
         .unwrap_or_default();
     paths.sort();
     let mut out = Vec::new();
@@ -324,7 +340,9 @@ impl Fmu {
         let rec = Box::new(Recorder { keep_all, ..Default::default() });
         let cb = Box::new(Self::callbacks(&rec));
         let n = CString::new(name).unwrap();
-        let c = unsafe { (self.api.instantiate)(n.as_ptr(), CO_SIMULATION, self.guid_c.as_ptr(), self.resources.as_ptr(), &*cb, 0, 0) };
+        let c = unsafe {
+            (self.api.instantiate)(n.as_ptr(), CO_SIMULATION, self.guid_c.as_ptr(), self.resources.as_ptr(), &*cb, 0, 0)
+        };
         if c.is_null() {
             None
         } else {

@@ -144,7 +144,9 @@ struct World {
 
 pub fn run(fmus: &[Arc<Fmu>], cfg: &Config, progress: &AtomicU64) -> Report {
     let t0 = Instant::now();
-    let copy = crate::fmu::load(&crate::fmu::fmu_dir().join(format!("{}.fmu", fmus[0].name)), Some("HostileCopy")).ok().map(Arc::new);
+    let copy = crate::fmu::load(&crate::fmu::fmu_dir().join(format!("{}.fmu", fmus[0].name)), Some("HostileCopy"))
+        .ok()
+        .map(Arc::new);
     let mut donors: Vec<Donor> = fmus.iter().filter_map(make_donor).collect();
     if let Some(c) = &copy {
         donors.extend(make_donor(c));
@@ -398,9 +400,10 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                 let start = *q.rng.pick(&[0.0, 0.0, 0.0, 1.5, -10.0, f64::NAN, f64::INFINITY, 1e300]);
                 let sd = q.rng.below(2) as i32;
                 let stop = *q.rng.pick(&[20.0, 3600.0, 0.0, -1.0, f64::NAN, start]);
-                let s = q.call(rep, format!("fmi2SetupExperiment({td}, {tol}, {start}, {sd}, {stop})"), true, || unsafe {
-                    (api.setup_experiment)(c, td, tol, start, sd, stop)
-                });
+                let s =
+                    q.call(rep, format!("fmi2SetupExperiment({td}, {tol}, {start}, {sd}, {stop})"), true, || unsafe {
+                        (api.setup_experiment)(c, td, tol, start, sd, stop)
+                    });
                 if s == OK {
                     q.time = start;
                 }
@@ -432,23 +435,37 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     Ty::Real | Ty::Enumeration => {
                         let vals: Vec<f64> = vars.iter().map(|v| v.map_or(1.0, |v| gen_real(v, &mut q.rng))).collect();
                         let vp = if null_val { std::ptr::null() } else { vals.as_ptr() };
-                        q.call(rep, format!("fmi2SetReal({vrs:?}, {vals:?})"), true, || unsafe { (api.set_real)(c, vrp, n, vp) });
+                        q.call(rep, format!("fmi2SetReal({vrs:?}, {vals:?})"), true, || unsafe {
+                            (api.set_real)(c, vrp, n, vp)
+                        });
                     }
                     Ty::Integer => {
                         let vals: Vec<i32> = vars.iter().map(|v| v.map_or(1, |v| gen_int(v, &mut q.rng))).collect();
                         let vp = if null_val { std::ptr::null() } else { vals.as_ptr() };
-                        q.call(rep, format!("fmi2SetInteger({vrs:?}, {vals:?})"), true, || unsafe { (api.set_integer)(c, vrp, n, vp) });
+                        q.call(rep, format!("fmi2SetInteger({vrs:?}, {vals:?})"), true, || unsafe {
+                            (api.set_integer)(c, vrp, n, vp)
+                        });
                     }
                     Ty::Boolean => {
                         let vals: Vec<i32> = vars.iter().map(|_| gen_bool(&mut q.rng)).collect();
                         let vp = if null_val { std::ptr::null() } else { vals.as_ptr() };
-                        q.call(rep, format!("fmi2SetBoolean({vrs:?}, {vals:?})"), true, || unsafe { (api.set_boolean)(c, vrp, n, vp) });
+                        q.call(rep, format!("fmi2SetBoolean({vrs:?}, {vals:?})"), true, || unsafe {
+                            (api.set_boolean)(c, vrp, n, vp)
+                        });
                     }
                     Ty::String => {
-                        let texts = [c"".as_ptr(), c"abc".as_ptr(), c"\xff\xfe not utf-8".as_ptr(), c"%s%n%s".as_ptr(), std::ptr::null()];
+                        let texts = [
+                            c"".as_ptr(),
+                            c"abc".as_ptr(),
+                            c"\xff\xfe not utf-8".as_ptr(),
+                            c"%s%n%s".as_ptr(),
+                            std::ptr::null(),
+                        ];
                         let vals: Vec<*const c_char> = vars.iter().map(|_| *q.rng.pick(&texts)).collect();
                         let vp = if null_val { std::ptr::null() } else { vals.as_ptr() };
-                        q.call(rep, format!("fmi2SetString({vrs:?}, {} values)", vals.len()), true, || unsafe { (api.set_string)(c, vrp, n, vp) });
+                        q.call(rep, format!("fmi2SetString({vrs:?}, {} values)", vals.len()), true, || unsafe {
+                            (api.set_string)(c, vrp, n, vp)
+                        });
                     }
                 }
             }
@@ -469,20 +486,29 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     Ty::Real | Ty::Enumeration => {
                         let mut out = vec![f64::NAN; n];
                         let op = if null_out { std::ptr::null_mut() } else { out.as_mut_ptr() };
-                        let s = q.call(rep, format!("fmi2GetReal({vrs:?})"), true, || unsafe { (api.get_real)(c, vrp, n, op) });
+                        let s = q.call(rep, format!("fmi2GetReal({vrs:?})"), true, || unsafe {
+                            (api.get_real)(c, vrp, n, op)
+                        });
                         if s == OK && !out.iter().all(|x| x.is_finite()) {
-                            q.violation(rep, format!("fmi2GetReal({vrs:?}) returned fmi2OK with non-finite values {out:?}"));
+                            q.violation(
+                                rep,
+                                format!("fmi2GetReal({vrs:?}) returned fmi2OK with non-finite values {out:?}"),
+                            );
                         }
                     }
                     Ty::Integer => {
                         let mut out = vec![0; n];
                         let op = if null_out { std::ptr::null_mut() } else { out.as_mut_ptr() };
-                        q.call(rep, format!("fmi2GetInteger({vrs:?})"), true, || unsafe { (api.get_integer)(c, vrp, n, op) });
+                        q.call(rep, format!("fmi2GetInteger({vrs:?})"), true, || unsafe {
+                            (api.get_integer)(c, vrp, n, op)
+                        });
                     }
                     Ty::Boolean => {
                         let mut out = vec![0; n];
                         let op = if null_out { std::ptr::null_mut() } else { out.as_mut_ptr() };
-                        let s = q.call(rep, format!("fmi2GetBoolean({vrs:?})"), true, || unsafe { (api.get_boolean)(c, vrp, n, op) });
+                        let s = q.call(rep, format!("fmi2GetBoolean({vrs:?})"), true, || unsafe {
+                            (api.get_boolean)(c, vrp, n, op)
+                        });
                         if s == OK && out.iter().any(|&b| b != 0 && b != 1) {
                             q.violation(rep, format!("fmi2GetBoolean returned {out:?}, not fmi2True/fmi2False"));
                         }
@@ -490,7 +516,9 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     Ty::String => {
                         let mut out = vec![std::ptr::null::<c_char>(); n];
                         let op = if null_out { std::ptr::null_mut() } else { out.as_mut_ptr() };
-                        let s = q.call(rep, format!("fmi2GetString({vrs:?})"), true, || unsafe { (api.get_string)(c, vrp, n, op) });
+                        let s = q.call(rep, format!("fmi2GetString({vrs:?})"), true, || unsafe {
+                            (api.get_string)(c, vrp, n, op)
+                        });
                         if s == OK && out.iter().any(|p| p.is_null()) {
                             q.violation(rep, "fmi2GetString returned fmi2OK with a NULL string".into());
                         }
@@ -508,7 +536,9 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                         *q.rng.pick(&[q.time + 1.0, q.time - h0, f64::NAN, -1.0, q.time + 1e-6])
                     };
                     let no_prior = q.rng.below(2) as i32;
-                    let s = q.call(rep, format!("fmi2DoStep({t}, {h}, {no_prior})"), true, || unsafe { (api.do_step)(c, t, h, no_prior) });
+                    let s = q.call(rep, format!("fmi2DoStep({t}, {h}, {no_prior})"), true, || unsafe {
+                        (api.do_step)(c, t, h, no_prior)
+                    });
                     if s != OK {
                         break;
                     }
@@ -518,9 +548,21 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     let s = unsafe { (api.get_real)(c, real_outputs.as_ptr(), out.len(), out.as_mut_ptr()) };
                     rep.calls += 1;
                     if s != OK || !out.iter().all(|x| x.is_finite()) {
-                        let bad: Vec<(String, f64)> =
-                            md.vars.iter().filter(|v| real_outputs.contains(&v.vr)).zip(&out).filter(|(_, x)| !x.is_finite()).map(|(v, x)| (v.name.clone(), *x)).collect();
-                        q.violation(rep, format!("after an OK fmi2DoStep: fmi2GetReal(outputs) = {}, non-finite {bad:?}", status_name(s)));
+                        let bad: Vec<(String, f64)> = md
+                            .vars
+                            .iter()
+                            .filter(|v| real_outputs.contains(&v.vr))
+                            .zip(&out)
+                            .filter(|(_, x)| !x.is_finite())
+                            .map(|(v, x)| (v.name.clone(), *x))
+                            .collect();
+                        q.violation(
+                            rep,
+                            format!(
+                                "after an OK fmi2DoStep: fmi2GetReal(outputs) = {}, non-finite {bad:?}",
+                                status_name(s)
+                            ),
+                        );
                         break;
                     }
                 }
@@ -536,27 +578,37 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     0 => {
                         let mut v = 0;
                         let p = if null { std::ptr::null_mut() } else { &mut v };
-                        q.call(rep, format!("fmi2GetStatus({kind}, null={null})"), true, || unsafe { (api.get_status)(c, kind, p) })
+                        q.call(rep, format!("fmi2GetStatus({kind}, null={null})"), true, || unsafe {
+                            (api.get_status)(c, kind, p)
+                        })
                     }
                     1 => {
                         let mut v = 0.0;
                         let p = if null { std::ptr::null_mut() } else { &mut v };
-                        q.call(rep, format!("fmi2GetRealStatus({kind}, null={null})"), true, || unsafe { (api.get_real_status)(c, kind, p) })
+                        q.call(rep, format!("fmi2GetRealStatus({kind}, null={null})"), true, || unsafe {
+                            (api.get_real_status)(c, kind, p)
+                        })
                     }
                     2 => {
                         let mut v = 0;
                         let p = if null { std::ptr::null_mut() } else { &mut v };
-                        q.call(rep, format!("fmi2GetIntegerStatus({kind}, null={null})"), true, || unsafe { (api.get_integer_status)(c, kind, p) })
+                        q.call(rep, format!("fmi2GetIntegerStatus({kind}, null={null})"), true, || unsafe {
+                            (api.get_integer_status)(c, kind, p)
+                        })
                     }
                     3 => {
                         let mut v = 0;
                         let p = if null { std::ptr::null_mut() } else { &mut v };
-                        q.call(rep, format!("fmi2GetBooleanStatus({kind}, null={null})"), true, || unsafe { (api.get_boolean_status)(c, kind, p) })
+                        q.call(rep, format!("fmi2GetBooleanStatus({kind}, null={null})"), true, || unsafe {
+                            (api.get_boolean_status)(c, kind, p)
+                        })
                     }
                     _ => {
                         let mut v = std::ptr::null();
                         let p = if null { std::ptr::null_mut() } else { &mut v };
-                        q.call(rep, format!("fmi2GetStringStatus({kind}, null={null})"), true, || unsafe { (api.get_string_status)(c, kind, p) })
+                        q.call(rep, format!("fmi2GetStringStatus({kind}, null={null})"), true, || unsafe {
+                            (api.get_string_status)(c, kind, p)
+                        })
                     }
                 };
                 let _ = s;
@@ -572,7 +624,9 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                 let before = st;
                 let null = q.rng.chance(0.05);
                 let p: *mut State = if null { std::ptr::null_mut() } else { &mut st };
-                let s = q.call(rep, format!("fmi2GetFMUstate(*state={before:?}, null={null})"), true, || unsafe { (api.get_fmu_state)(c, p) });
+                let s = q.call(rep, format!("fmi2GetFMUstate(*state={before:?}, null={null})"), true, || unsafe {
+                    (api.get_fmu_state)(c, p)
+                });
                 if s == OK && !null && before.is_null() {
                     q.own.push(st);
                     q.stale.retain(|&x| x != st);
@@ -586,7 +640,10 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     6 => (std::ptr::null_mut(), "NULL"),
                     _ => (q.own.last().copied().unwrap_or(std::ptr::null_mut()), "last own"),
                 };
-                if q.call(rep, format!("fmi2SetFMUstate({what} {st:?})"), true, || unsafe { (api.set_fmu_state)(c, st) }) == OK {
+                if q.call(rep, format!("fmi2SetFMUstate({what} {st:?})"), true, || unsafe {
+                    (api.set_fmu_state)(c, st)
+                }) == OK
+                {
                     q.time = q.inst.last_time().unwrap_or(q.time);
                 }
             }
@@ -603,7 +660,9 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                 let null = q.rng.chance(0.05);
                 let before = st;
                 let p: *mut State = if null { std::ptr::null_mut() } else { &mut st };
-                let s = q.call(rep, format!("fmi2FreeFMUstate({before:?}, null={null})"), true, || unsafe { (api.free_fmu_state)(c, p) });
+                let s = q.call(rep, format!("fmi2FreeFMUstate({before:?}, null={null})"), true, || unsafe {
+                    (api.free_fmu_state)(c, p)
+                });
                 if s == OK {
                     if let Some(i) = own_idx {
                         if !null {
@@ -620,7 +679,9 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     _ => std::ptr::null_mut(),
                 };
                 let mut n = 0usize;
-                let s = q.call(rep, format!("fmi2SerializedFMUstateSize({st:?})"), true, || unsafe { (api.serialized_size)(c, st, &mut n) });
+                let s = q.call(rep, format!("fmi2SerializedFMUstateSize({st:?})"), true, || unsafe {
+                    (api.serialized_size)(c, st, &mut n)
+                });
                 let want = if s == OK { n } else { 64 };
                 let size = match q.rng.below(6) {
                     0 => want.saturating_sub(1),
@@ -630,7 +691,9 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                 };
                 let mut buf = vec![0u8; size.max(1)];
                 let bp = if q.rng.chance(0.05) { std::ptr::null_mut() } else { buf.as_mut_ptr() };
-                let s = q.call(rep, format!("fmi2SerializeFMUstate({st:?}, size={size})"), true, || unsafe { (api.serialize)(c, st, bp, size) });
+                let s = q.call(rep, format!("fmi2SerializeFMUstate({st:?}, size={size})"), true, || unsafe {
+                    (api.serialize)(c, st, bp, size)
+                });
                 if s == OK && size >= want && !bp.is_null() {
                     buf.truncate(want);
                     q.blobs.push(buf);
@@ -669,13 +732,17 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     7 | 8 => ("re-sealed edit", crate::serial::random_edit(&base, &mut q.rng)),
                     _ => ("another FMU's", w.donors.last().map(|d| d.blob.clone()).unwrap_or_default()),
                 };
-                let mut st: State = if q.rng.chance(0.2) && !q.own.is_empty() { *q.rng.pick(&q.own) } else { std::ptr::null_mut() };
+                let mut st: State =
+                    if q.rng.chance(0.2) && !q.own.is_empty() { *q.rng.pick(&q.own) } else { std::ptr::null_mut() };
                 let before = st;
                 let len = bytes.len();
                 let bp = if bytes.is_empty() && q.rng.chance(0.5) { std::ptr::null() } else { bytes.as_ptr() };
-                let s = q.call(rep, format!("fmi2DeSerializeFMUstate({what}, {len} bytes, into {before:?})"), true, || unsafe {
-                    (api.deserialize)(c, bp, len, &mut st)
-                });
+                let s = q.call(
+                    rep,
+                    format!("fmi2DeSerializeFMUstate({what}, {len} bytes, into {before:?})"),
+                    true,
+                    || unsafe { (api.deserialize)(c, bp, len, &mut st) },
+                );
                 if s == OK && before.is_null() {
                     q.own.push(st);
                     q.stale.retain(|&x| x != st);
@@ -697,7 +764,9 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                 let n = if q.rng.chance(0.05) { 2 } else { ptrs.len() };
                 let p = if ptrs.is_empty() { std::ptr::null() } else { ptrs.as_ptr() };
                 if n <= ptrs.len() || p.is_null() {
-                    q.call(rep, format!("fmi2SetDebugLogging({on}, {n})"), true, || unsafe { (api.set_debug_logging)(c, on, n, p) });
+                    q.call(rep, format!("fmi2SetDebugLogging({on}, {n})"), true, || unsafe {
+                        (api.set_debug_logging)(c, on, n, p)
+                    });
                 }
             }
             93..=94 => {
@@ -707,7 +776,15 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                 let mut val = [0.0f64];
                 let s = match which {
                     0 => q.call(rep, "fmi2GetDirectionalDerivative".into(), true, || unsafe {
-                        (api.get_directional_derivative)(c, vr.as_ptr(), 1, vr.as_ptr(), 1, val.as_ptr(), val.as_mut_ptr())
+                        (api.get_directional_derivative)(
+                            c,
+                            vr.as_ptr(),
+                            1,
+                            vr.as_ptr(),
+                            1,
+                            val.as_ptr(),
+                            val.as_mut_ptr(),
+                        )
                     }),
                     1 => q.call(rep, "fmi2SetRealInputDerivatives".into(), true, || unsafe {
                         (api.set_real_input_derivatives)(c, vr.as_ptr(), 1, order.as_ptr(), val.as_ptr())
@@ -720,7 +797,9 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
             }
             95 => {
                 // NULL component: fmi2Error, and nothing to log to.
-                let s = q.call(rep, "fmi2DoStep(NULL component)".into(), false, || unsafe { (api.do_step)(std::ptr::null_mut(), 0.0, h0, 0) });
+                let s = q.call(rep, "fmi2DoStep(NULL component)".into(), false, || unsafe {
+                    (api.do_step)(std::ptr::null_mut(), 0.0, h0, 0)
+                });
                 if s != ERROR {
                     q.violation(rep, format!("fmi2DoStep(NULL) returned {}", status_name(s)));
                 }
@@ -738,9 +817,13 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                 // A state from a foreign FMU or instance pushed through every state function.
                 if let Some(d) = w.donors.last() {
                     let st = d.state;
-                    q.call(rep, "fmi2SetFMUstate(another FMU's state)".into(), true, || unsafe { (api.set_fmu_state)(c, st) });
+                    q.call(rep, "fmi2SetFMUstate(another FMU's state)".into(), true, || unsafe {
+                        (api.set_fmu_state)(c, st)
+                    });
                     let mut n = 0;
-                    q.call(rep, "fmi2SerializedFMUstateSize(another FMU's state)".into(), true, || unsafe { (api.serialized_size)(c, st, &mut n) });
+                    q.call(rep, "fmi2SerializedFMUstateSize(another FMU's state)".into(), true, || unsafe {
+                        (api.serialized_size)(c, st, &mut n)
+                    });
                 }
             }
         }

@@ -109,7 +109,10 @@ impl ModelDesc {
             let initial = attr(sv, "initial").unwrap_or_else(|| default_initial(&causality, &variability).into());
             vars.push(Var {
                 name: attr(sv, "name").ok_or("variable without a name")?,
-                vr: attr(sv, "valueReference").ok_or("variable without a valueReference")?.parse().map_err(|e| format!("{e}"))?,
+                vr: attr(sv, "valueReference")
+                    .ok_or("variable without a valueReference")?
+                    .parse()
+                    .map_err(|e| format!("{e}"))?,
                 ty,
                 causality,
                 variability,

@@ -16,7 +16,9 @@ pub fn default_binary() -> PathBuf {
     if let Some(p) = std::env::var_os("PANIC_PROBE") {
         return PathBuf::from(p);
     }
-    let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target")));
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target")));
     if cfg!(windows) {
         target.join("x86_64-pc-windows-gnu/release/panic_probe.dll")
     } else {
@@ -26,7 +28,9 @@ pub fn default_binary() -> PathBuf {
 
 /// Packs `bin` as PanicProbe.fmu, loads it and makes it panic; what it logged.
 pub fn check(bin: &Path) -> Result<String, String> {
-    let bytes = std::fs::read(bin).map_err(|e| format!("{}: {e} (build it: cargo run --release -p bogie -- pack --also panic-probe)", bin.display()))?;
+    let bytes = std::fs::read(bin).map_err(|e| {
+        format!("{}: {e} (build it: cargo run --release -p bogie -- pack --also panic-probe)", bin.display())
+    })?;
     let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
     let fmu_path = dir.path().join("PanicProbe.fmu");
     {
@@ -41,7 +45,13 @@ pub fn check(bin: &Path) -> Result<String, String> {
     }
     let f = Arc::new(fmu::load(&fmu_path, None)?);
     let i = f.instantiate("probe", true).ok_or("the probe refused to instantiate")?;
-    let expect = |what: &str, got: fmu::Status, want: fmu::Status| if got == want { Ok(()) } else { Err(format!("{what}: {} (expected {})", fmu::status_name(got), fmu::status_name(want))) };
+    let expect = |what: &str, got: fmu::Status, want: fmu::Status| {
+        if got == want {
+            Ok(())
+        } else {
+            Err(format!("{what}: {} (expected {})", fmu::status_name(got), fmu::status_name(want)))
+        }
+    };
     expect("initialisation", i.init(), OK)?;
     expect("doStep with x = 0", i.step(0.0, 0.01), OK)?;
     expect("set x = 2", i.set_real(&[0], &[2.0]), OK)?;

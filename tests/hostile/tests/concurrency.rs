@@ -27,7 +27,15 @@ impl Run {
         let inst = f.instantiate(&format!("thread{seed}"), false).expect("instantiate");
         assert_eq!(inst.init(), OK);
         let outs = f.md.real_outputs();
-        Run { buf: vec![0.0; outs.len()], inst, rng: Rng::new(seed), hash: 0xcbf2_9ce4_8422_2325, outs, k: 0, h: f.md.step_size.unwrap_or(1e-3) }
+        Run {
+            buf: vec![0.0; outs.len()],
+            inst,
+            rng: Rng::new(seed),
+            hash: 0xcbf2_9ce4_8422_2325,
+            outs,
+            k: 0,
+            h: f.md.step_size.unwrap_or(1e-3),
+        }
     }
 
     fn step(&mut self) {

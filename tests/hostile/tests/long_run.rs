@@ -40,7 +40,8 @@ fn vr(f: &Fmu, name: &str) -> u32 {
 fn run(bogie: &Arc<Fmu>, detector: Option<&Arc<Fmu>>, segments: usize) -> (Vec<Stats>, Option<(usize, usize)>) {
     let b = bogie.instantiate("hour", false).unwrap();
     assert_eq!(b.init(), OK);
-    let outs = [vr(bogie, "a_b1"), vr(bogie, "a_b2"), vr(bogie, "eta1"), vr(bogie, "z_b"), vr(bogie, "Q1"), vr(bogie, "F_b2")];
+    let outs =
+        [vr(bogie, "a_b1"), vr(bogie, "a_b2"), vr(bogie, "eta1"), vr(bogie, "z_b"), vr(bogie, "Q1"), vr(bogie, "F_b2")];
     let v = b.get_real(&[vr(bogie, "V")]).1[0];
     let det: Option<(Inst, [u32; 2], u32, u32)> = detector.map(|d| {
         let i = d.instantiate("hour-detector", false).unwrap();
@@ -96,7 +97,11 @@ fn one_hour_at_2048_hz_is_finite_bounded_and_stationary() {
     let (hour, det) = run(bogie, detector, segments);
     let elapsed = t0.elapsed();
     let (fresh, _) = run(bogie, None, 1);
-    assert_eq!(fresh[0].sum2.map(f64::to_bits), hour[0].sum2.map(f64::to_bits), "a fresh 20 s run differs from the hour's first 20 s");
+    assert_eq!(
+        fresh[0].sum2.map(f64::to_bits),
+        hour[0].sum2.map(f64::to_bits),
+        "a fresh 20 s run differs from the hour's first 20 s"
+    );
 
     let eta_adm = {
         let i = bogie.instantiate("p", false).unwrap();
@@ -121,10 +126,19 @@ fn one_hour_at_2048_hz_is_finite_bounded_and_stationary() {
             seg[n - 1]
         );
         assert!(sd / mean < 0.10, "{name}: 20 s segments scatter by {:.1} %", 100.0 * sd / mean);
-        for (label, x) in [("first 20 s (= a fresh 20 s run)", seg[0]), ("20 s at 30 min", seg[half]), ("last 20 s", seg[n - 1])] {
-            assert!((x - total).abs() <= 4.0 * sd, "{name}: {label} RMS {x:.4} vs 1 h {total:.4} (4 σ_seg = {:.4})", 4.0 * sd);
+        for (label, x) in
+            [("first 20 s (= a fresh 20 s run)", seg[0]), ("20 s at 30 min", seg[half]), ("last 20 s", seg[n - 1])]
+        {
+            assert!(
+                (x - total).abs() <= 4.0 * sd,
+                "{name}: {label} RMS {x:.4} vs 1 h {total:.4} (4 σ_seg = {:.4})",
+                4.0 * sd
+            );
         }
-        assert!((m1 - m2).abs() <= 4.0 * sd * (2.0 / half as f64).sqrt(), "{name}: drift between half hours {m1:.4} → {m2:.4}");
+        assert!(
+            (m1 - m2).abs() <= 4.0 * sd * (2.0 / half as f64).sqrt(),
+            "{name}: drift between half hours {m1:.4} → {m2:.4}"
+        );
     }
     let total = (hour.iter().map(|s| s.sum2[0] + s.sum2[1]).sum::<f64>() / (2 * n * SEG) as f64).sqrt();
     let max_a = hour.iter().map(|s| s.max_a).fold(0.0, f64::max);
@@ -141,7 +155,10 @@ fn one_hour_at_2048_hz_is_finite_bounded_and_stationary() {
     assert!(max_a <= 8.0 * total, "max |a| = {max_a} > 8 × RMS {total}");
     assert!(max_eta <= 2.0 * eta_adm, "max |η| = {max_eta} > 2 η_adm");
     if let Some((faults, valid)) = det {
-        eprintln!("long run: CccDetector over the healthy hour: fault true in {faults} of {} samples; valid in {valid}", n * SEG);
+        eprintln!(
+            "long run: CccDetector over the healthy hour: fault true in {faults} of {} samples; valid in {valid}",
+            n * SEG
+        );
         assert!(valid > 0, "the detector never had a valid window");
         assert_eq!(faults, 0, "false alarm on a healthy bogie");
     }

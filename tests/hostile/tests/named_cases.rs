@@ -16,7 +16,11 @@ fn named_hostile_cases() {
     if std::fs::create_dir_all(&out).is_ok() {
         let _ = std::fs::write(out.join("named-cases.md"), &table);
     }
-    let failed: Vec<String> = all.iter().filter(|c| !c.pass).map(|c| format!("{} / {}: {} — {}", c.fmu, c.name, c.status, c.message)).collect();
+    let failed: Vec<String> = all
+        .iter()
+        .filter(|c| !c.pass)
+        .map(|c| format!("{} / {}: {} — {}", c.fmu, c.name, c.status, c.message))
+        .collect();
     eprintln!("{} named cases over {} FMU(s), {} failed", all.len(), fmus.len(), failed.len());
     assert!(failed.is_empty(), "failed cases:\n{}", failed.join("\n"));
 }

@@ -25,7 +25,15 @@ use std::ffi::{c_char, c_int, c_void};
 // The rlib's exported functions (fmu_bogie is linked: see the `use` below).
 use fmu_bogie as _;
 extern "C" {
-    fn fmi2Instantiate(name: *const c_char, ty: c_int, guid: *const c_char, res: *const c_char, f: *const Callbacks, vis: c_int, log: c_int) -> Comp;
+    fn fmi2Instantiate(
+        name: *const c_char,
+        ty: c_int,
+        guid: *const c_char,
+        res: *const c_char,
+        f: *const Callbacks,
+        vis: c_int,
+        log: c_int,
+    ) -> Comp;
     fn fmi2FreeInstance(c: Comp);
     fn fmi2SetupExperiment(c: Comp, td: c_int, tol: f64, start: f64, sd: c_int, stop: f64) -> c_int;
     fn fmi2EnterInitializationMode(c: Comp) -> c_int;
@@ -65,7 +73,14 @@ fn allocs() -> u64 {
 
 /// A logger that allocates nothing (counts messages only).
 static MESSAGES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-unsafe extern "C" fn quiet(_: *mut c_void, _: *const c_char, _: c_int, _: *const c_char, _: *const c_char, _: *const c_char) {
+unsafe extern "C" fn quiet(
+    _: *mut c_void,
+    _: *const c_char,
+    _: c_int,
+    _: *const c_char,
+    _: *const c_char,
+    _: *const c_char,
+) {
     MESSAGES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
 }
 
@@ -79,7 +94,13 @@ struct Fmu {
 
 impl Fmu {
     fn new(params: &[(u32, f64)]) -> Fmu {
-        let cb = Callbacks { logger: Some(quiet), allocate: None, free: None, step_finished: None, env: std::ptr::null_mut() };
+        let cb = Callbacks {
+            logger: Some(quiet),
+            allocate: None,
+            free: None,
+            step_finished: None,
+            env: std::ptr::null_mut(),
+        };
         let guid = std::ffi::CString::new(fmu_bogie::variables::MODEL.guid).unwrap();
         unsafe {
             let c = fmi2Instantiate(c"alloc".as_ptr(), 1, guid.as_ptr(), std::ptr::null(), &cb, 0, 0);
@@ -135,7 +156,9 @@ fn do_step_allocates_nothing_beyond_track_length() {
     let steady = f.count_steps(60 * 2048, H);
     let mut x = 0.0;
     unsafe { fmi2GetReal(f.c, &vr::X, 1, &mut x) };
-    eprintln!("no-alloc: 60 s at 150 m/s over a 200 m track (x = {x:.0} m, beyond L from x = 200 m): {steady} allocations");
+    eprintln!(
+        "no-alloc: 60 s at 150 m/s over a 200 m track (x = {x:.0} m, beyond L from x = 200 m): {steady} allocations"
+    );
     assert!(x > 8000.0);
     assert_eq!(steady, 0);
 }

@@ -52,7 +52,12 @@ fn instantiate_free_cycles_do_not_grow_memory() {
             bare_cycle(f);
         }
         let r1 = rss_kib();
-        eprintln!("resources {}: 10 000 instantiate/free cycles in {:.2} s, RSS {r0} → {r1} KiB ({:+} KiB)", f.name, t.elapsed().as_secs_f64(), r1 as i64 - r0 as i64);
+        eprintln!(
+            "resources {}: 10 000 instantiate/free cycles in {:.2} s, RSS {r0} → {r1} KiB ({:+} KiB)",
+            f.name,
+            t.elapsed().as_secs_f64(),
+            r1 as i64 - r0 as i64
+        );
         assert!(r1 <= r0 + 256, "{}: RSS grew by {} KiB over 10 000 cycles", f.name, r1 - r0);
 
         let n_full = 100;

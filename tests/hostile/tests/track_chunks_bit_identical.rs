@@ -53,7 +53,10 @@ fn reference_chunk(t: &Track, chunk: usize) -> Vec<[f64; 2]> {
 fn hermite(t: f64, dx: f64, g0: [f64; 2], g1: [f64; 2]) -> f64 {
     let t2 = t * t;
     let t3 = t2 * t;
-    (2.0 * t3 - 3.0 * t2 + 1.0) * g0[0] + (t3 - 2.0 * t2 + t) * dx * g0[1] + (-2.0 * t3 + 3.0 * t2) * g1[0] + (t3 - t2) * dx * g1[1]
+    (2.0 * t3 - 3.0 * t2 + 1.0) * g0[0]
+        + (t3 - 2.0 * t2 + t) * dx * g0[1]
+        + (-2.0 * t3 + 3.0 * t2) * g1[0]
+        + (t3 - t2) * dx * g1[1]
 }
 
 #[test]
