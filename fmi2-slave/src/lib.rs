@@ -21,7 +21,6 @@ pub mod instance;
 pub mod logger;
 pub mod resources;
 pub mod serial;
-pub mod store;
 
 pub use export::Component;
 pub use fmi_sys::fmi2 as sys;
@@ -30,8 +29,8 @@ pub use logger::Logger;
 /// Re-exported for generated code and the export macro.
 pub use model_description as model_description_types;
 pub use model_description::{ModelInfo, ScalarVariable};
+pub use model_description::{Store, Value};
 pub use serial::{Reader, Writer};
-pub use store::{Store, Value};
 
 /// The physics side of an FMU.
 ///

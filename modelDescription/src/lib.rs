@@ -10,8 +10,10 @@ use std::borrow::Cow;
 
 #[cfg(feature = "parse")]
 mod parse;
+mod store;
 #[cfg(feature = "parse")]
 pub use parse::{codegen, ModelDescription, ParseError};
+pub use store::Store;
 
 pub type Str = Cow<'static, str>;
 

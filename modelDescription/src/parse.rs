@@ -410,5 +410,123 @@ pub fn codegen(xml: &str) -> Result<String, ParseError> {
         let _ = writeln!(s, "    pub const {}: {ty} = {value};", const_name(&v.name));
     }
     let _ = writeln!(s, "}}");
+    interface(&mut s, &md);
     Ok(s)
+}
+
+/// The field name of a variable in the generated structs: its name with every character
+/// that cannot be in a Rust identifier as `_` (`track.seed` → `track_seed`, `J_b` stays:
+/// the code reads like the paper's symbols).
+pub fn field_name(name: &str) -> String {
+    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect()
+}
+
+/// `Params` (causality parameter), `Inputs` and `Outputs`: one field per variable, with
+/// `Params::DEFAULT` and `Inputs::DEFAULT` built from the start values, `from_store` and
+/// `write` between them and a [`crate::Store`].
+fn interface(s: &mut String, md: &ModelDescription) {
+    let groups = [
+        ("Params", Causality::Parameter, "The parameters (causality `parameter`), at their start values in `DEFAULT`."),
+        ("Inputs", Causality::Input, "The inputs, at their start values in `DEFAULT`."),
+        ("Outputs", Causality::Output, "The outputs."),
+    ];
+    for (name, causality, doc) in groups {
+        let vars: Vec<&ScalarVariable> = md.variables.iter().filter(|v| v.causality == causality).collect();
+        let rust_ty = |v: &ScalarVariable| match v.ty {
+            VarType::Real => "f64",
+            VarType::Integer => "i32",
+            VarType::Boolean => "bool",
+            VarType::String => "::std::borrow::Cow<'static, str>",
+        };
+        let _ = writeln!(s, "/// {doc}");
+        let _ = writeln!(s, "#[allow(non_snake_case, dead_code)]");
+        let _ = writeln!(s, "#[derive(Debug, Clone, PartialEq)]");
+        let _ = writeln!(s, "pub struct {name} {{");
+        for v in &vars {
+            let unit = v.unit.as_deref().map(|u| format!(" [{u}]")).unwrap_or_default();
+            let _ = writeln!(s, "    /// `{}`: {}{unit}", v.name, v.description);
+            let _ = writeln!(s, "    pub {}: {},", field_name(&v.name), rust_ty(v));
+        }
+        let _ = writeln!(s, "}}");
+        let _ = writeln!(s, "#[allow(dead_code)]");
+        let _ = writeln!(s, "impl {name} {{");
+        if causality != Causality::Output {
+            let _ = writeln!(s, "    /// Every field at its start value in the model description.");
+            let _ = writeln!(s, "    pub const DEFAULT: {name} = {name} {{");
+            for v in &vars {
+                let value = match (&v.start, v.ty) {
+                    (Some(Start::Real(x)), _) => format!("{x:?}"),
+                    (Some(Start::Integer(i)), _) => i.to_string(),
+                    (Some(Start::Boolean(b)), _) => b.to_string(),
+                    (Some(Start::String(t)), _) => format!("::std::borrow::Cow::Borrowed({t:?})"),
+                    (None, VarType::Real) => "0.0".into(),
+                    (None, VarType::Integer) => "0".into(),
+                    (None, VarType::Boolean) => "false".into(),
+                    (None, VarType::String) => "::std::borrow::Cow::Borrowed(\"\")".into(),
+                };
+                let _ = writeln!(s, "        {}: {value},", field_name(&v.name));
+            }
+            let _ = writeln!(s, "    }};");
+        }
+        let get = |v: &ScalarVariable| match v.ty {
+            VarType::Real => format!("store.real(vr::{})", const_name(&v.name)),
+            VarType::Integer => format!("store.integer(vr::{})", const_name(&v.name)),
+            VarType::Boolean => format!("store.boolean(vr::{})", const_name(&v.name)),
+            VarType::String => {
+                format!("::std::borrow::Cow::Owned(store.string(vr::{}).to_string())", const_name(&v.name))
+            }
+        };
+        let _ = writeln!(s, "    /// The values in `store`.");
+        let _ = writeln!(s, "    #[inline]");
+        let _ = writeln!(s, "    pub fn from_store(store: &Store) -> {name} {{");
+        let _ = writeln!(s, "        {name} {{");
+        for v in &vars {
+            let _ = writeln!(s, "            {}: {},", field_name(&v.name), get(v));
+        }
+        let _ = writeln!(s, "        }}");
+        let _ = writeln!(s, "    }}");
+        let _ = writeln!(s, "    /// Writes every field into `store`.");
+        let _ = writeln!(s, "    #[inline]");
+        let _ = writeln!(s, "    pub fn write(&self, store: &mut Store) {{");
+        for v in &vars {
+            let (c, f) = (const_name(&v.name), field_name(&v.name));
+            let _ = match v.ty {
+                VarType::Real => writeln!(s, "        store.set_real(vr::{c}, self.{f});"),
+                VarType::Integer => writeln!(s, "        store.set_integer(vr::{c}, self.{f});"),
+                VarType::Boolean => writeln!(s, "        store.set_boolean(vr::{c}, self.{f});"),
+                VarType::String => writeln!(s, "        store.set_string(vr::{c}, &self.{f});"),
+            };
+        }
+        let _ = writeln!(s, "    }}");
+        if causality != Causality::Output {
+            let _ = writeln!(
+                s,
+                "    /// Sets the field of value reference `vr` from a number (an Integer truncated, a Boolean"
+            );
+            let _ = writeln!(s, "    /// true unless 0); false if `vr` is none of this struct's numeric fields.");
+            let _ = writeln!(s, "    pub fn set_number(&mut self, vr: u32, x: f64) -> bool {{");
+            let _ = writeln!(s, "        match vr {{");
+            for v in &vars {
+                let (c, f) = (const_name(&v.name), field_name(&v.name));
+                let _ = match v.ty {
+                    VarType::Real => writeln!(s, "            vr::{c} => self.{f} = x,"),
+                    VarType::Integer => writeln!(s, "            vr::{c} => self.{f} = x as i32,"),
+                    VarType::Boolean => writeln!(s, "            vr::{c} => self.{f} = x != 0.0,"),
+                    VarType::String => continue,
+                };
+            }
+            let _ = writeln!(s, "            _ => return false,");
+            let _ = writeln!(s, "        }}");
+            let _ = writeln!(s, "        true");
+            let _ = writeln!(s, "    }}");
+        }
+        let _ = writeln!(s, "}}");
+        if causality != Causality::Output {
+            let _ = writeln!(s, "impl Default for {name} {{");
+            let _ = writeln!(s, "    fn default() -> {name} {{");
+            let _ = writeln!(s, "        {name}::DEFAULT");
+            let _ = writeln!(s, "    }}");
+            let _ = writeln!(s, "}}");
+        }
+    }
 }

@@ -302,7 +302,7 @@ fn vehicle_table(setup: &Setup) -> std::collections::BTreeMap<String, f64> {
     let store = setup.bogie_store();
     let mut t = std::collections::BTreeMap::new();
     for v in
-        fmu_bogie::variables::MODEL.variables.iter().filter(|v| v.causality == model_description::Causality::Parameter)
+        bogie_core::variables::MODEL.variables.iter().filter(|v| v.causality == model_description::Causality::Parameter)
     {
         let x = match v.ty {
             model_description::VarType::Real => store.real(v.value_reference),

@@ -14,9 +14,9 @@
 //! lines at V/(πD) and harmonics.
 
 use anyhow::{anyhow, bail, Context, Result};
-use fmi2_slave::{Logger, Model, Store};
-use fmu_bogie::variables::vr as bvr;
+use bogie_core::{BogieTrack, Inputs, Params};
 use fmu_detector::Config;
+use model_description::Store;
 use model_description::{Causality, ModelInfo, VarType};
 use std::path::Path;
 
@@ -106,7 +106,7 @@ impl Setup {
     }
 
     pub fn set_value(&mut self, key: &str, value: &str) -> Result<()> {
-        let (bogie, det) = (&fmu_bogie::variables::MODEL, &fmu_detector::variables::MODEL);
+        let (bogie, det) = (&bogie_core::variables::MODEL, &fmu_detector::variables::MODEL);
         let (element, name) = if let Some(n) = key.strip_prefix("bogie.") {
             ("bogie", n)
         } else if let Some(n) = key.strip_prefix("detector.") {
@@ -164,12 +164,34 @@ impl Setup {
         self.bogie.iter().find(|(n, _)| n == name).map(|(_, x)| *x)
     }
 
-    /// The BogieTrack store: start values of the model description, then the setup's.
-    pub fn bogie_store(&self) -> Store {
-        let mut store = Store::from_start(&fmu_bogie::variables::MODEL);
+    /// The BogieTrack parameters: the start values of the model description, then the
+    /// setup's.
+    pub fn bogie_params(&self) -> Params {
+        let mut p = Params::DEFAULT;
         for (name, x) in &self.bogie {
-            put(&mut store, &fmu_bogie::variables::MODEL, name, *x);
+            if let Some(v) = bogie_core::variables::MODEL.by_name(name) {
+                p.set_number(v.value_reference, *x);
+            }
         }
+        p
+    }
+
+    /// The BogieTrack inputs: their start values, then the setup's (`bogie.F_s=…`).
+    pub fn bogie_inputs(&self) -> Inputs {
+        let mut inp = Inputs::DEFAULT;
+        for (name, x) in &self.bogie {
+            if let Some(v) = bogie_core::variables::MODEL.by_name(name) {
+                inp.set_number(v.value_reference, *x);
+            }
+        }
+        inp
+    }
+
+    /// The BogieTrack values as a store (parameters and inputs of the setup).
+    pub fn bogie_store(&self) -> Store {
+        let mut store = Store::from_start(&bogie_core::variables::MODEL);
+        self.bogie_params().write(&mut store);
+        self.bogie_inputs().write(&mut store);
         store
     }
 
@@ -261,29 +283,25 @@ impl Mix {
 /// Simulates the bogie of `setup` and returns (a1, a2) sampled at `spec.fs`, with the
 /// nuisance if asked (its wheel lines at the detector's `wheel_diameter`).
 pub fn simulate(setup: &Setup, spec: &RunSpec) -> Result<(Vec<f64>, Vec<f64>)> {
-    let log = Logger::silent();
-    let mut store = setup.bogie_store();
-    let v = spec.speed_kmh / 3.6;
-    store.set_real(bvr::V, v);
+    let mut p = setup.bogie_params();
+    let inp = Inputs { V: spec.speed_kmh / 3.6, ..setup.bogie_inputs() };
     let failed_from_start = spec.onset <= 0.0;
-    store.set_real(bvr::DAMPER1_FAILURE, if failed_from_start { spec.d1 } else { 0.0 });
-    store.set_real(bvr::DAMPER2_FAILURE, if failed_from_start { spec.d2 } else { 0.0 });
-    store.set_integer(bvr::TRACK_SEED, spec.seed);
-    let mut m = fmu_bogie::BogieTrack::new(&store, &log).map_err(|e| anyhow!("BogieTrack: {e}"))?;
+    (p.damper1_failure, p.damper2_failure) = if failed_from_start { (spec.d1, spec.d2) } else { (0.0, 0.0) };
+    p.track_seed = spec.seed;
+    let mut m = BogieTrack::new(&p, &inp).map_err(|e| anyhow!("BogieTrack: {e}"))?;
     let n = (spec.duration * spec.fs).round() as usize;
     let h = 1.0 / spec.fs;
     let onset_step = if failed_from_start { usize::MAX } else { (spec.onset * spec.fs).round() as usize };
     let (mut a1, mut a2) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for i in 0..n {
         if i == onset_step {
-            store.set_real(bvr::DAMPER1_FAILURE, spec.d1);
-            store.set_real(bvr::DAMPER2_FAILURE, spec.d2);
-            m.tune(&store, &log).map_err(|e| anyhow!("BogieTrack: {e}"))?;
+            (p.damper1_failure, p.damper2_failure) = (spec.d1, spec.d2);
+            m.tune(&p).map_err(|e| anyhow!("BogieTrack: {e}"))?;
         }
-        m.outputs(&mut store);
-        a1.push(store.real(bvr::A_B1));
-        a2.push(store.real(bvr::A_B2));
-        m.step(&store, i as f64 * h, h, &log).map_err(|e| anyhow!("BogieTrack step: {e}"))?;
+        let a = m.measured(&inp);
+        a1.push(a.a_b1);
+        a2.push(a.a_b2);
+        m.step(&inp, h).map_err(|e| anyhow!("BogieTrack step: {e}"))?;
     }
     if spec.nuisance {
         let wheel = setup.detector_config().map(|c| c.wheel_diameter).unwrap_or(0.92);

@@ -613,7 +613,7 @@ impl StudyRunner {
         reference: Option<Arc<fmu_detector::reference::Reference>>,
     ) -> StudyRunner {
         let default_seed =
-            fmu_bogie::variables::MODEL.by_name("track.seed").map(|v| v.start_real() as i32).unwrap_or(1);
+            bogie_core::variables::MODEL.by_name("track.seed").map(|v| v.start_real() as i32).unwrap_or(1);
         StudyRunner { base, reference, check_reference: true, default_seed }
     }
 

@@ -84,7 +84,7 @@ unsafe extern "C" fn quiet(
     MESSAGES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
 }
 
-use fmu_bogie::variables::vr;
+use bogie_core::variables::vr;
 const H: f64 = 1.0 / 2048.0;
 
 struct Fmu {
@@ -101,7 +101,7 @@ impl Fmu {
             step_finished: None,
             env: std::ptr::null_mut(),
         };
-        let guid = std::ffi::CString::new(fmu_bogie::variables::MODEL.guid).unwrap();
+        let guid = std::ffi::CString::new(bogie_core::variables::MODEL.guid).unwrap();
         unsafe {
             let c = fmi2Instantiate(c"alloc".as_ptr(), 1, guid.as_ptr(), std::ptr::null(), &cb, 0, 0);
             assert!(!c.is_null());

@@ -3,7 +3,7 @@
 //! vectors for every chunk. The original chunk fill is re-implemented here from the
 //! public fields of the track, operation for operation.
 
-use fmu_bogie::track::{fade, Track, TrackReader, TrackSpec};
+use bogie_core::track::{fade, Track, TrackReader, TrackSpec};
 use std::sync::Arc;
 
 const CHUNK: usize = 1024;

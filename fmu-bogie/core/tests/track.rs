@@ -1,9 +1,10 @@
 //! The synthesised track of SPEC §2.4.
 
-use fmi2_slave::{Logger, Model, Store};
-use fmu_bogie::track::{ore_b176, ore_integral, psd_constant, Track, TrackReader, TrackSpec};
-use fmu_bogie::variables::{vr, MODEL};
-use fmu_bogie::BogieTrack;
+use bogie_core::track::{ore_b176, ore_integral, psd_constant, Track, TrackReader, TrackSpec};
+use bogie_core::variables::{vr, MODEL};
+use bogie_core::BogieTrack;
+use bogie_core::{Inputs, Params};
+use model_description::Store;
 use rustfft::{num_complex::Complex, FftPlanner};
 use std::sync::Arc;
 
@@ -125,7 +126,7 @@ fn spectrum_follows_ore_b176() {
         .collect();
     FftPlanner::new().plan_fft_forward(n).process(&mut buf);
     let hann_power = 3.0 / 8.0;
-    let a = psd_constant(fmu_bogie::track::SIGMA_QN2);
+    let a = psd_constant(bogie_core::track::SIGMA_QN2);
     let k2 = t.k_eta * t.k_eta;
     let mut bands = vec![];
     let mut lo: f64 = 0.25;
@@ -155,15 +156,14 @@ fn eta2_is_eta1_delayed_by_the_wheelbase_transit_time() {
     // V = 40 m/s: 2 a_b / V = 62.5 ms = 128 steps of 1/2048 s exactly.
     let mut store = Store::from_start(&MODEL);
     store.set_real(vr::V, 40.0);
-    let log = Logger::silent();
-    let mut m = BogieTrack::new(&store, &log).unwrap();
+    let mut m = BogieTrack::new(&Params::from_store(&store), &Inputs::from_store(&store)).unwrap();
     let h = 1.0 / 2048.0;
     let (mut e1, mut e2) = (vec![], vec![]);
-    for k in 0..4096 {
-        m.outputs(&mut store);
+    for _ in 0..4096 {
+        m.outputs(&Inputs::from_store(&store)).write(&mut store);
         e1.push(store.real(vr::ETA1));
         e2.push(store.real(vr::ETA2));
-        m.step(&store, k as f64 * h, h, &log).unwrap();
+        m.step(&Inputs::from_store(&store), h).unwrap();
     }
     let scale = e1.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     assert!(scale > 1e-4);

@@ -3,7 +3,7 @@
 use std::{env, fs, path::PathBuf};
 
 fn main() {
-    let xml_path = PathBuf::from(env::var("CARGO_MANIFEST_DIR").unwrap()).join("../modelDescription/BogieTrack.xml");
+    let xml_path = PathBuf::from(env::var("CARGO_MANIFEST_DIR").unwrap()).join("../../modelDescription/BogieTrack.xml");
     println!("cargo:rerun-if-changed={}", xml_path.display());
     let xml = fs::read_to_string(&xml_path).unwrap_or_else(|e| panic!("reading {}: {e}", xml_path.display()));
     let code = model_description::codegen(&xml).unwrap_or_else(|e| panic!("{}: {e}", xml_path.display()));

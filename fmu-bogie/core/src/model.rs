@@ -1,5 +1,6 @@
-//! BogieTrack as an FMI model: parameters and inputs from the store, exact sub-stepping,
-//! outputs back into the store. All FMI mechanics live in `fmi2-slave`.
+//! BogieTrack, the model: built from its [`Params`], stepped with its [`Inputs`] over a
+//! communication step by exact sub-steps, read out as its [`Outputs`]. No FMI here: the
+//! FMU (`fmu-bogie/fmu`) is an adapter between this and the plumbing's store.
 //!
 //! **Input hold.** Along a sub-step the speed V is constant, so the track input is
 //! u(t) = η(x(t)) with u̇ = V η'(x): the cubic Hermite hold of [`crate::discrete`] takes
@@ -16,10 +17,9 @@
 //! for saved states.
 
 use crate::discrete::{g1_times, HoldInput, System, NW};
-use crate::dynamics::{idx, Bogie, Input, Outputs, State, NQ};
+use crate::dynamics::{self, idx, Bogie, Input, State, NQ};
 use crate::track::{hermite_and_slope, Track, TrackReader, TrackSpec};
-use crate::variables::{vr, MODEL};
-use fmi2_slave::{Logger, Model, ModelInfo, Reader, Store, Value, Writer};
+use crate::variables::{Inputs, Outputs, Params};
 use std::sync::Arc;
 
 /// Longest internal step, s. A communication step h is split into ⌈h/H_MAX⌉ equal
@@ -27,34 +27,34 @@ use std::sync::Arc;
 /// 2048 Hz whatever the master's step; the state transition itself is exact.
 pub const H_MAX: f64 = 1.0 / 2048.0;
 
-/// The bogie parameters of the store.
-pub fn bogie_of(store: &Store) -> Bogie {
+/// The bogie of the parameters.
+pub fn bogie_of(p: &Params) -> Bogie {
     Bogie {
-        m_b: store.real(vr::M_B),
-        j_b: store.real(vr::J_B),
-        m_w: store.real(vr::M_W),
-        m_r: store.real(vr::M_R),
-        a_b: store.real(vr::A_B),
-        k_b: store.real(vr::K_B),
-        c_b: store.real(vr::C_B),
-        k_r: store.real(vr::K_R),
-        c_r: store.real(vr::C_R),
-        k_h: store.real(vr::K_H),
-        d1: store.real(vr::DAMPER1_FAILURE),
-        d2: store.real(vr::DAMPER2_FAILURE),
+        m_b: p.m_b,
+        j_b: p.J_b,
+        m_w: p.m_w,
+        m_r: p.m_r,
+        a_b: p.a_b,
+        k_b: p.k_b,
+        c_b: p.c_b,
+        k_r: p.k_r,
+        c_r: p.c_r,
+        k_h: p.k_H,
+        d1: p.damper1_failure,
+        d2: p.damper2_failure,
     }
 }
 
-/// The track parameters of the store.
-pub fn track_spec_of(store: &Store) -> TrackSpec {
+/// The track of the parameters.
+pub fn track_spec_of(p: &Params) -> TrackSpec {
     TrackSpec {
-        seed: store.integer(vr::TRACK_SEED),
-        components: store.integer(vr::TRACK_COMPONENTS).max(0) as usize,
-        lambda_min: store.real(vr::TRACK_LAMBDA_MIN),
-        lambda_max: store.real(vr::TRACK_LAMBDA_MAX),
-        length: store.real(vr::TRACK_LENGTH),
-        fade_length: store.real(vr::TRACK_FADE_LENGTH),
-        eta_adm: store.real(vr::TRACK_ETA_ADM),
+        seed: p.track_seed,
+        components: p.track_components.max(0) as usize,
+        lambda_min: p.track_lambda_min,
+        lambda_max: p.track_lambda_max,
+        length: p.track_length,
+        fade_length: p.track_fade_length,
+        eta_adm: p.track_eta_adm,
     }
 }
 
@@ -63,7 +63,7 @@ pub fn track_spec_of(store: &Store) -> TrackSpec {
 /// inputs eta1_ext, eta2_ext (slopes 0) when the track is external. (A free function
 /// so the step loop can borrow the track and the discretisation cache side by side.)
 #[inline(always)]
-fn track_input(track: &mut Option<TrackReader>, x0: f64, a_b: f64, store: &Store, s: f64) -> [f64; 4] {
+fn track_input(track: &mut Option<TrackReader>, x0: f64, a_b: f64, inp: &Inputs, s: f64) -> [f64; 4] {
     match track.as_mut() {
         Some(t) => {
             let x2 = x0 + s;
@@ -71,7 +71,7 @@ fn track_input(track: &mut Option<TrackReader>, x0: f64, a_b: f64, store: &Store
             let (e2, d2) = eta_and_slope(t, x2);
             [e1, e2, d1, d2]
         }
-        None => [store.real(vr::ETA1_EXT), store.real(vr::ETA2_EXT), 0.0, 0.0],
+        None => [inp.eta1_ext, inp.eta2_ext, 0.0, 0.0],
     }
 }
 
@@ -81,7 +81,7 @@ fn hold_input(u: &[f64; 4], v: f64) -> HoldInput {
     [u[0], u[1], v * u[2], v * u[3]]
 }
 
-/// The check of [`Model::step`]: ξ and w summed as a tree are finite.
+/// The check of [`BogieTrack::step`]: ξ and w summed as a tree are finite.
 #[inline(never)]
 fn finite_sum(xi: &[f64; NQ], w: &HoldInput) -> bool {
     let sum = ((xi[0] + xi[1]) + (xi[2] + xi[3]))
@@ -95,7 +95,7 @@ fn finite_sum(xi: &[f64; NQ], w: &HoldInput) -> bool {
 #[inline(always)]
 fn track_pair(
     track: &mut Option<TrackReader>,
-    store: &Store,
+    inp: &Inputs,
     x0: f64,
     a_b: f64,
     s: f64,
@@ -107,7 +107,7 @@ fn track_pair(
             eta_pair(t, x2 + 2.0 * a_b, x2)
         }
         // SAFETY: SSE2 is part of x86-64.
-        None => unsafe { (_mm_set_pd(store.real(vr::ETA2_EXT), store.real(vr::ETA1_EXT)), _mm_setzero_pd()) },
+        None => unsafe { (_mm_set_pd(inp.eta2_ext, inp.eta1_ext), _mm_setzero_pd()) },
     }
 }
 
@@ -361,9 +361,38 @@ impl XiRef {
     }
 }
 
-/// Outputs that need no state transformation: a master reading only these (the
+/// What the two accelerometers read, and where: the outputs that need no state
+/// transformation ([`BogieTrack::measured`]), so that a master reading only these (the
 /// usual a_b1, a_b2) gets them without the full output computation.
-const CHEAP_OUTPUTS: [u32; 5] = [vr::A_B1, vr::A_B2, vr::ETA1, vr::ETA2, vr::X];
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measured {
+    /// Bogie frame accelerations above axles 1 and 2, m/s² (z down).
+    pub a_b1: f64,
+    pub a_b2: f64,
+    /// Irregularities under axles 1 and 2, m.
+    pub eta1: f64,
+    pub eta2: f64,
+    /// Distance run, m.
+    pub x: f64,
+}
+
+/// A saved state: what [`BogieTrack::save`] gives and [`BogieTrack::load`] takes back,
+/// so that a restored model continues bit for bit.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SavedState {
+    /// The true modal state z.
+    pub z: [f64; NQ],
+    /// Distance run, m.
+    pub s: f64,
+    /// F_s of the reference equilibrium, N.
+    pub f_s: f64,
+    /// ξ, and what it is relative to: the sub-step hs (0 for none) and the hold input w.
+    pub xi: [f64; NQ],
+    pub hs: f64,
+    pub w: HoldInput,
+    /// The coordinates: b'M' modal, b'D' original (the dense fallback's).
+    pub tag: u8,
+}
 
 #[derive(Clone)]
 pub struct BogieTrack {
@@ -397,26 +426,26 @@ pub struct BogieTrack {
     /// The last communication step: (its bits, sub-steps, sub-step).
     last_h: (u64, usize, f64),
     /// The static parts of Q_i and F_bi at q_s (updated with q_s).
-    static_out: Outputs,
+    static_out: dynamics::Outputs,
 }
 
 impl BogieTrack {
     #[inline(always)]
-    fn input_at(&mut self, store: &Store, s: f64) -> [f64; 4] {
+    fn input_at(&mut self, inp: &Inputs, s: f64) -> [f64; 4] {
         if self.track.is_some() && s.to_bits() == self.u_s.to_bits() {
             return self.u;
         }
-        let u = track_input(&mut self.track, self.x0, self.bogie.a_b, store, s);
+        let u = track_input(&mut self.track, self.x0, self.bogie.a_b, inp, s);
         self.u_s = s;
         self.u = u;
         u
     }
 
-    /// Moves the reference equilibrium to the F_s in the store (a step in F_s: q is
+    /// Moves the reference equilibrium to the input F_s (a step in F_s: q is
     /// unchanged, δq absorbs the difference; z and ξ move together).
     #[inline(always)]
-    fn rebase(&mut self, store: &Store) {
-        let f_s = store.real(vr::F_S);
+    fn rebase(&mut self, inp: &Inputs) {
+        let f_s = inp.F_s;
         if f_s.to_bits() != self.f_s.to_bits() {
             self.rebase_slow(f_s);
         }
@@ -453,7 +482,7 @@ impl BogieTrack {
         self.xi = disc.from_true(&z, w);
     }
 
-    /// [`Model::step`] in modal coordinates on x86-64: the same arithmetic as the
+    /// [`BogieTrack::step`] in modal coordinates on x86-64: the same arithmetic as the
     /// generic loop (the step of [`crate::discrete::Discrete::step_regs`], the hold
     /// input of [`hold_input`], the track of [`eta_pair`]), with ξ and w held in SSE2
     /// registers through the sub-steps; the same bits.
@@ -461,7 +490,7 @@ impl BogieTrack {
     #[inline(always)]
     fn step_modal<const ONE: bool>(
         &mut self,
-        store: &Store,
+        inp: &Inputs,
         v: f64,
         h: f64,
         n: usize,
@@ -497,13 +526,13 @@ impl BogieTrack {
             // live across the (possible) call of the slow track path.
             // (i / n = 1 exactly for the last sub-step: no division for n = 1.)
             let mut s_end = if ONE || n == 1 { s0 + v * h } else { s0 + v * h * (1.0 / n as f64) };
-            let (mut eta, mut slope) = track_pair(track, store, x0, a_b, s_end);
+            let (mut eta, mut slope) = track_pair(track, inp, x0, a_b, s_end);
             let mut xi: [__m128d; NQ / 2] = std::array::from_fn(|k| _mm_loadu_pd(self.xi.as_ptr().add(2 * k)));
             disc.step_regs(&mut xi, w01, w23);
             (w01, w23) = (eta, _mm_mul_pd(vv, slope));
             for i in 2..=if ONE { 1 } else { n } {
                 s_end = if i == n { s0 + v * h } else { s0 + v * h * (i as f64 / n as f64) };
-                (eta, slope) = track_pair(track, store, x0, a_b, s_end);
+                (eta, slope) = track_pair(track, inp, x0, a_b, s_end);
                 disc.step_regs(&mut xi, w01, w23);
                 (w01, w23) = (eta, _mm_mul_pd(vv, slope));
             }
@@ -535,16 +564,8 @@ impl BogieTrack {
     /// [`BogieTrack::step_modal`] for several sub-steps.
     #[cfg(target_arch = "x86_64")]
     #[inline(never)]
-    fn step_modal_loop(
-        &mut self,
-        store: &Store,
-        v: f64,
-        h: f64,
-        n: usize,
-        hs: f64,
-        u: &[f64; 4],
-    ) -> Result<(), String> {
-        self.step_modal::<false>(store, v, h, n, hs, u)
+    fn step_modal_loop(&mut self, inp: &Inputs, v: f64, h: f64, n: usize, hs: f64, u: &[f64; 4]) -> Result<(), String> {
+        self.step_modal::<false>(inp, v, h, n, hs, u)
     }
 
     /// The true modal state z.
@@ -609,47 +630,28 @@ impl BogieTrack {
     }
 }
 
-impl Model for BogieTrack {
-    fn info() -> &'static ModelInfo {
-        &MODEL
-    }
-
-    fn new(store: &Store, log: &Logger) -> Result<Self, String> {
-        let bogie = bogie_of(store);
+/// The model's life: built, stepped, read out, tuned, saved and restored.
+impl BogieTrack {
+    /// The model in its static equilibrium under the inputs at t = 0; `Err` names every
+    /// parameter out of its range.
+    pub fn new(p: &Params, inp: &Inputs) -> Result<Self, String> {
+        let bogie = bogie_of(p);
         let mut problems = bogie.validate();
-        let external = store.boolean(vr::TRACK_EXTERNAL);
-        let spec = track_spec_of(store);
+        let external = p.track_external;
+        let spec = track_spec_of(p);
         if !external {
             problems.extend(spec.validate());
         }
-        let x0 = store.real(vr::TRACK_X0);
+        let x0 = p.track_x0;
         if !x0.is_finite() {
             problems.push(format!("track.x0 = {x0} m is not finite"));
         }
         if !problems.is_empty() {
             return Err(problems.join("; "));
         }
-        let track = if external {
-            None
-        } else {
-            let t = Track::new(spec)?;
-            log.event(&format!(
-                "track: {} components, {}–{} m, K_eta = {:.4e}, {} grid points of {:.4} m over {} m",
-                t.spec.components,
-                t.spec.lambda_min,
-                t.spec.lambda_max,
-                t.k_eta,
-                t.grid().len(),
-                t.dx,
-                t.spec.length
-            ));
-            Some(TrackReader::new(Arc::new(t)))
-        };
+        let track = if external { None } else { Some(TrackReader::new(Arc::new(Track::new(spec)?))) };
         let (a, b) = bogie.state_space();
         let sys = System::new(a, b);
-        if !sys.basis.modal {
-            log.event("no well-conditioned modal basis for these parameters: dense steps");
-        }
         let accel = Accel::new(&sys, bogie.a_b);
         let xr = XiRef::none(&accel);
         let mut m = BogieTrack {
@@ -666,116 +668,114 @@ impl Model for BogieTrack {
             u_s: f64::NAN,
             u: [0.0; 4],
             last_h: (f64::NAN.to_bits(), 1, 0.0),
-            static_out: Outputs::default(),
+            static_out: dynamics::Outputs::default(),
         };
-        m.set_reference(store.real(vr::F_S));
+        m.set_reference(inp.F_s);
         // Start in the static equilibrium under the inputs at t = 0 (F_s, and η(0),
         // which is 0 where the track starts with its fade-in).
-        let u = m.input_at(store, 0.0);
+        let u = m.input_at(inp, 0.0);
         let dq = bogie.equilibrium(&Input::new(u[0], u[1], 0.0));
         m.xi = m.sys.basis.to_modal(&dq);
         Ok(m)
     }
 
-    fn outputs(&mut self, store: &mut Store) {
-        self.rebase(store);
-        let u = self.input_at(store, self.s);
+    /// Every output now, under the inputs `inp` (an F_s or an external η changed since
+    /// the step is taken into account).
+    pub fn outputs(&mut self, inp: &Inputs) -> Outputs {
+        self.rebase(inp);
+        let u = self.input_at(inp, self.s);
         // Accelerations and dynamic forces from the deviation system; the static
         // parts (F_s/2 per axle in F_b, F_s/4 per wheel in Q) are added back. The
-        // accelerations come from the modal state, exactly as in `outputs_for`.
+        // accelerations come from the modal state, exactly as in `measured`.
         let dq = self.deviation();
         let mut o = self.bogie.outputs(&self.sys.a, &self.sys.b, &dq, &Input::new(u[0], u[1], 0.0));
         (o.a_b1, o.a_b2) = self.accel_now(&u);
         let so = self.static_out;
-        o.q1 += so.q1;
-        o.q2 += so.q2;
-        o.f_b1 += so.f_b1;
-        o.f_b2 += so.f_b2;
         let q = &(self.q_s + dq);
-        store.set_real(vr::A_B1, o.a_b1);
-        store.set_real(vr::A_B2, o.a_b2);
-        store.set_real(vr::Z_B, q[0]);
-        store.set_real(vr::THETA_B, q[1]);
-        store.set_real(vr::Z_W1, q[2]);
-        store.set_real(vr::Z_W2, q[3]);
-        store.set_real(vr::Z_R1, q[4]);
-        store.set_real(vr::Z_R2, q[5]);
-        store.set_real(vr::V_B, q[6]);
-        store.set_real(vr::OMEGA_B, q[7]);
-        store.set_real(vr::ETA1, u[0]);
-        store.set_real(vr::ETA2, u[1]);
-        store.set_real(vr::Q1, o.q1);
-        store.set_real(vr::Q2, o.q2);
-        store.set_real(vr::F_B1, o.f_b1);
-        store.set_real(vr::F_B2, o.f_b2);
-        store.set_real(vr::X, self.s);
-    }
-
-    const LAZY_OUTPUTS: bool = true;
-
-    fn outputs_for(&mut self, store: &mut Store, vrs: &[u32]) -> bool {
-        if !vrs.iter().all(|v| CHEAP_OUTPUTS.contains(v)) {
-            self.outputs(store);
-            return true;
+        Outputs {
+            a_b1: o.a_b1,
+            a_b2: o.a_b2,
+            z_b: q[0],
+            v_b: q[6],
+            theta_b: q[1],
+            omega_b: q[7],
+            z_w1: q[2],
+            z_w2: q[3],
+            z_r1: q[4],
+            z_r2: q[5],
+            eta1: u[0],
+            eta2: u[1],
+            Q1: o.q1 + so.q1,
+            Q2: o.q2 + so.q2,
+            F_b1: o.f_b1 + so.f_b1,
+            F_b2: o.f_b2 + so.f_b2,
+            x: self.s,
         }
-        self.rebase(store);
-        let u = self.input_at(store, self.s);
-        let (a1, a2) = self.accel_now(&u);
-        store.set_real(vr::A_B1, a1);
-        store.set_real(vr::A_B2, a2);
-        store.set_real(vr::ETA1, u[0]);
-        store.set_real(vr::ETA2, u[1]);
-        store.set_real(vr::X, self.s);
-        false
     }
 
-    fn tune(&mut self, store: &Store, log: &Logger) -> Result<(), String> {
-        let next = bogie_of(store);
+    /// The accelerometer signals and where they are now: [`BogieTrack::outputs`]'
+    /// a_b1, a_b2, eta1, eta2 and x, the same bits, without the rest.
+    #[inline]
+    pub fn measured(&mut self, inp: &Inputs) -> Measured {
+        self.rebase(inp);
+        let u = self.input_at(inp, self.s);
+        let (a_b1, a_b2) = self.accel_now(&u);
+        Measured { a_b1, a_b2, eta1: u[0], eta2: u[1], x: self.s }
+    }
+
+    /// Takes the tunable parameters of `p` (the damper failure degrees): `Ok(true)` if the
+    /// system matrices were rebuilt, `Ok(false)` if nothing changed.
+    pub fn tune(&mut self, p: &Params) -> Result<bool, String> {
+        let next = bogie_of(p);
         let problems = next.validate();
         if !problems.is_empty() {
             return Err(problems.join("; "));
         }
-        if next != self.bogie {
-            log.event(&format!("damper failure d1 = {}, d2 = {}: system matrices rebuilt", next.d1, next.d2));
-            // The true state moves to the new modal coordinates (q_s does not depend
-            // on the damping); ξ = z until the next step re-bases it on the new G₁.
-            let dq = self.deviation();
-            self.bogie = next;
-            let (a, b) = next.state_space();
-            self.sys = System::new(a, b);
-            self.accel = Accel::new(&self.sys, next.a_b);
-            self.xi = self.sys.basis.to_modal(&dq);
-            self.xr = XiRef::none(&self.accel);
+        if next == self.bogie {
+            return Ok(false);
         }
-        Ok(())
+        // The true state moves to the new modal coordinates (q_s does not depend
+        // on the damping); ξ = z until the next step re-bases it on the new G₁.
+        let dq = self.deviation();
+        self.bogie = next;
+        let (a, b) = next.state_space();
+        self.sys = System::new(a, b);
+        self.accel = Accel::new(&self.sys, next.a_b);
+        self.xi = self.sys.basis.to_modal(&dq);
+        self.xr = XiRef::none(&self.accel);
+        Ok(true)
     }
 
-    fn step(&mut self, store: &Store, _t: f64, h: f64, _log: &Logger) -> Result<(), String> {
-        let v = store.real(vr::V);
+    /// Advances the model by one communication step `h` (s) under the inputs `inp`,
+    /// held over the step: ⌈h / [`H_MAX`]⌉ exact sub-steps.
+    pub fn step(&mut self, inp: &Inputs, h: f64) -> Result<(), String> {
+        let v = inp.V;
         let (n, hs) = if h.to_bits() == self.last_h.0 {
             (self.last_h.1, self.last_h.2)
         } else {
             let n = (h / H_MAX * (1.0 - 1e-12)).ceil().max(1.0);
-            // At most 2^24 internal steps (h ≤ 8192 s, ~2 s of computing): 1e9 let a
-            // single call stall the master for minutes (hostile suite, issue 5).
+            // At most 2^24 internal steps (h ≤ 8192 s, ~2 s of computing): more would let
+            // a single call stall the master for minutes.
             if n > 16_777_216.0 {
-                return Err(format!("communication step {h:e} s is too long ({n:e} internal steps of at most 1/2048 s; the limit is 2^24, 8192 s)"));
+                return Err(format!(
+                    "communication step {h:e} s is too long ({n:e} internal steps of at most 1/2048 s; the limit is 2^24, 8192 s)"
+                ));
             }
             let n = n as usize;
             let hs = h / n as f64;
             self.last_h = (h.to_bits(), n, hs);
             (n, hs)
         };
-        self.rebase(store);
-        let mut u = self.input_at(store, self.s);
+        self.rebase(inp);
+        let mut u = self.input_at(inp, self.s);
         #[cfg(target_arch = "x86_64")]
         if self.sys.basis.modal {
             // n = 1 (the usual fixed-step master) straight through; several sub-steps
             // in a loop of their own (its register pressure stays out of the n = 1 path).
             return if n == 1 {
-                self.step_modal::<true>(store, v, h, n, hs, &u)
+                self.step_modal::<true>(inp, v, h, n, hs, &u)
             } else {
-                self.step_modal_loop(store, v, h, n, hs, &u)
+                self.step_modal_loop(inp, v, h, n, hs, &u)
             };
         }
         let mut w = hold_input(&u, v);
@@ -789,7 +789,7 @@ impl Model for BogieTrack {
             disc.step_in_place(&mut xi, &w);
             // (i / n = 1 exactly for the last sub-step: no division for n = 1.)
             s_end = if i == n { self.s + v * h } else { self.s + v * h * (i as f64 / n as f64) };
-            u = track_input(&mut self.track, self.x0, self.bogie.a_b, store, s_end);
+            u = track_input(&mut self.track, self.x0, self.bogie.a_b, inp, s_end);
             w = hold_input(&u, v);
         }
         // A NaN or infinity anywhere makes the sum non-finite (so would an overflow
@@ -806,74 +806,59 @@ impl Model for BogieTrack {
         Ok(())
     }
 
-    fn check_input(vr_: u32, value: &Value) -> Result<(), String> {
-        if vr_ == vr::V {
-            if let Value::Real(v) = value {
-                if *v < 0.0 {
-                    return Err(format!("V = {v} m/s: the model runs forwards (axle 1 leads); V must be >= 0"));
-                }
-            }
+    /// The state to save: the true modal state z, the distance and the reference F_s,
+    /// and, so that a restored state continues bit for bit, ξ and what it is relative to.
+    pub fn save(&self) -> SavedState {
+        SavedState {
+            z: self.modal_state(),
+            s: self.s,
+            f_s: self.f_s,
+            xi: self.xi,
+            hs: self.xr.hs,
+            w: self.xr.w,
+            tag: self.state_tag(),
         }
-        Ok(())
     }
 
-    fn save(&self, w: &mut Writer) {
-        // The true modal state z, the distance and the reference F_s; then, so that a
-        // restored state continues bit for bit, ξ and what it is relative to (the
-        // sub-step, 0 for none, and the hold input); the tag at the end says which
-        // coordinates (modal or the dense fallback's). A state of the layout before ξ
-        // (z, s, F_s, tag) still loads (ξ = z, re-based on the next step); one of the
-        // earlier layout (q − q_s, no tag) is one byte shorter and is refused.
-        w.f64s(&self.modal_state());
-        w.f64(self.s);
-        w.f64(self.f_s);
-        w.f64s(&self.xi);
-        w.f64(self.xr.hs);
-        w.f64s(&self.xr.w);
-        w.u8(self.state_tag());
-    }
-
-    fn load(&mut self, r: &mut Reader) -> Result<(), String> {
-        let mut z = [0.0; NQ];
-        r.f64s_into(&mut z, "state z")?;
-        let s = r.finite("distance run")?;
-        let f_s = r.finite("F_s of the reference equilibrium")?;
-        let (xi, xr) = if r.remaining() == 1 {
-            (z, XiRef::none(&self.accel))
-        } else {
-            let mut xi = [0.0; NQ];
-            r.f64s_into(&mut xi, "state xi")?;
-            let hs = r.finite("sub-step of xi")?;
-            let mut w = [0.0; NW];
-            r.f64s_into(&mut w, "hold input of xi")?;
-            let xr = if hs != 0.0 {
-                if !(hs > 0.0 && hs <= H_MAX * (1.0 + 1e-9)) {
-                    return Err(format!("sub-step of xi {hs:e} s is not in (0, 1/2048]"));
-                }
-                XiRef::at(&self.accel, hs, self.sys.get(hs).g1(), w)
-            } else if w != [0.0; NW] {
-                return Err("hold input of xi without its sub-step".into());
-            } else {
-                XiRef::none(&self.accel)
-            };
-            // ξ must be z − G₁ w up to rounding: z is the state, ξ its exact companion.
-            let back = xr.to_true(&xi);
-            for i in 0..NQ {
-                let scale = z[i].abs().max(xi[i].abs()).max(back[i].abs());
-                if !((back[i] - z[i]).abs() <= 1e-12 * scale) {
-                    return Err(format!("state xi does not match state z (component {i})"));
-                }
-            }
-            (xi, xr)
+    /// Restores a saved state, checked: finite, ξ consistent with z, a sub-step in
+    /// (0, 1/2048] (or 0 with a zero hold input: ξ = z), the coordinates of this model.
+    /// Nothing changes on `Err`.
+    pub fn load(&mut self, st: &SavedState) -> Result<(), String> {
+        let finite = |x: &[f64], what: &str| match x.iter().position(|v| !v.is_finite()) {
+            Some(i) => Err(format!("{what}[{i}] = {} is not finite", x[i])),
+            None => Ok(()),
         };
-        let tag = r.u8()?;
-        if tag != self.state_tag() {
-            return Err(format!("state coordinates tag {tag}, this model integrates in {}", self.state_tag()));
+        finite(&st.z, "state z")?;
+        finite(&[st.s], "distance run")?;
+        finite(&[st.f_s], "F_s of the reference equilibrium")?;
+        finite(&st.xi, "state xi")?;
+        finite(&[st.hs], "sub-step of xi")?;
+        finite(&st.w, "hold input of xi")?;
+        let xr = if st.hs != 0.0 {
+            if !(st.hs > 0.0 && st.hs <= H_MAX * (1.0 + 1e-9)) {
+                return Err(format!("sub-step of xi {:e} s is not in (0, 1/2048]", st.hs));
+            }
+            XiRef::at(&self.accel, st.hs, self.sys.get(st.hs).g1(), st.w)
+        } else if st.w != [0.0; NW] {
+            return Err("hold input of xi without its sub-step".into());
+        } else {
+            XiRef::none(&self.accel)
+        };
+        // ξ must be z − G₁ w up to rounding: z is the state, ξ its exact companion.
+        let back = xr.to_true(&st.xi);
+        for i in 0..NQ {
+            let scale = st.z[i].abs().max(st.xi[i].abs()).max(back[i].abs());
+            if !((back[i] - st.z[i]).abs() <= 1e-12 * scale) {
+                return Err(format!("state xi does not match state z (component {i})"));
+            }
         }
-        self.set_reference(f_s);
-        self.xi = xi;
+        if st.tag != self.state_tag() {
+            return Err(format!("state coordinates tag {}, this model integrates in {}", st.tag, self.state_tag()));
+        }
+        self.set_reference(st.f_s);
+        self.xi = st.xi;
         self.xr = xr;
-        self.s = s;
+        self.s = st.s;
         Ok(())
     }
 }

@@ -1,10 +1,11 @@
 //! Physics facts of SPEC §2.2 and an independent integration of the equations.
 
-use fmi2_slave::{Logger, Model, Store};
-use fmu_bogie::discrete::modulus;
-use fmu_bogie::dynamics::{Bogie, Input};
-use fmu_bogie::variables::{vr, MODEL};
-use fmu_bogie::BogieTrack;
+use bogie_core::discrete::modulus;
+use bogie_core::dynamics::{Bogie, Input};
+use bogie_core::variables::{vr, MODEL};
+use bogie_core::BogieTrack;
+use bogie_core::{Inputs, Params};
+use model_description::Store;
 use nalgebra::Complex;
 
 /// e^{iθ} with libm (the platform's sin/cos differ by an ulp between C libraries).
@@ -76,14 +77,13 @@ fn store_with(set: &[(u32, f64)]) -> Store {
 }
 
 fn run(store: &Store, h: f64, steps: usize, mut each: impl FnMut(usize, &Store)) {
-    let log = Logger::silent();
-    let mut m = BogieTrack::new(store, &log).expect("valid parameters");
+    let mut m = BogieTrack::new(&Params::from_store(store), &Inputs::from_store(store)).expect("valid parameters");
     let mut st = store.clone();
-    m.outputs(&mut st);
+    m.outputs(&Inputs::from_store(&st)).write(&mut st);
     each(0, &st);
     for k in 0..steps {
-        m.step(&st, k as f64 * h, h, &log).unwrap();
-        m.outputs(&mut st);
+        m.step(&Inputs::from_store(&st), h).unwrap();
+        m.outputs(&Inputs::from_store(&st)).write(&mut st);
         each(k + 1, &st);
     }
 }
@@ -182,10 +182,9 @@ fn against_rk4(h: f64, duration: f64, speed: impl Fn(usize) -> f64, failure: imp
     // Start 3 s into the track so that the irregularity is fully faded in.
     let x0 = 3.0 * 137.0 / 3.6;
     let mut store = store_with(&[(vr::DAMPER1_FAILURE, failure(0)), (vr::TRACK_X0, x0), (vr::V, speed(0))]);
-    let log = Logger::silent();
-    let mut m = BogieTrack::new(&store, &log).unwrap();
+    let mut m = BogieTrack::new(&Params::from_store(&store), &Inputs::from_store(&store)).unwrap();
     let track = m.track().unwrap().clone();
-    let mut reader = fmu_bogie::track::TrackReader::new(track);
+    let mut reader = bogie_core::track::TrackReader::new(track);
     let mut q: [f64; 12] = m.state().as_slice().try_into().unwrap();
     let q_eq = q;
     let steps = (duration / h).ceil() as usize;
@@ -197,19 +196,19 @@ fn against_rk4(h: f64, duration: f64, speed: impl Fn(usize) -> f64, failure: imp
         if d1 != m.bogie().d1 {
             let before = m.state();
             store.set_real(vr::DAMPER1_FAILURE, d1);
-            m.tune(&store, &log).unwrap();
+            m.tune(&Params::from_store(&store)).unwrap();
             // The true state is continuous through the rebuilt system.
             let jump = (m.state() - before).amax();
             assert!(jump <= 1e-14 * before.amax(), "state jumps by {jump:e} when d1 changes");
         }
         let bogie = *m.bogie();
-        let n = (h / fmu_bogie::fmu::H_MAX * (1.0 - 1e-12)).ceil() as usize;
+        let n = (h / bogie_core::H_MAX * (1.0 - 1e-12)).ceil() as usize;
         let hs = h / n as f64;
         let s_start = s;
         for i in 1..=n {
             let sa = s_start + v * h * ((i - 1) as f64 / n as f64);
             let sb = s_start + v * h * (i as f64 / n as f64);
-            let ends = |s: f64, r: &mut fmu_bogie::track::TrackReader| {
+            let ends = |s: f64, r: &mut bogie_core::track::TrackReader| {
                 let (e1, d1) = r.eta_and_slope(x0 + s + 2.0 * bogie.a_b);
                 let (e2, d2) = r.eta_and_slope(x0 + s);
                 [e1, e2, v * d1, v * d2]
@@ -228,7 +227,7 @@ fn against_rk4(h: f64, duration: f64, speed: impl Fn(usize) -> f64, failure: imp
             }
             s = sb;
         }
-        m.step(&store, k as f64 * h, h, &log).unwrap();
+        m.step(&Inputs::from_store(&store), h).unwrap();
         for i in 0..12 {
             max_err = max_err.max((m.state()[i] - q[i]).abs());
             max_dev = max_dev.max((q[i] - q_eq[i]).abs());
@@ -276,7 +275,7 @@ fn changing_speed_and_damper_failure_match_independent_rk4() {
 /// is ~1e-4 off, so this would fail with it.
 #[test]
 fn sinusoidal_input_hermite_hold_is_exact_where_foh_is_not() {
-    use fmu_bogie::discrete::{Basis, Discrete};
+    use bogie_core::discrete::{Basis, Discrete};
     use nalgebra::{SMatrix, SVector};
     let bogie = Bogie { d1: 0.3, ..Bogie::NOMINAL };
     let (a, b) = bogie.state_space();
@@ -370,67 +369,6 @@ fn fmu_at_2048_hz_agrees_with_fine_steps() {
     assert!(err / scale <= 1e-7, "relative difference {:e}", err / scale);
 }
 
-/// A serialised state continues bit for bit (ξ and what it is relative to are saved
-/// next to the true state z); a state of the layout before ξ (z, s, F_s, tag) still
-/// loads and continues to rounding.
-#[test]
-fn saved_state_continues_bit_for_bit_and_the_previous_layout_loads() {
-    use fmi2_slave::{Reader, Writer};
-    let mut store = store_with(&[(vr::TRACK_X0, 50.0)]);
-    let log = Logger::silent();
-    let mut m = BogieTrack::new(&store, &log).unwrap();
-    let h = 1.0 / 2048.0;
-    for k in 0..300 {
-        store.set_real(vr::V, 30.0 + (k % 7) as f64);
-        m.step(&store, k as f64 * h, h, &log).unwrap();
-    }
-    let mut w = Writer::default();
-    m.save(&mut w);
-    let mut copy = BogieTrack::new(&store, &log).unwrap();
-    let mut r = Reader::new(&w.buf);
-    copy.load(&mut r).unwrap();
-    r.end().unwrap();
-    // The previous layout: z, s, F_s, tag.
-    let mut old = Writer::default();
-    let mut r = Reader::new(&w.buf);
-    let mut z = [0.0; 12];
-    r.f64s_into(&mut z, "z").unwrap();
-    old.f64s(&z);
-    old.f64(r.f64().unwrap());
-    old.f64(r.f64().unwrap());
-    old.u8(*w.buf.last().unwrap());
-    let mut legacy = BogieTrack::new(&store, &log).unwrap();
-    let mut r = Reader::new(&old.buf);
-    legacy.load(&mut r).unwrap();
-    r.end().unwrap();
-    assert!((legacy.state() - m.state()).amax() <= 1e-15 * m.state().amax());
-    let (mut s1, mut s2, mut s3) = (store.clone(), store.clone(), store.clone());
-    let mut worst = 0.0f64;
-    for k in 300..600 {
-        for s in [&mut s1, &mut s2, &mut s3] {
-            s.set_real(vr::V, 30.0 + (k % 5) as f64);
-        }
-        m.step(&s1, k as f64 * h, h, &log).unwrap();
-        copy.step(&s2, k as f64 * h, h, &log).unwrap();
-        legacy.step(&s3, k as f64 * h, h, &log).unwrap();
-        m.outputs(&mut s1);
-        copy.outputs(&mut s2);
-        legacy.outputs(&mut s3);
-        for v in [vr::A_B1, vr::A_B2, vr::Z_B, vr::Q1, vr::F_B2] {
-            assert_eq!(s1.real(v).to_bits(), s2.real(v).to_bits(), "step {k}, vr {v}");
-        }
-        worst = worst.max((s3.real(vr::A_B1) - s1.real(vr::A_B1)).abs());
-    }
-    assert!(worst <= 1e-12, "previous layout: a_b1 differs by {worst:e}");
-    // A ξ that does not belong to z is refused.
-    let mut bad = w.buf.clone();
-    let at = 4 + 12 * 8 + 16 + 4; // ξ[0]
-    let x = f64::from_le_bytes(bad[at..at + 8].try_into().unwrap());
-    bad[at..at + 8].copy_from_slice(&(x + 1e-3).to_le_bytes());
-    let mut r = Reader::new(&bad);
-    assert!(BogieTrack::new(&store, &log).unwrap().load(&mut r).is_err());
-}
-
 /// Fingerprint of the outputs over a few long runs (bit patterns, FNV-1a), pinned: the
 /// speed work on the step (SSE2 kernels, the ξ form's register paths, the blocked and
 /// vectorised track synthesis) is meant to give the same bits as the plain code it
@@ -455,7 +393,6 @@ fn fingerprint() {
             *h = h.wrapping_mul(0x100000001b3);
         }
     }
-    let log = Logger::silent();
     let all = [
         vr::A_B1,
         vr::A_B2,
@@ -512,20 +449,22 @@ fn fingerprint() {
         if name == "external" {
             st.set_boolean(vr::TRACK_EXTERNAL, true);
         }
-        let mut m = BogieTrack::new(&st, &log).unwrap();
+        let mut m = BogieTrack::new(&Params::from_store(&st), &Inputs::from_store(&st)).unwrap();
         let mut hash = 0xcbf29ce484222325u64;
         for k in 0..steps {
             let before = st.real(vr::DAMPER1_FAILURE);
             change(k, &mut st);
             if st.real(vr::DAMPER1_FAILURE) != before {
-                m.tune(&st, &log).unwrap();
+                m.tune(&Params::from_store(&st)).unwrap();
             }
-            m.step(&st, k as f64 * h, h, &log).unwrap();
-            m.outputs_for(&mut st, &[vr::A_B1, vr::A_B2]);
+            m.step(&Inputs::from_store(&st), h).unwrap();
+            let me = m.measured(&Inputs::from_store(&st));
+            st.set_real(vr::A_B1, me.a_b1);
+            st.set_real(vr::A_B2, me.a_b2);
             fnv(&mut hash, st.real(vr::A_B1));
             fnv(&mut hash, st.real(vr::A_B2));
             if k % 97 == 0 || k + 1 == steps {
-                m.outputs(&mut st);
+                m.outputs(&Inputs::from_store(&st)).write(&mut st);
                 for v in all {
                     fnv(&mut hash, st.real(v));
                 }

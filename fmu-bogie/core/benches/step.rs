@@ -1,25 +1,24 @@
-//! Kernels of BogieTrack, from the inside out (`cargo bench -p fmu-bogie`):
+//! Kernels of BogieTrack, from the inside out (`cargo bench -p bogie-core`):
 //! - `discrete_step`: one modal sub-step (12 states, the 4 hold inputs at its start);
 //! - `eta_pair`: η under both axles (Hermite), as the readers' slow path gives it;
 //! - `eta_slope_pair`: η and dη/dx under both axles (the hold input of one sub-step);
-//! - `model_step_and_accel`: `Model::step` over 1/2048 s plus a_b1, a_b2 (what the
+//! - `model_step_and_accel`: `BogieTrack::step` over 1/2048 s plus a_b1, a_b2 (what the
 //!   plumbing asks after a step), through the Rust API;
-//! - `instance_2048`: the same through the FMI instance (state machine, value checks,
-//!   the store) without the C ABI: set V, doStep, get a_b1, a_b2;
 //! - `model_outputs_all`: every output (the full output computation);
 //! - `track_new`: the synthesis of the paper's track over [0, L] (most of an
 //!   instantiation);
 //! - `track_chunk`: one extension chunk beyond L (1024 grid intervals, ≈96 m).
-//! The C API on top (pointer checks, the busy flag, catch_unwind) is what
-//! `bogie bench` measures through the packed FMU.
+//! The FMI instance on top is `cargo bench -p fmu-bogie`; the C API (pointer checks, the
+//! busy flag, catch_unwind) is what `bogie bench` measures through the packed FMU.
 
+use bogie_core::discrete::{Basis, Discrete};
+use bogie_core::dynamics::Bogie;
+use bogie_core::track::{Track, TrackReader, TrackSpec};
+use bogie_core::variables::{vr, MODEL};
+use bogie_core::BogieTrack;
+use bogie_core::Inputs;
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use fmi2_slave::{Instance, Logger, Model, Store, Value};
-use fmu_bogie::discrete::{Basis, Discrete};
-use fmu_bogie::dynamics::Bogie;
-use fmu_bogie::track::{Track, TrackReader, TrackSpec};
-use fmu_bogie::variables::{vr, MODEL};
-use fmu_bogie::BogieTrack;
+use model_description::Store;
 use model_description::VarType;
 use std::sync::Arc;
 
@@ -67,9 +66,9 @@ fn kernels(c: &mut Criterion) {
 }
 
 fn model(c: &mut Criterion) {
-    let log = Logger::silent();
-    let mut store = Store::from_start(&MODEL);
-    let mut m = BogieTrack::new(&store, &log).unwrap();
+    let store = Store::from_start(&MODEL);
+    let inp = Inputs::from_store(&store);
+    let mut m = BogieTrack::new(&bogie_core::Params::DEFAULT, &inp).unwrap();
     let start = m.clone();
     let mut t = 0.0;
     c.bench_function("model_step_and_accel", |bch| {
@@ -78,43 +77,12 @@ fn model(c: &mut Criterion) {
                 m = start.clone();
                 t = 0.0;
             }
-            m.step(&store, t, H, &log).unwrap();
+            m.step(&inp, H).unwrap();
             t += H;
-            m.outputs_for(&mut store, &[vr::A_B1, vr::A_B2]);
-            black_box(store.real(vr::A_B1))
+            black_box(m.measured(&inp).a_b1)
         })
     });
-    c.bench_function("model_outputs_all", |bch| bch.iter(|| m.outputs(black_box(&mut store))));
-}
-
-fn instance(c: &mut Criterion) {
-    let mut inst: Instance<BogieTrack> = Instance::new(Logger::silent());
-    inst.setup_experiment(None, 0.0, None).unwrap();
-    inst.enter_initialization_mode().unwrap();
-    inst.exit_initialization_mode().unwrap();
-    // Rewind through an FMU state (re-initialising would rebuild the track, ~50 ms).
-    let start = inst.get_fmu_state(std::ptr::null_mut()).unwrap();
-    let mut t = 0.0;
-    let mut out = [0.0; 2];
-    let v = [Value::Real(V)];
-    c.bench_function("instance_2048", |bch| {
-        bch.iter(|| {
-            if t > 40.0 {
-                inst.set_fmu_state(start).unwrap();
-                t = 0.0;
-            }
-            inst.set("fmi2SetReal", VarType::Real, &[vr::V], &v).unwrap();
-            inst.do_step(t, H).unwrap();
-            t += H;
-            inst.get("fmi2GetReal", VarType::Real, &[vr::A_B1, vr::A_B2], &mut |k, x| {
-                if let Value::Real(r) = x {
-                    out[k] = *r
-                }
-            })
-            .unwrap();
-            black_box(out)
-        })
-    });
+    c.bench_function("model_outputs_all", |bch| bch.iter(|| black_box(m.outputs(black_box(&inp)))));
 }
 
 fn track(c: &mut Criterion) {
@@ -141,6 +109,6 @@ fn track(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
-    targets = kernels, model, instance, track
+    targets = kernels, model, track
 }
 criterion_main!(benches);

@@ -1,7 +1,8 @@
-//! The values of all variables of one instance, indexed by value reference.
+//! The values of all variables of one instance, indexed by value reference: what the
+//! generated `Params::from_store` reads and `Outputs::write` writes, and what the FMI
+//! plumbing (`fmi2-slave`) keeps per instance.
 
-pub use model_description::Value;
-use model_description::{ModelInfo, Start, VarType};
+use crate::{ModelInfo, Start, Value, VarType};
 
 #[derive(Debug, Clone)]
 pub struct Store {
@@ -98,21 +99,24 @@ impl Store {
         }
     }
 
-    /// Replaces a value of the same type (the caller checked it).
-    pub(crate) fn put(&mut self, index: usize, v: Value) {
+    /// Replaces a value of the same type (the caller checked it; for the FMI plumbing).
+    #[doc(hidden)]
+    pub fn put(&mut self, index: usize, v: Value) {
         self.values[index] = v;
     }
 
     /// Replaces a Real (the caller checked that variable `index` is one).
     #[inline(always)]
-    pub(crate) fn put_real(&mut self, index: usize, x: f64) {
+    #[doc(hidden)]
+    pub fn put_real(&mut self, index: usize, x: f64) {
         if let Some(Value::Real(slot)) = self.values.get_mut(index) {
             *slot = x;
         }
     }
 
     /// Builds a store from deserialised values; they must match the variables' types.
-    pub(crate) fn from_values(info: &'static ModelInfo, values: Vec<Value>) -> Result<Self, String> {
+    #[doc(hidden)]
+    pub fn from_values(info: &'static ModelInfo, values: Vec<Value>) -> Result<Self, String> {
         if values.len() != info.variables.len() {
             return Err(format!("{} values for {} variables", values.len(), info.variables.len()));
         }

@@ -1,0 +1,27 @@
+//! The 6-DOF vertical bogie–track model of Dumitriu (2019), in plain Rust: the physics
+//! behind `BogieTrack.fmu`.
+//!
+//! - [`dynamics`]: the equations of motion (SPEC §2.2), q̇ = A q + B u;
+//! - [`discrete`]: their exact discretisation (matrix exponential, cubic Hermite hold);
+//! - [`track`]: the synthesised ORE B176 track irregularities (SPEC §2.4);
+//! - [`model`]: [`BogieTrack`], built from [`Params`], stepped with [`Inputs`], read out
+//!   as [`Outputs`];
+//! - [`variables`]: the interface generated at build time from
+//!   `modelDescription/BogieTrack.xml`: value references, start values, and the
+//!   `Params`, `Inputs` and `Outputs` structs with `Params::DEFAULT` from the XML.
+//!
+//! This crate knows nothing of FMI: no C API, no instance life cycle, no logger. The FMU
+//! (`fmu-bogie/fmu`) adapts it to the plumbing of `fmi2-slave`; tools, tests and
+//! benchmarks use it directly.
+
+pub mod discrete;
+pub mod dynamics;
+pub mod model;
+pub mod track;
+
+pub mod variables {
+    include!(concat!(env!("OUT_DIR"), "/variables.rs"));
+}
+
+pub use model::{BogieTrack, Measured, SavedState, H_MAX};
+pub use variables::{Inputs, Outputs, Params};

@@ -1,0 +1,129 @@
+//! `BogieTrack.fmu`'s binary: the FMI 2.0 Co-Simulation adapter of [`bogie_core`].
+//!
+//! Parameters and inputs come out of the plumbing's store as the generated
+//! [`Params`]/[`Inputs`], the outputs go back as [`bogie_core::Outputs`], the saved state
+//! is written and read field by field. No physics here, and no FMI mechanics either:
+//! those are in `fmi2-slave`.
+
+use bogie_core::variables::{vr, Inputs, Params, MODEL};
+use bogie_core::SavedState;
+use fmi2_slave::{Logger, Model, ModelInfo, Reader, Store, Value, Writer};
+
+/// Outputs of [`bogie_core::BogieTrack::measured`]: a master reading only these (the
+/// usual a_b1, a_b2) gets them without the full output computation.
+const MEASURED: [u32; 5] = [vr::A_B1, vr::A_B2, vr::ETA1, vr::ETA2, vr::X];
+
+#[derive(Clone)]
+pub struct BogieTrack(bogie_core::BogieTrack);
+
+impl Model for BogieTrack {
+    fn info() -> &'static ModelInfo {
+        &MODEL
+    }
+
+    fn new(store: &Store, log: &Logger) -> Result<Self, String> {
+        let m = bogie_core::BogieTrack::new(&Params::from_store(store), &Inputs::from_store(store))?;
+        if let Some(t) = m.track() {
+            log.event(&format!(
+                "track: {} components, {}–{} m, K_eta = {:.4e}, {} grid points of {:.4} m over {} m",
+                t.spec.components,
+                t.spec.lambda_min,
+                t.spec.lambda_max,
+                t.k_eta,
+                t.grid().len(),
+                t.dx,
+                t.spec.length
+            ));
+        }
+        if !m.modal() {
+            log.event("no well-conditioned modal basis for these parameters: dense steps");
+        }
+        Ok(BogieTrack(m))
+    }
+
+    fn outputs(&mut self, store: &mut Store) {
+        self.0.outputs(&Inputs::from_store(store)).write(store);
+    }
+
+    const LAZY_OUTPUTS: bool = true;
+
+    fn outputs_for(&mut self, store: &mut Store, vrs: &[u32]) -> bool {
+        if !vrs.iter().all(|v| MEASURED.contains(v)) {
+            self.outputs(store);
+            return true;
+        }
+        let m = self.0.measured(&Inputs::from_store(store));
+        store.set_real(vr::A_B1, m.a_b1);
+        store.set_real(vr::A_B2, m.a_b2);
+        store.set_real(vr::ETA1, m.eta1);
+        store.set_real(vr::ETA2, m.eta2);
+        store.set_real(vr::X, m.x);
+        false
+    }
+
+    fn tune(&mut self, store: &Store, log: &Logger) -> Result<(), String> {
+        let p = Params::from_store(store);
+        if self.0.tune(&p)? {
+            log.event(&format!(
+                "damper failure d1 = {}, d2 = {}: system matrices rebuilt",
+                p.damper1_failure, p.damper2_failure
+            ));
+        }
+        Ok(())
+    }
+
+    fn step(&mut self, store: &Store, _t: f64, h: f64, _log: &Logger) -> Result<(), String> {
+        self.0.step(&Inputs::from_store(store), h)
+    }
+
+    fn check_input(vr_: u32, value: &Value) -> Result<(), String> {
+        if vr_ == vr::V {
+            if let Value::Real(v) = value {
+                if *v < 0.0 {
+                    return Err(format!("V = {v} m/s: the model runs forwards (axle 1 leads); V must be >= 0"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn save(&self, w: &mut Writer) {
+        // z, s, F_s; then ξ, its sub-step (0 for none) and hold input; the coordinates
+        // tag last. A state of the layout before ξ (z, s, F_s, tag) still loads (ξ = z,
+        // re-based on the next step); one without the tag is one byte shorter and is
+        // refused.
+        let st = self.0.save();
+        w.f64s(&st.z);
+        w.f64(st.s);
+        w.f64(st.f_s);
+        w.f64s(&st.xi);
+        w.f64(st.hs);
+        w.f64s(&st.w);
+        w.u8(st.tag);
+    }
+
+    fn load(&mut self, r: &mut Reader) -> Result<(), String> {
+        let mut st = SavedState::default();
+        r.f64s_into(&mut st.z, "state z")?;
+        st.s = r.finite("distance run")?;
+        st.f_s = r.finite("F_s of the reference equilibrium")?;
+        if r.remaining() == 1 {
+            st.xi = st.z;
+        } else {
+            r.f64s_into(&mut st.xi, "state xi")?;
+            st.hs = r.finite("sub-step of xi")?;
+            r.f64s_into(&mut st.w, "hold input of xi")?;
+        }
+        st.tag = r.u8()?;
+        self.0.load(&st)
+    }
+}
+
+fmi2_slave::export_fmi2!(crate::BogieTrack);
+
+impl BogieTrack {
+    /// The model inside.
+    pub fn core(&self) -> &bogie_core::BogieTrack {
+        &self.0
+    }
+}
