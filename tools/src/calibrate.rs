@@ -19,10 +19,10 @@ use crate::detect::{read_recording_columns, Columns};
 use crate::scenario::{simulate, RunSpec, Setup};
 use crate::study::{parallel, threads};
 use anyhow::{anyhow, bail, Context, Result};
-use fmu_detector::learn::{reference_from_rows, Bins, Moments, MIN_INDEPENDENT};
-use fmu_detector::reference::{made_for, Failure, File, Reference, Row, Signatures, Source, FORMAT, VERSION};
-use fmu_detector::verdict::{Features, N_FEATURES};
-use fmu_detector::{Config, Detector};
+use detector_core::learn::{reference_from_rows, Bins, Moments, MIN_INDEPENDENT};
+use detector_core::reference::{made_for, Failure, File, Reference, Row, Signatures, Source, FORMAT, VERSION};
+use detector_core::verdict::{Features, N_FEATURES};
+use detector_core::{Config, Detector};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Clone, Debug)]
@@ -104,8 +104,8 @@ pub fn failures(degrees: &[f64]) -> Vec<(u8, f64, f64)> {
 }
 
 fn check_degrees(d: &[f64]) -> Result<()> {
-    if d.is_empty() || d.len() > fmu_detector::verdict::MAX_DEGREES {
-        bail!("--degrees: 1 to {} degrees", fmu_detector::verdict::MAX_DEGREES);
+    if d.is_empty() || d.len() > detector_core::verdict::MAX_DEGREES {
+        bail!("--degrees: 1 to {} degrees", detector_core::verdict::MAX_DEGREES);
     }
     if !d.iter().all(|x| *x > 0.0 && *x <= 1.0) || d.windows(2).any(|w| !(w[1] > w[0])) {
         bail!("--degrees {d:?}: ascending, each in (0, 1]");

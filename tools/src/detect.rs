@@ -7,7 +7,7 @@
 //! (paper Fig. 17/18) and our fault score.
 
 use anyhow::{anyhow, bail, Context, Result};
-use fmu_detector::{Config, Detector, Output};
+use detector_core::{Config, Detector, Output};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Clone, Debug)]

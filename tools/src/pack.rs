@@ -59,9 +59,13 @@ fn resources_of(krate_dir: &Path) -> Result<Vec<(String, Vec<u8>)>> {
 /// setting) and bytes.
 fn shipped_reference(path: &Path) -> Result<(String, Vec<u8>)> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let r = fmu_detector::reference::Reference::parse(&text, &path.display().to_string())
+    let r = detector_core::reference::Reference::parse(&text, &path.display().to_string())
         .map_err(|e| anyhow::anyhow!(e))?;
-    let name = if r.file.made_for.filter { fmu_detector::fmu::SHIPPED } else { fmu_detector::fmu::SHIPPED_FILTER_OFF };
+    let name = if r.file.made_for.filter {
+        detector_core::reference::SHIPPED
+    } else {
+        detector_core::reference::SHIPPED_FILTER_OFF
+    };
     Ok((name.to_string(), text.into_bytes()))
 }
 

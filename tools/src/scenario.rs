@@ -15,7 +15,7 @@
 
 use anyhow::{anyhow, bail, Context, Result};
 use bogie_core::{BogieTrack, Inputs, Params};
-use fmu_detector::Config;
+use detector_core::Config;
 use model_description::Store;
 use model_description::{Causality, ModelInfo, VarType};
 use std::path::Path;
@@ -106,7 +106,7 @@ impl Setup {
     }
 
     pub fn set_value(&mut self, key: &str, value: &str) -> Result<()> {
-        let (bogie, det) = (&bogie_core::variables::MODEL, &fmu_detector::variables::MODEL);
+        let (bogie, det) = (&bogie_core::variables::MODEL, &detector_core::variables::MODEL);
         let (element, name) = if let Some(n) = key.strip_prefix("bogie.") {
             ("bogie", n)
         } else if let Some(n) = key.strip_prefix("detector.") {
@@ -198,7 +198,7 @@ impl Setup {
     /// The CccDetector store (the defaults are the XML start values), with
     /// `wheelbase = 2·bogie.a_b` unless the setup sets it.
     pub fn detector_store(&self) -> Store {
-        let info = &fmu_detector::variables::MODEL;
+        let info = &detector_core::variables::MODEL;
         let mut store = Store::from_start(info);
         if let Some(a_b) = self.bogie_value("a_b") {
             put(&mut store, info, "wheelbase", 2.0 * a_b);
@@ -211,7 +211,7 @@ impl Setup {
 
     /// The detector configuration (checked).
     pub fn detector_config(&self) -> Result<Config> {
-        let cfg = fmu_detector::fmu::config_of(&self.detector_store());
+        let cfg = detector_core::Config::from_store(&self.detector_store());
         let p = cfg.validate();
         if !p.is_empty() {
             bail!("detector parameters: {}", p.join("; "));

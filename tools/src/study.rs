@@ -11,9 +11,9 @@
 
 use crate::scenario::{simulate, RunSpec, Setup};
 use anyhow::{anyhow, bail, Context, Result};
-use fmu_detector::reference::Reference;
-use fmu_detector::verdict::{FEATURE_NAMES, N_FEATURES};
-use fmu_detector::{Config, Detector, Output};
+use detector_core::reference::Reference;
+use detector_core::verdict::{FEATURE_NAMES, N_FEATURES};
+use detector_core::{Config, Detector, Output};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -86,7 +86,7 @@ pub struct StudyArgs {
 /// The shipped reference of the detector for `filter` (the file `bogie pack` puts in
 /// CccDetector.fmu's resources/).
 pub fn shipped_reference_path(filter: bool) -> PathBuf {
-    let name = if filter { fmu_detector::fmu::SHIPPED } else { fmu_detector::fmu::SHIPPED_FILTER_OFF };
+    let name = if filter { detector_core::reference::SHIPPED } else { detector_core::reference::SHIPPED_FILTER_OFF };
     crate::pack::workspace_root().join("fmu-detector/resources").join(name)
 }
 

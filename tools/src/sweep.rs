@@ -588,7 +588,7 @@ impl Runner for SspRunner {
 /// detector library; the vehicle and detector of `base` plus the row's columns.
 pub struct StudyRunner {
     pub base: crate::scenario::Setup,
-    pub reference: Option<Arc<fmu_detector::reference::Reference>>,
+    pub reference: Option<Arc<detector_core::reference::Reference>>,
     /// Refuse a reference made for other detector parameters (`bogie study
     /// --any-reference` uses it all the same).
     pub check_reference: bool,
@@ -602,7 +602,7 @@ pub const STUDY_COLUMNS: [&str; 8] =
 /// A study run: its record, its detector and the suspect axle a right verdict names.
 pub struct StudyJob {
     pub setup: crate::scenario::Setup,
-    pub cfg: fmu_detector::Config,
+    pub cfg: detector_core::Config,
     pub spec: crate::scenario::RunSpec,
     pub want: i32,
 }
@@ -610,7 +610,7 @@ pub struct StudyJob {
 impl StudyRunner {
     pub fn new(
         base: crate::scenario::Setup,
-        reference: Option<Arc<fmu_detector::reference::Reference>>,
+        reference: Option<Arc<detector_core::reference::Reference>>,
     ) -> StudyRunner {
         let default_seed =
             bogie_core::variables::MODEL.by_name("track.seed").map(|v| v.start_real() as i32).unwrap_or(1);
@@ -686,7 +686,7 @@ impl StudyRunner {
 
 /// The summary values of a study outcome ([`STUDY_COLUMNS`]).
 pub fn study_values(o: &crate::study::Outcome) -> Vec<Option<f64>> {
-    let monitored: Vec<&fmu_detector::Output> = o.windows.iter().filter(|w| !w.learning).collect();
+    let monitored: Vec<&detector_core::Output> = o.windows.iter().filter(|w| !w.learning).collect();
     let mean =
         (!monitored.is_empty()).then(|| monitored.iter().map(|w| w.eval.ccc).sum::<f64>() / monitored.len() as f64);
     let first = monitored.iter().find(|w| w.verdict.fault).map(|w| w.window_end);

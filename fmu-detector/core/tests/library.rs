@@ -2,8 +2,8 @@
 //! force (O(N·lags) per window, straight from the definition), the band-pass against
 //! the analogue Butterworth magnitude, validity, state round trips, cost per sample.
 
-use fmu_detector::bandpass::{BandPass, Design};
-use fmu_detector::{Config, Detector};
+use detector_core::bandpass::{BandPass, Design};
+use detector_core::{Config, Detector};
 
 /// A deterministic test signal: a2 = filtered noise, a1 = the same process 'lead'
 /// samples earlier plus independent noise (so the peak is near the lead).
@@ -74,7 +74,7 @@ fn ccc_equals_brute_force_definition() {
             assert!((got - want).abs() < 1e-9, "window ending at {i}: {got} vs {want}");
             assert!((d.out.eval.tau + lag / fs).abs() < 1e-15);
             // Peak: at least the best integer lag in the range, and near it.
-            let (lo, hi) = fmu_detector::ccc::search_range(lag, kmax);
+            let (lo, hi) = detector_core::ccc::search_range(lag, kmax);
             let (kb, cb) =
                 (lo..=hi)
                     .map(|k| (k, brute_ccc(&a1, &a2, i, nw, k)))
@@ -234,9 +234,11 @@ fn save_and_load_continue_bit_for_bit() {
 /// healthy CCC like the paper's and failure signatures on the whole grid.
 #[test]
 fn shipped_references_fit_the_defaults_and_cover_the_speeds() {
-    use fmu_detector::reference::Reference;
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("resources");
-    for (file, filter) in [(fmu_detector::fmu::SHIPPED, true), (fmu_detector::fmu::SHIPPED_FILTER_OFF, false)] {
+    use detector_core::reference::Reference;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../resources");
+    for (file, filter) in
+        [(detector_core::reference::SHIPPED, true), (detector_core::reference::SHIPPED_FILTER_OFF, false)]
+    {
         let path = dir.join(file);
         let r = Reference::parse(&std::fs::read_to_string(&path).unwrap(), file).unwrap();
         let cfg = Config { filter, ..Config::default() };
@@ -650,7 +652,7 @@ const FULL_RATE_GOLDEN: &[(usize, [f64; 7])] = &[
 ];
 
 /// Filter on, window 4 s, speed ramp 36 → 40 m/s (band-pass redesigns), 20 s.
-fn golden_run(sum_rate: f64) -> Vec<(usize, fmu_detector::ccc::Evaluation)> {
+fn golden_run(sum_rate: f64) -> Vec<(usize, detector_core::ccc::Evaluation)> {
     let fs = 2048.0;
     let (a1, a2) = signals(20 * 2048, 140, 21);
     let cfg = Config { window: 4.0, update_interval: 0.5, sum_rate, ..Config::default() };
@@ -665,7 +667,7 @@ fn golden_run(sum_rate: f64) -> Vec<(usize, fmu_detector::ccc::Evaluation)> {
     out
 }
 
-fn eval_fields(e: &fmu_detector::ccc::Evaluation) -> [f64; 7] {
+fn eval_fields(e: &detector_core::ccc::Evaluation) -> [f64; 7] {
     [e.ccc, e.tau, e.ccc_peak, e.tau_peak, e.rms1, e.rms2, e.asym]
 }
 
@@ -749,7 +751,7 @@ fn decimated_ccc_is_the_pearson_coefficient_of_the_grid_points() {
                     "window {window} s, hop {hop} s, ending at {i}: {} vs {want}",
                     e.ccc
                 );
-                let (lo, hi) = fmu_detector::ccc::search_range(lag, kmax);
+                let (lo, hi) = detector_core::ccc::search_range(lag, kmax);
                 let (kb, cb) = (lo..=hi)
                     .map(|k| (k, brute_grid_ccc(&f1, &f2, i, dec, m, k)))
                     .fold((0, -2.0), |b, x| if x.1 > b.1 { x } else { b });
@@ -805,7 +807,7 @@ fn decimated_ccc_agrees_with_the_full_rate_ccc() {
             let fr = lag - k0 as f64;
             let want = (1.0 - fr) * brute_ccc(&f1, &f2, i, nw, k0) + fr * brute_ccc(&f1, &f2, i, nw, k0 + 1);
             assert!((f.ccc - want).abs() < 1e-9);
-            let (lo, hi) = fmu_detector::ccc::search_range(lag, kmax);
+            let (lo, hi) = detector_core::ccc::search_range(lag, kmax);
             let cb = (lo..=hi).map(|k| brute_ccc(&f1, &f2, i, nw, k)).fold(-2.0, f64::max);
             assert!(f.ccc_peak >= cb - 1e-9 && f.ccc_peak <= cb + 1e-3);
             // ... and the decimated one is close to it.

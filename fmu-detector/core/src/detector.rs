@@ -6,6 +6,7 @@ use crate::bandpass::{band, Design, StereoBandPass};
 use crate::ccc::{evaluate, lags_used, Evaluation};
 use crate::learn::{reference_from_rows, Bins};
 use crate::reference::{RefPoint, Reference, Source};
+use crate::variables::Params;
 use crate::verdict::{features, scores_with, Alarm, Features, Surface, Verdict, N_FEATURES};
 use crate::window::CrossSums;
 use std::sync::Arc;
@@ -45,25 +46,38 @@ pub struct Config {
     pub learn_time: f64,
 }
 
+impl Config {
+    /// The configuration of the detector parameters `p` (the model description's
+    /// `Params`; negative counts clamp to 0).
+    pub fn of(p: &Params) -> Config {
+        Config {
+            wheelbase: p.wheelbase,
+            window: p.window,
+            update_interval: p.update_interval,
+            lambda_min: p.lambda_min,
+            lambda_max: p.lambda_max,
+            filter: p.filter,
+            filter_order: p.filter_order.max(0) as usize,
+            threshold: p.threshold,
+            alarm_windows: p.alarm_windows.max(0) as u32,
+            v_min: p.v_min,
+            bare_limit: p.bare_limit,
+            wheel_diameter: p.wheel_diameter,
+            sum_rate: p.sum_rate,
+            learn_time: p.learn_time,
+        }
+    }
+
+    /// The configuration of the parameters in `store`.
+    pub fn from_store(store: &model_description::Store) -> Config {
+        Config::of(&Params::from_store(store))
+    }
+}
+
+/// The start values of the model description.
 impl Default for Config {
     fn default() -> Self {
-        use crate::variables::start;
-        Config {
-            wheelbase: start::WHEELBASE,
-            window: start::WINDOW,
-            update_interval: start::UPDATE_INTERVAL,
-            lambda_min: start::LAMBDA_MIN,
-            lambda_max: start::LAMBDA_MAX,
-            filter: start::FILTER,
-            filter_order: start::FILTER_ORDER as _,
-            threshold: start::THRESHOLD,
-            alarm_windows: start::ALARM_WINDOWS as _,
-            v_min: start::V_MIN,
-            bare_limit: start::BARE_LIMIT,
-            wheel_diameter: start::WHEEL_DIAMETER,
-            sum_rate: start::SUM_RATE,
-            learn_time: start::LEARN_TIME,
-        }
+        Config::of(&Params::DEFAULT)
     }
 }
 

@@ -52,6 +52,12 @@
 //! [`Reference::check_fits`] compares `made_for` with a detector's parameters.
 
 use crate::verdict::{Features, MAX_DEGREES, N_FEATURES};
+
+/// The shipped reference (filter on), in the FMU's `resources/`.
+pub const SHIPPED: &str = "reference.toml";
+/// The shipped reference for `filter = false`.
+pub const SHIPPED_FILTER_OFF: &str = "reference-filter-off.toml";
+
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 

@@ -1,5 +1,5 @@
-//! CccDetector: the cross-correlation damper-fault detector of Dumitriu (2019) as a
-//! plain-Rust library and an FMI 2.0 Co-Simulation FMU.
+//! The cross-correlation damper-fault detector of Dumitriu (2019) in plain Rust: the
+//! detector behind `CccDetector.fmu`, `bogie detect` and `bogie study`.
 //!
 //! - [`bandpass`]: speed-tracking Butterworth band-pass (biquad sections), the same on
 //!   both channels;
@@ -13,13 +13,16 @@
 //! - [`learn`]: healthy statistics from windows, by speed bin (learning, calibration);
 //! - [`detector`]: all of it, one sample at a time;
 //! - [`grid`]: the detector's own sample grid under any master's step sizes;
-//! - [`fmu`]: the FMI model (the only module that knows FMI);
-//! - [`variables`]: value references, generated from `modelDescription/CccDetector.xml`.
+//! - [`variables`]: the interface generated at build time from
+//!   `modelDescription/CccDetector.xml`: value references, start values, and the
+//!   `Params`, `Inputs` and `Outputs` structs with `Params::DEFAULT` from the XML.
+//!
+//! This crate knows nothing of FMI: no C API, no instance life cycle, no logger, no
+//! resource URIs. The FMU (`fmu-detector/fmu`) adapts it to the plumbing of `fmi2-slave`.
 
 pub mod bandpass;
 pub mod ccc;
 pub mod detector;
-pub mod fmu;
 pub mod grid;
 pub mod learn;
 pub mod reference;
@@ -31,6 +34,4 @@ pub mod variables {
 }
 
 pub use detector::{Config, Detector, Output};
-pub use fmu::CccDetector;
-
-fmi2_slave::export_fmi2!(crate::fmu::CccDetector);
+pub use variables::{Inputs, Outputs, Params};

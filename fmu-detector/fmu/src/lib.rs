@@ -1,7 +1,7 @@
-//! CccDetector as an FMI model: parameters from the store, the inputs of each
-//! communication step onto the detector's own sample grid ([`crate::grid`]), the
-//! reference read from a file at initialisation, outputs back into the store. All FMI
-//! mechanics live in `fmi2-slave`.
+//! `CccDetector.fmu`'s binary: the FMI 2.0 Co-Simulation adapter of [`detector_core`].
+//! Parameters from the store, the inputs of each communication step onto the detector's
+//! own sample grid ([`detector_core::grid`]), the reference read from a file at
+//! initialisation, outputs back into the store. All FMI mechanics live in `fmi2-slave`.
 //!
 //! **The reference.** Parameter `reference` empty: the file shipped in the FMU's
 //! `resources/` ([`SHIPPED`], or [`SHIPPED_FILTER_OFF`] with `filter = false`), used
@@ -10,39 +10,14 @@
 //! parameters, or `fmi2ExitInitializationMode` fails naming the file and line.
 //! `"none"`: no verdict (the CCC only).
 
-use crate::detector::{Config, Detector};
-use crate::grid::{Grid, MAX_SAMPLES_PER_STEP};
-use crate::reference::{Reference, Source};
-use crate::variables::{vr, MODEL};
+use detector_core::grid::{Grid, MAX_SAMPLES_PER_STEP};
+use detector_core::reference::{Reference, Source, SHIPPED, SHIPPED_FILTER_OFF};
+use detector_core::variables::{vr, MODEL};
+use detector_core::{Config, Detector};
 use fmi2_slave::{Logger, Model, ModelInfo, Reader, Store, Value, Writer};
 use model_description::Causality;
 use std::path::Path;
 use std::sync::Arc;
-
-/// The shipped reference (filter on), in the FMU's `resources/`.
-pub const SHIPPED: &str = "reference.toml";
-/// The shipped reference for `filter = false`.
-pub const SHIPPED_FILTER_OFF: &str = "reference-filter-off.toml";
-
-/// The detector parameters of the store.
-pub fn config_of(store: &Store) -> Config {
-    Config {
-        wheelbase: store.real(vr::WHEELBASE),
-        window: store.real(vr::WINDOW),
-        update_interval: store.real(vr::UPDATE_INTERVAL),
-        lambda_min: store.real(vr::LAMBDA_MIN),
-        lambda_max: store.real(vr::LAMBDA_MAX),
-        filter: store.boolean(vr::FILTER),
-        filter_order: store.integer(vr::FILTER_ORDER).max(0) as usize,
-        threshold: store.real(vr::THRESHOLD),
-        alarm_windows: store.integer(vr::ALARM_WINDOWS).max(0) as u32,
-        v_min: store.real(vr::V_MIN),
-        bare_limit: store.real(vr::BARE_LIMIT),
-        wheel_diameter: store.real(vr::WHEEL_DIAMETER),
-        sum_rate: store.real(vr::SUM_RATE),
-        learn_time: store.real(vr::LEARN_TIME),
-    }
-}
 
 /// The reference a detector runs with, and how it was chosen (for messages).
 #[derive(Clone, Debug)]
@@ -142,7 +117,7 @@ impl CccDetector {
     }
 
     fn build(&self, fs: f64) -> Result<Detector, String> {
-        crate::grid::check_rate(fs)?;
+        detector_core::grid::check_rate(fs)?;
         // Learning assumes an unknown vehicle: it lends signatures only from a
         // reference the user gave, not from the shipped one (Minden–Deutz).
         let reference =
@@ -337,14 +312,14 @@ impl Model for CccDetector {
     }
 
     fn new_in(store: &Store, _log: &Logger, resources: Option<&Path>) -> Result<Self, String> {
-        let cfg = config_of(store);
+        let cfg = Config::from_store(store);
         let problems = cfg.validate();
         if !problems.is_empty() {
             return Err(problems.join("; "));
         }
         let grid_rate = store.real(vr::GRID_RATE);
         if grid_rate > 0.0 {
-            crate::grid::check_rate(grid_rate).map_err(|e| format!("grid_rate: {e}"))?;
+            detector_core::grid::check_rate(grid_rate).map_err(|e| format!("grid_rate: {e}"))?;
         }
         let chosen = choose_reference(store.string(vr::REFERENCE), &cfg, resources)?;
         let mut m = CccDetector {
@@ -382,7 +357,7 @@ impl Model for CccDetector {
     }
 
     fn tune(&mut self, store: &Store, log: &Logger) -> Result<(), String> {
-        let next = config_of(store);
+        let next = Config::from_store(store);
         let problems = next.validate();
         if !problems.is_empty() {
             return Err(problems.join("; "));
@@ -541,3 +516,5 @@ impl Model for CccDetector {
         Ok(())
     }
 }
+
+fmi2_slave::export_fmi2!(crate::CccDetector);

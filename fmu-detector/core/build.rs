@@ -4,7 +4,7 @@ use std::{env, fs, path::PathBuf};
 
 fn main() {
     let dir = PathBuf::from(env::var("CARGO_MANIFEST_DIR").unwrap());
-    let xml_path = dir.join("../modelDescription/CccDetector.xml");
+    let xml_path = dir.join("../../modelDescription/CccDetector.xml");
     println!("cargo:rerun-if-changed={}", xml_path.display());
     let xml = fs::read_to_string(&xml_path).unwrap_or_else(|e| panic!("reading {}: {e}", xml_path.display()));
     let code = model_description::codegen(&xml).unwrap_or_else(|e| panic!("{}: {e}", xml_path.display()));
