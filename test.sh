@@ -6,6 +6,9 @@
 # as far as it can be checked here).
 set -euo pipefail
 source "$(dirname "$0")/tools/setup.sh"
+# The code as committed: formatted (rustfmt.toml) and clippy-clean, warnings as errors.
+cargo fmt --all --check
+cargo clippy --release -q --workspace --all-targets --all-features -- -D warnings
 cargo test --release --workspace --all-features --exclude hostile
 # Every platform's binaries (linux64 for glibc 2.17, win64, darwin64), the panic probe
 # built the same way, and bogie.exe / hostile.exe for the runs under Wine.

@@ -448,7 +448,8 @@ fn interface(s: &mut String, md: &ModelDescription) {
             let _ = writeln!(s, "    pub {}: {},", field_name(&v.name), rust_ty(v));
         }
         let _ = writeln!(s, "}}");
-        let _ = writeln!(s, "#[allow(dead_code)]");
+        // (A model without parameters, say, gets empty structs: nothing to read or match.)
+        let _ = writeln!(s, "#[allow(dead_code, unused_variables, unreachable_code, clippy::match_single_binding)]");
         let _ = writeln!(s, "impl {name} {{");
         if causality != Causality::Output {
             let _ = writeln!(s, "    /// Every field at its start value in the model description.");

@@ -790,8 +790,8 @@ fn reference(name: &str) -> &'static str {
 fn print_table(rows: &[Row]) {
     println!();
     println!(
-        "| {:<22} | {:>7} | {:>10} | {:>10} | {:>10} | {:>11} | {:>9} | {:>8} | {} |",
-        "row", "sim. s", "ns/sample", "CPU ns/s.", "samples/s", "x real time", "vs ours", "peak MiB", "note"
+        "| {:<22} | {:>7} | {:>10} | {:>10} | {:>10} | {:>11} | {:>9} | {:>8} | note |",
+        "row", "sim. s", "ns/sample", "CPU ns/s.", "samples/s", "x real time", "vs ours", "peak MiB"
     );
     println!("|{:-<24}|{:->9}|{:->12}|{:->12}|{:->12}|{:->13}|{:->11}|{:->10}|------|", "", "", "", "", "", "", "", "");
     for r in rows {

@@ -13,6 +13,7 @@
 //! - the binary for this platform (`binaries/linux64/<modelIdentifier>.so`) must exist;
 //! - `fmi2Instantiate` must accept the GUID (an FMU built for another interface version
 //!   returns NULL; the message the FMU logged is reported).
+//!
 //! Each failure is one error naming the file and the reason. Extraction goes into a
 //! fresh temporary folder that is removed when the [`Fmu`] is dropped.
 

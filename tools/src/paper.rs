@@ -70,7 +70,8 @@ pub fn run(a: &PaperArgs) -> Result<()> {
         a.sets.iter().map(|(k, v)| ("detector".to_string(), k.clone(), *v)).collect();
     let window = detector_parameter(&loaded, &sets, "window").context("the detector has no parameter 'window'")?;
     let mut ours = vec![[f64::NAN; 2]; TABLE2.len()];
-    let mut curves: Vec<Vec<(String, Vec<(f64, f64)>)>> = vec![vec![], vec![]];
+    type Curve = (String, Vec<(f64, f64)>);
+    let mut curves: Vec<Vec<Curve>> = vec![vec![], vec![]];
     for (si, &kmh) in SPEEDS.iter().enumerate() {
         for (ri, &(cond, axle, degree, _, _)) in TABLE2.iter().enumerate() {
             pb.set_message(format!("{kmh} km/h, {cond} {:.0} %", degree * 100.0));

@@ -8,18 +8,18 @@
 //! - `track_new`: the synthesis of the paper's track over [0, L] (most of an
 //!   instantiation);
 //! - `track_chunk`: one extension chunk beyond L (1024 grid intervals, ≈96 m).
+//!
 //! The FMI instance on top is `cargo bench -p fmu-bogie`; the C API (pointer checks, the
 //! busy flag, catch_unwind) is what `bogie bench` measures through the packed FMU.
 
 use bogie_core::discrete::{Basis, Discrete};
 use bogie_core::dynamics::Bogie;
 use bogie_core::track::{Track, TrackReader, TrackSpec};
-use bogie_core::variables::{vr, MODEL};
+use bogie_core::variables::MODEL;
 use bogie_core::BogieTrack;
 use bogie_core::Inputs;
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use model_description::Store;
-use model_description::VarType;
 use std::sync::Arc;
 
 const H: f64 = 1.0 / 2048.0;

@@ -171,7 +171,7 @@ impl Bogie {
     pub fn equilibrium(&self, u: &Input) -> State {
         let (_, _, k, g) = self.mck();
         // K is symmetric positive definite for valid parameters.
-        let p = k.cholesky().map(|ch| ch.solve(&(g * u))).unwrap_or_else(|| SVector::zeros());
+        let p = k.cholesky().map(|ch| ch.solve(&(g * u))).unwrap_or_else(SVector::zeros);
         let mut q = State::zeros();
         q.fixed_rows_mut::<NP>(0).copy_from(&p);
         q

@@ -413,7 +413,8 @@ fn fingerprint() {
         vr::X,
     ];
     // (name, store, h, steps, per-step store changes)
-    let scen: Vec<(&str, Store, f64, usize, Box<dyn Fn(usize, &mut Store)>)> = vec![
+    type Scenario = (&'static str, Store, f64, usize, Box<dyn Fn(usize, &mut Store)>);
+    let scen: Vec<Scenario> = vec![
         ("2048-const", store_with(&[]), 1.0 / 2048.0, 40960, Box::new(|_, _| {})),
         (
             "500-varying",

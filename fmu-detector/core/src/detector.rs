@@ -162,7 +162,7 @@ impl Config {
     /// The decimation D of the product times at sample rate `fs` (1 with the filter off
     /// or `sum_rate` = 0).
     pub fn decimation(&self, fs: f64) -> usize {
-        if !self.filter || !(self.sum_rate > 0.0) || !(fs.is_finite() && fs > 0.0) {
+        if !(self.filter && self.sum_rate > 0.0 && fs.is_finite() && fs > 0.0) {
             return 1;
         }
         let d = (fs / self.sum_rate).floor();

@@ -543,11 +543,14 @@ impl Reference {
     }
 }
 
+/// The distinct non-zero degrees and each failure's (i, j) on ({0} ∪ D)².
+pub type DegreeGrid = (Vec<f64>, Vec<(usize, usize)>);
+
 /// The degree grid of a failure list: the distinct non-zero degrees D (ascending, at
 /// most [`MAX_DEGREES`]) and each failure's place on ({0} ∪ D)²; every point but the
 /// origin must be there once (the signatures span the whole (d1, d2) plane, see
 /// [`crate::verdict`]). An empty list is an empty grid.
-pub fn grid_of(failures: &[Failure]) -> Result<(Vec<f64>, Vec<(usize, usize)>), String> {
+pub fn grid_of(failures: &[Failure]) -> Result<DegreeGrid, String> {
     let mut d: Vec<f64> = failures.iter().flat_map(|f| f.degrees).filter(|&x| x > 0.0).collect();
     d.sort_by(f64::total_cmp);
     d.dedup();

@@ -172,12 +172,10 @@ fn bandpass_time_response_matches_its_frequency_response() {
 
 #[test]
 fn bad_parameters_are_refused_with_a_message() {
-    let mut c = Config::default();
-    c.lambda_min = 120.0;
+    let c = Config { lambda_min: 120.0, ..Config::default() };
     let e = Detector::new(c, 2048.0, None).unwrap_err();
     assert!(e.contains("lambda_min"), "{e}");
-    let mut c = Config::default();
-    c.window = 0.2; // shorter than 1.5·2.5/15 = 0.25 s
+    let c = Config { window: 0.2, ..Config::default() }; // shorter than 1.5·2.5/15 = 0.25 s
     let e = Detector::new(c, 2048.0, None).unwrap_err();
     assert!(e.contains("window"), "{e}");
     assert!(Detector::new(Config::default(), 0.0, None).is_err());

@@ -601,7 +601,8 @@ fn step_schedules(cx: &mut Ctx) {
         1.0 + 1e-9 * (((k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0
     };
     let stop = 12.0;
-    let schedules: Vec<(&str, Box<dyn Fn(usize, f64) -> f64>)> = vec![
+    type Schedule = (&'static str, Box<dyn Fn(usize, f64) -> f64>);
+    let schedules: Vec<Schedule> = vec![
         ("t += 1e-3, last step clipped to the stop time (OMSimulator)", Box::new(|_, _| 1e-3)),
         ("1e-3 with relative jitter 1e-9 on every step", Box::new(move |k, _| 1e-3 * jitter(k))),
         ("h = 1/8192: four steps per 2048 Hz sample", Box::new(|_, _| 1.0 / 8192.0)),

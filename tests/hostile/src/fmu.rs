@@ -85,6 +85,9 @@ impl Recorder {
     pub fn len(&self) -> usize {
         self.count.load(std::sync::atomic::Ordering::Relaxed)
     }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
     pub fn error_count(&self) -> usize {
         self.errors.load(std::sync::atomic::Ordering::Relaxed)
     }
@@ -113,6 +116,11 @@ unsafe fn cstr(p: *const c_char) -> String {
     }
 }
 
+/// The FMU's logger callback.
+///
+/// # Safety
+/// `env` is a `*const Recorder` that outlives the instance; `message` a NUL-terminated
+/// string (the FMU's promise under FMI 2.0).
 pub unsafe extern "C" fn record(
     env: *mut c_void,
     _name: *const c_char,
@@ -150,10 +158,18 @@ extern "C" {
     fn calloc(n: usize, size: usize) -> *mut c_void;
     fn free(p: *mut c_void);
 }
+/// The allocation callback, counted.
+///
+/// # Safety
+/// As C `calloc`.
 pub unsafe extern "C" fn cb_alloc(n: usize, size: usize) -> *mut c_void {
     CB_ALLOCS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     calloc(n, size)
 }
+/// The free callback, counted.
+///
+/// # Safety
+/// As C `free`: `p` is null or from [`cb_alloc`], freed once.
 pub unsafe extern "C" fn cb_free(p: *mut c_void) {
     if !p.is_null() {
         CB_FREES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);

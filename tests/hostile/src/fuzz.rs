@@ -69,7 +69,7 @@ pub struct Report {
 impl Report {
     pub fn profile(&self) -> String {
         let mut v: Vec<_> = self.per_function.iter().collect();
-        v.sort_by(|a, b| b.1 .0.cmp(&a.1 .0));
+        v.sort_by_key(|a| std::cmp::Reverse(a.1 .0));
         v.iter().map(|(f, (d, n))| format!("  {f}: {n} calls, {:.2} s", d.as_secs_f64())).collect::<Vec<_>>().join("\n")
     }
 

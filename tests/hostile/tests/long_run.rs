@@ -12,6 +12,7 @@
 //! - no drift: the mean segment RMS of the first and second half hours differ by less
 //!   than 4 σ_seg √(2/90) (standard error of a difference of two means of 90);
 //! - 20 s is a meaningful record: σ_seg / RMS < 10 %.
+//!
 //! Bounded: |a| ≤ 8 × the hour's RMS (a Gaussian process over 7.4 million correlated
 //! samples peaks near 5σ) and |η| ≤ 2 η_adm (η_adm is the maximum over the first
 //! 2000 m; the continued sum has the same spectrum, its peaks over 137 km stay well

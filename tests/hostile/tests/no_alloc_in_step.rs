@@ -15,6 +15,7 @@
 //!   allocates (all-or-nothing copy of the values), and the first `fmi2DoStep` after
 //!   it may allocate to rebuild the discretisation (at most a few blocks, counted and
 //!   printed); every later step allocates nothing.
+//!
 //! `fmi2SetReal` of an input and `fmi2GetReal` are measured and printed, not asserted.
 
 use hostile::fmu::{Callbacks, Comp};
