@@ -10,8 +10,6 @@
 mod bench;
 mod calibrate;
 mod detect;
-mod fmu;
-mod master;
 mod pack;
 mod paper;
 mod platforms;
@@ -20,10 +18,13 @@ mod record;
 mod run_fmu;
 mod scenario;
 mod simulate;
-mod ssp;
 mod study;
 mod sweep;
-mod variables;
+mod system;
+
+// The FMI import, the master and SSP live in the `cosim` library; the command
+// reaches them by these names.
+use cosim::{fmu, master, ssp, variables};
 
 use clap::{Parser, Subcommand};
 

@@ -239,7 +239,7 @@ impl Loaded {
             }
             None => {
                 let dir = fmu_dir.map(Path::to_path_buf).unwrap_or_else(|| target_dir().join("fmu"));
-                let mut ssd = ssp::monitoring_system(137.0 / 3.6);
+                let mut ssd = crate::system::monitoring_system(137.0 / 3.6);
                 for c in &mut ssd.components {
                     c.source = Path::new(&c.source).file_name().unwrap().to_string_lossy().into_owned();
                 }

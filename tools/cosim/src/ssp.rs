@@ -1,11 +1,8 @@
-//! The monitoring system as an SSP 1.0 package (System Structure and Parameterization).
-//!
-//! `BogieMonitoring.ssp` holds `SystemStructure.ssd` and the two FMUs under
-//! `resources/`. The system: element `bogie` (BogieTrack) drives element `detector`
-//! (CccDetector) with `a_b1 → a1`, `a_b2 → a2`; both get the same speed `V`, given as
-//! a parameter binding (start value) of each element, so that any SSP master runs the
-//! system as shipped; `bogie simulate` overrides it with `--speed`/`--speed-profile`.
-//! Writing and reading live together here so the two cannot drift apart.
+//! SSP 1.0 packages (System Structure and Parameterization): a `.ssp` archive holds
+//! `SystemStructure.ssd` (the elements, their FMUs under `resources/`, start values as
+//! parameter bindings, the connections) and the FMUs. This reads and writes the subset
+//! a system of FMU components needs, and SSP parameter-value files (`.ssv`). Writing
+//! and reading live together here so the two cannot drift apart.
 
 use std::{fs::File, io::Read, io::Write, path::Path};
 
@@ -14,8 +11,12 @@ use anyhow::{anyhow, bail, Context, Result};
 use crate::{
     fmu::{check_archive, Value},
     master::Connection,
-    pack::esc,
 };
+
+/// Text for an XML attribute or element.
+pub fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
 
 pub const SSD: &str = "SystemStructure.ssd";
 
@@ -37,6 +38,8 @@ pub struct Ssd {
     /// The communication step the system was made for, s (SSP 1.0 has no field for
     /// it: written as the annotations OSP libcosim and OMSimulator read).
     pub step: Option<f64>,
+    /// The `generationTool` written into the SSD (and read back).
+    pub generator: String,
 }
 
 /// The annotation type and namespace OSP libcosim reads its algorithm from.
@@ -44,35 +47,6 @@ pub const OSP: (&str, &str) = ("com.opensimulationplatform", "http://opensimulat
 /// The annotation type and namespace of OMSimulator.
 pub const OMS: (&str, &str) =
     ("org.openmodelica", "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd");
-
-/// The monitoring system (the connections users' masters rely on).
-pub fn monitoring_system(speed: f64) -> Ssd {
-    let conn = |a: &str, b: &str, c: &str, d: &str| Connection { from: (a.into(), b.into()), to: (c.into(), d.into()) };
-    Ssd {
-        name: "BogieMonitoring".into(),
-        components: vec![
-            Component {
-                name: "bogie".into(),
-                source: "resources/BogieTrack.fmu".into(),
-                parameters: vec![
-                    ("V".into(), Value::Real(speed)),
-                    ("damper1_failure".into(), Value::Real(0.0)),
-                    ("damper2_failure".into(), Value::Real(0.0)),
-                    ("track.seed".into(), Value::Integer(1)),
-                ],
-            },
-            Component {
-                name: "detector".into(),
-                source: "resources/CccDetector.fmu".into(),
-                parameters: vec![("V".into(), Value::Real(speed))],
-            },
-        ],
-        connections: vec![conn("bogie", "a_b1", "detector", "a1"), conn("bogie", "a_b2", "detector", "a2")],
-        start: 0.0,
-        stop: 20.0,
-        step: Some(1.0 / 2048.0),
-    }
-}
 
 /// A connector of a component: name, type element (Real/Integer/Boolean), kind.
 pub type Connector = (String, &'static str, &'static str);
@@ -109,7 +83,7 @@ pub fn ssd_xml(ssd: &Ssd, connectors: &[Vec<Connector>]) -> String {
     if ssd.step.is_some() {
         x += &format!("xmlns:osp=\"{}\" xmlns:oms=\"{}\" ", OSP.1, OMS.1);
     }
-    x += &format!("version=\"1.0\" name=\"{}\" generationTool=\"bogie pack\">\n", esc(&ssd.name));
+    x += &format!("version=\"1.0\" name=\"{}\" generationTool=\"{}\">\n", esc(&ssd.name), esc(&ssd.generator));
     x += &format!("  <ssd:System name=\"{}\">\n    <ssd:Elements>\n", esc(&ssd.name));
     for (c, conns) in ssd.components.iter().zip(connectors) {
         x += &format!(
@@ -300,6 +274,7 @@ pub fn parse_ssd(text: &str) -> Result<Ssd> {
         start: time("startTime", 0.0),
         stop: time("stopTime", 20.0),
         step,
+        generator: root.attribute("generationTool").unwrap_or_default().to_string(),
     })
 }
 
@@ -333,19 +308,49 @@ pub fn open(path: &Path) -> Result<Package> {
 mod tests {
     use super::*;
 
+    /// Two components, a start value of each type, one connection.
+    fn system(gain: f64) -> Ssd {
+        Ssd {
+            name: "Loop".into(),
+            components: vec![
+                Component {
+                    name: "plant".into(),
+                    source: "resources/Plant.fmu".into(),
+                    parameters: vec![
+                        ("k".into(), Value::Real(gain)),
+                        ("n".into(), Value::Integer(3)),
+                        ("on".into(), Value::Boolean(true)),
+                        ("label".into(), Value::String("a <b>".into())),
+                    ],
+                },
+                Component {
+                    name: "sensor".into(),
+                    source: "resources/Sensor.fmu".into(),
+                    parameters: vec![("k".into(), Value::Real(gain))],
+                },
+            ],
+            connections: vec![Connection { from: ("plant".into(), "y".into()), to: ("sensor".into(), "u".into()) }],
+            start: 0.0,
+            stop: 20.0,
+            step: Some(1.0 / 2048.0),
+            generator: "cosim tests".into(),
+        }
+    }
+
     #[test]
     fn ssd_round_trip() {
-        let ssd = monitoring_system(30.0);
+        let ssd = system(30.0);
         let conns: Vec<Vec<Connector>> = vec![
-            vec![("a_b1".into(), "Real", "output"), ("a_b2".into(), "Real", "output")],
-            vec![("a1".into(), "Real", "input"), ("a2".into(), "Real", "input"), ("fault".into(), "Boolean", "output")],
+            vec![("y".into(), "Real", "output")],
+            vec![("u".into(), "Real", "input"), ("alarm".into(), "Boolean", "output")],
         ];
         let back = parse_ssd(&ssd_xml(&ssd, &conns)).unwrap();
-        assert_eq!(back.name, "BogieMonitoring");
+        assert_eq!(back.name, "Loop");
+        assert_eq!(back.generator, "cosim tests");
         assert_eq!(back.components.len(), 2);
-        assert_eq!(back.components[0].source, "resources/BogieTrack.fmu");
+        assert_eq!(back.components[0].source, "resources/Plant.fmu");
         assert_eq!(back.components[0].parameters, ssd.components[0].parameters);
-        assert_eq!(back.components[1].parameters, vec![("V".to_string(), Value::Real(30.0))]);
+        assert_eq!(back.components[1].parameters, vec![("k".to_string(), Value::Real(30.0))]);
         assert_eq!(back.step, Some(1.0 / 2048.0), "the step annotation reads back");
         let xml = ssd_xml(&ssd, &conns);
         assert!(xml.contains("<osp:FixedStepAlgorithm baseStepSize=\"0.00048828125\"/>"));
@@ -359,16 +364,16 @@ mod tests {
     fn ssv_files_are_read_with_their_lines() {
         let ok = r#"<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="v">
   <ssv:Parameters>
-    <ssv:Parameter name="bogie.m_b"><ssv:Real value="3200"/></ssv:Parameter>
-    <ssv:Parameter name="bogie.track.seed"><ssv:Integer value="4"/></ssv:Parameter>
+    <ssv:Parameter name="plant.m"><ssv:Real value="3200"/></ssv:Parameter>
+    <ssv:Parameter name="plant.seed"><ssv:Integer value="4"/></ssv:Parameter>
   </ssv:Parameters>
 </ssv:ParameterSet>"#;
         assert_eq!(
             parse_ssv(ok).unwrap(),
-            vec![("bogie.m_b".to_string(), Value::Real(3200.0)), ("bogie.track.seed".to_string(), Value::Integer(4))]
+            vec![("plant.m".to_string(), Value::Real(3200.0)), ("plant.seed".to_string(), Value::Integer(4))]
         );
         let e = format!("{:#}", parse_ssv(&ok.replace("3200", "heavy")).unwrap_err());
-        assert!(e.contains("line 3") && e.contains("bogie.m_b"), "{e}");
+        assert!(e.contains("line 3") && e.contains("plant.m") && e.contains("bad Real 'heavy'"), "{e}");
         assert!(parse_ssv("<a/>").is_err());
     }
 
@@ -376,8 +381,9 @@ mod tests {
     fn bad_ssd_is_refused() {
         assert!(parse_ssd("<a/>").is_err());
         assert!(parse_ssd("not xml").is_err());
-        let x = ssd_xml(&monitoring_system(1.0), &[vec![], vec![]])
-            .replace("<ssv:Real value=\"1.0\"/>", "<ssv:Real value=\"fast\"/>");
-        assert!(parse_ssd(&x).is_err());
+        let x =
+            ssd_xml(&system(1.0), &[vec![], vec![]]).replace("<ssv:Real value=\"1.0\"/>", "<ssv:Real value=\"fast\"/>");
+        let e = format!("{:#}", parse_ssd(&x).unwrap_err());
+        assert!(e.starts_with("plant.k: bad Real 'fast'"), "{e}");
     }
 }
