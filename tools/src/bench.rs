@@ -325,7 +325,7 @@ struct CsvRecorder<W: Write> {
 }
 
 impl<W: Write> crate::master::Recorder for CsvRecorder<W> {
-    fn record(&mut self, t: f64, values: &[f64], _: &[String]) -> Result<()> {
+    fn record(&mut self, t: f64, values: &[f64], _: &[String]) -> Result<(), cosim::error::BoxError> {
         use std::fmt::Write as _;
         self.line.clear();
         let _ = write!(self.line, "{t}");

@@ -340,7 +340,7 @@ impl Loaded {
             rows: rec.rows,
             string_columns: vec![],
             texts: vec![],
-            error: r.err(),
+            error: r.err().map(anyhow::Error::from),
         })
     }
 }

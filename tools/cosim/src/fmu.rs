@@ -13,6 +13,7 @@
 //! - the binary for this platform (`binaries/linux64/<modelIdentifier>.so`) must exist;
 //! - `fmi2Instantiate` must accept the GUID (an FMU built for another interface version
 //!   returns NULL; the message the FMU logged is reported).
+//!
 //! Each failure is one error naming the file and the reason. Extraction goes into a
 //! fresh temporary folder that is removed when the [`Fmu`] is dropped.
 
@@ -22,10 +23,8 @@ use std::{
     fs::File,
     io::{Read, Seek},
     path::{Path, PathBuf},
-    sync::{Mutex, Once},
 };
 
-use anyhow::{anyhow, bail, Context, Result};
 use fmi::{
     fmi2::{
         import::Fmi2Import,
@@ -34,6 +33,12 @@ use fmi::{
     },
     traits::FmiImport,
 };
+
+use crate::error::{fail, Error, Result, ResultExt};
+use crate::instance::{scalar, Scalar};
+pub use crate::instance::{Instance, StepEnd};
+use crate::messages;
+pub use crate::messages::set_verbose;
 
 /// Refuse archives that would unpack to more than this (zip bombs).
 pub const MAX_UNPACKED: u64 = 2 << 30;
@@ -56,28 +61,33 @@ pub struct Fmu {
 /// Checks every archive entry before extraction (zip slip, symlinks, size) and that
 /// the file `required` is at its root.
 pub fn check_archive<R: Read + Seek>(reader: R, required: &str) -> Result<()> {
-    let mut zip = zip::ZipArchive::new(reader).context("not a zip archive")?;
+    let mut zip = zip::ZipArchive::new(reader).ctx("not a zip archive")?;
     let mut total: u64 = 0;
     let mut has_md = false;
     for i in 0..zip.len() {
-        let e = zip.by_index_raw(i).context("unreadable archive entry")?;
-        let name =
-            e.name().map(|n| n.into_owned()).map_err(|_| anyhow!("archive entry {i} has a name that is not UTF-8"))?;
+        let e = zip.by_index_raw(i).ctx("unreadable archive entry")?;
+        let name = e
+            .name()
+            .map(|n| n.into_owned())
+            .map_err(|_| Error::Archive(format!("archive entry {i} has a name that is not UTF-8")))?;
         let absolute = name.starts_with('/') || name.starts_with('\\') || name.as_bytes().get(1) == Some(&b':');
         if absolute || name.contains('\\') || e.enclosed_name().is_none() {
-            bail!("archive entry '{name}' would be written outside the extraction folder (absolute path or '..')");
+            fail!(
+                Archive,
+                "archive entry '{name}' would be written outside the extraction folder (absolute path or '..')"
+            );
         }
         if e.is_symlink() {
-            bail!("archive entry '{name}' is a symbolic link; FMUs must not contain links");
+            fail!(Archive, "archive entry '{name}' is a symbolic link; FMUs must not contain links");
         }
         total = total.saturating_add(e.size());
         if total > MAX_UNPACKED {
-            bail!("archive unpacks to more than {} GiB", MAX_UNPACKED >> 30);
+            fail!(Archive, "archive unpacks to more than {} GiB", MAX_UNPACKED >> 30);
         }
         has_md |= name == required;
     }
     if !has_md {
-        bail!("archive has no {required} at its root");
+        fail!(Archive, "archive has no {required} at its root");
     }
     Ok(())
 }
@@ -87,7 +97,7 @@ impl Fmu {
     /// and checks the model description and finds the binary.
     pub fn open(path: impl AsRef<Path>) -> Result<Fmu> {
         let path = path.as_ref();
-        Self::open_inner(path).with_context(|| format!("cannot import {}", path.display()))
+        Self::open_inner(path).with_ctx(|| format!("cannot import {}", path.display()))
     }
 
     fn open_inner(path: &Path) -> Result<Fmu> {
@@ -96,31 +106,30 @@ impl Fmu {
         zip::ZipArchive::new(File::open(path)?)?
             .by_name("modelDescription.xml")?
             .read_to_string(&mut xml)
-            .context("modelDescription.xml is not UTF-8 text")?;
+            .ctx("modelDescription.xml is not UTF-8 text")?;
         crate::variables::check_version(&crate::variables::fmi_version(&xml)?)?;
         let import: Fmi2Import = fmi::import::new(File::open(path)?)
-            .map_err(|e| anyhow!("{e}").context("malformed modelDescription.xml"))?;
+            .map_err(|e| Error::ModelDescription(e.to_string()).context("malformed modelDescription.xml"))?;
         let md = import.model_description();
         if !md.fmi_version.starts_with("2.") {
-            bail!("fmiVersion is '{}', this master imports FMI 2.0", md.fmi_version);
+            fail!(Version, "fmiVersion is '{}', this master imports FMI 2.0", md.fmi_version);
         }
-        let cs = md
-            .co_simulation
-            .as_ref()
-            .ok_or_else(|| anyhow!("the FMU has no Co-Simulation interface (Model Exchange is not supported)"))?;
+        let cs = md.co_simulation.as_ref().ok_or_else(|| {
+            Error::ModelDescription("the FMU has no Co-Simulation interface (Model Exchange is not supported)".into())
+        })?;
         let id = cs.model_identifier.clone();
         if id.is_empty() || id.contains(['/', '\\']) || id.contains("..") {
-            bail!("modelIdentifier '{id}' is not a valid file name");
+            fail!(ModelDescription, "modelIdentifier '{id}' is not a valid file name");
         }
-        let so = import.archive_path().join(import.shared_lib_path(&id)?);
-        if !so.is_file() {
-            bail!("no binary for this platform: {} is missing", import.shared_lib_path(&id)?.display());
+        let lib = import.shared_lib_path(&id).map_err(|e| Error::Archive(e.to_string()))?;
+        if !import.archive_path().join(&lib).is_file() {
+            fail!(Archive, "no binary for this platform: {} is missing", lib.display());
         }
         let vars = crate::variables::read(&xml)?;
         let mut by_name = HashMap::new();
         for (i, v) in vars.iter().enumerate() {
             if by_name.insert(v.name.clone(), i).is_some() {
-                bail!("variable name '{}' is declared twice", v.name);
+                fail!(ModelDescription, "variable name '{}' is declared twice", v.name);
             }
         }
         check_value_references(&vars)?;
@@ -142,7 +151,7 @@ impl Fmu {
         self.by_name
             .get(name)
             .map(|&i| &self.vars[i])
-            .ok_or_else(|| anyhow!("{} has no variable '{name}'", self.model_name))
+            .ok_or_else(|| Error::Connection(format!("{} has no variable '{name}'", self.model_name)))
     }
 
     pub fn outputs(&self) -> impl Iterator<Item = &Var> {
@@ -151,18 +160,23 @@ impl Fmu {
 
     /// Instantiates the FMU for Co-Simulation under `instance_name`.
     pub fn instantiate(&self, instance_name: &str, logging_on: bool) -> Result<Slave<'_>> {
-        install_logger();
+        messages::install();
         if instance_name.contains('\0') {
-            bail!("instance name contains NUL");
+            fail!(Connection, "instance name contains NUL");
         }
-        clear_messages(instance_name);
+        messages::clear(instance_name);
         let inst = self.import.instantiate_cs(instance_name, false, logging_on).map_err(|e| {
-            let said = take_messages(instance_name);
-            anyhow!(
-                "{}: fmi2Instantiate of '{instance_name}' failed ({e}){}",
-                self.path.display(),
-                if said.is_empty() { String::new() } else { format!(": {said}") }
-            )
+            let said = messages::take(instance_name);
+            Error::Status {
+                element: instance_name.to_string(),
+                call: "fmi2Instantiate".into(),
+                status: e.to_string(),
+                message: format!(
+                    "{}: fmi2Instantiate of '{instance_name}' failed ({e}){}",
+                    self.path.display(),
+                    if said.is_empty() { String::new() } else { format!(": {said}") }
+                ),
+            }
         })?;
         Ok(Slave { fmu: self, inst, name: instance_name.to_string() })
     }
@@ -177,7 +191,14 @@ fn check_value_references(vars: &[Var]) -> Result<()> {
         if let Some(o) = seen.get(&(v.kind, v.vr)) {
             let settable = |v: &Var| v.settable_at_start().is_ok() || v.settable(Stage::Step).is_ok();
             if settable(v) || settable(o) {
-                bail!("duplicate value reference {} ({:?}) for '{}' and '{}'", v.vr, v.kind, o.name, v.name);
+                fail!(
+                    ModelDescription,
+                    "duplicate value reference {} ({:?}) for '{}' and '{}'",
+                    v.vr,
+                    v.kind,
+                    o.name,
+                    v.name
+                );
             }
         } else {
             seen.insert((v.kind, v.vr), v);
@@ -186,77 +207,109 @@ fn check_value_references(vars: &[Var]) -> Result<()> {
     Ok(())
 }
 
-/// How a communication step ended.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum StepEnd {
-    Done,
-    /// The FMU asked to end the simulation at this time (fmi2Terminated).
-    Terminated(f64),
-}
-
 /// A Co-Simulation instance of an [`Fmu`].
 pub struct Slave<'a> {
     pub fmu: &'a Fmu,
-    pub inst: InstanceCS,
+    inst: InstanceCS,
     pub name: String,
 }
 
 impl Slave<'_> {
+    /// Who the messages are about: `instance (model)`.
+    fn who(&self) -> String {
+        format!("{} ({})", self.name, self.fmu.model_name)
+    }
+
     /// Turns an FMI status error into a message with what the FMU logged.
-    fn fail(&self, what: &str, e: Fmi2Error) -> anyhow::Error {
-        let said = take_messages(&self.name);
-        anyhow!(
-            "{} ({}): {what} returned {e}{}",
-            self.name,
-            self.fmu.model_name,
-            if said.is_empty() { String::new() } else { format!(": {said}") }
-        )
+    #[cold]
+    fn fail(&self, what: &str, e: Fmi2Error) -> Error {
+        let said = messages::take(&self.name);
+        Error::Status {
+            element: self.name.clone(),
+            call: what.to_string(),
+            status: e.to_string(),
+            message: format!(
+                "{}: {what} returned {e}{}",
+                self.who(),
+                if said.is_empty() { String::new() } else { format!(": {said}") }
+            ),
+        }
     }
 
-    pub fn check(&self, what: &str, r: std::result::Result<fmi::fmi2::Fmi2Res, Fmi2Error>) -> Result<()> {
-        r.map(|_| ()).map_err(|e| self.fail(what, e))
+    fn check(&self, what: &str, r: std::result::Result<Fmi2Res, Fmi2Error>) -> Result<()> {
+        match r {
+            Ok(_) => Ok(()),
+            Err(e) => Err(self.fail(what, e)),
+        }
     }
 
-    /// Like [`Slave::check`], the message built only on failure (hot path).
-    fn check_with(
-        &self,
-        what: impl FnOnce() -> String,
-        r: std::result::Result<fmi::fmi2::Fmi2Res, Fmi2Error>,
-    ) -> Result<()> {
+    /// Like [`Slave::check`], the message built only on failure.
+    fn check_with(&self, what: impl FnOnce() -> String, r: std::result::Result<Fmi2Res, Fmi2Error>) -> Result<()> {
         match r {
             Ok(_) => Ok(()),
             Err(e) => Err(self.fail(&what(), e)),
         }
     }
 
-    pub fn set(&mut self, var: &Var, value: &Value) -> Result<()> {
-        let vr = [var.vr];
-        let r = match (var.kind, value) {
-            (Kind::String, Value::String(text)) => {
-                let c = CString::new(text.as_str())
-                    .map_err(|_| anyhow!("{}: the value for {} contains a NUL character", self.name, var.name))?;
-                let r = self.inst.set_string(&vr, &[c]);
-                return self.check_with(|| format!("setting '{}'", var.name), r.map(|_| Fmi2Res::OK));
+    #[cold]
+    fn discarded(&mut self, t: f64, h: f64) -> Result<StepEnd> {
+        let said = messages::take(&self.name);
+        let said = if said.is_empty() { String::new() } else { format!(": {said}") };
+        let who = self.who();
+        let discard = |message: String| Err(Error::Discard { element: self.name.clone(), time: t, message });
+        match self.inst.terminated() {
+            Ok(true) => match self.inst.last_successful_time() {
+                Ok(tl) if tl.is_finite() => Ok(StepEnd::Terminated(tl)),
+                Ok(tl) => {
+                    discard(format!("{who}: asked to terminate at t = {t} s, but its fmi2LastSuccessfulTime is {tl}{said}"))
+                }
+                Err(e) => discard(format!(
+                    "{who}: asked to terminate at t = {t} s, but fmi2GetRealStatus(fmi2LastSuccessfulTime) returned {e}{said}"
+                )),
+            },
+            Ok(false) => {
+                let last = match self.inst.last_successful_time() {
+                    Ok(tl) => format!(", fmi2LastSuccessfulTime = {tl} s"),
+                    Err(_) => String::new(),
+                };
+                discard(format!(
+                    "{who}: fmi2DoStep from t = {t} s by h = {h} s returned fmi2Discard without asking to terminate \
+                     (fmi2Terminated = false{last}): the FMU could not do this step, and this fixed-step master does \
+                     not retry it with a smaller one; the results end at t = {t} s{said}"
+                ))
             }
-            (Kind::Real, Value::Real(_) | Value::Integer(_) | Value::Boolean(_)) => {
-                self.inst.set_real(&vr, &[value.as_f64()])
-            }
-            (Kind::Integer | Kind::Enumeration, Value::Integer(i)) => self.inst.set_integer(&vr, &[*i]),
-            (Kind::Integer | Kind::Enumeration, Value::Real(x)) if x.fract() == 0.0 && x.abs() < 2.1e9 => {
-                self.inst.set_integer(&vr, &[*x as i32])
-            }
-            (Kind::Boolean, Value::Boolean(b)) => self.inst.set_boolean(&vr, &[*b as i32]),
-            (Kind::Boolean, Value::Real(x)) if *x == 0.0 || *x == 1.0 => {
-                self.inst.set_boolean(&vr, &[(*x == 1.0) as i32])
-            }
-            (k, v) => bail!("{}: cannot set the {} variable '{}' to {v:?}", self.name, k.name(), var.name),
-        };
-        self.check_with(|| format!("setting '{}'", var.name), r)
+            Err(e) => discard(format!(
+                "{who}: fmi2DoStep at t = {t} s returned fmi2Discard, and fmi2GetBooleanStatus(fmi2Terminated) \
+                 returned {e}{said}"
+            )),
+        }
+    }
+}
+
+impl Instance for Slave<'_> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn variables(&self) -> &[Var] {
+        &self.fmu.vars
+    }
+    fn var(&self, name: &str) -> Result<&Var> {
+        self.fmu.var(name)
     }
 
-    /// Reads String variables (a copy of each text: the FMU's buffer is valid only
-    /// until its next call).
-    pub fn get_strings(&mut self, vrs: &[u32], out: &mut [String]) -> Result<()> {
+    fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
+        let r = self.inst.get_real(vrs, out);
+        self.check("fmi2GetReal", r)
+    }
+    fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
+        let r = self.inst.get_integer(vrs, out);
+        self.check("fmi2GetInteger", r)
+    }
+    fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
+        let r = self.inst.get_boolean(vrs, out);
+        self.check("fmi2GetBoolean", r)
+    }
+    fn get_string(&mut self, vrs: &[u32], out: &mut [String]) -> Result<()> {
         let mut buf = vec![CString::default(); vrs.len()];
         let r = self.inst.get_string(vrs, &mut buf);
         self.check("fmi2GetString", r.map(|_| Fmi2Res::OK))?;
@@ -265,15 +318,57 @@ impl Slave<'_> {
         }
         Ok(())
     }
+    fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
+        let r = self.inst.set_real(vrs, values);
+        self.check("setting the inputs", r)
+    }
+    fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
+        let r = self.inst.set_integer(vrs, values);
+        self.check("setting the inputs", r)
+    }
+    fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
+        let r = self.inst.set_boolean(vrs, values);
+        self.check("setting the inputs", r)
+    }
+    fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Result<()> {
+        let mut c = Vec::with_capacity(values.len());
+        for v in values {
+            c.push(CString::new(*v).map_err(|_| {
+                Error::Settable(format!(
+                    "{}: a String value for value reference {vrs:?} contains a NUL character",
+                    self.name
+                ))
+            })?);
+        }
+        let r = self.inst.set_string(vrs, &c);
+        self.check("setting the inputs", r.map(|_| Fmi2Res::OK))
+    }
 
-    pub fn setup(&mut self, start: f64, stop: f64) -> Result<()> {
+    /// One value, its errors naming the variable.
+    fn set(&mut self, var: &Var, value: &Value) -> Result<()> {
+        let vr = [var.vr];
+        let r = match scalar(&self.name, var, value)? {
+            Scalar::String(text) => {
+                let c = CString::new(text).map_err(|_| {
+                    Error::Settable(format!("{}: the value for {} contains a NUL character", self.name, var.name))
+                })?;
+                self.inst.set_string(&vr, &[c]).map(|_| Fmi2Res::OK)
+            }
+            Scalar::Real(x) => self.inst.set_real(&vr, &[x]),
+            Scalar::Integer(i) => self.inst.set_integer(&vr, &[i]),
+            Scalar::Boolean(b) => self.inst.set_boolean(&vr, &[b as i32]),
+        };
+        self.check_with(|| format!("setting '{}'", var.name), r)
+    }
+
+    fn setup(&mut self, start: f64, stop: f64) -> Result<()> {
         let r = self.inst.setup_experiment(None, start, Some(stop));
         self.check("fmi2SetupExperiment", r)?;
         let r = Common::enter_initialization_mode(&mut self.inst);
         self.check("fmi2EnterInitializationMode", r)
     }
 
-    pub fn exit_init(&mut self) -> Result<()> {
+    fn exit_init(&mut self) -> Result<()> {
         let r = Common::exit_initialization_mode(&mut self.inst);
         self.check("fmi2ExitInitializationMode", r)
     }
@@ -283,136 +378,29 @@ impl Slave<'_> {
     /// simulation at `fmi2GetRealStatus(fmi2LastSuccessfulTime)`; a Discard without it
     /// means the FMU could not do this step, which a fixed-step master cannot retry
     /// with a smaller one; `fmi2Pending` (an asynchronous step) is not supported.
-    pub fn do_step(&mut self, t: f64, h: f64) -> Result<StepEnd> {
+    fn do_step(&mut self, t: f64, h: f64) -> Result<StepEnd> {
         // The `fmi` crate knows fmi2OK…fmi2Fatal only: on fmi2Pending (or a status
         // FMI 2.0 does not define) it panics, which is caught here and reported.
         let inst = &mut self.inst;
-        match quietly(|| inst.do_step(t, h, true)) {
-            Ok(Ok(Fmi2Res::Pending)) | Err(()) => bail!(
-                "{} ({}): fmi2DoStep at t = {t} s returned fmi2Pending (or a status FMI 2.0 does not define): \
-                 this master does not run steps asynchronously (canRunAsynchronuously is not supported)",
-                self.name,
-                self.fmu.model_name
-            ),
+        match messages::quietly(|| inst.do_step(t, h, true)) {
+            Ok(Ok(Fmi2Res::Pending)) | Err(()) => Err(Error::Status {
+                element: self.name.clone(),
+                call: format!("fmi2DoStep at t = {t} s"),
+                status: "fmi2Pending".into(),
+                message: format!(
+                    "{}: fmi2DoStep at t = {t} s returned fmi2Pending (or a status FMI 2.0 does not define): \
+                     this master does not run steps asynchronously (canRunAsynchronuously is not supported)",
+                    self.who()
+                ),
+            }),
             Ok(Ok(_)) => Ok(StepEnd::Done),
             Ok(Err(Fmi2Error::Discard)) => self.discarded(t, h),
             Ok(Err(e)) => Err(self.fail(&format!("fmi2DoStep at t = {t} s"), e)),
         }
     }
 
-    #[cold]
-    fn discarded(&mut self, t: f64, h: f64) -> Result<StepEnd> {
-        let said = take_messages(&self.name);
-        let said = if said.is_empty() { String::new() } else { format!(": {said}") };
-        let who = format!("{} ({})", self.name, self.fmu.model_name);
-        match self.inst.terminated() {
-            Ok(true) => match self.inst.last_successful_time() {
-                Ok(tl) if tl.is_finite() => Ok(StepEnd::Terminated(tl)),
-                Ok(tl) => bail!("{who}: asked to terminate at t = {t} s, but its fmi2LastSuccessfulTime is {tl}{said}"),
-                Err(e) => bail!(
-                    "{who}: asked to terminate at t = {t} s, but fmi2GetRealStatus(fmi2LastSuccessfulTime) returned {e}{said}"
-                ),
-            },
-            Ok(false) => {
-                let last = match self.inst.last_successful_time() {
-                    Ok(tl) => format!(", fmi2LastSuccessfulTime = {tl} s"),
-                    Err(_) => String::new(),
-                };
-                bail!(
-                    "{who}: fmi2DoStep from t = {t} s by h = {h} s returned fmi2Discard without asking to terminate \
-                     (fmi2Terminated = false{last}): the FMU could not do this step, and this fixed-step master does \
-                     not retry it with a smaller one; the results end at t = {t} s{said}"
-                )
-            }
-            Err(e) => bail!(
-                "{who}: fmi2DoStep at t = {t} s returned fmi2Discard, and fmi2GetBooleanStatus(fmi2Terminated) \
-                 returned {e}{said}"
-            ),
-        }
-    }
-
-    pub fn terminate(&mut self) -> Result<()> {
+    fn terminate(&mut self) -> Result<()> {
         let r = Common::terminate(&mut self.inst);
         self.check("fmi2Terminate", r)
     }
-}
-
-// ---- the FMU logger: the `fmi` crate forwards fmi2 logger calls to the `log` crate
-// with the instance name as target; we keep the last messages per instance so that an
-// error status is reported with what the FMU said, and print warnings and errors.
-
-static MESSAGES: Mutex<Option<HashMap<String, Vec<String>>>> = Mutex::new(None);
-static VERBOSE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-
-/// Print every FMU log message (not only warnings and errors).
-pub fn set_verbose(on: bool) {
-    VERBOSE.store(on, std::sync::atomic::Ordering::Relaxed);
-}
-
-struct FmuLog;
-
-impl log::Log for FmuLog {
-    fn enabled(&self, _: &log::Metadata) -> bool {
-        true
-    }
-    fn log(&self, r: &log::Record) {
-        if r.module_path() != Some("logger") {
-            return;
-        }
-        let msg = r.args().to_string();
-        // fmi-sys logs a message with status fmi2Discard at level Trace (FMI 2.0 has
-        // no trace status): it explains a Discard, so it is kept like a warning.
-        let discard = r.level() == log::Level::Trace;
-        let level = if discard { "discard" } else { r.level().as_str() };
-        if r.level() <= log::Level::Warn || discard || VERBOSE.load(std::sync::atomic::Ordering::Relaxed) {
-            eprintln!("[{}] {}: {}", level.to_lowercase(), r.target(), msg);
-        }
-        if r.level() <= log::Level::Warn || discard {
-            let mut g = MESSAGES.lock().unwrap_or_else(|p| p.into_inner());
-            let v = g.get_or_insert_with(HashMap::new).entry(r.target().to_string()).or_default();
-            if v.len() < 16 {
-                v.push(msg);
-            }
-        }
-    }
-    fn flush(&self) {}
-}
-
-thread_local! {
-    static QUIET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-/// Runs `f`, turning a panic inside it into `Err(())` without printing it.
-fn quietly<T>(f: impl FnOnce() -> T) -> std::result::Result<T, ()> {
-    QUIET.with(|q| q.set(true));
-    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
-    QUIET.with(|q| q.set(false));
-    r.map_err(|_| ())
-}
-
-fn install_logger() {
-    static ONCE: Once = Once::new();
-    ONCE.call_once(|| {
-        let default = std::panic::take_hook();
-        std::panic::set_hook(Box::new(move |info| {
-            if !QUIET.with(|q| q.get()) {
-                default(info)
-            }
-        }));
-        if log::set_logger(&FmuLog).is_ok() {
-            log::set_max_level(log::LevelFilter::Trace);
-        }
-    });
-}
-
-fn clear_messages(instance: &str) {
-    let mut g = MESSAGES.lock().unwrap_or_else(|p| p.into_inner());
-    if let Some(m) = g.as_mut() {
-        m.remove(instance);
-    }
-}
-
-fn take_messages(instance: &str) -> String {
-    let mut g = MESSAGES.lock().unwrap_or_else(|p| p.into_inner());
-    g.as_mut().and_then(|m| m.remove(instance)).map(|v| v.join(" | ")).unwrap_or_default()
 }

@@ -1,12 +1,34 @@
 //! FMI 2.0 Co-Simulation for any FMU: the importer, a fixed-step master and SSP
 //! packages.
 //!
+//! - [`fmu`]: imports an `.fmu` (the archive and model description checked before
+//!   anything is loaded), instantiates it as a [`fmu::Slave`]; [`variables`]: its
+//!   variables as FMI 2.0 defines them, and what a master may set when.
+//! - [`master`]: a [`master::System`] of elements wired by connections, run at a fixed
+//!   step with Jacobi exchange; the
+//!   outputs go to a [`master::Recorder`]. It runs anything that implements
+//!   [`Instance`] (the importer's instances, or in-process models).
+//! - [`ssp`]: SSP 1.0 system structure (`.ssd`), parameter values (`.ssv`), packages.
+//!
 //! What it may not hold: anything about a particular model or system. Names of
 //! elements, variables and files come from the caller and the model descriptions.
+//! Errors are [`Error`]s, one variant per kind of failure.
+//!
+//! Unsafe code is denied: the FFI is the `fmi` crate's. The one piece of process-wide
+//! state (the logger the FMUs' messages arrive through) is in [`messages`].
 
 #![deny(unsafe_code)]
 
+pub mod error;
 pub mod fmu;
+pub mod instance;
 pub mod master;
+pub mod messages;
 pub mod ssp;
 pub mod variables;
+
+pub use error::{Error, Result};
+pub use instance::{Instance, StepEnd};
+
+/// The `log` target of the library's own warnings.
+pub const LOG_TARGET: &str = "cosim";

@@ -15,12 +15,14 @@
 //! Any other `fmi2Discard`, or `fmi2Error`, stops the run with the FMU's message;
 //! what was recorded up to the last good communication point is kept.
 //! The master knows nothing about the models: names come from the model descriptions.
+//!
+//! The master runs any [`Instance`]: the importer's FMU instances ([`System::new`]) or
+//! in-process ones ([`System::with_instances`]).
 
-use anyhow::{bail, Result};
-
-use fmi::fmi2::instance::Common;
-
-use crate::fmu::{Fmu, Kind, Slave, Stage, StepEnd, Value, Var};
+use crate::error::{fail, BoxError, Error, Result};
+use crate::fmu::{Fmu, Slave};
+use crate::instance::{Instance, StepEnd};
+use crate::variables::{Kind, Stage, Value, Var};
 
 /// A named instance of an FMU in the system.
 pub struct Element<'a> {
@@ -65,9 +67,9 @@ pub struct Experiment {
 /// and Enumeration ones as numbers ([`System::columns`], [`System::kinds`]), the
 /// String ones apart ([`System::string_columns`]; empty unless [`Recorder::strings`]).
 pub trait Recorder {
-    fn record(&mut self, t: f64, values: &[f64], strings: &[String]) -> Result<()>;
+    fn record(&mut self, t: f64, values: &[f64], strings: &[String]) -> Result<(), BoxError>;
     /// The last row, at the time an FMU asked to terminate: always kept.
-    fn record_final(&mut self, t: f64, values: &[f64], strings: &[String]) -> Result<()> {
+    fn record_final(&mut self, t: f64, values: &[f64], strings: &[String]) -> Result<(), BoxError> {
         self.record(t, values, strings)
     }
     /// Whether String outputs are read (each is a copy of a text, every step).
@@ -82,10 +84,9 @@ pub trait Recorder {
 }
 
 /// Keeps nothing (for benchmarks: the exchange without output writing).
-#[allow(dead_code)] // used by `bogie bench`
 pub struct NoRecorder;
 impl Recorder for NoRecorder {
-    fn record(&mut self, _: f64, _: &[f64], _: &[String]) -> Result<()> {
+    fn record(&mut self, _: f64, _: &[f64], _: &[String]) -> Result<(), BoxError> {
         Ok(())
     }
     fn all_outputs(&self) -> bool {
@@ -118,14 +119,14 @@ impl MemoryRecorder {
     }
 }
 impl Recorder for MemoryRecorder {
-    fn record(&mut self, t: f64, v: &[f64], s: &[String]) -> Result<()> {
+    fn record(&mut self, t: f64, v: &[f64], s: &[String]) -> Result<(), BoxError> {
         if self.n % self.every == 0 {
             self.push(t, v, s);
         }
         self.n += 1;
         Ok(())
     }
-    fn record_final(&mut self, t: f64, v: &[f64], s: &[String]) -> Result<()> {
+    fn record_final(&mut self, t: f64, v: &[f64], s: &[String]) -> Result<(), BoxError> {
         self.push(t, v, s);
         Ok(())
     }
@@ -143,8 +144,8 @@ pub enum End {
     Terminated { element: String, time: f64 },
 }
 
-struct Node<'a> {
-    slave: Slave<'a>,
+struct Node<I> {
+    inst: I,
     /// Outputs by kind: value references and their positions in the row.
     real: (Vec<u32>, Vec<usize>),
     int: (Vec<u32>, Vec<usize>),
@@ -155,7 +156,7 @@ struct Node<'a> {
     buf_b: Vec<i32>,
     buf_s: Vec<String>,
     /// Start values FMI 2.0 allows only in initialisation mode, set there.
-    init_sets: Vec<(&'a Var, Value)>,
+    init_sets: Vec<(Var, Value)>,
 }
 
 /// Where an input gets its value each step.
@@ -164,9 +165,11 @@ enum Source {
     Signal(usize),
 }
 
-struct Link<'a> {
+struct Link {
     node: usize,
-    var: &'a Var,
+    vr: u32,
+    kind: Kind,
+    name: String,
     source: Source,
 }
 
@@ -184,9 +187,10 @@ struct InputBatch {
     sent: bool,
 }
 
-/// The system ready to run: instantiated, wired.
-pub struct System<'a> {
-    nodes: Vec<Node<'a>>,
+/// The system ready to run: instantiated, wired. `I` is the kind of instance: the
+/// importer's [`Slave`] unless made [`System::with_instances`].
+pub struct System<'a, I: Instance = Slave<'a>> {
+    nodes: Vec<Node<I>>,
     /// The column names of a row: `<element>.<output>`.
     pub columns: Vec<String>,
     /// The type of each column (Real, Integer, Boolean or Enumeration).
@@ -196,47 +200,67 @@ pub struct System<'a> {
     strings_row: Vec<String>,
     batches: Vec<InputBatch>,
     signals: Vec<Signal>,
-    events: Vec<(Event, usize, &'a Var)>,
+    events: Vec<(Event, usize, Var)>,
     row: Vec<f64>,
     sig_values: Vec<f64>,
+    _fmus: std::marker::PhantomData<&'a Fmu>,
 }
 
-impl<'a> System<'a> {
+impl<'a> System<'a, Slave<'a>> {
+    /// Instantiates every element's FMU (under the element's name) and wires the system.
     pub fn new(
         elements: &[Element<'a>],
         connections: &[Connection],
         signals: Vec<Signal>,
         events: Vec<Event>,
     ) -> Result<Self> {
-        let index = |name: &str| -> Result<usize> {
-            elements
-                .iter()
-                .position(|e| e.name == name)
-                .ok_or_else(|| anyhow::anyhow!("no element '{name}' in the system"))
-        };
-        let mut nodes = Vec::new();
+        unique_names(elements.iter().map(|e| e.name.as_str()))?;
+        let mut parts = Vec::with_capacity(elements.len());
+        for e in elements {
+            parts.push((e.fmu.instantiate(&e.name, false)?, e.start.clone()));
+        }
+        Self::with_instances(parts, connections, signals, events)
+    }
+}
+
+fn unique_names<'n>(names: impl Iterator<Item = &'n str> + Clone) -> Result<()> {
+    for (i, n) in names.clone().enumerate() {
+        if names.clone().skip(i + 1).any(|o| o == n) {
+            fail!(Connection, "element name '{n}' used twice");
+        }
+    }
+    Ok(())
+}
+
+impl<I: Instance> System<'_, I> {
+    /// Wires instantiated elements (each with its start values) into a system; the
+    /// elements are named by [`Instance::name`].
+    pub fn with_instances(
+        parts: Vec<(I, Vec<(String, Value)>)>,
+        connections: &[Connection],
+        signals: Vec<Signal>,
+        events: Vec<Event>,
+    ) -> Result<Self> {
+        unique_names(parts.iter().map(|(i, _)| i.name()))?;
+        let mut nodes: Vec<Node<I>> = Vec::new();
         let mut columns = Vec::new();
         let mut kinds = Vec::new();
         let mut string_columns = Vec::new();
-        for e in elements {
-            if elements.iter().filter(|o| o.name == e.name).count() > 1 {
-                bail!("element name '{}' used twice", e.name);
-            }
-            let mut slave = e.fmu.instantiate(&e.name, false)?;
+        for (mut inst, start) in parts {
             let mut init_sets = Vec::new();
-            for (name, value) in &e.start {
-                let v = e.fmu.var(name)?;
+            for (name, value) in &start {
+                let v = inst.var(name)?.clone();
                 if let Err(why) = v.settable_at_start() {
-                    bail!("{}.{name} cannot be given a start value: {why}", e.name);
+                    fail!(Settable, "{}.{name} cannot be given a start value: {why}", inst.name());
                 }
                 if v.settable(Stage::Instantiated).is_ok() {
-                    slave.set(v, value)?;
+                    inst.set(&v, value)?;
                 } else {
                     init_sets.push((v, value.clone()));
                 }
             }
             let mut node = Node {
-                slave,
+                inst,
                 real: Default::default(),
                 int: Default::default(),
                 boolean: Default::default(),
@@ -247,7 +271,8 @@ impl<'a> System<'a> {
                 buf_s: vec![],
                 init_sets,
             };
-            for v in e.fmu.outputs() {
+            let name = node.inst.name().to_string();
+            for v in node.inst.variables().iter().filter(|v| v.is_output()) {
                 let col = columns.len();
                 let list = match v.kind {
                     Kind::Real => &mut node.real,
@@ -256,13 +281,13 @@ impl<'a> System<'a> {
                     Kind::String => {
                         node.string.0.push(v.vr);
                         node.string.1.push(string_columns.len());
-                        string_columns.push(format!("{}.{}", e.name, v.name));
+                        string_columns.push(format!("{name}.{}", v.name));
                         continue;
                     }
                 };
                 list.0.push(v.vr);
                 list.1.push(col);
-                columns.push(format!("{}.{}", e.name, v.name));
+                columns.push(format!("{name}.{}", v.name));
                 kinds.push(v.kind);
             }
             node.buf_r = vec![0.0; node.real.0.len()];
@@ -271,38 +296,44 @@ impl<'a> System<'a> {
             node.buf_s = vec![String::new(); node.string.0.len()];
             nodes.push(node);
         }
-        let input = |(el, var): &(String, String)| -> Result<(usize, &'a Var)> {
-            let i = index(el)?;
-            let v = elements[i].fmu.var(var)?;
-            if !v.is_input() {
-                bail!("{el}.{var} is not an input");
+        let index = |name: &str| -> Result<usize> {
+            match nodes.iter().position(|n| n.inst.name() == name) {
+                Some(i) => Ok(i),
+                None => fail!(Connection, "no element '{name}' in the system"),
             }
-            Ok((i, v))
         };
-        let mut links = Vec::new();
+        let input = |(el, var): &(String, String)| -> Result<(usize, Var)> {
+            let i = index(el)?;
+            let v = nodes[i].inst.var(var)?;
+            if !v.is_input() {
+                fail!(Connection, "{el}.{var} is not an input");
+            }
+            Ok((i, v.clone()))
+        };
+        let mut links: Vec<Link> = Vec::new();
         for c in connections {
             let (node, var) = input(&c.to)?;
             let col = format!("{}.{}", c.from.0, c.from.1);
             let Some(pos) = columns.iter().position(|x| *x == col) else {
-                bail!("connection source {col} is not an output");
+                fail!(Connection, "connection source {col} is not an output");
             };
-            if links.iter().any(|l: &Link| l.node == node && l.var.vr == var.vr && l.var.kind == var.kind) {
-                bail!("input {}.{} is connected twice", c.to.0, c.to.1);
+            if links.iter().any(|l| l.node == node && l.vr == var.vr && l.kind == var.kind) {
+                fail!(Connection, "input {}.{} is connected twice", c.to.0, c.to.1);
             }
-            links.push(Link { node, var, source: Source::Row(pos) });
+            links.push(Link { node, vr: var.vr, kind: var.kind, name: var.name, source: Source::Row(pos) });
         }
         for (si, s) in signals.iter().enumerate() {
             for t in &s.targets {
                 let (node, var) = input(t)?;
-                links.push(Link { node, var, source: Source::Signal(si) });
+                links.push(Link { node, vr: var.vr, kind: var.kind, name: var.name, source: Source::Signal(si) });
             }
         }
         let mut evs = Vec::new();
         for ev in events {
             let i = index(&ev.element)?;
-            let v = elements[i].fmu.var(&ev.variable)?;
+            let v = nodes[i].inst.var(&ev.variable)?.clone();
             if let Err(why) = v.settable(Stage::Step) {
-                bail!("{}.{} cannot be changed during the run: {why}", ev.element, ev.variable);
+                fail!(Settable, "{}.{} cannot be changed during the run: {why}", ev.element, ev.variable);
             }
             evs.push((ev, i, v));
         }
@@ -311,12 +342,12 @@ impl<'a> System<'a> {
         let ns = signals.len();
         let mut batches: Vec<InputBatch> = Vec::new();
         for l in links {
-            let kind = match l.var.kind {
+            let kind = match l.kind {
                 Kind::Enumeration => Kind::Integer,
                 k => k,
             };
             if kind == Kind::String {
-                bail!("String input {} cannot be connected", l.var.name);
+                fail!(Connection, "String input {} cannot be connected", l.name);
             }
             let b = match batches.iter_mut().position(|b| b.node == l.node && b.kind == kind) {
                 Some(i) => &mut batches[i],
@@ -333,7 +364,7 @@ impl<'a> System<'a> {
                     batches.last_mut().unwrap()
                 }
             };
-            b.vrs.push(l.var.vr);
+            b.vrs.push(l.vr);
             b.sources.push(l.source);
             b.real.push(0.0);
             b.int.push(0);
@@ -350,6 +381,7 @@ impl<'a> System<'a> {
             events: evs,
             row: vec![0.0; n],
             sig_values: vec![0.0; ns],
+            _fmus: std::marker::PhantomData,
         })
     }
 
@@ -383,69 +415,36 @@ impl<'a> System<'a> {
 
     fn read_outputs(&mut self, strings: bool) -> Result<()> {
         for n in &mut self.nodes {
-            if strings && !n.string.0.is_empty() {
-                n.slave.get_strings(&n.string.0, &mut n.buf_s)?;
-                for (v, &c) in n.buf_s.iter().zip(&n.string.1) {
-                    self.strings_row[c].clone_from(v);
-                }
+            read_node(n, &mut self.row, &mut self.strings_row, strings)?;
+        }
+        Ok(())
+    }
+
+    fn eval_signals(&mut self, t: f64) -> Result<()> {
+        for (i, s) in self.signals.iter().enumerate() {
+            let v = (s.f)(t);
+            if !v.is_finite() {
+                fail!(Experiment, "master input is {v} at t = {t} s");
             }
-            if !n.real.0.is_empty() {
-                let r = n.slave.inst.get_real(&n.real.0, &mut n.buf_r);
-                n.slave.check("fmi2GetReal", r)?;
-                for (v, &c) in n.buf_r.iter().zip(&n.real.1) {
-                    self.row[c] = *v;
-                }
-            }
-            if !n.int.0.is_empty() {
-                let r = n.slave.inst.get_integer(&n.int.0, &mut n.buf_i);
-                n.slave.check("fmi2GetInteger", r)?;
-                for (v, &c) in n.buf_i.iter().zip(&n.int.1) {
-                    self.row[c] = *v as f64;
-                }
-            }
-            if !n.boolean.0.is_empty() {
-                let r = n.slave.inst.get_boolean(&n.boolean.0, &mut n.buf_b);
-                n.slave.check("fmi2GetBoolean", r)?;
-                for (v, &c) in n.buf_b.iter().zip(&n.boolean.1) {
-                    self.row[c] = (*v != 0) as u8 as f64;
-                }
-            }
+            self.sig_values[i] = v;
         }
         Ok(())
     }
 
     fn write_inputs(&mut self, t: f64) -> Result<()> {
-        for (i, s) in self.signals.iter().enumerate() {
-            let v = (s.f)(t);
-            if !v.is_finite() {
-                bail!("master input is {v} at t = {t} s");
-            }
-            self.sig_values[i] = v;
-        }
+        self.eval_signals(t)?;
         for b in &mut self.batches {
-            let mut changed = !b.sent;
-            for (i, src) in b.sources.iter().enumerate() {
-                let x = match *src {
-                    Source::Row(c) => self.row[c],
-                    Source::Signal(s) => self.sig_values[s],
-                };
-                changed |= x.to_bits() != b.real[i].to_bits();
-                b.real[i] = x;
-                if b.kind != Kind::Real {
-                    b.int[i] = if b.kind == Kind::Boolean { (x != 0.0) as i32 } else { x.round() as i32 };
-                }
-            }
-            if !changed {
-                continue;
-            }
-            let slave = &mut self.nodes[b.node].slave;
-            let r = match b.kind {
-                Kind::Real => slave.inst.set_real(&b.vrs, &b.real),
-                Kind::Boolean => slave.inst.set_boolean(&b.vrs, &b.int),
-                _ => slave.inst.set_integer(&b.vrs, &b.int),
-            };
-            slave.check("setting the inputs", r)?;
-            b.sent = true;
+            send(b, &mut self.nodes, &self.row, &self.sig_values)?;
+        }
+        Ok(())
+    }
+
+    /// In initialisation mode: two passes so that a chain A → B sees A's initial
+    /// outputs computed from the initial inputs.
+    fn initialise(&mut self, t0: f64) -> Result<()> {
+        for _ in 0..2 {
+            self.read_outputs(false)?;
+            self.write_inputs(t0)?;
         }
         Ok(())
     }
@@ -456,7 +455,7 @@ impl<'a> System<'a> {
                 break;
             }
             let (ev, node, var) = self.events.remove(0);
-            self.nodes[node].slave.set(var, &ev.value)?;
+            self.nodes[node].inst.set(&var, &ev.value)?;
             // The event may have set a connected input: send that FMU's inputs again.
             for b in self.batches.iter_mut().filter(|b| b.node == node) {
                 b.sent = false;
@@ -468,32 +467,32 @@ impl<'a> System<'a> {
     /// Runs the experiment; `progress(k, n)` is called now and then.
     pub fn run(&mut self, exp: &Experiment, rec: &mut dyn Recorder, progress: &mut dyn FnMut(u64, u64)) -> Result<End> {
         if !(exp.step > 0.0 && exp.step.is_finite() && exp.stop > exp.start) {
-            bail!("bad experiment: start {} s, stop {} s, step {} s", exp.start, exp.stop, exp.step);
+            fail!(Experiment, "bad experiment: start {} s, stop {} s, step {} s", exp.start, exp.stop, exp.step);
         }
         // A constant step (the detector samples at 1/h): the run ends at t0 + n·h.
         let steps = (exp.stop - exp.start) / exp.step;
         let n = steps.round() as u64;
         if n == 0 || (steps - n as f64).abs() > 1e-6 * steps.max(1.0) {
-            bail!("the duration {} s is not a whole number of steps of {} s", exp.stop - exp.start, exp.step);
+            fail!(
+                Experiment,
+                "the duration {} s is not a whole number of steps of {} s",
+                exp.stop - exp.start,
+                exp.step
+            );
         }
         // Initialisation: start values are set (those allowed only in initialisation
         // mode now); master inputs and connections at t0.
         for node in &mut self.nodes {
-            node.slave.setup(exp.start, exp.stop)?;
+            node.inst.setup(exp.start, exp.stop)?;
             for (var, value) in std::mem::take(&mut node.init_sets) {
-                node.slave.set(var, &value)?;
+                node.inst.set(&var, &value)?;
             }
         }
         self.apply_events(exp.start, exp.step)?;
         let strings = rec.strings();
-        // Two passes so that a chain A → B sees A's initial outputs computed from the
-        // initial inputs (the system has no algebraic loops through direct feedthrough).
-        for _ in 0..2 {
-            self.read_outputs(false)?;
-            self.write_inputs(exp.start)?;
-        }
+        self.initialise(exp.start)?;
         for node in &mut self.nodes {
-            node.slave.exit_init()?;
+            node.inst.exit_init()?;
         }
         if !rec.all_outputs() {
             self.read_connected_only();
@@ -503,17 +502,18 @@ impl<'a> System<'a> {
         'steps: for k in 0..=n {
             let t = exp.start + k as f64 * exp.step;
             self.read_outputs(strings)?;
-            rec.record(t, &self.row, &self.strings_row)?;
+            rec.record(t, &self.row, &self.strings_row).map_err(Error::Recorder)?;
             if k == n {
                 break;
             }
             self.apply_events(t, exp.step)?;
             self.write_inputs(t)?;
             for node in &mut self.nodes {
-                if let StepEnd::Terminated(at) = node.slave.do_step(t, exp.step)? {
-                    end = End::Terminated { element: node.slave.name.clone(), time: at };
+                let step = node.inst.do_step(t, exp.step).map_err(|e| step_error(e, node.inst.name(), t))?;
+                if let StepEnd::Terminated(at) = step {
+                    end = End::Terminated { element: node.inst.name().to_string(), time: at };
                     self.read_outputs(strings)?;
-                    rec.record_final(at, &self.row, &self.strings_row)?;
+                    rec.record_final(at, &self.row, &self.strings_row).map_err(Error::Recorder)?;
                     break 'steps;
                 }
             }
@@ -523,8 +523,73 @@ impl<'a> System<'a> {
         }
         progress(n, n);
         for node in &mut self.nodes {
-            node.slave.terminate()?;
+            node.inst.terminate()?;
         }
         Ok(end)
     }
+}
+
+/// A step's failure names the element and the time (the importer's errors already do).
+#[cold]
+fn step_error(e: Error, element: &str, time: f64) -> Error {
+    if e.names_element() {
+        e
+    } else {
+        Error::Step { element: element.to_string(), time, source: Box::new(e) }
+    }
+}
+
+fn read_node<I: Instance>(n: &mut Node<I>, row: &mut [f64], strings_row: &mut [String], strings: bool) -> Result<()> {
+    if strings && !n.string.0.is_empty() {
+        n.inst.get_string(&n.string.0, &mut n.buf_s)?;
+        for (v, &c) in n.buf_s.iter().zip(&n.string.1) {
+            strings_row[c].clone_from(v);
+        }
+    }
+    if !n.real.0.is_empty() {
+        n.inst.get_real(&n.real.0, &mut n.buf_r)?;
+        for (v, &c) in n.buf_r.iter().zip(&n.real.1) {
+            row[c] = *v;
+        }
+    }
+    if !n.int.0.is_empty() {
+        n.inst.get_integer(&n.int.0, &mut n.buf_i)?;
+        for (v, &c) in n.buf_i.iter().zip(&n.int.1) {
+            row[c] = *v as f64;
+        }
+    }
+    if !n.boolean.0.is_empty() {
+        n.inst.get_boolean(&n.boolean.0, &mut n.buf_b)?;
+        for (v, &c) in n.buf_b.iter().zip(&n.boolean.1) {
+            row[c] = (*v != 0) as u8 as f64;
+        }
+    }
+    Ok(())
+}
+
+/// Sets one batch of inputs if any of its values changed since it was last sent.
+fn send<I: Instance>(b: &mut InputBatch, nodes: &mut [Node<I>], row: &[f64], sig: &[f64]) -> Result<()> {
+    let mut changed = !b.sent;
+    for (i, src) in b.sources.iter().enumerate() {
+        let x = match *src {
+            Source::Row(c) => row[c],
+            Source::Signal(s) => sig[s],
+        };
+        changed |= x.to_bits() != b.real[i].to_bits();
+        b.real[i] = x;
+        if b.kind != Kind::Real {
+            b.int[i] = if b.kind == Kind::Boolean { (x != 0.0) as i32 } else { x.round() as i32 };
+        }
+    }
+    if !changed {
+        return Ok(());
+    }
+    let inst = &mut nodes[b.node].inst;
+    match b.kind {
+        Kind::Real => inst.set_real(&b.vrs, &b.real)?,
+        Kind::Boolean => inst.set_boolean(&b.vrs, &b.int)?,
+        _ => inst.set_integer(&b.vrs, &b.int)?,
+    }
+    b.sent = true;
+    Ok(())
 }

@@ -6,9 +6,8 @@
 
 use std::{fs::File, io::Read, io::Write, path::Path};
 
-use anyhow::{anyhow, bail, Context, Result};
-
 use crate::{
+    error::{fail, Error, Result, ResultExt},
     fmu::{check_archive, Value},
     master::Connection,
 };
@@ -153,17 +152,19 @@ pub fn ssd_xml(ssd: &Ssd, connectors: &[Vec<Connector>]) -> String {
 
 /// Writes `out` (.ssp): the SSD and the FMUs found in `fmu_dir`.
 pub fn write(out: &Path, ssd: &Ssd, fmu_dir: &Path) -> Result<()> {
-    let mut zip = zip::ZipWriter::new(File::create(out).with_context(|| format!("creating {}", out.display()))?);
+    let mut zip = zip::ZipWriter::new(File::create(out).with_ctx(|| format!("creating {}", out.display()))?);
     let opts = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Stored)
         .last_modified_time(zip::DateTime::from_date_and_time(2026, 1, 1, 0, 0, 0).unwrap());
     let mut files = Vec::new();
     let mut connectors = Vec::new();
     for c in &ssd.components {
-        let file = fmu_dir.join(Path::new(&c.source).file_name().ok_or_else(|| anyhow!("bad source {}", c.source))?);
+        let Some(file) = Path::new(&c.source).file_name().map(|f| fmu_dir.join(f)) else {
+            fail!(ModelDescription, "bad source {}", c.source);
+        };
         let fmu = crate::fmu::Fmu::open(&file)?;
         connectors.push(connectors_of(ssd, &c.name, &fmu));
-        files.push((c.source.clone(), std::fs::read(&file).with_context(|| format!("reading {}", file.display()))?));
+        files.push((c.source.clone(), std::fs::read(&file).with_ctx(|| format!("reading {}", file.display()))?));
     }
     zip.start_file(SSD, opts)?;
     zip.write_all(ssd_xml(ssd, &connectors).as_bytes())?;
@@ -178,29 +179,35 @@ pub fn write(out: &Path, ssd: &Ssd, fmu_dir: &Path) -> Result<()> {
 fn value_of(p: roxmltree::Node) -> Result<Value> {
     // The first element child is the typed value (<ssv:Real value="…"/> …).
     if let Some(c) = p.children().find(|c| c.is_element()) {
-        let v = c.attribute("value").ok_or_else(|| anyhow!("parameter without value"))?;
+        let Some(v) = c.attribute("value") else { fail!(ModelDescription, "parameter without value") };
         return Ok(match c.tag_name().name() {
-            "Real" => Value::Real(v.parse().with_context(|| format!("bad Real '{v}'"))?),
-            "Integer" => Value::Integer(v.parse().with_context(|| format!("bad Integer '{v}'"))?),
+            "Real" => Value::Real(v.parse().map_err(|e| bad(format!("bad Real '{v}'"), e))?),
+            "Integer" => Value::Integer(v.parse().map_err(|e| bad(format!("bad Integer '{v}'"), e))?),
             "Boolean" => Value::Boolean(match v {
                 "true" | "1" => true,
                 "false" | "0" => false,
-                _ => bail!("bad Boolean '{v}'"),
+                _ => fail!(ModelDescription, "bad Boolean '{v}'"),
             }),
             "String" => Value::String(v.to_string()),
-            t => bail!("parameter type {t} is not supported"),
+            t => fail!(ModelDescription, "parameter type {t} is not supported"),
         });
     }
-    bail!("parameter without a value element")
+    fail!(ModelDescription, "parameter without a value element")
+}
+
+/// A number that does not parse: the message, caused by the parser's.
+fn bad(what: String, e: impl std::fmt::Display) -> Error {
+    Error::ModelDescription(e.to_string()).context(what)
 }
 
 /// Parses an SSP parameter-value file (`.ssv`, SSP 1.0 `ssv:ParameterSet`): every
 /// `<ssv:Parameter name="…">` with its Real, Integer or Boolean value, in order.
 pub fn parse_ssv(text: &str) -> Result<Vec<(String, Value)>> {
-    let doc = roxmltree::Document::parse(text).context("not XML")?;
+    let doc = roxmltree::Document::parse(text).map_err(|e| xml_error(e, "not XML"))?;
     let root = doc.root_element();
     if root.tag_name().name() != "ParameterSet" {
-        bail!(
+        fail!(
+            ModelDescription,
             "not an SSP parameter-value file: the root element is <{}>, expected <ssv:ParameterSet>",
             root.tag_name().name()
         );
@@ -208,11 +215,13 @@ pub fn parse_ssv(text: &str) -> Result<Vec<(String, Value)>> {
     let mut out = Vec::new();
     for p in root.descendants().filter(|p| p.is_element() && p.tag_name().name() == "Parameter") {
         let line = doc.text_pos_at(p.range().start).row;
-        let name = p.attribute("name").ok_or_else(|| anyhow!("line {line}: <ssv:Parameter> without a name"))?;
-        out.push((name.to_string(), value_of(p).with_context(|| format!("line {line}: parameter {name}"))?));
+        let Some(name) = p.attribute("name") else {
+            fail!(ModelDescription, "line {line}: <ssv:Parameter> without a name")
+        };
+        out.push((name.to_string(), value_of(p).with_ctx(|| format!("line {line}: parameter {name}"))?));
     }
     if out.is_empty() {
-        bail!("no <ssv:Parameter> in the file");
+        fail!(ModelDescription, "no <ssv:Parameter> in the file");
     }
     Ok(out)
 }
@@ -220,27 +229,31 @@ pub fn parse_ssv(text: &str) -> Result<Vec<(String, Value)>> {
 /// Parses SystemStructure.ssd (the subset this project writes: one system of FMU
 /// components, inline parameter values, component-to-component connections).
 pub fn parse_ssd(text: &str) -> Result<Ssd> {
-    let doc = roxmltree::Document::parse(text).context("SystemStructure.ssd is not XML")?;
+    let doc = roxmltree::Document::parse(text).map_err(|e| xml_error(e, "SystemStructure.ssd is not XML"))?;
     let root = doc.root_element();
     if root.tag_name().name() != "SystemStructureDescription" {
-        bail!("not an SSD: root element is {}", root.tag_name().name());
+        fail!(ModelDescription, "not an SSD: root element is {}", root.tag_name().name());
     }
     let sys = root
         .children()
         .find(|n| n.has_tag_name("System") || n.tag_name().name() == "System")
-        .ok_or_else(|| anyhow!("SSD has no System"))?;
+        .ok_or_else(|| Error::ModelDescription("SSD has no System".into()))?;
     fn child<'a, 'i>(n: roxmltree::Node<'a, 'i>, name: &str) -> Option<roxmltree::Node<'a, 'i>> {
         n.children().find(|c| c.tag_name().name() == name)
     }
     let mut components = Vec::new();
     if let Some(els) = child(sys, "Elements") {
         for c in els.children().filter(|c| c.tag_name().name() == "Component") {
-            let name = c.attribute("name").ok_or_else(|| anyhow!("component without name"))?.to_string();
-            let source = c.attribute("source").ok_or_else(|| anyhow!("component {name} without source"))?.to_string();
+            let Some(name) = c.attribute("name").map(str::to_string) else {
+                fail!(ModelDescription, "component without name")
+            };
+            let Some(source) = c.attribute("source").map(str::to_string) else {
+                fail!(ModelDescription, "component {name} without source")
+            };
             let mut parameters = Vec::new();
             for p in c.descendants().filter(|p| p.tag_name().name() == "Parameter") {
-                let pn = p.attribute("name").ok_or_else(|| anyhow!("parameter without name in {name}"))?;
-                parameters.push((pn.to_string(), value_of(p).with_context(|| format!("{name}.{pn}"))?));
+                let Some(pn) = p.attribute("name") else { fail!(ModelDescription, "parameter without name in {name}") };
+                parameters.push((pn.to_string(), value_of(p).with_ctx(|| format!("{name}.{pn}"))?));
             }
             components.push(Component { name, source, parameters });
         }
@@ -248,7 +261,11 @@ pub fn parse_ssd(text: &str) -> Result<Ssd> {
     let mut connections = Vec::new();
     if let Some(cs) = child(sys, "Connections") {
         for c in cs.children().filter(|c| c.tag_name().name() == "Connection") {
-            let a = |k: &str| c.attribute(k).map(str::to_string).ok_or_else(|| anyhow!("connection without {k}"));
+            let a = |k: &str| {
+                c.attribute(k)
+                    .map(str::to_string)
+                    .ok_or_else(|| Error::ModelDescription(format!("connection without {k}")))
+            };
             connections.push(Connection {
                 from: (a("startElement")?, a("startConnector")?),
                 to: (a("endElement")?, a("endConnector")?),
@@ -278,6 +295,10 @@ pub fn parse_ssd(text: &str) -> Result<Ssd> {
     })
 }
 
+fn xml_error(e: roxmltree::Error, what: &str) -> Error {
+    Error::ModelDescription(e.to_string()).context(what)
+}
+
 /// An unpacked .ssp: its SSD and the folder with its resources (removed on drop).
 pub struct Package {
     pub ssd: Ssd,
@@ -285,23 +306,23 @@ pub struct Package {
 }
 
 pub fn open(path: &Path) -> Result<Package> {
-    (|| {
+    (|| -> Result<Package> {
         check_archive(File::open(path)?, SSD)?;
-        let dir = tempfile::Builder::new().prefix("bogie-ssp").tempdir()?;
+        let dir = tempfile::Builder::new().prefix("cosim-ssp").tempdir()?;
         let mut zip = zip::ZipArchive::new(File::open(path)?)?;
         let mut text = String::new();
-        zip.by_name(SSD).map_err(|_| anyhow!("no {SSD} in the package"))?.read_to_string(&mut text)?;
+        zip.by_name(SSD).map_err(|_| Error::Archive(format!("no {SSD} in the package")))?.read_to_string(&mut text)?;
         zip.extract(dir.path())?;
         let ssd = parse_ssd(&text)?;
         for c in &ssd.components {
             let p = Path::new(&c.source);
             if p.is_absolute() || p.components().any(|c| matches!(c, std::path::Component::ParentDir)) {
-                bail!("component {} has a source outside the package: {}", c.name, c.source);
+                fail!(Archive, "component {} has a source outside the package: {}", c.name, c.source);
             }
         }
         Ok(Package { ssd, dir })
     })()
-    .with_context(|| format!("cannot open SSP {}", path.display()))
+    .with_ctx(|| format!("cannot open SSP {}", path.display()))
 }
 
 #[cfg(test)]
@@ -372,9 +393,9 @@ mod tests {
             parse_ssv(ok).unwrap(),
             vec![("plant.m".to_string(), Value::Real(3200.0)), ("plant.seed".to_string(), Value::Integer(4))]
         );
-        let e = format!("{:#}", parse_ssv(&ok.replace("3200", "heavy")).unwrap_err());
+        let e = parse_ssv(&ok.replace("3200", "heavy")).unwrap_err().report();
         assert!(e.contains("line 3") && e.contains("plant.m") && e.contains("bad Real 'heavy'"), "{e}");
-        assert!(parse_ssv("<a/>").is_err());
+        assert!(matches!(parse_ssv("<a/>"), Err(Error::ModelDescription(_))));
     }
 
     #[test]
@@ -383,7 +404,7 @@ mod tests {
         assert!(parse_ssd("not xml").is_err());
         let x =
             ssd_xml(&system(1.0), &[vec![], vec![]]).replace("<ssv:Real value=\"1.0\"/>", "<ssv:Real value=\"fast\"/>");
-        let e = format!("{:#}", parse_ssd(&x).unwrap_err());
-        assert!(e.starts_with("plant.k: bad Real 'fast'"), "{e}");
+        let e = parse_ssd(&x).unwrap_err();
+        assert!(e.report().starts_with("plant.k: bad Real 'fast'"), "{}", e.report());
     }
 }

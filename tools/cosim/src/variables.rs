@@ -11,7 +11,7 @@
 
 use std::collections::HashMap;
 
-use anyhow::{anyhow, bail, Result};
+use crate::error::{fail, Error, Result};
 pub use model_description::{default_initial, Causality, Initial, Value, Variability};
 
 /// The base type of a variable.
@@ -182,14 +182,18 @@ fn parse_integer(t: &str) -> Result<i32, &'static str> {
 /// an FMU of another FMI version is named as such.
 pub fn fmi_version(xml: &str) -> Result<String> {
     let doc = roxmltree::Document::parse(xml)
-        .map_err(|e| anyhow!("malformed modelDescription.xml: not well-formed XML: {e}"))?;
+        .map_err(|e| Error::ModelDescription(format!("malformed modelDescription.xml: not well-formed XML: {e}")))?;
     let root = doc.root_element();
     if root.tag_name().name() != "fmiModelDescription" {
-        bail!("modelDescription.xml has the root element <{}>, not <fmiModelDescription>", root.tag_name().name());
+        fail!(
+            ModelDescription,
+            "modelDescription.xml has the root element <{}>, not <fmiModelDescription>",
+            root.tag_name().name()
+        );
     }
     root.attribute("fmiVersion")
         .map(str::to_string)
-        .ok_or_else(|| anyhow!("modelDescription.xml has no fmiVersion attribute"))
+        .ok_or_else(|| Error::ModelDescription("modelDescription.xml has no fmiVersion attribute".into()))
 }
 
 /// The refusal of a model description that is not FMI 2.0, naming what it is.
@@ -200,7 +204,7 @@ pub fn check_version(version: &str) -> Result<()> {
         Some("3") => "an FMI 3.0 FMU",
         _ => "an FMU of an unknown FMI version",
     };
-    bail!("this is {what} (fmiVersion=\"{version}\"); this master imports FMI 2.0 Co-Simulation FMUs only")
+    fail!(Version, "this is {what} (fmiVersion=\"{version}\"); this master imports FMI 2.0 Co-Simulation FMUs only")
 }
 
 fn attr_enum<T: Copy>(node: roxmltree::Node, attr: &str, default: Option<T>, table: &[(&str, T)]) -> Result<Option<T>> {
@@ -210,14 +214,14 @@ fn attr_enum<T: Copy>(node: roxmltree::Node, attr: &str, default: Option<T>, tab
             .iter()
             .find(|(n, _)| *n == v)
             .map(|(_, t)| Some(*t))
-            .ok_or_else(|| anyhow!("{attr}=\"{v}\" is not an FMI 2.0 {attr}")),
+            .ok_or_else(|| Error::ModelDescription(format!("{attr}=\"{v}\" is not an FMI 2.0 {attr}"))),
     }
 }
 
 /// The variables of an FMI 2.0 model description, in document order.
 pub fn read(xml: &str) -> Result<Vec<Var>> {
     let doc = roxmltree::Document::parse(xml)
-        .map_err(|e| anyhow!("malformed modelDescription.xml: not well-formed XML: {e}"))?;
+        .map_err(|e| Error::ModelDescription(format!("malformed modelDescription.xml: not well-formed XML: {e}")))?;
     let root = doc.root_element();
     let child = |name: &str| root.children().find(|c| c.is_element() && c.tag_name().name() == name);
     // Enumeration types: name → items.
@@ -231,21 +235,25 @@ pub fn read(xml: &str) -> Result<Vec<Var>> {
                 let value = it
                     .attribute("value")
                     .and_then(|v| v.trim().parse().ok())
-                    .ok_or_else(|| anyhow!("type {name}: item {item} has no Integer value"))?;
+                    .ok_or_else(|| Error::ModelDescription(format!("type {name}: item {item} has no Integer value")))?;
                 items.push((item, value));
             }
             types.insert(name, items);
         }
     }
-    let mv = child("ModelVariables").ok_or_else(|| anyhow!("modelDescription.xml has no ModelVariables"))?;
+    let mv = child("ModelVariables")
+        .ok_or_else(|| Error::ModelDescription("modelDescription.xml has no ModelVariables".into()))?;
     let mut vars = Vec::new();
     for sv in mv.children().filter(|c| c.has_tag_name("ScalarVariable")) {
-        let name = sv.attribute("name").ok_or_else(|| anyhow!("a ScalarVariable has no name"))?.to_string();
-        let ctx = |e: anyhow::Error| e.context(format!("variable '{name}'"));
+        let name = sv
+            .attribute("name")
+            .ok_or_else(|| Error::ModelDescription("a ScalarVariable has no name".into()))?
+            .to_string();
+        let ctx = |e: Error| e.context(format!("variable '{name}'"));
         let vr = sv
             .attribute("valueReference")
             .and_then(|v| v.trim().parse().ok())
-            .ok_or_else(|| anyhow!("variable '{name}' has no valueReference"))?;
+            .ok_or_else(|| Error::ModelDescription(format!("variable '{name}' has no valueReference")))?;
         use Causality as C;
         use Variability as V;
         let causality = attr_enum(
@@ -284,15 +292,17 @@ pub fn read(xml: &str) -> Result<Vec<Var>> {
             &[("exact", Initial::Exact), ("approx", Initial::Approx), ("calculated", Initial::Calculated)],
         )
         .map_err(ctx)?;
-        let ty =
-            sv.children().find(|c| c.is_element()).ok_or_else(|| anyhow!("variable '{name}' has no type element"))?;
+        let ty = sv
+            .children()
+            .find(|c| c.is_element())
+            .ok_or_else(|| Error::ModelDescription(format!("variable '{name}' has no type element")))?;
         let kind = match ty.tag_name().name() {
             "Real" => Kind::Real,
             "Integer" => Kind::Integer,
             "Boolean" => Kind::Boolean,
             "String" => Kind::String,
             "Enumeration" => Kind::Enumeration,
-            t => bail!("variable '{name}' has the type <{t}>, not an FMI 2.0 type"),
+            t => fail!(ModelDescription, "variable '{name}' has the type <{t}>, not an FMI 2.0 type"),
         };
         let declared_type = ty.attribute("declaredType").map(str::to_string);
         let items = match (kind, &declared_type) {
@@ -315,7 +325,7 @@ pub fn read(xml: &str) -> Result<Vec<Var>> {
             max,
         };
         if let Some(s) = ty.attribute("start") {
-            var.start = Some(var.parse(s).map_err(|why| anyhow!("the start value of {why}"))?);
+            var.start = Some(var.parse(s).map_err(|why| Error::ModelDescription(format!("the start value of {why}")))?);
         }
         vars.push(var);
     }
