@@ -5,7 +5,7 @@
 //!   anything is loaded), instantiates it as a [`fmu::Slave`]; [`variables`]: its
 //!   variables as FMI 2.0 defines them, and what a master may set when.
 //! - [`master`]: a [`master::System`] of elements wired by connections, run at a fixed
-//!   step with Jacobi exchange; the
+//!   step with Jacobi exchange, initialised in the order of its connections; the
 //!   outputs go to a [`master::Recorder`]. It runs anything that implements
 //!   [`Instance`] (the importer's instances, or in-process models).
 //! - [`ssp`]: SSP 1.0 system structure (`.ssd`), parameter values (`.ssv`), packages.

@@ -16,6 +16,15 @@
 //! what was recorded up to the last good communication point is kept.
 //! The master knows nothing about the models: names come from the model descriptions.
 //!
+//! Initialisation follows the connection graph: in initialisation mode the elements
+//! are visited in dependency order (an element after every element whose outputs it
+//! reads), each one's inputs set, then its outputs read, so that a chain of elements
+//! with direct feedthrough starts from consistent values however long it is. Elements
+//! on a cycle of connections are initialised together by two Gauss-Seidel passes with
+//! a warning naming them (exact if the cycle has no direct feedthrough, which the
+//! connections alone cannot tell). The steps themselves are Jacobi: every element
+//! steps from the outputs all elements had at the communication point.
+//!
 //! The master runs any [`Instance`]: the importer's FMU instances ([`System::new`]) or
 //! in-process ones ([`System::with_instances`]).
 
@@ -187,6 +196,14 @@ struct InputBatch {
     sent: bool,
 }
 
+/// One step of the initialisation: an element on its own, or the elements of a cycle
+/// of connections together.
+#[derive(Clone, Debug, PartialEq)]
+enum Group {
+    One(usize),
+    Cycle(Vec<usize>),
+}
+
 /// The system ready to run: instantiated, wired. `I` is the kind of instance: the
 /// importer's [`Slave`] unless made [`System::with_instances`].
 pub struct System<'a, I: Instance = Slave<'a>> {
@@ -203,6 +220,7 @@ pub struct System<'a, I: Instance = Slave<'a>> {
     events: Vec<(Event, usize, Var)>,
     row: Vec<f64>,
     sig_values: Vec<f64>,
+    init: Vec<Group>,
     _fmus: std::marker::PhantomData<&'a Fmu>,
 }
 
@@ -311,6 +329,7 @@ impl<I: Instance> System<'_, I> {
             Ok((i, v.clone()))
         };
         let mut links: Vec<Link> = Vec::new();
+        let mut edges = Vec::new();
         for c in connections {
             let (node, var) = input(&c.to)?;
             let col = format!("{}.{}", c.from.0, c.from.1);
@@ -320,6 +339,7 @@ impl<I: Instance> System<'_, I> {
             if links.iter().any(|l| l.node == node && l.vr == var.vr && l.kind == var.kind) {
                 fail!(Connection, "input {}.{} is connected twice", c.to.0, c.to.1);
             }
+            edges.push((index(&c.from.0)?, node));
             links.push(Link { node, vr: var.vr, kind: var.kind, name: var.name, source: Source::Row(pos) });
         }
         for (si, s) in signals.iter().enumerate() {
@@ -369,6 +389,18 @@ impl<I: Instance> System<'_, I> {
             b.real.push(0.0);
             b.int.push(0);
         }
+        let init = init_order(nodes.len(), &edges);
+        for g in &init {
+            if let Group::Cycle(members) = g {
+                let names: Vec<&str> = members.iter().map(|&m| nodes[m].inst.name()).collect();
+                log::warn!(
+                    target: crate::LOG_TARGET,
+                    "the connections between {} form a cycle: they are initialised by two fixed passes, exact only \
+                     if the cycle has no direct feedthrough",
+                    names.join(", ")
+                );
+            }
+        }
         let strings_row = vec![String::new(); string_columns.len()];
         Ok(System {
             nodes,
@@ -381,8 +413,22 @@ impl<I: Instance> System<'_, I> {
             events: evs,
             row: vec![0.0; n],
             sig_values: vec![0.0; ns],
+            init,
             _fmus: std::marker::PhantomData,
         })
+    }
+
+    /// The order of initialisation: element names, one group per element, or several
+    /// for the elements of a cycle of connections (initialised together).
+    pub fn init_order(&self) -> Vec<Vec<&str>> {
+        let name = |i: &usize| self.nodes[*i].inst.name();
+        self.init
+            .iter()
+            .map(|g| match g {
+                Group::One(i) => vec![name(i)],
+                Group::Cycle(m) => m.iter().map(name).collect(),
+            })
+            .collect()
     }
 
     /// From now on read only the outputs that feed a connection.
@@ -439,13 +485,39 @@ impl<I: Instance> System<'_, I> {
         Ok(())
     }
 
-    /// In initialisation mode: two passes so that a chain A → B sees A's initial
-    /// outputs computed from the initial inputs.
-    fn initialise(&mut self, t0: f64) -> Result<()> {
-        for _ in 0..2 {
-            self.read_outputs(false)?;
-            self.write_inputs(t0)?;
+    /// The inputs of one element, from the row and the master inputs as they are.
+    fn write_inputs_of(&mut self, node: usize) -> Result<()> {
+        for b in self.batches.iter_mut().filter(|b| b.node == node) {
+            send(b, &mut self.nodes, &self.row, &self.sig_values)?;
         }
+        Ok(())
+    }
+
+    /// In initialisation mode: every element's inputs from its sources' outputs, in
+    /// dependency order; the elements of a cycle by two passes.
+    fn initialise(&mut self, t0: f64) -> Result<()> {
+        self.eval_signals(t0)?;
+        let init = std::mem::take(&mut self.init);
+        for g in &init {
+            match g {
+                Group::One(i) => {
+                    self.write_inputs_of(*i)?;
+                    read_node(&mut self.nodes[*i], &mut self.row, &mut self.strings_row, false)?;
+                }
+                Group::Cycle(members) => {
+                    for &m in members {
+                        read_node(&mut self.nodes[m], &mut self.row, &mut self.strings_row, false)?;
+                    }
+                    for _ in 0..2 {
+                        for &m in members {
+                            self.write_inputs_of(m)?;
+                            read_node(&mut self.nodes[m], &mut self.row, &mut self.strings_row, false)?;
+                        }
+                    }
+                }
+            }
+        }
+        self.init = init;
         Ok(())
     }
 
@@ -481,7 +553,7 @@ impl<I: Instance> System<'_, I> {
             );
         }
         // Initialisation: start values are set (those allowed only in initialisation
-        // mode now); master inputs and connections at t0.
+        // mode now); master inputs and connections at t0, in dependency order.
         for node in &mut self.nodes {
             node.inst.setup(exp.start, exp.stop)?;
             for (var, value) in std::mem::take(&mut node.init_sets) {
@@ -592,4 +664,120 @@ fn send<I: Instance>(b: &mut InputBatch, nodes: &mut [Node<I>], row: &[f64], sig
     }
     b.sent = true;
     Ok(())
+}
+
+/// The initialisation order of `n` elements with connections `edges` (source element,
+/// target element): the strongly connected components (Tarjan), in topological order,
+/// the lowest element index first among those ready; a component of more than one
+/// element, or one element feeding itself, is a cycle.
+fn init_order(n: usize, edges: &[(usize, usize)]) -> Vec<Group> {
+    let mut succ = vec![Vec::new(); n];
+    for &(a, b) in edges {
+        if !succ[a].contains(&b) {
+            succ[a].push(b);
+        }
+    }
+    // Tarjan's algorithm.
+    struct T<'s> {
+        succ: &'s [Vec<usize>],
+        index: Vec<Option<usize>>,
+        low: Vec<usize>,
+        on_stack: Vec<bool>,
+        stack: Vec<usize>,
+        next: usize,
+        comp: Vec<usize>,
+        ncomp: usize,
+    }
+    fn visit(t: &mut T, v: usize) {
+        t.index[v] = Some(t.next);
+        t.low[v] = t.next;
+        t.next += 1;
+        t.stack.push(v);
+        t.on_stack[v] = true;
+        for i in 0..t.succ[v].len() {
+            let w = t.succ[v][i];
+            match t.index[w] {
+                None => {
+                    visit(t, w);
+                    t.low[v] = t.low[v].min(t.low[w]);
+                }
+                Some(iw) if t.on_stack[w] => t.low[v] = t.low[v].min(iw),
+                Some(_) => {}
+            }
+        }
+        if Some(t.low[v]) == t.index[v] {
+            while let Some(w) = t.stack.pop() {
+                t.on_stack[w] = false;
+                t.comp[w] = t.ncomp;
+                if w == v {
+                    break;
+                }
+            }
+            t.ncomp += 1;
+        }
+    }
+    let mut t = T {
+        succ: &succ,
+        index: vec![None; n],
+        low: vec![0; n],
+        on_stack: vec![false; n],
+        stack: vec![],
+        next: 0,
+        comp: vec![0; n],
+        ncomp: 0,
+    };
+    for v in 0..n {
+        if t.index[v].is_none() {
+            visit(&mut t, v);
+        }
+    }
+    let (comp, nc) = (t.comp, t.ncomp);
+    let mut members = vec![Vec::new(); nc];
+    for v in 0..n {
+        members[comp[v]].push(v);
+    }
+    // Kahn's algorithm on the components.
+    let mut indeg = vec![0usize; nc];
+    let mut csucc = vec![Vec::new(); nc];
+    for (a, s) in succ.iter().enumerate() {
+        for &b in s {
+            let (ca, cb) = (comp[a], comp[b]);
+            if ca != cb && !csucc[ca].contains(&cb) {
+                csucc[ca].push(cb);
+                indeg[cb] += 1;
+            }
+        }
+    }
+    let mut ready: std::collections::BTreeSet<(usize, usize)> =
+        (0..nc).filter(|&c| indeg[c] == 0).map(|c| (members[c][0], c)).collect();
+    let mut out = Vec::with_capacity(nc);
+    while let Some((_, c)) = ready.pop_first() {
+        let m = &members[c];
+        out.push(if m.len() > 1 || succ[m[0]].contains(&m[0]) { Group::Cycle(m.clone()) } else { Group::One(m[0]) });
+        for &d in &csucc[c] {
+            indeg[d] -= 1;
+            if indeg[d] == 0 {
+                ready.insert((members[d][0], d));
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn init_order_follows_the_connections() {
+        // 3 → 1 → 0 → 2, element 4 on its own.
+        let g = init_order(5, &[(3, 1), (1, 0), (0, 2)]);
+        assert_eq!(g, vec![Group::One(3), Group::One(1), Group::One(0), Group::One(2), Group::One(4)]);
+        // A cycle 1 ⇄ 2 fed by 0, feeding 3.
+        let g = init_order(4, &[(0, 1), (1, 2), (2, 1), (2, 3)]);
+        assert_eq!(g, vec![Group::One(0), Group::Cycle(vec![1, 2]), Group::One(3)]);
+        // An element feeding itself is a cycle too.
+        assert_eq!(init_order(1, &[(0, 0)]), vec![Group::Cycle(vec![0])]);
+        assert_eq!(init_order(2, &[]), vec![Group::One(0), Group::One(1)]);
+    }
 }
