@@ -1,0 +1,328 @@
+//! The master in process, on small Rust models behind the `Instance` trait (no FMU
+//! binary): initialisation in the order of the connections, the fixed-step solution of
+//! a Dahlquist model, and an element that fails or asks to terminate on request.
+
+use cosim::master::{Connection, End, Event, Experiment, MemoryRecorder, Recorder, Signal, System};
+use cosim::variables::{default_initial, Causality, Initial, Kind, Value, Var, Variability};
+use cosim::{Error, Instance, Result, StepEnd};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    Instantiated,
+    Initialization,
+    Stepping,
+    Terminated,
+}
+
+/// What a toy does: its outputs from its inputs and state, and its step.
+#[derive(Clone, Copy)]
+enum Model {
+    /// y = 2u + 1, direct feedthrough (computed whenever y is read).
+    Gain,
+    /// x' = -k x, explicit Euler over each communication step (as the Reference-FMUs'
+    /// Dahlquist).
+    Dahlquist,
+    /// y = t; fails (or asks to terminate, if `terminate` is 1) in the step from
+    /// `fail_at` on.
+    Fails,
+}
+
+struct Toy {
+    name: String,
+    model: Model,
+    vars: Vec<Var>,
+    /// Every variable's value by value reference (Integers and Booleans too).
+    v: Vec<f64>,
+    phase: Phase,
+    steps: usize,
+}
+
+fn var(name: &str, vr: u32, causality: Causality, variability: Variability, start: Option<f64>) -> Var {
+    Var {
+        name: name.into(),
+        vr,
+        kind: Kind::Real,
+        causality,
+        variability,
+        initial: default_initial(causality, variability),
+        start: start.map(Value::Real),
+        declared_type: None,
+        items: vec![],
+        min: None,
+        max: None,
+    }
+}
+
+impl Toy {
+    fn new(name: &str, model: Model) -> Toy {
+        use Causality as C;
+        use Variability as V;
+        let vars = match model {
+            Model::Gain => {
+                vec![var("u", 0, C::Input, V::Continuous, Some(0.0)), var("y", 1, C::Output, V::Continuous, None)]
+            }
+            Model::Dahlquist => {
+                let mut x = var("x", 0, C::Output, V::Continuous, Some(1.0));
+                x.initial = Some(Initial::Exact);
+                vec![x, var("k", 1, C::Parameter, V::Fixed, Some(1.0))]
+            }
+            Model::Fails => vec![
+                var("y", 0, C::Output, V::Continuous, None),
+                var("fail_at", 1, C::Parameter, V::Fixed, Some(f64::INFINITY)),
+                var("terminate", 2, C::Parameter, V::Fixed, Some(0.0)),
+            ],
+        };
+        let v = vars.iter().map(|v| v.start.as_ref().map(Value::as_f64).unwrap_or(0.0)).collect();
+        Toy { name: name.into(), model, vars, v, phase: Phase::Instantiated, steps: 0 }
+    }
+
+    fn eval(&mut self) {
+        if let Model::Gain = self.model {
+            self.v[1] = 2.0 * self.v[0] + 1.0;
+        }
+    }
+
+    fn get(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
+        if self.phase == Phase::Instantiated || self.phase == Phase::Terminated {
+            return Err(Error::Failed(format!("{}: get in phase {:?}", self.name, self.phase)));
+        }
+        self.eval();
+        for (o, &vr) in out.iter_mut().zip(vrs) {
+            *o = self.v[vr as usize];
+        }
+        Ok(())
+    }
+
+    fn put(&mut self, vrs: &[u32], values: impl Iterator<Item = f64>) -> Result<()> {
+        if self.phase == Phase::Terminated {
+            return Err(Error::Failed(format!("{}: set after terminate", self.name)));
+        }
+        for (&vr, x) in vrs.iter().zip(values) {
+            self.v[vr as usize] = x;
+        }
+        Ok(())
+    }
+}
+
+impl Instance for Toy {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn variables(&self) -> &[Var] {
+        &self.vars
+    }
+    fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
+        self.get(vrs, out)
+    }
+    fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
+        let mut x = vec![0.0; vrs.len()];
+        self.get(vrs, &mut x)?;
+        out.iter_mut().zip(x).for_each(|(o, x)| *o = x as i32);
+        Ok(())
+    }
+    fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
+        self.get_integer(vrs, out)
+    }
+    fn get_string(&mut self, _: &[u32], _: &mut [String]) -> Result<()> {
+        Err(Error::Failed("no Strings".into()))
+    }
+    fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
+        self.put(vrs, values.iter().copied())
+    }
+    fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
+        self.put(vrs, values.iter().map(|&i| i as f64))
+    }
+    fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
+        self.set_integer(vrs, values)
+    }
+    fn set_string(&mut self, _: &[u32], _: &[&str]) -> Result<()> {
+        Err(Error::Failed("no Strings".into()))
+    }
+    fn setup(&mut self, _: f64, _: f64) -> Result<()> {
+        assert_eq!(self.phase, Phase::Instantiated, "{}: setup twice", self.name);
+        self.phase = Phase::Initialization;
+        Ok(())
+    }
+    fn exit_init(&mut self) -> Result<()> {
+        assert_eq!(self.phase, Phase::Initialization, "{}: exit_init outside initialisation", self.name);
+        self.phase = Phase::Stepping;
+        Ok(())
+    }
+    fn do_step(&mut self, t: f64, h: f64) -> Result<StepEnd> {
+        assert_eq!(self.phase, Phase::Stepping, "{}: do_step outside stepping", self.name);
+        self.steps += 1;
+        match self.model {
+            Model::Gain => {}
+            Model::Dahlquist => self.v[0] += h * (-self.v[1] * self.v[0]),
+            Model::Fails => {
+                if t >= self.v[1] {
+                    if self.v[2] != 0.0 {
+                        return Ok(StepEnd::Terminated(t));
+                    }
+                    return Err(Error::Failed("the model fails on request".into()));
+                }
+                self.v[0] = t + h;
+            }
+        }
+        Ok(StepEnd::Done)
+    }
+    fn terminate(&mut self) -> Result<()> {
+        assert_eq!(self.phase, Phase::Stepping, "{}: terminate outside stepping", self.name);
+        self.phase = Phase::Terminated;
+        Ok(())
+    }
+}
+
+fn conn(a: &str, b: &str) -> Connection {
+    Connection { from: (a.into(), "y".into()), to: (b.into(), "u".into()) }
+}
+
+fn run(sys: &mut System<Toy>, stop: f64, step: f64) -> (Result<End>, MemoryRecorder) {
+    let mut rec = MemoryRecorder::new(1);
+    let r = sys.run(&Experiment { start: 0.0, stop, step }, &mut rec as &mut dyn Recorder, &mut |_, _| {});
+    (r, rec)
+}
+
+fn col(sys: &System<Toy>, name: &str) -> usize {
+    sys.columns.iter().position(|c| c == name).unwrap_or_else(|| panic!("no column {name}"))
+}
+
+/// a → b → c → d, each y = 2u + 1 with direct feedthrough, a.u = 1: after
+/// initialisation d.y = 2(2(2(2·1+1)+1)+1)+1 = 31, and only if the elements are
+/// initialised in the order of the connections (the two fixed passes this master used
+/// to make give 7: two links of the chain). The elements are listed out of order.
+#[test]
+fn initialisation_follows_a_feedthrough_chain() {
+    let parts = ["c", "a", "d", "b"]
+        .iter()
+        .map(|n| {
+            let start = if *n == "a" { vec![("u".to_string(), Value::Real(1.0))] } else { vec![] };
+            (Toy::new(n, Model::Gain), start)
+        })
+        .collect();
+    let mut sys =
+        System::with_instances(parts, &[conn("c", "d"), conn("a", "b"), conn("b", "c")], vec![], vec![]).unwrap();
+    assert_eq!(sys.init_order(), vec![vec!["a"], vec!["b"], vec!["c"], vec!["d"]]);
+    let (r, rec) = run(&mut sys, 0.5, 0.1);
+    assert_eq!(r.unwrap(), End::Stop);
+    let (a, b, c, d) = (col(&sys, "a.y"), col(&sys, "b.y"), col(&sys, "c.y"), col(&sys, "d.y"));
+    let (t0, row) = &rec.rows[0];
+    assert_eq!(*t0, 0.0);
+    assert_eq!([row[a], row[b], row[c], row[d]], [3.0, 7.0, 15.0, 31.0], "the outputs right after initialisation");
+    // Consistent from the start, the Jacobi steps keep the values.
+    for (_, row) in &rec.rows {
+        assert_eq!(row[d], 31.0);
+    }
+}
+
+/// A master input at the head of the chain reaches its end within initialisation too.
+#[test]
+fn initialisation_carries_master_inputs_down_the_chain() {
+    let parts = ["b", "a", "c"].iter().map(|n| (Toy::new(n, Model::Gain), vec![])).collect();
+    let signal = Signal { targets: vec![("a".into(), "u".into())], f: Box::new(|t| 2.0 + t) };
+    let mut sys = System::with_instances(parts, &[conn("b", "c"), conn("a", "b")], vec![signal], vec![]).unwrap();
+    let (r, rec) = run(&mut sys, 1.0, 0.25);
+    r.unwrap();
+    // a.y = 5, b.y = 11, c.y = 23 at t = 0 from u = 2.
+    assert_eq!(rec.rows[0].1[col(&sys, "c.y")], 23.0);
+}
+
+/// A cycle of connections cannot be ordered: its elements are initialised together
+/// (two passes), and the system runs.
+#[test]
+fn a_cycle_is_initialised_by_passes() {
+    let parts = ["a", "b", "c"].iter().map(|n| (Toy::new(n, Model::Gain), vec![])).collect();
+    let mut sys =
+        System::with_instances(parts, &[conn("a", "b"), conn("b", "a"), conn("b", "c")], vec![], vec![]).unwrap();
+    assert_eq!(sys.init_order(), vec![vec!["a", "b"], vec!["c"]]);
+    let (r, rec) = run(&mut sys, 0.2, 0.1);
+    assert_eq!(r.unwrap(), End::Stop);
+    assert_eq!(rec.rows.len(), 3);
+}
+
+/// x' = -k x by explicit Euler in each step of h: x_n = x_0 (1 - k h)^n at t_n = n h,
+/// computed here independently of the master (x_0 an initial="exact" start value).
+#[test]
+fn dahlquist_follows_the_fixed_step_solution() {
+    let (x0, k, h, stop) = (2.0, 3.0, 0.01, 1.0);
+    let start = vec![("x".to_string(), Value::Real(x0)), ("k".to_string(), Value::Real(k))];
+    let mut sys = System::with_instances(vec![(Toy::new("d", Model::Dahlquist), start)], &[], vec![], vec![]).unwrap();
+    let (r, rec) = run(&mut sys, stop, h);
+    assert_eq!(r.unwrap(), End::Stop);
+    assert_eq!(rec.rows.len(), 101, "t = 0, h, …, 1 s");
+    let x = col(&sys, "d.x");
+    for (n, (t, row)) in rec.rows.iter().enumerate() {
+        assert_eq!(*t, n as f64 * h, "the communication points are t0 + n h");
+        let exact = x0 * (1.0 - k * h).powi(n as i32);
+        assert!((row[x] - exact).abs() <= 1e-13 * exact.abs(), "t = {t}: x = {} against {exact}", row[x]);
+    }
+    assert!((rec.rows[100].1[x] - x0 * (-k * stop).exp()).abs() < 0.05, "and near the continuous solution");
+}
+
+/// An element that fails in a step: the error names it and the time, the rows up to
+/// the step are kept, and nothing after it is stepped.
+#[test]
+fn a_failure_names_the_element_and_the_time() {
+    let start = vec![("fail_at".to_string(), Value::Real(0.25))];
+    let parts = vec![(Toy::new("ok", Model::Dahlquist), vec![]), (Toy::new("bad", Model::Fails), start)];
+    let mut sys = System::with_instances(parts, &[], vec![], vec![]).unwrap();
+    let (r, rec) = run(&mut sys, 1.0, 0.1);
+    let e = r.unwrap_err();
+    match &e {
+        Error::Step { element, time, source } => {
+            assert_eq!(element, "bad");
+            assert_eq!(*time, 3.0 * 0.1, "the step from t = 0.3 s (t0 + 3 h)");
+            assert!(matches!(**source, Error::Failed(_)));
+        }
+        e => panic!("not a step error: {e:?}"),
+    }
+    assert_eq!(e.report(), "bad failed at t = 0.30000000000000004 s: the model fails on request");
+    assert_eq!(rec.rows.len(), 4, "rows at 0, 0.1, 0.2, 0.3 s");
+}
+
+/// An element that asks to terminate ends the run normally, with a last row at its
+/// time.
+#[test]
+fn a_request_to_terminate_ends_the_run() {
+    let start = vec![("fail_at".to_string(), Value::Real(0.45)), ("terminate".to_string(), Value::Real(1.0))];
+    let mut sys = System::with_instances(vec![(Toy::new("f", Model::Fails), start)], &[], vec![], vec![]).unwrap();
+    let (r, rec) = run(&mut sys, 1.0, 0.1);
+    let end = r.unwrap();
+    assert_eq!(end, End::Terminated { element: "f".into(), time: 5.0 * 0.1 });
+    let times: Vec<f64> = rec.rows.iter().map(|r| r.0).collect();
+    assert_eq!(times.len(), 7, "six communication points and the final row: {times:?}");
+    assert_eq!(*times.last().unwrap(), 0.5);
+}
+
+/// Timed events set a parameter at the first communication point at or after them.
+#[test]
+fn events_and_refusals() {
+    // A fixed parameter cannot change during the run.
+    let ev = Event { time: 0.5, element: "d".into(), variable: "k".into(), value: Value::Real(2.0) };
+    let e =
+        System::with_instances(vec![(Toy::new("d", Model::Dahlquist), vec![])], &[], vec![], vec![ev]).err().unwrap();
+    assert!(matches!(e, Error::Settable(_)) && e.to_string().contains("d.k cannot be changed during the run"), "{e}");
+    // An output the model computes cannot get a start value.
+    let e = System::with_instances(
+        vec![(Toy::new("g", Model::Gain), vec![("y".to_string(), Value::Real(1.0))])],
+        &[],
+        vec![],
+        vec![],
+    )
+    .err()
+    .unwrap();
+    assert!(matches!(e, Error::Settable(_)) && e.to_string().contains("g.y cannot be given a start value"), "{e}");
+    // Wiring errors are connection errors.
+    let two = || vec![(Toy::new("a", Model::Gain), vec![]), (Toy::new("b", Model::Gain), vec![])];
+    for (conns, says) in [
+        (vec![conn("a", "x")], "no element 'x' in the system"),
+        (vec![conn("a", "b"), conn("b", "b")], "input b.u is connected twice"),
+        (vec![Connection { from: ("a".into(), "u".into()), to: ("b".into(), "u".into()) }], "a.u is not an output"),
+        (vec![Connection { from: ("a".into(), "y".into()), to: ("b".into(), "y".into()) }], "b.y is not an input"),
+    ] {
+        let e = System::with_instances(two(), &conns, vec![], vec![]).err().unwrap();
+        assert!(matches!(e, Error::Connection(_)) && e.to_string().contains(says), "{e}");
+    }
+    let e = System::with_instances(two().into_iter().chain(two()).collect(), &[], vec![], vec![]).err().unwrap();
+    assert!(e.to_string().contains("element name 'a' used twice"), "{e}");
+}
