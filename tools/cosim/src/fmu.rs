@@ -34,7 +34,7 @@ use fmi::{
     traits::FmiImport,
 };
 
-use crate::error::{fail, Error, Result, ResultExt};
+use crate::error::{fail, Error, ErrorKind, Result, ResultExt};
 use crate::instance::{scalar, Scalar};
 pub use crate::instance::{Instance, StepEnd};
 use crate::messages;
@@ -69,7 +69,7 @@ pub fn check_archive<R: Read + Seek>(reader: R, required: &str) -> Result<()> {
         let name = e
             .name()
             .map(|n| n.into_owned())
-            .map_err(|_| Error::Archive(format!("archive entry {i} has a name that is not UTF-8")))?;
+            .map_err(|_| Error::new(ErrorKind::Archive(format!("archive entry {i} has a name that is not UTF-8"))))?;
         let absolute = name.starts_with('/') || name.starts_with('\\') || name.as_bytes().get(1) == Some(&b':');
         if absolute || name.contains('\\') || e.enclosed_name().is_none() {
             fail!(
@@ -108,20 +108,23 @@ impl Fmu {
             .read_to_string(&mut xml)
             .ctx("modelDescription.xml is not UTF-8 text")?;
         crate::variables::check_version(&crate::variables::fmi_version(&xml)?)?;
-        let import: Fmi2Import = fmi::import::new(File::open(path)?)
-            .map_err(|e| Error::ModelDescription(e.to_string()).context("malformed modelDescription.xml"))?;
+        let import: Fmi2Import = fmi::import::new(File::open(path)?).map_err(|e| {
+            Error::new(ErrorKind::ModelDescription(e.to_string())).context("malformed modelDescription.xml")
+        })?;
         let md = import.model_description();
         if !md.fmi_version.starts_with("2.") {
             fail!(Version, "fmiVersion is '{}', this master imports FMI 2.0", md.fmi_version);
         }
         let cs = md.co_simulation.as_ref().ok_or_else(|| {
-            Error::ModelDescription("the FMU has no Co-Simulation interface (Model Exchange is not supported)".into())
+            Error::new(ErrorKind::ModelDescription(
+                "the FMU has no Co-Simulation interface (Model Exchange is not supported)".into(),
+            ))
         })?;
         let id = cs.model_identifier.clone();
         if id.is_empty() || id.contains(['/', '\\']) || id.contains("..") {
             fail!(ModelDescription, "modelIdentifier '{id}' is not a valid file name");
         }
-        let lib = import.shared_lib_path(&id).map_err(|e| Error::Archive(e.to_string()))?;
+        let lib = import.shared_lib_path(&id).map_err(|e| Error::new(ErrorKind::Archive(e.to_string())))?;
         if !import.archive_path().join(&lib).is_file() {
             fail!(Archive, "no binary for this platform: {} is missing", lib.display());
         }
@@ -151,7 +154,7 @@ impl Fmu {
         self.by_name
             .get(name)
             .map(|&i| &self.vars[i])
-            .ok_or_else(|| Error::Connection(format!("{} has no variable '{name}'", self.model_name)))
+            .ok_or_else(|| Error::new(ErrorKind::Connection(format!("{} has no variable '{name}'", self.model_name))))
     }
 
     pub fn outputs(&self) -> impl Iterator<Item = &Var> {
@@ -167,7 +170,7 @@ impl Fmu {
         messages::clear(instance_name);
         let inst = self.import.instantiate_cs(instance_name, false, logging_on).map_err(|e| {
             let said = messages::take(instance_name);
-            Error::Status {
+            Error::new(ErrorKind::Status {
                 element: instance_name.to_string(),
                 call: "fmi2Instantiate".into(),
                 status: e.to_string(),
@@ -176,7 +179,7 @@ impl Fmu {
                     self.path.display(),
                     if said.is_empty() { String::new() } else { format!(": {said}") }
                 ),
-            }
+            })
         })?;
         Ok(Slave { fmu: self, inst, name: instance_name.to_string() })
     }
@@ -224,7 +227,7 @@ impl Slave<'_> {
     #[cold]
     fn fail(&self, what: &str, e: Fmi2Error) -> Error {
         let said = messages::take(&self.name);
-        Error::Status {
+        Error::new(ErrorKind::Status {
             element: self.name.clone(),
             call: what.to_string(),
             status: e.to_string(),
@@ -233,9 +236,10 @@ impl Slave<'_> {
                 self.who(),
                 if said.is_empty() { String::new() } else { format!(": {said}") }
             ),
-        }
+        })
     }
 
+    #[inline]
     fn check(&self, what: &str, r: std::result::Result<Fmi2Res, Fmi2Error>) -> Result<()> {
         match r {
             Ok(_) => Ok(()),
@@ -256,7 +260,8 @@ impl Slave<'_> {
         let said = messages::take(&self.name);
         let said = if said.is_empty() { String::new() } else { format!(": {said}") };
         let who = self.who();
-        let discard = |message: String| Err(Error::Discard { element: self.name.clone(), time: t, message });
+        let discard =
+            |message: String| Err(Error::new(ErrorKind::Discard { element: self.name.clone(), time: t, message }));
         match self.inst.terminated() {
             Ok(true) => match self.inst.last_successful_time() {
                 Ok(tl) if tl.is_finite() => Ok(StepEnd::Terminated(tl)),
@@ -286,6 +291,10 @@ impl Slave<'_> {
     }
 }
 
+// The master is generic over `Instance`, so it is compiled in the crate that uses it;
+// the per-step calls below are `#[inline]` so that they are inlined there as they were
+// when master and importer were one crate (without it: 39 more instructions per
+// communication point of the coupled system, counted with callgrind).
 impl Instance for Slave<'_> {
     fn name(&self) -> &str {
         &self.name
@@ -297,14 +306,17 @@ impl Instance for Slave<'_> {
         self.fmu.var(name)
     }
 
+    #[inline]
     fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
         let r = self.inst.get_real(vrs, out);
         self.check("fmi2GetReal", r)
     }
+    #[inline]
     fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
         let r = self.inst.get_integer(vrs, out);
         self.check("fmi2GetInteger", r)
     }
+    #[inline]
     fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
         let r = self.inst.get_boolean(vrs, out);
         self.check("fmi2GetBoolean", r)
@@ -318,14 +330,17 @@ impl Instance for Slave<'_> {
         }
         Ok(())
     }
+    #[inline]
     fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
         let r = self.inst.set_real(vrs, values);
         self.check("setting the inputs", r)
     }
+    #[inline]
     fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
         let r = self.inst.set_integer(vrs, values);
         self.check("setting the inputs", r)
     }
+    #[inline]
     fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
         let r = self.inst.set_boolean(vrs, values);
         self.check("setting the inputs", r)
@@ -334,10 +349,10 @@ impl Instance for Slave<'_> {
         let mut c = Vec::with_capacity(values.len());
         for v in values {
             c.push(CString::new(*v).map_err(|_| {
-                Error::Settable(format!(
+                Error::new(ErrorKind::Settable(format!(
                     "{}: a String value for value reference {vrs:?} contains a NUL character",
                     self.name
-                ))
+                )))
             })?);
         }
         let r = self.inst.set_string(vrs, &c);
@@ -350,7 +365,10 @@ impl Instance for Slave<'_> {
         let r = match scalar(&self.name, var, value)? {
             Scalar::String(text) => {
                 let c = CString::new(text).map_err(|_| {
-                    Error::Settable(format!("{}: the value for {} contains a NUL character", self.name, var.name))
+                    Error::new(ErrorKind::Settable(format!(
+                        "{}: the value for {} contains a NUL character",
+                        self.name, var.name
+                    )))
                 })?;
                 self.inst.set_string(&vr, &[c]).map(|_| Fmi2Res::OK)
             }
@@ -378,12 +396,13 @@ impl Instance for Slave<'_> {
     /// simulation at `fmi2GetRealStatus(fmi2LastSuccessfulTime)`; a Discard without it
     /// means the FMU could not do this step, which a fixed-step master cannot retry
     /// with a smaller one; `fmi2Pending` (an asynchronous step) is not supported.
+    #[inline]
     fn do_step(&mut self, t: f64, h: f64) -> Result<StepEnd> {
         // The `fmi` crate knows fmi2OK…fmi2Fatal only: on fmi2Pending (or a status
         // FMI 2.0 does not define) it panics, which is caught here and reported.
         let inst = &mut self.inst;
         match messages::quietly(|| inst.do_step(t, h, true)) {
-            Ok(Ok(Fmi2Res::Pending)) | Err(()) => Err(Error::Status {
+            Ok(Ok(Fmi2Res::Pending)) | Err(()) => Err(Error::new(ErrorKind::Status {
                 element: self.name.clone(),
                 call: format!("fmi2DoStep at t = {t} s"),
                 status: "fmi2Pending".into(),
@@ -392,7 +411,7 @@ impl Instance for Slave<'_> {
                      this master does not run steps asynchronously (canRunAsynchronuously is not supported)",
                     self.who()
                 ),
-            }),
+            })),
             Ok(Ok(_)) => Ok(StepEnd::Done),
             Ok(Err(Fmi2Error::Discard)) => self.discarded(t, h),
             Ok(Err(e)) => Err(self.fail(&format!("fmi2DoStep at t = {t} s"), e)),

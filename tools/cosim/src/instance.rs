@@ -3,7 +3,7 @@
 //! implements it over an FMU's binary; anything else that implements it (an in-process
 //! model, a test's toy) runs in the same master.
 
-use crate::error::{fail, Error, Result};
+use crate::error::{fail, Error, ErrorKind, Result};
 use crate::variables::{Kind, Value, Var};
 
 /// How a communication step ended.
@@ -85,11 +85,11 @@ pub fn scalar<'v>(instance: &str, var: &Var, value: &'v Value) -> Result<Scalar<
         (Kind::Boolean, Value::Boolean(b)) => Scalar::Boolean(*b),
         (Kind::Boolean, Value::Real(x)) if *x == 0.0 || *x == 1.0 => Scalar::Boolean(*x == 1.0),
         (k, v) => {
-            return Err(Error::Settable(format!(
+            return Err(Error::new(ErrorKind::Settable(format!(
                 "{instance}: cannot set the {} variable '{}' to {v:?}",
                 k.name(),
                 var.name
-            )))
+            ))))
         }
     })
 }

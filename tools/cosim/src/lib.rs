@@ -27,7 +27,7 @@ pub mod messages;
 pub mod ssp;
 pub mod variables;
 
-pub use error::{Error, Result};
+pub use error::{Error, ErrorKind, Result};
 pub use instance::{Instance, StepEnd};
 
 /// The `log` target of the library's own warnings.

@@ -28,7 +28,7 @@
 //! The master runs any [`Instance`]: the importer's FMU instances ([`System::new`]) or
 //! in-process ones ([`System::with_instances`]).
 
-use crate::error::{fail, BoxError, Error, Result};
+use crate::error::{fail, BoxError, Error, ErrorKind, Result};
 use crate::fmu::{Fmu, Slave};
 use crate::instance::{Instance, StepEnd};
 use crate::variables::{Kind, Stage, Value, Var};
@@ -574,7 +574,7 @@ impl<I: Instance> System<'_, I> {
         'steps: for k in 0..=n {
             let t = exp.start + k as f64 * exp.step;
             self.read_outputs(strings)?;
-            rec.record(t, &self.row, &self.strings_row).map_err(Error::Recorder)?;
+            rec.record(t, &self.row, &self.strings_row).map_err(|e| Error::new(ErrorKind::Recorder(e)))?;
             if k == n {
                 break;
             }
@@ -585,7 +585,8 @@ impl<I: Instance> System<'_, I> {
                 if let StepEnd::Terminated(at) = step {
                     end = End::Terminated { element: node.inst.name().to_string(), time: at };
                     self.read_outputs(strings)?;
-                    rec.record_final(at, &self.row, &self.strings_row).map_err(Error::Recorder)?;
+                    rec.record_final(at, &self.row, &self.strings_row)
+                        .map_err(|e| Error::new(ErrorKind::Recorder(e)))?;
                     break 'steps;
                 }
             }
@@ -607,7 +608,7 @@ fn step_error(e: Error, element: &str, time: f64) -> Error {
     if e.names_element() {
         e
     } else {
-        Error::Step { element: element.to_string(), time, source: Box::new(e) }
+        Error::new(ErrorKind::Step { element: element.to_string(), time, source: e })
     }
 }
 

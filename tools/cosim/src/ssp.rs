@@ -7,7 +7,7 @@
 use std::{fs::File, io::Read, io::Write, path::Path};
 
 use crate::{
-    error::{fail, Error, Result, ResultExt},
+    error::{fail, Error, ErrorKind, Result, ResultExt},
     fmu::{check_archive, Value},
     master::Connection,
 };
@@ -197,7 +197,7 @@ fn value_of(p: roxmltree::Node) -> Result<Value> {
 
 /// A number that does not parse: the message, caused by the parser's.
 fn bad(what: String, e: impl std::fmt::Display) -> Error {
-    Error::ModelDescription(e.to_string()).context(what)
+    Error::new(ErrorKind::ModelDescription(e.to_string())).context(what)
 }
 
 /// Parses an SSP parameter-value file (`.ssv`, SSP 1.0 `ssv:ParameterSet`): every
@@ -237,7 +237,7 @@ pub fn parse_ssd(text: &str) -> Result<Ssd> {
     let sys = root
         .children()
         .find(|n| n.has_tag_name("System") || n.tag_name().name() == "System")
-        .ok_or_else(|| Error::ModelDescription("SSD has no System".into()))?;
+        .ok_or_else(|| Error::new(ErrorKind::ModelDescription("SSD has no System".into())))?;
     fn child<'a, 'i>(n: roxmltree::Node<'a, 'i>, name: &str) -> Option<roxmltree::Node<'a, 'i>> {
         n.children().find(|c| c.tag_name().name() == name)
     }
@@ -264,7 +264,7 @@ pub fn parse_ssd(text: &str) -> Result<Ssd> {
             let a = |k: &str| {
                 c.attribute(k)
                     .map(str::to_string)
-                    .ok_or_else(|| Error::ModelDescription(format!("connection without {k}")))
+                    .ok_or_else(|| Error::new(ErrorKind::ModelDescription(format!("connection without {k}"))))
             };
             connections.push(Connection {
                 from: (a("startElement")?, a("startConnector")?),
@@ -296,7 +296,7 @@ pub fn parse_ssd(text: &str) -> Result<Ssd> {
 }
 
 fn xml_error(e: roxmltree::Error, what: &str) -> Error {
-    Error::ModelDescription(e.to_string()).context(what)
+    Error::new(ErrorKind::ModelDescription(e.to_string())).context(what)
 }
 
 /// An unpacked .ssp: its SSD and the folder with its resources (removed on drop).
@@ -311,7 +311,9 @@ pub fn open(path: &Path) -> Result<Package> {
         let dir = tempfile::Builder::new().prefix("cosim-ssp").tempdir()?;
         let mut zip = zip::ZipArchive::new(File::open(path)?)?;
         let mut text = String::new();
-        zip.by_name(SSD).map_err(|_| Error::Archive(format!("no {SSD} in the package")))?.read_to_string(&mut text)?;
+        zip.by_name(SSD)
+            .map_err(|_| Error::new(ErrorKind::Archive(format!("no {SSD} in the package"))))?
+            .read_to_string(&mut text)?;
         zip.extract(dir.path())?;
         let ssd = parse_ssd(&text)?;
         for c in &ssd.components {
@@ -395,7 +397,7 @@ mod tests {
         );
         let e = parse_ssv(&ok.replace("3200", "heavy")).unwrap_err().report();
         assert!(e.contains("line 3") && e.contains("plant.m") && e.contains("bad Real 'heavy'"), "{e}");
-        assert!(matches!(parse_ssv("<a/>"), Err(Error::ModelDescription(_))));
+        assert!(matches!(parse_ssv("<a/>").unwrap_err().kind(), ErrorKind::ModelDescription(_)));
     }
 
     #[test]

@@ -11,7 +11,7 @@
 
 use std::collections::HashMap;
 
-use crate::error::{fail, Error, Result};
+use crate::error::{fail, Error, ErrorKind, Result};
 pub use model_description::{default_initial, Causality, Initial, Value, Variability};
 
 /// The base type of a variable.
@@ -181,8 +181,9 @@ fn parse_integer(t: &str) -> Result<i32, &'static str> {
 /// The FMI version a model description declares, read before anything else so that
 /// an FMU of another FMI version is named as such.
 pub fn fmi_version(xml: &str) -> Result<String> {
-    let doc = roxmltree::Document::parse(xml)
-        .map_err(|e| Error::ModelDescription(format!("malformed modelDescription.xml: not well-formed XML: {e}")))?;
+    let doc = roxmltree::Document::parse(xml).map_err(|e| {
+        Error::new(ErrorKind::ModelDescription(format!("malformed modelDescription.xml: not well-formed XML: {e}")))
+    })?;
     let root = doc.root_element();
     if root.tag_name().name() != "fmiModelDescription" {
         fail!(
@@ -191,9 +192,9 @@ pub fn fmi_version(xml: &str) -> Result<String> {
             root.tag_name().name()
         );
     }
-    root.attribute("fmiVersion")
-        .map(str::to_string)
-        .ok_or_else(|| Error::ModelDescription("modelDescription.xml has no fmiVersion attribute".into()))
+    root.attribute("fmiVersion").map(str::to_string).ok_or_else(|| {
+        Error::new(ErrorKind::ModelDescription("modelDescription.xml has no fmiVersion attribute".into()))
+    })
 }
 
 /// The refusal of a model description that is not FMI 2.0, naming what it is.
@@ -210,18 +211,19 @@ pub fn check_version(version: &str) -> Result<()> {
 fn attr_enum<T: Copy>(node: roxmltree::Node, attr: &str, default: Option<T>, table: &[(&str, T)]) -> Result<Option<T>> {
     match node.attribute(attr) {
         None => Ok(default),
-        Some(v) => table
-            .iter()
-            .find(|(n, _)| *n == v)
-            .map(|(_, t)| Some(*t))
-            .ok_or_else(|| Error::ModelDescription(format!("{attr}=\"{v}\" is not an FMI 2.0 {attr}"))),
+        Some(v) => {
+            table.iter().find(|(n, _)| *n == v).map(|(_, t)| Some(*t)).ok_or_else(|| {
+                Error::new(ErrorKind::ModelDescription(format!("{attr}=\"{v}\" is not an FMI 2.0 {attr}")))
+            })
+        }
     }
 }
 
 /// The variables of an FMI 2.0 model description, in document order.
 pub fn read(xml: &str) -> Result<Vec<Var>> {
-    let doc = roxmltree::Document::parse(xml)
-        .map_err(|e| Error::ModelDescription(format!("malformed modelDescription.xml: not well-formed XML: {e}")))?;
+    let doc = roxmltree::Document::parse(xml).map_err(|e| {
+        Error::new(ErrorKind::ModelDescription(format!("malformed modelDescription.xml: not well-formed XML: {e}")))
+    })?;
     let root = doc.root_element();
     let child = |name: &str| root.children().find(|c| c.is_element() && c.tag_name().name() == name);
     // Enumeration types: name → items.
@@ -232,28 +234,26 @@ pub fn read(xml: &str) -> Result<Vec<Var>> {
             let mut items = Vec::new();
             for it in e.children().filter(|c| c.has_tag_name("Item")) {
                 let item = it.attribute("name").unwrap_or_default().to_string();
-                let value = it
-                    .attribute("value")
-                    .and_then(|v| v.trim().parse().ok())
-                    .ok_or_else(|| Error::ModelDescription(format!("type {name}: item {item} has no Integer value")))?;
+                let value = it.attribute("value").and_then(|v| v.trim().parse().ok()).ok_or_else(|| {
+                    Error::new(ErrorKind::ModelDescription(format!("type {name}: item {item} has no Integer value")))
+                })?;
                 items.push((item, value));
             }
             types.insert(name, items);
         }
     }
     let mv = child("ModelVariables")
-        .ok_or_else(|| Error::ModelDescription("modelDescription.xml has no ModelVariables".into()))?;
+        .ok_or_else(|| Error::new(ErrorKind::ModelDescription("modelDescription.xml has no ModelVariables".into())))?;
     let mut vars = Vec::new();
     for sv in mv.children().filter(|c| c.has_tag_name("ScalarVariable")) {
         let name = sv
             .attribute("name")
-            .ok_or_else(|| Error::ModelDescription("a ScalarVariable has no name".into()))?
+            .ok_or_else(|| Error::new(ErrorKind::ModelDescription("a ScalarVariable has no name".into())))?
             .to_string();
         let ctx = |e: Error| e.context(format!("variable '{name}'"));
-        let vr = sv
-            .attribute("valueReference")
-            .and_then(|v| v.trim().parse().ok())
-            .ok_or_else(|| Error::ModelDescription(format!("variable '{name}' has no valueReference")))?;
+        let vr = sv.attribute("valueReference").and_then(|v| v.trim().parse().ok()).ok_or_else(|| {
+            Error::new(ErrorKind::ModelDescription(format!("variable '{name}' has no valueReference")))
+        })?;
         use Causality as C;
         use Variability as V;
         let causality = attr_enum(
@@ -295,7 +295,7 @@ pub fn read(xml: &str) -> Result<Vec<Var>> {
         let ty = sv
             .children()
             .find(|c| c.is_element())
-            .ok_or_else(|| Error::ModelDescription(format!("variable '{name}' has no type element")))?;
+            .ok_or_else(|| Error::new(ErrorKind::ModelDescription(format!("variable '{name}' has no type element"))))?;
         let kind = match ty.tag_name().name() {
             "Real" => Kind::Real,
             "Integer" => Kind::Integer,
@@ -325,7 +325,10 @@ pub fn read(xml: &str) -> Result<Vec<Var>> {
             max,
         };
         if let Some(s) = ty.attribute("start") {
-            var.start = Some(var.parse(s).map_err(|why| Error::ModelDescription(format!("the start value of {why}")))?);
+            var.start = Some(
+                var.parse(s)
+                    .map_err(|why| Error::new(ErrorKind::ModelDescription(format!("the start value of {why}"))))?,
+            );
         }
         vars.push(var);
     }

@@ -4,7 +4,7 @@
 
 use cosim::master::{Connection, End, Event, Experiment, MemoryRecorder, Recorder, Signal, System};
 use cosim::variables::{default_initial, Causality, Initial, Kind, Value, Var, Variability};
-use cosim::{Error, Instance, Result, StepEnd};
+use cosim::{Error, ErrorKind, Instance, Result, StepEnd};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
@@ -84,7 +84,7 @@ impl Toy {
 
     fn get(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
         if self.phase == Phase::Instantiated || self.phase == Phase::Terminated {
-            return Err(Error::Failed(format!("{}: get in phase {:?}", self.name, self.phase)));
+            return Err(Error::new(ErrorKind::Failed(format!("{}: get in phase {:?}", self.name, self.phase))));
         }
         self.eval();
         for (o, &vr) in out.iter_mut().zip(vrs) {
@@ -95,7 +95,7 @@ impl Toy {
 
     fn put(&mut self, vrs: &[u32], values: impl Iterator<Item = f64>) -> Result<()> {
         if self.phase == Phase::Terminated {
-            return Err(Error::Failed(format!("{}: set after terminate", self.name)));
+            return Err(Error::new(ErrorKind::Failed(format!("{}: set after terminate", self.name))));
         }
         for (&vr, x) in vrs.iter().zip(values) {
             self.v[vr as usize] = x;
@@ -124,7 +124,7 @@ impl Instance for Toy {
         self.get_integer(vrs, out)
     }
     fn get_string(&mut self, _: &[u32], _: &mut [String]) -> Result<()> {
-        Err(Error::Failed("no Strings".into()))
+        Err(Error::new(ErrorKind::Failed("no Strings".into())))
     }
     fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
         self.put(vrs, values.iter().copied())
@@ -136,7 +136,7 @@ impl Instance for Toy {
         self.set_integer(vrs, values)
     }
     fn set_string(&mut self, _: &[u32], _: &[&str]) -> Result<()> {
-        Err(Error::Failed("no Strings".into()))
+        Err(Error::new(ErrorKind::Failed("no Strings".into())))
     }
     fn setup(&mut self, _: f64, _: f64) -> Result<()> {
         assert_eq!(self.phase, Phase::Instantiated, "{}: setup twice", self.name);
@@ -159,7 +159,7 @@ impl Instance for Toy {
                     if self.v[2] != 0.0 {
                         return Ok(StepEnd::Terminated(t));
                     }
-                    return Err(Error::Failed("the model fails on request".into()));
+                    return Err(Error::new(ErrorKind::Failed("the model fails on request".into())));
                 }
                 self.v[0] = t + h;
             }
@@ -227,14 +227,33 @@ fn initialisation_carries_master_inputs_down_the_chain() {
     assert_eq!(rec.rows[0].1[col(&sys, "c.y")], 23.0);
 }
 
+/// Keeps the library's warnings (the only `log` records of this test binary).
+struct Warnings(std::sync::Mutex<Vec<String>>);
+impl log::Log for Warnings {
+    fn enabled(&self, _: &log::Metadata) -> bool {
+        true
+    }
+    fn log(&self, r: &log::Record) {
+        if r.target() == cosim::LOG_TARGET {
+            self.0.lock().unwrap().push(r.args().to_string());
+        }
+    }
+    fn flush(&self) {}
+}
+static WARNINGS: Warnings = Warnings(std::sync::Mutex::new(Vec::new()));
+
 /// A cycle of connections cannot be ordered: its elements are initialised together
-/// (two passes), and the system runs.
+/// (two passes) with a warning naming them, and the system runs.
 #[test]
 fn a_cycle_is_initialised_by_passes() {
+    log::set_logger(&WARNINGS).unwrap();
+    log::set_max_level(log::LevelFilter::Warn);
     let parts = ["a", "b", "c"].iter().map(|n| (Toy::new(n, Model::Gain), vec![])).collect();
     let mut sys =
         System::with_instances(parts, &[conn("a", "b"), conn("b", "a"), conn("b", "c")], vec![], vec![]).unwrap();
     assert_eq!(sys.init_order(), vec![vec!["a", "b"], vec!["c"]]);
+    let w = WARNINGS.0.lock().unwrap().clone();
+    assert!(w.len() == 1 && w[0].contains("the connections between a, b form a cycle"), "{w:?}");
     let (r, rec) = run(&mut sys, 0.2, 0.1);
     assert_eq!(r.unwrap(), End::Stop);
     assert_eq!(rec.rows.len(), 3);
@@ -268,11 +287,11 @@ fn a_failure_names_the_element_and_the_time() {
     let mut sys = System::with_instances(parts, &[], vec![], vec![]).unwrap();
     let (r, rec) = run(&mut sys, 1.0, 0.1);
     let e = r.unwrap_err();
-    match &e {
-        Error::Step { element, time, source } => {
+    match e.kind() {
+        ErrorKind::Step { element, time, source } => {
             assert_eq!(element, "bad");
             assert_eq!(*time, 3.0 * 0.1, "the step from t = 0.3 s (t0 + 3 h)");
-            assert!(matches!(**source, Error::Failed(_)));
+            assert!(matches!(source.kind(), ErrorKind::Failed(_)));
         }
         e => panic!("not a step error: {e:?}"),
     }
@@ -301,7 +320,10 @@ fn events_and_refusals() {
     let ev = Event { time: 0.5, element: "d".into(), variable: "k".into(), value: Value::Real(2.0) };
     let e =
         System::with_instances(vec![(Toy::new("d", Model::Dahlquist), vec![])], &[], vec![], vec![ev]).err().unwrap();
-    assert!(matches!(e, Error::Settable(_)) && e.to_string().contains("d.k cannot be changed during the run"), "{e}");
+    assert!(
+        matches!(e.kind(), ErrorKind::Settable(_)) && e.to_string().contains("d.k cannot be changed during the run"),
+        "{e}"
+    );
     // An output the model computes cannot get a start value.
     let e = System::with_instances(
         vec![(Toy::new("g", Model::Gain), vec![("y".to_string(), Value::Real(1.0))])],
@@ -311,7 +333,10 @@ fn events_and_refusals() {
     )
     .err()
     .unwrap();
-    assert!(matches!(e, Error::Settable(_)) && e.to_string().contains("g.y cannot be given a start value"), "{e}");
+    assert!(
+        matches!(e.kind(), ErrorKind::Settable(_)) && e.to_string().contains("g.y cannot be given a start value"),
+        "{e}"
+    );
     // Wiring errors are connection errors.
     let two = || vec![(Toy::new("a", Model::Gain), vec![]), (Toy::new("b", Model::Gain), vec![])];
     for (conns, says) in [
@@ -321,7 +346,7 @@ fn events_and_refusals() {
         (vec![Connection { from: ("a".into(), "y".into()), to: ("b".into(), "y".into()) }], "b.y is not an input"),
     ] {
         let e = System::with_instances(two(), &conns, vec![], vec![]).err().unwrap();
-        assert!(matches!(e, Error::Connection(_)) && e.to_string().contains(says), "{e}");
+        assert!(matches!(e.kind(), ErrorKind::Connection(_)) && e.to_string().contains(says), "{e}");
     }
     let e = System::with_instances(two().into_iter().chain(two()).collect(), &[], vec![], vec![]).err().unwrap();
     assert!(e.to_string().contains("element name 'a' used twice"), "{e}");
