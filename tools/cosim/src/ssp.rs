@@ -1,21 +1,21 @@
-//! The monitoring system as an SSP 1.0 package (System Structure and Parameterization).
-//!
-//! `BogieMonitoring.ssp` holds `SystemStructure.ssd` and the two FMUs under
-//! `resources/`. The system: element `bogie` (BogieTrack) drives element `detector`
-//! (CccDetector) with `a_b1 → a1`, `a_b2 → a2`; both get the same speed `V`, given as
-//! a parameter binding (start value) of each element, so that any SSP master runs the
-//! system as shipped; `bogie simulate` overrides it with `--speed`/`--speed-profile`.
-//! Writing and reading live together here so the two cannot drift apart.
+//! SSP 1.0 packages (System Structure and Parameterization): a `.ssp` archive holds
+//! `SystemStructure.ssd` (the elements, their FMUs under `resources/`, start values as
+//! parameter bindings, the connections) and the FMUs. This reads and writes the subset
+//! a system of FMU components needs, and SSP parameter-value files (`.ssv`). Writing
+//! and reading live together here so the two cannot drift apart.
 
 use std::{fs::File, io::Read, io::Write, path::Path};
 
-use anyhow::{anyhow, bail, Context, Result};
-
 use crate::{
+    error::{fail, Error, ErrorKind, Result, ResultExt},
     fmu::{check_archive, Value},
     master::Connection,
-    pack::esc,
 };
+
+/// Text for an XML attribute or element.
+pub fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
 
 pub const SSD: &str = "SystemStructure.ssd";
 
@@ -37,6 +37,8 @@ pub struct Ssd {
     /// The communication step the system was made for, s (SSP 1.0 has no field for
     /// it: written as the annotations OSP libcosim and OMSimulator read).
     pub step: Option<f64>,
+    /// The `generationTool` written into the SSD (and read back).
+    pub generator: String,
 }
 
 /// The annotation type and namespace OSP libcosim reads its algorithm from.
@@ -44,35 +46,6 @@ pub const OSP: (&str, &str) = ("com.opensimulationplatform", "http://opensimulat
 /// The annotation type and namespace of OMSimulator.
 pub const OMS: (&str, &str) =
     ("org.openmodelica", "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd");
-
-/// The monitoring system (the connections users' masters rely on).
-pub fn monitoring_system(speed: f64) -> Ssd {
-    let conn = |a: &str, b: &str, c: &str, d: &str| Connection { from: (a.into(), b.into()), to: (c.into(), d.into()) };
-    Ssd {
-        name: "BogieMonitoring".into(),
-        components: vec![
-            Component {
-                name: "bogie".into(),
-                source: "resources/BogieTrack.fmu".into(),
-                parameters: vec![
-                    ("V".into(), Value::Real(speed)),
-                    ("damper1_failure".into(), Value::Real(0.0)),
-                    ("damper2_failure".into(), Value::Real(0.0)),
-                    ("track.seed".into(), Value::Integer(1)),
-                ],
-            },
-            Component {
-                name: "detector".into(),
-                source: "resources/CccDetector.fmu".into(),
-                parameters: vec![("V".into(), Value::Real(speed))],
-            },
-        ],
-        connections: vec![conn("bogie", "a_b1", "detector", "a1"), conn("bogie", "a_b2", "detector", "a2")],
-        start: 0.0,
-        stop: 20.0,
-        step: Some(1.0 / 2048.0),
-    }
-}
 
 /// A connector of a component: name, type element (Real/Integer/Boolean), kind.
 pub type Connector = (String, &'static str, &'static str);
@@ -109,7 +82,7 @@ pub fn ssd_xml(ssd: &Ssd, connectors: &[Vec<Connector>]) -> String {
     if ssd.step.is_some() {
         x += &format!("xmlns:osp=\"{}\" xmlns:oms=\"{}\" ", OSP.1, OMS.1);
     }
-    x += &format!("version=\"1.0\" name=\"{}\" generationTool=\"bogie pack\">\n", esc(&ssd.name));
+    x += &format!("version=\"1.0\" name=\"{}\" generationTool=\"{}\">\n", esc(&ssd.name), esc(&ssd.generator));
     x += &format!("  <ssd:System name=\"{}\">\n    <ssd:Elements>\n", esc(&ssd.name));
     for (c, conns) in ssd.components.iter().zip(connectors) {
         x += &format!(
@@ -179,17 +152,19 @@ pub fn ssd_xml(ssd: &Ssd, connectors: &[Vec<Connector>]) -> String {
 
 /// Writes `out` (.ssp): the SSD and the FMUs found in `fmu_dir`.
 pub fn write(out: &Path, ssd: &Ssd, fmu_dir: &Path) -> Result<()> {
-    let mut zip = zip::ZipWriter::new(File::create(out).with_context(|| format!("creating {}", out.display()))?);
+    let mut zip = zip::ZipWriter::new(File::create(out).with_ctx(|| format!("creating {}", out.display()))?);
     let opts = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Stored)
         .last_modified_time(zip::DateTime::from_date_and_time(2026, 1, 1, 0, 0, 0).unwrap());
     let mut files = Vec::new();
     let mut connectors = Vec::new();
     for c in &ssd.components {
-        let file = fmu_dir.join(Path::new(&c.source).file_name().ok_or_else(|| anyhow!("bad source {}", c.source))?);
+        let Some(file) = Path::new(&c.source).file_name().map(|f| fmu_dir.join(f)) else {
+            fail!(ModelDescription, "bad source {}", c.source);
+        };
         let fmu = crate::fmu::Fmu::open(&file)?;
         connectors.push(connectors_of(ssd, &c.name, &fmu));
-        files.push((c.source.clone(), std::fs::read(&file).with_context(|| format!("reading {}", file.display()))?));
+        files.push((c.source.clone(), std::fs::read(&file).with_ctx(|| format!("reading {}", file.display()))?));
     }
     zip.start_file(SSD, opts)?;
     zip.write_all(ssd_xml(ssd, &connectors).as_bytes())?;
@@ -204,29 +179,35 @@ pub fn write(out: &Path, ssd: &Ssd, fmu_dir: &Path) -> Result<()> {
 fn value_of(p: roxmltree::Node) -> Result<Value> {
     // The first element child is the typed value (<ssv:Real value="…"/> …).
     if let Some(c) = p.children().find(|c| c.is_element()) {
-        let v = c.attribute("value").ok_or_else(|| anyhow!("parameter without value"))?;
+        let Some(v) = c.attribute("value") else { fail!(ModelDescription, "parameter without value") };
         return Ok(match c.tag_name().name() {
-            "Real" => Value::Real(v.parse().with_context(|| format!("bad Real '{v}'"))?),
-            "Integer" => Value::Integer(v.parse().with_context(|| format!("bad Integer '{v}'"))?),
+            "Real" => Value::Real(v.parse().map_err(|e| bad(format!("bad Real '{v}'"), e))?),
+            "Integer" => Value::Integer(v.parse().map_err(|e| bad(format!("bad Integer '{v}'"), e))?),
             "Boolean" => Value::Boolean(match v {
                 "true" | "1" => true,
                 "false" | "0" => false,
-                _ => bail!("bad Boolean '{v}'"),
+                _ => fail!(ModelDescription, "bad Boolean '{v}'"),
             }),
             "String" => Value::String(v.to_string()),
-            t => bail!("parameter type {t} is not supported"),
+            t => fail!(ModelDescription, "parameter type {t} is not supported"),
         });
     }
-    bail!("parameter without a value element")
+    fail!(ModelDescription, "parameter without a value element")
+}
+
+/// A number that does not parse: the message, caused by the parser's.
+fn bad(what: String, e: impl std::fmt::Display) -> Error {
+    Error::new(ErrorKind::ModelDescription(e.to_string())).context(what)
 }
 
 /// Parses an SSP parameter-value file (`.ssv`, SSP 1.0 `ssv:ParameterSet`): every
 /// `<ssv:Parameter name="…">` with its Real, Integer or Boolean value, in order.
 pub fn parse_ssv(text: &str) -> Result<Vec<(String, Value)>> {
-    let doc = roxmltree::Document::parse(text).context("not XML")?;
+    let doc = roxmltree::Document::parse(text).map_err(|e| xml_error(e, "not XML"))?;
     let root = doc.root_element();
     if root.tag_name().name() != "ParameterSet" {
-        bail!(
+        fail!(
+            ModelDescription,
             "not an SSP parameter-value file: the root element is <{}>, expected <ssv:ParameterSet>",
             root.tag_name().name()
         );
@@ -234,11 +215,13 @@ pub fn parse_ssv(text: &str) -> Result<Vec<(String, Value)>> {
     let mut out = Vec::new();
     for p in root.descendants().filter(|p| p.is_element() && p.tag_name().name() == "Parameter") {
         let line = doc.text_pos_at(p.range().start).row;
-        let name = p.attribute("name").ok_or_else(|| anyhow!("line {line}: <ssv:Parameter> without a name"))?;
-        out.push((name.to_string(), value_of(p).with_context(|| format!("line {line}: parameter {name}"))?));
+        let Some(name) = p.attribute("name") else {
+            fail!(ModelDescription, "line {line}: <ssv:Parameter> without a name")
+        };
+        out.push((name.to_string(), value_of(p).with_ctx(|| format!("line {line}: parameter {name}"))?));
     }
     if out.is_empty() {
-        bail!("no <ssv:Parameter> in the file");
+        fail!(ModelDescription, "no <ssv:Parameter> in the file");
     }
     Ok(out)
 }
@@ -246,27 +229,31 @@ pub fn parse_ssv(text: &str) -> Result<Vec<(String, Value)>> {
 /// Parses SystemStructure.ssd (the subset this project writes: one system of FMU
 /// components, inline parameter values, component-to-component connections).
 pub fn parse_ssd(text: &str) -> Result<Ssd> {
-    let doc = roxmltree::Document::parse(text).context("SystemStructure.ssd is not XML")?;
+    let doc = roxmltree::Document::parse(text).map_err(|e| xml_error(e, "SystemStructure.ssd is not XML"))?;
     let root = doc.root_element();
     if root.tag_name().name() != "SystemStructureDescription" {
-        bail!("not an SSD: root element is {}", root.tag_name().name());
+        fail!(ModelDescription, "not an SSD: root element is {}", root.tag_name().name());
     }
     let sys = root
         .children()
         .find(|n| n.has_tag_name("System") || n.tag_name().name() == "System")
-        .ok_or_else(|| anyhow!("SSD has no System"))?;
+        .ok_or_else(|| Error::new(ErrorKind::ModelDescription("SSD has no System".into())))?;
     fn child<'a, 'i>(n: roxmltree::Node<'a, 'i>, name: &str) -> Option<roxmltree::Node<'a, 'i>> {
         n.children().find(|c| c.tag_name().name() == name)
     }
     let mut components = Vec::new();
     if let Some(els) = child(sys, "Elements") {
         for c in els.children().filter(|c| c.tag_name().name() == "Component") {
-            let name = c.attribute("name").ok_or_else(|| anyhow!("component without name"))?.to_string();
-            let source = c.attribute("source").ok_or_else(|| anyhow!("component {name} without source"))?.to_string();
+            let Some(name) = c.attribute("name").map(str::to_string) else {
+                fail!(ModelDescription, "component without name")
+            };
+            let Some(source) = c.attribute("source").map(str::to_string) else {
+                fail!(ModelDescription, "component {name} without source")
+            };
             let mut parameters = Vec::new();
             for p in c.descendants().filter(|p| p.tag_name().name() == "Parameter") {
-                let pn = p.attribute("name").ok_or_else(|| anyhow!("parameter without name in {name}"))?;
-                parameters.push((pn.to_string(), value_of(p).with_context(|| format!("{name}.{pn}"))?));
+                let Some(pn) = p.attribute("name") else { fail!(ModelDescription, "parameter without name in {name}") };
+                parameters.push((pn.to_string(), value_of(p).with_ctx(|| format!("{name}.{pn}"))?));
             }
             components.push(Component { name, source, parameters });
         }
@@ -274,7 +261,11 @@ pub fn parse_ssd(text: &str) -> Result<Ssd> {
     let mut connections = Vec::new();
     if let Some(cs) = child(sys, "Connections") {
         for c in cs.children().filter(|c| c.tag_name().name() == "Connection") {
-            let a = |k: &str| c.attribute(k).map(str::to_string).ok_or_else(|| anyhow!("connection without {k}"));
+            let a = |k: &str| {
+                c.attribute(k)
+                    .map(str::to_string)
+                    .ok_or_else(|| Error::new(ErrorKind::ModelDescription(format!("connection without {k}"))))
+            };
             connections.push(Connection {
                 from: (a("startElement")?, a("startConnector")?),
                 to: (a("endElement")?, a("endConnector")?),
@@ -300,7 +291,12 @@ pub fn parse_ssd(text: &str) -> Result<Ssd> {
         start: time("startTime", 0.0),
         stop: time("stopTime", 20.0),
         step,
+        generator: root.attribute("generationTool").unwrap_or_default().to_string(),
     })
+}
+
+fn xml_error(e: roxmltree::Error, what: &str) -> Error {
+    Error::new(ErrorKind::ModelDescription(e.to_string())).context(what)
 }
 
 /// An unpacked .ssp: its SSD and the folder with its resources (removed on drop).
@@ -310,42 +306,74 @@ pub struct Package {
 }
 
 pub fn open(path: &Path) -> Result<Package> {
-    (|| {
+    (|| -> Result<Package> {
         check_archive(File::open(path)?, SSD)?;
-        let dir = tempfile::Builder::new().prefix("bogie-ssp").tempdir()?;
+        let dir = tempfile::Builder::new().prefix("cosim-ssp").tempdir()?;
         let mut zip = zip::ZipArchive::new(File::open(path)?)?;
         let mut text = String::new();
-        zip.by_name(SSD).map_err(|_| anyhow!("no {SSD} in the package"))?.read_to_string(&mut text)?;
+        zip.by_name(SSD)
+            .map_err(|_| Error::new(ErrorKind::Archive(format!("no {SSD} in the package"))))?
+            .read_to_string(&mut text)?;
         zip.extract(dir.path())?;
         let ssd = parse_ssd(&text)?;
         for c in &ssd.components {
             let p = Path::new(&c.source);
             if p.is_absolute() || p.components().any(|c| matches!(c, std::path::Component::ParentDir)) {
-                bail!("component {} has a source outside the package: {}", c.name, c.source);
+                fail!(Archive, "component {} has a source outside the package: {}", c.name, c.source);
             }
         }
         Ok(Package { ssd, dir })
     })()
-    .with_context(|| format!("cannot open SSP {}", path.display()))
+    .with_ctx(|| format!("cannot open SSP {}", path.display()))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// Two components, a start value of each type, one connection.
+    fn system(gain: f64) -> Ssd {
+        Ssd {
+            name: "Loop".into(),
+            components: vec![
+                Component {
+                    name: "plant".into(),
+                    source: "resources/Plant.fmu".into(),
+                    parameters: vec![
+                        ("k".into(), Value::Real(gain)),
+                        ("n".into(), Value::Integer(3)),
+                        ("on".into(), Value::Boolean(true)),
+                        ("label".into(), Value::String("a <b>".into())),
+                    ],
+                },
+                Component {
+                    name: "sensor".into(),
+                    source: "resources/Sensor.fmu".into(),
+                    parameters: vec![("k".into(), Value::Real(gain))],
+                },
+            ],
+            connections: vec![Connection { from: ("plant".into(), "y".into()), to: ("sensor".into(), "u".into()) }],
+            start: 0.0,
+            stop: 20.0,
+            step: Some(1.0 / 2048.0),
+            generator: "cosim tests".into(),
+        }
+    }
+
     #[test]
     fn ssd_round_trip() {
-        let ssd = monitoring_system(30.0);
+        let ssd = system(30.0);
         let conns: Vec<Vec<Connector>> = vec![
-            vec![("a_b1".into(), "Real", "output"), ("a_b2".into(), "Real", "output")],
-            vec![("a1".into(), "Real", "input"), ("a2".into(), "Real", "input"), ("fault".into(), "Boolean", "output")],
+            vec![("y".into(), "Real", "output")],
+            vec![("u".into(), "Real", "input"), ("alarm".into(), "Boolean", "output")],
         ];
         let back = parse_ssd(&ssd_xml(&ssd, &conns)).unwrap();
-        assert_eq!(back.name, "BogieMonitoring");
+        assert_eq!(back.name, "Loop");
+        assert_eq!(back.generator, "cosim tests");
         assert_eq!(back.components.len(), 2);
-        assert_eq!(back.components[0].source, "resources/BogieTrack.fmu");
+        assert_eq!(back.components[0].source, "resources/Plant.fmu");
         assert_eq!(back.components[0].parameters, ssd.components[0].parameters);
-        assert_eq!(back.components[1].parameters, vec![("V".to_string(), Value::Real(30.0))]);
+        assert_eq!(back.components[1].parameters, vec![("k".to_string(), Value::Real(30.0))]);
         assert_eq!(back.step, Some(1.0 / 2048.0), "the step annotation reads back");
         let xml = ssd_xml(&ssd, &conns);
         assert!(xml.contains("<osp:FixedStepAlgorithm baseStepSize=\"0.00048828125\"/>"));
@@ -359,25 +387,26 @@ mod tests {
     fn ssv_files_are_read_with_their_lines() {
         let ok = r#"<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="v">
   <ssv:Parameters>
-    <ssv:Parameter name="bogie.m_b"><ssv:Real value="3200"/></ssv:Parameter>
-    <ssv:Parameter name="bogie.track.seed"><ssv:Integer value="4"/></ssv:Parameter>
+    <ssv:Parameter name="plant.m"><ssv:Real value="3200"/></ssv:Parameter>
+    <ssv:Parameter name="plant.seed"><ssv:Integer value="4"/></ssv:Parameter>
   </ssv:Parameters>
 </ssv:ParameterSet>"#;
         assert_eq!(
             parse_ssv(ok).unwrap(),
-            vec![("bogie.m_b".to_string(), Value::Real(3200.0)), ("bogie.track.seed".to_string(), Value::Integer(4))]
+            vec![("plant.m".to_string(), Value::Real(3200.0)), ("plant.seed".to_string(), Value::Integer(4))]
         );
-        let e = format!("{:#}", parse_ssv(&ok.replace("3200", "heavy")).unwrap_err());
-        assert!(e.contains("line 3") && e.contains("bogie.m_b"), "{e}");
-        assert!(parse_ssv("<a/>").is_err());
+        let e = parse_ssv(&ok.replace("3200", "heavy")).unwrap_err().report();
+        assert!(e.contains("line 3") && e.contains("plant.m") && e.contains("bad Real 'heavy'"), "{e}");
+        assert!(matches!(parse_ssv("<a/>").unwrap_err().kind(), ErrorKind::ModelDescription(_)));
     }
 
     #[test]
     fn bad_ssd_is_refused() {
         assert!(parse_ssd("<a/>").is_err());
         assert!(parse_ssd("not xml").is_err());
-        let x = ssd_xml(&monitoring_system(1.0), &[vec![], vec![]])
-            .replace("<ssv:Real value=\"1.0\"/>", "<ssv:Real value=\"fast\"/>");
-        assert!(parse_ssd(&x).is_err());
+        let x =
+            ssd_xml(&system(1.0), &[vec![], vec![]]).replace("<ssv:Real value=\"1.0\"/>", "<ssv:Real value=\"fast\"/>");
+        let e = parse_ssd(&x).unwrap_err();
+        assert!(e.report().starts_with("plant.k: bad Real 'fast'"), "{}", e.report());
     }
 }

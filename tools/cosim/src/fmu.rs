@@ -1,0 +1,425 @@
+//! FMI 2.0 Co-Simulation import: any `.fmu`, not only ours.
+//!
+//! Built on the `fmi` crate (archive extraction, model-description schema, binary
+//! loading with libloading). Because an FMU is untrusted input, the archive is checked
+//! *before* anything is extracted, and the model description after parsing:
+//! - no entry may escape the extraction folder (absolute paths, `..`), be a symlink,
+//!   or make the archive decompress to more than [`MAX_UNPACKED`] bytes;
+//! - `modelDescription.xml` is read for its `fmiVersion` first: an FMI 1.0 or 3.0 FMU
+//!   is named as such; then it must parse (unknown elements and types are refused by
+//!   the schema), have a Co-Simulation interface, unique variable names and no value
+//!   reference shared between variables that can be set (the variables themselves:
+//!   [`crate::variables`]);
+//! - the binary for this platform (`binaries/linux64/<modelIdentifier>.so`) must exist;
+//! - `fmi2Instantiate` must accept the GUID (an FMU built for another interface version
+//!   returns NULL; the message the FMU logged is reported).
+//!
+//! Each failure is one error naming the file and the reason. Extraction goes into a
+//! fresh temporary folder that is removed when the [`Fmu`] is dropped.
+
+use std::{
+    collections::HashMap,
+    ffi::CString,
+    fs::File,
+    io::{Read, Seek},
+    path::{Path, PathBuf},
+};
+
+use fmi::{
+    fmi2::{
+        import::Fmi2Import,
+        instance::{CoSimulation, Common, InstanceCS},
+        Fmi2Error, Fmi2Res,
+    },
+    traits::FmiImport,
+};
+
+use crate::error::{fail, Error, ErrorKind, Result, ResultExt};
+use crate::instance::{scalar, Scalar};
+pub use crate::instance::{Instance, StepEnd};
+use crate::messages;
+pub use crate::messages::set_verbose;
+
+/// Refuse archives that would unpack to more than this (zip bombs).
+pub const MAX_UNPACKED: u64 = 2 << 30;
+
+pub use crate::variables::{Kind, Stage, Value, Var};
+
+/// An imported FMU: extracted, checked, ready to instantiate.
+pub struct Fmu {
+    pub path: PathBuf,
+    pub model_name: String,
+    pub model_identifier: String,
+    pub guid: String,
+    pub default_step: Option<f64>,
+    pub default_stop: Option<f64>,
+    pub vars: Vec<Var>,
+    by_name: HashMap<String, usize>,
+    import: Fmi2Import,
+}
+
+/// Checks every archive entry before extraction (zip slip, symlinks, size) and that
+/// the file `required` is at its root.
+pub fn check_archive<R: Read + Seek>(reader: R, required: &str) -> Result<()> {
+    let mut zip = zip::ZipArchive::new(reader).ctx("not a zip archive")?;
+    let mut total: u64 = 0;
+    let mut has_md = false;
+    for i in 0..zip.len() {
+        let e = zip.by_index_raw(i).ctx("unreadable archive entry")?;
+        let name = e
+            .name()
+            .map(|n| n.into_owned())
+            .map_err(|_| Error::new(ErrorKind::Archive(format!("archive entry {i} has a name that is not UTF-8"))))?;
+        let absolute = name.starts_with('/') || name.starts_with('\\') || name.as_bytes().get(1) == Some(&b':');
+        if absolute || name.contains('\\') || e.enclosed_name().is_none() {
+            fail!(
+                Archive,
+                "archive entry '{name}' would be written outside the extraction folder (absolute path or '..')"
+            );
+        }
+        if e.is_symlink() {
+            fail!(Archive, "archive entry '{name}' is a symbolic link; FMUs must not contain links");
+        }
+        total = total.saturating_add(e.size());
+        if total > MAX_UNPACKED {
+            fail!(Archive, "archive unpacks to more than {} GiB", MAX_UNPACKED >> 30);
+        }
+        has_md |= name == required;
+    }
+    if !has_md {
+        fail!(Archive, "archive has no {required} at its root");
+    }
+    Ok(())
+}
+
+impl Fmu {
+    /// Imports `path`: checks the archive, extracts it to a temporary folder, parses
+    /// and checks the model description and finds the binary.
+    pub fn open(path: impl AsRef<Path>) -> Result<Fmu> {
+        let path = path.as_ref();
+        Self::open_inner(path).with_ctx(|| format!("cannot import {}", path.display()))
+    }
+
+    fn open_inner(path: &Path) -> Result<Fmu> {
+        check_archive(File::open(path)?, "modelDescription.xml")?;
+        let mut xml = String::new();
+        zip::ZipArchive::new(File::open(path)?)?
+            .by_name("modelDescription.xml")?
+            .read_to_string(&mut xml)
+            .ctx("modelDescription.xml is not UTF-8 text")?;
+        crate::variables::check_version(&crate::variables::fmi_version(&xml)?)?;
+        let import: Fmi2Import = fmi::import::new(File::open(path)?).map_err(|e| {
+            Error::new(ErrorKind::ModelDescription(e.to_string())).context("malformed modelDescription.xml")
+        })?;
+        let md = import.model_description();
+        if !md.fmi_version.starts_with("2.") {
+            fail!(Version, "fmiVersion is '{}', this master imports FMI 2.0", md.fmi_version);
+        }
+        let cs = md.co_simulation.as_ref().ok_or_else(|| {
+            Error::new(ErrorKind::ModelDescription(
+                "the FMU has no Co-Simulation interface (Model Exchange is not supported)".into(),
+            ))
+        })?;
+        let id = cs.model_identifier.clone();
+        if id.is_empty() || id.contains(['/', '\\']) || id.contains("..") {
+            fail!(ModelDescription, "modelIdentifier '{id}' is not a valid file name");
+        }
+        let lib = import.shared_lib_path(&id).map_err(|e| Error::new(ErrorKind::Archive(e.to_string())))?;
+        if !import.archive_path().join(&lib).is_file() {
+            fail!(Archive, "no binary for this platform: {} is missing", lib.display());
+        }
+        let vars = crate::variables::read(&xml)?;
+        let mut by_name = HashMap::new();
+        for (i, v) in vars.iter().enumerate() {
+            if by_name.insert(v.name.clone(), i).is_some() {
+                fail!(ModelDescription, "variable name '{}' is declared twice", v.name);
+            }
+        }
+        check_value_references(&vars)?;
+        let de = md.default_experiment.as_ref();
+        Ok(Fmu {
+            path: path.to_path_buf(),
+            model_name: md.model_name.clone(),
+            model_identifier: id,
+            guid: md.guid.clone(),
+            default_step: de.and_then(|d| d.step_size),
+            default_stop: de.and_then(|d| d.stop_time),
+            vars,
+            by_name,
+            import,
+        })
+    }
+
+    pub fn var(&self, name: &str) -> Result<&Var> {
+        self.by_name
+            .get(name)
+            .map(|&i| &self.vars[i])
+            .ok_or_else(|| Error::new(ErrorKind::Connection(format!("{} has no variable '{name}'", self.model_name))))
+    }
+
+    pub fn outputs(&self) -> impl Iterator<Item = &Var> {
+        self.vars.iter().filter(|v| v.is_output())
+    }
+
+    /// Instantiates the FMU for Co-Simulation under `instance_name`.
+    pub fn instantiate(&self, instance_name: &str, logging_on: bool) -> Result<Slave<'_>> {
+        messages::install();
+        if instance_name.contains('\0') {
+            fail!(Connection, "instance name contains NUL");
+        }
+        messages::clear(instance_name);
+        let inst = self.import.instantiate_cs(instance_name, false, logging_on).map_err(|e| {
+            let said = messages::take(instance_name);
+            Error::new(ErrorKind::Status {
+                element: instance_name.to_string(),
+                call: "fmi2Instantiate".into(),
+                status: e.to_string(),
+                message: format!(
+                    "{}: fmi2Instantiate of '{instance_name}' failed ({e}){}",
+                    self.path.display(),
+                    if said.is_empty() { String::new() } else { format!(": {said}") }
+                ),
+            })
+        })?;
+        Ok(Slave { fmu: self, inst, name: instance_name.to_string() })
+    }
+}
+
+/// In FMI 2.0 variables may share a value reference only as aliases of one value: we
+/// accept that for computed values and refuse it where one of them can be set (two
+/// inputs or parameters on one value reference are a broken model description).
+fn check_value_references(vars: &[Var]) -> Result<()> {
+    let mut seen: HashMap<(Kind, u32), &Var> = HashMap::new();
+    for v in vars {
+        if let Some(o) = seen.get(&(v.kind, v.vr)) {
+            let settable = |v: &Var| v.settable_at_start().is_ok() || v.settable(Stage::Step).is_ok();
+            if settable(v) || settable(o) {
+                fail!(
+                    ModelDescription,
+                    "duplicate value reference {} ({:?}) for '{}' and '{}'",
+                    v.vr,
+                    v.kind,
+                    o.name,
+                    v.name
+                );
+            }
+        } else {
+            seen.insert((v.kind, v.vr), v);
+        }
+    }
+    Ok(())
+}
+
+/// A Co-Simulation instance of an [`Fmu`].
+pub struct Slave<'a> {
+    pub fmu: &'a Fmu,
+    inst: InstanceCS,
+    pub name: String,
+}
+
+impl Slave<'_> {
+    /// Who the messages are about: `instance (model)`.
+    fn who(&self) -> String {
+        format!("{} ({})", self.name, self.fmu.model_name)
+    }
+
+    /// Turns an FMI status error into a message with what the FMU logged.
+    #[cold]
+    fn fail(&self, what: &str, e: Fmi2Error) -> Error {
+        let said = messages::take(&self.name);
+        Error::new(ErrorKind::Status {
+            element: self.name.clone(),
+            call: what.to_string(),
+            status: e.to_string(),
+            message: format!(
+                "{}: {what} returned {e}{}",
+                self.who(),
+                if said.is_empty() { String::new() } else { format!(": {said}") }
+            ),
+        })
+    }
+
+    #[inline]
+    fn check(&self, what: &str, r: std::result::Result<Fmi2Res, Fmi2Error>) -> Result<()> {
+        match r {
+            Ok(_) => Ok(()),
+            Err(e) => Err(self.fail(what, e)),
+        }
+    }
+
+    /// Like [`Slave::check`], the message built only on failure.
+    fn check_with(&self, what: impl FnOnce() -> String, r: std::result::Result<Fmi2Res, Fmi2Error>) -> Result<()> {
+        match r {
+            Ok(_) => Ok(()),
+            Err(e) => Err(self.fail(&what(), e)),
+        }
+    }
+
+    #[cold]
+    fn discarded(&mut self, t: f64, h: f64) -> Result<StepEnd> {
+        let said = messages::take(&self.name);
+        let said = if said.is_empty() { String::new() } else { format!(": {said}") };
+        let who = self.who();
+        let discard =
+            |message: String| Err(Error::new(ErrorKind::Discard { element: self.name.clone(), time: t, message }));
+        match self.inst.terminated() {
+            Ok(true) => match self.inst.last_successful_time() {
+                Ok(tl) if tl.is_finite() => Ok(StepEnd::Terminated(tl)),
+                Ok(tl) => {
+                    discard(format!("{who}: asked to terminate at t = {t} s, but its fmi2LastSuccessfulTime is {tl}{said}"))
+                }
+                Err(e) => discard(format!(
+                    "{who}: asked to terminate at t = {t} s, but fmi2GetRealStatus(fmi2LastSuccessfulTime) returned {e}{said}"
+                )),
+            },
+            Ok(false) => {
+                let last = match self.inst.last_successful_time() {
+                    Ok(tl) => format!(", fmi2LastSuccessfulTime = {tl} s"),
+                    Err(_) => String::new(),
+                };
+                discard(format!(
+                    "{who}: fmi2DoStep from t = {t} s by h = {h} s returned fmi2Discard without asking to terminate \
+                     (fmi2Terminated = false{last}): the FMU could not do this step, and this fixed-step master does \
+                     not retry it with a smaller one; the results end at t = {t} s{said}"
+                ))
+            }
+            Err(e) => discard(format!(
+                "{who}: fmi2DoStep at t = {t} s returned fmi2Discard, and fmi2GetBooleanStatus(fmi2Terminated) \
+                 returned {e}{said}"
+            )),
+        }
+    }
+}
+
+// The master is generic over `Instance`, so it is compiled in the crate that uses it;
+// the per-step calls below are `#[inline]` so that they are inlined there as they were
+// when master and importer were one crate (without it: 39 more instructions per
+// communication point of the coupled system, counted with callgrind).
+impl Instance for Slave<'_> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn variables(&self) -> &[Var] {
+        &self.fmu.vars
+    }
+    fn var(&self, name: &str) -> Result<&Var> {
+        self.fmu.var(name)
+    }
+
+    #[inline]
+    fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
+        let r = self.inst.get_real(vrs, out);
+        self.check("fmi2GetReal", r)
+    }
+    #[inline]
+    fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
+        let r = self.inst.get_integer(vrs, out);
+        self.check("fmi2GetInteger", r)
+    }
+    #[inline]
+    fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
+        let r = self.inst.get_boolean(vrs, out);
+        self.check("fmi2GetBoolean", r)
+    }
+    fn get_string(&mut self, vrs: &[u32], out: &mut [String]) -> Result<()> {
+        let mut buf = vec![CString::default(); vrs.len()];
+        let r = self.inst.get_string(vrs, &mut buf);
+        self.check("fmi2GetString", r.map(|_| Fmi2Res::OK))?;
+        for (o, c) in out.iter_mut().zip(buf) {
+            *o = c.to_string_lossy().into_owned();
+        }
+        Ok(())
+    }
+    #[inline]
+    fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
+        let r = self.inst.set_real(vrs, values);
+        self.check("setting the inputs", r)
+    }
+    #[inline]
+    fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
+        let r = self.inst.set_integer(vrs, values);
+        self.check("setting the inputs", r)
+    }
+    #[inline]
+    fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
+        let r = self.inst.set_boolean(vrs, values);
+        self.check("setting the inputs", r)
+    }
+    fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Result<()> {
+        let mut c = Vec::with_capacity(values.len());
+        for v in values {
+            c.push(CString::new(*v).map_err(|_| {
+                Error::new(ErrorKind::Settable(format!(
+                    "{}: a String value for value reference {vrs:?} contains a NUL character",
+                    self.name
+                )))
+            })?);
+        }
+        let r = self.inst.set_string(vrs, &c);
+        self.check("setting the inputs", r.map(|_| Fmi2Res::OK))
+    }
+
+    /// One value, its errors naming the variable.
+    fn set(&mut self, var: &Var, value: &Value) -> Result<()> {
+        let vr = [var.vr];
+        let r = match scalar(&self.name, var, value)? {
+            Scalar::String(text) => {
+                let c = CString::new(text).map_err(|_| {
+                    Error::new(ErrorKind::Settable(format!(
+                        "{}: the value for {} contains a NUL character",
+                        self.name, var.name
+                    )))
+                })?;
+                self.inst.set_string(&vr, &[c]).map(|_| Fmi2Res::OK)
+            }
+            Scalar::Real(x) => self.inst.set_real(&vr, &[x]),
+            Scalar::Integer(i) => self.inst.set_integer(&vr, &[i]),
+            Scalar::Boolean(b) => self.inst.set_boolean(&vr, &[b as i32]),
+        };
+        self.check_with(|| format!("setting '{}'", var.name), r)
+    }
+
+    fn setup(&mut self, start: f64, stop: f64) -> Result<()> {
+        let r = self.inst.setup_experiment(None, start, Some(stop));
+        self.check("fmi2SetupExperiment", r)?;
+        let r = Common::enter_initialization_mode(&mut self.inst);
+        self.check("fmi2EnterInitializationMode", r)
+    }
+
+    fn exit_init(&mut self) -> Result<()> {
+        let r = Common::exit_initialization_mode(&mut self.inst);
+        self.check("fmi2ExitInitializationMode", r)
+    }
+
+    /// One communication step. FMI 2.0 §4.2.3: `fmi2Discard` with
+    /// `fmi2GetBooleanStatus(fmi2Terminated)` true is the FMU asking to end the
+    /// simulation at `fmi2GetRealStatus(fmi2LastSuccessfulTime)`; a Discard without it
+    /// means the FMU could not do this step, which a fixed-step master cannot retry
+    /// with a smaller one; `fmi2Pending` (an asynchronous step) is not supported.
+    #[inline]
+    fn do_step(&mut self, t: f64, h: f64) -> Result<StepEnd> {
+        // The `fmi` crate knows fmi2OK…fmi2Fatal only: on fmi2Pending (or a status
+        // FMI 2.0 does not define) it panics, which is caught here and reported.
+        let inst = &mut self.inst;
+        match messages::quietly(|| inst.do_step(t, h, true)) {
+            Ok(Ok(Fmi2Res::Pending)) | Err(()) => Err(Error::new(ErrorKind::Status {
+                element: self.name.clone(),
+                call: format!("fmi2DoStep at t = {t} s"),
+                status: "fmi2Pending".into(),
+                message: format!(
+                    "{}: fmi2DoStep at t = {t} s returned fmi2Pending (or a status FMI 2.0 does not define): \
+                     this master does not run steps asynchronously (canRunAsynchronuously is not supported)",
+                    self.who()
+                ),
+            })),
+            Ok(Ok(_)) => Ok(StepEnd::Done),
+            Ok(Err(Fmi2Error::Discard)) => self.discarded(t, h),
+            Ok(Err(e)) => Err(self.fail(&format!("fmi2DoStep at t = {t} s"), e)),
+        }
+    }
+
+    fn terminate(&mut self) -> Result<()> {
+        let r = Common::terminate(&mut self.inst);
+        self.check("fmi2Terminate", r)
+    }
+}
