@@ -13,7 +13,7 @@ command -v cargo >/dev/null || { echo "setup: cargo not found: install Rust (rus
 fail() { echo "setup: $*" >&2; exit 1; }
 
 # fmi-sys generates the FMI 2.0 bindings with bindgen, which needs libclang. The
-# platforms every .fmu carries (tools/src/platforms.rs): win64 links with MinGW-w64 and
+# platforms every .fmu carries (tools/bogie/src/platforms.rs): win64 links with MinGW-w64 and
 # is tested under Wine; the binaries are inspected with binutils' objdump (ELF, PE) and
 # llvm-objdump (Mach-O).
 missing=()
