@@ -13,6 +13,9 @@
 //!   message naming the function, and changes nothing (setters are all-or-nothing);
 //! - instances own all their data: there is no global mutable state, so any number of
 //!   instances may live in any number of threads.
+//!
+//! It may not hold model words (no bogie, no detector): what a model is comes from its
+//! [`ModelInfo`] and its [`Model`] implementation.
 
 #![deny(unsafe_op_in_unsafe_fn, clippy::missing_safety_doc)]
 

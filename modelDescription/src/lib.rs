@@ -5,6 +5,9 @@
 //! variability, unit, start value and range. The FMU crates read them at build time
 //! (feature `parse`, [`codegen`]) into `static` tables of the types below, so the binary
 //! and the XML shipped next to it cannot drift apart.
+//!
+//! No FMI API here (no C types, no instance life cycle): the model cores use this crate
+//! for their generated interface, the plumbing and the importer for the schema.
 
 use std::borrow::Cow;
 

@@ -375,7 +375,7 @@ fn fmu_at_2048_hz_agrees_with_fine_steps() {
 /// replaced, and this holds it to that. The values were recorded with the plain
 /// point-at-a-time code paths; the computation is IEEE basic operations and the
 /// pure-Rust libm only, so they are the same on every x86-64 machine and C library
-/// (linux64, win64, darwin64). Re-pinned once (issue 13) when `Complex::norm` (the
+/// (linux64, win64, darwin64). Re-pinned once, when `Complex::norm` (the
 /// platform's `hypot`) became `libm::hypot` in the modal basis and this test's own
 /// external track became `libm::sin`/`cos`: those primitives differ from glibc 2.36's
 /// by at most 1 ulp (4 of 48 eigenvalue moduli, 1231 of 40 000 sines and cosines), and

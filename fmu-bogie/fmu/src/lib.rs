@@ -87,11 +87,35 @@ impl Model for BogieTrack {
         Ok(())
     }
 
+    /// Layout 1: z, s, F_s; then ξ, its sub-step (0 for none) and hold input; the
+    /// coordinates tag last.
+    const STATE_LAYOUT: u8 = 1;
+
+    fn layout_name(layout: u8) -> String {
+        match layout {
+            0 => "layout 0 (z, s, F_s[, ξ, sub-step, hold input], tag: before the version byte)".into(),
+            1 => "layout 1 (z, s, F_s, ξ, sub-step, hold input, tag)".into(),
+            n => format!("layout {n} (of a newer binary)"),
+        }
+    }
+
+    /// Layout 0, the states saved before the version byte: the same fields as layout 1,
+    /// or, from before ξ, z, s, F_s and the tag only (then ξ = z, re-based on the next
+    /// step), told apart by their length.
+    fn load_layout(&mut self, layout: u8, r: &mut Reader) -> Result<(), String> {
+        match layout {
+            0 => self.read(r, true),
+            1 => self.read(r, false),
+            _ => Err(format!(
+                "the model state of BogieTrack is in {}; this binary reads {} and {}",
+                Self::layout_name(layout),
+                Self::layout_name(1),
+                Self::layout_name(0)
+            )),
+        }
+    }
+
     fn save(&self, w: &mut Writer) {
-        // z, s, F_s; then ξ, its sub-step (0 for none) and hold input; the coordinates
-        // tag last. A state of the layout before ξ (z, s, F_s, tag) still loads (ξ = z,
-        // re-based on the next step); one without the tag is one byte shorter and is
-        // refused.
         let st = self.0.save();
         w.f64s(&st.z);
         w.f64(st.s);
@@ -103,11 +127,18 @@ impl Model for BogieTrack {
     }
 
     fn load(&mut self, r: &mut Reader) -> Result<(), String> {
+        self.read(r, false)
+    }
+}
+
+impl BogieTrack {
+    /// Reads a saved state; `before_xi` accepts the layout without ξ (z, s, F_s, tag).
+    fn read(&mut self, r: &mut Reader, before_xi: bool) -> Result<(), String> {
         let mut st = SavedState::default();
         r.f64s_into(&mut st.z, "state z")?;
         st.s = r.finite("distance run")?;
         st.f_s = r.finite("F_s of the reference equilibrium")?;
-        if r.remaining() == 1 {
+        if before_xi && r.remaining() == 1 {
             st.xi = st.z;
         } else {
             r.f64s_into(&mut st.xi, "state xi")?;
@@ -117,13 +148,11 @@ impl Model for BogieTrack {
         st.tag = r.u8()?;
         self.0.load(&st)
     }
-}
 
-fmi2_slave::export_fmi2!(crate::BogieTrack);
-
-impl BogieTrack {
     /// The model inside.
     pub fn core(&self) -> &bogie_core::BogieTrack {
         &self.0
     }
 }
+
+fmi2_slave::export_fmi2!(crate::BogieTrack);

@@ -41,10 +41,21 @@ fn saved_state_continues_bit_for_bit_and_the_previous_layout_loads() {
     old.f64(r.f64().unwrap());
     old.f64(r.f64().unwrap());
     old.u8(*w.buf.last().unwrap());
+    // Layout 1 (the version byte says so) is read strictly: the short layout is refused.
+    assert_eq!(<BogieTrack as Model>::STATE_LAYOUT, 1);
+    let mut strict = BogieTrack::new(&store, &log).unwrap();
+    assert!(strict.load_layout(1, &mut Reader::new(&old.buf)).is_err());
+    // Layout 0 (before the version byte) reads both of its forms.
+    let mut same = BogieTrack::new(&store, &log).unwrap();
+    same.load_layout(0, &mut Reader::new(&w.buf)).unwrap();
+    assert_eq!(same.core().save(), m.core().save());
     let mut legacy = BogieTrack::new(&store, &log).unwrap();
     let mut r = Reader::new(&old.buf);
-    legacy.load(&mut r).unwrap();
+    legacy.load_layout(0, &mut r).unwrap();
     r.end().unwrap();
+    // A newer binary's layout is refused by name.
+    let e = BogieTrack::new(&store, &log).unwrap().load_layout(2, &mut Reader::new(&w.buf)).unwrap_err();
+    assert!(e.contains("layout 2 (of a newer binary)") && e.contains("layout 1 ("), "{e}");
     assert!((legacy.core().state() - m.core().state()).amax() <= 1e-15 * m.core().state().amax());
     let (mut s1, mut s2, mut s3) = (store.clone(), store.clone(), store.clone());
     let mut worst = 0.0f64;

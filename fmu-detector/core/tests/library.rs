@@ -259,7 +259,7 @@ fn shipped_references_fit_the_defaults_and_cover_the_speeds() {
     }
 }
 
-/// Outputs of the full-rate detector before the products were decimated (issue 6),
+/// Outputs of the full-rate detector before the products were decimated,
 /// recorded from that version: (sample index, [ccc, tau, ccc_peak, tau_peak, rms1,
 /// rms2, asym]) for every valid window of `golden_run`.
 const FULL_RATE_GOLDEN: &[(usize, [f64; 7])] = &[

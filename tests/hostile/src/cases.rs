@@ -589,7 +589,7 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
     cx.out
 }
 
-/// The step arithmetic of other masters (issue 12), for an FMU with the detector's
+/// The step arithmetic of other masters, for an FMU with the detector's
 /// names: 12 s of a test signal at V = 137 km/h in each schedule; none may give an
 /// error, and once a window is valid no later step may reset `valid`.
 fn step_schedules(cx: &mut Ctx) {

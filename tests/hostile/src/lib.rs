@@ -1,4 +1,4 @@
-//! Hostile-caller suite for the project's FMUs (issue 5).
+//! Hostile-caller suite for the project's FMUs.
 //!
 //! Everything here drives the *packed* binaries: every `*.fmu` in the FMU folder
 //! (`FMU_DIR`, default `<target>/fmu`) is unzipped, its `binaries/linux64/*.so`

@@ -1,4 +1,4 @@
-//! The preallocated chunk scratch of `TrackReader` (issue 5: no allocation in the
+//! The preallocated chunk scratch of `TrackReader` (no allocation in the
 //! step) gives the same bits as the original algorithm, which allocated its phasor
 //! vectors for every chunk. The original chunk fill is re-implemented here from the
 //! public fields of the track, operation for operation.
@@ -9,7 +9,7 @@ use std::sync::Arc;
 const CHUNK: usize = 1024;
 const RESYNC: usize = 256;
 
-/// The original `Components::fill` + `Track::fill_chunk` (before issue 5).
+/// The original `Components::fill` + `Track::fill_chunk` (the allocating version).
 fn reference_chunk(t: &Track, chunk: usize) -> Vec<[f64; 2]> {
     let c = &t.components;
     let n = c.omega.len();

@@ -6,6 +6,10 @@
 //! - `bogie run` runs any FMI 2.0 Co-Simulation FMU on its own;
 //! - `bogie calibrate` writes a detector reference for the user's vehicle;
 //! - `bogie study`, `bogie detect`, `bogie paper`, `bogie bench`.
+//!
+//! It runs FMUs through `cosim` (the importer and master), and the models in process
+//! through `bogie-core` and `detector-core`; it links neither FMU binary, so no `fmi2*`
+//! symbol is in it.
 
 mod bench;
 mod calibrate;
