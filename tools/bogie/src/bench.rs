@@ -62,6 +62,13 @@ struct Row {
 }
 
 impl Row {
+    /// A row of `samples` samples over `sim` simulated seconds per run, timed by the best
+    /// (wall, CPU) of `times`.
+    fn timed(name: impl Into<String>, sim: f64, samples: f64, times: &[(f64, f64)], note: impl Into<String>) -> Row {
+        let (wall_s, cpu_s) = bests(times);
+        Row { name: name.into(), sim_s: sim, samples, wall_s, cpu_s, note: note.into(), ..Default::default() }
+    }
+
     fn ns_per_sample(&self) -> f64 {
         self.wall_s / self.samples * 1e9
     }
@@ -270,15 +277,7 @@ fn row_bogie(dir: &Path, p: &Plan, set_v: bool) -> Result<Row> {
     } else {
         ("bogie-2048-noset", "doStep, get a_b1 a_b2 (V unchanged)")
     };
-    Ok(Row {
-        name: name.into(),
-        sim_s: sim,
-        samples: n as f64,
-        wall_s: bests(&times).0,
-        cpu_s: bests(&times).1,
-        note: note.into(),
-        ..Default::default()
-    })
+    Ok(Row::timed(name, sim, n as f64, &times, note))
 }
 
 /// BogieTrack alone, one doStep over the whole run (internal sub-steps only).
@@ -295,15 +294,7 @@ fn row_bogie_big(dir: &Path, p: &Plan) -> Result<Row> {
         ok(b.get_real(&[a1], &mut out), "get a_b1")?;
         times.push(t0.stop());
     }
-    Ok(Row {
-        name: "bogie-1step".into(),
-        sim_s: sim,
-        samples: sim / H,
-        wall_s: bests(&times).0,
-        cpu_s: bests(&times).1,
-        note: "sub-steps of 1/2048 s".into(),
-        ..Default::default()
-    })
+    Ok(Row::timed("bogie-1step", sim, sim / H, &times, "sub-steps of 1/2048 s"))
 }
 
 /// The detector's variables the master uses.
@@ -386,15 +377,7 @@ fn row_coupled(dir: &Path, p: &Plan, sim: f64, csv: bool) -> Result<Row> {
     } else {
         "bogie master, exchange only (init included)".to_string()
     };
-    Ok(Row {
-        name,
-        sim_s: sim,
-        samples: sim / H,
-        wall_s: bests(&times).0,
-        cpu_s: bests(&times).1,
-        note,
-        ..Default::default()
-    })
+    Ok(Row::timed(name, sim, sim / H, &times, note))
 }
 
 /// The same exchange as a minimal hand-written loop on the C API (no master
@@ -426,15 +409,7 @@ fn row_coupled_loop(dir: &Path, p: &Plan) -> Result<Row> {
         times.push(t0.stop());
         std::hint::black_box(ccc);
     }
-    Ok(Row {
-        name: "coupled-loop-20s".into(),
-        sim_s: sim,
-        samples: n as f64,
-        wall_s: bests(&times).0,
-        cpu_s: bests(&times).1,
-        note: "minimal C-API loop, no master".into(),
-        ..Default::default()
-    })
+    Ok(Row::timed("coupled-loop-20s", sim, n as f64, &times, "minimal C-API loop, no master"))
 }
 
 /// CccDetector alone: recorded accelerations in, per sample set a1, a2, V, doStep,
@@ -468,15 +443,7 @@ fn row_detector(dir: &Path, p: &Plan, name: &str, params: &[(&str, f64)]) -> Res
         times.push(t0.stop());
     }
     let note = params.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ");
-    Ok(Row {
-        name: name.into(),
-        sim_s: sim,
-        samples: n as f64,
-        wall_s: bests(&times).0,
-        cpu_s: bests(&times).1,
-        note,
-        ..Default::default()
-    })
+    Ok(Row::timed(name, sim, n as f64, &times, note))
 }
 
 // ---- sweeps ----------------------------------------------------------------------
