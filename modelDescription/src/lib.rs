@@ -15,7 +15,7 @@ use std::borrow::Cow;
 mod parse;
 mod store;
 #[cfg(feature = "parse")]
-pub use parse::{codegen, ModelDescription, ParseError};
+pub use parse::{codegen, codegen_model_info, ModelDescription, ParseError};
 pub use store::Store;
 
 pub type Str = Cow<'static, str>;
@@ -73,6 +73,7 @@ pub enum Value {
 }
 
 impl Value {
+    #[inline]
     pub fn ty(&self) -> VarType {
         match self {
             Value::Real(_) => VarType::Real,

@@ -337,6 +337,46 @@ pub fn codegen(xml: &str) -> Result<String, ParseError> {
         }
     }
     let mi = md.cs_model_identifier.clone().ok_or_else(|| ParseError("no CoSimulation element".into()))?;
+    let mut s = model_info(&md, &mi);
+    let _ = writeln!(s, "/// Value references, one constant per variable (`track.seed` → `TRACK_SEED`).");
+    let _ = writeln!(s, "#[allow(dead_code)]");
+    let _ = writeln!(s, "pub mod vr {{");
+    for v in &md.variables {
+        let _ = writeln!(s, "    /// `{}`: {}", v.name, v.description);
+        let _ = writeln!(s, "    pub const {}: u32 = {};", const_name(&v.name), v.value_reference);
+    }
+    let _ = writeln!(s, "}}");
+    let _ = writeln!(s, "/// Start values from the model description, one typed constant per variable that has one");
+    let _ = writeln!(s, "/// (the defaults of the model code: the XML is their one source).");
+    let _ = writeln!(s, "#[allow(dead_code)]");
+    let _ = writeln!(s, "pub mod start {{");
+    for v in &md.variables {
+        let (ty, value) = match &v.start {
+            None => continue,
+            Some(Start::Real(x)) => ("f64", format!("{x:?}")),
+            Some(Start::Integer(i)) => ("i32", i.to_string()),
+            Some(Start::Boolean(b)) => ("bool", b.to_string()),
+            Some(Start::String(t)) => ("&str", format!("{t:?}")),
+        };
+        let _ = writeln!(s, "    /// `{}`", v.name);
+        let _ = writeln!(s, "    pub const {}: {ty} = {value};", const_name(&v.name));
+    }
+    let _ = writeln!(s, "}}");
+    interface(&mut s, &md);
+    Ok(s)
+}
+
+/// Rust source with `pub static MODEL: ModelInfo` (and its variables table) only: for an
+/// FMU adapter crate, so that the plumbing monomorphised there reads a static of its own
+/// crate (the optimiser folds its constant parts; across crates it cannot).
+pub fn codegen_model_info(xml: &str) -> Result<String, ParseError> {
+    let md = ModelDescription::parse(xml)?;
+    md.check()?;
+    let mi = md.cs_model_identifier.clone().ok_or_else(|| ParseError("no CoSimulation element".into()))?;
+    Ok(model_info(&md, &mi))
+}
+
+fn model_info(md: &ModelDescription, mi: &str) -> String {
     let lit = |s: &str| format!("{s:?}");
     let cow = |s: &str| format!("::std::borrow::Cow::Borrowed({s:?})");
     let opt_f = |v: Option<f64>| match v {
@@ -348,7 +388,7 @@ pub fn codegen(xml: &str) -> Result<String, ParseError> {
     let _ = writeln!(s, "use ::model_description::*;");
     let _ = writeln!(s, "pub static MODEL: ModelInfo = ModelInfo {{");
     let _ = writeln!(s, "    model_name: {},", lit(&md.model_name));
-    let _ = writeln!(s, "    model_identifier: {},", lit(&mi));
+    let _ = writeln!(s, "    model_identifier: {},", lit(mi));
     let _ = writeln!(s, "    guid: {},", lit(&md.guid));
     let cats: Vec<String> = md.log_categories.iter().map(|c| lit(c)).collect();
     let _ = writeln!(s, "    log_categories: &[{}],", cats.join(", "));
@@ -386,32 +426,7 @@ pub fn codegen(xml: &str) -> Result<String, ParseError> {
         );
     }
     let _ = writeln!(s, "];");
-    let _ = writeln!(s, "/// Value references, one constant per variable (`track.seed` → `TRACK_SEED`).");
-    let _ = writeln!(s, "#[allow(dead_code)]");
-    let _ = writeln!(s, "pub mod vr {{");
-    for v in &md.variables {
-        let _ = writeln!(s, "    /// `{}`: {}", v.name, v.description);
-        let _ = writeln!(s, "    pub const {}: u32 = {};", const_name(&v.name), v.value_reference);
-    }
-    let _ = writeln!(s, "}}");
-    let _ = writeln!(s, "/// Start values from the model description, one typed constant per variable that has one");
-    let _ = writeln!(s, "/// (the defaults of the model code: the XML is their one source).");
-    let _ = writeln!(s, "#[allow(dead_code)]");
-    let _ = writeln!(s, "pub mod start {{");
-    for v in &md.variables {
-        let (ty, value) = match &v.start {
-            None => continue,
-            Some(Start::Real(x)) => ("f64", format!("{x:?}")),
-            Some(Start::Integer(i)) => ("i32", i.to_string()),
-            Some(Start::Boolean(b)) => ("bool", b.to_string()),
-            Some(Start::String(t)) => ("&str", format!("{t:?}")),
-        };
-        let _ = writeln!(s, "    /// `{}`", v.name);
-        let _ = writeln!(s, "    pub const {}: {ty} = {value};", const_name(&v.name));
-    }
-    let _ = writeln!(s, "}}");
-    interface(&mut s, &md);
-    Ok(s)
+    s
 }
 
 /// The field name of a variable in the generated structs: its name with every character

@@ -31,19 +31,23 @@ impl Store {
         Store { info, values }
     }
 
+    #[inline]
     pub fn info(&self) -> &'static ModelInfo {
         self.info
     }
 
+    #[inline]
     pub fn values(&self) -> &[Value] {
         &self.values
     }
 
+    #[inline]
     pub fn get(&self, vr: u32) -> Option<&Value> {
         self.info.index_of(vr).map(|i| &self.values[i])
     }
 
     /// A Real by value reference (NaN if `vr` is not a Real: generated constants are).
+    #[inline]
     pub fn real(&self, vr: u32) -> f64 {
         match self.values.get(vr as usize) {
             Some(Value::Real(x)) => *x,
@@ -51,6 +55,7 @@ impl Store {
         }
     }
 
+    #[inline]
     pub fn integer(&self, vr: u32) -> i32 {
         match self.values.get(vr as usize) {
             Some(Value::Integer(i)) => *i,
@@ -58,23 +63,27 @@ impl Store {
         }
     }
 
+    #[inline]
     pub fn boolean(&self, vr: u32) -> bool {
         matches!(self.values.get(vr as usize), Some(Value::Boolean(true)))
     }
 
     /// Writes a Real output (no checks: for the model's own outputs).
+    #[inline]
     pub fn set_real(&mut self, vr: u32, x: f64) {
         if let Some(Value::Real(slot)) = self.values.get_mut(vr as usize) {
             *slot = x;
         }
     }
 
+    #[inline]
     pub fn set_integer(&mut self, vr: u32, i: i32) {
         if let Some(Value::Integer(slot)) = self.values.get_mut(vr as usize) {
             *slot = i;
         }
     }
 
+    #[inline]
     pub fn set_boolean(&mut self, vr: u32, b: bool) {
         if let Some(Value::Boolean(slot)) = self.values.get_mut(vr as usize) {
             *slot = b;
@@ -82,6 +91,7 @@ impl Store {
     }
 
     /// A String by value reference ("" if `vr` is not a String).
+    #[inline]
     pub fn string(&self, vr: u32) -> &str {
         match self.values.get(vr as usize) {
             Some(Value::String(s)) => s,
@@ -90,6 +100,7 @@ impl Store {
     }
 
     /// Writes a String output (no checks: for the model's own outputs).
+    #[inline]
     pub fn set_string(&mut self, vr: u32, text: &str) {
         if let Some(Value::String(slot)) = self.values.get_mut(vr as usize) {
             if slot != text {
@@ -101,6 +112,7 @@ impl Store {
 
     /// Replaces a value of the same type (the caller checked it; for the FMI plumbing).
     #[doc(hidden)]
+    #[inline]
     pub fn put(&mut self, index: usize, v: Value) {
         self.values[index] = v;
     }

@@ -748,6 +748,7 @@ impl BogieTrack {
 
     /// Advances the model by one communication step `h` (s) under the inputs `inp`,
     /// held over the step: ⌈h / [`H_MAX`]⌉ exact sub-steps.
+    #[inline]
     pub fn step(&mut self, inp: &Inputs, h: f64) -> Result<(), String> {
         let v = inp.V;
         let (n, hs) = if h.to_bits() == self.last_h.0 {

@@ -5,13 +5,22 @@
 //! is written and read field by field. No physics here, and no FMI mechanics either:
 //! those are in `fmi2-slave`.
 
-use bogie_core::variables::{vr, Inputs, Params, MODEL};
+use bogie_core::variables::{vr, Inputs, Params};
 use bogie_core::SavedState;
 use fmi2_slave::{Logger, Model, ModelInfo, Reader, Store, Value, Writer};
 
 /// Outputs of [`bogie_core::BogieTrack::measured`]: a master reading only these (the
 /// usual a_b1, a_b2) gets them without the full output computation.
 const MEASURED: [u32; 5] = [vr::A_B1, vr::A_B2, vr::ETA1, vr::ETA2, vr::X];
+
+/// The `MODEL` static, generated here from the same XML as `bogie_core::variables`: the
+/// plumbing monomorphised in this crate reads it on every call, and a static of the same
+/// crate is one the optimiser can fold (measured: 10 % of the instructions of a set V,
+/// doStep, get a_b1 a_b2 cycle with the static in bogie-core).
+mod model_info {
+    include!(concat!(env!("OUT_DIR"), "/model_info.rs"));
+}
+use model_info::MODEL;
 
 #[derive(Clone)]
 pub struct BogieTrack(bogie_core::BogieTrack);
@@ -42,7 +51,7 @@ impl Model for BogieTrack {
     }
 
     fn outputs(&mut self, store: &mut Store) {
-        self.0.outputs(&Inputs::from_store(store)).write(store);
+        self.0.outputs(&self.inputs(store)).write(store);
     }
 
     const LAZY_OUTPUTS: bool = true;
@@ -52,7 +61,7 @@ impl Model for BogieTrack {
             self.outputs(store);
             return true;
         }
-        let m = self.0.measured(&Inputs::from_store(store));
+        let m = self.0.measured(&self.inputs(store));
         store.set_real(vr::A_B1, m.a_b1);
         store.set_real(vr::A_B2, m.a_b2);
         store.set_real(vr::ETA1, m.eta1);
@@ -73,7 +82,7 @@ impl Model for BogieTrack {
     }
 
     fn step(&mut self, store: &Store, _t: f64, h: f64, _log: &Logger) -> Result<(), String> {
-        self.0.step(&Inputs::from_store(store), h)
+        self.0.step(&self.inputs(store), h)
     }
 
     fn check_input(vr_: u32, value: &Value) -> Result<(), String> {
@@ -147,6 +156,20 @@ impl BogieTrack {
         }
         st.tag = r.u8()?;
         self.0.load(&st)
+    }
+
+    /// The inputs in `store`; eta1_ext and eta2_ext only when the track is external (else
+    /// the model does not read them: two loads fewer on every call, measured).
+    #[inline(always)]
+    fn inputs(&self, store: &Store) -> Inputs {
+        let external = self.0.track().is_none();
+        let ext = |v| if external { store.real(v) } else { 0.0 };
+        Inputs {
+            V: store.real(vr::V),
+            F_s: store.real(vr::F_S),
+            eta1_ext: ext(vr::ETA1_EXT),
+            eta2_ext: ext(vr::ETA2_EXT),
+        }
     }
 
     /// The model inside.

@@ -12,7 +12,7 @@
 
 use detector_core::grid::{Grid, MAX_SAMPLES_PER_STEP};
 use detector_core::reference::{Reference, Source, SHIPPED, SHIPPED_FILTER_OFF};
-use detector_core::variables::{vr, MODEL};
+use detector_core::variables::vr;
 use detector_core::{Config, Detector};
 use fmi2_slave::{Logger, Model, ModelInfo, Reader, Store, Value, Writer};
 use model_description::Causality;
@@ -90,6 +90,14 @@ pub fn choose_reference(param: &str, cfg: &Config, resources: Option<&Path>) -> 
         }),
     }
 }
+
+/// The `MODEL` static, generated here from the same XML as `detector_core::variables`:
+/// the plumbing monomorphised in this crate reads it on every call, and a static of the
+/// same crate is one the optimiser can fold.
+mod model_info {
+    include!(concat!(env!("OUT_DIR"), "/model_info.rs"));
+}
+use model_info::MODEL;
 
 #[derive(Clone)]
 pub struct CccDetector {
