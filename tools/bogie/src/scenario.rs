@@ -168,22 +168,14 @@ impl Setup {
     /// setup's.
     pub fn bogie_params(&self) -> Params {
         let mut p = Params::DEFAULT;
-        for (name, x) in &self.bogie {
-            if let Some(v) = bogie_core::variables::MODEL.by_name(name) {
-                p.set_number(v.value_reference, *x);
-            }
-        }
+        by_reference(&bogie_core::variables::MODEL, &self.bogie, |vr, x| p.set_number(vr, x));
         p
     }
 
     /// The BogieTrack inputs: their start values, then the setup's (`bogie.F_s=…`).
     pub fn bogie_inputs(&self) -> Inputs {
         let mut inp = Inputs::DEFAULT;
-        for (name, x) in &self.bogie {
-            if let Some(v) = bogie_core::variables::MODEL.by_name(name) {
-                inp.set_number(v.value_reference, *x);
-            }
-        }
+        by_reference(&bogie_core::variables::MODEL, &self.bogie, |vr, x| inp.set_number(vr, x));
         inp
     }
 
@@ -195,23 +187,20 @@ impl Setup {
         store
     }
 
-    /// The CccDetector store (the defaults are the XML start values), with
-    /// `wheelbase = 2·bogie.a_b` unless the setup sets it.
-    pub fn detector_store(&self) -> Store {
-        let info = &detector_core::variables::MODEL;
-        let mut store = Store::from_start(info);
+    /// The CccDetector parameters: their start values, `wheelbase = 2·bogie.a_b` unless
+    /// the setup sets it, then the setup's.
+    pub fn detector_params(&self) -> detector_core::Params {
+        let mut p = detector_core::Params::DEFAULT;
         if let Some(a_b) = self.bogie_value("a_b") {
-            put(&mut store, info, "wheelbase", 2.0 * a_b);
+            p.wheelbase = 2.0 * a_b;
         }
-        for (name, x) in &self.detector {
-            put(&mut store, info, name, *x);
-        }
-        store
+        by_reference(&detector_core::variables::MODEL, &self.detector, |vr, x| p.set_number(vr, x));
+        p
     }
 
     /// The detector configuration (checked).
     pub fn detector_config(&self) -> Result<Config> {
-        let cfg = detector_core::Config::from_store(&self.detector_store());
+        let cfg = Config::of(&self.detector_params());
         let p = cfg.validate();
         if !p.is_empty() {
             bail!("detector parameters: {}", p.join("; "));
@@ -234,14 +223,11 @@ impl Setup {
     }
 }
 
-fn put(store: &mut Store, info: &ModelInfo, name: &str, x: f64) {
-    if let Some(v) = info.by_name(name) {
-        let vr = v.value_reference;
-        match v.ty {
-            VarType::Real => store.set_real(vr, x),
-            VarType::Integer => store.set_integer(vr, x as i32),
-            VarType::Boolean => store.set_boolean(vr, x != 0.0),
-            VarType::String => {}
+/// Calls `set(value reference, x)` for each (name, x) of `values` that `info` has.
+fn by_reference(info: &ModelInfo, values: &[(String, f64)], mut set: impl FnMut(u32, f64) -> bool) {
+    for (name, x) in values {
+        if let Some(v) = info.by_name(name) {
+            set(v.value_reference, *x);
         }
     }
 }
