@@ -15,7 +15,7 @@ use std::borrow::Cow;
 mod parse;
 mod store;
 #[cfg(feature = "parse")]
-pub use parse::{codegen, codegen_model_info, ModelDescription, ParseError};
+pub use parse::{codegen, codegen_model_info, generate_into_out_dir, ModelDescription, ParseError};
 pub use store::Store;
 
 pub type Str = Cow<'static, str>;

@@ -366,6 +366,20 @@ pub fn codegen(xml: &str) -> Result<String, ParseError> {
     Ok(s)
 }
 
+/// The body of a build script: reads the model description at `xml` (relative to the
+/// crate's manifest folder), tells cargo to rerun when it changes, and writes
+/// `generate(xml)` to `$OUT_DIR/{out_file}`. Panics (failing the build) naming the file
+/// and the problem.
+pub fn generate_into_out_dir(xml: &str, out_file: &str, generate: fn(&str) -> Result<String, ParseError>) {
+    let dir = std::path::PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("CARGO_MANIFEST_DIR"));
+    let xml_path = dir.join(xml);
+    println!("cargo:rerun-if-changed={}", xml_path.display());
+    let text = std::fs::read_to_string(&xml_path).unwrap_or_else(|e| panic!("reading {}: {e}", xml_path.display()));
+    let code = generate(&text).unwrap_or_else(|e| panic!("{}: {e}", xml_path.display()));
+    let out = std::path::PathBuf::from(std::env::var("OUT_DIR").expect("OUT_DIR")).join(out_file);
+    std::fs::write(&out, code).unwrap_or_else(|e| panic!("writing {}: {e}", out.display()));
+}
+
 /// Rust source with `pub static MODEL: ModelInfo` (and its variables table) only: for an
 /// FMU adapter crate, so that the plumbing monomorphised there reads a static of its own
 /// crate (the optimiser folds its constant parts; across crates it cannot).
