@@ -18,7 +18,7 @@
 
 use crate::discrete::{g1_times, HoldInput, System, NW};
 use crate::dynamics::{self, idx, Bogie, Input, State, NQ};
-use crate::track::{hermite_and_slope, Track, TrackReader, TrackSpec};
+use crate::track::{grid_position, hermite_and_slope, Track, TrackReader, TrackSpec};
 use crate::variables::{Inputs, Outputs, Params};
 use std::sync::Arc;
 
@@ -139,20 +139,15 @@ fn same_bits<const N: usize>(a: &[f64; N], b: &[f64; N]) -> bool {
 }
 
 /// η(x) and dη/dx: [`TrackReader::eta_and_slope`], with its common case (x on the
-/// precomputed grid) inlined here; the same arithmetic, so the same bits (a test checks
-/// it). `pos as i64` is ⌊pos⌋ for 0 ≤ pos < 2⁶³ without a call to `floor` (x86-64 has no
-/// rounding instruction before SSE4.1; the reader's grid is far shorter).
+/// precomputed grid or in a chunk beyond L already computed) inlined here; the same
+/// arithmetic, so the same bits (a test checks it).
 #[inline(always)]
 fn eta_and_slope(r: &mut TrackReader, x: f64) -> (f64, f64) {
     if x > 0.0 {
         let track = &*r.track;
-        let dx = track.dx;
-        let g = track.grid();
-        let pos = x / dx;
-        let j = pos as i64 as usize;
-        if j + 1 < g.len() {
-            let t = pos - j as i64 as f64;
-            return hermite_and_slope(t, dx, track.inv_dx, g[j], g[j + 1]);
+        let (j, t) = grid_position(x / track.dx);
+        if let Some([g0, g1]) = r.cached_rows(j) {
+            return hermite_and_slope(t, track.dx, track.inv_dx, *g0, *g1);
         }
     }
     eta_and_slope_slow(r, x)
@@ -167,27 +162,26 @@ fn eta_and_slope_slow(r: &mut TrackReader, x: f64) -> (f64, f64) {
 /// (η₁', η₂')). The fast path of [`eta_and_slope`] in SSE2, each lane the scalar
 /// expression of [`hermite_and_slope`] in the same order, without fused operations:
 /// the same bits (a test checks it). ⌊pos⌋ by
-/// `cvttpd2dq`: exact for 0 ≤ pos < 2³¹, and 2³¹ (no grid is that long) otherwise.
+/// `cvttpd2dq`, exact for 0 ≤ pos < 2³¹ (farther, the axle by axle path).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn eta_pair(r: &mut TrackReader, x1: f64, x2: f64) -> (std::arch::x86_64::__m128d, std::arch::x86_64::__m128d) {
     use std::arch::x86_64::*;
     let track = &*r.track;
-    let g = track.grid();
-    // SAFETY: SSE2 is part of x86-64; the grid reads are at j, j + 1 < g.len() (checked),
-    // each of two f64 ([f64; 2] rows).
+    // SAFETY: SSE2 is part of x86-64; the row loads are of two f64 from [[f64; 2]; 2].
     unsafe {
         let x = _mm_set_pd(x2, x1);
         let dx = _mm_set1_pd(track.dx);
         let pos = _mm_div_pd(x, dx);
-        let positive = _mm_movemask_pd(_mm_cmpgt_pd(x, _mm_setzero_pd())) == 3;
+        // 0 < x and pos < 2³¹, where the truncation below is ⌊pos⌋.
+        let in_range = _mm_and_pd(_mm_cmpgt_pd(x, _mm_setzero_pd()), _mm_cmplt_pd(pos, _mm_set1_pd(2147483648.0)));
         let ji = _mm_cvttpd_epi32(pos);
         let jj = _mm_cvtsi128_si64(ji) as u64;
         let (j1, j2) = (jj as u32 as usize, (jj >> 32) as usize);
-        if positive && j1 + 1 < g.len() && j2 + 1 < g.len() {
+        if let (3, Some(r1), Some(r2)) = (_mm_movemask_pd(in_range), r.cached_rows(j1), r.cached_rows(j2)) {
             let t = _mm_sub_pd(pos, _mm_cvtepi32_pd(ji));
-            let row = |j: usize| _mm_loadu_pd(g.as_ptr().add(j) as *const f64);
-            let (a1, b1, a2, b2) = (row(j1), row(j1 + 1), row(j2), row(j2 + 1));
+            let row = |g: &[f64; 2]| _mm_loadu_pd(g.as_ptr());
+            let (a1, b1, a2, b2) = (row(&r1[0]), row(&r1[1]), row(&r2[0]), row(&r2[1]));
             let (g00, g01) = (_mm_unpacklo_pd(a1, a2), _mm_unpackhi_pd(a1, a2));
             let (g10, g11) = (_mm_unpacklo_pd(b1, b2), _mm_unpackhi_pd(b1, b2));
             let c = |v: f64| _mm_set1_pd(v);
@@ -210,7 +204,7 @@ fn eta_pair(r: &mut TrackReader, x1: f64, x2: f64) -> (std::arch::x86_64::__m128
     eta_pair_slow(r, x1, x2)
 }
 
-/// [`eta_pair`] through [`eta_and_slope`] axle by axle (x ≤ 0, beyond the base grid).
+/// [`eta_pair`] through [`eta_and_slope`] axle by axle (x ≤ 0, a chunk beyond L to compute).
 #[cfg(target_arch = "x86_64")]
 #[inline(never)]
 fn eta_pair_slow(r: &mut TrackReader, x1: f64, x2: f64) -> (std::arch::x86_64::__m128d, std::arch::x86_64::__m128d) {

@@ -700,28 +700,44 @@ impl TrackReader {
         }
     }
 
+    /// The grid rows (η, dη/dx) at points j and j + 1 if they are at hand, on the base
+    /// grid or in a chunk slot already computed; `None` if that chunk must be computed
+    /// first ([`TrackReader::rows`]). Nothing is computed here: the step's inlined fast path.
+    #[inline(always)]
+    pub fn cached_rows(&self, j: usize) -> Option<&[[f64; 2]; 2]> {
+        let nb = self.track.base_intervals();
+        let rows = if j < nb {
+            &self.track.base[j..j + 2]
+        } else {
+            let (c, i) = ((j - nb) / CHUNK, (j - nb) % CHUNK);
+            let slot = &self.slots[c % 2];
+            if slot.0 != c {
+                return None;
+            }
+            &slot.1[i..i + 2]
+        };
+        rows.try_into().ok()
+    }
+
+    /// The grid rows at points j and j + 1, computing their chunk beyond L if needed.
+    #[inline]
+    pub fn rows(&mut self, j: usize) -> [[f64; 2]; 2] {
+        if let Some(r) = self.cached_rows(j) {
+            return *r;
+        }
+        let nb = self.track.base_intervals();
+        let (c, i) = ((j - nb) / CHUNK, (j - nb) % CHUNK);
+        let slot = &mut self.slots[c % 2];
+        self.track.fill_chunk(c, &mut self.scratch, &mut slot.1);
+        slot.0 = c;
+        [slot.1[i], slot.1[i + 1]]
+    }
+
     /// The grid cell of x > 0: (fraction t in it, its end values).
     #[inline]
     fn cell(&mut self, x: f64) -> (f64, [f64; 2], [f64; 2]) {
-        let dx = self.track.dx;
-        let pos = x / dx;
-        let j = pos.floor();
-        let t = pos - j;
-        let j = j as usize;
-        let nb = self.track.base_intervals();
-        let (g0, g1) = if j < nb {
-            (self.track.base[j], self.track.base[j + 1])
-        } else {
-            let c = (j - nb) / CHUNK;
-            let i = (j - nb) % CHUNK;
-            let s = c % 2;
-            if self.slots[s].0 != c {
-                let slot = &mut self.slots[s];
-                self.track.fill_chunk(c, &mut self.scratch, &mut slot.1);
-                slot.0 = c;
-            }
-            (self.slots[s].1[i], self.slots[s].1[i + 1])
-        };
+        let (j, t) = grid_position(x / self.track.dx);
+        let [g0, g1] = self.rows(j);
         (t, g0, g1)
     }
 
@@ -744,6 +760,15 @@ impl TrackReader {
         let (t, g0, g1) = self.cell(x);
         hermite_and_slope(t, self.track.dx, self.track.inv_dx, g0, g1)
     }
+}
+
+/// The grid interval j = ⌊pos⌋ of pos = x/Δx > 0 and the fraction t = pos − j in it.
+/// Below 2⁶³ ⌊pos⌋ is `pos as i64` (a truncation, without a call to `floor`: x86-64
+/// has no rounding instruction before SSE4.1), the same value, so the same bits.
+#[inline(always)]
+pub(crate) fn grid_position(pos: f64) -> (usize, f64) {
+    let j = if pos < 9.2e18 { pos as i64 as f64 } else { pos.floor() };
+    (j as usize, pos - j)
 }
 
 /// Cubic Hermite interpolation on [x_j, x_j + Δx] at fraction t, from values and slopes.
@@ -846,6 +871,29 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The truncation in `grid_position` is ⌊pos⌋ wherever the readers can be: small,
+    /// on integers and next to them, and up to and past 2⁶³ (where it falls back to floor).
+    #[test]
+    fn grid_position_is_floor() {
+        let mut rng = ChaCha8Rng::from_seed([3; 32]);
+        let check = |pos: f64| {
+            let (j, t) = grid_position(pos);
+            assert_eq!((j, t.to_bits()), (pos.floor() as usize, (pos - pos.floor()).to_bits()), "pos {pos:e}");
+        };
+        for _ in 0..1_000_000 {
+            let w = rng.next_u64();
+            let e = (w >> 56) as i32 % 70 - 5;
+            check((1.0 + (w & ((1 << 52) - 1)) as f64 / (1u64 << 52) as f64) * 2f64.powi(e));
+        }
+        for j in [1.0f64, 2.0, 21333.0, 2147483647.0, 2147483648.0, 9.2e18, 2f64.powi(63), 2f64.powi(64), 1e300] {
+            for p in [j, f64::from_bits(j.to_bits() - 1), f64::from_bits(j.to_bits() + 1)] {
+                check(p);
+            }
+        }
+        check(f64::MIN_POSITIVE);
+        check(f64::INFINITY);
     }
 
     /// The re-synchronisation takes libm's `sincos` (one argument reduction): the
