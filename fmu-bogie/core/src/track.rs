@@ -341,10 +341,15 @@ impl Components {
             let i0 = (seg + l) * RESYNC;
             if i0 < len {
                 let x = x_start + i0 as f64 * dx;
-                for k in 0..n {
-                    let (sn, cs) = libm::sincos(self.omega[k] * x + self.phase[k]);
-                    re[k * L + l] = cs;
-                    im[k * L + l] = sn;
+                if std::is_x86_feature_detected!("avx") {
+                    // SAFETY: AVX is available (checked just above).
+                    unsafe { crate::sincos::phasors_avx(&self.omega, &self.phase, x, re, im, L, l) };
+                } else {
+                    for k in 0..n {
+                        let (sn, cs) = libm::sincos(self.omega[k] * x + self.phase[k]);
+                        re[k * L + l] = cs;
+                        im[k * L + l] = sn;
+                    }
                 }
             } else {
                 for k in 0..n {
