@@ -14,14 +14,18 @@ trap report EXIT
 # The code as committed: formatted (rustfmt.toml) and clippy-clean, warnings as errors.
 step cargo fmt --all --check
 step cargo clippy --release -q --workspace --all-targets --all-features -- -D warnings
-step cargo test --release --workspace --all-features --exclude hostile
+# Every crate, program and test binary, once. Every later step uses these (the same
+# package selection and features: `-p X` would resolve features anew and rebuild half
+# the dependency tree): target/release/bogie, hostile, the native FMU cdylibs.
+CARGO_ALL=(--release --workspace --all-features)
+BIN="${CARGO_TARGET_DIR:-$PWD/target}/release"
+step cargo build -q "${CARGO_ALL[@]}" --lib --bins --tests --examples
 # Every platform's binaries (linux64 for glibc 2.17, win64, darwin64), the panic probe
 # built the same way, and bogie.exe / hostile.exe for the runs under Wine.
-step cargo run --release -q -p bogie -- pack --also panic-probe --win64-bins bogie --win64-bins hostile
-# The native build, for the test that the glibc-2.17 binaries give its bits.
-step cargo build --release -q --lib -p fmu-bogie -p fmu-detector
-step cargo test --release -p hostile
-step tools/memcheck.sh
+step "$BIN/bogie" pack --also panic-probe --win64-bins bogie --win64-bins hostile
+# The Rust tests, the hostile-caller suite among them (it loads the packed FMUs).
+step cargo test "${CARGO_ALL[@]}"
+step env BOGIE_CARGO_BUILT=1 tools/memcheck.sh
 # Benchmarks are not timed tests: CI only checks that the quick run works.
-step cargo run --release -q -p bogie -- bench --quick
+step "$BIN/bogie" bench --quick
 step "$PY" -m pytest -q tests "$@"

@@ -15,7 +15,9 @@ SEQ="${HOSTILE_MEMCHECK_SEQUENCES:-1000}"
 # And a small detector reference (one speed row at the suite's 137 km/h, a grid of two
 # degrees): parsing the shipped one (300 KB) takes ~1.5 s per initialisation under
 # valgrind; the parser and scorer run the same code on either.
-cargo build --release -q -p bogie
+# The programs (bogie, hostile); test.sh has built them already, with the features of
+# the whole workspace (a build of `-p bogie` alone would resolve them anew).
+[ -n "${BOGIE_CARGO_BUILT:-}" ] || cargo build --release -q -p bogie -p hostile --bins
 SMALL="$TARGET/hostile/small-reference.toml"
 mkdir -p "$(dirname "$SMALL")"
 "$TARGET/release/bogie" calibrate --speeds 137 --degrees 0.5,1 --seeds 3 --duration 20 --jobs 2 --out "$SMALL" > /dev/null
@@ -28,7 +30,6 @@ if ! command -v valgrind >/dev/null; then
 fi
 ls "$FMU_DIR"/*.fmu >/dev/null 2>&1 || { echo "memcheck: no .fmu in $FMU_DIR (run: cargo run --release -p bogie -- pack)" >&2; exit 1; }
 
-cargo build --release -q -p hostile --bin hostile
 start=$(date +%s)
 # --error-exitcode makes any memcheck error fail the run; the suite itself exits 1 on
 # a violated expectation. Definite leaks count as errors; "possibly lost" blocks
