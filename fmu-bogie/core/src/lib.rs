@@ -4,7 +4,8 @@
 //! - [`dynamics`]: the equations of motion (SPEC §2.2), q̇ = A q + B u;
 //! - [`discrete`]: their exact discretisation (matrix exponential, cubic Hermite hold);
 //! - [`track`]: the synthesised ORE B176 track irregularities (SPEC §2.4), with
-//!   `sincos`, libm's sin and cos four at a time in AVX, the same bits;
+//!   `sincos`, libm's sin and cos four at a time in AVX, the same bits, and `lanes`,
+//!   the SIMD lane trait its kernel is written against (scalar, SSE2, AVX);
 //! - [`model`]: [`BogieTrack`], built from [`Params`], stepped with [`Inputs`], read out
 //!   as [`Outputs`];
 //! - [`variables`]: the interface generated at build time from
@@ -17,6 +18,7 @@
 
 pub mod discrete;
 pub mod dynamics;
+mod lanes;
 pub mod model;
 mod sincos;
 pub mod track;

@@ -25,18 +25,23 @@ const PIO2_1: f64 = 1.57079632673412561417e+00;
 const PIO2_1T: f64 = 6.07710050650619224932e-11;
 const PIO2_2: f64 = 6.07710050630396597660e-11;
 const PIO2_2T: f64 = 2.02226624879595063154e-21;
-const S1: f64 = -1.66666666666666324348e-01;
-const S2: f64 = 8.33333333332248946124e-03;
-const S3: f64 = -1.98412698298579493134e-04;
-const S4: f64 = 2.75573137070700676789e-06;
-const S5: f64 = -2.50507602534068634195e-08;
-const S6: f64 = 1.58969099521155010221e-10;
-const C1: f64 = 4.16666666666666019037e-02;
-const C2: f64 = -1.38888888888741095749e-03;
-const C3: f64 = 2.48015872894767294178e-05;
-const C4: f64 = -2.75573143513906633035e-07;
-const C5: f64 = 2.08757232129817482790e-09;
-const C6: f64 = -1.13596475577881948265e-11;
+/// The polynomial coefficients of libm's __sin (S1 … S6) and __cos (C1 … C6).
+const S: [f64; 6] = [
+    -1.66666666666666324348e-01,
+    8.33333333332248946124e-03,
+    -1.98412698298579493134e-04,
+    2.75573137070700676789e-06,
+    -2.50507602534068634195e-08,
+    1.58969099521155010221e-10,
+];
+const C: [f64; 6] = [
+    4.16666666666666019037e-02,
+    -1.38888888888741095749e-03,
+    2.48015872894767294178e-05,
+    -2.75573143513906633035e-07,
+    2.08757232129817482790e-09,
+    -1.13596475577881948265e-11,
+];
 
 /// The medium range of libm's reduction: high word of |a| above 0x401c463b (9π/4) and
 /// below 0x413921fb (2²⁰·π/2).
@@ -88,12 +93,12 @@ pub unsafe fn sincos4(a: __m256d) -> Option<(__m256d, __m256d)> {
     // k_sin(y0, y1, 1) and k_cos(y0, y1).
     let z = mul(y0, y0);
     let w = mul(z, z);
-    let rs = add(add(c(S2), mul(z, add(c(S3), mul(z, c(S4))))), mul(mul(z, w), add(c(S5), mul(z, c(S6)))));
+    let rs = add(add(c(S[1]), mul(z, add(c(S[2]), mul(z, c(S[3]))))), mul(mul(z, w), add(c(S[4]), mul(z, c(S[5])))));
     let v = mul(z, y0);
-    let s = sub(y0, sub(sub(mul(z, sub(mul(c(0.5), y1), mul(v, rs))), y1), mul(v, c(S1))));
+    let s = sub(y0, sub(sub(mul(z, sub(mul(c(0.5), y1), mul(v, rs))), y1), mul(v, c(S[0]))));
     let rc = add(
-        mul(z, add(c(C1), mul(z, add(c(C2), mul(z, c(C3)))))),
-        mul(mul(w, w), add(c(C4), mul(z, add(c(C5), mul(z, c(C6)))))),
+        mul(z, add(c(C[0]), mul(z, add(c(C[1]), mul(z, c(C[2])))))),
+        mul(mul(w, w), add(c(C[3]), mul(z, add(c(C[4]), mul(z, c(C[5])))))),
     );
     let hz = mul(c(0.5), z);
     let wc = sub(c(1.0), hz);

@@ -26,6 +26,7 @@
 //! them, with the same K_η. Statistics stay those of the track; isolated peaks beyond
 //! L may exceed η_adm. Before x = 0 the track is flat.
 
+use crate::lanes::Lanes;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
@@ -272,157 +273,114 @@ impl Components {
         #[cfg(not(target_arch = "x86_64"))]
         let _ = max_lanes;
         while seg < segments {
-            self.fill_segment(st, scratch, x_start, seg, out);
+            // SAFETY: f64 lanes need no instruction set.
+            unsafe { fill_segments::<f64>(self, st, scratch, x_start, seg, out) };
             seg += 1;
         }
     }
 
-    /// The points of segment `seg` of [`Components::fill`], one segment at a time
-    /// (the portable path, and the odd segment of the SIMD paths).
-    fn fill_segment(&self, st: &Stepper, scratch: &mut Phasors, x_start: f64, seg: usize, out: &mut [[f64; 2]]) {
-        let n = self.omega.len();
-        let dx = st.dx;
-        let (re, im) = (&mut scratch.re[..n], &mut scratch.im[..n]);
-        let (u, uw, rot_re, rot_im) = (&self.u[..n], &st.uw[..n], &st.rot_re[..n], &st.rot_im[..n]);
-        let i0 = seg * RESYNC;
-        let end = out.len().min(i0 + RESYNC);
-        let x = x_start + i0 as f64 * dx;
-        for k in 0..n {
-            let (sn, cs) = libm::sincos(self.omega[k] * x + self.phase[k]);
-            re[k] = cs;
-            im[k] = sn;
-        }
-        let mut i = i0;
-        while i < end {
-            // (RESYNC is a multiple of BLOCK: a block never straddles a re-synchronisation.)
-            if end - i >= BLOCK {
-                let mut v = [0.0; BLOCK];
-                let mut d = [0.0; BLOCK];
-                for k in 0..n {
-                    let (mut r, mut s) = (re[k], im[k]);
-                    let (uk, wk, cr, ci) = (u[k], uw[k], rot_re[k], rot_im[k]);
-                    for p in 0..BLOCK {
-                        v[p] += uk * r;
-                        d[p] -= wk * s;
-                        let r2 = r * cr - s * ci;
-                        s = r * ci + s * cr;
-                        r = r2;
-                    }
-                    re[k] = r;
-                    im[k] = s;
-                }
-                for p in 0..BLOCK {
-                    out[i + p] = [v[p], d[p]];
-                }
-                i += BLOCK;
-            } else {
-                let (mut v, mut d) = (0.0, 0.0);
-                for k in 0..n {
-                    v += u[k] * re[k];
-                    d -= uw[k] * im[k];
-                    let r = re[k] * rot_re[k] - im[k] * rot_im[k];
-                    im[k] = re[k] * rot_im[k] + im[k] * rot_re[k];
-                    re[k] = r;
-                }
-                out[i] = [v, d];
-                i += 1;
-            }
-        }
-    }
-
-    /// Exact phasors for the `L` segments from `seg` on, lane-interleaved
-    /// (`re[k·L + l]` for segment seg + l); lanes past the end of `out` get zeros.
-    #[cfg(target_arch = "x86_64")]
+    /// Exact phasors for the `nl` segments from `seg` on, lane-interleaved
+    /// (`re[k·nl + l]` for segment seg + l); lanes past the end of `out` get zeros.
     #[inline(always)]
-    fn resync_lanes<const L: usize>(&self, dx: f64, scratch: &mut Phasors, x_start: f64, seg: usize, len: usize) {
+    fn resync_lanes(&self, dx: f64, scratch: &mut Phasors, x_start: f64, seg: usize, len: usize, nl: usize) {
         let n = self.omega.len();
-        let (re, im) = (&mut scratch.re[..n * L], &mut scratch.im[..n * L]);
-        for l in 0..L {
+        let (re, im) = (&mut scratch.re[..n * nl], &mut scratch.im[..n * nl]);
+        for l in 0..nl {
             let i0 = (seg + l) * RESYNC;
-            if i0 < len {
-                let x = x_start + i0 as f64 * dx;
-                if std::is_x86_feature_detected!("avx") {
-                    // SAFETY: AVX is available (checked just above).
-                    unsafe { crate::sincos::phasors_avx(&self.omega, &self.phase, x, re, im, L, l) };
-                } else {
-                    for k in 0..n {
-                        let (sn, cs) = libm::sincos(self.omega[k] * x + self.phase[k]);
-                        re[k * L + l] = cs;
-                        im[k * L + l] = sn;
-                    }
-                }
-            } else {
+            if i0 >= len {
                 for k in 0..n {
-                    re[k * L + l] = 0.0;
-                    im[k * L + l] = 0.0;
+                    re[k * nl + l] = 0.0;
+                    im[k * nl + l] = 0.0;
                 }
+                continue;
+            }
+            let x = x_start + i0 as f64 * dx;
+            #[cfg(target_arch = "x86_64")]
+            if std::is_x86_feature_detected!("avx") {
+                // SAFETY: AVX is available (checked just above).
+                unsafe { crate::sincos::phasors_avx(&self.omega, &self.phase, x, re, im, nl, l) };
+                continue;
+            }
+            for k in 0..n {
+                let (sn, cs) = libm::sincos(self.omega[k] * x + self.phase[k]);
+                re[k * nl + l] = cs;
+                im[k * nl + l] = sn;
             }
         }
     }
 }
 
-/// Segments of the synthesis computed side by side, one per SIMD lane (x86-64).
+/// The lane kernel of [`Components::fill`]: `L::N` segments from `seg` on, one per lane,
+/// [`BLOCK`] points per pass over the components (for each component, its phasor
+/// rotated through the block's points while each point keeps its own running sums).
+/// Points past a segment's end, or the end of `out`, are computed and dropped; a lane
+/// past the end of `out` is a dummy. Each lane does the operations of one segment at a
+/// time with `f64` lanes, the reference.
+///
+/// # Safety
+/// The CPU supports `L`'s instruction set (the caller is compiled for it).
+#[inline(always)]
+unsafe fn fill_segments<L: Lanes>(
+    c: &Components,
+    st: &Stepper,
+    scratch: &mut Phasors,
+    x_start: f64,
+    seg: usize,
+    out: &mut [[f64; 2]],
+) {
+    let nl = L::N;
+    let n = c.omega.len();
+    let len = out.len();
+    c.resync_lanes(st.dx, scratch, x_start, seg, len, nl);
+    let (re, im) = (&mut scratch.re[..n * nl], &mut scratch.im[..n * nl]);
+    let (u, uw, rot_re, rot_im) = (&c.u[..n], &st.uw[..n], &st.rot_re[..n], &st.rot_im[..n]);
+    let i0 = seg * RESYNC;
+    // Points of the first (the longest) lane.
+    let m = (len - i0).min(RESYNC);
+    let mut b = 0;
+    while b < m {
+        // SAFETY: the instruction set is the caller's contract; the loads and stores are
+        // of nl f64 at k·nl ≤ (n − 1)·nl in re and im (n·nl long), and of at most
+        // LANES f64 into the [f64; LANES] rows.
+        unsafe {
+            let mut v = [L::splat(0.0); BLOCK];
+            let mut d = [L::splat(0.0); BLOCK];
+            for k in 0..n {
+                let (mut r, mut s) = (L::load(re.as_ptr().add(k * nl)), L::load(im.as_ptr().add(k * nl)));
+                let (uk, wk, cr, ci) = (L::splat(u[k]), L::splat(uw[k]), L::splat(rot_re[k]), L::splat(rot_im[k]));
+                for p in 0..BLOCK {
+                    v[p] = v[p].add(uk.mul(r));
+                    d[p] = d[p].sub(wk.mul(s));
+                    let r2 = r.mul(cr).sub(s.mul(ci));
+                    s = r.mul(ci).add(s.mul(cr));
+                    r = r2;
+                }
+                r.store(re.as_mut_ptr().add(k * nl));
+                s.store(im.as_mut_ptr().add(k * nl));
+            }
+            let (mut vl, mut dl) = ([[0.0f64; LANES]; BLOCK], [[0.0f64; LANES]; BLOCK]);
+            for p in 0..BLOCK {
+                v[p].store(vl[p].as_mut_ptr());
+                d[p].store(dl[p].as_mut_ptr());
+            }
+            for l in 0..nl {
+                let base = i0 + l * RESYNC + b;
+                for p in 0..BLOCK {
+                    if b + p < RESYNC && base + p < len {
+                        out[base + p] = [vl[p][l], dl[p][l]];
+                    }
+                }
+            }
+        }
+        b += BLOCK;
+    }
+}
+
+/// The kernel instantiated for the x86-64 instruction sets, where its intrinsics inline.
 #[cfg(target_arch = "x86_64")]
 mod simd {
-    use super::{Components, Phasors, Stepper, BLOCK, RESYNC};
-    use std::arch::x86_64::*;
-
-    /// The lane kernel: `$lanes` segments from `seg` on, `BLOCK` points per pass over
-    /// the components; per lane exactly the operations of `Components::fill_segment`.
-    macro_rules! lanes_kernel {
-        ($c:ident, $st:ident, $scratch:ident, $x_start:ident, $seg:ident, $out:ident, $lanes:literal, $vt:ty,
-         $zero:ident, $set1:ident, $load:ident, $store:ident, $add:ident, $sub:ident, $mul:ident) => {{
-            const L: usize = $lanes;
-            let n = $c.omega.len();
-            let len = $out.len();
-            $c.resync_lanes::<L>($st.dx, $scratch, $x_start, $seg, len);
-            let (re, im) = (&mut $scratch.re[..n * L], &mut $scratch.im[..n * L]);
-            let (u, uw, rot_re, rot_im) = (&$c.u[..n], &$st.uw[..n], &$st.rot_re[..n], &$st.rot_im[..n]);
-            let i0 = $seg * RESYNC;
-            // Points of the first (the longest) lane.
-            let m = (len - i0).min(RESYNC);
-            let mut b = 0;
-            while b < m {
-                let mut v: [$vt; BLOCK] = [$zero(); BLOCK];
-                let mut d: [$vt; BLOCK] = [$zero(); BLOCK];
-                for k in 0..n {
-                    // SAFETY: k·L + L ≤ n·L, the length of re and im.
-                    let (mut r, mut s) = unsafe { ($load(re.as_ptr().add(k * L)), $load(im.as_ptr().add(k * L))) };
-                    let (uk, wk, cr, ci) = ($set1(u[k]), $set1(uw[k]), $set1(rot_re[k]), $set1(rot_im[k]));
-                    for p in 0..BLOCK {
-                        v[p] = $add(v[p], $mul(uk, r));
-                        d[p] = $sub(d[p], $mul(wk, s));
-                        let r2 = $sub($mul(r, cr), $mul(s, ci));
-                        s = $add($mul(r, ci), $mul(s, cr));
-                        r = r2;
-                    }
-                    // SAFETY: as for the loads.
-                    unsafe {
-                        $store(re.as_mut_ptr().add(k * L), r);
-                        $store(im.as_mut_ptr().add(k * L), s);
-                    }
-                }
-                let (mut vl, mut dl) = ([[0.0f64; L]; BLOCK], [[0.0f64; L]; BLOCK]);
-                for p in 0..BLOCK {
-                    // SAFETY: [f64; L] holds one vector.
-                    unsafe {
-                        $store(vl[p].as_mut_ptr(), v[p]);
-                        $store(dl[p].as_mut_ptr(), d[p]);
-                    }
-                }
-                for l in 0..L {
-                    let base = i0 + l * RESYNC + b;
-                    for p in 0..BLOCK {
-                        // Points past the segment's end (or the end of `out`) are dropped.
-                        if b + p < RESYNC && base + p < len {
-                            $out[base + p] = [vl[p][l], dl[p][l]];
-                        }
-                    }
-                }
-                b += BLOCK;
-            }
-        }};
-    }
+    use super::{fill_segments, Components, Phasors, Stepper};
+    use crate::lanes::{Avx, Sse2};
 
     /// Four segments from `seg` on, one per AVX lane.
     ///
@@ -432,57 +390,20 @@ mod simd {
     pub(super) unsafe fn fill_avx(
         c: &Components,
         st: &Stepper,
-        scratch: &mut Phasors,
-        x_start: f64,
+        p: &mut Phasors,
+        x: f64,
         seg: usize,
         out: &mut [[f64; 2]],
     ) {
-        lanes_kernel!(
-            c,
-            st,
-            scratch,
-            x_start,
-            seg,
-            out,
-            4,
-            __m256d,
-            _mm256_setzero_pd,
-            _mm256_set1_pd,
-            _mm256_loadu_pd,
-            _mm256_storeu_pd,
-            _mm256_add_pd,
-            _mm256_sub_pd,
-            _mm256_mul_pd
-        );
+        // SAFETY: AVX (this function's feature).
+        unsafe { fill_segments::<Avx>(c, st, p, x, seg, out) }
     }
 
     /// Two segments from `seg` on, one per SSE2 lane (SSE2 is part of x86-64).
     #[target_feature(enable = "sse2")]
-    pub(super) fn fill_sse2(
-        c: &Components,
-        st: &Stepper,
-        scratch: &mut Phasors,
-        x_start: f64,
-        seg: usize,
-        out: &mut [[f64; 2]],
-    ) {
-        lanes_kernel!(
-            c,
-            st,
-            scratch,
-            x_start,
-            seg,
-            out,
-            2,
-            __m128d,
-            _mm_setzero_pd,
-            _mm_set1_pd,
-            _mm_loadu_pd,
-            _mm_storeu_pd,
-            _mm_add_pd,
-            _mm_sub_pd,
-            _mm_mul_pd
-        );
+    pub(super) fn fill_sse2(c: &Components, st: &Stepper, p: &mut Phasors, x: f64, seg: usize, out: &mut [[f64; 2]]) {
+        // SAFETY: SSE2 (this function's feature).
+        unsafe { fill_segments::<Sse2>(c, st, p, x, seg, out) }
     }
 }
 

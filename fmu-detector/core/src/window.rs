@@ -513,13 +513,14 @@ const TILE: usize = 16;
 
 /// out[i] = Σ_j x[j·D + i]·a2[j], j = 0 .. a2.len() in that order, for every i: the
 /// cross sums of one block. Lags are taken 16 at a time with the accumulators in
-/// registers (two lags per SSE2 instruction, x86_64; elsewhere the compiler's choice):
+/// registers (two lags per SSE2 instruction, x86_64; elsewhere one lag at a time):
 /// each lane is the scalar sum 0 + x·a + x·a + … in the same order, without fused
 /// multiply-adds, so the results do not depend on the vector width.
 fn block_cross(out: &mut [f64], x: &[f64], a2: &[Pair], d: usize) {
     let n = out.len();
     assert!(!a2.is_empty() && x.len() >= (a2.len() - 1) * d + n);
-    let tiles = n / TILE;
+    // Tiles of 16 lags in SSE2 on x86-64; elsewhere the lag-by-lag loop below does all.
+    let tiles = if cfg!(target_arch = "x86_64") { n / TILE } else { 0 };
     #[cfg(target_arch = "x86_64")]
     for t in 0..tiles {
         use std::arch::x86_64::*;
@@ -543,18 +544,6 @@ fn block_cross(out: &mut [f64], x: &[f64], a2: &[Pair], d: usize) {
             }
         }
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    for t in 0..tiles {
-        let i0 = t * TILE;
-        let mut acc = [0.0f64; TILE];
-        for (j, a) in a2.iter().enumerate() {
-            let xs: &[f64; TILE] = x[j * d + i0..j * d + i0 + TILE].try_into().unwrap();
-            for l in 0..TILE {
-                acc[l] += xs[l] * a.0[0];
-            }
-        }
-        out[i0..i0 + TILE].copy_from_slice(&acc);
-    }
     for i in tiles * TILE..n {
         let mut acc = 0.0;
         for (j, a) in a2.iter().enumerate() {
@@ -571,7 +560,8 @@ fn sum_blocks(out: &mut [f64], blk: &[f64], stride: usize, off: usize, first: us
     let n = out.len();
     let nb = blk.len() / stride;
     assert!(off + n <= stride && first < nb && blk.len() == nb * stride);
-    let tiles = n / TILE;
+    // Tiles of 16 lags in SSE2 on x86-64; elsewhere the lag-by-lag loop below does all.
+    let tiles = if cfg!(target_arch = "x86_64") { n / TILE } else { 0 };
     let at = |j: usize, i: usize| j * stride + off + i;
     #[cfg(target_arch = "x86_64")]
     for t in 0..tiles {
@@ -600,19 +590,6 @@ fn sum_blocks(out: &mut [f64], blk: &[f64], stride: usize, off: usize, first: us
                 _mm_storeu_pd(o.add(2 * l), *acc);
             }
         }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    for t in 0..tiles {
-        let i0 = t * TILE;
-        let mut acc = [0.0f64; TILE];
-        acc.copy_from_slice(&blk[at(first, i0)..at(first, i0 + TILE)]);
-        for j in (first + 1..nb).chain(0..first) {
-            let b: &[f64; TILE] = blk[at(j, i0)..at(j, i0 + TILE)].try_into().unwrap();
-            for l in 0..TILE {
-                acc[l] += b[l];
-            }
-        }
-        out[i0..i0 + TILE].copy_from_slice(&acc);
     }
     for i in tiles * TILE..n {
         let mut acc = blk[at(first, i)];
