@@ -215,8 +215,40 @@ impl Reference {
                 "{name}: the file is empty (expected a CccDetector reference, format version {VERSION})"
             ));
         }
-        // The version first, so that another version gets that message and not a
-        // field-by-field complaint.
+        // One typed parse. Where it fails, or the file is another format or version,
+        // the format and version are diagnosed first, so that another version gets that
+        // message and not a field-by-field complaint. (Parsing the 300 KB file twice
+        // was half of an instantiation of the detector.)
+        let file = match toml::from_str::<File>(text) {
+            Ok(f) if f.format == FORMAT && f.version == VERSION => f,
+            Ok(_) => {
+                return Err(Self::format_and_version(text, name)
+                    .err()
+                    .unwrap_or_else(|| format!("{name}: not a CccDetector reference of version {VERSION}")))
+            }
+            Err(e) => {
+                Self::format_and_version(text, name)?;
+                let line = e.span().map(|s| format!("line {}: ", line_of(text, s.start))).unwrap_or_default();
+                return Err(format!("{name}: {line}{}", e.message()));
+            }
+        };
+        // Lines of the rows, for the semantic checks.
+        let row_lines: Vec<usize> = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| l.trim_start().starts_with("[[speed]]"))
+            .map(|(i, _)| i + 1)
+            .collect();
+        let at = |i: usize| match row_lines.get(i) {
+            Some(l) => format!("{name}: line {l} (speed row {})", i + 1),
+            None => format!("{name}: speed row {}", i + 1),
+        };
+        Self::check(file, &at, name)
+    }
+
+    /// The format and version lines of a reference file, read as plain TOML: `Err` with
+    /// the message for invalid TOML, another format or another version.
+    fn format_and_version(text: &str, name: &str) -> Result<(), String> {
         let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| {
             let line = e.span().map(|s| format!("line {}: ", line_of(text, s.start))).unwrap_or_default();
             format!("{name}: {line}not a valid reference file: {}", e.message())
@@ -231,30 +263,12 @@ impl Reference {
             None => return Err(format!("{name}: no format = \"{FORMAT}\" line: not a CccDetector reference")),
         }
         match doc.get("version").and_then(|v| v.as_integer()) {
-            Some(v) if v == VERSION as i64 => {}
-            Some(v) => {
-                return Err(format!(
-                    "{name}: format version {v}; this detector reads version {VERSION} (write a new one with `bogie calibrate`)"
-                ))
-            }
-            None => return Err(format!("{name}: no version = {VERSION} line")),
+            Some(v) if v == VERSION as i64 => Ok(()),
+            Some(v) => Err(format!(
+                "{name}: format version {v}; this detector reads version {VERSION} (write a new one with `bogie calibrate`)"
+            )),
+            None => Err(format!("{name}: no version = {VERSION} line")),
         }
-        let file: File = toml::from_str(text).map_err(|e| {
-            let line = e.span().map(|s| format!("line {}: ", line_of(text, s.start))).unwrap_or_default();
-            format!("{name}: {line}{}", e.message())
-        })?;
-        // Lines of the rows, for the semantic checks.
-        let row_lines: Vec<usize> = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| l.trim_start().starts_with("[[speed]]"))
-            .map(|(i, _)| i + 1)
-            .collect();
-        let at = |i: usize| match row_lines.get(i) {
-            Some(l) => format!("{name}: line {l} (speed row {})", i + 1),
-            None => format!("{name}: speed row {}", i + 1),
-        };
-        Self::check(file, &at, name)
     }
 
     /// Checks a reference built in memory (calibration, learning).
