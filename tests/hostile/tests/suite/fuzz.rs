@@ -1,6 +1,6 @@
 //! Random call sequences against every FMU of the FMU folder (see `hostile::fuzz`).
 //! Default: 10 000 sequences of up to 40 calls. Longer run:
-//! `HOSTILE_SEQUENCES=200000 HOSTILE_SEED=7 cargo test --release -p hostile --test fuzz -- --nocapture`.
+//! `HOSTILE_SEQUENCES=200000 HOSTILE_SEED=7 cargo test --release -p hostile --test suite fuzz -- --nocapture`.
 
 use hostile::{fmu, fuzz, watchdog};
 use std::sync::atomic::{AtomicU64, Ordering};
