@@ -24,7 +24,7 @@ from test_master import BOGIE, TARGET, bogie
 
 IDS = {"BogieTrack": "fmu_bogie", "CccDetector": "fmu_detector"}
 PLATFORMS = {"linux64": "so", "win64": "dll", "darwin64": "dylib"}
-WIN = TARGET / "x86_64-pc-windows-gnu" / "release"
+WIN = TARGET / "x86_64-pc-windows-gnu" / "ship"  # the profile of the shipped binaries (Cargo.toml)
 WIN_TOOLS = TARGET / "x86_64-pc-windows-gnu" / "wine-tools"
 WINE = ROOT / "tests" / "wine" / "run.sh"
 # Shared libraries a linux64 binary may need (glibc's own, libgcc_s).

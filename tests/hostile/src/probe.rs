@@ -20,9 +20,9 @@ pub fn default_binary() -> PathBuf {
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target")));
     if cfg!(windows) {
-        target.join("x86_64-pc-windows-gnu/release/panic_probe.dll")
+        target.join("x86_64-pc-windows-gnu/ship/panic_probe.dll")
     } else {
-        target.join("x86_64-unknown-linux-gnu/release/libpanic_probe.so")
+        target.join("x86_64-unknown-linux-gnu/ship/libpanic_probe.so")
     }
 }
 

@@ -90,7 +90,7 @@ impl Platform {
             Platform::Win64 => format!("{stem}.dll"),
             Platform::Darwin64 => format!("lib{stem}.dylib"),
         };
-        crate::pack::target_dir().join(self.rust_target()).join("release").join(file)
+        crate::pack::target_dir().join(self.rust_target()).join(SHIP_PROFILE).join(file)
     }
 }
 
@@ -287,8 +287,11 @@ fn drop_list_items(s: &str) -> String {
     out.replace("[ ,", "[ ").replace("[,", "[")
 }
 
+/// The cargo profile of the shipped binaries (Cargo.toml: release with thin LTO).
+pub const SHIP_PROFILE: &str = "ship";
+
 /// Builds the cdylibs (`kind` "--lib") or the programs ("--bins") of `crates` for `p`
-/// (release profile); returns the seconds taken. Each crate comes with the model
+/// ([`SHIP_PROFILE`]); returns the seconds taken. Each crate comes with the model
 /// identifier its darwin64 install name carries.
 pub fn build(p: Platform, crates: &[(&str, &str)], kind: &str) -> Result<f64> {
     let t0 = Instant::now();
@@ -300,7 +303,7 @@ pub fn build(p: Platform, crates: &[(&str, &str)], kind: &str) -> Result<f64> {
         _ => cmd.arg("zigbuild"),
     };
     // Programs are test tools (run under Wine), built in a quicker profile.
-    let profile = if kind == "--bins" { "wine-tools" } else { "release" };
+    let profile = if kind == "--bins" { "wine-tools" } else { SHIP_PROFILE };
     cmd.args(["--profile", profile, kind, "--target", p.cargo_target()]);
     for (krate, _) in crates {
         cmd.args(["-p", krate]);
