@@ -10,14 +10,14 @@ cd "$(dirname "$0")/.."
 TARGET="${CARGO_TARGET_DIR:-$PWD/target}"
 export FMU_DIR="${FMU_DIR:-$TARGET/fmu}"
 SEQ="${HOSTILE_MEMCHECK_SEQUENCES:-1000}"
+# The programs (bogie, hostile); test.sh has built them already, with the features of
+# the whole workspace (a build of `-p bogie` alone would resolve them anew).
+[ -n "${BOGIE_CARGO_BUILT:-}" ] || cargo build --release -q -p bogie -p hostile --bins
 # A short, sparse track: valgrind runs ~50x slower and the paper's track synthesis
 # (6.4e6 phasor updates) would dominate; every code path stays the same.
 # And a small detector reference (one speed row at the suite's 137 km/h, a grid of two
 # degrees): parsing the shipped one (300 KB) takes ~1.5 s per initialisation under
 # valgrind; the parser and scorer run the same code on either.
-# The programs (bogie, hostile); test.sh has built them already, with the features of
-# the whole workspace (a build of `-p bogie` alone would resolve them anew).
-[ -n "${BOGIE_CARGO_BUILT:-}" ] || cargo build --release -q -p bogie -p hostile --bins
 SMALL="$TARGET/hostile/small-reference.toml"
 mkdir -p "$(dirname "$SMALL")"
 "$TARGET/release/bogie" calibrate --speeds 137 --degrees 0.5,1 --seeds 3 --duration 20 --jobs 2 --out "$SMALL" > /dev/null

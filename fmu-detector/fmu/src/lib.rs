@@ -17,7 +17,7 @@ use detector_core::{Config, Detector};
 use fmi2_slave::{Logger, Model, ModelInfo, Reader, Store, Value, Writer};
 use model_description::Causality;
 use std::path::Path;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 /// The reference a detector runs with, and how it was chosen (for messages).
 #[derive(Clone, Debug)]
@@ -71,7 +71,7 @@ pub fn choose_reference(param: &str, cfg: &Config, resources: Option<&Path>) -> 
         }
     })?;
     let crc = crc32fast::hash(text.as_bytes());
-    let r = parse_once(&text, &name)?;
+    let r = Arc::new(Reference::parse(&text, &name)?);
     match r.check_fits(cfg) {
         Ok(remarks) => Ok(Chosen { reference: Some(r), name, remarks, crc, explicit }),
         Err(m) if explicit => Err(format!(
@@ -89,26 +89,6 @@ pub fn choose_reference(param: &str, cfg: &Config, resources: Option<&Path>) -> 
             explicit,
         }),
     }
-}
-
-/// [`Reference::parse`], once per text in this process: a sweep instantiates the
-/// detector once per run, and parsing the 300 KB reference is most of an instantiation
-/// (~60 M instructions). The few texts last parsed are kept with their result; only
-/// a text that parsed is kept, so an error is reported (with the file's name) every time.
-fn parse_once(text: &str, name: &str) -> Result<Arc<Reference>, String> {
-    static PARSED: Mutex<Vec<(String, Arc<Reference>)>> = Mutex::new(Vec::new());
-    const KEEP: usize = 4;
-    if let Some(r) = PARSED.lock().ok().and_then(|c| c.iter().find(|(t, _)| t == text).map(|(_, r)| r.clone())) {
-        return Ok(r);
-    }
-    let r = Arc::new(Reference::parse(text, name)?);
-    if let Ok(mut c) = PARSED.lock() {
-        if c.len() >= KEEP {
-            c.remove(0);
-        }
-        c.push((text.to_string(), r.clone()));
-    }
-    Ok(r)
 }
 
 /// The `MODEL` static, generated here from the same XML as `detector_core::variables`:
@@ -546,27 +526,3 @@ impl Model for CccDetector {
 }
 
 fmi2_slave::export_fmi2!(crate::CccDetector);
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The same text gives the same parsed reference (one parse), equal to a fresh
-    /// parse; a failing text is parsed, and reported under its own name, every time.
-    #[test]
-    fn a_reference_text_is_parsed_once() {
-        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../resources/", "reference.toml"))
-            .expect("the shipped reference");
-        let a = parse_once(&text, "a.toml").unwrap();
-        let b = parse_once(&text, "b.toml").unwrap();
-        assert!(Arc::ptr_eq(&a, &b), "parsed twice");
-        assert_eq!(*a, Reference::parse(&text, "c.toml").unwrap());
-        let bad = text.replacen("version = 2", "version = 1", 1);
-        for name in ["x.toml", "y.toml"] {
-            let e = parse_once(&bad, name).unwrap_err();
-            assert!(e.starts_with(&format!("{name}: format version 1")), "{e}");
-        }
-        let other = text.replacen("J_b = 2280.0", "J_b = 2281.0", 1);
-        assert!(!Arc::ptr_eq(&parse_once(&other, "o.toml").unwrap(), &a), "another text, the same reference");
-    }
-}
