@@ -135,10 +135,6 @@ pub unsafe fn phasors_avx(
     lane: usize,
 ) {
     let n = omega.len().min(phase.len());
-    let mut put = |k: usize, (sn, cs): (f64, f64)| {
-        re[k * stride + lane] = cs;
-        im[k * stride + lane] = sn;
-    };
     let mut k = 0;
     while k + 4 <= n {
         // The argument as libm's callers form it: Ω_k x + φ_k, a product then a sum.
@@ -153,19 +149,34 @@ pub unsafe fn phasors_avx(
                 _mm256_storeu_pd(s4.as_mut_ptr(), sn);
                 _mm256_storeu_pd(c4.as_mut_ptr(), cs);
                 for l in 0..4 {
-                    put(k + l, (s4[l], c4[l]));
+                    re[(k + l) * stride + lane] = c4[l];
+                    im[(k + l) * stride + lane] = s4[l];
                 }
             }
-            None => {
-                for l in 0..4 {
-                    put(k + l, libm::sincos(omega[k + l] * x + phase[k + l]));
-                }
-            }
+            None => phasors(omega, phase, x, re, im, stride, lane, k..k + 4),
         }
         k += 4;
     }
-    for k in k..n {
-        put(k, libm::sincos(omega[k] * x + phase[k]));
+    phasors(omega, phase, x, re, im, stride, lane, k..n);
+}
+
+/// [`phasors_avx`] for the components `ks`, one at a time through `libm::sincos` (the
+/// portable path, and the vectors [`sincos4`] declines).
+#[allow(clippy::too_many_arguments)]
+pub fn phasors(
+    omega: &[f64],
+    phase: &[f64],
+    x: f64,
+    re: &mut [f64],
+    im: &mut [f64],
+    stride: usize,
+    lane: usize,
+    ks: std::ops::Range<usize>,
+) {
+    for k in ks {
+        let (sn, cs) = libm::sincos(omega[k] * x + phase[k]);
+        re[k * stride + lane] = cs;
+        im[k * stride + lane] = sn;
     }
 }
 

@@ -301,11 +301,7 @@ impl Components {
                 unsafe { crate::sincos::phasors_avx(&self.omega, &self.phase, x, re, im, nl, l) };
                 continue;
             }
-            for k in 0..n {
-                let (sn, cs) = libm::sincos(self.omega[k] * x + self.phase[k]);
-                re[k * nl + l] = cs;
-                im[k * nl + l] = sn;
-            }
+            crate::sincos::phasors(&self.omega, &self.phase, x, re, im, nl, l, 0..n);
         }
     }
 }

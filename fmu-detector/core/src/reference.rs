@@ -184,6 +184,11 @@ fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].bytes().filter(|&b| b == b'\n').count() + 1
 }
 
+/// "line N: " where the TOML error `e` in `text` is, or "" if it has no position.
+fn line_prefix(text: &str, e: &toml::de::Error) -> String {
+    e.span().map(|s| format!("line {}: ", line_of(text, s.start))).unwrap_or_default()
+}
+
 /// Cholesky factor of a symmetric matrix; `None` if it is not positive definite.
 pub fn cholesky(a: &[Features; N_FEATURES]) -> Option<[Features; N_FEATURES]> {
     let mut l = [[0.0; N_FEATURES]; N_FEATURES];
@@ -228,8 +233,7 @@ impl Reference {
             }
             Err(e) => {
                 Self::format_and_version(text, name)?;
-                let line = e.span().map(|s| format!("line {}: ", line_of(text, s.start))).unwrap_or_default();
-                return Err(format!("{name}: {line}{}", e.message()));
+                return Err(format!("{name}: {}{}", line_prefix(text, &e), e.message()));
             }
         };
         // Lines of the rows, for the semantic checks.
@@ -250,8 +254,7 @@ impl Reference {
     /// the message for invalid TOML, another format or another version.
     fn format_and_version(text: &str, name: &str) -> Result<(), String> {
         let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-            let line = e.span().map(|s| format!("line {}: ", line_of(text, s.start))).unwrap_or_default();
-            format!("{name}: {line}not a valid reference file: {}", e.message())
+            format!("{name}: {}not a valid reference file: {}", line_prefix(text, &e), e.message())
         })?;
         match doc.get("format").and_then(|v| v.as_str()) {
             Some(FORMAT) => {}
