@@ -178,7 +178,7 @@ fn eta_pair(r: &mut TrackReader, x1: f64, x2: f64) -> (std::arch::x86_64::__m128
         let ji = _mm_cvttpd_epi32(pos);
         let jj = _mm_cvtsi128_si64(ji) as u64;
         let (j1, j2) = (jj as u32 as usize, (jj >> 32) as usize);
-        if let (3, Some(r1), Some(r2)) = (_mm_movemask_pd(in_range), r.cached_rows(j1), r.cached_rows(j2)) {
+        if let (3, Some((r1, r2))) = (_mm_movemask_pd(in_range), r.cached_rows_pair(j1, j2)) {
             let t = _mm_sub_pd(pos, _mm_cvtepi32_pd(ji));
             let row = |g: &[f64; 2]| _mm_loadu_pd(g.as_ptr());
             let (a1, b1, a2, b2) = (row(&r1[0]), row(&r1[1]), row(&r2[0]), row(&r2[1]));

@@ -641,6 +641,21 @@ impl TrackReader {
         rows.try_into().ok()
     }
 
+    /// [`TrackReader::cached_rows`] for two points at once (the step's two axles): one
+    /// test when both are on the base grid, the common case over [0, L].
+    #[inline(always)]
+    pub fn cached_rows_pair(&self, j1: usize, j2: usize) -> Option<(&[[f64; 2]; 2], &[[f64; 2]; 2])> {
+        let base = &self.track.base;
+        if j1.max(j2) < self.track.base_intervals() {
+            // SAFETY: j < base.len() − 1, so rows j and j + 1 are in `base`; `[[f64; 2]; 2]`
+            // has the layout of two consecutive `[f64; 2]`.
+            return Some(unsafe {
+                (&*(base.as_ptr().add(j1) as *const [[f64; 2]; 2]), &*(base.as_ptr().add(j2) as *const [[f64; 2]; 2]))
+            });
+        }
+        Some((self.cached_rows(j1)?, self.cached_rows(j2)?))
+    }
+
     /// The grid rows at points j and j + 1, computing their chunk beyond L if needed.
     #[inline]
     pub fn rows(&mut self, j: usize) -> [[f64; 2]; 2] {
