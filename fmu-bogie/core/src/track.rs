@@ -598,6 +598,9 @@ fn golden_max(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
     f(a).max(f(b)).max(fc).max(fd)
 }
 
+/// Two consecutive grid rows (η, dη/dx) at points j and j + 1.
+pub type Rows = [[f64; 2]; 2];
+
 /// Reads a [`Track`] at any x ≥ 0, extending it beyond L in chunks as needed.
 /// Two chunk slots: both axles (2 a_b apart) and a forward-moving bogie never need
 /// more, and a jump back (restored FMU state) just recomputes.
@@ -626,7 +629,7 @@ impl TrackReader {
     /// grid or in a chunk slot already computed; `None` if that chunk must be computed
     /// first ([`TrackReader::rows`]). Nothing is computed here: the step's inlined fast path.
     #[inline(always)]
-    pub fn cached_rows(&self, j: usize) -> Option<&[[f64; 2]; 2]> {
+    pub fn cached_rows(&self, j: usize) -> Option<&Rows> {
         let nb = self.track.base_intervals();
         let rows = if j < nb {
             &self.track.base[j..j + 2]
@@ -644,13 +647,13 @@ impl TrackReader {
     /// [`TrackReader::cached_rows`] for two points at once (the step's two axles): one
     /// test when both are on the base grid, the common case over [0, L].
     #[inline(always)]
-    pub fn cached_rows_pair(&self, j1: usize, j2: usize) -> Option<(&[[f64; 2]; 2], &[[f64; 2]; 2])> {
+    pub fn cached_rows_pair(&self, j1: usize, j2: usize) -> Option<(&Rows, &Rows)> {
         let base = &self.track.base;
         if j1.max(j2) < self.track.base_intervals() {
             // SAFETY: j < base.len() − 1, so rows j and j + 1 are in `base`; `[[f64; 2]; 2]`
             // has the layout of two consecutive `[f64; 2]`.
             return Some(unsafe {
-                (&*(base.as_ptr().add(j1) as *const [[f64; 2]; 2]), &*(base.as_ptr().add(j2) as *const [[f64; 2]; 2]))
+                (&*(base.as_ptr().add(j1) as *const Rows), &*(base.as_ptr().add(j2) as *const Rows))
             });
         }
         Some((self.cached_rows(j1)?, self.cached_rows(j2)?))
