@@ -3,6 +3,9 @@ independent numpy computation of SPEC §3 (filter off: 1e-6; filter on: against
 scipy's Butterworth, 0.01), bad input, sampling and step-size changes, FMU state
 round trips."""
 
+import zlib
+from pathlib import Path
+
 import numpy as np
 import pytest
 from fmpy import read_model_description
@@ -239,28 +242,40 @@ def test_grid_rate_zero_takes_the_first_step(det_md, det_dir):
     s.freeInstance()
 
 
-def test_fmu_state_get_set_and_serialize_continue_bit_for_bit(det_md, det_dir):
-    ids = vrs(det_md)
+def state_slave(md, unzipdir, name, window):
+    """A detector in step mode with `window` s and update_interval = 0.25 s."""
+    ids = vrs(md)
+    s = slave(md, unzipdir, name)
+    s.setupExperiment(startTime=0)
+    s.enterInitializationMode()
+    s.setReal([ids["window"]], [window])
+    s.setReal([ids["update_interval"]], [0.25])
+    s.exitInitializationMode()
+    return s
+
+
+def state_steps(md, s, a1, a2, i0, i1):
+    """Steps i0..i1 of a1, a2 at 137 km/h; per step the outputs a saved state decides."""
+    ids = vrs(md)
     vout = [ids[n] for n in ["ccc", "tau", "ccc_peak", "tau_peak", "rms1", "rms2", "score1", "score2"]]
+    out = []
+    for i in range(i0, i1):
+        s.setReal([ids["a1"], ids["a2"], ids["V"]], [a1[i], a2[i], V137])
+        s.doStep(i * H, H)
+        out.append(s.getReal(vout) + s.getInteger([ids["windows"]]) + s.getBoolean([ids["valid"]]))
+    return np.array(out, dtype=float)
+
+
+def test_fmu_state_get_set_and_serialize_continue_bit_for_bit(det_md, det_dir):
     a1, a2 = signals(int(6 * FS), 140, seed=4)
 
-    def setup(s):
-        s.setupExperiment(startTime=0)
-        s.enterInitializationMode()
-        s.setReal([ids["window"]], [2.0])
-        s.setReal([ids["update_interval"]], [0.25])
-        s.exitInitializationMode()
-        return s
+    def setup(name):
+        return state_slave(det_md, det_dir, name, 2.0)
 
     def steps(s, i0, i1):
-        out = []
-        for i in range(i0, i1):
-            s.setReal([ids["a1"], ids["a2"], ids["V"]], [a1[i], a2[i], V137])
-            s.doStep(i * H, H)
-            out.append(s.getReal(vout) + s.getInteger([ids["windows"]]) + s.getBoolean([ids["valid"]]))
-        return np.array(out, dtype=float)
+        return state_steps(det_md, s, a1, a2, i0, i1)
 
-    s = setup(slave(det_md, det_dir, "a"))
+    s = setup("a")
     half = int(3 * FS)
     steps(s, 0, half)
     state = s.getFMUstate()
@@ -270,7 +285,7 @@ def test_fmu_state_get_set_and_serialize_continue_bit_for_bit(det_md, det_dir):
     s.setFMUstate(state)
     again = steps(s, half, len(a1))
     assert np.array_equal(ref.view(np.uint64), again.view(np.uint64))
-    other = setup(slave(det_md, det_dir, "b"))
+    other = setup("b")
     st2 = other.deSerializeFMUstate(blob)
     other.setFMUstate(st2)
     third = steps(other, half, len(a1))
@@ -279,3 +294,60 @@ def test_fmu_state_get_set_and_serialize_continue_bit_for_bit(det_md, det_dir):
     other.freeFMUstate(st2)
     s.freeInstance()
     other.freeInstance()
+
+
+def layout0_inputs(n):
+    """The inputs tests/data/detector-state-layout0.bin was made with (numpy only)."""
+    rng = np.random.default_rng(7)
+    t = np.arange(n + 140) / FS
+    base = np.sin(2 * np.pi * 3.1 * t) + 0.5 * np.sin(2 * np.pi * 7.3 * t + 1.0) + 0.3 * rng.standard_normal(n + 140)
+    return base[140:] + 0.1 * rng.standard_normal(n), 0.8 * base[:n] + 0.1 * rng.standard_normal(n)
+
+
+def test_a_state_of_the_positional_layout_still_loads_and_continues_bit_for_bit(det_md, det_dir):
+    """tests/data/detector-state-layout0.bin: fmi2SerializeFMUstate of the CccDetector
+    binary before the typed state (model layout 0: the detector as two positional
+    arrays), window = 1 s, update_interval = 0.25 s, after 1.5 s of layout0_inputs at
+    137 km/h. Today's binary reads it and continues exactly as a run that never
+    stopped; its own states are layout 1, and a layout it does not know is refused by
+    name."""
+    ids = vrs(det_md)
+    a1, a2 = layout0_inputs(int(3 * FS))
+    half = int(1.5 * FS)
+
+    def setup(name):
+        return state_slave(det_md, det_dir, name, 1.0)
+
+    def steps(s, i0, i1):
+        return state_steps(det_md, s, a1, a2, i0, i1)
+
+    old = (Path(__file__).parent / "data" / "detector-state-layout0.bin").read_bytes()
+    assert old[8:12] == bytes([1, 0, 0, 0]), "the fixture is of model layout 0"
+    run = setup("run")
+    # As the fixture was made: inputs and steps only, then windows and ccc read.
+    for i in range(half):
+        run.setReal([ids["a1"], ids["a2"], ids["V"]], [a1[i], a2[i], V137])
+        run.doStep(i * H, H)
+    assert run.getInteger([ids["windows"]]) == [2]
+    run.getReal([ids["ccc"]])
+    new = bytes(run.serializeFMUstate(run.getFMUstate()))
+    assert new[8:12] == bytes([1, 1, 0, 0]), "today's states are model layout 1"
+    ref = steps(run, half, len(a1))
+    assert ref[-1, -1] == 1 and ref[-1, -2] > ref[0, -2], "valid windows after the snapshot"
+
+    loaded = setup("loaded")
+    loaded.setFMUstate(loaded.deSerializeFMUstate(old))
+    again = bytes(loaded.serializeFMUstate(loaded.getFMUstate()))
+    assert again == new, "the layout-0 state is the state of the run, byte for byte in layout 1"
+    assert np.array_equal(ref.view(np.uint64), steps(loaded, half, len(a1)).view(np.uint64))
+
+    newer = bytearray(new)
+    newer[9] = 7  # the model's layout byte, with the checksum made right again
+    newer[-4:] = zlib.crc32(bytes(newer[:-4])).to_bytes(4, "little")
+    other = setup("newer")
+    with pytest.raises(Exception):
+        other.deSerializeFMUstate(bytes(newer))
+    said = other.recorder.text()
+    assert "layout 7 (of a newer binary)" in said and "layout 1 (the detector's state field by field)" in said, said
+    for s in (run, loaded, other):
+        s.freeInstance()

@@ -43,6 +43,9 @@ impl Writer {
             self.f64(*x);
         }
     }
+    pub fn bool(&mut self, v: bool) {
+        self.u8(v as u8);
+    }
     pub fn bytes(&mut self, v: &[u8]) {
         self.u64(v.len() as u64);
         self.buf.extend_from_slice(v);
@@ -114,6 +117,22 @@ impl<'a> Reader<'a> {
             *x = self.finite(what)?;
         }
         Ok(())
+    }
+    /// What [`Writer::f64s`] wrote, of any length the data holds, every value finite.
+    pub fn f64_vec(&mut self, what: &str) -> Result<Vec<f64>, String> {
+        let n = self.u32()? as usize;
+        if n > self.remaining() / 8 {
+            return Err(format!("{what}: {n} values, {} bytes left", self.remaining()));
+        }
+        (0..n).map(|_| self.finite(what)).collect()
+    }
+    /// What [`Writer::bool`] wrote: 0 or 1.
+    pub fn bool(&mut self, what: &str) -> Result<bool, String> {
+        match self.u8()? {
+            0 => Ok(false),
+            1 => Ok(true),
+            b => Err(format!("{what}: {b} is not a flag (0 or 1)")),
+        }
     }
     pub fn bytes(&mut self) -> Result<&'a [u8], String> {
         let n = self.u64()?;

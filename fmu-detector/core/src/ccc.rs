@@ -34,6 +34,30 @@ pub struct Evaluation {
     pub c_3half: f64,
 }
 
+impl Evaluation {
+    /// The fields in declaration order (the order of a saved state).
+    pub fn to_array(&self) -> [f64; 10] {
+        [
+            self.ccc,
+            self.tau,
+            self.ccc_peak,
+            self.tau_peak,
+            self.rms1,
+            self.rms2,
+            self.asym,
+            self.c0,
+            self.c_half,
+            self.c_3half,
+        ]
+    }
+
+    /// The inverse of [`Evaluation::to_array`].
+    pub fn from_array(e: [f64; 10]) -> Self {
+        let [ccc, tau, ccc_peak, tau_peak, rms1, rms2, asym, c0, c_half, c_3half] = e;
+        Evaluation { ccc, tau, ccc_peak, tau_peak, rms1, rms2, asym, c0, c_half, c_3half }
+    }
+}
+
 /// C_k, or `None` if a channel is constant over the window.
 #[inline]
 pub fn ccc_at(s: &CrossSums, k: usize) -> Option<f64> {

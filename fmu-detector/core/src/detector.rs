@@ -529,146 +529,80 @@ impl Detector {
         l.done = true;
     }
 
-    /// The dynamic state as numbers, for FMU-state serialisation (everything
-    /// [`Detector::new`] does not rebuild from the configuration, sample rate and
-    /// reference).
-    pub fn save(&self, f: &mut Vec<f64>, u: &mut Vec<u64>) {
-        self.sums.save(f);
-        u.extend_from_slice(&self.sums.counters());
+    /// The dynamic state, for FMU-state serialisation: everything [`Detector::new`] does
+    /// not rebuild from the configuration, sample rate and reference.
+    pub fn save(&self) -> SavedState {
+        let mut sums = Vec::with_capacity(self.sums.saved_len());
+        self.sums.save(&mut sums);
         let ns = self.sections();
-        for ch in 0..2 {
-            for i in 0..ns {
-                f.extend_from_slice(&if i < self.bp.len() { self.bp.state(ch, i) } else { [0.0, 0.0] });
-            }
-        }
-        f.push(self.v_design);
-        f.push(self.v_now);
-        let o = &self.out;
-        let e = &o.eval;
-        f.extend_from_slice(&[e.ccc, e.tau, e.ccc_peak, e.tau_peak, e.rms1, e.rms2, e.asym, e.c0, e.c_half, e.c_3half]);
-        f.extend_from_slice(&o.features);
-        f.extend_from_slice(&o.verdict.scores);
-        f.push(o.window_end);
-        f.extend_from_slice(&self.alarm.sums);
-        u.extend_from_slice(&[
-            self.good,
-            self.n,
-            o.windows,
-            o.valid as u64,
-            o.verdict.fault as u64,
-            o.verdict.suspect_axle as u64,
-            o.verdict.fault_bare as u64,
-            self.alarm.run as u64,
-            self.alarm.bare_run as u64,
-            self.design_error.is_some() as u64,
-            self.aliasing as u64,
-            o.learning as u64,
-            o.outside as u64,
-        ]);
-        if let Some(l) = &self.learning {
-            u.push(l.done as u64);
-            for (m, v) in l.bins.bins.iter().zip(&l.bins.speed_sum) {
-                u.push(m.n);
-                f.push(*v);
-                f.extend_from_slice(&m.mean);
-                m.m2.iter().for_each(|r| f.extend_from_slice(r));
-            }
+        let section = |ch: usize, i: usize| if i < self.bp.len() { self.bp.state(ch, i) } else { [0.0, 0.0] };
+        SavedState {
+            sums,
+            sums_pushed: self.sums.counters()[0],
+            bandpass: [0, 1].map(|ch| (0..ns).map(|i| section(ch, i)).collect()),
+            v_design: self.v_design,
+            v_now: self.v_now,
+            good: self.good,
+            n: self.n,
+            out: self.out,
+            alarm: self.alarm,
+            design_failed: self.design_error.is_some(),
+            aliasing: self.aliasing,
+            learning: self.learning.as_ref().map(|l| LearningState { done: l.done, bins: l.bins.clone() }),
         }
     }
 
-    /// Restores what [`Detector::save`] wrote into a detector built with the same
-    /// configuration, sample rate and reference.
-    pub fn load(&mut self, f: &[f64], u: &[u64]) -> Result<(), String> {
-        use crate::learn::N_BINS;
-        let ns = self.sums.saved_len();
-        let nsec = self.sections();
-        let nf = 2 * nsec * 2;
-        let learn = self.learning.is_some();
-        let per_bin = 1 + N_FEATURES * (1 + N_FEATURES);
-        let expect_f = ns + nf + 2 + 10 + N_FEATURES + 3 + 1 + 3 + if learn { N_BINS * per_bin } else { 0 };
-        let nu = 14 + if learn { 1 + N_BINS } else { 0 };
-        if f.len() != expect_f || u.len() != nu {
-            return Err(format!("detector state: {} + {} numbers, expected {expect_f} + {nu}", f.len(), u.len()));
+    /// Restores what [`Detector::save`] returned into a detector built with the same
+    /// configuration, sample rate and reference. A state of another shape (window,
+    /// band-pass order, learning or not) or with a non-finite number is refused.
+    pub fn load(&mut self, st: &SavedState) -> Result<(), String> {
+        let (ns, nsec) = (self.sums.saved_len(), self.sections());
+        if st.sums.len() != ns {
+            return Err(format!("detector state: window sums of {} numbers, expected {ns}", st.sums.len()));
         }
-        self.sums.restore(&f[..ns], [u[0]])?;
-        let mut i = ns + nf;
-        self.v_design = f[i];
-        self.v_now = f[i + 1];
-        i += 2;
-        if self.cfg.filter && self.v_design > 0.0 {
-            let d = self.design_for(self.v_design)?;
-            self.bp.set_design(&d);
+        if st.bandpass.iter().any(|b| b.len() != nsec) {
+            return Err(format!("detector state: band-pass of {} sections, expected {nsec}", st.bandpass[0].len()));
         }
-        let mut j = ns;
-        for ch in 0..2 {
-            let mut st = [[0.0; 2]; crate::bandpass::MAX_SECTIONS];
-            for s in st.iter_mut().take(nsec) {
-                *s = [f[j], f[j + 1]];
-                j += 2;
-            }
-            self.bp.set_states(ch, &st[..nsec]);
+        if st.learning.is_some() != self.learning.is_some() {
+            return Err(format!(
+                "detector state: {} a learning phase, the detector {}",
+                if st.learning.is_some() { "with" } else { "without" },
+                if self.learning.is_some() { "learns (learn_time > 0)" } else { "does not learn" }
+            ));
         }
-        let mut take = |k: usize| {
-            let r = &f[i..i + k];
-            i += k;
-            r
-        };
-        let o = &mut self.out;
-        let e = take(10);
-        o.eval = Evaluation {
-            ccc: e[0],
-            tau: e[1],
-            ccc_peak: e[2],
-            tau_peak: e[3],
-            rms1: e[4],
-            rms2: e[5],
-            asym: e[6],
-            c0: e[7],
-            c_half: e[8],
-            c_3half: e[9],
-        };
-        o.features.copy_from_slice(take(N_FEATURES));
-        o.verdict.scores.copy_from_slice(take(3));
-        o.window_end = take(1)[0];
-        self.alarm.sums.copy_from_slice(take(3));
-        self.good = u[1];
-        self.n = u[2];
-        if self.n != self.sums.pushed() {
-            return Err("detector state: sample counters disagree".into());
+        if let Some(what) = st.non_finite() {
+            return Err(format!("detector state: {what} is not finite"));
         }
-        self.until_eval = self.every - self.n % self.every;
-        o.windows = u[3];
-        o.valid = u[4] != 0;
-        o.verdict.fault = u[5] != 0;
-        o.verdict.suspect_axle = u[6] as i32;
-        o.verdict.fault_bare = u[7] != 0;
-        self.alarm.run = u[8] as u32;
-        self.alarm.bare_run = u[9] as u32;
-        self.design_error =
-            if u[10] != 0 { Some("band-pass design failed before the state was saved".into()) } else { None };
-        self.aliasing = u[11] != 0;
-        o.learning = u[12] != 0;
-        o.outside = u[13] != 0;
-        if !(0..=3).contains(&o.verdict.suspect_axle) {
+        if !(0..=3).contains(&st.out.verdict.suspect_axle) {
             return Err("detector state: suspect_axle out of range".into());
         }
-        if learn {
-            let done = u[14] != 0;
-            let l = self.learning.as_mut().ok_or("no learning")?;
-            for (b, m) in l.bins.bins.iter_mut().enumerate() {
-                m.n = u[15 + b];
-                let x = take(per_bin);
-                l.bins.speed_sum[b] = x[0];
-                let x = &x[1..];
-                m.mean.copy_from_slice(&x[..N_FEATURES]);
-                for (r, row) in m.m2.iter_mut().enumerate() {
-                    row.copy_from_slice(&x[N_FEATURES * (1 + r)..N_FEATURES * (2 + r)]);
-                }
-            }
+        if st.n != st.sums_pushed {
+            return Err("detector state: sample counters disagree".into());
+        }
+        let design = if self.cfg.filter && st.v_design > 0.0 { Some(self.design_for(st.v_design)?) } else { None };
+        self.sums.restore(&st.sums, [st.sums_pushed])?;
+        self.v_design = st.v_design;
+        self.v_now = st.v_now;
+        if let Some(d) = design {
+            self.bp.set_design(&d);
+        }
+        for (ch, sections) in st.bandpass.iter().enumerate() {
+            self.bp.set_states(ch, sections);
+        }
+        self.out = st.out;
+        self.alarm = st.alarm;
+        self.good = st.good;
+        self.n = st.n;
+        self.until_eval = self.every - self.n % self.every;
+        self.design_error =
+            if st.design_failed { Some("band-pass design failed before the state was saved".into()) } else { None };
+        self.aliasing = st.aliasing;
+        if let (Some(saved), Some(l)) = (&st.learning, self.learning.as_mut()) {
+            l.bins = saved.bins.clone();
             l.done = false;
             l.result = None;
             self.reference = None;
-            if done {
+            if saved.done {
                 // The learned reference follows from the bins (and the base reference).
                 self.finish_learning();
                 if let Some(l) = self.learning.as_mut() {
@@ -677,5 +611,135 @@ impl Detector {
             }
         }
         Ok(())
+    }
+
+    /// A [`SavedState`] from the positional arrays of the first serialised layout (layout
+    /// 0 of the FMU: `f` every number, `u` every counter and flag, in a fixed order)
+    /// for a detector of this configuration; [`Detector::load`] then checks it.
+    pub fn state_from_arrays(&self, f: &[f64], u: &[u64]) -> Result<SavedState, String> {
+        use crate::learn::N_BINS;
+        let ns = self.sums.saved_len();
+        let nsec = self.sections();
+        let learn = self.learning.is_some();
+        let per_bin = 1 + N_FEATURES * (1 + N_FEATURES);
+        let expect_f = ns + 2 * nsec * 2 + 2 + 10 + N_FEATURES + 3 + 1 + 3 + if learn { N_BINS * per_bin } else { 0 };
+        let nu = 14 + if learn { 1 + N_BINS } else { 0 };
+        if f.len() != expect_f || u.len() != nu {
+            return Err(format!("detector state: {} + {} numbers, expected {expect_f} + {nu}", f.len(), u.len()));
+        }
+        let mut i = 0;
+        let mut take = |k: usize| {
+            let r = &f[i..i + k];
+            i += k;
+            r
+        };
+        let sums = take(ns).to_vec();
+        let bandpass = [(); 2].map(|_| take(2 * nsec).chunks_exact(2).map(|p| [p[0], p[1]]).collect());
+        let (v_design, v_now) = (take(1)[0], take(1)[0]);
+        let eval = Evaluation::from_array(take(10).try_into().map_err(|_| "evaluation")?);
+        let features = take(N_FEATURES).try_into().map_err(|_| "features")?;
+        let scores = take(3).try_into().map_err(|_| "scores")?;
+        let window_end = take(1)[0];
+        let alarm_sums = take(3).try_into().map_err(|_| "alarm sums")?;
+        let learning = if learn {
+            let mut bins = Box::<Bins>::default();
+            for (b, m) in bins.bins.iter_mut().enumerate() {
+                m.n = u[15 + b];
+                let x = take(per_bin);
+                bins.speed_sum[b] = x[0];
+                let x = &x[1..];
+                m.mean.copy_from_slice(&x[..N_FEATURES]);
+                for (r, row) in m.m2.iter_mut().enumerate() {
+                    row.copy_from_slice(&x[N_FEATURES * (1 + r)..N_FEATURES * (2 + r)]);
+                }
+            }
+            Some(LearningState { done: u[14] != 0, bins })
+        } else {
+            None
+        };
+        Ok(SavedState {
+            sums,
+            sums_pushed: u[0],
+            bandpass,
+            v_design,
+            v_now,
+            good: u[1],
+            n: u[2],
+            out: Output {
+                eval,
+                features,
+                verdict: Verdict { scores, fault: u[5] != 0, suspect_axle: u[6] as i32, fault_bare: u[7] != 0 },
+                valid: u[4] != 0,
+                windows: u[3],
+                window_end,
+                learning: u[12] != 0,
+                outside: u[13] != 0,
+            },
+            alarm: Alarm { run: u[8] as u32, sums: alarm_sums, bare_run: u[9] as u32 },
+            design_failed: u[10] != 0,
+            aliasing: u[11] != 0,
+            learning,
+        })
+    }
+}
+
+/// The dynamic state of a [`Detector`], field by field ([`Detector::save`],
+/// [`Detector::load`]): what the window sums, the band-pass, the last evaluation, the
+/// alarm and the learning phase hold between two samples.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SavedState {
+    /// The window sums' buffers, in [`CrossSums`]' own order, and the samples pushed
+    /// into them.
+    pub sums: Vec<f64>,
+    pub sums_pushed: u64,
+    /// The band-pass sections' states (two per section), channel a1 then a2.
+    pub bandpass: [Vec<[f64; 2]>; 2],
+    /// The speed the band-pass was designed for, and the latest speed, m/s.
+    pub v_design: f64,
+    pub v_now: f64,
+    /// Samples of the current run at a usable speed, and samples pushed.
+    pub good: u64,
+    pub n: u64,
+    /// The outputs of the latest evaluation (CCC, features, verdict, flags).
+    pub out: Output,
+    /// The alarm's consecutive-window runs and summed scores.
+    pub alarm: Alarm,
+    /// The band-pass design had failed (the message is not kept).
+    pub design_failed: bool,
+    /// The speed had reached the aliasing limit of the window sums.
+    pub aliasing: bool,
+    /// The learning phase (learn_time > 0): whether it ended, and its speed bins.
+    pub learning: Option<LearningState>,
+}
+
+/// The learning phase in a [`SavedState`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LearningState {
+    pub done: bool,
+    pub bins: Box<Bins>,
+}
+
+impl SavedState {
+    /// The first non-finite number, by name (`None`: all finite).
+    pub fn non_finite(&self) -> Option<&'static str> {
+        fn all<'a>(xs: impl IntoIterator<Item = &'a f64>) -> bool {
+            xs.into_iter().all(|x| x.is_finite())
+        }
+        let o = &self.out;
+        let eval = o.eval.to_array();
+        let bins_ok = |l: &LearningState| {
+            all(&l.bins.speed_sum) && l.bins.bins.iter().all(|m| all(m.mean.iter().chain(m.m2.iter().flatten())))
+        };
+        let checks = [
+            ("a window sum", all(&self.sums)),
+            ("a band-pass state", all(self.bandpass.iter().flatten().flatten())),
+            ("the band-pass speed", all(&[self.v_design, self.v_now])),
+            ("the evaluation", all(&eval)),
+            ("a feature or score", all(o.features.iter().chain(&o.verdict.scores))),
+            ("the window end", o.window_end.is_finite()),
+            ("an alarm sum", all(&self.alarm.sums)),
+            ("a learning bin", self.learning.as_ref().is_none_or(bins_ok)),
+        ];
+        checks.into_iter().find(|(_, ok)| !ok).map(|(what, _)| what)
     }
 }

@@ -33,5 +33,5 @@ pub mod variables {
     include!(concat!(env!("OUT_DIR"), "/variables.rs"));
 }
 
-pub use detector::{Config, Detector, Output};
+pub use detector::{Config, Detector, LearningState, Output, SavedState};
 pub use variables::{Inputs, Outputs, Params};

@@ -214,10 +214,10 @@ fn save_and_load_continue_bit_for_bit() {
     for i in 0..half {
         d.push(a1[i], a2[i], v + 1e-3 * i as f64);
     }
-    let (mut f, mut u) = (Vec::new(), Vec::new());
-    d.save(&mut f, &mut u);
+    let st = d.save();
     let mut e = Detector::new(cfg, fs, None).unwrap();
-    e.load(&f, &u).unwrap();
+    e.load(&st).unwrap();
+    assert_eq!(e.save(), st, "a loaded state saves as it was");
     for i in half..a1.len() {
         let v = v + 1e-3 * i as f64;
         assert_eq!(d.push(a1[i], a2[i], v), e.push(a1[i], a2[i], v));
@@ -225,6 +225,50 @@ fn save_and_load_continue_bit_for_bit() {
         assert_eq!(d.out, e.out);
     }
     assert!(d.out.valid && d.out.windows > 0);
+}
+
+/// A state in the middle of the learning phase continues bit for bit, the learned
+/// reference included; a state of another shape or with a non-finite number is refused
+/// and leaves the detector as it was.
+#[test]
+fn a_learning_state_continues_and_a_foreign_state_is_refused() {
+    let fs = 1024.0;
+    let cfg = Config { window: 1.0, update_interval: 0.25, learn_time: 6.0, ..Config::default() };
+    let (a1, a2) = signals(12 * 1024, 70, 9);
+    let v = 137.0 / 3.6;
+    let mut d = Detector::new(cfg, fs, None).unwrap();
+    let half = 4 * 1024;
+    for i in 0..half {
+        d.push(a1[i], a2[i], v);
+    }
+    let st = d.save();
+    let l = st.learning.as_ref().expect("a learning phase");
+    assert!(!l.done && l.bins.bins.iter().any(|m| m.n > 0), "learning has windows in its bins");
+    let mut e = Detector::new(cfg, fs, None).unwrap();
+    e.load(&st).unwrap();
+    for i in half..a1.len() {
+        assert_eq!(d.push(a1[i], a2[i], v), e.push(a1[i], a2[i], v));
+        assert_eq!(d.out, e.out, "sample {i}");
+    }
+    assert!(d.learning().is_some_and(|l| l.done) && e.learning().is_some_and(|l| l.done));
+    assert_eq!(d.reference().map(|r| r.to_toml()), e.reference().map(|r| r.to_toml()), "the learned reference");
+
+    let untouched = e.save();
+    let refused = |e: &mut Detector, st: &detector_core::SavedState, says: &str| {
+        let err = e.load(st).unwrap_err();
+        assert!(err.contains(says), "{err}");
+        assert_eq!(e.save(), untouched, "a refused state changed the detector");
+    };
+    let other = Detector::new(Config { window: 2.0, ..cfg }, fs, None).unwrap().save();
+    refused(&mut e, &other, "window sums");
+    let plain = Detector::new(Config { learn_time: 0.0, ..cfg }, fs, None).unwrap().save();
+    refused(&mut e, &plain, "without a learning phase");
+    let mut nan = st.clone();
+    nan.out.eval.ccc = f64::NAN;
+    refused(&mut e, &nan, "the evaluation is not finite");
+    let mut counts = st.clone();
+    counts.n += 1;
+    refused(&mut e, &counts, "sample counters disagree");
 }
 
 /// The shipped references (resources/ of CccDetector.fmu): valid, made for the

@@ -13,7 +13,7 @@
 use detector_core::grid::{Grid, MAX_SAMPLES_PER_STEP};
 use detector_core::reference::{Reference, Source, SHIPPED, SHIPPED_FILTER_OFF};
 use detector_core::variables::vr;
-use detector_core::{Config, Detector};
+use detector_core::{Config, Detector, LearningState, SavedState};
 use fmi2_slave::{Logger, Model, ModelInfo, Reader, Store, Value, Writer};
 use model_description::Causality;
 use std::path::Path;
@@ -426,6 +426,33 @@ impl Model for CccDetector {
         Ok(())
     }
 
+    /// Layout 1: the reference's CRC, the warnings given, the grid, then the detector's
+    /// [`SavedState`] field by field.
+    const STATE_LAYOUT: u8 = 1;
+
+    fn layout_name(layout: u8) -> String {
+        match layout {
+            0 => "layout 0 (the detector's numbers and counters as two positional arrays)".into(),
+            1 => "layout 1 (the detector's state field by field)".into(),
+            n => format!("layout {n} (of a newer binary)"),
+        }
+    }
+
+    /// Layout 0 (every state saved before the version byte) differs from layout 1 in
+    /// the detector's part only, which it holds as two arrays in a fixed order.
+    fn load_layout(&mut self, layout: u8, r: &mut Reader) -> Result<(), String> {
+        match layout {
+            0 => self.read(r, read_arrays),
+            1 => self.read(r, read_fields),
+            _ => Err(format!(
+                "the model state of CccDetector is in {}; this binary reads {} and {}",
+                Self::layout_name(layout),
+                Self::layout_name(1),
+                Self::layout_name(0)
+            )),
+        }
+    }
+
     fn save(&self, w: &mut Writer) {
         w.u32(self.chosen.crc);
         w.u8(self.design_warned as u8 | (self.alias_warned as u8) << 1 | (self.outside_warned as u8) << 2);
@@ -446,20 +473,25 @@ impl Model for CccDetector {
         match &self.det {
             Some(d) if self.grid.is_some() => {
                 w.u8(1);
-                let mut f = Vec::new();
-                let mut u = Vec::new();
-                d.save(&mut f, &mut u);
-                w.f64s(&f);
-                w.u32(u.len() as u32);
-                for x in u {
-                    w.u64(x);
-                }
+                write_fields(w, &d.save());
             }
             _ => w.u8(0),
         }
     }
 
     fn load(&mut self, r: &mut Reader) -> Result<(), String> {
+        self.read(r, read_fields)
+    }
+}
+
+/// How a layout holds the detector's [`SavedState`] (read for a detector of the
+/// state's configuration, which checks its shape).
+type ReadState = fn(&mut Reader, &Detector) -> Result<SavedState, String>;
+
+impl CccDetector {
+    /// Reads a saved state whose detector part `read_state` reads; changes nothing
+    /// unless all of it is consistent.
+    fn read(&mut self, r: &mut Reader, read_state: ReadState) -> Result<(), String> {
         let crc = r.u32()?;
         if crc != self.chosen.crc {
             return Err(format!(
@@ -492,23 +524,8 @@ impl Model for CccDetector {
                     return Err(format!("grid rate {} Hz in the state, grid_rate = {} Hz", g.fs, self.grid_rate));
                 }
                 let mut d = self.build(g.fs)?;
-                let n = r.u32()? as usize;
-                if n > 100_000_000 {
-                    return Err("detector state too large".into());
-                }
-                let mut f = vec![0.0; n];
-                for x in f.iter_mut() {
-                    *x = r.finite("detector state")?;
-                }
-                let m = r.u32()? as usize;
-                if m > 256 {
-                    return Err("detector counters: too many".into());
-                }
-                let mut u = vec![0u64; m];
-                for x in u.iter_mut() {
-                    *x = r.u64()?;
-                }
-                d.load(&f, &u)?;
+                let st = read_state(r, &d)?;
+                d.load(&st)?;
                 if d.pushed() != g.taken {
                     return Err(format!("the grid took {} samples, the detector has {}", g.taken, d.pushed()));
                 }
@@ -523,6 +540,117 @@ impl Model for CccDetector {
         self.outside_warned = warned & 4 != 0;
         Ok(())
     }
+}
+
+/// Layout 1: the [`SavedState`] field by field, in its declaration order.
+fn write_fields(w: &mut Writer, st: &SavedState) {
+    w.f64s(&st.sums);
+    w.u64(st.sums_pushed);
+    for sections in &st.bandpass {
+        w.f64s(sections.as_flattened());
+    }
+    w.f64(st.v_design);
+    w.f64(st.v_now);
+    w.u64(st.good);
+    w.u64(st.n);
+    let o = &st.out;
+    w.f64s(&o.eval.to_array());
+    w.f64s(&o.features);
+    w.f64s(&o.verdict.scores);
+    w.bool(o.verdict.fault);
+    w.i32(o.verdict.suspect_axle);
+    w.bool(o.verdict.fault_bare);
+    w.bool(o.valid);
+    w.u64(o.windows);
+    w.f64(o.window_end);
+    w.bool(o.learning);
+    w.bool(o.outside);
+    w.u32(st.alarm.run);
+    w.f64s(&st.alarm.sums);
+    w.u32(st.alarm.bare_run);
+    w.bool(st.design_failed);
+    w.bool(st.aliasing);
+    w.bool(st.learning.is_some());
+    if let Some(l) = &st.learning {
+        w.bool(l.done);
+        for (m, v) in l.bins.bins.iter().zip(&l.bins.speed_sum) {
+            w.u64(m.n);
+            w.f64(*v);
+            w.f64s(&m.mean);
+            w.f64s(m.m2.as_flattened());
+        }
+    }
+}
+
+/// Reads what [`write_fields`] wrote (the shape is checked by [`Detector::load`]).
+fn read_fields(r: &mut Reader, _: &Detector) -> Result<SavedState, String> {
+    let sums = r.f64_vec("window sums")?;
+    let sums_pushed = r.u64()?;
+    let mut bandpass: [Vec<[f64; 2]>; 2] = Default::default();
+    for sections in bandpass.iter_mut() {
+        let v = r.f64_vec("band-pass state")?;
+        if v.len() % 2 != 0 {
+            return Err(format!("band-pass state: {} values, not two per section", v.len()));
+        }
+        *sections = v.chunks_exact(2).map(|p| [p[0], p[1]]).collect();
+    }
+    let (v_design, v_now) = (r.finite("band-pass speed")?, r.finite("speed")?);
+    let (good, n) = (r.u64()?, r.u64()?);
+    let mut e = [0.0; 10];
+    r.f64s_into(&mut e, "evaluation")?;
+    let eval = detector_core::ccc::Evaluation::from_array(e);
+    let mut out = detector_core::Output { eval, ..Default::default() };
+    r.f64s_into(&mut out.features, "features")?;
+    r.f64s_into(&mut out.verdict.scores, "scores")?;
+    out.verdict.fault = r.bool("fault")?;
+    out.verdict.suspect_axle = r.i32()?;
+    out.verdict.fault_bare = r.bool("fault_bare")?;
+    out.valid = r.bool("valid")?;
+    out.windows = r.u64()?;
+    out.window_end = r.finite("window end")?;
+    out.learning = r.bool("learning")?;
+    out.outside = r.bool("outside")?;
+    let mut alarm = detector_core::verdict::Alarm { run: r.u32()?, ..Default::default() };
+    r.f64s_into(&mut alarm.sums, "alarm sums")?;
+    alarm.bare_run = r.u32()?;
+    let (design_failed, aliasing) = (r.bool("design failed")?, r.bool("aliasing")?);
+    let learning = if r.bool("learning phase")? {
+        let mut l = LearningState { done: r.bool("learning done")?, ..Default::default() };
+        for (m, v) in l.bins.bins.iter_mut().zip(l.bins.speed_sum.iter_mut()) {
+            m.n = r.u64()?;
+            *v = r.finite("learning bin speed")?;
+            r.f64s_into(&mut m.mean, "learning bin mean")?;
+            r.f64s_into(m.m2.as_flattened_mut(), "learning bin moments")?;
+        }
+        Some(l)
+    } else {
+        None
+    };
+    Ok(SavedState {
+        sums,
+        sums_pushed,
+        bandpass,
+        v_design,
+        v_now,
+        good,
+        n,
+        out,
+        alarm,
+        design_failed,
+        aliasing,
+        learning,
+    })
+}
+
+/// Layout 0: the detector's numbers (every one finite) and counters as two arrays.
+fn read_arrays(r: &mut Reader, d: &Detector) -> Result<SavedState, String> {
+    let f = r.f64_vec("detector state")?;
+    let m = r.u32()? as usize;
+    if m > 256 {
+        return Err("detector counters: too many".into());
+    }
+    let u = (0..m).map(|_| r.u64()).collect::<Result<Vec<u64>, String>>()?;
+    d.state_from_arrays(&f, &u)
 }
 
 fmi2_slave::export_fmi2!(crate::CccDetector);
