@@ -69,11 +69,10 @@ impl Grid {
             return 0;
         }
         // n is due when n < x, i.e. n <= ceil(x) - 1.
-        let last = x.ceil() - 1.0;
-        if last >= u64::MAX as f64 {
+        if x >= u64::MAX as f64 {
             return u64::MAX;
         }
-        (last as u64 + 1).saturating_sub(self.taken)
+        ceil_positive(x).saturating_sub(self.taken)
     }
 
     /// Marks `n` more samples as taken.
@@ -92,6 +91,19 @@ pub fn check_rate(fs: f64) -> Result<(), String> {
         return Err(format!("grid rate {fs} Hz is above the highest the detector takes, {MAX_RATE} Hz"));
     }
     Ok(())
+}
+
+/// ⌈x⌉ for 0 < x < 2⁶⁴, exactly, without `f64::ceil` (a libm call on baseline x86-64,
+/// once per communication step): the truncation t = ⌊x⌋, plus one if x is not whole.
+/// Below 2⁵³ t converts back exactly; from 2⁵³ on every f64 is whole.
+#[inline]
+fn ceil_positive(x: f64) -> u64 {
+    let t = x as u64;
+    if x < 9007199254740992.0 {
+        t + ((t as f64) < x) as u64
+    } else {
+        t
+    }
 }
 
 #[cfg(test)]
@@ -149,6 +161,34 @@ mod tests {
         assert_eq!(c[3], 0);
         // Samples 0 ..= 1044 lie below 0.51 s (1044/2048 = 0.50977 s).
         assert_eq!(c.iter().sum::<u64>(), 1045);
+    }
+
+    /// The integer ceiling is `f64::ceil` on every positive f64 below 2⁶⁴ tried: whole
+    /// numbers and their neighbours one ulp away, around 2⁵² and 2⁵³, and random values
+    /// over every exponent.
+    #[test]
+    fn ceil_positive_is_ceil() {
+        let check = |x: f64| {
+            if x > 0.0 && x < u64::MAX as f64 {
+                assert_eq!(ceil_positive(x), x.ceil() as u64, "x = {x:e} ({:#x})", x.to_bits());
+            }
+        };
+        for k in [1.0f64, 2.0, 3.0, 1000.0, 2048.0, 4503599627370496.0, 9007199254740992.0, 1.8e19] {
+            for x in [k, f64::from_bits(k.to_bits() - 1), f64::from_bits(k.to_bits() + 1)] {
+                check(x);
+            }
+        }
+        for x in [f64::MIN_POSITIVE, 5e-324, 0.5, 0.999_999_999_999_999_9, 1e-13, 20_479.999_999_999_996] {
+            check(x);
+        }
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..1_000_000 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            // Sign bit clear, exponent below that of 2^64: every positive f64 under 2^64.
+            check(f64::from_bits(s % 0x43f0_0000_0000_0000));
+        }
     }
 
     #[test]
