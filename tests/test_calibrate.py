@@ -1,4 +1,4 @@
-"""`bogie calibrate` (issue 11): a reference for a vehicle other than the Minden-Deutz
+"""`bogie calibrate`: a reference for a vehicle other than the Minden-Deutz
 bogie, from the model and from healthy recordings; bad recordings refused with a
 clear line; a CccDetector.fmu with the reference shipped inside.
 

@@ -1,4 +1,4 @@
-"""The binaries every .fmu carries (issue 13): linux64 for glibc >= 2.17, win64, darwin64.
+"""The binaries every .fmu carries: linux64 for glibc >= 2.17, win64, darwin64.
 
 Read with independent tools (binutils' objdump for ELF and PE, llvm-objdump for Mach-O),
 not with the checks `bogie pack` itself makes; the linux64 build against the native one

@@ -1,4 +1,4 @@
-"""CccDetector's reference is data (issue 11): the shipped file in resources/, another
+"""CccDetector's reference is data: the shipped file in resources/, another
 one through the `reference` parameter, bad files refused at initialisation with the
 file and line, speeds outside the reference without a verdict, and the online
 learning phase (learn_time) whose result comes back as a reference file."""

@@ -1,4 +1,4 @@
-"""CccDetector under other masters' step arithmetic (issue 12): the detector samples on
+"""CccDetector under other masters' step arithmetic: the detector samples on
 its own 2048 Hz grid, so a master's clock (t += h, jitter, a clipped final step),
 sub-sample steps and a step size that changes mid-run change nothing that matters.
 

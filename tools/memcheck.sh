@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The hostile-caller suite, reduced, under valgrind memcheck against the packed .so
 # files: fails on any invalid read/write, use of uninitialised memory, bad free or
-# definite leak (issue 5). Needs the FMUs packed first (`bogie pack`).
+# definite leak. Needs the FMUs packed first (`bogie pack`).
 #
 #   tools/memcheck.sh            # FMU_DIR defaults to <target>/fmu
 #   HOSTILE_MEMCHECK_SEQUENCES=2000 tools/memcheck.sh   # a longer run

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The fmpy and scipy rows of `bogie bench` (issue 6).
+"""The fmpy and scipy rows of `bogie bench`.
 
 Run by `bogie bench`, or alone: `python tools/python/bench.py [--quick] [--fmu-dir DIR]`.
 Every row runs in its own subprocess (so its peak memory is its own) and prints one

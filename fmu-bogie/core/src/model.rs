@@ -325,7 +325,7 @@ impl Accel {
 #[derive(Debug, Clone)]
 struct XiRef {
     /// The sub-step of G₁, s; 0 for none (ξ = z: after instantiation, a rebuilt
-    /// system or a state of the earlier layout).
+    /// system or a saved state of layout 0 without ξ).
     hs: f64,
     /// The hold input [η₁, η₂, η̇₁, η̇₂] (zero for none).
     w: HoldInput,

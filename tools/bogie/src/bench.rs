@@ -1,4 +1,4 @@
-//! `bogie bench [--quick]`: every row of the benchmark issue in one invocation.
+//! `bogie bench [--quick]`: every row of the benchmark table in one invocation.
 //!
 //! The FMUs are loaded from their packed `.fmu` archives through the FMI 2.0 C API
 //! (the `fmi` crate: unzip, parse, dlopen), exactly as any master would use them.
