@@ -26,6 +26,16 @@ step "$BIN/bogie" pack --also panic-probe --win64-bins bogie --win64-bins hostil
 # The Rust tests, the hostile-caller suite among them (it loads the packed FMUs).
 step cargo test "${CARGO_ALL[@]}"
 step env BOGIE_CARGO_BUILT=1 tools/memcheck.sh
+# The plumbing's unsafe C-boundary code under Miri (aliasing, uninitialised or
+# out-of-bounds memory): its unit tests and the in-process toy model. Needs a nightly
+# toolchain with miri and rust-src, added here if missing (about a minute cold).
+if ! cargo +nightly miri --version >/dev/null 2>&1; then
+  echo "test.sh: adding Miri (nightly toolchain, components miri and rust-src)"
+  { rustup component add --toolchain nightly miri rust-src >/dev/null 2>&1 \
+    || rustup toolchain install nightly --profile minimal --component miri,rust-src >/dev/null 2>&1; } \
+    || { echo "test.sh: Miri cannot be installed: rustup toolchain install nightly --profile minimal --component miri,rust-src" >&2; exit 1; }
+fi
+step tools/miri.sh
 # Benchmarks are not timed tests: CI only checks that the quick run works.
 step "$BIN/bogie" bench --quick
 step "$PY" -m pytest -q tests "$@"

@@ -4,7 +4,7 @@
 # in-process toy-model tests (fmi2-slave/tests/toy.rs). Needs a nightly toolchain with
 # the miri and rust-src components:
 #   rustup toolchain install nightly && rustup +nightly component add miri rust-src
-# (not part of ./test.sh: a fresh machine may not reach the Rust toolchain server).
+# (./test.sh adds them if missing and runs this after the valgrind step).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo +nightly miri --version >/dev/null 2>&1 || {
