@@ -242,14 +242,16 @@ def test_grid_rate_zero_takes_the_first_step(det_md, det_dir):
     s.freeInstance()
 
 
-def state_slave(md, unzipdir, name, window):
-    """A detector in step mode with `window` s and update_interval = 0.25 s."""
+def state_slave(md, unzipdir, name, window, learn_time=0.0):
+    """A detector in step mode with `window` s, update_interval = 0.25 s, `learn_time` s."""
     ids = vrs(md)
     s = slave(md, unzipdir, name)
     s.setupExperiment(startTime=0)
     s.enterInitializationMode()
     s.setReal([ids["window"]], [window])
     s.setReal([ids["update_interval"]], [0.25])
+    if learn_time:
+        s.setReal([ids["learn_time"]], [learn_time])
     s.exitInitializationMode()
     return s
 
@@ -262,7 +264,7 @@ def state_steps(md, s, a1, a2, i0, i1):
     for i in range(i0, i1):
         s.setReal([ids["a1"], ids["a2"], ids["V"]], [a1[i], a2[i], V137])
         s.doStep(i * H, H)
-        out.append(s.getReal(vout) + s.getInteger([ids["windows"]]) + s.getBoolean([ids["valid"]]))
+        out.append(s.getReal(vout) + s.getInteger([ids["windows"]]) + s.getBoolean([ids["learning"], ids["valid"]]))
     return np.array(out, dtype=float)
 
 
@@ -304,36 +306,52 @@ def layout0_inputs(n):
     return base[140:] + 0.1 * rng.standard_normal(n), 0.8 * base[:n] + 0.1 * rng.standard_normal(n)
 
 
-def test_a_state_of_the_positional_layout_still_loads_and_continues_bit_for_bit(det_md, det_dir):
-    """tests/data/detector-state-layout0.bin: fmi2SerializeFMUstate of the CccDetector
-    binary before the typed state (model layout 0: the detector as two positional
-    arrays), window = 1 s, update_interval = 0.25 s, after 1.5 s of layout0_inputs at
-    137 km/h. Today's binary reads it and continues exactly as a run that never
-    stopped; its own states are layout 1, and a layout it does not know is refused by
-    name."""
+@pytest.mark.parametrize(
+    "fixture, learn_time, at, windows",
+    [
+        ("detector-state-layout0.bin", 0.0, 1.5, 2),
+        ("detector-state-layout0-learning.bin", 2.0, 1.5, 2),
+        ("detector-state-layout0-learned.bin", 2.0, 2.5, 4),
+    ],
+)
+def test_a_state_of_the_positional_layout_still_loads_and_continues_bit_for_bit(
+    det_md, det_dir, fixture, learn_time, at, windows
+):
+    """tests/data/detector-state-layout0*.bin: fmi2SerializeFMUstate of CccDetector.fmu
+    as built from 870eb78, before the typed state (model layout 0: the detector as two
+    positional arrays), window = 1 s, update_interval = 0.25 s, after `at` s of
+    layout0_inputs at 137 km/h: without learning; halfway through a learning phase of
+    2 s (its speed bins filling); after it (learning failed: too little data, so the
+    speed is outside the reference and that warning was given). Today's binary reads
+    each and continues exactly as a run that never stopped; its own states are layout
+    1, and a layout it does not know is refused by name."""
     ids = vrs(det_md)
     a1, a2 = layout0_inputs(int(3 * FS))
-    half = int(1.5 * FS)
+    half = int(at * FS)
 
     def setup(name):
-        return state_slave(det_md, det_dir, name, 1.0)
+        return state_slave(det_md, det_dir, name, 1.0, learn_time)
 
     def steps(s, i0, i1):
         return state_steps(det_md, s, a1, a2, i0, i1)
 
-    old = (Path(__file__).parent / "data" / "detector-state-layout0.bin").read_bytes()
+    old = (Path(__file__).parent / "data" / fixture).read_bytes()
     assert old[8:12] == bytes([1, 0, 0, 0]), "the fixture is of model layout 0"
     run = setup("run")
     # As the fixture was made: inputs and steps only, then windows and ccc read.
     for i in range(half):
         run.setReal([ids["a1"], ids["a2"], ids["V"]], [a1[i], a2[i], V137])
         run.doStep(i * H, H)
-    assert run.getInteger([ids["windows"]]) == [2]
+    assert run.getInteger([ids["windows"]]) == [windows]
     run.getReal([ids["ccc"]])
+    assert run.getBoolean([ids["learning"]]) == [learn_time > at]
     new = bytes(run.serializeFMUstate(run.getFMUstate()))
     assert new[8:12] == bytes([1, 1, 0, 0]), "today's states are model layout 1"
     ref = steps(run, half, len(a1))
-    assert ref[-1, -1] == 1 and ref[-1, -2] > ref[0, -2], "valid windows after the snapshot"
+    if learn_time == 0.0:
+        assert ref[-1, -1] == 1 and ref[-1, -3] > ref[0, -3], "valid windows after the snapshot"
+    else:
+        assert ref[-1, -2] == 0 and ref[-1, -1] == 0, "learning over, without a usable speed: no verdict"
 
     loaded = setup("loaded")
     loaded.setFMUstate(loaded.deSerializeFMUstate(old))

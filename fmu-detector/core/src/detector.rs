@@ -560,8 +560,8 @@ impl Detector {
         if st.sums.len() != ns {
             return Err(format!("detector state: window sums of {} numbers, expected {ns}", st.sums.len()));
         }
-        if st.bandpass.iter().any(|b| b.len() != nsec) {
-            return Err(format!("detector state: band-pass of {} sections, expected {nsec}", st.bandpass[0].len()));
+        if let Some(b) = st.bandpass.iter().find(|b| b.len() != nsec) {
+            return Err(format!("detector state: band-pass of {} sections, expected {nsec}", b.len()));
         }
         if st.learning.is_some() != self.learning.is_some() {
             return Err(format!(

@@ -227,48 +227,79 @@ fn save_and_load_continue_bit_for_bit() {
     assert!(d.out.valid && d.out.windows > 0);
 }
 
-/// A state in the middle of the learning phase continues bit for bit, the learned
-/// reference included; a state of another shape or with a non-finite number is refused
-/// and leaves the detector as it was.
+/// States saved halfway through the learning phase and after it (with the learned
+/// reference) continue bit for bit; a state of another shape, with a non-finite number
+/// or counters that disagree is refused and leaves the detector exactly as it was.
 #[test]
-fn a_learning_state_continues_and_a_foreign_state_is_refused() {
+fn learning_states_continue_and_a_foreign_state_is_refused() {
     let fs = 1024.0;
-    let cfg = Config { window: 1.0, update_interval: 0.25, learn_time: 6.0, ..Config::default() };
-    let (a1, a2) = signals(12 * 1024, 70, 9);
+    // 140 s of learning at one speed: more than the 128 s a speed bin needs.
+    let cfg = Config { window: 1.0, update_interval: 0.25, learn_time: 140.0, ..Config::default() };
+    let (a1, a2) = signals(160 * 1024, 70, 9);
     let v = 137.0 / 3.6;
     let mut d = Detector::new(cfg, fs, None).unwrap();
-    let half = 4 * 1024;
-    for i in 0..half {
+    let (mid, after) = (60 * 1024, 150 * 1024);
+    let mut saved = Vec::new();
+    for i in 0..after {
+        if i == mid {
+            saved.push((i, d.save()));
+        }
         d.push(a1[i], a2[i], v);
     }
-    let st = d.save();
-    let l = st.learning.as_ref().expect("a learning phase");
-    assert!(!l.done && l.bins.bins.iter().any(|m| m.n > 0), "learning has windows in its bins");
-    let mut e = Detector::new(cfg, fs, None).unwrap();
-    e.load(&st).unwrap();
-    for i in half..a1.len() {
-        assert_eq!(d.push(a1[i], a2[i], v), e.push(a1[i], a2[i], v));
-        assert_eq!(d.out, e.out, "sample {i}");
+    saved.push((after, d.save()));
+    let (l0, l1) = (saved[0].1.learning.as_ref().unwrap(), saved[1].1.learning.as_ref().unwrap());
+    assert!(!l0.done && l0.bins.bins.iter().any(|m| m.n > 0), "halfway: windows in the bins");
+    assert!(l1.done && d.reference().is_some(), "after: a learned reference");
+    let mut copies: Vec<(usize, Detector)> = saved
+        .iter()
+        .map(|(i, st)| {
+            let mut e = Detector::new(cfg, fs, None).unwrap();
+            e.load(st).unwrap();
+            assert_eq!(&e.save(), st, "a loaded state saves as it was");
+            (*i, e)
+        })
+        .collect();
+    let mut full = Detector::new(cfg, fs, None).unwrap();
+    for i in 0..a1.len() {
+        full.push(a1[i], a2[i], v);
+        for (from, e) in copies.iter_mut().filter(|(from, _)| *from <= i) {
+            e.push(a1[i], a2[i], v);
+            assert_eq!(full.out, e.out, "sample {i}, restored at {from}");
+        }
     }
-    assert!(d.learning().is_some_and(|l| l.done) && e.learning().is_some_and(|l| l.done));
-    assert_eq!(d.reference().map(|r| r.to_toml()), e.reference().map(|r| r.to_toml()), "the learned reference");
+    for (from, e) in &copies {
+        assert!(e.learning().is_some_and(|l| l.done), "restored at {from}");
+        let toml = |d: &Detector| d.reference().map(|r| r.to_toml());
+        assert!(toml(e).is_some() && toml(e) == toml(&full), "the learned reference, restored at {from}");
+    }
 
-    let untouched = e.save();
+    let e = &mut copies[1].1;
+    let untouched = e.clone();
+    let st = &saved[1].1;
     let refused = |e: &mut Detector, st: &detector_core::SavedState, says: &str| {
         let err = e.load(st).unwrap_err();
         assert!(err.contains(says), "{err}");
-        assert_eq!(e.save(), untouched, "a refused state changed the detector");
+        assert!(*e == untouched, "a refused state ({says}) changed the detector");
     };
     let other = Detector::new(Config { window: 2.0, ..cfg }, fs, None).unwrap().save();
-    refused(&mut e, &other, "window sums");
+    refused(e, &other, "window sums");
     let plain = Detector::new(Config { learn_time: 0.0, ..cfg }, fs, None).unwrap().save();
-    refused(&mut e, &plain, "without a learning phase");
+    refused(e, &plain, "without a learning phase");
     let mut nan = st.clone();
     nan.out.eval.ccc = f64::NAN;
-    refused(&mut e, &nan, "the evaluation is not finite");
+    refused(e, &nan, "the evaluation is not finite");
+    let mut bin = st.clone();
+    bin.learning.as_mut().unwrap().bins.speed_sum[3] = f64::INFINITY;
+    refused(e, &bin, "a learning bin is not finite");
     let mut counts = st.clone();
     counts.n += 1;
-    refused(&mut e, &counts, "sample counters disagree");
+    refused(e, &counts, "sample counters disagree");
+    let mut band = st.clone();
+    band.bandpass[1].pop();
+    refused(e, &band, "band-pass of");
+    let mut design = st.clone();
+    design.v_design = 1e6; // no band-pass below Nyquist: refused before anything changed
+    refused(e, &design, "not below the Nyquist frequency");
 }
 
 /// The shipped references (resources/ of CccDetector.fmu): valid, made for the
