@@ -521,7 +521,17 @@ impl<I: Instance> System<'_, I> {
         Ok(())
     }
 
+    /// Applies the events due at `t` (one test when none is: the common step).
+    #[inline]
     fn apply_events(&mut self, t: f64, h: f64) -> Result<()> {
+        match self.events.first() {
+            Some((ev, _, _)) if ev.time <= t + 1e-9 * h => self.apply_due_events(t, h),
+            _ => Ok(()),
+        }
+    }
+
+    #[cold]
+    fn apply_due_events(&mut self, t: f64, h: f64) -> Result<()> {
         while let Some((ev, _, _)) = self.events.first() {
             if ev.time > t + 1e-9 * h {
                 break;
@@ -569,7 +579,9 @@ impl<I: Instance> System<'_, I> {
         if !rec.all_outputs() {
             self.read_connected_only();
         }
+        // Progress every n/200 steps, by a countdown (a division per step costs more).
         let every = (n / 200).max(1);
+        let mut until_progress = 0;
         let mut end = End::Stop;
         'steps: for k in 0..=n {
             let t = exp.start + k as f64 * exp.step;
@@ -590,9 +602,11 @@ impl<I: Instance> System<'_, I> {
                     break 'steps;
                 }
             }
-            if k % every == 0 {
+            if until_progress == 0 {
+                until_progress = every;
                 progress(k, n);
             }
+            until_progress -= 1;
         }
         progress(n, n);
         for node in &mut self.nodes {
@@ -612,6 +626,7 @@ fn step_error(e: Error, element: &str, time: f64) -> Error {
     }
 }
 
+#[inline(always)]
 fn read_node<I: Instance>(n: &mut Node<I>, row: &mut [f64], strings_row: &mut [String], strings: bool) -> Result<()> {
     if strings && !n.string.0.is_empty() {
         n.inst.get_string(&n.string.0, &mut n.buf_s)?;
@@ -641,17 +656,21 @@ fn read_node<I: Instance>(n: &mut Node<I>, row: &mut [f64], strings_row: &mut [S
 }
 
 /// Sets one batch of inputs if any of its values changed since it was last sent.
+#[inline(always)]
 fn send<I: Instance>(b: &mut InputBatch, nodes: &mut [Node<I>], row: &[f64], sig: &[f64]) -> Result<()> {
     let mut changed = !b.sent;
-    for (i, src) in b.sources.iter().enumerate() {
+    for (src, held) in b.sources.iter().zip(b.real.iter_mut()) {
         let x = match *src {
             Source::Row(c) => row[c],
             Source::Signal(s) => sig[s],
         };
-        changed |= x.to_bits() != b.real[i].to_bits();
-        b.real[i] = x;
-        if b.kind != Kind::Real {
-            b.int[i] = if b.kind == Kind::Boolean { (x != 0.0) as i32 } else { x.round() as i32 };
+        changed |= x.to_bits() != held.to_bits();
+        *held = x;
+    }
+    if b.kind != Kind::Real {
+        let boolean = b.kind == Kind::Boolean;
+        for (i, &x) in b.int.iter_mut().zip(&b.real) {
+            *i = if boolean { (x != 0.0) as i32 } else { x.round() as i32 };
         }
     }
     if !changed {
