@@ -173,12 +173,23 @@ fn eta_pair(r: &mut TrackReader, x1: f64, x2: f64) -> (std::arch::x86_64::__m128
         let x = _mm_set_pd(x2, x1);
         let dx = _mm_set1_pd(track.dx);
         let pos = _mm_div_pd(x, dx);
-        // 0 < x and pos < 2³¹, where the truncation below is ⌊pos⌋.
-        let in_range = _mm_and_pd(_mm_cmpgt_pd(x, _mm_setzero_pd()), _mm_cmplt_pd(pos, _mm_set1_pd(2147483648.0)));
+        // x > 0: the truncation below is ⌊pos⌋ for pos < 2³¹, and 2³¹ (cvttpd2dq's
+        // "indefinite") beyond, which is past the base grid; a chunk beyond L is read at
+        // j only if pos < 2³¹ too.
+        let positive = _mm_movemask_pd(_mm_cmpgt_pd(x, _mm_setzero_pd())) == 3;
         let ji = _mm_cvttpd_epi32(pos);
         let jj = _mm_cvtsi128_si64(ji) as u64;
         let (j1, j2) = (jj as u32 as usize, (jj >> 32) as usize);
-        if let (3, Some((r1, r2))) = (_mm_movemask_pd(in_range), r.cached_rows_pair(j1, j2)) {
+        let rows = if !positive {
+            None
+        } else if let Some(rows) = r.base_rows_pair(j1, j2) {
+            Some(rows)
+        } else if _mm_movemask_pd(_mm_cmplt_pd(pos, _mm_set1_pd(2147483648.0))) == 3 {
+            r.cached_rows_pair(j1, j2)
+        } else {
+            None
+        };
+        if let Some((r1, r2)) = rows {
             let t = _mm_sub_pd(pos, _mm_cvtepi32_pd(ji));
             let row = |g: &[f64; 2]| _mm_loadu_pd(g.as_ptr());
             let (a1, b1, a2, b2) = (row(&r1[0]), row(&r1[1]), row(&r2[0]), row(&r2[1]));

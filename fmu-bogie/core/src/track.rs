@@ -644,10 +644,10 @@ impl TrackReader {
         rows.try_into().ok()
     }
 
-    /// [`TrackReader::cached_rows`] for two points at once (the step's two axles): one
-    /// test when both are on the base grid, the common case over [0, L].
+    /// The rows at j1 and at j2 if both are on the base grid (the common case over
+    /// [0, L]): one test.
     #[inline(always)]
-    pub fn cached_rows_pair(&self, j1: usize, j2: usize) -> Option<(&Rows, &Rows)> {
+    pub fn base_rows_pair(&self, j1: usize, j2: usize) -> Option<(&Rows, &Rows)> {
         let base = &self.track.base;
         if j1.max(j2) < self.track.base_intervals() {
             // SAFETY: j < base.len() − 1, so rows j and j + 1 are in `base`; `[[f64; 2]; 2]`
@@ -656,7 +656,13 @@ impl TrackReader {
                 (&*(base.as_ptr().add(j1) as *const Rows), &*(base.as_ptr().add(j2) as *const Rows))
             });
         }
-        Some((self.cached_rows(j1)?, self.cached_rows(j2)?))
+        None
+    }
+
+    /// [`TrackReader::cached_rows`] for two points at once (the step's two axles).
+    #[inline(always)]
+    pub fn cached_rows_pair(&self, j1: usize, j2: usize) -> Option<(&Rows, &Rows)> {
+        self.base_rows_pair(j1, j2).or_else(|| Some((self.cached_rows(j1)?, self.cached_rows(j2)?)))
     }
 
     /// The grid rows at points j and j + 1, computing their chunk beyond L if needed.

@@ -61,7 +61,7 @@ impl Model for BogieTrack {
             self.outputs(store);
             return true;
         }
-        let m = self.0.measured(&self.inputs(store));
+        let m = self.0.measured(&self.measured_inputs(store));
         store.set_real(vr::A_B1, m.a_b1);
         store.set_real(vr::A_B2, m.a_b2);
         store.set_real(vr::ETA1, m.eta1);
@@ -162,10 +162,23 @@ impl BogieTrack {
     /// the model does not read them: two loads fewer on every call, measured).
     #[inline(always)]
     fn inputs(&self, store: &Store) -> Inputs {
+        self.read_inputs::<true>(store)
+    }
+
+    /// The inputs [`bogie_core::BogieTrack::measured`] reads: F_s, and η₁, η₂ of an
+    /// external track. It does not read V (the step does), which is left at 0 here: one
+    /// store read fewer on every read of a_b1, a_b2.
+    #[inline(always)]
+    fn measured_inputs(&self, store: &Store) -> Inputs {
+        self.read_inputs::<false>(store)
+    }
+
+    #[inline(always)]
+    fn read_inputs<const WITH_V: bool>(&self, store: &Store) -> Inputs {
         let external = self.0.track().is_none();
         let ext = |v| if external { store.real(v) } else { 0.0 };
         Inputs {
-            V: store.real(vr::V),
+            V: if WITH_V { store.real(vr::V) } else { 0.0 },
             F_s: store.real(vr::F_S),
             eta1_ext: ext(vr::ETA1_EXT),
             eta2_ext: ext(vr::ETA2_EXT),
