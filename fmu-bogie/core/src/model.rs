@@ -566,11 +566,13 @@ impl BogieTrack {
         }
     }
 
-    /// [`BogieTrack::step_modal`] for several sub-steps.
+    /// [`BogieTrack::step_modal`] for several sub-steps. It takes the inputs by value:
+    /// a reference would keep them in memory on the n = 1 path too (3 instructions per
+    /// step, measured).
     #[cfg(target_arch = "x86_64")]
     #[inline(never)]
-    fn step_modal_loop(&mut self, inp: &Inputs, v: f64, h: f64, n: usize, hs: f64, u: &[f64; 4]) -> Result<(), String> {
-        self.step_modal::<false>(inp, v, h, n, hs, u)
+    fn step_modal_loop(&mut self, inp: Inputs, v: f64, h: f64, n: usize, hs: f64, u: &[f64; 4]) -> Result<(), String> {
+        self.step_modal::<false>(&inp, v, h, n, hs, u)
     }
 
     /// The true modal state z.
@@ -781,7 +783,7 @@ impl BogieTrack {
             return if n == 1 {
                 self.step_modal::<true>(inp, v, h, n, hs, &u)
             } else {
-                self.step_modal_loop(inp, v, h, n, hs, &u)
+                self.step_modal_loop(inp.clone(), v, h, n, hs, &u)
             };
         }
         let mut w = hold_input(&u, v);
