@@ -725,9 +725,10 @@ impl BogieTrack {
     #[inline]
     pub fn measured(&mut self, inp: &Inputs) -> Measured {
         self.rebase(inp);
-        let u = self.input_at(inp, self.s);
-        let (a_b1, a_b2) = self.accel_now(&u);
-        Measured { a_b1, a_b2, eta1: u[0], eta2: u[1], x: self.s }
+        // input_at leaves the input at s in self.u: read there, not from a copy.
+        self.input_at(inp, self.s);
+        let (a_b1, a_b2) = self.accel_now(&self.u);
+        Measured { a_b1, a_b2, eta1: self.u[0], eta2: self.u[1], x: self.s }
     }
 
     /// Takes the tunable parameters of `p` (the damper failure degrees): `Ok(true)` if the
