@@ -185,7 +185,7 @@ fn eta_pair(r: &mut TrackReader, x1: f64, x2: f64) -> (std::arch::x86_64::__m128
         } else if let Some(rows) = r.base_rows_pair(j1, j2) {
             Some(rows)
         } else if _mm_movemask_pd(_mm_cmplt_pd(pos, _mm_set1_pd(2147483648.0))) == 3 {
-            r.cached_rows_pair(j1, j2)
+            r.cached_rows(j1).zip(r.cached_rows(j2))
         } else {
             None
         };

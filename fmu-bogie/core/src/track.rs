@@ -659,12 +659,6 @@ impl TrackReader {
         None
     }
 
-    /// [`TrackReader::cached_rows`] for two points at once (the step's two axles).
-    #[inline(always)]
-    pub fn cached_rows_pair(&self, j1: usize, j2: usize) -> Option<(&Rows, &Rows)> {
-        self.base_rows_pair(j1, j2).or_else(|| Some((self.cached_rows(j1)?, self.cached_rows(j2)?)))
-    }
-
     /// The grid rows at points j and j + 1, computing their chunk beyond L if needed.
     #[inline]
     pub fn rows(&mut self, j: usize) -> [[f64; 2]; 2] {
