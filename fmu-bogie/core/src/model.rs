@@ -93,7 +93,7 @@ fn finite_sum(xi: &[f64; NQ], w: &HoldInput) -> bool {
 /// The track input of [`BogieTrack::step_modal`] at distance `s`: (η pair, η' pair).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn track_pair(
+fn track_pair<const BASE_FIRST: bool>(
     track: &mut Option<TrackReader>,
     inp: &Inputs,
     x0: f64,
@@ -104,7 +104,7 @@ fn track_pair(
     match track.as_mut() {
         Some(t) => {
             let x2 = x0 + s;
-            eta_pair(t, x2 + 2.0 * a_b, x2)
+            eta_pair::<BASE_FIRST>(t, x2 + 2.0 * a_b, x2)
         }
         // SAFETY: SSE2 is part of x86-64.
         None => unsafe { (_mm_set_pd(inp.eta2_ext, inp.eta1_ext), _mm_setzero_pd()) },
@@ -163,9 +163,18 @@ fn eta_and_slope_slow(r: &mut TrackReader, x: f64) -> (f64, f64) {
 /// expression of [`hermite_and_slope`] in the same order, without fused operations:
 /// the same bits (a test checks it). ⌊pos⌋ by
 /// `cvttpd2dq`, exact for 0 ≤ pos < 2³¹ (farther, the axle by axle path).
+///
+/// `BASE_FIRST`: test the base grid first, on its own (the fewest instructions for one
+/// sub-step per call); without it, one combined test of both chunk lookups, which
+/// costs less inside [`BogieTrack::step_modal`]'s sub-step loop (its register
+/// pressure; measured). The same rows either way.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn eta_pair(r: &mut TrackReader, x1: f64, x2: f64) -> (std::arch::x86_64::__m128d, std::arch::x86_64::__m128d) {
+fn eta_pair<const BASE_FIRST: bool>(
+    r: &mut TrackReader,
+    x1: f64,
+    x2: f64,
+) -> (std::arch::x86_64::__m128d, std::arch::x86_64::__m128d) {
     use std::arch::x86_64::*;
     let track = &*r.track;
     // SAFETY: SSE2 is part of x86-64; the row loads are of two f64 from [[f64; 2]; 2].
@@ -176,15 +185,21 @@ fn eta_pair(r: &mut TrackReader, x1: f64, x2: f64) -> (std::arch::x86_64::__m128
         // x > 0: the truncation below is ⌊pos⌋ for pos < 2³¹, and 2³¹ (cvttpd2dq's
         // "indefinite") beyond, which is past the base grid; a chunk beyond L is read at
         // j only if pos < 2³¹ too.
-        let positive = _mm_movemask_pd(_mm_cmpgt_pd(x, _mm_setzero_pd())) == 3;
+        let positive = _mm_cmpgt_pd(x, _mm_setzero_pd());
+        let below = |p| _mm_cmplt_pd(p, _mm_set1_pd(2147483648.0));
         let ji = _mm_cvttpd_epi32(pos);
         let jj = _mm_cvtsi128_si64(ji) as u64;
         let (j1, j2) = (jj as u32 as usize, (jj >> 32) as usize);
-        let rows = if !positive {
+        let rows = if !BASE_FIRST {
+            match (_mm_movemask_pd(_mm_and_pd(positive, below(pos))), r.cached_rows(j1), r.cached_rows(j2)) {
+                (3, Some(r1), Some(r2)) => Some((r1, r2)),
+                _ => None,
+            }
+        } else if _mm_movemask_pd(positive) != 3 {
             None
         } else if let Some(rows) = r.base_rows_pair(j1, j2) {
             Some(rows)
-        } else if _mm_movemask_pd(_mm_cmplt_pd(pos, _mm_set1_pd(2147483648.0))) == 3 {
+        } else if _mm_movemask_pd(below(pos)) == 3 {
             r.cached_rows(j1).zip(r.cached_rows(j2))
         } else {
             None
@@ -531,13 +546,13 @@ impl BogieTrack {
             // live across the (possible) call of the slow track path.
             // (i / n = 1 exactly for the last sub-step: no division for n = 1.)
             let mut s_end = if ONE || n == 1 { s0 + v * h } else { s0 + v * h * (1.0 / n as f64) };
-            let (mut eta, mut slope) = track_pair(track, inp, x0, a_b, s_end);
+            let (mut eta, mut slope) = track_pair::<ONE>(track, inp, x0, a_b, s_end);
             let mut xi: [__m128d; NQ / 2] = std::array::from_fn(|k| _mm_loadu_pd(self.xi.as_ptr().add(2 * k)));
             disc.step_regs(&mut xi, w01, w23);
             (w01, w23) = (eta, _mm_mul_pd(vv, slope));
             for i in 2..=if ONE { 1 } else { n } {
                 s_end = if i == n { s0 + v * h } else { s0 + v * h * (i as f64 / n as f64) };
-                (eta, slope) = track_pair(track, inp, x0, a_b, s_end);
+                (eta, slope) = track_pair::<ONE>(track, inp, x0, a_b, s_end);
                 disc.step_regs(&mut xi, w01, w23);
                 (w01, w23) = (eta, _mm_mul_pd(vv, slope));
             }
@@ -908,17 +923,19 @@ mod tests {
         for k in 0..=n {
             let x2 = -3.0 + (end + 3.0) * k as f64 / n as f64 + 1e-7 * (k % 11) as f64;
             let x1 = x2 + 2.5;
-            let (e, d) = eta_pair(&mut a, x1, x2);
             let (e1, d1) = b.eta_and_slope(x1);
             let (e2, d2) = b.eta_and_slope(x2);
-            assert_eq!(lanes(e), (e1.to_bits(), e2.to_bits()), "x2 = {x2}");
-            assert_eq!(lanes(d), (d1.to_bits(), d2.to_bits()), "slope, x2 = {x2}");
+            for (e, d) in [eta_pair::<true>(&mut a, x1, x2), eta_pair::<false>(&mut a, x1, x2)] {
+                assert_eq!(lanes(e), (e1.to_bits(), e2.to_bits()), "x2 = {x2}");
+                assert_eq!(lanes(d), (d1.to_bits(), d2.to_bits()), "slope, x2 = {x2}");
+            }
         }
         for x in [0.0, -0.0, 1e-300, f64::MIN_POSITIVE, 1e30, f64::INFINITY, f64::NAN] {
-            let (e, d) = eta_pair(&mut a, x, x);
             let (e1, d1) = b.eta_and_slope(x);
-            assert_eq!(lanes(e), (e1.to_bits(), e1.to_bits()), "x = {x}");
-            assert_eq!(lanes(d), (d1.to_bits(), d1.to_bits()), "x = {x}");
+            for (e, d) in [eta_pair::<true>(&mut a, x, x), eta_pair::<false>(&mut a, x, x)] {
+                assert_eq!(lanes(e), (e1.to_bits(), e1.to_bits()), "x = {x}");
+                assert_eq!(lanes(d), (d1.to_bits(), d1.to_bits()), "x = {x}");
+            }
         }
     }
 }
