@@ -111,12 +111,19 @@ pub trait Model: Sized + Clone + Send + 'static {
         if layout == Self::STATE_LAYOUT {
             self.load(r)
         } else {
-            Err(format!(
-                "the model state of {} is in {}; this binary reads {}",
-                Self::info().model_name,
-                Self::layout_name(layout),
-                Self::layout_name(Self::STATE_LAYOUT)
-            ))
+            Err(Self::unreadable_layout(layout, &[Self::STATE_LAYOUT]))
         }
+    }
+
+    /// The message refusing a state in `layout`, naming the layouts this binary
+    /// `reads` (for [`Model::load_layout`], the default's and a model's own).
+    fn unreadable_layout(layout: u8, reads: &[u8]) -> String {
+        let reads: Vec<String> = reads.iter().map(|&l| Self::layout_name(l)).collect();
+        format!(
+            "the model state of {} is in {}; this binary reads {}",
+            Self::info().model_name,
+            Self::layout_name(layout),
+            reads.join(" and ")
+        )
     }
 }

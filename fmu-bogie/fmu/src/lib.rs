@@ -115,12 +115,7 @@ impl Model for BogieTrack {
         match layout {
             0 => self.read(r, true),
             1 => self.read(r, false),
-            _ => Err(format!(
-                "the model state of BogieTrack is in {}; this binary reads {} and {}",
-                Self::layout_name(layout),
-                Self::layout_name(1),
-                Self::layout_name(0)
-            )),
+            _ => Err(Self::unreadable_layout(layout, &[1, 0])),
         }
     }
 

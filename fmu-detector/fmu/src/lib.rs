@@ -444,12 +444,7 @@ impl Model for CccDetector {
         match layout {
             0 => self.read(r, read_arrays),
             1 => self.read(r, read_fields),
-            _ => Err(format!(
-                "the model state of CccDetector is in {}; this binary reads {} and {}",
-                Self::layout_name(layout),
-                Self::layout_name(1),
-                Self::layout_name(0)
-            )),
+            _ => Err(Self::unreadable_layout(layout, &[1, 0])),
         }
     }
 
