@@ -95,15 +95,11 @@ pub fn check_rate(fs: f64) -> Result<(), String> {
 
 /// ⌈x⌉ for 0 < x < 2⁶⁴, exactly, without `f64::ceil` (a libm call on baseline x86-64,
 /// once per communication step): the truncation t = ⌊x⌋, plus one if x is not whole.
-/// Below 2⁵³ t converts back exactly; from 2⁵³ on every f64 is whole.
+/// t converts back exactly below 2⁵³; from 2⁵³ on x is whole, so t = x, which is an f64.
 #[inline]
 fn ceil_positive(x: f64) -> u64 {
     let t = x as u64;
-    if x < 9007199254740992.0 {
-        t + ((t as f64) < x) as u64
-    } else {
-        t
-    }
+    t + ((t as f64) < x) as u64
 }
 
 #[cfg(test)]
