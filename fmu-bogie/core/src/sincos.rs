@@ -117,23 +117,33 @@ pub unsafe fn sincos4(a: __m256d) -> Option<(__m256d, __m256d)> {
     Some((sin, cos))
 }
 
-/// The exact phasors of one re-synchronisation, lane `lane` of `stride`:
-/// `re[k·stride + lane], im[k·stride + lane] = cos, sin (Ω_k x + φ_k)` for every k, libm's
-/// bits, four components at a time where [`sincos4`] takes them.
+/// Where one re-synchronisation's phasors go: component k's cos and sin at
+/// `re[k·stride + lane]`, `im[k·stride + lane]` (the lane-interleaved scratch of the
+/// track's chunk kernel, one lane per segment).
+pub struct LaneOut<'a> {
+    pub re: &'a mut [f64],
+    pub im: &'a mut [f64],
+    pub stride: usize,
+    pub lane: usize,
+}
+
+impl LaneOut<'_> {
+    #[inline(always)]
+    fn put(&mut self, k: usize, cos: f64, sin: f64) {
+        self.re[k * self.stride + self.lane] = cos;
+        self.im[k * self.stride + self.lane] = sin;
+    }
+}
+
+/// The exact phasors of one re-synchronisation into `out`: cos, sin (Ω_k x + φ_k) for
+/// every component k, libm's bits, four components at a time where [`sincos4`] takes
+/// them.
 ///
 /// # Safety
 /// The CPU must support AVX.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-pub unsafe fn phasors_avx(
-    omega: &[f64],
-    phase: &[f64],
-    x: f64,
-    re: &mut [f64],
-    im: &mut [f64],
-    stride: usize,
-    lane: usize,
-) {
+pub unsafe fn phasors_avx(omega: &[f64], phase: &[f64], x: f64, out: &mut LaneOut) {
     let n = omega.len().min(phase.len());
     let mut k = 0;
     while k + 4 <= n {
@@ -149,34 +159,22 @@ pub unsafe fn phasors_avx(
                 _mm256_storeu_pd(s4.as_mut_ptr(), sn);
                 _mm256_storeu_pd(c4.as_mut_ptr(), cs);
                 for l in 0..4 {
-                    re[(k + l) * stride + lane] = c4[l];
-                    im[(k + l) * stride + lane] = s4[l];
+                    out.put(k + l, c4[l], s4[l]);
                 }
             }
-            None => phasors(omega, phase, x, re, im, stride, lane, k..k + 4),
+            None => phasors(omega, phase, x, out, k..k + 4),
         }
         k += 4;
     }
-    phasors(omega, phase, x, re, im, stride, lane, k..n);
+    phasors(omega, phase, x, out, k..n);
 }
 
 /// [`phasors_avx`] for the components `ks`, one at a time through `libm::sincos` (the
 /// portable path, and the vectors [`sincos4`] declines).
-#[allow(clippy::too_many_arguments)]
-pub fn phasors(
-    omega: &[f64],
-    phase: &[f64],
-    x: f64,
-    re: &mut [f64],
-    im: &mut [f64],
-    stride: usize,
-    lane: usize,
-    ks: std::ops::Range<usize>,
-) {
+pub fn phasors(omega: &[f64], phase: &[f64], x: f64, out: &mut LaneOut, ks: std::ops::Range<usize>) {
     for k in ks {
         let (sn, cs) = libm::sincos(omega[k] * x + phase[k]);
-        re[k * stride + lane] = cs;
-        im[k * stride + lane] = sn;
+        out.put(k, cs, sn);
     }
 }
 

@@ -27,6 +27,7 @@
 //! L may exceed η_adm. Before x = 0 the track is flat.
 
 use crate::lanes::Lanes;
+use crate::sincos::LaneOut;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
@@ -295,13 +296,14 @@ impl Components {
                 continue;
             }
             let x = x_start + i0 as f64 * dx;
+            let out = &mut LaneOut { re: &mut *re, im: &mut *im, stride: nl, lane: l };
             #[cfg(target_arch = "x86_64")]
             if std::is_x86_feature_detected!("avx") {
                 // SAFETY: AVX is available (checked just above).
-                unsafe { crate::sincos::phasors_avx(&self.omega, &self.phase, x, re, im, nl, l) };
+                unsafe { crate::sincos::phasors_avx(&self.omega, &self.phase, x, out) };
                 continue;
             }
-            crate::sincos::phasors(&self.omega, &self.phase, x, re, im, nl, l, 0..n);
+            crate::sincos::phasors(&self.omega, &self.phase, x, out, 0..n);
         }
     }
 }
