@@ -20,38 +20,29 @@ def fmu_path(name: str) -> str:
     return str(p)
 
 
-@pytest.fixture(scope="session")
-def bogie_fmu():
-    return fmu_path("BogieTrack")
+def _model_fixtures(prefix: str, model: str):
+    """The session fixtures `<prefix>_fmu` (the packed FMU's path), `<prefix>_md` (its
+    model description) and `<prefix>_dir` (the FMU unpacked, removed at the end)."""
+
+    def path():
+        return fmu_path(model)
+
+    def md():
+        return read_model_description(fmu_path(model))
+
+    def unpacked():
+        d = extract(fmu_path(model))
+        yield d
+        shutil.rmtree(d, ignore_errors=True)
+
+    return tuple(
+        pytest.fixture(f, scope="session", name=f"{prefix}_{kind}")
+        for f, kind in ((path, "fmu"), (md, "md"), (unpacked, "dir"))
+    )
 
 
-@pytest.fixture(scope="session")
-def bogie_md(bogie_fmu):
-    return read_model_description(bogie_fmu)
-
-
-@pytest.fixture(scope="session")
-def bogie_dir(bogie_fmu):
-    d = extract(bogie_fmu)
-    yield d
-    shutil.rmtree(d, ignore_errors=True)
-
-
-@pytest.fixture(scope="session")
-def det_fmu():
-    return fmu_path("CccDetector")
-
-
-@pytest.fixture(scope="session")
-def det_md(det_fmu):
-    return read_model_description(det_fmu)
-
-
-@pytest.fixture(scope="session")
-def det_dir(det_fmu):
-    d = extract(det_fmu)
-    yield d
-    shutil.rmtree(d, ignore_errors=True)
+bogie_fmu, bogie_md, bogie_dir = _model_fixtures("bogie", "BogieTrack")
+det_fmu, det_md, det_dir = _model_fixtures("det", "CccDetector")
 
 
 _RECORDERS = {}

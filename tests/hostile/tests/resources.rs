@@ -38,45 +38,38 @@ fn full_cycle(f: &Arc<Fmu>) {
     let _ = (a, c);
 }
 
+/// The resident set (KiB) before and after `n` cycles, after `warm` cycles of warm-up
+/// (allocator pools, lazy symbol binding); printed with the time they took.
+fn rss_over(f: &Arc<Fmu>, what: &str, warm: usize, n: usize, cycle: fn(&Arc<Fmu>)) -> (u64, u64) {
+    for _ in 0..warm {
+        cycle(f);
+    }
+    let r0 = rss_kib();
+    let t = std::time::Instant::now();
+    for _ in 0..n {
+        cycle(f);
+    }
+    let r1 = rss_kib();
+    eprintln!(
+        "resources {}: {n} {what} in {:.2} s, RSS {r0} → {r1} KiB ({:+} KiB)",
+        f.name,
+        t.elapsed().as_secs_f64(),
+        r1 as i64 - r0 as i64
+    );
+    (r0, r1)
+}
+
 #[test]
 fn instantiate_free_cycles_do_not_grow_memory() {
     let Some(fmus) = fmu::discover_or_skip("instantiate_free_cycles_do_not_grow_memory") else { return };
     let cb0 = CB_ALLOCS.load(Ordering::Relaxed);
     for f in &fmus {
-        for _ in 0..1000 {
-            bare_cycle(f); // warm-up: allocator pools, lazy symbol binding
-        }
-        let r0 = rss_kib();
-        let t = std::time::Instant::now();
-        for _ in 0..10_000 {
-            bare_cycle(f);
-        }
-        let r1 = rss_kib();
-        eprintln!(
-            "resources {}: 10 000 instantiate/free cycles in {:.2} s, RSS {r0} → {r1} KiB ({:+} KiB)",
-            f.name,
-            t.elapsed().as_secs_f64(),
-            r1 as i64 - r0 as i64
-        );
-        assert!(r1 <= r0 + 256, "{}: RSS grew by {} KiB over 10 000 cycles", f.name, r1 - r0);
-
-        let n_full = 100;
-        for _ in 0..20 {
-            full_cycle(f);
-        }
-        let r0 = rss_kib();
-        let t = std::time::Instant::now();
-        for _ in 0..n_full {
-            full_cycle(f);
-        }
-        let r1 = rss_kib();
-        eprintln!(
-            "resources {}: {n_full} full cycles (init, 20 steps, 2 FMU states, serialise, deserialise, free) in {:.2} s, RSS {r0} → {r1} KiB ({:+} KiB)",
-            f.name,
-            t.elapsed().as_secs_f64(),
-            r1 as i64 - r0 as i64
-        );
-        assert!(r1 <= r0 + 1024, "{}: RSS grew by {} KiB over {n_full} full cycles", f.name, r1 - r0);
+        let what = "instantiate/free cycles";
+        let (r0, r1) = rss_over(f, what, 1000, 10_000, bare_cycle);
+        assert!(r1 <= r0 + 256, "{}: RSS grew by {} KiB over 10 000 {what}", f.name, r1 - r0);
+        let what = "full cycles (init, 20 steps, 2 FMU states, serialise, deserialise, free)";
+        let (r0, r1) = rss_over(f, what, 20, 100, full_cycle);
+        assert!(r1 <= r0 + 1024, "{}: RSS grew by {} KiB over 100 {what}", f.name, r1 - r0);
     }
     let cb = CB_ALLOCS.load(Ordering::Relaxed) - cb0;
     eprintln!("resources: callback allocateMemory called {cb} times");
