@@ -7,11 +7,17 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// The FMUs of this workspace: (crate, model description, documentation template).
+/// The FMUs of this workspace: (crate, model description, the model's own
+/// documentation, put in [`PAGE`]).
 pub const FMUS: &[(&str, &str, &str)] = &[
-    ("fmu-bogie", "modelDescription/BogieTrack.xml", "fmu-bogie/doc/index.html"),
-    ("fmu-detector", "modelDescription/CccDetector.xml", "fmu-detector/doc/index.html"),
+    ("fmu-bogie", "modelDescription/BogieTrack.xml", "fmu-bogie/doc/model.html"),
+    ("fmu-detector", "modelDescription/CccDetector.xml", "fmu-detector/doc/model.html"),
 ];
+
+/// The frame of every FMU's `documentation/index.html`: head, title, description,
+/// platforms and what each binary links against; the model's own page goes at
+/// `{{MODEL}}`, then [`documentation`] fills the `{{…}}` fields.
+const PAGE: &str = include_str!("fmu-page.html");
 
 use crate::platforms::{self, Platform};
 
@@ -207,8 +213,8 @@ fn pack_one(
         binaries.push((p.archive_path(&id), bin));
         links.push((p, link));
     }
-    let template = std::fs::read_to_string(doc_path).with_context(|| format!("reading {}", doc_path.display()))?;
-    let html = documentation(&template, &md, &links);
+    let model_page = std::fs::read_to_string(doc_path).with_context(|| format!("reading {}", doc_path.display()))?;
+    let html = documentation(&PAGE.replace("{{MODEL}}", &model_page), &md, &links);
 
     let fmu_path = out.join(format!("{id}.fmu"));
     let tmp = out.join(format!(".{id}.fmu.tmp"));
@@ -303,4 +309,31 @@ fn documentation(template: &str, md: &ModelDescription, links: &[(Platform, plat
         .replace("{{PARAMETERS}}", &table(&|v| v.causality == Causality::Parameter))
         .replace("{{INPUTS}}", &table(&|v| v.causality == Causality::Input))
         .replace("{{OUTPUTS}}", &table(&|v| v.causality == Causality::Output))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each FMU's page, framed and filled: every field replaced, the GUID and every
+    /// parameter, input and output named (the tables come from the model description).
+    #[test]
+    fn every_documentation_field_is_filled() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        for &(_, xml, doc) in FMUS {
+            let md = ModelDescription::parse(&std::fs::read_to_string(root.join(xml)).unwrap()).unwrap();
+            let model_page = std::fs::read_to_string(root.join(doc)).unwrap();
+            let html = documentation(&PAGE.replace("{{MODEL}}", &model_page), &md, &[]);
+            assert!(!html.contains("{{"), "{doc}: a field is left: {}", &html[html.find("{{").unwrap()..][..40]);
+            assert!(html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"), "{doc}");
+            assert!(html.contains(&md.guid), "{doc}: no GUID");
+            for v in md
+                .variables
+                .iter()
+                .filter(|v| matches!(v.causality, Causality::Parameter | Causality::Input | Causality::Output))
+            {
+                assert!(html.contains(&format!("<code>{}</code>", esc(&v.name))), "{doc}: {} not listed", v.name);
+            }
+        }
+    }
 }
