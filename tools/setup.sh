@@ -12,6 +12,17 @@ command -v cargo >/dev/null || { echo "setup: cargo not found: install Rust (rus
 # A step that cannot be done stops here with one line: what, and how to do it by hand.
 fail() { echo "setup: $*" >&2; exit 1; }
 
+# Room on the disk. A cold ./test.sh on a fresh clone writes about 4 GB (target/ with
+# every platform's build, .venv/, pytest's temporary files); cargo stops midway with
+# "No space left on device" when it runs out, minutes in. Said here, before anything
+# is built: a warning, since a warm tree needs far less.
+BUILD_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
+[ -d "$BUILD_DIR" ] || BUILD_DIR="$ROOT"
+FREE_MB=$(df -Pm "$BUILD_DIR" | awk 'NR == 2 { print $4 }')
+if [ -n "$FREE_MB" ] && [ "$FREE_MB" -lt 5120 ]; then
+  echo "setup: warning: only $FREE_MB MB free for $BUILD_DIR; a cold build and test run writes about 4 GB (free some space, or set CARGO_TARGET_DIR to a disk with room)" >&2
+fi
+
 # fmi-sys generates the FMI 2.0 bindings with bindgen, which needs libclang. The
 # platforms every .fmu carries (tools/bogie/src/platforms.rs): win64 links with MinGW-w64 and
 # is tested under Wine; the binaries are inspected with binutils' objdump (ELF, PE) and
