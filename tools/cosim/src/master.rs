@@ -342,6 +342,7 @@ impl<I: Instance> System<'_, I> {
             edges.push((index(&c.from.0)?, node));
             links.push(Link { node, vr: var.vr, kind: var.kind, name: var.name, source: Source::Row(pos) });
         }
+        // After the connections: in each batch the signals come last (see `send`).
         for (si, s) in signals.iter().enumerate() {
             for t in &s.targets {
                 let (node, var) = input(t)?;
@@ -655,32 +656,38 @@ fn read_node<I: Instance>(n: &mut Node<I>, row: &mut [f64], strings_row: &mut [S
     Ok(())
 }
 
-/// Sets one batch of inputs if any of its values changed since it was last sent.
+/// Sets one batch of inputs if any of its values changed since it was last sent: its
+/// values up to the last that changed. The connected inputs come first in a batch and
+/// the master's signals last, so a constant signal (the speed of a constant-speed run)
+/// is not sent again with the inputs that change every step.
 #[inline(always)]
 fn send<I: Instance>(b: &mut InputBatch, nodes: &mut [Node<I>], row: &[f64], sig: &[f64]) -> Result<()> {
-    let mut changed = !b.sent;
-    for (src, held) in b.sources.iter().zip(b.real.iter_mut()) {
+    let mut upto = if b.sent { 0 } else { b.real.len() };
+    for (i, (src, held)) in b.sources.iter().zip(b.real.iter_mut()).enumerate() {
         let x = match *src {
             Source::Row(c) => row[c],
             Source::Signal(s) => sig[s],
         };
-        changed |= x.to_bits() != held.to_bits();
+        if x.to_bits() != held.to_bits() {
+            upto = upto.max(i + 1);
+        }
         *held = x;
     }
+    if upto == 0 {
+        return Ok(());
+    }
+    let (vrs, real) = (&b.vrs[..upto], &b.real[..upto]);
     if b.kind != Kind::Real {
         let boolean = b.kind == Kind::Boolean;
-        for (i, &x) in b.int.iter_mut().zip(&b.real) {
+        for (i, &x) in b.int[..upto].iter_mut().zip(real) {
             *i = if boolean { (x != 0.0) as i32 } else { x.round() as i32 };
         }
     }
-    if !changed {
-        return Ok(());
-    }
     let inst = &mut nodes[b.node].inst;
     match b.kind {
-        Kind::Real => inst.set_real(&b.vrs, &b.real)?,
-        Kind::Boolean => inst.set_boolean(&b.vrs, &b.int)?,
-        _ => inst.set_integer(&b.vrs, &b.int)?,
+        Kind::Real => inst.set_real(vrs, real)?,
+        Kind::Boolean => inst.set_boolean(vrs, &b.int[..upto])?,
+        _ => inst.set_integer(vrs, &b.int[..upto])?,
     }
     b.sent = true;
     Ok(())

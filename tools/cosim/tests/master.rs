@@ -25,6 +25,14 @@ enum Model {
     /// y = t; fails (or asks to terminate, if `terminate` is 1) in the step from
     /// `fail_at` on.
     Fails,
+    /// y = u + w, direct feedthrough; every set of its inputs is logged in [`SETS`].
+    Sum,
+}
+
+thread_local! {
+    /// The value references of each set of a `Sum` toy's inputs, in order (the master
+    /// runs on the test's thread).
+    static SETS: std::cell::RefCell<Vec<Vec<u32>>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 struct Toy {
@@ -71,14 +79,21 @@ impl Toy {
                 var("fail_at", 1, C::Parameter, V::Fixed, Some(f64::INFINITY)),
                 var("terminate", 2, C::Parameter, V::Fixed, Some(0.0)),
             ],
+            Model::Sum => vec![
+                var("u", 0, C::Input, V::Continuous, Some(0.0)),
+                var("w", 1, C::Input, V::Continuous, Some(0.0)),
+                var("y", 2, C::Output, V::Continuous, None),
+            ],
         };
         let v = vars.iter().map(|v| v.start.as_ref().map(Value::as_f64).unwrap_or(0.0)).collect();
         Toy { name: name.into(), model, vars, v, phase: Phase::Instantiated, steps: 0 }
     }
 
     fn eval(&mut self) {
-        if let Model::Gain = self.model {
-            self.v[1] = 2.0 * self.v[0] + 1.0;
+        match self.model {
+            Model::Gain => self.v[1] = 2.0 * self.v[0] + 1.0,
+            Model::Sum => self.v[2] = self.v[0] + self.v[1],
+            _ => {}
         }
     }
 
@@ -99,6 +114,9 @@ impl Toy {
         }
         for (&vr, x) in vrs.iter().zip(values) {
             self.v[vr as usize] = x;
+        }
+        if let Model::Sum = self.model {
+            SETS.with(|s| s.borrow_mut().push(vrs.to_vec()));
         }
         Ok(())
     }
@@ -152,7 +170,7 @@ impl Instance for Toy {
         assert_eq!(self.phase, Phase::Stepping, "{}: do_step outside stepping", self.name);
         self.steps += 1;
         match self.model {
-            Model::Gain => {}
+            Model::Gain | Model::Sum => {}
             Model::Dahlquist => self.v[0] += h * (-self.v[1] * self.v[0]),
             Model::Fails => {
                 if t >= self.v[1] {
@@ -225,6 +243,30 @@ fn initialisation_carries_master_inputs_down_the_chain() {
     r.unwrap();
     // a.y = 5, b.y = 11, c.y = 23 at t = 0 from u = 2.
     assert_eq!(rec.rows[0].1[col(&sys, "c.y")], 23.0);
+}
+
+/// An element's inputs are set only when one has changed, and then up to the last that
+/// changed: the connected input u every step (x decays), the master's constant signal w
+/// once and again when it changes (at t = 0.5), not with every u; s.y = u + w.
+#[test]
+fn only_changed_inputs_are_sent() {
+    let parts = vec![(Toy::new("d", Model::Dahlquist), vec![]), (Toy::new("s", Model::Sum), vec![])];
+    let signal = Signal { targets: vec![("s".into(), "w".into())], f: Box::new(|t| if t < 0.5 { 3.0 } else { 4.0 }) };
+    let c = Connection { from: ("d".into(), "x".into()), to: ("s".into(), "u".into()) };
+    let mut sys = System::with_instances(parts, &[c], vec![signal], vec![]).unwrap();
+    SETS.with(|s| s.borrow_mut().clear());
+    let (r, rec) = run(&mut sys, 1.0, 0.25);
+    assert_eq!(r.unwrap(), End::Stop);
+    // Initialisation: both; t = 0: nothing changed; 0.25: u; 0.5: u and w; 0.75: u.
+    let sets = SETS.with(|s| s.borrow().clone());
+    assert_eq!(sets, vec![vec![0, 1], vec![0], vec![0, 1], vec![0]]);
+    // Jacobi: s.y at t_k is from the inputs set at t_(k-1) (at t_0, from initialisation).
+    let (x, y) = (col(&sys, "d.x"), col(&sys, "s.y"));
+    for k in 0..rec.rows.len() {
+        let (t, row) = &rec.rows[k];
+        let (t_in, row_in) = &rec.rows[k.saturating_sub(1)];
+        assert_eq!(row[y], row_in[x] + if *t_in < 0.5 { 3.0 } else { 4.0 }, "s.y at t = {t}");
+    }
 }
 
 /// Keeps the library's warnings (the only `log` records of this test binary).
