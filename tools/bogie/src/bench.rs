@@ -330,21 +330,22 @@ impl<W: Write> crate::master::Recorder for CsvRecorder<W> {
 }
 
 /// BogieTrack → CccDetector at 2048 Hz exchange in the project's master
-/// (`master::System`, as `bogie simulate` runs it): a_b1, a_b2 → a1, a2, one speed
-/// to both. Without `csv` the master reads only the connected outputs and records
+/// (`master::System`, as `bogie simulate` runs it): a_b1, a_b2 → a1, a2, one constant
+/// speed to both. Without `csv` the master reads only the connected outputs and records
 /// nothing; with it, every output of both FMUs goes to a CSV file. The time is the
 /// whole `System::run` (initialisation included: building the track, ~ms).
 fn run_coupled(bogie: &crate::fmu::Fmu, det: &crate::fmu::Fmu, sim: f64, csv: Option<&Path>) -> Result<(f64, f64)> {
-    use crate::master::{Connection, Element, Experiment, NoRecorder, Signal, System};
+    use crate::master::{Connection, Element, Experiment, NoRecorder, System};
+    use cosim::variables::Value;
+    // The constant speed is a start value of both, as `bogie simulate` gives it.
+    let speed = || vec![("V".to_string(), Value::Real(V))];
     let elements = [
-        Element { name: "bogie".into(), fmu: bogie, start: vec![] },
-        Element { name: "detector".into(), fmu: det, start: vec![] },
+        Element { name: "bogie".into(), fmu: bogie, start: speed() },
+        Element { name: "detector".into(), fmu: det, start: speed() },
     ];
     let conn = |a: &str, b: &str| Connection { from: ("bogie".into(), a.into()), to: ("detector".into(), b.into()) };
     let connections = [conn("a_b1", "a1"), conn("a_b2", "a2")];
-    let speed =
-        Signal { targets: vec![("bogie".into(), "V".into()), ("detector".into(), "V".into())], f: Box::new(|_| V) };
-    let mut sys = System::new(&elements, &connections, vec![speed], vec![])?;
+    let mut sys = System::new(&elements, &connections, vec![], vec![])?;
     let exp = Experiment { start: 0.0, stop: sim, step: H };
     let t0 = Clock::start();
     match csv {

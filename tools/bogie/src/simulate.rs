@@ -280,7 +280,6 @@ impl Loaded {
                     put(&format!("damper{}_failure", f.axle), Value::Real(f.degree));
                 }
             }
-            put("V", Value::Real(sc.speed.at(0.0)));
             for (e, var, v) in &sc.sets {
                 if *e == c.name {
                     fmu.var(var)?;
@@ -289,6 +288,12 @@ impl Loaded {
                     start.retain(|(n, _)| n != var);
                     start.push((var.clone(), Value::Real(*v)));
                 }
+            }
+            // The speed is the scenario's, whatever a --set said: a constant one is a
+            // start value only, a profile also a master signal (below).
+            if fmu.var("V").is_ok() {
+                start.retain(|(n, _)| n != "V");
+                start.push(("V".to_string(), Value::Real(sc.speed.at(0.0))));
             }
             elements.push(Element { name: c.name.clone(), fmu, start });
         }
@@ -299,11 +304,13 @@ impl Loaded {
         }
         let targets: Vec<(String, String)> =
             elements.iter().filter(|e| e.fmu.var("V").is_ok()).map(|e| (e.name.clone(), "V".to_string())).collect();
-        let speed = match &sc.speed {
-            Speed::Constant(v) => Speed::Constant(*v),
-            Speed::Profile(p) => Speed::Profile(p.clone()),
+        let signals = match &sc.speed {
+            Speed::Constant(_) => vec![],
+            Speed::Profile(p) => {
+                let speed = Speed::Profile(p.clone());
+                vec![Signal { targets, f: Box::new(move |t| speed.at(t)) }]
+            }
         };
-        let signals = vec![Signal { targets, f: Box::new(move |t| speed.at(t)) }];
         let events = sc
             .failures
             .iter()
