@@ -217,10 +217,34 @@ pub struct Slave<'a> {
     pub name: String,
 }
 
+// SAFETY: the component pointer inside `inst` is this instance's alone (made by
+// fmi2Instantiate for it, freed when it is dropped) and every call takes `&mut self`,
+// so one instance is never called from two threads at once, which is all FMI 2.0 asks
+// of a master; the standard does not tie an instance to the thread that made it. The
+// `Fmu` it borrows is `Sync` (its library is only read). This lets
+// `System::run_pipelined` step some instances on a second thread.
+#[allow(unsafe_code)]
+unsafe impl Send for Slave<'_> {}
+
 impl Slave<'_> {
     /// Who the messages are about: `instance (model)`.
     fn who(&self) -> String {
         format!("{} ({})", self.name, self.fmu.model_name)
+    }
+
+    /// fmi2DoStep returned fmi2Pending (or a status FMI 2.0 does not define).
+    #[cold]
+    fn pending(&self, t: f64) -> Error {
+        Error::new(ErrorKind::Status {
+            element: self.name.clone(),
+            call: format!("fmi2DoStep at t = {t} s"),
+            status: "fmi2Pending".into(),
+            message: format!(
+                "{}: fmi2DoStep at t = {t} s returned fmi2Pending (or a status FMI 2.0 does not define): \
+                 this master does not run steps asynchronously (canRunAsynchronuously is not supported)",
+                self.who()
+            ),
+        })
     }
 
     /// Turns an FMI status error into a message with what the FMU logged.
@@ -396,22 +420,15 @@ impl Instance for Slave<'_> {
     /// simulation at `fmi2GetRealStatus(fmi2LastSuccessfulTime)`; a Discard without it
     /// means the FMU could not do this step, which a fixed-step master cannot retry
     /// with a smaller one; `fmi2Pending` (an asynchronous step) is not supported.
-    #[inline]
+    // Always inlined into the master's step loops (one call per element and step);
+    // everything but the common case is in cold functions.
+    #[inline(always)]
     fn do_step(&mut self, t: f64, h: f64) -> Result<StepEnd> {
         // The `fmi` crate knows fmi2OK…fmi2Fatal only: on fmi2Pending (or a status
         // FMI 2.0 does not define) it panics, which is caught here and reported.
         let inst = &mut self.inst;
         match messages::quietly(|| inst.do_step(t, h, true)) {
-            Ok(Ok(Fmi2Res::Pending)) | Err(()) => Err(Error::new(ErrorKind::Status {
-                element: self.name.clone(),
-                call: format!("fmi2DoStep at t = {t} s"),
-                status: "fmi2Pending".into(),
-                message: format!(
-                    "{}: fmi2DoStep at t = {t} s returned fmi2Pending (or a status FMI 2.0 does not define): \
-                     this master does not run steps asynchronously (canRunAsynchronuously is not supported)",
-                    self.who()
-                ),
-            })),
+            Ok(Ok(Fmi2Res::Pending)) | Err(()) => Err(self.pending(t)),
             Ok(Ok(_)) => Ok(StepEnd::Done),
             Ok(Err(Fmi2Error::Discard)) => self.discarded(t, h),
             Ok(Err(e)) => Err(self.fail(&format!("fmi2DoStep at t = {t} s"), e)),

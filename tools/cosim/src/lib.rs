@@ -14,7 +14,9 @@
 //! elements, variables and files come from the caller and the model descriptions.
 //! Errors are [`Error`]s, one variant per kind of failure.
 //!
-//! Unsafe code is denied: the FFI is the `fmi` crate's. The one piece of process-wide
+//! Unsafe code is denied but for one line: the FFI is the `fmi` crate's, and
+//! [`fmu::Slave`] is declared `Send` (its instance may be stepped on another thread,
+//! one thread at a time, for [`master::System::run_pipelined`]). The one piece of process-wide
 //! state (the logger the FMUs' messages arrive through) is in [`messages`].
 
 #![deny(unsafe_code)]

@@ -27,11 +27,17 @@
 //!
 //! The master runs any [`Instance`]: the importer's FMU instances ([`System::new`]) or
 //! in-process ones ([`System::with_instances`]).
+//!
+//! [`System::run_pipelined`] runs the same steps with the elements at the head of the
+//! system (those that read no other element's outputs) on a second thread, a block of
+//! steps ahead; the results are the same bit for bit ([`pipeline`]).
 
 use crate::error::{fail, BoxError, Error, ErrorKind, Result};
 use crate::fmu::{Fmu, Slave};
 use crate::instance::{Instance, StepEnd};
 use crate::variables::{Kind, Stage, Value, Var};
+
+pub mod pipeline;
 
 /// A named instance of an FMU in the system.
 pub struct Element<'a> {
@@ -52,7 +58,7 @@ pub struct Connection {
 /// communication point (e.g. the speed profile, fed to both FMUs).
 pub struct Signal {
     pub targets: Vec<(String, String)>,
-    pub f: Box<dyn Fn(f64) -> f64>,
+    pub f: Box<dyn Fn(f64) -> f64 + Send + Sync>,
 }
 
 /// A change at a given time (e.g. a damper failure that starts mid-run: a tunable
@@ -461,35 +467,17 @@ impl<I: Instance> System<'_, I> {
     }
 
     fn read_outputs(&mut self, strings: bool) -> Result<()> {
-        for n in &mut self.nodes {
-            read_node(n, &mut self.row, &mut self.strings_row, strings)?;
-        }
-        Ok(())
+        read_nodes(&mut self.nodes, &mut self.row, &mut self.strings_row, strings)
     }
 
     fn eval_signals(&mut self, t: f64) -> Result<()> {
-        for (i, s) in self.signals.iter().enumerate() {
-            let v = (s.f)(t);
-            if !v.is_finite() {
-                fail!(Experiment, "master input is {v} at t = {t} s");
-            }
-            self.sig_values[i] = v;
-        }
-        Ok(())
-    }
-
-    fn write_inputs(&mut self, t: f64) -> Result<()> {
-        self.eval_signals(t)?;
-        for b in &mut self.batches {
-            send(b, &mut self.nodes, &self.row, &self.sig_values)?;
-        }
-        Ok(())
+        eval_signals(&self.signals, &mut self.sig_values, t)
     }
 
     /// The inputs of one element, from the row and the master inputs as they are.
     fn write_inputs_of(&mut self, node: usize) -> Result<()> {
         for b in self.batches.iter_mut().filter(|b| b.node == node) {
-            send(b, &mut self.nodes, &self.row, &self.sig_values)?;
+            send(b, &mut self.nodes[node].inst, &self.row, &self.sig_values)?;
         }
         Ok(())
     }
@@ -522,33 +510,47 @@ impl<I: Instance> System<'_, I> {
         Ok(())
     }
 
-    /// Applies the events due at `t` (one test when none is: the common step).
-    #[inline]
     fn apply_events(&mut self, t: f64, h: f64) -> Result<()> {
-        match self.events.first() {
-            Some((ev, _, _)) if ev.time <= t + 1e-9 * h => self.apply_due_events(t, h),
-            _ => Ok(()),
-        }
-    }
-
-    #[cold]
-    fn apply_due_events(&mut self, t: f64, h: f64) -> Result<()> {
-        while let Some((ev, _, _)) = self.events.first() {
-            if ev.time > t + 1e-9 * h {
-                break;
-            }
-            let (ev, node, var) = self.events.remove(0);
-            self.nodes[node].inst.set(&var, &ev.value)?;
-            // The event may have set a connected input: send that FMU's inputs again.
-            for b in self.batches.iter_mut().filter(|b| b.node == node) {
-                b.sent = false;
-            }
-        }
-        Ok(())
+        Part { nodes: &mut self.nodes, batches: &mut self.batches, events: &mut self.events }.apply_events(t, h)
     }
 
     /// Runs the experiment; `progress(k, n)` is called now and then.
     pub fn run(&mut self, exp: &Experiment, rec: &mut dyn Recorder, progress: &mut dyn FnMut(u64, u64)) -> Result<End> {
+        let n = self.start(exp, rec)?;
+        let strings = rec.strings();
+        // Progress every n/200 steps, by a countdown (a division per step costs more).
+        let every = (n / 200).max(1);
+        let mut until_progress = 0;
+        let mut end = End::Stop;
+        for k in 0..=n {
+            let t = exp.start + k as f64 * exp.step;
+            self.read_outputs(strings)?;
+            rec.record(t, &self.row, &self.strings_row).map_err(|e| Error::new(ErrorKind::Recorder(e)))?;
+            if k == n {
+                break;
+            }
+            let mut all = Part { nodes: &mut self.nodes, batches: &mut self.batches, events: &mut self.events };
+            all.prepare(&self.row, &mut self.sig_values, &self.signals, t, exp.step)?;
+            if let Some((element, at)) = all.advance(t, exp.step)? {
+                end = End::Terminated { element, time: at };
+                self.read_outputs(strings)?;
+                rec.record_final(at, &self.row, &self.strings_row).map_err(|e| Error::new(ErrorKind::Recorder(e)))?;
+                break;
+            }
+            if until_progress == 0 {
+                until_progress = every;
+                progress(k, n);
+            }
+            until_progress -= 1;
+        }
+        progress(n, n);
+        self.finish()?;
+        Ok(end)
+    }
+
+    /// Checks the experiment and initialises every element; returns the number of
+    /// steps.
+    fn start(&mut self, exp: &Experiment, rec: &dyn Recorder) -> Result<u64> {
         if !(exp.step > 0.0 && exp.step.is_finite() && exp.stop > exp.start) {
             fail!(Experiment, "bad experiment: start {} s, stop {} s, step {} s", exp.start, exp.stop, exp.step);
         }
@@ -572,7 +574,6 @@ impl<I: Instance> System<'_, I> {
             }
         }
         self.apply_events(exp.start, exp.step)?;
-        let strings = rec.strings();
         self.initialise(exp.start)?;
         for node in &mut self.nodes {
             node.inst.exit_init()?;
@@ -580,40 +581,15 @@ impl<I: Instance> System<'_, I> {
         if !rec.all_outputs() {
             self.read_connected_only();
         }
-        // Progress every n/200 steps, by a countdown (a division per step costs more).
-        let every = (n / 200).max(1);
-        let mut until_progress = 0;
-        let mut end = End::Stop;
-        'steps: for k in 0..=n {
-            let t = exp.start + k as f64 * exp.step;
-            self.read_outputs(strings)?;
-            rec.record(t, &self.row, &self.strings_row).map_err(|e| Error::new(ErrorKind::Recorder(e)))?;
-            if k == n {
-                break;
-            }
-            self.apply_events(t, exp.step)?;
-            self.write_inputs(t)?;
-            for node in &mut self.nodes {
-                let step = node.inst.do_step(t, exp.step).map_err(|e| step_error(e, node.inst.name(), t))?;
-                if let StepEnd::Terminated(at) = step {
-                    end = End::Terminated { element: node.inst.name().to_string(), time: at };
-                    self.read_outputs(strings)?;
-                    rec.record_final(at, &self.row, &self.strings_row)
-                        .map_err(|e| Error::new(ErrorKind::Recorder(e)))?;
-                    break 'steps;
-                }
-            }
-            if until_progress == 0 {
-                until_progress = every;
-                progress(k, n);
-            }
-            until_progress -= 1;
-        }
-        progress(n, n);
+        Ok(n)
+    }
+
+    /// fmi2Terminate on every element, in system order.
+    fn finish(&mut self) -> Result<()> {
         for node in &mut self.nodes {
             node.inst.terminate()?;
         }
-        Ok(end)
+        Ok(())
     }
 }
 
@@ -624,6 +600,98 @@ fn step_error(e: Error, element: &str, time: f64) -> Error {
         e
     } else {
         Error::new(ErrorKind::Step { element: element.to_string(), time, source: e })
+    }
+}
+
+/// The outputs of `nodes` into their columns of `row` (and `strings_row`).
+#[inline(always)]
+fn read_nodes<I: Instance>(
+    nodes: &mut [Node<I>],
+    row: &mut [f64],
+    strings_row: &mut [String],
+    strings: bool,
+) -> Result<()> {
+    for n in nodes {
+        read_node(n, row, strings_row, strings)?;
+    }
+    Ok(())
+}
+
+/// The master inputs at `t`.
+fn eval_signals(signals: &[Signal], out: &mut [f64], t: f64) -> Result<()> {
+    for (o, s) in out.iter_mut().zip(signals) {
+        let v = (s.f)(t);
+        if !v.is_finite() {
+            fail!(Experiment, "master input is {v} at t = {t} s");
+        }
+        *o = v;
+    }
+    Ok(())
+}
+
+/// Every batch to its element (`batches[i].node` indexes `nodes`).
+#[inline(always)]
+fn send_all<I: Instance>(batches: &mut [InputBatch], nodes: &mut [Node<I>], row: &[f64], sig: &[f64]) -> Result<()> {
+    for b in batches {
+        send(b, &mut nodes[b.node].inst, row, sig)?;
+    }
+    Ok(())
+}
+
+/// Elements, their input batches and their timed changes (`node` of a batch and of a
+/// change index `nodes`): the whole system, or one thread's part of it.
+struct Part<'p, I> {
+    nodes: &'p mut [Node<I>],
+    batches: &'p mut [InputBatch],
+    events: &'p mut Vec<(Event, usize, Var)>,
+}
+
+impl<I: Instance> Part<'_, I> {
+    /// Before the step from `t`: the changes due, the master inputs, every element's
+    /// inputs (those that changed).
+    #[inline(always)]
+    fn prepare(&mut self, row: &[f64], sig: &mut [f64], signals: &[Signal], t: f64, h: f64) -> Result<()> {
+        self.apply_events(t, h)?;
+        eval_signals(signals, sig, t)?;
+        send_all(self.batches, self.nodes, row, sig)
+    }
+
+    /// The step from `t`: every element's, in system order; the element that asked to
+    /// terminate, and when.
+    #[inline(always)]
+    fn advance(&mut self, t: f64, h: f64) -> Result<Option<(String, f64)>> {
+        for node in self.nodes.iter_mut() {
+            let step = node.inst.do_step(t, h).map_err(|e| step_error(e, node.inst.name(), t))?;
+            if let StepEnd::Terminated(at) = step {
+                return Ok(Some((node.inst.name().to_string(), at)));
+            }
+        }
+        Ok(None)
+    }
+
+    /// Applies the changes due at `t` (one test when none is: the common step).
+    #[inline]
+    fn apply_events(&mut self, t: f64, h: f64) -> Result<()> {
+        match self.events.first() {
+            Some((ev, _, _)) if ev.time <= t + 1e-9 * h => self.apply_due_events(t, h),
+            _ => Ok(()),
+        }
+    }
+
+    #[cold]
+    fn apply_due_events(&mut self, t: f64, h: f64) -> Result<()> {
+        while let Some((ev, _, _)) = self.events.first() {
+            if ev.time > t + 1e-9 * h {
+                break;
+            }
+            let (ev, node, var) = self.events.remove(0);
+            self.nodes[node].inst.set(&var, &ev.value)?;
+            // The change may have set a connected input: send that FMU's inputs again.
+            for b in self.batches.iter_mut().filter(|b| b.node == node) {
+                b.sent = false;
+            }
+        }
+        Ok(())
     }
 }
 
@@ -661,7 +729,7 @@ fn read_node<I: Instance>(n: &mut Node<I>, row: &mut [f64], strings_row: &mut [S
 /// the master's signals last, so a constant signal (the speed of a constant-speed run)
 /// is not sent again with the inputs that change every step.
 #[inline(always)]
-fn send<I: Instance>(b: &mut InputBatch, nodes: &mut [Node<I>], row: &[f64], sig: &[f64]) -> Result<()> {
+fn send<I: Instance>(b: &mut InputBatch, inst: &mut I, row: &[f64], sig: &[f64]) -> Result<()> {
     let mut upto = if b.sent { 0 } else { b.real.len() };
     for (i, (src, held)) in b.sources.iter().zip(b.real.iter_mut()).enumerate() {
         let x = match *src {
@@ -683,7 +751,6 @@ fn send<I: Instance>(b: &mut InputBatch, nodes: &mut [Node<I>], row: &[f64], sig
             *i = if boolean { (x != 0.0) as i32 } else { x.round() as i32 };
         }
     }
-    let inst = &mut nodes[b.node].inst;
     match b.kind {
         Kind::Real => inst.set_real(vrs, real)?,
         Kind::Boolean => inst.set_boolean(vrs, &b.int[..upto])?,

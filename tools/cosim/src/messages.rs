@@ -79,6 +79,7 @@ thread_local! {
 
 /// Runs `f`, turning a panic inside it into `Err(())` without printing it (the `fmi`
 /// crate panics on a status FMI 2.0 does not define, e.g. `fmi2Pending` from a step).
+#[inline(always)]
 pub(crate) fn quietly<T>(f: impl FnOnce() -> T) -> Result<T, ()> {
     QUIET.with(|q| q.set(true));
     let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));

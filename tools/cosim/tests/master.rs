@@ -2,6 +2,7 @@
 //! binary): initialisation in the order of the connections, the fixed-step solution of
 //! a Dahlquist model, and an element that fails or asks to terminate on request.
 
+use cosim::master::pipeline::BLOCK as PIPELINE_BLOCK;
 use cosim::master::{Connection, End, Event, Experiment, MemoryRecorder, Recorder, Signal, System};
 use cosim::variables::{default_initial, Causality, Initial, Kind, Value, Var, Variability};
 use cosim::{Error, ErrorKind, Instance, Result, StepEnd};
@@ -28,6 +29,9 @@ enum Model {
     /// y = u + w, direct feedthrough; every set of its inputs is logged in [`SETS`].
     Sum,
 }
+
+/// The thread every step of a toy named `where-…` ran on.
+static STEPPED_ON: std::sync::Mutex<Vec<(String, String)>> = std::sync::Mutex::new(Vec::new());
 
 thread_local! {
     /// The value references of each set of a `Sum` toy's inputs, in order (the master
@@ -169,6 +173,10 @@ impl Instance for Toy {
     fn do_step(&mut self, t: f64, h: f64) -> Result<StepEnd> {
         assert_eq!(self.phase, Phase::Stepping, "{}: do_step outside stepping", self.name);
         self.steps += 1;
+        if self.name.starts_with("where-") {
+            let thread = std::thread::current().name().unwrap_or("").to_string();
+            STEPPED_ON.lock().unwrap().push((self.name.clone(), thread));
+        }
         match self.model {
             Model::Gain | Model::Sum => {}
             Model::Dahlquist => self.v[0] += h * (-self.v[1] * self.v[0]),
@@ -392,4 +400,112 @@ fn events_and_refusals() {
     }
     let e = System::with_instances(two().into_iter().chain(two()).collect(), &[], vec![], vec![]).err().unwrap();
     assert!(e.to_string().contains("element name 'a' used twice"), "{e}");
+}
+
+/// Runs the system `make()` gives with [`System::run`] and with
+/// [`System::run_pipelined`]: the same rows bit for bit, the same end or the same
+/// error report, and the same inputs set on the `Sum` toys (which the main thread
+/// steps). Returns what the one-thread run gave.
+fn same_on_two_threads(make: impl Fn() -> System<'static, Toy>, stop: f64, step: f64) -> (Result<End>, MemoryRecorder) {
+    let mut one = make();
+    SETS.with(|s| s.borrow_mut().clear());
+    let (r1, rec1) = run(&mut one, stop, step);
+    let sets1 = SETS.with(|s| std::mem::take(&mut *s.borrow_mut()));
+    let mut two = make();
+    let mut rec2 = MemoryRecorder::new(1);
+    let r2 = two.run_pipelined(&Experiment { start: 0.0, stop, step }, &mut rec2 as &mut dyn Recorder, &mut |_, _| {});
+    let sets2 = SETS.with(|s| std::mem::take(&mut *s.borrow_mut()));
+    let bits = |rec: &MemoryRecorder| -> Vec<(u64, Vec<u64>)> {
+        rec.rows.iter().map(|(t, r)| (t.to_bits(), r.iter().map(|x| x.to_bits()).collect())).collect()
+    };
+    assert_eq!(rec1.rows.len(), rec2.rows.len(), "rows");
+    assert!(bits(&rec1) == bits(&rec2), "the rows differ");
+    let end = |r: &Result<End>| match r {
+        Ok(e) => format!("{e:?}"),
+        Err(e) => e.report(),
+    };
+    assert_eq!(end(&r1), end(&r2));
+    assert_eq!(sets1, sets2, "the inputs set on the Sum toys");
+    (r1, rec1)
+}
+
+fn link(a: &str, out: &str, b: &str, inp: &str) -> Connection {
+    Connection { from: (a.into(), out.into()), to: (b.into(), inp.into()) }
+}
+
+/// A source a (u from a master signal), a Dahlquist source d, and after them b ← a.y
+/// (changed by an event) and s ← d.x + b.y: over three blocks and a part of one between
+/// the threads, the two-thread run is the one-thread run, and the sources step on
+/// their own thread.
+#[test]
+fn two_threads_give_the_same_run() {
+    let make = || {
+        let parts = vec![
+            (Toy::new("where-a", Model::Gain), vec![]),
+            (Toy::new("where-d", Model::Dahlquist), vec![]),
+            (Toy::new("where-b", Model::Gain), vec![]),
+            (Toy::new("s", Model::Sum), vec![]),
+        ];
+        let signal = Signal { targets: vec![("where-a".into(), "u".into())], f: Box::new(|t: f64| (7.0 * t).sin()) };
+        let event = Event { time: 0.7, element: "where-b".into(), variable: "u".into(), value: Value::Real(9.0) };
+        let conns =
+            [link("where-a", "y", "where-b", "u"), link("where-d", "x", "s", "u"), link("where-b", "y", "s", "w")];
+        System::with_instances(parts, &conns, vec![signal], vec![event]).unwrap()
+    };
+    let steps = 3 * PIPELINE_BLOCK + 100;
+    STEPPED_ON.lock().unwrap().clear();
+    let (r, rec) = same_on_two_threads(make, steps as f64 / 1024.0, 1.0 / 1024.0);
+    assert_eq!(r.unwrap(), End::Stop);
+    assert_eq!(rec.rows.len(), steps + 1);
+    let on = STEPPED_ON.lock().unwrap().clone();
+    let main = std::thread::current().name().unwrap_or("").to_string();
+    for (name, expected) in [("where-a", "cosim-sources"), ("where-d", "cosim-sources"), ("where-b", main.as_str())] {
+        let threads: Vec<&String> = on.iter().filter(|(n, _)| n == name).map(|(_, t)| t).collect();
+        // Each element's steps in the one-thread run (all on main), then in the two-thread run.
+        assert_eq!(threads.len(), 2 * steps, "{name}");
+        assert!(threads[..steps].iter().all(|t| *t == main.as_str()), "{name} in the one-thread run");
+        assert!(threads[steps..].iter().all(|t| *t == expected), "{name} stepped on {:?}", threads[steps]);
+    }
+}
+
+/// A source that fails, or asks to terminate, in a step of the second block between
+/// the threads; an element after the sources that does: the rows, the end and the
+/// error are the one-thread run's.
+#[test]
+fn two_threads_end_as_one_does() {
+    let h = 1.0 / 1024.0;
+    let at = (PIPELINE_BLOCK + 37) as f64 * h;
+    for (fails_first, terminate) in [(true, 0.0), (true, 1.0), (false, 0.0), (false, 1.0)] {
+        let make = move || {
+            let f = (
+                Toy::new("f", Model::Fails),
+                vec![("fail_at".to_string(), Value::Real(at)), ("terminate".to_string(), Value::Real(terminate))],
+            );
+            let d = (Toy::new("d", Model::Dahlquist), vec![]);
+            let g = (Toy::new("g", Model::Gain), vec![]);
+            let s = (Toy::new("s", Model::Sum), vec![]);
+            // f first: a source; f last: after s, which reads d, so on the main thread.
+            let parts = if fails_first { vec![f, d, g, s] } else { vec![d, g, s, f] };
+            let conns = [link("d", "x", "g", "u"), link("g", "y", "s", "u"), link("d", "x", "s", "w")];
+            System::with_instances(parts, &conns, vec![], vec![]).unwrap()
+        };
+        let (r, rec) = same_on_two_threads(make, 2.0 * at, h);
+        if terminate == 1.0 {
+            assert_eq!(r.unwrap(), End::Terminated { element: "f".into(), time: at });
+        } else {
+            assert!(r.unwrap_err().report().contains("the model fails on request"));
+        }
+        assert_eq!(rec.rows.last().unwrap().0, at);
+    }
+}
+
+/// A system whose first element reads another's outputs has no sources ahead: it runs
+/// on one thread, with the same results.
+#[test]
+fn without_sources_ahead_two_threads_is_one() {
+    let make = || {
+        let parts = vec![(Toy::new("g", Model::Gain), vec![]), (Toy::new("d", Model::Dahlquist), vec![])];
+        System::with_instances(parts, &[link("d", "x", "g", "u")], vec![], vec![]).unwrap()
+    };
+    same_on_two_threads(make, 0.5, 0.01).0.unwrap();
 }
