@@ -169,6 +169,26 @@ def fmpy_loop(bogie_fmu, detector_fmu, stop, speed, seed=None, failure=None):
     return np.array(rows)
 
 
+@pytest.mark.parametrize("speed", [["--speed", 137], ["--speed-profile", "profile.csv"]], ids=["constant", "profile"])
+def test_two_threads_give_the_same_results_bit_for_bit(tmp_path, detector_fmu, speed):
+    """`--threads 2` steps the bogie on a second thread (System::run_pipelined): over
+    more than four of the blocks the threads hand over, with a failure event on the
+    bogie's thread, the CSV and the verdict are byte for byte the one-thread run's."""
+    (tmp_path / "profile.csv").write_text("time,speed\n0,100\n5,150\n12,120\n")
+    runs = []
+    for threads in (1, 2):
+        out = tmp_path / f"t{threads}"
+        bogie("simulate", "--quiet", "--fmu-dir", FMU_DIR, "--out", out, *speed, "--failure", "1:0.6@3",
+              "--duration", 12, "--threads", threads, cwd=tmp_path)
+        runs.append(((out / "results.csv").read_bytes(), (out / "summary.txt").read_text()))
+    (csv1, sum1), (csv2, sum2) = runs
+    assert len(csv1.splitlines()) == 12 * 2048 + 2  # header, t = 0 … 12 s
+    assert csv1 == csv2
+    strip = lambda s: [l for l in s.splitlines() if not l.startswith(("wall", "results"))]
+    assert strip(sum1) == strip(sum2)
+    assert "DAMPER FAILURE, axle 1" in sum1
+
+
 def test_plain_fmpy_loop_gives_the_same_values_and_verdict(tmp_path, bogie_fmu, detector_fmu):
     res, _, _ = simulate(tmp_path, "--speed", 120, "--failure", "1:0.8@2", "--duration", 8, "--seed", 3)
     ours = np.column_stack([res[c].astype(float) for c in res.dtype.names])

@@ -189,9 +189,26 @@ fn thread_cpu_s() -> f64 {
 #[cfg(unix)]
 fn thread_cpu_s() -> f64 {
     const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
+    cpu_clock_s(CLOCK_THREAD_CPUTIME_ID)
+}
+
+/// The CPU time of every thread of this process (the two-thread master's rows).
+#[cfg(unix)]
+fn process_cpu_s() -> f64 {
+    const CLOCK_PROCESS_CPUTIME_ID: i32 = 2;
+    cpu_clock_s(CLOCK_PROCESS_CPUTIME_ID)
+}
+
+#[cfg(not(unix))]
+fn process_cpu_s() -> f64 {
+    f64::NAN
+}
+
+#[cfg(unix)]
+fn cpu_clock_s(clock: i32) -> f64 {
     let mut ts = Timespec { tv_sec: 0, tv_nsec: 0 };
     // SAFETY: a valid pointer to a timespec; Linux, 64-bit time_t.
-    if unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) } == 0 {
+    if unsafe { clock_gettime(clock, &mut ts) } == 0 {
         ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
     } else {
         f64::NAN
@@ -334,7 +351,16 @@ impl<W: Write> crate::master::Recorder for CsvRecorder<W> {
 /// speed to both. Without `csv` the master reads only the connected outputs and records
 /// nothing; with it, every output of both FMUs goes to a CSV file. The time is the
 /// whole `System::run` (initialisation included: building the track, ~ms).
-fn run_coupled(bogie: &crate::fmu::Fmu, det: &crate::fmu::Fmu, sim: f64, csv: Option<&Path>) -> Result<(f64, f64)> {
+///
+/// With `two_threads`, [`System::run_pipelined`](crate::master::System::run_pipelined):
+/// the bogie on a thread of its own; the time is then (wall, both threads' CPU).
+fn run_coupled(
+    bogie: &crate::fmu::Fmu,
+    det: &crate::fmu::Fmu,
+    sim: f64,
+    csv: Option<&Path>,
+    two_threads: bool,
+) -> Result<(f64, f64)> {
     use crate::master::{Connection, Element, Experiment, NoRecorder, System};
     use cosim::variables::Value;
     // The constant speed is a start value of both, as `bogie simulate` gives it.
@@ -347,8 +373,12 @@ fn run_coupled(bogie: &crate::fmu::Fmu, det: &crate::fmu::Fmu, sim: f64, csv: Op
     let connections = [conn("a_b1", "a1"), conn("a_b2", "a2")];
     let mut sys = System::new(&elements, &connections, vec![], vec![])?;
     let exp = Experiment { start: 0.0, stop: sim, step: H };
-    let t0 = Clock::start();
+    let (t0, cpu0) = (Clock::start(), process_cpu_s());
     match csv {
+        None if two_threads => {
+            sys.run_pipelined(&exp, &mut NoRecorder, &mut |_, _| {})?;
+            return Ok((t0.stop().0, process_cpu_s() - cpu0));
+        }
         None => {
             sys.run(&exp, &mut NoRecorder, &mut |_, _| {})?;
         }
@@ -362,7 +392,7 @@ fn run_coupled(bogie: &crate::fmu::Fmu, det: &crate::fmu::Fmu, sim: f64, csv: Op
     Ok(t0.stop())
 }
 
-fn row_coupled(dir: &Path, p: &Plan, sim: f64, csv: bool) -> Result<Row> {
+fn row_coupled(dir: &Path, p: &Plan, sim: f64, csv: bool, two_threads: bool) -> Result<Row> {
     let bogie = crate::fmu::Fmu::open(dir.join("BogieTrack.fmu"))?;
     let det = crate::fmu::Fmu::open(dir.join("CccDetector.fmu"))?;
     let reps = if sim > 500.0 { p.repeats.min(3) } else { p.repeats };
@@ -370,7 +400,18 @@ fn row_coupled(dir: &Path, p: &Plan, sim: f64, csv: bool) -> Result<Row> {
     let tmp = tempfile::tempdir()?;
     let path = tmp.path().join("results.csv");
     for _ in 0..reps {
-        times.push(run_coupled(&bogie, &det, sim, csv.then_some(path.as_path()))?);
+        times.push(run_coupled(&bogie, &det, sim, csv.then_some(path.as_path()), two_threads)?);
+    }
+    if two_threads {
+        // Timed by the wall clock: the CPU time of two threads is not the run's time.
+        let (wall, cpu) = bests(&times);
+        let note = format!(
+            "bogie master on two threads (the bogie a block ahead), wall time; both threads' CPU {:.1} ns/sample",
+            cpu / (sim / H) * 1e9
+        );
+        let mut row = Row::timed(format!("coupled-{sim}s-2threads"), sim, sim / H, &[(wall, f64::NAN)], note);
+        row.cpu_s = f64::NAN;
+        return Ok(row);
     }
     let name = if csv { format!("coupled-{sim}s+csv") } else { format!("coupled-{sim}s") };
     let note = if csv {
@@ -585,6 +626,7 @@ fn rust_rows(quick: bool, detector: Option<&Fmu>) -> Vec<String> {
         for s in if quick { vec![20, 200] } else { vec![20, 200, 2000] } {
             r.push(format!("coupled-{s}"));
         }
+        r.push("coupled-200-2threads".into());
         r.push("coupled-loop-20".into());
         r.push("coupled-20+csv".into());
         r.push("detector".into());
@@ -609,13 +651,14 @@ fn run_row(dir: &Path, name: &str, p: &Plan) -> Result<Row> {
         "bogie-2048-noset" => row_bogie(dir, p, false)?,
         "bogie-1step" => row_bogie_big(dir, p)?,
         "detector" => row_detector(dir, p, "detector", &[])?,
-        "coupled-20+csv" => row_coupled(dir, p, 20.0, true)?,
+        "coupled-20+csv" => row_coupled(dir, p, 20.0, true, false)?,
+        "coupled-200-2threads" => row_coupled(dir, p, 200.0, false, true)?,
         "coupled-loop-20" => row_coupled_loop(dir, p)?,
         "sweep-1core" => row_sweep(p, 1)?,
         "sweep-2core" => row_sweep(p, 2)?,
         "sweep-dask" => row_sweep_dask(p)?,
         "sweep-summary" => row_sweep_summary(p)?,
-        n if n.starts_with("coupled-") => row_coupled(dir, p, n["coupled-".len()..].parse()?, false)?,
+        n if n.starts_with("coupled-") => row_coupled(dir, p, n["coupled-".len()..].parse()?, false, false)?,
         n if n.starts_with("detector-vmin-") => {
             let v: f64 = n["detector-vmin-".len()..].parse()?;
             row_detector(dir, p, n, &[("v_min", v)])?
@@ -813,6 +856,7 @@ fn print_derived(rows: &[Row]) {
         let mut v: Vec<&Row> = rows
             .iter()
             .filter(|r| r.name.starts_with("coupled-") && r.name.ends_with('s') && !r.name.contains("loop"))
+            .filter(|r| r.cpu_s.is_finite())
             .collect();
         v.sort_by(|a, b| a.samples.total_cmp(&b.samples));
         v
@@ -828,5 +872,16 @@ fn print_derived(rows: &[Row]) {
             1.0 / (slope * 2048.0),
             init * 1e3
         );
+        // Two threads: the same initialisation (it runs on one), the steps in wall time.
+        if let Some(t) = rows.iter().find(|r| r.name.ends_with("-2threads")) {
+            let per = (t.wall_s - init) / t.samples;
+            println!(
+                "coupled system on two threads ({}, wall): {:.1} ns per sample after the same initialisation ({:.0}x real time), {:.2}x faster than on one",
+                t.name,
+                per * 1e9,
+                1.0 / (per * 2048.0),
+                slope / per
+            );
+        }
     }
 }

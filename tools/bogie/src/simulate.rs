@@ -64,6 +64,11 @@ pub struct SimulateArgs {
     /// Print every message the FMUs log.
     #[arg(long)]
     pub verbose: bool,
+    /// 2: the elements at the head of the system (the bogie) step on a second thread,
+    /// up to a block of steps ahead of the others; the results are the same bit for
+    /// bit, the run takes less wall time on an idle machine with two cores.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=2))]
+    pub threads: u8,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -260,6 +265,12 @@ impl Loaded {
     /// Runs one scenario; a failure of an FMU mid-run is returned in `Run::error`
     /// together with the rows recorded up to then.
     pub fn run(&self, sc: &Scenario, progress: &mut dyn FnMut(u64, u64)) -> Result<Run> {
+        self.run_on(sc, 1, progress)
+    }
+
+    /// [`Loaded::run`] on one thread or, with `threads` 2, the system's sources (the
+    /// bogie) on a second one ([`cosim::master::System::run_pipelined`]: the same results).
+    pub fn run_on(&self, sc: &Scenario, threads: u8, progress: &mut dyn FnMut(u64, u64)) -> Result<Run> {
         let mut elements = Vec::new();
         for (c, fmu) in self.ssd.components.iter().zip(&self.fmus) {
             let mut start: Vec<(String, Value)> = c.parameters.clone();
@@ -338,7 +349,11 @@ impl Loaded {
         }
         let mut rec = MemoryRecorder::new(sc.every);
         let exp = Experiment { start: 0.0, stop: sc.duration, step: sc.step };
-        let r = sys.run(&exp, &mut rec as &mut dyn Recorder, progress);
+        let r = if threads > 1 {
+            sys.run_pipelined(&exp, &mut rec as &mut dyn Recorder, progress)
+        } else {
+            sys.run(&exp, &mut rec as &mut dyn Recorder, progress)
+        };
         let mut columns = vec!["time".to_string()];
         columns.extend(sys.columns.iter().cloned());
         Ok(Run {
@@ -556,7 +571,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let t0 = std::time::Instant::now();
     let mut pb = progress_bar(a.quiet, "simulate");
-    let run = loaded.run(&sc, &mut *pb)?;
+    let run = loaded.run_on(&sc, a.threads, &mut *pb)?;
     let wall = t0.elapsed().as_secs_f64();
     let csv_path = a.out.join("results.csv");
     write_csv(&csv_path, &run)?;
