@@ -58,6 +58,7 @@ pub struct Connection {
 /// communication point (e.g. the speed profile, fed to both FMUs).
 pub struct Signal {
     pub targets: Vec<(String, String)>,
+    /// A function of t alone ([`System::run_pipelined`] evaluates it on both threads).
     pub f: Box<dyn Fn(f64) -> f64 + Send + Sync>,
 }
 

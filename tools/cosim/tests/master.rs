@@ -47,6 +47,8 @@ struct Toy {
     v: Vec<f64>,
     phase: Phase,
     steps: usize,
+    /// A step failed: FMI 2.0 then allows only freeing the instance (fmi2Terminate errs).
+    failed: bool,
 }
 
 fn var(name: &str, vr: u32, causality: Causality, variability: Variability, start: Option<f64>) -> Var {
@@ -90,7 +92,7 @@ impl Toy {
             ],
         };
         let v = vars.iter().map(|v| v.start.as_ref().map(Value::as_f64).unwrap_or(0.0)).collect();
-        Toy { name: name.into(), model, vars, v, phase: Phase::Instantiated, steps: 0 }
+        Toy { name: name.into(), model, vars, v, phase: Phase::Instantiated, steps: 0, failed: false }
     }
 
     fn eval(&mut self) {
@@ -185,6 +187,7 @@ impl Instance for Toy {
                     if self.v[2] != 0.0 {
                         return Ok(StepEnd::Terminated(t));
                     }
+                    self.failed = true;
                     return Err(Error::new(ErrorKind::Failed("the model fails on request".into())));
                 }
                 self.v[0] = t + h;
@@ -193,6 +196,9 @@ impl Instance for Toy {
         Ok(StepEnd::Done)
     }
     fn terminate(&mut self) -> Result<()> {
+        if self.failed {
+            return Err(Error::new(ErrorKind::Failed(format!("{}: fmi2Terminate after a failed step", self.name))));
+        }
         assert_eq!(self.phase, Phase::Stepping, "{}: terminate outside stepping", self.name);
         self.phase = Phase::Terminated;
         Ok(())
@@ -433,10 +439,10 @@ fn link(a: &str, out: &str, b: &str, inp: &str) -> Connection {
     Connection { from: (a.into(), out.into()), to: (b.into(), inp.into()) }
 }
 
-/// A source a (u from a master signal), a Dahlquist source d, and after them b ← a.y
-/// (changed by an event) and s ← d.x + b.y: over three blocks and a part of one between
-/// the threads, the two-thread run is the one-thread run, and the sources step on
-/// their own thread.
+/// Sources a (u changed by an event) and d (Dahlquist), then b ← a.y (changed by an
+/// event), s ← d.x + b.y and c (u from a master signal): over less than a block, and
+/// over three blocks and part of a fourth between the threads, the two-thread run is
+/// the one-thread run, and the sources step on their own thread.
 #[test]
 fn two_threads_give_the_same_run() {
     let make = || {
@@ -445,26 +451,35 @@ fn two_threads_give_the_same_run() {
             (Toy::new("where-d", Model::Dahlquist), vec![]),
             (Toy::new("where-b", Model::Gain), vec![]),
             (Toy::new("s", Model::Sum), vec![]),
+            (Toy::new("where-c", Model::Gain), vec![]),
         ];
-        let signal = Signal { targets: vec![("where-a".into(), "u".into())], f: Box::new(|t: f64| (7.0 * t).sin()) };
-        let event = Event { time: 0.7, element: "where-b".into(), variable: "u".into(), value: Value::Real(9.0) };
+        let signal = Signal { targets: vec![("where-c".into(), "u".into())], f: Box::new(|t: f64| (7.0 * t).sin()) };
+        let change = |time: f64, element: &str, x: f64| Event {
+            time,
+            element: element.into(),
+            variable: "u".into(),
+            value: Value::Real(x),
+        };
+        let events = vec![change(0.02, "where-a", 2.0), change(0.05, "where-b", 9.0), change(3.0, "where-a", -1.0)];
         let conns =
             [link("where-a", "y", "where-b", "u"), link("where-d", "x", "s", "u"), link("where-b", "y", "s", "w")];
-        System::with_instances(parts, &conns, vec![signal], vec![event]).unwrap()
+        System::with_instances(parts, &conns, vec![signal], events).unwrap()
     };
-    let steps = 3 * PIPELINE_BLOCK + 100;
-    STEPPED_ON.lock().unwrap().clear();
-    let (r, rec) = same_on_two_threads(make, steps as f64 / 1024.0, 1.0 / 1024.0);
-    assert_eq!(r.unwrap(), End::Stop);
-    assert_eq!(rec.rows.len(), steps + 1);
-    let on = STEPPED_ON.lock().unwrap().clone();
-    let main = std::thread::current().name().unwrap_or("").to_string();
-    for (name, expected) in [("where-a", "cosim-sources"), ("where-d", "cosim-sources"), ("where-b", main.as_str())] {
-        let threads: Vec<&String> = on.iter().filter(|(n, _)| n == name).map(|(_, t)| t).collect();
-        // Each element's steps in the one-thread run (all on main), then in the two-thread run.
-        assert_eq!(threads.len(), 2 * steps, "{name}");
-        assert!(threads[..steps].iter().all(|t| *t == main.as_str()), "{name} in the one-thread run");
-        assert!(threads[steps..].iter().all(|t| *t == expected), "{name} stepped on {:?}", threads[steps]);
+    for steps in [100, 3 * PIPELINE_BLOCK + 100] {
+        STEPPED_ON.lock().unwrap().clear();
+        let (r, rec) = same_on_two_threads(make, steps as f64 / 1024.0, 1.0 / 1024.0);
+        assert_eq!(r.unwrap(), End::Stop);
+        assert_eq!(rec.rows.len(), steps + 1);
+        let on = STEPPED_ON.lock().unwrap().clone();
+        let main = std::thread::current().name().unwrap_or("").to_string();
+        let sources = [("where-a", "cosim-sources"), ("where-d", "cosim-sources")];
+        for (name, expected) in sources.into_iter().chain([("where-b", main.as_str()), ("where-c", main.as_str())]) {
+            let threads: Vec<&String> = on.iter().filter(|(n, _)| n == name).map(|(_, t)| t).collect();
+            // Each element's steps in the one-thread run (all on main), then in the two-thread run.
+            assert_eq!(threads.len(), 2 * steps, "{name}");
+            assert!(threads[..steps].iter().all(|t| *t == main.as_str()), "{name} in the one-thread run");
+            assert!(threads[steps..].iter().all(|t| *t == expected), "{name} stepped on {:?}", threads[steps]);
+        }
     }
 }
 
@@ -474,8 +489,14 @@ fn two_threads_give_the_same_run() {
 #[test]
 fn two_threads_end_as_one_does() {
     let h = 1.0 / 1024.0;
-    let at = (PIPELINE_BLOCK + 37) as f64 * h;
-    for (fails_first, terminate) in [(true, 0.0), (true, 1.0), (false, 0.0), (false, 1.0)] {
+    let ends = [(true, 0.0), (true, 1.0), (false, 0.0), (false, 1.0)];
+    // In the second block, at the last step of the first (the sources' outputs after
+    // it open the next block) and early in the first.
+    for (at, (fails_first, terminate)) in [PIPELINE_BLOCK + 37, PIPELINE_BLOCK - 1, 5]
+        .map(|k| k as f64 * h)
+        .into_iter()
+        .flat_map(|at| ends.map(|e| (at, e)))
+    {
         let make = move || {
             let f = (
                 Toy::new("f", Model::Fails),
@@ -497,6 +518,26 @@ fn two_threads_end_as_one_does() {
         }
         assert_eq!(rec.rows.last().unwrap().0, at);
     }
+}
+
+/// Another element asks to terminate at step 100; a source fails at step 103, a step
+/// the one-thread loop never takes but the sources' thread does (it runs to its
+/// block's end): the run ends as on one thread, and the failed source is not asked to
+/// fmi2Terminate (the toy refuses that after a failed step).
+#[test]
+fn a_source_failing_past_the_end_is_not_terminated() {
+    let h = 1.0 / 1024.0;
+    let make = move || {
+        let source = (Toy::new("src", Model::Fails), vec![("fail_at".to_string(), Value::Real(103.0 * h))]);
+        let ender = (
+            Toy::new("end", Model::Fails),
+            vec![("fail_at".to_string(), Value::Real(100.0 * h)), ("terminate".to_string(), Value::Real(1.0))],
+        );
+        let g = (Toy::new("g", Model::Gain), vec![]);
+        System::with_instances(vec![source, g, ender], &[link("src", "y", "g", "u")], vec![], vec![]).unwrap()
+    };
+    let (r, _) = same_on_two_threads(make, 1.0, h);
+    assert_eq!(r.unwrap(), End::Terminated { element: "end".into(), time: 100.0 * h });
 }
 
 /// A system whose first element reads another's outputs has no sources ahead: it runs

@@ -18,10 +18,16 @@
 //!   outputs after their step k (they come before it in system order).
 //!
 //! The sources may have taken steps the one-thread loop would not have taken when
-//! another element fails or ends the run; nothing of those steps is recorded. When two
-//! elements fail in the same step, the error of a source's timed change may be
-//! reported where the one-thread loop reports the other element's (it applies the
-//! changes of all elements in time order).
+//! another element fails or ends the run; nothing of those steps is recorded, and a
+//! source that failed in one of them is not asked to fmi2Terminate (FMI 2.0 allows
+//! only freeing it then). When a source and another element both fail in the same
+//! step (a timed change, a master input or an input set), the other element's error
+//! may be reported where the one-thread loop reports the source's.
+//!
+//! What this asks of the elements beyond [`System::run`]: the master signals are
+//! functions of t alone (each thread evaluates them), and an FMU with an instance
+//! among the sources and another among the rest lets the two run at once (FMI 2.0
+//! instances are independent; this project's FMUs are tested for it).
 
 use super::{read_nodes, End, Event, Experiment, Part, Recorder, Signal, Source, System};
 use crate::error::{Error, ErrorKind, Result};
@@ -103,18 +109,26 @@ impl<I: Instance + Send> System<'_, I> {
             let end = main_loop(&mut b, main, signals, &mut feed, &cols, exp, n, rec, progress);
             // The sources' thread stops at its next block once the receiver is gone.
             drop(feed);
-            if let Err(panic) = sources.join() {
-                std::panic::resume_unwind(panic);
+            match sources.join() {
+                Ok(failed) => end.map(|e| (e, failed)),
+                Err(panic) => std::panic::resume_unwind(panic),
             }
-            end
         });
         b_batches.iter_mut().for_each(|b| b.node += s);
         b_events.iter_mut().for_each(|e| e.1 += s);
         self.batches = a_batches.into_iter().chain(b_batches).collect();
         self.events = a_events.into_iter().chain(b_events).collect();
-        let end = end?;
+        let (end, sources_failed) = end?;
         progress(n, n);
-        self.finish()?;
+        if sources_failed {
+            // The run ended well, so the sources failed in a step beyond its end: the
+            // others are terminated, the sources only freed.
+            for node in &mut self.nodes[s..] {
+                node.inst.terminate()?;
+            }
+        } else {
+            self.finish()?;
+        }
         Ok(end)
     }
 
@@ -130,6 +144,7 @@ impl<I: Instance + Send> System<'_, I> {
 }
 
 /// The sources' thread: their outputs at every communication point into blocks.
+/// Returns whether it stopped for a failure (read or step).
 fn sources_loop<I: Instance>(
     a: &mut Part<'_, I>,
     signals: &[Signal],
@@ -138,7 +153,7 @@ fn sources_loop<I: Instance>(
     exp: &Experiment,
     n: u64,
     tx: SyncSender<Block>,
-) {
+) -> bool {
     let mut row = vec![0.0; row_len];
     let mut sig = vec![0.0; signals.len()];
     let fresh = || Vec::with_capacity(BLOCK * cols.len());
@@ -173,12 +188,14 @@ fn sources_loop<I: Instance>(
         }
         if steps == BLOCK {
             if tx.send(Block { values: std::mem::replace(&mut values, fresh()), steps, end: None }).is_err() {
-                return; // the main thread has ended the run
+                return false; // the main thread has ended the run
             }
             steps = 0;
         }
     }
+    let failed = matches!(end, Some(SourceEnd::ReadFailed(_) | SourceEnd::StepFailed(..)));
     let _ = tx.send(Block { values, steps, end });
+    failed
 }
 
 /// The sources' outputs, communication point by communication point, on the main
