@@ -224,7 +224,7 @@ pub struct System<'a, I: Instance = Slave<'a>> {
     strings_row: Vec<String>,
     batches: Vec<InputBatch>,
     signals: Vec<Signal>,
-    events: Vec<(Event, usize, Var)>,
+    events: Events,
     row: Vec<f64>,
     sig_values: Vec<f64>,
     init: Vec<Group>,
@@ -519,9 +519,7 @@ impl<I: Instance> System<'_, I> {
     pub fn run(&mut self, exp: &Experiment, rec: &mut dyn Recorder, progress: &mut dyn FnMut(u64, u64)) -> Result<End> {
         let n = self.start(exp, rec)?;
         let strings = rec.strings();
-        // Progress every n/200 steps, by a countdown (a division per step costs more).
-        let every = (n / 200).max(1);
-        let mut until_progress = 0;
+        let mut every = Countdown::new(n);
         let mut end = End::Stop;
         for k in 0..=n {
             let t = exp.start + k as f64 * exp.step;
@@ -538,11 +536,9 @@ impl<I: Instance> System<'_, I> {
                 rec.record_final(at, &self.row, &self.strings_row).map_err(|e| Error::new(ErrorKind::Recorder(e)))?;
                 break;
             }
-            if until_progress == 0 {
-                until_progress = every;
+            if every.due() {
                 progress(k, n);
             }
-            until_progress -= 1;
         }
         progress(n, n);
         self.finish()?;
@@ -604,6 +600,30 @@ fn step_error(e: Error, element: &str, time: f64) -> Error {
     }
 }
 
+/// When to report progress: every n/200 steps, by a countdown (a division per step
+/// costs more).
+struct Countdown {
+    every: u64,
+    left: u64,
+}
+
+impl Countdown {
+    fn new(n: u64) -> Countdown {
+        Countdown { every: (n / 200).max(1), left: 0 }
+    }
+
+    /// Whether progress is due at this step (the first, then every `every`-th).
+    #[inline(always)]
+    fn due(&mut self) -> bool {
+        let due = self.left == 0;
+        if due {
+            self.left = self.every;
+        }
+        self.left -= 1;
+        due
+    }
+}
+
 /// The outputs of `nodes` into their columns of `row` (and `strings_row`).
 #[inline(always)]
 fn read_nodes<I: Instance>(
@@ -639,12 +659,15 @@ fn send_all<I: Instance>(batches: &mut [InputBatch], nodes: &mut [Node<I>], row:
     Ok(())
 }
 
+/// Timed changes, in time order: the change, the index of its element, its variable.
+type Events = Vec<(Event, usize, Var)>;
+
 /// Elements, their input batches and their timed changes (`node` of a batch and of a
 /// change index `nodes`): the whole system, or one thread's part of it.
 struct Part<'p, I> {
     nodes: &'p mut [Node<I>],
     batches: &'p mut [InputBatch],
-    events: &'p mut Vec<(Event, usize, Var)>,
+    events: &'p mut Events,
 }
 
 impl<I: Instance> Part<'_, I> {

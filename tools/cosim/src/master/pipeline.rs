@@ -29,10 +29,9 @@
 //! among the sources and another among the rest lets the two run at once (FMI 2.0
 //! instances are independent; this project's FMUs are tested for it).
 
-use super::{read_nodes, End, Event, Experiment, Part, Recorder, Signal, Source, System};
+use super::{read_nodes, Countdown, End, Events, Experiment, Part, Recorder, Signal, Source, System};
 use crate::error::{Error, ErrorKind, Result};
 use crate::instance::Instance;
-use crate::variables::Var;
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 
 /// Communication points per block handed from the sources' thread to the main one (a
@@ -58,8 +57,6 @@ struct Block {
     end: Option<SourceEnd>,
 }
 
-type Events = Vec<(Event, usize, Var)>;
-
 impl<I: Instance + Send> System<'_, I> {
     /// Runs the experiment as [`System::run`] does, with the same results bit for bit,
     /// the sources of the system on a second thread (see the module's documentation).
@@ -72,12 +69,11 @@ impl<I: Instance + Send> System<'_, I> {
         progress: &mut dyn FnMut(u64, u64),
     ) -> Result<End> {
         let strings = rec.strings();
-        let Some(s) = self.sources_ahead() else {
+        let Some(s) =
+            self.sources_ahead().filter(|&s| !(strings && self.nodes[..s].iter().any(|n| !n.string.0.is_empty())))
+        else {
             return self.run(exp, rec, progress);
         };
-        if strings && self.nodes[..s].iter().any(|n| !n.string.0.is_empty()) {
-            return self.run(exp, rec, progress);
-        }
         let n = self.start(exp, rec)?;
         // The columns the sources fill (after `start`: perhaps only the connected ones).
         let cols: Vec<usize> =
@@ -277,8 +273,7 @@ fn main_loop<I: Instance>(
     let Main { row, strings_row, sig, strings } = m;
     let recorder = |e| Error::new(ErrorKind::Recorder(e));
     let put = |row: &mut [f64], values: &[f64]| cols.iter().zip(values).for_each(|(&c, &v)| row[c] = v);
-    let every = (n / 200).max(1);
-    let mut until_progress = 0;
+    let mut every = Countdown::new(n);
     for k in 0..=n {
         let t = exp.start + k as f64 * exp.step;
         put(row, feed.values()?);
@@ -290,28 +285,25 @@ fn main_loop<I: Instance>(
         // The inputs at t_k first, as the one-thread loop sets every element's inputs
         // before any element steps (an element with direct feedthrough shows them).
         b.prepare(row, sig, signals, t, exp.step)?;
-        match feed.ended_in(k) {
-            None => {}
+        // A request to terminate: the element, its time, the sources' outputs then.
+        let ended = match feed.ended_in(k) {
+            None => match b.advance(t, exp.step)? {
+                // The sources took step k before it: their outputs at t_(k+1).
+                Some((element, at)) => Some((element, at, feed.values()?.to_vec())),
+                None => None,
+            },
+            Some(SourceEnd::Terminated { element, at, values, .. }) => Some((element, at, values)),
             Some(SourceEnd::StepFailed(_, e) | SourceEnd::ReadFailed(e)) => return Err(e),
-            Some(SourceEnd::Terminated { element, at, values, .. }) => {
-                put(row, &values);
-                read_nodes(b.nodes, row, strings_row, strings)?;
-                rec.record_final(at, row, strings_row).map_err(recorder)?;
-                return Ok(End::Terminated { element, time: at });
-            }
-        }
-        if let Some((element, at)) = b.advance(t, exp.step)? {
-            // The sources took step k before it: their outputs at t_(k+1).
-            put(row, feed.values()?);
+        };
+        if let Some((element, at, values)) = ended {
+            put(row, &values);
             read_nodes(b.nodes, row, strings_row, strings)?;
             rec.record_final(at, row, strings_row).map_err(recorder)?;
             return Ok(End::Terminated { element, time: at });
         }
-        if until_progress == 0 {
-            until_progress = every;
+        if every.due() {
             progress(k, n);
         }
-        until_progress -= 1;
     }
     Ok(End::Stop)
 }
