@@ -75,14 +75,25 @@ impl Row {
     fn cpu_ns_per_sample(&self) -> f64 {
         self.cpu_s / self.samples * 1e9
     }
+    /// Whether the row has a thread CPU time (the rows on several threads or
+    /// processes are timed by the wall clock).
+    fn cpu_timed(&self) -> bool {
+        self.cpu_s.is_finite() && self.cpu_s > 0.0
+    }
     /// CPU ns per sample where measured (the steadier number on a shared machine),
     /// else wall.
     fn steady_ns(&self) -> f64 {
-        if self.cpu_s.is_finite() && self.cpu_s > 0.0 {
+        if self.cpu_timed() {
             self.cpu_ns_per_sample()
         } else {
             self.ns_per_sample()
         }
+    }
+    /// The row as the bench reports it when it is done, timed as [`Row::steady_ns`].
+    fn progress_line(&self) -> String {
+        let clock = if self.cpu_timed() { "CPU" } else { "wall" };
+        let ns = self.steady_ns();
+        format!("  {:<22} {:>10.1} ns/sample  {:>10.1}x real time ({clock})", self.name, ns, 1e9 / ns / 2048.0)
     }
     fn line(&self) -> String {
         format!(
@@ -409,9 +420,16 @@ fn row_coupled(dir: &Path, p: &Plan, sim: f64, csv: bool, two_threads: bool) -> 
             "bogie master on two threads (the bogie a block ahead), wall time; both threads' CPU {:.1} ns/sample",
             cpu / (sim / H) * 1e9
         );
-        let mut row = Row::timed(format!("coupled-{sim}s-2threads"), sim, sim / H, &[(wall, f64::NAN)], note);
-        row.cpu_s = f64::NAN;
-        return Ok(row);
+        let name = format!("coupled-{sim}s-2threads");
+        return Ok(Row {
+            name,
+            sim_s: sim,
+            samples: sim / H,
+            wall_s: wall,
+            cpu_s: f64::NAN,
+            note,
+            ..Default::default()
+        });
     }
     let name = if csv { format!("coupled-{sim}s+csv") } else { format!("coupled-{sim}s") };
     let note = if csv {
@@ -722,12 +740,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let text = String::from_utf8_lossy(&out.stdout);
         match text.lines().find_map(Row::parse) {
             Some(r) if out.status.success() => {
-                eprintln!(
-                    "  {:<22} {:>10.1} ns/sample  {:>10.0}x real time (CPU)",
-                    r.name,
-                    r.steady_ns(),
-                    1e9 / r.steady_ns() / 2048.0
-                );
+                eprintln!("{}", r.progress_line());
                 rows.push(r)
             }
             _ => println!("row {name} failed: {}", String::from_utf8_lossy(&out.stderr).trim()),
@@ -744,12 +757,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             Ok(out) => {
                 let text = String::from_utf8_lossy(&out.stdout);
                 for r in text.lines().filter_map(Row::parse) {
-                    eprintln!(
-                        "  {:<22} {:>10.1} ns/sample  {:>10.1}x real time (CPU)",
-                        r.name,
-                        r.steady_ns(),
-                        1e9 / r.steady_ns() / 2048.0
-                    );
+                    eprintln!("{}", r.progress_line());
                     rows.push(r);
                 }
                 for l in text.lines().filter(|l| l.starts_with("NOTE")) {
@@ -808,8 +816,7 @@ fn print_table(rows: &[Row]) {
     for r in rows {
         let base = rows.iter().find(|b| b.name == reference(&r.name));
         let ratio = base.map(|b| format!("{:.3}x", r.steady_ns() / b.steady_ns())).unwrap_or_else(|| "-".into());
-        let cpu =
-            if r.cpu_s.is_finite() && r.cpu_s > 0.0 { format!("{:.1}", r.cpu_ns_per_sample()) } else { "-".into() };
+        let cpu = if r.cpu_timed() { format!("{:.1}", r.cpu_ns_per_sample()) } else { "-".into() };
         println!(
             "| {:<22} | {:>7} | {:>10.1} | {:>10} | {:>10.3e} | {:>11.1} | {:>9} | {:>8.1} | {} |",
             r.name,

@@ -296,16 +296,12 @@ impl Loaded {
                     fmu.var(var)?;
                     // Slave::set converts to the variable's type (and refuses 2.5 for
                     // an Integer or 0.5 for a Boolean).
-                    start.retain(|(n, _)| n != var);
-                    start.push((var.clone(), Value::Real(*v)));
+                    put(var, Value::Real(*v));
                 }
             }
             // The speed is the scenario's, whatever a --set said: a constant one is a
             // start value only, a profile also a master signal (below).
-            if fmu.var("V").is_ok() {
-                start.retain(|(n, _)| n != "V");
-                start.push(("V".to_string(), Value::Real(sc.speed.at(0.0))));
-            }
+            put("V", Value::Real(sc.speed.at(0.0)));
             elements.push(Element { name: c.name.clone(), fmu, start });
         }
         for (e, _, _) in &sc.sets {
