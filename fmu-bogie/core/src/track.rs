@@ -51,7 +51,7 @@ const _: () = assert!(RESYNC % BLOCK == 0);
 /// Segments of RESYNC points synthesised side by side (AVX lanes; see `Components::fill`).
 const LANES: usize = 4;
 /// Grid intervals per extension chunk beyond L.
-const CHUNK: usize = 1024;
+pub const CHUNK: usize = 1024;
 /// Most phasor updates (components × grid points) a track synthesis may take: about
 /// 2 s on a 2026 x86-64 core (the paper's track takes 6.4e6).
 pub const MAX_SYNTHESIS_WORK: f64 = 1e9;
@@ -716,7 +716,7 @@ pub(crate) fn grid_position(pos: f64) -> (usize, f64) {
 /// Cubic Hermite interpolation on [x_j, x_j + Δx] at fraction t, from values and slopes.
 /// (Shared with the inlined fast path of the FMU, so both give the same bits.)
 #[inline(always)]
-pub(crate) fn hermite(t: f64, dx: f64, g0: [f64; 2], g1: [f64; 2]) -> f64 {
+pub fn hermite(t: f64, dx: f64, g0: [f64; 2], g1: [f64; 2]) -> f64 {
     let t2 = t * t;
     let t3 = t2 * t;
     (2.0 * t3 - 3.0 * t2 + 1.0) * g0[0]
@@ -740,17 +740,25 @@ pub(crate) fn hermite_and_slope(t: f64, dx: f64, inv_dx: f64, g0: [f64; 2], g1: 
     (v, d)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+/// The synthesis as first written, one grid point at a time: the reference that the
+/// blocked and SIMD fill of [`Components`] must reproduce bit for bit (this crate's
+/// tests and the hostile suite's chunk test compare against it). Slow; not used by
+/// the model.
+pub mod reference {
+    use super::{Components, RESYNC};
 
-    /// The synthesis one grid point at a time (the algorithm before the blocked fill).
-    fn fill_reference(c: &Components, st: &Stepper, x_start: f64, out: &mut [[f64; 2]]) {
+    /// `out[i] = (Σ_k U_k cos(Ω_k x_i + φ_k), −Σ_k U_k Ω_k sin(Ω_k x_i + φ_k))` at
+    /// x_i = x_start + i·dx (unscaled, no fade), by the phasor recurrence re-synchronised
+    /// with exact cos/sin every [`RESYNC`] points, summing k = 0 … N−1 for each point.
+    pub fn fill(c: &Components, dx: f64, x_start: f64, out: &mut [[f64; 2]]) {
         let n = c.omega.len();
+        let uw: Vec<f64> = (0..n).map(|k| c.u[k] * c.omega[k]).collect();
+        let rot_re: Vec<f64> = (0..n).map(|k| libm::cos(c.omega[k] * dx)).collect();
+        let rot_im: Vec<f64> = (0..n).map(|k| libm::sin(c.omega[k] * dx)).collect();
         let (mut re, mut im) = (vec![0.0; n], vec![0.0; n]);
         for (i, o) in out.iter_mut().enumerate() {
             if i % RESYNC == 0 {
-                let x = x_start + i as f64 * st.dx;
+                let x = x_start + i as f64 * dx;
                 for k in 0..n {
                     let arg = c.omega[k] * x + c.phase[k];
                     re[k] = libm::cos(arg);
@@ -760,14 +768,19 @@ mod tests {
             let (mut v, mut d) = (0.0, 0.0);
             for k in 0..n {
                 v += c.u[k] * re[k];
-                d -= st.uw[k] * im[k];
-                let r = re[k] * st.rot_re[k] - im[k] * st.rot_im[k];
-                im[k] = re[k] * st.rot_im[k] + im[k] * st.rot_re[k];
+                d -= uw[k] * im[k];
+                let r = re[k] * rot_re[k] - im[k] * rot_im[k];
+                im[k] = re[k] * rot_im[k] + im[k] * rot_re[k];
                 re[k] = r;
             }
             *o = [v, d];
         }
     }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
 
     #[test]
     fn blocked_fill_is_the_point_at_a_time_fill_bit_for_bit() {
@@ -791,7 +804,7 @@ mod tests {
             ] {
                 for x_start in [0.0, 12.5, 21334.0 * dx, 1e5 + 1.0 / 3.0] {
                     let mut b = vec![[0.0; 2]; len];
-                    fill_reference(&c, &st, x_start, &mut b);
+                    reference::fill(&c, dx, x_start, &mut b);
                     for lanes in [1, 2, 4] {
                         let mut a = vec![[f64::NAN; 2]; len];
                         c.fill_lanes(&st, &mut scratch, x_start, &mut a, lanes);

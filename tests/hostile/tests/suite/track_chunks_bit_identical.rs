@@ -1,62 +1,23 @@
 //! The preallocated chunk scratch of `TrackReader` (no allocation in the
 //! step) gives the same bits as the original algorithm, which allocated its phasor
-//! vectors for every chunk. The original chunk fill is re-implemented here from the
-//! public fields of the track, operation for operation.
+//! vectors for every chunk: the reader's chunks, read forward, back and far ahead,
+//! against `track::reference::fill` (the point-at-a-time synthesis) with the
+//! chunk's fade and K_η applied here from the track's public fields.
 
-use bogie_core::track::{fade, Track, TrackReader, TrackSpec};
+use bogie_core::track::{fade, hermite, reference, Track, TrackReader, TrackSpec, CHUNK};
 use std::sync::Arc;
 
-const CHUNK: usize = 1024;
-const RESYNC: usize = 256;
-
-/// The original `Components::fill` + `Track::fill_chunk` (the allocating version).
+/// The original `Track::fill_chunk` (the allocating version): the point-at-a-time
+/// synthesis from the chunk's first grid point, then the fade and K_η.
 fn reference_chunk(t: &Track, chunk: usize) -> Vec<[f64; 2]> {
-    let c = &t.components;
-    let n = c.omega.len();
-    let dx = t.dx;
     let j0 = t.base_intervals() + chunk * CHUNK;
-    let x_start = j0 as f64 * dx;
     let mut out = vec![[0.0; 2]; CHUNK + 1];
-    let (mut re, mut im) = (vec![0.0; n], vec![0.0; n]);
-    let (mut rot_re, mut rot_im) = (vec![0.0; n], vec![0.0; n]);
-    let uw: Vec<f64> = (0..n).map(|k| c.u[k] * c.omega[k]).collect();
-    for k in 0..n {
-        rot_re[k] = libm::cos(c.omega[k] * dx);
-        rot_im[k] = libm::sin(c.omega[k] * dx);
-    }
-    for (i, o) in out.iter_mut().enumerate() {
-        if i % RESYNC == 0 {
-            let x = x_start + i as f64 * dx;
-            for k in 0..n {
-                let arg = c.omega[k] * x + c.phase[k];
-                re[k] = libm::cos(arg);
-                im[k] = libm::sin(arg);
-            }
-        }
-        let (mut v, mut d) = (0.0, 0.0);
-        for k in 0..n {
-            v += c.u[k] * re[k];
-            d -= uw[k] * im[k];
-            let r = re[k] * rot_re[k] - im[k] * rot_im[k];
-            im[k] = re[k] * rot_im[k] + im[k] * rot_re[k];
-            re[k] = r;
-        }
-        *o = [v, d];
-    }
+    reference::fill(&t.components, t.dx, j0 as f64 * t.dx, &mut out);
     for (i, g) in out.iter_mut().enumerate() {
-        let (f, df) = fade((j0 + i) as f64 * dx, t.spec.fade_length);
+        let (f, df) = fade((j0 + i) as f64 * t.dx, t.spec.fade_length);
         *g = [t.k_eta * f * g[0], t.k_eta * (f * g[1] + df * g[0])];
     }
     out
-}
-
-fn hermite(t: f64, dx: f64, g0: [f64; 2], g1: [f64; 2]) -> f64 {
-    let t2 = t * t;
-    let t3 = t2 * t;
-    (2.0 * t3 - 3.0 * t2 + 1.0) * g0[0]
-        + (t3 - 2.0 * t2 + t) * dx * g0[1]
-        + (-2.0 * t3 + 3.0 * t2) * g1[0]
-        + (t3 - t2) * dx * g1[1]
 }
 
 #[test]
