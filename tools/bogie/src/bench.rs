@@ -21,8 +21,8 @@ use std::time::Instant;
 
 /// Communication step of every 2048 Hz row, s.
 const H: f64 = 1.0 / 2048.0;
-/// Speed of every run, m/s (137 km/h).
-const V: f64 = 137.0 / 3.6;
+/// Speed of every run, m/s: BogieTrack's start value of V (137 km/h).
+const V: f64 = bogie_core::variables::start::V;
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct BenchArgs {

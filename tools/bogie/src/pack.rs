@@ -166,7 +166,7 @@ pub fn run(args: &PackArgs) -> Result<()> {
     // The monitoring system as an SSP 1.0 package: both FMUs, their connections and
     // start values, for any SSP-capable master.
     let ssp_path = out.join("BogieMonitoring.ssp");
-    let system = crate::system::monitoring_system(137.0 / 3.6);
+    let system = crate::system::monitoring_system(bogie_core::variables::start::V);
     let missing: Vec<_> = system
         .components
         .iter()

@@ -232,6 +232,12 @@ fn by_reference(info: &ModelInfo, values: &[(String, f64)], mut set: impl FnMut(
     }
 }
 
+/// BogieTrack's start value of the speed V, in km/h (137: `start::V` is 137/3.6 and
+/// converts back exactly): the speed of a sweep or study row that gives none.
+pub fn start_speed_kmh() -> f64 {
+    bogie_core::variables::start::V * 3.6
+}
+
 /// One simulated record: speed, failure degrees from `onset` s on, track seed, length,
 /// sample rate, and whether sensor noise and wheel lines are added.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -290,7 +296,7 @@ pub fn simulate(setup: &Setup, spec: &RunSpec) -> Result<(Vec<f64>, Vec<f64>)> {
         m.step(&inp, h).map_err(|e| anyhow!("BogieTrack step: {e}"))?;
     }
     if spec.nuisance {
-        let wheel = setup.detector_config().map(|c| c.wheel_diameter).unwrap_or(0.92);
+        let wheel = setup.detector_config()?.wheel_diameter;
         add_nuisance(&mut a1, &mut a2, spec, wheel);
     }
     Ok((a1, a2))
@@ -326,6 +332,15 @@ pub fn add_nuisance(a1: &mut [f64], a2: &mut [f64], spec: &RunSpec, wheel: f64) 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A row without a speed runs at the model's start value, and its km/h figure
+    /// (reports, sweep keys) converts back to those exact bits.
+    #[test]
+    fn the_default_speed_is_the_start_value_in_km_h() {
+        let v = bogie_core::variables::start::V;
+        assert_eq!(start_speed_kmh(), 137.0);
+        assert_eq!((start_speed_kmh() / 3.6).to_bits(), v.to_bits());
+    }
 
     #[test]
     fn names_values_and_ranges_are_checked() {

@@ -244,7 +244,7 @@ impl Loaded {
             }
             None => {
                 let dir = fmu_dir.map(Path::to_path_buf).unwrap_or_else(|| target_dir().join("fmu"));
-                let mut ssd = crate::system::monitoring_system(137.0 / 3.6);
+                let mut ssd = crate::system::monitoring_system(bogie_core::variables::start::V);
                 for c in &mut ssd.components {
                     c.source = Path::new(&c.source).file_name().unwrap().to_string_lossy().into_owned();
                 }
@@ -372,7 +372,7 @@ pub fn scenario_of(a: &SimulateArgs) -> Result<Scenario> {
             }
             Speed::Constant(v / 3.6)
         }
-        (None, None) => Speed::Constant(137.0 / 3.6),
+        (None, None) => Speed::Constant(bogie_core::variables::start::V),
     };
     let every = match a.output_interval {
         None => 1,

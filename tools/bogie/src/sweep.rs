@@ -443,7 +443,7 @@ impl SspRunner {
     fn scenario(&self, row: &Row) -> Result<Scenario> {
         let duration = row.number(&Col::Duration)?.unwrap_or(self.default_duration);
         let step = row.number(&Col::Step)?.unwrap_or(self.default_step);
-        let kmh = row.number(&Col::Speed)?.unwrap_or(137.0);
+        let kmh = row.number(&Col::Speed)?.unwrap_or_else(crate::scenario::start_speed_kmh);
         let mut sets = Vec::new();
         for (e, n, v) in row.starts() {
             sets.push((e.to_string(), n.to_string(), check_value(e, n, self.var(e, n)?, v, false)?));
@@ -665,7 +665,7 @@ impl StudyRunner {
                 bail!("the reference was made for {}", m.0.join(", "));
             }
         }
-        let speed_kmh = row.number(&Col::Speed)?.unwrap_or(137.0);
+        let speed_kmh = row.number(&Col::Speed)?.unwrap_or_else(crate::scenario::start_speed_kmh);
         let duration = row.number(&Col::Duration)?.unwrap_or(24.0);
         let fs = 1.0 / row.number(&Col::Step)?.unwrap_or(1.0 / 2048.0);
         let nuisance = row.number(&Col::Nuisance)?.is_none_or(|x| x != 0.0);

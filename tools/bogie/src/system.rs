@@ -3,8 +3,11 @@
 //! `detector` (CccDetector) with `a_b1 → a1`, `a_b2 → a2`; both get the same speed `V`,
 //! given as a parameter binding (start value) of each element, so that any SSP master
 //! runs the system as shipped; `bogie simulate` overrides it with
-//! `--speed`/`--speed-profile`.
+//! `--speed`/`--speed-profile`. The other bindings are BogieTrack's start values, bound
+//! explicitly so that a user editing the system sees where the failure degrees and
+//! the track seed are set.
 
+use bogie_core::variables::start;
 use cosim::{
     master::Connection,
     ssp::{Component, Ssd},
@@ -22,9 +25,9 @@ pub fn monitoring_system(speed: f64) -> Ssd {
                 source: "resources/BogieTrack.fmu".into(),
                 parameters: vec![
                     ("V".into(), Value::Real(speed)),
-                    ("damper1_failure".into(), Value::Real(0.0)),
-                    ("damper2_failure".into(), Value::Real(0.0)),
-                    ("track.seed".into(), Value::Integer(1)),
+                    ("damper1_failure".into(), Value::Real(start::DAMPER1_FAILURE)),
+                    ("damper2_failure".into(), Value::Real(start::DAMPER2_FAILURE)),
+                    ("track.seed".into(), Value::Integer(start::TRACK_SEED)),
                 ],
             },
             Component {
