@@ -9,7 +9,10 @@
 //!
 //! It runs FMUs through `cosim` (the importer and master), and the models in process
 //! through `bogie-core` and `detector-core`; it links neither FMU binary, so no `fmi2*`
-//! symbol is in it.
+//! symbol is in it. The one exception to `cosim` is `bench`'s baseline rows: a minimal
+//! loop written directly on the `fmi` crate's C-API bindings, as a user without our
+//! master would write it, to show what the master itself costs. It may not touch an
+//! FMU's internals: FMUs are reached only through their `.fmu` archives.
 
 mod bench;
 mod calibrate;
