@@ -100,8 +100,8 @@ fn panic_text(p: &Box<dyn std::any::Any + Send>) -> String {
 /// The busy flag catches a call made while another call on the same instance is
 /// still inside it: re-entry from a logger callback, or a second thread (which FMI
 /// 2.0 forbids for one instance, section 2.1.5). It is a relaxed load and store, not
-/// a locked exchange: the exchange cost ~20 cycles per call, a quarter of a 2048 Hz
-/// step of BogieTrack, for a race the standard already rules out; two threads
+/// a locked exchange: the exchange cost ~20 cycles per call, a quarter of a fast
+/// model's whole step, for a race the standard already rules out; two threads
 /// entering in the same few nanoseconds would both pass it.
 ///
 /// `f` gets the only `&mut Instance` there is while it runs: the component itself is

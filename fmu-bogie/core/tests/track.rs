@@ -180,8 +180,8 @@ fn fnv(h: &mut u64, x: f64) {
     }
 }
 
-/// The tracks' bits are pinned (computed with the point-at-a-time / 4-point blocked
-/// synthesis before the SIMD kernels): the grid over [0, L] and, through a reader,
+/// The tracks' bits are pinned (recorded with the point-at-a-time synthesis,
+/// `track::reference`): the grid over [0, L] and, through a reader,
 /// the extension chunks beyond L (values and slopes at points inside the first 40
 /// chunks, 3 per chunk). Any change of the synthesis arithmetic fails here.
 #[test]

@@ -6,8 +6,8 @@
 //! master set for the step's start (the FMU declares `canInterpolateInputs="false"`),
 //! and every grid sample with t ≤ t_n < t + h is taken from them. So:
 //!
-//! - a step of exactly one grid period gives one sample (the detector of the earlier
-//!   versions, bit for bit);
+//! - a step of exactly one grid period gives one sample (the same numbers, bit for bit,
+//!   as [`Detector`](crate::Detector) fed sample by sample);
 //! - a step of several periods gives several samples of the same held values;
 //! - a step shorter than a period gives one sample or none: a sample completes over
 //!   several steps, taking the values of the step it falls in;

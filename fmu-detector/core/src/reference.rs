@@ -222,8 +222,8 @@ impl Reference {
         }
         // One typed parse. Where it fails, or the file is another format or version,
         // the format and version are diagnosed first, so that another version gets that
-        // message and not a field-by-field complaint. (Parsing the 300 KB file twice
-        // was half of an instantiation of the detector.)
+        // message and not a field-by-field complaint. (A second parse of the 300 KB
+        // file would double the cost of an instantiation.)
         let file = match toml::from_str::<File>(text) {
             Ok(f) if f.format == FORMAT && f.version == VERSION => f,
             Ok(_) => {

@@ -69,7 +69,7 @@
 //! (kmax+1)·B multiply-adds; per evaluation nb·(kmax+1) additions.
 //!
 //! **Running form** (any other geometry, and D = 1: `sum_rate` = 0 or the filter off,
-//! where it reproduces the full-rate numbers of the earlier versions bit for bit).
+//! the full-rate sums, every grid sample's products added in time order).
 //! Each grid point adds one product per lag and removes the one that left the window.
 //! To keep the running sums from drifting (add-then-subtract rounding, or a large
 //! transient that leaves a residue), a shadow copy of every sum accumulates the same

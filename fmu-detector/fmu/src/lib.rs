@@ -1,7 +1,9 @@
 //! `CccDetector.fmu`'s binary: the FMI 2.0 Co-Simulation adapter of [`detector_core`].
 //! Parameters from the store, the inputs of each communication step onto the detector's
 //! own sample grid ([`detector_core::grid`]), the reference read from a file at
-//! initialisation, outputs back into the store. All FMI mechanics live in `fmi2-slave`.
+//! initialisation, outputs back into the store, the saved state field by field. No
+//! signal processing here (that is `detector-core`'s), and no FMI mechanics either
+//! (those are in `fmi2-slave`).
 //!
 //! **The reference.** Parameter `reference` empty: the file shipped in the FMU's
 //! `resources/` ([`SHIPPED`], or [`SHIPPED_FILTER_OFF`] with `filter = false`), used

@@ -6,10 +6,15 @@
 //! `modelDescription.xml` declares (variables, causality, variability, types,
 //! min/max). A new FMU in the folder is covered without changes here.
 //!
-//! - [`fuzz`]: random call sequences with random arguments (tests/fuzz.rs);
+//! - [`fuzz`]: random call sequences with random arguments (`tests/suite/fuzz.rs`);
 //! - [`cases`]: the named cases, each with the status and message it produced
-//!   (tests/named_cases.rs, printed as a table);
-//! - the `hostile` binary runs both, for `tools/memcheck.sh` (valgrind).
+//!   (`tests/suite/named_cases.rs`, printed as a table);
+//! - the `hostile` binary runs both, for `tools/memcheck.sh` (valgrind) and for the
+//!   win64 DLLs under Wine.
+//!
+//! It may not reach into an FMU other than through its archive and the C API (no model
+//! crate is linked here, except by the one allocation test, `tests/no_alloc_in_step.rs`,
+//! which says why).
 //!
 //! Environment: `FMU_DIR`; `HOSTILE_SEQUENCES` (default 10 000), `HOSTILE_SEED`,
 //! `HOSTILE_MAX_CALLS` (default 40) for a longer or different fuzz run.

@@ -3,7 +3,7 @@
 //! [`check`] loads a build of it and verifies that the panic is stopped at the C
 //! boundary: the call returns `fmi2Fatal` with the panic's text logged, later calls are
 //! refused, and this process goes on (a panic escaping into C would abort it).
-//! Used by `tests/panic_probe.rs` (linux64, linked by zig with its own static
+//! Used by `tests/suite/panic_probe.rs` (linux64, linked by zig with its own static
 //! unwinder) and by `hostile probe FILE` (win64 under Wine).
 
 use crate::fmu::{self, FATAL, OK, PLATFORM};

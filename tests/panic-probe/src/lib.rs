@@ -1,9 +1,10 @@
 //! The panic probe: an FMU built with the same plumbing (`fmi2-slave`) and the same
 //! cross toolchains as the real ones, whose `fmi2DoStep` panics when `x > 1`. The
-//! hostile suite (`tests/hostile/tests/panic_probe.rs`) loads the linux64 build made by
-//! zig (which links its own unwinder statically) and checks that the panic is caught
-//! at the C boundary: the call returns `fmi2Fatal` with the panic's text logged, and
-//! the process goes on.
+//! hostile suite (`tests/hostile/tests/suite/panic_probe.rs`) loads the linux64 build
+//! made by zig (which links its own unwinder statically) and checks that the panic is
+//! caught at the C boundary: the call returns `fmi2Fatal` with the panic's text logged,
+//! and the process goes on. A test fixture only: never packed into a shipped FMU, and
+//! it holds no model of the product.
 
 use fmi2_slave::{Logger, Model, ModelInfo, Reader, Store, Writer};
 

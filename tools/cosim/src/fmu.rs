@@ -316,9 +316,9 @@ impl Slave<'_> {
 }
 
 // The master is generic over `Instance`, so it is compiled in the crate that uses it;
-// the per-step calls below are `#[inline]` so that they are inlined there as they were
-// when master and importer were one crate (without it: 39 more instructions per
-// communication point of the coupled system, counted with callgrind).
+// the per-step calls below are `#[inline]` so that they inline into its loop across
+// the crate boundary (without it: 39 more instructions per communication point of a
+// two-element system, counted with callgrind).
 impl Instance for Slave<'_> {
     fn name(&self) -> &str {
         &self.name

@@ -62,8 +62,8 @@ pub struct Signal {
     pub f: Box<dyn Fn(f64) -> f64 + Send + Sync>,
 }
 
-/// A change at a given time (e.g. a damper failure that starts mid-run: a tunable
-/// parameter set at the first communication point t_k ≥ `time`).
+/// A change at a given time (e.g. a fault that starts mid-run: a tunable parameter set
+/// at the first communication point t_k ≥ `time`).
 #[derive(Clone, Debug)]
 pub struct Event {
     pub time: f64,
@@ -551,7 +551,7 @@ impl<I: Instance> System<'_, I> {
         if !(exp.step > 0.0 && exp.step.is_finite() && exp.stop > exp.start) {
             fail!(Experiment, "bad experiment: start {} s, stop {} s, step {} s", exp.start, exp.stop, exp.step);
         }
-        // A constant step (the detector samples at 1/h): the run ends at t0 + n·h.
+        // A constant step (an element may sample at 1/h): the run ends at t0 + n·h.
         let steps = (exp.stop - exp.start) / exp.step;
         let n = steps.round() as u64;
         if n == 0 || (steps - n as f64).abs() > 1e-6 * steps.max(1.0) {

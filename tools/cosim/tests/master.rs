@@ -221,8 +221,8 @@ fn col(sys: &System<Toy>, name: &str) -> usize {
 
 /// a → b → c → d, each y = 2u + 1 with direct feedthrough, a.u = 1: after
 /// initialisation d.y = 2(2(2(2·1+1)+1)+1)+1 = 31, and only if the elements are
-/// initialised in the order of the connections (the two fixed passes this master used
-/// to make give 7: two links of the chain). The elements are listed out of order.
+/// initialised in the order of the connections (two fixed initialisation passes would
+/// give 7: two links of the chain). The elements are listed out of order.
 #[test]
 fn initialisation_follows_a_feedthrough_chain() {
     let parts = ["c", "a", "d", "b"]

@@ -1,6 +1,6 @@
 //! The same fixed-step Jacobi loop on two threads: the sources (the elements at the
-//! head of the system that read no other element's outputs, such as the bogie model
-//! fed only by the speed) step on a thread of their own, up to [`BLOCK`] steps ahead,
+//! head of the system that read no other element's outputs, such as a plant model fed
+//! only by the master's signals) step on a thread of their own, up to [`BLOCK`] steps ahead,
 //! and hand their outputs at every communication point to the main thread, which
 //! steps the other elements and records.
 //!
