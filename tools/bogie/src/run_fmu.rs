@@ -51,8 +51,8 @@ pub fn run(a: &RunArgs) -> Result<()> {
     for (k, v) in &a.sets {
         let bad = |why: String| anyhow!("--set {k}={v}: {why}");
         let var = fmu.var(k).map_err(|e| bad(e.to_string()))?;
-        var.settable_at_start().map_err(bad)?;
-        start.push((k.clone(), var.parse(v).map_err(bad)?));
+        var.settable_at_start().map_err(|e| bad(e.to_string()))?;
+        start.push((k.clone(), var.parse(v).map_err(|e| bad(e.to_string()))?));
     }
     let duration = a.duration.or(fmu.default_stop).unwrap_or(1.0);
     let step = a.step.or(fmu.default_step).unwrap_or(duration / 500.0);

@@ -79,8 +79,9 @@ impl Var {
         self.causality == Causality::Input
     }
 
-    /// Whether FMI 2.0 lets a master set this variable at `stage`; if not, the reason.
-    pub fn settable(&self, stage: Stage) -> Result<(), String> {
+    /// Whether FMI 2.0 lets a master set this variable at `stage`; if not, the reason
+    /// (an [`ErrorKind::Settable`]).
+    pub fn settable(&self, stage: Stage) -> Result<()> {
         let n = &self.name;
         let constant = self.variability == Variability::Constant;
         let ok = match stage {
@@ -100,7 +101,7 @@ impl Var {
             return Ok(());
         }
         let what = format!("{n} is a {} {}", self.variability.name(), self.causality.name());
-        Err(match (self.causality, self.variability) {
+        let why = match (self.causality, self.variability) {
             (Causality::Independent, _) => format!("{n} is the independent variable (the time): no master sets it"),
             (_, Variability::Constant) => format!("{what}: a constant is never set"),
             (Causality::CalculatedParameter, _) => format!("{what}: the FMU computes it from the parameters"),
@@ -117,18 +118,23 @@ impl Var {
                 "{what} with initial=\"{}\": FMI 2.0 lets a master set it only before fmi2EnterInitializationMode",
                 initial_name(self.initial)
             ),
-        })
+        };
+        Err(Error::new(ErrorKind::Settable(why)))
     }
 
     /// Whether the variable can be given a start value before or at initialisation.
-    pub fn settable_at_start(&self) -> Result<(), String> {
+    pub fn settable_at_start(&self) -> Result<()> {
         self.settable(Stage::Instantiated).or_else(|_| self.settable(Stage::Initialization))
     }
 
     /// Reads a value for this variable from text: Real and Integer numbers,
     /// Booleans `true/false/1/0` in any case, an Enumeration's number or item name,
-    /// any String. The error names the variable and the value.
-    pub fn parse(&self, text: &str) -> Result<Value, String> {
+    /// any String. The error (an [`ErrorKind::Settable`]) names the variable and the value.
+    pub fn parse(&self, text: &str) -> Result<Value> {
+        self.parse_text(text).map_err(|why| Error::new(ErrorKind::Settable(why)))
+    }
+
+    fn parse_text(&self, text: &str) -> std::result::Result<Value, String> {
         let n = &self.name;
         let t = text.trim();
         match self.kind {
@@ -375,17 +381,20 @@ mod tests {
                 assert!(!at(n, s), "{n} must not be settable at {s:?}");
             }
         }
-        let why = var(&vars, "v").settable(Stage::Instantiated).unwrap_err();
+        let err = var(&vars, "v").settable(Stage::Instantiated).unwrap_err();
+        assert!(matches!(err.kind(), ErrorKind::Settable(_)), "{err:?}");
+        let why = err.to_string();
         assert!(why.contains("initial=\"calculated\""), "{why}");
-        let why = var(&vars, "k").settable(Stage::Step).unwrap_err();
+        let why = var(&vars, "k").settable(Stage::Step).unwrap_err().to_string();
         assert!(why.contains("k is a fixed parameter") && why.contains("during the run"), "{why}");
-        assert!(var(&vars, "c").settable(Stage::Instantiated).unwrap_err().contains("constant"));
+        assert!(var(&vars, "c").settable(Stage::Instantiated).unwrap_err().to_string().contains("constant"));
     }
 
     #[test]
     fn values_are_read_by_type_with_named_errors() {
         let vars = read(MD).unwrap();
-        let p = |n: &str, t: &str| var(&vars, n).parse(t);
+        assert!(matches!(var(&vars, "k").parse("x").unwrap_err().kind(), ErrorKind::Settable(_)));
+        let p = |n: &str, t: &str| var(&vars, n).parse(t).map_err(|e| e.to_string());
         assert_eq!(p("k", "2"), Ok(Value::Integer(2)));
         assert_eq!(p("k", "2.5").unwrap_err(), "k is an Integer; \"2.5\" is not an integer");
         assert!(p("k", "3000000000").unwrap_err().contains("outside the Integer range"));
