@@ -337,26 +337,6 @@ fn det_vars(fmu: &Fmu) -> Result<DetVars> {
     Ok(DetVars { a1: fmu.vr("a1")?, a2: fmu.vr("a2")?, v: fmu.vr("V")?, ccc: fmu.vr("ccc")? })
 }
 
-/// Writes every output as a CSV row (the output-writing cost, timed on its own row).
-struct CsvRecorder<W: Write> {
-    w: W,
-    line: String,
-}
-
-impl<W: Write> crate::master::Recorder for CsvRecorder<W> {
-    fn record(&mut self, t: f64, values: &[f64], _: &[String]) -> Result<(), cosim::error::BoxError> {
-        use std::fmt::Write as _;
-        self.line.clear();
-        let _ = write!(self.line, "{t}");
-        for x in values {
-            let _ = write!(self.line, ",{x}");
-        }
-        self.line.push('\n');
-        self.w.write_all(self.line.as_bytes())?;
-        Ok(())
-    }
-}
-
 /// BogieTrack → CccDetector at 2048 Hz exchange in the project's master
 /// (`master::System`, as `bogie simulate` runs it): a_b1, a_b2 → a1, a2, one constant
 /// speed to both. Without `csv` the master reads only the connected outputs and records
@@ -372,7 +352,7 @@ fn run_coupled(
     csv: Option<&Path>,
     two_threads: bool,
 ) -> Result<(f64, f64)> {
-    use crate::master::{Connection, Element, Experiment, NoRecorder, System};
+    use crate::master::{Connection, CsvRecorder, Element, Experiment, NoRecorder, System};
     use cosim::variables::Value;
     // The constant speed is a start value of both, as `bogie simulate` gives it.
     let speed = || vec![("V".to_string(), Value::Real(V))];
@@ -394,10 +374,12 @@ fn run_coupled(
             sys.run(&exp, &mut NoRecorder, &mut |_, _| {})?;
         }
         Some(path) => {
+            // The library's streaming recorder, as `bogie run` writes its file; the
+            // numeric outputs (as `bogie simulate` records them), not the Strings.
             let w = std::io::BufWriter::new(std::fs::File::create(path)?);
-            let mut rec = CsvRecorder { w, line: String::new() };
+            let mut rec = CsvRecorder::new(w, &sys.columns, &sys.kinds, &[], 1)?;
             sys.run(&exp, &mut rec, &mut |_, _| {})?;
-            rec.w.flush()?;
+            rec.finish()?;
         }
     }
     Ok(t0.stop())
@@ -433,7 +415,7 @@ fn row_coupled(dir: &Path, p: &Plan, sim: f64, csv: bool, two_threads: bool) -> 
     }
     let name = if csv { format!("coupled-{sim}s+csv") } else { format!("coupled-{sim}s") };
     let note = if csv {
-        "bogie master, every output to a CSV file".to_string()
+        "bogie master, every numeric output to a CSV file (cosim::record::CsvRecorder)".to_string()
     } else {
         "bogie master, exchange only (init included)".to_string()
     };

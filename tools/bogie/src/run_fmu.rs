@@ -8,12 +8,12 @@
 
 use std::path::PathBuf;
 
-use anyhow::{anyhow, Result};
+use anyhow::{anyhow, Context, Result};
 
 use crate::{
     fmu::Fmu,
-    master::{Element, End, Experiment, MemoryRecorder, System},
-    simulate::{progress_bar, write_csv, Run},
+    master::{CsvRecorder, Element, End, Experiment, System},
+    simulate::progress_bar,
 };
 
 #[derive(clap::Args)]
@@ -58,24 +58,21 @@ pub fn run(a: &RunArgs) -> Result<()> {
     let step = a.step.or(fmu.default_step).unwrap_or(duration / 500.0);
     let el = Element { name: fmu.model_identifier.clone(), fmu: &fmu, start };
     let mut sys = System::new(&[el], &[], vec![], vec![])?;
-    let mut rec = MemoryRecorder::new(1).with_strings();
-    let mut pb = progress_bar(false, "run");
-    let r = sys.run(&Experiment { start: 0.0, stop: duration, step }, &mut rec, &mut *pb);
+    // The rows go to the file as they come (the run's length does not matter to memory);
+    // the columns are the outputs' names without the element's.
     let bare = |c: &String| c.split_once('.').map(|x| x.1.to_string()).unwrap_or(c.clone());
-    let mut columns = vec!["time".to_string()];
-    columns.extend(sys.columns.iter().map(bare));
-    let run = Run {
-        columns,
-        kinds: sys.kinds.clone(),
-        rows: rec.rows,
-        string_columns: sys.string_columns.iter().map(bare).collect(),
-        texts: rec.texts,
-        error: None,
-    };
+    let (columns, strings): (Vec<String>, Vec<String>) =
+        (sys.columns.iter().map(bare).collect(), sys.string_columns.iter().map(bare).collect());
     if let Some(dir) = a.out.parent() {
         std::fs::create_dir_all(dir)?;
     }
-    write_csv(&a.out, &run)?;
+    let file = std::fs::File::create(&a.out).with_context(|| format!("writing {}", a.out.display()))?;
+    let mut rec = CsvRecorder::new(std::io::BufWriter::new(file), &columns, &sys.kinds, &strings, 1)?;
+    let mut pb = progress_bar(false, "run");
+    let r = sys.run(&Experiment { start: 0.0, stop: duration, step }, &mut rec, &mut *pb);
+    let rows = rec.rows();
+    // The rows up to a failure are kept, then the failure is reported.
+    rec.finish().with_context(|| format!("writing {}", a.out.display()))?;
     let end = r?;
     let ended = match end {
         End::Stop => format!("{duration} s"),
@@ -88,8 +85,8 @@ pub fn run(a: &RunArgs) -> Result<()> {
         "{} (GUID {}): {ended} in steps of {step} s, {} outputs, {} rows → {}",
         fmu.model_name,
         fmu.guid,
-        run.columns.len() - 1 + run.string_columns.len(),
-        run.rows.len(),
+        columns.len() + strings.len(),
+        rows,
         a.out.display()
     );
     Ok(())

@@ -397,26 +397,22 @@ pub fn scenario_of(a: &SimulateArgs) -> Result<Scenario> {
     })
 }
 
-/// Writes the rows as CSV, each cell in its type's natural form: Reals as the
-/// shortest text that reads back to the same bits, Integers and Enumerations as
-/// integers, Booleans as 0 or 1 (so that numeric readers such as fmpy's `read_csv`
-/// take every column), Strings last, quoted by the CSV writer where they need it.
+/// Writes the rows as CSV, in the form of the library's streaming recorder
+/// ([`cosim::record::csv_line`]: the same text as `bogie run` writes).
 pub fn write_csv(path: &Path, run: &Run) -> Result<()> {
-    let mut w = csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
-    w.write_record(run.columns.iter().chain(&run.string_columns))?;
-    let mut rec: Vec<String> = Vec::with_capacity(run.columns.len() + run.string_columns.len());
+    use cosim::record::{csv_header, csv_line};
+    use std::io::Write as _;
+    let file = std::fs::File::create(path).with_context(|| format!("writing {}", path.display()))?;
+    let mut w = std::io::BufWriter::new(file);
+    let mut line = String::new();
+    csv_header(&mut line, run.columns.iter().chain(&run.string_columns).map(String::as_str));
+    w.write_all(line.as_bytes())?;
     let none = Vec::new();
     for (i, (t, r)) in run.rows.iter().enumerate() {
-        rec.clear();
-        rec.push(format!("{t:?}"));
-        rec.extend(r.iter().zip(&run.kinds).map(|(x, k)| match k {
-            Kind::Real | Kind::String => format!("{x:?}"),
-            Kind::Integer | Kind::Enumeration | Kind::Boolean => format!("{}", *x as i64),
-        }));
-        rec.extend(run.texts.get(i).unwrap_or(&none).iter().cloned());
-        w.write_record(&rec)?;
+        csv_line(&mut line, *t, r, &run.kinds, run.texts.get(i).unwrap_or(&none));
+        w.write_all(line.as_bytes())?;
     }
-    w.flush()?;
+    w.flush().with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 

@@ -8,6 +8,7 @@
 //!   step with Jacobi exchange, initialised in the order of its connections; the
 //!   outputs go to a [`master::Recorder`]. It runs anything that implements
 //!   [`Instance`] (the importer's instances, or in-process models).
+//! - [`record`]: recorders: none, in memory, streamed to CSV.
 //! - [`ssp`]: SSP 1.0 system structure (`.ssd`), parameter values (`.ssv`), packages.
 //!
 //! What it may not hold: anything about a particular model or system. Names of
@@ -26,6 +27,7 @@ pub mod fmu;
 pub mod instance;
 pub mod master;
 pub mod messages;
+pub mod record;
 pub mod ssp;
 pub mod variables;
 

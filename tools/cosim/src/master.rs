@@ -35,6 +35,8 @@
 use crate::error::{fail, BoxError, Error, ErrorKind, Result};
 use crate::fmu::{Fmu, Slave};
 use crate::instance::{Instance, StepEnd};
+/// The recorders, in [`crate::record`], under the master's path too.
+pub use crate::record::{CsvRecorder, MemoryRecorder, NoRecorder};
 use crate::variables::{Kind, Stage, Value, Var};
 
 pub mod pipeline;
@@ -96,58 +98,6 @@ pub trait Recorder {
     /// outputs that feed connections (the exchange alone, for benchmarks).
     fn all_outputs(&self) -> bool {
         true
-    }
-}
-
-/// Keeps nothing (for benchmarks: the exchange without output writing).
-pub struct NoRecorder;
-impl Recorder for NoRecorder {
-    fn record(&mut self, _: f64, _: &[f64], _: &[String]) -> Result<(), BoxError> {
-        Ok(())
-    }
-    fn all_outputs(&self) -> bool {
-        false
-    }
-}
-
-/// Outputs in a Vec, every `every`-th communication point; String outputs too if
-/// made [`MemoryRecorder::with_strings`] (one Vec per row, in `texts`).
-pub struct MemoryRecorder {
-    pub every: usize,
-    pub rows: Vec<(f64, Vec<f64>)>,
-    pub texts: Vec<Vec<String>>,
-    strings: bool,
-    n: usize,
-}
-impl MemoryRecorder {
-    pub fn new(every: usize) -> Self {
-        MemoryRecorder { every: every.max(1), rows: Vec::new(), texts: Vec::new(), strings: false, n: 0 }
-    }
-    pub fn with_strings(mut self) -> Self {
-        self.strings = true;
-        self
-    }
-    fn push(&mut self, t: f64, v: &[f64], s: &[String]) {
-        self.rows.push((t, v.to_vec()));
-        if self.strings {
-            self.texts.push(s.to_vec());
-        }
-    }
-}
-impl Recorder for MemoryRecorder {
-    fn record(&mut self, t: f64, v: &[f64], s: &[String]) -> Result<(), BoxError> {
-        if self.n % self.every == 0 {
-            self.push(t, v, s);
-        }
-        self.n += 1;
-        Ok(())
-    }
-    fn record_final(&mut self, t: f64, v: &[f64], s: &[String]) -> Result<(), BoxError> {
-        self.push(t, v, s);
-        Ok(())
-    }
-    fn strings(&self) -> bool {
-        self.strings
     }
 }
 
