@@ -13,7 +13,7 @@ use anyhow::{anyhow, bail, Context, Result};
 
 use crate::{
     fmu::{Fmu, Kind, Value},
-    master::{Element, Event, Experiment, MemoryRecorder, Recorder, Signal, System},
+    master::{CsvRecorder, Element, Event, Experiment, MemoryRecorder, Recorder, Signal, System},
     pack::target_dir,
     plot::{self, Panel, Series},
     ssp::{self, Ssd},
@@ -397,22 +397,17 @@ pub fn scenario_of(a: &SimulateArgs) -> Result<Scenario> {
     })
 }
 
-/// Writes the rows as CSV, in the form of the library's streaming recorder
-/// ([`cosim::record::csv_line`]: the same text as `bogie run` writes).
+/// Writes the rows as CSV: the kept rows through the library's streaming recorder
+/// (the same text as `bogie run` writes).
 pub fn write_csv(path: &Path, run: &Run) -> Result<()> {
-    use cosim::record::{csv_header, csv_line};
-    use std::io::Write as _;
     let file = std::fs::File::create(path).with_context(|| format!("writing {}", path.display()))?;
-    let mut w = std::io::BufWriter::new(file);
-    let mut line = String::new();
-    csv_header(&mut line, run.columns.iter().chain(&run.string_columns).map(String::as_str));
-    w.write_all(line.as_bytes())?;
+    let mut rec =
+        CsvRecorder::new(std::io::BufWriter::new(file), &run.columns[1..], &run.kinds, &run.string_columns, 1)?;
     let none = Vec::new();
     for (i, (t, r)) in run.rows.iter().enumerate() {
-        csv_line(&mut line, *t, r, &run.kinds, run.texts.get(i).unwrap_or(&none));
-        w.write_all(line.as_bytes())?;
+        rec.record(*t, r, run.texts.get(i).unwrap_or(&none)).map_err(|e| anyhow!("writing {}: {e}", path.display()))?;
     }
-    w.flush().with_context(|| format!("writing {}", path.display()))?;
+    rec.finish().with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 
