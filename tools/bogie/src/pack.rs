@@ -214,7 +214,7 @@ fn pack_one(
         links.push((p, link));
     }
     let model_page = std::fs::read_to_string(doc_path).with_context(|| format!("reading {}", doc_path.display()))?;
-    let html = documentation(&PAGE.replace("{{MODEL}}", &model_page), &md, &links);
+    let html = documentation(&model_page, &md, &links);
 
     let fmu_path = out.join(format!("{id}.fmu"));
     let tmp = out.join(format!(".{id}.fmu.tmp"));
@@ -246,9 +246,11 @@ pub fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
-/// Fills the template's `{{…}}` fields from the model description: the variable
-/// tables are generated, never written by hand.
-fn documentation(template: &str, md: &ModelDescription, links: &[(Platform, platforms::Linkage)]) -> String {
+/// The FMU's documentation page: the model's own page in the [`PAGE`] frame, its
+/// `{{…}}` fields filled from the model description (the variable tables are
+/// generated, never written by hand).
+fn documentation(model_page: &str, md: &ModelDescription, links: &[(Platform, platforms::Linkage)]) -> String {
+    let template = PAGE.replace("{{MODEL}}", model_page);
     let table = |filter: &dyn Fn(&model_description::ScalarVariable) -> bool| {
         let mut t = String::from("<table>\n<tr><th>name</th><th>unit</th><th>start</th><th>range</th><th>variability</th><th>description</th></tr>\n");
         for v in md.variables.iter().filter(|v| filter(v)) {
@@ -323,7 +325,7 @@ mod tests {
         for &(_, xml, doc) in FMUS {
             let md = ModelDescription::parse(&std::fs::read_to_string(root.join(xml)).unwrap()).unwrap();
             let model_page = std::fs::read_to_string(root.join(doc)).unwrap();
-            let html = documentation(&PAGE.replace("{{MODEL}}", &model_page), &md, &[]);
+            let html = documentation(&model_page, &md, &[]);
             assert!(!html.contains("{{"), "{doc}: a field is left: {}", &html[html.find("{{").unwrap()..][..40]);
             assert!(html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"), "{doc}");
             assert!(html.contains(&md.guid), "{doc}: no GUID");
