@@ -4,8 +4,9 @@
 //! - [`NoRecorder`]: nothing (the exchange alone, for benchmarks);
 //! - [`MemoryRecorder`]: the rows in memory, for a caller that analyses them;
 //! - [`CsvRecorder`]: the rows written to a CSV file as they come, so memory stays the
-//!   same however long the run; [`csv_line`] and [`csv_header`] are its formatting,
-//!   for a caller that writes rows it kept.
+//!   same however long the run (rows kept in memory can be replayed into it, as
+//!   `bogie simulate` writes its file); [`csv_line`] and [`csv_header`] are its
+//!   formatting.
 
 use crate::error::{BoxError, Error, ErrorKind, Result};
 use crate::master::Recorder;
