@@ -20,7 +20,9 @@ use std::process::Command;
 use std::time::Instant;
 
 /// Communication step of every 2048 Hz row, s.
-const H: f64 = 1.0 / 2048.0;
+const H: f64 = monitoring::DEFAULT_STEP;
+/// Its rate, Hz (real time is this many samples a second).
+const RATE: f64 = monitoring::SAMPLE_RATE;
 /// Speed of every run, m/s: BogieTrack's start value of V (137 km/h).
 const V: f64 = bogie_core::variables::start::V;
 
@@ -93,7 +95,7 @@ impl Row {
     fn progress_line(&self) -> String {
         let clock = if self.cpu_timed() { "CPU" } else { "wall" };
         let ns = self.steady_ns();
-        format!("  {:<22} {:>10.1} ns/sample  {:>10.1}x real time ({clock})", self.name, ns, 1e9 / ns / 2048.0)
+        format!("  {:<22} {:>10.1} ns/sample  {:>10.1}x real time ({clock})", self.name, ns, 1e9 / ns / RATE)
     }
     fn line(&self) -> String {
         format!(
@@ -343,16 +345,16 @@ fn det_vars(fmu: &Fmu) -> Result<DetVars> {
 /// nothing; with it, every output of both FMUs goes to a CSV file. The time is the
 /// whole `System::run` (initialisation included: building the track, ~ms).
 ///
-/// With `two_threads`, [`System::run_pipelined`](crate::master::System::run_pipelined):
+/// With `two_threads`, [`System::run_pipelined`](cosim::master::System::run_pipelined):
 /// the bogie on a thread of its own; the time is then (wall, both threads' CPU).
 fn run_coupled(
-    bogie: &crate::fmu::Fmu,
-    det: &crate::fmu::Fmu,
+    bogie: &cosim::fmu::Fmu,
+    det: &cosim::fmu::Fmu,
     sim: f64,
     csv: Option<&Path>,
     two_threads: bool,
 ) -> Result<(f64, f64)> {
-    use crate::master::{Connection, CsvRecorder, Element, Experiment, NoRecorder, System};
+    use cosim::master::{Connection, CsvRecorder, Element, Experiment, NoRecorder, System};
     use cosim::variables::Value;
     // The constant speed is a start value of both, as `bogie simulate` gives it.
     let speed = || vec![("V".to_string(), Value::Real(V))];
@@ -386,8 +388,8 @@ fn run_coupled(
 }
 
 fn row_coupled(dir: &Path, p: &Plan, sim: f64, csv: bool, two_threads: bool) -> Result<Row> {
-    let bogie = crate::fmu::Fmu::open(dir.join("BogieTrack.fmu"))?;
-    let det = crate::fmu::Fmu::open(dir.join("CccDetector.fmu"))?;
+    let bogie = cosim::fmu::Fmu::open(dir.join("BogieTrack.fmu"))?;
+    let det = cosim::fmu::Fmu::open(dir.join("CccDetector.fmu"))?;
     let reps = if sim > 500.0 { p.repeats.min(3) } else { p.repeats };
     let mut times = Vec::new();
     let tmp = tempfile::tempdir()?;
@@ -493,14 +495,7 @@ fn row_detector(dir: &Path, p: &Plan, name: &str, params: &[(&str, f64)]) -> Res
 /// Runs of the default study grid (every k-th, so that speeds and conditions mix),
 /// as a scenario table.
 fn study_table(n: usize) -> Result<String> {
-    use clap::Parser;
-    #[derive(Parser)]
-    struct W {
-        #[command(flatten)]
-        a: crate::study::StudyArgs,
-    }
-    let a = W::parse_from(["study"]).a;
-    let (header, cells) = crate::study::grid_table(&a, &crate::study::conditions(&a.failures, &a.both)?);
+    let (header, cells) = monitoring::study::grid_table(&monitoring::study::Plan::default_grid());
     let k = (cells.len() / n).max(1);
     let mut csv = header.join(",") + "\n";
     for (_, _, c) in cells.iter().step_by(k).take(n) {
@@ -521,15 +516,17 @@ fn sweep_runs(quick: bool) -> usize {
 /// Parquet summary) on `threads` threads: runs per second.
 fn row_sweep(p: &Plan, threads: usize) -> Result<Row> {
     let n = sweep_runs(p.quick);
-    let (rows, _) = crate::sweep::read_table_text(&study_table(n)?, "bench")?;
-    let setup = crate::scenario::Setup::default();
-    let runner =
-        crate::sweep::StudyRunner::new(setup.clone(), crate::study::load_reference(None, &setup.detector_config()?)?);
+    let (rows, _) = sweep_engine::table::read_table_text(&study_table(n)?, "bench", monitoring::run_spec::SETTINGS)?;
+    let setup = monitoring::setup::Setup::default();
+    let reference = monitoring::reference::load(None, &setup.detector_config()?)?;
+    let runner = monitoring::study_runner::StudyRunner::new(setup.clone(), reference);
+    let opt =
+        sweep_engine::Options { threads, series: false, quiet: true, journal_magic: monitoring::JOURNAL_MAGIC.into() };
     let mut walls = Vec::new();
     for _ in 0..if p.quick { 1 } else { 2 } {
         let tmp = tempfile::tempdir()?;
         let t0 = Instant::now();
-        let r = crate::sweep::sweep(&runner, &rows, tmp.path(), threads, false, true)?;
+        let r = sweep_engine::sweep(&runner, &rows, tmp.path(), &opt)?;
         walls.push(t0.elapsed().as_secs_f64());
         if r.failed > 0 {
             bail!("{} runs failed", r.failed);
@@ -580,7 +577,8 @@ fn row_sweep_dask(p: &Plan) -> Result<Row> {
 /// The summary's cost per run: a journal line written and flushed per run, then the
 /// Parquet summary of all of them. Here "samples" are runs: ns/sample is ns per run.
 fn row_sweep_summary(p: &Plan) -> Result<Row> {
-    use crate::sweep::{write_summary, Summary, STUDY_COLUMNS};
+    use monitoring::study_runner::STUDY_COLUMNS;
+    use sweep_engine::{parquet::write_summary, Summary};
     let n = if p.quick { 2000 } else { 20000 };
     let cols: Vec<String> = STUDY_COLUMNS.iter().map(|c| c.to_string()).collect();
     let rows: Vec<Summary> = (0..n)
@@ -806,7 +804,7 @@ fn print_table(rows: &[Row]) {
             r.ns_per_sample(),
             cpu,
             1e9 / r.steady_ns(),
-            1e9 / r.steady_ns() / 2048.0,
+            1e9 / r.steady_ns() / RATE,
             ratio,
             r.peak_kib / 1024.0,
             r.note
@@ -858,7 +856,7 @@ fn print_derived(rows: &[Row]) {
             a.name,
             b.name,
             slope * 1e9,
-            1.0 / (slope * 2048.0),
+            1.0 / (slope * RATE),
             init * 1e3
         );
         // Two threads: the same initialisation (it runs on one), the steps in wall time.
@@ -868,7 +866,7 @@ fn print_derived(rows: &[Row]) {
                 "coupled system on two threads ({}, wall): {:.1} ns per sample after the same initialisation ({:.0}x real time), {:.2}x faster than on one",
                 t.name,
                 per * 1e9,
-                1.0 / (per * 2048.0),
+                1.0 / (per * RATE),
                 slope / per
             );
         }

@@ -20,18 +20,12 @@ mod detect;
 mod pack;
 mod paper;
 mod platforms;
-mod plot;
 mod record;
 mod run_fmu;
-mod scenario;
+mod setup_args;
 mod simulate;
 mod study;
 mod sweep;
-mod system;
-
-// The FMI import, the master and SSP live in the `cosim` library; the command
-// reaches them by these names.
-use cosim::{fmu, master, ssp, variables};
 
 use clap::{Parser, Subcommand};
 

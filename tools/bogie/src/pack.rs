@@ -119,6 +119,11 @@ pub fn target_dir() -> PathBuf {
     std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| workspace_root().join("target"))
 }
 
+/// The folder of the packed FMUs: `given`, else `<target>/fmu`.
+pub fn fmu_dir(given: Option<&Path>) -> Result<PathBuf> {
+    Ok(given.map(Path::to_path_buf).unwrap_or_else(|| target_dir().join("fmu")))
+}
+
 pub fn run(args: &PackArgs) -> Result<()> {
     let root = workspace_root();
     let out = args.out.clone().unwrap_or_else(|| target_dir().join("fmu"));
@@ -166,7 +171,7 @@ pub fn run(args: &PackArgs) -> Result<()> {
     // The monitoring system as an SSP 1.0 package: both FMUs, their connections and
     // start values, for any SSP-capable master.
     let ssp_path = out.join("BogieMonitoring.ssp");
-    let system = crate::system::monitoring_system(bogie_core::variables::start::V);
+    let system = monitoring::ssd::monitoring_system(bogie_core::variables::start::V);
     let missing: Vec<_> = system
         .components
         .iter()
@@ -174,7 +179,7 @@ pub fn run(args: &PackArgs) -> Result<()> {
         .filter(|p| !p.exists())
         .collect();
     if missing.is_empty() {
-        crate::ssp::write(&ssp_path, &system, &out)?;
+        cosim::ssp::write(&ssp_path, &system, &out)?;
         println!("packed {} (SystemStructure.ssd + both FMUs)", ssp_path.display());
     } else {
         println!("not packing {}: {} missing", ssp_path.display(), missing[0].display());

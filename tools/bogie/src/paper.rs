@@ -1,18 +1,11 @@
-//! `bogie paper`: Table 2 and Fig. 8 of Dumitriu (2019) from the two FMUs.
-//!
-//! 20 s at 2048 Hz on the paper's track, 117 and 137 km/h; healthy and one damper
-//! failed by 70/80/90 % on axle 1 or axle 2. The CCC at τ = −2a_b/V is averaged over the
-//! windows whose centre t_0 lies in 6–14 s (the detector's `ccc` at time t belongs to
-//! the window [t − T, t], centre t − T/2).
+//! `bogie paper`: Table 2 and Fig. 8 of Dumitriu (2019) from the two FMUs
+//! ([`monitoring::paper`]).
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-
-use crate::{
-    plot::{self, Panel, Series},
-    simulate::{detector_parameter, Failure, Loaded, Scenario, Speed},
-};
+use monitoring::paper::{SPEEDS, TABLE2};
+use monitoring::system_run::Loaded;
 
 #[derive(clap::Args)]
 pub struct PaperArgs {
@@ -43,21 +36,8 @@ fn parse_kv(s: &str) -> Result<(String, f64), String> {
     Ok((k.to_string(), v))
 }
 
-/// The paper's Table 2: (condition, axle, degree, CCC at 117 km/h, at 137 km/h).
-pub const TABLE2: &[(&str, u8, f64, f64, f64)] = &[
-    ("normal", 0, 0.0, 0.925, 0.925),
-    ("axle 1", 1, 0.7, 0.782, 0.890),
-    ("axle 1", 1, 0.8, 0.753, 0.874),
-    ("axle 1", 1, 0.9, 0.720, 0.852),
-    ("axle 2", 2, 0.7, 0.757, 0.554),
-    ("axle 2", 2, 0.8, 0.690, 0.513),
-    ("axle 2", 2, 0.9, 0.597, 0.367),
-];
-
-pub const SPEEDS: [f64; 2] = [117.0, 137.0];
-
 pub fn run(a: &PaperArgs) -> Result<()> {
-    let loaded = Loaded::open(None, a.fmu_dir.as_deref())?;
+    let loaded = Loaded::monitoring(&crate::pack::fmu_dir(a.fmu_dir.as_deref())?)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let total = (TABLE2.len() * SPEEDS.len()) as u64;
     let pb = if a.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(total) };
@@ -66,75 +46,19 @@ pub fn run(a: &PaperArgs) -> Result<()> {
             .unwrap()
             .progress_chars("=> "),
     );
-    let sets: Vec<(String, String, f64)> =
-        a.sets.iter().map(|(k, v)| ("detector".to_string(), k.clone(), *v)).collect();
-    let window = detector_parameter(&loaded, &sets, "window").context("the detector has no parameter 'window'")?;
-    let mut ours = vec![[f64::NAN; 2]; TABLE2.len()];
-    type Curve = (String, Vec<(f64, f64)>);
-    let mut curves: Vec<Vec<Curve>> = vec![vec![], vec![]];
-    for (si, &kmh) in SPEEDS.iter().enumerate() {
-        for (ri, &(cond, axle, degree, _, _)) in TABLE2.iter().enumerate() {
-            pb.set_message(format!("{kmh} km/h, {cond} {:.0} %", degree * 100.0));
-            let sc = Scenario {
-                speed: Speed::Constant(kmh / 3.6),
-                failures: if axle > 0 { vec![Failure { axle, degree, time: 0.0 }] } else { vec![] },
-                seed: a.seed,
-                eta_adm: None,
-                duration: 20.0,
-                step: 1.0 / 2048.0,
-                every: 1,
-                sets: sets.clone(),
-                events: vec![],
-            };
-            let run = loaded.run(&sc, &mut |_, _| {})?;
-            if let Some(e) = run.error {
-                return Err(e);
-            }
-            let t = run.times();
-            let ccc = run.series("detector.ccc")?;
-            let valid = run.series("detector.valid")?;
-            let pts: Vec<(f64, f64)> = t
-                .iter()
-                .zip(ccc.iter().zip(&valid))
-                .filter(|(_, (_, v))| **v != 0.0)
-                .map(|(t, (c, _))| (t - window / 2.0, *c))
-                .filter(|(t0, _)| (6.0 - 1e-9..=14.0 + 1e-9).contains(t0))
-                .collect();
-            ours[ri][si] = pts.iter().map(|p| p.1).sum::<f64>() / pts.len().max(1) as f64;
-            let label = if axle == 0 { "normal".to_string() } else { format!("{cond} {:.0} %", degree * 100.0) };
-            curves[si].push((label, pts));
-            pb.inc(1);
-        }
-    }
+    let paper = monitoring::paper::run(&loaded, a.seed, &a.sets, &|done, msg| {
+        pb.set_position(done);
+        pb.set_message(msg);
+    })?;
     pb.finish_and_clear();
-    let mut table = String::from("condition,failure_degree,ccc_117_ours,ccc_117_paper,ccc_137_ours,ccc_137_paper\n");
-    println!("Table 2: mean CCC at τ = −2a_b/V, window centres 6–14 s (window T = {window} s)");
+    println!("Table 2: mean CCC at τ = −2a_b/V, window centres 6–14 s (window T = {} s)", paper.window);
     println!("{:<8} {:>7} | {:>8} {:>8} | {:>8} {:>8}", "damper", "failure", "117 ours", "paper", "137 ours", "paper");
-    for (r, &(cond, _, degree, p117, p137)) in ours.iter().zip(TABLE2) {
+    for (r, &(cond, _, degree, p117, p137)) in paper.ours.iter().zip(TABLE2) {
         let deg = if degree > 0.0 { format!("{:.0} %", degree * 100.0) } else { "–".into() };
         println!("{cond:<8} {deg:>7} | {:>8.3} {p117:>8.3} | {:>8.3} {p137:>8.3}", r[0], r[1]);
-        table += &format!("{cond},{degree},{:.6},{p117},{:.6},{p137}\n", r[0], r[1]);
     }
-    std::fs::write(a.out.join("table2.csv"), table)?;
-    let panels: Vec<Panel> = SPEEDS
-        .iter()
-        .zip(&curves)
-        .map(|(kmh, cs)| {
-            let lowest_healthy = cs[0].1.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
-            let mut p = Panel::new(
-                format!("Fig. 8: CCC at τ = −2a_b/V, {kmh} km/h"),
-                "CCC",
-                cs.iter().map(|(l, pts)| Series { label: l.as_str(), points: pts.clone() }).collect(),
-            );
-            if lowest_healthy.is_finite() {
-                p.shade_below = Some((lowest_healthy, "area of failure"));
-            }
-            p.y_range = Some((0.0, 1.0));
-            p.legend = plotters::prelude::SeriesLabelPosition::LowerLeft;
-            p
-        })
-        .collect();
-    plot::figure(&a.out.join("fig8.svg"), "window centre t₀ (s)", &panels)?;
+    std::fs::write(a.out.join("table2.csv"), paper.table_csv())?;
+    paper.figure(&a.out.join("fig8.svg"))?;
     println!("written: {}, {}", a.out.join("table2.csv").display(), a.out.join("fig8.svg").display());
     Ok(())
 }

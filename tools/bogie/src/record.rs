@@ -3,9 +3,10 @@
 //! out-of-roundness lines; `--clean` for none), written as the CSV that `bogie detect`
 //! and `bogie calibrate --healthy` read: `time, a1, a2, V` (s, m/s², m/s²; m/s).
 
-use crate::scenario::{simulate, RunSpec, SetupArgs};
-use anyhow::{bail, Context, Result};
-use std::io::Write;
+use crate::setup_args::SetupArgs;
+use anyhow::{bail, Result};
+use monitoring::in_process::simulate;
+use monitoring::run_spec::RunSpec;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Clone, Debug)]
@@ -30,7 +31,7 @@ pub struct RecordArgs {
     #[arg(long, default_value_t = 150.0)]
     pub duration: f64,
     /// Sample rate, Hz.
-    #[arg(long, default_value_t = 2048.0)]
+    #[arg(long, default_value_t = monitoring::SAMPLE_RATE)]
     pub fs: f64,
     /// No sensor noise and no wheel lines.
     #[arg(long)]
@@ -61,14 +62,7 @@ pub fn run(a: &RecordArgs) -> Result<()> {
         nuisance: !a.clean,
     };
     let (a1, a2) = simulate(&setup, &spec)?;
-    let f = std::fs::File::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let mut w = std::io::BufWriter::new(f);
-    writeln!(w, "time,a1,a2,V")?;
-    let v = a.speed / 3.6;
-    for (i, (x, y)) in a1.iter().zip(&a2).enumerate() {
-        writeln!(w, "{},{x:e},{y:e},{v}", i as f64 / a.fs)?;
-    }
-    w.flush()?;
+    monitoring::recording::write(&a.out, &a1, &a2, a.fs, a.speed / 3.6)?;
     println!(
         "wrote {} ({} samples at {} Hz, {} km/h, seed {}, d = {}/{}{})",
         a.out.display(),

@@ -10,10 +10,10 @@ use std::path::PathBuf;
 
 use anyhow::{anyhow, Context, Result};
 
-use crate::{
+use crate::simulate::progress_bar;
+use cosim::{
     fmu::Fmu,
     master::{CsvRecorder, Element, End, Experiment, System},
-    simulate::progress_bar,
 };
 
 #[derive(clap::Args)]
@@ -45,7 +45,7 @@ fn parse_kv(s: &str) -> Result<(String, String), String> {
 }
 
 pub fn run(a: &RunArgs) -> Result<()> {
-    crate::fmu::set_verbose(a.verbose);
+    cosim::fmu::set_verbose(a.verbose);
     let fmu = Fmu::open(&a.fmu)?;
     let mut start = Vec::new();
     for (k, v) in &a.sets {

@@ -1,4 +1,4 @@
-//! The monitoring system, `BogieMonitoring` (written as `BogieMonitoring.ssp` by
+//! The monitoring system's SSD, `BogieMonitoring` (written as `BogieMonitoring.ssp` by
 //! `bogie pack`, run by `bogie simulate`): element `bogie` (BogieTrack) drives element
 //! `detector` (CccDetector) with `a_b1 → a1`, `a_b2 → a2`; both get the same speed `V`,
 //! given as a parameter binding (start value) of each element, so that any SSP master
@@ -39,7 +39,7 @@ pub fn monitoring_system(speed: f64) -> Ssd {
         connections: vec![conn("bogie", "a_b1", "detector", "a1"), conn("bogie", "a_b2", "detector", "a2")],
         start: 0.0,
         stop: 20.0,
-        step: Some(1.0 / 2048.0),
+        step: Some(crate::DEFAULT_STEP),
         generator: "bogie pack".into(),
     }
 }
@@ -63,7 +63,7 @@ mod tests {
         assert_eq!(back.components[0].source, "resources/BogieTrack.fmu");
         assert_eq!(back.components[0].parameters, ssd.components[0].parameters);
         assert_eq!(back.components[1].parameters, vec![("V".to_string(), Value::Real(30.0))]);
-        assert_eq!(back.step, Some(1.0 / 2048.0));
+        assert_eq!(back.step, Some(crate::DEFAULT_STEP));
         let pairs: Vec<_> = back.connections.iter().map(|c| (c.from.clone(), c.to.clone())).collect();
         assert_eq!(pairs, ssd.connections.iter().map(|c| (c.from.clone(), c.to.clone())).collect::<Vec<_>>());
     }

@@ -1,0 +1,164 @@
+//! The offline detector: the detector library over a recording, window by window,
+//! and what `bogie detect` writes of it (a CSV of the windows, a figure).
+
+use crate::recording::Recording;
+use anyhow::{anyhow, bail, Context, Result};
+use detector_core::reference::Reference;
+use detector_core::{Config, Detector, Output};
+use std::path::Path;
+use std::sync::Arc;
+
+/// Runs the detector over a record at constant speed `v`; returns the output after
+/// every valid window.
+pub fn detect(
+    cfg: Config,
+    fs: f64,
+    reference: Option<Arc<Reference>>,
+    a1: &[f64],
+    a2: &[f64],
+    v: f64,
+) -> Result<Vec<Output>> {
+    let mut d = Detector::new(cfg, fs, reference).map_err(|e| anyhow!("{e}"))?;
+    let mut out = Vec::new();
+    for (&x, &y) in a1.iter().zip(a2) {
+        if d.push(x, y, v) && d.out.valid {
+            out.push(d.out);
+        }
+    }
+    Ok(out)
+}
+
+/// The valid windows of a recording: (window centre in s, the detector's output), and
+/// the first alarm (time, suspect axle).
+pub struct Windows {
+    pub rows: Vec<(f64, Output)>,
+    pub first_alarm: Option<(f64, i32)>,
+}
+
+/// Runs the detector over the recording `name` at the speeds `speeds` (m/s, one per
+/// sample); refuses a recording too short for one window, or without a valid one.
+pub fn detect_recording(
+    name: &str,
+    rec: &Recording,
+    speeds: &[f64],
+    cfg: Config,
+    reference: Option<Arc<Reference>>,
+) -> Result<Windows> {
+    let n = rec.time.len();
+    let mut d = Detector::new(cfg, rec.fs, reference).map_err(|e| anyhow!("{name}: {e}"))?;
+    let (nw, kmax, _) = d.sizes();
+    let need = nw + kmax + 1;
+    if n < need + 1 {
+        bail!(
+            "{name}: {:.2} s of data ({n} samples at {:.1} Hz) is too short for one window of {} s (+ {:.3} s of lag): need {:.2} s",
+            n as f64 / rec.fs,
+            rec.fs,
+            cfg.window,
+            kmax as f64 / rec.fs,
+            (need + 1) as f64 / rec.fs
+        );
+    }
+    let mut rows: Vec<(f64, Output)> = Vec::new();
+    let mut first_alarm = None;
+    for i in 0..n {
+        if d.push(rec.a1[i], rec.a2[i], speeds[i]) {
+            if let Some(e) = &d.design_error {
+                bail!("{name}: t = {} s: {e}", rec.time[i]);
+            }
+            if d.out.valid {
+                let centre = rec.time[i] - (nw as f64 - 1.0) / (2.0 * rec.fs);
+                if d.out.verdict.fault && first_alarm.is_none() {
+                    first_alarm = Some((rec.time[i], d.out.verdict.suspect_axle));
+                }
+                rows.push((centre, d.out));
+            }
+        }
+    }
+    if rows.is_empty() {
+        bail!(
+            "{name}: no valid window (speed below v_min = {} m/s = {:.0} km/h throughout?)",
+            cfg.v_min,
+            cfg.v_min * 3.6
+        );
+    }
+    Ok(Windows { rows, first_alarm })
+}
+
+/// Writes the windows as CSV: the window centre and the detector's outputs.
+pub fn write_windows_csv(path: &Path, rows: &[(f64, Output)]) -> Result<()> {
+    let mut w = csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
+    w.write_record([
+        "t_centre",
+        "ccc",
+        "tau",
+        "ccc_peak",
+        "tau_peak",
+        "rms1",
+        "rms2",
+        "score1",
+        "score2",
+        "score_both",
+        "fault",
+        "suspect_axle",
+        "fault_bare",
+    ])?;
+    for (c, o) in rows {
+        w.write_record(&[
+            format!("{c}"),
+            format!("{}", o.eval.ccc),
+            format!("{}", o.eval.tau),
+            format!("{}", o.eval.ccc_peak),
+            format!("{}", o.eval.tau_peak),
+            format!("{}", o.eval.rms1),
+            format!("{}", o.eval.rms2),
+            format!("{}", o.verdict.score1()),
+            format!("{}", o.verdict.score2()),
+            format!("{}", o.verdict.score_both()),
+            format!("{}", o.verdict.fault as u8),
+            format!("{}", o.verdict.suspect_axle),
+            format!("{}", o.verdict.fault_bare as u8),
+        ])?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// "axle 1", "axle 2", "both axles".
+pub fn axle_name(a: i32) -> String {
+    if a == 3 {
+        "both axles".into()
+    } else {
+        format!("axle {a}")
+    }
+}
+
+/// Two panels: CCC at τ over the window centre with the bare method's failure area
+/// (paper Fig. 17/18), and max(score1, score2) with the detector's threshold.
+pub fn figure(path: &Path, title: &str, rows: &[(f64, Output)], cfg: &Config) -> Result<()> {
+    use crate::plot::{Panel, Series};
+    let pts = |f: &dyn Fn(&Output) -> f64| -> Vec<(f64, f64)> { rows.iter().map(|(t, o)| (*t, f(o))).collect() };
+    let span = (rows.first().map(|r| r.0).unwrap_or(0.0), rows.last().map(|r| r.0).unwrap_or(1.0));
+    let lowest = rows.iter().fold(1.0f64, |m, r| m.min(r.1.eval.ccc));
+    let mut pc = Panel::new(
+        format!("{title}: CCC at τ = −2a_b/V"),
+        "CCC",
+        vec![Series { label: "CCC at τ", points: pts(&|o| o.eval.ccc) }],
+    );
+    pc.shade_below = Some((cfg.bare_limit, "area of failure of the bare method (CCC < limit)"));
+    pc.y_range = Some((0.0f64.min(lowest - 0.05), 1.0));
+    pc.x_range = Some(span);
+    pc.legend = plotters::prelude::SeriesLabelPosition::LowerLeft;
+    let mut ps = Panel::new(
+        "fault score max(score1, score2, score_both)",
+        "score",
+        vec![
+            Series {
+                label: "score",
+                points: pts(&|o| o.verdict.scores.iter().cloned().fold(f64::NEG_INFINITY, f64::max)),
+            },
+            Series { label: "threshold", points: vec![(span.0, cfg.threshold), (span.1, cfg.threshold)] },
+        ],
+    );
+    ps.x_range = Some(span);
+    crate::plot::figure(path, "window centre t₀ (s)", &[pc, ps])
+}

@@ -1,0 +1,50 @@
+//! The bogie monitoring system's workflows, under the `bogie` command.
+//!
+//! The system: BogieTrack (the bogie-track model) drives CccDetector (the damper-fault
+//! detector) with the two bogie-frame accelerations.
+//!
+//! - In the FMI master ([`system_run`]): the system of its SSD ([`ssd`]) or of any SSP
+//!   package run with a [`system_run::Scenario`] (speed, failures, start values, timed
+//!   changes); its verdict and plots ([`run_report`]); the paper's Table 2 and Fig. 8
+//!   ([`paper`]).
+//! - In process: the vehicle and detector a run has ([`setup`]); one record
+//!   ([`run_spec`]) simulated with the nuisance of measured signals ([`in_process`]);
+//!   the detector over it ([`detect`], also over measured recordings,
+//!   [`recording`]); a study run's outcome ([`outcome`]) for the damper conditions
+//!   ([`conditions`]); the study grid ([`study`]) through the in-process runner of the
+//!   sweep engine ([`study_runner`]); calibration of a detector reference
+//!   ([`calibrate`]) and the shipped references ([`reference`]).
+//! - The SSP runner of the sweep engine ([`ssp_runner`]).
+//! - SVG figures ([`plot`]).
+//!
+//! Nothing here needs the source checkout: the shipped references are compiled in.
+
+pub mod calibrate;
+pub mod conditions;
+pub mod detect;
+pub mod in_process;
+pub mod outcome;
+pub mod paper;
+pub mod plot;
+pub mod recording;
+pub mod reference;
+pub mod run_report;
+pub mod run_spec;
+pub mod setup;
+pub mod ssd;
+pub mod ssp_runner;
+pub mod study;
+pub mod study_runner;
+pub mod system_run;
+
+/// The monitoring system's communication step, s: the step of its SSD and the
+/// default of every run (the models' DefaultExperiment step). The one place it is
+/// written.
+pub const DEFAULT_STEP: f64 = 1.0 / 2048.0;
+
+/// The sample rate of [`DEFAULT_STEP`], Hz (the in-process runs and the detector's
+/// input rate).
+pub const SAMPLE_RATE: f64 = 1.0 / DEFAULT_STEP;
+
+/// The journal of a sweep of this command (`DIR/runs.tsv`'s first field).
+pub const JOURNAL_MAGIC: &str = "#bogie-sweep-journal-1";

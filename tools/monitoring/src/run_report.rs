@@ -1,0 +1,165 @@
+//! What a run of the monitoring system shows: the verdict of its summary, and the
+//! plots (accelerations, spectra, CCC with the failure area and the alarm).
+
+use crate::plot::{self, Panel, Series};
+use crate::system_run::{Loaded, Run, Scenario};
+use anyhow::Result;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// What the summary says about one run.
+pub struct Verdict {
+    pub rms: (f64, f64),
+    pub mean_ccc: Option<f64>,
+    pub fault: bool,
+    pub axle: i64,
+    pub alarm: Option<f64>,
+}
+
+pub fn verdict(run: &Run) -> Result<Verdict> {
+    let a1 = run.series("bogie.a_b1")?;
+    let a2 = run.series("bogie.a_b2")?;
+    let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt();
+    let t = run.times();
+    let ccc = run.series("detector.ccc")?;
+    let valid = run.series("detector.valid")?;
+    let fault = run.series("detector.fault")?;
+    let axle = run.series("detector.suspect_axle")?;
+    let cv: Vec<f64> = ccc.iter().zip(&valid).filter(|(_, v)| **v != 0.0).map(|(c, _)| *c).collect();
+    let mean_ccc = (!cv.is_empty()).then(|| cv.iter().sum::<f64>() / cv.len() as f64);
+    let alarm = fault.iter().position(|f| *f != 0.0).map(|i| t[i]);
+    Ok(Verdict {
+        rms: (rms(&a1), rms(&a2)),
+        mean_ccc,
+        fault: fault.last().is_some_and(|f| *f != 0.0),
+        axle: axle.last().map(|a| *a as i64).unwrap_or(0),
+        alarm,
+    })
+}
+
+impl Verdict {
+    pub fn text(&self) -> String {
+        if self.fault {
+            match self.axle {
+                1 | 2 => format!("DAMPER FAILURE, axle {}", self.axle),
+                3 => "DAMPER FAILURE, both axles".into(),
+                _ => "DAMPER FAILURE, axle ?".into(),
+            }
+        } else {
+            "healthy".into()
+        }
+    }
+}
+
+/// Plots: accelerations, spectra, CCC with the failure area and the alarm.
+pub fn plots(dir: &Path, run: &Run, sc: &Scenario, limits: &Limits) -> Result<()> {
+    let t = run.times();
+    let pts = |name: &str| -> Result<Vec<(f64, f64)>> { Ok(t.iter().copied().zip(run.series(name)?).collect()) };
+    let onset: Vec<(f64, String)> =
+        sc.failures.iter().map(|f| (f.time, format!("damper {} fails ({:.0} %)", f.axle, 100.0 * f.degree))).collect();
+    let mut p1 = Panel::new(
+        "bogie frame acceleration above axle 1 (a_b1)",
+        "m/s²",
+        vec![Series { label: "a_b1", points: pts("bogie.a_b1")? }],
+    );
+    p1.markers = onset.clone();
+    let mut p2 = Panel::new(
+        "bogie frame acceleration above axle 2 (a_b2)",
+        "m/s²",
+        vec![Series { label: "a_b2", points: pts("bogie.a_b2")? }],
+    );
+    p2.markers = onset.clone();
+    plot::figure(&dir.join("accelerations.svg"), "time (s)", &[p1, p2])?;
+    let dt = if t.len() > 1 { t[1] - t[0] } else { sc.step };
+    let fs = 1.0 / dt;
+    let nfft = (fs * 4.0).round() as usize;
+    let mut sp = Panel::new(
+        format!("power spectral density (Welch, {:.2} Hz resolution, from the rows at {fs:.0} Hz)", fs / nfft as f64),
+        "(m/s²)²/Hz",
+        vec![
+            Series { label: "a_b1", points: plot::welch(&run.series("bogie.a_b1")?, fs, nfft, 200f64.min(fs / 2.0)) },
+            Series { label: "a_b2", points: plot::welch(&run.series("bogie.a_b2")?, fs, nfft, 200f64.min(fs / 2.0)) },
+        ],
+    );
+    sp.log_y = true;
+    plot::figure(&dir.join("spectra.svg"), "frequency (Hz)", &[sp])?;
+    let valid = run.series("detector.valid")?;
+    let mask = |name: &str| -> Result<Vec<(f64, f64)>> {
+        Ok(t.iter()
+            .copied()
+            .zip(run.series(name)?)
+            .zip(&valid)
+            .map(|((t, c), v)| (t, if *v != 0.0 { c } else { f64::NAN }))
+            .collect())
+    };
+    let span = Some((t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(1.0)));
+    let mut series = vec![Series { label: "CCC at τ = −2a_b/V", points: mask("detector.ccc")? }];
+    if run.col("detector.ccc_peak").is_ok() {
+        series.push(Series { label: "peak CCC (over the lag range)", points: mask("detector.ccc_peak")? });
+    }
+    let mut pc = Panel::new("cross-correlation coefficient of the two accelerations (paper Fig. 8/18)", "CCC", series);
+    pc.y_range = Some((0.0, 1.0));
+    pc.x_range = span;
+    pc.legend = plotters::prelude::SeriesLabelPosition::LowerLeft;
+    if let Some(limit) = limits.bare_limit {
+        pc.shade_below = Some((limit, "area of failure of the bare method (CCC < limit)"));
+    }
+    pc.markers = onset.clone();
+    let fault = run.series("detector.fault")?;
+    let alarm = fault.iter().position(|f| *f != 0.0).map(|i| (t[i], format!("alarm at {:.2} s", t[i])));
+    pc.markers.extend(alarm.clone());
+    let mut panels = vec![pc];
+    if run.col("detector.score1").is_ok() && run.col("detector.score2").is_ok() {
+        let mut series = vec![
+            Series { label: "score, axle 1", points: mask("detector.score1")? },
+            Series { label: "score, axle 2", points: mask("detector.score2")? },
+        ];
+        if let (Some(th), Some((a, b))) = (limits.threshold, span) {
+            series.push(Series { label: "threshold", points: vec![(a, th), (b, th)] });
+        }
+        let mut ps = Panel::new("fault scores of the detector (against its healthy reference)", "score", series);
+        ps.x_range = span;
+        ps.markers = onset;
+        ps.markers.extend(alarm);
+        panels.push(ps);
+    }
+    plot::figure(&dir.join("ccc.svg"), "time (s)", &panels)?;
+    Ok(())
+}
+
+/// The track seed the system's bogie runs with when --seed is not given.
+pub fn seed_of(loaded: &Loaded) -> String {
+    let bogie = loaded.ssd.components.iter().position(|c| c.name == "bogie");
+    let bound = bogie.and_then(|i| {
+        loaded.ssd.components[i].parameters.iter().find(|(n, _)| n == "track.seed").map(|(_, v)| v.as_f64())
+    });
+    let start =
+        bogie.and_then(|i| loaded.fmus[i].var("track.seed").ok()).and_then(|v| v.start.as_ref()).map(|v| v.as_f64());
+    bound.or(start).map(|s| format!("{s}")).unwrap_or_else(|| "?".into())
+}
+
+/// The detector's limits for the plots: its score threshold and the bare method's CCC limit.
+pub struct Limits {
+    pub threshold: Option<f64>,
+    pub bare_limit: Option<f64>,
+}
+
+/// A detector parameter as the run used it: --set, else the SSD binding, else the start value.
+pub fn detector_parameter(loaded: &Loaded, sets: &[(String, String, f64)], name: &str) -> Option<f64> {
+    let i = loaded.ssd.components.iter().position(|c| c.name == "detector")?;
+    if let Some((_, _, v)) = sets.iter().find(|(e, n, _)| e == "detector" && n == name) {
+        return Some(*v);
+    }
+    let ov: HashMap<_, _> = loaded.ssd.components[i].parameters.iter().cloned().collect();
+    if let Some(v) = ov.get(name) {
+        return Some(v.as_f64());
+    }
+    loaded.fmus[i].var(name).ok()?.start.as_ref().map(|v| v.as_f64())
+}
+
+pub fn limits_of(loaded: &Loaded, sc: &Scenario) -> Limits {
+    Limits {
+        threshold: detector_parameter(loaded, &sc.sets, "threshold"),
+        bare_limit: detector_parameter(loaded, &sc.sets, "bare_limit"),
+    }
+}

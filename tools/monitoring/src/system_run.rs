@@ -1,0 +1,296 @@
+//! The monitoring system (BogieTrack → CccDetector), or any SSP system, in our FMI
+//! master: a [`Scenario`] (speed, failures, start values, timed changes) run on a
+//! [`Loaded`] system gives a [`Run`], its rows kept in memory.
+
+use std::path::Path;
+
+use anyhow::{anyhow, bail, Context, Result};
+use cosim::{
+    fmu::{Fmu, Kind, Value},
+    master::{CsvRecorder, Element, Event, Experiment, MemoryRecorder, Recorder, Signal, System},
+    ssp::{self, Ssd},
+};
+use sweep_engine::Series;
+
+/// A damper failure: the axle's damper loses `degree` (0–1) of its damping from `time` s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Failure {
+    pub axle: u8,
+    pub degree: f64,
+    pub time: f64,
+}
+
+/// Memory the recorded rows of one run may take.
+const MAX_ROW_BYTES: f64 = 1.0 * (1u64 << 30) as f64;
+
+/// The speed of the run, m/s, as a function of time.
+pub enum Speed {
+    Constant(f64),
+    Profile(Vec<(f64, f64)>),
+}
+
+impl Speed {
+    pub fn at(&self, t: f64) -> f64 {
+        match self {
+            Speed::Constant(v) => *v,
+            Speed::Profile(p) => {
+                let i = p.partition_point(|(ti, _)| *ti <= t);
+                if i == 0 {
+                    p[0].1
+                } else if i == p.len() {
+                    p[p.len() - 1].1
+                } else {
+                    let (t0, v0) = p[i - 1];
+                    let (t1, v1) = p[i];
+                    v0 + (v1 - v0) * (t - t0) / (t1 - t0)
+                }
+            }
+        }
+    }
+
+    pub fn read_profile(path: &Path) -> Result<Speed> {
+        let mut rd = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_path(path)
+            .with_context(|| format!("reading {}", path.display()))?;
+        let h = rd.headers()?.clone();
+        let col = |n: &str| h.iter().position(|c| c.eq_ignore_ascii_case(n));
+        let (Some(ti), Some(vi)) = (col("time"), col("speed")) else {
+            bail!(
+                "{}: a speed profile needs the columns 'time' (s) and 'speed' (km/h); found {:?}",
+                path.display(),
+                h.iter().collect::<Vec<_>>()
+            );
+        };
+        let mut p: Vec<(f64, f64)> = Vec::new();
+        for (i, r) in rd.records().enumerate() {
+            let r = r?;
+            let num = |k: usize| -> Result<f64> {
+                r.get(k)
+                    .and_then(|s| s.parse::<f64>().ok())
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| anyhow!("{}: line {}: not a number", path.display(), i + 2))
+            };
+            let (t, v) = (num(ti)?, num(vi)?);
+            if v < 0.0 {
+                bail!("{}: line {}: negative speed {v} km/h", path.display(), i + 2);
+            }
+            if let Some(&(tp, _)) = p.last() {
+                if t <= tp {
+                    bail!("{}: line {}: time {t} s does not increase", path.display(), i + 2);
+                }
+            }
+            p.push((t, v / 3.6));
+        }
+        if p.is_empty() {
+            bail!("{}: the speed profile is empty", path.display());
+        }
+        Ok(Speed::Profile(p))
+    }
+}
+
+/// Everything that defines one run of the monitoring system.
+pub struct Scenario {
+    pub speed: Speed,
+    pub failures: Vec<Failure>,
+    pub seed: Option<i32>,
+    pub eta_adm: Option<f64>,
+    pub duration: f64,
+    pub step: f64,
+    pub every: usize,
+    pub sets: Vec<(String, String, f64)>,
+    /// Timed changes of any variable (`bogie sweep`'s ELEMENT.VARIABLE@T columns).
+    pub events: Vec<Event>,
+}
+
+/// The results of a run: column names (`time` first), the type of each output
+/// column, and rows; String outputs apart (their names, and a row of texts per row,
+/// when they were recorded).
+pub struct Run {
+    /// The column names and rows.
+    pub table: Series,
+    pub kinds: Vec<Kind>,
+    pub string_columns: Vec<String>,
+    pub texts: Vec<Vec<String>>,
+    pub error: Option<anyhow::Error>,
+}
+
+impl Run {
+    /// Index of an output in a row (rows hold the outputs; the time is kept apart).
+    pub fn col(&self, name: &str) -> Result<usize> {
+        self.table.col(name)
+    }
+    /// One output over the run.
+    pub fn series(&self, name: &str) -> Result<Vec<f64>> {
+        let i = self.col(name)?;
+        Ok(self.table.rows.iter().map(|(_, r)| r[i]).collect())
+    }
+    pub fn times(&self) -> Vec<f64> {
+        self.table.times()
+    }
+}
+
+/// The system with its FMUs, loaded once and run many times.
+pub struct Loaded {
+    pub ssd: Ssd,
+    pub fmus: Vec<Fmu>,
+    _package: Option<ssp::Package>,
+}
+
+impl Loaded {
+    /// The system of an SSP package.
+    pub fn ssp(path: &Path) -> Result<Loaded> {
+        let pkg = ssp::open(path)?;
+        let base = pkg.dir.path().to_path_buf();
+        Loaded::with(pkg.ssd.clone(), &base, Some(pkg))
+    }
+
+    /// The monitoring system ([`crate::ssd::monitoring_system`]) with the FMUs in `dir`
+    /// (BogieTrack.fmu and CccDetector.fmu).
+    pub fn monitoring(dir: &Path) -> Result<Loaded> {
+        let mut ssd = crate::ssd::monitoring_system(bogie_core::variables::start::V);
+        for c in &mut ssd.components {
+            c.source = Path::new(&c.source).file_name().unwrap().to_string_lossy().into_owned();
+        }
+        Loaded::with(ssd, dir, None)
+    }
+
+    fn with(ssd: Ssd, base: &Path, package: Option<ssp::Package>) -> Result<Loaded> {
+        let mut fmus = Vec::new();
+        for c in &ssd.components {
+            let p = base.join(&c.source);
+            if !p.exists() {
+                bail!("{} not found (run `cargo run --release -p bogie -- pack` first)", p.display());
+            }
+            fmus.push(Fmu::open(&p)?);
+        }
+        Ok(Loaded { ssd, fmus, _package: package })
+    }
+
+    /// Runs one scenario; a failure of an FMU mid-run is returned in `Run::error`
+    /// together with the rows recorded up to then.
+    pub fn run(&self, sc: &Scenario, progress: &mut dyn FnMut(u64, u64)) -> Result<Run> {
+        self.run_on(sc, 1, progress)
+    }
+
+    /// [`Loaded::run`] on one thread or, with `threads` 2, the system's sources (the
+    /// bogie) on a second one ([`cosim::master::System::run_pipelined`]: the same results).
+    pub fn run_on(&self, sc: &Scenario, threads: u8, progress: &mut dyn FnMut(u64, u64)) -> Result<Run> {
+        let mut elements = Vec::new();
+        for (c, fmu) in self.ssd.components.iter().zip(&self.fmus) {
+            let mut start: Vec<(String, Value)> = c.parameters.clone();
+            let mut put = |name: &str, v: Value| {
+                if fmu.var(name).is_ok() {
+                    start.retain(|(n, _)| n != name);
+                    start.push((name.to_string(), v));
+                }
+            };
+            if c.name == "bogie" {
+                if let Some(s) = sc.seed {
+                    put("track.seed", Value::Integer(s));
+                }
+                if let Some(e) = sc.eta_adm {
+                    put("track.eta_adm", Value::Real(e));
+                }
+                for f in sc.failures.iter().filter(|f| f.time <= 0.0) {
+                    put(&format!("damper{}_failure", f.axle), Value::Real(f.degree));
+                }
+            }
+            for (e, var, v) in &sc.sets {
+                if *e == c.name {
+                    fmu.var(var)?;
+                    // Slave::set converts to the variable's type (and refuses 2.5 for
+                    // an Integer or 0.5 for a Boolean).
+                    put(var, Value::Real(*v));
+                }
+            }
+            // The speed is the scenario's, whatever a --set said: a constant one is a
+            // start value only, a profile also a master signal (below).
+            put("V", Value::Real(sc.speed.at(0.0)));
+            elements.push(Element { name: c.name.clone(), fmu, start });
+        }
+        for (e, _, _) in &sc.sets {
+            if !self.ssd.components.iter().any(|c| &c.name == e) {
+                bail!("--set {e}.…: no element '{e}' (elements: bogie, detector)");
+            }
+        }
+        let targets: Vec<(String, String)> =
+            elements.iter().filter(|e| e.fmu.var("V").is_ok()).map(|e| (e.name.clone(), "V".to_string())).collect();
+        let signals = match &sc.speed {
+            Speed::Constant(_) => vec![],
+            Speed::Profile(p) => {
+                let speed = Speed::Profile(p.clone());
+                vec![Signal { targets, f: Box::new(move |t| speed.at(t)) }]
+            }
+        };
+        let events = sc
+            .failures
+            .iter()
+            .filter(|f| f.time > 0.0)
+            .map(|f| Event {
+                time: f.time,
+                element: "bogie".into(),
+                variable: format!("damper{}_failure", f.axle),
+                value: Value::Real(f.degree),
+            })
+            .chain(sc.events.iter().cloned())
+            .collect();
+        let mut sys = System::new(&elements, &self.ssd.connections, signals, events)?;
+        // The rows are kept for the verdict and the plots: refuse, with the way out,
+        // a run whose rows would not fit comfortably in memory.
+        let rows = sc.duration / sc.step / sc.every as f64;
+        let bytes = rows * (sys.columns.len() as f64 + 4.0) * 8.0;
+        if bytes > MAX_ROW_BYTES {
+            bail!(
+                "{rows:.0} rows of {} outputs would need {:.1} GiB: write fewer rows with --output-interval (e.g. {} s)",
+                sys.columns.len(),
+                bytes / (1u64 << 30) as f64,
+                (sc.step * sc.every as f64 * (bytes / MAX_ROW_BYTES).ceil()).max(sc.step)
+            );
+        }
+        let mut rec = MemoryRecorder::new(sc.every);
+        let exp = Experiment { start: 0.0, stop: sc.duration, step: sc.step };
+        let r = if threads > 1 {
+            sys.run_pipelined(&exp, &mut rec as &mut dyn Recorder, progress)
+        } else {
+            sys.run(&exp, &mut rec as &mut dyn Recorder, progress)
+        };
+        let mut columns = vec!["time".to_string()];
+        columns.extend(sys.columns.iter().cloned());
+        Ok(Run {
+            table: Series { columns, rows: rec.rows },
+            kinds: sys.kinds.clone(),
+            string_columns: vec![],
+            texts: vec![],
+            error: r.err().map(anyhow::Error::from),
+        })
+    }
+}
+
+/// Writes the rows as CSV: the kept rows through the library's streaming recorder
+/// (the same text as `bogie run` writes).
+pub fn write_csv(path: &Path, run: &Run) -> Result<()> {
+    let file = std::fs::File::create(path).with_context(|| format!("writing {}", path.display()))?;
+    let columns = &run.table.columns[1..];
+    let mut rec = CsvRecorder::new(std::io::BufWriter::new(file), columns, &run.kinds, &run.string_columns, 1)?;
+    let none = Vec::new();
+    for (i, (t, r)) in run.table.rows.iter().enumerate() {
+        rec.record(*t, r, run.texts.get(i).unwrap_or(&none)).map_err(|e| anyhow!("writing {}: {e}", path.display()))?;
+    }
+    rec.finish().with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn speed_profile_interpolates_and_holds() {
+        let s = Speed::Profile(vec![(0.0, 10.0), (10.0, 20.0)]);
+        assert_eq!(s.at(-1.0), 10.0);
+        assert_eq!(s.at(5.0), 15.0);
+        assert_eq!(s.at(10.0), 20.0);
+        assert_eq!(s.at(99.0), 20.0);
+    }
+}
