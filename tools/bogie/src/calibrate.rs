@@ -101,7 +101,8 @@ pub fn run(a: &CalibrateArgs) -> Result<()> {
         t0.elapsed().as_secs_f64()
     );
     if let Some(fmu) = &a.fmu {
-        crate::pack::detector_with_reference(&a.out, fmu)?;
+        let src = packaging::Workspace::need("bogie calibrate --fmu")?.fmu_dir().join("CccDetector.fmu");
+        packaging::shipped::detector_with_reference(&src, &a.out, fmu)?;
         println!("wrote {} (CccDetector with this reference shipped)", fmu.display());
     }
     Ok(())

@@ -19,7 +19,6 @@ mod calibrate;
 mod detect;
 mod pack;
 mod paper;
-mod platforms;
 mod record;
 mod run_fmu;
 mod setup_args;

@@ -37,7 +37,7 @@ fn parse_kv(s: &str) -> Result<(String, f64), String> {
 }
 
 pub fn run(a: &PaperArgs) -> Result<()> {
-    let loaded = Loaded::monitoring(&crate::pack::fmu_dir(a.fmu_dir.as_deref())?)?;
+    let loaded = Loaded::monitoring(&packaging::workspace::fmu_dir(a.fmu_dir.as_deref(), "bogie paper")?)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let total = (TABLE2.len() * SPEEDS.len()) as u64;
     let pb = if a.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(total) };

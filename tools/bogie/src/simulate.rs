@@ -161,7 +161,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     let sc = scenario_of(a)?;
     let loaded = match &a.ssp {
         Some(p) => Loaded::ssp(p)?,
-        None => Loaded::monitoring(&crate::pack::fmu_dir(a.fmu_dir.as_deref())?)?,
+        None => Loaded::monitoring(&packaging::workspace::fmu_dir(a.fmu_dir.as_deref(), "bogie simulate")?)?,
     };
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let t0 = std::time::Instant::now();

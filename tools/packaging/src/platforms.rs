@@ -21,6 +21,7 @@
 //! keeps only the `fmi2*` symbols of rustc's export list and sets the install name
 //! `@rpath/<id>.dylib`; libSystem comes from zig's `libSystem.tbd`.
 
+use crate::workspace::Workspace;
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -83,14 +84,14 @@ impl Platform {
     }
 
     /// Where cargo leaves the cdylib of `krate`.
-    pub fn artifact(self, krate: &str) -> PathBuf {
+    pub fn artifact(self, target: &Path, krate: &str) -> PathBuf {
         let stem = krate.replace('-', "_");
         let file = match self {
             Platform::Linux64 => format!("lib{stem}.so"),
             Platform::Win64 => format!("{stem}.dll"),
             Platform::Darwin64 => format!("lib{stem}.dylib"),
         };
-        crate::pack::target_dir().join(self.rust_target()).join(SHIP_PROFILE).join(file)
+        target.join(self.rust_target()).join(SHIP_PROFILE).join(file)
     }
 }
 
@@ -169,7 +170,7 @@ fn rust_lld() -> Result<PathBuf> {
 
 /// Checks that every tool a platform needs is there; one line naming what is missing
 /// and how to install it otherwise.
-pub fn preflight(platforms: &[Platform]) -> Result<()> {
+pub fn preflight(ws: &Workspace, platforms: &[Platform]) -> Result<()> {
     let targets = installed_targets();
     for &p in platforms {
         if !targets.iter().any(|t| t == p.rust_target()) {
@@ -190,8 +191,8 @@ pub fn preflight(platforms: &[Platform]) -> Result<()> {
                         zig_install_hint()
                     );
                 }
-                let root = crate::pack::workspace_root();
-                if zig_venv().starts_with(&root) {
+                let root = &ws.root;
+                if zig_venv().starts_with(root) {
                     bail!("{}: the zig virtualenv {} must be outside the workspace (bindgen fails with 'stddef.h' file not found): set BOGIE_ZIG_VENV", p.name(), zig_venv().display());
                 }
             }
@@ -210,7 +211,7 @@ pub fn preflight(platforms: &[Platform]) -> Result<()> {
 
 /// Environment for building `p`: tool paths and the per-target flags. Target-specific
 /// variables only, so the host build (and its cache) is untouched.
-fn configure(p: Platform, cmd: &mut Command) -> Result<()> {
+fn configure(ws: &Workspace, p: Platform, cmd: &mut Command) -> Result<()> {
     match p {
         Platform::Linux64 => {}
         Platform::Win64 => {
@@ -221,8 +222,8 @@ fn configure(p: Platform, cmd: &mut Command) -> Result<()> {
             cmd.env("CARGO_TARGET_X86_64_PC_WINDOWS_GNU_RUSTFLAGS", "-C target-feature=+crt-static");
         }
         Platform::Darwin64 => {
-            let sdk = darwin_sdk()?;
-            let ld = crate::pack::workspace_root().join("tools/darwin-ld.sh");
+            let sdk = darwin_sdk(ws)?;
+            let ld = ws.root.join("tools/darwin-ld.sh");
             cmd.env("MACOSX_DEPLOYMENT_TARGET", MACOS_MIN);
             cmd.env("BOGIE_RUST_LLD", rust_lld()?);
             cmd.env("BOGIE_DARWIN_SDK", &sdk);
@@ -245,7 +246,7 @@ fn configure(p: Platform, cmd: &mut Command) -> Result<()> {
 /// The libSystem stubs for darwin64: zig's `libSystem.tbd`, without the `arm64e.x1`
 /// targets that lld's TAPI reader refuses (the x86_64 symbols are untouched), as
 /// libSystem, libc and libm (on macOS all three are libSystem).
-fn darwin_sdk() -> Result<PathBuf> {
+fn darwin_sdk(ws: &Workspace) -> Result<PathBuf> {
     let out = Command::new(zig_venv().join("bin/python-zig"))
         .arg("env")
         .current_dir(zig_venv())
@@ -262,7 +263,7 @@ fn darwin_sdk() -> Result<PathBuf> {
     let tbd = lib.join("libc/darwin/libSystem.tbd");
     let text = std::fs::read_to_string(&tbd).with_context(|| format!("reading {}", tbd.display()))?;
     let cleaned = drop_list_items(&text.replace("arm64e.x1-maccatalyst", "").replace("arm64e.x1-macos", ""));
-    let dir = crate::pack::target_dir().join("darwin-sdk");
+    let dir = ws.target.join("darwin-sdk");
     std::fs::create_dir_all(&dir)?;
     for name in ["libSystem.tbd", "libc.tbd", "libm.tbd"] {
         std::fs::write(dir.join(name), &cleaned)?;
@@ -293,11 +294,11 @@ pub const SHIP_PROFILE: &str = "ship";
 /// Builds the cdylibs (`kind` "--lib") or the programs ("--bins") of `crates` for `p`
 /// ([`SHIP_PROFILE`]); returns the seconds taken. Each crate comes with the model
 /// identifier its darwin64 install name carries.
-pub fn build(p: Platform, crates: &[(&str, &str)], kind: &str) -> Result<f64> {
+pub fn build(ws: &Workspace, p: Platform, crates: &[(&str, &str)], kind: &str) -> Result<f64> {
     let t0 = Instant::now();
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = Command::new(&cargo);
-    cmd.current_dir(crate::pack::workspace_root());
+    cmd.current_dir(&ws.root);
     match p {
         Platform::Win64 => cmd.arg("build"),
         _ => cmd.arg("zigbuild"),
@@ -311,7 +312,7 @@ pub fn build(p: Platform, crates: &[(&str, &str)], kind: &str) -> Result<f64> {
     let names: Vec<String> =
         crates.iter().map(|(k, id)| format!("lib{}.dylib={id}.dylib", k.replace('-', "_"))).collect();
     cmd.env("BOGIE_DARWIN_INSTALL_NAMES", names.join(","));
-    configure(p, &mut cmd)?;
+    configure(ws, p, &mut cmd)?;
     let st = cmd.status().with_context(|| format!("running cargo for {}", p.name()))?;
     if !st.success() {
         bail!("{}: cargo build for {} failed", p.name(), p.cargo_target());
