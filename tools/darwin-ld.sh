@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Linker for the darwin64 FMU dylibs (set by tools/bogie/src/platforms.rs): rust-lld as ld64,
+# Linker for the darwin64 FMU dylibs (set by tools/packaging/src/platforms.rs): rust-lld as ld64,
 # because zig's Mach-O linker ignores -exported_symbols_list and would export every
 # Rust symbol. From rustc's export list only the fmi2* functions are kept; the install
 # name is @rpath/<modelIdentifier>.dylib (BOGIE_DARWIN_INSTALL_NAMES maps

@@ -24,7 +24,7 @@ if [ -n "$FREE_MB" ] && [ "$FREE_MB" -lt 5120 ]; then
 fi
 
 # fmi-sys generates the FMI 2.0 bindings with bindgen, which needs libclang. The
-# platforms every .fmu carries (tools/bogie/src/platforms.rs): win64 links with MinGW-w64 and
+# platforms every .fmu carries (tools/packaging/src/platforms.rs): win64 links with MinGW-w64 and
 # is tested under Wine; the binaries are inspected with binutils' objdump (ELF, PE) and
 # llvm-objdump (Mach-O).
 missing=()

@@ -14,7 +14,7 @@ pub enum Column<'a> {
     OptF64(Vec<Option<f64>>),
 }
 
-/// Windows: `bogie.exe` is a test tool (run under Wine) built without Parquet.
+/// Windows: the Windows build is a test tool (run under Wine), without Parquet.
 #[cfg(windows)]
 pub fn write_parquet(path: &Path, _: &[(String, Column)]) -> Result<()> {
     anyhow::bail!("{}: this build has no Parquet writer (run sweeps with the Linux build)", path.display())
