@@ -7,12 +7,16 @@
 //! - `bogie calibrate` writes a detector reference for the user's vehicle;
 //! - `bogie study`, `bogie detect`, `bogie paper`, `bogie bench`.
 //!
-//! It runs FMUs through `cosim` (the importer and master), and the models in process
-//! through `bogie-core` and `detector-core`; it links neither FMU binary, so no `fmi2*`
-//! symbol is in it. The one exception to `cosim` is `bench`'s baseline rows: a minimal
-//! loop written directly on the `fmi` crate's C-API bindings, as a user without our
-//! master would write it, to show what the master itself costs. It may not touch an
-//! FMU's internals: FMUs are reached only through their `.fmu` archives.
+//! This crate is the arguments and the printing; the work is in the libraries under it:
+//! `monitoring` (the monitoring system's workflows), `sweep-engine` (scenario tables,
+//! journal, pool, Parquet), `packaging` (`bogie pack`: platform builds, checks,
+//! archives) and `fmu-bench` (`bogie bench`), on `cosim` (the importer and master).
+//! Only `pack` and `bench` need the source checkout, found at run time; every other
+//! verb runs anywhere (`cargo install --path tools/bogie`).
+//!
+//! It links neither FMU binary, so no `fmi2*` symbol is in it: FMUs are reached only
+//! through their `.fmu` archives (`cosim`, or for `bench`'s baseline rows the `fmi`
+//! crate's C-API bindings, as a user without our master would write it).
 
 mod bench;
 mod calibrate;

@@ -25,38 +25,28 @@ use detector_core::{Config, Detector};
 use std::path::PathBuf;
 use sweep_engine::pool::{parallel, threads};
 
-/// What a calibration runs: the grid of the model runs, or the healthy recordings.
+/// What a calibration runs (`bogie calibrate`'s options, where each is described).
 #[derive(Clone, Debug)]
 pub struct Options {
-    /// Speeds of the reference rows, km/h (each covers ± half the spacing).
+    /// Speeds of the reference rows, km/h.
     pub speeds: Vec<f64>,
-    /// Failure degrees of the signature grid (ascending, in (0, 1]; every pair of
-    /// ({0} ∪ degrees)² but (0, 0) is simulated). Every 0.1 by default: at some speeds a
-    /// feature (the correlation peak's lag) jumps between two degrees and a coarser grid
-    /// interpolates across the jump. Fewer make a faster calibration and a smaller file.
+    /// Failure degrees of the signature grid, ascending in (0, 1].
     pub degrees: Vec<f64>,
-    /// Healthy track seeds per speed (failures: a fifth of them, at least 3).
+    /// Healthy track seeds per speed, and the first one.
     pub seeds: u32,
-    /// First track seed (the study uses 1 … 5: keep calibration seeds apart).
     pub first_seed: i32,
-    /// Record length per run, s.
+    /// Length (s) and rate (Hz) of the simulated records; `clean`: no nuisance.
     pub duration: f64,
-    /// Sample rate of the simulation, Hz.
     pub fs: f64,
-    /// No sensor noise and wheel lines (for a detector with filter = false on clean
-    /// simulated signals).
     pub clean: bool,
-    /// Healthy recordings (CSV) instead of the model's healthy runs.
+    /// Healthy recordings instead of the model's healthy runs, their column names,
+    /// constant speed (km/h) and units (m/s2 or g).
     pub healthy: Vec<PathBuf>,
-    /// Column names in the recordings: time,a1,a2[,V] (e.g. time,bogie.a_b1,bogie.a_b2).
     pub columns: String,
-    /// Constant speed of the recordings, km/h (when they have no V column).
     pub speed: Option<f64>,
-    /// Units of a1, a2 in the recordings: m/s2 or g.
     pub units: String,
-    /// With --healthy: where the failure signatures come from: "model" (the BogieTrack
-    /// model of the --set/--ssv vehicle; the default when one is given) or "rule" (the
-    /// vehicle-independent rule; the default without vehicle parameters).
+    /// With recordings: "model" or "rule" signatures (default: model if the setup
+    /// names a vehicle).
     pub signatures: Option<String>,
     /// Leave out speed bins with too little data instead of refusing.
     pub skip_short: bool,
