@@ -51,6 +51,9 @@ pub fn run(a: &RecordArgs) -> Result<()> {
         }
     }
     let setup = a.vehicle.setup()?;
+    // Every field is an option of this verb today; a field added to RunSpec later (a
+    // new nuisance axis) runs at its default here until `bogie record` gets an option.
+    #[allow(clippy::needless_update)]
     let spec = RunSpec {
         speed_kmh: a.speed,
         d1: a.d1,
@@ -60,6 +63,7 @@ pub fn run(a: &RecordArgs) -> Result<()> {
         duration: a.duration,
         fs: a.fs,
         nuisance: !a.clean,
+        ..RunSpec::default()
     };
     let (a1, a2) = simulate(&setup, &spec)?;
     monitoring::recording::write(&a.out, &a1, &a2, a.fs, a.speed / 3.6)?;
