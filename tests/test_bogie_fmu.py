@@ -25,7 +25,7 @@ def test_validate_fmu_reports_nothing(bogie_fmu):
 
 
 def test_model_description_contract(bogie_md):
-    """The SPEC §4 names, causalities and defaults scripts depend on."""
+    """The names, causalities and defaults scripts depend on (docs/model.md, "The variable contract")."""
     v = {x.name: x for x in bogie_md.modelVariables}
     for p in ["m_b", "J_b", "m_w", "m_r", "a_b", "k_b", "c_b", "k_r", "c_r", "k_H", "damper1_failure", "damper2_failure",
               "track.seed", "track.components", "track.lambda_min", "track.lambda_max", "track.length",

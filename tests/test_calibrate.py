@@ -2,7 +2,7 @@
 bogie, from the model and from healthy recordings; bad recordings refused with a
 clear line; a CccDetector.fmu with the reference shipped inside.
 
-The full study of the two example vehicles is `tools/vehicle-study.sh` (README); here
+The full study of the two example vehicles is `tools/vehicle-study.sh` (docs/calibration.md); here
 a reduced one (two speeds, two seeds the calibration does not use) that must meet the
 target, and the shipped reference that must not."""
 

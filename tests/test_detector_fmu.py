@@ -1,7 +1,7 @@
 """CccDetector.fmu through fmpy: the model-description contract, the CCC against an
-independent numpy computation of SPEC §3 (filter off: 1e-6; filter on: against
-scipy's Butterworth, 0.01), bad input, sampling and step-size changes, FMU state
-round trips."""
+independent numpy computation of its definition (docs/detector.md, "The CCC at the
+wheelbase lag"; filter off: 1e-6; filter on: against scipy's Butterworth, 0.01), bad
+input, sampling and step-size changes, FMU state round trips."""
 
 import zlib
 from pathlib import Path
@@ -61,7 +61,8 @@ def pearson(x, y):
 
 
 def ccc_spec(a1, a2, end, n, lag):
-    """SPEC §3 at the fractional lag `lag` (samples) for the window ending at `end`:
+    """The CCC of docs/detector.md, "The CCC at the wheelbase lag", at the fractional lag `lag`
+    (samples) for the window ending at `end`:
     C(τ) over a2[end-n+1 .. end] and a1 delayed by lag, linear between integer lags."""
     k0 = int(np.floor(lag))
     f = lag - k0

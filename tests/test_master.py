@@ -91,7 +91,8 @@ def test_failure_starts_at_its_time(failed_run, healthy_run):
     assert np.array_equal(f["bogie.a_b2"][before], h["bogie.a_b2"][before])
     after = f["time"] > 4.1
     assert np.max(np.abs(f["bogie.a_b2"][after] - h["bogie.a_b2"][after])) > 0.05
-    # A failed damper raises the acceleration above its axle (SPEC, paper Fig. 6).
+    # A failed damper raises the acceleration above its axle (docs/model.md, "Facts a correct
+    # model shows"; paper Fig. 6).
     rms = lambda x: np.sqrt(np.mean(x ** 2))
     assert rms(f["bogie.a_b2"][after]) > 1.1 * rms(h["bogie.a_b2"][after])
 
@@ -306,7 +307,7 @@ def harmonic_fmu(tmp_path_factory):
 
 def python_env():
     """pythonfmu's binary calls into the Python runtime of its host process: a Rust
-    master provides it by preloading libpython (documented in the README)."""
+    master provides it by preloading libpython (documented in docs/master.md)."""
     lib = libpython()
     if not lib.exists():
         pytest.skip(f"{lib} not found")

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The detection study of one vehicle, every way the detector can be calibrated for it
-# (README, "Calibrating for your vehicle"): out of the box (the shipped reference),
+# (docs/calibration.md): out of the box (the shipped reference),
 # calibrated from the model, from healthy recordings (with and without the vehicle's
 # parameters), and learning online. Writes OUT/<case>.md (the compact tables) and
 # OUT/<case>.txt (the full study output), and prints the summary line of each.

@@ -131,7 +131,7 @@ def row_fmpy_coupled(fmu_dir, quick):
     return row_line("fmpy-coupled", sim, n, wall, cpu, "plain fmpy loop, 2048 Hz exchange")
 
 
-# ---- the equations in numpy (force form, SPEC 2.2; the deviation from the static
+# ---- the equations in numpy (force form, docs/model.md, "Equations of motion"; the deviation from the static
 # equilibrium under F_s, so F_s = 0 here, as in the FMU) --------------------------
 
 P = dict(m_b=2400.0, j_b=2.28e3, m_w=1400.0, m_r=175.0, a=1.25, k_b=0.616e6, c_b=9.05e3, k_r=70e6, c_r=60e3, k_h=1500e6)
@@ -274,7 +274,8 @@ def row_scipy(method, data_path, quick):
 
 
 def row_numpy_ccc(data_path, quick):
-    """Windowed CCC as a researcher would write it (SPEC 3), defaults of CccDetector."""
+    """Windowed CCC as a researcher would write it (docs/detector.md, "The CCC at the
+    wheelbase lag"), defaults of CccDetector."""
     from scipy.signal import butter, sosfilt, correlate
     fs = 2048.0
     window, hop, wheelbase, v_min = 8.0, 0.5, 2.5, 15.0

@@ -1,4 +1,4 @@
-//! The 6-DOF bogie–track equations of motion (paper eq. 14–17 as corrected in SPEC §2.2–2.3).
+//! The 6-DOF bogie–track equations of motion (paper eq. 14–17 as corrected in docs/model.md, "Equations of motion").
 //!
 //! Generalised coordinates p = [z_b, θ_b, z_w1, z_w2, z_r1, z_r2] (z down, from the
 //! unloaded position), inputs u = [η_1, η_2, F_s]:
@@ -193,7 +193,7 @@ pub struct Outputs {
 }
 
 impl Bogie {
-    /// a_b1,2 = z̈_b ± a_b θ̈_b with q̇ = A q + B u; Q_i and F_bi from SPEC §2.2.
+    /// a_b1,2 = z̈_b ± a_b θ̈_b with q̇ = A q + B u; Q_i and F_bi from docs/model.md, "Equations of motion".
     pub fn outputs(&self, a: &StateMatrix, b: &InputMatrix, q: &State, u: &Input) -> Outputs {
         use idx::*;
         let qd = a * q + b * u;

@@ -1,9 +1,9 @@
 //! The 6-DOF vertical bogie–track model of Dumitriu (2019), in plain Rust: the physics
 //! behind `BogieTrack.fmu`.
 //!
-//! - [`dynamics`]: the equations of motion (SPEC §2.2), q̇ = A q + B u;
+//! - [`dynamics`]: the equations of motion (docs/model.md, "Equations of motion"), q̇ = A q + B u;
 //! - [`discrete`]: their exact discretisation (matrix exponential, cubic Hermite hold);
-//! - [`track`]: the synthesised ORE B176 track irregularities (SPEC §2.4), with
+//! - [`track`]: the synthesised ORE B176 track irregularities (docs/model.md, "Track irregularities"), with
 //!   `sincos`, libm's sin and cos four at a time in AVX, the same bits, and `lanes`,
 //!   the SIMD lane trait its kernel is written against (scalar, SSE2, AVX);
 //! - [`model`]: [`BogieTrack`], built from [`Params`], stepped with [`Inputs`], read out

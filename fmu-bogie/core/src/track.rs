@@ -1,4 +1,4 @@
-//! Vertical track irregularities (paper eq. 1–6, SPEC §2.4).
+//! Vertical track irregularities (paper eq. 1–6; docs/model.md, "Track irregularities").
 //!
 //! η(x) = K_η f(x) Σ_{k=0}^{N−1} U_k cos(Ω_k x + φ_k), x ≥ 0 (η = 0 before the track
 //! starts), with the ORE B176 spectrum Φ(Ω), N components whose wavelengths lie in

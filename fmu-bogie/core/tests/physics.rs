@@ -1,4 +1,4 @@
-//! Physics facts of SPEC §2.2 and an independent integration of the equations.
+//! Physics facts of docs/model.md, "Facts a correct model shows", and an independent integration of the equations.
 
 use bogie_core::discrete::modulus;
 use bogie_core::dynamics::{Bogie, Input};
@@ -121,7 +121,7 @@ fn zero_accelerations_until_the_track_starts() {
     assert!(moved_after);
 }
 
-/// The equations in force form (paper eq. 7–13 with F_s on the right, SPEC §2.2),
+/// The equations in force form (paper eq. 7–13 with F_s on the right; docs/model.md, "Equations of motion"),
 /// written without the matrices of `dynamics`.
 fn rhs(b: &Bogie, q: &[f64; 12], eta1: f64, eta2: f64, fs: f64) -> [f64; 12] {
     let [zb, th, zw1, zw2, zr1, zr2, vz, vth, vw1, vw2, vr1, vr2] = *q;

@@ -1,4 +1,4 @@
-//! The synthesised track of SPEC §2.4.
+//! The synthesised track of docs/model.md, "Track irregularities".
 
 use bogie_core::track::{ore_b176, ore_integral, psd_constant, Track, TrackReader, TrackSpec};
 use bogie_core::variables::{vr, MODEL};

@@ -1,4 +1,5 @@
-//! The cross-correlation coefficient of SPEC §3 from the sliding sums of [`crate::window`].
+//! The cross-correlation coefficient (docs/detector.md, "The CCC at the wheelbase lag") from the sliding sums of
+//! [`crate::window`].
 //!
 //! At an integer lag k (a1 delayed by k samples against a2, i.e. τ = −k/f_s), over the M
 //! terms of the window sums (the M grid points of [`crate::window`]: every sample of

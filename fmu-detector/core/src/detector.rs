@@ -11,7 +11,7 @@ use crate::verdict::{features, scores_with, Alarm, Features, Surface, Verdict, N
 use crate::window::CrossSums;
 use std::sync::Arc;
 
-/// The parameters (SPEC §4 names).
+/// The parameters (the names of docs/detector.md, "Parameters").
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Config {
     /// 2a_b, m.

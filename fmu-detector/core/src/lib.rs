@@ -5,7 +5,8 @@
 //!   both channels;
 //! - [`window`]: ring buffers and sliding sums over the window, O(lags/D) per sample
 //!   (products every D-th sample after the band-pass, `sum_rate`);
-//! - [`ccc`]: the CCC of SPEC §3 at τ = −2a_b/V (fractional lag) and the peak search;
+//! - [`ccc`]: the CCC at τ = −2a_b/V (fractional lag) and the peak search
+//!   (docs/detector.md, "The CCC at the wheelbase lag");
 //! - [`verdict`]: features, scores against the healthy reference, alarm, suspect axle,
 //!   and the bare fixed-limit method;
 //! - [`reference`]: the reference file (healthy statistics and failure signatures by

@@ -1,5 +1,5 @@
-//! The detector library against independent computations: the CCC of SPEC §3 by brute
-//! force (O(N·lags) per window, straight from the definition), the band-pass against
+//! The detector library against independent computations: the CCC (docs/detector.md, "The CCC at the wheelbase lag")
+//! by brute force (O(N·lags) per window, straight from the definition), the band-pass against
 //! the analogue Butterworth magnitude, validity, state round trips, cost per sample.
 
 use detector_core::bandpass::{BandPass, Design};

@@ -574,7 +574,7 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
             },
         );
     }
-    // A detector window shorter than the wheelbase lag (names of SPEC §4).
+    // A detector window shorter than the wheelbase lag (names of docs/model.md, "The variable contract").
     if let (Some(win), Some(wb), Some(v)) = (md.var("window"), md.var("wheelbase"), md.var("V")) {
         let lag = wb.start_f64().unwrap_or(2.5) / v.start_f64().unwrap_or(38.0);
         let (win, x) = (win.clone(), lag / 4.0);
