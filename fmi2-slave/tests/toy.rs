@@ -48,6 +48,8 @@ const fn var(
         value_reference: vr,
         description: Cow::Borrowed(""),
         ty,
+        enumeration: false,
+        declared_type: None,
         causality,
         variability,
         initial,

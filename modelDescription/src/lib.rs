@@ -6,6 +6,13 @@
 //! (feature `parse`, [`codegen`]) into `static` tables of the types below, so the binary
 //! and the XML shipped next to it cannot drift apart.
 //!
+//! With feature `parse`, [`ModelDescription`] reads all of an FMI 2.0 model description
+//! that the FMUs' build, the importer and the master use: the variables, type
+//! definitions (Enumerations and their items), declared types, units, the default
+//! experiment, the Co-Simulation interface; the generated interface exports the
+//! default experiment as `DEFAULT_START`, `DEFAULT_STOP`, `DEFAULT_STEP` (and
+//! `DEFAULT_TOLERANCE` where the XML gives one).
+//!
 //! No FMI API here (no C types, no instance life cycle): the model cores use this crate
 //! for their generated interface, the plumbing and the importer for the schema.
 
@@ -14,18 +21,67 @@ use std::borrow::Cow;
 #[cfg(feature = "parse")]
 mod parse;
 mod store;
+mod text;
 #[cfg(feature = "parse")]
-pub use parse::{codegen, codegen_model_info, generate_into_out_dir, ModelDescription, ParseError};
+pub use parse::{
+    codegen, codegen_model_info, fmi_version, generate_into_out_dir, DefaultExperiment, ModelDescription, ParseError,
+    SimpleType,
+};
 pub use store::Store;
+pub use text::parse_value;
 
 pub type Str = Cow<'static, str>;
 
+/// The C API type of a variable: which of fmi2Get/SetReal, Integer, Boolean, String
+/// reads and writes it (an Enumeration is an Integer there).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum VarType {
     Real,
     Integer,
     Boolean,
     String,
+}
+
+/// The type element of a variable in the XML (FMI 2.0 section 2.2.7): the four base
+/// types and Enumeration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Kind {
+    Real,
+    Integer,
+    Boolean,
+    String,
+    Enumeration,
+}
+
+impl Kind {
+    /// The element name, as in the XML.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Real => "Real",
+            Kind::Integer => "Integer",
+            Kind::Boolean => "Boolean",
+            Kind::String => "String",
+            Kind::Enumeration => "Enumeration",
+        }
+    }
+
+    /// The C API type of a variable of this kind.
+    pub fn var_type(self) -> VarType {
+        match self {
+            Kind::Real => VarType::Real,
+            Kind::Integer | Kind::Enumeration => VarType::Integer,
+            Kind::Boolean => VarType::Boolean,
+            Kind::String => VarType::String,
+        }
+    }
+}
+
+/// One `<Item>` of an Enumeration type.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Item {
+    pub name: String,
+    pub value: i32,
+    pub description: String,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -139,6 +195,11 @@ pub struct ScalarVariable {
     pub value_reference: u32,
     pub description: Str,
     pub ty: VarType,
+    /// The type element is `<Enumeration>`: `ty` is then [`VarType::Integer`], and the
+    /// values are the items of its declared type.
+    pub enumeration: bool,
+    /// `declaredType`: the name of its type in `TypeDefinitions`.
+    pub declared_type: Option<Str>,
     pub causality: Causality,
     pub variability: Variability,
     /// The effective `initial` (the XML attribute or the standard's default for the
@@ -156,6 +217,17 @@ impl ScalarVariable {
             Some(Start::Real(v)) => v,
             Some(Start::Integer(v)) => v as f64,
             _ => 0.0,
+        }
+    }
+
+    /// The type element in the XML.
+    pub fn kind(&self) -> Kind {
+        match self.ty {
+            VarType::Integer if self.enumeration => Kind::Enumeration,
+            VarType::Real => Kind::Real,
+            VarType::Integer => Kind::Integer,
+            VarType::Boolean => Kind::Boolean,
+            VarType::String => Kind::String,
         }
     }
 

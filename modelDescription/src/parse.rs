@@ -27,7 +27,37 @@ pub struct Unknown {
     pub dependencies: Option<Vec<usize>>,
 }
 
-/// A parsed FMI 2.0 model description (the parts this project uses and checks).
+/// `DefaultExperiment`: each attribute as given, `None` where it is absent.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DefaultExperiment {
+    pub start_time: Option<f64>,
+    pub stop_time: Option<f64>,
+    pub tolerance: Option<f64>,
+    /// Co-Simulation: the preferred communication step.
+    pub step_size: Option<f64>,
+}
+
+/// One `TypeDefinitions/SimpleType`: the defaults its variables declare with
+/// `declaredType`, and an Enumeration's items.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimpleType {
+    pub name: String,
+    pub description: String,
+    pub kind: Kind,
+    pub quantity: Option<String>,
+    pub unit: Option<String>,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    /// An Enumeration's items, in document order (empty for the other kinds).
+    pub items: Vec<Item>,
+}
+
+/// A parsed FMI 2.0 model description: what this project's FMUs, its importer and its
+/// master use of the standard's schema.
+///
+/// [`ModelDescription::parse`] reads what FMI 2.0 allows (numbers as `xs:double`, so
+/// `INF` too; Enumerations; any declared type); [`ModelDescription::check`] adds the
+/// rules this project's own model descriptions keep.
 #[derive(Debug, Clone)]
 pub struct ModelDescription {
     pub fmi_version: String,
@@ -40,25 +70,27 @@ pub struct ModelDescription {
     pub can_get_and_set_fmu_state: bool,
     pub can_serialize_fmu_state: bool,
     pub log_categories: Vec<String>,
-    pub default_start: Option<f64>,
-    pub default_stop: Option<f64>,
-    pub default_step: Option<f64>,
+    pub default_experiment: DefaultExperiment,
+    /// The names of `UnitDefinitions/Unit`.
     pub units: Vec<String>,
+    pub type_definitions: Vec<SimpleType>,
     pub variables: Vec<ScalarVariable>,
     pub outputs: Vec<Unknown>,
     pub initial_unknowns: Vec<Unknown>,
 }
 
-fn parse_enum<T: Copy>(v: &str, what: &str, table: &[(&str, T)]) -> Result<T, ParseError> {
-    table.iter().find(|(n, _)| *n == v).map(|(_, t)| *t).ok_or_else(|| ParseError(format!("unknown {what} \"{v}\"")))
+fn parse_enum<T: Copy>(v: &str, attr: &str, table: &[(&str, T)]) -> Result<T, String> {
+    table
+        .iter()
+        .find(|(n, _)| *n == v)
+        .map(|(_, t)| *t)
+        .ok_or_else(|| format!("{attr}=\"{v}\" is not an FMI 2.0 {attr}"))
 }
 
+/// An `xs:double` attribute (`INF`, `-INF` and `NaN` included: [`ModelDescription::check`]
+/// is where this project's files must be finite).
 fn parse_f64(s: &str, what: &str) -> Result<f64, ParseError> {
-    let v: f64 = s.trim().parse().map_err(|_| ParseError(format!("{what}: \"{s}\" is not a number")))?;
-    if !v.is_finite() {
-        return err(format!("{what}: \"{s}\" is not finite"));
-    }
-    Ok(v)
+    s.trim().parse().map_err(|_| ParseError(format!("{what}: \"{s}\" is not a number")))
 }
 
 fn parse_indices(s: &str, what: &str) -> Result<Vec<usize>, ParseError> {
@@ -67,15 +99,40 @@ fn parse_indices(s: &str, what: &str) -> Result<Vec<usize>, ParseError> {
         .collect()
 }
 
+/// The root element `<fmiModelDescription>` of a model description.
+fn root<'a, 'i>(doc: &'a roxmltree::Document<'i>) -> Result<roxmltree::Node<'a, 'i>, ParseError> {
+    let root = doc.root_element();
+    if root.tag_name().name() != "fmiModelDescription" {
+        return err(format!(
+            "modelDescription.xml has the root element <{}>, not <fmiModelDescription>",
+            root.tag_name().name()
+        ));
+    }
+    Ok(root)
+}
+
+fn document(xml: &str) -> Result<roxmltree::Document<'_>, ParseError> {
+    roxmltree::Document::parse(xml)
+        .map_err(|e| ParseError(format!("malformed modelDescription.xml: not well-formed XML: {e}")))
+}
+
+/// The FMI version a model description declares, read before anything else, so that a
+/// reader of FMI 2.0 can name an FMU of another version as such (their schemas differ).
+pub fn fmi_version(xml: &str) -> Result<String, ParseError> {
+    let doc = document(xml)?;
+    let root = root(&doc)?;
+    root.attribute("fmiVersion")
+        .map(str::to_owned)
+        .ok_or_else(|| ParseError("modelDescription.xml has no fmiVersion attribute".into()))
+}
+
 impl ModelDescription {
     pub fn parse(xml: &str) -> Result<Self, ParseError> {
-        let doc = roxmltree::Document::parse(xml).map_err(|e| ParseError(format!("not well-formed XML: {e}")))?;
-        let root = doc.root_element();
-        if root.tag_name().name() != "fmiModelDescription" {
-            return err(format!("root element is <{}>, expected <fmiModelDescription>", root.tag_name().name()));
-        }
+        let doc = document(xml)?;
+        let root = root(&doc)?;
         let attr = |n: roxmltree::Node, a: &str| n.attribute(a).map(str::to_owned);
-        let fmi_version = attr(root, "fmiVersion").ok_or_else(|| ParseError("fmiVersion missing".into()))?;
+        let fmi_version = attr(root, "fmiVersion")
+            .ok_or_else(|| ParseError("modelDescription.xml has no fmiVersion attribute".into()))?;
         let model_name = attr(root, "modelName").ok_or_else(|| ParseError("modelName missing".into()))?;
         let guid = attr(root, "guid").ok_or_else(|| ParseError("guid missing".into()))?;
         let description = attr(root, "description").unwrap_or_default();
@@ -97,7 +154,13 @@ impl ModelDescription {
 
         let de = child("DefaultExperiment");
         let de_attr = |a: &str| -> Result<Option<f64>, ParseError> {
-            de.and_then(|d| d.attribute(a)).map(|s| parse_f64(s, a)).transpose()
+            de.and_then(|d| d.attribute(a)).map(|s| parse_f64(s, &format!("DefaultExperiment {a}"))).transpose()
+        };
+        let default_experiment = DefaultExperiment {
+            start_time: de_attr("startTime")?,
+            stop_time: de_attr("stopTime")?,
+            tolerance: de_attr("tolerance")?,
+            step_size: de_attr("stepSize")?,
         };
 
         let units = child("UnitDefinitions")
@@ -109,10 +172,16 @@ impl ModelDescription {
             })
             .unwrap_or_default();
 
+        let mut type_definitions = Vec::new();
+        for st in child("TypeDefinitions").iter().flat_map(|t| t.children()).filter(|c| c.has_tag_name("SimpleType")) {
+            type_definitions.push(parse_simple_type(st)?);
+        }
+
         let mut variables = Vec::new();
-        let mv = child("ModelVariables").ok_or_else(|| ParseError("ModelVariables missing".into()))?;
+        let mv =
+            child("ModelVariables").ok_or_else(|| ParseError("modelDescription.xml has no ModelVariables".into()))?;
         for sv in mv.children().filter(|c| c.has_tag_name("ScalarVariable")) {
-            variables.push(parse_variable(sv)?);
+            variables.push(parse_variable(sv, &type_definitions)?);
         }
 
         let mut outputs = Vec::new();
@@ -141,27 +210,68 @@ impl ModelDescription {
             can_get_and_set_fmu_state: flag(cs, "canGetAndSetFMUstate"),
             can_serialize_fmu_state: flag(cs, "canSerializeFMUstate"),
             log_categories,
-            default_start: de_attr("startTime")?,
-            default_stop: de_attr("stopTime")?,
-            default_step: de_attr("stepSize")?,
+            default_experiment,
             units,
+            type_definitions,
             variables,
             outputs,
             initial_unknowns,
         })
     }
 
+    /// The type definition a variable declares (`declaredType`), if it names one.
+    pub fn declared_type(&self, v: &ScalarVariable) -> Option<&SimpleType> {
+        let name = v.declared_type.as_deref()?;
+        self.type_definitions.iter().find(|t| t.name == name)
+    }
+
     /// Consistency checks beyond the XML schema: unique names and value references,
-    /// defined units, start values in range, and a ModelStructure that lists exactly
-    /// the outputs with dependencies on inputs only.
+    /// defined units and types, finite numbers, only Reals continuous, start values in
+    /// range, and a ModelStructure that lists exactly the outputs with dependencies on
+    /// inputs only.
     pub fn check(&self) -> Result<(), ParseError> {
         let mut problems = Vec::new();
         if self.fmi_version != "2.0" {
             problems.push(format!("fmiVersion is \"{}\", expected \"2.0\"", self.fmi_version));
         }
+        let de = &self.default_experiment;
+        for (a, x) in [
+            ("startTime", de.start_time),
+            ("stopTime", de.stop_time),
+            ("tolerance", de.tolerance),
+            ("stepSize", de.step_size),
+        ] {
+            if x.is_some_and(|x| !x.is_finite()) {
+                problems.push(format!("DefaultExperiment {a} is not finite"));
+            }
+        }
         let mut names = HashSet::new();
         let mut vrs = HashMap::new();
         for v in &self.variables {
+            if v.ty != VarType::Real && v.variability == Variability::Continuous {
+                problems.push(format!("variable '{}': only Real variables can be continuous", v.name));
+            }
+            let start = match v.start {
+                Some(Start::Real(x)) => Some(x),
+                _ => None,
+            };
+            for (a, x) in [("start", start), ("min", v.min), ("max", v.max)] {
+                if x.is_some_and(|x| !x.is_finite()) {
+                    problems.push(format!("variable '{}': {a} is not finite", v.name));
+                }
+            }
+            if let Some(d) = &v.declared_type {
+                match self.declared_type(v) {
+                    None => problems.push(format!("variable '{}': type {d} is not in TypeDefinitions", v.name)),
+                    Some(t) if t.kind != v.kind() => problems.push(format!(
+                        "variable '{}' is {} but its declared type {d} is {}",
+                        v.name,
+                        a(v.kind()),
+                        a(t.kind)
+                    )),
+                    Some(_) => {}
+                }
+            }
             if !names.insert(v.name.as_ref()) {
                 problems.push(format!("variable name \"{}\" is not unique", v.name));
             }
@@ -231,18 +341,66 @@ impl ModelDescription {
     }
 }
 
-fn parse_variable(sv: roxmltree::Node) -> Result<ScalarVariable, ParseError> {
-    let name = sv.attribute("name").ok_or_else(|| ParseError("ScalarVariable without name".into()))?;
-    let what = |a: &str| format!("variable \"{name}\": {a}");
+/// "a Real", "an Integer", for messages.
+fn a(kind: Kind) -> String {
+    let article = if matches!(kind, Kind::Integer | Kind::Enumeration) { "an" } else { "a" };
+    format!("{article} {}", kind.name())
+}
+
+/// The element of a `SimpleType` or `ScalarVariable` naming its type.
+fn kind_of(node: roxmltree::Node) -> Result<Kind, String> {
+    Ok(match node.tag_name().name() {
+        "Real" => Kind::Real,
+        "Integer" => Kind::Integer,
+        "Boolean" => Kind::Boolean,
+        "String" => Kind::String,
+        "Enumeration" => Kind::Enumeration,
+        t => return Err(format!("has the type <{t}>, not an FMI 2.0 type")),
+    })
+}
+
+fn parse_simple_type(st: roxmltree::Node) -> Result<SimpleType, ParseError> {
+    let name = st.attribute("name").ok_or_else(|| ParseError("a SimpleType has no name".into()))?;
+    let ty =
+        st.children().find(|c| c.is_element()).ok_or_else(|| ParseError(format!("type {name} has no type element")))?;
+    let kind = kind_of(ty).map_err(|why| ParseError(format!("type {name} {why}")))?;
+    let text = |a: &str| ty.attribute(a).map(str::to_owned);
+    let bound = |a: &str| ty.attribute(a).map(|s| parse_f64(s, &format!("type {name}: {a}"))).transpose();
+    let mut items = Vec::new();
+    if kind == Kind::Enumeration {
+        for it in ty.children().filter(|c| c.has_tag_name("Item")) {
+            let item = it.attribute("name").unwrap_or_default().to_string();
+            let value = it
+                .attribute("value")
+                .and_then(|v| v.trim().parse().ok())
+                .ok_or_else(|| ParseError(format!("type {name}: item {item} has no Integer value")))?;
+            items.push(Item { name: item, value, description: it.attribute("description").unwrap_or("").to_owned() });
+        }
+    }
+    Ok(SimpleType {
+        name: name.to_owned(),
+        description: st.attribute("description").unwrap_or("").to_owned(),
+        kind,
+        quantity: text("quantity"),
+        unit: text("unit"),
+        min: bound("min")?,
+        max: bound("max")?,
+        items,
+    })
+}
+
+fn parse_variable(sv: roxmltree::Node, types: &[SimpleType]) -> Result<ScalarVariable, ParseError> {
+    let name = sv.attribute("name").ok_or_else(|| ParseError("a ScalarVariable has no name".into()))?;
+    let what = |a: &str| format!("variable '{name}': {a}");
     let vr: u32 = sv
         .attribute("valueReference")
-        .ok_or_else(|| ParseError(what("valueReference missing")))?
+        .ok_or_else(|| ParseError(format!("variable '{name}' has no valueReference")))?
         .trim()
         .parse()
         .map_err(|_| ParseError(what("valueReference is not an unsigned integer")))?;
     let causality = parse_enum(
         sv.attribute("causality").unwrap_or("local"),
-        &what("causality"),
+        "causality",
         &[
             ("parameter", Causality::Parameter),
             ("calculatedParameter", Causality::CalculatedParameter),
@@ -251,10 +409,11 @@ fn parse_variable(sv: roxmltree::Node) -> Result<ScalarVariable, ParseError> {
             ("local", Causality::Local),
             ("independent", Causality::Independent),
         ],
-    )?;
+    )
+    .map_err(|why| ParseError(what(&why)))?;
     let variability = parse_enum(
         sv.attribute("variability").unwrap_or("continuous"),
-        &what("variability"),
+        "variability",
         &[
             ("constant", Variability::Constant),
             ("fixed", Variability::Fixed),
@@ -262,42 +421,37 @@ fn parse_variable(sv: roxmltree::Node) -> Result<ScalarVariable, ParseError> {
             ("discrete", Variability::Discrete),
             ("continuous", Variability::Continuous),
         ],
-    )?;
+    )
+    .map_err(|why| ParseError(what(&why)))?;
     let initial = match sv.attribute("initial") {
-        Some(i) => Some(parse_enum(
-            i,
-            &what("initial"),
-            &[("exact", Initial::Exact), ("approx", Initial::Approx), ("calculated", Initial::Calculated)],
-        )?),
+        Some(i) => Some(
+            parse_enum(
+                i,
+                "initial",
+                &[("exact", Initial::Exact), ("approx", Initial::Approx), ("calculated", Initial::Calculated)],
+            )
+            .map_err(|why| ParseError(what(&why)))?,
+        ),
         None => default_initial(causality, variability),
     };
-    let ty_node = sv.children().find(|c| c.is_element()).ok_or_else(|| ParseError(what("no type element")))?;
-    let ty = parse_enum(
-        ty_node.tag_name().name(),
-        &what("type"),
-        &[
-            ("Real", VarType::Real),
-            ("Integer", VarType::Integer),
-            ("Boolean", VarType::Boolean),
-            ("String", VarType::String),
-        ],
-    )?;
-    if ty != VarType::Real && variability == Variability::Continuous {
-        return err(what("only Real variables can be continuous"));
-    }
+    let ty_node = sv
+        .children()
+        .find(|c| c.is_element())
+        .ok_or_else(|| ParseError(format!("variable '{name}' has no type element")))?;
+    let kind = kind_of(ty_node).map_err(|why| ParseError(format!("variable '{name}' {why}")))?;
+    let declared_type = ty_node.attribute("declaredType");
+    let items = match (kind, declared_type) {
+        (Kind::Enumeration, Some(d)) => types.iter().find(|t| t.name == d).map(|t| &t.items[..]).unwrap_or_default(),
+        _ => &[],
+    };
     let start = match ty_node.attribute("start") {
         None => None,
-        Some(s) => Some(match ty {
-            VarType::Real => Start::Real(parse_f64(s, &what("start"))?),
-            VarType::Integer => {
-                Start::Integer(s.trim().parse().map_err(|_| ParseError(what("start is not an Integer")))?)
-            }
-            VarType::Boolean => Start::Boolean(match s.trim() {
-                "true" | "1" => true,
-                "false" | "0" => false,
-                _ => return err(what("start is not a Boolean")),
-            }),
-            VarType::String => Start::String(Cow::Owned(s.to_owned())),
+        Some(s) => Some(match parse_value(name, kind, declared_type, items, s) {
+            Ok(Value::Real(x)) => Start::Real(x),
+            Ok(Value::Integer(i)) => Start::Integer(i),
+            Ok(Value::Boolean(b)) => Start::Boolean(b),
+            Ok(Value::String(t)) => Start::String(Cow::Owned(t)),
+            Err(why) => return err(format!("the start value of {why}")),
         }),
     };
     let bound = |a: &str| ty_node.attribute(a).map(|s| parse_f64(s, &what(a))).transpose();
@@ -305,7 +459,9 @@ fn parse_variable(sv: roxmltree::Node) -> Result<ScalarVariable, ParseError> {
         name: Cow::Owned(name.to_owned()),
         value_reference: vr,
         description: Cow::Owned(sv.attribute("description").unwrap_or("").to_owned()),
-        ty,
+        ty: kind.var_type(),
+        enumeration: kind == Kind::Enumeration,
+        declared_type: declared_type.map(|d| Cow::Owned(d.to_owned())),
         causality,
         variability,
         initial,
@@ -362,8 +518,28 @@ pub fn codegen(xml: &str) -> Result<String, ParseError> {
         let _ = writeln!(s, "    pub const {}: {ty} = {value};", const_name(&v.name));
     }
     let _ = writeln!(s, "}}");
+    default_experiment(&mut s, &md.default_experiment);
     interface(&mut s, &md);
     Ok(s)
+}
+
+/// `DEFAULT_START`, `DEFAULT_STOP`, `DEFAULT_TOLERANCE` and `DEFAULT_STEP`: one `f64`
+/// constant per attribute the `DefaultExperiment` element has (none for an absent one).
+fn default_experiment(s: &mut String, de: &DefaultExperiment) {
+    let attrs = [
+        ("DEFAULT_START", "startTime", "the start time [s]", de.start_time),
+        ("DEFAULT_STOP", "stopTime", "the stop time [s]", de.stop_time),
+        ("DEFAULT_TOLERANCE", "tolerance", "the relative tolerance", de.tolerance),
+        ("DEFAULT_STEP", "stepSize", "the communication step [s]", de.step_size),
+    ];
+    for (name, attr, what, x) in attrs {
+        if let Some(x) = x {
+            let _ =
+                writeln!(s, "/// `DefaultExperiment/@{attr}`: {what} of the model description's default experiment.");
+            let _ = writeln!(s, "#[allow(dead_code)]");
+            let _ = writeln!(s, "pub const {name}: f64 = {x:?};");
+        }
+    }
 }
 
 /// The body of a build script: reads the model description at `xml` (relative to the
@@ -419,11 +595,16 @@ fn model_info(md: &ModelDescription, mi: &str) -> String {
         };
         let _ = writeln!(
             s,
-            "    ScalarVariable {{ name: {}, value_reference: {}, description: {}, ty: VarType::{:?}, causality: Causality::{:?}, variability: Variability::{:?}, initial: {}, start: {}, min: {}, max: {}, unit: {} }},",
+            "    ScalarVariable {{ name: {}, value_reference: {}, description: {}, ty: VarType::{:?}, enumeration: {}, declared_type: {}, causality: Causality::{:?}, variability: Variability::{:?}, initial: {}, start: {}, min: {}, max: {}, unit: {} }},",
             cow(&v.name),
             v.value_reference,
             cow(&v.description),
             v.ty,
+            v.enumeration,
+            match &v.declared_type {
+                Some(d) => format!("Some({})", cow(d)),
+                None => "None".into(),
+            },
             v.causality,
             v.variability,
             match v.initial {

@@ -1,15 +1,16 @@
 //! FMI 2.0 Co-Simulation import: any `.fmu`, not only ours.
 //!
-//! Built on the `fmi` crate (archive extraction, model-description schema, binary
-//! loading with libloading). Because an FMU is untrusted input, the archive is checked
-//! *before* anything is extracted, and the model description after parsing:
+//! The model description is read with `model-description`'s schema (the same reader
+//! the FMUs' build uses); the `fmi` crate extracts the archive and loads the binary
+//! (libloading). Because an FMU is untrusted input, the archive is checked *before*
+//! anything is extracted, and the model description after parsing:
 //! - no entry may escape the extraction folder (absolute paths, `..`), be a symlink,
 //!   or make the archive decompress to more than [`MAX_UNPACKED`] bytes;
 //! - `modelDescription.xml` is read for its `fmiVersion` first: an FMI 1.0 or 3.0 FMU
-//!   is named as such; then it must parse (unknown elements and types are refused by
-//!   the schema), have a Co-Simulation interface, unique variable names and no value
-//!   reference shared between variables that can be set (the variables themselves:
-//!   [`crate::variables`]);
+//!   is named as such; then it must parse (the `fmi` crate, which reads it too for its
+//!   loader, refuses unknown elements and types), have a Co-Simulation interface,
+//!   unique variable names and no value reference shared between variables that can
+//!   be set (the variables themselves: [`crate::variables`]);
 //! - the binary for this platform (`binaries/linux64/<modelIdentifier>.so`) must exist;
 //! - `fmi2Instantiate` must accept the GUID (an FMU built for another interface version
 //!   returns NULL; the message the FMU logged is reported).
@@ -111,16 +112,15 @@ impl Fmu {
         let import: Fmi2Import = fmi::import::new(File::open(path)?).map_err(|e| {
             Error::new(ErrorKind::ModelDescription(e.to_string())).context("malformed modelDescription.xml")
         })?;
-        let md = import.model_description();
+        let md = crate::variables::parse(&xml)?;
         if !md.fmi_version.starts_with("2.") {
             fail!(Version, "fmiVersion is '{}', this master imports FMI 2.0", md.fmi_version);
         }
-        let cs = md.co_simulation.as_ref().ok_or_else(|| {
+        let id = md.cs_model_identifier.clone().ok_or_else(|| {
             Error::new(ErrorKind::ModelDescription(
                 "the FMU has no Co-Simulation interface (Model Exchange is not supported)".into(),
             ))
         })?;
-        let id = cs.model_identifier.clone();
         if id.is_empty() || id.contains(['/', '\\']) || id.contains("..") {
             fail!(ModelDescription, "modelIdentifier '{id}' is not a valid file name");
         }
@@ -128,7 +128,7 @@ impl Fmu {
         if !import.archive_path().join(&lib).is_file() {
             fail!(Archive, "no binary for this platform: {} is missing", lib.display());
         }
-        let vars = crate::variables::read(&xml)?;
+        let vars = crate::variables::vars(&md);
         let mut by_name = HashMap::new();
         for (i, v) in vars.iter().enumerate() {
             if by_name.insert(v.name.clone(), i).is_some() {
@@ -136,14 +136,13 @@ impl Fmu {
             }
         }
         check_value_references(&vars)?;
-        let de = md.default_experiment.as_ref();
         Ok(Fmu {
             path: path.to_path_buf(),
-            model_name: md.model_name.clone(),
+            model_name: md.model_name,
             model_identifier: id,
-            guid: md.guid.clone(),
-            default_step: de.and_then(|d| d.step_size),
-            default_stop: de.and_then(|d| d.stop_time),
+            guid: md.guid,
+            default_step: md.default_experiment.step_size,
+            default_stop: md.default_experiment.stop_time,
             vars,
             by_name,
             import,

@@ -5,36 +5,14 @@
 //! `settable_in_initialization_mode`); and reading a value for a variable from text
 //! (`--set NAME=VALUE`), with a message that names the variable and the value.
 //!
-//! This reads `modelDescription.xml` itself (roxmltree) because the `fmi` crate's
-//! schema keeps neither String nor Enumeration start values, `declaredType` nor the
-//! type definitions.
-
-use std::collections::HashMap;
+//! The schema is `model-description`'s (the one reader of `modelDescription.xml` in
+//! this workspace, shared with the FMUs' build): a [`Var`] is its `ScalarVariable`
+//! with the items of its Enumeration type looked up, the start value as a [`Value`],
+//! and the rules of what a master may set when.
 
 use crate::error::{fail, Error, ErrorKind, Result};
-pub use model_description::{default_initial, Causality, Initial, Value, Variability};
-
-/// The base type of a variable.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Kind {
-    Real,
-    Integer,
-    Boolean,
-    String,
-    Enumeration,
-}
-
-impl Kind {
-    pub fn name(self) -> &'static str {
-        match self {
-            Kind::Real => "Real",
-            Kind::Integer => "Integer",
-            Kind::Boolean => "Boolean",
-            Kind::String => "String",
-            Kind::Enumeration => "Enumeration",
-        }
-    }
-}
+pub use model_description::{default_initial, Causality, Initial, Item, Kind, Value, Variability};
+use model_description::{ModelDescription, ScalarVariable, Start};
 
 /// Where a master is in the FMI 2.0 Co-Simulation call sequence when it sets a value.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,8 +37,8 @@ pub struct Var {
     pub initial: Option<Initial>,
     pub start: Option<Value>,
     pub declared_type: Option<String>,
-    /// An Enumeration's items (name, value), from its type definition.
-    pub items: Vec<(String, i32)>,
+    /// An Enumeration's items, from its type definition.
+    pub items: Vec<Item>,
     /// The `min` and `max` attributes of a Real, Integer or Enumeration.
     pub min: Option<f64>,
     pub max: Option<f64>,
@@ -131,76 +109,61 @@ impl Var {
     /// Booleans `true/false/1/0` in any case, an Enumeration's number or item name,
     /// any String. The error (an [`ErrorKind::Settable`]) names the variable and the value.
     pub fn parse(&self, text: &str) -> Result<Value> {
-        self.parse_text(text).map_err(|why| Error::new(ErrorKind::Settable(why)))
+        model_description::parse_value(&self.name, self.kind, self.declared_type.as_deref(), &self.items, text)
+            .map_err(|why| Error::new(ErrorKind::Settable(why)))
     }
 
-    fn parse_text(&self, text: &str) -> std::result::Result<Value, String> {
-        let n = &self.name;
-        let t = text.trim();
-        match self.kind {
-            Kind::Real => {
-                t.parse::<f64>().map(Value::Real).map_err(|_| format!("{n} is a Real; {text:?} is not a number"))
-            }
-            Kind::Integer => {
-                parse_integer(t).map(Value::Integer).map_err(|why| format!("{n} is an Integer; {text:?} {why}"))
-            }
-            Kind::Boolean => match t.to_ascii_lowercase().as_str() {
-                "true" | "1" => Ok(Value::Boolean(true)),
-                "false" | "0" => Ok(Value::Boolean(false)),
-                _ => Err(format!("{n} is a Boolean; {text:?} is not one of true, false, 1, 0")),
-            },
-            Kind::String => Ok(Value::String(text.to_string())),
-            Kind::Enumeration => {
-                if let Some((_, v)) = self.items.iter().find(|(name, _)| name == t) {
-                    return Ok(Value::Integer(*v));
-                }
-                let items: Vec<String> = self.items.iter().map(|(name, v)| format!("{name} = {v}")).collect();
-                let of = self.declared_type.as_deref().map(|d| format!(" of type {d}")).unwrap_or_default();
-                match parse_integer(t) {
-                    Ok(v) if self.items.is_empty() || self.items.iter().any(|(_, x)| *x == v) => Ok(Value::Integer(v)),
-                    _ => Err(format!(
-                        "{n} is an Enumeration{of}; {text:?} is not one of its items ({})",
-                        items.join(", ")
-                    )),
-                }
-            }
+    /// The importer's view of the variable `v` of `md`.
+    pub fn from_schema(md: &ModelDescription, v: &ScalarVariable) -> Var {
+        let kind = v.kind();
+        let items = match md.declared_type(v) {
+            Some(t) if kind == Kind::Enumeration => t.items.clone(),
+            _ => vec![],
+        };
+        Var {
+            name: v.name.to_string(),
+            vr: v.value_reference,
+            kind,
+            causality: v.causality,
+            variability: v.variability,
+            initial: v.initial,
+            start: v.start.as_ref().map(|s| match s {
+                Start::Real(x) => Value::Real(*x),
+                Start::Integer(i) => Value::Integer(*i),
+                Start::Boolean(b) => Value::Boolean(*b),
+                Start::String(t) => Value::String(t.to_string()),
+            }),
+            declared_type: v.declared_type.as_deref().map(str::to_string),
+            items,
+            min: v.min,
+            max: v.max,
         }
     }
 }
 
-fn parse_integer(t: &str) -> Result<i32, &'static str> {
-    if let Ok(i) = t.parse::<i32>() {
-        return Ok(i);
-    }
-    let digits = t.strip_prefix(['-', '+']).unwrap_or(t);
-    if !digits.is_empty() && digits.chars().all(|c| c.is_ascii_digit()) {
-        return Err("is outside the Integer range (32 bits)");
-    }
-    match t.parse::<f64>() {
-        // 2.0 or 1e3 name an integer; 2.5 does not.
-        Ok(x) if x.fract() == 0.0 && x.abs() <= i32::MAX as f64 => Ok(x as i32),
-        Ok(x) if x.fract() == 0.0 => Err("is outside the Integer range (32 bits)"),
-        _ => Err("is not an integer"),
-    }
+fn schema_error(e: model_description::ParseError) -> Error {
+    Error::new(ErrorKind::ModelDescription(e.0))
 }
 
 /// The FMI version a model description declares, read before anything else so that
 /// an FMU of another FMI version is named as such.
 pub fn fmi_version(xml: &str) -> Result<String> {
-    let doc = roxmltree::Document::parse(xml).map_err(|e| {
-        Error::new(ErrorKind::ModelDescription(format!("malformed modelDescription.xml: not well-formed XML: {e}")))
-    })?;
-    let root = doc.root_element();
-    if root.tag_name().name() != "fmiModelDescription" {
-        fail!(
-            ModelDescription,
-            "modelDescription.xml has the root element <{}>, not <fmiModelDescription>",
-            root.tag_name().name()
-        );
-    }
-    root.attribute("fmiVersion").map(str::to_string).ok_or_else(|| {
-        Error::new(ErrorKind::ModelDescription("modelDescription.xml has no fmiVersion attribute".into()))
-    })
+    model_description::fmi_version(xml).map_err(schema_error)
+}
+
+/// The FMI 2.0 model description `xml`.
+pub fn parse(xml: &str) -> Result<ModelDescription> {
+    ModelDescription::parse(xml).map_err(schema_error)
+}
+
+/// The variables of a model description, in document order.
+pub fn vars(md: &ModelDescription) -> Vec<Var> {
+    md.variables.iter().map(|v| Var::from_schema(md, v)).collect()
+}
+
+/// The variables of the FMI 2.0 model description `xml`, in document order.
+pub fn read(xml: &str) -> Result<Vec<Var>> {
+    parse(xml).map(|md| vars(&md))
 }
 
 /// The refusal of a model description that is not FMI 2.0, naming what it is.
@@ -212,133 +175,6 @@ pub fn check_version(version: &str) -> Result<()> {
         _ => "an FMU of an unknown FMI version",
     };
     fail!(Version, "this is {what} (fmiVersion=\"{version}\"); this master imports FMI 2.0 Co-Simulation FMUs only")
-}
-
-fn attr_enum<T: Copy>(node: roxmltree::Node, attr: &str, default: Option<T>, table: &[(&str, T)]) -> Result<Option<T>> {
-    match node.attribute(attr) {
-        None => Ok(default),
-        Some(v) => {
-            table.iter().find(|(n, _)| *n == v).map(|(_, t)| Some(*t)).ok_or_else(|| {
-                Error::new(ErrorKind::ModelDescription(format!("{attr}=\"{v}\" is not an FMI 2.0 {attr}")))
-            })
-        }
-    }
-}
-
-/// The variables of an FMI 2.0 model description, in document order.
-pub fn read(xml: &str) -> Result<Vec<Var>> {
-    let doc = roxmltree::Document::parse(xml).map_err(|e| {
-        Error::new(ErrorKind::ModelDescription(format!("malformed modelDescription.xml: not well-formed XML: {e}")))
-    })?;
-    let root = doc.root_element();
-    let child = |name: &str| root.children().find(|c| c.is_element() && c.tag_name().name() == name);
-    // Enumeration types: name → items.
-    let mut types: HashMap<&str, Vec<(String, i32)>> = HashMap::new();
-    for st in child("TypeDefinitions").iter().flat_map(|t| t.children()).filter(|c| c.has_tag_name("SimpleType")) {
-        let Some(name) = st.attribute("name") else { continue };
-        if let Some(e) = st.children().find(|c| c.has_tag_name("Enumeration")) {
-            let mut items = Vec::new();
-            for it in e.children().filter(|c| c.has_tag_name("Item")) {
-                let item = it.attribute("name").unwrap_or_default().to_string();
-                let value = it.attribute("value").and_then(|v| v.trim().parse().ok()).ok_or_else(|| {
-                    Error::new(ErrorKind::ModelDescription(format!("type {name}: item {item} has no Integer value")))
-                })?;
-                items.push((item, value));
-            }
-            types.insert(name, items);
-        }
-    }
-    let mv = child("ModelVariables")
-        .ok_or_else(|| Error::new(ErrorKind::ModelDescription("modelDescription.xml has no ModelVariables".into())))?;
-    let mut vars = Vec::new();
-    for sv in mv.children().filter(|c| c.has_tag_name("ScalarVariable")) {
-        let name = sv
-            .attribute("name")
-            .ok_or_else(|| Error::new(ErrorKind::ModelDescription("a ScalarVariable has no name".into())))?
-            .to_string();
-        let ctx = |e: Error| e.context(format!("variable '{name}'"));
-        let vr = sv.attribute("valueReference").and_then(|v| v.trim().parse().ok()).ok_or_else(|| {
-            Error::new(ErrorKind::ModelDescription(format!("variable '{name}' has no valueReference")))
-        })?;
-        use Causality as C;
-        use Variability as V;
-        let causality = attr_enum(
-            sv,
-            "causality",
-            Some(C::Local),
-            &[
-                ("parameter", C::Parameter),
-                ("calculatedParameter", C::CalculatedParameter),
-                ("input", C::Input),
-                ("output", C::Output),
-                ("local", C::Local),
-                ("independent", C::Independent),
-            ],
-        )
-        .map_err(ctx)?
-        .unwrap_or(C::Local);
-        let variability = attr_enum(
-            sv,
-            "variability",
-            Some(V::Continuous),
-            &[
-                ("constant", V::Constant),
-                ("fixed", V::Fixed),
-                ("tunable", V::Tunable),
-                ("discrete", V::Discrete),
-                ("continuous", V::Continuous),
-            ],
-        )
-        .map_err(ctx)?
-        .unwrap_or(V::Continuous);
-        let initial = attr_enum(
-            sv,
-            "initial",
-            default_initial(causality, variability),
-            &[("exact", Initial::Exact), ("approx", Initial::Approx), ("calculated", Initial::Calculated)],
-        )
-        .map_err(ctx)?;
-        let ty = sv
-            .children()
-            .find(|c| c.is_element())
-            .ok_or_else(|| Error::new(ErrorKind::ModelDescription(format!("variable '{name}' has no type element"))))?;
-        let kind = match ty.tag_name().name() {
-            "Real" => Kind::Real,
-            "Integer" => Kind::Integer,
-            "Boolean" => Kind::Boolean,
-            "String" => Kind::String,
-            "Enumeration" => Kind::Enumeration,
-            t => fail!(ModelDescription, "variable '{name}' has the type <{t}>, not an FMI 2.0 type"),
-        };
-        let declared_type = ty.attribute("declaredType").map(str::to_string);
-        let items = match (kind, &declared_type) {
-            (Kind::Enumeration, Some(d)) => types.get(d.as_str()).cloned().unwrap_or_default(),
-            _ => vec![],
-        };
-        let bound = |a: &str| ty.attribute(a).and_then(|x| x.trim().parse::<f64>().ok());
-        let (min, max) = (bound("min"), bound("max"));
-        let mut var = Var {
-            name: name.clone(),
-            vr,
-            kind,
-            causality,
-            variability,
-            initial,
-            start: None,
-            declared_type,
-            items,
-            min,
-            max,
-        };
-        if let Some(s) = ty.attribute("start") {
-            var.start = Some(
-                var.parse(s)
-                    .map_err(|why| Error::new(ErrorKind::ModelDescription(format!("the start value of {why}"))))?,
-            );
-        }
-        vars.push(var);
-    }
-    Ok(vars)
 }
 
 #[cfg(test)]
