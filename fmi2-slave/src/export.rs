@@ -29,7 +29,7 @@
 
 use crate::instance::{Instance, Outcome, Status};
 use crate::sys::*;
-use crate::{Logger, Model, Value};
+use crate::{Error, Logger, Model, Value};
 use model_description::VarType;
 use std::cell::UnsafeCell;
 use std::ffi::{CStr, CString};
@@ -140,7 +140,7 @@ pub unsafe fn with<M: Model>(c: fmi2Component, func: &str, f: impl FnOnce(&mut I
     let s = match r {
         Ok(Ok(Status::Ok)) => fmi2Status_fmi2OK,
         Ok(Ok(s)) => status(s),
-        Ok(Err(msg)) => failed(inst, &msg),
+        Ok(Err(e)) => failed(inst, &e),
         Err(panic) => panicked(inst, func, panic),
     };
     busy.store(false, Ordering::Relaxed);
@@ -149,8 +149,8 @@ pub unsafe fn with<M: Model>(c: fmi2Component, func: &str, f: impl FnOnce(&mut I
 
 #[cold]
 #[inline(never)]
-fn failed<M: Model>(inst: &Instance<M>, msg: &str) -> fmi2Status {
-    inst.logger.error(msg);
+fn failed<M: Model>(inst: &Instance<M>, e: &Error) -> fmi2Status {
+    inst.logger.error(&e.to_string());
     fmi2Status_fmi2Error
 }
 
@@ -295,10 +295,10 @@ pub unsafe fn set_debug_logging<M: Model>(
     unsafe {
         with::<M>(c, "fmi2SetDebugLogging", |inst| {
             if inst.state() == crate::FmiState::Fatal {
-                return Err("fmi2SetDebugLogging is not allowed in state Fatal".into());
+                return Err(Error::Fatal { func: "fmi2SetDebugLogging" });
             }
             if n > 0 && cats.is_null() {
-                return Err("fmi2SetDebugLogging: nCategories > 0 but categories is NULL".into());
+                return Err(Error::Argument("fmi2SetDebugLogging: nCategories > 0 but categories is NULL".into()));
             }
             let mut chosen = Vec::new();
             for k in 0..n {
@@ -308,10 +308,10 @@ pub unsafe fn set_debug_logging<M: Model>(
                 match crate::logger::Category::from_name(name) {
                     Some(cat) => chosen.push(cat),
                     None => {
-                        return Err(format!(
+                        return Err(Error::Argument(format!(
                             "fmi2SetDebugLogging: unknown log category \"{name}\" (categories: {})",
                             M::info().log_categories.join(", ")
-                        ))
+                        )))
                     }
                 }
             }
@@ -376,15 +376,21 @@ simple!(reset, "fmi2Reset", reset);
 /// # Safety
 /// `vr` is NULL or valid for reading `n` value references for `'a`.
 #[inline(always)]
-unsafe fn vr_slice<'a>(vr: *const fmi2ValueReference, n: usize, func: &str) -> Result<&'a [u32], String> {
+unsafe fn vr_slice<'a>(vr: *const fmi2ValueReference, n: usize, func: &str) -> Result<&'a [u32], Error> {
     if n == 0 {
         return Ok(&[]);
     }
     if vr.is_null() {
-        return Err(format!("{func}: vr is NULL with nvr = {n}"));
+        return Err(null_values(func, "vr", n));
     }
     // SAFETY: non-NULL, so valid for `n` elements by the contract.
     Ok(unsafe { std::slice::from_raw_parts(vr, n) })
+}
+
+/// `{func}: {what} is NULL with nvr = {n}`.
+#[cold]
+fn null_values(func: &str, what: &str, n: usize) -> Error {
+    Error::Argument(format!("{func}: {what} is NULL with nvr = {n}"))
 }
 
 /// `fmi2GetReal`, `fmi2GetInteger`, `fmi2GetBoolean`: values of type `ty`, each
@@ -409,7 +415,7 @@ pub unsafe fn get<M: Model, T: Copy>(
             // SAFETY: `vr` is NULL or valid for `n` elements.
             let vrs = vr_slice(vr, n, func)?;
             if n > 0 && out.is_null() {
-                return Err(format!("{func}: value is NULL with nvr = {n}"));
+                return Err(null_values(func, "value", n));
             }
             call_log(inst, || format!("{func}(vr={vrs:?})"));
             // SAFETY: `out` is non-NULL (or `n` is 0 and this is never called) and valid
@@ -432,7 +438,7 @@ pub unsafe fn set<M: Model, T: Copy>(
     vr: *const fmi2ValueReference,
     n: usize,
     input: *const T,
-    conv: fn(T) -> Result<Value, String>,
+    conv: fn(T) -> Result<Value, &'static str>,
 ) -> fmi2Status {
     // SAFETY: the caller's contract for `c`; `vr` and `input` are NULL or valid for
     // `n` reads, and are read only after the NULL checks, at indices `< n`.
@@ -440,11 +446,11 @@ pub unsafe fn set<M: Model, T: Copy>(
         with::<M>(c, func, |inst| {
             let vrs = vr_slice(vr, n, func)?;
             if n > 0 && input.is_null() {
-                return Err(format!("{func}: value is NULL with nvr = {n}"));
+                return Err(null_values(func, "value", n));
             }
             if n == 1 {
                 // The commonest call: one value.
-                let one = [conv(*input).map_err(|e| format!("{func}: {e}"))?];
+                let one = [conv(*input).map_err(|e| Error::Argument(format!("{func}: {e}")))?];
                 call_log(inst, || format!("{func}(vr={vrs:?}, value={one:?})"));
                 return inst.set(func, ty, vrs, &one);
             }
@@ -458,7 +464,7 @@ pub unsafe fn set<M: Model, T: Copy>(
                 &mut large
             };
             for (k, slot) in values.iter_mut().enumerate() {
-                *slot = conv(*input.add(k)).map_err(|e| format!("{func}: {e}"))?;
+                *slot = conv(*input.add(k)).map_err(|e| Error::Argument(format!("{func}: {e}")))?;
             }
             call_log(inst, || format!("{func}(vr={vrs:?}, value={values:?})"));
             inst.set(func, ty, vrs, values)
@@ -485,7 +491,7 @@ pub unsafe fn set_real<M: Model>(
         with::<M>(c, F, |inst| {
             let vrs = vr_slice(vr, n, F)?;
             if n > 0 && input.is_null() {
-                return Err(format!("{F}: value is NULL with nvr = {n}"));
+                return Err(null_values(F, "value", n));
             }
             let xs: &[f64] = if n == 0 { &[] } else { std::slice::from_raw_parts(input, n) };
             call_log(inst, || format!("{F}(vr={vrs:?}, value={xs:?})"));
@@ -511,23 +517,23 @@ pub fn int_of(v: &Value) -> i32 {
 pub fn bool_of(v: &Value) -> fmi2Boolean {
     matches!(v, Value::Boolean(true)) as fmi2Boolean
 }
-pub fn int_in(x: i32) -> Result<Value, String> {
+pub fn int_in(x: i32) -> Result<Value, &'static str> {
     Ok(Value::Integer(x))
 }
-pub fn bool_in(x: fmi2Boolean) -> Result<Value, String> {
+pub fn bool_in(x: fmi2Boolean) -> Result<Value, &'static str> {
     Ok(Value::Boolean(x != 0))
 }
 /// # Safety
 /// `x` is NULL or points to a NUL-terminated string (the `fmi2SetString` contract).
-pub unsafe fn string_in(x: fmi2String) -> Result<Value, String> {
+pub unsafe fn string_in(x: fmi2String) -> Result<Value, &'static str> {
     if x.is_null() {
-        return Err("a String value is NULL".into());
+        return Err("a String value is NULL");
     }
     // SAFETY: non-NULL, so NUL-terminated by the contract.
     unsafe { CStr::from_ptr(x) }
         .to_str()
         .map(|s| Value::String(s.to_owned()))
-        .map_err(|_| "a String value is not UTF-8".into())
+        .map_err(|_| "a String value is not UTF-8")
 }
 
 /// `fmi2GetString`: the strings stay valid until the next call on the instance.
@@ -548,7 +554,7 @@ pub unsafe fn get_string<M: Model>(
         with::<M>(c, F, |inst| {
             let vrs = vr_slice(vr, n, F)?;
             if n > 0 && out.is_null() {
-                return Err(format!("{F}: value is NULL with nvr = {n}"));
+                return Err(null_values(F, "value", n));
             }
             let mut texts = Vec::with_capacity(n);
             let r = inst.get(F, VarType::String, vrs, &mut |_, v| {
@@ -588,10 +594,10 @@ pub unsafe fn cancel_step<M: Model>(c: fmi2Component) -> fmi2Status {
     // SAFETY: the caller's contract for `c`.
     unsafe {
         with::<M>(c, "fmi2CancelStep", |inst| {
-            Err(format!(
+            Err(Error::Unsupported(format!(
                 "fmi2CancelStep is only allowed while an asynchronous step is in progress; this FMU computes fmi2DoStep synchronously (state {})",
                 inst.state()
-            ))
+            )))
         })
     }
 }
@@ -607,7 +613,7 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value
         with::<M>(c, "fmi2GetStatus", |inst| {
             inst_status_state(inst, "fmi2GetStatus")?;
             if value.is_null() {
-                return Err("fmi2GetStatus: value is NULL".into());
+                return Err(Error::Argument("fmi2GetStatus: value is NULL".into()));
             }
             inst.logger.warning(&format!(
                 "fmi2GetStatus: status kind {kind} is not available: fmi2DoStep never returns fmi2Pending"
@@ -617,7 +623,7 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value
     }
 }
 
-fn inst_status_state<M: Model>(inst: &Instance<M>, func: &str) -> Result<(), String> {
+fn inst_status_state<M: Model>(inst: &Instance<M>, func: &'static str) -> Result<(), Error> {
     inst.check_state(crate::instance::allowed::STATUS, func)
 }
 
@@ -632,7 +638,7 @@ pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, 
         with::<M>(c, "fmi2GetRealStatus", |inst| {
             inst_status_state(inst, "fmi2GetRealStatus")?;
             if value.is_null() {
-                return Err("fmi2GetRealStatus: value is NULL".into());
+                return Err(Error::Argument("fmi2GetRealStatus: value is NULL".into()));
             }
             if kind == fmi2StatusKind_fmi2LastSuccessfulTime {
                 *value = inst.time();
@@ -656,7 +662,7 @@ pub unsafe fn get_integer_status<M: Model>(c: fmi2Component, kind: fmi2StatusKin
         with::<M>(c, "fmi2GetIntegerStatus", |inst| {
             inst_status_state(inst, "fmi2GetIntegerStatus")?;
             if value.is_null() {
-                return Err("fmi2GetIntegerStatus: value is NULL".into());
+                return Err(Error::Argument("fmi2GetIntegerStatus: value is NULL".into()));
             }
             inst.logger.warning(&format!("fmi2GetIntegerStatus: status kind {kind} has no Integer value"));
             Ok(Status::Discard)
@@ -679,7 +685,7 @@ pub unsafe fn get_boolean_status<M: Model>(
         with::<M>(c, "fmi2GetBooleanStatus", |inst| {
             inst_status_state(inst, "fmi2GetBooleanStatus")?;
             if value.is_null() {
-                return Err("fmi2GetBooleanStatus: value is NULL".into());
+                return Err(Error::Argument("fmi2GetBooleanStatus: value is NULL".into()));
             }
             if kind == fmi2StatusKind_fmi2Terminated {
                 // The model never asks to end the simulation.
@@ -708,7 +714,7 @@ pub unsafe fn get_string_status<M: Model>(
         with::<M>(c, "fmi2GetStringStatus", |inst| {
             inst_status_state(inst, "fmi2GetStringStatus")?;
             if value.is_null() {
-                return Err("fmi2GetStringStatus: value is NULL".into());
+                return Err(Error::Argument("fmi2GetStringStatus: value is NULL".into()));
             }
             inst.logger.warning(&format!(
                 "fmi2GetStringStatus: status kind {kind} is not available: fmi2DoStep never returns fmi2Pending"
@@ -728,7 +734,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
     unsafe {
         with::<M>(c, "fmi2GetFMUstate", |inst| {
             if state.is_null() {
-                return Err("fmi2GetFMUstate: FMUstate is NULL".into());
+                return Err(Error::Argument("fmi2GetFMUstate: FMUstate is NULL".into()));
             }
             call_log(inst, || "fmi2GetFMUstate()".into());
             *state = inst.get_fmu_state(*state)?;
@@ -762,7 +768,7 @@ pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstat
     unsafe {
         with::<M>(c, "fmi2FreeFMUstate", |inst| {
             if state.is_null() {
-                return Err("fmi2FreeFMUstate: FMUstate is NULL".into());
+                return Err(Error::Argument("fmi2FreeFMUstate: FMUstate is NULL".into()));
             }
             call_log(inst, || "fmi2FreeFMUstate()".into());
             let r = inst.free_fmu_state(*state)?;
@@ -787,7 +793,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     unsafe {
         with::<M>(c, F, |inst| {
             if size.is_null() {
-                return Err(format!("{F}: size is NULL"));
+                return Err(Error::Argument(format!("{F}: size is NULL")));
             }
             *size = inst.serialize_fmu_state(state, F)?.len();
             Ok(Status::Ok)
@@ -812,13 +818,13 @@ pub unsafe fn serialize_fmu_state<M: Model>(
         with::<M>(c, F, |inst| {
             let bytes = inst.serialize_fmu_state(state, F)?;
             if buf.is_null() {
-                return Err(format!("{F}: serializedState is NULL"));
+                return Err(Error::Argument(format!("{F}: serializedState is NULL")));
             }
             if size < bytes.len() {
-                return Err(format!(
+                return Err(Error::Argument(format!(
                     "{F}: the buffer has {size} bytes, the state needs {} (ask fmi2SerializedFMUstateSize)",
                     bytes.len()
-                ));
+                )));
             }
             std::ptr::copy_nonoverlapping(bytes.as_ptr(), buf as *mut u8, bytes.len());
             Ok(Status::Ok)
@@ -842,10 +848,10 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
     unsafe {
         with::<M>(c, F, |inst| {
             if state.is_null() {
-                return Err(format!("{F}: FMUstate is NULL"));
+                return Err(Error::Argument(format!("{F}: FMUstate is NULL")));
             }
             if buf.is_null() && size > 0 {
-                return Err(format!("{F}: serializedState is NULL"));
+                return Err(Error::Argument(format!("{F}: serializedState is NULL")));
             }
             let data: &[u8] = if size == 0 { &[] } else { std::slice::from_raw_parts(buf as *const u8, size) };
             call_log(inst, || format!("{F}(size={size})"));
@@ -865,7 +871,7 @@ pub unsafe fn unsupported<M: Model>(c: fmi2Component, func: &'static str, why: &
     unsafe {
         with::<M>(c, func, |inst| {
             inst.check_state(crate::instance::allowed::DERIVATIVES, func)?;
-            Err(format!("{func}: not supported by {}: {why}", M::info().model_identifier))
+            Err(Error::Unsupported(format!("{func}: not supported by {}: {why}", M::info().model_identifier)))
         })
     }
 }

@@ -1,7 +1,7 @@
 //! One FMU instance: the FMI 2.0 Co-Simulation state machine around a [`Model`].
 
 use crate::serial::{self, Reader, Writer};
-use crate::{Logger, Model, Store, Value};
+use crate::{Error, Logger, Model, Store, Value};
 use model_description::{Causality, Initial, ModelInfo, ScalarVariable, VarType, Variability};
 use std::fmt;
 
@@ -57,7 +57,7 @@ pub enum Status {
     Fatal,
 }
 
-pub type Outcome = Result<Status, String>;
+pub type Outcome = Result<Status, Error>;
 
 use FmiState as S;
 
@@ -85,6 +85,19 @@ impl States {
     /// The member states, in the order of [`FmiState`].
     pub fn iter(self) -> impl Iterator<Item = FmiState> {
         (0..8u8).filter(move |b| self.0 & (1 << b) != 0).filter_map(FmiState::from_code)
+    }
+}
+
+/// The member states, `", "`-separated.
+impl fmt::Display for States {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (k, s) in self.iter().enumerate() {
+            if k > 0 {
+                f.write_str(", ")?;
+            }
+            write!(f, "{s}")?;
+        }
+        Ok(())
     }
 }
 
@@ -153,7 +166,7 @@ pub struct Instance<M: Model> {
 }
 
 #[inline(always)]
-fn state_ok(state: FmiState, allowed: States, func: &str) -> Result<(), String> {
+fn state_ok(state: FmiState, allowed: States, func: &'static str) -> Result<(), Error> {
     if allowed.contains(state) {
         Ok(())
     } else {
@@ -163,19 +176,18 @@ fn state_ok(state: FmiState, allowed: States, func: &str) -> Result<(), String> 
 
 #[cold]
 #[inline(never)]
-fn state_error(state: FmiState, allowed: States, func: &str) -> String {
-    let names: Vec<String> = allowed.iter().map(|s| s.to_string()).collect();
-    format!("{func} is not allowed in state {state} (allowed in: {})", names.join(", "))
+fn state_error(state: FmiState, allowed: States, func: &'static str) -> Error {
+    Error::State { func, state, allowed }
 }
 
 /// Why a getter refused `vr`.
 #[cold]
 #[inline(never)]
-fn get_error(info: &ModelInfo, func: &str, vr: u32) -> String {
-    match info.index_of(vr).map(|i| &info.variables[i]) {
+fn get_error(info: &ModelInfo, func: &str, vr: u32) -> Error {
+    Error::Variable(match info.index_of(vr).map(|i| &info.variables[i]) {
         None => format!("{func}: value reference {vr} is not a variable of {}", info.model_name),
         Some(v) => format!("{func}: value reference {vr} is \"{}\", a {} variable", v.name, type_name(v.ty)),
-    }
+    })
 }
 
 /// Whether `v` may be set in `state` (FMI 2.0, conditions (1)–(3) of the state table).
@@ -218,33 +230,34 @@ fn in_range(v: &ScalarVariable, x: &Value) -> bool {
     !v.min.is_some_and(|min| num < min) && !v.max.is_some_and(|max| num > max)
 }
 
-/// Range and finiteness of a value against its variable's declaration.
-fn check_range(v: &ScalarVariable, x: &Value) -> Result<(), String> {
+/// Why `x` is outside its variable's declaration (not finite, below min, above max),
+/// if it is.
+fn range_problem(v: &ScalarVariable, x: &Value) -> Option<String> {
     let num = match x {
         Value::Real(r) => {
             if !r.is_finite() {
-                return Err(format!("\"{}\" = {r} is not a finite number", v.name));
+                return Some(format!("\"{}\" = {r} is not a finite number", v.name));
             }
             *r
         }
         Value::Integer(i) => *i as f64,
-        _ => return Ok(()),
+        _ => return None,
     };
     // The unit text is made on the error paths only (no allocation per call).
     let unit = || v.unit.as_deref().map(|u| format!(" {u}")).unwrap_or_default();
     if let Some(min) = v.min {
         if num < min {
             let unit = unit();
-            return Err(format!("\"{}\" = {num}{unit} is below its minimum {min}{unit}", v.name));
+            return Some(format!("\"{}\" = {num}{unit} is below its minimum {min}{unit}", v.name));
         }
     }
     if let Some(max) = v.max {
         if num > max {
             let unit = unit();
-            return Err(format!("\"{}\" = {num}{unit} is above its maximum {max}{unit}", v.name));
+            return Some(format!("\"{}\" = {num}{unit} is above its maximum {max}{unit}", v.name));
         }
     }
-    Ok(())
+    None
 }
 
 impl<M: Model> Instance<M> {
@@ -275,11 +288,12 @@ impl<M: Model> Instance<M> {
     }
 
     #[inline(always)]
-    pub(crate) fn check_state(&self, allowed: States, func: &str) -> Result<(), String> {
+    pub(crate) fn check_state(&self, allowed: States, func: &'static str) -> Result<(), Error> {
         state_ok(self.core.state, allowed, func)
     }
 
     /// Builds the model if parameters changed, then recomputes outputs if inputs did.
+    /// The error is the model's message.
     fn ensure_outputs(&mut self) -> Result<(), String> {
         let c = &mut self.core;
         if c.model.is_none() || c.model_stale {
@@ -318,18 +332,18 @@ impl<M: Model> Instance<M> {
     pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Outcome {
         self.check_state(allowed::SETUP, "fmi2SetupExperiment")?;
         if !start.is_finite() {
-            return Err(format!("fmi2SetupExperiment: startTime = {start} is not finite"));
+            return Err(Error::Argument(format!("fmi2SetupExperiment: startTime = {start} is not finite")));
         }
         if let Some(stop) = stop {
             if !stop.is_finite() || stop < start {
-                return Err(format!(
+                return Err(Error::Argument(format!(
                     "fmi2SetupExperiment: stopTime = {stop} is not a finite time after startTime = {start}"
-                ));
+                )));
             }
         }
         if let Some(t) = tolerance {
             if !(t.is_finite() && t > 0.0) {
-                return Err(format!("fmi2SetupExperiment: tolerance = {t} must be a positive number"));
+                return Err(Error::Argument(format!("fmi2SetupExperiment: tolerance = {t} must be a positive number")));
             }
             // The model is integrated exactly; the tolerance has nothing to tune.
         }
@@ -347,7 +361,8 @@ impl<M: Model> Instance<M> {
 
     pub fn exit_initialization_mode(&mut self) -> Outcome {
         self.check_state(allowed::EXIT_INIT, "fmi2ExitInitializationMode")?;
-        self.ensure_outputs().map_err(|e| format!("fmi2ExitInitializationMode: initialisation failed: {e}"))?;
+        self.ensure_outputs()
+            .map_err(|e| Error::Model(format!("fmi2ExitInitializationMode: initialisation failed: {e}")))?;
         self.core.state = S::StepComplete;
         Ok(Status::Ok)
     }
@@ -369,7 +384,7 @@ impl<M: Model> Instance<M> {
     /// is a tunable parameter changed between steps. The checks run without building
     /// any message; a refused value gets its message from [`Instance::set_error`].
     #[inline(always)]
-    fn check_set(&self, func: &str, ty: VarType, vr: u32, x: &Value) -> Result<(usize, bool), String> {
+    fn check_set(&self, func: &str, ty: VarType, vr: u32, x: &Value) -> Result<(usize, bool), Error> {
         let info = M::info();
         let state = self.core.state;
         if let Some(i) = info.index_of(vr) {
@@ -382,7 +397,7 @@ impl<M: Model> Instance<M> {
                 return Ok((i, state == S::StepComplete && v.causality == Causality::Parameter));
             }
         }
-        Err(self.set_error(func, ty, vr, x))
+        Err(Error::Variable(self.set_error(func, ty, vr, x)))
     }
 
     /// Why [`Instance::check_set`] refused `x` for `vr`.
@@ -405,7 +420,7 @@ impl<M: Model> Instance<M> {
             };
             return format!("{func}: \"{}\" ({var}) cannot be set in state {state}", v.name);
         }
-        if let Err(e) = check_range(v, x) {
+        if let Some(e) = range_problem(v, x) {
             return format!("{func}: {e}; value not applied");
         }
         match M::check_input(vr, x) {
@@ -415,7 +430,7 @@ impl<M: Model> Instance<M> {
     }
 
     /// All-or-nothing setter: every value is checked before any is applied.
-    pub fn set(&mut self, func: &str, ty: VarType, vrs: &[u32], values: &[Value]) -> Outcome {
+    pub fn set(&mut self, func: &'static str, ty: VarType, vrs: &[u32], values: &[Value]) -> Outcome {
         self.check_state(allowed::SET, func)?;
         let mut tunable = false;
         for (&vr, x) in vrs.iter().zip(values) {
@@ -438,7 +453,7 @@ impl<M: Model> Instance<M> {
     /// `fmi2SetReal`: [`Instance::set`] for Reals, without building a `Value` per
     /// element (the commonest call of a co-simulation: inputs at every step). The same
     /// checks in the same order, the same all-or-nothing rule.
-    pub fn set_reals(&mut self, func: &str, vrs: &[u32], xs: &[f64]) -> Outcome {
+    pub fn set_reals(&mut self, func: &'static str, vrs: &[u32], xs: &[f64]) -> Outcome {
         self.check_state(allowed::SET, func)?;
         let mut tunable = false;
         for (&vr, &x) in vrs.iter().zip(xs) {
@@ -465,8 +480,8 @@ impl<M: Model> Instance<M> {
         for (i, x) in values {
             next.put(i, x);
         }
-        let model = c.model.as_mut().ok_or("no model after initialisation")?;
-        model.tune(&next, &self.logger).map_err(|e| format!("{func}: {e}; value not applied"))?;
+        let model = c.model.as_mut().ok_or(Error::Internal("no model after initialisation"))?;
+        model.tune(&next, &self.logger).map_err(|e| Error::Model(format!("{func}: {e}; value not applied")))?;
         c.store = next;
         self.touched();
         Ok(Status::Ok)
@@ -487,7 +502,7 @@ impl<M: Model> Instance<M> {
     #[inline(always)]
     pub fn get<F: FnMut(usize, &Value) + ?Sized>(
         &mut self,
-        func: &str,
+        func: &'static str,
         ty: VarType,
         vrs: &[u32],
         out: &mut F,
@@ -505,7 +520,8 @@ impl<M: Model> Instance<M> {
             }
         }
         if needs_model {
-            self.ensure_outputs_for(vrs).map_err(|e| format!("{func}: cannot compute the outputs: {e}"))?;
+            self.ensure_outputs_for(vrs)
+                .map_err(|e| Error::Model(format!("{func}: cannot compute the outputs: {e}")))?;
         }
         let values = self.core.store.values();
         for (k, &vr) in vrs.iter().enumerate() {
@@ -518,24 +534,26 @@ impl<M: Model> Instance<M> {
     pub fn do_step(&mut self, t: f64, h: f64) -> Outcome {
         self.check_state(allowed::DO_STEP, "fmi2DoStep")?;
         if !(h.is_finite() && h >= 0.0) {
-            return Err(format!("fmi2DoStep: communicationStepSize = {h} must be a finite number >= 0"));
+            return Err(Error::Argument(format!(
+                "fmi2DoStep: communicationStepSize = {h} must be a finite number >= 0"
+            )));
         }
         let c = &mut self.core;
         let tol = 1e-8 * c.time.abs().max(1.0);
         if !t.is_finite() || (t - c.time).abs() > tol {
-            return Err(format!(
+            return Err(Error::Argument(format!(
                 "fmi2DoStep: currentCommunicationPoint = {t} s does not match the FMU's time {} s",
                 c.time
-            ));
+            )));
         }
         if h == 0.0 {
             // A step of zero length (event iteration in some masters): nothing moves.
             return Ok(Status::Ok);
         }
-        let model = c.model.as_mut().ok_or("fmi2DoStep: no model after initialisation")?;
+        let model = c.model.as_mut().ok_or(Error::Internal("fmi2DoStep: no model after initialisation"))?;
         if let Err(e) = model.step(&c.store, t, h, &self.logger) {
             c.state = S::Error;
-            return Err(format!("fmi2DoStep: step from t = {t} s failed: {e}. The instance kept the state of t = {t} s; restore a saved FMU state or reset it"));
+            return Err(Error::Model(format!("fmi2DoStep: step from t = {t} s failed: {e}. The instance kept the state of t = {t} s; restore a saved FMU state or reset it")));
         }
         if M::LAZY_OUTPUTS {
             c.outputs_dirty = true;
@@ -559,7 +577,7 @@ impl<M: Model> Instance<M> {
     }
 
     /// `fmi2GetFMUstate`: a new snapshot, or an update of one this instance made.
-    pub fn get_fmu_state(&mut self, current: *mut std::ffi::c_void) -> Result<*mut std::ffi::c_void, String> {
+    pub fn get_fmu_state(&mut self, current: *mut std::ffi::c_void) -> Result<*mut std::ffi::c_void, Error> {
         self.check_state(allowed::FMU_STATE, "fmi2GetFMUstate")?;
         let snap = self.core.clone();
         self.keep_snapshot(snap, current, "fmi2GetFMUstate")
@@ -571,7 +589,7 @@ impl<M: Model> Instance<M> {
         snap: Core<M>,
         current: *mut std::ffi::c_void,
         func: &str,
-    ) -> Result<*mut std::ffi::c_void, String> {
+    ) -> Result<*mut std::ffi::c_void, Error> {
         if current.is_null() {
             let p = Box::into_raw(Box::new(snap));
             self.fmu_states.push(p);
@@ -582,21 +600,21 @@ impl<M: Model> Instance<M> {
             unsafe { *q = snap };
             Ok(current)
         } else {
-            Err(format!("{func}: *FMUstate is neither NULL nor a state of this instance"))
+            Err(Error::Argument(format!("{func}: *FMUstate is neither NULL nor a state of this instance")))
         }
     }
 
-    fn snapshot(&self, p: *mut std::ffi::c_void, func: &str) -> Result<&Core<M>, String> {
+    fn snapshot(&self, p: *mut std::ffi::c_void, func: &str) -> Result<&Core<M>, Error> {
         if let Some(q) = self.owned(p) {
             // SAFETY: live and owned by this instance (see `keep_snapshot`); nothing
             // writes to it while `&self` is borrowed.
             Ok(unsafe { &*q })
         } else if p.is_null() {
-            Err(format!("{func}: FMUstate is NULL"))
+            Err(Error::Argument(format!("{func}: FMUstate is NULL")))
         } else {
-            Err(format!(
+            Err(Error::Argument(format!(
                 "{func}: FMUstate was not created by this instance (or was freed); states move between instances through fmi2SerializeFMUstate / fmi2DeSerializeFMUstate"
-            ))
+            )))
         }
     }
 
@@ -612,7 +630,9 @@ impl<M: Model> Instance<M> {
             return Ok(Status::Ok);
         }
         let Some(q) = self.owned(p) else {
-            return Err("fmi2FreeFMUstate: FMUstate was not created by this instance (or was already freed)".into());
+            return Err(Error::Argument(
+                "fmi2FreeFMUstate: FMUstate was not created by this instance (or was already freed)".into(),
+            ));
         };
         self.fmu_states.retain(|&r| r != q);
         // SAFETY: from `Box::into_raw`, live, and no longer listed: freed exactly once.
@@ -620,7 +640,7 @@ impl<M: Model> Instance<M> {
         Ok(Status::Ok)
     }
 
-    pub fn serialize_fmu_state(&self, p: *mut std::ffi::c_void, func: &str) -> Result<Vec<u8>, String> {
+    pub fn serialize_fmu_state(&self, p: *mut std::ffi::c_void, func: &'static str) -> Result<Vec<u8>, Error> {
         self.check_state(allowed::FMU_STATE, func)?;
         let core = self.snapshot(p, func)?;
         let mut w = Writer::default();
@@ -670,13 +690,14 @@ impl<M: Model> Instance<M> {
         Ok(serial::seal_layout(M::info().guid, M::STATE_LAYOUT, &w.buf))
     }
 
-    fn parse_core(&self, data: &[u8]) -> Result<Core<M>, String> {
+    fn parse_core(&self, data: &[u8]) -> Result<Core<M>, serial::Error> {
+        use serial::Error::Content;
         let info = M::info();
         let (layout, payload) = serial::unseal_layout(info.guid, data)?;
         let mut r = Reader::new(payload);
-        let state = FmiState::from_code(r.u8()?).ok_or("unknown instance state")?;
+        let state = FmiState::from_code(r.u8()?).ok_or_else(|| Content("unknown instance state".into()))?;
         if state == S::Fatal {
-            return Err("the state was saved from a Fatal instance".into());
+            return Err(Content("the state was saved from a Fatal instance".into()));
         }
         let time = r.finite("time")?;
         let start_time = r.finite("start time")?;
@@ -685,11 +706,11 @@ impl<M: Model> Instance<M> {
         let stop_time = match has_stop {
             0 => None,
             1 if stop.is_finite() => Some(stop),
-            _ => return Err("bad stop time".into()),
+            _ => return Err(Content("bad stop time".into())),
         };
         let n = r.u32()? as usize;
         if n != info.variables.len() {
-            return Err(format!("{n} variables, {} has {}", info.model_name, info.variables.len()));
+            return Err(Content(format!("{n} variables, {} has {}", info.model_name, info.variables.len())));
         }
         let mut values = Vec::with_capacity(n);
         for v in info.variables {
@@ -699,34 +720,36 @@ impl<M: Model> Instance<M> {
                 2 => match r.u8()? {
                     0 => Value::Boolean(false),
                     1 => Value::Boolean(true),
-                    b => return Err(format!("\"{}\": {b} is not a Boolean", v.name)),
+                    b => return Err(Content(format!("\"{}\": {b} is not a Boolean", v.name))),
                 },
                 3 => Value::String(r.str()?.to_owned()),
-                t => return Err(format!("\"{}\": unknown value tag {t}", v.name)),
+                t => return Err(Content(format!("\"{}\": unknown value tag {t}", v.name))),
             };
             if v.causality != Causality::Output {
-                check_range(v, &x)?;
+                if let Some(e) = range_problem(v, &x) {
+                    return Err(Content(e));
+                }
             }
             values.push(x);
         }
-        let store = Store::from_values(info, values)?;
+        let store = Store::from_values(info, values).map_err(Content)?;
         let model = match r.u8()? {
             0 => None,
             1 => {
                 let blob = r.bytes()?;
                 let mut m = M::new_in(&store, &self.logger, self.resources.as_deref())
-                    .map_err(|e| format!("parameters in the state: {e}"))?;
+                    .map_err(|e| Content(format!("parameters in the state: {e}")))?;
                 let mut mr = Reader::new(blob);
-                m.load_layout(layout, &mut mr)?;
+                m.load_layout(layout, &mut mr).map_err(Content)?;
                 mr.end()?;
                 Some(m)
             }
-            t => return Err(format!("bad model flag {t}")),
+            t => return Err(Content(format!("bad model flag {t}"))),
         };
         r.end()?;
         let needs_model = !matches!(state, S::Instantiated | S::InitializationMode);
         if needs_model && model.is_none() {
-            return Err(format!("state {state} without model data"));
+            return Err(Content(format!("state {state} without model data")));
         }
         let model_stale = model.is_none();
         Ok(Core { state, store, model, model_stale, outputs_dirty: true, time, start_time, stop_time })
@@ -737,9 +760,10 @@ impl<M: Model> Instance<M> {
         &mut self,
         data: &[u8],
         current: *mut std::ffi::c_void,
-    ) -> Result<*mut std::ffi::c_void, String> {
-        self.check_state(allowed::FMU_STATE, "fmi2DeSerializeFMUstate")?;
-        let core = self.parse_core(data).map_err(|e| format!("fmi2DeSerializeFMUstate: rejected: {e}"))?;
+    ) -> Result<*mut std::ffi::c_void, Error> {
+        const F: &str = "fmi2DeSerializeFMUstate";
+        self.check_state(allowed::FMU_STATE, F)?;
+        let core = self.parse_core(data).map_err(|e| Error::Rejected { func: F, reason: Box::new(e) })?;
         self.keep_snapshot(core, current, "fmi2DeSerializeFMUstate")
     }
 

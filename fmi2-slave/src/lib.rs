@@ -19,12 +19,14 @@
 
 #![deny(unsafe_op_in_unsafe_fn, clippy::missing_safety_doc)]
 
+mod error;
 pub mod export;
 pub mod instance;
 pub mod logger;
 pub mod resources;
 pub mod serial;
 
+pub use error::Error;
 pub use export::Component;
 pub use fmi_sys::fmi2 as sys;
 pub use instance::{FmiState, Instance};

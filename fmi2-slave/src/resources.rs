@@ -7,9 +7,20 @@
 
 use std::path::PathBuf;
 
-/// The path of a `file:` URI, or of a plain path; `Err` for another scheme or a
-/// malformed escape.
-pub fn path_of(uri_or_path: &str) -> Result<PathBuf, String> {
+/// Why a URI names no local path.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum Error {
+    #[error("\"{uri}\": only file: URIs (or plain paths) can be read")]
+    Scheme { uri: String },
+    #[error("\"{uri}\": file URI of host \"{host}\": only local files can be read")]
+    Host { uri: String, host: String },
+    #[error("\"{uri}\": the percent-escapes do not decode to UTF-8")]
+    Escape { uri: String },
+}
+
+/// The path of a `file:` URI, or of a plain path; `Err` for another scheme, another
+/// host or a malformed escape.
+pub fn path_of(uri_or_path: &str) -> Result<PathBuf, Error> {
     let s = uri_or_path.trim();
     let Some(rest) = strip_scheme(s) else {
         if let Some(colon) = s.find(':') {
@@ -19,7 +30,7 @@ pub fn path_of(uri_or_path: &str) -> Result<PathBuf, String> {
                 && scheme.chars().all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c))
                 && s[colon..].starts_with("://")
             {
-                return Err(format!("\"{s}\": only file: URIs (or plain paths) can be read"));
+                return Err(Error::Scheme { uri: s.to_owned() });
             }
         }
         return Ok(PathBuf::from(s));
@@ -29,15 +40,14 @@ pub fn path_of(uri_or_path: &str) -> Result<PathBuf, String> {
         let slash = after.find('/').unwrap_or(after.len());
         let host = &after[..slash];
         if !(host.is_empty() || host.eq_ignore_ascii_case("localhost")) {
-            return Err(format!("\"{s}\": file URI of host \"{host}\": only local files can be read"));
+            return Err(Error::Host { uri: s.to_owned(), host: host.to_owned() });
         }
         &after[slash..]
     } else {
         rest
     };
-    let decoded = percent_encoding::percent_decode_str(path)
-        .decode_utf8()
-        .map_err(|_| format!("\"{s}\": the percent-escapes do not decode to UTF-8"))?;
+    let decoded =
+        percent_encoding::percent_decode_str(path).decode_utf8().map_err(|_| Error::Escape { uri: s.to_owned() })?;
     let mut p = decoded.into_owned();
     // /C:/dir on Windows is C:/dir.
     let b = p.as_bytes();
@@ -63,8 +73,12 @@ mod tests {
         assert_eq!(path_of("FILE://localhost/tmp/x").unwrap(), PathBuf::from("/tmp/x"));
         assert_eq!(path_of("/plain/path.toml").unwrap(), PathBuf::from("/plain/path.toml"));
         assert_eq!(path_of("relative/ref.toml").unwrap(), PathBuf::from("relative/ref.toml"));
-        assert!(path_of("file://server/share/x").is_err());
-        assert!(path_of("http://example.com/ref.toml").is_err());
-        assert!(path_of("file:///tmp/%FF%FE").is_err());
+        let e = path_of("file://server/share/x").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "\"file://server/share/x\": file URI of host \"server\": only local files can be read"
+        );
+        assert!(matches!(path_of("http://example.com/ref.toml"), Err(Error::Scheme { .. })));
+        assert!(matches!(path_of("file:///tmp/%FF%FE"), Err(Error::Escape { .. })));
     }
 }

@@ -13,6 +13,52 @@
 //! unless it says otherwise, so those bytes are unchanged and still load.
 
 pub const MAGIC: &[u8; 8] = b"RBFMU2ST";
+
+/// Why serialised bytes are refused: the envelope's checks, every bounds-checked read,
+/// and what the plumbing and the model find in the payload. `Display` is the reason
+/// the FMU logs (after "fmi2DeSerializeFMUstate: rejected: ").
+///
+/// A model's `load` returns its message as a `String` (see [`crate::Model::load`]), so
+/// that `r.u32()?` works there: this converts into one.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum Error {
+    #[error("truncated: needs {needs} more bytes at offset {at}, {left} left")]
+    Truncated { needs: usize, at: usize, left: usize },
+    #[error("truncated: a field of {len} bytes at offset {at}, {left} left")]
+    TruncatedField { len: u64, at: usize, left: usize },
+    #[error("{what} is not finite")]
+    NotFinite { what: String },
+    #[error("{what}: {n} values, expected {expected}")]
+    Count { what: String, n: usize, expected: usize },
+    #[error("{what}: {n} values, {left} bytes left")]
+    TooLong { what: String, n: usize, left: usize },
+    #[error("{what}: {value} is not a flag (0 or 1)")]
+    NotAFlag { what: String, value: u8 },
+    #[error("a text field is not UTF-8")]
+    NotUtf8,
+    #[error("{0} unexpected bytes at the end")]
+    Trailing(usize),
+    #[error("not a serialised FMU state of this FMU (bad magic number)")]
+    Magic,
+    #[error("serialisation format {0}, this binary reads format {FORMAT_VERSION}")]
+    Format(u32),
+    #[error("model state layout {0}, this reader reads layout 0")]
+    Layout(u8),
+    #[error("state belongs to GUID {theirs}, this FMU is {ours}")]
+    Guid { theirs: String, ours: String },
+    #[error("checksum mismatch: the bytes were truncated or altered")]
+    Checksum,
+    /// Well-formed bytes whose content does not fit this FMU: an unknown tag, a count,
+    /// a value out of range, parameters or model data the model refuses.
+    #[error("{0}")]
+    Content(String),
+}
+
+impl From<Error> for String {
+    fn from(e: Error) -> String {
+        e.to_string()
+    }
+}
 /// The envelope and plumbing-payload layout (byte 0 of the format version).
 pub const FORMAT_VERSION: u32 = 1;
 
@@ -69,49 +115,49 @@ impl<'a> Reader<'a> {
         self.data.len() - self.pos
     }
 
-    pub fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
+    pub fn take(&mut self, n: usize) -> Result<&'a [u8], Error> {
         if n > self.remaining() {
-            return Err(format!("truncated: needs {n} more bytes at offset {}, {} left", self.pos, self.remaining()));
+            return Err(Error::Truncated { needs: n, at: self.pos, left: self.remaining() });
         }
         let s = &self.data[self.pos..self.pos + n];
         self.pos += n;
         Ok(s)
     }
 
-    fn arr<const N: usize>(&mut self) -> Result<[u8; N], String> {
+    fn arr<const N: usize>(&mut self) -> Result<[u8; N], Error> {
         let mut a = [0u8; N];
         a.copy_from_slice(self.take(N)?);
         Ok(a)
     }
 
-    pub fn u8(&mut self) -> Result<u8, String> {
+    pub fn u8(&mut self) -> Result<u8, Error> {
         Ok(self.take(1)?[0])
     }
-    pub fn u32(&mut self) -> Result<u32, String> {
+    pub fn u32(&mut self) -> Result<u32, Error> {
         Ok(u32::from_le_bytes(self.arr()?))
     }
-    pub fn i32(&mut self) -> Result<i32, String> {
+    pub fn i32(&mut self) -> Result<i32, Error> {
         Ok(i32::from_le_bytes(self.arr()?))
     }
-    pub fn u64(&mut self) -> Result<u64, String> {
+    pub fn u64(&mut self) -> Result<u64, Error> {
         Ok(u64::from_le_bytes(self.arr()?))
     }
-    pub fn f64(&mut self) -> Result<f64, String> {
+    pub fn f64(&mut self) -> Result<f64, Error> {
         Ok(f64::from_le_bytes(self.arr()?))
     }
     /// A finite f64 (state data never holds NaN or infinities).
-    pub fn finite(&mut self, what: &str) -> Result<f64, String> {
+    pub fn finite(&mut self, what: &str) -> Result<f64, Error> {
         let x = self.f64()?;
         if x.is_finite() {
             Ok(x)
         } else {
-            Err(format!("{what} is not finite"))
+            Err(Error::NotFinite { what: what.to_owned() })
         }
     }
-    pub fn f64s_into(&mut self, out: &mut [f64], what: &str) -> Result<(), String> {
+    pub fn f64s_into(&mut self, out: &mut [f64], what: &str) -> Result<(), Error> {
         let n = self.u32()? as usize;
         if n != out.len() {
-            return Err(format!("{what}: {n} values, expected {}", out.len()));
+            return Err(Error::Count { what: what.to_owned(), n, expected: out.len() });
         }
         for x in out.iter_mut() {
             *x = self.finite(what)?;
@@ -119,36 +165,36 @@ impl<'a> Reader<'a> {
         Ok(())
     }
     /// What [`Writer::f64s`] wrote, of any length the data holds, every value finite.
-    pub fn f64_vec(&mut self, what: &str) -> Result<Vec<f64>, String> {
+    pub fn f64_vec(&mut self, what: &str) -> Result<Vec<f64>, Error> {
         let n = self.u32()? as usize;
         if n > self.remaining() / 8 {
-            return Err(format!("{what}: {n} values, {} bytes left", self.remaining()));
+            return Err(Error::TooLong { what: what.to_owned(), n, left: self.remaining() });
         }
         (0..n).map(|_| self.finite(what)).collect()
     }
     /// What [`Writer::bool`] wrote: 0 or 1.
-    pub fn bool(&mut self, what: &str) -> Result<bool, String> {
+    pub fn bool(&mut self, what: &str) -> Result<bool, Error> {
         match self.u8()? {
             0 => Ok(false),
             1 => Ok(true),
-            b => Err(format!("{what}: {b} is not a flag (0 or 1)")),
+            value => Err(Error::NotAFlag { what: what.to_owned(), value }),
         }
     }
-    pub fn bytes(&mut self) -> Result<&'a [u8], String> {
+    pub fn bytes(&mut self) -> Result<&'a [u8], Error> {
         let n = self.u64()?;
         if n > self.remaining() as u64 {
-            return Err(format!("truncated: a field of {n} bytes at offset {}, {} left", self.pos, self.remaining()));
+            return Err(Error::TruncatedField { len: n, at: self.pos, left: self.remaining() });
         }
         self.take(n as usize)
     }
-    pub fn str(&mut self) -> Result<&'a str, String> {
-        std::str::from_utf8(self.bytes()?).map_err(|_| "a text field is not UTF-8".to_string())
+    pub fn str(&mut self) -> Result<&'a str, Error> {
+        std::str::from_utf8(self.bytes()?).map_err(|_| Error::NotUtf8)
     }
-    pub fn end(&self) -> Result<(), String> {
+    pub fn end(&self) -> Result<(), Error> {
         if self.remaining() == 0 {
             Ok(())
         } else {
-            Err(format!("{} unexpected bytes at the end", self.remaining()))
+            Err(Error::Trailing(self.remaining()))
         }
     }
 }
@@ -172,33 +218,33 @@ pub fn seal_layout(guid: &str, model_layout: u8, payload: &[u8]) -> Vec<u8> {
 
 /// Checks magic, version, GUID and checksum and returns the payload of a state whose
 /// model part is in layout 0.
-pub fn unseal<'a>(guid: &str, data: &'a [u8]) -> Result<&'a [u8], String> {
+pub fn unseal<'a>(guid: &str, data: &'a [u8]) -> Result<&'a [u8], Error> {
     match unseal_layout(guid, data)? {
         (0, payload) => Ok(payload),
-        (layout, _) => Err(format!("model state layout {layout}, this reader reads layout 0")),
+        (layout, _) => Err(Error::Layout(layout)),
     }
 }
 
 /// Checks magic, version, GUID and checksum and returns the model layout byte and the
 /// payload.
-pub fn unseal_layout<'a>(guid: &str, data: &'a [u8]) -> Result<(u8, &'a [u8]), String> {
+pub fn unseal_layout<'a>(guid: &str, data: &'a [u8]) -> Result<(u8, &'a [u8]), Error> {
     if data.len() < MAGIC.len() + 4 || &data[..MAGIC.len()] != MAGIC {
-        return Err("not a serialised FMU state of this FMU (bad magic number)".into());
+        return Err(Error::Magic);
     }
     let (body, crc) = data.split_at(data.len() - 4);
     let crc = u32::from_le_bytes([crc[0], crc[1], crc[2], crc[3]]);
     let mut r = Reader::new(&body[MAGIC.len()..]);
     let version = r.u32()?;
     if version & !0xff00 != FORMAT_VERSION {
-        return Err(format!("serialisation format {version}, this binary reads format {FORMAT_VERSION}"));
+        return Err(Error::Format(version));
     }
     let model_layout = (version >> 8) as u8;
     let their_guid = r.str()?;
     if their_guid != guid {
-        return Err(format!("state belongs to GUID {their_guid}, this FMU is {guid}"));
+        return Err(Error::Guid { theirs: their_guid.to_owned(), ours: guid.to_owned() });
     }
     if crc32fast::hash(body) != crc {
-        return Err("checksum mismatch: the bytes were truncated or altered".into());
+        return Err(Error::Checksum);
     }
     let payload = r.bytes()?;
     r.end()?;

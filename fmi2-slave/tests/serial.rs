@@ -1,13 +1,15 @@
 //! The serialised-state envelope: intact bytes round-trip, damaged bytes are refused
 //! (never a panic).
-use fmi2_slave::serial::{seal, unseal};
+use fmi2_slave::serial::{seal, unseal, Error};
 
 #[test]
 fn seal_round_trips_and_rejects_damage() {
     let payload: Vec<u8> = (0..200u32).map(|i| (i * 7) as u8).collect();
     let sealed = seal("{guid}", &payload);
     assert_eq!(unseal("{guid}", &sealed).unwrap(), &payload[..]);
-    assert!(unseal("{other}", &sealed).unwrap_err().contains("GUID"));
+    let e = unseal("{other}", &sealed).unwrap_err();
+    assert_eq!(e, Error::Guid { theirs: "{guid}".into(), ours: "{other}".into() });
+    assert_eq!(e.to_string(), "state belongs to GUID {guid}, this FMU is {other}");
     for cut in 0..sealed.len() {
         assert!(unseal("{guid}", &sealed[..cut]).is_err(), "truncated at {cut}");
     }
@@ -40,9 +42,11 @@ fn the_model_layout_byte_round_trips() {
     let v3 = seal_layout("{guid}", 3, b"abc");
     assert_eq!(v3[8..12], [1, 3, 0, 0]);
     assert_eq!(unseal_layout("{guid}", &v3).unwrap(), (3, &b"abc"[..]));
-    assert_eq!(unseal("{guid}", &v3).unwrap_err(), "model state layout 3, this reader reads layout 0");
+    assert_eq!(unseal("{guid}", &v3).unwrap_err().to_string(), "model state layout 3, this reader reads layout 0");
     // The two bytes after the layouts are not free either.
     let mut v = sealed.clone();
     v[10] = 1;
-    assert!(unseal_layout("{guid}", &v).unwrap_err().starts_with("serialisation format 65537,"));
+    let e = unseal_layout("{guid}", &v).unwrap_err();
+    assert_eq!(e, Error::Format(65537));
+    assert_eq!(e.to_string(), "serialisation format 65537, this binary reads format 1");
 }

@@ -18,6 +18,7 @@
 
 pub mod discrete;
 pub mod dynamics;
+mod error;
 mod lanes;
 pub mod model;
 mod sincos;
@@ -27,5 +28,6 @@ pub mod variables {
     include!(concat!(env!("OUT_DIR"), "/variables.rs"));
 }
 
+pub use error::Error;
 pub use model::{BogieTrack, Measured, SavedState, H_MAX};
 pub use variables::{Inputs, Outputs, Params};

@@ -20,6 +20,7 @@ use crate::discrete::{g1_times, HoldInput, System, NW};
 use crate::dynamics::{self, idx, Bogie, Input, State, NQ};
 use crate::track::{grid_position, hermite_and_slope, Track, TrackReader, TrackSpec};
 use crate::variables::{Inputs, Outputs, Params};
+use crate::Error;
 use std::sync::Arc;
 
 /// Longest internal step, s. A communication step h is split into ⌈h/H_MAX⌉ equal
@@ -516,7 +517,7 @@ impl BogieTrack {
         n: usize,
         hs: f64,
         u: &[f64; 4],
-    ) -> Result<(), String> {
+    ) -> Result<(), Error> {
         use std::arch::x86_64::*;
         // SAFETY: SSE2 is part of x86-64; loads and stores of two f64 at index ≤ N − 2 of
         // arrays of N f64.
@@ -566,7 +567,7 @@ impl BogieTrack {
             }
             let bound = _mm_cvtsd_f64(_mm_add_sd(acc, _mm_unpackhi_pd(acc, acc)));
             if !(bound < 8e307) && !finite_regs(xi, w01, w23) {
-                return Err("the state became non-finite".into());
+                return Err(Error::NonFinite);
             }
             for (k, r) in xi.iter().enumerate() {
                 _mm_storeu_pd(self.xi.as_mut_ptr().add(2 * k), *r);
@@ -586,7 +587,7 @@ impl BogieTrack {
     /// step, measured).
     #[cfg(target_arch = "x86_64")]
     #[inline(never)]
-    fn step_modal_loop(&mut self, inp: Inputs, v: f64, h: f64, n: usize, hs: f64, u: &[f64; 4]) -> Result<(), String> {
+    fn step_modal_loop(&mut self, inp: Inputs, v: f64, h: f64, n: usize, hs: f64, u: &[f64; 4]) -> Result<(), Error> {
         self.step_modal::<false>(&inp, v, h, n, hs, u)
     }
 
@@ -656,7 +657,7 @@ impl BogieTrack {
 impl BogieTrack {
     /// The model in its static equilibrium under the inputs at t = 0; `Err` names every
     /// parameter out of its range.
-    pub fn new(p: &Params, inp: &Inputs) -> Result<Self, String> {
+    pub fn new(p: &Params, inp: &Inputs) -> Result<Self, Error> {
         let bogie = bogie_of(p);
         let mut problems = bogie.validate();
         let external = p.track_external;
@@ -669,7 +670,7 @@ impl BogieTrack {
             problems.push(format!("track.x0 = {x0} m is not finite"));
         }
         if !problems.is_empty() {
-            return Err(problems.join("; "));
+            return Err(Error::Params(problems));
         }
         let track = if external { None } else { Some(TrackReader::new(Arc::new(Track::new(spec)?))) };
         let (a, b) = bogie.state_space();
@@ -748,11 +749,11 @@ impl BogieTrack {
 
     /// Takes the tunable parameters of `p` (the damper failure degrees): `Ok(true)` if the
     /// system matrices were rebuilt, `Ok(false)` if nothing changed.
-    pub fn tune(&mut self, p: &Params) -> Result<bool, String> {
+    pub fn tune(&mut self, p: &Params) -> Result<bool, Error> {
         let next = bogie_of(p);
         let problems = next.validate();
         if !problems.is_empty() {
-            return Err(problems.join("; "));
+            return Err(Error::Params(problems));
         }
         if next == self.bogie {
             return Ok(false);
@@ -772,7 +773,7 @@ impl BogieTrack {
     /// Advances the model by one communication step `h` (s) under the inputs `inp`,
     /// held over the step: ⌈h / [`H_MAX`]⌉ exact sub-steps.
     #[inline]
-    pub fn step(&mut self, inp: &Inputs, h: f64) -> Result<(), String> {
+    pub fn step(&mut self, inp: &Inputs, h: f64) -> Result<(), Error> {
         let v = inp.V;
         let (n, hs) = if h.to_bits() == self.last_h.0 {
             (self.last_h.1, self.last_h.2)
@@ -781,9 +782,7 @@ impl BogieTrack {
             // At most 2^24 internal steps (h ≤ 8192 s, ~2 s of computing): more would let
             // a single call stall the master for minutes.
             if n > 16_777_216.0 {
-                return Err(format!(
-                    "communication step {h:e} s is too long ({n:e} internal steps of at most 1/2048 s; the limit is 2^24, 8192 s)"
-                ));
+                return Err(Error::StepTooLong { h, steps: n });
             }
             let n = n as usize;
             let hs = h / n as f64;
@@ -820,7 +819,7 @@ impl BogieTrack {
         // of finite values past 1e308, which is as broken); summed as a tree, with the
         // hold input (the true state z = ξ + G₁ w is finite with ξ and w).
         if !finite_sum(&xi, &w) {
-            return Err("the state became non-finite".into());
+            return Err(Error::NonFinite);
         }
         self.xi = xi;
         self.xr.w = w;
@@ -847,9 +846,9 @@ impl BogieTrack {
     /// Restores a saved state, checked: finite, ξ consistent with z, a sub-step in
     /// (0, 1/2048] (or 0 with a zero hold input: ξ = z), the coordinates of this model.
     /// Nothing changes on `Err`.
-    pub fn load(&mut self, st: &SavedState) -> Result<(), String> {
+    pub fn load(&mut self, st: &SavedState) -> Result<(), Error> {
         let finite = |x: &[f64], what: &str| match x.iter().position(|v| !v.is_finite()) {
-            Some(i) => Err(format!("{what}[{i}] = {} is not finite", x[i])),
+            Some(i) => Err(Error::SavedState(format!("{what}[{i}] = {} is not finite", x[i]))),
             None => Ok(()),
         };
         finite(&st.z, "state z")?;
@@ -860,11 +859,11 @@ impl BogieTrack {
         finite(&st.w, "hold input of xi")?;
         let xr = if st.hs != 0.0 {
             if !(st.hs > 0.0 && st.hs <= H_MAX * (1.0 + 1e-9)) {
-                return Err(format!("sub-step of xi {:e} s is not in (0, 1/2048]", st.hs));
+                return Err(Error::SavedState(format!("sub-step of xi {:e} s is not in (0, 1/2048]", st.hs)));
             }
             XiRef::at(&self.accel, st.hs, self.sys.get(st.hs).g1(), st.w)
         } else if st.w != [0.0; NW] {
-            return Err("hold input of xi without its sub-step".into());
+            return Err(Error::SavedState("hold input of xi without its sub-step".into()));
         } else {
             XiRef::none(&self.accel)
         };
@@ -873,11 +872,15 @@ impl BogieTrack {
         for i in 0..NQ {
             let scale = st.z[i].abs().max(st.xi[i].abs()).max(back[i].abs());
             if !((back[i] - st.z[i]).abs() <= 1e-12 * scale) {
-                return Err(format!("state xi does not match state z (component {i})"));
+                return Err(Error::SavedState(format!("state xi does not match state z (component {i})")));
             }
         }
         if st.tag != self.state_tag() {
-            return Err(format!("state coordinates tag {}, this model integrates in {}", st.tag, self.state_tag()));
+            return Err(Error::SavedState(format!(
+                "state coordinates tag {}, this model integrates in {}",
+                st.tag,
+                self.state_tag()
+            )));
         }
         self.set_reference(st.f_s);
         self.xi = st.xi;

@@ -448,10 +448,10 @@ pub struct Track {
 }
 
 impl Track {
-    pub fn new(spec: TrackSpec) -> Result<Self, String> {
+    pub fn new(spec: TrackSpec) -> Result<Self, crate::Error> {
         let problems = spec.validate();
         if !problems.is_empty() {
-            return Err(problems.join("; "));
+            return Err(crate::Error::Params(problems));
         }
         let components = Components::new(&spec);
         let dx = spec.lambda_min / POINTS_PER_LAMBDA_MIN;

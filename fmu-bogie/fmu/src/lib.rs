@@ -82,7 +82,7 @@ impl Model for BogieTrack {
     }
 
     fn step(&mut self, store: &Store, _t: f64, h: f64, _log: &Logger) -> Result<(), String> {
-        self.0.step(&self.inputs(store), h)
+        Ok(self.0.step(&self.inputs(store), h)?)
     }
 
     fn check_input(vr_: u32, value: &Value) -> Result<(), String> {
@@ -150,7 +150,7 @@ impl BogieTrack {
             r.f64s_into(&mut st.w, "hold input of xi")?;
         }
         st.tag = r.u8()?;
-        self.0.load(&st)
+        Ok(self.0.load(&st)?)
     }
 
     /// The inputs in `store`; eta1_ext and eta2_ext only when the track is external (else

@@ -646,7 +646,7 @@ fn read_arrays(r: &mut Reader, d: &Detector) -> Result<SavedState, String> {
     if m > 256 {
         return Err("detector counters: too many".into());
     }
-    let u = (0..m).map(|_| r.u64()).collect::<Result<Vec<u64>, String>>()?;
+    let u = (0..m).map(|_| r.u64()).collect::<Result<Vec<u64>, _>>()?;
     d.state_from_arrays(&f, &u)
 }
 
