@@ -199,7 +199,8 @@ pub unsafe fn instantiate<M: Model>(
             return std::ptr::null_mut();
         }
         let info = M::info();
-        // SAFETY (this and the other `opt_str`s): NULL or NUL-terminated, by the contract.
+        // SAFETY: `instance_name` is NULL or NUL-terminated by the contract, and lives
+        // for this call (the name is copied into the logger).
         let name = unsafe { opt_str(instance_name) }.unwrap_or("");
         let logger =
             Logger::new(f.logger, f.componentEnvironment, if name.is_empty() { "?" } else { name }, logging_on != 0);
@@ -214,6 +215,7 @@ pub unsafe fn instantiate<M: Model>(
             ));
             return std::ptr::null_mut();
         }
+        // SAFETY: `guid` is NULL or NUL-terminated by the contract (read in this call only).
         match unsafe { opt_str(guid) } {
             Some(g) if g == info.guid => {}
             g => {
@@ -231,6 +233,8 @@ pub unsafe fn instantiate<M: Model>(
         }
         // A missing or unreadable location is not an error here: only a model that
         // needs its resources can say what it misses (at initialisation).
+        // SAFETY: `resource_location` is NULL or NUL-terminated by the contract (turned
+        // into an owned path in this call).
         let resources = unsafe { opt_str(resource_location) }
             .filter(|s| !s.is_empty())
             .and_then(|s| crate::resources::path_of(s).ok());

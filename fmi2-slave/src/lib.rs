@@ -17,7 +17,7 @@
 //! It may not hold model words (no bogie, no detector): what a model is comes from its
 //! [`ModelInfo`] and its [`Model`] implementation.
 
-#![deny(unsafe_op_in_unsafe_fn, clippy::missing_safety_doc)]
+#![deny(clippy::missing_safety_doc)]
 
 mod error;
 pub mod export;

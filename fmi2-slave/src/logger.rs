@@ -42,8 +42,9 @@ pub struct Logger {
     enabled: u8,
 }
 
-// The component environment is an opaque pointer owned by the master; the standard
-// lets an instance be used from any (one at a time) thread.
+// SAFETY: the only pointer, `env`, is the master's opaque component environment, never
+// dereferenced here, only handed back to the master's callback; FMI 2.0 lets an
+// instance, and so its logger, be called from any thread, one call at a time.
 unsafe impl Send for Logger {}
 
 impl Logger {
@@ -96,6 +97,10 @@ impl Logger {
         let category = CString::new(c.name()).unwrap_or_default();
         let text = CString::new(msg.replace('\0', " ")).unwrap_or_default();
         // The message goes through "%s": a '%' in it is never read as a format.
+        // SAFETY: `cb` is the master's fmi2CallbackLogger, called as FMI 2.0 says: with
+        // the environment it gave fmi2Instantiate, and NUL-terminated strings (the
+        // CStrings above, alive until it returns) for the name, the category, the
+        // format "%s" and its one string argument.
         unsafe {
             cb(
                 self.env,

@@ -191,15 +191,23 @@ unsafe fn record(
     fmt: *const c_char,
     arg: *const c_char,
 ) {
+    // SAFETY: `env` is the address of the `Env` that `callbacks` gave the instance as its
+    // component environment; every test keeps that `Env` alive longer than its instances.
     let env = unsafe { &*(env as *const Env) };
+    // SAFETY: the FMU passes NUL-terminated strings (format, category and the `%s`
+    // argument), alive during this call.
     let s = |p: *const c_char| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned();
     let text = if s(fmt) == "%s" { s(arg) } else { s(fmt) };
     env.msgs.borrow_mut().push((status, s(category), text));
     if let Some(c) = env.reenter.get() {
         let mut y = 0.0;
+        // SAFETY: `c` is the live component whose call is logging (the re-entry under test,
+        // which its busy flag refuses); `vr::Y` and `y` are valid for one element.
         let st = unsafe { e::get::<Toy, f64>(c, "fmi2GetReal", VarType::Real, &vr::Y, 1, &mut y, e::real_of) };
         env.reentry_status.set(Some(st));
         // A free from inside a call must do nothing (the call is still using it).
+        // SAFETY: `c` is live: the call in progress holds it, and the busy flag makes this
+        // free a no-op.
         unsafe { e::free_instance::<Toy>(c) };
     }
 }
@@ -228,6 +236,8 @@ unsafe extern "C" fn logger_fixed(
     fmt: fmi2String,
     arg: *const c_char,
 ) {
+    // SAFETY: called by the FMU as its logger: `env` is our `Env`, the strings NUL-
+    // terminated.
     unsafe { record(env, status, category, fmt, arg) }
 }
 
@@ -284,6 +294,8 @@ impl<'a> Sim<'a> {
 impl<'a, M: Model> Sim<'a, M> {
     fn of(env: &'a Env) -> Self {
         let cb = callbacks(env);
+        // SAFETY: NUL-terminated name and GUID, a NULL resource location (allowed), and
+        // callbacks the FMU copies in this call; the logger's `env` outlives the instance.
         let c = unsafe {
             e::instantiate::<M>(c"toy1".as_ptr(), fmi2Type_fmi2CoSimulation, GUID.as_ptr(), null(), &cb, 0, 0)
         };
@@ -292,8 +304,12 @@ impl<'a, M: Model> Sim<'a, M> {
     }
     fn initialized_of(env: &'a Env) -> Self {
         let s = Self::of(env);
+        // SAFETY: `s.c` is live: made by `Sim`, freed only when it drops (so in the next
+        // two calls).
         s.ok(unsafe { e::setup_experiment::<M>(s.c, 0, 0.0, 0.0, 0, 0.0) });
+        // SAFETY: as above: `s.c` is live.
         s.ok(unsafe { e::enter_initialization_mode::<M>(s.c) });
+        // SAFETY: as above: `s.c` is live.
         s.ok(unsafe { e::exit_initialization_mode::<M>(s.c) });
         s
     }
@@ -309,9 +325,15 @@ impl<'a, M: Model> Sim<'a, M> {
         assert!(last.contains(text), "message {last:?} lacks {text:?}");
     }
     fn set_reals(&self, vrs: &[u32], xs: &[f64]) -> fmi2Status {
+        assert_eq!(vrs.len(), xs.len());
+        // SAFETY: `self.c` is live (freed only in drop); `vrs` and `xs` are valid for
+        // `vrs.len()` reads (asserted equal).
         unsafe { e::set_real::<M>(self.c, vrs.as_ptr(), vrs.len(), xs.as_ptr()) }
     }
     fn set_ints(&self, vrs: &[u32], xs: &[i32]) -> fmi2Status {
+        assert_eq!(vrs.len(), xs.len());
+        // SAFETY: `self.c` is live; `vrs` and `xs` are valid for `vrs.len()` reads
+        // (asserted equal).
         unsafe {
             e::set::<M, i32>(
                 self.c,
@@ -326,14 +348,18 @@ impl<'a, M: Model> Sim<'a, M> {
     }
     fn set_bool(&self, vr: u32, b: bool) -> fmi2Status {
         let x = b as fmi2Boolean;
+        // SAFETY: `self.c` is live; `vr` and `x` are one element each.
         unsafe { e::set::<M, fmi2Boolean>(self.c, "fmi2SetBoolean", VarType::Boolean, &vr, 1, &x, e::bool_in) }
     }
     fn set_string(&self, vr: u32, s: &CStr) -> fmi2Status {
         let p = s.as_ptr();
+        // SAFETY: `self.c` is live; one value reference and one NUL-terminated string.
         unsafe { e::set::<M, fmi2String>(self.c, "fmi2SetString", VarType::String, &vr, 1, &p, |x| e::string_in(x)) }
     }
     fn reals(&self, vrs: &[u32]) -> Result<Vec<f64>, fmi2Status> {
         let mut out = vec![f64::NAN; vrs.len()];
+        // SAFETY: `self.c` is live; `vrs` is valid for `vrs.len()` reads and `out` for as
+        // many writes.
         match unsafe {
             e::get::<M, f64>(
                 self.c,
@@ -354,35 +380,45 @@ impl<'a, M: Model> Sim<'a, M> {
     }
     fn int(&self, vr: u32) -> i32 {
         let mut x = -1;
+        // SAFETY: `self.c` is live; `vr` and `x` are one element each.
         self.ok(unsafe { e::get::<M, i32>(self.c, "fmi2GetInteger", VarType::Integer, &vr, 1, &mut x, e::int_of) });
         x
     }
     fn step(&self, t: f64, h: f64) -> fmi2Status {
+        // SAFETY: `self.c` is live (freed only in drop).
         unsafe { e::do_step::<M>(self.c, t, h, 1) }
     }
     fn get_state(&self, s: &mut fmi2FMUstate) -> fmi2Status {
+        // SAFETY: `self.c` is live; `s` is valid for one read and write.
         unsafe { e::get_fmu_state::<M>(self.c, s) }
     }
     fn set_state(&self, s: fmi2FMUstate) -> fmi2Status {
+        // SAFETY: `self.c` is live; the state is only compared with the instance's own.
         unsafe { e::set_fmu_state::<M>(self.c, s) }
     }
     fn free_state(&self, s: &mut fmi2FMUstate) -> fmi2Status {
+        // SAFETY: `self.c` is live; `s` is valid for one read and write.
         unsafe { e::free_fmu_state::<M>(self.c, s) }
     }
     fn serialize(&self, s: fmi2FMUstate) -> Vec<u8> {
         let mut n = 0usize;
+        // SAFETY: `self.c` is live; `n` is valid for one write.
         self.ok(unsafe { e::serialized_fmu_state_size::<M>(self.c, s, &mut n) });
         let mut buf = vec![0u8; n];
+        // SAFETY: `self.c` is live; `buf` has the `n` bytes the call writes.
         self.ok(unsafe { e::serialize_fmu_state::<M>(self.c, s, buf.as_mut_ptr() as *mut fmi2Byte, n) });
         buf
     }
     fn deserialize(&self, bytes: &[u8], s: &mut fmi2FMUstate) -> fmi2Status {
+        // SAFETY: `self.c` is live; `bytes` is valid for `bytes.len()` reads, `s` for one
+        // read and write.
         unsafe { e::deserialize_fmu_state::<M>(self.c, bytes.as_ptr() as *const fmi2Byte, bytes.len(), s) }
     }
 }
 
 impl<M: Model> Drop for Sim<'_, M> {
     fn drop(&mut self) {
+        // SAFETY: `self.c` was made by `Sim` and is freed here once.
         unsafe { e::free_instance::<M>(self.c) }
     }
 }
@@ -395,6 +431,8 @@ const H: f64 = 0.5;
 fn instantiate_refuses_bad_arguments_by_name() {
     let env = Env::default();
     let cb = callbacks(&env);
+    // SAFETY: names and GUIDs NUL-terminated or NULL, callbacks NULL or valid for this
+    // call: the contract of `instantiate`, whose refusals are tested.
     let inst = |name: *const c_char, ty, guid: *const c_char, cb: *const fmi2CallbackFunctions| unsafe {
         e::instantiate::<Toy>(name, ty, guid, null(), cb, 0, 0)
     };
@@ -424,13 +462,20 @@ fn instantiate_refuses_bad_arguments_by_name() {
 fn null_and_foreign_components_are_refused() {
     let foreign = [0u64; 8];
     for c in [null_mut(), foreign.as_ptr() as fmi2Component] {
+        // SAFETY: NULL is refused; `foreign` is 64 readable bytes whose first 8 are not the
+        // magic number, so the call reads them and refuses (the contract lets it read the
+        // magic).
         assert_eq!(unsafe { e::do_step::<Toy>(c, 0.0, H, 1) }, ERROR);
+        // SAFETY: as above: NULL or the readable foreign buffer, refused by the magic
+        // check.
         assert_eq!(unsafe { e::reset::<Toy>(c) }, ERROR);
         let mut y = 0.0;
         assert_eq!(
+            // SAFETY: as above; `vr::Y` and `y` are one element each.
             unsafe { e::get::<Toy, f64>(c, "fmi2GetReal", VarType::Real, &vr::Y, 1, &mut y, e::real_of) },
             ERROR
         );
+        // SAFETY: as above: refused by the magic check, nothing is freed.
         unsafe { e::free_instance::<Toy>(c) };
     }
     assert_eq!(foreign, [0u64; 8], "a foreign pointer is read, never written");
@@ -444,21 +489,27 @@ fn the_state_machine_of_fmi_2_0() {
     s.refused(s.step(0.0, H), "fmi2DoStep is not allowed in state Instantiated (allowed in: StepComplete)");
     s.refused(s.reals(&[vr::Y]).unwrap_err(), "fmi2GetReal is not allowed in state Instantiated");
     s.refused(
+        // SAFETY: `s.c` is live: made by `Sim`, freed only when it drops.
         unsafe { e::exit_initialization_mode::<Toy>(s.c) },
         "fmi2ExitInitializationMode is not allowed in state Instantiated",
     );
     s.refused(
+        // SAFETY: `s.c` is live.
         unsafe { e::setup_experiment::<Toy>(s.c, 1, -1.0, 0.0, 0, 0.0) },
         "tolerance = -1 must be a positive number",
     );
     s.refused(
+        // SAFETY: `s.c` is live.
         unsafe { e::setup_experiment::<Toy>(s.c, 0, 0.0, 1.0, 1, 0.5) },
         "stopTime = 0.5 is not a finite time after startTime = 1",
     );
+    // SAFETY: `s.c` is live.
     s.ok(unsafe { e::setup_experiment::<Toy>(s.c, 1, 1e-6, 1.0, 1, 10.0) });
     s.ok(s.set_reals(&[vr::K], &[3.0]));
+    // SAFETY: `s.c` is live.
     s.ok(unsafe { e::enter_initialization_mode::<Toy>(s.c) });
     s.refused(
+        // SAFETY: `s.c` is live.
         unsafe { e::setup_experiment::<Toy>(s.c, 0, 0.0, 0.0, 0, 0.0) },
         "fmi2SetupExperiment is not allowed in state InitializationMode",
     );
@@ -467,6 +518,7 @@ fn the_state_machine_of_fmi_2_0() {
     assert_eq!(s.real(vr::Y), 4.0);
     s.ok(s.set_reals(&[vr::G], &[2.0]));
     assert_eq!(s.real(vr::Y), 8.0, "a parameter set in initialisation rebuilds the model");
+    // SAFETY: `s.c` is live.
     s.ok(unsafe { e::exit_initialization_mode::<Toy>(s.c) });
     // Step complete: the time is the master's.
     s.refused(s.step(0.0, H), "currentCommunicationPoint = 0 s does not match the FMU's time 1 s");
@@ -478,6 +530,7 @@ fn the_state_machine_of_fmi_2_0() {
     assert_eq!(s.int(vr::N), 2);
     assert_eq!(s.real(vr::Y), 3.0 * 4.0 + 2.0 * 4.0);
     let mut t = 0.0;
+    // SAFETY: `s.c` is live; `t` is valid for one write.
     s.ok(unsafe { e::get_real_status::<Toy>(s.c, fmi2StatusKind_fmi2LastSuccessfulTime, &mut t) });
     assert_eq!(t, 2.0);
     // A fixed parameter cannot change after initialisation; the input's range holds.
@@ -492,26 +545,33 @@ fn the_state_machine_of_fmi_2_0() {
     s.refused(s.set_reals(&[vr::U], &[f64::NAN]), "\"u\" = NaN is not a finite number");
     s.refused(s.set_reals(&[vr::U], &[13.0]), "fmi2SetReal: u = 13 is unlucky; value not applied");
     s.refused(
+        // SAFETY: `s.c` is live.
         unsafe { e::cancel_step::<Toy>(s.c) },
         "fmi2CancelStep is only allowed while an asynchronous step is in progress",
     );
     let mut status = OK;
+    // SAFETY: `s.c` is live; `status` is valid for one write.
     assert_eq!(unsafe { e::get_status::<Toy>(s.c, fmi2StatusKind_fmi2DoStepStatus, &mut status) }, DISCARD);
     assert_eq!(env.msgs.borrow().last().unwrap().0, WARNING);
     let mut terminated = 1;
+    // SAFETY: `s.c` is live; `terminated` is valid for one write.
     s.ok(unsafe { e::get_boolean_status::<Toy>(s.c, fmi2StatusKind_fmi2Terminated, &mut terminated) });
     assert_eq!(terminated, 0);
     s.refused(
+        // SAFETY: `s.c` is live; no other argument is read.
         unsafe {
             e::unsupported::<Toy>(s.c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative=\"false\"")
         },
         "fmi2GetDirectionalDerivative: not supported by Toy: providesDirectionalDerivative=\"false\"",
     );
+    // SAFETY: `s.c` is live.
     s.ok(unsafe { e::terminate::<Toy>(s.c) });
     s.refused(s.step(2.0, H), "fmi2DoStep is not allowed in state Terminated");
     assert_eq!(s.real(vr::Y), 20.0, "outputs can be read after terminate");
+    // SAFETY: `s.c` is live.
     s.ok(unsafe { e::reset::<Toy>(s.c) });
     s.refused(s.step(0.0, H), "fmi2DoStep is not allowed in state Instantiated");
+    // SAFETY: `s.c` is live.
     s.ok(unsafe { e::enter_initialization_mode::<Toy>(s.c) });
     assert_eq!(s.real(vr::Y), 0.0, "reset restores the start values");
 }
@@ -539,12 +599,19 @@ fn setters_are_all_or_nothing_and_getters_check_types() {
     s.ok(s.set_reals(&[vr::U], &[3.0]));
     assert_eq!(s.real(vr::Y), 2.0 * -2.0 + 3.0);
     // NULL arrays with n > 0.
+    // SAFETY: `s.c` is live; a NULL `vr` with n = 1 is refused before anything is read (the
+    // contract).
     s.refused(unsafe { e::set_real::<Toy>(s.c, null(), 1, [1.0].as_ptr()) }, "fmi2SetReal: vr is NULL with nvr = 1");
+    // SAFETY: `s.c` is live; a NULL value array with n = 1 is refused before anything is
+    // read.
     s.refused(unsafe { e::set_real::<Toy>(s.c, &vr::U, 1, null()) }, "fmi2SetReal: value is NULL with nvr = 1");
     s.refused(
+        // SAFETY: `s.c` is live; `vr::Y` is one element, the NULL output array is refused
+        // before any write.
         unsafe { e::get::<Toy, f64>(s.c, "fmi2GetReal", VarType::Real, &vr::Y, 1, null_mut(), e::real_of) },
         "fmi2GetReal: value is NULL with nvr = 1",
     );
+    // SAFETY: `s.c` is live; with n = 0 neither NULL array is read.
     s.ok(unsafe { e::set_real::<Toy>(s.c, null(), 0, null()) });
     s.refused(s.reals(&[vr::Y, vr::N]).unwrap_err(), "fmi2GetReal: value reference 4 is \"n\", a Integer variable");
     // Booleans and Strings.
@@ -554,6 +621,8 @@ fn setters_are_all_or_nothing_and_getters_check_types() {
         "fmi2SetString: \"label\" (parameter fixed) cannot be set in state StepComplete",
     );
     s.refused(
+        // SAFETY: `s.c` is live; one value reference, and a NULL string, which the
+        // conversion refuses.
         unsafe {
             e::set::<Toy, fmi2String>(s.c, "fmi2SetString", VarType::String, &vr::LABEL, 1, &null(), |x| {
                 e::string_in(x)
@@ -562,7 +631,10 @@ fn setters_are_all_or_nothing_and_getters_check_types() {
         "fmi2SetString: a String value is NULL",
     );
     let mut p: fmi2String = null();
+    // SAFETY: `s.c` is live; one value reference, `p` valid for one write.
     s.ok(unsafe { e::get_string::<Toy>(s.c, &vr::LABEL, 1, &mut p) });
+    // SAFETY: the FMU returned a NUL-terminated string that stays valid until the next call
+    // on the instance.
     assert_eq!(unsafe { CStr::from_ptr(p) }, c"toy");
     // Tunable parameters between steps: the model may refuse them.
     s.ok(s.set_reals(&[vr::G], &[4.0]));
@@ -576,15 +648,21 @@ fn a_string_parameter_the_model_refuses_fails_initialisation() {
     let env = Env::default();
     let s = Sim::new(&env);
     s.ok(s.set_string(vr::LABEL, c"bad"));
+    // SAFETY: `s.c` is live: made by `Sim`, freed only when it drops.
     s.ok(unsafe { e::enter_initialization_mode::<Toy>(s.c) });
     s.refused(
+        // SAFETY: `s.c` is live.
         unsafe { e::exit_initialization_mode::<Toy>(s.c) },
         "fmi2ExitInitializationMode: initialisation failed: label \"bad\" is refused",
     );
     s.ok(s.set_string(vr::LABEL, c"good"));
+    // SAFETY: `s.c` is live.
     s.ok(unsafe { e::exit_initialization_mode::<Toy>(s.c) });
     let mut p: fmi2String = null();
+    // SAFETY: `s.c` is live; one value reference, `p` valid for one write.
     s.ok(unsafe { e::get_string::<Toy>(s.c, &vr::LABEL, 1, &mut p) });
+    // SAFETY: the FMU returned a NUL-terminated string that stays valid until the next call
+    // on the instance.
     assert_eq!(unsafe { CStr::from_ptr(p) }, c"good");
 }
 
@@ -610,6 +688,7 @@ fn reentry_from_inside_the_model_is_refused() {
     let env = Env::default();
     let s = Sim::initialized(&env);
     let cats = [c"logEvents".as_ptr()];
+    // SAFETY: `s.c` is live; `cats` holds one NUL-terminated name.
     s.ok(unsafe { e::set_debug_logging::<Toy>(s.c, 1, 1, cats.as_ptr()) });
     env.reenter.set(Some(s.c));
     s.ok(s.step(0.0, H));
@@ -629,8 +708,10 @@ fn a_panic_is_caught_and_makes_the_instance_fatal() {
     assert_eq!(status, FATAL);
     assert_eq!(text, "fmi2DoStep: internal error (boom); the instance is unusable, free it");
     s.refused(s.step(0.0, H), "fmi2DoStep is not allowed in state Fatal");
+    // SAFETY: `s.c` is live: made by `Sim`, freed only when it drops.
     s.refused(unsafe { e::reset::<Toy>(s.c) }, "fmi2Reset is not allowed in state Fatal");
     s.refused(
+        // SAFETY: `s.c` is live; with n = 0 the NULL categories are not read.
         unsafe { e::set_debug_logging::<Toy>(s.c, 1, 0, null()) },
         "fmi2SetDebugLogging is not allowed in state Fatal",
     );
@@ -649,6 +730,7 @@ fn a_failed_step_keeps_the_state_and_enters_error() {
     );
     s.refused(s.set_reals(&[vr::U], &[1.0]), "fmi2SetReal is not allowed in state Error");
     assert_eq!(s.int(vr::N), 1);
+    // SAFETY: `s.c` is live.
     s.ok(unsafe { e::reset::<Toy>(s.c) });
 }
 
@@ -660,11 +742,13 @@ fn debug_logging_categories() {
     s.ok(s.step(0.0, H));
     assert!(env.take().is_empty(), "calls and events are off by default");
     let cats = [c"logEvents".as_ptr()];
+    // SAFETY: `s.c` is live; `cats` holds one NUL-terminated name.
     s.ok(unsafe { e::set_debug_logging::<Toy>(s.c, 1, 1, cats.as_ptr()) });
     s.ok(s.step(H, H));
     let got = env.take();
     assert_eq!(got.len(), 1);
     assert_eq!((got[0].1.as_str(), got[0].2.as_str()), ("logEvents", "stepping"));
+    // SAFETY: `s.c` is live; with n = 0 the NULL categories are not read.
     s.ok(unsafe { e::set_debug_logging::<Toy>(s.c, 1, 0, null()) });
     assert_eq!(env.take()[0].2, "fmi2SetDebugLogging(loggingOn=1, nCategories=0)");
     s.ok(s.step(2.0 * H, H));
@@ -672,7 +756,10 @@ fn debug_logging_categories() {
     assert_eq!(got[0].2, "fmi2DoStep(currentCommunicationPoint=1, communicationStepSize=0.5)");
     assert_eq!(got.len(), 2);
     let bad = [c"logNothing".as_ptr()];
+    // SAFETY: `s.c` is live; `bad` holds one NUL-terminated name.
     s.refused(unsafe { e::set_debug_logging::<Toy>(s.c, 1, 1, bad.as_ptr()) }, "fmi2SetDebugLogging: unknown log category \"logNothing\" (categories: logStatusError, logStatusWarning, logCalls, logEvents)");
+    // SAFETY: `s.c` is live; NULL categories with n = 2 are refused before anything is
+    // read.
     s.refused(unsafe { e::set_debug_logging::<Toy>(s.c, 1, 2, null()) }, "nCategories > 0 but categories is NULL");
 }
 
@@ -715,6 +802,7 @@ fn fmu_states_save_restore_and_belong_to_their_instance() {
     s.refused(s.set_state(stale), "was not created by this instance (or was freed)");
     s.refused(s.free_state(&mut stale), "(or was already freed)");
     s.refused(s.set_state(null_mut()), "fmi2SetFMUstate: FMUstate is NULL");
+    // SAFETY: `s.c` is live; the NULL out-pointer is refused, never written.
     s.refused(unsafe { e::get_fmu_state::<Toy>(s.c, null_mut()) }, "fmi2GetFMUstate: FMUstate is NULL");
     // States left to fmi2FreeInstance: freed with the instance (Miri checks for leaks).
     let mut c: fmi2FMUstate = null_mut();
@@ -747,6 +835,8 @@ fn serialized_states_move_between_instances() {
     // Too small a buffer, damaged or foreign bytes: refused, nothing kept.
     let mut small = vec![0u8; bytes.len() - 1];
     s.refused(
+        // SAFETY: `s.c` is live, `a` its state; `small` has the `small.len()` bytes the
+        // call may write (it refuses instead).
         unsafe { e::serialize_fmu_state::<Toy>(s.c, a, small.as_mut_ptr() as *mut fmi2Byte, small.len()) },
         &format!("the buffer has {} bytes, the state needs {}", bytes.len() - 1, bytes.len()),
     );
@@ -758,12 +848,15 @@ fn serialized_states_move_between_instances() {
     t.refused(t.deserialize(&bytes[..bytes.len() / 2], &mut c), "fmi2DeSerializeFMUstate: rejected:");
     t.refused(t.deserialize(&[], &mut c), "rejected: not a serialised FMU state of this FMU (bad magic number)");
     t.refused(
+        // SAFETY: `t.c` is live; a NULL buffer with size 3 is refused before anything is
+        // read, `c` is valid for one read and write.
         unsafe { e::deserialize_fmu_state::<Toy>(t.c, null(), 3, &mut c) },
         "fmi2DeSerializeFMUstate: serializedState is NULL",
     );
     assert!(c.is_null());
     let mut size = 0;
     t.refused(
+        // SAFETY: `t.c` is live; the NULL state is refused, `size` is valid for one write.
         unsafe { e::serialized_fmu_state_size::<Toy>(t.c, null_mut(), &mut size) },
         "fmi2SerializedFMUstateSize: FMUstate is NULL",
     );

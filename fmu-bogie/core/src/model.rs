@@ -921,6 +921,7 @@ mod tests {
         let (mut a, mut b) = (TrackReader::new(track.clone()), TrackReader::new(track.clone()));
         let end = track.spec.length + 300.0;
         let n = 200_000;
+        // SAFETY: SSE2 register operations only (no memory); SSE2 is part of x86-64.
         let lanes =
             |v: __m128d| unsafe { (_mm_cvtsd_f64(v).to_bits(), _mm_cvtsd_f64(_mm_unpackhi_pd(v, v)).to_bits()) };
         for k in 0..=n {

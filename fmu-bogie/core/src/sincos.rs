@@ -148,16 +148,23 @@ pub unsafe fn phasors_avx(omega: &[f64], phase: &[f64], x: f64, out: &mut LaneOu
     let mut k = 0;
     while k + 4 <= n {
         // The argument as libm's callers form it: Ω_k x + φ_k, a product then a sum.
-        // SAFETY: loads of four f64 at k + 4 ≤ n; AVX (this function's feature).
-        let a = _mm256_add_pd(
-            _mm256_mul_pd(_mm256_loadu_pd(omega.as_ptr().add(k)), _mm256_set1_pd(x)),
-            _mm256_loadu_pd(phase.as_ptr().add(k)),
-        );
-        match sincos4(a) {
+        // SAFETY: loads of four f64 at k..k + 4 of `omega` and `phase`, in bounds
+        // (k + 4 ≤ n, at most either's length); AVX (this function's feature).
+        let a = unsafe {
+            _mm256_add_pd(
+                _mm256_mul_pd(_mm256_loadu_pd(omega.as_ptr().add(k)), _mm256_set1_pd(x)),
+                _mm256_loadu_pd(phase.as_ptr().add(k)),
+            )
+        };
+        // SAFETY: sincos4 needs AVX only, this function's feature.
+        match unsafe { sincos4(a) } {
             Some((sn, cs)) => {
                 let (mut s4, mut c4) = ([0.0; 4], [0.0; 4]);
-                _mm256_storeu_pd(s4.as_mut_ptr(), sn);
-                _mm256_storeu_pd(c4.as_mut_ptr(), cs);
+                // SAFETY: stores of four f64 into arrays of four; AVX.
+                unsafe {
+                    _mm256_storeu_pd(s4.as_mut_ptr(), sn);
+                    _mm256_storeu_pd(c4.as_mut_ptr(), cs);
+                }
                 for l in 0..4 {
                     out.put(k + l, c4[l], s4[l]);
                 }

@@ -98,6 +98,8 @@ impl Ctx<'_> {
         match direct {
             Ok(()) => Ok(""),
             Err(e) => {
+                // SAFETY: `i.c` is the case's live instance (an `Inst`, freed only when it
+                // drops).
                 let s = unsafe { (i.api().reset)(i.c) };
                 if s != OK {
                     return Err(format!("{e}; fmi2Reset: {}", status_name(s)));
@@ -195,6 +197,7 @@ impl Ctx<'_> {
         let pass = c.is_null() && (!loggable || msg.is_some());
         let status = if c.is_null() { "NULL".to_string() } else { "an instance".to_string() };
         if !c.is_null() {
+            // SAFETY: `c` is the instance `f` just made with this library, freed here once.
             unsafe { (self.f.api.free_instance)(c) };
         }
         let message =
@@ -243,6 +246,9 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
     let res = f.resources.clone();
     cx.instantiate_null(
         "wrong GUID",
+        // SAFETY: a NUL-terminated name, wrong GUID and resource URI, and `cb`, which
+        // outlives the call: within FMI 2.0's contract (a wrong GUID is refused, not
+        // undefined).
         |a, cb, _| unsafe {
             (a.instantiate)(
                 name_c("x").as_ptr(),
@@ -258,6 +264,9 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
     );
     cx.instantiate_null(
         "NULL GUID",
+        // SAFETY: a NULL GUID, refused by the FMU before it reads it (a refusal of our
+        // FMUs' contract, which this case tests); the other strings NUL-terminated, `cb`
+        // alive.
         |a, cb, _| unsafe {
             (a.instantiate)(name_c("x").as_ptr(), CO_SIMULATION, std::ptr::null(), res.as_ptr(), cb, 0, 0)
         },
@@ -265,16 +274,22 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
     );
     cx.instantiate_null(
         "fmi2ModelExchange requested",
+        // SAFETY: NUL-terminated strings and `cb`, alive during the call; the fmuType is
+        // refused.
         |a, cb, g| unsafe { (a.instantiate)(name_c("x").as_ptr(), MODEL_EXCHANGE, g.as_ptr(), res.as_ptr(), cb, 0, 0) },
         true,
     );
     cx.instantiate_null(
         "fmuType = 7",
+        // SAFETY: NUL-terminated strings and `cb`, alive during the call; the fmuType is
+        // refused.
         |a, cb, g| unsafe { (a.instantiate)(name_c("x").as_ptr(), 7, g.as_ptr(), res.as_ptr(), cb, 0, 0) },
         true,
     );
     cx.instantiate_null(
         "NULL callback struct",
+        // SAFETY: a NULL callback struct, refused before it is read (our FMUs' contract,
+        // tested here); the strings NUL-terminated.
         |a, _, g| unsafe {
             (a.instantiate)(name_c("x").as_ptr(), CO_SIMULATION, g.as_ptr(), res.as_ptr(), std::ptr::null(), 0, 0)
         },
@@ -285,17 +300,22 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
         |a, cb, g| {
             let mut c = *cb;
             c.logger = None;
+            // SAFETY: NUL-terminated strings and callbacks `c` without a logger, alive
+            // during the call; the FMU refuses them without reading further.
             unsafe { (a.instantiate)(name_c("x").as_ptr(), CO_SIMULATION, g.as_ptr(), res.as_ptr(), &c, 0, 0) }
         },
         false,
     );
     cx.instantiate_null(
         "NULL instanceName",
+        // SAFETY: a NULL instanceName, refused before it is read (our FMUs' contract,
+        // tested here); the other strings NUL-terminated, `cb` alive.
         |a, cb, g| unsafe { (a.instantiate)(std::ptr::null(), CO_SIMULATION, g.as_ptr(), res.as_ptr(), cb, 0, 0) },
         true,
     );
     cx.instantiate_null(
         "empty instanceName",
+        // SAFETY: NUL-terminated strings (the name empty) and `cb`, alive during the call.
         |a, cb, g| unsafe { (a.instantiate)(name_c("").as_ptr(), CO_SIMULATION, g.as_ptr(), res.as_ptr(), cb, 0, 0) },
         true,
     );
@@ -306,6 +326,8 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
         let mut cb = Fmu::callbacks(&rec);
         cb.allocate = None;
         cb.free = None;
+        // SAFETY: NUL-terminated name and GUID, no resource location, and callbacks `cb`
+        // (with `rec`) that live until the instance is freed below.
         let c = unsafe {
             (f.api.instantiate)(
                 name_c("partial").as_ptr(),
@@ -460,13 +482,19 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
         let vr = o.vr;
         cx.error(format!("fmi2SetReal on output {}", o.name), Phase::Started, |i| i.set_real(&[vr], &[1.0]));
     }
+    // SAFETY: `i.c` is live; a NULL `vr` with nvr = 3 is outside FMI 2.0's contract, and
+    // what this case tests is that the FMU refuses it before reading (our FMUs' export
+    // contract); `out` has room for 3.
     cx.error("fmi2GetReal with vr NULL, nvr = 3", Phase::Started, |i| unsafe {
         let mut out = [0.0; 3];
         (i.api().get_real)(i.c, std::ptr::null(), 3, out.as_mut_ptr())
     });
+    // SAFETY: `i.c` is live; a NULL value array with nvr = 1 is refused before it is read
+    // (our FMUs' export contract, tested here); `vr` is one element.
     cx.error("fmi2SetReal with value NULL, nvr = 1", Phase::Started, |i| unsafe {
         (i.api().set_real)(i.c, [0u32].as_ptr(), 1, std::ptr::null())
     });
+    // SAFETY: `i.c` is live; `cat` holds one NUL-terminated name.
     cx.error("fmi2SetDebugLogging with an unknown category", Phase::Started, |i| unsafe {
         let cat = [c"noSuchCategory".as_ptr()];
         (i.api().set_debug_logging)(i.c, 1, 1, cat.as_ptr())
@@ -511,17 +539,20 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
         i.enter();
         let s = i.step(0.0, h);
         i.exit();
+        // SAFETY: `i.c` is the case's live instance.
         unsafe { (i.api().reset)(i.c) };
         s
     });
     cx.error("fmi2DoStep after fmi2Terminate", Phase::Started, |i| {
         i.step(0.0, h);
+        // SAFETY: `i.c` is the case's live instance.
         unsafe { (i.api().terminate)(i.c) };
         i.step(h, h)
     });
     cx.error("fmi2SetupExperiment after initialisation", Phase::Started, |i| i.setup(0.0));
     cx.error("fmi2SetupExperiment with startTime = NaN", Phase::Instantiated, |i| i.setup(f64::NAN));
     cx.error("fmi2ExitInitializationMode without fmi2EnterInitializationMode", Phase::Instantiated, |i| i.exit());
+    // SAFETY: `i.c` is the case's live instance.
     cx.error("fmi2CancelStep (no asynchronous step)", Phase::Started, |i| unsafe { (i.api().cancel_step)(i.c) });
 
     // ---- FMU states ----------------------------------------------------------------
@@ -696,11 +727,16 @@ fn fmu_state_cases(cx: &mut Ctx, h: f64) {
     assert_eq!(other.init(), OK);
     let (_, foreign) = other.get_state();
     cx.error("fmi2SetFMUstate with a state of another instance", Phase::Started, |i| i.set_state(foreign));
+    // SAFETY: `i.c` is live; `foreign` is a state of another instance, which the FMU
+    // refuses by its address without dereferencing it (our FMUs' contract, tested here);
+    // `n` is valid for one write.
     cx.error("fmi2SerializedFMUstateSize of another instance's state", Phase::Started, |i| unsafe {
         let mut n = 0;
         (i.api().serialized_size)(i.c, foreign, &mut n)
     });
     cx.error("fmi2FreeFMUstate of another instance's state", Phase::Started, |i| i.free_state(foreign));
+    // SAFETY: `i.c` is live; `st` is valid for one read and write, and holds another
+    // instance's state, which the FMU refuses by address.
     cx.error("fmi2GetFMUstate into another instance's *state", Phase::Started, |i| unsafe {
         let mut st = foreign;
         (i.api().get_fmu_state)(i.c, &mut st)
@@ -740,9 +776,13 @@ fn fmu_state_cases(cx: &mut Ctx, h: f64) {
         i.free_state(st);
         i.free_state(st)
     });
+    // SAFETY: `i.c` is live; the NULL out-pointer is refused, never written (our FMUs'
+    // contract, tested here).
     cx.error("fmi2GetFMUstate(NULL pointer)", Phase::Started, |i| unsafe {
         (i.api().get_fmu_state)(i.c, std::ptr::null_mut())
     });
+    // SAFETY: `i.c` is live and `st` its state; `n` is valid for one write, `buf` has `n`
+    // bytes of which the call may write `n - 1` (it refuses instead).
     cx.error("fmi2SerializeFMUstate into a buffer one byte short", Phase::Started, |i| unsafe {
         let (_, st) = i.get_state();
         let mut n = 0;

@@ -108,11 +108,14 @@ impl Recorder {
     }
 }
 
+/// # Safety
+/// `p` is NULL or a NUL-terminated string, alive during the call.
 unsafe fn cstr(p: *const c_char) -> String {
     if p.is_null() {
         String::new()
     } else {
-        CStr::from_ptr(p).to_string_lossy().into_owned()
+        // SAFETY: non-NULL, so NUL-terminated and alive (this function's contract).
+        unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
     }
 }
 
@@ -132,9 +135,19 @@ pub unsafe extern "C" fn record(
     if env.is_null() {
         return;
     }
-    let rec = &*(env as *const Recorder);
-    let f = cstr(fmt);
-    let text = if f == "%s" { cstr(arg) } else { f };
+    // SAFETY: a non-NULL `env` is the `Recorder` of `Fmu::callbacks`, which the `Inst`
+    // holding it keeps alive for the instance's life (this function's contract).
+    let rec = unsafe { &*(env as *const Recorder) };
+    // SAFETY: the format and, with "%s", its one argument are NUL-terminated strings
+    // the FMU keeps alive during the call (or NULL, which `cstr` takes).
+    let text = unsafe {
+        let f = cstr(fmt);
+        if f == "%s" {
+            cstr(arg)
+        } else {
+            f
+        }
+    };
     rec.count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     if status >= ERROR {
         rec.errors.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -146,7 +159,8 @@ pub unsafe extern "C" fn record(
     if !rec.keep_all {
         m.clear();
     }
-    m.push(Msg { status, category: cstr(category), text });
+    // SAFETY: the category is NULL or NUL-terminated, alive during the call.
+    m.push(Msg { status, category: unsafe { cstr(category) }, text });
 }
 
 /// Counts of the callback allocator (FMUs with canNotUseMemoryManagementFunctions
@@ -164,7 +178,8 @@ extern "C" {
 /// As C `calloc`.
 pub unsafe extern "C" fn cb_alloc(n: usize, size: usize) -> *mut c_void {
     CB_ALLOCS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    calloc(n, size)
+    // SAFETY: C `calloc` has no precondition (it returns NULL when it cannot).
+    unsafe { calloc(n, size) }
 }
 /// The free callback, counted.
 ///
@@ -174,7 +189,8 @@ pub unsafe extern "C" fn cb_free(p: *mut c_void) {
     if !p.is_null() {
         CB_FREES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     }
-    free(p)
+    // SAFETY: `p` is NULL or from `cb_alloc` (calloc), freed once: this function's contract.
+    unsafe { free(p) }
 }
 
 macro_rules! api {
@@ -184,9 +200,15 @@ macro_rules! api {
         #[derive(Clone, Copy)]
         pub struct Api { $(pub $field: unsafe extern "C" fn($($arg),*) $(-> $ret)?,)* }
         impl Api {
+            /// # Safety
+            /// `lib` is an FMI 2.0 binary: each symbol, if present, is the function of
+            /// the standard's signature (the type it is loaded as).
             unsafe fn load(lib: &libloading::Library) -> Result<Api, String> {
-                Ok(Api { $($field: *lib.get::<unsafe extern "C" fn($($arg),*) $(-> $ret)?>(concat!($sym, "\0").as_bytes())
-                    .map_err(|e| format!("{}: {e}", $sym))?,)* })
+                // SAFETY: each symbol is read as the FMI 2.0 signature of its name, which
+                // is what an FMI 2.0 binary exports under it (this function's contract);
+                // the pointers are used only while `lib` is loaded (`Fmu` keeps it).
+                Ok(Api { $($field: unsafe { *lib.get::<unsafe extern "C" fn($($arg),*) $(-> $ret)?>(concat!($sym, "\0").as_bytes())
+                    .map_err(|e| format!("{}: {e}", $sym))? },)* })
             }
         }
     };
@@ -243,8 +265,12 @@ pub struct Fmu {
     _dir: tempfile::TempDir,
 }
 
-// The function pointers and the library handle may be used from any thread.
+// SAFETY: the fields that are not Send and Sync are the function pointers and the
+// library handle: the code they point to stays loaded while the `Fmu` lives, and FMI
+// 2.0 lets any thread call it (one call at a time per instance, which `Inst` keeps).
 unsafe impl Send for Fmu {}
+// SAFETY: as for Send: shared, an `Fmu` is only read (its functions called, each on
+// an instance of the calling thread's own).
 unsafe impl Sync for Fmu {}
 
 /// The FMU folder: `FMU_DIR`, else `<target>/fmu` (`CARGO_TARGET_DIR` or the
@@ -276,7 +302,10 @@ pub fn load(fmu: &Path, copy_as: Option<&str>) -> Result<Fmu, String> {
         std::fs::copy(&so, &other).map_err(|e| e.to_string())?;
         so = other;
     }
+    // SAFETY: loading runs the library's initialisers; what is loaded here is an FMU of
+    // the FMU folder, this project's (Rust code with no initialisers of its own).
     let lib = unsafe { libloading::Library::new(&so) }.map_err(|e| format!("{}: {e}", so.display()))?;
+    // SAFETY: `lib` is the FMI 2.0 binary of the FMU's model description.
     let api = unsafe { Api::load(&lib)? };
     let resources = CString::new(format!("file://{}/resources", dir.path().display())).unwrap();
     Ok(Fmu {
@@ -338,6 +367,9 @@ pub struct Inst {
     pub cb: Box<Callbacks>,
 }
 
+// SAFETY: the component pointer is this instance's alone (made by fmi2Instantiate for
+// it, freed in its drop) and FMI 2.0 lets it be called from any thread, one call at a
+// time: an `Inst` moves to another thread, it is never shared.
 unsafe impl Send for Inst {}
 
 impl Fmu {
@@ -356,6 +388,8 @@ impl Fmu {
         let rec = Box::new(Recorder { keep_all, ..Default::default() });
         let cb = Box::new(Self::callbacks(&rec));
         let n = CString::new(name).unwrap();
+        // SAFETY: NUL-terminated name, GUID and resource URI; `cb` is boxed and moves into
+        // the `Inst` with `rec`, so the callbacks and their environment outlive the instance.
         let c = unsafe {
             (self.api.instantiate)(n.as_ptr(), CO_SIMULATION, self.guid_c.as_ptr(), self.resources.as_ptr(), &*cb, 0, 0)
         };
@@ -384,6 +418,7 @@ impl Fmu {
                 crate::md::Ty::String => {
                     let text = CString::new(value).expect("no NUL in a preset");
                     let ptrs = [text.as_ptr()];
+                    // SAFETY: `i.c` is live; one value reference and one NUL-terminated string.
                     unsafe { (self.api.set_string)(i.c, &v.vr, 1, ptrs.as_ptr()) }
                 }
                 crate::md::Ty::Enumeration => continue,
@@ -395,6 +430,7 @@ impl Fmu {
 
 impl Drop for Inst {
     fn drop(&mut self) {
+        // SAFETY: `self.c` came from fmi2Instantiate of this library and is freed here once.
         unsafe { (self.fmu.api.free_instance)(self.c) }
     }
 }
@@ -404,12 +440,15 @@ impl Inst {
         &self.fmu.api
     }
     pub fn setup(&self, start: f64) -> Status {
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop).
         unsafe { (self.api().setup_experiment)(self.c, 0, 0.0, start, 0, 0.0) }
     }
     pub fn enter(&self) -> Status {
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop).
         unsafe { (self.api().enter_init)(self.c) }
     }
     pub fn exit(&self) -> Status {
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop).
         unsafe { (self.api().exit_init)(self.c) }
     }
     /// setupExperiment(start 0), enter and exit initialisation: the first non-OK status.
@@ -422,66 +461,94 @@ impl Inst {
         OK
     }
     pub fn step(&self, t: f64, h: f64) -> Status {
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop).
         unsafe { (self.api().do_step)(self.c, t, h, 1) }
     }
     pub fn set_real(&self, vr: &[u32], v: &[f64]) -> Status {
         assert_eq!(vr.len(), v.len());
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop); `vr` and `v` are valid for `vr.len()`
+        // reads (asserted equal).
         unsafe { (self.api().set_real)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }
     }
     pub fn set_integer(&self, vr: &[u32], v: &[i32]) -> Status {
+        assert_eq!(vr.len(), v.len());
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop); `vr` and `v` are valid for `vr.len()`
+        // reads (asserted equal).
         unsafe { (self.api().set_integer)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }
     }
     pub fn set_boolean(&self, vr: &[u32], v: &[i32]) -> Status {
+        assert_eq!(vr.len(), v.len());
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop); `vr` and `v` are valid for `vr.len()`
+        // reads (asserted equal).
         unsafe { (self.api().set_boolean)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) }
     }
     pub fn get_real(&self, vr: &[u32]) -> (Status, Vec<f64>) {
         let mut out = vec![f64::NAN; vr.len()];
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop); `out` has room for the `vr.len()`
+        // values.
         let s = unsafe { (self.api().get_real)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
         (s, out)
     }
     pub fn get_real_into(&self, vr: &[u32], out: &mut [f64]) -> Status {
+        assert!(out.len() >= vr.len());
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop); `out` has room for the `vr.len()`
+        // values (asserted).
         unsafe { (self.api().get_real)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) }
     }
     pub fn get_integer(&self, vr: &[u32]) -> (Status, Vec<i32>) {
         let mut out = vec![0; vr.len()];
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop); `out` has room for the `vr.len()`
+        // values.
         let s = unsafe { (self.api().get_integer)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
         (s, out)
     }
     pub fn get_boolean(&self, vr: &[u32]) -> (Status, Vec<i32>) {
         let mut out = vec![0; vr.len()];
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop); `out` has room for the `vr.len()`
+        // values.
         let s = unsafe { (self.api().get_boolean)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
         (s, out)
     }
     pub fn get_state(&self) -> (Status, State) {
         let mut st: State = std::ptr::null_mut();
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop); `st` is valid for one read and write.
         let s = unsafe { (self.api().get_fmu_state)(self.c, &mut st) };
         (s, st)
     }
     pub fn set_state(&self, st: State) -> Status {
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop); the FMU only compares `st` with the
+        // states it made.
         unsafe { (self.api().set_fmu_state)(self.c, st) }
     }
     pub fn free_state(&self, st: State) -> Status {
         let mut st = st;
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop); `st` is valid for one read and write.
         unsafe { (self.api().free_fmu_state)(self.c, &mut st) }
     }
     pub fn serialize(&self, st: State) -> (Status, Vec<u8>) {
         let mut n = 0usize;
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop); `n` is valid for one write.
         let s = unsafe { (self.api().serialized_size)(self.c, st, &mut n) };
         if s != OK {
             return (s, Vec::new());
         }
         let mut buf = vec![0u8; n];
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop); `buf` has the `n` bytes the call
+        // writes.
         let s = unsafe { (self.api().serialize)(self.c, st, buf.as_mut_ptr(), n) };
         (s, buf)
     }
     pub fn deserialize(&self, bytes: &[u8]) -> (Status, State) {
         let mut st: State = std::ptr::null_mut();
         let p = if bytes.is_empty() { std::ptr::null() } else { bytes.as_ptr() };
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop); `p` is NULL for no bytes, else valid
+        // for `bytes.len()` reads; `st` for one read and write.
         let s = unsafe { (self.api().deserialize)(self.c, p, bytes.len(), &mut st) };
         (s, st)
     }
     pub fn last_time(&self) -> Option<f64> {
         let mut t = f64::NAN;
+        // SAFETY: `self.c` is live (made by fmi2Instantiate, freed only in drop); `t` is valid for one write.
         let s = unsafe { (self.api().get_real_status)(self.c, 2, &mut t) };
         (s == OK).then_some(t)
     }

@@ -387,6 +387,13 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
     if !fresh {
         q.trace.push("warm start (t = 0, StepComplete)".into());
     }
+    // The calls below (their `// SAFETY:` comments say "see above"): `c` is the instance
+    // of `holder`, alive until the sequence ends, called from this thread only. Every
+    // pointer is NULL or valid for the count passed with it, and every FMU state is
+    // NULL, this instance's, another's, or freed: the misuses that FMI 2.0 rules out
+    // but our FMUs' export contract promises to refuse (a NULL array with n > 0, a
+    // state they did not make, checked by address and never dereferenced). That
+    // promise is what the fuzz tests.
     let c = inst.c;
     let unknown = md.unknown_vr();
     let real_outputs = md.real_outputs();
@@ -401,6 +408,7 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                 let sd = q.rng.below(2) as i32;
                 let stop = *q.rng.pick(&[20.0, 3600.0, 0.0, -1.0, f64::NAN, start]);
                 let s =
+                    // SAFETY: `c` is live (see above).
                     q.call(rep, format!("fmi2SetupExperiment({td}, {tol}, {start}, {sd}, {stop})"), true, || unsafe {
                         (api.setup_experiment)(c, td, tol, start, sd, stop)
                     });
@@ -409,15 +417,19 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                 }
             }
             3..=6 => {
+                // SAFETY: `c` is live (see above).
                 q.call(rep, "fmi2EnterInitializationMode".into(), true, || unsafe { (api.enter_init)(c) });
             }
             7..=10 => {
+                // SAFETY: `c` is live (see above).
                 q.call(rep, "fmi2ExitInitializationMode".into(), true, || unsafe { (api.exit_init)(c) });
             }
             11 => {
+                // SAFETY: `c` is live (see above).
                 q.call(rep, "fmi2Terminate".into(), true, || unsafe { (api.terminate)(c) });
             }
             12 if q.rng.chance(0.3) => {
+                // SAFETY: `c` is live (see above).
                 if q.call(rep, "fmi2Reset".into(), true, || unsafe { (api.reset)(c) }) == OK {
                     q.time = 0.0;
                 }
@@ -435,6 +447,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     Ty::Real | Ty::Enumeration => {
                         let vals: Vec<f64> = vars.iter().map(|v| v.map_or(1.0, |v| gen_real(v, &mut q.rng))).collect();
                         let vp = if null_val { std::ptr::null() } else { vals.as_ptr() };
+                        // SAFETY: `c` is live (see above); `vrp` and `vp` are NULL or valid
+                        // for `n` reads.
                         q.call(rep, format!("fmi2SetReal({vrs:?}, {vals:?})"), true, || unsafe {
                             (api.set_real)(c, vrp, n, vp)
                         });
@@ -442,6 +456,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     Ty::Integer => {
                         let vals: Vec<i32> = vars.iter().map(|v| v.map_or(1, |v| gen_int(v, &mut q.rng))).collect();
                         let vp = if null_val { std::ptr::null() } else { vals.as_ptr() };
+                        // SAFETY: `c` is live (see above); `vrp` and `vp` are NULL or valid
+                        // for `n` reads.
                         q.call(rep, format!("fmi2SetInteger({vrs:?}, {vals:?})"), true, || unsafe {
                             (api.set_integer)(c, vrp, n, vp)
                         });
@@ -449,6 +465,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     Ty::Boolean => {
                         let vals: Vec<i32> = vars.iter().map(|_| gen_bool(&mut q.rng)).collect();
                         let vp = if null_val { std::ptr::null() } else { vals.as_ptr() };
+                        // SAFETY: `c` is live (see above); `vrp` and `vp` are NULL or valid
+                        // for `n` reads.
                         q.call(rep, format!("fmi2SetBoolean({vrs:?}, {vals:?})"), true, || unsafe {
                             (api.set_boolean)(c, vrp, n, vp)
                         });
@@ -463,6 +481,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                         ];
                         let vals: Vec<*const c_char> = vars.iter().map(|_| *q.rng.pick(&texts)).collect();
                         let vp = if null_val { std::ptr::null() } else { vals.as_ptr() };
+                        // SAFETY: `c` is live (see above); `vrp` and `vp` are NULL or valid
+                        // for `n` reads, each string NULL or NUL-terminated and static.
                         q.call(rep, format!("fmi2SetString({vrs:?}, {} values)", vals.len()), true, || unsafe {
                             (api.set_string)(c, vrp, n, vp)
                         });
@@ -486,6 +506,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     Ty::Real | Ty::Enumeration => {
                         let mut out = vec![f64::NAN; n];
                         let op = if null_out { std::ptr::null_mut() } else { out.as_mut_ptr() };
+                        // SAFETY: `c` is live (see above); `vrp` is NULL or valid for `n`
+                        // reads, `op` NULL or for `n` writes.
                         let s = q.call(rep, format!("fmi2GetReal({vrs:?})"), true, || unsafe {
                             (api.get_real)(c, vrp, n, op)
                         });
@@ -499,6 +521,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     Ty::Integer => {
                         let mut out = vec![0; n];
                         let op = if null_out { std::ptr::null_mut() } else { out.as_mut_ptr() };
+                        // SAFETY: `c` is live (see above); `vrp` is NULL or valid for `n`
+                        // reads, `op` NULL or for `n` writes.
                         q.call(rep, format!("fmi2GetInteger({vrs:?})"), true, || unsafe {
                             (api.get_integer)(c, vrp, n, op)
                         });
@@ -506,6 +530,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     Ty::Boolean => {
                         let mut out = vec![0; n];
                         let op = if null_out { std::ptr::null_mut() } else { out.as_mut_ptr() };
+                        // SAFETY: `c` is live (see above); `vrp` is NULL or valid for `n`
+                        // reads, `op` NULL or for `n` writes.
                         let s = q.call(rep, format!("fmi2GetBoolean({vrs:?})"), true, || unsafe {
                             (api.get_boolean)(c, vrp, n, op)
                         });
@@ -516,6 +542,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     Ty::String => {
                         let mut out = vec![std::ptr::null::<c_char>(); n];
                         let op = if null_out { std::ptr::null_mut() } else { out.as_mut_ptr() };
+                        // SAFETY: `c` is live (see above); `vrp` is NULL or valid for `n`
+                        // reads, `op` NULL or for `n` writes.
                         let s = q.call(rep, format!("fmi2GetString({vrs:?})"), true, || unsafe {
                             (api.get_string)(c, vrp, n, op)
                         });
@@ -536,6 +564,7 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                         *q.rng.pick(&[q.time + 1.0, q.time - h0, f64::NAN, -1.0, q.time + 1e-6])
                     };
                     let no_prior = q.rng.below(2) as i32;
+                    // SAFETY: `c` is live (see above).
                     let s = q.call(rep, format!("fmi2DoStep({t}, {h}, {no_prior})"), true, || unsafe {
                         (api.do_step)(c, t, h, no_prior)
                     });
@@ -545,6 +574,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     rep.steps_ok += 1;
                     q.time = t + h;
                     let mut out = vec![f64::NAN; real_outputs.len()];
+                    // SAFETY: `c` is live (see above); `out` has room for the
+                    // `real_outputs.len()` values.
                     let s = unsafe { (api.get_real)(c, real_outputs.as_ptr(), out.len(), out.as_mut_ptr()) };
                     rep.calls += 1;
                     if s != OK || !out.iter().all(|x| x.is_finite()) {
@@ -568,6 +599,7 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                 }
             }
             63 => {
+                // SAFETY: `c` is live (see above).
                 q.call(rep, "fmi2CancelStep".into(), true, || unsafe { (api.cancel_step)(c) });
             }
             64..=67 => {
@@ -578,6 +610,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     0 => {
                         let mut v = 0;
                         let p = if null { std::ptr::null_mut() } else { &mut v };
+                        // SAFETY: `c` is live (see above); `p` is NULL or valid for one
+                        // write.
                         q.call(rep, format!("fmi2GetStatus({kind}, null={null})"), true, || unsafe {
                             (api.get_status)(c, kind, p)
                         })
@@ -585,6 +619,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     1 => {
                         let mut v = 0.0;
                         let p = if null { std::ptr::null_mut() } else { &mut v };
+                        // SAFETY: `c` is live (see above); `p` is NULL or valid for one
+                        // write.
                         q.call(rep, format!("fmi2GetRealStatus({kind}, null={null})"), true, || unsafe {
                             (api.get_real_status)(c, kind, p)
                         })
@@ -592,6 +628,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     2 => {
                         let mut v = 0;
                         let p = if null { std::ptr::null_mut() } else { &mut v };
+                        // SAFETY: `c` is live (see above); `p` is NULL or valid for one
+                        // write.
                         q.call(rep, format!("fmi2GetIntegerStatus({kind}, null={null})"), true, || unsafe {
                             (api.get_integer_status)(c, kind, p)
                         })
@@ -599,6 +637,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     3 => {
                         let mut v = 0;
                         let p = if null { std::ptr::null_mut() } else { &mut v };
+                        // SAFETY: `c` is live (see above); `p` is NULL or valid for one
+                        // write.
                         q.call(rep, format!("fmi2GetBooleanStatus({kind}, null={null})"), true, || unsafe {
                             (api.get_boolean_status)(c, kind, p)
                         })
@@ -606,6 +646,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     _ => {
                         let mut v = std::ptr::null();
                         let p = if null { std::ptr::null_mut() } else { &mut v };
+                        // SAFETY: `c` is live (see above); `p` is NULL or valid for one
+                        // write.
                         q.call(rep, format!("fmi2GetStringStatus({kind}, null={null})"), true, || unsafe {
                             (api.get_string_status)(c, kind, p)
                         })
@@ -624,6 +666,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                 let before = st;
                 let null = q.rng.chance(0.05);
                 let p: *mut State = if null { std::ptr::null_mut() } else { &mut st };
+                // SAFETY: `c` is live (see above); `p` is NULL or valid for one read and
+                // write, `*p` any state (refused by address unless it is this instance's).
                 let s = q.call(rep, format!("fmi2GetFMUstate(*state={before:?}, null={null})"), true, || unsafe {
                     (api.get_fmu_state)(c, p)
                 });
@@ -640,6 +684,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     6 => (std::ptr::null_mut(), "NULL"),
                     _ => (q.own.last().copied().unwrap_or(std::ptr::null_mut()), "last own"),
                 };
+                // SAFETY: `c` is live (see above); `st` is any state, refused by address
+                // unless it is this instance's.
                 if q.call(rep, format!("fmi2SetFMUstate({what} {st:?})"), true, || unsafe {
                     (api.set_fmu_state)(c, st)
                 }) == OK
@@ -660,6 +706,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                 let null = q.rng.chance(0.05);
                 let before = st;
                 let p: *mut State = if null { std::ptr::null_mut() } else { &mut st };
+                // SAFETY: `c` is live (see above); `p` is NULL or valid for one read and
+                // write, `*p` any state (refused by address unless it is this instance's).
                 let s = q.call(rep, format!("fmi2FreeFMUstate({before:?}, null={null})"), true, || unsafe {
                     (api.free_fmu_state)(c, p)
                 });
@@ -679,6 +727,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     _ => std::ptr::null_mut(),
                 };
                 let mut n = 0usize;
+                // SAFETY: `c` is live (see above); `st` is any state (refused by address
+                // unless it is this instance's), `n` valid for one write.
                 let s = q.call(rep, format!("fmi2SerializedFMUstateSize({st:?})"), true, || unsafe {
                     (api.serialized_size)(c, st, &mut n)
                 });
@@ -691,6 +741,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                 };
                 let mut buf = vec![0u8; size.max(1)];
                 let bp = if q.rng.chance(0.05) { std::ptr::null_mut() } else { buf.as_mut_ptr() };
+                // SAFETY: `c` is live (see above); `st` as above, `bp` NULL or valid for
+                // `size` writes (the buffer has at least `size` bytes).
                 let s = q.call(rep, format!("fmi2SerializeFMUstate({st:?}, size={size})"), true, || unsafe {
                     (api.serialize)(c, st, bp, size)
                 });
@@ -741,6 +793,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                     rep,
                     format!("fmi2DeSerializeFMUstate({what}, {len} bytes, into {before:?})"),
                     true,
+                    // SAFETY: `c` is live (see above); `bp` is NULL (for no bytes) or valid
+                    // for `len` reads, `st` for one read and write.
                     || unsafe { (api.deserialize)(c, bp, len, &mut st) },
                 );
                 if s == OK && before.is_null() {
@@ -764,6 +818,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                 let n = if q.rng.chance(0.05) { 2 } else { ptrs.len() };
                 let p = if ptrs.is_empty() { std::ptr::null() } else { ptrs.as_ptr() };
                 if n <= ptrs.len() || p.is_null() {
+                    // SAFETY: `c` is live (see above); `p` is NULL or valid for `n` reads
+                    // of NULL or NUL-terminated names (called only then).
                     q.call(rep, format!("fmi2SetDebugLogging({on}, {n})"), true, || unsafe {
                         (api.set_debug_logging)(c, on, n, p)
                     });
@@ -775,6 +831,8 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                 let order = [1i32];
                 let mut val = [0.0f64];
                 let s = match which {
+                    // SAFETY: `c` is live (see above); one-element arrays for every
+                    // pointer.
                     0 => q.call(rep, "fmi2GetDirectionalDerivative".into(), true, || unsafe {
                         (api.get_directional_derivative)(
                             c,
@@ -786,9 +844,13 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                             val.as_mut_ptr(),
                         )
                     }),
+                    // SAFETY: `c` is live (see above); one-element arrays for every
+                    // pointer.
                     1 => q.call(rep, "fmi2SetRealInputDerivatives".into(), true, || unsafe {
                         (api.set_real_input_derivatives)(c, vr.as_ptr(), 1, order.as_ptr(), val.as_ptr())
                     }),
+                    // SAFETY: `c` is live (see above); one-element arrays for every
+                    // pointer.
                     _ => q.call(rep, "fmi2GetRealOutputDerivatives".into(), true, || unsafe {
                         (api.get_real_output_derivatives)(c, vr.as_ptr(), 1, order.as_ptr(), val.as_mut_ptr())
                     }),
@@ -797,14 +859,18 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
             }
             95 => {
                 // NULL component: fmi2Error, and nothing to log to.
+                // SAFETY: a NULL component, which the contract lets the FMU refuse without
+                // reading anything.
                 let s = q.call(rep, "fmi2DoStep(NULL component)".into(), false, || unsafe {
                     (api.do_step)(std::ptr::null_mut(), 0.0, h0, 0)
                 });
                 if s != ERROR {
                     q.violation(rep, format!("fmi2DoStep(NULL) returned {}", status_name(s)));
                 }
+                // SAFETY: a NULL component, which fmi2FreeInstance ignores.
                 unsafe { (api.free_instance)(std::ptr::null_mut()) };
             }
+            // SAFETY: these two take no argument and return static NUL-terminated strings.
             96 => unsafe {
                 let v = std::ffi::CStr::from_ptr((api.get_version)());
                 let p = std::ffi::CStr::from_ptr((api.get_types_platform)());
@@ -817,10 +883,14 @@ fn sequence(w: &mut World, cfg: &Config, seed: u64, k: usize, rep: &mut Report) 
                 // A state from a foreign FMU or instance pushed through every state function.
                 if let Some(d) = w.donors.last() {
                     let st = d.state;
+                    // SAFETY: `c` is live (see above); `st` is another FMU's state, refused
+                    // by address.
                     q.call(rep, "fmi2SetFMUstate(another FMU's state)".into(), true, || unsafe {
                         (api.set_fmu_state)(c, st)
                     });
                     let mut n = 0;
+                    // SAFETY: `c` is live (see above); `st` is another FMU's state, refused
+                    // by address, `n` valid for one write.
                     q.call(rep, "fmi2SerializedFMUstateSize(another FMU's state)".into(), true, || unsafe {
                         (api.serialized_size)(c, st, &mut n)
                     });
@@ -875,6 +945,9 @@ fn bad_instantiation(fmu: &Arc<Fmu>, rng: &mut Rng, tag: &str, rep: &mut Report)
         6 => ("NULL instance name", std::ptr::null(), CO_SIMULATION, fmu.guid_c.as_ptr(), &cb),
         _ => ("empty instance name", empty.as_ptr(), CO_SIMULATION, fmu.guid_c.as_ptr(), &cb),
     };
+    // SAFETY: `nm` and `guid` are NULL or NUL-terminated, `cbp` NULL or `cb`, alive during
+    // the call (with `rec` until the instance is freed): the wrong arguments are ones our
+    // FMUs refuse by their contract, what this checks.
     let c = unsafe { (api.instantiate)(nm, ty, guid, fmu.resources.as_ptr(), cbp, 0, rng.below(2) as i32) };
     rep.calls += 1;
     if c.is_null() {
@@ -885,6 +958,7 @@ fn bad_instantiation(fmu: &Arc<Fmu>, rng: &mut Rng, tag: &str, rep: &mut Report)
         }
     } else {
         rep.violations.push(format!("[{tag}] fmi2Instantiate with {what} returned an instance"));
+        // SAFETY: `c` is the instance just made with this library, freed here once.
         unsafe { (api.free_instance)(c) };
     }
 }

@@ -48,21 +48,28 @@ struct Counting;
 thread_local! {
     static ALLOCS: Cell<u64> = const { Cell::new(0) };
 }
+// SAFETY: every method forwards its arguments unchanged to the system allocator (the
+// counter beside it allocates nothing), so the GlobalAlloc contract is the system's.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
         ALLOCS.with(|c| c.set(c.get() + 1));
-        System.alloc(l)
+        // SAFETY: the caller's GlobalAlloc contract, passed on.
+        unsafe { System.alloc(l) }
     }
     unsafe fn alloc_zeroed(&self, l: Layout) -> *mut u8 {
         ALLOCS.with(|c| c.set(c.get() + 1));
-        System.alloc_zeroed(l)
+        // SAFETY: the caller's GlobalAlloc contract, passed on.
+        unsafe { System.alloc_zeroed(l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
         ALLOCS.with(|c| c.set(c.get() + 1));
-        System.realloc(p, l, n)
+        // SAFETY: the caller's GlobalAlloc contract, passed on (`p` is from this
+        // allocator, which is the system's).
+        unsafe { System.realloc(p, l, n) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        System.dealloc(p, l)
+        // SAFETY: the caller's GlobalAlloc contract, passed on.
+        unsafe { System.dealloc(p, l) }
     }
 }
 #[global_allocator]
@@ -103,6 +110,9 @@ impl Fmu {
             env: std::ptr::null_mut(),
         };
         let guid = std::ffi::CString::new(bogie_core::variables::MODEL.guid).unwrap();
+        // SAFETY: NUL-terminated name and GUID, no resource location, and callbacks the
+        // FMU copies in fmi2Instantiate (its logger needs no environment); `c` is the live
+        // instance of the calls that follow.
         unsafe {
             let c = fmi2Instantiate(c"alloc".as_ptr(), 1, guid.as_ptr(), std::ptr::null(), &cb, 0, 0);
             assert!(!c.is_null());
@@ -117,9 +127,11 @@ impl Fmu {
         }
     }
     fn set(&self, v: u32, x: f64) {
+        // SAFETY: `self.c` is live (freed only in drop); one value reference, one value.
         assert_eq!(unsafe { fmi2SetReal(self.c, &v, 1, &x) }, 0);
     }
     fn step(&mut self, h: f64) {
+        // SAFETY: `self.c` is live (freed only in drop).
         assert_eq!(unsafe { fmi2DoStep(self.c, self.t, h, 1) }, 0);
         self.t += h;
     }
@@ -135,6 +147,7 @@ impl Fmu {
 
 impl Drop for Fmu {
     fn drop(&mut self) {
+        // SAFETY: `self.c` came from fmi2Instantiate and is freed here once.
         unsafe { fmi2FreeInstance(self.c) }
     }
 }
@@ -156,6 +169,7 @@ fn do_step_allocates_nothing_beyond_track_length() {
     f.count_steps(1, H);
     let steady = f.count_steps(60 * 2048, H);
     let mut x = 0.0;
+    // SAFETY: `f.c` is live; one value reference, `x` valid for one write.
     unsafe { fmi2GetReal(f.c, &vr::X, 1, &mut x) };
     eprintln!(
         "no-alloc: 60 s at 150 m/s over a 200 m track (x = {x:.0} m, beyond L from x = 200 m): {steady} allocations"
@@ -212,6 +226,7 @@ fn setting_inputs_and_reading_outputs_measured() {
         let a1 = allocs();
         step += f.count_steps(1, H);
         let a2 = allocs();
+        // SAFETY: `f.c` is live; `buf` has room for the `outs.len()` values.
         unsafe { fmi2GetReal(f.c, outs.as_ptr(), outs.len(), buf.as_mut_ptr()) };
         get += allocs() - a2;
         set += a1 - a0;

@@ -178,18 +178,6 @@ struct Clock {
     cpu: f64,
 }
 
-#[cfg(unix)]
-#[repr(C)]
-struct Timespec {
-    tv_sec: i64,
-    tv_nsec: i64,
-}
-
-#[cfg(unix)]
-extern "C" {
-    fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
-}
-
 /// Benchmarks are Linux-only; the Windows build of `bogie` (run under Wine by the
 /// tests) has no thread CPU clock.
 #[cfg(not(unix))]
@@ -199,15 +187,13 @@ fn thread_cpu_s() -> f64 {
 
 #[cfg(unix)]
 fn thread_cpu_s() -> f64 {
-    const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
-    cpu_clock_s(CLOCK_THREAD_CPUTIME_ID)
+    cpu_clock_s(libc::CLOCK_THREAD_CPUTIME_ID)
 }
 
 /// The CPU time of every thread of this process (the two-thread master's rows).
 #[cfg(unix)]
 fn process_cpu_s() -> f64 {
-    const CLOCK_PROCESS_CPUTIME_ID: i32 = 2;
-    cpu_clock_s(CLOCK_PROCESS_CPUTIME_ID)
+    cpu_clock_s(libc::CLOCK_PROCESS_CPUTIME_ID)
 }
 
 #[cfg(not(unix))]
@@ -216,10 +202,10 @@ fn process_cpu_s() -> f64 {
 }
 
 #[cfg(unix)]
-fn cpu_clock_s(clock: i32) -> f64 {
-    let mut ts = Timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: a valid pointer to a timespec; Linux, 64-bit time_t.
-    if unsafe { clock_gettime(clock, &mut ts) } == 0 {
+fn cpu_clock_s(clock: libc::clockid_t) -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid, writable timespec of the platform's layout (libc's).
+    if unsafe { libc::clock_gettime(clock, &mut ts) } == 0 {
         ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
     } else {
         f64::NAN
