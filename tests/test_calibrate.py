@@ -71,9 +71,8 @@ def recording(path, rows):
 ])
 def test_bad_recordings_are_refused_with_one_line(tmp_path, case, rows, words):
     f = recording(tmp_path / "rec.csv", rows)
-    r = bogie("calibrate", "--healthy", f, "--no-unit-check" if False else "--skip-short", "--out", tmp_path / "x.toml", check=False)
-    print(case, r.stderr)
-    assert r.returncode != 0 and words in r.stderr and str(f) in r.stderr
+    r = bogie("calibrate", "--healthy", f, "--skip-short", "--out", tmp_path / "x.toml", check=False)
+    assert r.returncode != 0 and words in r.stderr and str(f) in r.stderr, (case, r.stderr)
 
 
 def test_a_missing_column_is_named(tmp_path):

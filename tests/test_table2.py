@@ -94,7 +94,11 @@ def verdict(r):
     return f"{ours}/{'fault' if r['bare'] else 'ok'}"
 
 
-def test_print_table2(runs):
+def test_speed_moves_the_two_axles_apart_as_in_the_paper(runs, table):
+    """Table 2's speed effect, which the other tests leave out: from 117 to 137 km/h the
+    CCC of an axle-1 failure rises and that of an axle-2 failure falls, at every failure
+    degree, in the paper and in ours. `pytest -s` prints the two tables side by side,
+    with the verdicts at 20 s."""
     print()
     print("Table 2: mean CCC at tau = -2a_b/V, window centres 6-14 s (ours / paper), and the")
     print("verdict at 20 s (our fault and suspect axle / the bare method at CCC < 0.85)")
@@ -106,6 +110,10 @@ def test_print_table2(runs):
             r = runs[(kmh, a, d)]
             cells += [f"{r['ccc']:.3f} / {PAPER[(kmh, a, d)]:.3f}", verdict(r)]
         print(f"{label:<24}" + "".join(f"{c:>16}" for c in cells))
+    for t, who in ((PAPER, "paper"), (table, "ours")):
+        for d in (0.7, 0.8, 0.9):
+            assert t[(137, 1, d)] > t[(117, 1, d)], (who, "axle 1", d)
+            assert t[(137, 2, d)] < t[(117, 2, d)], (who, "axle 2", d)
 
 
 def test_our_verdict_names_the_failed_axle(runs):

@@ -320,8 +320,21 @@ pub fn load(fmu: &Path, copy_as: Option<&str>) -> Result<Fmu, String> {
     })
 }
 
-/// Every `*.fmu` of the FMU folder, loaded, sorted by name. Prints what it found (and
-/// which expected FMUs are missing) so a skipped model is visible in the output.
+/// The FMUs the suite is about: a test of the suite fails when one of them is not in
+/// the FMU folder (unless [`SKIP_UNPACKED`] is set), so that a green `cargo test`
+/// means they were tested.
+pub const EXPECTED: [&str; 2] = ["BogieTrack", "CccDetector"];
+
+/// The opt-out: with this variable set (to anything but `0`), a test whose FMUs are not
+/// packed says `SKIPPED` and passes (for `cargo test` before `bogie pack`), and runs on
+/// those that are.
+pub const SKIP_UNPACKED: &str = "HOSTILE_SKIP_UNPACKED";
+
+fn skip_unpacked() -> bool {
+    std::env::var(SKIP_UNPACKED).is_ok_and(|v| !v.is_empty() && v != "0")
+}
+
+/// Every `*.fmu` of the FMU folder, loaded, sorted by name. Prints what it found.
 pub fn discover() -> Vec<Arc<Fmu>> {
     let dir = fmu_dir();
     let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
@@ -339,24 +352,42 @@ pub fn discover() -> Vec<Arc<Fmu>> {
     }
     let names: Vec<&str> = out.iter().map(|f| f.name.as_str()).collect();
     eprintln!("hostile: FMU folder {}: {:?}", dir.display(), names);
-    for expected in ["BogieTrack", "CccDetector"] {
-        if !names.contains(&expected) {
-            eprintln!("hostile: SKIPPED {expected}: {expected}.fmu not found in {} (run `cargo run --release -p bogie -- pack`)", dir.display());
-        }
-    }
     out
 }
 
-/// The FMUs, or `None` (with a message) when the folder has none: the tests then pass
-/// as skipped, as in `cargo test --workspace` before `bogie pack`.
+/// The [`EXPECTED`] FMUs that are not among `fmus`.
+pub fn missing(fmus: &[Arc<Fmu>]) -> Vec<&'static str> {
+    EXPECTED.into_iter().filter(|e| !fmus.iter().any(|f| f.name == *e)).collect()
+}
+
+/// Why `test` cannot run without the FMUs `missing` (naming them, the folder, how to
+/// pack them and the opt-out); `None` with [`SKIP_UNPACKED`] set, after a `SKIPPED`
+/// line: the caller then goes on without them.
+pub fn unpacked(test: &str, missing: &[&str]) -> Option<String> {
+    let files: Vec<String> = missing.iter().map(|m| format!("{m}.fmu")).collect();
+    let (files, dir) = (files.join(" and "), fmu_dir());
+    if skip_unpacked() {
+        eprintln!("hostile: SKIPPED {test} for {files}: not in {} ({SKIP_UNPACKED} is set)", dir.display());
+        return None;
+    }
+    Some(format!(
+        "hostile: {test} needs {files} in {}: run `cargo run --release -p bogie -- pack` first (./test.sh does; \
+         FMU_DIR names another folder), or set {SKIP_UNPACKED}=1 to skip the tests whose FMUs are not packed",
+        dir.display()
+    ))
+}
+
+/// The FMUs for `test`: all of [`EXPECTED`], or the test fails (see [`unpacked`]); with
+/// the opt-out, those that are there, or `None` (skipped) if none is.
 pub fn discover_or_skip(test: &str) -> Option<Vec<Arc<Fmu>>> {
     let f = discover();
-    if f.is_empty() {
-        eprintln!("hostile: SKIPPED {test}: no .fmu in {}", fmu_dir().display());
-        None
-    } else {
-        Some(f)
+    let missing = missing(&f);
+    if !missing.is_empty() {
+        if let Some(why) = unpacked(test, &missing) {
+            panic!("{why}");
+        }
     }
+    (!f.is_empty()).then_some(f)
 }
 
 /// An instance with its recorder and callback struct (kept alive for the FMU).

@@ -10,6 +10,11 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let reduced = args.iter().any(|a| a == "--reduced");
     let fmus = fmu::discover();
+    let missing = fmu::missing(&fmus);
+    if let Some(why) = (!missing.is_empty()).then(|| fmu::unpacked("hostile", &missing)).flatten() {
+        eprintln!("{why}");
+        std::process::exit(2);
+    }
     if fmus.is_empty() {
         eprintln!("hostile: no FMUs in {}", fmu::fmu_dir().display());
         std::process::exit(2);

@@ -84,15 +84,12 @@ fn rms(st: &Stats, i: usize) -> f64 {
 
 #[test]
 fn one_hour_at_2048_hz_is_finite_bounded_and_stationary() {
+    // Fails without BogieTrack.fmu and CccDetector.fmu; with the opt-out it skips
+    // without BogieTrack and leaves out the detector part (no false alarm over 1 h
+    // healthy) without CccDetector.
     let Some(fmus) = fmu::discover_or_skip("one_hour_at_2048_hz") else { return };
-    let Some(bogie) = fmus.iter().find(|f| f.name == "BogieTrack") else {
-        eprintln!("hostile: SKIPPED one_hour_at_2048_hz: no BogieTrack.fmu");
-        return;
-    };
+    let Some(bogie) = fmus.iter().find(|f| f.name == "BogieTrack") else { return };
     let detector = fmus.iter().find(|f| f.name == "CccDetector");
-    if detector.is_none() {
-        eprintln!("hostile: SKIPPED the detector part of one_hour_at_2048_hz (no false alarm over 1 h healthy): CccDetector.fmu not in {}", fmu::fmu_dir().display());
-    }
     let segments: usize = std::env::var("HOSTILE_LONG_SEGMENTS").ok().and_then(|s| s.parse().ok()).unwrap_or(180);
     let t0 = std::time::Instant::now();
     let (hour, det) = run(bogie, detector, segments);
