@@ -4,21 +4,31 @@ mean CCC at τ = −2a_b/V over the windows centred at 6 ≤ t0 ≤ 14 s. The pa
 it on the unfiltered simulated accelerations: the detector runs with filter = false and
 its default window (8 s). `pytest -s` prints our table next to the paper's."""
 
+import csv
+
 import numpy as np
 import pytest
 
-from conftest import fmu_path, slave, vrs
+from conftest import ROOT, fmu_path, slave, vrs
 from fmpy import read_model_description, extract
 
 FS = 2048.0
 H = 1 / FS
-PAPER = {
-    (117, 0, 0.0): 0.925, (137, 0, 0.0): 0.925,
-    (117, 1, 0.7): 0.782, (117, 1, 0.8): 0.753, (117, 1, 0.9): 0.720,
-    (137, 1, 0.7): 0.890, (137, 1, 0.8): 0.874, (137, 1, 0.9): 0.852,
-    (117, 2, 0.7): 0.757, (117, 2, 0.8): 0.690, (117, 2, 0.9): 0.597,
-    (137, 2, 0.7): 0.554, (137, 2, 0.8): 0.513, (137, 2, 0.9): 0.367,
-}
+
+
+def paper_table2():
+    """{(km/h, axle, failure degree): CCC} from tests/data/paper-table2.csv (which
+    `bogie paper` builds in)."""
+    with open(ROOT / "tests" / "data" / "paper-table2.csv", newline="") as f:
+        rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
+    return {
+        (kmh, int(r["axle"]), float(r["failure_degree"])): float(r[f"ccc_{kmh}"])
+        for r in rows
+        for kmh in (117, 137)
+    }
+
+
+PAPER = paper_table2()
 
 
 @pytest.fixture(scope="module")

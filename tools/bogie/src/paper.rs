@@ -43,16 +43,28 @@ fn parse_kv(s: &str) -> Result<(String, f64), String> {
     Ok((k.to_string(), v))
 }
 
-/// The paper's Table 2: (condition, axle, degree, CCC at 117 km/h, at 137 km/h).
-pub const TABLE2: &[(&str, u8, f64, f64, f64)] = &[
-    ("normal", 0, 0.0, 0.925, 0.925),
-    ("axle 1", 1, 0.7, 0.782, 0.890),
-    ("axle 1", 1, 0.8, 0.753, 0.874),
-    ("axle 1", 1, 0.9, 0.720, 0.852),
-    ("axle 2", 2, 0.7, 0.757, 0.554),
-    ("axle 2", 2, 0.8, 0.690, 0.513),
-    ("axle 2", 2, 0.9, 0.597, 0.367),
-];
+/// A row of the paper's Table 2: (condition, axle, degree, CCC at 117 km/h, at 137 km/h).
+pub type Row = (&'static str, u8, f64, f64, f64);
+
+/// The paper's Table 2, from `tests/data/paper-table2.csv` (which the pytest of Table 2
+/// reads too).
+pub static TABLE2: std::sync::LazyLock<Vec<Row>> = std::sync::LazyLock::new(|| {
+    table2(include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/data/paper-table2.csv")))
+});
+
+/// The rows of the CSV `text` (`#` lines are comments, the first other line the header).
+fn table2(text: &'static str) -> Vec<Row> {
+    let rows = text.lines().filter(|l| !l.starts_with('#') && !l.trim().is_empty()).skip(1);
+    rows.map(|l| {
+        let f: Vec<&str> = l.split(',').collect();
+        let num = |i: usize| f.get(i).and_then(|x| x.trim().parse::<f64>().ok());
+        match (f.first(), f.get(1).and_then(|a| a.parse().ok()), num(2), num(3), num(4)) {
+            (Some(c), Some(axle), Some(d), Some(a), Some(b)) if f.len() == 5 => (*c, axle, d, a, b),
+            _ => panic!("paper-table2.csv: bad row {l:?}"),
+        }
+    })
+    .collect()
+}
 
 pub const SPEEDS: [f64; 2] = [117.0, 137.0];
 
@@ -110,7 +122,7 @@ pub fn run(a: &PaperArgs) -> Result<()> {
     let mut table = String::from("condition,failure_degree,ccc_117_ours,ccc_117_paper,ccc_137_ours,ccc_137_paper\n");
     println!("Table 2: mean CCC at τ = −2a_b/V, window centres 6–14 s (window T = {window} s)");
     println!("{:<8} {:>7} | {:>8} {:>8} | {:>8} {:>8}", "damper", "failure", "117 ours", "paper", "137 ours", "paper");
-    for (r, &(cond, _, degree, p117, p137)) in ours.iter().zip(TABLE2) {
+    for (r, &(cond, _, degree, p117, p137)) in ours.iter().zip(TABLE2.iter()) {
         let deg = if degree > 0.0 { format!("{:.0} %", degree * 100.0) } else { "–".into() };
         println!("{cond:<8} {deg:>7} | {:>8.3} {p117:>8.3} | {:>8.3} {p137:>8.3}", r[0], r[1]);
         table += &format!("{cond},{degree},{:.6},{p117},{:.6},{p137}\n", r[0], r[1]);
@@ -137,4 +149,16 @@ pub fn run(a: &PaperArgs) -> Result<()> {
     plot::figure(&a.out.join("fig8.svg"), "window centre t₀ (s)", &panels)?;
     println!("written: {}, {}", a.out.join("table2.csv").display(), a.out.join("fig8.svg").display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    /// The data file holds the paper's seven rows (its first and last as printed there).
+    #[test]
+    fn table2_is_read_from_its_data_file() {
+        let t = &*super::TABLE2;
+        assert_eq!(t.len(), 7);
+        assert_eq!(t[0], ("normal", 0, 0.0, 0.925, 0.925));
+        assert_eq!(t[6], ("axle 2", 2, 0.9, 0.597, 0.367));
+    }
 }
