@@ -60,8 +60,14 @@ def code(f):
 
 
 def test_the_default_step_is_written_once():
-    """1/2048 s is monitoring::DEFAULT_STEP; the command and the libraries under it use
-    that constant (their tests may check it against the number)."""
+    """1/2048 s is written once, as the DefaultExperiment of the model descriptions:
+    monitoring::DEFAULT_STEP is BogieTrack's generated DEFAULT_STEP, and the command and
+    the libraries under it use that constant (their tests may check it against the
+    number)."""
     places = [f"{f.relative_to(ROOT)}" for c in CRATES for f in (ROOT / c / "src").rglob("*.rs")
-              for l in code(f).splitlines() if re.search(r"\b2048\.0\b|1\.0 / 2048\b", l)]
-    assert places == ["tools/monitoring/src/lib.rs"], places
+              for l in code(f).splitlines() if re.search(r"\b2048\.0\b|1\.0 / 2048\b|0\.00048828125", l)]
+    assert places == [], places
+    lib = (ROOT / "tools/monitoring/src/lib.rs").read_text()
+    assert "pub const DEFAULT_STEP: f64 = bogie_core::variables::DEFAULT_STEP;" in lib
+    xml = (ROOT / "modelDescription/BogieTrack.xml").read_text()
+    assert 'stepSize="0.00048828125"' in xml

@@ -4,21 +4,31 @@ mean CCC at τ = −2a_b/V over the windows centred at 6 ≤ t0 ≤ 14 s. The pa
 it on the unfiltered simulated accelerations: the detector runs with filter = false and
 its default window (8 s). `pytest -s` prints our table next to the paper's."""
 
+import csv
+
 import numpy as np
 import pytest
 
-from conftest import fmu_path, slave, vrs
+from conftest import ROOT, fmu_path, slave, vrs
 from fmpy import read_model_description, extract
 
 FS = 2048.0
 H = 1 / FS
-PAPER = {
-    (117, 0, 0.0): 0.925, (137, 0, 0.0): 0.925,
-    (117, 1, 0.7): 0.782, (117, 1, 0.8): 0.753, (117, 1, 0.9): 0.720,
-    (137, 1, 0.7): 0.890, (137, 1, 0.8): 0.874, (137, 1, 0.9): 0.852,
-    (117, 2, 0.7): 0.757, (117, 2, 0.8): 0.690, (117, 2, 0.9): 0.597,
-    (137, 2, 0.7): 0.554, (137, 2, 0.8): 0.513, (137, 2, 0.9): 0.367,
-}
+
+
+def paper_table2():
+    """{(km/h, axle, failure degree): CCC} from tests/data/paper-table2.csv (which
+    `bogie paper` builds in)."""
+    with open(ROOT / "tests" / "data" / "paper-table2.csv", newline="") as f:
+        rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
+    return {
+        (kmh, int(r["axle"]), float(r["failure_degree"])): float(r[f"ccc_{kmh}"])
+        for r in rows
+        for kmh in (117, 137)
+    }
+
+
+PAPER = paper_table2()
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +104,11 @@ def verdict(r):
     return f"{ours}/{'fault' if r['bare'] else 'ok'}"
 
 
-def test_print_table2(runs):
+def test_speed_moves_the_two_axles_apart_as_in_the_paper(runs, table):
+    """Table 2's speed effect, which the other tests leave out: from 117 to 137 km/h the
+    CCC of an axle-1 failure rises and that of an axle-2 failure falls, at every failure
+    degree, in the paper and in ours. `pytest -s` prints the two tables side by side,
+    with the verdicts at 20 s."""
     print()
     print("Table 2: mean CCC at tau = -2a_b/V, window centres 6-14 s (ours / paper), and the")
     print("verdict at 20 s (our fault and suspect axle / the bare method at CCC < 0.85)")
@@ -106,6 +120,10 @@ def test_print_table2(runs):
             r = runs[(kmh, a, d)]
             cells += [f"{r['ccc']:.3f} / {PAPER[(kmh, a, d)]:.3f}", verdict(r)]
         print(f"{label:<24}" + "".join(f"{c:>16}" for c in cells))
+    for t, who in ((PAPER, "paper"), (table, "ours")):
+        for d in (0.7, 0.8, 0.9):
+            assert t[(137, 1, d)] > t[(117, 1, d)], (who, "axle 1", d)
+            assert t[(137, 2, d)] < t[(117, 2, d)], (who, "axle 2", d)
 
 
 def test_our_verdict_names_the_failed_axle(runs):

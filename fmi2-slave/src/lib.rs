@@ -17,14 +17,16 @@
 //! It may not hold model words (no bogie, no detector): what a model is comes from its
 //! [`ModelInfo`] and its [`Model`] implementation.
 
-#![deny(unsafe_op_in_unsafe_fn, clippy::missing_safety_doc)]
+#![deny(clippy::missing_safety_doc)]
 
+mod error;
 pub mod export;
 pub mod instance;
 pub mod logger;
 pub mod resources;
 pub mod serial;
 
+pub use error::Error;
 pub use export::Component;
 pub use fmi_sys::fmi2 as sys;
 pub use instance::{FmiState, Instance};

@@ -10,18 +10,6 @@ pub(crate) struct Clock {
     pub(crate) cpu: f64,
 }
 
-#[cfg(unix)]
-#[repr(C)]
-pub(crate) struct Timespec {
-    pub(crate) tv_sec: i64,
-    pub(crate) tv_nsec: i64,
-}
-
-#[cfg(unix)]
-extern "C" {
-    pub(crate) fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
-}
-
 /// Benchmarks are Linux-only; the Windows build of `bogie` (run under Wine by the
 /// tests) has no thread CPU clock.
 #[cfg(not(unix))]
@@ -31,15 +19,13 @@ pub(crate) fn thread_cpu_s() -> f64 {
 
 #[cfg(unix)]
 pub(crate) fn thread_cpu_s() -> f64 {
-    const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
-    cpu_clock_s(CLOCK_THREAD_CPUTIME_ID)
+    cpu_clock_s(libc::CLOCK_THREAD_CPUTIME_ID)
 }
 
 /// The CPU time of every thread of this process (the two-thread master's rows).
 #[cfg(unix)]
 pub(crate) fn process_cpu_s() -> f64 {
-    const CLOCK_PROCESS_CPUTIME_ID: i32 = 2;
-    cpu_clock_s(CLOCK_PROCESS_CPUTIME_ID)
+    cpu_clock_s(libc::CLOCK_PROCESS_CPUTIME_ID)
 }
 
 #[cfg(not(unix))]
@@ -48,10 +34,10 @@ pub(crate) fn process_cpu_s() -> f64 {
 }
 
 #[cfg(unix)]
-pub(crate) fn cpu_clock_s(clock: i32) -> f64 {
-    let mut ts = Timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: a valid pointer to a timespec; Linux, 64-bit time_t.
-    if unsafe { clock_gettime(clock, &mut ts) } == 0 {
+pub(crate) fn cpu_clock_s(clock: libc::clockid_t) -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid, writable timespec of the platform's layout (libc's).
+    if unsafe { libc::clock_gettime(clock, &mut ts) } == 0 {
         ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
     } else {
         f64::NAN

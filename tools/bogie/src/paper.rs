@@ -53,7 +53,7 @@ pub fn run(a: &PaperArgs) -> Result<()> {
     pb.finish_and_clear();
     println!("Table 2: mean CCC at τ = −2a_b/V, window centres 6–14 s (window T = {} s)", paper.window);
     println!("{:<8} {:>7} | {:>8} {:>8} | {:>8} {:>8}", "damper", "failure", "117 ours", "paper", "137 ours", "paper");
-    for (r, &(cond, _, degree, p117, p137)) in paper.ours.iter().zip(TABLE2) {
+    for (r, &(cond, _, degree, p117, p137)) in paper.ours.iter().zip(TABLE2.iter()) {
         let deg = if degree > 0.0 { format!("{:.0} %", degree * 100.0) } else { "–".into() };
         println!("{cond:<8} {deg:>7} | {:>8.3} {p117:>8.3} | {:>8.3} {p137:>8.3}", r[0], r[1]);
     }

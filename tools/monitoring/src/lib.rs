@@ -38,9 +38,9 @@ pub mod study_runner;
 pub mod system_run;
 
 /// The monitoring system's communication step, s: the step of its SSD and the
-/// default of every run (the models' DefaultExperiment step). The one place it is
-/// written.
-pub const DEFAULT_STEP: f64 = 1.0 / 2048.0;
+/// default of every run: BogieTrack's DefaultExperiment `stepSize` (1/2048 s), generated
+/// from its model description.
+pub const DEFAULT_STEP: f64 = bogie_core::variables::DEFAULT_STEP;
 
 /// The sample rate of [`DEFAULT_STEP`], Hz (the in-process runs and the detector's
 /// input rate).
