@@ -6,10 +6,10 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="CccDetector"
-  guid="{3c5d0f7e-2a41-4f7b-9d1e-6b8a0c2e5f13}"
+  guid="{7d2e9b41-5c3a-4e8f-a6d0-1f9b3c7e2a58}"
   description="Damper-fault detector for a two-axle bogie: the cross-correlation coefficient of the frame accelerations above the two axles at the wheelbase lag (Dumitriu 2019), speed-tracking band-pass, peak-lag search, and a verdict against a healthy reference by speed (a data file: shipped, calibrated for the user&apos;s vehicle, or learned online) that names the axle or both."
   author="Bogie damper monitoring project"
-  version="2.0.0"
+  version="3.0.0"
   copyright="Bogie damper monitoring project"
   license="MIT"
   generationTool="model-description (hand-written XML)"
@@ -120,6 +120,18 @@
       <Real unit="1"/></ScalarVariable>
     <!-- 36 --><ScalarVariable name="learned_reference" valueReference="35" causality="output" variability="discrete" description="After learning: the learned reference as a reference file (TOML text, save it and give it as reference); empty before">
       <String/></ScalarVariable>
+    <!-- 37 --><ScalarVariable name="v_max" valueReference="36" causality="parameter" variability="fixed" description="Highest usable speed: above it windows are not valid (the window's distance buffers are sized for it)">
+      <Real unit="m/s" start="70" min="0" max="150"/></ScalarVariable>
+    <!-- 38 --><ScalarVariable name="max_speed_change" valueReference="37" causality="parameter" variability="fixed" description="Largest speed change within a window, relative to its mean speed ((max - min)/mean over the window): a window in which the train accelerated or braked more is not valid and never raises an alarm">
+      <Real unit="1" start="0.5" min="0"/></ScalarVariable>
+    <!-- 39 --><ScalarVariable name="speed_tolerance" valueReference="38" causality="parameter" variability="fixed" description="Relative error of the speed input V that the verdict tolerates: each window is scored at the speed scale within +-speed_tolerance that fits it best (the lag of the correlation peak tells the true speed); a larger error is logged as a warning (0: V taken as exact)">
+      <Real unit="1" start="0.05" min="0" max="0.2"/></ScalarVariable>
+    <!-- 40 --><ScalarVariable name="gain_tolerance" valueReference="39" causality="parameter" variability="fixed" description="Relative gain mismatch between the two accelerometers that the verdict tolerates: the ratio rms2/rms1 may be off by a factor within 1 +- gain_tolerance (0: the gains taken as equal)">
+      <Real unit="1" start="0.1" min="0" max="0.5"/></ScalarVariable>
+    <!-- 41 --><ScalarVariable name="sensor_fault" valueReference="40" causality="output" variability="discrete" description="Accelerometer fault: 0 none, 1 a1, 2 a2, 3 both (dead or disconnected, stuck, clipping, spikes or bursts, a sudden gain change, non-finite samples); while a channel is faulty there is no damper verdict (valid = false, fault = false)">
+      <Integer/></ScalarVariable>
+    <!-- 42 --><ScalarVariable name="speed_error" valueReference="41" causality="output" variability="discrete" description="Relative error of the speed input estimated from the correlation peak over the recent windows: V/V_true - 1 (0 until known)">
+      <Real unit="1"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
@@ -141,6 +153,8 @@
       <Unknown index="34" dependencies=""/>
       <Unknown index="35" dependencies=""/>
       <Unknown index="36" dependencies=""/>
+      <Unknown index="41" dependencies=""/>
+      <Unknown index="42" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="16"/>
@@ -160,6 +174,8 @@
       <Unknown index="34"/>
       <Unknown index="35"/>
       <Unknown index="36"/>
+      <Unknown index="41"/>
+      <Unknown index="42"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -1,4 +1,4 @@
-//! The speed-tracking band-pass: a digital Butterworth band-pass designed like
+//! The channel filters: a digital Butterworth band-pass designed like
 //! scipy's `butter(order, [f_lo, f_hi], btype="band", output="sos", fs=fs)`
 //! (analogue prototype, low-pass → band-pass transform, bilinear transform with
 //! pre-warped edges), run as a cascade of biquad sections in transposed direct form II.
@@ -127,6 +127,39 @@ impl Design {
             *b *= k;
         }
         Ok(Design { order, f_lo, f_hi, fs, sections })
+    }
+
+    /// The Butterworth low-pass of order `order` (even: `order`/2 sections) with its
+    /// −3 dB edge at `f_c` Hz at sample rate `fs` (scipy's `butter(order, f_c, fs=fs,
+    /// output="sos")`: analogue prototype, bilinear transform with a pre-warped edge).
+    pub fn butterworth_lowpass(order: usize, f_c: f64, fs: f64) -> Result<Design, String> {
+        if order == 0 || order % 2 != 0 || order > 2 * MAX_ORDER {
+            return Err(format!("low-pass order {order} is not even in 2..={}", 2 * MAX_ORDER));
+        }
+        if !(fs.is_finite() && fs > 0.0 && f_c.is_finite() && f_c > 0.0 && f_c < 0.5 * fs) {
+            return Err(format!("low-pass edge {f_c} Hz must lie in (0, {}) Hz", 0.5 * fs));
+        }
+        let fs2 = 2.0 * fs;
+        let wc = fs2 * libm::tan(std::f64::consts::PI * f_c / fs);
+        let n = order as i32;
+        let mut sections = Vec::with_capacity(order / 2);
+        let mut gain = 1.0;
+        // The prototype poles of the upper half plane, m = 1, 3, …, N − 1 (conjugate pairs).
+        let mut m = 1;
+        while m < n {
+            let ang = std::f64::consts::PI * (m as f64) / (2.0 * n as f64);
+            let p = C::new(-libm::sin(ang), libm::cos(ang)).scale(wc);
+            let z = C::new(fs2, 0.0).add(p).div(C::new(fs2, 0.0).sub(p));
+            // |fs2 − p|² for the pair; the zeros at z = −1 (two per section).
+            let d = C::new(fs2, 0.0).sub(p);
+            gain *= wc * wc / (d.re * d.re + d.im * d.im);
+            sections.push(Section { b: [1.0, 2.0, 1.0], a: [-2.0 * z.re, z.re * z.re + z.im * z.im] });
+            m += 2;
+        }
+        for b in sections[0].b.iter_mut() {
+            *b *= gain;
+        }
+        Ok(Design { order, f_lo: 0.0, f_hi: f_c, fs, sections })
     }
 
     /// |H(e^{i 2π f / fs})| of the cascade.
@@ -358,5 +391,27 @@ fn powi(mut x: f64, n: i32) -> f64 {
         1.0 / r
     } else {
         r
+    }
+}
+
+#[cfg(test)]
+mod lowpass_tests {
+    use super::*;
+
+    /// The analogue Butterworth magnitude 1/√(1 + (f/f_c)^2N) at the pre-warped
+    /// frequency, which the bilinear transform maps exactly.
+    #[test]
+    fn the_low_pass_has_the_butterworth_magnitude() {
+        let (fs, fc) = (2048.0, 47.0);
+        let d = Design::butterworth_lowpass(4, fc, fs).unwrap();
+        let warp = |f: f64| libm::tan(std::f64::consts::PI * f / fs);
+        for f in [0.5, 5.0, 20.0, 47.0, 100.0, 300.0, 900.0] {
+            let want = 1.0 / (1.0 + (warp(f) / warp(fc)).powi(8)).sqrt();
+            let got = d.magnitude(f);
+            assert!((got - want).abs() < 1e-9 * want.max(1e-6), "{f} Hz: {got} vs {want}");
+        }
+        assert!((d.magnitude(0.0) - 1.0).abs() < 1e-12);
+        assert!(Design::butterworth_lowpass(3, fc, fs).is_err());
+        assert!(Design::butterworth_lowpass(4, 1100.0, fs).is_err());
     }
 }

@@ -15,6 +15,44 @@
 
 use crate::window::CrossSums;
 
+/// The window sums a CCC is computed from: over the M pairs of a window, the cross sums
+/// by lag and the sums of each channel (a1 on the lagged index set).
+pub trait Sums {
+    /// The number M of pairs.
+    fn count(&self) -> usize;
+    /// The largest lag.
+    fn kmax(&self) -> usize;
+    /// S_k = Σ a1[g−k]·a2[g].
+    fn cross(&self, k: usize) -> f64;
+    /// (Σ a1[g−k], Σ a1[g−k]²).
+    fn a1_sums(&self, k: usize) -> (f64, f64);
+    /// (Σ a2[g], Σ a2[g]²).
+    fn a2_sums(&self) -> (f64, f64);
+}
+
+impl Sums for CrossSums {
+    #[inline]
+    fn count(&self) -> usize {
+        CrossSums::count(self)
+    }
+    #[inline]
+    fn kmax(&self) -> usize {
+        CrossSums::kmax(self)
+    }
+    #[inline]
+    fn cross(&self, k: usize) -> f64 {
+        CrossSums::cross(self, k)
+    }
+    #[inline]
+    fn a1_sums(&self, k: usize) -> (f64, f64) {
+        CrossSums::a1_sums(self, k)
+    }
+    #[inline]
+    fn a2_sums(&self) -> (f64, f64) {
+        CrossSums::a2_sums(self)
+    }
+}
+
 /// What one window evaluation gives.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Evaluation {
@@ -61,7 +99,7 @@ impl Evaluation {
 
 /// C_k, or `None` if a channel is constant over the window.
 #[inline]
-pub fn ccc_at(s: &CrossSums, k: usize) -> Option<f64> {
+pub fn ccc_at<S: Sums>(s: &S, k: usize) -> Option<f64> {
     let n = s.count() as f64;
     let (w1, q1) = s.a1_sums(k);
     let (w2, q2) = s.a2_sums();
@@ -78,7 +116,7 @@ pub fn ccc_at(s: &CrossSums, k: usize) -> Option<f64> {
 }
 
 /// C at a fractional lag (samples): linear interpolation between the integer lags.
-pub fn ccc_frac(s: &CrossSums, lag: f64) -> Option<f64> {
+pub fn ccc_frac<S: Sums>(s: &S, lag: f64) -> Option<f64> {
     if !(lag >= 0.0 && lag < s.kmax() as f64) {
         return None;
     }
@@ -106,19 +144,28 @@ pub fn lags_used(lag: f64, kmax: usize) -> (usize, usize) {
     (0, hi.min(kmax))
 }
 
-/// Evaluates the current window at the fractional lag `lag` (samples, 0 ≤ lag < kmax)
-/// with sample rate `fs`. `None` if a channel is constant.
-pub fn evaluate(s: &CrossSums, lag: f64, fs: f64) -> Option<Evaluation> {
+/// The correlation function at the points the features read, at the fractional lag
+/// `lag` (samples): C(lag), C(1.25 lag) − C(0.75 lag), C(lag/2), C(3 lag/2).
+pub fn shape_at<S: Sums>(s: &S, lag: f64) -> Option<[f64; 4]> {
     let kmax = s.kmax();
     if !(lag >= 0.0 && lag < kmax as f64) {
         return None;
     }
-    let ccc = ccc_frac(s, lag)?;
     let clip = |x: f64| x.min((kmax - 1) as f64);
+    let ccc = ccc_frac(s, lag)?;
     let asym = ccc_frac(s, clip(1.25 * lag))? - ccc_frac(s, 0.75 * lag)?;
-    let c0 = ccc_at(s, 0)?;
     let c_half = ccc_frac(s, 0.5 * lag)?;
     let c_3half = ccc_frac(s, clip(1.5 * lag))?;
+    Some([ccc, asym, c_half, c_3half])
+}
+
+/// Evaluates the current window at the fractional lag `lag` (samples, 0 ≤ lag < kmax)
+/// with `rate` samples per second (the time samples, or the distance samples the train
+/// runs through per second). `None` if a channel is constant.
+pub fn evaluate<S: Sums>(s: &S, lag: f64, rate: f64) -> Option<Evaluation> {
+    let kmax = s.kmax();
+    let [ccc, asym, c_half, c_3half] = shape_at(s, lag)?;
+    let c0 = ccc_at(s, 0)?;
     let (lo, hi) = search_range(lag, kmax);
     let mut best = (lo, f64::NEG_INFINITY);
     for k in lo..=hi {
@@ -144,9 +191,9 @@ pub fn evaluate(s: &CrossSums, lag: f64, fs: f64) -> Option<Evaluation> {
     let (_, q2) = s.a2_sums();
     Some(Evaluation {
         ccc,
-        tau: -lag / fs,
+        tau: -lag / rate,
         ccc_peak: peak,
-        tau_peak: -peak_lag / fs,
+        tau_peak: -peak_lag / rate,
         rms1: (q1.max(0.0) / n).sqrt(),
         rms2: (q2.max(0.0) / n).sqrt(),
         asym,

@@ -2,12 +2,19 @@
 //! sample at a time. Used by the FMU (one sample per communication step), by
 //! `bogie detect` (CSV recordings) and by `bogie study`.
 
-use crate::bandpass::{band, Design, StereoBandPass};
+use crate::bandpass::{Design, StereoBandPass};
+use crate::ccc::shape_at;
 use crate::ccc::{evaluate, lags_used, Evaluation};
+use crate::distance_sums::DistanceSums;
+use crate::health::{Health, Kind, RatioRange, GAIN_BLOCKS, GAIN_CHANGE};
 use crate::learn::{reference_from_rows, Bins};
 use crate::reference::{RefPoint, Reference, Source};
+use crate::resample::Resampler;
+use crate::speed_scale::{refine, Scales, SpeedScale, ACCEPT_D2, MAX_SCALES};
 use crate::variables::Params;
-use crate::verdict::{features, scores_with, Alarm, Features, Surface, Verdict, N_FEATURES};
+use crate::verdict::{
+    features, healthy_d2, healthy_gain, scores_of, Alarm, Candidate, Features, Fit, Surface, Tolerance, Verdict,
+};
 use crate::window::CrossSums;
 use std::sync::Arc;
 
@@ -44,6 +51,14 @@ pub struct Config {
     /// healthy and build the baseline by speed bin ([`crate::learn`]); after it the
     /// detector monitors the speeds it has learned.
     pub learn_time: f64,
+    /// Highest usable speed, m/s (the distance buffers are sized for it).
+    pub v_max: f64,
+    /// Largest relative speed change (max − min)/mean within a valid window.
+    pub max_speed_change: f64,
+    /// Relative speed error the verdict tolerates (see [`crate::verdict`]).
+    pub speed_tolerance: f64,
+    /// Relative gain mismatch between the channels the verdict tolerates.
+    pub gain_tolerance: f64,
 }
 
 impl Config {
@@ -65,6 +80,10 @@ impl Config {
             wheel_diameter: p.wheel_diameter,
             sum_rate: p.sum_rate,
             learn_time: p.learn_time,
+            v_max: p.v_max,
+            max_speed_change: p.max_speed_change,
+            speed_tolerance: p.speed_tolerance,
+            gain_tolerance: p.gain_tolerance,
         }
     }
 
@@ -81,16 +100,20 @@ impl Default for Config {
     }
 }
 
-/// Quality of the wheel-line notch (−3 dB width f/Q).
-pub const NOTCH_Q: f64 = 4.0;
+/// Quality of the wheel-line notch (−3 dB width f/Q): wide enough to take the wheel's
+/// line out when the speed input (or the wheel diameter) is 5 % off (−14 dB there).
+pub const NOTCH_Q: f64 = 2.0;
+
+/// Order of the fixed anti-alias low-pass the channels pass in time before they are
+/// resampled on distance, and its edge relative to the top of the track band at the
+/// highest usable speed (v_max/λ_min).
+pub const ANTI_ALIAS_ORDER: usize = 4;
+pub const ANTI_ALIAS_EDGE: f64 = 2.0;
 
 /// Default `sum_rate`, Hz: above 2·V/λ_min = 100 Hz at the largest speed the interface
 /// accepts (V ≤ 150 m/s) with λ_min = 3 m, a power of two so that D = 16 divides the
 /// default window and hop at 2048 Hz.
 pub const DEFAULT_SUM_RATE: f64 = crate::variables::start::SUM_RATE;
-
-/// Relative speed change that triggers a new band-pass design.
-pub const REDESIGN: f64 = 0.005;
 
 impl Config {
     /// Every problem with the parameters (empty if none).
@@ -137,6 +160,18 @@ impl Config {
         }
         if !(self.learn_time.is_finite() && self.learn_time >= 0.0) {
             p.push(format!("learn_time = {} s must be >= 0 (0: no learning)", self.learn_time));
+        }
+        if !(pos(self.v_max) && (!pos(self.v_min) || self.v_max > self.v_min)) {
+            p.push(format!("v_max = {} m/s must be positive and above v_min = {} m/s", self.v_max, self.v_min));
+        }
+        if !(self.max_speed_change.is_finite() && self.max_speed_change > 0.0) {
+            p.push(format!("max_speed_change = {} must be positive", self.max_speed_change));
+        }
+        if !(self.speed_tolerance.is_finite() && (0.0..=0.2).contains(&self.speed_tolerance)) {
+            p.push(format!("speed_tolerance = {} must lie in 0 ..= 0.2", self.speed_tolerance));
+        }
+        if !(self.gain_tolerance.is_finite() && (0.0..=0.5).contains(&self.gain_tolerance)) {
+            p.push(format!("gain_tolerance = {} must lie in 0 ..= 0.5", self.gain_tolerance));
         }
         if self.alarm_windows == 0 {
             p.push("alarm_windows must be at least 1".into());
@@ -195,6 +230,15 @@ pub struct Output {
     pub learning: bool,
     /// The latest window's speed is outside the reference (no verdict: `valid` false).
     pub outside: bool,
+    /// The window's speed, m/s: its blocks' mean speeds weighted by their signal
+    /// energy (what its features are made of).
+    pub v_window: f64,
+    /// The relative speed change (max − min)/v_window over the latest window.
+    pub speed_change: f64,
+    /// The latest window was not valid because the speed changed too much in it.
+    pub changing: bool,
+    /// Faulty accelerometers: 0 none, 1 a1, 2 a2, 3 both (no damper verdict).
+    pub sensor_fault: i32,
 }
 
 /// The learning phase: until which sample, what it gathered, and the reference whose
@@ -210,30 +254,81 @@ pub struct Learning {
     pub result: Option<Result<String, String>>,
 }
 
+/// Samples on the distance grid per wheelbase (at least; more for short λ_min).
+pub const GRID_PER_WHEELBASE: f64 = 100.0;
+/// Distance grid points per λ_min (at least).
+pub const GRID_PER_LAMBDA_MIN: f64 = 64.0;
+/// Products per λ_min of distance (with `sum_rate` > 0): far above the 2 per λ_min the
+/// products' band needs for alias-free sums.
+pub const PRODUCTS_PER_LAMBDA_MIN: f64 = 8.0;
+
+/// Where the window sums live: on the distance grid (filter on: the band-passed
+/// channels resampled on travelled distance), or on the time samples (filter off: the
+/// paper's computation on the raw signals, whose content reaches far above the track
+/// band and cannot be resampled on distance).
+#[derive(Clone, Debug, PartialEq)]
+enum Window {
+    Distance { sums: DistanceSums, rs: Resampler },
+    Time(CrossSums),
+}
+
+/// Speed of one hop block: Σ V, the count, min and max (m/s) of its time samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BlockSpeed {
+    pub sum: f64,
+    pub n: u64,
+    pub min: f64,
+    pub max: f64,
+}
+
+impl BlockSpeed {
+    fn add(&mut self, v: f64) {
+        if self.n == 0 {
+            (self.min, self.max) = (v, v);
+        }
+        self.sum += v;
+        self.n += 1;
+        self.min = self.min.min(v);
+        self.max = self.max.max(v);
+    }
+    fn mean(&self) -> f64 {
+        if self.n > 0 {
+            self.sum / self.n as f64
+        } else {
+            0.0
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Detector {
     pub cfg: Config,
     pub fs: f64,
     n_win: usize,
+    /// Largest lag (samples of the window sums: distance or time).
     kmax: usize,
     every: u64,
     /// Samples until the next window evaluation (1 ..= every).
     until_eval: u64,
-    /// Both channels' band-pass.
+    /// Both channels' anti-alias low-pass (in time, before the resampling).
+    lp: StereoBandPass,
+    /// Both channels' band-pass by wavelength and the wheel-order notch (on distance).
     bp: StereoBandPass,
-    /// Speed from which the products alias in the decimated sums: 2·V/λ_min ≥ f_s/D
-    /// (infinite when D = 1).
-    alias_speed: f64,
-    /// A band-pass was designed at a speed ≥ `alias_speed` (sticky; the FMU warns once).
-    pub aliasing: bool,
-    /// Speed of the current band-pass design (0: none yet).
-    v_design: f64,
-    sums: CrossSums,
-    /// Consecutive usable samples (finite, V ≥ v_min).
+    win: Window,
+    /// Distance grid spacing Δx (m), and the wheelbase in grid samples (distance window).
+    dx: f64,
+    lag_grid: f64,
+    /// The speed of the open block and of the window's blocks (a ring, `nb` of them,
+    /// oldest at `blocks_at`).
+    open_speed: BlockSpeed,
+    blocks: Vec<BlockSpeed>,
+    blocks_at: usize,
+    /// Consecutive usable samples (finite, v_min ≤ V ≤ v_max).
     good: u64,
+    /// Usable samples a window needs (its span and the lags before it).
+    need: u64,
     /// Samples seen.
     n: u64,
-    /// Speed summed over the current window (for the lag and the reference).
     alarm: Alarm,
     pub out: Output,
     reference: Option<Arc<Reference>>,
@@ -243,10 +338,65 @@ pub struct Detector {
     cached: Option<RefPoint>,
     cached_v: u64,
     surface: Surface,
+    /// The latest window's fit.
+    fit: Fit,
+    /// The speed input's error and the channels' gain offset (ln of the rms2/rms1
+    /// factor), learned from healthy windows.
+    scale: SpeedScale,
+    gain_scale: SpeedScale,
+    /// The accelerometers' health, and hop blocks since a channel was last faulty.
+    health: Health,
+    /// The recent valid windows with both sensors good, oldest first (the gain check's
+    /// baseline; at most GAIN_BLOCKS + 1).
+    bases: Vec<Base>,
+    /// The gain check's healthy scatter (mean square of its ln-ratio moves) and blocks.
+    gain_spread: (f64, u32),
+    since_fault: u64,
+    /// Sensor-fault episodes that started or ended (channel bits), for the log.
+    sensor_events: (u8, u8),
     /// Speed at the newest sample.
     v_now: f64,
-    /// The last band-pass design failed (speed too high for the sample rate).
-    pub design_error: Option<String>,
+}
+
+/// The gain check's limit on the change of the CCC (at τ and at the peak) of its short
+/// window against the baseline window: a gain change leaves the correlation as it was;
+/// a damper failure that moves rms2/rms1 as far changes it by much more.
+pub const GAIN_CCC: f64 = 0.05;
+
+/// The gain check names a change only beyond this many standard deviations of the
+/// short window's healthy scatter (and beyond 1 + GAIN_CHANGE); without a reference
+/// the scatter is learned from this many quiet blocks first.
+pub const GAIN_SIGMAS: f64 = 6.0;
+pub const GAIN_WARMUP: u32 = 16;
+
+/// A recent healthy window, the gain check's baseline.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Base {
+    /// The window's speed, m/s.
+    pub v: f64,
+    pub ccc: f64,
+    pub ccc_peak: f64,
+    pub rms: [f64; 2],
+}
+
+/// The range of ln(rms2/rms1) at a reference point: healthy, and shifted by every
+/// failure signature.
+fn ratio_range(r: &RefPoint) -> RatioRange {
+    let k = crate::verdict::RULE_AXLE_FEATURE;
+    let (mut lo, mut hi) = (0.0f64, 0.0f64);
+    for row in &r.grid[..r.n] {
+        for s in &row[..r.n] {
+            lo = lo.min(s[k]);
+            hi = hi.max(s[k]);
+        }
+    }
+    RatioRange { healthy: r.mean[k], shift_lo: lo, shift_hi: hi }
+}
+
+/// The window speed at which the reference is read: quantised to 0.05 m/s (0.18 km/h,
+/// 2 % of a 10 km/h row step), so that a steady speed reads one reference point.
+fn quantised(v: f64) -> f64 {
+    (v * 20.0).round() / 20.0
 }
 
 impl Detector {
@@ -262,27 +412,87 @@ impl Detector {
             return Err(format!("sample rate {fs} Hz must be positive"));
         }
         let n_win = (cfg.window * fs).round() as usize;
-        let kmax = (cfg.max_lag_time() * fs).ceil() as usize + 2;
-        if n_win < 2 || n_win <= kmax {
-            return Err(format!(
-                "window = {} s is {n_win} samples at {fs} Hz: too short for the lags up to {kmax} samples",
-                cfg.window
-            ));
-        }
+        let every = ((cfg.update_interval * fs).round() as u64).max(1);
         if n_win > 50_000_000 {
             return Err(format!("window = {} s at {fs} Hz is {n_win} samples: too long", cfg.window));
         }
-        let every = ((cfg.update_interval * fs).round() as u64).max(1);
-        let dec = cfg.decimation(fs);
-        if (n_win + dec / 2) / dec < 2 {
-            return Err(format!(
-                "sum_rate = {} Hz takes the products every {dec} samples at {fs} Hz: fewer than 2 per window of {n_win} samples (raise sum_rate or window)",
-                cfg.sum_rate
-            ));
-        }
-        let alias_speed = if dec > 1 { fs / dec as f64 * cfg.lambda_min / 2.0 } else { f64::INFINITY };
-        // A placeholder design; the real one follows the speed.
-        let d = Design::butterworth(cfg.filter_order, 0.1 * fs / 4.0, 0.2 * fs / 4.0, fs)?;
+        // The widest lag scale a window is read at (twice the speed tolerance, for the
+        // speed-error estimate), with a margin.
+        let scale = 1.0 + 2.0 * cfg.speed_tolerance + 0.01;
+        let (win, kmax, dx, lag_grid, need) = if cfg.filter {
+            let per = GRID_PER_WHEELBASE.max((GRID_PER_LAMBDA_MIN * cfg.wheelbase / cfg.lambda_min).ceil());
+            let dx = cfg.wheelbase / per;
+            let d = if cfg.sum_rate > 0.0 {
+                ((cfg.lambda_min / PRODUCTS_PER_LAMBDA_MIN / dx).floor() as usize).max(1)
+            } else {
+                1
+            };
+            let kmax = (1.5 * per * scale).ceil() as usize + 2;
+            let nb = ((n_win as u64 + every / 2) / every).max(1) as usize;
+            if !(2..=4096).contains(&nb) {
+                return Err(format!(
+                    "window = {} s is {nb} update intervals of {} s: between 2 and 4096 are possible",
+                    cfg.window, cfg.update_interval
+                ));
+            }
+            let hop = every as f64 / fs;
+            let bmax = (hop * cfg.v_max / (d as f64 * dx)).ceil() as usize + 2;
+            if nb * bmax * d > 20_000_000 {
+                return Err(format!(
+                    "window = {} s at v_max = {} m/s is {:.0} m of track: too long for the distance buffers",
+                    cfg.window,
+                    cfg.v_max,
+                    cfg.window * cfg.v_max
+                ));
+            }
+            // The lags reach kmax·Δx of track before the window: at v_min that long.
+            let lag_time = kmax as f64 * dx / cfg.v_min;
+            let need = (nb as u64) * every + (lag_time * fs).ceil() as u64 + every;
+            (
+                Window::Distance { sums: DistanceSums::new(d, kmax, nb, bmax), rs: Resampler::new(dx) },
+                kmax,
+                dx,
+                per,
+                need,
+            )
+        } else {
+            let kmax = (cfg.max_lag_time() * scale * fs).ceil() as usize + 2;
+            if n_win < 2 || n_win <= kmax {
+                return Err(format!(
+                    "window = {} s is {n_win} samples at {fs} Hz: too short for the lags up to {kmax} samples",
+                    cfg.window
+                ));
+            }
+            let sums = CrossSums::new(n_win, kmax);
+            let need = sums.needed();
+            (Window::Time(sums), kmax, 0.0, 0.0, need)
+        };
+        let nb = ((n_win as u64 + every / 2) / every).max(1) as usize;
+        let (lp, bp) = if cfg.filter {
+            let f_aa = ANTI_ALIAS_EDGE * cfg.v_max / cfg.lambda_min;
+            if f_aa >= 0.4 * fs {
+                return Err(format!(
+                    "the anti-alias low-pass at {f_aa:.1} Hz (2·v_max/lambda_min) is not below 0.4 of the sample rate {fs} Hz: lower v_max or raise the sample rate"
+                ));
+            }
+            if cfg.v_min / (2.0 * dx) < 3.0 * f_aa {
+                return Err(format!(
+                    "v_min = {} m/s is too low for v_max = {} m/s: the distance grid of {dx:.4} m sampled at v_min ({:.0} per s) must be 6 times faster than the anti-alias edge {f_aa:.1} Hz",
+                    cfg.v_min,
+                    cfg.v_max,
+                    cfg.v_min / dx
+                ));
+            }
+            let lp = Design::butterworth_lowpass(ANTI_ALIAS_ORDER, f_aa, fs)?;
+            let mut bp = Design::butterworth(cfg.filter_order, 1.0 / cfg.lambda_max, 1.0 / cfg.lambda_min, 1.0 / dx)?;
+            if cfg.wheel_diameter > 0.0 {
+                bp = bp.with_notch(1.0 / (std::f64::consts::PI * cfg.wheel_diameter), NOTCH_Q);
+            }
+            (StereoBandPass::new(&lp), StereoBandPass::new(&bp))
+        } else {
+            let none = Design { order: 0, f_lo: 0.0, f_hi: 0.0, fs, sections: vec![] };
+            (StereoBandPass::new(&none), StereoBandPass::new(&none))
+        };
         Ok(Detector {
             cfg,
             fs,
@@ -290,12 +500,16 @@ impl Detector {
             kmax,
             every,
             until_eval: every,
-            bp: StereoBandPass::new(&d),
-            alias_speed,
-            aliasing: false,
-            v_design: 0.0,
-            sums: CrossSums::with_hop(n_win, kmax, dec, every as usize),
+            lp,
+            bp,
+            win,
+            dx,
+            lag_grid,
+            open_speed: BlockSpeed::default(),
+            blocks: vec![BlockSpeed::default(); nb],
+            blocks_at: 0,
             good: 0,
+            need,
             n: 0,
             alarm: Alarm::default(),
             out: Output::default(),
@@ -310,8 +524,15 @@ impl Detector {
             cached: None,
             cached_v: f64::NAN.to_bits(),
             surface: Surface::default(),
+            fit: Fit::default(),
+            scale: SpeedScale::default(),
+            gain_scale: SpeedScale::default(),
+            health: Health::new(fs),
+            bases: Vec::with_capacity(GAIN_BLOCKS + 1),
+            gain_spread: (0.0, 0),
+            since_fault: u64::MAX / 2,
+            sensor_events: (0, 0),
             v_now: 0.0,
-            design_error: None,
         })
     }
 
@@ -320,27 +541,28 @@ impl Detector {
         self.n
     }
 
-    /// Window length in samples, largest lag in samples, samples between evaluations.
+    /// Consecutive usable samples a window needs: its span, the lags before it and
+    /// (on distance) the hop it closes with.
+    pub fn needed(&self) -> u64 {
+        self.need
+    }
+
+    /// Window length in samples, largest lag (samples of the sums: distance grid or
+    /// time), samples between evaluations.
     pub fn sizes(&self) -> (usize, usize, u64) {
         (self.n_win, self.kmax, self.every)
     }
 
-    /// The decimation D of the product times and the number M of products per window
-    /// sum (D = 1, M = window samples at full rate).
-    pub fn decimation(&self) -> (usize, usize) {
-        (self.sums.decimation(), self.sums.count())
-    }
-
-    /// Grid points per block when the window sums use the block form (see
-    /// [`crate::window`]), `None` for the running form.
-    pub fn block(&self) -> Option<usize> {
-        self.sums.block()
-    }
-
-    /// The speed (m/s) from which the decimated sums alias: 2·V/λ_min ≥ f_s/D
-    /// (infinite when D = 1).
-    pub fn alias_speed(&self) -> f64 {
-        self.alias_speed
+    /// The distance grid: spacing Δx (m), products every D grid samples, blocks per
+    /// window, most grid points per block; `None` for the time-sample sums (filter off).
+    pub fn distance_grid(&self) -> Option<(f64, usize, usize, usize)> {
+        match &self.win {
+            Window::Distance { sums, .. } => {
+                let (d, nb, bmax) = sums.geometry();
+                Some((self.dx, d, nb, bmax))
+            }
+            Window::Time(_) => None,
+        }
     }
 
     /// The reference point at speed `v`, if the reference covers it.
@@ -363,46 +585,58 @@ impl Detector {
         self.learning.as_mut()?.result.take()
     }
 
-    /// The band-pass design for speed `v`, when the filter is on.
-    pub fn design_for(&self, v: f64) -> Result<Design, String> {
-        let (lo, hi) = band(v, self.cfg.lambda_min, self.cfg.lambda_max);
-        let d = Design::butterworth(self.cfg.filter_order, lo, hi, self.fs)?;
-        Ok(if self.cfg.wheel_diameter > 0.0 {
-            d.with_notch(v / (std::f64::consts::PI * self.cfg.wheel_diameter), NOTCH_Q)
-        } else {
-            d
-        })
-    }
-
-    /// Sections of the channel filters (band-pass and notch), for state sizes.
-    fn sections(&self) -> usize {
-        self.cfg.filter_order + (self.cfg.filter && self.cfg.wheel_diameter > 0.0) as usize
+    /// The channel filters: the anti-alias low-pass (time) and the band-pass with
+    /// the wheel-order notch (distance); empty with the filter off.
+    pub fn filters(&self) -> (&StereoBandPass, &StereoBandPass) {
+        (&self.lp, &self.bp)
     }
 
     /// Adds one sample (a1, a2 in m/s², V in m/s). Returns `true` when a window was
     /// evaluated (valid or not); the results are in [`Detector::out`].
     #[inline]
     pub fn push(&mut self, a1: f64, a2: f64, v: f64) -> bool {
+        self.health.push(a1, a2);
+        self.push_sample(a1, a2, v)
+    }
+
+    /// [`Detector::push`] for a sample of the inputs the previous one took (a master's
+    /// step longer than the grid period holds them): the same, but for the sensors'
+    /// health a held value is no new reading.
+    #[inline]
+    pub fn push_held(&mut self, a1: f64, a2: f64, v: f64) -> bool {
+        self.health.hold();
+        self.push_sample(a1, a2, v)
+    }
+
+    #[inline]
+    fn push_sample(&mut self, a1: f64, a2: f64, v: f64) -> bool {
         // x − x is +0 for every finite x and NaN otherwise (one test for all three).
         #[allow(clippy::eq_op)]
         let finite = (a1 - a1) + (a2 - a2) + (v - v) == 0.0;
-        let usable = finite && v >= self.cfg.v_min;
+        let usable = finite && v >= self.cfg.v_min && v <= self.cfg.v_max;
         if usable {
             self.v_now = v;
         }
-        let (mut x1, mut x2) = if finite { (a1, a2) } else { (0.0, 0.0) };
-        if self.cfg.filter {
-            if usable && (self.v_design == 0.0 || (v - self.v_design).abs() > REDESIGN * self.v_design) {
-                self.redesign(v);
+        let (x1, x2) = if finite { (a1, a2) } else { (0.0, 0.0) };
+        match &mut self.win {
+            Window::Distance { sums, rs } => {
+                if finite {
+                    let y = self.lp.filter([x1, x2]);
+                    let bp = &mut self.bp;
+                    rs.push(y, v.max(0.0) / self.fs, |y1, y2| {
+                        let [z1, z2] = bp.filter([y1, y2]);
+                        sums.push(z1, z2)
+                    });
+                } else {
+                    self.lp.reset();
+                    self.bp.reset();
+                }
             }
-            if !finite {
-                self.bp.reset();
-            } else {
-                [x1, x2] = self.bp.filter([x1, x2]);
-            }
+            Window::Time(sums) => sums.push(x1, x2),
         }
-        let usable = usable && self.design_error.is_none();
-        self.sums.push(x1, x2);
+        if finite {
+            self.open_speed.add(v);
+        }
         self.good = if usable { self.good + 1 } else { 0 };
         self.n += 1;
         self.until_eval -= 1;
@@ -410,40 +644,319 @@ impl Detector {
             return false;
         }
         self.until_eval = self.every;
+        self.close_block();
         self.evaluate();
         true
     }
 
-    /// A new band-pass design for speed `v` (rare: out of the per-sample path).
-    #[cold]
-    #[inline(never)]
-    fn redesign(&mut self, v: f64) {
-        match self.design_for(v) {
-            Ok(d) => {
-                self.bp.set_design(&d);
-                self.v_design = v;
-                self.design_error = None;
-                if v >= self.alias_speed {
-                    self.aliasing = true;
+    /// The end of a hop: its block joins the window; the sensors' health of the block.
+    fn close_block(&mut self) {
+        let mut energy = None;
+        if let Window::Distance { sums, .. } = &mut self.win {
+            sums.close_block();
+            energy = sums.block_energies().last().map(|(_, q1, q2)| [q1, q2]);
+        }
+        let range = self.cached.as_ref().filter(|r| !r.rule).map(ratio_range);
+        let settled = self.good >= self.need;
+        let gain = if settled { self.gain_check() } else { None };
+        let (started, ended) = self.health.close_block(energy, range, settled, gain);
+        self.sensor_events.0 |= started;
+        self.sensor_events.1 |= ended;
+        if self.health.sensor_fault() != 0 {
+            self.since_fault = 0;
+        } else {
+            self.since_fault = self.since_fault.saturating_add(1);
+        }
+        let nb = self.blocks.len();
+        self.blocks[self.blocks_at] = std::mem::take(&mut self.open_speed);
+        self.blocks_at = if self.blocks_at + 1 == nb { 0 } else { self.blocks_at + 1 };
+    }
+
+    /// The window's speed (energy-weighted mean of its blocks' speeds; the newest
+    /// speed for the time sums) and its relative speed change.
+    fn window_speed(&self) -> (f64, f64) {
+        let (lo, hi) = self
+            .blocks
+            .iter()
+            .filter(|b| b.n > 0)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), b| (lo.min(b.min), hi.max(b.max)));
+        let v = match &self.win {
+            Window::Distance { sums, .. } => {
+                let nb = self.blocks.len();
+                let (mut num, mut den) = (0.0, 0.0);
+                // The sums' window and the speed ring hold the same nb hops, oldest first.
+                for (i, (_, q1, q2)) in sums.block_energies().enumerate() {
+                    let w = (q1 * q2).sqrt();
+                    num += w * self.blocks[(self.blocks_at + i) % nb].mean();
+                    den += w;
+                }
+                if den > 0.0 {
+                    num / den
+                } else {
+                    self.v_now
                 }
             }
-            Err(e) => {
-                self.design_error = Some(e);
+            Window::Time(_) => self.v_now,
+        };
+        let change = if v > 0.0 && hi >= lo { (hi - lo) / v } else { 0.0 };
+        (v, change)
+    }
+
+    /// The healthy mean of the window's features at its speeds times `scale`: at a
+    /// steady speed (within 0.5 %) the mean at that speed; else the means at its
+    /// blocks' speeds, weighted by the blocks' energy. `None` where a speed is outside
+    /// the reference.
+    fn window_mean(&self, reference: &Reference, scale: f64) -> Option<Features> {
+        if self.out.speed_change < 0.005 {
+            return reference.mean_at(self.out.v_window * scale);
+        }
+        let Window::Distance { sums, .. } = &self.win else { return reference.mean_at(self.out.v_window * scale) };
+        let nb = self.blocks.len();
+        let mut mean = [0.0; crate::verdict::N_FEATURES];
+        let mut den = 0.0;
+        for (i, (_, q1, q2)) in sums.block_energies().enumerate() {
+            let w = (q1 * q2).sqrt();
+            let m = reference.mean_at(self.blocks[(self.blocks_at + i) % nb].mean() * scale)?;
+            for (a, b) in mean.iter_mut().zip(m) {
+                *a += w * b;
+            }
+            den += w;
+        }
+        (den > 0.0).then(|| mean.map(|m| m / den))
+    }
+
+    /// The speed input's error learned so far: ε̂ (V = (1 + ε̂)·the true speed), the
+    /// independent windows behind it, and whether the verdict relies on it.
+    pub fn speed_error(&self) -> (f64, f64, bool) {
+        let per = self.every as f64 / self.n_win as f64;
+        (self.scale.estimate(), self.scale.independent(per), self.scale_estimate().is_some())
+    }
+
+    /// The gain offset learned so far: γ̂ (ln of the factor on rms2/rms1), the
+    /// independent windows behind it, and whether the verdict relies on it.
+    pub fn gain_offset(&self) -> (f64, f64, bool) {
+        let per = self.every as f64 / self.n_win as f64;
+        let c = self.cfg.gain_tolerance > 0.0 && self.gain_scale.converged(per);
+        (self.gain_scale.estimate(), self.gain_scale.independent(per), c)
+    }
+
+    /// The latest window's fit (its hypotheses' distances and speed scales).
+    pub fn fit(&self) -> &Fit {
+        &self.fit
+    }
+
+    /// The estimated speed error and the half-width the verdict reads around it, once
+    /// the estimate has converged.
+    fn scale_estimate(&self) -> Option<(f64, f64)> {
+        let per = self.every as f64 / self.n_win as f64;
+        let t = self.cfg.speed_tolerance;
+        (t > 0.0 && self.scale.converged(per)).then(|| {
+            let e = self.scale.estimate().clamp(-2.0 * t, 2.0 * t);
+            (e, (2.0 * self.scale.standard_error(per)).clamp(0.005, t))
+        })
+    }
+
+    /// The scores of a window (features `x`, evaluation `e`, its correlation shape at
+    /// each speed scale), and the speed-error estimate it adds to.
+    fn score(
+        &mut self,
+        reference: Arc<Reference>,
+        r: &RefPoint,
+        e: &Evaluation,
+        x: &Features,
+        scales: &Scales,
+        shapes: &[[f64; 4]],
+    ) -> [f64; 3] {
+        // Each speed scale: the features read at its lag, the healthy mean at the speed
+        // it implies (for a window whose speed changed, its blocks' means weighted like
+        // its features).
+        let mut all = [Candidate { eps: 0.0, x: *x, mean: r.mean }; MAX_SCALES];
+        let mut scored = [Candidate { eps: 0.0, x: *x, mean: r.mean }; MAX_SCALES];
+        let (mut na, mut ns) = (0, 0);
+        let ratio = e.tau_peak / e.tau;
+        for ((eps, is_scored), sh) in scales.iter().zip(shapes) {
+            let k = 1.0 + eps;
+            let Some(mean) = self.window_mean(&reference, 1.0 / k) else { continue };
+            let [ccc, asym, c_half, c_3half] = *sh;
+            let c = Candidate { eps, x: [ccc, asym, ratio / k - 1.0, x[3], x[4], c_half, c_3half], mean };
+            all[na] = c;
+            na += 1;
+            if is_scored {
+                scored[ns] = c;
+                ns += 1;
             }
         }
+        if ns == 0 {
+            scored[0] = Candidate { eps: 0.0, x: *x, mean: r.mean };
+            ns = 1;
+        }
+        // The gain offset: within ±gain_tolerance until it is learned, then around it.
+        let wide = Tolerance::of_gain(self.cfg.gain_tolerance);
+        let per = self.every as f64 / self.n_win as f64;
+        let tol = match self.cfg.gain_tolerance > 0.0 && self.gain_scale.converged(per) {
+            true => {
+                let g = self.gain_scale.estimate();
+                let d = (2.0 * self.gain_scale.standard_error(per)).clamp(0.02, wide.gain.1);
+                Tolerance { gain: ((g - d).max(wide.gain.0 - d), (g + d).min(wide.gain.1 + d)), ..wide }
+            }
+            false => wide,
+        };
+        let (z, fit) = scores_of(r, &self.surface, &scored[..ns], &tol);
+        self.fit = fit;
+        // The speed error: the healthy fit over the whole grid, refined.
+        if self.cfg.speed_tolerance > 0.0 && na >= 3 {
+            let h: Vec<f64> = all[..na].iter().map(|c| healthy_d2(r, &self.surface, c, &tol)).collect();
+            let (i, &best) = h.iter().enumerate().fold((0, &f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+            if best < ACCEPT_D2 && i > 0 && i + 1 < na && z.iter().all(|&z| z < self.cfg.threshold) {
+                let step = all[i + 1].eps - all[i].eps;
+                let eps = refine(all[i].eps, step, h[i - 1], h[i], h[i + 1]);
+                self.scale.add(eps);
+                self.gain_scale.add(healthy_gain(r, &self.surface, &all[i], &wide));
+            }
+        }
+        z
+    }
+
+    /// The gain check of [`crate::health`] on the newest [`GAIN_BLOCKS`] blocks: the
+    /// channel whose gain changed, if their rms2/rms1 moved from the latest healthy
+    /// window's by a factor beyond 1 + [`GAIN_CHANGE`] (back within 1.25 for a channel
+    /// already faulty by its gain) while their correlation features are that window's.
+    fn gain_check(&mut self) -> Option<usize> {
+        // The baseline: the oldest of the recent healthy windows, which ends before
+        // the blocks the check reads.
+        let base = *self.bases.first().filter(|_| self.bases.len() > GAIN_BLOCKS)?;
+        let Window::Distance { sums, .. } = &mut self.win else { return None };
+        let lag = self.lag_grid;
+        let (lo, hi) = lags_used(lag, self.kmax);
+        if !sums.prepare_newest(GAIN_BLOCKS, lo, hi) {
+            return None;
+        }
+        let v = self.v_now.max(self.cfg.v_min);
+        let e = evaluate(&*sums, lag, v / self.dx)?;
+        let v = self.open_blocks_speed();
+        // How far rms2/rms1 moved, less what the speed change since the baseline moves
+        // it on a healthy bogie.
+        let k = crate::verdict::RULE_AXLE_FEATURE;
+        let speed = match self.reference.as_deref() {
+            Some(r) => match (r.mean_at(v), r.mean_at(base.v)) {
+                (Some(a), Some(b)) => a[k] - b[k],
+                _ => 0.0,
+            },
+            None => 0.0,
+        };
+        let moved = libm::log((e.rms2 / e.rms1) / (base.rms[1] / base.rms[0])) - speed;
+        let same = (e.ccc - base.ccc).abs() < GAIN_CCC && (e.ccc_peak - base.ccc_peak).abs() < GAIN_CCC;
+        // The channel whose own level moved (rms of the short window against the window's).
+        let own = [libm::log(e.rms1 / base.rms[0]), libm::log(e.rms2 / base.rms[1])];
+        let i = if own[0].abs() >= own[1].abs() { 0 } else { 1 };
+        let faulty = self.health.ch[i].kinds & Kind::Gain.bit() != 0;
+        let limit = if faulty { libm::log(1.25) } else { libm::log(1.0 + GAIN_CHANGE) };
+        // The scatter of the short window's ln(rms2/rms1) on a healthy bogie: from the
+        // reference at the speed (its window's, times √(window/short window)), else
+        // learned from the quiet blocks (a gain change on its way in would widen it),
+        // else a wide default.
+        let short = (self.blocks.len() as f64 / GAIN_BLOCKS as f64).sqrt();
+        let (spread, seen) = self.gain_spread;
+        let sd = match self.cached.filter(|r| !r.rule) {
+            Some(r) => r.chol[k][..=k].iter().map(|x| x * x).sum::<f64>().sqrt() * short,
+            None if seen >= GAIN_WARMUP => spread.sqrt(),
+            None => limit,
+        };
+        let base_limit = limit;
+        let limit = limit.max(GAIN_SIGMAS * sd);
+        let flagged = moved.abs() > limit && (same || faulty);
+        if !flagged && !faulty && moved.abs() < 0.5 * base_limit {
+            let w = 1.0 / (seen as f64 + 1.0).min(64.0);
+            self.gain_spread = (spread + w * (moved * moved - spread), seen.saturating_add(1));
+        }
+        flagged.then_some(i)
+    }
+
+    /// The mean speed of the newest GAIN_BLOCKS hop blocks, m/s.
+    fn open_blocks_speed(&self) -> f64 {
+        let nb = self.blocks.len();
+        let (mut sum, mut n) = (0.0, 0);
+        for i in 0..GAIN_BLOCKS.min(nb) {
+            let b = &self.blocks[(self.blocks_at + nb - 1 - i) % nb];
+            sum += b.sum;
+            n += b.n;
+        }
+        if n > 0 {
+            sum / n as f64
+        } else {
+            self.v_now
+        }
+    }
+
+    /// The sensor-fault episodes that started and ended since the last call (channel
+    /// bits), with the kinds of each channel's current fault (for the log).
+    pub fn take_sensor_events(&mut self) -> (u8, u8) {
+        std::mem::take(&mut self.sensor_events)
+    }
+
+    /// Whether sensor-fault episodes started or ended since the last
+    /// [`Detector::take_sensor_events`].
+    pub fn sensor_events_pending(&self) -> bool {
+        self.sensor_events != (0, 0)
+    }
+
+    /// The kinds of channel `i`'s current fault (0: a1, 1: a2).
+    pub fn sensor_kinds(&self, i: usize) -> Vec<Kind> {
+        self.health.kinds(i)
     }
 
     /// Once per hop: out of the per-sample path.
     #[inline(never)]
     fn evaluate(&mut self) {
         self.out.window_end = (self.n - 1) as f64 / self.fs;
-        let need = self.sums.needed();
-        let v = self.v_now;
-        let e = if self.good >= need && v >= self.cfg.v_min {
-            let lag = self.cfg.wheelbase / v * self.fs;
-            let (lo, hi) = lags_used(lag, self.kmax);
-            self.sums.prepare(lo, hi);
-            evaluate(&self.sums, lag, self.fs)
+        self.out.changing = false;
+        self.out.sensor_fault = self.health.sensor_fault();
+        // A faulty sensor: no damper verdict until its data has left the window (and
+        // the filters have settled: two hops more).
+        if self.since_fault <= self.blocks.len() as u64 + 2 {
+            self.out.valid = false;
+            self.alarm = Alarm::default();
+            self.out.verdict = Verdict::default();
+            return;
+        }
+        if self.good < self.need {
+            self.out.valid = false;
+            return;
+        }
+        let (v, change) = self.window_speed();
+        self.out.v_window = v;
+        self.out.speed_change = change;
+        if change > self.cfg.max_speed_change {
+            self.out.valid = false;
+            self.out.changing = true;
+            return;
+        }
+        let scales = Scales::new(self.cfg.speed_tolerance, self.scale_estimate());
+        let mut shapes = [[0.0; 4]; MAX_SCALES];
+        let e = if v >= self.cfg.v_min {
+            let top = 1.0 + 2.0 * self.cfg.speed_tolerance;
+            let read = |shape: &dyn Fn(f64) -> Option<[f64; 4]>, out: &mut [[f64; 4]]| {
+                scales.iter().zip(out.iter_mut()).all(|((eps, _), o)| shape(1.0 + eps).map(|x| *o = x).is_some())
+            };
+            match &mut self.win {
+                Window::Distance { sums, .. } => {
+                    let lag = self.lag_grid;
+                    let (lo, hi) = lags_used(lag * top, self.kmax);
+                    if sums.prepare(lo, hi) {
+                        let s = &*sums;
+                        evaluate(s, lag, v / self.dx).filter(|_| read(&|k| shape_at(s, lag * k), &mut shapes))
+                    } else {
+                        None
+                    }
+                }
+                Window::Time(sums) => {
+                    let lag = self.cfg.wheelbase / v * self.fs;
+                    let (lo, hi) = lags_used(lag * top, self.kmax);
+                    sums.prepare(lo, hi);
+                    let s = &*sums;
+                    evaluate(s, lag, self.fs).filter(|_| read(&|k| shape_at(s, lag * k), &mut shapes))
+                }
+            }
         } else {
             None
         };
@@ -452,6 +965,10 @@ impl Detector {
             return;
         };
         let x = features(&e);
+        if self.bases.len() > GAIN_BLOCKS {
+            self.bases.remove(0);
+        }
+        self.bases.push(Base { v, ccc: e.ccc, ccc_peak: e.ccc_peak, rms: [e.rms1, e.rms2] });
         if let Some(l) = self.learning.as_mut().filter(|l| !l.done) {
             l.bins.add(v, &x);
             self.out.eval = e;
@@ -468,15 +985,22 @@ impl Detector {
         }
         // After a learning phase, only the learned speeds have a verdict.
         let learned = self.learning.is_some();
-        if v.to_bits() != self.cached_v {
-            self.cached = self.reference_at(v);
+        let vq = quantised(v);
+        if vq.to_bits() != self.cached_v {
+            self.cached = self.reference_at(vq);
             if let Some(r) = &self.cached {
                 self.surface.build(r);
             }
-            self.cached_v = v.to_bits();
+            self.cached_v = vq.to_bits();
         }
         let z = match (&self.reference, &self.cached) {
-            (_, Some(r)) => scores_with(r, &self.surface, &x),
+            (Some(reference), Some(r)) => {
+                let r = *r;
+                self.score(reference.clone(), &r, &e, &x, &scales, &shapes)
+            }
+            (None, Some(r)) => {
+                scores_of(r, &self.surface, &[Candidate { eps: 0.0, x, mean: r.mean }], &Tolerance::of_gain(0.0)).0
+            }
             (None, None) if !learned => [0.0; 3],
             _ => {
                 // Outside the reference's speeds: no verdict.
@@ -532,23 +1056,42 @@ impl Detector {
     /// The dynamic state, for FMU-state serialisation: everything [`Detector::new`] does
     /// not rebuild from the configuration, sample rate and reference.
     pub fn save(&self) -> SavedState {
-        let mut sums = Vec::with_capacity(self.sums.saved_len());
-        self.sums.save(&mut sums);
-        let ns = self.sections();
-        let section = |ch: usize, i: usize| if i < self.bp.len() { self.bp.state(ch, i) } else { [0.0, 0.0] };
+        let mut sums = Vec::new();
+        let mut counters = Vec::new();
+        let mut resampler = [0.0; 3];
+        match &self.win {
+            Window::Distance { sums: s, rs } => {
+                s.save(&mut sums, &mut counters);
+                resampler = rs.state();
+            }
+            Window::Time(s) => {
+                s.save(&mut sums);
+                counters.extend_from_slice(&s.counters());
+            }
+        }
+        let filters = |f: &StereoBandPass| [0, 1].map(|ch| (0..f.len()).map(|i| f.state(ch, i)).collect());
+        let mut blocks = self.blocks.clone();
+        blocks.rotate_left(self.blocks_at);
         SavedState {
             sums,
-            sums_pushed: self.sums.counters()[0],
-            bandpass: [0, 1].map(|ch| (0..ns).map(|i| section(ch, i)).collect()),
-            v_design: self.v_design,
+            counters,
+            resampler,
+            blocks,
+            open_block: self.open_speed,
+            lowpass: filters(&self.lp),
+            bandpass: filters(&self.bp),
             v_now: self.v_now,
             good: self.good,
             n: self.n,
             out: self.out,
             alarm: self.alarm,
-            design_failed: self.design_error.is_some(),
-            aliasing: self.aliasing,
             learning: self.learning.as_ref().map(|l| LearningState { done: l.done, bins: l.bins.clone() }),
+            health: self.health.save(),
+            since_fault: self.since_fault,
+            scale: self.scale,
+            gain_scale: self.gain_scale,
+            bases: self.bases.clone(),
+            gain_spread: self.gain_spread,
         }
     }
 
@@ -556,12 +1099,13 @@ impl Detector {
     /// configuration, sample rate and reference. A state of another shape (window,
     /// band-pass order, learning or not) or with a non-finite number is refused.
     pub fn load(&mut self, st: &SavedState) -> Result<(), String> {
-        let (ns, nsec) = (self.sums.saved_len(), self.sections());
-        if st.sums.len() != ns {
-            return Err(format!("detector state: window sums of {} numbers, expected {ns}", st.sums.len()));
+        for (what, f, saved) in [("low-pass", &self.lp, &st.lowpass), ("band-pass", &self.bp, &st.bandpass)] {
+            if let Some(b) = saved.iter().find(|b| b.len() != f.len()) {
+                return Err(format!("detector state: {what} of {} sections, expected {}", b.len(), f.len()));
+            }
         }
-        if let Some(b) = st.bandpass.iter().find(|b| b.len() != nsec) {
-            return Err(format!("detector state: band-pass of {} sections, expected {nsec}", b.len()));
+        if st.blocks.len() != self.blocks.len() {
+            return Err(format!("detector state: {} hop blocks, expected {}", st.blocks.len(), self.blocks.len()));
         }
         if st.learning.is_some() != self.learning.is_some() {
             return Err(format!(
@@ -576,27 +1120,51 @@ impl Detector {
         if !(0..=3).contains(&st.out.verdict.suspect_axle) {
             return Err("detector state: suspect_axle out of range".into());
         }
-        if st.n != st.sums_pushed {
-            return Err("detector state: sample counters disagree".into());
+        let mut win = self.win.clone();
+        match &mut win {
+            Window::Distance { sums, rs } => {
+                sums.restore(&st.sums, &st.counters).map_err(|e| format!("detector state: {e}"))?;
+                rs.set_state(st.resampler).map_err(|e| format!("detector state: {e}"))?;
+                if sums.closed() != st.n / self.every {
+                    return Err("detector state: sample counters disagree".into());
+                }
+            }
+            Window::Time(sums) => {
+                let [c] = st.counters[..] else {
+                    return Err(format!("detector state: {} window counters, expected 1", st.counters.len()));
+                };
+                if c != st.n {
+                    return Err("detector state: sample counters disagree".into());
+                }
+                sums.restore(&st.sums, [c]).map_err(|e| format!("detector state: {e}"))?;
+            }
         }
-        let design = if self.cfg.filter && st.v_design > 0.0 { Some(self.design_for(st.v_design)?) } else { None };
-        self.sums.restore(&st.sums, [st.sums_pushed])?;
-        self.v_design = st.v_design;
+        let mut health = self.health;
+        health.load(&st.health.0, &st.health.1).map_err(|e| format!("detector state: {e}"))?;
+        if st.bases.len() > GAIN_BLOCKS + 1 {
+            return Err(format!("detector state: {} gain baselines, at most {}", st.bases.len(), GAIN_BLOCKS + 1));
+        }
+        self.health = health;
+        self.since_fault = st.since_fault;
+        self.scale = st.scale;
+        self.gain_scale = st.gain_scale;
+        self.bases = st.bases.clone();
+        self.gain_spread = st.gain_spread;
+        self.win = win;
         self.v_now = st.v_now;
-        if let Some(d) = design {
-            self.bp.set_design(&d);
+        for ch in 0..2 {
+            self.lp.set_states(ch, &st.lowpass[ch]);
+            self.bp.set_states(ch, &st.bandpass[ch]);
         }
-        for (ch, sections) in st.bandpass.iter().enumerate() {
-            self.bp.set_states(ch, sections);
-        }
+        self.blocks.copy_from_slice(&st.blocks);
+        self.blocks_at = 0;
+        self.open_speed = st.open_block;
         self.out = st.out;
         self.alarm = st.alarm;
         self.good = st.good;
         self.n = st.n;
         self.until_eval = self.every - self.n % self.every;
-        self.design_error =
-            if st.design_failed { Some("band-pass design failed before the state was saved".into()) } else { None };
-        self.aliasing = st.aliasing;
+        self.cached_v = f64::NAN.to_bits();
         if let (Some(saved), Some(l)) = (&st.learning, self.learning.as_mut()) {
             l.bins = saved.bins.clone();
             l.done = false;
@@ -612,75 +1180,6 @@ impl Detector {
         }
         Ok(())
     }
-
-    /// A [`SavedState`] from the positional arrays of the first serialised layout (layout
-    /// 0 of the FMU: `f` every number, `u` every counter and flag, in a fixed order)
-    /// for a detector of this configuration; [`Detector::load`] then checks it.
-    pub fn state_from_arrays(&self, f: &[f64], u: &[u64]) -> Result<SavedState, String> {
-        use crate::learn::N_BINS;
-        let ns = self.sums.saved_len();
-        let nsec = self.sections();
-        let learn = self.learning.is_some();
-        let per_bin = 1 + N_FEATURES * (1 + N_FEATURES);
-        let expect_f = ns + 2 * nsec * 2 + 2 + 10 + N_FEATURES + 3 + 1 + 3 + if learn { N_BINS * per_bin } else { 0 };
-        let nu = 14 + if learn { 1 + N_BINS } else { 0 };
-        if f.len() != expect_f || u.len() != nu {
-            return Err(format!("detector state: {} + {} numbers, expected {expect_f} + {nu}", f.len(), u.len()));
-        }
-        let mut i = 0;
-        let mut take = |k: usize| {
-            let r = &f[i..i + k];
-            i += k;
-            r
-        };
-        let sums = take(ns).to_vec();
-        let bandpass = [(); 2].map(|_| take(2 * nsec).chunks_exact(2).map(|p| [p[0], p[1]]).collect());
-        let (v_design, v_now) = (take(1)[0], take(1)[0]);
-        let eval = Evaluation::from_array(take(10).try_into().map_err(|_| "evaluation")?);
-        let features = take(N_FEATURES).try_into().map_err(|_| "features")?;
-        let scores = take(3).try_into().map_err(|_| "scores")?;
-        let window_end = take(1)[0];
-        let alarm_sums = take(3).try_into().map_err(|_| "alarm sums")?;
-        let learning = if learn {
-            let mut bins = Box::<Bins>::default();
-            for (b, m) in bins.bins.iter_mut().enumerate() {
-                m.n = u[15 + b];
-                let x = take(per_bin);
-                bins.speed_sum[b] = x[0];
-                let x = &x[1..];
-                m.mean.copy_from_slice(&x[..N_FEATURES]);
-                for (r, row) in m.m2.iter_mut().enumerate() {
-                    row.copy_from_slice(&x[N_FEATURES * (1 + r)..N_FEATURES * (2 + r)]);
-                }
-            }
-            Some(LearningState { done: u[14] != 0, bins })
-        } else {
-            None
-        };
-        Ok(SavedState {
-            sums,
-            sums_pushed: u[0],
-            bandpass,
-            v_design,
-            v_now,
-            good: u[1],
-            n: u[2],
-            out: Output {
-                eval,
-                features,
-                verdict: Verdict { scores, fault: u[5] != 0, suspect_axle: u[6] as i32, fault_bare: u[7] != 0 },
-                valid: u[4] != 0,
-                windows: u[3],
-                window_end,
-                learning: u[12] != 0,
-                outside: u[13] != 0,
-            },
-            alarm: Alarm { run: u[8] as u32, sums: alarm_sums, bare_run: u[9] as u32 },
-            design_failed: u[10] != 0,
-            aliasing: u[11] != 0,
-            learning,
-        })
-    }
 }
 
 /// The dynamic state of a [`Detector`], field by field ([`Detector::save`],
@@ -688,14 +1187,19 @@ impl Detector {
 /// alarm and the learning phase hold between two samples.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SavedState {
-    /// The window sums' buffers, in [`CrossSums`]' own order, and the samples pushed
-    /// into them.
+    /// The window sums' numbers and counters, in their own order.
     pub sums: Vec<f64>,
-    pub sums_pushed: u64,
-    /// The band-pass sections' states (two per section), channel a1 then a2.
+    pub counters: Vec<u64>,
+    /// The distance resampler (previous sample, distance to the next grid point).
+    pub resampler: [f64; 3],
+    /// The window's hop blocks' speeds, oldest first, and the open block's.
+    pub blocks: Vec<BlockSpeed>,
+    pub open_block: BlockSpeed,
+    /// The filter sections' states (two per section), channel a1 then a2: the
+    /// anti-alias low-pass and the band-pass with the notch.
+    pub lowpass: [Vec<[f64; 2]>; 2],
     pub bandpass: [Vec<[f64; 2]>; 2],
-    /// The speed the band-pass was designed for, and the latest speed, m/s.
-    pub v_design: f64,
+    /// The latest usable speed, m/s.
     pub v_now: f64,
     /// Samples of the current run at a usable speed, and samples pushed.
     pub good: u64,
@@ -704,12 +1208,18 @@ pub struct SavedState {
     pub out: Output,
     /// The alarm's consecutive-window runs and summed scores.
     pub alarm: Alarm,
-    /// The band-pass design had failed (the message is not kept).
-    pub design_failed: bool,
-    /// The speed had reached the aliasing limit of the window sums.
-    pub aliasing: bool,
     /// The learning phase (learn_time > 0): whether it ended, and its speed bins.
     pub learning: Option<LearningState>,
+    /// The sensors' health (numbers, counters) and hop blocks since a sensor was
+    /// faulty.
+    pub health: (Vec<f64>, Vec<u64>),
+    pub since_fault: u64,
+    /// The speed error and the gain offset learned so far.
+    pub scale: SpeedScale,
+    pub gain_scale: SpeedScale,
+    /// The gain check's recent healthy windows, oldest first, and its healthy scatter.
+    pub bases: Vec<Base>,
+    pub gain_spread: (f64, u32),
 }
 
 /// The learning phase in a [`SavedState`].
@@ -730,15 +1240,21 @@ impl SavedState {
         let bins_ok = |l: &LearningState| {
             all(&l.bins.speed_sum) && l.bins.bins.iter().all(|m| all(m.mean.iter().chain(m.m2.iter().flatten())))
         };
+        let speeds_ok = self.blocks.iter().chain([&self.open_block]).all(|b| all(&[b.sum, b.min, b.max]));
         let checks = [
             ("a window sum", all(&self.sums)),
-            ("a band-pass state", all(self.bandpass.iter().flatten().flatten())),
-            ("the band-pass speed", all(&[self.v_design, self.v_now])),
+            ("the resampler", all(&self.resampler)),
+            ("a block speed", speeds_ok),
+            ("a filter state", all(self.bandpass.iter().chain(&self.lowpass).flatten().flatten())),
+            ("the speed", self.v_now.is_finite()),
             ("the evaluation", all(&eval)),
             ("a feature or score", all(o.features.iter().chain(&o.verdict.scores))),
-            ("the window end", o.window_end.is_finite()),
+            ("the window end", all(&[o.window_end, o.v_window, o.speed_change])),
             ("an alarm sum", all(&self.alarm.sums)),
             ("a learning bin", self.learning.as_ref().is_none_or(bins_ok)),
+            ("the speed error", all(&[self.scale.sum, self.scale.sum2, self.gain_scale.sum, self.gain_scale.sum2])),
+            ("a gain baseline", self.bases.iter().all(|b| all(&[b.v, b.ccc, b.ccc_peak, b.rms[0], b.rms[1]]))),
+            ("the gain scatter", self.gain_spread.0.is_finite()),
         ];
         checks.into_iter().find(|(_, ok)| !ok).map(|(what, _)| what)
     }

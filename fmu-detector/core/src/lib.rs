@@ -24,9 +24,13 @@
 pub mod bandpass;
 pub mod ccc;
 pub mod detector;
+pub mod distance_sums;
 pub mod grid;
+pub mod health;
 pub mod learn;
 pub mod reference;
+pub mod resample;
+pub mod speed_scale;
 pub mod verdict;
 pub mod window;
 

@@ -426,7 +426,7 @@ impl Reference {
             }
         }
         let body = toml::to_string(&file).unwrap_or_default();
-        format!("# CccDetector reference (healthy statistics and failure signatures by speed); see the README, \"Calibrating for your vehicle\".\n{body}")
+        format!("# CccDetector reference (healthy statistics and failure signatures by speed); see docs/calibration.md.\n{body}")
     }
 
     /// Speeds covered, m/s: from the lowest row's lower edge to the highest row's upper edge.
@@ -437,14 +437,15 @@ impl Reference {
         (lo / 3.6, hi / 3.6)
     }
 
-    /// The reference at speed `v` (m/s), `None` outside every row's range (or in a gap
-    /// between rows whose ranges do not touch).
-    pub fn at(&self, v: f64) -> Option<RefPoint> {
+    /// The rows around speed `v` (m/s) and the weight of the second: (a, b, w) with the
+    /// reference at v = (1 − w)·row a + w·row b; `None` outside every row's range (or in
+    /// a gap between rows whose ranges do not touch).
+    fn rows_at(&self, v: f64) -> Option<(usize, usize, f64)> {
         let kmh = v * 3.6;
         let rows = &self.file.speed;
         let touch = |a: &Row, b: &Row| b.kmh - b.half_width_kmh <= a.kmh + a.half_width_kmh + 1e-9;
         let i = rows.iter().position(|r| r.kmh > kmh).unwrap_or(rows.len());
-        let (a, b, w) = if i == 0 {
+        Some(if i == 0 {
             let r = &rows[0];
             if kmh < r.kmh - r.half_width_kmh - 1e-9 {
                 return None;
@@ -467,7 +468,26 @@ impl Reference {
             } else {
                 return None;
             }
-        };
+        })
+    }
+
+    /// The healthy mean of the features at speed `v` (m/s), interpolated as in
+    /// [`Reference::at`] (cheap: no covariance, no signatures).
+    pub fn mean_at(&self, v: f64) -> Option<Features> {
+        let (a, b, w) = self.rows_at(v)?;
+        let (ra, rb) = (&self.file.speed[a], &self.file.speed[b]);
+        let mut mean = [0.0; N_FEATURES];
+        for (k, m) in mean.iter_mut().enumerate() {
+            *m = (1.0 - w) * ra.mean[k] + w * rb.mean[k];
+        }
+        Some(mean)
+    }
+
+    /// The reference at speed `v` (m/s), `None` outside every row's range (or in a gap
+    /// between rows whose ranges do not touch).
+    pub fn at(&self, v: f64) -> Option<RefPoint> {
+        let (a, b, w) = self.rows_at(v)?;
+        let rows = &self.file.speed;
         let (ra, rb) = (&rows[a], &rows[b]);
         let lerp = |x: f64, y: f64| (1.0 - w) * x + w * y;
         let mut mean = [0.0; N_FEATURES];

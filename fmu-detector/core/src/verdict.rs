@@ -62,6 +62,11 @@ pub fn features(e: &Evaluation) -> Features {
     [e.ccc, e.asym, shift, ratio, e.c0, e.c_half, e.c_3half]
 }
 
+/// The whitened vector L⁻¹ b of a reference point's Cholesky factor L.
+pub fn whiten(l: &[Features; N_FEATURES], b: &Features) -> Features {
+    forward(l, b)
+}
+
 /// Solves L y = b (L lower triangular).
 fn forward(l: &[Features; N_FEATURES], b: &Features) -> Features {
     let mut y = [0.0; N_FEATURES];
@@ -181,12 +186,24 @@ pub struct Surface {
     /// Fine points per axis (0: no signatures).
     m: usize,
     fine: Box<[[Features; MAX_FINE]; MAX_FINE]>,
+    /// Each fine point's component along the gain nuisance, p·u.
+    fine_u: Box<[[f64; MAX_FINE]; MAX_FINE]>,
+    /// The whitened gain nuisance u = L⁻¹ e₃ (a unit change of ln(rms2/rms1)) and |u|².
+    u: Features,
+    uu: f64,
     n: usize,
 }
 
 impl Default for Surface {
     fn default() -> Self {
-        Surface { m: 0, fine: Box::new([[[0.0; N_FEATURES]; MAX_FINE]; MAX_FINE]), n: 0 }
+        Surface {
+            m: 0,
+            fine: Box::new([[[0.0; N_FEATURES]; MAX_FINE]; MAX_FINE]),
+            fine_u: Box::new([[0.0; MAX_FINE]; MAX_FINE]),
+            u: [0.0; N_FEATURES],
+            uu: 0.0,
+            n: 0,
+        }
     }
 }
 
@@ -195,6 +212,10 @@ impl Surface {
     pub fn build(&mut self, r: &RefPoint) {
         let n = r.n;
         self.n = n;
+        let mut e3 = [0.0; N_FEATURES];
+        e3[RULE_AXLE_FEATURE] = 1.0;
+        self.u = forward(&r.chol, &e3);
+        self.uu = dot(&self.u, &self.u);
         if r.rule || n < 2 {
             self.m = 0;
             return;
@@ -224,42 +245,86 @@ impl Surface {
             refine_line(&col[..n], &r.degree[..n], &mut out[..m]);
             for i in 0..m {
                 self.fine[i][j] = out[i];
+                self.fine_u[i][j] = dot(&out[i], &self.u);
             }
         }
     }
 
     /// Squared distances from the whitened deviation `w` to the axle-1 curve, the
-    /// axle-2 curve and the both-dampers region: the fine point nearest to `w`, then
-    /// the segments or triangles around it (on a surface this fine the closest point
-    /// lies next to the closest vertex).
-    fn distances(&self, w: &Features) -> [f64; 3] {
-        let (m, f) = (self.m, &self.fine);
-        let d2p = |p: &Features| {
+    /// axle-2 curve and the both-dampers region, each point allowed a gain offset
+    /// γ ∈ `gain` along u (see [`Tolerance`]): the nearest fine point (the both region
+    /// searched coarse to fine: its grid knots, then the fine points around the best
+    /// knot), then the segments or triangles around it with that point's offset.
+    fn distances(&self, w: &Features, gain: (f64, f64), prior: f64) -> [f64; 3] {
+        let (m, f, fu) = (self.m, &self.fine, &self.fine_u);
+        let wu = dot(w, &self.u);
+        let uu = self.uu + prior;
+        // Squared distance to point p (with p·u = pu) and the best offset γ.
+        let d2p = |p: &Features, pu: f64| {
             let d = sub(w, p);
-            dot(&d, &d)
+            let ru = wu - pu;
+            let g = if uu > 0.0 { (ru / uu).clamp(gain.0, gain.1) } else { 0.0 };
+            (dot(&d, &d) - 2.0 * g * ru + g * g * uu, g)
         };
-        let mut axis1 = [[0.0; N_FEATURES]; MAX_FINE];
-        for (i, p) in axis1.iter_mut().enumerate().take(m) {
-            *p = f[i][0];
-        }
-        let d1 = polyline_dist2(w, &axis1[..m]);
-        let d2 = polyline_dist2(w, &f[0][..m]);
+        let shifted = |g: f64| {
+            let mut v = *w;
+            for k in 0..N_FEATURES {
+                v[k] -= g * self.u[k];
+            }
+            v
+        };
+        // The polylines: every fine point.
+        let line = |pts: &mut dyn Iterator<Item = (Features, f64)>| {
+            let mut v = [[0.0; N_FEATURES]; MAX_FINE];
+            let (mut best, mut k, mut g) = (f64::INFINITY, 0, 0.0);
+            let mut n = 0;
+            for (i, (p, pu)) in pts.enumerate() {
+                v[i] = p;
+                n = i + 1;
+                let (d, gi) = d2p(&p, pu);
+                if d < best {
+                    (best, k, g) = (d, i, gi);
+                }
+            }
+            let ws = shifted(g);
+            let mut b = best;
+            if k > 0 {
+                b = b.min(dist2_segment(&ws, &v[k - 1], &v[k]));
+            }
+            if k + 1 < n {
+                b = b.min(dist2_segment(&ws, &v[k], &v[k + 1]));
+            }
+            b
+        };
+        let d1 = line(&mut (0..m).map(|i| (f[i][0], fu[i][0])));
+        let d2 = line(&mut (0..m).map(|j| (f[0][j], fu[0][j])));
         // Both: the region from the smallest failure degree on (fine index REFINE).
         let lo = REFINE;
-        let (mut best, mut bi, mut bj) = (f64::INFINITY, lo, lo);
-        for (i, row) in f.iter().enumerate().take(m).skip(lo) {
-            for (j, p) in row.iter().enumerate().take(m).skip(lo) {
-                let d = d2p(p);
+        let (mut best, mut bi, mut bj, mut bg) = (f64::INFINITY, lo, lo, 0.0);
+        let knots = (lo..m).step_by(REFINE);
+        for i in knots.clone() {
+            for j in knots.clone() {
+                let (d, g) = d2p(&f[i][j], fu[i][j]);
                 if d < best {
-                    (best, bi, bj) = (d, i, j);
+                    (best, bi, bj, bg) = (d, i, j, g);
                 }
             }
         }
+        let (ci, cj) = (bi, bj);
+        for i in ci.saturating_sub(REFINE).max(lo)..(ci + REFINE + 1).min(m) {
+            for j in cj.saturating_sub(REFINE).max(lo)..(cj + REFINE + 1).min(m) {
+                let (d, g) = d2p(&f[i][j], fu[i][j]);
+                if d < best {
+                    (best, bi, bj, bg) = (d, i, j, g);
+                }
+            }
+        }
+        let ws = shifted(bg);
         let mut db = best;
         for i in bi.saturating_sub(1).max(lo)..(bi + 1).min(m - 1) {
             for j in bj.saturating_sub(1).max(lo)..(bj + 1).min(m - 1) {
-                db = db.min(dist2_triangle(w, &f[i][j], &f[i + 1][j], &f[i][j + 1])).min(dist2_triangle(
-                    w,
+                db = db.min(dist2_triangle(&ws, &f[i][j], &f[i + 1][j], &f[i][j + 1])).min(dist2_triangle(
+                    &ws,
                     &f[i + 1][j + 1],
                     &f[i + 1][j],
                     &f[i][j + 1],
@@ -268,47 +333,131 @@ impl Surface {
         }
         [d1, d2, db]
     }
+
+    /// Squared distance of `w` from the healthy point (the origin), with the gain offset.
+    fn healthy(&self, w: &Features, gain: (f64, f64), prior: f64) -> f64 {
+        let wu = dot(w, &self.u);
+        let uu = self.uu + prior;
+        let g = if uu > 0.0 { (wu / uu).clamp(gain.0, gain.1) } else { 0.0 };
+        dot(w, w) - 2.0 * g * wu + g * g * uu
+    }
 }
 
-/// Squared distance from `w` to the polyline through `pts`: the nearest vertex, then
-/// its two segments.
-fn polyline_dist2(w: &Features, pts: &[Features]) -> f64 {
-    let (mut best, mut k) = (f64::INFINITY, 0);
-    for (i, p) in pts.iter().enumerate() {
-        let d = sub(w, p);
-        let d = dot(&d, &d);
-        if d < best {
-            (best, k) = (d, i);
+/// What the verdict tolerates in a window's features besides the failure: an error of
+/// the speed input (its lag scale 1 + ε, each [`Candidate`] one ε) and a gain mismatch
+/// of the two accelerometers, a factor within [1 − g, 1 + g] on rms2/rms1, which moves
+/// only ln(rms2/rms1), by γ ∈ [ln(1 − g), ln(1 + g)].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerance {
+    pub gain: (f64, f64),
+    /// The priors of the nuisances, 1/σ² (0: none): a gain offset γ costs
+    /// `gain_prior`·γ², a speed scale ε costs `speed_prior`·ε².
+    pub gain_prior: f64,
+    pub speed_prior: f64,
+}
+
+impl Tolerance {
+    /// The tolerance of a gain mismatch up to `g` (relative; 0: none).
+    pub fn of_gain(g: f64) -> Self {
+        let g = g.clamp(0.0, 0.9);
+        Tolerance { gain: (libm::log(1.0 - g), libm::log(1.0 + g)), gain_prior: 0.0, speed_prior: 0.0 }
+    }
+}
+
+/// The window's features read at one speed scale: the lag (1 + ε)·wheelbase, and the
+/// healthy mean at the speed V/(1 + ε) it implies.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate {
+    pub eps: f64,
+    pub x: Features,
+    pub mean: Features,
+}
+
+/// The best fit of each hypothesis over the candidates: squared whitened distances of
+/// healthy, axle 1, axle 2 and both, and the ε of each.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Fit {
+    pub d2: [f64; 4],
+    pub eps: [f64; 4],
+}
+
+/// Fits every hypothesis to the window (each at the candidate and gain offset that
+/// suit it best) against the reference point `r` whose surface is `surf`.
+pub fn fit(r: &RefPoint, surf: &Surface, cands: &[Candidate], tol: &Tolerance) -> Fit {
+    let mut f = Fit { d2: [f64::INFINITY; 4], eps: [0.0; 4] };
+    for c in cands {
+        let w = forward(&r.chol, &sub(&c.x, &c.mean));
+        let h = surf.healthy(&w, tol.gain, tol.gain_prior);
+        let [d1, d2, db] = if surf.m == 0 { [f64::INFINITY; 3] } else { surf.distances(&w, tol.gain, tol.gain_prior) };
+        let prior = tol.speed_prior * c.eps * c.eps;
+        for (k, d) in [h, d1, d2, db].into_iter().map(|d| d + prior).enumerate() {
+            if d < f.d2[k] {
+                f.d2[k] = d;
+                f.eps[k] = c.eps;
+            }
         }
     }
-    if k > 0 {
-        best = best.min(dist2_segment(w, &pts[k - 1], &pts[k]));
-    }
-    if k + 1 < pts.len() {
-        best = best.min(dist2_segment(w, &pts[k], &pts[k + 1]));
-    }
-    best
+    f
 }
 
-/// The scores (z1, z2, z_both) of features `x` against the reference point `r`, whose
-/// surface is `surf` (built from `r` by [`Surface::build`]).
-pub fn scores_with(r: &RefPoint, surf: &Surface, x: &Features) -> [f64; 3] {
-    let dev = sub(x, &r.mean);
+/// The gain offset γ (in ln(rms2/rms1)) that fits candidate `c` to a healthy bogie best,
+/// within the tolerance.
+pub fn healthy_gain(r: &RefPoint, surf: &Surface, c: &Candidate, tol: &Tolerance) -> f64 {
+    let w = forward(&r.chol, &sub(&c.x, &c.mean));
+    let uu = surf.uu + tol.gain_prior;
+    if uu > 0.0 {
+        (dot(&w, &surf.u) / uu).clamp(tol.gain.0, tol.gain.1)
+    } else {
+        0.0
+    }
+}
+
+/// The squared whitened distance of candidate `c` from a healthy bogie (with the gain
+/// offset).
+pub fn healthy_d2(r: &RefPoint, surf: &Surface, c: &Candidate, tol: &Tolerance) -> f64 {
+    surf.healthy(&forward(&r.chol, &sub(&c.x, &c.mean)), tol.gain, tol.gain_prior) + tol.speed_prior * c.eps * c.eps
+}
+
+/// The scores (z1, z2, z_both) of a window: the likelihood ratio of each class against
+/// a healthy bogie, each at its best fit, the two-damper surface counted with its
+/// margin (see the module documentation); with the rule, the rule's score at the
+/// candidate that fits a healthy bogie best.
+pub fn scores_of(r: &RefPoint, surf: &Surface, cands: &[Candidate], tol: &Tolerance) -> ([f64; 3], Fit) {
     if r.rule {
-        return rule_scores(r, &dev);
+        let mut best = (f64::INFINITY, 0);
+        for (i, c) in cands.iter().enumerate() {
+            let w = forward(&r.chol, &sub(&c.x, &c.mean));
+            let h = surf.healthy(&w, tol.gain, tol.gain_prior) + tol.speed_prior * c.eps * c.eps;
+            if h < best.0 {
+                best = (h, i);
+            }
+        }
+        let c = &cands[best.1];
+        let mut dev = sub(&c.x, &c.mean);
+        // The gain offset the tolerance allows takes away that much of ln(rms2/rms1).
+        let d3 = dev[RULE_AXLE_FEATURE];
+        dev[RULE_AXLE_FEATURE] = d3 - d3.clamp(tol.gain.0, tol.gain.1);
+        let fit = Fit { d2: [best.0, f64::INFINITY, f64::INFINITY, f64::INFINITY], eps: [c.eps; 4] };
+        return (rule_scores(r, &dev), fit);
     }
     if surf.m == 0 {
-        return [0.0; 3];
+        return ([0.0; 3], Fit::default());
     }
-    let w = forward(&r.chol, &dev);
-    let ww = dot(&w, &w);
-    let glr = |d2: f64| (ww - d2).max(0.0).sqrt();
-    let [d1, d2, db] = surf.distances(&w);
+    let f = fit(r, surf, cands, tol);
+    let h = f.d2[0];
+    let glr = |d2: f64| (h - d2).max(0.0).sqrt();
     // Both dampers: a surface fits noise and the signatures' own errors better than a
     // curve does (one more degree of freedom), so it must explain the deviation by a
     // margin: BOTH_MARGIN standard deviations, plus BOTH_RELATIVE of the deviation.
-    let margin = BOTH_MARGIN * BOTH_MARGIN + BOTH_RELATIVE * BOTH_RELATIVE * ww;
-    [glr(d1), glr(d2), glr(db + margin)]
+    let margin = BOTH_MARGIN * BOTH_MARGIN + BOTH_RELATIVE * BOTH_RELATIVE * h;
+    ([glr(f.d2[1]), glr(f.d2[2]), glr(f.d2[3] + margin)], f)
+}
+
+/// The scores (z1, z2, z_both) of features `x` against the reference point `r`, whose
+/// surface is `surf` (built from `r` by [`Surface::build`]), with nothing tolerated.
+pub fn scores_with(r: &RefPoint, surf: &Surface, x: &Features) -> [f64; 3] {
+    let c = Candidate { eps: 0.0, x: *x, mean: r.mean };
+    scores_of(r, surf, &[c], &Tolerance { gain: (0.0, 0.0), gain_prior: 0.0, speed_prior: 0.0 }).0
 }
 
 /// The scores (z1, z2, z_both) of features `x` against the reference point (builds
@@ -357,7 +506,8 @@ fn rule_scores(r: &RefPoint, dev: &Features) -> [f64; 3] {
 /// The alarm logic over consecutive windows.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Alarm {
-    /// Consecutive windows in the failure area, and their summed class scores.
+    /// Consecutive windows in the failure area, and their class scores summed with a
+    /// memory of `alarm_windows` windows.
     pub run: u32,
     pub sums: [f64; 3],
     /// Consecutive windows below the bare method's CCC limit.
@@ -392,8 +542,13 @@ impl Alarm {
     pub fn update(&mut self, z: [f64; 3], ccc: f64, threshold: f64, alarm_windows: u32, bare_limit: f64) -> Verdict {
         if z.iter().cloned().fold(f64::NEG_INFINITY, f64::max) > threshold {
             self.run = self.run.saturating_add(1);
+            // The class scores summed with a memory of alarm_windows windows: at the
+            // alarm they weigh the windows that raised it; later the newest, in which
+            // the failure fills the window (the windows of the transition mix two
+            // states, which the two-damper surface fits best).
+            let keep = 1.0 - 1.0 / alarm_windows.max(1) as f64;
             for (s, x) in self.sums.iter_mut().zip(z) {
-                *s += x;
+                *s = *s * keep + x;
             }
         } else {
             self.run = 0;

@@ -12,8 +12,10 @@
 //! parameters, or `fmi2ExitInitializationMode` fails naming the file and line.
 //! `"none"`: no verdict (the CCC only).
 
+use detector_core::detector::{Base, BlockSpeed};
 use detector_core::grid::{Grid, MAX_SAMPLES_PER_STEP};
 use detector_core::reference::{Reference, Source, SHIPPED, SHIPPED_FILTER_OFF};
+use detector_core::speed_scale::SpeedScale;
 use detector_core::variables::vr;
 use detector_core::{Config, Detector, LearningState, SavedState};
 use fmi2_slave::{Logger, Model, ModelInfo, Reader, Store, Value, Writer};
@@ -111,10 +113,10 @@ pub struct CccDetector {
     det: Option<Detector>,
     /// `None` until the first step fixes the grid's origin.
     grid: Option<Grid>,
-    /// Reported once (until they clear, for the band-pass).
-    design_warned: bool,
-    alias_warned: bool,
+    /// Reported once: a speed outside the reference, a speed error beyond the
+    /// tolerance.
     outside_warned: bool,
+    speed_warned: bool,
 }
 
 impl CccDetector {
@@ -164,6 +166,8 @@ impl CccDetector {
             vr::SCORE2 => store.set_real(v, o.verdict.score2()),
             vr::SCORE_BOTH => store.set_real(v, o.verdict.score_both()),
             vr::FAULT_BARE => store.set_boolean(v, o.verdict.fault_bare),
+            vr::SENSOR_FAULT => store.set_integer(v, o.sensor_fault),
+            vr::SPEED_ERROR => store.set_real(v, d.speed_error().0),
             vr::SAMPLE_RATE => store.set_real(v, d.fs),
             vr::LEARNING => store.set_boolean(v, d.learning().is_some_and(|l| !l.done)),
             vr::LEARNED_REFERENCE => {
@@ -181,17 +185,15 @@ impl CccDetector {
     #[cold]
     fn describe(&self, d: &Detector, t: f64) -> String {
         let (n, k, m) = d.sizes();
-        let (dec, terms) = d.decimation();
         let fs = d.fs;
-        let sums = if dec > 1 {
-            format!(
-                "products every {dec} samples ({} Hz, sum_rate = {} Hz): {terms} per window sum, alias-free below V = {:.1} m/s",
-                fs / dec as f64,
-                self.cfg.sum_rate,
-                d.alias_speed()
-            )
-        } else {
-            format!("products at every sample: {terms} per window sum")
+        let sums = match d.distance_grid() {
+            Some((dx, dec, nb, bmax)) => format!(
+                "the channels resampled on travelled distance every {dx} m (the wheelbase {} grid samples), lags 0..={k} of them, products every {dec} ({:.3} m), a window of {nb} hops of {m} samples (at most {bmax} products each, up to v_max = {} m/s)",
+                self.cfg.wheelbase / dx,
+                dec as f64 * dx,
+                self.cfg.v_max
+            ),
+            None => format!("products at every sample: a window of {n} samples, lags 0..={k} samples, one every {m} samples"),
         };
         let reference = match (&self.chosen.reference, self.cfg.learn_time > 0.0) {
             (_, true) if self.chosen.explicit => format!(
@@ -206,48 +208,57 @@ impl CccDetector {
             (None, false) => format!("no reference ({}): no verdict", self.chosen.name),
         };
         format!(
-            "grid of {fs} Hz from t = {t} s ({}): window {n} samples, lags 0..={k} samples, a window every {m} samples, {sums}; filter {}; {reference}",
+            "grid of {fs} Hz from t = {t} s ({}): {sums}; filter {}; tolerates a speed error of {} % and a gain mismatch of {} %; {reference}",
             if self.grid_rate > 0.0 { "grid_rate" } else { "1/h of the first step" },
             if self.cfg.filter {
                 format!(
-                    "on (Butterworth band-pass, {} sections, tracking V{})",
+                    "on (anti-alias low-pass in time; on distance a Butterworth band-pass of {} sections for wavelengths {}–{} m{})",
                     self.cfg.filter_order,
-                    if self.cfg.wheel_diameter > 0.0 { format!(", notch at V/(pi {} m)", self.cfg.wheel_diameter) } else { String::new() }
+                    self.cfg.lambda_min,
+                    self.cfg.lambda_max,
+                    if self.cfg.wheel_diameter > 0.0 { format!(", a notch at the wheel's circumference pi·{} m", self.cfg.wheel_diameter) } else { String::new() }
                 )
             } else {
-                "off".into()
-            }
+                "off (the paper's computation on the time samples)".into()
+            },
+            self.cfg.speed_tolerance * 100.0,
+            self.cfg.gain_tolerance * 100.0
         )
     }
 
-    /// The log messages of a step: a band-pass problem (once until it clears), the
-    /// aliasing warning (once), a speed outside the reference (once), the end of
-    /// learning, the fault raised or cleared. Rare: out of the per-step path.
+    /// The log messages of a step: a sensor fault starting or ending (one warning per
+    /// channel and episode, naming the kinds), a speed outside the reference (once),
+    /// a learned speed error beyond the tolerance (once), the end of learning, the
+    /// fault raised or cleared. Rare: out of the per-step path.
     #[cold]
     #[inline(never)]
     fn report(&mut self, store: &Store, t: f64, fault_changed: bool, log: &Logger) {
         let Some(d) = &mut self.det else { return };
-        match (&d.design_error, self.design_warned) {
-            (Some(e), false) => {
+        let (started, ended) = d.take_sensor_events();
+        for (i, name) in [(0, "a1"), (1, "a2")] {
+            if started & (1 << i) != 0 {
+                let kinds: Vec<&str> = d.sensor_kinds(i).iter().map(|k| k.describe()).collect();
                 log.warning(&format!(
-                    "t = {t} s: band-pass unusable at V = {} m/s ({e}): windows are not valid",
-                    store.real(vr::V)
+                    "t = {t} s: accelerometer {name} is faulty: {}; no damper verdict while it is (valid = false, sensor_fault = {})",
+                    kinds.join(", "),
+                    d.out.sensor_fault.max(1 << i)
                 ));
-                self.design_warned = true;
             }
-            (None, true) => self.design_warned = false,
-            _ => {}
+            if ended & (1 << i) != 0 {
+                log.event(&format!(
+                    "t = {t} s: accelerometer {name} is good again; damper verdicts resume once its faulty data has left the window ({} s)",
+                    self.cfg.window
+                ));
+            }
         }
-        if d.aliasing && !self.alias_warned {
-            let (dec, _) = d.decimation();
+        let (eps, windows, relied) = d.speed_error();
+        if relied && eps.abs() > self.cfg.speed_tolerance && !self.speed_warned {
             log.warning(&format!(
-                "t = {t} s: V = {} m/s reaches {:.1} m/s, where the band-passed products (up to 2·V/lambda_min = {:.1} Hz) alias in window sums taken every {dec} samples ({:.1} Hz): CCC values may be biased; raise sum_rate (or set it to 0) for such speeds",
-                store.real(vr::V),
-                d.alias_speed(),
-                2.0 * store.real(vr::V) / self.cfg.lambda_min,
-                d.fs / dec as f64
+                "t = {t} s: the lag of the correlation peak says the speed input V reads {:+.1} % off the true speed (over {windows:.0} independent windows), more than speed_tolerance = {} %: check the speed signal (an odometer on worn wheels, a calibration); the windows are read at the learned speed scale from now on",
+                eps * 100.0,
+                self.cfg.speed_tolerance * 100.0
             ));
-            self.alias_warned = true;
+            self.speed_warned = true;
         }
         if let Some(r) = d.take_learning_result() {
             match r {
@@ -332,16 +343,8 @@ impl Model for CccDetector {
             detector_core::grid::check_rate(grid_rate).map_err(|e| format!("grid_rate: {e}"))?;
         }
         let chosen = choose_reference(store.string(vr::REFERENCE), &cfg, resources)?;
-        let mut m = CccDetector {
-            cfg,
-            grid_rate,
-            chosen,
-            det: None,
-            grid: None,
-            design_warned: false,
-            alias_warned: false,
-            outside_warned: false,
-        };
+        let mut m =
+            CccDetector { cfg, grid_rate, chosen, det: None, grid: None, outside_warned: false, speed_warned: false };
         if grid_rate > 0.0 {
             m.det = Some(m.build(grid_rate)?);
         }
@@ -401,17 +404,18 @@ impl Model for CccDetector {
         let (a1, a2, v) = (store.real(vr::A1), store.real(vr::A2), store.real(vr::V));
         let was_fault = d.out.verdict.fault;
         let mut evaluated = false;
-        for _ in 0..n {
-            evaluated |= d.push(a1, a2, v);
+        // The first grid sample of a step takes the new inputs; the others hold them.
+        for k in 0..n {
+            evaluated |= if k == 0 { d.push(a1, a2, v) } else { d.push_held(a1, a2, v) };
         }
         let fault_changed = evaluated && d.out.verdict.fault != was_fault;
         let learning_ended = evaluated && d.learning().is_some_and(|l| l.result.is_some());
-        if fault_changed
-            || learning_ended
-            || d.design_error.is_some() != self.design_warned
-            || (d.aliasing && !self.alias_warned)
-            || (d.out.outside && !self.outside_warned)
-        {
+        let sensor = evaluated && d.sensor_events_pending();
+        let speed = evaluated && !self.speed_warned && {
+            let (e, _, relied) = d.speed_error();
+            relied && e.abs() > self.cfg.speed_tolerance
+        };
+        if fault_changed || learning_ended || sensor || speed || (d.out.outside && !self.outside_warned) {
             self.report(store, t, fault_changed, log);
         }
         Ok(())
@@ -428,31 +432,30 @@ impl Model for CccDetector {
         Ok(())
     }
 
-    /// Layout 1: the reference's CRC, the warnings given, the grid, then the detector's
-    /// [`SavedState`] field by field.
-    const STATE_LAYOUT: u8 = 1;
+    /// Layout 2: the reference's CRC, the warnings given, the grid, then the detector's
+    /// [`SavedState`] field by field (the window on travelled distance, the sensors'
+    /// health, the speed error). States of CccDetector 2.x (layouts 0 and 1, windows on
+    /// the time samples) carry that version's GUID and are refused before this.
+    const STATE_LAYOUT: u8 = 2;
 
     fn layout_name(layout: u8) -> String {
         match layout {
-            0 => "layout 0 (the detector's numbers and counters as two positional arrays)".into(),
-            1 => "layout 1 (the detector's state field by field)".into(),
+            0 | 1 => format!("layout {layout} (CccDetector 2.x: windows on the time samples)"),
+            2 => "layout 2 (the window on travelled distance, field by field)".into(),
             n => format!("layout {n} (of a newer binary)"),
         }
     }
 
-    /// Layout 0 (every state saved before the version byte) differs from layout 1 in
-    /// the detector's part only, which it holds as two arrays in a fixed order.
     fn load_layout(&mut self, layout: u8, r: &mut Reader) -> Result<(), String> {
         match layout {
-            0 => self.read(r, read_arrays),
-            1 => self.read(r, read_fields),
-            _ => Err(Self::unreadable_layout(layout, &[1, 0])),
+            2 => self.read(r),
+            _ => Err(Self::unreadable_layout(layout, &[2])),
         }
     }
 
     fn save(&self, w: &mut Writer) {
         w.u32(self.chosen.crc);
-        w.u8(self.design_warned as u8 | (self.alias_warned as u8) << 1 | (self.outside_warned as u8) << 2);
+        w.u8(self.outside_warned as u8 | (self.speed_warned as u8) << 1);
         match &self.grid {
             None => {
                 w.u8(0);
@@ -477,18 +480,14 @@ impl Model for CccDetector {
     }
 
     fn load(&mut self, r: &mut Reader) -> Result<(), String> {
-        self.read(r, read_fields)
+        self.read(r)
     }
 }
-
-/// How a layout holds the detector's [`SavedState`] (read for a detector of the
-/// state's configuration, which checks its shape).
-type ReadState = fn(&mut Reader, &Detector) -> Result<SavedState, String>;
 
 impl CccDetector {
     /// Reads a saved state whose detector part `read_state` reads; changes nothing
     /// unless all of it is consistent.
-    fn read(&mut self, r: &mut Reader, read_state: ReadState) -> Result<(), String> {
+    fn read(&mut self, r: &mut Reader) -> Result<(), String> {
         let crc = r.u32()?;
         if crc != self.chosen.crc {
             return Err(format!(
@@ -497,7 +496,7 @@ impl CccDetector {
             ));
         }
         let warned = r.u8()?;
-        if warned > 7 {
+        if warned > 3 {
             return Err(format!("bad warning flags {warned}"));
         }
         let has_grid = r.u8()?;
@@ -521,7 +520,7 @@ impl CccDetector {
                     return Err(format!("grid rate {} Hz in the state, grid_rate = {} Hz", g.fs, self.grid_rate));
                 }
                 let mut d = self.build(g.fs)?;
-                let st = read_state(r, &d)?;
+                let st = read_fields(r)?;
                 d.load(&st)?;
                 if d.pushed() != g.taken {
                     return Err(format!("the grid took {} samples, the detector has {}", g.taken, d.pushed()));
@@ -532,21 +531,31 @@ impl CccDetector {
         };
         self.det = det;
         self.grid = grid;
-        self.design_warned = warned & 1 != 0;
-        self.alias_warned = warned & 2 != 0;
-        self.outside_warned = warned & 4 != 0;
+        self.outside_warned = warned & 1 != 0;
+        self.speed_warned = warned & 2 != 0;
         Ok(())
     }
 }
 
-/// Layout 1: the [`SavedState`] field by field, in its declaration order.
+/// Layout 2: the [`SavedState`] field by field, in its declaration order.
 fn write_fields(w: &mut Writer, st: &SavedState) {
+    let u64s = |w: &mut Writer, v: &[u64]| {
+        w.u32(v.len() as u32);
+        for &x in v {
+            w.u64(x);
+        }
+    };
     w.f64s(&st.sums);
-    w.u64(st.sums_pushed);
-    for sections in &st.bandpass {
+    u64s(w, &st.counters);
+    w.f64s(&st.resampler);
+    w.u32(st.blocks.len() as u32);
+    for b in st.blocks.iter().chain([&st.open_block]) {
+        w.f64s(&[b.sum, b.min, b.max]);
+        w.u64(b.n);
+    }
+    for sections in st.lowpass.iter().chain(&st.bandpass) {
         w.f64s(sections.as_flattened());
     }
-    w.f64(st.v_design);
     w.f64(st.v_now);
     w.u64(st.good);
     w.u64(st.n);
@@ -559,14 +568,14 @@ fn write_fields(w: &mut Writer, st: &SavedState) {
     w.bool(o.verdict.fault_bare);
     w.bool(o.valid);
     w.u64(o.windows);
-    w.f64(o.window_end);
+    w.f64s(&[o.window_end, o.v_window, o.speed_change]);
     w.bool(o.learning);
     w.bool(o.outside);
+    w.bool(o.changing);
+    w.i32(o.sensor_fault);
     w.u32(st.alarm.run);
     w.f64s(&st.alarm.sums);
     w.u32(st.alarm.bare_run);
-    w.bool(st.design_failed);
-    w.bool(st.aliasing);
     w.bool(st.learning.is_some());
     if let Some(l) = &st.learning {
         w.bool(l.done);
@@ -577,21 +586,61 @@ fn write_fields(w: &mut Writer, st: &SavedState) {
             w.f64s(m.m2.as_flattened());
         }
     }
+    w.f64s(&st.health.0);
+    u64s(w, &st.health.1);
+    w.u64(st.since_fault);
+    w.u64(st.scale.n);
+    w.f64s(&[st.scale.sum, st.scale.sum2]);
+    w.bool(st.scale.warned);
+    w.u64(st.gain_scale.n);
+    w.f64s(&[st.gain_scale.sum, st.gain_scale.sum2]);
+    w.u32(st.bases.len() as u32);
+    for b in &st.bases {
+        w.f64s(&[b.v, b.ccc, b.ccc_peak, b.rms[0], b.rms[1]]);
+    }
+    w.f64(st.gain_spread.0);
+    w.u32(st.gain_spread.1);
 }
 
+/// At most this many values in a counted list of a state (a broken length field must
+/// not make the reader allocate gigabytes).
+const MAX_LIST: u32 = 1 << 24;
+
 /// Reads what [`write_fields`] wrote (the shape is checked by [`Detector::load`]).
-fn read_fields(r: &mut Reader, _: &Detector) -> Result<SavedState, String> {
+fn read_fields(r: &mut Reader) -> Result<SavedState, String> {
+    let count = |r: &mut Reader, what: &str| -> Result<usize, String> {
+        let n = r.u32()?;
+        if n > MAX_LIST {
+            return Err(format!("{what}: {n} values"));
+        }
+        Ok(n as usize)
+    };
+    let u64s = |r: &mut Reader, what: &str| -> Result<Vec<u64>, String> {
+        let n = count(r, what)?;
+        (0..n).map(|_| r.u64().map_err(String::from)).collect()
+    };
     let sums = r.f64_vec("window sums")?;
-    let sums_pushed = r.u64()?;
-    let mut bandpass: [Vec<[f64; 2]>; 2] = Default::default();
-    for sections in bandpass.iter_mut() {
-        let v = r.f64_vec("band-pass state")?;
+    let counters = u64s(r, "window counters")?;
+    let mut resampler = [0.0; 3];
+    r.f64s_into(&mut resampler, "resampler")?;
+    let nb = count(r, "hop blocks")?;
+    let mut blocks = Vec::with_capacity(nb);
+    for _ in 0..=nb {
+        let mut f = [0.0; 3];
+        r.f64s_into(&mut f, "block speed")?;
+        blocks.push(BlockSpeed { sum: f[0], min: f[1], max: f[2], n: r.u64()? });
+    }
+    let open_block = blocks.pop().unwrap_or_default();
+    let mut filters: [Vec<[f64; 2]>; 4] = Default::default();
+    for sections in filters.iter_mut() {
+        let v = r.f64_vec("filter state")?;
         if v.len() % 2 != 0 {
-            return Err(format!("band-pass state: {} values, not two per section", v.len()));
+            return Err(format!("filter state: {} values, not two per section", v.len()));
         }
         *sections = v.chunks_exact(2).map(|p| [p[0], p[1]]).collect();
     }
-    let (v_design, v_now) = (r.finite("band-pass speed")?, r.finite("speed")?);
+    let [l1, l2, b1, b2] = filters;
+    let v_now = r.finite("speed")?;
     let (good, n) = (r.u64()?, r.u64()?);
     let mut e = [0.0; 10];
     r.f64s_into(&mut e, "evaluation")?;
@@ -604,13 +653,19 @@ fn read_fields(r: &mut Reader, _: &Detector) -> Result<SavedState, String> {
     out.verdict.fault_bare = r.bool("fault_bare")?;
     out.valid = r.bool("valid")?;
     out.windows = r.u64()?;
-    out.window_end = r.finite("window end")?;
+    let mut t = [0.0; 3];
+    r.f64s_into(&mut t, "window end and speed")?;
+    [out.window_end, out.v_window, out.speed_change] = t;
     out.learning = r.bool("learning")?;
     out.outside = r.bool("outside")?;
+    out.changing = r.bool("changing")?;
+    out.sensor_fault = r.i32()?;
+    if !(0..=3).contains(&out.sensor_fault) {
+        return Err(format!("sensor_fault {} out of range", out.sensor_fault));
+    }
     let mut alarm = detector_core::verdict::Alarm { run: r.u32()?, ..Default::default() };
     r.f64s_into(&mut alarm.sums, "alarm sums")?;
     alarm.bare_run = r.u32()?;
-    let (design_failed, aliasing) = (r.bool("design failed")?, r.bool("aliasing")?);
     let learning = if r.bool("learning phase")? {
         let mut l = LearningState { done: r.bool("learning done")?, ..Default::default() };
         for (m, v) in l.bins.bins.iter_mut().zip(l.bins.speed_sum.iter_mut()) {
@@ -623,31 +678,45 @@ fn read_fields(r: &mut Reader, _: &Detector) -> Result<SavedState, String> {
     } else {
         None
     };
+    let health = (r.f64_vec("sensor health")?, u64s(r, "sensor health counters")?);
+    let since_fault = r.u64()?;
+    let mut scale = SpeedScale { n: r.u64()?, ..Default::default() };
+    let mut f = [0.0; 2];
+    r.f64s_into(&mut f, "speed error")?;
+    [scale.sum, scale.sum2] = f;
+    scale.warned = r.bool("speed warned")?;
+    let mut gain_scale = SpeedScale { n: r.u64()?, ..Default::default() };
+    r.f64s_into(&mut f, "gain offset")?;
+    [gain_scale.sum, gain_scale.sum2] = f;
+    let nbase = count(r, "gain baselines")?;
+    let mut bases = Vec::with_capacity(nbase.min(64));
+    for _ in 0..nbase {
+        let mut f = [0.0; 5];
+        r.f64s_into(&mut f, "gain baseline")?;
+        bases.push(Base { v: f[0], ccc: f[1], ccc_peak: f[2], rms: [f[3], f[4]] });
+    }
+    let gain_spread = (r.finite("gain scatter")?, r.u32()?);
     Ok(SavedState {
         sums,
-        sums_pushed,
-        bandpass,
-        v_design,
+        counters,
+        resampler,
+        blocks,
+        open_block,
+        lowpass: [l1, l2],
+        bandpass: [b1, b2],
         v_now,
         good,
         n,
         out,
         alarm,
-        design_failed,
-        aliasing,
         learning,
+        health,
+        since_fault,
+        scale,
+        gain_scale,
+        bases,
+        gain_spread,
     })
-}
-
-/// Layout 0: the detector's numbers (every one finite) and counters as two arrays.
-fn read_arrays(r: &mut Reader, d: &Detector) -> Result<SavedState, String> {
-    let f = r.f64_vec("detector state")?;
-    let m = r.u32()? as usize;
-    if m > 256 {
-        return Err("detector counters: too many".into());
-    }
-    let u = (0..m).map(|_| r.u64()).collect::<Result<Vec<u64>, _>>()?;
-    d.state_from_arrays(&f, &u)
 }
 
 fmi2_slave::export_fmi2!(crate::CccDetector);

@@ -46,32 +46,27 @@ pub fn detect_recording(
 ) -> Result<Windows> {
     let n = rec.time.len();
     let mut d = Detector::new(cfg, rec.fs, reference).map_err(|e| anyhow!("{name}: {e}"))?;
-    let (nw, kmax, _) = d.sizes();
-    let need = nw + kmax + 1;
+    let (nw, _, _) = d.sizes();
+    let need = d.needed() as usize;
     if n < need + 1 {
         bail!(
-            "{name}: {:.2} s of data ({n} samples at {:.1} Hz) is too short for one window of {} s (+ {:.3} s of lag): need {:.2} s",
+            "{name}: {:.2} s of data ({n} samples at {:.1} Hz) is too short for one window of {} s (+ {:.3} s of lag and filter): need {:.2} s",
             n as f64 / rec.fs,
             rec.fs,
             cfg.window,
-            kmax as f64 / rec.fs,
+            (need - nw) as f64 / rec.fs,
             (need + 1) as f64 / rec.fs
         );
     }
     let mut rows: Vec<(f64, Output)> = Vec::new();
     let mut first_alarm = None;
     for i in 0..n {
-        if d.push(rec.a1[i], rec.a2[i], speeds[i]) {
-            if let Some(e) = &d.design_error {
-                bail!("{name}: t = {} s: {e}", rec.time[i]);
+        if d.push(rec.a1[i], rec.a2[i], speeds[i]) && d.out.valid {
+            let centre = rec.time[i] - (nw as f64 - 1.0) / (2.0 * rec.fs);
+            if d.out.verdict.fault && first_alarm.is_none() {
+                first_alarm = Some((rec.time[i], d.out.verdict.suspect_axle));
             }
-            if d.out.valid {
-                let centre = rec.time[i] - (nw as f64 - 1.0) / (2.0 * rec.fs);
-                if d.out.verdict.fault && first_alarm.is_none() {
-                    first_alarm = Some((rec.time[i], d.out.verdict.suspect_axle));
-                }
-                rows.push((centre, d.out));
-            }
+            rows.push((centre, d.out));
         }
     }
     if rows.is_empty() {

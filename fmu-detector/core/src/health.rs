@@ -1,0 +1,620 @@
+//! The health of the two accelerometers: which channel is faulty, and how, so that a
+//! failed sensor is named as such instead of as a failed damper.
+//!
+//! Per time sample, on the raw input of each channel (a few comparisons and adds):
+//! non-finite samples, runs of identical values, the block's extremes and how many
+//! separate plateaus (two or more equal samples) sit exactly at them, and the second
+//! difference d = a[n] − 2a[n−1] + a[n−2] (its sum of squares and largest value). Per
+//! hop block (the detector's `update_interval`), with the band-passed energy of each
+//! channel in the block:
+//!
+//! | kind | the block shows |
+//! |---|---|
+//! | non-finite | a NaN or infinite sample |
+//! | stuck | the same value for [`STUCK_S`] s or more (a frozen reading; a constant) |
+//! | clipping | [`CLIP_PLATEAUS`] or more separate plateaus at exactly the block's maximum or minimum, in two blocks running (a signal clipped at a rail; held inputs of a slow master touch a peak once) |
+//! | spikes | a second difference above [`SPIKE_RATIO`] times the rest of the block's, in this channel only (a track event, a rail joint, reaches both channels within a block of each other) |
+//! | burst | the block's second-difference energy [`BURST_RATIO`] times the channel's own level, in this channel only |
+//! | dead | the band-passed energy [`DEAD_RATIO`] below the other channel's, or below its own level, where no damper failure puts it |
+//! | gain | over the last [`GAIN_BLOCKS`] blocks, rms2/rms1 moved by a factor beyond 1 ± [`GAIN_CHANGE`] from the window's while the correlation features stayed the window's (the detector checks it; a damper failure changes both); the channel whose own level moved |
+//!
+//! Limits are relative: to the same block, to the channel's own level (a slow average
+//! of its healthy blocks), to the other channel, and, for the energy ratio, to the
+//! reference's healthy ln(rms2/rms1) at the speed and the failure signatures' range
+//! there. A channel stays faulty until [`CLEAR_BLOCKS`] blocks in a row show nothing.
+
+/// The kinds of sensor fault, in the order of the bits of [`Health::kinds`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    NonFinite,
+    Stuck,
+    Clipping,
+    Spikes,
+    Burst,
+    Dead,
+    Gain,
+}
+
+impl Kind {
+    pub const ALL: [Kind; 7] =
+        [Kind::NonFinite, Kind::Stuck, Kind::Clipping, Kind::Spikes, Kind::Burst, Kind::Dead, Kind::Gain];
+
+    pub fn bit(self) -> u8 {
+        1 << self as u8
+    }
+
+    /// What the log says.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Kind::NonFinite => "non-finite samples (NaN or infinite)",
+            Kind::Stuck => "stuck (the same value over and over)",
+            Kind::Clipping => "clipping (flat at its extremes: saturated)",
+            Kind::Spikes => "spikes (single samples far off the signal)",
+            Kind::Burst => "a burst of noise",
+            Kind::Dead => "dead or disconnected (noise floor only)",
+            Kind::Gain => "a sudden gain change (its level alone moved)",
+        }
+    }
+}
+
+/// A reading frozen for this long (s), over at least [`STUCK_UPDATES`] new inputs (a
+/// master with long steps holds the inputs over each), is stuck.
+pub const STUCK_S: f64 = 0.25;
+pub const STUCK_UPDATES: u32 = 8;
+/// Separate plateaus at a block's extreme that make clipping.
+pub const CLIP_PLATEAUS: u32 = 3;
+/// A second difference this many times the RMS of the rest of its block is a spike.
+pub const SPIKE_RATIO: f64 = 12.0;
+/// A block's second-difference energy this many times the channel's level is a burst.
+pub const BURST_RATIO: f64 = 25.0;
+/// Band-passed energy ratio (in RMS) below which a channel is dead: beyond every
+/// damper failure.
+pub const DEAD_RATIO: f64 = 10.0;
+/// A gain change this large (relative) is named as one: the channels' RMS ratio over
+/// the last [`GAIN_BLOCKS`] blocks moved by at least this factor from the window's, while
+/// the correlation of those blocks is the window's (a damper failure changes both).
+pub const GAIN_CHANGE: f64 = 0.5;
+/// Blocks of the short window the gain check reads.
+pub const GAIN_BLOCKS: usize = 4;
+
+/// Blocks without any sign before a faulty channel counts as good again.
+pub const CLEAR_BLOCKS: u32 = 4;
+/// Weight of a new block in a channel's level (an average over about 16 blocks).
+const LEVEL_WEIGHT: f64 = 1.0 / 16.0;
+
+/// What one block of one channel showed (the per-sample statistics).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Block {
+    pub n: u32,
+    pub nonfinite: u32,
+    /// Longest run of identical values, fresh samples, and whether a run was stuck
+    /// (long enough in fresh samples and in time).
+    pub longest_equal: u32,
+    pub stuck: bool,
+    pub max: f64,
+    pub min: f64,
+    /// Plateaus at exactly max / min, and the length of the current run at each.
+    pub plateaus_max: u32,
+    pub plateaus_min: u32,
+    pub run_max: u32,
+    pub run_min: u32,
+    /// Σd², largest d² of the second difference.
+    pub d2_sum: f64,
+    pub d2_max: f64,
+}
+
+/// One channel's state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Channel {
+    /// The last two finite samples (for the second difference) and how many there are.
+    pub prev: [f64; 2],
+    pub have: u32,
+    /// Current run of identical values: fresh samples (each a new input), and all
+    /// samples (held ones too).
+    pub equal: u32,
+    pub equal_time: u32,
+    pub block: Block,
+    /// The previous block's statistics (spikes are judged one block late, against the
+    /// other channel's blocks around them).
+    pub last: Block,
+    /// Clipping seen in the previous block.
+    pub clipped_before: bool,
+    /// Slow averages of the healthy blocks: second-difference energy per sample
+    /// (`levels` blocks so far) and ln of the band-passed energy (`energy_levels`
+    /// blocks so far, from the first settled one).
+    pub d2_level: f64,
+    pub ln_energy: f64,
+    pub levels: u32,
+    pub energy_levels: u32,
+    /// ln band energy of the newest block and of the one before (the gain check).
+    pub ln_energy_now: f64,
+    pub ln_energy_prev: f64,
+    /// Signs of a fault in the newest block (bits of [`Kind`]), the kinds of the
+    /// current fault, and blocks in a row without a sign.
+    pub signs: u8,
+    pub kinds: u8,
+    pub clean: u32,
+}
+
+impl Channel {
+    #[inline]
+    fn push(&mut self, x: f64) {
+        let b = &mut self.block;
+        b.n += 1;
+        #[allow(clippy::eq_op)]
+        if x - x != 0.0 {
+            b.nonfinite += 1;
+            self.equal = 0;
+            self.have = 0;
+            return;
+        }
+        if self.have >= 1 && x == self.prev[0] {
+            self.equal += 1;
+            self.equal_time += 1;
+        } else {
+            self.equal = 1;
+            self.equal_time = 1;
+        }
+        b.longest_equal = b.longest_equal.max(self.equal);
+        if b.n == b.nonfinite + 1 {
+            // The block's first finite sample.
+            (b.max, b.min) = (x, x);
+        }
+        if x > b.max {
+            (b.max, b.plateaus_max, b.run_max) = (x, 0, 1);
+        } else if x == b.max {
+            b.run_max = if self.have >= 1 && self.prev[0] == x { b.run_max + 1 } else { 1 };
+            if b.run_max == 2 {
+                b.plateaus_max += 1;
+            }
+        } else {
+            b.run_max = 0;
+        }
+        if x < b.min {
+            (b.min, b.plateaus_min, b.run_min) = (x, 0, 1);
+        } else if x == b.min {
+            b.run_min = if self.have >= 1 && self.prev[0] == x { b.run_min + 1 } else { 1 };
+            if b.run_min == 2 {
+                b.plateaus_min += 1;
+            }
+        } else {
+            b.run_min = 0;
+        }
+        if self.have >= 2 {
+            let d = x - 2.0 * self.prev[0] + self.prev[1];
+            let d2 = d * d;
+            b.d2_sum += d2;
+            b.d2_max = b.d2_max.max(d2);
+        }
+        self.prev = [x, self.prev[0]];
+        self.have = (self.have + 1).min(2);
+    }
+
+    /// A sample that repeats the previous input (the master held it over a step
+    /// longer than the grid period): it adds to the time of an identical run only.
+    #[inline]
+    fn hold(&mut self, stuck_samples: u32) {
+        self.equal_time = self.equal_time.saturating_add(1);
+        if self.equal >= STUCK_UPDATES && self.equal_time >= stuck_samples {
+            self.block.stuck = true;
+        }
+    }
+
+    /// The block's spike ratio: the largest d² against the mean of the others.
+    fn spike_ratio(b: &Block) -> f64 {
+        let n = b.n.saturating_sub(b.nonfinite + 3) as f64;
+        if n < 8.0 {
+            return 0.0;
+        }
+        let rest = (b.d2_sum - b.d2_max).max(0.0) / n;
+        // A block without any other variation (a channel that froze) has no spikes.
+        if rest > 0.0 {
+            b.d2_max / rest
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The limits of the band-passed energy ratio at the window's speed, from the
+/// reference: ln(rms2/rms1) of a healthy bogie and the range the failure signatures
+/// move it over.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RatioRange {
+    /// ln(rms2/rms1) of a healthy bogie.
+    pub healthy: f64,
+    /// The smallest and largest shift of it over the failure signatures.
+    pub shift_lo: f64,
+    pub shift_hi: f64,
+}
+
+/// Both channels' health.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Health {
+    pub ch: [Channel; 2],
+    /// Samples a stuck run needs.
+    pub stuck_samples: u32,
+}
+
+impl Health {
+    pub fn new(fs: f64) -> Self {
+        Health { ch: Default::default(), stuck_samples: ((STUCK_S * fs).round() as u32).max(8) }
+    }
+
+    /// Takes one time sample of each channel (raw, a new input).
+    #[inline]
+    pub fn push(&mut self, a1: f64, a2: f64) {
+        let stuck = self.stuck_samples;
+        for (c, x) in self.ch.iter_mut().zip([a1, a2]) {
+            c.push(x);
+            if c.equal >= STUCK_UPDATES && c.equal_time >= stuck {
+                c.block.stuck = true;
+            }
+        }
+    }
+
+    /// A time sample of the inputs of the previous one, held by the master.
+    #[inline]
+    pub fn hold(&mut self) {
+        let stuck = self.stuck_samples;
+        self.ch[0].hold(stuck);
+        self.ch[1].hold(stuck);
+    }
+
+    /// The end of a hop block, with the band-passed energy of each channel in it (Σy²
+    /// over its distance grid points; `None` when not known) and the reference's range
+    /// of ln(rms2/rms1) at the speed. Returns the channels whose fault started or
+    /// ended in this block (bits 0 and 1).
+    ///
+    /// The checks against levels (energies, bursts, spikes) wait until `settled` (a
+    /// full window of usable samples: the filters' start and the track's fade-in are
+    /// over), and the levels learn from settled blocks only.
+    /// `gain`: the channel whose gain changed in this block, if the detector's short
+    /// window says so (see [`Kind::Gain`]).
+    pub fn close_block(
+        &mut self,
+        energy: Option<[f64; 2]>,
+        range: Option<RatioRange>,
+        settled: bool,
+        gain: Option<usize>,
+    ) -> (u8, u8) {
+        let energy = energy.filter(|_| settled);
+        let mut signs = [0u8; 2];
+        let ratio = energy.map(|e| 0.5 * (libm::log(e[1].max(1e-300)) - libm::log(e[0].max(1e-300))));
+        for i in 0..2 {
+            let c = &self.ch[i];
+            let b = &c.block;
+            let mut s = 0u8;
+            if b.nonfinite > 0 {
+                s |= Kind::NonFinite.bit();
+            }
+            if b.stuck {
+                s |= Kind::Stuck.bit();
+            }
+            let plateaus = b.plateaus_max + b.plateaus_min;
+            if plateaus >= CLIP_PLATEAUS && c.clipped_before {
+                s |= Kind::Clipping.bit();
+            }
+            // Bursts of the previous block: this channel's d² energy far above its level,
+            // the other's not around it (a track event reaches the rear axle τ later,
+            // perhaps in the next block).
+            let over = |b: &Block, c: &Channel| {
+                if c.levels > 0 && c.d2_level > 0.0 {
+                    b.d2_sum / (b.n.max(1) as f64) / c.d2_level
+                } else {
+                    0.0
+                }
+            };
+            let o = &self.ch[1 - i];
+            let other_burst = over(&o.last, o).max(over(&o.block, o));
+            if settled && over(&c.last, c) > BURST_RATIO && other_burst < 0.25 * BURST_RATIO {
+                s |= Kind::Burst.bit();
+            }
+            // Spikes of the previous block: the other channel quiet around it.
+            let sr = Channel::spike_ratio(&c.last);
+            let other = Channel::spike_ratio(&o.last).max(Channel::spike_ratio(&o.block));
+            let quiet_before = o.levels > 0;
+            if settled && sr > SPIKE_RATIO * SPIKE_RATIO && other < 0.25 * SPIKE_RATIO * SPIKE_RATIO && quiet_before {
+                s |= Kind::Spikes.bit();
+            }
+            // The step into a frozen reading is no spike.
+            if s & Kind::Stuck.bit() != 0 {
+                s &= !Kind::Spikes.bit();
+            }
+            signs[i] = s;
+        }
+        // Dead: the energy ratio far outside what a damper failure does, on the
+        // channel that fell; or a channel far below its own level while the other is
+        // not.
+        if let Some(e) = energy {
+            let dead_ln = libm::log(DEAD_RATIO);
+            if let Some(r) = ratio {
+                let (lo, hi) = range.map_or((-dead_ln, dead_ln), |g| {
+                    (g.healthy + g.shift_lo - dead_ln, g.healthy + g.shift_hi + dead_ln)
+                });
+                if r > hi {
+                    signs[0] |= Kind::Dead.bit();
+                }
+                if r < lo {
+                    signs[1] |= Kind::Dead.bit();
+                }
+            }
+            for i in 0..2 {
+                let c = &mut self.ch[i];
+                let ln_e = libm::log(e[i].max(1e-300));
+                c.ln_energy_prev = if c.energy_levels > 0 { c.ln_energy_now } else { ln_e };
+                c.ln_energy_now = ln_e;
+                if c.energy_levels >= 8 && ln_e < c.ln_energy - 2.0 * dead_ln {
+                    let o = &self.ch[1 - i];
+                    let other_fell = o.energy_levels >= 8 && libm::log(e[1 - i].max(1e-300)) < o.ln_energy - dead_ln;
+                    if !other_fell {
+                        signs[i] |= Kind::Dead.bit();
+                    }
+                }
+            }
+        }
+        if let Some(i) = gain {
+            signs[i] |= Kind::Gain.bit();
+        }
+        let mut started = 0;
+        let mut ended = 0;
+        for i in 0..2 {
+            let c = &mut self.ch[i];
+            let s = signs[i];
+            c.signs = s;
+            if s != 0 {
+                if c.kinds == 0 {
+                    started |= 1 << i;
+                }
+                c.kinds |= s;
+                c.clean = 0;
+            } else if c.kinds != 0 {
+                c.clean += 1;
+                if c.clean >= CLEAR_BLOCKS {
+                    c.kinds = 0;
+                    ended |= 1 << i;
+                }
+            }
+            // The channel's levels learn from its healthy blocks only.
+            if c.kinds == 0 && c.block.nonfinite == 0 && settled {
+                let per = c.block.d2_sum / (c.block.n.max(1) as f64);
+                if c.levels == 0 {
+                    c.d2_level = per;
+                } else {
+                    c.d2_level += LEVEL_WEIGHT * (per - c.d2_level);
+                }
+                c.levels = c.levels.saturating_add(1);
+                if energy.is_some() {
+                    if c.energy_levels == 0 {
+                        c.ln_energy = c.ln_energy_now;
+                    } else {
+                        c.ln_energy += LEVEL_WEIGHT * (c.ln_energy_now - c.ln_energy);
+                    }
+                    c.energy_levels = c.energy_levels.saturating_add(1);
+                }
+            }
+            c.clipped_before = c.block.plateaus_max + c.block.plateaus_min >= CLIP_PLATEAUS;
+            c.last = c.block;
+            c.block = Block::default();
+        }
+        (started, ended)
+    }
+
+    /// The faulty channels as the output `sensor_fault`: 0 none, 1 a1, 2 a2, 3 both.
+    pub fn sensor_fault(&self) -> i32 {
+        (self.ch[0].kinds != 0) as i32 | ((self.ch[1].kinds != 0) as i32) << 1
+    }
+
+    /// The kinds of channel `i`'s current fault.
+    pub fn kinds(&self, i: usize) -> Vec<Kind> {
+        Kind::ALL.iter().copied().filter(|k| self.ch[i].kinds & k.bit() != 0).collect()
+    }
+
+    /// How far channel `i`'s band-passed level has moved from its own healthy level
+    /// (ln of energy; 0 without a level).
+    pub fn level_change(&self, i: usize) -> f64 {
+        let c = &self.ch[i];
+        if c.levels >= 4 {
+            c.ln_energy_now - c.ln_energy
+        } else {
+            0.0
+        }
+    }
+}
+
+impl Block {
+    fn numbers(&self) -> [f64; 4] {
+        [self.max, self.min, self.d2_sum, self.d2_max]
+    }
+    fn counters(&self) -> [u64; 8] {
+        [self.n, self.nonfinite, self.longest_equal, self.plateaus_max, self.plateaus_min, self.run_max, self.run_min]
+            .map(u64::from)
+            .into_iter()
+            .chain([self.stuck as u64])
+            .collect::<Vec<u64>>()
+            .try_into()
+            .unwrap_or([0; 8])
+    }
+    fn from(f: &[f64], u: &[u64]) -> Block {
+        let c = |i: usize| u[i].min(u32::MAX as u64) as u32;
+        Block {
+            max: f[0],
+            min: f[1],
+            d2_sum: f[2],
+            d2_max: f[3],
+            n: c(0),
+            nonfinite: c(1),
+            longest_equal: c(2),
+            plateaus_max: c(3),
+            plateaus_min: c(4),
+            run_max: c(5),
+            run_min: c(6),
+            stuck: u[7] != 0,
+        }
+    }
+}
+
+/// Numbers and counters per channel in [`Health::save`].
+const CH_F: usize = 14;
+const CH_U: usize = 25;
+
+impl Health {
+    /// Everything, for FMU-state serialisation: numbers, then counters.
+    pub fn save(&self) -> (Vec<f64>, Vec<u64>) {
+        let (mut f, mut u) = (Vec::with_capacity(2 * CH_F), Vec::with_capacity(2 * CH_U));
+        for c in &self.ch {
+            f.extend_from_slice(&c.prev);
+            f.extend_from_slice(&c.block.numbers());
+            f.extend_from_slice(&c.last.numbers());
+            f.extend_from_slice(&[c.d2_level, c.ln_energy, c.ln_energy_now, c.ln_energy_prev]);
+            u.extend_from_slice(&[c.have as u64, c.equal as u64, c.equal_time as u64]);
+            u.extend_from_slice(&c.block.counters());
+            u.extend_from_slice(&c.last.counters());
+            u.extend_from_slice(&[
+                c.clipped_before as u64,
+                c.levels as u64,
+                c.energy_levels as u64,
+                c.signs as u64,
+                c.kinds as u64,
+                c.clean as u64,
+            ]);
+        }
+        (f, u)
+    }
+
+    /// Restores what [`Health::save`] gave (checked: sizes, finite numbers, flags).
+    pub fn load(&mut self, f: &[f64], u: &[u64]) -> Result<(), String> {
+        if f.len() != 2 * CH_F || u.len() != 2 * CH_U {
+            return Err(format!(
+                "sensor health: {} + {} values, expected {} + {}",
+                f.len(),
+                u.len(),
+                2 * CH_F,
+                2 * CH_U
+            ));
+        }
+        // The extremes of an empty block are unset: only the levels must be finite.
+        if f.iter().any(|x| x.is_nan()) {
+            return Err("sensor health: a number is NaN".into());
+        }
+        let mut ch = [Channel::default(); 2];
+        for (i, c) in ch.iter_mut().enumerate() {
+            let (f, u) = (&f[i * CH_F..(i + 1) * CH_F], &u[i * CH_U..(i + 1) * CH_U]);
+            let small = |x: u64| x.min(u32::MAX as u64) as u32;
+            if u[19] > 1 || u[22] > 0x7f || u[23] > 0x7f || u[0] > 2 || u[10] > 1 || u[18] > 1 {
+                return Err("sensor health: a flag is out of range".into());
+            }
+            *c = Channel {
+                prev: [f[0], f[1]],
+                have: small(u[0]),
+                equal: small(u[1]),
+                equal_time: small(u[2]),
+                block: Block::from(&f[2..6], &u[3..11]),
+                last: Block::from(&f[6..10], &u[11..19]),
+                clipped_before: u[19] != 0,
+                levels: small(u[20]),
+                energy_levels: small(u[21]),
+                signs: u[22] as u8,
+                kinds: u[23] as u8,
+                clean: small(u[24]),
+                d2_level: f[10],
+                ln_energy: f[11],
+                ln_energy_now: f[12],
+                ln_energy_prev: f[13],
+            };
+        }
+        self.ch = ch;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Both channels' health with the sample count the test signals run on.
+    struct Bench {
+        h: Health,
+        n: usize,
+    }
+
+    impl Bench {
+        fn new() -> Self {
+            Bench { h: Health::new(2048.0), n: 0 }
+        }
+        /// Pushes `blocks` blocks of 1024 samples of `x(n)`; the closes' events.
+        fn run(&mut self, x: impl Fn(usize) -> [f64; 2], blocks: usize) -> Vec<(u8, u8)> {
+            let mut out = vec![];
+            for _ in 0..blocks {
+                for _ in 0..1024 {
+                    let [a1, a2] = x(self.n);
+                    self.h.push(a1, a2);
+                    self.n += 1;
+                }
+                out.push(self.h.close_block(Some([1.0, 1.0]), None, true, None));
+            }
+            out
+        }
+    }
+
+    fn noise(n: usize, seed: u64) -> f64 {
+        let mut z = (n as u64 ^ seed).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        ((z >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    }
+
+    fn sig(n: usize) -> [f64; 2] {
+        [(n as f64 * 0.01).sin() + 0.05 * noise(n, 1), (n as f64 * 0.013).cos() + 0.05 * noise(n, 2)]
+    }
+
+    #[test]
+    fn a_frozen_channel_is_stuck_and_recovers() {
+        let mut b = Bench::new();
+        b.run(sig, 4);
+        assert_eq!(b.h.sensor_fault(), 0);
+        let ev = b.run(|n| [0.3, sig(n)[1]], 2);
+        assert_eq!(ev[0].0, 1, "a1 stuck from the first block");
+        assert_eq!(b.h.sensor_fault(), 1);
+        assert_eq!(b.h.kinds(0), vec![Kind::Stuck]);
+        // Back to life: the step out of the frozen value is the only spike.
+        let ev = b.run(sig, 2 + CLEAR_BLOCKS as usize);
+        assert_eq!(b.h.kinds(1), vec![], "a2 was never faulty");
+        assert!(ev.iter().any(|e| e.1 == 1), "a1 recovered: {ev:?}");
+        assert_eq!(b.h.sensor_fault(), 0);
+    }
+
+    #[test]
+    fn clipping_spikes_and_non_finite_samples_name_their_channel() {
+        let mut b = Bench::new();
+        b.run(sig, 4);
+        b.run(|n| [sig(n)[0], sig(n)[1].clamp(-0.6, 0.6)], 3);
+        assert_eq!(b.h.sensor_fault(), 2);
+        assert!(b.h.kinds(1).contains(&Kind::Clipping));
+        let mut b = Bench::new();
+        b.run(sig, 4);
+        b.run(|n| [if n % 700 == 0 { 40.0 } else { sig(n)[0] }, sig(n)[1]], 3);
+        assert_eq!(b.h.sensor_fault(), 1);
+        assert!(b.h.kinds(0).contains(&Kind::Spikes));
+        let mut b = Bench::new();
+        b.run(sig, 4);
+        b.run(|n| [sig(n)[0], if n % 333 == 0 { f64::NAN } else { sig(n)[1] }], 1);
+        assert_eq!(b.h.kinds(1), vec![Kind::NonFinite]);
+        // A track event in both channels (a1 first, a2 later in the same block) is no spike.
+        let mut b = Bench::new();
+        b.run(sig, 4);
+        let joint = |n: usize, at: usize| if n % 1024 == at { 40.0 } else { 0.0 };
+        b.run(|n| [sig(n)[0] + joint(n, 100), sig(n)[1] + joint(n, 300)], 3);
+        assert_eq!(b.h.sensor_fault(), 0);
+    }
+
+    #[test]
+    fn the_state_round_trips() {
+        let mut b = Bench::new();
+        b.run(|n| [noise(n, 5), noise(n, 6)], 3);
+        let (f, u) = b.h.save();
+        let mut g = Health::new(2048.0);
+        g.load(&f, &u).unwrap();
+        assert_eq!(g, b.h);
+        assert!(g.load(&f[1..], &u).is_err());
+    }
+}
