@@ -807,7 +807,10 @@ impl Detector {
         if self.cfg.speed_tolerance > 0.0 && na >= 3 {
             let h: Vec<f64> = all[..na].iter().map(|c| healthy_d2(r, &self.surface, c, &tol)).collect();
             let (i, &best) = h.iter().enumerate().fold((0, &f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
-            if best < ACCEPT_D2 && i > 0 && i + 1 < na && z.iter().all(|&z| z < self.cfg.threshold) {
+            // A healthy bogie at some speed scale within ±2·speed_tolerance explains the
+            // window (whatever the verdict within ±speed_tolerance says: a speed error
+            // beyond it is learned too, and then warned of).
+            if best < ACCEPT_D2 && i > 0 && i + 1 < na {
                 let step = all[i + 1].eps - all[i].eps;
                 let eps = refine(all[i].eps, step, h[i - 1], h[i], h[i + 1]);
                 self.scale.add(eps);

@@ -170,6 +170,9 @@ pub struct RefPoint {
     /// shift[i][j]: the mean feature shift of degrees (degree[i], degree[j]) on
     /// axles 1 and 2 (degree[0] = 0: shift[0][0] = 0).
     pub grid: [[Features; MAX_DEGREES + 1]; MAX_DEGREES + 1],
+    /// How the shifts change with a speed scale: d shift / dε at the speed V/(1 + ε),
+    /// ε = 0 (from the two rows around the speed; 0 beyond the ends).
+    pub slope: [[Features; MAX_DEGREES + 1]; MAX_DEGREES + 1],
     pub degree: [f64; MAX_DEGREES + 1],
     /// Grid points per axis (1 + the number of failure degrees; 1 if none).
     pub n: usize,
@@ -508,9 +511,14 @@ impl Reference {
             cholesky(&cov).unwrap_or(self.chol[a])
         };
         let mut grid = [[[0.0; N_FEATURES]; MAX_DEGREES + 1]; MAX_DEGREES + 1];
+        let mut slope = [[[0.0; N_FEATURES]; MAX_DEGREES + 1]; MAX_DEGREES + 1];
+        // The shifts are linear in speed between the rows: d/dε of S(V/(1 + ε)) is
+        // −V·dS/dV.
+        let per_eps = if a == b { 0.0 } else { -(v * 3.6) / (rb.kmh - ra.kmh) };
         for ((fa, fb), &(i, j)) in ra.failures.iter().zip(&rb.failures).zip(&self.at_grid) {
             for k in 0..N_FEATURES {
                 grid[i][j][k] = lerp(fa.shift[k], fb.shift[k]);
+                slope[i][j][k] = per_eps * (fb.shift[k] - fa.shift[k]);
             }
         }
         let mut degree = [0.0; MAX_DEGREES + 1];
@@ -519,6 +527,7 @@ impl Reference {
             mean,
             chol,
             grid,
+            slope,
             degree,
             n: self.degrees.len() + 1,
             rule: self.file.signatures == Signatures::Rule,

@@ -126,6 +126,32 @@ fn dist2_triangle(p: &Features, a: &Features, b: &Features, c: &Features) -> f64
     dist2_segment(p, a, b).min(dist2_segment(p, a, c)).min(dist2_segment(p, b, c))
 }
 
+/// The grid `g` (n × n knots at `degree`) made smooth and sampled REFINE times finer
+/// into `fine` (m × m): along j for each i, then along i.
+fn refine_grid(
+    g: &[[Features; MAX_DEGREES + 1]; MAX_DEGREES + 1],
+    degree: &[f64],
+    m: usize,
+    fine: &mut [[Features; MAX_FINE]; MAX_FINE],
+) {
+    let n = degree.len();
+    let mut rows = [[[0.0; N_FEATURES]; MAX_FINE]; MAX_DEGREES + 1];
+    for i in 0..n {
+        refine_line(&g[i][..n], degree, &mut rows[i][..m]);
+    }
+    let mut col = [[0.0; N_FEATURES]; MAX_DEGREES + 1];
+    let mut out = [[0.0; N_FEATURES]; MAX_FINE];
+    for j in 0..m {
+        for i in 0..n {
+            col[i] = rows[i][j];
+        }
+        refine_line(&col[..n], degree, &mut out[..m]);
+        for i in 0..m {
+            fine[i][j] = out[i];
+        }
+    }
+}
+
 /// Sub-points per grid step of the smooth signature curves and surface.
 pub const REFINE: usize = 4;
 const MAX_FINE: usize = MAX_DEGREES * REFINE + 1;
@@ -188,6 +214,10 @@ pub struct Surface {
     fine: Box<[[Features; MAX_FINE]; MAX_FINE]>,
     /// Each fine point's component along the gain nuisance, p·u.
     fine_u: Box<[[f64; MAX_FINE]; MAX_FINE]>,
+    /// How each fine point moves with the speed scale (d p / dε: the signatures at the
+    /// speed V/(1 + ε)), and that along u.
+    slope: Box<[[Features; MAX_FINE]; MAX_FINE]>,
+    slope_u: Box<[[f64; MAX_FINE]; MAX_FINE]>,
     /// The whitened gain nuisance u = L⁻¹ e₃ (a unit change of ln(rms2/rms1)) and |u|².
     u: Features,
     uu: f64,
@@ -200,6 +230,8 @@ impl Default for Surface {
             m: 0,
             fine: Box::new([[[0.0; N_FEATURES]; MAX_FINE]; MAX_FINE]),
             fine_u: Box::new([[0.0; MAX_FINE]; MAX_FINE]),
+            slope: Box::new([[[0.0; N_FEATURES]; MAX_FINE]; MAX_FINE]),
+            slope_u: Box::new([[0.0; MAX_FINE]; MAX_FINE]),
             u: [0.0; N_FEATURES],
             uu: 0.0,
             n: 0,
@@ -220,32 +252,26 @@ impl Surface {
             self.m = 0;
             return;
         }
-        // Whitened grid (whitening is linear: it commutes with the interpolation).
-        let mut g = [[[0.0; N_FEATURES]; MAX_DEGREES + 1]; MAX_DEGREES + 1];
-        for i in 0..n {
-            for j in 0..n {
-                if (i, j) != (0, 0) {
-                    g[i][j] = forward(&r.chol, &r.grid[i][j]);
-                }
-            }
-        }
-        // The smooth surface, sampled REFINE times finer: along j for each i, then along i.
+        // The whitened grid and its slope (whitening is linear: it commutes with the
+        // interpolation), each made smooth and REFINE times finer.
         let m = (n - 1) * REFINE + 1;
         self.m = m;
-        let mut rows = [[[0.0; N_FEATURES]; MAX_FINE]; MAX_DEGREES + 1];
-        for i in 0..n {
-            refine_line(&g[i][..n], &r.degree[..n], &mut rows[i][..m]);
-        }
-        let mut col = [[0.0; N_FEATURES]; MAX_DEGREES + 1];
-        let mut out = [[0.0; N_FEATURES]; MAX_FINE];
-        for j in 0..m {
+        for (src, fine, along) in
+            [(&r.grid, &mut self.fine, &mut self.fine_u), (&r.slope, &mut self.slope, &mut self.slope_u)]
+        {
+            let mut g = [[[0.0; N_FEATURES]; MAX_DEGREES + 1]; MAX_DEGREES + 1];
             for i in 0..n {
-                col[i] = rows[i][j];
+                for j in 0..n {
+                    if (i, j) != (0, 0) {
+                        g[i][j] = forward(&r.chol, &src[i][j]);
+                    }
+                }
             }
-            refine_line(&col[..n], &r.degree[..n], &mut out[..m]);
+            refine_grid(&g, &r.degree[..n], m, fine);
             for i in 0..m {
-                self.fine[i][j] = out[i];
-                self.fine_u[i][j] = dot(&out[i], &self.u);
+                for j in 0..m {
+                    along[i][j] = dot(&fine[i][j], &self.u);
+                }
             }
         }
     }
@@ -255,8 +281,17 @@ impl Surface {
     /// γ ∈ `gain` along u (see [`Tolerance`]): the nearest fine point (the both region
     /// searched coarse to fine: its grid knots, then the fine points around the best
     /// knot), then the segments or triangles around it with that point's offset.
-    fn distances(&self, w: &Features, gain: (f64, f64), prior: f64) -> [f64; 3] {
-        let (m, f, fu) = (self.m, &self.fine, &self.fine_u);
+    fn distances(&self, w: &Features, gain: (f64, f64), prior: f64, eps: f64) -> [f64; 3] {
+        let m = self.m;
+        // The surface at the speed scale ε: each fine point moved by ε·slope.
+        let at = |i: usize, j: usize| -> (Features, f64) {
+            let (p, s) = (&self.fine[i][j], &self.slope[i][j]);
+            let mut q = *p;
+            for k in 0..N_FEATURES {
+                q[k] += eps * s[k];
+            }
+            (q, self.fine_u[i][j] + eps * self.slope_u[i][j])
+        };
         let wu = dot(w, &self.u);
         let uu = self.uu + prior;
         // Squared distance to point p (with p·u = pu) and the best offset γ.
@@ -296,15 +331,16 @@ impl Surface {
             }
             b
         };
-        let d1 = line(&mut (0..m).map(|i| (f[i][0], fu[i][0])));
-        let d2 = line(&mut (0..m).map(|j| (f[0][j], fu[0][j])));
+        let d1 = line(&mut (0..m).map(|i| at(i, 0)));
+        let d2 = line(&mut (0..m).map(|j| at(0, j)));
         // Both: the region from the smallest failure degree on (fine index REFINE).
         let lo = REFINE;
         let (mut best, mut bi, mut bj, mut bg) = (f64::INFINITY, lo, lo, 0.0);
         let knots = (lo..m).step_by(REFINE);
         for i in knots.clone() {
             for j in knots.clone() {
-                let (d, g) = d2p(&f[i][j], fu[i][j]);
+                let (p, pu) = at(i, j);
+                let (d, g) = d2p(&p, pu);
                 if d < best {
                     (best, bi, bj, bg) = (d, i, j, g);
                 }
@@ -313,7 +349,8 @@ impl Surface {
         let (ci, cj) = (bi, bj);
         for i in ci.saturating_sub(REFINE).max(lo)..(ci + REFINE + 1).min(m) {
             for j in cj.saturating_sub(REFINE).max(lo)..(cj + REFINE + 1).min(m) {
-                let (d, g) = d2p(&f[i][j], fu[i][j]);
+                let (p, pu) = at(i, j);
+                let (d, g) = d2p(&p, pu);
                 if d < best {
                     (best, bi, bj, bg) = (d, i, j, g);
                 }
@@ -323,12 +360,8 @@ impl Surface {
         let mut db = best;
         for i in bi.saturating_sub(1).max(lo)..(bi + 1).min(m - 1) {
             for j in bj.saturating_sub(1).max(lo)..(bj + 1).min(m - 1) {
-                db = db.min(dist2_triangle(&ws, &f[i][j], &f[i + 1][j], &f[i][j + 1])).min(dist2_triangle(
-                    &ws,
-                    &f[i + 1][j + 1],
-                    &f[i + 1][j],
-                    &f[i][j + 1],
-                ));
+                let (a, b, c, d) = (at(i, j).0, at(i + 1, j).0, at(i, j + 1).0, at(i + 1, j + 1).0);
+                db = db.min(dist2_triangle(&ws, &a, &b, &c)).min(dist2_triangle(&ws, &d, &b, &c));
             }
         }
         [d1, d2, db]
@@ -388,7 +421,8 @@ pub fn fit(r: &RefPoint, surf: &Surface, cands: &[Candidate], tol: &Tolerance) -
     for c in cands {
         let w = forward(&r.chol, &sub(&c.x, &c.mean));
         let h = surf.healthy(&w, tol.gain, tol.gain_prior);
-        let [d1, d2, db] = if surf.m == 0 { [f64::INFINITY; 3] } else { surf.distances(&w, tol.gain, tol.gain_prior) };
+        let [d1, d2, db] =
+            if surf.m == 0 { [f64::INFINITY; 3] } else { surf.distances(&w, tol.gain, tol.gain_prior, c.eps) };
         let prior = tol.speed_prior * c.eps * c.eps;
         for (k, d) in [h, d1, d2, db].into_iter().map(|d| d + prior).enumerate() {
             if d < f.d2[k] {
