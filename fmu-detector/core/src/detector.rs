@@ -801,7 +801,16 @@ impl Detector {
             }
             false => wide,
         };
-        let (z, fit) = scores_of(r, &self.surface, &scored[..ns], &tol);
+        // The vehicle-independent rule reads the skew of the correlation that a lag scale
+        // and a gain offset would also make: it takes the window as it is. Its references
+        // are made from the vehicle's own recordings or learning, in the frame of its
+        // speed signal and its sensors already.
+        let (z, fit) = if r.rule {
+            let plain = Candidate { eps: 0.0, x: *x, mean: self.window_mean(&reference, 1.0).unwrap_or(r.mean) };
+            scores_of(r, &self.surface, &[plain], &Tolerance::of_gain(0.0))
+        } else {
+            scores_of(r, &self.surface, &scored[..ns], &tol)
+        };
         self.fit = fit;
         // The speed error: the healthy fit over the whole grid, refined.
         if self.cfg.speed_tolerance > 0.0 && na >= 3 {

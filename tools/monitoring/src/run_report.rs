@@ -85,12 +85,13 @@ pub fn plots(dir: &Path, run: &Run, sc: &Scenario, limits: &Limits) -> Result<()
     plot::figure(&dir.join("spectra.svg"), "frequency (Hz)", &[sp])?;
     let valid = run.series("detector.valid")?;
     let mask = |name: &str| -> Result<Vec<(f64, f64)>> {
-        Ok(t.iter()
-            .copied()
-            .zip(run.series(name)?)
-            .zip(&valid)
-            .map(|((t, c), v)| (t, if *v != 0.0 { c } else { f64::NAN }))
-            .collect())
+        Ok(held(
+            t.iter()
+                .copied()
+                .zip(run.series(name)?)
+                .zip(&valid)
+                .map(|((t, c), v)| (t, if *v != 0.0 { c } else { f64::NAN })),
+        ))
     };
     let span = Some((t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(1.0)));
     let mut series = vec![Series { label: "CCC at τ = −2a_b/V", points: mask("detector.ccc")? }];
@@ -127,6 +128,30 @@ pub fn plots(dir: &Path, run: &Run, sc: &Scenario, limits: &Limits) -> Result<()
     Ok(())
 }
 
+/// The points of a signal that holds its value between changes (the detector's outputs
+/// change once per window): the first and last point of every run of equal values, so
+/// the plot draws the same steps from a few points instead of one per sample.
+fn held(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
+    let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    let mut last: Option<(f64, f64)> = None;
+    for p in points {
+        match (last, out.last()) {
+            (Some(l), Some(o)) if same(l.1, p.1) && same(o.1, p.1) => {}
+            (Some(l), _) if !same(l.1, p.1) && out.last().is_none_or(|o| o.0 != l.0) => {
+                out.push(l);
+                out.push(p);
+            }
+            _ => out.push(p),
+        }
+        last = Some(p);
+    }
+    if let Some(l) = last.filter(|l| out.last().is_none_or(|o| o.0 != l.0)) {
+        out.push(l);
+    }
+    out
+}
+
 /// The track seed the system's bogie runs with when --seed is not given.
 pub fn seed_of(loaded: &Loaded) -> String {
     let bogie = loaded.ssd.components.iter().position(|c| c.name == "bogie");
@@ -161,5 +186,19 @@ pub fn limits_of(loaded: &Loaded, sc: &Scenario) -> Limits {
     Limits {
         threshold: detector_parameter(loaded, &sc.sets, "threshold"),
         bare_limit: detector_parameter(loaded, &sc.sets, "bare_limit"),
+    }
+}
+
+#[cfg(test)]
+mod held_tests {
+    #[test]
+    fn a_held_signal_keeps_the_ends_of_its_runs() {
+        let pts =
+            [(0.0, 1.0), (1.0, 1.0), (2.0, 1.0), (3.0, 2.0), (4.0, 2.0), (5.0, f64::NAN), (6.0, f64::NAN), (7.0, 3.0)];
+        let got = super::held(pts.iter().copied());
+        let t: Vec<f64> = got.iter().map(|p| p.0).collect();
+        assert_eq!(t, vec![0.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+        assert_eq!(got[1].1, 1.0);
+        assert_eq!(got[2].1, 2.0);
     }
 }
