@@ -138,7 +138,7 @@ fn held(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
     for p in points {
         match (last, out.last()) {
             (Some(l), Some(o)) if same(l.1, p.1) && same(o.1, p.1) => {}
-            (Some(l), _) if !same(l.1, p.1) && out.last().is_none_or(|o| o.0 != l.0) => {
+            (Some(l), _) if !same(l.1, p.1) && out.last().map_or(true, |o| o.0 != l.0) => {
                 out.push(l);
                 out.push(p);
             }
@@ -146,7 +146,7 @@ fn held(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
         }
         last = Some(p);
     }
-    if let Some(l) = last.filter(|l| out.last().is_none_or(|o| o.0 != l.0)) {
+    if let Some(l) = last.filter(|l| out.last().map_or(true, |o| o.0 != l.0)) {
         out.push(l);
     }
     out
