@@ -230,6 +230,15 @@ fn in_range(v: &ScalarVariable, x: &Value) -> bool {
     !v.min.is_some_and(|min| num < min) && !v.max.is_some_and(|max| num > max)
 }
 
+/// Whether `x` is a non-finite Real for an input the model takes such values on
+/// ([`Model::NON_FINITE_INPUTS`]).
+#[inline(always)]
+fn non_finite_input<M: Model>(v: &ScalarVariable, vr: u32, x: &Value) -> bool {
+    matches!(x, Value::Real(r) if !r.is_finite())
+        && v.causality == Causality::Input
+        && M::NON_FINITE_INPUTS.contains(&vr)
+}
+
 /// Why `x` is outside its variable's declaration (not finite, below min, above max),
 /// if it is.
 fn range_problem(v: &ScalarVariable, x: &Value) -> Option<String> {
@@ -391,7 +400,7 @@ impl<M: Model> Instance<M> {
             let v = &info.variables[i];
             if v.ty == ty
                 && settable(state, v)
-                && in_range(v, x)
+                && (in_range(v, x) || non_finite_input::<M>(v, vr, x))
                 && (v.causality != Causality::Input || M::check_input(vr, x).is_ok())
             {
                 return Ok((i, state == S::StepComplete && v.causality == Causality::Parameter));
@@ -420,7 +429,7 @@ impl<M: Model> Instance<M> {
             };
             return format!("{func}: \"{}\" ({var}) cannot be set in state {state}", v.name);
         }
-        if let Some(e) = range_problem(v, x) {
+        if let Some(e) = range_problem(v, x).filter(|_| !non_finite_input::<M>(v, vr, x)) {
             return format!("{func}: {e}; value not applied");
         }
         match M::check_input(vr, x) {
@@ -725,7 +734,7 @@ impl<M: Model> Instance<M> {
                 3 => Value::String(r.str()?.to_owned()),
                 t => return Err(Content(format!("\"{}\": unknown value tag {t}", v.name))),
             };
-            if v.causality != Causality::Output {
+            if v.causality != Causality::Output && !non_finite_input::<M>(v, v.value_reference, &x) {
                 if let Some(e) = range_problem(v, &x) {
                     return Err(Content(e));
                 }

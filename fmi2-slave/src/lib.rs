@@ -87,6 +87,11 @@ pub trait Model: Sized + Clone + Send + 'static {
         Ok(())
     }
 
+    /// Value references of Real inputs that may take NaN or an infinity: data whose
+    /// gaps the model itself handles (a sensor that reads no number), not an error of the
+    /// caller. Every other Real must be finite.
+    const NON_FINITE_INPUTS: &'static [u32] = &[];
+
     /// Appends the dynamic state (whatever [`Model::new`] does not rebuild from the
     /// parameters) for FMU-state serialisation.
     fn save(&self, w: &mut Writer);

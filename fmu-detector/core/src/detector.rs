@@ -358,6 +358,11 @@ pub struct Detector {
     v_now: f64,
 }
 
+/// The least half-width of the speed scales read around a learned speed error: the
+/// estimate is biased towards 0 by up to a tenth of the error (the band by wavelength
+/// moves with it), and one grid sample of the wheelbase is 1 %.
+pub const MIN_BAND: f64 = 0.01;
+
 /// The gain check's limit on the change of the CCC (at τ and at the peak) of its short
 /// window against the baseline window: a gain change leaves the correlation as it was;
 /// a damper failure that moves rms2/rms1 as far changes it by much more.
@@ -658,7 +663,7 @@ impl Detector {
         }
         let range = self.cached.as_ref().filter(|r| !r.rule).map(ratio_range);
         let settled = self.good >= self.need;
-        let gain = if settled { self.gain_check() } else { None };
+        let gain = settled && self.gain_check();
         let (started, ended) = self.health.close_block(energy, range, settled, gain);
         self.sensor_events.0 |= started;
         self.sensor_events.1 |= ended;
@@ -752,7 +757,7 @@ impl Detector {
         let t = self.cfg.speed_tolerance;
         (t > 0.0 && self.scale.converged(per)).then(|| {
             let e = self.scale.estimate().clamp(-2.0 * t, 2.0 * t);
-            (e, (2.0 * self.scale.standard_error(per)).clamp(0.005, t))
+            (e, (2.0 * self.scale.standard_error(per)).clamp(MIN_BAND, t))
         })
     }
 
@@ -829,11 +834,16 @@ impl Detector {
         z
     }
 
-    /// The gain check of [`crate::health`] on the newest [`GAIN_BLOCKS`] blocks: the
-    /// channel whose gain changed, if their rms2/rms1 moved from the latest healthy
-    /// window's by a factor beyond 1 + [`GAIN_CHANGE`] (back within 1.25 for a channel
-    /// already faulty by its gain) while their correlation features are that window's.
-    fn gain_check(&mut self) -> Option<usize> {
+    /// The gain check of [`crate::health`] on the newest [`GAIN_BLOCKS`] blocks: whether
+    /// their rms2/rms1 moved from the recent healthy window's by a factor beyond
+    /// 1 + [`GAIN_CHANGE`] (back within 1.25 while a channel is faulty by its gain) while
+    /// their correlation features are that window's. Which channel: [`Health`].
+    fn gain_check(&mut self) -> bool {
+        self.gain_change().is_some()
+    }
+
+    /// [`Detector::gain_check`]'s work: `Some` for a gain change.
+    fn gain_change(&mut self) -> Option<()> {
         // The baseline: the oldest of the recent healthy windows, which ends before
         // the blocks the check reads.
         let base = *self.bases.first().filter(|_| self.bases.len() > GAIN_BLOCKS)?;
@@ -858,10 +868,7 @@ impl Detector {
         };
         let moved = libm::log((e.rms2 / e.rms1) / (base.rms[1] / base.rms[0])) - speed;
         let same = (e.ccc - base.ccc).abs() < GAIN_CCC && (e.ccc_peak - base.ccc_peak).abs() < GAIN_CCC;
-        // The channel whose own level moved (rms of the short window against the window's).
-        let own = [libm::log(e.rms1 / base.rms[0]), libm::log(e.rms2 / base.rms[1])];
-        let i = if own[0].abs() >= own[1].abs() { 0 } else { 1 };
-        let faulty = self.health.ch[i].kinds & Kind::Gain.bit() != 0;
+        let faulty = self.health.ch.iter().any(|c| c.kinds & Kind::Gain.bit() != 0);
         let limit = if faulty { libm::log(1.25) } else { libm::log(1.0 + GAIN_CHANGE) };
         // The scatter of the short window's ln(rms2/rms1) on a healthy bogie: from the
         // reference at the speed (its window's, times √(window/short window)), else
@@ -881,7 +888,7 @@ impl Detector {
             let w = 1.0 / (seen as f64 + 1.0).min(64.0);
             self.gain_spread = (spread + w * (moved * moved - spread), seen.saturating_add(1));
         }
-        flagged.then_some(i)
+        flagged.then_some(())
     }
 
     /// The mean speed of the newest GAIN_BLOCKS hop blocks, m/s.

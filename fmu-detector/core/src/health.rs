@@ -78,7 +78,7 @@ pub const GAIN_CHANGE: f64 = 0.5;
 pub const GAIN_BLOCKS: usize = 4;
 
 /// Blocks without any sign before a faulty channel counts as good again.
-pub const CLEAR_BLOCKS: u32 = 4;
+pub const CLEAR_BLOCKS: u32 = 8;
 /// Weight of a new block in a channel's level (an average over about 16 blocks).
 const LEVEL_WEIGHT: f64 = 1.0 / 16.0;
 
@@ -129,6 +129,11 @@ pub struct Channel {
     /// ln band energy of the newest block and of the one before (the gain check).
     pub ln_energy_now: f64,
     pub ln_energy_prev: f64,
+    /// ln band energy of the newest HISTORY blocks, a ring (`at` the next to write),
+    /// and how many are in it: which channel a gain change took place in.
+    pub history: [f64; HISTORY],
+    pub at: u32,
+    pub filled: u32,
     /// Signs of a fault in the newest block (bits of [`Kind`]), the kinds of the
     /// current fault, and blocks in a row without a sign.
     pub signs: u8,
@@ -269,14 +274,16 @@ impl Health {
     /// The checks against levels (energies, bursts, spikes) wait until `settled` (a
     /// full window of usable samples: the filters' start and the track's fade-in are
     /// over), and the levels learn from settled blocks only.
-    /// `gain`: the channel whose gain changed in this block, if the detector's short
-    /// window says so (see [`Kind::Gain`]).
+    /// `gain`: the detector's short window says one channel's gain changed (see
+    /// [`Kind::Gain`]); which one, the channels' recent energies say: the one whose level
+    /// stepped between the newest blocks and those a few seconds before (a change of the
+    /// track's roughness moves both; a gain step one).
     pub fn close_block(
         &mut self,
         energy: Option<[f64; 2]>,
         range: Option<RatioRange>,
         settled: bool,
-        gain: Option<usize>,
+        gain: bool,
     ) -> (u8, u8) {
         let energy = energy.filter(|_| settled);
         let mut signs = [0u8; 2];
@@ -317,8 +324,8 @@ impl Health {
             if settled && sr > SPIKE_RATIO * SPIKE_RATIO && other < 0.25 * SPIKE_RATIO * SPIKE_RATIO && quiet_before {
                 s |= Kind::Spikes.bit();
             }
-            // The step into a frozen reading is no spike.
-            if s & Kind::Stuck.bit() != 0 {
+            // The step into a frozen reading is no spike, and a burst holds its own.
+            if s & (Kind::Stuck.bit() | Kind::Burst.bit()) != 0 {
                 s &= !Kind::Spikes.bit();
             }
             signs[i] = s;
@@ -353,7 +360,36 @@ impl Health {
                 }
             }
         }
-        if let Some(i) = gain {
+        if let Some(e) = energy {
+            for (c, e) in self.ch.iter_mut().zip(e) {
+                c.history[c.at as usize] = libm::log(e.max(1e-300));
+                c.at = (c.at + 1) % HISTORY as u32;
+                c.filled = (c.filled + 1).min(HISTORY as u32);
+            }
+        }
+        if gain {
+            // A channel already faulty by its gain keeps the sign; else the one whose
+            // level stepped.
+            let i = match (0..2).find(|&i| self.ch[i].kinds & Kind::Gain.bit() != 0) {
+                Some(i) => i,
+                None => {
+                    let step = |c: &Channel| {
+                        let back = |k: usize| c.history[(c.at as usize + HISTORY - 1 - k) % HISTORY];
+                        let recent = 0.5 * (back(0) + back(1));
+                        let before = 0.25 * (back(4) + back(5) + back(6) + back(7));
+                        if c.filled as usize == HISTORY {
+                            recent - before
+                        } else {
+                            0.0
+                        }
+                    };
+                    if step(&self.ch[0]).abs() >= step(&self.ch[1]).abs() {
+                        0
+                    } else {
+                        1
+                    }
+                }
+            };
             signs[i] |= Kind::Gain.bit();
         }
         let mut started = 0;
@@ -454,9 +490,12 @@ impl Block {
     }
 }
 
+/// Blocks of band energy each channel keeps for the gain check's attribution.
+pub const HISTORY: usize = 8;
+
 /// Numbers and counters per channel in [`Health::save`].
-const CH_F: usize = 14;
-const CH_U: usize = 25;
+const CH_F: usize = 14 + HISTORY;
+const CH_U: usize = 27;
 
 impl Health {
     /// Everything, for FMU-state serialisation: numbers, then counters.
@@ -467,6 +506,7 @@ impl Health {
             f.extend_from_slice(&c.block.numbers());
             f.extend_from_slice(&c.last.numbers());
             f.extend_from_slice(&[c.d2_level, c.ln_energy, c.ln_energy_now, c.ln_energy_prev]);
+            f.extend_from_slice(&c.history);
             u.extend_from_slice(&[c.have as u64, c.equal as u64, c.equal_time as u64]);
             u.extend_from_slice(&c.block.counters());
             u.extend_from_slice(&c.last.counters());
@@ -477,6 +517,8 @@ impl Health {
                 c.signs as u64,
                 c.kinds as u64,
                 c.clean as u64,
+                c.at as u64,
+                c.filled as u64,
             ]);
         }
         (f, u)
@@ -501,7 +543,15 @@ impl Health {
         for (i, c) in ch.iter_mut().enumerate() {
             let (f, u) = (&f[i * CH_F..(i + 1) * CH_F], &u[i * CH_U..(i + 1) * CH_U]);
             let small = |x: u64| x.min(u32::MAX as u64) as u32;
-            if u[19] > 1 || u[22] > 0x7f || u[23] > 0x7f || u[0] > 2 || u[10] > 1 || u[18] > 1 {
+            if u[19] > 1
+                || u[22] > 0x7f
+                || u[23] > 0x7f
+                || u[0] > 2
+                || u[10] > 1
+                || u[18] > 1
+                || u[25] >= HISTORY as u64
+                || u[26] > HISTORY as u64
+            {
                 return Err("sensor health: a flag is out of range".into());
             }
             *c = Channel {
@@ -521,6 +571,9 @@ impl Health {
                 ln_energy: f[11],
                 ln_energy_now: f[12],
                 ln_energy_prev: f[13],
+                history: f[14..14 + HISTORY].try_into().map_err(|_| "sensor health: history")?,
+                at: u[25] as u32,
+                filled: u[26] as u32,
             };
         }
         self.ch = ch;
@@ -551,7 +604,7 @@ mod tests {
                     self.h.push(a1, a2);
                     self.n += 1;
                 }
-                out.push(self.h.close_block(Some([1.0, 1.0]), None, true, None));
+                out.push(self.h.close_block(Some([1.0, 1.0]), None, true, false));
             }
             out
         }

@@ -103,8 +103,10 @@ impl Scales {
         }
         let step = tol / STEPS as f64;
         let k = 2 * STEPS as i32;
+        // Scored: the tolerance and one step beyond it (the estimate of a speed error at
+        // the tolerance lies a little inside it: the band by wavelength moves with it).
         for i in -k..=k {
-            push(i as f64 * step, est.is_none() && i.unsigned_abs() as usize <= STEPS);
+            push(i as f64 * step, est.is_none() && i.unsigned_abs() as usize <= STEPS + 1);
         }
         if let Some((e, d)) = est {
             for x in [e - d, e, e + d] {
@@ -140,8 +142,8 @@ mod tests {
         let v: Vec<(f64, bool)> = s.iter().collect();
         assert_eq!(v.len(), 17);
         assert!((v[0].0 + 0.1).abs() < 1e-12 && (v[16].0 - 0.1).abs() < 1e-12);
-        assert_eq!(v.iter().filter(|x| x.1).count(), 9);
-        assert!(v.iter().filter(|x| x.1).all(|x| x.0.abs() <= 0.05 + 1e-12));
+        assert_eq!(v.iter().filter(|x| x.1).count(), 11);
+        assert!(v.iter().filter(|x| x.1).all(|x| x.0.abs() <= 0.0625 + 1e-12));
         let s = Scales::new(0.05, Some((0.08, 0.01)));
         let scored: Vec<f64> = s.iter().filter(|x| x.1).map(|x| x.0).collect();
         assert_eq!(scored.len(), 3);

@@ -421,6 +421,10 @@ impl Model for CccDetector {
         Ok(())
     }
 
+    /// a1 and a2 may be NaN or infinite: a sensor that reads no number, which the
+    /// detector names as a sensor fault (`sensor_fault`) instead of an error of the master.
+    const NON_FINITE_INPUTS: &'static [u32] = &[vr::A1, vr::A2];
+
     fn check_input(vr_: u32, value: &Value) -> Result<(), String> {
         if vr_ == vr::V {
             if let Value::Real(v) = value {
