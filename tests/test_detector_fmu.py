@@ -299,74 +299,68 @@ def test_fmu_state_get_set_and_serialize_continue_bit_for_bit(det_md, det_dir):
     other.freeInstance()
 
 
-def layout0_inputs(n):
-    """The inputs tests/data/detector-state-layout0.bin was made with (numpy only)."""
-    rng = np.random.default_rng(7)
-    t = np.arange(n + 140) / FS
-    base = np.sin(2 * np.pi * 3.1 * t) + 0.5 * np.sin(2 * np.pi * 7.3 * t + 1.0) + 0.3 * rng.standard_normal(n + 140)
-    return base[140:] + 0.1 * rng.standard_normal(n), 0.8 * base[:n] + 0.1 * rng.standard_normal(n)
+# The interface of CccDetector 2.x, whose states tests/data/detector-state-layout0*.bin are.
+GUID_2 = "{3c5d0f7e-2a41-4f7b-9d1e-6b8a0c2e5f13}"
+
+
+def sealed(blob, layout):
+    """`blob` (a serialised state) with the model's layout byte set to `layout` and the
+    checksum made right again."""
+    b = bytearray(blob)
+    b[9] = layout
+    b[-4:] = zlib.crc32(bytes(b[:-4])).to_bytes(4, "little")
+    return bytes(b)
 
 
 @pytest.mark.parametrize(
-    "fixture, learn_time, at, windows",
-    [
-        ("detector-state-layout0.bin", 0.0, 1.5, 2),
-        ("detector-state-layout0-learning.bin", 2.0, 1.5, 2),
-        ("detector-state-layout0-learned.bin", 2.0, 2.5, 4),
-    ],
+    "fixture", ["detector-state-layout0.bin", "detector-state-layout0-learning.bin", "detector-state-layout0-learned.bin"]
 )
-def test_a_state_of_the_positional_layout_still_loads_and_continues_bit_for_bit(
-    det_md, det_dir, fixture, learn_time, at, windows
-):
-    """tests/data/detector-state-layout0*.bin: fmi2SerializeFMUstate of CccDetector.fmu
-    as built from 870eb78, before the typed state (model layout 0: the detector as two
-    positional arrays), window = 1 s, update_interval = 0.25 s, after `at` s of
-    layout0_inputs at 137 km/h: without learning; halfway through a learning phase of
-    2 s (its speed bins filling); after it (learning failed: too little data, so the
-    speed is outside the reference and that warning was given). Today's binary reads
-    each and continues exactly as a run that never stopped; its own states are layout
-    1, and a layout it does not know is refused by name."""
+def test_a_state_of_cccdetector_2_is_refused_with_a_message(det_md, det_dir, fixture):
+    """tests/data/detector-state-layout0*.bin: fmi2SerializeFMUstate of CccDetector 2.x
+    (from 870eb78: model layout 0, window = 1 s, update_interval = 0.25 s; without
+    learning, halfway through a learning phase, after it). CccDetector 3.0.0 windows on
+    travelled distance (state layout 2) under a new GUID: such a state cannot continue
+    in it, so it is refused, with a message naming both interfaces, and the instance
+    is left as it was (it steps on and evaluates windows). Until 3.0.0 these states
+    loaded and continued bit for bit; the files are kept unchanged as what users of 2.x
+    may still hold."""
     ids = vrs(det_md)
-    a1, a2 = layout0_inputs(int(3 * FS))
-    half = int(at * FS)
-
-    def setup(name):
-        return state_slave(det_md, det_dir, name, 1.0, learn_time)
-
-    def steps(s, i0, i1):
-        return state_steps(det_md, s, a1, a2, i0, i1)
-
     old = (Path(__file__).parent / "data" / fixture).read_bytes()
-    assert old[8:12] == bytes([1, 0, 0, 0]), "the fixture is of model layout 0"
-    run = setup("run")
-    # As the fixture was made: inputs and steps only, then windows and ccc read.
-    for i in range(half):
-        run.setReal([ids["a1"], ids["a2"], ids["V"]], [a1[i], a2[i], V137])
-        run.doStep(i * H, H)
-    assert run.getInteger([ids["windows"]]) == [windows]
-    run.getReal([ids["ccc"]])
-    assert run.getBoolean([ids["learning"]]) == [learn_time > at]
-    new = bytes(run.serializeFMUstate(run.getFMUstate()))
-    assert new[8:12] == bytes([1, 1, 0, 0]), "today's states are model layout 1"
-    ref = steps(run, half, len(a1))
-    if learn_time == 0.0:
-        assert ref[-1, -1] == 1 and ref[-1, -3] > ref[0, -3], "valid windows after the snapshot"
-    else:
-        assert ref[-1, -2] == 0 and ref[-1, -1] == 0, "learning over, without a usable speed: no verdict"
-
-    loaded = setup("loaded")
-    loaded.setFMUstate(loaded.deSerializeFMUstate(old))
-    again = bytes(loaded.serializeFMUstate(loaded.getFMUstate()))
-    assert again == new, "the layout-0 state is the state of the run, byte for byte in layout 1"
-    assert np.array_equal(ref.view(np.uint64), steps(loaded, half, len(a1)).view(np.uint64))
-
-    newer = bytearray(new)
-    newer[9] = 7  # the model's layout byte, with the checksum made right again
-    newer[-4:] = zlib.crc32(bytes(newer[:-4])).to_bytes(4, "little")
-    other = setup("newer")
+    assert old[8:12] == bytes([1, 0, 0, 0]) and GUID_2.encode() in old, "the fixture is a state of CccDetector 2.x"
+    assert det_md.guid != GUID_2
+    s = state_slave(det_md, det_dir, "loaded", 1.0)
     with pytest.raises(Exception):
-        other.deSerializeFMUstate(bytes(newer))
-    said = other.recorder.text()
-    assert "layout 7 (of a newer binary)" in said and "layout 1 (the detector's state field by field)" in said, said
-    for s in (run, loaded, other):
+        s.deSerializeFMUstate(old)
+    said = s.recorder.text()
+    assert f"fmi2DeSerializeFMUstate: rejected: state belongs to GUID {GUID_2}, this FMU is {det_md.guid}" in said, said
+    a1, a2 = signals(int(3 * FS), 140, seed=7)
+    out = state_steps(det_md, s, a1, a2, 0, len(a1))
+    assert out[-1, -3] > 0 and out[-1, -1] == 1, "the instance refused the state and runs on"
+    s.freeInstance()
+
+
+def test_todays_state_is_layout_2_and_other_layouts_are_refused_by_name(det_md, det_dir):
+    """Today's states carry model layout 2. A state of this GUID in a layout this binary
+    does not read (one of a newer binary; the 2.x layouts 0 and 1, hand-made under
+    today's GUID) is refused naming its layout and the one this binary reads."""
+    a1, a2 = signals(int(2 * FS), 140, seed=4)
+    run = state_slave(det_md, det_dir, "run", 1.0)
+    state_steps(det_md, run, a1, a2, 0, len(a1))
+    new = bytes(run.serializeFMUstate(run.getFMUstate()))
+    assert new[8:12] == bytes([1, 2, 0, 0]), "today's states are model layout 2"
+    reads = "this binary reads layout 2 (the window on travelled distance, field by field)"
+    for layout, name in [(7, "layout 7 (of a newer binary)"),
+                         (0, "layout 0 (CccDetector 2.x: windows on the time samples)"),
+                         (1, "layout 1 (CccDetector 2.x: windows on the time samples)")]:
+        other = state_slave(det_md, det_dir, f"layout{layout}", 1.0)
+        with pytest.raises(Exception):
+            other.deSerializeFMUstate(sealed(new, layout))
+        said = other.recorder.text()
+        assert f"the model state of CccDetector is in {name}; {reads}" in said, said
+        other.freeInstance()
+    # The same bytes with their own layout load (the refusals above are the layout's).
+    other = state_slave(det_md, det_dir, "same", 1.0)
+    other.setFMUstate(other.deSerializeFMUstate(sealed(new, 2)))
+    assert bytes(other.serializeFMUstate(other.getFMUstate())) == new
+    for s in (run, other):
         s.freeInstance()
