@@ -183,7 +183,8 @@ def test_none_gives_the_ccc_without_a_verdict(det_md, det_dir):
 def learn_run(bogie_md, bogie_dir, det_md, det_dir, learn, stop, fail_at=None, h=1 / 512, snapshot_at=None):
     """BogieTrack -> CccDetector with learn_time; the axle-2 damper fails by 70 % at
     `fail_at` (a tunable parameter). Returns the detector's final outputs, its
-    `learning` over time, the learned reference text, and the detector."""
+    `learning` over time, the learned reference text, and (BogieTrack, the detector, its
+    state at `snapshot_at`, [(t, a1, a2)] of the steps the detector took after it)."""
     b = slave(bogie_md, bogie_dir, "bogie")
     d = slave(det_md, det_dir, "det")
     bv, dv = vrs(bogie_md), vrs(det_md)
@@ -195,11 +196,13 @@ def learn_run(bogie_md, bogie_dir, det_md, det_dir, learn, stop, fail_at=None, h
     d.enterInitializationMode()
     d.setReal([dv["V"], dv["learn_time"]], [V137, learn])
     d.exitInitializationMode()
-    t, k, learning, snap = 0.0, 0, [], None
+    t, k, learning, snap, after = 0.0, 0, [], None, []
     while t < stop - 1e-9:
         if fail_at is not None and abs(t - fail_at) < h / 2:
             b.setReal([bv["damper2_failure"]], [0.7])
         a = b.getReal([bv["a_b1"], bv["a_b2"]])
+        if snap is not None:
+            after.append((t, *a))
         d.setReal([dv["a1"], dv["a2"]], a)
         b.doStep(t, h)
         d.doStep(t, h)
@@ -212,14 +215,14 @@ def learn_run(bogie_md, bogie_dir, det_md, det_dir, learn, stop, fail_at=None, h
     out = {"fault": d.getBoolean([dv["fault"]])[0], "valid": d.getBoolean([dv["valid"]])[0], "axle": d.getInteger([dv["suspect_axle"]])[0]}
     text = d.getString([dv["learned_reference"]])[0]
     text = text.decode() if isinstance(text, bytes) else text
-    return out, learning, text, (b, d, snap)
+    return out, learning, text, (b, d, snap, after)
 
 
 def test_learning_builds_a_baseline_then_monitors(bogie_md, bogie_dir, det_md, det_dir, tmp_path):
     """Learn 150 s healthy at 137 km/h, then the axle-2 damper fails: no verdict while
     learning, the failure found afterwards, and the learned baseline comes out as a
     reference file that another instance loads."""
-    out, learning, text, (b, d, _) = learn_run(bogie_md, bogie_dir, det_md, det_dir, 150.0, 185.0, fail_at=155.0)
+    out, learning, text, (b, d, _, _) = learn_run(bogie_md, bogie_dir, det_md, det_dir, 150.0, 185.0, fail_at=155.0)
     assert all(l for t, l in learning if t < 149) and not any(l for t, l in learning if t > 152)
     assert out["fault"] and out["axle"] == 2, out
     ref = tomllib.loads(text)
@@ -234,16 +237,18 @@ def test_learning_builds_a_baseline_then_monitors(bogie_md, bogie_dir, det_md, d
 
 
 def test_learning_without_a_failure_raises_no_alarm(bogie_md, bogie_dir, det_md, det_dir):
-    out, learning, text, (b, d, _) = learn_run(bogie_md, bogie_dir, det_md, det_dir, 150.0, 200.0)
+    out, learning, text, (b, d, _, _) = learn_run(bogie_md, bogie_dir, det_md, det_dir, 150.0, 200.0)
     assert out["valid"] and not out["fault"], out
     b.freeInstance()
     d.freeInstance()
 
 
 def test_the_learned_baseline_is_part_of_the_fmu_state(bogie_md, bogie_dir, det_md, det_dir):
-    """A state taken while learning, serialised and restored in another instance, ends
-    learning with the same learned reference."""
-    out, _, text, (b, d, snap) = learn_run(bogie_md, bogie_dir, det_md, det_dir, 140.0, 142.0, snapshot_at=100.0)
+    """A state taken while learning, restored in the same instance and serialised into
+    another, ends learning, on the same input as the run that never stopped (BogieTrack's
+    accelerations, recorded), with that run's learned reference."""
+    out, _, text, (b, d, snap, after) = learn_run(bogie_md, bogie_dir, det_md, det_dir, 140.0, 142.0, snapshot_at=100.0)
+    assert text and after[0][0] >= 100.0, "the run learned a reference after the snapshot"
     blob = d.serializeFMUstate(snap)
     dv = vrs(det_md)
     other = slave(det_md, det_dir, "other")
@@ -254,16 +259,13 @@ def test_the_learned_baseline_is_part_of_the_fmu_state(bogie_md, bogie_dir, det_
     st = other.deSerializeFMUstate(blob)
     other.setFMUstate(st)
     d.setFMUstate(snap)
-    # Feed both the same (constant-speed, recorded) input from t = 100 s on.
-    rng = np.random.default_rng(3)
-    a1, a2 = signal(int(42 * 512), seed=5)
-    for i in range(len(a1)):
-        t = 100.0 + i / 512
+    for t, a1, a2 in after:
         for x in (d, other):
-            x.setReal([dv["a1"], dv["a2"]], [a1[i], a2[i]])
+            x.setReal([dv["a1"], dv["a2"]], [a1, a2])
             x.doStep(t, 1 / 512)
     t1 = d.getString([dv["learned_reference"]])[0]
     t2 = other.getString([dv["learned_reference"]])[0]
-    assert t1 and t1 == t2
+    t1, t2 = (x.decode() if isinstance(x, bytes) else x for x in (t1, t2))
+    assert t1 == text and t2 == text
     for x in (b, d, other):
         x.freeInstance()
