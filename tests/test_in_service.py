@@ -1,0 +1,350 @@
+"""CccDetector in service, on signals it did not make: an independent discretisation of
+the 6-DOF bogie-track model (docs/model.md, "Equations of motion") written here with
+numpy/scipy, on a track of its own (an ORE-like spectrum of other corner wavenumbers and
+wavelength bands), with sensor noise, wheel out-of-roundness lines, speeds between the
+reference's 10 km/h rows, speed ramps, a speed input that is off, a channel gain that is
+off, and sensor faults.
+
+The bulk goes through `bogie detect FILE.csv` (the detector library, as in the FMU);
+what only the FMU shows (sensor_fault, speed_error, the log) goes through
+CccDetector.fmu, one fmi2DoStep per 1/2048 s sample. The signals are made once per
+module."""
+
+import dataclasses
+import functools
+import re
+import subprocess
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from conftest import Recorder, slave, vrs
+from test_master import BOGIE
+
+FS = 2048.0
+H = 1 / FS
+# The vehicle (docs/model.md, Table 1; per wheel, axle = 2x).
+P = dict(m_b=2400.0, J_b=2.28e3, m_w=1400.0, m_r=175.0, a_b=1.25, k_b=0.616e6, c_b=9.05e3,
+         k_r=70e6, c_r=60e3, k_H=1500e6)
+WHEEL = 0.92  # the true wheel diameter (the detector's default notch is at pi * 0.92 m)
+
+
+# ---- the 6-DOF model, independently -----------------------------------------------
+
+def state_space(d1=0.0, d2=0.0, p=P):
+    """q' = A q + B [eta1, eta2], [a_b1, a_b2] = C q + D [eta1, eta2] about the static
+    equilibrium (F_s only shifts it: the model is linear), q = [p, p'], p = [z_b,
+    theta_b, z_w1, z_w2, z_r1, z_r2], z down; damper failure degree d_i: c_bi =
+    (1 - d_i) c_b. Written from the equations of motion as M p'' + C p' + K p = E eta."""
+    mb, jb, mw, mr, a = p["m_b"], p["J_b"], p["m_w"], p["m_r"], p["a_b"]
+    kb, kr, cr, kh = p["k_b"], p["k_r"], p["c_r"], p["k_H"]
+    c = ((1 - d1) * p["c_b"], (1 - d2) * p["c_b"])
+    M = np.diag([mb, jb, mw, mw, mr, mr])
+    Cm = np.zeros((6, 6))
+    K = np.zeros((6, 6))
+    E = np.zeros((6, 2))
+    # Bogie bounce and pitch.
+    Cm[0, :4] = [2 * c[0] + 2 * c[1], 2 * a * (c[0] - c[1]), -2 * c[0], -2 * c[1]]
+    K[0, :4] = [4 * kb, 0, -2 * kb, -2 * kb]
+    Cm[1, :4] = [2 * a * (c[0] - c[1]), 2 * a * a * (c[0] + c[1]), -2 * a * c[0], 2 * a * c[1]]
+    K[1, :4] = [0, 4 * kb * a * a, -2 * kb * a, 2 * kb * a]
+    # Wheelset i over rail mass i (the pitch term is - a_b theta_b for i = 1, + for 2).
+    for i, s in ((0, -1.0), (1, 1.0)):
+        w, r = 2 + i, 4 + i
+        Cm[w, [0, 1, w]] = [-2 * c[i], s * 2 * a * c[i], 2 * c[i]]
+        K[w, [0, 1, w, r]] = [-2 * kb, s * 2 * a * kb, 2 * kb + 2 * kh, -2 * kh]
+        E[w, i] = 2 * kh
+        Cm[r, r] = 2 * cr
+        K[r, [w, r]] = [-2 * kh, 2 * kr + 2 * kh]
+        E[r, i] = -2 * kh
+    Mi = np.linalg.inv(M)
+    A = np.block([[np.zeros((6, 6)), np.eye(6)], [-Mi @ K, -Mi @ Cm]])
+    B = np.vstack([np.zeros((6, 2)), Mi @ E])
+    frame = np.array([[1.0, a], [1.0, -a]])  # a_b1,2 = z_b'' +- a_b theta_b''
+    return A, B, frame @ A[6:8], frame @ B[6:8]
+
+
+@functools.lru_cache(maxsize=None)
+def discrete(d1, d2, method):
+    """The model discretised at 1/2048 s (scipy cont2discrete, zero- or first-order hold
+    on the track input), in modal form: eigenvalues, input and output matrices."""
+    Ad, Bd, Cd, Dd, _ = signal.cont2discrete(state_space(d1, d2), H, method=method)
+    lam, V = np.linalg.eig(Ad)
+    return lam, np.linalg.solve(V, Bd), Cd @ V, Dd
+
+
+def simulate(u, d1=0.0, d2=0.0, method="foh"):
+    """[a_b1, a_b2] per sample for the track input u = [eta1, eta2] per sample, from rest:
+    x[k+1] = Ad x[k] + Bd u[k], one first-order recursion per mode."""
+    lam, Bm, Cm, Dd = discrete(float(d1), float(d2), method)
+    f = Bm @ u.T
+    z = np.empty((len(lam), len(u)), complex)
+    for j in range(len(lam)):
+        z[j] = signal.lfilter([0.0, 1.0], [1.0, -lam[j]], f[j])
+    return (Cm @ z).real.T + u @ Dd.T
+
+
+# ---- the track, the run and its nuisances --------------------------------------------
+
+DX = 0.02  # m, the track's grid (linear interpolation between; >= 100 points per 2 m)
+NX = 2 ** 19  # 10.5 km, periodic
+# ORE-like spectra A Omega_c^2 / ((Omega^2 + Omega_r^2)(Omega^2 + Omega_c^2)) of other
+# shapes than the reference's (Omega_c 0.8246, Omega_r 0.0206 rad/m, 3-120 m):
+# (Omega_c, Omega_r rad/m, lambda_min, lambda_max m, seed).
+TRACKS = ((0.6, 0.03, 2.0, 80.0, 11), (1.2, 0.01, 2.5, 60.0, 12), (0.45, 0.05, 3.0, 100.0, 13))
+
+
+@functools.lru_cache(maxsize=None)
+def track(shape):
+    """eta on the grid x = k DX (periodic): random phases over the band, scaled so that
+    max |eta| over 2 km is 10 mm (a QN2-like track)."""
+    omega_c, omega_r, lmin, lmax, seed = TRACKS[shape]
+    rng = np.random.default_rng(seed)
+    om = 2 * np.pi * np.arange(NX // 2 + 1) / (NX * DX)
+    band = (om >= 2 * np.pi / lmax) & (om <= 2 * np.pi / lmin)
+    psd = np.where(band, omega_c**2 / ((om**2 + omega_r**2) * (om**2 + omega_c**2)), 0.0)
+    amp = np.sqrt(2 * psd * (om[1] - om[0]))
+    eta = np.fft.irfft(amp * np.exp(2j * np.pi * rng.random(len(om))), NX) * (NX / 2)
+    return eta * (0.010 / np.abs(eta[: int(2000 / DX)]).max())
+
+
+def eta_at(shape, x):
+    e = track(shape)
+    u = np.mod(x, NX * DX) / DX
+    i = np.floor(u).astype(int)
+    f = u - i
+    return e[i] * (1 - f) + e[(i + 1) % NX] * f
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    kmh: float  # speed at t = 0
+    dur: float = 14.0
+    d1: float = 0.0  # damper failure degrees, from the start
+    d2: float = 0.0
+    seed: int = 1
+    shape: int = 0  # the track (TRACKS)
+    noise: float = 0.2  # sensor noise, m/s2 rms (white)
+    lines: float = 0.2  # wheel line k = 1..6 has lines / k m/s2 at k x / (pi WHEEL)
+    accel: float = 0.0  # m/s2 from t_ramp on, until the speed reaches kmh_end
+    t_ramp: float = 0.0
+    kmh_end: float = 0.0
+    speed_error: float = 0.0  # the V given to the detector is (1 + speed_error) V
+    gain: tuple = (1.0, 1.0)  # the channels' gains
+    faults: tuple = ()  # sensor faults: ((kind, channel 0 | 1, start s, end s), ...)
+
+    def speed(self):
+        """The true speed per sample (m/s)."""
+        t = np.arange(int(round(self.dur * FS))) / FS
+        v = self.kmh / 3.6 + self.accel * np.clip(t - self.t_ramp, 0, None)
+        if self.accel:
+            lo, hi = sorted((self.kmh / 3.6, self.kmh_end / 3.6))
+            v = np.clip(v, lo, hi)
+        return v
+
+
+PRE = 3.0  # s of the model run before the record starts (from rest, the input faded in over 1 s)
+
+
+def make(run):
+    """(a1, a2, V given to the detector, true V) per sample."""
+    rng = np.random.default_rng([run.seed, int(run.kmh * 10), int(run.d1 * 100), int(run.d2 * 100)])
+    v_true = run.speed()
+    npre = int(PRE * FS)
+    v = np.concatenate([np.full(npre, v_true[0]), v_true])
+    x = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * H)]) + rng.uniform(0, NX * DX)
+    fade = np.clip(np.arange(len(v)) / FS, 0, 1)[:, None]
+    u = fade * np.column_stack([eta_at(run.shape, x + 2 * P["a_b"]), eta_at(run.shape, x)])
+    y = simulate(u, run.d1, run.d2)[npre:]
+    x = x[npre:]
+    k = np.arange(1, 7)
+    for ch in range(2):
+        lines = run.lines / k * np.sin(2 * np.pi * np.outer(x / (np.pi * WHEEL), k) + 2 * np.pi * rng.random(6))
+        y[:, ch] += run.noise * rng.standard_normal(len(x)) + lines.sum(1)
+        y[:, ch] *= run.gain[ch]
+    # Sensor faults: what each does to its channel from its start (rms: the channel's
+    # over the 2 s before).
+    for kind, ch, start, end in run.faults:
+        i0, i1 = int(start * FS), min(int(end * FS), len(x))
+        a = y[:, ch]
+        rms = np.sqrt(np.mean(a[i0 - int(2 * FS):i0] ** 2))
+        n = i1 - i0
+        seg = a[i0:i1]
+        if kind == "dead":  # disconnected: the noise floor of the electronics only
+            seg[:] = 0.005 * rng.standard_normal(n)
+        elif kind == "stuck":  # the last reading, frozen
+            seg[:] = a[i0 - 1]
+        elif kind == "clip":  # saturated at 1.5 rms
+            np.clip(seg, -1.5 * rms, 1.5 * rms, out=seg)
+        elif kind == "spikes":  # +-15 rms, 5 per second
+            hit = rng.random(n) < 5 * H
+            seg[hit] += 15 * rms * rng.choice([-1.0, 1.0], hit.sum())
+        elif kind == "burst":  # 3 rms of noise for 0.5 s every 2 s
+            on = (np.arange(n) * H) % 2.0 < 0.5
+            seg[on] += 3 * rms * rng.standard_normal(on.sum())
+        elif kind == "gain_down":  # a gain step, for good
+            seg *= 0.5
+        elif kind == "gain_up":
+            seg *= 2.0
+        elif kind == "nan":  # 1 % of the samples
+            seg[rng.random(n) < 0.01] = np.nan
+        else:
+            raise ValueError(kind)
+    return y[:, 0].copy(), y[:, 1].copy(), v_true * (1 + run.speed_error), v_true
+
+
+# ---- the detector: `bogie detect` for the bulk, the FMU for what only it shows -------
+
+WINDOW_COLUMNS = ("t_centre", "ccc", "score1", "score2", "score_both", "fault", "suspect_axle")
+
+
+def write_csv(path, a1, a2, v, digits=9):
+    n = len(a1)
+    t = np.arange(n) / FS  # exact in binary, and printed exactly (%.17g)
+    rows = np.column_stack([t, a1, a2, v]).ravel().tolist()
+    with open(path, "w") as f:
+        f.write("time,a1,a2,V\n")
+        f.write(((f"%.17g,%.{digits}g,%.{digits}g,%.{digits}g\n") * n) % tuple(rows))
+
+
+def detect(run, where, *args, digits=9):
+    """`bogie detect` over the run's recording (`args`: more of its options): its valid
+    windows as {column: array}."""
+    a1, a2, v, _ = make(run)
+    name = f"r{abs(hash((run, args))):x}"
+    csv = where / f"{name}.csv"
+    write_csv(csv, a1, a2, v, digits)
+    r = subprocess.run([str(BOGIE), "detect", "-q", str(csv), "--out", str(where / f"{name}.det"), *args],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, f"{run}: {r.stderr}"
+    csv.unlink()
+    with open(where / f"{name}.det.csv") as f:
+        head = f.readline().strip().split(",")
+        data = np.loadtxt(f, delimiter=",", ndmin=2)
+    return {c: data[:, head.index(c)] for c in WINDOW_COLUMNS}
+
+
+def detect_all(runs, where):
+    if not BOGIE.exists():
+        pytest.fail(f"{BOGIE} missing: run `cargo build --release -p bogie`")
+    with ThreadPoolExecutor(2) as pool:
+        return dict(zip(runs, pool.map(lambda r: detect(r, where), runs)))
+
+
+FMU_OUTPUTS = {"Integer": ("windows", "suspect_axle", "sensor_fault"), "Boolean": ("valid", "fault"),
+               "Real": ("speed_error", "score1", "score2", "score_both")}
+
+
+def fmu_run(md, unzipdir, a1, a2, v, start=None, every=128):
+    """Feeds the samples to CccDetector.fmu through fmpy, one fmi2DoStep of 1/2048 s per
+    sample; reads the outputs every `every` samples. Returns ({output: array, "t": the
+    times read}, the log (status, category, message; errors and warnings, and the
+    model's events), the fmi2SetReal calls refused)."""
+    rec = Recorder()
+    s = slave(md, unzipdir, recorder=rec)
+    s.setDebugLogging(True, ["logEvents"])
+    ids = vrs(md)
+    s.setupExperiment(startTime=0)
+    s.enterInitializationMode()
+    for name, val in (start or {}).items():
+        s.setReal([ids[name]], [val])
+    s.exitInitializationMode()
+    vin = [ids["a1"], ids["a2"], ids["V"]]
+    get = [(getattr(s, f"get{t}"), [ids[n] for n in names]) for t, names in FMU_OUTPUTS.items()]
+    rows, refused = [], 0
+    for i, x in enumerate(zip(a1.tolist(), a2.tolist(), v.tolist())):
+        try:
+            s.setReal(vin, x)
+        except Exception:
+            refused += 1
+        s.doStep(i * H, H)
+        if i % every == every - 1:
+            rows.append([(i + 1) * H] + [y for f, vr in get for y in f(vr)])
+    s.terminate()
+    s.freeInstance()
+    names = ["t"] + [n for names in FMU_OUTPUTS.values() for n in names]
+    out = dict(zip(names, np.array(rows).T))
+    return out, rec.messages, refused
+
+
+@pytest.fixture(scope="module")
+def fmu(det_md, det_dir):
+    """fmu(run, every=..., **start): the run through CccDetector.fmu, once per module."""
+    cache = {}
+
+    def get(run, every=64, **start):  # every 1/32 s
+        key = (run, every, tuple(sorted(start.items())))
+        if key not in cache:
+            a1, a2, v, _ = make(run)
+            cache[key] = fmu_run(det_md, det_dir, a1, a2, v, start, every)
+        return cache[key]
+
+    return get
+
+
+def window_ends(w):
+    """The end times of the windows (bogie detect gives their centres)."""
+    return w["t_centre"] + 4.0 + 0.5 / FS
+
+
+# ---- the independent model is the model --------------------------------------------------
+
+def test_the_independent_model_has_the_modes_of_the_model():
+    """docs/model.md, "Facts a correct implementation shows": bounce 5.08 Hz (zeta 0.23),
+    pitch 6.52 Hz (0.30), two wheelset-on-track modes at 46.8 Hz (0.14), two rail/contact
+    modes at 711 Hz (0.07), the largest |eigenvalue| about 4.47e3 rad/s."""
+    ev = np.linalg.eigvals(state_space()[0])
+    ev = sorted(ev[ev.imag > 0], key=abs)
+    f = [abs(e) / (2 * np.pi) for e in ev]
+    zeta = [-e.real / abs(e) for e in ev]
+    print("modes (Hz, zeta):", [(round(a, 2), round(b, 3)) for a, b in zip(f, zeta)])
+    want = [(5.08, 0.23), (6.52, 0.30), (46.8, 0.14), (46.8, 0.14), (711, 0.07), (711, 0.07)]
+    for (fh, zh), (fw, zw) in zip(zip(f, zeta), want):
+        assert fh == pytest.approx(fw, rel=2e-3) and zh == pytest.approx(zw, abs=0.005)
+    assert max(abs(e) for e in ev) == pytest.approx(4.47e3, rel=2e-3)
+
+
+def test_the_independent_discretisation_is_bogietracks_model(bogie_md, bogie_dir):
+    """With a zero-order hold, the numpy model gives BogieTrack's a_b1, a_b2 on an external
+    track (inputs held over each step), with the dampers failed unequally (0.7 and 0.3:
+    the pitch coupling's signs matter): two implementations of the same equations."""
+    ids = vrs(bogie_md)
+    x = 33.0 * np.arange(int(3 * FS)) / FS
+    fade = np.clip(x / 20, 0, 1)
+    eta = lambda x: fade * (0.004 * np.sin(2 * np.pi * x / 13.0) + 0.002 * np.sin(2 * np.pi * x / 4.1 + 1))
+    u = np.column_stack([eta(x + 2 * P["a_b"]), eta(x)])
+    s = slave(bogie_md, bogie_dir)
+    s.setupExperiment(startTime=0)
+    s.enterInitializationMode()
+    s.setBoolean([ids["track.external"]], [True])
+    s.setReal([ids["damper1_failure"], ids["damper2_failure"]], [0.7, 0.3])
+    s.exitInitializationMode()
+    fmu = np.empty_like(u)
+    for k, (e1, e2) in enumerate(u.tolist()):
+        s.setReal([ids["eta1_ext"], ids["eta2_ext"]], [e1, e2])
+        fmu[k] = s.getReal([ids["a_b1"], ids["a_b2"]])
+        s.doStep(k * H, H)
+    s.freeInstance()
+    ours = simulate(u, 0.7, 0.3, method="zoh")
+    err = np.abs(ours - fmu).max() / np.abs(fmu).max()
+    print(f"max |numpy - BogieTrack| / max |a_b| = {err:.1e} (peak {np.abs(fmu).max():.2f} m/s2)")
+    assert err < 1e-8
+    # The first-order hold the tests use is another discretisation of the same model.
+    assert np.abs(simulate(u, 0.7, 0.3) - fmu).max() / np.abs(fmu).max() > 1e-3
+
+
+def test_bogie_detect_and_the_fmu_give_the_same_windows(fmu, tmp_path):
+    """The bulk of this file goes through `bogie detect` (the detector library); the FMU
+    drives the same library: on a recording written to full precision, ramp, speed and
+    gain errors and a failure included, every window's scores and verdict are the
+    FMU's."""
+    run = Run(95, dur=30.0, d1=0.5, seed=77, accel=1.2, t_ramp=10.0, kmh_end=160, speed_error=0.03, gain=(1.0, 1.05))
+    w = detect(run, tmp_path, digits=17)
+    o, _, _ = fmu(run, every=int(0.5 * FS))
+    at = {round(t, 6): k for k, t in enumerate(o["t"])}
+    ks = [at[round(e, 6)] for e in window_ends(w)]
+    assert len(ks) > 30 and w["fault"].any()
+    for c in ("score1", "score2", "score_both", "fault", "suspect_axle"):
+        np.testing.assert_allclose(o[c][ks], w[c], rtol=1e-12, atol=1e-12, err_msg=c)
