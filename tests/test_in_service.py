@@ -348,3 +348,130 @@ def test_bogie_detect_and_the_fmu_give_the_same_windows(fmu, tmp_path):
     assert len(ks) > 30 and w["fault"].any()
     for c in ("score1", "score2", "score_both", "fault", "suspect_axle"):
         np.testing.assert_allclose(o[c][ks], w[c], rtol=1e-12, atol=1e-12, err_msg=c)
+
+
+# ---- the runs -------------------------------------------------------------------------
+
+# Speeds between the reference's 10 km/h rows.
+SPEEDS = (85, 95, 105, 115, 125, 135, 145, 155)
+NUISANCES = {
+    "plain": {},
+    "speed +5 %": {"speed_error": 0.05},
+    "speed -5 %": {"speed_error": -0.05},
+    "a1 gain +10 %": {"gain": (1.1, 1.0)},
+    "a1 gain -10 %": {"gain": (0.9, 1.0)},
+    "a2 gain +10 %": {"gain": (1.0, 1.1)},
+    "a2 gain -10 %": {"gain": (1.0, 0.9)},
+}
+TWO_AT_ONCE = ({"speed_error": 0.05, "gain": (1.0, 0.9)}, {"speed_error": -0.05, "gain": (1.1, 1.0)},
+               {"speed_error": 0.05, "gain": (0.9, 1.0)}, {"speed_error": -0.05, "gain": (1.0, 1.1)})
+# With a ramp, one of them.
+ONE_MORE = ({"speed_error": 0.05}, {"gain": (1.0, 0.9)}, {"speed_error": -0.05}, {"gain": (1.1, 1.0)})
+# Ramps (m/s2, km/h from, to; s at the start speed first): 80 <-> 160 km/h at 1.2 m/s2
+# (18.5 s), 24 km/h at 0.3 m/s2.
+RAMPS = {1.2: (80, 160), -1.2: (160, 80), 0.3: (90, 160), -0.3: (150, 80)}
+T_RAMP = 4.0
+
+
+def variety(i):
+    """Run i's track section, track shape, sensor noise and wheel lines."""
+    return {"seed": i, "shape": i % len(TRACKS), "noise": (0.1, 0.2, 0.3)[i // 3 % 3], "lines": (0.15, 0.3)[i % 2]}
+
+
+def ramp(accel, i, **kw):
+    kmh, end = RAMPS[accel]
+    return Run(kmh, dur=26.0, accel=accel, t_ramp=T_RAMP, kmh_end=end, **variety(i), **kw)
+
+
+def healthy_runs():
+    """{nuisance: [Run]}: every speed under each nuisance alone and two at once, and
+    the ramps (two up, two down each; then with a speed or gain error too)."""
+    groups, i = {}, 100
+    for name, nu in NUISANCES.items():
+        groups[name] = [Run(kmh, **variety(i := i + 1), **nu) for kmh in SPEEDS]
+    groups["speed and gain error"] = [Run(kmh, **variety(i := i + 1), **TWO_AT_ONCE[k % 4])
+                                      for k, kmh in enumerate(SPEEDS)]
+    for a in (0.3, 1.2):
+        groups[f"{a} m/s2"] = [ramp(s * a, i := i + 1) for s in (1, -1, 1, -1)]
+    groups["ramp and speed or gain error"] = [ramp(a, i := i + 1, **ONE_MORE[k]) for k, a in enumerate(RAMPS)]
+    return groups
+
+
+@pytest.fixture(scope="module")
+def bulk(tmp_path_factory):
+    """`bogie detect` over every healthy run, once."""
+    runs = [r for g in healthy_runs().values() for r in g]
+    return detect_all(runs, tmp_path_factory.mktemp("in-service"))
+
+
+# ---- healthy dampers: no alarm ------------------------------------------------------------
+
+HEALTHY = healthy_runs()
+
+
+@pytest.mark.parametrize("nuisance", list(HEALTHY))
+def test_healthy_runs_raise_no_damper_alarm(bulk, nuisance):
+    """Issue 24: healthy runs at 80-160 km/h give 0 false alarms, under each nuisance
+    alone and two at once (speeds between the reference's rows, three track shapes,
+    sensor noise 0.1-0.3 m/s2, wheel lines): no window with fault = 1."""
+    runs = HEALTHY[nuisance]
+    alarms = [(r.kmh, r.accel, r.speed_error, r.gain) for r in runs if bulk[r]["fault"].any()]
+    top = max(max(bulk[r][c].max() for c in ("score1", "score2", "score_both")) for r in runs)
+    n = sum(len(bulk[r]["fault"]) for r in runs)
+    print(f"{nuisance}: {len(runs)} runs, {n} windows, highest score {top:.1f} (threshold 6, 4 windows in a row)")
+    assert all(len(bulk[r]["fault"]) >= 11 for r in runs), "every run has its windows"
+    assert not alarms, f"damper alarm on healthy runs (km/h, m/s2, speed error, gains): {alarms}"
+
+
+def ramp_windows(run, ends):
+    """Of the windows ending at `ends`: those inside the ramp, and their speed change
+    (max - min) / mean."""
+    v = run.speed()
+    k1 = (ends * FS).round().astype(int)
+    k0 = k1 - int(8 * FS)
+    inside = (k0 >= T_RAMP * FS) & (np.abs(v[k1 - 1] - v[k0]) >= 0.99 * abs(run.accel) * 8)
+    change = np.array([(v[a:b].max() - v[a:b].min()) / v[a:b].mean() for a, b in zip(k0, k1)])
+    return inside, change
+
+
+def test_windows_during_a_1_2_m_s2_ramp_are_valid_and_quiet(bulk):
+    """Every window that lies wholly in a 1.2 m/s2 acceleration or braking (80 <-> 160
+    km/h: its speed changes by 9.6 m/s, 0.29-0.43 of its mean, under max_speed_change =
+    0.5) gives a verdict (valid: bogie detect lists it) and no alarm."""
+    for run in HEALTHY["1.2 m/s2"]:
+        w = bulk[run]
+        hops = np.arange(8.0 + 0.5, run.dur + 1e-9, 0.5)  # every window end after the first
+        inside, change = ramp_windows(run, hops)
+        assert inside.sum() == 22 and change[inside].max() < 0.5
+        ends = window_ends(w)
+        missing = [e for e in hops[inside] if not np.isclose(ends, e, atol=1e-6).any()]
+        assert not missing, f"{run.accel} m/s2: no valid window ending at {missing}"
+        assert not w["fault"].any()
+
+
+def test_a_window_whose_speed_changed_beyond_max_speed_change_is_not_valid(tmp_path):
+    """The same ramp with max_speed_change = 0.2: a window whose speed changed by more than
+    a quarter above it gives no verdict, one whose speed changed by a fifth less does
+    (the window's speed is energy-weighted, not the plain mean: the margins)."""
+    run = HEALTHY["1.2 m/s2"][0]
+    w = detect(run, tmp_path, "--set", "detector.max_speed_change=0.2")
+    ends = window_ends(w)
+    hops = np.arange(8.5, run.dur + 1e-9, 0.5)
+    _, change = ramp_windows(run, hops)
+    listed = np.array([np.isclose(ends, e, atol=1e-6).any() for e in hops])
+    assert (change > 0.25).sum() >= 20 and (change < 0.16).sum() >= 3, "the ramp has both"
+    assert not listed[change > 0.25].any(), f"valid windows with a speed change of {change[listed].max():.2f}"
+    assert listed[change < 0.16].all(), f"no verdict for a speed change of {change[~listed & (change < 0.16)]}"
+
+
+def test_the_fmu_gives_valid_verdicts_through_a_1_2_m_s2_ramp(fmu):
+    """Through CccDetector.fmu (fmpy, one step per sample): valid = true at every
+    window evaluation in the ramp's inside, fault = false throughout."""
+    run = HEALTHY["1.2 m/s2"][1]
+    o, log, _ = fmu(run, every=int(0.5 * FS))
+    inside, _ = ramp_windows(run, o["t"][o["t"] >= 8.5])
+    t = o["t"][o["t"] >= 8.5]
+    assert inside.sum() == 22
+    assert o["valid"][o["t"] >= 8.5][inside].all()
+    assert not o["fault"].any() and not o["sensor_fault"].any()
+    assert not [m for st, _, m in log if st >= 1], log
