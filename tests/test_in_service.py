@@ -397,10 +397,32 @@ def healthy_runs():
     return groups
 
 
+# Failures of 50 % or more: each axle alone, both alike, both unlike.
+CASES = ((0.5, 0.0), (0.7, 0.0), (0.9, 0.0), (0.0, 0.5), (0.0, 0.7), (0.0, 0.9),
+         (0.5, 0.5), (0.7, 0.7), (0.9, 0.9), (0.5, 0.9), (0.9, 0.5))
+
+
+def failure_runs():
+    """Every case at every speed, the nuisances in turn (plain, speed error, gain error),
+    and five cases on the 1.2 m/s2 ramps."""
+    runs, i = [], 1000
+    names = ["plain", "speed +5 %", "speed -5 %", "a1 gain +10 %", "a2 gain -10 %"]
+    for c, (d1, d2) in enumerate(CASES):
+        for k, kmh in enumerate(SPEEDS):
+            runs.append(Run(kmh, dur=16.0, d1=d1, d2=d2, **variety(i := i + 1), **NUISANCES[names[(c + k) % 5]]))
+    for d1, d2 in CASES[0:1] + CASES[3:4] + CASES[6:7] + CASES[1:2] + CASES[4:5]:
+        runs += [ramp(a, i := i + 1, d1=d1, d2=d2) for a in (1.2, -1.2)]
+    return runs
+
+
+def truth(run):
+    return 3 if run.d1 and run.d2 else 1 if run.d1 else 2 if run.d2 else 0
+
+
 @pytest.fixture(scope="module")
 def bulk(tmp_path_factory):
-    """`bogie detect` over every healthy run, once."""
-    runs = [r for g in healthy_runs().values() for r in g]
+    """`bogie detect` over every healthy and failure run, once."""
+    runs = [r for g in healthy_runs().values() for r in g] + failure_runs()
     return detect_all(runs, tmp_path_factory.mktemp("in-service"))
 
 
@@ -475,3 +497,56 @@ def test_the_fmu_gives_valid_verdicts_through_a_1_2_m_s2_ramp(fmu):
     assert o["valid"][o["t"] >= 8.5][inside].all()
     assert not o["fault"].any() and not o["sensor_fault"].any()
     assert not [m for st, _, m in log if st >= 1], log
+
+
+# ---- failures of 50 % or more: detected, named right, "both" only when both ------------
+
+FAILURES = failure_runs()
+
+
+def verdicts(bulk):
+    """[(run, want, fault at the end, suspect axle at the end, axles named in any alarm window)]."""
+    out = []
+    for r in FAILURES:
+        w = bulk[r]
+        out.append((r, truth(r), bool(w["fault"][-1]), int(w["suspect_axle"][-1]) if w["fault"][-1] else 0,
+                    set(w["suspect_axle"][w["fault"] > 0].astype(int))))
+    return out
+
+
+def describe(rows):
+    return [f"{r.kmh:g} km/h {r.d1:g}/{r.d2:g} {r.accel:+g} m/s2 speed {r.speed_error:+g} gain {r.gain} "
+            f"track {r.shape} seed {r.seed}: {got}" for r, _, _, got, _ in rows]
+
+
+@pytest.mark.parametrize("both", [False, True], ids=["one axle", "both axles"])
+def test_failures_of_50_percent_or_more_are_detected(bulk, both):
+    """Issue 24: failures of 50 % or more, under the nuisances, >= 98 % named right, so at
+    least as many detected: the alarm is on at the end of the run (16 s; 26 s on the
+    ramps; failed from the start, so from the 4th window on every window is a failed
+    one). A 50 % failure of one damper scores about 30 (threshold 6)."""
+    rows = [x for x in verdicts(bulk) if (x[1] == 3) == both]
+    missed, allowed = [x for x in rows if not x[2]], int(0.02 * len(rows))
+    print(f"detected {len(rows) - len(missed)}/{len(rows)}")
+    assert len(missed) <= allowed, f"{len(missed)} of {len(rows)} failures not detected: {describe(missed)}"
+
+
+def test_failures_of_50_percent_or_more_are_named_right(bulk):
+    """Issue 24: >= 98 % named right (the suspect axle at the end of the run: 1, 2 or 3 =
+    both), on signals that do not come from BogieTrack."""
+    v = verdicts(bulk)
+    wrong, allowed = [x for x in v if x[3] != x[1]], int(0.02 * len(v))
+    for want in (1, 2, 3):
+        rows = [x for x in v if x[1] == want]
+        print(f"axle {want}: named right {sum(x[3] == want for x in rows)}/{len(rows)}")
+    assert len(wrong) <= allowed, f"{len(wrong)} of {len(v)} named wrong: {describe(wrong)}"
+
+
+def test_a_single_failure_is_rarely_named_both(bulk):
+    """Issue 24: a single failure is named "both" in <= 1 % of runs (at the end of the
+    run; how many runs named both in any alarm window is printed too)."""
+    single = [x for x in verdicts(bulk) if x[1] != 3]
+    both, allowed = [x for x in single if x[3] == 3], int(0.01 * len(single))
+    anywhere = [x for x in single if 3 in x[4]]
+    print(f"single failures named both: {len(both)}/{len(single)} at the end, {len(anywhere)}/{len(single)} in some alarm window")
+    assert len(both) <= allowed, f"{len(both)} of {len(single)} single failures named both: {describe(both)}"
