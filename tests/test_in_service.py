@@ -550,3 +550,112 @@ def test_a_single_failure_is_rarely_named_both(bulk):
     anywhere = [x for x in single if 3 in x[4]]
     print(f"single failures named both: {len(both)}/{len(single)} at the end, {len(anywhere)}/{len(single)} in some alarm window")
     assert len(both) <= allowed, f"{len(both)} of {len(single)} single failures named both: {describe(both)}"
+
+
+# ---- sensor faults: named as such, on the right channel, no damper alarm -------------------
+
+FAULT_START = 12.0
+KINDS = ("dead", "stuck", "clip", "spikes", "burst", "gain_down", "gain_up")
+# What the warning names (docs/detector.md; health.rs): spikes and bursts are one bullet
+# of the issue, either word names a burst.
+KIND_WORDS = {"dead": ("dead or disconnected",), "stuck": ("stuck",), "clip": ("clipping",),
+              "spikes": ("spikes",), "burst": ("a burst of noise", "spikes"),
+              "gain_down": ("a sudden gain change",), "gain_up": ("a sudden gain change",), "nan": ("non-finite",)}
+
+
+def sensor_runs(kind):
+    """The fault from 12 s to the end (20 s) on either channel, at two speeds each."""
+    i = 3000 + 10 * (KINDS + ("nan",)).index(kind)
+    return [Run(SPEEDS[(i + k) % 8], dur=20.0, **variety(i + k), faults=((kind, k % 2, FAULT_START, 20.0),))
+            for k in range(4)]
+
+
+def warnings_of(log):
+    return [m for st, _, m in log if st == 1]
+
+
+def named(o, ch):
+    """When sensor_fault first named channel ch (0 | 1) after the fault's start, s after it."""
+    hit = (o["sensor_fault"] == ch + 1) & (o["t"] > FAULT_START)
+    return o["t"][np.argmax(hit)] - FAULT_START if hit.any() else np.inf
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_sensor_fault_names_its_channel_within_3_s(fmu, kind):
+    """Issue 24: sensor_fault names the right channel (1 a1, 2 a2) within 3 s of the
+    fault's start, in >= 98 % of the runs (here: each), and never the other one."""
+    delays, other = [], []
+    for run in sensor_runs(kind):
+        o, _, _ = fmu(run)
+        ch = run.faults[0][1]
+        delays.append(round(float(named(o, ch)), 3))
+        if set(o["sensor_fault"][o["t"] <= FAULT_START].astype(int)) - {0} or set(o["sensor_fault"].astype(int)) - {0, ch + 1}:
+            other.append((run.kmh, f"a{ch + 1}", sorted(set(o["sensor_fault"].astype(int).tolist()))))
+    print(f"{kind}: named after {delays} s")
+    late = [d for d in delays if d > 3.0]
+    assert not late and not other, f"{kind}: named after {delays} s; other channels named (km/h, faulty, values): {other}"
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_sensor_fault_raises_no_damper_alarm(fmu, kind):
+    """Issue 24: while a channel is faulty there is no damper alarm (fault = false at
+    every read, 1/32 s apart, from before the fault to 8 s into it)."""
+    alarms = []
+    for run in sensor_runs(kind):
+        o, _, _ = fmu(run)
+        if o["fault"].any():
+            alarms.append((run.kmh, f"a{run.faults[0][1] + 1}", float(o["t"][np.argmax(o["fault"] > 0)])))
+    assert not alarms, f"{kind}: damper alarm (km/h, faulty channel, from t s): {alarms}"
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_sensor_fault_is_warned_once_naming_the_channel_and_the_kind(fmu, kind):
+    """Issue 24: one warning through the logger (fmpy's, here) per episode, naming the
+    channel and the kind; a fault that lasts is one episode."""
+    bad = []
+    for run in sensor_runs(kind):
+        _, log, _ = fmu(run)
+        ch = run.faults[0][1]
+        w = warnings_of(log)
+        ok = (len(w) == 1 and f"accelerometer a{ch + 1} is faulty" in w[0]
+              and any(k in w[0] for k in KIND_WORDS[kind]))
+        if not ok:
+            bad.append((run.kmh, f"a{ch + 1}", w))
+    assert not bad, f"{kind}: expected one warning naming the channel and {KIND_WORDS[kind]}: {bad}"
+
+
+def test_the_detector_recovers_by_itself_after_a_sensor_fault(fmu):
+    """A channel that is good again (fault 12-15 s) counts as good after 4 clean hops
+    (2 s; an event says so), and verdicts resume once the window (8 s) no longer holds
+    the faulty data: sensor_fault = 0 by 15 + 2.5 s, valid again by 15 + 2.5 + 8 + 1 s
+    (the filters' and the lags' delay), no damper alarm. A second episode is warned
+    again."""
+    for i, kind in enumerate(("dead", "stuck", "clip", "spikes")):
+        faults = ((kind, i % 2, FAULT_START, 15.0), (kind, i % 2, 30.0, 32.0))
+        run = Run(SPEEDS[2 * i], dur=34.0, **variety(3900 + i), faults=faults)
+        o, log, _ = fmu(run)
+        t, ch = o["t"], i % 2
+        cleared = t[(t > 15.0) & (o["sensor_fault"] == 0)]
+        valid = t[(t > 15.0) & (o["valid"] > 0)]
+        assert len(cleared) and cleared[0] <= 17.5, f"{kind}: sensor_fault = 0 again at {cleared[:1]} s"
+        assert (o["sensor_fault"][(t >= cleared[0]) & (t < 30.0)] == 0).all()
+        assert len(valid) and valid[0] <= 26.5, f"{kind}: valid again at {valid[:1]} s"
+        assert not o["fault"].any(), f"{kind}: damper alarm"
+        w = warnings_of(log)
+        assert len(w) == 2 and all(f"accelerometer a{ch + 1} is faulty" in x for x in w), (kind, w)
+        good = [m for st, _, m in log if st == 0 and f"accelerometer a{ch + 1} is good again" in m]
+        assert len(good) >= 1, (kind, log)
+
+
+def test_non_finite_samples_are_refused_by_the_fmu_and_named_a_sensor_fault(fmu):
+    """NaN in 1 % of a channel's samples. fmi2SetReal refuses each one with a message
+    naming the input (documented: the value is not applied); the issue asks that
+    sensor_fault names the channel within 3 s, with no damper alarm."""
+    for run in sensor_runs("nan")[:2]:
+        o, log, refused = fmu(run)
+        ch = run.faults[0][1]
+        errors = [m for st, _, m in log if st >= 3]
+        assert refused > 0 and len(errors) == refused
+        assert all(f'"a{ch + 1}" = NaN is not a finite number' in m for m in errors)
+        assert not o["fault"].any()
+        assert named(o, ch) <= 3.0, f"a{ch + 1}: {refused} NaN samples refused, sensor_fault never named it"
