@@ -659,3 +659,43 @@ def test_non_finite_samples_are_refused_by_the_fmu_and_named_a_sensor_fault(fmu)
         assert all(f'"a{ch + 1}" = NaN is not a finite number' in m for m in errors)
         assert not o["fault"].any()
         assert named(o, ch) <= 3.0, f"a{ch + 1}: {refused} NaN samples refused, sensor_fault never named it"
+
+
+# ---- the speed input's error: learned, and said when beyond the tolerance ----------------
+
+SPEED_ERRORS = {0.05: 105, -0.05: 125, 0.08: 105, -0.08: 135}
+
+
+def speed_run(err):
+    return Run(SPEED_ERRORS[err], dur=190.0, **variety(5000 + int(err * 100)), speed_error=err)
+
+
+@pytest.mark.parametrize("err", [0.05, -0.05])
+def test_the_speed_error_is_learned_and_raises_no_alarm(fmu, err):
+    """A speed input 5 % off: no damper alarm, and speed_error (V/V_true - 1) approaches
+    the error: from 16 independent windows on (8 s + 16 x 8 s), within 0.01 (a hundredth
+    of the wheelbase lag: one sample of the 2.5 cm distance grid) at every read; a
+    warning at most once (5 % is the tolerance itself)."""
+    o, log, _ = fmu(speed_run(err), every=int(0.5 * FS))
+    late = o["t"] >= 8 + 16 * 8
+    est = o["speed_error"][late]
+    print(f"speed error {err:+.2f}: speed_error {est.min():+.4f} .. {est.max():+.4f} after 136 s")
+    assert np.abs(est - err).max() <= 0.01
+    alarms = o["t"][o["fault"] > 0]
+    assert not len(alarms), f"damper alarm at {alarms} s (suspect {o['suspect_axle'][o['fault'] > 0]}), speed_error then {o['speed_error'][o['fault'] > 0]}"
+    assert not o["sensor_fault"].any()
+    assert len(warnings_of(log)) <= 1
+
+
+@pytest.mark.parametrize("err", [0.08, -0.08])
+def test_a_speed_error_beyond_the_tolerance_is_warned_once(fmu, err):
+    """A speed input 8 % off (beyond speed_tolerance = 5 %): one warning that the speed
+    signal reads about 8 % off (its sign and size within 1 %), within 190 s of healthy
+    running."""
+    o, log, _ = fmu(speed_run(err), every=int(0.5 * FS))
+    said = [m for m in warnings_of(log) if "speed input V reads" in m]
+    print(f"speed error {err:+.2f}: speed_error {o['speed_error'][-1]:+.4f} at the end, "
+          f"damper alarm at {int(o['fault'].sum())} of {len(o['t'])} reads; warnings {said}")
+    assert len(said) == 1, f"{len(said)} warnings about the speed input: {warnings_of(log)}"
+    pct = float(re.search(r"reads ([+-][0-9.]+) %", said[0]).group(1))
+    assert abs(pct - 100 * err) <= 1.0, said
