@@ -1,7 +1,8 @@
 """CccDetector.fmu through fmpy: the model-description contract, the CCC against an
 independent numpy computation of its definition (docs/detector.md, "The CCC at the
 wheelbase lag"; filter off: 1e-6; filter on: against scipy's Butterworth, 0.01), bad
-input, sampling and step-size changes, FMU state round trips."""
+input, sampling and step-size changes, FMU state round trips (states of CccDetector 2.x
+refused), the in-service variables of 3.0.0 and their bad values."""
 
 import zlib
 from pathlib import Path
@@ -181,6 +182,11 @@ def test_negative_speed_is_refused_and_zero_speed_is_invalid(det_md, det_dir):
     ({"window": 0.2}, "window"),
     ({"v_min": 1.0, "window": 3.0}, "window"),
     ({"sum_rate": 5.0}, "sum_rate"),
+    # The in-service parameters (CccDetector 3.0.0).
+    ({"v_max": 15.0}, "initialisation failed: v_max = 15 m/s must be positive and above v_min = 15 m/s"),
+    ({"v_max": 10.0}, "initialisation failed: v_max = 10 m/s must be positive and above v_min = 15 m/s"),
+    ({"v_min": 25.0, "v_max": 20.0}, "initialisation failed: v_max = 20 m/s must be positive and above v_min = 25 m/s"),
+    ({"max_speed_change": 0.0}, "initialisation failed: max_speed_change = 0 must be positive"),
 ])
 def test_bad_parameters_fail_initialisation_with_a_message(det_md, det_dir, start, words):
     rec = Recorder()
@@ -364,3 +370,67 @@ def test_todays_state_is_layout_2_and_other_layouts_are_refused_by_name(det_md, 
     assert bytes(other.serializeFMUstate(other.getFMUstate())) == new
     for s in (run, other):
         s.freeInstance()
+
+
+# ---- the in-service interface (CccDetector 3.0.0) ------------------------------------------
+
+@pytest.mark.parametrize("name, causality, variability, type_, start, lo, hi, unit", [
+    ("v_max", "parameter", "fixed", "Real", 70.0, 0.0, 150.0, "m/s"),
+    ("max_speed_change", "parameter", "fixed", "Real", 0.5, 0.0, None, "1"),
+    ("speed_tolerance", "parameter", "fixed", "Real", 0.05, 0.0, 0.2, "1"),
+    ("gain_tolerance", "parameter", "fixed", "Real", 0.1, 0.0, 0.5, "1"),
+    ("sensor_fault", "output", "discrete", "Integer", None, None, None, None),
+    ("speed_error", "output", "discrete", "Real", None, None, None, "1"),
+])
+def test_the_in_service_variables_are_declared(det_md, name, causality, variability, type_, start, lo, hi, unit):
+    """v_max, max_speed_change, speed_tolerance, gain_tolerance (parameters: fixed, the
+    defaults of the in-service detector: v_max 252 km/h above the reference's 205 km/h,
+    a window's speed may change by half its mean, 5 % speed error, 10 % gain mismatch)
+    and the outputs sensor_fault, speed_error, as the model description declares them;
+    the outputs are in ModelStructure's Outputs and InitialUnknowns."""
+    v = {x.name: x for x in det_md.modelVariables}[name]
+    assert (v.causality, v.variability, v.type) == (causality, variability, type_)
+    assert (None if v.start is None else float(v.start)) == start
+    assert (None if v.min is None else float(v.min), None if v.max is None else float(v.max)) == (lo, hi)
+    assert v.unit == unit
+    if causality == "output":
+        assert v in [u.variable for u in det_md.outputs] and v in [u.variable for u in det_md.initialUnknowns]
+    assert det_md.version == "3.0.0" and det_md.guid != GUID_2
+
+
+def test_the_in_service_outputs_start_at_zero(det_md, det_dir):
+    """After initialisation and before any window: no sensor fault, no speed error known."""
+    s = initialize(slave(det_md, det_dir))
+    ids = vrs(det_md)
+    assert s.getInteger([ids["sensor_fault"]]) == [0] and s.getReal([ids["speed_error"]]) == [0.0]
+    s.doStep(0.0, H)
+    assert s.getInteger([ids["sensor_fault"]]) == [0] and s.getReal([ids["speed_error"]]) == [0.0]
+    s.freeInstance()
+
+
+@pytest.mark.parametrize("name, bad, words", [
+    ("speed_tolerance", -0.01, "is below its minimum 0"),
+    ("speed_tolerance", 0.25, "is above its maximum 0.2"),
+    ("gain_tolerance", -0.1, "is below its minimum 0"),
+    ("gain_tolerance", 0.6, "is above its maximum 0.5"),
+    ("max_speed_change", -0.1, "is below its minimum 0"),
+    ("v_max", 151.0, "is above its maximum 150"),
+    ("v_max", float("nan"), "is not a finite number"),
+])
+def test_out_of_range_in_service_parameters_are_refused_when_set(det_md, det_dir, name, bad, words):
+    """A negative tolerance, a speed_tolerance above 0.2 (and the like, outside the
+    declared range) is refused by fmi2SetReal with a message naming the parameter and
+    its limit, and not applied: the instance initialises with the value it had."""
+    rec = Recorder()
+    s = slave(det_md, det_dir, recorder=rec)
+    ids = vrs(det_md)
+    s.setupExperiment(startTime=0)
+    s.enterInitializationMode()
+    before = s.getReal([ids[name]])
+    with pytest.raises(Exception):
+        s.setReal([ids[name]], [bad])
+    said = rec.text()
+    assert f'fmi2SetReal: "{name}" = ' in said and words in said and "value not applied" in said, said
+    assert s.getReal([ids[name]]) == before
+    s.exitInitializationMode()
+    s.freeInstance()
