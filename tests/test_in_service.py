@@ -212,6 +212,8 @@ def write_csv(path, a1, a2, v, digits=9):
 def detect(run, where, *args, digits=9):
     """`bogie detect` over the run's recording (`args`: more of its options): its valid
     windows as {column: array}."""
+    if not BOGIE.exists():
+        pytest.fail(f"{BOGIE} missing: run `cargo build --release -p bogie`")
     a1, a2, v, _ = make(run)
     name = f"r{abs(hash((run, args))):x}"
     csv = where / f"{name}.csv"
@@ -227,8 +229,6 @@ def detect(run, where, *args, digits=9):
 
 
 def detect_all(runs, where):
-    if not BOGIE.exists():
-        pytest.fail(f"{BOGIE} missing: run `cargo build --release -p bogie`")
     with ThreadPoolExecutor(2) as pool:
         return dict(zip(runs, pool.map(lambda r: detect(r, where), runs)))
 
