@@ -731,10 +731,13 @@ impl Detector {
     }
 
     /// The speed input's error learned so far: ε̂ (V = (1 + ε̂)·the true speed), the
-    /// independent windows behind it, and whether the verdict relies on it.
+    /// independent windows behind it, and whether it is beyond the tolerance on enough
+    /// of them to say so ([`crate::speed_scale::REPORTED`]).
     pub fn speed_error(&self) -> (f64, f64, bool) {
         let per = self.every as f64 / self.n_win as f64;
-        (self.scale.estimate(), self.scale.independent(per), self.scale_estimate().is_some())
+        let (e, n) = (self.scale.estimate(), self.scale.independent(per));
+        let t = self.cfg.speed_tolerance;
+        (e, n, t > 0.0 && n >= crate::speed_scale::REPORTED && e.abs() > t)
     }
 
     /// The gain offset learned so far: γ̂ (ln of the factor on rms2/rms1), the

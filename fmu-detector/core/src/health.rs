@@ -65,8 +65,11 @@ pub const STUCK_UPDATES: u32 = 8;
 pub const CLIP_PLATEAUS: u32 = 3;
 /// A second difference this many times the RMS of the rest of its block is a spike.
 pub const SPIKE_RATIO: f64 = 12.0;
-/// A block's second-difference energy this many times the channel's level is a burst.
-pub const BURST_RATIO: f64 = 25.0;
+/// A block in which more than [`BURST_SHARE`] of the samples have a second difference
+/// this many times the channel's level (in energy) holds a burst (a few such samples are
+/// spikes).
+pub const BURST_RATIO: f64 = 100.0;
+pub const BURST_SHARE: f64 = 0.1;
 /// Band-passed energy ratio (in RMS) below which a channel is dead: beyond every
 /// damper failure.
 pub const DEAD_RATIO: f64 = 10.0;
@@ -98,9 +101,11 @@ pub struct Block {
     pub plateaus_min: u32,
     pub run_max: u32,
     pub run_min: u32,
-    /// Σd², largest d² of the second difference.
+    /// Σd², largest d² of the second difference, and the samples whose d² is beyond
+    /// BURST_RATIO times the channel's level.
     pub d2_sum: f64,
     pub d2_max: f64,
+    pub loud: u32,
 }
 
 /// One channel's state.
@@ -190,6 +195,7 @@ impl Channel {
             let d2 = d * d;
             b.d2_sum += d2;
             b.d2_max = b.d2_max.max(d2);
+            b.loud += (self.levels >= 4 && d2 > BURST_RATIO * self.d2_level) as u32;
         }
         self.prev = [x, self.prev[0]];
         self.have = (self.have + 1).min(2);
@@ -302,19 +308,13 @@ impl Health {
             if plateaus >= CLIP_PLATEAUS && c.clipped_before {
                 s |= Kind::Clipping.bit();
             }
-            // Bursts of the previous block: this channel's d² energy far above its level,
-            // the other's not around it (a track event reaches the rear axle τ later,
-            // perhaps in the next block).
-            let over = |b: &Block, c: &Channel| {
-                if c.levels > 0 && c.d2_level > 0.0 {
-                    b.d2_sum / (b.n.max(1) as f64) / c.d2_level
-                } else {
-                    0.0
-                }
-            };
+            // Bursts of the previous block: many samples far above the channel's level,
+            // the other channel quiet around it (a track event reaches the rear axle τ
+            // later, perhaps in the next block).
+            let share = |b: &Block| if b.n > 0 { b.loud as f64 / b.n as f64 } else { 0.0 };
             let o = &self.ch[1 - i];
-            let other_burst = over(&o.last, o).max(over(&o.block, o));
-            if settled && over(&c.last, c) > BURST_RATIO && other_burst < 0.25 * BURST_RATIO {
+            let other_burst = share(&o.last).max(share(&o.block));
+            if settled && share(&c.last) > BURST_SHARE && other_burst < 0.25 * BURST_SHARE {
                 s |= Kind::Burst.bit();
             }
             // Spikes of the previous block: the other channel quiet around it.
@@ -411,15 +411,19 @@ impl Health {
                     ended |= 1 << i;
                 }
             }
-            // The channel's levels learn from its healthy blocks only.
-            if c.kinds == 0 && c.block.nonfinite == 0 && settled {
-                let per = c.block.d2_sum / (c.block.n.max(1) as f64);
+            // The channel's levels learn from its healthy blocks only, each once it has
+            // been judged: the second-difference level from the previous block (spikes
+            // and bursts are judged a block late), the energy level from this one.
+            if c.kinds == 0 && c.last.nonfinite == 0 && c.last.n > 0 && settled {
+                let per = c.last.d2_sum / (c.last.n.max(1) as f64);
                 if c.levels == 0 {
                     c.d2_level = per;
                 } else {
                     c.d2_level += LEVEL_WEIGHT * (per - c.d2_level);
                 }
                 c.levels = c.levels.saturating_add(1);
+            }
+            if c.kinds == 0 && c.block.nonfinite == 0 && settled {
                 if energy.is_some() {
                     if c.energy_levels == 0 {
                         c.ln_energy = c.ln_energy_now;
@@ -462,14 +466,18 @@ impl Block {
     fn numbers(&self) -> [f64; 4] {
         [self.max, self.min, self.d2_sum, self.d2_max]
     }
-    fn counters(&self) -> [u64; 8] {
-        [self.n, self.nonfinite, self.longest_equal, self.plateaus_max, self.plateaus_min, self.run_max, self.run_min]
-            .map(u64::from)
-            .into_iter()
-            .chain([self.stuck as u64])
-            .collect::<Vec<u64>>()
-            .try_into()
-            .unwrap_or([0; 8])
+    fn counters(&self) -> [u64; 9] {
+        [
+            self.n as u64,
+            self.nonfinite as u64,
+            self.longest_equal as u64,
+            self.plateaus_max as u64,
+            self.plateaus_min as u64,
+            self.run_max as u64,
+            self.run_min as u64,
+            self.stuck as u64,
+            self.loud as u64,
+        ]
     }
     fn from(f: &[f64], u: &[u64]) -> Block {
         let c = |i: usize| u[i].min(u32::MAX as u64) as u32;
@@ -486,6 +494,7 @@ impl Block {
             run_max: c(5),
             run_min: c(6),
             stuck: u[7] != 0,
+            loud: c(8),
         }
     }
 }
@@ -495,7 +504,7 @@ pub const HISTORY: usize = 8;
 
 /// Numbers and counters per channel in [`Health::save`].
 const CH_F: usize = 14 + HISTORY;
-const CH_U: usize = 27;
+const CH_U: usize = 29;
 
 impl Health {
     /// Everything, for FMU-state serialisation: numbers, then counters.
@@ -543,14 +552,14 @@ impl Health {
         for (i, c) in ch.iter_mut().enumerate() {
             let (f, u) = (&f[i * CH_F..(i + 1) * CH_F], &u[i * CH_U..(i + 1) * CH_U]);
             let small = |x: u64| x.min(u32::MAX as u64) as u32;
-            if u[19] > 1
-                || u[22] > 0x7f
-                || u[23] > 0x7f
+            if u[21] > 1
+                || u[24] > 0x7f
+                || u[25] > 0x7f
                 || u[0] > 2
                 || u[10] > 1
-                || u[18] > 1
-                || u[25] >= HISTORY as u64
-                || u[26] > HISTORY as u64
+                || u[19] > 1
+                || u[27] >= HISTORY as u64
+                || u[28] > HISTORY as u64
             {
                 return Err("sensor health: a flag is out of range".into());
             }
@@ -559,21 +568,21 @@ impl Health {
                 have: small(u[0]),
                 equal: small(u[1]),
                 equal_time: small(u[2]),
-                block: Block::from(&f[2..6], &u[3..11]),
-                last: Block::from(&f[6..10], &u[11..19]),
-                clipped_before: u[19] != 0,
-                levels: small(u[20]),
-                energy_levels: small(u[21]),
-                signs: u[22] as u8,
-                kinds: u[23] as u8,
-                clean: small(u[24]),
+                block: Block::from(&f[2..6], &u[3..12]),
+                last: Block::from(&f[6..10], &u[12..21]),
+                clipped_before: u[21] != 0,
+                levels: small(u[22]),
+                energy_levels: small(u[23]),
+                signs: u[24] as u8,
+                kinds: u[25] as u8,
+                clean: small(u[26]),
                 d2_level: f[10],
                 ln_energy: f[11],
                 ln_energy_now: f[12],
                 ln_energy_prev: f[13],
                 history: f[14..14 + HISTORY].try_into().map_err(|_| "sensor health: history")?,
-                at: u[25] as u32,
-                filled: u[26] as u32,
+                at: u[27] as u32,
+                filled: u[28] as u32,
             };
         }
         self.ch = ch;

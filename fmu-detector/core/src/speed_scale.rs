@@ -16,11 +16,14 @@
 
 /// Independent windows (recorded time / window length) the estimate needs before the
 /// verdict relies on it.
-pub const CONVERGED: f64 = 16.0;
+pub const CONVERGED: f64 = 12.0;
+
+/// Independent windows behind an estimate beyond the tolerance before it is reported.
+pub const REPORTED: f64 = 8.0;
 
 /// A window's healthy fit joins the estimate when its squared whitened distance at
-/// its best ε is below this (χ² of 7 degrees of freedom, 99 %).
-pub const ACCEPT_D2: f64 = 18.48;
+/// its best ε is below this (χ² of 7 degrees of freedom, 99.9 %).
+pub const ACCEPT_D2: f64 = 24.32;
 
 /// Steps of the speed-scale grid per `speed_tolerance`.
 pub const STEPS: usize = 4;
@@ -84,12 +87,12 @@ pub struct Scales {
     pub scored: [bool; MAX_SCALES],
 }
 
-/// At most: the estimation grid (±2 tolerance, 2·2·STEPS + 1) and three around ε̂.
-pub const MAX_SCALES: usize = 4 * STEPS + 1 + 3;
+/// At most: the estimation grid (±2 tolerance, 2·2·STEPS + 1) and five around ε̂.
+pub const MAX_SCALES: usize = 4 * STEPS + 1 + 5;
 
 impl Scales {
     /// The scales for tolerance `tol` and the estimate `est` (`Some((ε̂, δ))` once
-    /// converged: the verdict reads ε̂ − δ, ε̂, ε̂ + δ).
+    /// converged: the verdict reads ε̂ − δ, ε̂ − δ/2, ε̂, ε̂ + δ/2, ε̂ + δ).
     pub fn new(tol: f64, est: Option<(f64, f64)>) -> Self {
         let mut s = Scales { n: 0, eps: [0.0; MAX_SCALES], scored: [false; MAX_SCALES] };
         let mut push = |e: f64, scored: bool| {
@@ -109,7 +112,7 @@ impl Scales {
             push(i as f64 * step, est.is_none() && i.unsigned_abs() as usize <= STEPS + 1);
         }
         if let Some((e, d)) = est {
-            for x in [e - d, e, e + d] {
+            for x in [e - d, e - 0.5 * d, e, e + 0.5 * d, e + d] {
                 push(x, true);
             }
         }
@@ -146,8 +149,8 @@ mod tests {
         assert!(v.iter().filter(|x| x.1).all(|x| x.0.abs() <= 0.0625 + 1e-12));
         let s = Scales::new(0.05, Some((0.08, 0.01)));
         let scored: Vec<f64> = s.iter().filter(|x| x.1).map(|x| x.0).collect();
-        assert_eq!(scored.len(), 3);
-        assert!((scored[1] - 0.08).abs() < 1e-12);
+        assert_eq!(scored.len(), 5);
+        assert!((scored[2] - 0.08).abs() < 1e-12);
         assert_eq!(Scales::new(0.0, None).n, 1);
     }
 
@@ -162,6 +165,7 @@ mod tests {
         let se = e.standard_error(1.0 / 16.0);
         assert!((se - 0.004 * (64.0f64 / 63.0).sqrt() / 2.0).abs() < 1e-6, "{se}");
         assert!(!e.converged(1.0 / 16.0) && e.converged(0.25));
+        assert!(e.independent(1.0 / 16.0) < REPORTED);
         assert!((refine(0.0, 0.01, 2.0, 1.0, 2.0)).abs() < 1e-15);
         assert!((refine(0.0, 0.01, 3.0, 1.0, 1.0) - 0.005).abs() < 1e-12);
     }

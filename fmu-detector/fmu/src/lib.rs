@@ -251,10 +251,10 @@ impl CccDetector {
                 ));
             }
         }
-        let (eps, windows, relied) = d.speed_error();
-        if relied && eps.abs() > self.cfg.speed_tolerance && !self.speed_warned {
+        let (eps, windows, beyond) = d.speed_error();
+        if beyond && !self.speed_warned {
             log.warning(&format!(
-                "t = {t} s: the lag of the correlation peak says the speed input V reads {:+.1} % off the true speed (over {windows:.0} independent windows), more than speed_tolerance = {} %: check the speed signal (an odometer on worn wheels, a calibration); the windows are read at the learned speed scale from now on",
+                "t = {t} s: the lag of the correlation peak says the speed input V reads {:+.1} % off the true speed (over {windows:.0} independent windows), more than speed_tolerance = {} %: check the speed signal (an odometer on worn wheels, a calibration); the windows are read at the learned speed scale once it rests on enough of them",
                 eps * 100.0,
                 self.cfg.speed_tolerance * 100.0
             ));
@@ -411,10 +411,7 @@ impl Model for CccDetector {
         let fault_changed = evaluated && d.out.verdict.fault != was_fault;
         let learning_ended = evaluated && d.learning().is_some_and(|l| l.result.is_some());
         let sensor = evaluated && d.sensor_events_pending();
-        let speed = evaluated && !self.speed_warned && {
-            let (e, _, relied) = d.speed_error();
-            relied && e.abs() > self.cfg.speed_tolerance
-        };
+        let speed = evaluated && !self.speed_warned && d.speed_error().2;
         if fault_changed || learning_ended || sensor || speed || (d.out.outside && !self.outside_warned) {
             self.report(store, t, fault_changed, log);
         }
