@@ -250,7 +250,7 @@ pub(crate) fn study_table(n: usize) -> Result<String> {
     let (header, cells) = monitoring::study::grid_table(&monitoring::study::Plan::default_grid());
     let k = (cells.len() / n).max(1);
     let mut csv = header.join(",") + "\n";
-    for (_, _, c) in cells.iter().step_by(k).take(n) {
+    for (_, _, _, c) in cells.iter().step_by(k).take(n) {
         csv += &(c.join(",") + "\n");
     }
     Ok(csv)

@@ -21,6 +21,7 @@
 mod bench;
 mod calibrate;
 mod detect;
+mod nuisance_args;
 mod pack;
 mod paper;
 mod record;

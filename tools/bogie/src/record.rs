@@ -1,8 +1,11 @@
-//! `bogie record`: a synthetic measurement. BogieTrack of the setup (`--set`, `--ssv`)
-//! at a constant speed, with the nuisance of measured signals (sensor noise, wheel
-//! out-of-roundness lines; `--clean` for none), written as the CSV that `bogie detect`
-//! and `bogie calibrate --healthy` read: `time, a1, a2, V` (s, m/s², m/s²; m/s).
+//! `bogie record`: a synthetic measurement. BogieTrack of the setup (`--set`, `--ssv`),
+//! with the nuisance of measured signals (sensor noise, wheel out-of-roundness lines;
+//! `--clean` for none) and those of a record in service (speed profile, speed error,
+//! gains, joints, sensor faults: [`NuisanceArgs`]), written as the CSV that `bogie
+//! detect` and `bogie calibrate --healthy` read: `time, a1, a2, V` (s, m/s², m/s²;
+//! m/s) as the detector would see them (V the speed it is told).
 
+use crate::nuisance_args::NuisanceArgs;
 use crate::setup_args::SetupArgs;
 use anyhow::{bail, Result};
 use monitoring::in_process::simulate;
@@ -13,7 +16,7 @@ use std::path::PathBuf;
 pub struct RecordArgs {
     #[command(flatten)]
     pub vehicle: SetupArgs,
-    /// Speed, km/h.
+    /// Speed, km/h (at the start, with --accel).
     #[arg(long)]
     pub speed: f64,
     /// Failure degrees of the axle-1 and axle-2 dampers (0 .. 1).
@@ -36,6 +39,8 @@ pub struct RecordArgs {
     /// No sensor noise and no wheel lines.
     #[arg(long)]
     pub clean: bool,
+    #[command(flatten)]
+    pub nuisance: NuisanceArgs,
     /// The CSV to write.
     #[arg(long)]
     pub out: PathBuf,
@@ -51,10 +56,7 @@ pub fn run(a: &RecordArgs) -> Result<()> {
         }
     }
     let setup = a.vehicle.setup()?;
-    // Every field is an option of this verb today; a field added to RunSpec later (a
-    // new nuisance axis) runs at its default here until `bogie record` gets an option.
-    #[allow(clippy::needless_update)]
-    let spec = RunSpec {
+    let base = RunSpec {
         speed_kmh: a.speed,
         d1: a.d1,
         d2: a.d2,
@@ -65,18 +67,20 @@ pub fn run(a: &RecordArgs) -> Result<()> {
         nuisance: !a.clean,
         ..RunSpec::default()
     };
-    let (a1, a2) = simulate(&setup, &spec)?;
-    monitoring::recording::write(&a.out, &a1, &a2, a.fs, a.speed / 3.6)?;
+    let spec = a.nuisance.record(&base)?;
+    let s = simulate(&setup, &spec)?;
+    monitoring::recording::write(&a.out, &s.a1, &s.a2, &s.v, a.fs)?;
     println!(
-        "wrote {} ({} samples at {} Hz, {} km/h, seed {}, d = {}/{}{})",
+        "wrote {} ({} samples at {} Hz, {} km/h, seed {}, d = {}/{}{}{})",
         a.out.display(),
-        a1.len(),
+        s.a1.len(),
         a.fs,
         a.speed,
         a.seed,
         a.d1,
         a.d2,
-        if a.clean { ", clean" } else { ", with sensor noise and wheel lines" }
+        if a.clean { ", clean" } else { ", with sensor noise and wheel lines" },
+        if spec.in_service() { format!("; in service: {}", spec.nuisance_label()) } else { String::new() }
     );
     Ok(())
 }

@@ -9,6 +9,12 @@
 //! the named axle (1, 2, 3 = both), false alarms, for our verdict and for the bare
 //! method (CCC at τ below a fixed limit), and, with a failure onset (`--onset`), the
 //! time from the onset to the alarm.
+//!
+//! In service (`--accel`, `--speed-error`, `--gain`, `--joints`, `--noise`,
+//! `--sensor-fault`: each list an axis, every combination a record of the grid) it
+//! prints the tables for each record and a summary over them: damper alarms on healthy
+//! runs, failures of 50 % or more named right, single failures named "both", sensor
+//! faults named right within 3 s, sensors named faulty without a fault.
 
 use anyhow::{bail, Context, Result};
 use detector_core::verdict::{FEATURE_NAMES, N_FEATURES};
@@ -23,7 +29,7 @@ use sweep_engine::pool::threads;
 pub struct StudyArgs {
     /// A quick study of a reduced grid, in seconds: speeds 100,140 km/h, failures
     /// 0.5,0.9, both 0.7/0.7, 2 seeds (24 runs instead of 675).
-    #[arg(long, conflicts_with_all = ["speeds", "failures", "both", "seeds"])]
+    #[arg(long, conflicts_with_all = ["speeds", "failures", "both", "seeds", "healthy_only"])]
     pub quick: bool,
     /// Speeds in km/h (comma separated).
     #[arg(long, value_delimiter = ',', default_value = grid::SPEEDS)]
@@ -34,6 +40,9 @@ pub struct StudyArgs {
     /// Both dampers failing: pairs D1/D2 (comma separated).
     #[arg(long, value_delimiter = ',', default_value = grid::BOTH)]
     pub both: Vec<String>,
+    /// Healthy runs only (no failure conditions): false alarms, sensor faults.
+    #[arg(long, conflicts_with_all = ["failures", "both"])]
+    pub healthy_only: bool,
     /// Number of track seeds.
     #[arg(long, default_value_t = grid::SEEDS)]
     pub seeds: u32,
@@ -59,6 +68,8 @@ pub struct StudyArgs {
     pub no_filter: bool,
     #[command(flatten)]
     pub vehicle: crate::setup_args::SetupArgs,
+    #[command(flatten)]
+    pub nuisance: crate::nuisance_args::NuisanceArgs,
     /// The detector's reference file (default: the shipped one; "none": no verdict).
     #[arg(long)]
     pub reference: Option<String>,
@@ -76,9 +87,13 @@ pub struct StudyArgs {
     /// Also print per-window feature statistics (mean ± sd) per speed and condition.
     #[arg(long)]
     pub features: bool,
-    /// Write the compact table (markdown) to this file too.
+    /// Write the compact table (markdown) to this file too (in service: one per record,
+    /// each under its nuisances).
     #[arg(long)]
     pub table: Option<PathBuf>,
+    /// In service: write the summary table (markdown, one line per record) here.
+    #[arg(long)]
+    pub summary: Option<PathBuf>,
     /// Write the study's scenario table (CSV) here: `bogie sweep --in-process
     /// --scenarios FILE` runs the same runs.
     #[arg(long)]
@@ -90,19 +105,21 @@ pub struct StudyArgs {
 }
 
 /// The study grid of the arguments (`--quick`: [`Plan::quick_grid`]'s speeds,
-/// conditions and seeds).
+/// conditions and seeds; in service: a record per combination of the nuisance axes).
 pub fn plan(args: &StudyArgs) -> Result<Plan> {
-    let record = RunSpec {
+    let base = RunSpec {
         duration: args.duration,
         onset: args.onset,
         fs: args.fs,
         nuisance: !args.clean,
         ..RunSpec::default()
     };
+    let records = args.nuisance.records(&base)?;
     if args.quick {
-        return Ok(Plan { first_seed: args.first_seed, record, ..Plan::quick_grid() });
+        return Ok(Plan { first_seed: args.first_seed, records, ..Plan::quick_grid() });
     }
-    Plan::new(&args.speeds, &args.failures, &args.both, args.seeds, args.first_seed, record)
+    let (failures, both) = if args.healthy_only { (&[][..], &[][..]) } else { (&args.failures[..], &args.both[..]) };
+    Plan::new(&args.speeds, failures, both, args.seeds, args.first_seed, records)
 }
 
 pub fn run(args: &StudyArgs) -> Result<()> {
@@ -135,16 +152,16 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     if let Some(p) = &args.scenarios_out {
         std::fs::write(p, grid::grid_csv(&plan)).with_context(|| format!("writing {}", p.display()))?;
     }
-    let (res, summary) = grid::run_grid(&plan, &setup, reference.clone(), check_reference, threads(args.jobs))?;
+    let (all, summary) = grid::run_grid(&plan, &setup, reference.clone(), check_reference, threads(args.jobs))?;
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let cols: Vec<String> = monitoring::study_runner::STUDY_COLUMNS.iter().map(|c| c.to_string()).collect();
         let path = dir.join("summary.parquet");
         sweep_engine::parquet::write_summary(&path, &cols, &summary.iter().collect::<Vec<_>>())?;
     }
-    let n_runs = res.speeds.len() * res.conditions.len() * res.seeds;
     println!(
-        "bogie study: {n_runs} runs of {} s at {} Hz ({}), seeds {}..={}, {}",
+        "bogie study: {} runs of {} s at {} Hz ({}), seeds {}..={}, {}",
+        plan.runs(),
         args.duration,
         args.fs,
         if args.clean { "clean signals" } else { "with sensor noise and out-of-roundness lines" },
@@ -172,7 +189,46 @@ pub fn run(args: &StudyArgs) -> Result<()> {
         args.learn.map(|l| format!(", learning {l} s first")).unwrap_or_default(),
         t0.elapsed().as_secs_f64()
     );
+    let in_service = plan.in_service() || args.summary.is_some();
+    if in_service {
+        let labels: Vec<String> = plan.records.iter().map(RunSpec::nuisance_label).collect();
+        println!("in service: {} records of the grid: {}", labels.len(), labels.join("; "));
+    }
     println!("detected = fault at the end of the run with the right suspect_axle (3 = both); false alarm = fault at any window of a healthy run (after learning)");
+    let mut tables = String::new();
+    for res in &all {
+        let label = res.record.nuisance_label();
+        if in_service {
+            println!();
+            println!("## nuisance: {label}");
+            tables += &format!("### nuisance: {label}\n\n");
+        }
+        let md = print_results(res, args);
+        tables += &md;
+        if in_service {
+            tables += "\n";
+        }
+    }
+    if in_service {
+        let rows: Vec<(String, grid::Service)> = all.iter().map(|r| (r.record.nuisance_label(), r.service())).collect();
+        let md = grid::Service::markdown(&rows);
+        println!();
+        println!("## in service: per record (sensor fault named right: the first evaluation naming a sensor, at or after the fault's start, names its channel(s) within {} s)", grid::NAMED_WITHIN);
+        println!();
+        print!("{md}");
+        if let Some(p) = &args.summary {
+            std::fs::write(p, &md).with_context(|| format!("writing {}", p.display()))?;
+        }
+    }
+    if let Some(p) = &args.table {
+        std::fs::write(p, &tables).with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(())
+}
+
+/// Prints the tables of one record's results and the target line; returns the compact
+/// table (markdown).
+fn print_results(res: &Results, args: &StudyArgs) -> String {
     println!();
     println!("| speed km/h | condition | ours: right axle | ours: other verdict | ours: false alarms | bare: detected | bare: false alarms | mean CCC | mean score1 / score2 / both | onset → alarm (median, s) |");
     println!("|---|---|---|---|---|---|---|---|---|---|");
@@ -233,7 +289,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     let md = res.markdown();
     print!("{md}");
     println!();
-    early(&res, args);
+    early(res, args);
     let misses = res.misses();
     if misses.is_empty() {
         println!(
@@ -242,10 +298,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     } else {
         println!("target NOT met in {} cells: {}", misses.len(), misses.join("; "));
     }
-    if let Some(p) = &args.table {
-        std::fs::write(p, &md).with_context(|| format!("writing {}", p.display()))?;
-    }
-    Ok(())
+    md
 }
 
 /// Early detection: the share of 30 % failures (single) found with the right axle,

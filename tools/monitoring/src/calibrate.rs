@@ -101,11 +101,11 @@ pub fn calibrate(a: &Options, setup: &Setup) -> Result<Reference> {
 
 /// Features of every valid window ending after [`SKIP`] of one simulated record.
 fn windows(setup: &Setup, cfg: Config, spec: &RunSpec) -> Result<Vec<Features>> {
-    let (a1, a2) = simulate(setup, spec)?;
+    let s = simulate(setup, spec)?;
     let mut d = Detector::new(cfg, spec.fs, None).map_err(|e| anyhow!("{e}"))?;
     let mut f = Vec::new();
-    for (&x, &y) in a1.iter().zip(&a2) {
-        if d.push(x, y, spec.speed_kmh / 3.6) && d.out.valid && d.out.window_end >= SKIP {
+    for ((&x, &y), &v) in s.a1.iter().zip(&s.a2).zip(&s.v) {
+        if d.push(x, y, v) && d.out.valid && d.out.window_end >= SKIP {
             f.push(d.out.features);
         }
     }

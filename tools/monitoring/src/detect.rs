@@ -1,6 +1,7 @@
 //! The offline detector: the detector library over a recording, window by window,
 //! and what `bogie detect` writes of it (a CSV of the windows, a figure).
 
+use crate::in_process::Signals;
 use crate::recording::Recording;
 use anyhow::{anyhow, bail, Context, Result};
 use detector_core::reference::Reference;
@@ -8,24 +9,26 @@ use detector_core::{Config, Detector, Output};
 use std::path::Path;
 use std::sync::Arc;
 
-/// Runs the detector over a record at constant speed `v`; returns the output after
-/// every valid window.
-pub fn detect(
-    cfg: Config,
-    fs: f64,
-    reference: Option<Arc<Reference>>,
-    a1: &[f64],
-    a2: &[f64],
-    v: f64,
-) -> Result<Vec<Output>> {
+/// What the detector made of a simulated record: the output after every valid window,
+/// and the `sensor_fault` of every evaluation, valid or not (window end in s, code).
+pub struct Detection {
+    pub windows: Vec<Output>,
+    pub sensor: Vec<(f64, i32)>,
+}
+
+/// Runs the detector over a simulated record (the speed it is told per sample).
+pub fn detect(cfg: Config, fs: f64, reference: Option<Arc<Reference>>, s: &Signals) -> Result<Detection> {
     let mut d = Detector::new(cfg, fs, reference).map_err(|e| anyhow!("{e}"))?;
-    let mut out = Vec::new();
-    for (&x, &y) in a1.iter().zip(a2) {
-        if d.push(x, y, v) && d.out.valid {
-            out.push(d.out);
+    let (mut windows, mut sensor) = (Vec::new(), Vec::new());
+    for ((&x, &y), &v) in s.a1.iter().zip(&s.a2).zip(&s.v) {
+        if d.push(x, y, v) {
+            sensor.push((d.out.window_end, d.out.sensor_fault));
+            if d.out.valid {
+                windows.push(d.out);
+            }
         }
     }
-    Ok(out)
+    Ok(Detection { windows, sensor })
 }
 
 /// The valid windows of a recording: (window centre in s, the detector's output), and

@@ -8,7 +8,9 @@
 //!   changes); its verdict and plots ([`run_report`]); the paper's Table 2 and Fig. 8
 //!   ([`paper`]).
 //! - In process: the vehicle and detector a run has ([`setup`]); one record
-//!   ([`run_spec`]) simulated with the nuisance of measured signals ([`in_process`]);
+//!   ([`run_spec`]) simulated ([`in_process`]) with the nuisances of a record in
+//!   service ([`nuisance`]: sensor noise and wheel lines, speed profile, speed error,
+//!   gains, rail joints, sensor faults);
 //!   the detector over it ([`detect`], also over measured recordings,
 //!   [`recording`]); a study run's outcome ([`outcome`]) for the damper conditions
 //!   ([`conditions`]); the study grid ([`study`]) through the in-process runner of the
@@ -23,6 +25,7 @@ pub mod calibrate;
 pub mod conditions;
 pub mod detect;
 pub mod in_process;
+pub mod nuisance;
 pub mod outcome;
 pub mod paper;
 pub mod plot;

@@ -1,7 +1,8 @@
 //! One study run: a simulated record, the detector over it, and what it gave.
 
-use crate::detect::detect;
+use crate::detect::{detect, Detection};
 use crate::in_process::simulate;
+use crate::nuisance::expected_sensor_fault;
 use crate::run_spec::RunSpec;
 use crate::setup::Setup;
 use anyhow::Result;
@@ -22,6 +23,13 @@ pub struct Outcome {
     /// First window end (s) with the fault and the right axle, at or after the onset.
     pub alarm: Option<f64>,
     pub windows: Vec<Output>,
+    /// The first evaluation at or after the first sensor fault's start that named a
+    /// faulty sensor: (window end in s, `sensor_fault`).
+    pub sensor_first: Option<(f64, i32)>,
+    /// A faulty sensor named before any sensor fault started (or in a run without).
+    pub sensor_false: bool,
+    /// `sensor_fault` at the last evaluation.
+    pub sensor_last: i32,
 }
 
 /// Runs one record and the detector over it.
@@ -32,8 +40,8 @@ pub fn run_one(
     spec: &RunSpec,
     want: i32,
 ) -> Result<Outcome> {
-    let (a1, a2) = simulate(setup, spec)?;
-    let outs = detect(cfg, spec.fs, reference, &a1, &a2, spec.speed_kmh / 3.6)?;
+    let Detection { windows: outs, sensor } = detect(cfg, spec.fs, reference, &simulate(setup, spec)?)?;
+    let (_, start) = expected_sensor_fault(&spec.faults);
     let monitored: Vec<&Output> = outs.iter().filter(|o| !o.learning).collect();
     let last = monitored.last();
     Ok(Outcome {
@@ -47,5 +55,8 @@ pub fn run_one(
             .find(|o| o.verdict.fault && o.verdict.suspect_axle == want && o.window_end >= spec.onset)
             .map(|o| o.window_end),
         windows: outs,
+        sensor_first: sensor.iter().find(|(t, c)| *c != 0 && *t >= start).copied(),
+        sensor_false: sensor.iter().any(|(t, c)| *c != 0 && *t < start),
+        sensor_last: sensor.last().map_or(0, |s| s.1),
     })
 }

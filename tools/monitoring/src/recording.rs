@@ -128,12 +128,12 @@ pub fn read_recording_columns(path: &Path, cols: &Columns, units_g: bool, unit_c
     Ok(rec)
 }
 
-/// Writes a recording sampled at `fs` Hz at the constant speed `v` (m/s).
-pub fn write(path: &Path, a1: &[f64], a2: &[f64], fs: f64, v: f64) -> Result<()> {
+/// Writes a recording sampled at `fs` Hz at the speeds `v` (m/s, one per sample).
+pub fn write(path: &Path, a1: &[f64], a2: &[f64], v: &[f64], fs: f64) -> Result<()> {
     let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let mut w = std::io::BufWriter::new(f);
     writeln!(w, "time,a1,a2,V")?;
-    for (i, (x, y)) in a1.iter().zip(a2).enumerate() {
+    for (i, ((x, y), v)) in a1.iter().zip(a2).zip(v).enumerate() {
         writeln!(w, "{},{x:e},{y:e},{v}", i as f64 / fs)?;
     }
     w.flush()?;
@@ -181,7 +181,7 @@ mod tests {
         let f = tempfile::Builder::new().suffix(".csv").tempfile().unwrap();
         let a1: Vec<f64> = (0..100).map(|i| (i as f64 * 0.3).sin() * 2.0).collect();
         let a2: Vec<f64> = (0..100).map(|i| (i as f64 * 0.2).cos() * 1.5).collect();
-        write(f.path(), &a1, &a2, 256.0, 33.0).unwrap();
+        write(f.path(), &a1, &a2, &[33.0; 100], 256.0).unwrap();
         let r = read_recording(f.path(), false, false).unwrap();
         assert_eq!((r.a1, r.a2), (a1, a2));
         assert!((r.fs - 256.0).abs() < 1e-9);

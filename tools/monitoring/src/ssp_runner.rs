@@ -3,7 +3,7 @@
 //! values and timed changes are checked against the model descriptions (name,
 //! causality, type, min/max, tunable for timed changes) before anything runs.
 
-use crate::run_spec::check_settings;
+use crate::run_spec::{check_settings, NUISANCE_COLUMNS};
 use crate::system_run::{Loaded, Scenario, Speed};
 use anyhow::{anyhow, bail, Result};
 use cosim::fmu::{Kind, Value, Var};
@@ -173,8 +173,8 @@ impl Runner for SspRunner {
     fn check(&self, row: &Row) -> Vec<String> {
         let mut p = Vec::new();
         check_settings(row, &mut p);
-        if row.has("nuisance") {
-            p.push("nuisance: only the in-process runner (--in-process) adds sensor noise".into());
+        for c in NUISANCE_COLUMNS.iter().filter(|c| row.has(c)) {
+            p.push(format!("{c}: only the in-process runner (--in-process) adds the nuisances of a record in service"));
         }
         for (e, n, v) in row.starts() {
             if let Err(err) = self.var(e, n).and_then(|info| check_value(e, n, info, v, false)) {

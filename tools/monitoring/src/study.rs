@@ -10,11 +10,12 @@
 //! gives the same runs.
 
 use crate::conditions::{conditions, Condition};
+use crate::nuisance::expected_sensor_fault;
 use crate::outcome::Outcome;
-use crate::run_spec::{RunSpec, SETTINGS};
+use crate::run_spec::{RunSpec, NUISANCE_COLUMNS, SETTINGS};
 use crate::setup::Setup;
 use crate::study_runner::{study_values, StudyRunner};
-use anyhow::Result;
+use anyhow::{bail, Result};
 use detector_core::reference::Reference;
 use std::sync::Arc;
 use sweep_engine::pool::parallel;
@@ -45,34 +46,38 @@ fn pairs(s: &str) -> Vec<String> {
     s.split(',').map(str::to_string).collect()
 }
 
-/// A study grid: speeds × damper conditions × track seeds, each run a record like
-/// `record` (its duration, onset, rate, nuisance) at that speed, condition and seed.
+/// A study grid: speeds × damper conditions × track seeds, each run as each of the
+/// `records` (their duration, onset, rate and nuisances) at that speed, condition and
+/// seed. A study without nuisance axes has one record.
 #[derive(Clone, Debug)]
 pub struct Plan {
     pub speeds: Vec<f64>,
     pub conditions: Vec<Condition>,
     pub seeds: u32,
     pub first_seed: i32,
-    pub record: RunSpec,
+    pub records: Vec<RunSpec>,
 }
 
 impl Plan {
     /// The grid of `speeds`, the conditions of `failures` and `both` (see
-    /// [`conditions`]), `seeds` seeds from `first_seed`.
+    /// [`conditions`]), `seeds` seeds from `first_seed`, as each of `records`.
     pub fn new(
         speeds: &[f64],
         failures: &[f64],
         both: &[String],
         seeds: u32,
         first_seed: i32,
-        record: RunSpec,
+        records: Vec<RunSpec>,
     ) -> Result<Plan> {
-        Ok(Plan { speeds: speeds.to_vec(), conditions: conditions(failures, both)?, seeds, first_seed, record })
+        if records.is_empty() {
+            bail!("a study grid needs a record");
+        }
+        Ok(Plan { speeds: speeds.to_vec(), conditions: conditions(failures, both)?, seeds, first_seed, records })
     }
 
     /// The default study ([`SPEEDS`], [`FAILURES`], [`BOTH`], [`SEEDS`]).
     pub fn default_grid() -> Plan {
-        Plan::new(&numbers(SPEEDS), &numbers(FAILURES), &pairs(BOTH), SEEDS, FIRST_SEED, RunSpec::default())
+        Plan::new(&numbers(SPEEDS), &numbers(FAILURES), &pairs(BOTH), SEEDS, FIRST_SEED, vec![RunSpec::default()])
             .expect("the default grid is valid")
     }
 
@@ -85,24 +90,31 @@ impl Plan {
             &pairs(QUICK_BOTH),
             QUICK_SEEDS,
             FIRST_SEED,
-            RunSpec::default(),
+            vec![RunSpec::default()],
         )
         .expect("the quick grid is valid")
     }
 
-    /// The record of one run of the grid.
-    pub fn spec(&self, kmh: f64, c: &Condition, seed: i32) -> RunSpec {
-        RunSpec { speed_kmh: kmh, d1: c.d1, d2: c.d2, seed, ..self.record.clone() }
+    /// The run of the grid as record `r`.
+    pub fn spec(&self, r: usize, kmh: f64, c: &Condition, seed: i32) -> RunSpec {
+        RunSpec { speed_kmh: kmh, d1: c.d1, d2: c.d2, seed, ..self.records[r].clone() }
     }
 
     /// The number of runs.
     pub fn runs(&self) -> usize {
-        self.speeds.len() * self.conditions.len() * self.seeds as usize
+        self.records.len() * self.speeds.len() * self.conditions.len() * self.seeds as usize
+    }
+
+    /// Whether any record has an in-service nuisance ([`RunSpec::in_service`]).
+    pub fn in_service(&self) -> bool {
+        self.records.iter().any(RunSpec::in_service)
     }
 }
 
-/// The study's result grid: outcomes by (speed, condition).
+/// The study's result grid of one record: outcomes by (speed, condition).
 pub struct Results {
+    /// The record (its nuisances) the runs were made as.
+    pub record: RunSpec,
     pub speeds: Vec<f64>,
     pub conditions: Vec<Condition>,
     pub seeds: usize,
@@ -110,7 +122,88 @@ pub struct Results {
     pub runs: Vec<Vec<Vec<Outcome>>>,
 }
 
+/// A sensor fault counts as named right when `sensor_fault` names its channel(s) at
+/// the first evaluation that names any, within this many seconds of its start.
+pub const NAMED_WITHIN: f64 = 3.0;
+
+/// What a study says of the detector in service, for one record: damper alarms on
+/// healthy runs, failures of 50 % or more named right, single failures named "both",
+/// sensor faults named right in time, sensors named faulty without a fault.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Service {
+    pub healthy: usize,
+    pub false_alarms: usize,
+    pub failures: usize,
+    pub right: usize,
+    pub single: usize,
+    pub single_both: usize,
+    /// Runs with a sensor fault, and those where it was named right in time.
+    pub faulted: usize,
+    pub named: usize,
+    /// Runs where a sensor was named faulty before any fault started (or without one).
+    pub sensor_false: usize,
+    pub runs: usize,
+}
+
+impl Service {
+    /// The markdown table of `rows` (label, summary): one line per record.
+    pub fn markdown(rows: &[(String, Service)]) -> String {
+        let rate = |k: usize, n: usize| {
+            if n == 0 {
+                "–".to_string()
+            } else {
+                format!("{k}/{n} ({:.1} %)", 100.0 * k as f64 / n as f64)
+            }
+        };
+        let mut t = String::from(
+            "| nuisance | healthy: damper alarms | failures ≥ 50 %: right axle | single failures: named both | sensor fault: right channel ≤ 3 s | sensor named without a fault |\n|---|---|---|---|---|---|\n",
+        );
+        for (label, s) in rows {
+            t += &format!(
+                "| {label} | {} | {} | {} | {} | {}/{} |\n",
+                if s.healthy == 0 { "–".into() } else { format!("{}/{}", s.false_alarms, s.healthy) },
+                rate(s.right, s.failures),
+                if s.single == 0 { "–".into() } else { format!("{}/{}", s.single_both, s.single) },
+                rate(s.named, s.faulted),
+                s.sensor_false,
+                s.runs
+            );
+        }
+        t
+    }
+}
+
 impl Results {
+    /// The in-service summary of the runs.
+    pub fn service(&self) -> Service {
+        let (expected, start) = expected_sensor_fault(&self.record.faults);
+        let mut s = Service::default();
+        for (c, cond) in self.conditions.iter().enumerate() {
+            let want = cond.axle();
+            for r in self.runs.iter().flat_map(|by_cond| &by_cond[c]) {
+                s.runs += 1;
+                s.sensor_false += r.sensor_false as usize;
+                if want == 0 {
+                    s.healthy += 1;
+                    s.false_alarms += r.any_fault as usize;
+                } else if cond.degree() >= 0.5 - 1e-9 {
+                    s.failures += 1;
+                    s.right += (r.fault && r.axle == want) as usize;
+                }
+                if want == 1 || want == 2 {
+                    s.single += 1;
+                    s.single_both += (r.fault && r.axle == 3) as usize;
+                }
+                if expected != 0 {
+                    s.faulted += 1;
+                    s.named +=
+                        r.sensor_first.is_some_and(|(t, code)| code == expected && t - start <= NAMED_WITHIN) as usize;
+                }
+            }
+        }
+        s
+    }
+
     /// Cell text of the compact table: healthy "false alarms/n" (ours/bare), failures
     /// "right axle/n" (ours) and "detected/n" (bare).
     pub fn cell(&self, s: usize, c: usize) -> String {
@@ -171,22 +264,29 @@ impl Results {
     }
 }
 
-/// A row of the study grid: speed index, condition index, the table's cells.
-pub type GridRow = (usize, usize, Vec<String>);
+/// A row of the study grid: record index, speed index, condition index, the table's
+/// cells.
+pub type GridRow = (usize, usize, usize, Vec<String>);
 
-/// The study grid as a scenario table: speeds × conditions × seeds, in that order.
-/// Returns the header and the rows with their (speed, condition) cells.
+/// The study grid as a scenario table: records × speeds × conditions × seeds, in that
+/// order, with the nuisance columns where any record differs from the default.
+/// Returns the header and the rows with their (record, speed, condition) cells.
 pub fn grid_table(plan: &Plan) -> (Vec<String>, Vec<GridRow>) {
+    let mut nuisance: Vec<&str> = plan.records.iter().flat_map(RunSpec::nuisance_columns).collect();
+    nuisance.sort_by_key(|c| NUISANCE_COLUMNS.iter().position(|n| n == c));
+    nuisance.dedup();
     let mut header = vec!["run".to_string()];
-    header.extend(plan.record.cells().into_iter().map(|(c, _)| c));
+    header.extend(plan.records[0].cells_with(&nuisance).into_iter().map(|(c, _)| c));
     let mut rows = Vec::new();
-    for (s, &kmh) in plan.speeds.iter().enumerate() {
-        for (c, cond) in plan.conditions.iter().enumerate() {
-            for k in 0..plan.seeds as i32 {
-                let seed = plan.first_seed + k;
-                let mut cells = vec![format!("{kmh}kmh-d{}-{}-s{seed}", cond.d1, cond.d2)];
-                cells.extend(plan.spec(kmh, cond, seed).cells().into_iter().map(|(_, v)| v));
-                rows.push((s, c, cells));
+    for (r, record) in plan.records.iter().enumerate() {
+        for (s, &kmh) in plan.speeds.iter().enumerate() {
+            for (c, cond) in plan.conditions.iter().enumerate() {
+                for k in 0..plan.seeds as i32 {
+                    let seed = plan.first_seed + k;
+                    let mut cells = vec![format!("{kmh}kmh-d{}-{}-s{seed}{}", cond.d1, cond.d2, record.nuisance_id())];
+                    cells.extend(plan.spec(r, kmh, cond, seed).cells_with(&nuisance).into_iter().map(|(_, v)| v));
+                    rows.push((r, s, c, cells));
+                }
             }
         }
     }
@@ -197,37 +297,49 @@ pub fn grid_table(plan: &Plan) -> (Vec<String>, Vec<GridRow>) {
 pub fn grid_csv(plan: &Plan) -> String {
     let (header, cells) = grid_table(plan);
     let mut csv = header.join(",") + "\n";
-    for (_, _, c) in &cells {
+    for (_, _, _, c) in &cells {
         csv += &(c.join(",") + "\n");
     }
     csv
 }
 
-/// Runs the study grid on `threads` threads: the results, and the summary row of each
-/// run (the columns of `bogie sweep --in-process`). `check_reference`: refuse a
-/// reference made for other detector parameters.
+/// Runs the study grid on `threads` threads: the results of each record, and the
+/// summary row of each run (the columns of `bogie sweep --in-process`).
+/// `check_reference`: refuse a reference made for other detector parameters.
 pub fn run_grid(
     plan: &Plan,
     setup: &Setup,
     reference: Option<Arc<Reference>>,
     check_reference: bool,
     threads: usize,
-) -> Result<(Results, Vec<Summary>)> {
+) -> Result<(Vec<Results>, Vec<Summary>)> {
     let (_, cells) = grid_table(plan);
-    let (rows, _) = read_table_text(&grid_csv(plan), "the study grid", SETTINGS)?;
+    let (rows, bad) = read_table_text(&grid_csv(plan), "the study grid", SETTINGS)?;
+    if let Some(b) = bad.first() {
+        bail!("the study grid: {b}");
+    }
     let mut runner = StudyRunner::new(setup.clone(), reference);
     runner.check_reference = check_reference;
-    let jobs: Vec<_> = rows.iter().zip(&cells).map(|(r, (s, c, _))| (*s, *c, r)).collect();
-    let results = parallel(jobs.clone(), threads, "runs", |&(_, _, row)| {
+    let jobs: Vec<_> = rows.iter().zip(&cells).map(|(row, (r, s, c, _))| (*r, *s, *c, row)).collect();
+    let results = parallel(jobs.clone(), threads, "runs", |&(_, _, _, row)| {
         let t0 = std::time::Instant::now();
         let r = runner.job(row).and_then(|j| runner.outcome(&j));
         (r, t0.elapsed().as_secs_f64())
     });
-    let mut runs: Vec<Vec<Vec<Outcome>>> =
-        (0..plan.speeds.len()).map(|_| (0..plan.conditions.len()).map(|_| Vec::new()).collect()).collect();
+    let mut res: Vec<Results> = plan
+        .records
+        .iter()
+        .map(|record| Results {
+            record: record.clone(),
+            speeds: plan.speeds.clone(),
+            conditions: plan.conditions.clone(),
+            seeds: plan.seeds as usize,
+            runs: (0..plan.speeds.len()).map(|_| (0..plan.conditions.len()).map(|_| Vec::new()).collect()).collect(),
+        })
+        .collect();
     let mut summary = Vec::new();
-    for ((s, c, row), (r, wall_s)) in jobs.iter().zip(results) {
-        let o = r?;
+    for ((r, s, c, row), (o, wall_s)) in jobs.iter().zip(results) {
+        let o = o?;
         summary.push(Summary {
             id: row.id.clone(),
             key: row.key.clone(),
@@ -236,10 +348,8 @@ pub fn run_grid(
             wall_s,
             values: study_values(&o),
         });
-        runs[*s][*c].push(o);
+        res[*r].runs[*s][*c].push(o);
     }
-    let res =
-        Results { speeds: plan.speeds.clone(), conditions: plan.conditions.clone(), seeds: plan.seeds as usize, runs };
     Ok((res, summary))
 }
 
@@ -248,6 +358,7 @@ mod tests {
     use super::*;
     use crate::detect::detect;
     use crate::in_process::simulate;
+    use crate::nuisance::SensorFault;
 
     /// A small study: one speed, one seed, the default detector with the shipped
     /// reference, with nuisance: no false alarm, both failures found with the right
@@ -259,8 +370,7 @@ mod tests {
         let reference = crate::reference::load(None, &cfg).unwrap();
         let run = |d1: f64, d2: f64| {
             let spec = RunSpec { speed_kmh: 137.0, d1, d2, seed: 3, duration: 20.0, ..RunSpec::default() };
-            let (a1, a2) = simulate(&setup, &spec).unwrap();
-            detect(cfg, spec.fs, reference.clone(), &a1, &a2, 137.0 / 3.6).unwrap()
+            detect(cfg, spec.fs, reference.clone(), &simulate(&setup, &spec).unwrap()).unwrap().windows
         };
         let healthy = run(0.0, 0.0);
         assert!(healthy.len() > 10);
@@ -272,6 +382,39 @@ mod tests {
                 assert!(!o.verdict.fault_bare, "the bare method was expected to miss it");
             }
         }
+    }
+
+    /// The in-service summary counts a healthy run and a sensor-fault run right: no
+    /// damper alarm in either, no sensor named in the healthy one, the stuck a2 named
+    /// (2) within 3 s of its start in the other.
+    #[test]
+    fn the_in_service_summary_of_a_healthy_and_a_sensor_fault_run() {
+        let setup = Setup::default();
+        let reference = crate::reference::load(None, &setup.detector_config().unwrap()).unwrap();
+        let fault = RunSpec { faults: SensorFault::parse_list("stuck:2@12").unwrap(), ..RunSpec::default() };
+        let plan = Plan::new(&[120.0], &[], &[], 1, FIRST_SEED, vec![RunSpec::default(), fault]).unwrap();
+        let (res, summary) = run_grid(&plan, &setup, reference, true, 2).unwrap();
+        assert_eq!(summary.len(), 2);
+        assert!(summary[1].id.ends_with("-stuck-a2-at12"), "{}", summary[1].id);
+        let healthy = res[0].service();
+        assert_eq!(
+            healthy,
+            Service {
+                healthy: 1,
+                false_alarms: 0,
+                runs: 1,
+                faulted: 0,
+                named: 0,
+                sensor_false: 0,
+                ..Service::default()
+            }
+        );
+        let faulted = res[1].service();
+        assert_eq!((faulted.healthy, faulted.false_alarms, faulted.faulted, faulted.named), (1, 0, 1, 1));
+        let (t, code) = res[1].runs[0][0][0].sensor_first.unwrap();
+        assert!(code == 2 && (12.0..=15.0).contains(&t), "named {code} at {t} s");
+        let md = Service::markdown(&[("none".into(), healthy), ("stuck".into(), faulted)]);
+        assert!(md.contains("| stuck | 0/1 | – | – | 1/1 (100.0 %) | 0/1 |"), "{md}");
     }
 
     /// The default grid's table is the one `bogie study --scenarios-out` has always
@@ -289,7 +432,16 @@ mod tests {
         assert_eq!(lines.next(), Some("80kmh-d0-0-s1,80,24,0.00048828125,1,0,0,1"));
         assert_eq!(lines.nth(5), Some("80kmh-d0.3-0-s2,80,24,0.00048828125,1,0.3,0,2"));
         assert_eq!(Plan::quick_grid().runs(), 24);
-        let onset = Plan { record: RunSpec { onset: 8.0, ..RunSpec::default() }, ..Plan::quick_grid() };
+        let onset = Plan { records: vec![RunSpec { onset: 8.0, ..RunSpec::default() }], ..Plan::quick_grid() };
         assert!(grid_csv(&onset).starts_with("run,speed,duration,step,nuisance,bogie.damper1_failure@8,"));
+        // Records with nuisances: the columns where any differs, every row filled.
+        let accel = RunSpec { accel: 0.3, ..RunSpec::default() };
+        let service = Plan { records: vec![RunSpec::default(), accel], ..Plan::quick_grid() };
+        let csv = grid_csv(&service);
+        let lines: Vec<&str> = csv.lines().collect();
+        let columns =
+            "run,speed,duration,step,nuisance,accel,bogie.damper1_failure,bogie.damper2_failure,bogie.track.seed";
+        assert_eq!(lines[..2], [columns, "100kmh-d0-0-s1,100,24,0.00048828125,1,0,0,0,1"]);
+        assert_eq!(lines[25], "100kmh-d0-0-s1-acc0.3,100,24,0.00048828125,1,0.3,0,0,1");
     }
 }

@@ -1,5 +1,6 @@
 //! The in-process runner of the monitoring system (`bogie study`'s runs, `bogie sweep
-//! --in-process`): BogieTrack in process, sensor noise and wheel lines, the detector
+//! --in-process`): BogieTrack in process, sensor noise and wheel lines and the other
+//! nuisances of the row's columns ([`crate::run_spec::NUISANCE_COLUMNS`]), the detector
 //! library; the vehicle and detector of a base setup plus the row's columns.
 
 use crate::conditions::Condition;
@@ -21,9 +22,24 @@ pub struct StudyRunner {
     pub check_reference: bool,
 }
 
-/// The study runner's summary columns.
-pub const STUDY_COLUMNS: [&str; 8] =
-    ["verdict", "suspect_axle", "alarm_time", "mean_ccc", "bare", "any_fault", "any_bare", "windows"];
+/// The study runner's summary columns: the verdict at the end, the first right alarm,
+/// the mean CCC, the bare method's, the damper alarms at any window, the valid windows;
+/// the first faulty sensor named at or after a sensor fault's start (`sensor_fault`:
+/// 0 none, 1 a1, 2 a2, 3 both) and when (`sensor_time`, s), and whether a sensor was
+/// named faulty before (`sensor_false`).
+pub const STUDY_COLUMNS: [&str; 11] = [
+    "verdict",
+    "suspect_axle",
+    "alarm_time",
+    "mean_ccc",
+    "bare",
+    "any_fault",
+    "any_bare",
+    "windows",
+    "sensor_fault",
+    "sensor_time",
+    "sensor_false",
+];
 
 /// A study run: its record, its detector and the suspect axle a right verdict names.
 pub struct StudyJob {
@@ -115,6 +131,9 @@ pub fn study_values(o: &Outcome) -> Vec<Option<f64>> {
         b(o.any_fault),
         b(o.any_bare),
         Some(o.windows.len() as f64),
+        Some(o.sensor_first.map_or(0.0, |s| s.1 as f64)),
+        o.sensor_first.map(|s| s.0),
+        b(o.sensor_false),
     ]
 }
 
