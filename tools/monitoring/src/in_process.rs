@@ -3,7 +3,9 @@
 //! sensor noise and wheel lines, sensor gains and faults, and the speed the detector is
 //! told. What the study, calibration and `bogie record` simulate.
 
-use crate::nuisance::{add_noise_and_lines, apply_faults, apply_gains, joint_dip, told_speed, SpeedProfile};
+use crate::nuisance::{
+    add_noise_and_lines, apply_faults, apply_gains, joint_dip, record_key, told_speed, SpeedProfile, Wheel,
+};
 use crate::run_spec::RunSpec;
 use crate::setup::Setup;
 use anyhow::{anyhow, Result};
@@ -24,7 +26,7 @@ pub struct Signals {
 pub fn simulate(setup: &Setup, spec: &RunSpec) -> Result<Signals> {
     let n = (spec.duration * spec.fs).round() as usize;
     let h = 1.0 / spec.fs;
-    let profile = SpeedProfile::of(spec);
+    let profile = SpeedProfile::new(spec.speed_kmh, spec.accel);
     // The speed of each step and the distance run at each sample (constant: none).
     let steps = (!profile.is_constant()).then(|| profile.steps(n, h));
     let speed = |i: usize| steps.as_ref().map_or(profile.v0, |(v, _)| v[i]);
@@ -37,12 +39,17 @@ pub fn simulate(setup: &Setup, spec: &RunSpec) -> Result<Signals> {
         a1.iter_mut().zip(j1).for_each(|(a, j)| *a += j);
         a2.iter_mut().zip(j2).for_each(|(a, j)| *a += j);
     }
+    let key = record_key(spec.speed_kmh, spec.seed, spec.d1, spec.d2);
     if spec.nuisance {
-        let wheel = setup.detector_config()?.wheel_diameter;
-        add_noise_and_lines(&mut a1, &mut a2, spec, wheel, steps.as_ref().map(|(_, x)| &x[..]));
+        let diameter = setup.detector_config()?.wheel_diameter;
+        let wheel = match &steps {
+            None => Wheel::Constant { v: profile.v0, diameter },
+            Some((_, x)) => Wheel::Distance { x, diameter },
+        };
+        add_noise_and_lines(&mut a1, &mut a2, key, spec.noise, h, wheel);
     }
     apply_gains(&mut a1, &mut a2, spec.gain);
-    apply_faults(&mut a1, &mut a2, spec);
+    apply_faults(&mut a1, &mut a2, &spec.faults, spec.fs, key);
     let v = (0..n).map(|i| told_speed(profile.at(i as f64 * h), spec.speed_error)).collect();
     Ok(Signals { a1, a2, v })
 }

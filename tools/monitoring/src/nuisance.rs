@@ -1,7 +1,7 @@
 //! The nuisances a detector in service meets, as signals: what [`crate::in_process`]
 //! adds to BogieTrack's accelerations (or feeds it) to make a record like a measured
-//! one. Each is a field of [`RunSpec`] whose default adds nothing new (the records of
-//! before, bit for bit).
+//! one. Each is a field of [`crate::run_spec::RunSpec`] whose default adds nothing new
+//! (the records of before, bit for bit).
 //!
 //! | nuisance | field | what it does |
 //! |---|---|---|
@@ -15,7 +15,6 @@
 //! The order is the physical one: the bogie's motion, then what the sensor adds (noise,
 //! lines) and its sensitivity (gain), then its fault, which acts on what it would read.
 
-use crate::run_spec::RunSpec;
 use anyhow::{anyhow, bail, Result};
 use std::f64::consts::PI;
 use std::fmt;
@@ -87,11 +86,11 @@ pub struct SpeedProfile {
 }
 
 impl SpeedProfile {
-    /// The profile of a record: from its speed at its `accel`, in the band
+    /// The profile of a record: from `kmh` at `accel` (m/s²), in the band
     /// [`PROFILE_LOW_KMH`]–[`PROFILE_HIGH_KMH`] widened to hold the start speed.
-    pub fn of(spec: &RunSpec) -> SpeedProfile {
-        let v0 = spec.speed_kmh / 3.6;
-        SpeedProfile { v0, accel: spec.accel, lo: v0.min(PROFILE_LOW_KMH / 3.6), hi: v0.max(PROFILE_HIGH_KMH / 3.6) }
+    pub fn new(kmh: f64, accel: f64) -> SpeedProfile {
+        let v0 = kmh / 3.6;
+        SpeedProfile { v0, accel, lo: v0.min(PROFILE_LOW_KMH / 3.6), hi: v0.max(PROFILE_HIGH_KMH / 3.6) }
     }
 
     pub fn is_constant(&self) -> bool {
@@ -147,31 +146,41 @@ pub fn joint_dip(x: f64) -> f64 {
 
 // ---- sensor noise and wheel lines ---------------------------------------------------
 
-/// Sensor noise (σ `spec.noise`) and out-of-roundness lines of a wheel of diameter
-/// `wheel` (m; none if 0) at the distances `x` run at each sample (`None`: constant
-/// speed, the lines at V/(πD)), seeded by the record's speed, seed and failure degrees.
-pub fn add_noise_and_lines(a1: &mut [f64], a2: &mut [f64], spec: &RunSpec, wheel: f64, x: Option<&[f64]>) {
-    let mut g = Mix(0x5EED_0000
-        ^ (spec.seed as u64) << 20
-        ^ (spec.speed_kmh * 10.0) as u64
-        ^ ((spec.d1 * 100.0) as u64) << 40
-        ^ ((spec.d2 * 100.0) as u64) << 48);
-    let v = spec.speed_kmh / 3.6;
-    let fw = if wheel > 0.0 { v / (PI * wheel) } else { 0.0 };
-    let h = 1.0 / spec.fs;
-    let lines = wheel > 0.0 && (x.is_some() || fw > 0.0);
+/// The key of a record's nuisance generators: its speed, track seed and failure degrees.
+pub fn record_key(kmh: f64, seed: i32, d1: f64, d2: f64) -> u64 {
+    0x5EED_0000 ^ (seed as u64) << 20 ^ (kmh * 10.0) as u64 ^ ((d1 * 100.0) as u64) << 40 ^ ((d2 * 100.0) as u64) << 48
+}
+
+/// Where the wheel is, for its out-of-roundness lines: at a constant speed (m/s), or the
+/// distance run at each sample (m); the wheel's diameter (m; 0: no lines).
+#[derive(Clone, Copy, Debug)]
+pub enum Wheel<'a> {
+    Constant { v: f64, diameter: f64 },
+    Distance { x: &'a [f64], diameter: f64 },
+}
+
+/// Sensor noise of σ `sd` and the wheel's out-of-roundness lines on both channels
+/// sampled every `h` s, from the generator of the record's `key`.
+pub fn add_noise_and_lines(a1: &mut [f64], a2: &mut [f64], key: u64, sd: f64, h: f64, wheel: Wheel) {
+    let mut g = Mix(key);
+    let fw = match wheel {
+        Wheel::Constant { v, diameter } if diameter > 0.0 => v / (PI * diameter),
+        _ => 0.0,
+    };
+    let lines = fw > 0.0 || matches!(wheel, Wheel::Distance { diameter, .. } if diameter > 0.0);
     for ch in [a1, a2] {
         let phases: Vec<f64> = (0..HARMONICS).map(|_| 2.0 * PI * g.uniform()).collect();
         for (i, y) in ch.iter_mut().enumerate() {
-            let mut s = spec.noise * g.gauss();
+            let mut s = sd * g.gauss();
             if lines {
                 for (k, ph) in phases.iter().enumerate() {
                     let k1 = (k + 1) as f64;
                     s += LINE_AMP / k1
-                        * match x {
+                        * match wheel {
+                            // The wheel turns x/(πD) times: at 2π·k·x/(πD) = 2k·x/D.
+                            Wheel::Distance { x, diameter } => (2.0 * k1 * x[i] / diameter + ph).sin(),
                             // The constant-speed form of before, the same bits.
-                            None => (2.0 * PI * k1 * fw * (i as f64 * h) + ph).sin(),
-                            Some(x) => (2.0 * k1 * x[i] / wheel + ph).sin(),
+                            Wheel::Constant { .. } => (2.0 * PI * k1 * fw * (i as f64 * h) + ph).sin(),
                         };
                 }
             }
@@ -328,18 +337,14 @@ fn rms(x: &[f64]) -> f64 {
     }
 }
 
-/// Applies `faults` to the channels (sampled at `fs`), each on its own generator
-/// (seeded by the record and the fault), so that the other nuisances stay the same.
-pub fn apply_faults(a1: &mut [f64], a2: &mut [f64], spec: &RunSpec) {
+/// Applies `faults` to the channels (sampled at `fs`), each on a generator of its own
+/// (from the record's `key`), so that the other nuisances stay the same.
+pub fn apply_faults(a1: &mut [f64], a2: &mut [f64], faults: &[SensorFault], fs: f64, key: u64) {
     let levels = [rms(a1), rms(a2)];
-    for (j, f) in spec.faults.iter().enumerate() {
+    for (j, f) in faults.iter().enumerate() {
         let ch: &mut [f64] = if f.channel == 1 { a1 } else { a2 };
-        let mut g = Mix(0xFA17_0000
-            ^ (spec.seed as u64) << 20
-            ^ (spec.speed_kmh * 10.0) as u64
-            ^ (j as u64) << 56
-            ^ (f.channel as u64) << 60);
-        apply_fault(ch, f, spec.fs, levels[f.channel - 1], &mut g);
+        let mut g = Mix(key ^ 0xFA17_0000_0000_0000 ^ (j as u64) << 52 ^ (f.channel as u64) << 60);
+        apply_fault(ch, f, fs, levels[f.channel - 1], &mut g);
     }
 }
 
@@ -384,8 +389,7 @@ mod tests {
     /// bounces at the top.
     #[test]
     fn the_speed_profile_runs_the_distance_of_its_triangle() {
-        let spec = RunSpec { speed_kmh: 150.0, accel: 1.0, ..RunSpec::default() };
-        let p = SpeedProfile::of(&spec);
+        let p = SpeedProfile::new(150.0, 1.0);
         let (v0, hi) = (150.0 / 3.6, 160.0 / 3.6);
         let (t1, t2) = (hi - v0, 20.0 - (hi - v0));
         let exact = v0 * t1 + 0.5 * t1 * t1 + hi * t2 - 0.5 * t2 * t2;
@@ -397,13 +401,13 @@ mod tests {
         assert!((p.at(t1) - hi).abs() < 1e-12 && (p.at(t1 + 5.0) - (hi - 5.0)).abs() < 1e-9);
         assert!(v.iter().all(|&s| s <= hi + 1e-12 && s >= 80.0 / 3.6 - 1e-12));
         // Braking first from 85 km/h: down to 80, then up; a constant profile is v0.
-        let b = SpeedProfile::of(&RunSpec { speed_kmh: 85.0, accel: -0.5, ..RunSpec::default() });
+        let b = SpeedProfile::new(85.0, -0.5);
         let t_low = (85.0 - 80.0) / 3.6 / 0.5;
         assert!((b.at(t_low + 2.0) - (80.0 / 3.6 + 1.0)).abs() < 1e-9);
-        let c = SpeedProfile::of(&RunSpec::default());
+        let c = SpeedProfile::new(137.0, 0.0);
         assert!(c.is_constant() && c.at(7.0).to_bits() == (137.0f64 / 3.6).to_bits());
         // A start below the band bounces at the start speed.
-        assert_eq!(SpeedProfile::of(&RunSpec { speed_kmh: 60.0, accel: -1.0, ..RunSpec::default() }).lo, 60.0 / 3.6);
+        assert_eq!(SpeedProfile::new(60.0, -1.0).lo, 60.0 / 3.6);
     }
 
     #[test]
@@ -471,13 +475,9 @@ mod tests {
             FaultKind::Gain(2.0),
             FaultKind::NaN,
         ] {
-            let spec = RunSpec {
-                fs,
-                faults: vec![SensorFault { kind, channel: 2, start: 3.0, end: 7.5 }],
-                ..RunSpec::default()
-            };
+            let faults = [SensorFault { kind, channel: 2, start: 3.0, end: 7.5 }];
             let (mut a1, mut a2) = (clean.clone(), clean.clone());
-            apply_faults(&mut a1, &mut a2, &spec);
+            apply_faults(&mut a1, &mut a2, &faults, fs, record_key(100.0, 1, 0.0, 0.0));
             assert_eq!(a1, clean, "{kind}: a1 changed");
             let same = |i: usize| a2[i].to_bits() == clean[i].to_bits();
             assert!((0..300).chain(750..1000).all(same), "{kind}: changed outside 3 s .. 7.5 s");
