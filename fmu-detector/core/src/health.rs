@@ -423,15 +423,13 @@ impl Health {
                 }
                 c.levels = c.levels.saturating_add(1);
             }
-            if c.kinds == 0 && c.block.nonfinite == 0 && settled {
-                if energy.is_some() {
-                    if c.energy_levels == 0 {
-                        c.ln_energy = c.ln_energy_now;
-                    } else {
-                        c.ln_energy += LEVEL_WEIGHT * (c.ln_energy_now - c.ln_energy);
-                    }
-                    c.energy_levels = c.energy_levels.saturating_add(1);
+            if c.kinds == 0 && c.block.nonfinite == 0 && settled && energy.is_some() {
+                if c.energy_levels == 0 {
+                    c.ln_energy = c.ln_energy_now;
+                } else {
+                    c.ln_energy += LEVEL_WEIGHT * (c.ln_energy_now - c.ln_energy);
                 }
+                c.energy_levels = c.energy_levels.saturating_add(1);
             }
             c.clipped_before = c.block.plateaus_max + c.block.plateaus_min >= CLIP_PLATEAUS;
             c.last = c.block;
