@@ -135,3 +135,31 @@ def test_an_fmu_with_the_reference_shipped_inside(regional_ref, tmp_path):
     assert max(s.getReal([ids["score1"], ids["score2"], ids["score_both"]])) > 0
     assert not [m for st, _, m in rec.messages if st >= 1], rec.messages
     s.freeInstance()
+
+
+def alarms_on_healthy_runs(summary):
+    """The damper alarms on healthy runs, (alarms, runs), from a study's --summary table."""
+    row = [l for l in summary.read_text().splitlines() if l.startswith("| joints")]
+    assert len(row) == 1, summary.read_text()
+    return tuple(int(x) for x in row[0].split("|")[2].strip().split("/"))
+
+
+def test_a_reference_calibrated_for_a_jointed_line(regional_ref, tmp_path):
+    """The regional DMU's track is smooth (6 mm), so 2 mm rail-joint dips every 25 m
+    dominate its signals: against a reference made on plain track nearly every healthy
+    run on the jointed line raises a damper alarm (docs/in-service.md: 44 of 45), while
+    `bogie calibrate --joints` makes a reference for that line, with which none does and
+    failures are still named."""
+    line = tmp_path / "line.toml"
+    bogie("calibrate", "--ssv", REGIONAL, "--speeds", SPEEDS, "--seeds", 8, "--joints", "--out", line)
+    got = {}
+    for name, ref in (("plain", regional_ref), ("line", line)):
+        out = tmp_path / f"{name}.md"
+        bogie("study", "--ssv", REGIONAL, "--speeds", SPEEDS, "--seeds", 3, "--healthy-only", "--joints",
+              "--reference", ref, "--summary", out)
+        got[name] = alarms_on_healthy_runs(out)
+    print(got)
+    assert got["plain"][0] >= got["plain"][1] // 2, got
+    assert got["line"] == (0, 6), got
+    named = study("--reference", line, "--joints")
+    assert "target met" in named, named

@@ -11,6 +11,9 @@
 #
 # A part whose summary is in OUT already is not run again (remove OUT to run it all).
 #
+# For each example vehicle also a reference calibrated for a jointed line
+# (`bogie calibrate --joints`) and the jointed-track parts with it.
+#
 # Writes OUT/<vehicle>.md (one line per nuisance: damper alarms on healthy runs,
 # failures >= 50 % named right, single failures named "both", sensor faults named right
 # within 3 s, sensors named without a fault), OUT/commissioning.md, and under
@@ -91,6 +94,23 @@ for ssv in tools/vehicles/*.ssv; do
     echo "  $v: calibrated from the model in $((SECONDS - t0)) s"
   fi
   vehicle "$v" "$v ($ssv), reference from bogie calibrate (model)" --ssv "$ssv" --reference "$OUT/$v/ref-model.toml"
+  # A jointed line: the reference calibrated for it (`bogie calibrate --joints`).
+  t0=$SECONDS
+  if [ ! -s "$OUT/$v/ref-joints.toml" ]; then
+    bogie calibrate --ssv "$ssv" --joints --out "$OUT/$v/ref-joints.toml.part" | tail -1
+    mv "$OUT/$v/ref-joints.toml.part" "$OUT/$v/ref-joints.toml"
+  fi
+  LINE=(--ssv "$ssv" --reference "$OUT/$v/ref-joints.toml")
+  part "$v" joints-line "${GRID[@]}" "${LINE[@]}" --joints
+  part "$v" gain+joints-line "${PAIRS[@]}" "${LINE[@]}" --gain 1.1/1,1/0.9 --joints
+  {
+    echo
+    echo "On a jointed line with the reference calibrated for it (\`bogie calibrate --joints\`):"
+    echo
+    head -2 "$OUT/$v/joints-line.md"
+    for p in joints-line gain+joints-line; do tail -n +3 "$OUT/$v/$p.md"; done
+  } >> "$OUT/$v.md"
+  echo "  $v: jointed line in $((SECONDS - t0)) s"
 done
 
 # ---- commissioning under nuisances (the paper's vehicle) ----------------------------

@@ -53,6 +53,10 @@ pub struct CalibrateArgs {
     /// vehicle-independent rule; the default without vehicle parameters).
     #[arg(long)]
     pub signatures: Option<String>,
+    /// The model's runs on jointed track (a 1 − cos dip 1 m long and 2 mm deep every
+    /// 25 m, as `bogie study --joints`): a reference for a jointed line.
+    #[arg(long)]
+    pub joints: bool,
     /// Leave out speed bins with too little data instead of refusing.
     #[arg(long)]
     pub skip_short: bool,
@@ -83,6 +87,7 @@ pub fn run(a: &CalibrateArgs) -> Result<()> {
         speed: a.speed,
         units: a.units.clone(),
         signatures: a.signatures.clone(),
+        joints: a.joints,
         skip_short: a.skip_short,
         jobs: a.jobs,
     };

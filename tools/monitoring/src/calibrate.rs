@@ -48,6 +48,8 @@ pub struct Options {
     /// With recordings: "model" or "rule" signatures (default: model if the setup
     /// names a vehicle).
     pub signatures: Option<String>,
+    /// The model's runs (healthy and failed) on jointed track.
+    pub joints: bool,
     /// Leave out speed bins with too little data instead of refusing.
     pub skip_short: bool,
     /// Worker threads (default: all cores).
@@ -206,6 +208,7 @@ fn simulate_all(a: &Options, setup: &Setup, cfg: Config, speeds: &[f64], with_he
             duration,
             fs: a.fs,
             nuisance: !a.clean,
+            joints: a.joints,
             ..RunSpec::default()
         };
         windows(setup, cfg, &spec)
