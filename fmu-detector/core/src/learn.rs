@@ -55,6 +55,26 @@ impl Moments {
         }
     }
 
+    /// Adds the windows of `other` (Chan et al.'s pairwise update).
+    pub fn merge(&mut self, other: &Moments) {
+        if other.n == 0 {
+            return;
+        }
+        let (na, nb) = (self.n as f64, other.n as f64);
+        let n = na + nb;
+        let mut d = [0.0; N_FEATURES];
+        for i in 0..N_FEATURES {
+            d[i] = other.mean[i] - self.mean[i];
+            self.mean[i] += d[i] * nb / n;
+        }
+        for i in 0..N_FEATURES {
+            for j in 0..N_FEATURES {
+                self.m2[i][j] += other.m2[i][j] + d[i] * d[j] * na * nb / n;
+            }
+        }
+        self.n += other.n;
+    }
+
     /// The sample covariance (n − 1), symmetrised, with a relative floor of 1e-3 on
     /// the variances (keeps it positive definite when two features move together).
     pub fn cov(&self) -> [Features; N_FEATURES] {
@@ -138,18 +158,39 @@ impl Bins {
     }
 
     /// The rows of the bins with enough windows, and the bins with some but too few.
+    ///
+    /// Two neighbouring bins whose windows lie within half a bin of each other are one
+    /// speed when either is short: a train running at a bin's edge (90 km/h exactly)
+    /// puts its windows on both sides of it by rounding.
     pub fn rows(&self, hop: f64, window: f64) -> (Vec<Row>, Vec<Short>) {
-        let mut rows = Vec::new();
-        let mut short = Vec::new();
+        // Groups of bins: their moments, the sum of their windows' speeds, the last bin.
+        let mut groups: Vec<(Moments, f64, usize)> = Vec::new();
+        let short_of = |m: &Moments| (m.n as f64 * hop / window) < MIN_INDEPENDENT;
         for b in 0..N_BINS {
-            if self.bins[b].n == 0 {
+            let m = &self.bins[b];
+            if m.n == 0 {
                 continue;
             }
-            let ind = self.independent(b, hop, window);
+            let kmh = self.mean_kmh(b);
+            if let Some((g, sum, last)) = groups.last_mut() {
+                let near = *last + 1 == b && (kmh - *sum / g.n as f64).abs() < BIN_KMH / 2.0;
+                if near && (short_of(g) || short_of(m)) {
+                    g.merge(m);
+                    *sum += self.speed_sum[b];
+                    *last = b;
+                    continue;
+                }
+            }
+            groups.push((*m, self.speed_sum[b], b));
+        }
+        let mut rows = Vec::new();
+        let mut short = Vec::new();
+        for (m, sum, _) in &groups {
+            let (kmh, ind) = (sum / m.n as f64, m.n as f64 * hop / window);
             if ind >= MIN_INDEPENDENT {
-                rows.push(self.bins[b].row(self.mean_kmh(b), BIN_KMH / 2.0, ind));
+                rows.push(m.row(kmh, BIN_KMH / 2.0, ind));
             } else {
-                short.push(Short { kmh: self.mean_kmh(b), have_s: ind * window, need_s: MIN_INDEPENDENT * window });
+                short.push(Short { kmh, have_s: ind * window, need_s: MIN_INDEPENDENT * window });
             }
         }
         // Rows at their mean speeds: each covers ± 5 km/h, or half the way to its
@@ -216,4 +257,55 @@ pub fn reference_from_rows(
         speed: rows,
     };
     Ok((Reference::from_file(file)?, how))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn window(k: usize) -> Features {
+        let x = k as f64;
+        [0.9 + 0.01 * (x * 0.7).sin(), 0.1 * (x * 1.3).cos(), 0.01 * (x * 0.3).sin(), 0.02 * x.cos(), 0.5, 0.3, 0.2]
+    }
+
+    #[test]
+    fn merged_moments_are_the_moments_of_all_windows() {
+        let (mut a, mut b, mut all) = (Moments::default(), Moments::default(), Moments::default());
+        for k in 0..300 {
+            if k % 3 == 0 { &mut a } else { &mut b }.add(&window(k));
+            all.add(&window(k));
+        }
+        a.merge(&b);
+        assert_eq!(a.n, all.n);
+        for i in 0..N_FEATURES {
+            assert!((a.mean[i] - all.mean[i]).abs() < 1e-14);
+            for j in 0..N_FEATURES {
+                assert!((a.m2[i][j] - all.m2[i][j]).abs() < 1e-12 * (1.0 + all.m2[i][j].abs()));
+            }
+        }
+    }
+
+    #[test]
+    fn a_speed_at_a_bins_edge_is_one_row() {
+        // 90 km/h exactly, the windows' speeds a rounding either side of the edge: half
+        // of 300 windows in each bin would be too few (hop 0.5 s, window 8 s: 9.4
+        // independent windows each, 16 needed), together they are a row.
+        let mut bins = Bins::default();
+        for k in 0..300 {
+            let v = 25.0 + if k % 2 == 0 { 1e-9 } else { -1e-9 };
+            bins.add(v, &window(k));
+        }
+        let (rows, short) = bins.rows(0.5, 8.0);
+        assert_eq!(rows.len(), 1, "{short:?}");
+        assert!(short.is_empty());
+        assert_eq!(rows[0].windows, 300);
+        assert!((rows[0].kmh - 90.0).abs() < 1e-6);
+        // Two speeds a bin apart stay two rows.
+        let mut bins = Bins::default();
+        for k in 0..600 {
+            bins.add(if k % 2 == 0 { 85.0 } else { 95.0 } / 3.6, &window(k));
+        }
+        let (rows, _) = bins.rows(0.5, 8.0);
+        assert_eq!(rows.iter().map(|r| r.kmh.round()).collect::<Vec<_>>(), [85.0, 95.0]);
+    }
 }
