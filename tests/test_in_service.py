@@ -670,6 +670,35 @@ def test_non_finite_samples_are_taken_and_named_a_sensor_fault(fmu):
         assert len(w) == 1 and f"accelerometer a{ch + 1} is faulty" in w[0] and "non-finite" in w[0], w
 
 
+def test_bogie_detect_takes_a_recording_with_nan_samples_and_says_which_sensor(tmp_path):
+    """A measured recording with NaN in 1 % of a2's samples from 12 s on: `bogie detect`
+    reads it (a calibration would refuse it), names a2 faulty with the kind and when it is
+    good again, gives no damper alarm, and the windows without the fault are valid."""
+    run = sensor_runs("nan")[1]
+    assert run.faults[0][1] == 1
+    run = dataclasses.replace(run, faults=(("nan", 1, 12.0, 16.0),), dur=30.0)
+    a1, a2, v, _ = make(run)
+    csv = tmp_path / "rec.csv"
+    write_csv(csv, a1, a2, v)
+    r = subprocess.run([str(BOGIE), "detect", "-q", str(csv), "--out", str(tmp_path / "rec.det")],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    print(r.stdout)
+    faulty = re.search(r"t = ([0-9.]+) s: accelerometer a2 is faulty: non-finite", r.stdout)
+    good = re.search(r"t = ([0-9.]+) s: accelerometer a2 is good again", r.stdout)
+    assert faulty and good, r.stdout
+    assert 12.0 <= float(faulty.group(1)) <= 15.0 and float(good.group(1)) > 16.0
+    assert "accelerometer a1" not in r.stdout and "no damper fault" in r.stdout
+    with open(tmp_path / "rec.det.csv") as f:
+        head = f.readline().strip().split(",")
+        w = np.loadtxt(f, delimiter=",", ndmin=2)
+    ends = w[:, head.index("t_centre")] + 4.0
+    assert not w[:, head.index("fault")].any()
+    # Valid windows before the fault, none holding its samples, valid again after.
+    assert (ends < 12.5).any() and (ends > 24.0).any()
+    assert not ((ends > 12.5) & (ends - 8.0 < 16.0)).any(), ends
+
+
 # ---- the speed input's error: learned, and said when beyond the tolerance ----------------
 
 SPEED_ERRORS = {0.05: 105, -0.05: 125, 0.08: 105, -0.08: 135}

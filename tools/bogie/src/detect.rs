@@ -9,7 +9,7 @@
 use anyhow::{bail, Context, Result};
 use detector_core::Config;
 use monitoring::detect::{axle_name, detect_recording, figure, write_windows_csv, Windows};
-use monitoring::recording::{read_recording_columns, Columns};
+use monitoring::recording::{read_recording_to_detect, Columns};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Clone, Debug)]
@@ -86,7 +86,7 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         u => bail!("--units {u}: use m/s2 or g"),
     };
     let cols = Columns::parse(&args.columns)?;
-    let rec = read_recording_columns(&args.file, &cols, units_g, !args.no_unit_check)?;
+    let rec = read_recording_to_detect(&args.file, &cols, units_g, !args.no_unit_check)?;
     let name = args.file.display().to_string();
     let n = rec.time.len();
     let speeds: Vec<f64> = match (args.speed, &rec.v) {
@@ -101,7 +101,7 @@ pub fn run(args: &DetectArgs) -> Result<()> {
     };
     let cfg = config(args)?;
     let reference = monitoring::reference::load(args.reference.as_deref(), &cfg)?;
-    let Windows { rows, first_alarm } = detect_recording(&name, &rec, &speeds, cfg, reference)?;
+    let Windows { rows, first_alarm, notes, sensor_seconds } = detect_recording(&name, &rec, &speeds, cfg, reference)?;
     if !args.quiet {
         println!(
             "{:>9} {:>7} {:>8} {:>8} {:>9} {:>7} {:>7} {:>7} {:>7} {:>7}  verdict",
@@ -137,8 +137,16 @@ pub fn run(args: &DetectArgs) -> Result<()> {
     } else {
         "no damper fault".into()
     };
+    for note in &notes {
+        println!("{note}");
+    }
+    let sensors = if sensor_seconds > 0.0 {
+        format!(" (a sensor named faulty for {sensor_seconds:.1} s: no damper verdict then)")
+    } else {
+        String::new()
+    };
     println!(
-        "{name}: {} windows of {} s, mean CCC {mean_ccc:.3} (bare method, limit {}: {}); verdict: {verdict}",
+        "{name}: {} windows of {} s, mean CCC {mean_ccc:.3} (bare method, limit {}: {}); verdict: {verdict}{sensors}",
         rows.len(),
         cfg.window,
         cfg.bare_limit,
@@ -149,6 +157,17 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         PathBuf::from(format!("{}.detect", s.display()))
     });
     let csv_path = PathBuf::from(format!("{}.csv", prefix.display()));
+    let same = |a: &std::path::Path, b: &std::path::Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    };
+    if same(&csv_path, &args.file) {
+        bail!(
+            "--out {}: the windows would go to {}, the recording itself; give another prefix",
+            prefix.display(),
+            csv_path.display()
+        );
+    }
     write_windows_csv(&csv_path, &rows)?;
     let svg_path = PathBuf::from(format!("{}.svg", prefix.display()));
     figure(&svg_path, &name, &rows, &cfg).with_context(|| format!("writing {}", svg_path.display()))?;

@@ -31,11 +31,16 @@ pub fn detect(cfg: Config, fs: f64, reference: Option<Arc<Reference>>, s: &Signa
     Ok(Detection { windows, sensor })
 }
 
-/// The valid windows of a recording: (window centre in s, the detector's output), and
-/// the first alarm (time, suspect axle).
+/// The valid windows of a recording: (window centre in s, the detector's output), the
+/// first alarm (time, suspect axle), and what the FMU would log as warnings and events:
+/// each sensor fault's start (with its kinds) and end, a speed error beyond the
+/// tolerance (once).
 pub struct Windows {
     pub rows: Vec<(f64, Output)>,
     pub first_alarm: Option<(f64, i32)>,
+    pub notes: Vec<String>,
+    /// Seconds of the recording's evaluations with a channel named faulty.
+    pub sensor_seconds: f64,
 }
 
 /// Runs the detector over the recording `name` at the speeds `speeds` (m/s, one per
@@ -63,14 +68,45 @@ pub fn detect_recording(
     }
     let mut rows: Vec<(f64, Output)> = Vec::new();
     let mut first_alarm = None;
+    let (mut notes, mut sensor_seconds, mut speed_said) = (Vec::new(), 0.0, false);
+    let hop = cfg.update_interval;
     for i in 0..n {
-        if d.push(rec.a1[i], rec.a2[i], speeds[i]) && d.out.valid {
-            let centre = rec.time[i] - (nw as f64 - 1.0) / (2.0 * rec.fs);
+        if !d.push(rec.a1[i], rec.a2[i], speeds[i]) {
+            continue;
+        }
+        let t = rec.time[i];
+        let (started, ended) = d.take_sensor_events();
+        for (k, ch) in [(0, "a1"), (1, "a2")] {
+            if started & (1 << k) != 0 {
+                let kinds: Vec<&str> = d.sensor_kinds(k).iter().map(|x| x.describe()).collect();
+                notes.push(format!("t = {t:.2} s: accelerometer {ch} is faulty: {}", kinds.join(", ")));
+            }
+            if ended & (1 << k) != 0 {
+                notes.push(format!("t = {t:.2} s: accelerometer {ch} is good again"));
+            }
+        }
+        if d.out.sensor_fault != 0 {
+            sensor_seconds += hop;
+        }
+        let (eps, _, beyond) = d.speed_error();
+        if beyond && !speed_said {
+            notes.push(format!(
+                "t = {t:.2} s: the correlation peak says the speed column reads {:+.1} % off the true speed (more than speed_tolerance = {} %)",
+                eps * 100.0,
+                cfg.speed_tolerance * 100.0
+            ));
+            speed_said = true;
+        }
+        if d.out.valid {
+            let centre = t - (nw as f64 - 1.0) / (2.0 * rec.fs);
             if d.out.verdict.fault && first_alarm.is_none() {
-                first_alarm = Some((rec.time[i], d.out.verdict.suspect_axle));
+                first_alarm = Some((t, d.out.verdict.suspect_axle));
             }
             rows.push((centre, d.out));
         }
+    }
+    if rows.is_empty() && sensor_seconds > 0.0 {
+        bail!("{name}: no valid window: a sensor was faulty throughout ({})", notes.join("; "));
     }
     if rows.is_empty() {
         bail!(
@@ -79,7 +115,7 @@ pub fn detect_recording(
             cfg.v_min * 3.6
         );
     }
-    Ok(Windows { rows, first_alarm })
+    Ok(Windows { rows, first_alarm, notes, sensor_seconds })
 }
 
 /// Writes the windows as CSV: the window centre and the detector's outputs.

@@ -47,8 +47,21 @@ pub fn read_recording(path: &Path, units_g: bool, unit_check: bool) -> Result<Re
     read_recording_columns(path, &Columns::default(), units_g, unit_check)
 }
 
-/// Reads and checks a recording; every problem is one clear line.
+/// Reads and checks a recording; every problem is one clear line. NaN or infinite
+/// accelerations are refused, as calibration needs: a recording to detect on takes them
+/// ([`read_recording_to_detect`]).
 pub fn read_recording_columns(path: &Path, cols: &Columns, units_g: bool, unit_check: bool) -> Result<Recording> {
+    read(path, cols, units_g, unit_check, false)
+}
+
+/// Reads and checks a recording to detect on: as [`read_recording_columns`], but NaN or
+/// infinite values of a1 or a2 are samples of a failing sensor (a dropout, a broken
+/// cable), which the detector names as a sensor fault; time and V must be numbers.
+pub fn read_recording_to_detect(path: &Path, cols: &Columns, units_g: bool, unit_check: bool) -> Result<Recording> {
+    read(path, cols, units_g, unit_check, true)
+}
+
+fn read(path: &Path, cols: &Columns, units_g: bool, unit_check: bool, bad_samples: bool) -> Result<Recording> {
     let name = path.display().to_string();
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
@@ -77,15 +90,16 @@ pub fn read_recording_columns(path: &Path, cols: &Columns, units_g: bool, unit_c
     for (row, r) in rdr.records().enumerate() {
         let line = row + 2;
         let r = r.map_err(|e| anyhow!("{name}: line {line}: {e}"))?;
-        let get = |i: usize, col: &str| -> Result<f64> {
+        let get_any = |i: usize, col: &str, any: bool| -> Result<f64> {
             let s = r.get(i).ok_or_else(|| anyhow!("{name}: line {line}: no value for column {col}"))?;
             let x: f64 =
                 s.parse().map_err(|_| anyhow!("{name}: line {line}: column {col} = \"{s}\" is not a number"))?;
-            if !x.is_finite() {
+            if !x.is_finite() && !any {
                 bail!("{name}: line {line}: column {col} is {s} (NaN or infinite values are not allowed)");
             }
             Ok(x)
         };
+        let get = |i: usize, col: &str| get_any(i, col, false);
         let t = get(it, &cols.time)?;
         if let Some(&prev) = rec.time.last() {
             if t <= prev {
@@ -94,8 +108,8 @@ pub fn read_recording_columns(path: &Path, cols: &Columns, units_g: bool, unit_c
         }
         rec.time.push(t);
         let scale = if units_g { 9.80665 } else { 1.0 };
-        rec.a1.push(get(i1, &cols.a1)? * scale);
-        rec.a2.push(get(i2, &cols.a2)? * scale);
+        rec.a1.push(get_any(i1, &cols.a1, bad_samples)? * scale);
+        rec.a2.push(get_any(i2, &cols.a2, bad_samples)? * scale);
         if let (Some(iv), Some(v)) = (iv, rec.v.as_mut()) {
             v.push(get(iv, cols.v.as_deref().unwrap_or("V"))?);
         }
@@ -116,8 +130,11 @@ pub fn read_recording_columns(path: &Path, cols: &Columns, units_g: bool, unit_c
     }
     rec.fs = 1.0 / dt;
     if !units_g && unit_check {
-        let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
-        let peak = rec.a1.iter().chain(&rec.a2).fold(0.0f64, |m, x| m.max(x.abs()));
+        let rms = |x: &[f64]| {
+            let (sum, n) = x.iter().filter(|v| v.is_finite()).fold((0.0, 0usize), |(s, n), v| (s + v * v, n + 1));
+            (sum / n.max(1) as f64).sqrt()
+        };
+        let peak = rec.a1.iter().chain(&rec.a2).filter(|x| x.is_finite()).fold(0.0f64, |m, x| m.max(x.abs()));
         let (r1, r2) = (rms(&rec.a1), rms(&rec.a2));
         if peak > 0.0 && peak < 1.5 && r1.max(r2) < 0.3 {
             bail!(
@@ -159,6 +176,15 @@ mod tests {
     fn bad_files_get_one_clear_line() {
         assert!(err("time,a1\n0,1\n").contains("missing column(s) a2"));
         assert!(err("time,a1,a2\n0,1,2\n0.1,nan,1\n0.2,1,1\n").contains("column a1 is nan"));
+        // To detect on, a sample a sensor failed to give is data; the time and V are not.
+        let f = file("time,a1,a2,V\n0,1,2,30\n0.1,nan,1,30\n0.2,1,inf,30\n0.3,1,1,30\n");
+        let r = read_recording_to_detect(f.path(), &Columns::default(), false, false).unwrap();
+        assert!(r.a1[1].is_nan() && r.a2[2].is_infinite() && r.a1[2] == 1.0);
+        for bad in ["time,a1,a2,V\n0,1,2,30\n0.1,1,1,nan\n0.2,1,1,30\n", "time,a1,a2\n0,1,2\nnan,1,1\n0.2,1,1\n"] {
+            let f = file(bad);
+            let e = read_recording_to_detect(f.path(), &Columns::default(), false, false).err().expect("refused");
+            assert!(format!("{e:#}").contains("is nan"), "{e:#}");
+        }
         assert!(err("time,a1,a2\n0,1,2\n0.1,x,1\n0.2,1,1\n").contains("not a number"));
         assert!(err("time,a1,a2\n0,1,2\n0.1,1,1\n0.05,1,1\n").contains("time must increase"));
         assert!(err("time,a1,a2\n0,1,2\n0.1,1,1\n0.3,1,1\n").contains("uneven time step"));
