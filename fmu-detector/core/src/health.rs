@@ -14,7 +14,7 @@
 //! | stuck | the same value for [`STUCK_S`] s or more (a frozen reading; a constant) |
 //! | clipping | [`CLIP_PLATEAUS`] or more separate plateaus at exactly the block's maximum or minimum, in two blocks running (a signal clipped at a rail; held inputs of a slow master touch a peak once) |
 //! | spikes | a second difference above [`SPIKE_RATIO`] times the rest of the block's, in this channel only (a track event, a rail joint, reaches both channels within a block of each other) |
-//! | burst | the block's second-difference energy [`BURST_RATIO`] times the channel's own level, in this channel only |
+//! | burst | more than [`BURST_SHARE`] of the block's samples with a squared second difference [`BURST_RATIO`] times the channel's own level, in this channel only |
 //! | dead | the band-passed energy [`DEAD_RATIO`] below the other channel's, or below its own level, where no damper failure puts it |
 //! | gain | over the last [`GAIN_BLOCKS`] blocks, rms2/rms1 moved by a factor beyond 1 ± [`GAIN_CHANGE`] from the window's while the correlation features stayed the window's (the detector checks it; a damper failure changes both); the channel whose own level moved |
 //!
