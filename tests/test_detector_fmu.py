@@ -1,7 +1,8 @@
 """CccDetector.fmu through fmpy: the model-description contract, the CCC against an
 independent numpy computation of its definition (docs/detector.md, "The CCC at the
 wheelbase lag"; filter off: 1e-6; filter on: against scipy's Butterworth, 0.01), bad
-input, sampling and step-size changes, FMU state round trips."""
+input, sampling and step-size changes, FMU state round trips (states of CccDetector 2.x
+refused), the in-service variables of 3.0.0 and their bad values."""
 
 import zlib
 from pathlib import Path
@@ -181,6 +182,11 @@ def test_negative_speed_is_refused_and_zero_speed_is_invalid(det_md, det_dir):
     ({"window": 0.2}, "window"),
     ({"v_min": 1.0, "window": 3.0}, "window"),
     ({"sum_rate": 5.0}, "sum_rate"),
+    # The in-service parameters (CccDetector 3.0.0).
+    ({"v_max": 15.0}, "initialisation failed: v_max = 15 m/s must be positive and above v_min = 15 m/s"),
+    ({"v_max": 10.0}, "initialisation failed: v_max = 10 m/s must be positive and above v_min = 15 m/s"),
+    ({"v_min": 25.0, "v_max": 20.0}, "initialisation failed: v_max = 20 m/s must be positive and above v_min = 25 m/s"),
+    ({"max_speed_change": 0.0}, "initialisation failed: max_speed_change = 0 must be positive"),
 ])
 def test_bad_parameters_fail_initialisation_with_a_message(det_md, det_dir, start, words):
     rec = Recorder()
@@ -299,74 +305,132 @@ def test_fmu_state_get_set_and_serialize_continue_bit_for_bit(det_md, det_dir):
     other.freeInstance()
 
 
-def layout0_inputs(n):
-    """The inputs tests/data/detector-state-layout0.bin was made with (numpy only)."""
-    rng = np.random.default_rng(7)
-    t = np.arange(n + 140) / FS
-    base = np.sin(2 * np.pi * 3.1 * t) + 0.5 * np.sin(2 * np.pi * 7.3 * t + 1.0) + 0.3 * rng.standard_normal(n + 140)
-    return base[140:] + 0.1 * rng.standard_normal(n), 0.8 * base[:n] + 0.1 * rng.standard_normal(n)
+# The interface of CccDetector 2.x, whose states tests/data/detector-state-layout0*.bin are.
+GUID_2 = "{3c5d0f7e-2a41-4f7b-9d1e-6b8a0c2e5f13}"
+
+
+def sealed(blob, layout):
+    """`blob` (a serialised state) with the model's layout byte set to `layout` and the
+    checksum made right again."""
+    b = bytearray(blob)
+    b[9] = layout
+    b[-4:] = zlib.crc32(bytes(b[:-4])).to_bytes(4, "little")
+    return bytes(b)
 
 
 @pytest.mark.parametrize(
-    "fixture, learn_time, at, windows",
-    [
-        ("detector-state-layout0.bin", 0.0, 1.5, 2),
-        ("detector-state-layout0-learning.bin", 2.0, 1.5, 2),
-        ("detector-state-layout0-learned.bin", 2.0, 2.5, 4),
-    ],
+    "fixture", ["detector-state-layout0.bin", "detector-state-layout0-learning.bin", "detector-state-layout0-learned.bin"]
 )
-def test_a_state_of_the_positional_layout_still_loads_and_continues_bit_for_bit(
-    det_md, det_dir, fixture, learn_time, at, windows
-):
-    """tests/data/detector-state-layout0*.bin: fmi2SerializeFMUstate of CccDetector.fmu
-    as built from 870eb78, before the typed state (model layout 0: the detector as two
-    positional arrays), window = 1 s, update_interval = 0.25 s, after `at` s of
-    layout0_inputs at 137 km/h: without learning; halfway through a learning phase of
-    2 s (its speed bins filling); after it (learning failed: too little data, so the
-    speed is outside the reference and that warning was given). Today's binary reads
-    each and continues exactly as a run that never stopped; its own states are layout
-    1, and a layout it does not know is refused by name."""
+def test_a_state_of_cccdetector_2_is_refused_with_a_message(det_md, det_dir, fixture):
+    """tests/data/detector-state-layout0*.bin: fmi2SerializeFMUstate of CccDetector 2.x
+    (from 870eb78: model layout 0, window = 1 s, update_interval = 0.25 s; without
+    learning, halfway through a learning phase, after it). CccDetector 3.0.0 windows on
+    travelled distance (state layout 2) under a new GUID: such a state cannot continue
+    in it, so it is refused, with a message naming both interfaces, and the instance
+    is left as it was (it steps on and evaluates windows). Until 3.0.0 these states
+    loaded and continued bit for bit; the files are kept unchanged as what users of 2.x
+    may still hold."""
     ids = vrs(det_md)
-    a1, a2 = layout0_inputs(int(3 * FS))
-    half = int(at * FS)
-
-    def setup(name):
-        return state_slave(det_md, det_dir, name, 1.0, learn_time)
-
-    def steps(s, i0, i1):
-        return state_steps(det_md, s, a1, a2, i0, i1)
-
     old = (Path(__file__).parent / "data" / fixture).read_bytes()
-    assert old[8:12] == bytes([1, 0, 0, 0]), "the fixture is of model layout 0"
-    run = setup("run")
-    # As the fixture was made: inputs and steps only, then windows and ccc read.
-    for i in range(half):
-        run.setReal([ids["a1"], ids["a2"], ids["V"]], [a1[i], a2[i], V137])
-        run.doStep(i * H, H)
-    assert run.getInteger([ids["windows"]]) == [windows]
-    run.getReal([ids["ccc"]])
-    assert run.getBoolean([ids["learning"]]) == [learn_time > at]
-    new = bytes(run.serializeFMUstate(run.getFMUstate()))
-    assert new[8:12] == bytes([1, 1, 0, 0]), "today's states are model layout 1"
-    ref = steps(run, half, len(a1))
-    if learn_time == 0.0:
-        assert ref[-1, -1] == 1 and ref[-1, -3] > ref[0, -3], "valid windows after the snapshot"
-    else:
-        assert ref[-1, -2] == 0 and ref[-1, -1] == 0, "learning over, without a usable speed: no verdict"
-
-    loaded = setup("loaded")
-    loaded.setFMUstate(loaded.deSerializeFMUstate(old))
-    again = bytes(loaded.serializeFMUstate(loaded.getFMUstate()))
-    assert again == new, "the layout-0 state is the state of the run, byte for byte in layout 1"
-    assert np.array_equal(ref.view(np.uint64), steps(loaded, half, len(a1)).view(np.uint64))
-
-    newer = bytearray(new)
-    newer[9] = 7  # the model's layout byte, with the checksum made right again
-    newer[-4:] = zlib.crc32(bytes(newer[:-4])).to_bytes(4, "little")
-    other = setup("newer")
+    assert old[8:12] == bytes([1, 0, 0, 0]) and GUID_2.encode() in old, "the fixture is a state of CccDetector 2.x"
+    assert det_md.guid != GUID_2
+    s = state_slave(det_md, det_dir, "loaded", 1.0)
     with pytest.raises(Exception):
-        other.deSerializeFMUstate(bytes(newer))
-    said = other.recorder.text()
-    assert "layout 7 (of a newer binary)" in said and "layout 1 (the detector's state field by field)" in said, said
-    for s in (run, loaded, other):
+        s.deSerializeFMUstate(old)
+    said = s.recorder.text()
+    assert f"fmi2DeSerializeFMUstate: rejected: state belongs to GUID {GUID_2}, this FMU is {det_md.guid}" in said, said
+    a1, a2 = signals(int(3 * FS), 140, seed=7)
+    out = state_steps(det_md, s, a1, a2, 0, len(a1))
+    assert out[-1, -3] > 0 and out[-1, -1] == 1, "the instance refused the state and runs on"
+    s.freeInstance()
+
+
+def test_todays_state_is_layout_2_and_other_layouts_are_refused_by_name(det_md, det_dir):
+    """Today's states carry model layout 2. A state of this GUID in a layout this binary
+    does not read (one of a newer binary; the 2.x layouts 0 and 1, hand-made under
+    today's GUID) is refused naming its layout and the one this binary reads."""
+    a1, a2 = signals(int(2 * FS), 140, seed=4)
+    run = state_slave(det_md, det_dir, "run", 1.0)
+    state_steps(det_md, run, a1, a2, 0, len(a1))
+    new = bytes(run.serializeFMUstate(run.getFMUstate()))
+    assert new[8:12] == bytes([1, 2, 0, 0]), "today's states are model layout 2"
+    reads = "this binary reads layout 2 (the window on travelled distance, field by field)"
+    for layout, name in [(7, "layout 7 (of a newer binary)"),
+                         (0, "layout 0 (CccDetector 2.x: windows on the time samples)"),
+                         (1, "layout 1 (CccDetector 2.x: windows on the time samples)")]:
+        other = state_slave(det_md, det_dir, f"layout{layout}", 1.0)
+        with pytest.raises(Exception):
+            other.deSerializeFMUstate(sealed(new, layout))
+        said = other.recorder.text()
+        assert f"the model state of CccDetector is in {name}; {reads}" in said, said
+        other.freeInstance()
+    # The same bytes with their own layout load (the refusals above are the layout's).
+    other = state_slave(det_md, det_dir, "same", 1.0)
+    other.setFMUstate(other.deSerializeFMUstate(sealed(new, 2)))
+    assert bytes(other.serializeFMUstate(other.getFMUstate())) == new
+    for s in (run, other):
         s.freeInstance()
+
+
+# ---- the in-service interface (CccDetector 3.0.0) ------------------------------------------
+
+@pytest.mark.parametrize("name, causality, variability, type_, start, lo, hi, unit", [
+    ("v_max", "parameter", "fixed", "Real", 70.0, 0.0, 150.0, "m/s"),
+    ("max_speed_change", "parameter", "fixed", "Real", 0.5, 0.0, None, "1"),
+    ("speed_tolerance", "parameter", "fixed", "Real", 0.05, 0.0, 0.2, "1"),
+    ("gain_tolerance", "parameter", "fixed", "Real", 0.1, 0.0, 0.5, "1"),
+    ("sensor_fault", "output", "discrete", "Integer", None, None, None, None),
+    ("speed_error", "output", "discrete", "Real", None, None, None, "1"),
+])
+def test_the_in_service_variables_are_declared(det_md, name, causality, variability, type_, start, lo, hi, unit):
+    """v_max, max_speed_change, speed_tolerance, gain_tolerance (parameters: fixed, the
+    defaults of the in-service detector: v_max 252 km/h above the reference's 205 km/h,
+    a window's speed may change by half its mean, 5 % speed error, 10 % gain mismatch)
+    and the outputs sensor_fault, speed_error, as the model description declares them;
+    the outputs are in ModelStructure's Outputs and InitialUnknowns."""
+    v = {x.name: x for x in det_md.modelVariables}[name]
+    assert (v.causality, v.variability, v.type) == (causality, variability, type_)
+    assert (None if v.start is None else float(v.start)) == start
+    assert (None if v.min is None else float(v.min), None if v.max is None else float(v.max)) == (lo, hi)
+    assert v.unit == unit
+    if causality == "output":
+        assert v in [u.variable for u in det_md.outputs] and v in [u.variable for u in det_md.initialUnknowns]
+    assert det_md.version == "3.0.0" and det_md.guid != GUID_2
+
+
+def test_the_in_service_outputs_start_at_zero(det_md, det_dir):
+    """After initialisation and before any window: no sensor fault, no speed error known."""
+    s = initialize(slave(det_md, det_dir))
+    ids = vrs(det_md)
+    assert s.getInteger([ids["sensor_fault"]]) == [0] and s.getReal([ids["speed_error"]]) == [0.0]
+    s.doStep(0.0, H)
+    assert s.getInteger([ids["sensor_fault"]]) == [0] and s.getReal([ids["speed_error"]]) == [0.0]
+    s.freeInstance()
+
+
+@pytest.mark.parametrize("name, bad, words", [
+    ("speed_tolerance", -0.01, "is below its minimum 0"),
+    ("speed_tolerance", 0.25, "is above its maximum 0.2"),
+    ("gain_tolerance", -0.1, "is below its minimum 0"),
+    ("gain_tolerance", 0.6, "is above its maximum 0.5"),
+    ("max_speed_change", -0.1, "is below its minimum 0"),
+    ("v_max", 151.0, "is above its maximum 150"),
+    ("v_max", float("nan"), "is not a finite number"),
+])
+def test_out_of_range_in_service_parameters_are_refused_when_set(det_md, det_dir, name, bad, words):
+    """A negative tolerance, a speed_tolerance above 0.2 (and the like, outside the
+    declared range) is refused by fmi2SetReal with a message naming the parameter and
+    its limit, and not applied: the instance initialises with the value it had."""
+    rec = Recorder()
+    s = slave(det_md, det_dir, recorder=rec)
+    ids = vrs(det_md)
+    s.setupExperiment(startTime=0)
+    s.enterInitializationMode()
+    before = s.getReal([ids[name]])
+    with pytest.raises(Exception):
+        s.setReal([ids[name]], [bad])
+    said = rec.text()
+    assert f'fmi2SetReal: "{name}" = ' in said and words in said and "value not applied" in said, said
+    assert s.getReal([ids[name]]) == before
+    s.exitInitializationMode()
+    s.freeInstance()

@@ -170,6 +170,9 @@ pub struct RefPoint {
     /// shift[i][j]: the mean feature shift of degrees (degree[i], degree[j]) on
     /// axles 1 and 2 (degree[0] = 0: shift[0][0] = 0).
     pub grid: [[Features; MAX_DEGREES + 1]; MAX_DEGREES + 1],
+    /// How the shifts change with a speed scale: d shift / dε at the speed V/(1 + ε),
+    /// ε = 0 (from the two rows around the speed; 0 beyond the ends).
+    pub slope: [[Features; MAX_DEGREES + 1]; MAX_DEGREES + 1],
     pub degree: [f64; MAX_DEGREES + 1],
     /// Grid points per axis (1 + the number of failure degrees; 1 if none).
     pub n: usize,
@@ -426,7 +429,7 @@ impl Reference {
             }
         }
         let body = toml::to_string(&file).unwrap_or_default();
-        format!("# CccDetector reference (healthy statistics and failure signatures by speed); see the README, \"Calibrating for your vehicle\".\n{body}")
+        format!("# CccDetector reference (healthy statistics and failure signatures by speed); see docs/calibration.md.\n{body}")
     }
 
     /// Speeds covered, m/s: from the lowest row's lower edge to the highest row's upper edge.
@@ -437,14 +440,15 @@ impl Reference {
         (lo / 3.6, hi / 3.6)
     }
 
-    /// The reference at speed `v` (m/s), `None` outside every row's range (or in a gap
-    /// between rows whose ranges do not touch).
-    pub fn at(&self, v: f64) -> Option<RefPoint> {
+    /// The rows around speed `v` (m/s) and the weight of the second: (a, b, w) with the
+    /// reference at v = (1 − w)·row a + w·row b; `None` outside every row's range (or in
+    /// a gap between rows whose ranges do not touch).
+    fn rows_at(&self, v: f64) -> Option<(usize, usize, f64)> {
         let kmh = v * 3.6;
         let rows = &self.file.speed;
         let touch = |a: &Row, b: &Row| b.kmh - b.half_width_kmh <= a.kmh + a.half_width_kmh + 1e-9;
         let i = rows.iter().position(|r| r.kmh > kmh).unwrap_or(rows.len());
-        let (a, b, w) = if i == 0 {
+        Some(if i == 0 {
             let r = &rows[0];
             if kmh < r.kmh - r.half_width_kmh - 1e-9 {
                 return None;
@@ -467,7 +471,26 @@ impl Reference {
             } else {
                 return None;
             }
-        };
+        })
+    }
+
+    /// The healthy mean of the features at speed `v` (m/s), interpolated as in
+    /// [`Reference::at`] (cheap: no covariance, no signatures).
+    pub fn mean_at(&self, v: f64) -> Option<Features> {
+        let (a, b, w) = self.rows_at(v)?;
+        let (ra, rb) = (&self.file.speed[a], &self.file.speed[b]);
+        let mut mean = [0.0; N_FEATURES];
+        for (k, m) in mean.iter_mut().enumerate() {
+            *m = (1.0 - w) * ra.mean[k] + w * rb.mean[k];
+        }
+        Some(mean)
+    }
+
+    /// The reference at speed `v` (m/s), `None` outside every row's range (or in a gap
+    /// between rows whose ranges do not touch).
+    pub fn at(&self, v: f64) -> Option<RefPoint> {
+        let (a, b, w) = self.rows_at(v)?;
+        let rows = &self.file.speed;
         let (ra, rb) = (&rows[a], &rows[b]);
         let lerp = |x: f64, y: f64| (1.0 - w) * x + w * y;
         let mut mean = [0.0; N_FEATURES];
@@ -488,9 +511,14 @@ impl Reference {
             cholesky(&cov).unwrap_or(self.chol[a])
         };
         let mut grid = [[[0.0; N_FEATURES]; MAX_DEGREES + 1]; MAX_DEGREES + 1];
+        let mut slope = [[[0.0; N_FEATURES]; MAX_DEGREES + 1]; MAX_DEGREES + 1];
+        // The shifts are linear in speed between the rows: d/dε of S(V/(1 + ε)) is
+        // −V·dS/dV.
+        let per_eps = if a == b { 0.0 } else { -(v * 3.6) / (rb.kmh - ra.kmh) };
         for ((fa, fb), &(i, j)) in ra.failures.iter().zip(&rb.failures).zip(&self.at_grid) {
             for k in 0..N_FEATURES {
                 grid[i][j][k] = lerp(fa.shift[k], fb.shift[k]);
+                slope[i][j][k] = per_eps * (fb.shift[k] - fa.shift[k]);
             }
         }
         let mut degree = [0.0; MAX_DEGREES + 1];
@@ -499,6 +527,7 @@ impl Reference {
             mean,
             chol,
             grid,
+            slope,
             degree,
             n: self.degrees.len() + 1,
             rule: self.file.signatures == Signatures::Rule,

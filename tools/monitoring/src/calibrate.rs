@@ -48,6 +48,8 @@ pub struct Options {
     /// With recordings: "model" or "rule" signatures (default: model if the setup
     /// names a vehicle).
     pub signatures: Option<String>,
+    /// The model's runs (healthy and failed) on jointed track.
+    pub joints: bool,
     /// Leave out speed bins with too little data instead of refusing.
     pub skip_short: bool,
     /// Worker threads (default: all cores).
@@ -101,11 +103,11 @@ pub fn calibrate(a: &Options, setup: &Setup) -> Result<Reference> {
 
 /// Features of every valid window ending after [`SKIP`] of one simulated record.
 fn windows(setup: &Setup, cfg: Config, spec: &RunSpec) -> Result<Vec<Features>> {
-    let (a1, a2) = simulate(setup, spec)?;
+    let s = simulate(setup, spec)?;
     let mut d = Detector::new(cfg, spec.fs, None).map_err(|e| anyhow!("{e}"))?;
     let mut f = Vec::new();
-    for (&x, &y) in a1.iter().zip(&a2) {
-        if d.push(x, y, spec.speed_kmh / 3.6) && d.out.valid && d.out.window_end >= SKIP {
+    for ((&x, &y), &v) in s.a1.iter().zip(&s.a2).zip(&s.v) {
+        if d.push(x, y, v) && d.out.valid && d.out.window_end >= SKIP {
             f.push(d.out.features);
         }
     }
@@ -206,6 +208,7 @@ fn simulate_all(a: &Options, setup: &Setup, cfg: Config, speeds: &[f64], with_he
             duration,
             fs: a.fs,
             nuisance: !a.clean,
+            joints: a.joints,
             ..RunSpec::default()
         };
         windows(setup, cfg, &spec)

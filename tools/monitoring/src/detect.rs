@@ -1,6 +1,7 @@
 //! The offline detector: the detector library over a recording, window by window,
 //! and what `bogie detect` writes of it (a CSV of the windows, a figure).
 
+use crate::in_process::Signals;
 use crate::recording::Recording;
 use anyhow::{anyhow, bail, Context, Result};
 use detector_core::reference::Reference;
@@ -8,31 +9,38 @@ use detector_core::{Config, Detector, Output};
 use std::path::Path;
 use std::sync::Arc;
 
-/// Runs the detector over a record at constant speed `v`; returns the output after
-/// every valid window.
-pub fn detect(
-    cfg: Config,
-    fs: f64,
-    reference: Option<Arc<Reference>>,
-    a1: &[f64],
-    a2: &[f64],
-    v: f64,
-) -> Result<Vec<Output>> {
-    let mut d = Detector::new(cfg, fs, reference).map_err(|e| anyhow!("{e}"))?;
-    let mut out = Vec::new();
-    for (&x, &y) in a1.iter().zip(a2) {
-        if d.push(x, y, v) && d.out.valid {
-            out.push(d.out);
-        }
-    }
-    Ok(out)
+/// What the detector made of a simulated record: the output after every valid window,
+/// and the `sensor_fault` of every evaluation, valid or not (window end in s, code).
+pub struct Detection {
+    pub windows: Vec<Output>,
+    pub sensor: Vec<(f64, i32)>,
 }
 
-/// The valid windows of a recording: (window centre in s, the detector's output), and
-/// the first alarm (time, suspect axle).
+/// Runs the detector over a simulated record (the speed it is told per sample).
+pub fn detect(cfg: Config, fs: f64, reference: Option<Arc<Reference>>, s: &Signals) -> Result<Detection> {
+    let mut d = Detector::new(cfg, fs, reference).map_err(|e| anyhow!("{e}"))?;
+    let (mut windows, mut sensor) = (Vec::new(), Vec::new());
+    for ((&x, &y), &v) in s.a1.iter().zip(&s.a2).zip(&s.v) {
+        if d.push(x, y, v) {
+            sensor.push((d.out.window_end, d.out.sensor_fault));
+            if d.out.valid {
+                windows.push(d.out);
+            }
+        }
+    }
+    Ok(Detection { windows, sensor })
+}
+
+/// The valid windows of a recording: (window centre in s, the detector's output), the
+/// first alarm (time, suspect axle), and what the FMU would log as warnings and events:
+/// each sensor fault's start (with its kinds) and end, a speed error beyond the
+/// tolerance (once).
 pub struct Windows {
     pub rows: Vec<(f64, Output)>,
     pub first_alarm: Option<(f64, i32)>,
+    pub notes: Vec<String>,
+    /// Seconds of the recording's evaluations with a channel named faulty.
+    pub sensor_seconds: f64,
 }
 
 /// Runs the detector over the recording `name` at the speeds `speeds` (m/s, one per
@@ -46,33 +54,59 @@ pub fn detect_recording(
 ) -> Result<Windows> {
     let n = rec.time.len();
     let mut d = Detector::new(cfg, rec.fs, reference).map_err(|e| anyhow!("{name}: {e}"))?;
-    let (nw, kmax, _) = d.sizes();
-    let need = nw + kmax + 1;
+    let (nw, _, _) = d.sizes();
+    let need = d.needed() as usize;
     if n < need + 1 {
         bail!(
-            "{name}: {:.2} s of data ({n} samples at {:.1} Hz) is too short for one window of {} s (+ {:.3} s of lag): need {:.2} s",
+            "{name}: {:.2} s of data ({n} samples at {:.1} Hz) is too short for one window of {} s (+ {:.3} s of lag and filter): need {:.2} s",
             n as f64 / rec.fs,
             rec.fs,
             cfg.window,
-            kmax as f64 / rec.fs,
+            (need - nw) as f64 / rec.fs,
             (need + 1) as f64 / rec.fs
         );
     }
     let mut rows: Vec<(f64, Output)> = Vec::new();
     let mut first_alarm = None;
+    let (mut notes, mut sensor_seconds, mut speed_said) = (Vec::new(), 0.0, false);
+    let hop = cfg.update_interval;
     for i in 0..n {
-        if d.push(rec.a1[i], rec.a2[i], speeds[i]) {
-            if let Some(e) = &d.design_error {
-                bail!("{name}: t = {} s: {e}", rec.time[i]);
+        if !d.push(rec.a1[i], rec.a2[i], speeds[i]) {
+            continue;
+        }
+        let t = rec.time[i];
+        let (started, ended) = d.take_sensor_events();
+        for (k, ch) in [(0, "a1"), (1, "a2")] {
+            if started & (1 << k) != 0 {
+                let kinds: Vec<&str> = d.sensor_kinds(k).iter().map(|x| x.describe()).collect();
+                notes.push(format!("t = {t:.2} s: accelerometer {ch} is faulty: {}", kinds.join(", ")));
             }
-            if d.out.valid {
-                let centre = rec.time[i] - (nw as f64 - 1.0) / (2.0 * rec.fs);
-                if d.out.verdict.fault && first_alarm.is_none() {
-                    first_alarm = Some((rec.time[i], d.out.verdict.suspect_axle));
-                }
-                rows.push((centre, d.out));
+            if ended & (1 << k) != 0 {
+                notes.push(format!("t = {t:.2} s: accelerometer {ch} is good again"));
             }
         }
+        if d.out.sensor_fault != 0 {
+            sensor_seconds += hop;
+        }
+        let (eps, _, beyond) = d.speed_error();
+        if beyond && !speed_said {
+            notes.push(format!(
+                "t = {t:.2} s: the correlation peak says the speed column reads {:+.1} % off the true speed (more than speed_tolerance = {} %)",
+                eps * 100.0,
+                cfg.speed_tolerance * 100.0
+            ));
+            speed_said = true;
+        }
+        if d.out.valid {
+            let centre = t - (nw as f64 - 1.0) / (2.0 * rec.fs);
+            if d.out.verdict.fault && first_alarm.is_none() {
+                first_alarm = Some((t, d.out.verdict.suspect_axle));
+            }
+            rows.push((centre, d.out));
+        }
+    }
+    if rows.is_empty() && sensor_seconds > 0.0 {
+        bail!("{name}: no valid window: a sensor was faulty throughout ({})", notes.join("; "));
     }
     if rows.is_empty() {
         bail!(
@@ -81,7 +115,7 @@ pub fn detect_recording(
             cfg.v_min * 3.6
         );
     }
-    Ok(Windows { rows, first_alarm })
+    Ok(Windows { rows, first_alarm, notes, sensor_seconds })
 }
 
 /// Writes the windows as CSV: the window centre and the detector's outputs.
