@@ -236,6 +236,16 @@ fn set_then_init(i: &Inst, sets: &[(&Var, f64)]) -> Status {
     i.init()
 }
 
+/// Inputs whose non-finite values are data, not a caller's error: (model name, input).
+/// CccDetector's accelerations: a sensor that reads no number (a dropout, a broken cable)
+/// is a sensor fault the detector names (`sensor_fault`, docs/detector.md "Sensor
+/// faults"), so fmi2SetReal takes NaN and ±Inf there, and a saved state may hold them.
+pub const NON_FINITE_TAKEN: &[(&str, &str)] = &[("CccDetector", "a1"), ("CccDetector", "a2")];
+
+fn takes_non_finite(model: &str, v: &Var) -> bool {
+    NON_FINITE_TAKEN.iter().any(|&(m, n)| m == model && n == v.name)
+}
+
 pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
     let h = f.md.step_size.unwrap_or(1e-3);
     let mut cx = Ctx { f, all, out: Vec::new(), h };
@@ -367,9 +377,33 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
     let reals: Vec<Var> = md.vars.iter().filter(|v| v.ty == Ty::Real).cloned().collect();
     for v in reals.iter().filter(|v| v.is_input()).take(take(usize::MAX)) {
         for (label, x) in [("NaN", f64::NAN), ("+Inf", f64::INFINITY), ("-Inf", f64::NEG_INFINITY)] {
-            cx.error(format!("input {} = {label} between steps", v.name), Phase::Started, |i| {
-                i.set_real(&[v.vr], &[x])
-            });
+            if takes_non_finite(&md.model_name, v) {
+                // Taken: fmi2OK, and the instance steps on with finite outputs.
+                let h = cx.h;
+                cx.ok(
+                    format!("input {} = {label} between steps (a sensor's sample: taken)", v.name),
+                    Phase::Started,
+                    |i| {
+                        let s = i.set_real(&[v.vr], &[x]);
+                        if s != OK {
+                            return Err(format!(
+                                "fmi2SetReal: {} {}",
+                                status_name(s),
+                                i.error_since(0).unwrap_or_default()
+                            ));
+                        }
+                        let out = run_outputs(i, 1, h)?;
+                        match out.iter().map(|b| f64::from_bits(*b)).find(|y| !y.is_finite()) {
+                            Some(y) => Err(format!("an output is {y} after stepping on")),
+                            None => Ok(()),
+                        }
+                    },
+                );
+            } else {
+                cx.error(format!("input {} = {label} between steps", v.name), Phase::Started, |i| {
+                    i.set_real(&[v.vr], &[x])
+                });
+            }
         }
     }
     for v in reals.iter().filter(|v| v.is_parameter() && v.settable_before_init()).take(take(usize::MAX)) {
@@ -954,7 +988,7 @@ fn deserialize_cases(cx: &mut Ctx, h: f64, opts: &Options) {
             });
         }
     }
-    if let Some(v) = md.vars.iter().find(|v| v.is_input() && v.ty == Ty::Real) {
+    if let Some(v) = md.vars.iter().find(|v| v.is_input() && v.ty == Ty::Real && !takes_non_finite(&md.model_name, v)) {
         if let Some(k) = idx_of(v.vr) {
             let at = offs[k] + 1;
             e(&format!("input {} := NaN", v.name), &|e| e.payload[at..at + 8].copy_from_slice(&f64::NAN.to_le_bytes()));
