@@ -149,13 +149,20 @@ def test_ccc_with_filter_matches_scipy_butterworth(det_md, det_dir, sum_rate):
     assert raw > 0.01  # the filter does something
 
 
-def test_nan_input_is_refused_with_a_message(det_md, det_dir):
+def test_nan_speed_is_refused_with_a_message_and_nan_acceleration_is_taken(det_md, det_dir):
+    """A NaN speed is a caller's error (fmi2Error, the message, the instance usable); a
+    NaN acceleration is a failing sensor's sample (docs/detector.md, "Sensor faults"):
+    fmi2OK, and the instance steps on (tests/test_in_service.py: the sensor is named)."""
     s = initialize(slave(det_md, det_dir))
     ids = vrs(det_md)
     with pytest.raises(Exception):
-        s.setReal([ids["a1"]], [float("nan")])
-    assert "not a finite number" in s.recorder.text()
+        s.setReal([ids["V"]], [float("nan")])
+    assert "\"V\" = NaN is not a finite number" in s.recorder.text()
     s.doStep(0.0, H)  # the instance is still usable
+    for name in ("a1", "a2"):
+        s.setReal([ids[name]], [float("nan")])
+    s.doStep(H, H)
+    assert all(np.isfinite(s.getReal([ids["ccc"], ids["rms1"], ids["rms2"]])))
     s.freeInstance()
 
 
