@@ -85,6 +85,22 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         "g" => true,
         u => bail!("--units {u}: use m/s2 or g"),
     };
+    let prefix = args.out.clone().unwrap_or_else(|| {
+        let s = args.file.with_extension("");
+        PathBuf::from(format!("{}.detect", s.display()))
+    });
+    let csv_path = PathBuf::from(format!("{}.csv", prefix.display()));
+    let same = |a: &std::path::Path, b: &std::path::Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    };
+    if same(&csv_path, &args.file) {
+        bail!(
+            "--out {}: the windows would go to {}, the recording itself; give another prefix",
+            prefix.display(),
+            csv_path.display()
+        );
+    }
     let cols = Columns::parse(&args.columns)?;
     let rec = read_recording_to_detect(&args.file, &cols, units_g, !args.no_unit_check)?;
     let name = args.file.display().to_string();
@@ -152,22 +168,6 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         cfg.bare_limit,
         if last.verdict.fault_bare { "fault" } else { "no fault" }
     );
-    let prefix = args.out.clone().unwrap_or_else(|| {
-        let s = args.file.with_extension("");
-        PathBuf::from(format!("{}.detect", s.display()))
-    });
-    let csv_path = PathBuf::from(format!("{}.csv", prefix.display()));
-    let same = |a: &std::path::Path, b: &std::path::Path| match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => false,
-    };
-    if same(&csv_path, &args.file) {
-        bail!(
-            "--out {}: the windows would go to {}, the recording itself; give another prefix",
-            prefix.display(),
-            csv_path.display()
-        );
-    }
     write_windows_csv(&csv_path, &rows)?;
     let svg_path = PathBuf::from(format!("{}.svg", prefix.display()));
     figure(&svg_path, &name, &rows, &cfg).with_context(|| format!("writing {}", svg_path.display()))?;
