@@ -730,14 +730,27 @@ impl Detector {
         (den > 0.0).then(|| mean.map(|m| m / den))
     }
 
-    /// The speed input's error learned so far: ε̂ (V = (1 + ε̂)·the true speed), the
-    /// independent windows behind it, and whether it is beyond the tolerance on enough
-    /// of them to say so ([`crate::speed_scale::REPORTED`]).
-    pub fn speed_error(&self) -> (f64, f64, bool) {
+    /// The speed input's error learned so far: ε̂ (V = (1 + ε̂)·the true speed) and the
+    /// independent windows behind it.
+    pub fn speed_error(&self) -> (f64, f64) {
         let per = self.every as f64 / self.n_win as f64;
-        let (e, n) = (self.scale.estimate(), self.scale.independent(per));
+        (self.scale.estimate(), self.scale.independent(per))
+    }
+
+    /// Whether the learned speed error is beyond the tolerance on enough windows to say
+    /// so ([`crate::speed_scale::REPORTED`]) and has not been said yet.
+    pub fn speed_warning_pending(&self) -> bool {
+        let (e, n) = self.speed_error();
         let t = self.cfg.speed_tolerance;
-        (e, n, t > 0.0 && n >= crate::speed_scale::REPORTED && e.abs() > t)
+        !self.scale.warned && t > 0.0 && n >= crate::speed_scale::REPORTED && e.abs() > t
+    }
+
+    /// Once: the learned speed error to warn of, (ε̂, independent windows), marked as said
+    /// (the mark is part of the saved state).
+    pub fn take_speed_warning(&mut self) -> Option<(f64, f64)> {
+        let pending = self.speed_warning_pending();
+        self.scale.warned |= pending;
+        pending.then(|| self.speed_error())
     }
 
     /// The gain offset learned so far: γ̂ (ln of the factor on rms2/rms1), the
@@ -922,9 +935,10 @@ impl Detector {
         self.sensor_events != (0, 0)
     }
 
-    /// The kinds of channel `i`'s current fault (0: a1, 1: a2).
-    pub fn sensor_kinds(&self, i: usize) -> Vec<Kind> {
-        self.health.kinds(i)
+    /// The kinds of channel `i`'s current fault (0: a1, 1: a2), described for the log
+    /// and comma-separated.
+    pub fn sensor_fault_text(&self, i: usize) -> String {
+        self.health.kinds(i).iter().map(|k| k.describe()).collect::<Vec<_>>().join(", ")
     }
 
     /// Once per hop: out of the per-sample path.

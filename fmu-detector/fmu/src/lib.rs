@@ -116,7 +116,6 @@ pub struct CccDetector {
     /// Reported once: a speed outside the reference, a speed error beyond the
     /// tolerance.
     outside_warned: bool,
-    speed_warned: bool,
 }
 
 impl CccDetector {
@@ -237,10 +236,9 @@ impl CccDetector {
         let (started, ended) = d.take_sensor_events();
         for (i, name) in [(0, "a1"), (1, "a2")] {
             if started & (1 << i) != 0 {
-                let kinds: Vec<&str> = d.sensor_kinds(i).iter().map(|k| k.describe()).collect();
                 log.warning(&format!(
                     "t = {t} s: accelerometer {name} is faulty: {}; no damper verdict while it is (valid = false, sensor_fault = {})",
-                    kinds.join(", "),
+                    d.sensor_fault_text(i),
                     d.out.sensor_fault.max(1 << i)
                 ));
             }
@@ -251,14 +249,12 @@ impl CccDetector {
                 ));
             }
         }
-        let (eps, windows, beyond) = d.speed_error();
-        if beyond && !self.speed_warned {
+        if let Some((eps, windows)) = d.take_speed_warning() {
             log.warning(&format!(
                 "t = {t} s: the lag of the correlation peak says the speed input V reads {:+.1} % off the true speed (over {windows:.0} independent windows), more than speed_tolerance = {} %: check the speed signal (an odometer on worn wheels, a calibration); the windows are read at the learned speed scale once it rests on enough of them",
                 eps * 100.0,
                 self.cfg.speed_tolerance * 100.0
             ));
-            self.speed_warned = true;
         }
         if let Some(r) = d.take_learning_result() {
             match r {
@@ -343,8 +339,7 @@ impl Model for CccDetector {
             detector_core::grid::check_rate(grid_rate).map_err(|e| format!("grid_rate: {e}"))?;
         }
         let chosen = choose_reference(store.string(vr::REFERENCE), &cfg, resources)?;
-        let mut m =
-            CccDetector { cfg, grid_rate, chosen, det: None, grid: None, outside_warned: false, speed_warned: false };
+        let mut m = CccDetector { cfg, grid_rate, chosen, det: None, grid: None, outside_warned: false };
         if grid_rate > 0.0 {
             m.det = Some(m.build(grid_rate)?);
         }
@@ -411,7 +406,7 @@ impl Model for CccDetector {
         let fault_changed = evaluated && d.out.verdict.fault != was_fault;
         let learning_ended = evaluated && d.learning().is_some_and(|l| l.result.is_some());
         let sensor = evaluated && d.sensor_events_pending();
-        let speed = evaluated && !self.speed_warned && d.speed_error().2;
+        let speed = evaluated && d.speed_warning_pending();
         if fault_changed || learning_ended || sensor || speed || (d.out.outside && !self.outside_warned) {
             self.report(store, t, fault_changed, log);
         }
@@ -456,7 +451,7 @@ impl Model for CccDetector {
 
     fn save(&self, w: &mut Writer) {
         w.u32(self.chosen.crc);
-        w.u8(self.outside_warned as u8 | (self.speed_warned as u8) << 1);
+        w.u8(self.outside_warned as u8);
         match &self.grid {
             None => {
                 w.u8(0);
@@ -497,7 +492,7 @@ impl CccDetector {
             ));
         }
         let warned = r.u8()?;
-        if warned > 3 {
+        if warned > 1 {
             return Err(format!("bad warning flags {warned}"));
         }
         let has_grid = r.u8()?;
@@ -533,7 +528,6 @@ impl CccDetector {
         self.det = det;
         self.grid = grid;
         self.outside_warned = warned & 1 != 0;
-        self.speed_warned = warned & 2 != 0;
         Ok(())
     }
 }

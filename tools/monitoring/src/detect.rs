@@ -68,7 +68,7 @@ pub fn detect_recording(
     }
     let mut rows: Vec<(f64, Output)> = Vec::new();
     let mut first_alarm = None;
-    let (mut notes, mut sensor_seconds, mut speed_said) = (Vec::new(), 0.0, false);
+    let (mut notes, mut sensor_seconds) = (Vec::new(), 0.0);
     let hop = cfg.update_interval;
     for i in 0..n {
         if !d.push(rec.a1[i], rec.a2[i], speeds[i]) {
@@ -78,8 +78,7 @@ pub fn detect_recording(
         let (started, ended) = d.take_sensor_events();
         for (k, ch) in [(0, "a1"), (1, "a2")] {
             if started & (1 << k) != 0 {
-                let kinds: Vec<&str> = d.sensor_kinds(k).iter().map(|x| x.describe()).collect();
-                notes.push(format!("t = {t:.2} s: accelerometer {ch} is faulty: {}", kinds.join(", ")));
+                notes.push(format!("t = {t:.2} s: accelerometer {ch} is faulty: {}", d.sensor_fault_text(k)));
             }
             if ended & (1 << k) != 0 {
                 notes.push(format!("t = {t:.2} s: accelerometer {ch} is good again"));
@@ -88,14 +87,12 @@ pub fn detect_recording(
         if d.out.sensor_fault != 0 {
             sensor_seconds += hop;
         }
-        let (eps, _, beyond) = d.speed_error();
-        if beyond && !speed_said {
+        if let Some((eps, _)) = d.take_speed_warning() {
             notes.push(format!(
                 "t = {t:.2} s: the correlation peak says the speed column reads {:+.1} % off the true speed (more than speed_tolerance = {} %)",
                 eps * 100.0,
                 cfg.speed_tolerance * 100.0
             ));
-            speed_said = true;
         }
         if d.out.valid {
             let centre = t - (nw as f64 - 1.0) / (2.0 * rec.fs);
