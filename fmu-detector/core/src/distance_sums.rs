@@ -52,6 +52,8 @@ pub struct DistanceSums {
     len1: usize,
     /// Distance samples pushed (the newest has number `pushed`, 1-based).
     pushed: u64,
+    /// `pushed` mod len1 (the ring index of the newest sample), kept without a division.
+    at: usize,
     /// Samples until the next grid point (1 ..= D).
     until_grid: usize,
     /// nb + 1 block slots (nb closed, one open), `stride` values each: the cross sums by
@@ -89,6 +91,7 @@ impl DistanceSums {
             y1: vec![0.0; 2 * len1],
             len1,
             pushed: 0,
+            at: 0,
             until_grid: d - d / 2,
             blk: vec![0.0; (nb + 1) * stride],
             stride,
@@ -123,7 +126,8 @@ impl DistanceSums {
     pub fn push(&mut self, y1: f64, y2: f64) {
         let len1 = self.len1;
         self.pushed += 1;
-        let p = (self.pushed % len1 as u64) as usize;
+        self.at = if self.at + 1 == len1 { 0 } else { self.at + 1 };
+        let p = self.at;
         self.y1[p] = y1;
         self.y1[p + len1] = y1;
         self.until_grid -= 1;
@@ -293,6 +297,7 @@ impl DistanceSums {
         self.y1[len1..].copy_from_slice(y1);
         self.blk.copy_from_slice(blk);
         (self.pushed, self.until_grid, self.open, self.closed) = (c[0], until, open, c[3]);
+        self.at = (self.pushed % len1 as u64) as usize;
         self.last_grid.copy_from_slice(&c[4..]);
         self.ready = (1, 0);
         Ok(())

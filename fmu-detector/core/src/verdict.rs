@@ -156,6 +156,131 @@ fn refine_grid(
 pub const REFINE: usize = 4;
 const MAX_FINE: usize = MAX_DEGREES * REFINE + 1;
 
+/// Fine points laid out feature by feature (structure of arrays), so that the
+/// distances of a run of points are one loop per feature over consecutive values,
+/// which the compiler turns into vector instructions: each point's arithmetic is the
+/// scalar one, operation for operation, so the results are the same bits.
+#[derive(Clone, Debug, PartialEq)]
+struct Points<const N: usize> {
+    /// p_k of each point, per feature k, and p·u.
+    p: [[f64; N]; N_FEATURES],
+    pu: [f64; N],
+    /// d p_k / dε and that along u.
+    s: [[f64; N]; N_FEATURES],
+    su: [f64; N],
+}
+
+impl<const N: usize> Points<N> {
+    fn zero() -> Box<Self> {
+        Box::new(Points { p: [[0.0; N]; N_FEATURES], pu: [0.0; N], s: [[0.0; N]; N_FEATURES], su: [0.0; N] })
+    }
+
+    /// Point `t` from the fine point (i, j) of `src`.
+    fn set(&mut self, t: usize, src: &Fine, i: usize, j: usize) {
+        for k in 0..N_FEATURES {
+            self.p[k][t] = src.p[i][j][k];
+            self.s[k][t] = src.s[i][j][k];
+        }
+        self.pu[t] = src.pu[i][j];
+        self.su[t] = src.su[i][j];
+    }
+
+    /// Writes into `out[t − lo]` the squared distance from `w` of each point t in
+    /// `lo..hi` at the speed scale ε, with its best gain offset: the formula of
+    /// [`Surface::distances`]' `d2p`, in the same order of operations.
+    #[inline(always)]
+    fn d2(&self, lo: usize, hi: usize, q: &Query, out: &mut [f64]) {
+        let out = &mut out[..hi - lo];
+        for k in 0..N_FEATURES {
+            let (wk, eps) = (q.w[k], q.eps);
+            let (p, s) = (&self.p[k][lo..hi], &self.s[k][lo..hi]);
+            if k == 0 {
+                for ((o, &pk), &sk) in out.iter_mut().zip(p).zip(s) {
+                    let d = wk - (pk + eps * sk);
+                    *o = d * d;
+                }
+            } else {
+                for ((o, &pk), &sk) in out.iter_mut().zip(p).zip(s) {
+                    let d = wk - (pk + eps * sk);
+                    *o += d * d;
+                }
+            }
+        }
+        let (pu, su) = (&self.pu[lo..hi], &self.su[lo..hi]);
+        let (wu, eps, uu, (g0, g1)) = (q.wu, q.eps, q.uu, q.gain);
+        if uu > 0.0 {
+            // Query::offset with its clamp written as two selects (the same value for
+            // g0 ≤ g1), which vectorise.
+            for ((o, &pk), &sk) in out.iter_mut().zip(pu).zip(su) {
+                let ru = wu - (pk + eps * sk);
+                let x = ru / uu;
+                let g = if x < g0 {
+                    g0
+                } else if x > g1 {
+                    g1
+                } else {
+                    x
+                };
+                *o = *o - 2.0 * g * ru + g * g * uu;
+            }
+        } else {
+            for ((o, &pk), &sk) in out.iter_mut().zip(pu).zip(su) {
+                let ru = wu - (pk + eps * sk);
+                let g = 0.0;
+                *o = *o - 2.0 * g * ru + g * g * uu;
+            }
+        }
+    }
+}
+
+/// The fine points as [`Surface`] holds them, point by point.
+struct Fine<'a> {
+    p: &'a [[Features; MAX_FINE]; MAX_FINE],
+    pu: &'a [[f64; MAX_FINE]; MAX_FINE],
+    s: &'a [[Features; MAX_FINE]; MAX_FINE],
+    su: &'a [[f64; MAX_FINE]; MAX_FINE],
+}
+
+/// What the distances of one candidate share: the whitened deviation w, w·u, the
+/// speed scale ε, |u|² plus the gain prior, and the gain range.
+struct Query {
+    w: Features,
+    wu: f64,
+    eps: f64,
+    uu: f64,
+    gain: (f64, f64),
+}
+
+impl Query {
+    /// The best gain offset γ for a residual ru along u.
+    #[inline(always)]
+    fn offset(&self, ru: f64) -> f64 {
+        if self.uu > 0.0 {
+            let x = ru / self.uu;
+            if x < self.gain.0 {
+                self.gain.0
+            } else if x > self.gain.1 {
+                self.gain.1
+            } else {
+                x
+            }
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The first index of the smallest value (the scalar search's `d < best`).
+fn first_min(v: &[f64]) -> (usize, f64) {
+    let (mut k, mut best) = (0, f64::INFINITY);
+    for (i, &d) in v.iter().enumerate() {
+        if d < best {
+            (k, best) = (i, d);
+        }
+    }
+    (k, best)
+}
+
 /// The derivative of the signatures `p` at knot `i` of the degrees `d` (non-uniform
 /// spacing): the 3-point (quadratic) derivative inside, one-sided at the ends.
 fn tangent(p: &[Features], d: &[f64], i: usize) -> Features {
@@ -218,6 +343,13 @@ pub struct Surface {
     /// speed V/(1 + ε)), and that along u.
     slope: Box<[[Features; MAX_FINE]; MAX_FINE]>,
     slope_u: Box<[[f64; MAX_FINE]; MAX_FINE]>,
+    /// The same points laid out for [`Points::d2`]: the axle-1 curve (i, 0), the
+    /// axle-2 curve (0, j), the both region's knots (REFINE·(a + 1), REFINE·(b + 1))
+    /// row by row, and every fine point row by row (row i at i·MAX_FINE).
+    line1: Box<Points<MAX_FINE>>,
+    line2: Box<Points<MAX_FINE>>,
+    knots: Box<Points<{ MAX_DEGREES * MAX_DEGREES }>>,
+    all: Box<Points<{ MAX_FINE * MAX_FINE }>>,
     /// The whitened gain nuisance u = L⁻¹ e₃ (a unit change of ln(rms2/rms1)) and |u|².
     u: Features,
     uu: f64,
@@ -232,6 +364,10 @@ impl Default for Surface {
             fine_u: Box::new([[0.0; MAX_FINE]; MAX_FINE]),
             slope: Box::new([[[0.0; N_FEATURES]; MAX_FINE]; MAX_FINE]),
             slope_u: Box::new([[0.0; MAX_FINE]; MAX_FINE]),
+            line1: Points::zero(),
+            line2: Points::zero(),
+            knots: Points::zero(),
+            all: Points::zero(),
             u: [0.0; N_FEATURES],
             uu: 0.0,
             n: 0,
@@ -274,6 +410,21 @@ impl Surface {
                 }
             }
         }
+        let Surface { fine, fine_u, slope, slope_u, line1, line2, knots, all, .. } = self;
+        let src = Fine { p: fine, pu: fine_u, s: slope, su: slope_u };
+        for i in 0..m {
+            line1.set(i, &src, i, 0);
+            line2.set(i, &src, 0, i);
+            for j in 0..m {
+                all.set(i * MAX_FINE + j, &src, i, j);
+            }
+        }
+        let nk = n - 1;
+        for a in 0..nk {
+            for b in 0..nk {
+                knots.set(a * nk + b, &src, REFINE * (a + 1), REFINE * (b + 1));
+            }
+        }
     }
 
     /// Squared distances from the whitened deviation `w` to the axle-1 curve, the
@@ -281,26 +432,21 @@ impl Surface {
     /// γ ∈ `gain` along u (see [`Tolerance`]): the nearest fine point (the both region
     /// searched coarse to fine: its grid knots, then the fine points around the best
     /// knot), then the segments or triangles around it with that point's offset.
+    #[inline(always)]
     fn distances(&self, w: &Features, gain: (f64, f64), prior: f64, eps: f64) -> [f64; 3] {
         let m = self.m;
         // The surface at the speed scale ε: each fine point moved by ε·slope.
-        let at = |i: usize, j: usize| -> (Features, f64) {
+        let at = |i: usize, j: usize| -> Features {
             let (p, s) = (&self.fine[i][j], &self.slope[i][j]);
             let mut q = *p;
             for k in 0..N_FEATURES {
                 q[k] += eps * s[k];
             }
-            (q, self.fine_u[i][j] + eps * self.slope_u[i][j])
+            q
         };
-        let wu = dot(w, &self.u);
-        let uu = self.uu + prior;
-        // Squared distance to point p (with p·u = pu) and the best offset γ.
-        let d2p = |p: &Features, pu: f64| {
-            let d = sub(w, p);
-            let ru = wu - pu;
-            let g = if uu > 0.0 { (ru / uu).clamp(gain.0, gain.1) } else { 0.0 };
-            (dot(&d, &d) - 2.0 * g * ru + g * g * uu, g)
-        };
+        let q = Query { w: *w, wu: dot(w, &self.u), eps, uu: self.uu + prior, gain };
+        // The best offset γ at point (i, j) (as in Points::d2).
+        let offset_at = |i: usize, j: usize| q.offset(q.wu - (self.fine_u[i][j] + eps * self.slope_u[i][j]));
         let shifted = |g: f64| {
             let mut v = *w;
             for k in 0..N_FEATURES {
@@ -308,59 +454,49 @@ impl Surface {
             }
             v
         };
-        // The polylines: every fine point.
-        let line = |pts: &mut dyn Iterator<Item = (Features, f64)>| {
-            let mut v = [[0.0; N_FEATURES]; MAX_FINE];
-            let (mut best, mut k, mut g) = (f64::INFINITY, 0, 0.0);
-            let mut n = 0;
-            for (i, (p, pu)) in pts.enumerate() {
-                v[i] = p;
-                n = i + 1;
-                let (d, gi) = d2p(&p, pu);
-                if d < best {
-                    (best, k, g) = (d, i, gi);
-                }
-            }
-            let ws = shifted(g);
+        // The distances of one run of points (a curve, the knots or a row).
+        const RUN: usize = if MAX_FINE > MAX_DEGREES * MAX_DEGREES { MAX_FINE } else { MAX_DEGREES * MAX_DEGREES };
+        let mut d = [0.0; RUN];
+        // The polylines: every fine point, then the segments beside the nearest.
+        let line = |pts: &Points<MAX_FINE>, d: &mut [f64], ij: &dyn Fn(usize) -> (usize, usize)| {
+            pts.d2(0, m, &q, d);
+            let (k, best) = first_min(&d[..m]);
+            let (i, j) = ij(k);
+            let ws = shifted(offset_at(i, j));
             let mut b = best;
             if k > 0 {
-                b = b.min(dist2_segment(&ws, &v[k - 1], &v[k]));
+                let (a, c) = ij(k - 1);
+                b = b.min(dist2_segment(&ws, &at(a, c), &at(i, j)));
             }
-            if k + 1 < n {
-                b = b.min(dist2_segment(&ws, &v[k], &v[k + 1]));
+            if k + 1 < m {
+                let (a, c) = ij(k + 1);
+                b = b.min(dist2_segment(&ws, &at(i, j), &at(a, c)));
             }
             b
         };
-        let d1 = line(&mut (0..m).map(|i| at(i, 0)));
-        let d2 = line(&mut (0..m).map(|j| at(0, j)));
-        // Both: the region from the smallest failure degree on (fine index REFINE).
+        let d1 = line(&self.line1, &mut d, &|i| (i, 0));
+        let d2 = line(&self.line2, &mut d, &|j| (0, j));
+        // Both: the region from the smallest failure degree on (fine index REFINE),
+        // searched at its knots, then at the fine points around the best knot.
         let lo = REFINE;
-        let (mut best, mut bi, mut bj, mut bg) = (f64::INFINITY, lo, lo, 0.0);
-        let knots = (lo..m).step_by(REFINE);
-        for i in knots.clone() {
-            for j in knots.clone() {
-                let (p, pu) = at(i, j);
-                let (d, g) = d2p(&p, pu);
-                if d < best {
-                    (best, bi, bj, bg) = (d, i, j, g);
-                }
-            }
-        }
-        let (ci, cj) = (bi, bj);
+        let nk = self.n - 1;
+        self.knots.d2(0, nk * nk, &q, &mut d);
+        let (kb, mut best) = first_min(&d[..nk * nk]);
+        let (ci, cj) = (REFINE * (kb / nk + 1), REFINE * (kb % nk + 1));
+        let (mut bi, mut bj) = (ci, cj);
+        let (j0, j1) = (cj.saturating_sub(REFINE).max(lo), (cj + REFINE + 1).min(m));
         for i in ci.saturating_sub(REFINE).max(lo)..(ci + REFINE + 1).min(m) {
-            for j in cj.saturating_sub(REFINE).max(lo)..(cj + REFINE + 1).min(m) {
-                let (p, pu) = at(i, j);
-                let (d, g) = d2p(&p, pu);
-                if d < best {
-                    (best, bi, bj, bg) = (d, i, j, g);
-                }
+            self.all.d2(i * MAX_FINE + j0, i * MAX_FINE + j1, &q, &mut d);
+            let (k, v) = first_min(&d[..j1 - j0]);
+            if v < best {
+                (best, bi, bj) = (v, i, j0 + k);
             }
         }
-        let ws = shifted(bg);
+        let ws = shifted(offset_at(bi, bj));
         let mut db = best;
         for i in bi.saturating_sub(1).max(lo)..(bi + 1).min(m - 1) {
             for j in bj.saturating_sub(1).max(lo)..(bj + 1).min(m - 1) {
-                let (a, b, c, d) = (at(i, j).0, at(i + 1, j).0, at(i, j + 1).0, at(i + 1, j + 1).0);
+                let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i, j + 1), at(i + 1, j + 1));
                 db = db.min(dist2_triangle(&ws, &a, &b, &c)).min(dist2_triangle(&ws, &d, &b, &c));
             }
         }
@@ -417,6 +553,28 @@ pub struct Fit {
 /// Fits every hypothesis to the window (each at the candidate and gain offset that
 /// suit it best) against the reference point `r` whose surface is `surf`.
 pub fn fit(r: &RefPoint, surf: &Surface, cands: &[Candidate], tol: &Tolerance) -> Fit {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx") {
+        // SAFETY: AVX is available (checked just above).
+        return unsafe { fit_avx(r, surf, cands, tol) };
+    }
+    fit_portable(r, surf, cands, tol)
+}
+
+/// [`fit`] compiled for AVX: the compiler makes the runs of [`Points::d2`] four lanes
+/// wide. The operations are those of [`fit_portable`], none fused, so the bits are too.
+///
+/// # Safety
+/// The CPU must support AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn fit_avx(r: &RefPoint, surf: &Surface, cands: &[Candidate], tol: &Tolerance) -> Fit {
+    fit_portable(r, surf, cands, tol)
+}
+
+/// [`fit`] on the instruction set of the build (SSE2 on x86-64: two lanes).
+#[inline(always)]
+fn fit_portable(r: &RefPoint, surf: &Surface, cands: &[Candidate], tol: &Tolerance) -> Fit {
     let mut f = Fit { d2: [f64::INFINITY; 4], eps: [0.0; 4] };
     for c in cands {
         let w = forward(&r.chol, &sub(&c.x, &c.mean));
@@ -601,5 +759,155 @@ impl Alarm {
             suspect_axle: if fault { best as i32 + 1 } else { 0 },
             fault_bare: self.bare_run >= alarm_windows.max(1),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reference::Reference;
+
+    /// The distances point by point, as they were written before [`Points`]: every fine
+    /// point moved and measured in turn, the nearest kept by `d < best`.
+    fn distances_point_by_point(s: &Surface, w: &Features, gain: (f64, f64), prior: f64, eps: f64) -> [f64; 3] {
+        let m = s.m;
+        let at = |i: usize, j: usize| -> (Features, f64) {
+            let mut q = s.fine[i][j];
+            for k in 0..N_FEATURES {
+                q[k] += eps * s.slope[i][j][k];
+            }
+            (q, s.fine_u[i][j] + eps * s.slope_u[i][j])
+        };
+        let wu = dot(w, &s.u);
+        let uu = s.uu + prior;
+        let d2p = |p: &Features, pu: f64| {
+            let d = sub(w, p);
+            let ru = wu - pu;
+            let g = if uu > 0.0 { (ru / uu).clamp(gain.0, gain.1) } else { 0.0 };
+            (dot(&d, &d) - 2.0 * g * ru + g * g * uu, g)
+        };
+        let shifted = |g: f64| {
+            let mut v = *w;
+            for k in 0..N_FEATURES {
+                v[k] -= g * s.u[k];
+            }
+            v
+        };
+        let line = |pts: Vec<(Features, f64)>| {
+            let (mut best, mut k, mut g) = (f64::INFINITY, 0, 0.0);
+            for (i, (p, pu)) in pts.iter().enumerate() {
+                let (d, gi) = d2p(p, *pu);
+                if d < best {
+                    (best, k, g) = (d, i, gi);
+                }
+            }
+            let ws = shifted(g);
+            let mut b = best;
+            if k > 0 {
+                b = b.min(dist2_segment(&ws, &pts[k - 1].0, &pts[k].0));
+            }
+            if k + 1 < pts.len() {
+                b = b.min(dist2_segment(&ws, &pts[k].0, &pts[k + 1].0));
+            }
+            b
+        };
+        let d1 = line((0..m).map(|i| at(i, 0)).collect());
+        let d2 = line((0..m).map(|j| at(0, j)).collect());
+        let lo = REFINE;
+        let (mut best, mut bi, mut bj, mut bg) = (f64::INFINITY, lo, lo, 0.0);
+        for i in (lo..m).step_by(REFINE) {
+            for j in (lo..m).step_by(REFINE) {
+                let (d, g) = d2p(&at(i, j).0, at(i, j).1);
+                if d < best {
+                    (best, bi, bj, bg) = (d, i, j, g);
+                }
+            }
+        }
+        let (ci, cj) = (bi, bj);
+        for i in ci.saturating_sub(REFINE).max(lo)..(ci + REFINE + 1).min(m) {
+            for j in cj.saturating_sub(REFINE).max(lo)..(cj + REFINE + 1).min(m) {
+                let (d, g) = d2p(&at(i, j).0, at(i, j).1);
+                if d < best {
+                    (best, bi, bj, bg) = (d, i, j, g);
+                }
+            }
+        }
+        let ws = shifted(bg);
+        let mut db = best;
+        for i in bi.saturating_sub(1).max(lo)..(bi + 1).min(m - 1) {
+            for j in bj.saturating_sub(1).max(lo)..(bj + 1).min(m - 1) {
+                let (a, b, c, d) = (at(i, j).0, at(i + 1, j).0, at(i, j + 1).0, at(i + 1, j + 1).0);
+                db = db.min(dist2_triangle(&ws, &a, &b, &c)).min(dist2_triangle(&ws, &d, &b, &c));
+            }
+        }
+        [d1, d2, db]
+    }
+
+    fn shipped() -> Reference {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../resources/reference.toml");
+        Reference::parse(&std::fs::read_to_string(path).unwrap(), path).unwrap()
+    }
+
+    /// Deviations near the healthy point, along the failure curves, inside the both
+    /// region, far outside, and each with speed scales and gain ranges of all kinds
+    /// (narrow, wide, one-sided, none, with a prior): the runs of [`Points::d2`] give
+    /// the point-by-point search's bits.
+    #[test]
+    fn the_vectorised_search_gives_the_bits_of_the_point_by_point_one() {
+        let r = shipped();
+        let mut surf = Surface::default();
+        let mut seed = 7u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut cases = 0;
+        for v in [20.0, 27.8, 36.0, 44.0] {
+            let p = r.at(v).unwrap();
+            surf.build(&p);
+            assert!(surf.m > 0, "the shipped reference has signatures at {v} m/s");
+            for _ in 0..300 {
+                // A point of the surface (fine index a, b), moved by noise of size σ.
+                let (a, b) = (((rnd() + 1.0) * 20.0) as usize % surf.m, ((rnd() + 1.0) * 20.0) as usize % surf.m);
+                let sigma = [0.0, 0.3, 1.0, 3.0, 30.0][((rnd() + 1.0) * 2.5) as usize % 5];
+                let mut w = surf.fine[a][b];
+                for x in w.iter_mut() {
+                    *x += sigma * rnd();
+                }
+                let eps = 0.05 * rnd();
+                let g = 0.1 * rnd().abs();
+                let gain = [(0.0, 0.0), (-g, g), (0.0, g), (-g, 0.5 * g)][((rnd() + 1.0) * 2.0) as usize % 4];
+                let prior = if rnd() > 0.0 { 0.0 } else { 50.0 * rnd().abs() };
+                let want = distances_point_by_point(&surf, &w, gain, prior, eps);
+                let got = surf.distances(&w, gain, prior, eps);
+                assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "v {v} w {w:?} eps {eps} gain {gain:?}");
+                cases += 1;
+            }
+        }
+        assert_eq!(cases, 1200);
+    }
+
+    /// [`fit`] takes the AVX path where the CPU has it; its bits are the portable path's.
+    #[test]
+    fn the_avx_fit_gives_the_bits_of_the_portable_one() {
+        let r = shipped();
+        let p = r.at(30.0).unwrap();
+        let mut surf = Surface::default();
+        surf.build(&p);
+        let mut cands = vec![];
+        for (k, e) in [-0.04, -0.02, 0.0, 0.01, 0.03].into_iter().enumerate() {
+            let mut x = p.mean;
+            x[0] -= 0.02 * k as f64;
+            x[3] += 0.01 * (k as f64 - 2.0);
+            cands.push(Candidate { eps: e, x, mean: p.mean });
+        }
+        let tol = Tolerance { gain: (-0.05, 0.08), gain_prior: 2.0, speed_prior: 10.0 };
+        let a = fit(&p, &surf, &cands, &tol);
+        let b = fit_portable(&p, &surf, &cands, &tol);
+        assert_eq!(a.d2.map(f64::to_bits), b.d2.map(f64::to_bits));
+        assert_eq!(a.eps, b.eps);
+        assert!(a.d2.iter().all(|d| d.is_finite()));
     }
 }
