@@ -22,7 +22,7 @@ from fmpy.validation import validate_fmu
 from conftest import FMU_DIR, ROOT
 from test_master import BOGIE, TARGET, bogie
 
-IDS = {"BogieTrack": "fmu_bogie", "CccDetector": "fmu_detector"}
+IDS = {"BogieTrack": "fmu_bogie", "CccDetector": "fmu_detector", "CarBody": "fmu_carbody"}
 PLATFORMS = {"linux64": "so", "win64": "dll", "darwin64": "dylib"}
 WIN = TARGET / "x86_64-pc-windows-gnu" / "ship"  # the profile of the shipped binaries (Cargo.toml)
 WIN_TOOLS = TARGET / "x86_64-pc-windows-gnu" / "wine-tools"

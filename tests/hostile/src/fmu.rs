@@ -323,7 +323,7 @@ pub fn load(fmu: &Path, copy_as: Option<&str>) -> Result<Fmu, String> {
 /// The FMUs the suite is about: a test of the suite fails when one of them is not in
 /// the FMU folder (unless [`SKIP_UNPACKED`] is set), so that a green `cargo test`
 /// means they were tested.
-pub const EXPECTED: [&str; 2] = ["BogieTrack", "CccDetector"];
+pub const EXPECTED: [&str; 3] = ["BogieTrack", "CarBody", "CccDetector"];
 
 /// The opt-out: with this variable set (to anything but `0`), a test whose FMUs are not
 /// packed says `SKIPPED` and passes (for `cargo test` before `bogie pack`), and runs on

@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 pub const FMUS: &[(&str, &str, &str)] = &[
     ("fmu-bogie", "modelDescription/BogieTrack.xml", "fmu-bogie/doc/model.html"),
     ("fmu-detector", "modelDescription/CccDetector.xml", "fmu-detector/doc/model.html"),
+    ("fmu-carbody", "modelDescription/CarBody.xml", "fmu-carbody/doc/model.html"),
 ];
 
 /// The frame of every FMU's `documentation/index.html`: head, title, description,
