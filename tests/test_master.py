@@ -233,15 +233,14 @@ def test_ssp_runs_in_fmpy_ssp_master(tmp_path, ssp_file):
         compare(ours[c][1 : n + 1], c, theirs[c], "fmpy.ssp")
 
 
-def test_ssp_runs_in_libcosim(tmp_path, ssp_file):
-    """OSP libcosim (libcosimpy from PyPI) loads the .ssp and runs it with its own
-    fixed-step algorithm (integer nanoseconds: step 0.5 ms)."""
+def libcosim_series(tmp_path, ssp_file, step_ns, stop, checked):
+    """Runs the .ssp in OSP libcosim (libcosimpy from PyPI) with its own fixed-step
+    algorithm; returns {(element, variable): (step numbers, values)} for `checked`."""
     from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
 
-    step_ns, stop = 500_000, 4.0
     d = tmp_path / "ssp"
     with zipfile.ZipFile(ssp_file) as z:
         z.extractall(d)
@@ -250,19 +249,29 @@ def test_ssp_runs_in_libcosim(tmp_path, ssp_file):
     ex = CosimExecution.from_ssp_file(str(d), step_size=step_ns)
     obs = CosimObserver.create_time_series(buffer_size=n + 16)
     ex.add_observer(obs)
-    idx = {name: ex.slave_index_from_instance_name(name) for name in ("bogie", "detector")}
-    variables = {name: {v.name.decode(): v for v in ex.slave_variables(i)} for name, i in idx.items()}
-    checked = [("bogie", "a_b1"), ("bogie", "a_b2"), ("bogie", "z_b"), ("detector", "ccc"), ("detector", "rms2")]
+    idx = {el: ex.slave_index_from_instance_name(el) for el in {el for el, _ in checked}}
+    variables = {el: {v.name.decode(): v for v in ex.slave_variables(i)} for el, i in idx.items()}
     for el, var in checked:
         obs.start_time_series(idx[el], variables[el][var].reference, CosimVariableType.REAL)
     ex.simulate_until(int(stop * 1e9))
-    ours = ssp_reference(tmp_path, ssp_file, step_ns * 1e-9, stop)
+    out = {}
     for el, var in checked:
         times, steps, values = obs.time_series_real_samples(idx[el], variables[el][var].reference, 1, n)
-        values = np.asarray(values)
         k = np.asarray(steps)
         assert len(values) == n and k[0] == 1 and k[-1] == n
         assert np.array_equal(np.asarray(times), k * step_ns)
+        out[(el, var)] = (k, np.asarray(values))
+    return out
+
+
+def test_ssp_runs_in_libcosim(tmp_path, ssp_file):
+    """OSP libcosim loads the .ssp and runs it with its own fixed-step algorithm (integer
+    nanoseconds: step 0.5 ms)."""
+    step_ns, stop = 500_000, 4.0
+    checked = [("bogie", "a_b1"), ("bogie", "a_b2"), ("bogie", "z_b"), ("detector", "ccc"), ("detector", "rms2")]
+    theirs = libcosim_series(tmp_path, ssp_file, step_ns, stop, checked)
+    ours = ssp_reference(tmp_path, ssp_file, step_ns * 1e-9, stop)
+    for (el, var), (k, values) in theirs.items():
         compare(ours[f"{el}.{var}"][k], f"{el}.{var}", values, "libcosim")
 
 

@@ -1,8 +1,11 @@
-//! `bogie simulate`: the monitoring system (BogieTrack → CccDetector) in our master.
+//! `bogie simulate`: the monitoring system (BogieTrack → CccDetector), or any SSP system
+//! with monitored bogies (the whole vehicle: two BogieTracks, two detectors), in our
+//! master.
 //!
-//! Writes `DIR/results.csv` (`time`, then `bogie.<output>`, `detector.<output>`),
-//! `DIR/accelerations.svg`, `DIR/spectra.svg`, `DIR/ccc.svg`, `DIR/summary.txt`, and
-//! prints the summary: RMS, mean CCC, verdict, alarm time.
+//! Writes `DIR/results.csv` (`time`, then `<element>.<output>`), the plots
+//! `accelerations.svg`, `spectra.svg`, `ccc.svg` of each monitored bogie (prefixed
+//! `<detector>-` when the system has more than one), `DIR/summary.txt`, and prints the
+//! summary: RMS, mean CCC, verdict and alarm time of each.
 
 use std::path::PathBuf;
 
@@ -25,7 +28,8 @@ pub struct SimulateArgs {
     /// Speed profile: CSV with columns `time` (s) and `speed` (km/h), linearly interpolated.
     #[arg(long)]
     pub speed_profile: Option<PathBuf>,
-    /// Damper failure AXLE:DEGREE[@SECONDS], e.g. 2:0.7@10 (axle 2, 70 %, from t = 10 s).
+    /// Damper failure [ELEMENT:]AXLE:DEGREE[@SECONDS], e.g. 2:0.7@10 (axle 2, 70 %, from
+    /// t = 10 s) or rear:1:0.5 (the BogieTrack element `rear`; default: the first).
     #[arg(long = "failure", value_parser = parse_failure)]
     pub failures: Vec<Failure>,
     /// Track seed (track.seed).
@@ -63,7 +67,13 @@ pub struct SimulateArgs {
 }
 
 fn parse_failure(s: &str) -> Result<Failure, String> {
-    let (a, rest) = s.split_once(':').ok_or("expected AXLE:DEGREE[@SECONDS], e.g. 1:0.7 or 2:0.5@10")?;
+    // ELEMENT: first when there are two colons.
+    let (element, s) = match s.split_once(':') {
+        Some((e, rest)) if rest.contains(':') => (Some(e.trim().to_string()), rest),
+        _ => (None, s),
+    };
+    let (a, rest) =
+        s.split_once(':').ok_or("expected [ELEMENT:]AXLE:DEGREE[@SECONDS], e.g. 1:0.7, 2:0.5@10 or rear:1:0.7")?;
     let axle: u8 = a.trim().parse().map_err(|_| format!("axle '{a}' is not 1 or 2"))?;
     if axle != 1 && axle != 2 {
         return Err(format!("axle {axle}: the bogie has axles 1 and 2"));
@@ -88,7 +98,7 @@ fn parse_failure(s: &str) -> Result<Failure, String> {
     if !(time >= 0.0 && time.is_finite()) {
         return Err(format!("failure time {time} s must be ≥ 0"));
     }
-    Ok(Failure { axle, degree, time })
+    Ok(Failure { axle, degree, time, element })
 }
 
 fn parse_set(s: &str) -> Result<(String, String, f64), String> {
@@ -178,8 +188,11 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             csv_path.display()
         )));
     }
-    plots(&a.out, &run, &sc, &limits_of(&loaded, &sc))?;
-    let v = verdict(&run)?;
+    let pairs = loaded.pairs();
+    if pairs.is_empty() {
+        bail!("the system has no CccDetector whose a1 comes from a BogieTrack: nothing to give a verdict on (results in {})", csv_path.display());
+    }
+    let on: Vec<&str> = sc.failures.iter().map(|f| loaded.failure_element(f)).collect::<Result<_>>()?;
     let mut s = String::new();
     let speed = match &sc.speed {
         Speed::Constant(v) => format!("{:.1} km/h", v * 3.6),
@@ -189,8 +202,16 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             p.iter().map(|x| x.1).fold(0.0, f64::max) * 3.6
         ),
     };
-    let fails: Vec<String> =
-        sc.failures.iter().map(|f| format!("axle {} {:.0} % from {} s", f.axle, 100.0 * f.degree, f.time)).collect();
+    let several = pairs.len() > 1;
+    let fails: Vec<String> = sc
+        .failures
+        .iter()
+        .zip(&on)
+        .map(|(f, e)| {
+            let whose = if several { format!("{e} ") } else { String::new() };
+            format!("{whose}axle {} {:.0} % from {} s", f.axle, 100.0 * f.degree, f.time)
+        })
+        .collect();
     s += &format!(
         "scenario  : {speed}, {} s, step {} s, track seed {}, failures: {}\n",
         sc.duration,
@@ -198,17 +219,29 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         sc.seed.map(|s| s.to_string()).unwrap_or_else(|| seed_of(&loaded)),
         if fails.is_empty() { "none".into() } else { fails.join(", ") }
     );
-    s += &format!("RMS       : a_b1 {:.3} m/s², a_b2 {:.3} m/s²\n", v.rms.0, v.rms.1);
+    let mut files = Vec::new();
+    for p in &pairs {
+        let prefix = if several { format!("{}-", p.detector) } else { String::new() };
+        plots(&a.out, &run, &sc, &limits_of(&loaded, &sc, &p.detector), p, &on, &prefix)?;
+        files.extend(["accelerations.svg", "spectra.svg", "ccc.svg"].map(|f| format!("{prefix}{f}")));
+        let v = verdict(&run, p)?;
+        if several {
+            s += &format!("{} ({} → {}):\n", p.bogie, p.bogie, p.detector);
+        }
+        let ind = if several { "  " } else { "" };
+        s += &format!("{ind}RMS       : a_b1 {:.3} m/s², a_b2 {:.3} m/s²\n", v.rms.0, v.rms.1);
+        s += &format!(
+            "{ind}mean CCC  : {}\n",
+            v.mean_ccc.map(|c| format!("{c:.3} (over valid windows)")).unwrap_or("no valid window".into())
+        );
+        s += &format!("{ind}verdict   : {}\n", v.text());
+        s += &format!("{ind}alarm     : {}\n", v.alarm.map(|t| format!("at t = {t:.2} s")).unwrap_or("none".into()));
+    }
     s += &format!(
-        "mean CCC  : {}\n",
-        v.mean_ccc.map(|c| format!("{c:.3} (over valid windows)")).unwrap_or("no valid window".into())
-    );
-    s += &format!("verdict   : {}\n", v.text());
-    s += &format!("alarm     : {}\n", v.alarm.map(|t| format!("at t = {t:.2} s")).unwrap_or("none".into()));
-    s += &format!(
-        "results   : {} ({} rows), accelerations.svg, spectra.svg, ccc.svg in {}\n",
+        "results   : {} ({} rows), {} in {}\n",
         csv_path.display(),
         run.table.rows.len(),
+        files.join(", "),
         a.out.display()
     );
     s += &format!("wall time : {wall:.2} s ({:.0}× real time)\n", sc.duration / wall);
@@ -223,10 +256,12 @@ mod tests {
 
     #[test]
     fn failure_syntax() {
-        assert_eq!(parse_failure("2:0.7@10").unwrap(), Failure { axle: 2, degree: 0.7, time: 10.0 });
-        assert_eq!(parse_failure("1:70").unwrap(), Failure { axle: 1, degree: 0.7, time: 0.0 });
-        assert_eq!(parse_failure("1:50%@2.5s").unwrap(), Failure { axle: 1, degree: 0.5, time: 2.5 });
-        for bad in ["3:0.5", "1", "1:x", "1:0.5@-1", "1:150", "2:0.5@later"] {
+        assert_eq!(parse_failure("2:0.7@10").unwrap(), Failure { axle: 2, degree: 0.7, time: 10.0, element: None });
+        assert_eq!(parse_failure("1:70").unwrap(), Failure { axle: 1, degree: 0.7, time: 0.0, element: None });
+        assert_eq!(parse_failure("1:50%@2.5s").unwrap(), Failure { axle: 1, degree: 0.5, time: 2.5, element: None });
+        let rear = Some("rear".to_string());
+        assert_eq!(parse_failure("rear:1:0.7@8").unwrap(), Failure { axle: 1, degree: 0.7, time: 8.0, element: rear });
+        for bad in ["3:0.5", "1", "1:x", "1:0.5@-1", "1:150", "2:0.5@later", "rear:3:0.5", "rear::0.5"] {
             assert!(parse_failure(bad).is_err(), "{bad}");
         }
     }

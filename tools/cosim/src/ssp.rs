@@ -150,7 +150,7 @@ pub fn ssd_xml(ssd: &Ssd, connectors: &[Vec<Connector>]) -> String {
     x
 }
 
-/// Writes `out` (.ssp): the SSD and the FMUs found in `fmu_dir`.
+/// Writes `out` (.ssp): the SSD and the FMUs found in `fmu_dir`, each once.
 pub fn write(out: &Path, ssd: &Ssd, fmu_dir: &Path) -> Result<()> {
     let mut zip = zip::ZipWriter::new(File::create(out).with_ctx(|| format!("creating {}", out.display()))?);
     let opts = zip::write::SimpleFileOptions::default()
@@ -164,7 +164,10 @@ pub fn write(out: &Path, ssd: &Ssd, fmu_dir: &Path) -> Result<()> {
         };
         let fmu = crate::fmu::Fmu::open(&file)?;
         connectors.push(connectors_of(ssd, &c.name, &fmu));
-        files.push((c.source.clone(), std::fs::read(&file).with_ctx(|| format!("reading {}", file.display()))?));
+        // Elements of the same FMU share its one copy in the package.
+        if !files.iter().any(|(s, _)| *s == c.source) {
+            files.push((c.source.clone(), std::fs::read(&file).with_ctx(|| format!("reading {}", file.display()))?));
+        }
     }
     zip.start_file(SSD, opts)?;
     zip.write_all(ssd_xml(ssd, &connectors).as_bytes())?;

@@ -62,7 +62,8 @@ pub fn run(
     progress: &dyn Fn(u64, String),
 ) -> Result<Paper> {
     let sets: Vec<(String, String, f64)> = sets.iter().map(|(k, v)| ("detector".to_string(), k.clone(), *v)).collect();
-    let window = detector_parameter(loaded, &sets, "window").context("the detector has no parameter 'window'")?;
+    let window =
+        detector_parameter(loaded, &sets, "window", "detector").context("the detector has no parameter 'window'")?;
     let mut ours = vec![[f64::NAN; 2]; TABLE2.len()];
     let mut curves: Vec<Vec<Curve>> = vec![vec![], vec![]];
     for (si, &kmh) in SPEEDS.iter().enumerate() {
@@ -70,7 +71,7 @@ pub fn run(
             progress((si * TABLE2.len() + ri) as u64, format!("{kmh} km/h, {cond} {:.0} %", degree * 100.0));
             let sc = Scenario {
                 speed: Speed::Constant(kmh / 3.6),
-                failures: if axle > 0 { vec![Failure { axle, degree, time: 0.0 }] } else { vec![] },
+                failures: if axle > 0 { vec![Failure { axle, degree, time: 0.0, element: None }] } else { vec![] },
                 seed,
                 eta_adm: None,
                 duration: DURATION,

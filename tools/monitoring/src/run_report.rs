@@ -2,7 +2,7 @@
 //! plots (accelerations, spectra, CCC with the failure area and the alarm).
 
 use crate::plot::{self, Panel, Series};
-use crate::system_run::{Loaded, Run, Scenario};
+use crate::system_run::{Loaded, Pair, Run, Scenario};
 use anyhow::Result;
 use std::collections::HashMap;
 use std::path::Path;
@@ -16,15 +16,17 @@ pub struct Verdict {
     pub alarm: Option<f64>,
 }
 
-pub fn verdict(run: &Run) -> Result<Verdict> {
-    let a1 = run.series("bogie.a_b1")?;
-    let a2 = run.series("bogie.a_b2")?;
+/// The verdict of the detector of `pair`.
+pub fn verdict(run: &Run, pair: &Pair) -> Result<Verdict> {
+    let (b, d) = (&pair.bogie, &pair.detector);
+    let a1 = run.series(&format!("{b}.a_b1"))?;
+    let a2 = run.series(&format!("{b}.a_b2"))?;
     let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt();
     let t = run.times();
-    let ccc = run.series("detector.ccc")?;
-    let valid = run.series("detector.valid")?;
-    let fault = run.series("detector.fault")?;
-    let axle = run.series("detector.suspect_axle")?;
+    let ccc = run.series(&format!("{d}.ccc"))?;
+    let valid = run.series(&format!("{d}.valid"))?;
+    let fault = run.series(&format!("{d}.fault"))?;
+    let axle = run.series(&format!("{d}.suspect_axle"))?;
     let cv: Vec<f64> = ccc.iter().zip(&valid).filter(|(_, v)| **v != 0.0).map(|(c, _)| *c).collect();
     let mean_ccc = (!cv.is_empty()).then(|| cv.iter().sum::<f64>() / cv.len() as f64);
     let alarm = fault.iter().position(|f| *f != 0.0).map(|i| t[i]);
@@ -51,25 +53,42 @@ impl Verdict {
     }
 }
 
-/// Plots: accelerations, spectra, CCC with the failure area and the alarm.
-pub fn plots(dir: &Path, run: &Run, sc: &Scenario, limits: &Limits) -> Result<()> {
+/// Plots of `pair` into `dir`, each file name after `prefix`: accelerations, spectra,
+/// CCC with the failure area and the alarm. `on`: the element each failure of the
+/// scenario is on (only those on the pair's bogie are marked).
+pub fn plots(
+    dir: &Path,
+    run: &Run,
+    sc: &Scenario,
+    limits: &Limits,
+    pair: &Pair,
+    on: &[&str],
+    prefix: &str,
+) -> Result<()> {
     let t = run.times();
+    let (b, d) = (pair.bogie.as_str(), pair.detector.as_str());
     let pts = |name: &str| -> Result<Vec<(f64, f64)>> { Ok(t.iter().copied().zip(run.series(name)?).collect()) };
-    let onset: Vec<(f64, String)> =
-        sc.failures.iter().map(|f| (f.time, format!("damper {} fails ({:.0} %)", f.axle, 100.0 * f.degree))).collect();
+    let onset: Vec<(f64, String)> = sc
+        .failures
+        .iter()
+        .zip(on)
+        .filter(|(_, e)| **e == b)
+        .map(|(f, _)| (f.time, format!("damper {} fails ({:.0} %)", f.axle, 100.0 * f.degree)))
+        .collect();
+    let file = |name: &str| dir.join(format!("{prefix}{name}"));
     let mut p1 = Panel::new(
         "bogie frame acceleration above axle 1 (a_b1)",
         "m/s²",
-        vec![Series { label: "a_b1", points: pts("bogie.a_b1")? }],
+        vec![Series { label: "a_b1", points: pts(&format!("{b}.a_b1"))? }],
     );
     p1.markers = onset.clone();
     let mut p2 = Panel::new(
         "bogie frame acceleration above axle 2 (a_b2)",
         "m/s²",
-        vec![Series { label: "a_b2", points: pts("bogie.a_b2")? }],
+        vec![Series { label: "a_b2", points: pts(&format!("{b}.a_b2"))? }],
     );
     p2.markers = onset.clone();
-    plot::figure(&dir.join("accelerations.svg"), "time (s)", &[p1, p2])?;
+    plot::figure(&file("accelerations.svg"), "time (s)", &[p1, p2])?;
     let dt = if t.len() > 1 { t[1] - t[0] } else { sc.step };
     let fs = 1.0 / dt;
     let nfft = (fs * 4.0).round() as usize;
@@ -77,13 +96,20 @@ pub fn plots(dir: &Path, run: &Run, sc: &Scenario, limits: &Limits) -> Result<()
         format!("power spectral density (Welch, {:.2} Hz resolution, from the rows at {fs:.0} Hz)", fs / nfft as f64),
         "(m/s²)²/Hz",
         vec![
-            Series { label: "a_b1", points: plot::welch(&run.series("bogie.a_b1")?, fs, nfft, 200f64.min(fs / 2.0)) },
-            Series { label: "a_b2", points: plot::welch(&run.series("bogie.a_b2")?, fs, nfft, 200f64.min(fs / 2.0)) },
+            Series {
+                label: "a_b1",
+                points: plot::welch(&run.series(&format!("{b}.a_b1"))?, fs, nfft, 200f64.min(fs / 2.0)),
+            },
+            Series {
+                label: "a_b2",
+                points: plot::welch(&run.series(&format!("{b}.a_b2"))?, fs, nfft, 200f64.min(fs / 2.0)),
+            },
         ],
     );
     sp.log_y = true;
-    plot::figure(&dir.join("spectra.svg"), "frequency (Hz)", &[sp])?;
-    let valid = run.series("detector.valid")?;
+    plot::figure(&file("spectra.svg"), "frequency (Hz)", &[sp])?;
+    let col = |name: &str| format!("{d}.{name}");
+    let valid = run.series(&col("valid"))?;
     let mask = |name: &str| -> Result<Vec<(f64, f64)>> {
         Ok(held(
             t.iter()
@@ -94,9 +120,9 @@ pub fn plots(dir: &Path, run: &Run, sc: &Scenario, limits: &Limits) -> Result<()
         ))
     };
     let span = Some((t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(1.0)));
-    let mut series = vec![Series { label: "CCC at τ = −2a_b/V", points: mask("detector.ccc")? }];
-    if run.col("detector.ccc_peak").is_ok() {
-        series.push(Series { label: "peak CCC (over the lag range)", points: mask("detector.ccc_peak")? });
+    let mut series = vec![Series { label: "CCC at τ = −2a_b/V", points: mask(&col("ccc"))? }];
+    if run.col(&col("ccc_peak")).is_ok() {
+        series.push(Series { label: "peak CCC (over the lag range)", points: mask(&col("ccc_peak"))? });
     }
     let mut pc = Panel::new("cross-correlation coefficient of the two accelerations (paper Fig. 8/18)", "CCC", series);
     pc.y_range = Some((0.0, 1.0));
@@ -106,14 +132,14 @@ pub fn plots(dir: &Path, run: &Run, sc: &Scenario, limits: &Limits) -> Result<()
         pc.shade_below = Some((limit, "area of failure of the bare method (CCC < limit)"));
     }
     pc.markers = onset.clone();
-    let fault = run.series("detector.fault")?;
+    let fault = run.series(&col("fault"))?;
     let alarm = fault.iter().position(|f| *f != 0.0).map(|i| (t[i], format!("alarm at {:.2} s", t[i])));
     pc.markers.extend(alarm.clone());
     let mut panels = vec![pc];
-    if run.col("detector.score1").is_ok() && run.col("detector.score2").is_ok() {
+    if run.col(&col("score1")).is_ok() && run.col(&col("score2")).is_ok() {
         let mut series = vec![
-            Series { label: "score, axle 1", points: mask("detector.score1")? },
-            Series { label: "score, axle 2", points: mask("detector.score2")? },
+            Series { label: "score, axle 1", points: mask(&col("score1"))? },
+            Series { label: "score, axle 2", points: mask(&col("score2"))? },
         ];
         if let (Some(th), Some((a, b))) = (limits.threshold, span) {
             series.push(Series { label: "threshold", points: vec![(a, th), (b, th)] });
@@ -124,7 +150,7 @@ pub fn plots(dir: &Path, run: &Run, sc: &Scenario, limits: &Limits) -> Result<()
         ps.markers.extend(alarm);
         panels.push(ps);
     }
-    plot::figure(&dir.join("ccc.svg"), "time (s)", &panels)?;
+    plot::figure(&file("ccc.svg"), "time (s)", &panels)?;
     Ok(())
 }
 
@@ -152,9 +178,10 @@ fn held(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
     out
 }
 
-/// The track seed the system's bogie runs with when --seed is not given.
+/// The track seed the system's (first) bogie runs with when --seed is not given.
 pub fn seed_of(loaded: &Loaded) -> String {
-    let bogie = loaded.ssd.components.iter().position(|c| c.name == "bogie");
+    let first = loaded.bogies().first().map(|b| b.to_string());
+    let bogie = loaded.ssd.components.iter().position(|c| Some(&c.name) == first.as_ref());
     let bound = bogie.and_then(|i| {
         loaded.ssd.components[i].parameters.iter().find(|(n, _)| n == "track.seed").map(|(_, v)| v.as_f64())
     });
@@ -169,10 +196,11 @@ pub struct Limits {
     pub bare_limit: Option<f64>,
 }
 
-/// A detector parameter as the run used it: --set, else the SSD binding, else the start value.
-pub fn detector_parameter(loaded: &Loaded, sets: &[(String, String, f64)], name: &str) -> Option<f64> {
-    let i = loaded.ssd.components.iter().position(|c| c.name == "detector")?;
-    if let Some((_, _, v)) = sets.iter().find(|(e, n, _)| e == "detector" && n == name) {
+/// A parameter of the detector element `detector` as the run used it: --set, else the
+/// SSD binding, else the start value.
+pub fn detector_parameter(loaded: &Loaded, sets: &[(String, String, f64)], name: &str, detector: &str) -> Option<f64> {
+    let i = loaded.ssd.components.iter().position(|c| c.name == detector)?;
+    if let Some((_, _, v)) = sets.iter().find(|(e, n, _)| e == detector && n == name) {
         return Some(*v);
     }
     let ov: HashMap<_, _> = loaded.ssd.components[i].parameters.iter().cloned().collect();
@@ -182,10 +210,10 @@ pub fn detector_parameter(loaded: &Loaded, sets: &[(String, String, f64)], name:
     loaded.fmus[i].var(name).ok()?.start.as_ref().map(|v| v.as_f64())
 }
 
-pub fn limits_of(loaded: &Loaded, sc: &Scenario) -> Limits {
+pub fn limits_of(loaded: &Loaded, sc: &Scenario, detector: &str) -> Limits {
     Limits {
-        threshold: detector_parameter(loaded, &sc.sets, "threshold"),
-        bare_limit: detector_parameter(loaded, &sc.sets, "bare_limit"),
+        threshold: detector_parameter(loaded, &sc.sets, "threshold", detector),
+        bare_limit: detector_parameter(loaded, &sc.sets, "bare_limit", detector),
     }
 }
 

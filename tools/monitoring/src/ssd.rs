@@ -14,29 +14,73 @@ use cosim::{
     variables::Value,
 };
 
+fn conn(a: &str, b: &str, c: &str, d: &str) -> Connection {
+    Connection { from: (a.into(), b.into()), to: (c.into(), d.into()) }
+}
+
+/// A BogieTrack element at `speed` with its failure degrees and track seed bound (and
+/// the `more` bindings after them).
+fn bogie_element(name: &str, speed: f64, more: Vec<(String, Value)>) -> Component {
+    let mut parameters = vec![
+        ("V".into(), Value::Real(speed)),
+        ("damper1_failure".into(), Value::Real(start::DAMPER1_FAILURE)),
+        ("damper2_failure".into(), Value::Real(start::DAMPER2_FAILURE)),
+        ("track.seed".into(), Value::Integer(start::TRACK_SEED)),
+    ];
+    parameters.extend(more);
+    Component { name: name.into(), source: "resources/BogieTrack.fmu".into(), parameters }
+}
+
+/// A CccDetector element at `speed`.
+fn detector_element(name: &str, speed: f64) -> Component {
+    Component {
+        name: name.into(),
+        source: "resources/CccDetector.fmu".into(),
+        parameters: vec![("V".into(), Value::Real(speed))],
+    }
+}
+
 /// The monitoring system (the connections users' masters rely on).
 pub fn monitoring_system(speed: f64) -> Ssd {
-    let conn = |a: &str, b: &str, c: &str, d: &str| Connection { from: (a.into(), b.into()), to: (c.into(), d.into()) };
     Ssd {
         name: "BogieMonitoring".into(),
-        components: vec![
-            Component {
-                name: "bogie".into(),
-                source: "resources/BogieTrack.fmu".into(),
-                parameters: vec![
-                    ("V".into(), Value::Real(speed)),
-                    ("damper1_failure".into(), Value::Real(start::DAMPER1_FAILURE)),
-                    ("damper2_failure".into(), Value::Real(start::DAMPER2_FAILURE)),
-                    ("track.seed".into(), Value::Integer(start::TRACK_SEED)),
-                ],
-            },
-            Component {
-                name: "detector".into(),
-                source: "resources/CccDetector.fmu".into(),
-                parameters: vec![("V".into(), Value::Real(speed))],
-            },
-        ],
+        components: vec![bogie_element("bogie", speed, vec![]), detector_element("detector", speed)],
         connections: vec![conn("bogie", "a_b1", "detector", "a1"), conn("bogie", "a_b2", "detector", "a2")],
+        start: 0.0,
+        stop: 20.0,
+        step: Some(crate::DEFAULT_STEP),
+        generator: "bogie pack".into(),
+    }
+}
+
+/// The whole vehicle, `WholeVehicle` (written as `WholeVehicle.ssp` by `bogie pack`):
+/// element `carbody` (CarBody) on the secondary suspensions of `front` and `rear`
+/// (two BogieTracks on the same track, the rear one 2 a_c behind: `track.x0` of the
+/// front bogie is 2 a_c, of the rear one 0), each bogie's accelerations to its own
+/// detector, `front_detector` and `rear_detector`. The loop: each bogie's `z_b`, `v_b` to
+/// the carbody, the carbody's `front.F_s`, `rear.F_s` back to the bogies' `F_s`.
+pub fn whole_vehicle_system(speed: f64) -> Ssd {
+    let bogie = |name: &str, x0: f64| bogie_element(name, speed, vec![("track.x0".into(), Value::Real(x0))]);
+    let detector = |name: &str| detector_element(name, speed);
+    let a_c = carbody_core::variables::start::A_C;
+    let mut connections = Vec::new();
+    for (b, d) in [("front", "front_detector"), ("rear", "rear_detector")] {
+        connections.push(conn(b, "z_b", "carbody", &format!("{b}.z_b")));
+        connections.push(conn(b, "v_b", "carbody", &format!("{b}.v_b")));
+        connections.push(conn("carbody", &format!("{b}.F_s"), b, "F_s"));
+        connections.push(conn(b, "a_b1", d, "a1"));
+        connections.push(conn(b, "a_b2", d, "a2"));
+    }
+    Ssd {
+        name: "WholeVehicle".into(),
+        components: vec![
+            Component { name: "carbody".into(), source: "resources/CarBody.fmu".into(), parameters: vec![] },
+            bogie("front", 2.0 * a_c + start::TRACK_X0),
+            bogie("rear", start::TRACK_X0),
+            detector("front_detector"),
+            detector("rear_detector"),
+        ],
+        connections,
         start: 0.0,
         stop: 20.0,
         step: Some(crate::DEFAULT_STEP),

@@ -12,12 +12,23 @@ use cosim::{
 };
 use sweep_engine::Series;
 
-/// A damper failure: the axle's damper loses `degree` (0–1) of its damping from `time` s.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// A damper failure: the axle's damper loses `degree` (0–1) of its damping from `time` s,
+/// on the BogieTrack element `element` (`None`: the system's first, `bogie` in the
+/// monitoring system, `front` in the whole vehicle).
+#[derive(Clone, Debug, PartialEq)]
 pub struct Failure {
     pub axle: u8,
     pub degree: f64,
     pub time: f64,
+    pub element: Option<String>,
+}
+
+/// A monitored bogie of a system: a BogieTrack element and the CccDetector element its
+/// accelerations go to.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Pair {
+    pub bogie: String,
+    pub detector: String,
 }
 
 /// Memory the recorded rows of one run may take.
@@ -155,6 +166,47 @@ impl Loaded {
         Loaded::with(ssd, dir, None)
     }
 
+    /// The BogieTrack elements, in system order.
+    pub fn bogies(&self) -> Vec<&str> {
+        self.ssd
+            .components
+            .iter()
+            .zip(&self.fmus)
+            .filter(|(_, f)| f.model_identifier == "BogieTrack")
+            .map(|(c, _)| c.name.as_str())
+            .collect()
+    }
+
+    /// Each CccDetector element with the BogieTrack element whose `a_b1` drives its `a1`.
+    pub fn pairs(&self) -> Vec<Pair> {
+        let mut out = Vec::new();
+        for (c, f) in self.ssd.components.iter().zip(&self.fmus) {
+            if f.model_identifier != "CccDetector" {
+                continue;
+            }
+            if let Some(conn) = self.ssd.connections.iter().find(|k| k.to.0 == c.name && k.to.1 == "a1") {
+                out.push(Pair { bogie: conn.from.0.clone(), detector: c.name.clone() });
+            }
+        }
+        out
+    }
+
+    /// The element a failure is on: its own, else the system's first bogie.
+    pub fn failure_element<'a>(&'a self, f: &'a Failure) -> Result<&'a str> {
+        let bogies = self.bogies();
+        match &f.element {
+            Some(e) if bogies.contains(&e.as_str()) => Ok(e),
+            Some(e) => bail!(
+                "--failure {e}:…: '{e}' is not a BogieTrack element of the system (it has: {})",
+                bogies.join(", ")
+            ),
+            None => bogies
+                .first()
+                .copied()
+                .ok_or_else(|| anyhow!("the system has no BogieTrack element to fail a damper of")),
+        }
+    }
+
     fn with(ssd: Ssd, base: &Path, package: Option<ssp::Package>) -> Result<Loaded> {
         let mut fmus = Vec::new();
         for c in &ssd.components {
@@ -177,6 +229,7 @@ impl Loaded {
     /// bogie) on a second one ([`cosim::master::System::run_pipelined`]: the same results).
     pub fn run_on(&self, sc: &Scenario, threads: u8, progress: &mut dyn FnMut(u64, u64)) -> Result<Run> {
         let mut elements = Vec::new();
+        let on: Vec<&str> = sc.failures.iter().map(|f| self.failure_element(f)).collect::<Result<_>>()?;
         for (c, fmu) in self.ssd.components.iter().zip(&self.fmus) {
             let mut start: Vec<(String, Value)> = c.parameters.clone();
             let mut put = |name: &str, v: Value| {
@@ -185,14 +238,15 @@ impl Loaded {
                     start.push((name.to_string(), v));
                 }
             };
-            if c.name == "bogie" {
+            // Every bogie runs on the one track of the scenario.
+            if fmu.model_identifier == "BogieTrack" {
                 if let Some(s) = sc.seed {
                     put("track.seed", Value::Integer(s));
                 }
                 if let Some(e) = sc.eta_adm {
                     put("track.eta_adm", Value::Real(e));
                 }
-                for f in sc.failures.iter().filter(|f| f.time <= 0.0) {
+                for (f, _) in sc.failures.iter().zip(&on).filter(|(f, e)| f.time <= 0.0 && **e == c.name) {
                     put(&format!("damper{}_failure", f.axle), Value::Real(f.degree));
                 }
             }
@@ -211,7 +265,8 @@ impl Loaded {
         }
         for (e, _, _) in &sc.sets {
             if !self.ssd.components.iter().any(|c| &c.name == e) {
-                bail!("--set {e}.…: no element '{e}' (elements: bogie, detector)");
+                let names: Vec<&str> = self.ssd.components.iter().map(|c| c.name.as_str()).collect();
+                bail!("--set {e}.…: no element '{e}' (elements: {})", names.join(", "));
             }
         }
         let targets: Vec<(String, String)> =
@@ -226,10 +281,11 @@ impl Loaded {
         let events = sc
             .failures
             .iter()
-            .filter(|f| f.time > 0.0)
-            .map(|f| Event {
+            .zip(&on)
+            .filter(|(f, _)| f.time > 0.0)
+            .map(|(f, e)| Event {
                 time: f.time,
-                element: "bogie".into(),
+                element: e.to_string(),
                 variable: format!("damper{}_failure", f.axle),
                 value: Value::Real(f.degree),
             })

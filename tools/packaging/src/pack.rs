@@ -71,21 +71,26 @@ pub fn pack(ws: &Workspace, args: &Options) -> Result<()> {
             t_build.as_secs_f64()
         );
     }
-    // The monitoring system as an SSP 1.0 package: both FMUs, their connections and
-    // start values, for any SSP-capable master.
-    let ssp_path = out.join("BogieMonitoring.ssp");
-    let system = monitoring::ssd::monitoring_system(bogie_core::variables::start::V);
-    let missing: Vec<_> = system
-        .components
-        .iter()
-        .map(|c| out.join(Path::new(&c.source).file_name().unwrap()))
-        .filter(|p| !p.exists())
-        .collect();
-    if missing.is_empty() {
-        cosim::ssp::write(&ssp_path, &system, &out)?;
-        println!("packed {} (SystemStructure.ssd + both FMUs)", ssp_path.display());
-    } else {
-        println!("not packing {}: {} missing", ssp_path.display(), missing[0].display());
+    // The monitoring system and the whole vehicle as SSP 1.0 packages: the FMUs, their
+    // connections and start values, for any SSP-capable master.
+    let speed = bogie_core::variables::start::V;
+    for (file, system) in [
+        ("BogieMonitoring.ssp", monitoring::ssd::monitoring_system(speed)),
+        ("WholeVehicle.ssp", monitoring::ssd::whole_vehicle_system(speed)),
+    ] {
+        let ssp_path = out.join(file);
+        let missing: Vec<_> = system
+            .components
+            .iter()
+            .map(|c| out.join(Path::new(&c.source).file_name().unwrap()))
+            .filter(|p| !p.exists())
+            .collect();
+        if missing.is_empty() {
+            cosim::ssp::write(&ssp_path, &system, &out)?;
+            println!("packed {} (SystemStructure.ssd + its FMUs)", ssp_path.display());
+        } else {
+            println!("not packing {}: {} missing", ssp_path.display(), missing[0].display());
+        }
     }
     Ok(())
 }
