@@ -320,3 +320,36 @@ def test_the_exchange_of_the_secondary_force_converges_at_first_order_to_the_mon
     assert max(fine) < 1e-3, fine
     for f, c in zip(fine, coarse):
         assert 3.5 < c / f < 4.5, (c, f)
+
+
+def vehicle_study(ssp, *args):
+    r = bogie("study", "--ssp", ssp, "--bogie", "front", "--speeds", "130,140", "--seeds", 3, "--failures", "0.5,0.9",
+              "--both", "0.7/0.7", *args)
+    return r.stdout
+
+
+def test_a_reference_calibrated_on_the_system_meets_the_target_where_the_shipped_one_does_not(tmp_path, vehicle_ssp):
+    """`bogie calibrate --ssp SYSTEM --bogie ELEMENT` runs the whole vehicle for its healthy
+    and failed records (failures on that bogie): the front bogie's detector then raises no
+    false alarm and names every failure, while the shipped reference (a bogie alone)
+    false-alarms on the bogie in its vehicle."""
+    ref = tmp_path / "front.toml"
+    r = bogie("calibrate", "--ssp", vehicle_ssp, "--bogie", "front", "--speeds", "130,140", "--degrees", "0.3,0.6,1",
+              "--seeds", 5, "--out", ref)
+    import tomllib
+
+    made = tomllib.loads(ref.read_text())
+    assert "element front of WholeVehicle.ssp" in made["note"], made["note"]
+    ours = vehicle_study(vehicle_ssp, "--reference", ref)
+    assert "target met" in ours, ours
+    shipped = vehicle_study(vehicle_ssp)
+    assert "target NOT met" in shipped and "healthy: 3/3" in shipped, shipped
+
+
+def test_system_start_values_are_checked_against_their_element(vehicle_ssp):
+    r = bogie("study", "--ssp", vehicle_ssp, "--bogie", "front", "--set", "carbody.m_x=1", "--quick", check=False)
+    assert r.returncode != 0 and "carbody" in r.stderr and "m_x" in r.stderr, r.stderr
+    r = bogie("study", "--ssp", vehicle_ssp, "--bogie", "middle", "--quick", check=False)
+    assert r.returncode != 0 and "front, rear" in r.stderr, r.stderr
+    r = bogie("study", "--ssp", vehicle_ssp, "--bogie", "front", "--set", "carbody.m_c=-5", "--quick", check=False)
+    assert r.returncode != 0 and "m_c" in r.stderr, r.stderr

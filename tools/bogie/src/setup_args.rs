@@ -13,10 +13,21 @@ pub struct SetupArgs {
     /// SSP parameter-value files (.ssv) with start values (read before --set).
     #[arg(long)]
     pub ssv: Vec<std::path::PathBuf>,
+    /// The bogie is an element of this SSP system (e.g. target/fmu/WholeVehicle.ssp): each
+    /// record is a run of the whole system in our master; --set and --ssv then name the
+    /// system's elements (carbody.m_c=…). Needs --bogie.
+    #[arg(long, requires = "bogie")]
+    pub ssp: Option<std::path::PathBuf>,
+    /// The BogieTrack element of --ssp whose detector is calibrated or studied (e.g. front).
+    #[arg(long, requires = "ssp")]
+    pub bogie: Option<String>,
 }
 
 impl SetupArgs {
     pub fn setup(&self) -> Result<Setup> {
-        Setup::from_args(&self.ssv, &self.set)
+        match (&self.ssp, &self.bogie) {
+            (Some(ssp), Some(bogie)) => Setup::in_system(ssp, bogie, &self.ssv, &self.set),
+            _ => Setup::from_args(&self.ssv, &self.set),
+        }
     }
 }

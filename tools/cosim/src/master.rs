@@ -351,6 +351,14 @@ impl<I: Instance> System<'_, I> {
         for g in &init {
             if let Group::Cycle(members) = g {
                 let names: Vec<&str> = members.iter().map(|&m| nodes[m].inst.name()).collect();
+                // Once per process and cycle: a calibration runs the same system many times.
+                static WARNED: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+                let key = names.join(", ");
+                let mut warned = WARNED.lock().unwrap_or_else(|p| p.into_inner());
+                if warned.contains(&key) {
+                    continue;
+                }
+                warned.push(key);
                 log::warn!(
                     target: crate::LOG_TARGET,
                     "the connections between {} form a cycle: they are initialised by two fixed passes, exact only \

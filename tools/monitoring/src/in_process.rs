@@ -20,8 +20,8 @@ pub struct Signals {
     pub v: Vec<f64>,
 }
 
-/// Simulates the bogie of `setup` as `spec` describes it and returns what the
-/// detector sees, sampled at `spec.fs` (the wheel lines at the detector's
+/// Simulates the bogie of `setup` (BogieTrack alone, or its element in an SSP system) as
+/// `spec` describes it and returns what the detector sees, sampled at `spec.fs` (the wheel lines at the detector's
 /// `wheel_diameter`).
 pub fn simulate(setup: &Setup, spec: &RunSpec) -> Result<Signals> {
     let n = (spec.duration * spec.fs).round() as usize;
@@ -30,8 +30,11 @@ pub fn simulate(setup: &Setup, spec: &RunSpec) -> Result<Signals> {
     // The speed of each step and the distance run at each sample (constant: none).
     let steps = (!profile.is_constant()).then(|| profile.steps(n, h));
     let speed = |i: usize| steps.as_ref().map_or(profile.v0, |(v, _)| v[i]);
-    let (mut a1, mut a2) = run_bogie(setup, spec, n, h, &speed, false)?;
-    if spec.joints {
+    let (mut a1, mut a2) = match &setup.system {
+        Some(sys) => crate::system_run::bogie_of_system(sys, spec, n, h)?,
+        None => run_bogie(setup, spec, n, h, &speed, false)?,
+    };
+    if spec.joints && setup.system.is_none() {
         // The model is linear: the response to track + joints is the response to the
         // track (the run of before, its cubic Hermite hold included) plus that to the
         // joints alone (external inputs, held over each step).

@@ -22,7 +22,25 @@ pub struct Setup {
     pub detector: Vec<(String, f64)>,
     /// Detector String parameters (`reference`).
     pub detector_strings: Vec<(String, String)>,
+    /// The bogie is an element of an SSP system: its records are runs of the whole
+    /// system in our master ([`crate::system_run::bogie_of_system`]).
+    pub system: Option<SystemBogie>,
 }
+
+/// A BogieTrack element of an SSP system (`--ssp SYSTEM --bogie ELEMENT`) and the start
+/// values (`--set`, `--ssv`) of the system's elements.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SystemBogie {
+    pub ssp: std::path::PathBuf,
+    pub bogie: String,
+    /// The CccDetector element its accelerations go to, if the system has one.
+    pub detector: Option<String>,
+    /// (element, name, value) of the system's elements.
+    pub sets: Vec<(String, String, f64)>,
+}
+
+/// Start values of the bogie element the scenario of each record sets itself.
+const SCENARIO_SET: [&str; 4] = ["V", "damper1_failure", "damper2_failure", "track.seed"];
 
 fn settable(info: &ModelInfo, name: &str) -> Option<VarType> {
     let v = info.by_name(name)?;
@@ -108,13 +126,7 @@ impl Setup {
         let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
         let params = cosim::ssp::parse_ssv(&text).with_context(|| path.display().to_string())?;
         for (name, value) in params {
-            let v = match value {
-                cosim::fmu::Value::Real(x) => format!("{x:?}"),
-                cosim::fmu::Value::Integer(i) => i.to_string(),
-                cosim::fmu::Value::Boolean(b) => b.to_string(),
-                cosim::fmu::Value::String(s) => s.clone(),
-            };
-            self.set_value(&name, &v).with_context(|| path.display().to_string())?;
+            self.set_value(&name, &value_text(&value)).with_context(|| path.display().to_string())?;
         }
         Ok(())
     }
@@ -128,6 +140,68 @@ impl Setup {
         for a in sets {
             s.set(a)?;
         }
+        Ok(s)
+    }
+
+    /// The setup of the BogieTrack element `bogie` of the SSP system `ssp`: `sets` and the
+    /// parameters of `ssv` files name the system's elements (`carbody.m_c=…`,
+    /// `front.a_b=…`); each is checked against that element's model description. The
+    /// bogie's and its detector's bindings in the SSD and their `sets` also make this
+    /// setup's `bogie.…` and `detector.…` (the detector's configuration, the vehicle
+    /// table of a reference).
+    pub fn in_system(ssp: &Path, bogie: &str, ssv: &[std::path::PathBuf], sets: &[String]) -> Result<Setup> {
+        let loaded = crate::system_run::Loaded::ssp(ssp)?;
+        let bogies = loaded.bogies();
+        if !bogies.contains(&bogie) {
+            bail!(
+                "--bogie {bogie}: {} has no BogieTrack element {bogie} (it has: {})",
+                ssp.display(),
+                bogies.join(", ")
+            );
+        }
+        let detector = loaded.pairs().into_iter().find(|p| p.bogie == bogie).map(|p| p.detector);
+        let mut s = Setup::default();
+        let mirror = |s: &mut Setup, element: &str, name: &str, value: &str| -> Result<()> {
+            if element == bogie && !SCENARIO_SET.contains(&name) {
+                s.set_value(&format!("bogie.{name}"), value)?;
+            } else if Some(element) == detector.as_deref() && name != "V" {
+                s.set_value(&format!("detector.{name}"), value)?;
+            }
+            Ok(())
+        };
+        for (c, _) in loaded.ssd.components.iter().zip(&loaded.fmus) {
+            for (name, v) in &c.parameters {
+                mirror(&mut s, &c.name, name, &value_text(v))?;
+            }
+        }
+        let mut assignments: Vec<(String, String)> = Vec::new();
+        for f in ssv {
+            let text = std::fs::read_to_string(f).with_context(|| format!("{}: cannot read", f.display()))?;
+            for (name, v) in cosim::ssp::parse_ssv(&text).with_context(|| f.display().to_string())? {
+                assignments.push((name, value_text(&v)));
+            }
+        }
+        for a in sets {
+            let (k, v) = a.split_once('=').ok_or_else(|| anyhow!("--set {a}: expected ELEMENT.NAME=VALUE"))?;
+            assignments.push((k.trim().to_string(), v.trim().to_string()));
+        }
+        let mut system_sets: Vec<(String, String, f64)> = Vec::new();
+        for (key, value) in assignments {
+            let (element, name) = key
+                .split_once('.')
+                .filter(|(e, _)| loaded.ssd.components.iter().any(|c| c.name == *e))
+                .ok_or_else(|| {
+                    let names: Vec<&str> = loaded.ssd.components.iter().map(|c| c.name.as_str()).collect();
+                    anyhow!("{key}: write ELEMENT.NAME with an element of {} ({})", ssp.display(), names.join(", "))
+                })?;
+            let i = loaded.ssd.components.iter().position(|c| c.name == element).unwrap();
+            let var = loaded.fmus[i].var(name).map_err(|e| anyhow!("{key}: {e}"))?;
+            let x = crate::ssp_runner::check_value(element, name, var, &value, false)?;
+            mirror(&mut s, element, name, &value)?;
+            system_sets.retain(|(e, n, _)| !(e == element && n == name));
+            system_sets.push((element.to_string(), name.to_string(), x));
+        }
+        s.system = Some(SystemBogie { ssp: ssp.to_path_buf(), bogie: bogie.to_string(), detector, sets: system_sets });
         Ok(s)
     }
 
@@ -181,6 +255,15 @@ impl Setup {
 
     /// A one-line description for reports.
     pub fn describe(&self) -> String {
+        if let Some(sys) = &self.system {
+            let sets: Vec<String> = sys.sets.iter().map(|(e, n, x)| format!("{e}.{n}={x}")).collect();
+            return format!(
+                "element {} of {}{}",
+                sys.bogie,
+                sys.ssp.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),
+                if sets.is_empty() { String::new() } else { format!(" with {}", sets.join(" ")) }
+            );
+        }
         if self.bogie.is_empty() && self.detector.is_empty() {
             return "BogieTrack and CccDetector defaults (Minden–Deutz bogie, ORE B176 track)".into();
         }
@@ -191,6 +274,16 @@ impl Setup {
             if b.is_empty() { "defaults".into() } else { b.join(" ") },
             if d.is_empty() { "defaults".into() } else { d.join(" ") }
         )
+    }
+}
+
+/// A start value as `set_value` reads it.
+fn value_text(v: &cosim::fmu::Value) -> String {
+    match v {
+        cosim::fmu::Value::Real(x) => format!("{x:?}"),
+        cosim::fmu::Value::Integer(i) => i.to_string(),
+        cosim::fmu::Value::Boolean(b) => b.to_string(),
+        cosim::fmu::Value::String(s) => s.clone(),
     }
 }
 

@@ -31,6 +31,53 @@ pub struct Pair {
     pub detector: String,
 }
 
+/// The accelerations a_b1, a_b2 of the bogie element of `sys` over `n` steps of `h`, in
+/// a run of its whole system in our master as `spec` describes it (speed, failure
+/// degrees on that bogie from `spec.onset`, track seed; the system's start values of
+/// `sys`): the record [`crate::in_process::simulate`] then adds the sensors' nuisances
+/// to. The system is loaded afresh for each run (each worker its own FMU instances).
+pub fn bogie_of_system(
+    sys: &crate::setup::SystemBogie,
+    spec: &crate::run_spec::RunSpec,
+    n: usize,
+    h: f64,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    if spec.accel != 0.0 || spec.joints {
+        bail!(
+            "{}: records with a speed profile or rail joints are made with BogieTrack alone, not in an SSP system",
+            sys.ssp.display()
+        );
+    }
+    let loaded = Loaded::ssp(&sys.ssp)?;
+    let failures = [(1, spec.d1), (2, spec.d2)]
+        .into_iter()
+        .filter(|(_, d)| *d > 0.0)
+        .map(|(axle, degree)| Failure { axle, degree, time: spec.onset.max(0.0), element: Some(sys.bogie.clone()) })
+        .collect();
+    let sc = Scenario {
+        speed: Speed::Constant(spec.speed_kmh / 3.6),
+        failures,
+        seed: Some(spec.seed),
+        eta_adm: None,
+        duration: n as f64 * h,
+        step: h,
+        every: 1,
+        sets: sys.sets.clone(),
+        events: vec![],
+    };
+    let run = loaded.run(&sc, &mut |_, _| {})?;
+    if let Some(e) = run.error {
+        return Err(e.context(format!("{}: the run stopped", sys.ssp.display())));
+    }
+    let take = |v: Vec<f64>| -> Result<Vec<f64>> {
+        if v.len() < n {
+            bail!("{}: {} rows, {n} expected", sys.ssp.display(), v.len());
+        }
+        Ok(v[..n].to_vec())
+    };
+    Ok((take(run.series(&format!("{}.a_b1", sys.bogie))?)?, take(run.series(&format!("{}.a_b2", sys.bogie))?)?))
+}
+
 /// Memory the recorded rows of one run may take.
 const MAX_ROW_BYTES: f64 = 1.0 * (1u64 << 30) as f64;
 
