@@ -328,22 +328,38 @@ def vehicle_study(ssp, *args):
     return r.stdout
 
 
-def test_a_reference_calibrated_on_the_system_meets_the_target_where_the_shipped_one_does_not(tmp_path, vehicle_ssp):
+@pytest.fixture(scope="module")
+def front_ref(tmp_path_factory, vehicle_ssp):
+    """The front bogie's reference calibrated on the whole vehicle (130, 140 km/h)."""
+    ref = tmp_path_factory.mktemp("cal") / "front.toml"
+    bogie("calibrate", "--ssp", vehicle_ssp, "--bogie", "front", "--speeds", "130,140", "--degrees", "0.3,0.6,1",
+          "--seeds", 5, "--out", ref)
+    return ref
+
+
+def test_a_reference_calibrated_on_the_system_meets_the_target_where_the_shipped_one_does_not(vehicle_ssp, front_ref):
     """`bogie calibrate --ssp SYSTEM --bogie ELEMENT` runs the whole vehicle for its healthy
     and failed records (failures on that bogie): the front bogie's detector then raises no
     false alarm and names every failure, while the shipped reference (a bogie alone)
     false-alarms on the bogie in its vehicle."""
-    ref = tmp_path / "front.toml"
-    r = bogie("calibrate", "--ssp", vehicle_ssp, "--bogie", "front", "--speeds", "130,140", "--degrees", "0.3,0.6,1",
-              "--seeds", 5, "--out", ref)
     import tomllib
 
-    made = tomllib.loads(ref.read_text())
+    made = tomllib.loads(front_ref.read_text())
     assert "element front of WholeVehicle.ssp" in made["note"], made["note"]
-    ours = vehicle_study(vehicle_ssp, "--reference", ref)
+    ours = vehicle_study(vehicle_ssp, "--reference", front_ref)
     assert "target met" in ours, ours
     shipped = vehicle_study(vehicle_ssp)
     assert "target NOT met" in shipped and "healthy: 3/3" in shipped, shipped
+
+
+def test_failures_on_the_rear_bogie_raise_no_alarm_on_the_front_detector(tmp_path, vehicle_ssp, front_ref):
+    import pyarrow.parquet as pq
+
+    bogie("study", "--ssp", vehicle_ssp, "--bogie", "front", "--failures-on", "rear", "--speeds", "130,140", "--seeds", 2,
+          "--failures", "0.5,0.9", "--both", "0.9/0.9", "--reference", front_ref, "--out", tmp_path / "st")
+    t = pq.read_table(tmp_path / "st" / "summary.parquet").to_pydict()
+    assert len(t["any_fault"]) == 2 * 2 * 6
+    assert not any(t["any_fault"]), t
 
 
 def test_system_start_values_are_checked_against_their_element(vehicle_ssp):

@@ -21,12 +21,16 @@ pub struct SetupArgs {
     /// The BogieTrack element of --ssp whose detector is calibrated or studied (e.g. front).
     #[arg(long, requires = "ssp")]
     pub bogie: Option<String>,
+    /// With --ssp: the records' damper failures are on this other BogieTrack element (what
+    /// --bogie's detector makes of a failure on another bogie: it should stay quiet).
+    #[arg(long, requires = "bogie")]
+    pub failures_on: Option<String>,
 }
 
 impl SetupArgs {
     pub fn setup(&self) -> Result<Setup> {
         match (&self.ssp, &self.bogie) {
-            (Some(ssp), Some(bogie)) => Setup::in_system(ssp, bogie, &self.ssv, &self.set),
+            (Some(ssp), Some(bogie)) => Setup::in_system(ssp, bogie, self.failures_on.as_deref(), &self.ssv, &self.set),
             _ => Setup::from_args(&self.ssv, &self.set),
         }
     }

@@ -37,6 +37,9 @@ pub struct SystemBogie {
     pub detector: Option<String>,
     /// (element, name, value) of the system's elements.
     pub sets: Vec<(String, String, f64)>,
+    /// The BogieTrack element whose dampers the records' failures are on (`None`: the
+    /// bogie itself; another: what the bogie's detector makes of a failure elsewhere).
+    pub failing: Option<String>,
 }
 
 /// Start values of the bogie element the scenario of each record sets itself.
@@ -149,15 +152,19 @@ impl Setup {
     /// bogie's and its detector's bindings in the SSD and their `sets` also make this
     /// setup's `bogie.…` and `detector.…` (the detector's configuration, the vehicle
     /// table of a reference).
-    pub fn in_system(ssp: &Path, bogie: &str, ssv: &[std::path::PathBuf], sets: &[String]) -> Result<Setup> {
+    pub fn in_system(
+        ssp: &Path,
+        bogie: &str,
+        failing: Option<&str>,
+        ssv: &[std::path::PathBuf],
+        sets: &[String],
+    ) -> Result<Setup> {
         let loaded = crate::system_run::Loaded::ssp(ssp)?;
         let bogies = loaded.bogies();
-        if !bogies.contains(&bogie) {
-            bail!(
-                "--bogie {bogie}: {} has no BogieTrack element {bogie} (it has: {})",
-                ssp.display(),
-                bogies.join(", ")
-            );
+        for (what, b) in [("--bogie", Some(bogie)), ("--failures-on", failing)] {
+            if let Some(b) = b.filter(|b| !bogies.contains(b)) {
+                bail!("{what} {b}: {} has no BogieTrack element {b} (it has: {})", ssp.display(), bogies.join(", "));
+            }
         }
         let detector = loaded.pairs().into_iter().find(|p| p.bogie == bogie).map(|p| p.detector);
         let mut s = Setup::default();
@@ -201,7 +208,13 @@ impl Setup {
             system_sets.retain(|(e, n, _)| !(e == element && n == name));
             system_sets.push((element.to_string(), name.to_string(), x));
         }
-        s.system = Some(SystemBogie { ssp: ssp.to_path_buf(), bogie: bogie.to_string(), detector, sets: system_sets });
+        s.system = Some(SystemBogie {
+            ssp: ssp.to_path_buf(),
+            bogie: bogie.to_string(),
+            detector,
+            sets: system_sets,
+            failing: failing.map(str::to_string),
+        });
         Ok(s)
     }
 
@@ -257,8 +270,9 @@ impl Setup {
     pub fn describe(&self) -> String {
         if let Some(sys) = &self.system {
             let sets: Vec<String> = sys.sets.iter().map(|(e, n, x)| format!("{e}.{n}={x}")).collect();
+            let elsewhere = sys.failing.as_ref().map(|f| format!(", failures on {f}")).unwrap_or_default();
             return format!(
-                "element {} of {}{}",
+                "element {}{elsewhere} of {}{}",
                 sys.bogie,
                 sys.ssp.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),
                 if sets.is_empty() { String::new() } else { format!(" with {}", sets.join(" ")) }

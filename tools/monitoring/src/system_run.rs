@@ -52,7 +52,12 @@ pub fn bogie_of_system(
     let failures = [(1, spec.d1), (2, spec.d2)]
         .into_iter()
         .filter(|(_, d)| *d > 0.0)
-        .map(|(axle, degree)| Failure { axle, degree, time: spec.onset.max(0.0), element: Some(sys.bogie.clone()) })
+        .map(|(axle, degree)| Failure {
+            axle,
+            degree,
+            time: spec.onset.max(0.0),
+            element: Some(sys.failing.clone().unwrap_or_else(|| sys.bogie.clone())),
+        })
         .collect();
     let sc = Scenario {
         speed: Speed::Constant(spec.speed_kmh / 3.6),
