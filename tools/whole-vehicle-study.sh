@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# The whole-vehicle study (docs/vehicle.md): each bogie of an SSP system (default
+# target/fmu/WholeVehicle.ssp) calibrated on the whole system, then studied with that
+# reference, with the shipped one, for failures on the other bogie, and with a carbody 30 %
+# heavier (a loaded vehicle; the reference calibrated empty). Writes OUT/<case>.md (compact
+# tables) and OUT/<case>.txt (full output), and prints the summary line of each.
+#
+#   tools/whole-vehicle-study.sh [OUT] [SYSTEM.ssp] [SPEEDS]
+#
+# About 12 minutes per bogie on two cores (the calibration is most of it).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+OUT="${1:-out/whole-vehicle}"
+SSP="${2:-target/fmu/WholeVehicle.ssp}"
+SPEEDS="${3:-80,90,100,110,120,130,140,150,160}"
+mkdir -p "$OUT"
+cargo build --release -q -p bogie
+BIN="$OUT/bogie"            # a copy: rebuilding target/release meanwhile does not touch it
+cp target/release/bogie "$BIN"
+cp "$SSP" "$OUT/system.ssp"
+SYS="$OUT/system.ssp"
+GRID=(--speeds "$SPEEDS" --seeds 5 --failures 0.5,0.7,0.9 --both 0.5/0.5,0.7/0.7,0.9/0.9,0.5/0.9,0.9/0.5)
+M_C=$(python3 -c "import re,sys,zipfile; z=zipfile.ZipFile(sys.argv[1]); x=z.read('resources/CarBody.fmu'); import io; m=zipfile.ZipFile(io.BytesIO(x)).read('modelDescription.xml').decode(); print(float(re.search(r'name=\"m_c\"[^>]*>\s*<Real[^>]*start=\"([^\"]+)\"', m).group(1)))" "$SYS")
+HEAVY=$(python3 -c "print(1.3 * $M_C)")
+run() { # case, then study arguments
+  local name="$1"; shift
+  "$BIN" study --ssp "$SYS" --table "$OUT/$name.md" "$@" > "$OUT/$name.txt" 2>&1 || true
+  printf '%-26s %s\n' "$name:" "$(grep -E '^target' "$OUT/$name.txt" | tr '\n' ' ')"
+}
+t0=$(date +%s)
+for b in front rear; do
+  other=$([ "$b" = front ] && echo rear || echo front)
+  "$BIN" calibrate --ssp "$SYS" --bogie "$b" --speeds "$SPEEDS" --out "$OUT/$b-ref.toml" 2>&1 | tail -1
+  run "$b-calibrated" --bogie "$b" "${GRID[@]}" --reference "$OUT/$b-ref.toml"
+  run "$b-shipped" --bogie "$b" "${GRID[@]}"
+  run "$b-failures-on-$other" --bogie "$b" --failures-on "$other" "${GRID[@]}" --reference "$OUT/$b-ref.toml"
+  run "$b-heavy-carbody" --bogie "$b" "${GRID[@]}" --reference "$OUT/$b-ref.toml" --set "carbody.m_c=$HEAVY"
+done
+echo "whole-vehicle study: $(( $(date +%s) - t0 )) s, tables in $OUT"
