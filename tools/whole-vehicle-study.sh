@@ -27,13 +27,21 @@ run() { # case, then study arguments
   "$BIN" study --ssp "$SYS" --table "$OUT/$name.md" "$@" > "$OUT/$name.txt" 2>&1 || true
   printf '%-26s %s\n' "$name:" "$(grep -E '^target' "$OUT/$name.txt" | tr '\n' ' ')"
 }
+alarms() { # the damper alarms of a study's run table: right axle + other verdicts + false alarms
+  awk -F' [|] ' '/^[|] [0-9]+ [|] (healthy|a[12] |both )/ {
+      n++; if ($2 == "healthy") { split($5, h, "/"); a += h[1] }
+      else { split($3, r, "/"); a += r[1]; if ($4 != "–") a += split($4, o, ",") } }
+    END { printf "damper alarms: %d in %d cells of 5 runs\n", a, n }' "$1"
+}
 t0=$(date +%s)
 for b in front rear; do
   other=$([ "$b" = front ] && echo rear || echo front)
   "$BIN" calibrate --ssp "$SYS" --bogie "$b" --speeds "$SPEEDS" --out "$OUT/$b-ref.toml" 2>&1 | tail -1
   run "$b-calibrated" --bogie "$b" "${GRID[@]}" --reference "$OUT/$b-ref.toml"
   run "$b-shipped" --bogie "$b" "${GRID[@]}"
-  run "$b-failures-on-$other" --bogie "$b" --failures-on "$other" "${GRID[@]}" --reference "$OUT/$b-ref.toml"
+  "$BIN" study --ssp "$SYS" --bogie "$b" --failures-on "$other" "${GRID[@]}" --reference "$OUT/$b-ref.toml" \
+    > "$OUT/$b-failures-on-$other.txt" 2>&1 || true
+  printf '%-26s %s\n' "$b-failures-on-$other:" "$(alarms "$OUT/$b-failures-on-$other.txt")"
   run "$b-heavy-carbody" --bogie "$b" "${GRID[@]}" --reference "$OUT/$b-ref.toml" --set "carbody.m_c=$HEAVY"
 done
 echo "whole-vehicle study: $(( $(date +%s) - t0 )) s, tables in $OUT"
