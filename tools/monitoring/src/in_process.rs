@@ -31,7 +31,17 @@ pub fn simulate(setup: &Setup, spec: &RunSpec) -> Result<Signals> {
     let steps = (!profile.is_constant()).then(|| profile.steps(n, h));
     let speed = |i: usize| steps.as_ref().map_or(profile.v0, |(v, _)| v[i]);
     let (mut a1, mut a2) = match &setup.system {
-        Some(sys) => crate::system_run::bogie_of_system(sys, spec, n, h)?,
+        Some(sys) => {
+            if spec.accel != 0.0 || spec.joints {
+                anyhow::bail!(
+                    "{}: records with a speed profile or rail joints are made with BogieTrack alone, not in an SSP system",
+                    sys.ssp.display()
+                );
+            }
+            let (speed_kmh, d1, d2, onset, seed) = (spec.speed_kmh, spec.d1, spec.d2, spec.onset, spec.seed);
+            let run = crate::system_run::SystemRecord { speed_kmh, d1, d2, onset, seed };
+            crate::system_run::bogie_of_system(sys, &run, n, h)?
+        }
         None => run_bogie(setup, spec, n, h, &speed, false)?,
     };
     if spec.joints && setup.system.is_none() {

@@ -8,6 +8,7 @@
 //! defaults): a bad one is refused before anything runs. The detector's `wheelbase`
 //! follows `2·bogie.a_b` unless set.
 
+use crate::system_run::SystemBogie;
 use anyhow::{anyhow, bail, Context, Result};
 use bogie_core::{Inputs, Params};
 use detector_core::Config;
@@ -25,21 +26,6 @@ pub struct Setup {
     /// The bogie is an element of an SSP system: its records are runs of the whole
     /// system in our master ([`crate::system_run::bogie_of_system`]).
     pub system: Option<SystemBogie>,
-}
-
-/// A BogieTrack element of an SSP system (`--ssp SYSTEM --bogie ELEMENT`) and the start
-/// values (`--set`, `--ssv`) of the system's elements.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct SystemBogie {
-    pub ssp: std::path::PathBuf,
-    pub bogie: String,
-    /// The CccDetector element its accelerations go to, if the system has one.
-    pub detector: Option<String>,
-    /// (element, name, value) of the system's elements.
-    pub sets: Vec<(String, String, f64)>,
-    /// The BogieTrack element whose dampers the records' failures are on (`None`: the
-    /// bogie itself; another: what the bogie's detector makes of a failure elsewhere).
-    pub failing: Option<String>,
 }
 
 /// Start values of the bogie element the scenario of each record sets itself.
@@ -203,7 +189,7 @@ impl Setup {
                 })?;
             let i = loaded.ssd.components.iter().position(|c| c.name == element).unwrap();
             let var = loaded.fmus[i].var(name).map_err(|e| anyhow!("{key}: {e}"))?;
-            let x = crate::ssp_runner::check_value(element, name, var, &value, false)?;
+            let x = crate::system_run::check_value(element, name, var, &value, false)?;
             mirror(&mut s, element, name, &value)?;
             system_sets.retain(|(e, n, _)| !(e == element && n == name));
             system_sets.push((element.to_string(), name.to_string(), x));

@@ -4,52 +4,16 @@
 //! causality, type, min/max, tunable for timed changes) before anything runs.
 
 use crate::run_spec::{check_settings, NUISANCE_COLUMNS};
+pub use crate::system_run::check_value;
 use crate::system_run::{Loaded, Scenario, Speed};
 use anyhow::{anyhow, bail, Result};
 use cosim::fmu::{Kind, Value, Var};
-use cosim::variables::{Causality, Variability};
+
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use sweep_engine::series::{parse_output, statistic, OutputSpec};
 use sweep_engine::{Row, Runner, Series};
-
-/// Checks a value for a variable (as the importer read it from the model
-/// description): settable, type, range. Returns it as f64.
-pub fn check_value(element: &str, name: &str, v: &Var, value: &str, timed: bool) -> Result<f64> {
-    let full = format!("{element}.{name}");
-    match (v.causality, timed, v.variability) {
-        (Causality::Input, ..)
-        | (Causality::Parameter, false, _)
-        | (Causality::Parameter, true, Variability::Tunable) => {}
-        (Causality::Parameter, true, var) => {
-            bail!("{full} is a {} parameter: it cannot change during the run", var.name())
-        }
-        (c, ..) => bail!("{full} is {}: only parameters and inputs can be set", c.name()),
-    }
-    let s = value.trim();
-    let x = match v.kind {
-        Kind::Real => {
-            s.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| anyhow!("{full} = {s}: not a number"))?
-        }
-        Kind::Integer | Kind::Enumeration => {
-            s.parse::<i32>().map_err(|_| anyhow!("{full} = {s}: {name} is an Integer"))? as f64
-        }
-        Kind::Boolean => match s.to_ascii_lowercase().as_str() {
-            "true" | "1" => 1.0,
-            "false" | "0" => 0.0,
-            _ => bail!("{full} = {s}: {name} is a Boolean (true/false)"),
-        },
-        Kind::String => bail!("{full} is a String: the sweep sets numbers and Booleans"),
-    };
-    if let Some(min) = v.min.filter(|&m| x < m) {
-        bail!("{full} = {s} is below its minimum {min}");
-    }
-    if let Some(max) = v.max.filter(|&m| x > m) {
-        bail!("{full} = {s} is above its maximum {max}");
-    }
-    Ok(x)
-}
 
 /// The monitoring system's summary: verdict, suspect axle, alarm time, mean CCC.
 pub fn monitoring_outputs() -> Vec<OutputSpec> {

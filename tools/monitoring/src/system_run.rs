@@ -6,9 +6,10 @@ use std::path::Path;
 
 use anyhow::{anyhow, bail, Context, Result};
 use cosim::{
-    fmu::{Fmu, Kind, Value},
+    fmu::{Fmu, Kind, Value, Var},
     master::{CsvRecorder, Element, Event, Experiment, MemoryRecorder, Recorder, Signal, System},
     ssp::{self, Ssd},
+    variables::{Causality, Variability},
 };
 use sweep_engine::Series;
 
@@ -31,38 +32,89 @@ pub struct Pair {
     pub detector: String,
 }
 
-/// The accelerations a_b1, a_b2 of the bogie element of `sys` over `n` steps of `h`, in
-/// a run of its whole system in our master as `spec` describes it (speed, failure
-/// degrees on that bogie from `spec.onset`, track seed; the system's start values of
-/// `sys`): the record [`crate::in_process::simulate`] then adds the sensors' nuisances
-/// to. The system is loaded afresh for each run (each worker its own FMU instances).
-pub fn bogie_of_system(
-    sys: &crate::setup::SystemBogie,
-    spec: &crate::run_spec::RunSpec,
-    n: usize,
-    h: f64,
-) -> Result<(Vec<f64>, Vec<f64>)> {
-    if spec.accel != 0.0 || spec.joints {
-        bail!(
-            "{}: records with a speed profile or rail joints are made with BogieTrack alone, not in an SSP system",
-            sys.ssp.display()
-        );
+/// A BogieTrack element of an SSP system (`--ssp SYSTEM --bogie ELEMENT`) and the start
+/// values (`--set`, `--ssv`) of the system's elements.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SystemBogie {
+    pub ssp: std::path::PathBuf,
+    pub bogie: String,
+    /// The CccDetector element its accelerations go to, if the system has one.
+    pub detector: Option<String>,
+    /// (element, name, value) of the system's elements.
+    pub sets: Vec<(String, String, f64)>,
+    /// The BogieTrack element whose dampers the records' failures are on (`None`: the
+    /// bogie itself; another: what the bogie's detector makes of a failure elsewhere).
+    pub failing: Option<String>,
+}
+
+/// Checks a value for a variable (as the importer read it from the model
+/// description): settable, type, range. Returns it as f64.
+pub fn check_value(element: &str, name: &str, v: &Var, value: &str, timed: bool) -> Result<f64> {
+    let full = format!("{element}.{name}");
+    match (v.causality, timed, v.variability) {
+        (Causality::Input, ..)
+        | (Causality::Parameter, false, _)
+        | (Causality::Parameter, true, Variability::Tunable) => {}
+        (Causality::Parameter, true, var) => {
+            bail!("{full} is a {} parameter: it cannot change during the run", var.name())
+        }
+        (c, ..) => bail!("{full} is {}: only parameters and inputs can be set", c.name()),
     }
+    let s = value.trim();
+    let x = match v.kind {
+        Kind::Real => {
+            s.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| anyhow!("{full} = {s}: not a number"))?
+        }
+        Kind::Integer | Kind::Enumeration => {
+            s.parse::<i32>().map_err(|_| anyhow!("{full} = {s}: {name} is an Integer"))? as f64
+        }
+        Kind::Boolean => match s.to_ascii_lowercase().as_str() {
+            "true" | "1" => 1.0,
+            "false" | "0" => 0.0,
+            _ => bail!("{full} = {s}: {name} is a Boolean (true/false)"),
+        },
+        Kind::String => bail!("{full} is a String: the sweep sets numbers and Booleans"),
+    };
+    if let Some(min) = v.min.filter(|&m| x < m) {
+        bail!("{full} = {s} is below its minimum {min}");
+    }
+    if let Some(max) = v.max.filter(|&m| x > m) {
+        bail!("{full} = {s} is above its maximum {max}");
+    }
+    Ok(x)
+}
+
+/// What a record of a bogie in its system is: constant speed (km/h), failure degrees
+/// from `onset` s, track seed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SystemRecord {
+    pub speed_kmh: f64,
+    pub d1: f64,
+    pub d2: f64,
+    pub onset: f64,
+    pub seed: i32,
+}
+
+/// The accelerations a_b1, a_b2 of the bogie element of `sys` over `n` steps of `h`, in
+/// a run of its whole system in our master as `run` describes it (the failure degrees on
+/// `sys.failing`, by default that bogie; the system's start values of `sys`): the record [`crate::in_process::simulate`] then adds the sensors' nuisances
+/// to. The system is loaded afresh for each run (each worker its own FMU instances).
+pub fn bogie_of_system(sys: &SystemBogie, run: &SystemRecord, n: usize, h: f64) -> Result<(Vec<f64>, Vec<f64>)> {
     let loaded = Loaded::ssp(&sys.ssp)?;
-    let failures = [(1, spec.d1), (2, spec.d2)]
+    let failures = [(1, run.d1), (2, run.d2)]
         .into_iter()
         .filter(|(_, d)| *d > 0.0)
         .map(|(axle, degree)| Failure {
             axle,
             degree,
-            time: spec.onset.max(0.0),
+            time: run.onset.max(0.0),
             element: Some(sys.failing.clone().unwrap_or_else(|| sys.bogie.clone())),
         })
         .collect();
     let sc = Scenario {
-        speed: Speed::Constant(spec.speed_kmh / 3.6),
+        speed: Speed::Constant(run.speed_kmh / 3.6),
         failures,
-        seed: Some(spec.seed),
+        seed: Some(run.seed),
         eta_adm: None,
         duration: n as f64 * h,
         step: h,
@@ -70,8 +122,8 @@ pub fn bogie_of_system(
         sets: sys.sets.clone(),
         events: vec![],
     };
-    let run = loaded.run(&sc, &mut |_, _| {})?;
-    if let Some(e) = run.error {
+    let result = loaded.run(&sc, &mut |_, _| {})?;
+    if let Some(e) = result.error {
         return Err(e.context(format!("{}: the run stopped", sys.ssp.display())));
     }
     let take = |v: Vec<f64>| -> Result<Vec<f64>> {
@@ -80,7 +132,7 @@ pub fn bogie_of_system(
         }
         Ok(v[..n].to_vec())
     };
-    Ok((take(run.series(&format!("{}.a_b1", sys.bogie))?)?, take(run.series(&format!("{}.a_b2", sys.bogie))?)?))
+    Ok((take(result.series(&format!("{}.a_b1", sys.bogie))?)?, take(result.series(&format!("{}.a_b2", sys.bogie))?)?))
 }
 
 /// Memory the recorded rows of one run may take.
