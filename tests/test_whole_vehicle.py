@@ -369,3 +369,29 @@ def test_system_start_values_are_checked_against_their_element(vehicle_ssp):
     assert r.returncode != 0 and "front, rear" in r.stderr, r.stderr
     r = bogie("study", "--ssp", vehicle_ssp, "--bogie", "front", "--set", "carbody.m_c=-5", "--quick", check=False)
     assert r.returncode != 0 and "m_c" in r.stderr, r.stderr
+
+
+def test_an_ssv_file_sets_the_systems_elements(tmp_path, vehicle_ssp):
+    """`--ssv` with `--ssp` names the system's elements, as `--set` does: a loaded carbody
+    changes the front bogie's record; a name of no element is refused."""
+
+    def ssv(path, name, value):
+        path.write_text(
+            '<?xml version="1.0" encoding="UTF-8"?>\n'
+            '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="t">'
+            f'<ssv:Parameters><ssv:Parameter name="{name}"><ssv:Real value="{value}"/></ssv:Parameter></ssv:Parameters>'
+            "</ssv:ParameterSet>\n")
+        return path
+
+    def record(out, *args):
+        bogie("record", "--ssp", vehicle_ssp, "--bogie", "front", "--speed", 120, "--duration", 4, "--out", out, *args)
+        return np.loadtxt(out, delimiter=",", skiprows=1)
+
+    plain = record(tmp_path / "plain.csv")
+    loaded = record(tmp_path / "loaded.csv", "--ssv", ssv(tmp_path / "loaded.ssv", "carbody.m_c", 44261.1))
+    same = record(tmp_path / "same.csv", "--set", "carbody.m_c=44261.1")
+    assert np.array_equal(loaded, same)
+    assert not np.array_equal(loaded[:, 1], plain[:, 1])
+    r = bogie("record", "--ssp", vehicle_ssp, "--bogie", "front", "--speed", 120, "--ssv", ssv(tmp_path / "bad.ssv", "roof.m", 1),
+              "--out", tmp_path / "x.csv", check=False)
+    assert r.returncode != 0 and "carbody, front, rear" in r.stderr, r.stderr
