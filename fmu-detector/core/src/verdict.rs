@@ -343,11 +343,10 @@ pub struct Surface {
     /// speed V/(1 + ε)), and that along u.
     slope: Box<[[Features; MAX_FINE]; MAX_FINE]>,
     slope_u: Box<[[f64; MAX_FINE]; MAX_FINE]>,
-    /// The same points laid out for [`Points::d2`]: the axle-1 curve (i, 0), the
-    /// axle-2 curve (0, j), the both region's knots (REFINE·(a + 1), REFINE·(b + 1))
-    /// row by row, and every fine point row by row (row i at i·MAX_FINE).
+    /// The same points laid out for [`Points::d2`]: the axle-1 curve (i, 0), the both
+    /// region's knots (REFINE·(a + 1), REFINE·(b + 1)) row by row, and every fine point
+    /// row by row (row i at i·MAX_FINE; row 0 is the axle-2 curve (0, j)).
     line1: Box<Points<MAX_FINE>>,
-    line2: Box<Points<MAX_FINE>>,
     knots: Box<Points<{ MAX_DEGREES * MAX_DEGREES }>>,
     all: Box<Points<{ MAX_FINE * MAX_FINE }>>,
     /// The whitened gain nuisance u = L⁻¹ e₃ (a unit change of ln(rms2/rms1)) and |u|².
@@ -365,7 +364,6 @@ impl Default for Surface {
             slope: Box::new([[[0.0; N_FEATURES]; MAX_FINE]; MAX_FINE]),
             slope_u: Box::new([[0.0; MAX_FINE]; MAX_FINE]),
             line1: Points::zero(),
-            line2: Points::zero(),
             knots: Points::zero(),
             all: Points::zero(),
             u: [0.0; N_FEATURES],
@@ -410,11 +408,10 @@ impl Surface {
                 }
             }
         }
-        let Surface { fine, fine_u, slope, slope_u, line1, line2, knots, all, .. } = self;
+        let Surface { fine, fine_u, slope, slope_u, line1, knots, all, .. } = self;
         let src = Fine { p: fine, pu: fine_u, s: slope, su: slope_u };
         for i in 0..m {
             line1.set(i, &src, i, 0);
-            line2.set(i, &src, 0, i);
             for j in 0..m {
                 all.set(i * MAX_FINE + j, &src, i, j);
             }
@@ -458,8 +455,9 @@ impl Surface {
         const RUN: usize = if MAX_FINE > MAX_DEGREES * MAX_DEGREES { MAX_FINE } else { MAX_DEGREES * MAX_DEGREES };
         let mut d = [0.0; RUN];
         // The polylines: every fine point, then the segments beside the nearest.
-        let line = |pts: &Points<MAX_FINE>, d: &mut [f64], ij: &dyn Fn(usize) -> (usize, usize)| {
-            pts.d2(0, m, &q, d);
+        // `run` fills the distances of the curve's m points into `d`.
+        let line = |run: &dyn Fn(&mut [f64]), d: &mut [f64], ij: &dyn Fn(usize) -> (usize, usize)| {
+            run(d);
             let (k, best) = first_min(&d[..m]);
             let (i, j) = ij(k);
             let ws = shifted(offset_at(i, j));
@@ -474,8 +472,8 @@ impl Surface {
             }
             b
         };
-        let d1 = line(&self.line1, &mut d, &|i| (i, 0));
-        let d2 = line(&self.line2, &mut d, &|j| (0, j));
+        let d1 = line(&|d| self.line1.d2(0, m, &q, d), &mut d, &|i| (i, 0));
+        let d2 = line(&|d| self.all.d2(0, m, &q, d), &mut d, &|j| (0, j));
         // Both: the region from the smallest failure degree on (fine index REFINE),
         // searched at its knots, then at the fine points around the best knot.
         let lo = REFINE;
