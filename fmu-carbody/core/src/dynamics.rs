@@ -61,10 +61,15 @@ impl Carbody {
         [g - (f[0] + f[1]) / self.m_c, self.a_c * (f[1] - f[0]) / self.j_c]
     }
 
+    /// The static load on each bogie, m_c g / 2, N.
+    pub fn static_load(&self, g: f64) -> f64 {
+        self.m_c * g / 2.0
+    }
+
     /// The static equilibrium on bogies at bounce `zb` moving at `vb` (the dampers
     /// unloaded too): [z_c, θ_c, ż_c, θ̇_c] with F_f = F_r = m_c g / 2.
     pub fn equilibrium(&self, zb: [f64; 2], vb: [f64; 2], g: f64) -> [f64; 4] {
-        let sag = self.m_c * g / (2.0 * self.k_s);
+        let sag = self.static_load(g) / self.k_s;
         let a2 = 2.0 * self.a_c;
         [0.5 * (zb[0] + zb[1]) + sag, (zb[0] - zb[1]) / a2, 0.5 * (vb[0] + vb[1]), (vb[0] - vb[1]) / a2]
     }

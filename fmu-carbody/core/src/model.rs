@@ -98,6 +98,11 @@ impl CarBody {
         &self.body
     }
 
+    /// The static load on each bogie, m_c g / 2, N.
+    pub fn static_load(&self) -> f64 {
+        self.body.static_load(self.g)
+    }
+
     /// Whether the first step has fixed the state (before it, the carbody is in its
     /// equilibrium with the inputs, plus the initial offsets).
     pub fn started(&self) -> bool {

@@ -36,12 +36,11 @@ impl Model for CarBody {
         let first = !self.0.started();
         self.0.step(&inp, h)?;
         if first {
-            let o = self.0.body();
             log.event(&format!(
                 "t = {t} s: the carbody starts from its equilibrium on bogies at z_b = {:.4} / {:.4} m (static load {:.1} kN per bogie)",
                 inp.front_z_b,
                 inp.rear_z_b,
-                o.m_c * Params::from_store(store).g / 2000.0
+                self.0.static_load() / 1000.0
             ));
         }
         Ok(())

@@ -162,7 +162,7 @@ impl Setup {
             }
             Ok(())
         };
-        for (c, _) in loaded.ssd.components.iter().zip(&loaded.fmus) {
+        for c in &loaded.ssd.components {
             for (name, v) in &c.parameters {
                 mirror(&mut s, &c.name, name, &value_text(v))?;
             }
@@ -180,14 +180,13 @@ impl Setup {
         }
         let mut system_sets: Vec<(String, String, f64)> = Vec::new();
         for (key, value) in assignments {
-            let (element, name) = key
+            let found = key
                 .split_once('.')
-                .filter(|(e, _)| loaded.ssd.components.iter().any(|c| c.name == *e))
-                .ok_or_else(|| {
-                    let names: Vec<&str> = loaded.ssd.components.iter().map(|c| c.name.as_str()).collect();
-                    anyhow!("{key}: write ELEMENT.NAME with an element of {} ({})", ssp.display(), names.join(", "))
-                })?;
-            let i = loaded.ssd.components.iter().position(|c| c.name == element).unwrap();
+                .and_then(|(e, n)| loaded.ssd.components.iter().position(|c| c.name == e).map(|i| (i, e, n)));
+            let (i, element, name) = found.ok_or_else(|| {
+                let names: Vec<&str> = loaded.ssd.components.iter().map(|c| c.name.as_str()).collect();
+                anyhow!("{key}: write ELEMENT.NAME with an element of {} ({})", ssp.display(), names.join(", "))
+            })?;
             let var = loaded.fmus[i].var(name).map_err(|e| anyhow!("{key}: {e}"))?;
             let x = crate::system_run::check_value(element, name, var, &value, false)?;
             mirror(&mut s, element, name, &value)?;

@@ -4,11 +4,9 @@
 //! causality, type, min/max, tunable for timed changes) before anything runs.
 
 use crate::run_spec::{check_settings, NUISANCE_COLUMNS};
-pub use crate::system_run::check_value;
-use crate::system_run::{Loaded, Scenario, Speed};
+use crate::system_run::{check_value, Loaded, Scenario, Speed};
 use anyhow::{anyhow, bail, Result};
 use cosim::fmu::{Kind, Value, Var};
-
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};

@@ -98,9 +98,24 @@ pub struct SystemRecord {
 /// The accelerations a_b1, a_b2 of the bogie element of `sys` over `n` steps of `h`, in
 /// a run of its whole system in our master as `run` describes it (the failure degrees on
 /// `sys.failing`, by default that bogie; the system's start values of `sys`): the record [`crate::in_process::simulate`] then adds the sensors' nuisances
-/// to. The system is loaded afresh for each run (each worker its own FMU instances).
+/// to. The system is loaded once per thread (unpacked, its FMUs imported) and each run
+/// instantiates its FMUs afresh, as [`crate::ssp_runner`] does for a sweep.
 pub fn bogie_of_system(sys: &SystemBogie, run: &SystemRecord, n: usize, h: f64) -> Result<(Vec<f64>, Vec<f64>)> {
-    let loaded = Loaded::ssp(&sys.ssp)?;
+    thread_local! {
+        static LOADED: std::cell::RefCell<Option<(std::path::PathBuf, Loaded)>> = const { std::cell::RefCell::new(None) };
+    }
+    LOADED.with(|cell| {
+        let mut cached = cell.borrow_mut();
+        if cached.as_ref().map_or(true, |(p, _)| *p != sys.ssp) {
+            *cached = Some((sys.ssp.clone(), Loaded::ssp(&sys.ssp)?));
+        }
+        let (_, loaded) = cached.as_ref().expect("loaded just above");
+        bogie_in(loaded, sys, run, n, h)
+    })
+}
+
+/// [`bogie_of_system`] on the loaded system.
+fn bogie_in(loaded: &Loaded, sys: &SystemBogie, run: &SystemRecord, n: usize, h: f64) -> Result<(Vec<f64>, Vec<f64>)> {
     let failures = [(1, run.d1), (2, run.d2)]
         .into_iter()
         .filter(|(_, d)| *d > 0.0)
