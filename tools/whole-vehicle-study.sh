@@ -7,7 +7,7 @@
 #
 #   tools/whole-vehicle-study.sh [OUT] [SYSTEM.ssp] [SPEEDS]
 #
-# About 12 minutes per bogie on two cores (the calibration is most of it).
+# The calibration takes about 3 minutes per bogie on two cores at 80–160 km/h, the four studies a few more.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-out/whole-vehicle}"
