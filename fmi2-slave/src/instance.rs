@@ -351,10 +351,12 @@ impl<M: Model> Instance<M> {
             }
         }
         if let Some(t) = tolerance {
-            if !(t.is_finite() && t > 0.0) {
-                return Err(Error::Argument(format!("fmi2SetupExperiment: tolerance = {t} must be a positive number")));
+            // 0 is what OMSimulator passes (toleranceDefined = true) when its system has no
+            // relativeTolerance: taken, as any tolerance is. The models are integrated
+            // exactly; a tolerance has nothing to tune.
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(Error::Argument(format!("fmi2SetupExperiment: tolerance = {t} must be a number >= 0")));
             }
-            // The model is integrated exactly; the tolerance has nothing to tune.
         }
         self.core.start_time = start;
         self.core.time = start;

@@ -496,8 +496,11 @@ fn the_state_machine_of_fmi_2_0() {
     s.refused(
         // SAFETY: `s.c` is live.
         unsafe { e::setup_experiment::<Toy>(s.c, 1, -1.0, 0.0, 0, 0.0) },
-        "tolerance = -1 must be a positive number",
+        "tolerance = -1 must be a number >= 0",
     );
+    // OMSimulator defines a tolerance of 0 when its system gives none: taken.
+    // SAFETY: `s.c` is live.
+    s.ok(unsafe { e::setup_experiment::<Toy>(s.c, 1, 0.0, 0.0, 0, 0.0) });
     s.refused(
         // SAFETY: `s.c` is live.
         unsafe { e::setup_experiment::<Toy>(s.c, 0, 0.0, 1.0, 1, 0.5) },
