@@ -6,10 +6,10 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="CccDetector"
-  guid="{7d2e9b41-5c3a-4e8f-a6d0-1f9b3c7e2a58}"
+  guid="{3ea763bc-7784-4a45-b036-89c198eaafa9}"
   description="Damper-fault detector for a two-axle bogie: the cross-correlation coefficient of the frame accelerations above the two axles at the wheelbase lag (Dumitriu 2019), speed-tracking band-pass, peak-lag search, and a verdict against a healthy reference by speed (a data file: shipped, calibrated for the user&apos;s vehicle, or learned online) that names the axle or both."
   author="Bogie damper monitoring project"
-  version="3.0.0"
+  version="3.1.0"
   copyright="Bogie damper monitoring project"
   license="MIT"
   generationTool="model-description (hand-written XML)"
@@ -36,6 +36,7 @@
     <Unit name="Hz"><BaseUnit s="-1"/></Unit>
     <Unit name="m/s"><BaseUnit m="1" s="-1"/><DisplayUnit name="km/h" factor="3.6"/></Unit>
     <Unit name="m/s2"><BaseUnit m="1" s="-2"/></Unit>
+    <Unit name="1/h"><BaseUnit s="-1" factor="0.0002777777777777778"/></Unit>
   </UnitDefinitions>
 
   <LogCategories>
@@ -132,6 +133,22 @@
       <Integer/></ScalarVariable>
     <!-- 42 --><ScalarVariable name="speed_error" valueReference="41" causality="output" variability="discrete" description="Relative error of the speed input estimated from the correlation peak over the recent windows: V/V_true - 1 (0 until known)">
       <Real unit="1"/></ScalarVariable>
+    <!-- 43 --><ScalarVariable name="alarm_degree" valueReference="42" causality="parameter" variability="tunable" description="Raise fault on the estimated severity instead of the scores: when the larger of degree1 and degree2 is at or above alarm_degree in alarm_windows consecutive windows (suspect_axle 3 when both are); 0: off, fault from the scores (ignored, fault from the scores, where the degrees are not defined)">
+      <Real unit="1" start="0" min="0" max="1"/></ScalarVariable>
+    <!-- 44 --><ScalarVariable name="degree_memory" valueReference="43" causality="parameter" variability="fixed" description="Memory of the severity estimate: degree1 and degree2 fit the mean of the windows of about the last degree_memory seconds (all windows while fewer are in) to the failure signatures; longer is steadier and follows a wearing damper later">
+      <Real unit="s" start="60" min="0"/></ScalarVariable>
+    <!-- 45 --><ScalarVariable name="trend_time" valueReference="44" causality="parameter" variability="fixed" description="Time constant of degree_rate: the slope of the larger degree over the windows weighted exp(-age/trend_time)">
+      <Real unit="s" start="600" min="0"/></ScalarVariable>
+    <!-- 46 --><ScalarVariable name="degree1" valueReference="45" causality="output" variability="discrete" description="Estimated loss of damping of the axle-1 damper (0 healthy ... 1 no damping left), from the recent windows fitted to the reference&apos;s failure signatures, updated every window; -1 where not defined: no window yet, learning, or a reference without failure signatures (the vehicle-independent rule)">
+      <Real unit="1"/></ScalarVariable>
+    <!-- 47 --><ScalarVariable name="degree2" valueReference="46" causality="output" variability="discrete" description="Estimated loss of damping of the axle-2 damper, as degree1">
+      <Real unit="1"/></ScalarVariable>
+    <!-- 48 --><ScalarVariable name="degree1_sd" valueReference="47" causality="output" variability="discrete" description="One-sigma uncertainty of degree1, from the healthy covariance and the number of windows in the estimate (overlap counted); -1 where degree1 is not defined">
+      <Real unit="1"/></ScalarVariable>
+    <!-- 49 --><ScalarVariable name="degree2_sd" valueReference="48" causality="output" variability="discrete" description="One-sigma uncertainty of degree2, as degree1_sd">
+      <Real unit="1"/></ScalarVariable>
+    <!-- 50 --><ScalarVariable name="degree_rate" valueReference="49" causality="output" variability="discrete" description="Trend of the larger degree: its least-squares change per hour over the windows weighted exp(-age/trend_time) (0 until the windows span about half of trend_time, or where the degrees are not defined)">
+      <Real unit="1/h"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
@@ -155,6 +172,11 @@
       <Unknown index="36" dependencies=""/>
       <Unknown index="41" dependencies=""/>
       <Unknown index="42" dependencies=""/>
+      <Unknown index="46" dependencies=""/>
+      <Unknown index="47" dependencies=""/>
+      <Unknown index="48" dependencies=""/>
+      <Unknown index="49" dependencies=""/>
+      <Unknown index="50" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="16"/>
@@ -176,6 +198,11 @@
       <Unknown index="36"/>
       <Unknown index="41"/>
       <Unknown index="42"/>
+      <Unknown index="46"/>
+      <Unknown index="47"/>
+      <Unknown index="48"/>
+      <Unknown index="49"/>
+      <Unknown index="50"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

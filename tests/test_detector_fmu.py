@@ -352,17 +352,18 @@ def test_a_state_of_cccdetector_2_is_refused_with_a_message(det_md, det_dir, fix
     s.freeInstance()
 
 
-def test_todays_state_is_layout_2_and_other_layouts_are_refused_by_name(det_md, det_dir):
-    """Today's states carry model layout 2. A state of this GUID in a layout this binary
+def test_todays_state_is_layout_3_and_other_layouts_are_refused_by_name(det_md, det_dir):
+    """Today's states carry model layout 3 (2 until CccDetector 3.0, without the severity). A state of this GUID in a layout this binary
     does not read (one of a newer binary; the 2.x layouts 0 and 1, hand-made under
     today's GUID) is refused naming its layout and the one this binary reads."""
     a1, a2 = signals(int(2 * FS), 140, seed=4)
     run = state_slave(det_md, det_dir, "run", 1.0)
     state_steps(det_md, run, a1, a2, 0, len(a1))
     new = bytes(run.serializeFMUstate(run.getFMUstate()))
-    assert new[8:12] == bytes([1, 2, 0, 0]), "today's states are model layout 2"
-    reads = "this binary reads layout 2 (the window on travelled distance, field by field)"
+    assert new[8:12] == bytes([1, 3, 0, 0]), "today's states are model layout 3"
+    reads = "this binary reads layout 3 (the window on travelled distance and the severity, field by field)"
     for layout, name in [(7, "layout 7 (of a newer binary)"),
+                         (2, "layout 2 (CccDetector 3.0: without the severity estimate)"),
                          (0, "layout 0 (CccDetector 2.x: windows on the time samples)"),
                          (1, "layout 1 (CccDetector 2.x: windows on the time samples)")]:
         other = state_slave(det_md, det_dir, f"layout{layout}", 1.0)
@@ -373,7 +374,7 @@ def test_todays_state_is_layout_2_and_other_layouts_are_refused_by_name(det_md, 
         other.freeInstance()
     # The same bytes with their own layout load (the refusals above are the layout's).
     other = state_slave(det_md, det_dir, "same", 1.0)
-    other.setFMUstate(other.deSerializeFMUstate(sealed(new, 2)))
+    other.setFMUstate(other.deSerializeFMUstate(sealed(new, 3)))
     assert bytes(other.serializeFMUstate(other.getFMUstate())) == new
     for s in (run, other):
         s.freeInstance()
@@ -402,7 +403,43 @@ def test_the_in_service_variables_are_declared(det_md, name, causality, variabil
     assert v.unit == unit
     if causality == "output":
         assert v in [u.variable for u in det_md.outputs] and v in [u.variable for u in det_md.initialUnknowns]
-    assert det_md.version == "3.0.0" and det_md.guid != GUID_2
+    assert det_md.version.startswith("3.") and det_md.guid != GUID_2
+
+
+@pytest.mark.parametrize("name, causality, variability, start, lo, hi, unit", [
+    ("alarm_degree", "tunable", None, 0.0, 0.0, 1.0, "1"),
+    ("degree_memory", "fixed", None, 60.0, 0.0, None, "s"),
+    ("trend_time", "fixed", None, 600.0, 0.0, None, "s"),
+    ("degree1", None, "discrete", None, None, None, "1"),
+    ("degree2", None, "discrete", None, None, None, "1"),
+    ("degree1_sd", None, "discrete", None, None, None, "1"),
+    ("degree2_sd", None, "discrete", None, None, None, "1"),
+    ("degree_rate", None, "discrete", None, None, None, "1/h"),
+])
+def test_the_severity_variables_are_declared(det_md, name, causality, variability, start, lo, hi, unit):
+    """Issue 27 (CccDetector 3.1.0): the parameters alarm_degree (tunable: 0 keeps the
+    alarm on the scores), degree_memory, trend_time, and the Real outputs degree1,
+    degree2, their sigma and degree_rate (per hour), in ModelStructure."""
+    v = {x.name: x for x in det_md.modelVariables}[name]
+    assert v.type == "Real" and v.unit == unit
+    if causality:
+        assert (v.causality, v.variability) == ("parameter", causality)
+        assert (float(v.start), float(v.min), None if v.max is None else float(v.max)) == (start, lo, hi)
+    else:
+        assert (v.causality, v.variability) == ("output", variability)
+        assert v in [u.variable for u in det_md.outputs] and v in [u.variable for u in det_md.initialUnknowns]
+    assert det_md.version == "3.1.0"
+
+
+def test_the_degrees_are_undefined_until_a_window(det_md, det_dir):
+    """Before any window the degrees and their sigma read -1 (not defined), the rate 0."""
+    s = initialize(slave(det_md, det_dir))
+    ids = vrs(det_md)
+    names = ["degree1", "degree2", "degree1_sd", "degree2_sd", "degree_rate"]
+    for k in range(2):
+        assert s.getReal([ids[n] for n in names]) == [-1.0, -1.0, -1.0, -1.0, 0.0]
+        s.doStep(k * H, H)
+    s.freeInstance()
 
 
 def test_the_in_service_outputs_start_at_zero(det_md, det_dir):

@@ -10,10 +10,11 @@ use crate::health::{Health, Kind, RatioRange, GAIN_BLOCKS, GAIN_CHANGE};
 use crate::learn::{reference_from_rows, Bins};
 use crate::reference::{RefPoint, Reference, Source};
 use crate::resample::Resampler;
+use crate::severity::{Estimate, Memory, Severity};
 use crate::speed_scale::{refine, Scales, SpeedScale, ACCEPT_D2, MAX_SCALES};
 use crate::variables::Params;
 use crate::verdict::{
-    features, healthy_d2, healthy_gain, scores_of, Alarm, Candidate, Features, Fit, Surface, Tolerance, Verdict,
+    features, healthy_d2, healthy_gain, scores_of, whiten, Alarm, Candidate, Features, Fit, Surface, Tolerance, Verdict,
 };
 use crate::window::CrossSums;
 use std::sync::Arc;
@@ -59,6 +60,13 @@ pub struct Config {
     pub speed_tolerance: f64,
     /// Relative gain mismatch between the channels the verdict tolerates.
     pub gain_tolerance: f64,
+    /// The fault alarm on the severity: the larger estimated degree at or above it in
+    /// `alarm_windows` consecutive windows (0: off, the scores' alarm).
+    pub alarm_degree: f64,
+    /// The severity estimate's memory, s ([`crate::severity`]).
+    pub degree_memory: f64,
+    /// The time constant of the severity's trend, s.
+    pub trend_time: f64,
 }
 
 impl Config {
@@ -84,6 +92,9 @@ impl Config {
             max_speed_change: p.max_speed_change,
             speed_tolerance: p.speed_tolerance,
             gain_tolerance: p.gain_tolerance,
+            alarm_degree: p.alarm_degree,
+            degree_memory: p.degree_memory,
+            trend_time: p.trend_time,
         }
     }
 
@@ -176,6 +187,15 @@ impl Config {
         if self.alarm_windows == 0 {
             p.push("alarm_windows must be at least 1".into());
         }
+        if !(self.alarm_degree.is_finite() && (0.0..=1.0).contains(&self.alarm_degree)) {
+            p.push(format!("alarm_degree = {} must lie in 0 ..= 1 (0: the alarm on the scores)", self.alarm_degree));
+        }
+        if !pos(self.degree_memory) {
+            p.push(format!("degree_memory = {} s must be positive", self.degree_memory));
+        }
+        if !pos(self.trend_time) {
+            p.push(format!("trend_time = {} s must be positive", self.trend_time));
+        }
         if !self.threshold.is_finite() {
             p.push(format!("threshold = {} is not finite", self.threshold));
         }
@@ -239,6 +259,8 @@ pub struct Output {
     pub changing: bool,
     /// Faulty accelerometers: 0 none, 1 a1, 2 a2, 3 both (no damper verdict).
     pub sensor_fault: i32,
+    /// How much damping is left on each axle, and its trend ([`crate::severity`]).
+    pub severity: Estimate,
 }
 
 /// The learning phase: until which sample, what it gathered, and the reference whose
@@ -356,6 +378,10 @@ pub struct Detector {
     sensor_events: (u8, u8),
     /// Speed at the newest sample.
     v_now: f64,
+    /// The severity estimate's windows and trend, and the latest window's whitened
+    /// deviation, speed scale and tolerance for it (none: no signatures to fit).
+    severity: Severity,
+    pending: Option<(Features, f64, Tolerance)>,
 }
 
 /// The least half-width of the speed scales read around a learned speed error: the
@@ -538,6 +564,8 @@ impl Detector {
             since_fault: u64::MAX / 2,
             sensor_events: (0, 0),
             v_now: 0.0,
+            severity: Severity::default(),
+            pending: None,
         })
     }
 
@@ -833,6 +861,16 @@ impl Detector {
             scores_of(r, &self.surface, &scored[..ns], &tol)
         };
         self.fit = fit;
+        self.pending = (!r.rule).then(|| {
+            // The severity: the window's deviation at the speed scale of its best fit.
+            let best = (0..4).fold(0, |b, k| if fit.d2[k] < fit.d2[b] { k } else { b });
+            let c = *scored[..ns].iter().find(|c| c.eps == fit.eps[best]).unwrap_or(&scored[0]);
+            let mut dev = c.x;
+            for (d, m) in dev.iter_mut().zip(&c.mean) {
+                *d -= m;
+            }
+            (whiten(&r.chol, &dev), c.eps, tol)
+        });
         // The speed error: the healthy fit over the whole grid, refined.
         if self.cfg.speed_tolerance > 0.0 && na >= 3 {
             let h: Vec<f64> = all[..na].iter().map(|c| healthy_d2(r, &self.surface, c, &tol)).collect();
@@ -848,6 +886,16 @@ impl Detector {
             }
         }
         z
+    }
+
+    /// How windows are taken into the severity estimate.
+    fn memory(&self) -> Memory {
+        let hop = self.every as f64 / self.fs;
+        Memory {
+            windows: self.cfg.degree_memory / hop,
+            overlap: self.n_win as f64 / self.every as f64,
+            trend_time: self.cfg.trend_time,
+        }
     }
 
     /// The gain check of [`crate::health`] on the newest [`GAIN_BLOCKS`] blocks: whether
@@ -952,6 +1000,7 @@ impl Detector {
         if self.since_fault <= self.blocks.len() as u64 + 2 {
             self.out.valid = false;
             self.alarm = Alarm::default();
+            self.severity.above = 0;
             self.out.verdict = Verdict::default();
             return;
         }
@@ -1046,7 +1095,21 @@ impl Detector {
                 return;
             }
         };
-        let verdict = self.alarm.update(z, e.ccc, self.cfg.threshold, self.cfg.alarm_windows, self.cfg.bare_limit);
+        let mut verdict = self.alarm.update(z, e.ccc, self.cfg.threshold, self.cfg.alarm_windows, self.cfg.bare_limit);
+        match self.pending.take() {
+            Some((w, eps, tol)) => {
+                let mem = self.memory();
+                let (t, v) = (self.out.window_end, self.out.v_window);
+                self.severity.add(&self.surface, &w, eps, tol.gain, tol.gain_prior, t, v, &mem);
+            }
+            None => self.severity.clear(),
+        }
+        // With alarm_degree, the fault alarm is on the estimated degrees (where defined).
+        if let Some((fault, axle)) = self.severity.alarm(self.cfg.alarm_degree, self.cfg.alarm_windows) {
+            verdict.fault = fault;
+            verdict.suspect_axle = axle;
+        }
+        self.out.severity = self.severity.est;
         self.out.eval = e;
         self.out.features = x;
         self.out.verdict = verdict;
@@ -1128,6 +1191,7 @@ impl Detector {
             gain_scale: self.gain_scale,
             bases: self.bases.clone(),
             gain_spread: self.gain_spread,
+            severity: self.severity,
         }
     }
 
@@ -1186,6 +1250,7 @@ impl Detector {
         self.gain_scale = st.gain_scale;
         self.bases = st.bases.clone();
         self.gain_spread = st.gain_spread;
+        self.severity = st.severity;
         self.win = win;
         self.v_now = st.v_now;
         for ch in 0..2 {
@@ -1256,6 +1321,8 @@ pub struct SavedState {
     /// The gain check's recent healthy windows, oldest first, and its healthy scatter.
     pub bases: Vec<Base>,
     pub gain_spread: (f64, u32),
+    /// The severity estimate's mean, trend and degree alarm.
+    pub severity: Severity,
 }
 
 /// The learning phase in a [`SavedState`].
@@ -1291,6 +1358,8 @@ impl SavedState {
             ("the speed error", all(&[self.scale.sum, self.scale.sum2, self.gain_scale.sum, self.gain_scale.sum2])),
             ("a gain baseline", self.bases.iter().all(|b| all(&[b.v, b.ccc, b.ccc_peak, b.rms[0], b.rms[1]]))),
             ("the gain scatter", self.gain_spread.0.is_finite()),
+            ("the severity", self.severity.non_finite().is_none()),
+            ("the severity output", o.severity.degree.iter().chain(&o.severity.sd).all(|x| x.is_finite())),
         ];
         checks.into_iter().find(|(_, ok)| !ok).map(|(what, _)| what)
     }

@@ -11,6 +11,8 @@
 //!   and the bare fixed-limit method;
 //! - [`reference`]: the reference file (healthy statistics and failure signatures by
 //!   speed; written by `bogie calibrate` or learned online);
+//! - [`severity`]: how much damping is left (the failure degrees fitted to the
+//!   signatures over the recent windows), its uncertainty and its trend;
 //! - [`learn`]: healthy statistics from windows, by speed bin (learning, calibration);
 //! - [`detector`]: all of it, one sample at a time;
 //! - [`grid`]: the detector's own sample grid under any master's step sizes;
@@ -30,6 +32,7 @@ pub mod health;
 pub mod learn;
 pub mod reference;
 pub mod resample;
+pub mod severity;
 pub mod speed_scale;
 pub mod verdict;
 pub mod window;

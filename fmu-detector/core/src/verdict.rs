@@ -108,6 +108,23 @@ fn dist2_segment(p: &Features, a: &Features, b: &Features) -> f64 {
 /// Squared distance from p to the triangle a, b, c (in any dimension): the closest
 /// point is inside, or on an edge.
 fn dist2_triangle(p: &Features, a: &Features, b: &Features, c: &Features) -> f64 {
+    closest_in_triangle(p, a, b, c).0
+}
+
+/// The parameter t ∈ [0, 1] of the point of the segment a–b closest to p (a + t(b − a)).
+fn segment_parameter(p: &Features, a: &Features, b: &Features) -> f64 {
+    let ab = sub(b, a);
+    let l = dot(&ab, &ab);
+    if l > 0.0 {
+        (dot(&sub(p, a), &ab) / l).clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
+}
+
+/// The point of the triangle a, b, c closest to p: its squared distance and its
+/// coordinates (s, t), the point a + s(b − a) + t(c − a).
+fn closest_in_triangle(p: &Features, a: &Features, b: &Features, c: &Features) -> (f64, f64, f64) {
     let (ab, ac, ap) = (sub(b, a), sub(c, a), sub(p, a));
     let (d00, d01, d11) = (dot(&ab, &ab), dot(&ab, &ac), dot(&ac, &ac));
     let (d20, d21) = (dot(&ap, &ab), dot(&ap, &ac));
@@ -120,10 +137,19 @@ fn dist2_triangle(p: &Features, a: &Features, b: &Features, c: &Features) -> f64
             for i in 0..N_FEATURES {
                 q[i] -= v * ab[i] + w * ac[i];
             }
-            return dot(&q, &q);
+            return (dot(&q, &q), v, w);
         }
     }
-    dist2_segment(p, a, b).min(dist2_segment(p, a, c)).min(dist2_segment(p, b, c))
+    // On an edge: ab at (t, 0), ac at (0, t), bc at (1 − t, t); the first of equal ones
+    // (and, as f64::min, a number before a NaN).
+    let (tab, tac, tbc) = (segment_parameter(p, a, b), segment_parameter(p, a, c), segment_parameter(p, b, c));
+    let mut best = (dist2_segment(p, a, b), tab, 0.0);
+    for (d, s, t) in [(dist2_segment(p, a, c), 0.0, tac), (dist2_segment(p, b, c), 1.0 - tbc, tbc)] {
+        if d < best.0 || best.0.is_nan() {
+            best = (d, s, t);
+        }
+    }
+    best
 }
 
 /// The grid `g` (n × n knots at `degree`) made smooth and sampled REFINE times finer
@@ -353,6 +379,26 @@ pub struct Surface {
     u: Features,
     uu: f64,
     n: usize,
+    /// The grid's failure degrees (degree[0] = 0), n of them.
+    degree: [f64; MAX_DEGREES + 1],
+    /// Each fine cell's diameter (the largest distance between its corners) and that of
+    /// its corners' slopes (the diameter at speed scale ε is at most the sum, the
+    /// second times |ε|).
+    cell_size: Box<[[(f64, f64); MAX_FINE]; MAX_FINE]>,
+}
+
+/// The pair of failure degrees whose signature is nearest to a deviation
+/// ([`Surface::nearest`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Nearest {
+    /// d₁, d₂ (0: healthy, 1: no damping left).
+    pub degree: [f64; 2],
+    /// The squared whitened distance, with the gain offset.
+    pub d2: f64,
+    /// The Fisher information of (d₁, d₂) in one window: JᵀJ of the surface's
+    /// derivatives J = ∂S/∂(d₁, d₂) in whitened coordinates, less what the gain offset
+    /// absorbs where it is free.
+    pub info: [[f64; 2]; 2],
 }
 
 impl Default for Surface {
@@ -369,6 +415,8 @@ impl Default for Surface {
             u: [0.0; N_FEATURES],
             uu: 0.0,
             n: 0,
+            degree: [0.0; MAX_DEGREES + 1],
+            cell_size: Box::new([[(0.0, 0.0); MAX_FINE]; MAX_FINE]),
         }
     }
 }
@@ -378,6 +426,7 @@ impl Surface {
     pub fn build(&mut self, r: &RefPoint) {
         let n = r.n;
         self.n = n;
+        self.degree = r.degree;
         let mut e3 = [0.0; N_FEATURES];
         e3[RULE_AXLE_FEATURE] = 1.0;
         self.u = forward(&r.chol, &e3);
@@ -406,6 +455,22 @@ impl Surface {
                 for j in 0..m {
                     along[i][j] = dot(&fine[i][j], &self.u);
                 }
+            }
+        }
+        let diameter = |g: &[[Features; MAX_FINE]; MAX_FINE], i: usize, j: usize| {
+            let c = [g[i][j], g[i + 1][j], g[i][j + 1], g[i + 1][j + 1]];
+            let mut d: f64 = 0.0;
+            for a in 0..4 {
+                for b in a + 1..4 {
+                    let e = sub(&c[a], &c[b]);
+                    d = d.max(dot(&e, &e).sqrt());
+                }
+            }
+            d
+        };
+        for i in 0..m - 1 {
+            for j in 0..m - 1 {
+                self.cell_size[i][j] = (diameter(&self.fine, i, j), diameter(&self.slope, i, j));
             }
         }
         let Surface { fine, fine_u, slope, slope_u, line1, knots, all, .. } = self;
@@ -499,6 +564,132 @@ impl Surface {
             }
         }
         [d1, d2, db]
+    }
+
+    /// The point of the whole signature surface (the healthy point, both curves and the
+    /// both region: every pair of degrees of the grid) nearest to `w` at the speed scale
+    /// ε, with its gain offset γ ∈ `gain`: the nearest fine point, then the triangles
+    /// of the cells around it. `None` without signatures.
+    pub fn nearest(&self, w: &Features, gain: (f64, f64), prior: f64, eps: f64) -> Option<Nearest> {
+        let m = self.m;
+        if m < 2 {
+            return None;
+        }
+        let q = Query { w: *w, wu: dot(w, &self.u), eps, uu: self.uu + prior, gain };
+        let at = |i: usize, j: usize| -> Features {
+            let (p, s) = (&self.fine[i][j], &self.slope[i][j]);
+            let mut x = *p;
+            for k in 0..N_FEATURES {
+                x[k] += eps * s[k];
+            }
+            x
+        };
+        // Every fine point's squared distance (with its own best gain offset).
+        let mut d = [[0.0; MAX_FINE]; MAX_FINE];
+        let (mut best, mut bi, mut bj) = (f64::INFINITY, 0, 0);
+        for i in 0..m {
+            self.all.d2(i * MAX_FINE, i * MAX_FINE + m, &q, &mut d[i]);
+            let (j, v) = first_min(&d[i][..m]);
+            if v < best {
+                (best, bi, bj) = (v, i, j);
+            }
+        }
+        let shifted = |i: usize, j: usize| {
+            let g = q.offset(q.wu - (self.fine_u[i][j] + eps * self.slope_u[i][j]));
+            let mut ws = *w;
+            for k in 0..N_FEATURES {
+                ws[k] -= g * self.u[k];
+            }
+            ws
+        };
+        // The two triangles of cell (i, j): (i, j), (i + 1, j), (i, j + 1) and
+        // (i + 1, j + 1), (i, j + 1), (i + 1, j), with the fine coordinates of the point.
+        let cell = |ws: &Features, i: usize, j: usize| -> (f64, f64, f64) {
+            let (a, b, c, e) = (at(i, j), at(i + 1, j), at(i, j + 1), at(i + 1, j + 1));
+            let (x, y) = (i as f64, j as f64);
+            let (d1, s1, t1) = closest_in_triangle(ws, &a, &b, &c);
+            let (d2, s2, t2) = closest_in_triangle(ws, &e, &c, &b);
+            if d2 < d1 {
+                (d2, x + 1.0 - s2, y + 1.0 - t2)
+            } else {
+                (d1, x + s1, y + t1)
+            }
+        };
+        // The cells around the nearest fine point first; then every other cell that
+        // may hold a nearer point: its nearest corner less its diameter (a bound that
+        // holds for any gain offset) within the best distance. The surface folds where
+        // one degree's effect turns into the other's, so a near fine point can lie
+        // cells away from the nearest point.
+        let (mut fi, mut fj) = (bi as f64, bj as f64);
+        let ws = shifted(bi, bj);
+        let around = |i: usize, j: usize| i + 1 >= bi && i <= bi && j + 1 >= bj && j <= bj;
+        for i in bi.saturating_sub(1)..(bi + 1).min(m - 1) {
+            for j in bj.saturating_sub(1)..(bj + 1).min(m - 1) {
+                let (dd, ci, cj) = cell(&ws, i, j);
+                if dd < best {
+                    (best, fi, fj) = (dd, ci, cj);
+                }
+            }
+        }
+        let ae = eps.abs();
+        let mut reach = best.sqrt();
+        for i in 0..m - 1 {
+            for j in 0..m - 1 {
+                let dmin = d[i][j].min(d[i + 1][j]).min(d[i][j + 1]).min(d[i + 1][j + 1]);
+                let r = reach + self.cell_size[i][j].0 + ae * self.cell_size[i][j].1;
+                if dmin >= r * r || around(i, j) {
+                    continue;
+                }
+                let corners = [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)];
+                let &(x, y) = corners.iter().find(|&&(x, y)| d[x][y] == dmin).unwrap_or(&corners[0]);
+                let (dd, ci, cj) = cell(&shifted(x, y), i, j);
+                if dd < best {
+                    (best, fi, fj) = (dd, ci, cj);
+                    reach = best.sqrt();
+                }
+            }
+        }
+        // The surface's derivatives per unit degree in the cell of the point.
+        let cell = |f: f64| (f.floor().max(0.0) as usize).min(m - 2);
+        let (ci, cj) = (cell(fi), cell(fj));
+        let step = |k: usize| self.degree_at(k as f64 + 1.0) - self.degree_at(k as f64);
+        let (p, p1, p2) = (at(ci, cj), at(ci + 1, cj), at(ci, cj + 1));
+        let (h1, h2) = (step(ci), step(cj));
+        let mut tangent = [[0.0; N_FEATURES]; 2];
+        for k in 0..N_FEATURES {
+            tangent[0][k] = (p1[k] - p[k]) / h1;
+            tangent[1][k] = (p2[k] - p[k]) / h2;
+        }
+        // Fisher information of (d₁, d₂) in one window (unit whitened noise); where the
+        // gain offset is free it absorbs the part along u (the Schur complement).
+        let mut info = [[0.0; 2]; 2];
+        for a in 0..2 {
+            for b in 0..2 {
+                info[a][b] = dot(&tangent[a], &tangent[b]);
+            }
+        }
+        let (ri, rj) = ((fi.round() as usize).min(m - 1), (fj.round() as usize).min(m - 1));
+        let g = q.offset(q.wu - (self.fine_u[ri][rj] + eps * self.slope_u[ri][rj]));
+        let free = q.uu > 0.0 && g > gain.0 && g < gain.1;
+        if free {
+            let tu = [dot(&tangent[0], &self.u), dot(&tangent[1], &self.u)];
+            for a in 0..2 {
+                for b in 0..2 {
+                    info[a][b] -= tu[a] * tu[b] / q.uu;
+                }
+            }
+        }
+        Some(Nearest { degree: [self.degree_at(fi), self.degree_at(fj)], d2: best, info })
+    }
+
+    /// The failure degree at fine coordinate `f` (the grid's degrees at multiples of
+    /// REFINE, linear between).
+    fn degree_at(&self, f: f64) -> f64 {
+        let top = (self.n - 1) as f64;
+        let x = (f / REFINE as f64).clamp(0.0, top);
+        let k = (x.floor() as usize).min(self.n - 2);
+        let t = x - k as f64;
+        self.degree[k] + t * (self.degree[k + 1] - self.degree[k])
     }
 
     /// Squared distance of `w` from the healthy point (the origin), with the gain offset.
@@ -885,6 +1076,71 @@ mod tests {
             }
         }
         assert_eq!(cases, 1200);
+    }
+
+    /// The nearest point of the surface to one of its own points is that point: at every
+    /// knot of the grid (the healthy point, both curves, the both region) at several
+    /// speeds and speed scales, the degrees are the knot's; between knots (the middle of
+    /// a fine cell's edge) the degrees are interpolated; a small move off the surface
+    /// moves them little; and the Fisher information is positive definite.
+    #[test]
+    fn the_nearest_point_of_the_surface_gives_the_degrees_of_its_knots() {
+        let r = shipped();
+        let mut surf = Surface::default();
+        for v in [22.2, 30.0, 38.9, 44.4] {
+            let p = r.at(v).unwrap();
+            surf.build(&p);
+            let n = p.n;
+            assert!(n >= 3);
+            for eps in [0.0, 0.02, -0.03] {
+                let at = |i: usize, j: usize| {
+                    let mut x = surf.fine[i][j];
+                    for k in 0..N_FEATURES {
+                        x[k] += eps * surf.slope[i][j][k];
+                    }
+                    x
+                };
+                for i in 0..n {
+                    for j in 0..n {
+                        let w = at(REFINE * i, REFINE * j);
+                        let near = surf.nearest(&w, (0.0, 0.0), 0.0, eps).unwrap();
+                        let want = [p.degree[i], p.degree[j]];
+                        assert!(near.d2 < 1e-18, "v {v} ({i}, {j}): d2 {}", near.d2);
+                        for a in 0..2 {
+                            assert!(
+                                (near.degree[a] - want[a]).abs() < 1e-9,
+                                "v {v} eps {eps} ({i}, {j}): {near:?} want {want:?}"
+                            );
+                        }
+                        let [[a11, a12], [_, a22]] = near.info;
+                        assert!(a11 > 0.0 && a22 > 0.0 && a11 * a22 > a12 * a12, "v {v} ({i}, {j}): {:?}", near.info);
+                    }
+                }
+                // Halfway along a fine edge of the axle-1 curve: the degree halfway.
+                let (a, b) = (at(REFINE + 1, 0), at(REFINE + 2, 0));
+                let mut mid = a;
+                for k in 0..N_FEATURES {
+                    mid[k] = 0.5 * (a[k] + b[k]);
+                }
+                let near = surf.nearest(&mid, (0.0, 0.0), 0.0, eps).unwrap();
+                let step = (p.degree[2] - p.degree[1]) / REFINE as f64;
+                let want = p.degree[1] + 1.5 * step;
+                assert!((near.degree[0] - want).abs() < 1e-9 && near.degree[1].abs() < 1e-9, "{near:?} want {want}");
+                // A small move off the surface (0.05 σ per feature) moves the degrees by
+                // far less than a grid step.
+                let mut w = at(2 * REFINE, 3 * REFINE);
+                for (k, x) in w.iter_mut().enumerate() {
+                    *x += if k % 2 == 0 { 0.05 } else { -0.05 };
+                }
+                let near = surf.nearest(&w, (0.0, 0.0), 0.0, eps).unwrap();
+                assert!(
+                    (near.degree[0] - p.degree[2]).abs() < 0.03 && (near.degree[1] - p.degree[3]).abs() < 0.03,
+                    "{near:?}"
+                );
+            }
+        }
+        // A reference without signatures has no nearest point.
+        assert!(Surface::default().nearest(&[0.0; N_FEATURES], (0.0, 0.0), 0.0, 0.0).is_none());
     }
 
     /// [`fit`] takes the AVX path where the CPU has it; its bits are the portable path's.

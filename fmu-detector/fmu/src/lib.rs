@@ -15,6 +15,7 @@
 use detector_core::detector::{Base, BlockSpeed};
 use detector_core::grid::{Grid, MAX_SAMPLES_PER_STEP};
 use detector_core::reference::{Reference, Source, SHIPPED, SHIPPED_FILTER_OFF};
+use detector_core::severity::{Severity, UNDEFINED};
 use detector_core::speed_scale::SpeedScale;
 use detector_core::variables::vr;
 use detector_core::{Config, Detector, LearningState, SavedState};
@@ -145,6 +146,7 @@ impl CccDetector {
             match v {
                 vr::VALID | vr::LEARNING => store.set_boolean(v, false),
                 vr::SAMPLE_RATE => store.set_real(v, 0.0),
+                vr::DEGREE1 | vr::DEGREE2 | vr::DEGREE1_SD | vr::DEGREE2_SD => store.set_real(v, UNDEFINED),
                 _ => {}
             }
             return;
@@ -167,6 +169,11 @@ impl CccDetector {
             vr::FAULT_BARE => store.set_boolean(v, o.verdict.fault_bare),
             vr::SENSOR_FAULT => store.set_integer(v, o.sensor_fault),
             vr::SPEED_ERROR => store.set_real(v, d.speed_error().0),
+            vr::DEGREE1 => store.set_real(v, o.severity.degree[0]),
+            vr::DEGREE2 => store.set_real(v, o.severity.degree[1]),
+            vr::DEGREE1_SD => store.set_real(v, o.severity.sd[0]),
+            vr::DEGREE2_SD => store.set_real(v, o.severity.sd[1]),
+            vr::DEGREE_RATE => store.set_real(v, o.severity.rate),
             vr::SAMPLE_RATE => store.set_real(v, d.fs),
             vr::LEARNING => store.set_boolean(v, d.learning().is_some_and(|l| !l.done)),
             vr::LEARNED_REFERENCE => {
@@ -428,24 +435,26 @@ impl Model for CccDetector {
         Ok(())
     }
 
-    /// Layout 2: the reference's CRC, the warnings given, the grid, then the detector's
+    /// Layout 3: the reference's CRC, the warnings given, the grid, then the detector's
     /// [`SavedState`] field by field (the window on travelled distance, the sensors'
-    /// health, the speed error). States of CccDetector 2.x (layouts 0 and 1, windows on
-    /// the time samples) carry that version's GUID and are refused before this.
-    const STATE_LAYOUT: u8 = 2;
+    /// health, the speed error, the severity). States of CccDetector 2.x (layouts 0 and
+    /// 1, windows on the time samples) and 3.0 (layout 2, no severity) carry those
+    /// versions' GUIDs and are refused before this.
+    const STATE_LAYOUT: u8 = 3;
 
     fn layout_name(layout: u8) -> String {
         match layout {
             0 | 1 => format!("layout {layout} (CccDetector 2.x: windows on the time samples)"),
-            2 => "layout 2 (the window on travelled distance, field by field)".into(),
+            2 => "layout 2 (CccDetector 3.0: without the severity estimate)".into(),
+            3 => "layout 3 (the window on travelled distance and the severity, field by field)".into(),
             n => format!("layout {n} (of a newer binary)"),
         }
     }
 
     fn load_layout(&mut self, layout: u8, r: &mut Reader) -> Result<(), String> {
         match layout {
-            2 => self.read(r),
-            _ => Err(Self::unreadable_layout(layout, &[2])),
+            3 => self.read(r),
+            _ => Err(Self::unreadable_layout(layout, &[3])),
         }
     }
 
@@ -532,7 +541,7 @@ impl CccDetector {
     }
 }
 
-/// Layout 2: the [`SavedState`] field by field, in its declaration order.
+/// Layout 3: the [`SavedState`] field by field, in its declaration order.
 fn write_fields(w: &mut Writer, st: &SavedState) {
     let u64s = |w: &mut Writer, v: &[u64]| {
         w.u32(v.len() as u32);
@@ -595,6 +604,19 @@ fn write_fields(w: &mut Writer, st: &SavedState) {
     }
     w.f64(st.gain_spread.0);
     w.u32(st.gain_spread.1);
+    let (sv, e) = (&st.severity, &o.severity);
+    w.f64s(&sv.w);
+    w.f64(sv.eps);
+    w.u64(sv.k);
+    w.f64(sv.v0);
+    w.f64s(&sv.trend);
+    w.f64(sv.t_last);
+    w.u32(sv.above);
+    for est in [&sv.est, e] {
+        w.f64s(&est.degree);
+        w.f64s(&est.sd);
+        w.f64(est.rate);
+    }
 }
 
 /// At most this many values in a counted list of a state (a broken length field must
@@ -691,6 +713,19 @@ fn read_fields(r: &mut Reader) -> Result<SavedState, String> {
         bases.push(Base { v: f[0], ccc: f[1], ccc_peak: f[2], rms: [f[3], f[4]] });
     }
     let gain_spread = (r.finite("gain scatter")?, r.u32()?);
+    let mut severity = Severity::default();
+    r.f64s_into(&mut severity.w, "severity mean")?;
+    severity.eps = r.finite("severity speed scale")?;
+    severity.k = r.u64()?;
+    severity.v0 = r.finite("severity speed")?;
+    r.f64s_into(&mut severity.trend, "severity trend")?;
+    severity.t_last = r.finite("severity time")?;
+    severity.above = r.u32()?;
+    for est in [&mut severity.est, &mut out.severity] {
+        r.f64s_into(&mut est.degree, "degrees")?;
+        r.f64s_into(&mut est.sd, "degrees' sigma")?;
+        est.rate = r.finite("degree rate")?;
+    }
     Ok(SavedState {
         sums,
         counters,
@@ -711,6 +746,7 @@ fn read_fields(r: &mut Reader) -> Result<SavedState, String> {
         gain_scale,
         bases,
         gain_spread,
+        severity,
     })
 }
 
