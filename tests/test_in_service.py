@@ -197,7 +197,8 @@ def make(run):
 
 # ---- the detector: `bogie detect` for the bulk, the FMU for what only it shows -------
 
-WINDOW_COLUMNS = ("t_centre", "ccc", "score1", "score2", "score_both", "fault", "suspect_axle")
+WINDOW_COLUMNS = ("t_centre", "ccc", "score1", "score2", "score_both", "fault", "suspect_axle",
+                  "degree1", "degree2", "degree1_sd", "degree2_sd")
 
 
 def write_csv(path, a1, a2, v, digits=9):
@@ -497,6 +498,51 @@ def test_the_fmu_gives_valid_verdicts_through_a_1_2_m_s2_ramp(fmu):
     assert o["valid"][o["t"] >= 8.5][inside].all()
     assert not o["fault"].any() and not o["sensor_fault"].any()
     assert not [m for st, _, m in log if st >= 1], log
+
+
+# ---- the severity on independent signals ------------------------------------------------
+
+def severity_errors(rows):
+    """[(|estimate - truth|, sigma)] of both axles' final degrees over `rows` [(run, windows)]."""
+    out = []
+    for run, w in rows:
+        for d, truth in (("degree1", run.d1), ("degree2", run.d2)):
+            est = w[d][-1]
+            assert est >= 0, f"{run}: {d} not defined at the end"
+            out.append((abs(est - truth), w[d + "_sd"][-1]))
+    return np.array(out)
+
+
+def severity_groups(bulk):
+    failures = [(r, bulk[r]) for r in FAILURES]
+    return {"single": severity_errors([x for x in failures if truth(x[0]) in (1, 2)]),
+            "both": severity_errors([x for x in failures if truth(x[0]) == 3]),
+            "healthy": severity_errors([(r, bulk[r]) for g in HEALTHY.values() for r in g])}
+
+
+def test_the_severity_on_independent_signals_is_within_1_5_times_the_study_targets(bulk):
+    """Issue 27: on signals that do not come from BogieTrack (under speed errors, gain
+    mismatches, other track shapes, speeds between the reference's rows, 1.2 m/s2 ramps),
+    the final degrees stay within 1.5x of the study's targets: single failures (50-90 %)
+    mean error <= 0.075, both failed mean error <= 0.12, healthy 95th percentile <= 0.15.
+    The share of estimates within one sigma is printed."""
+    g = severity_groups(bulk)
+    for name, e in g.items():
+        print(f"{name}: {len(e)} estimates, mean error {e[:, 0].mean():.3f}, 95th percentile "
+              f"{np.percentile(e[:, 0], 95):.3f}, within 1 sigma {np.mean(e[:, 0] <= e[:, 1]):.0%}")
+    assert g["single"][:, 0].mean() <= 0.075
+    assert g["both"][:, 0].mean() <= 0.12
+    assert np.percentile(g["healthy"][:, 0], 95) <= 0.15
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "not met (issue 27, docs/detector.md \"Severity\"): the 95th percentile of the single failures' error "
+    "is 0.27 on the independent signals (limit 1.5 x 0.12); the large errors are on the 1.2 m/s2 ramps "
+    "(the mean of windows across speeds) and on the track shape of other corner wavenumbers"))
+def test_the_severity_s_95th_percentile_on_independent_signals_is_within_1_5_times_the_target(bulk):
+    """Issue 27: single failures' 95th percentile of the error <= 1.5 x 0.12 on the
+    independent signals."""
+    assert np.percentile(severity_groups(bulk)["single"][:, 0], 95) <= 0.18
 
 
 # ---- failures of 50 % or more: detected, named right, "both" only when both ------------

@@ -168,6 +168,7 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         cfg.bare_limit,
         if last.verdict.fault_bare { "fault" } else { "no fault" }
     );
+    println!("severity at the end: {}", monitoring::detect::severity_text(&last.severity));
     write_windows_csv(&csv_path, &rows)?;
     let svg_path = PathBuf::from(format!("{}.svg", prefix.display()));
     figure(&svg_path, &name, &rows, &cfg).with_context(|| format!("writing {}", svg_path.display()))?;

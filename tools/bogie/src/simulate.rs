@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use monitoring::run_report::{limits_of, plots, seed_of, verdict};
-use monitoring::system_run::{write_csv, Failure, Loaded, Scenario, Speed};
+use monitoring::system_run::{write_csv, Failure, Loaded, Ramp, Scenario, Speed};
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct SimulateArgs {
@@ -29,7 +29,9 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub speed_profile: Option<PathBuf>,
     /// Damper failure [ELEMENT:]AXLE:DEGREE[@SECONDS], e.g. 2:0.7@10 (axle 2, 70 %, from
-    /// t = 10 s) or rear:1:0.5 (the BogieTrack element `rear`; default: the first).
+    /// t = 10 s) or rear:1:0.5 (the BogieTrack element `rear`; default: the first); a
+    /// wearing damper [ELEMENT:]AXLE:FROM→TO@START..END, e.g. 2:0→0.6@60..1260 (axle 2
+    /// from 0 at 60 s to 60 % at 1260 s, linearly; `->` for `→`).
     #[arg(long = "failure", value_parser = parse_failure)]
     pub failures: Vec<Failure>,
     /// Track seed (track.seed).
@@ -79,26 +81,51 @@ fn parse_failure(s: &str) -> Result<Failure, String> {
         return Err(format!("axle {axle}: the bogie has axles 1 and 2"));
     }
     let (d, t) = rest.split_once('@').map(|(d, t)| (d, Some(t))).unwrap_or((rest, None));
-    let mut degree: f64 =
-        d.trim().trim_end_matches('%').parse().map_err(|_| format!("failure degree '{d}' is not a number"))?;
-    if d.trim().ends_with('%') || degree > 1.0 {
-        degree /= 100.0; // 70 means 70 %
-    }
-    if !(0.0..=1.0).contains(&degree) {
-        return Err(format!("failure degree {d} is outside 0–1 (or 0–100 %)"));
-    }
-    let time = match t {
-        Some(t) => t
+    let parse_degree = |d: &str| -> Result<f64, String> {
+        let mut degree: f64 =
+            d.trim().trim_end_matches('%').parse().map_err(|_| format!("failure degree '{d}' is not a number"))?;
+        if d.trim().ends_with('%') || degree > 1.0 {
+            degree /= 100.0; // 70 means 70 %
+        }
+        if !(0.0..=1.0).contains(&degree) {
+            return Err(format!("failure degree {d} is outside 0–1 (or 0–100 %)"));
+        }
+        Ok(degree)
+    };
+    let parse_time = |t: &str| -> Result<f64, String> {
+        let time = t
             .trim()
             .trim_end_matches('s')
             .parse::<f64>()
-            .map_err(|_| format!("time '{t}' is not a number of seconds"))?,
-        None => 0.0,
+            .map_err(|_| format!("time '{t}' is not a number of seconds"))?;
+        if !(time >= 0.0 && time.is_finite()) {
+            return Err(format!("failure time {time} s must be ≥ 0"));
+        }
+        Ok(time)
     };
-    if !(time >= 0.0 && time.is_finite()) {
-        return Err(format!("failure time {time} s must be ≥ 0"));
-    }
-    Ok(Failure { axle, degree, time, element })
+    // A wearing damper: FROM→TO@START..END (or FROM->TO).
+    let ramp = d.split_once('→').or_else(|| d.split_once("->"));
+    let (from, degree) = match ramp {
+        Some((a, b)) => (Some(parse_degree(a)?), parse_degree(b)?),
+        None => (None, parse_degree(d)?),
+    };
+    let (time, until) = match (t, from.is_some()) {
+        (Some(t), true) => {
+            let (a, b) = t
+                .split_once("..")
+                .ok_or(format!("a ramp {d} needs its times, e.g. @60..1260 (from 60 s to 1260 s)"))?;
+            (parse_time(a)?, Some(parse_time(b)?))
+        }
+        (None, true) => return Err(format!("a ramp {d} needs its times, e.g. @60..1260 (from 60 s to 1260 s)")),
+        (Some(t), false) => (parse_time(t)?, None),
+        (None, false) => (0.0, None),
+    };
+    let ramp = match (from, until) {
+        (Some(from), Some(until)) if until > time => Some(Ramp { from, until }),
+        (Some(_), Some(until)) => return Err(format!("the ramp must end after it starts ({time} s): {until} s")),
+        _ => None,
+    };
+    Ok(Failure { axle, degree, time, element, ramp })
 }
 
 fn parse_set(s: &str) -> Result<(String, String, f64), String> {
@@ -209,7 +236,17 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         .zip(&on)
         .map(|(f, e)| {
             let whose = if several { format!("{e} ") } else { String::new() };
-            format!("{whose}axle {} {:.0} % from {} s", f.axle, 100.0 * f.degree, f.time)
+            match f.ramp {
+                None => format!("{whose}axle {} {:.0} % from {} s", f.axle, 100.0 * f.degree, f.time),
+                Some(r) => format!(
+                    "{whose}axle {} wearing {:.0} → {:.0} % from {} s to {} s",
+                    f.axle,
+                    100.0 * r.from,
+                    100.0 * f.degree,
+                    f.time,
+                    r.until
+                ),
+            }
         })
         .collect();
     s += &format!(
@@ -236,6 +273,9 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         );
         s += &format!("{ind}verdict   : {}\n", v.text());
         s += &format!("{ind}alarm     : {}\n", v.alarm.map(|t| format!("at t = {t:.2} s")).unwrap_or("none".into()));
+        if let Some(e) = &v.severity {
+            s += &format!("{ind}severity  : {}\n", monitoring::detect::severity_text(e));
+        }
     }
     s += &format!(
         "results   : {} ({} rows), {} in {}\n",
@@ -256,11 +296,21 @@ mod tests {
 
     #[test]
     fn failure_syntax() {
-        assert_eq!(parse_failure("2:0.7@10").unwrap(), Failure { axle: 2, degree: 0.7, time: 10.0, element: None });
-        assert_eq!(parse_failure("1:70").unwrap(), Failure { axle: 1, degree: 0.7, time: 0.0, element: None });
-        assert_eq!(parse_failure("1:50%@2.5s").unwrap(), Failure { axle: 1, degree: 0.5, time: 2.5, element: None });
+        assert_eq!(parse_failure("2:0.7@10").unwrap(), Failure::step(2, 0.7, 10.0, None));
+        assert_eq!(parse_failure("1:70").unwrap(), Failure::step(1, 0.7, 0.0, None));
+        assert_eq!(parse_failure("1:50%@2.5s").unwrap(), Failure::step(1, 0.5, 2.5, None));
+        let wear = parse_failure("2:0→0.6@60..1260").unwrap();
+        assert_eq!(
+            wear,
+            Failure { ramp: Some(Ramp { from: 0.0, until: 1260.0 }), ..Failure::step(2, 0.6, 60.0, None) }
+        );
+        assert_eq!(parse_failure("rear:2:10->60%@0..600s").unwrap().ramp, Some(Ramp { from: 0.1, until: 600.0 }));
+        assert_eq!([0.0, 60.0, 660.0, 1260.0, 2000.0].map(|t| wear.degree_at(t)), [0.0, 0.0, 0.3, 0.6, 0.6]);
+        assert!(parse_failure("2:0→0.6@60").unwrap_err().contains("@60..1260"));
+        assert!(parse_failure("2:0→0.6").unwrap_err().contains("needs its times"));
+        assert!(parse_failure("2:0→0.6@60..30").unwrap_err().contains("must end after"));
         let rear = Some("rear".to_string());
-        assert_eq!(parse_failure("rear:1:0.7@8").unwrap(), Failure { axle: 1, degree: 0.7, time: 8.0, element: rear });
+        assert_eq!(parse_failure("rear:1:0.7@8").unwrap(), Failure::step(1, 0.7, 8.0, rear));
         for bad in ["3:0.5", "1", "1:x", "1:0.5@-1", "1:150", "2:0.5@later", "rear:3:0.5", "rear::0.5"] {
             assert!(parse_failure(bad).is_err(), "{bad}");
         }

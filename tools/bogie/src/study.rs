@@ -289,6 +289,10 @@ fn print_results(res: &Results, args: &StudyArgs) -> String {
     let md = res.markdown();
     print!("{md}");
     println!();
+    println!("Severity: the final degree1, degree2 against the truth (each run two estimates, one per axle):");
+    println!();
+    print!("{}", grid::severity_markdown(&res.severity(0.3)));
+    println!();
     early(res, args);
     let misses = res.misses();
     if misses.is_empty() {

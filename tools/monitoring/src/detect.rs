@@ -132,6 +132,11 @@ pub fn write_windows_csv(path: &Path, rows: &[(f64, Output)]) -> Result<()> {
         "fault",
         "suspect_axle",
         "fault_bare",
+        "degree1",
+        "degree2",
+        "degree1_sd",
+        "degree2_sd",
+        "degree_rate",
     ])?;
     for (c, o) in rows {
         w.write_record(&[
@@ -148,6 +153,11 @@ pub fn write_windows_csv(path: &Path, rows: &[(f64, Output)]) -> Result<()> {
             format!("{}", o.verdict.fault as u8),
             format!("{}", o.verdict.suspect_axle),
             format!("{}", o.verdict.fault_bare as u8),
+            format!("{}", o.severity.degree[0]),
+            format!("{}", o.severity.degree[1]),
+            format!("{}", o.severity.sd[0]),
+            format!("{}", o.severity.sd[1]),
+            format!("{}", o.severity.rate),
         ])?;
     }
     w.flush()?;
@@ -191,5 +201,25 @@ pub fn figure(path: &Path, title: &str, rows: &[(f64, Output)], cfg: &Config) ->
         ],
     );
     ps.x_range = Some(span);
-    crate::plot::figure(path, "window centre t₀ (s)", &[pc, ps])
+    let mut panels = vec![pc, ps];
+    if rows.iter().any(|(_, o)| o.severity.degree[0] >= 0.0) {
+        let est: Vec<_> = rows.iter().map(|(t, o)| (*t, o.severity)).collect();
+        let mut pd = crate::severity_plot::severity_panel(&est, None);
+        pd.x_range = Some(span);
+        panels.push(pd);
+    }
+    crate::plot::figure(path, "window centre t₀ (s)", &panels)
+}
+
+/// The final severity in words: "degree1 0.02 ± 0.02, degree2 0.61 ± 0.02 (trend
+/// +0.1 per hour)", or why it is not defined.
+pub fn severity_text(e: &detector_core::severity::Estimate) -> String {
+    if e.degree[0] < 0.0 {
+        return "not defined (no failure signatures in the reference: the vehicle-independent rule, or learning)"
+            .into();
+    }
+    format!(
+        "degree1 {:.2} ± {:.2}, degree2 {:.2} ± {:.2} (loss of damping, 0 healthy … 1 none left; trend of the larger {:+.2} per hour)",
+        e.degree[0], e.sd[0], e.degree[1], e.sd[1], e.rate
+    )
 }

@@ -17,7 +17,7 @@
 //!   sweep engine ([`study_runner`]); calibration of a detector reference
 //!   ([`calibrate`]) and the shipped references ([`reference`]).
 //! - The SSP runner of the sweep engine ([`ssp_runner`]).
-//! - SVG figures ([`plot`]).
+//! - SVG figures ([`plot`]; the dampers' condition over time: [`severity_plot`]).
 //!
 //! Nothing here needs the source checkout: the shipped references are compiled in.
 
@@ -34,6 +34,7 @@ pub mod reference;
 pub mod run_report;
 pub mod run_spec;
 pub mod setup;
+pub mod severity_plot;
 pub mod ssd;
 pub mod ssp_runner;
 pub mod study;

@@ -7,6 +7,7 @@ use crate::run_spec::RunSpec;
 use crate::setup::Setup;
 use anyhow::Result;
 use detector_core::reference::Reference;
+use detector_core::severity::Estimate;
 use detector_core::{Config, Output};
 use std::sync::Arc;
 
@@ -30,6 +31,8 @@ pub struct Outcome {
     pub sensor_false: bool,
     /// `sensor_fault` at the last evaluation.
     pub sensor_last: i32,
+    /// The severity at the last evaluation after learning (degrees −1: not defined).
+    pub severity: Estimate,
 }
 
 /// Runs one record and the detector over it.
@@ -44,6 +47,7 @@ pub fn run_one(
     let (_, start) = expected_sensor_fault(&spec.faults);
     let monitored: Vec<&Output> = outs.iter().filter(|o| !o.learning).collect();
     let last = monitored.last();
+    let severity = last.map(|o| o.severity).unwrap_or_default();
     Ok(Outcome {
         fault: last.is_some_and(|o| o.verdict.fault),
         axle: last.map_or(0, |o| o.verdict.suspect_axle),
@@ -58,5 +62,6 @@ pub fn run_one(
         sensor_first: sensor.iter().find(|(t, c)| *c != 0 && *t >= start).copied(),
         sensor_false: sensor.iter().any(|(t, c)| *c != 0 && *t < start),
         sensor_last: sensor.last().map_or(0, |s| s.1),
+        severity,
     })
 }

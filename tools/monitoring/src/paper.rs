@@ -71,7 +71,7 @@ pub fn run(
             progress((si * TABLE2.len() + ri) as u64, format!("{kmh} km/h, {cond} {:.0} %", degree * 100.0));
             let sc = Scenario {
                 speed: Speed::Constant(kmh / 3.6),
-                failures: if axle > 0 { vec![Failure { axle, degree, time: 0.0, element: None }] } else { vec![] },
+                failures: if axle > 0 { vec![Failure::step(axle, degree, 0.0, None)] } else { vec![] },
                 seed,
                 eta_adm: None,
                 duration: DURATION,

@@ -11,6 +11,13 @@ pub struct Series<'a> {
     pub points: Vec<(f64, f64)>,
 }
 
+/// A band between two curves (x, lower, upper), e.g. an estimate's ±σ, shaded in the
+/// colour of the series it belongs to.
+pub struct Band {
+    pub series: usize,
+    pub points: Vec<(f64, f64, f64)>,
+}
+
 /// A figure: stacked panels sharing the x axis.
 pub struct Panel<'a> {
     pub title: String,
@@ -27,6 +34,8 @@ pub struct Panel<'a> {
     pub x_range: Option<(f64, f64)>,
     /// Where the legend goes (away from the curves).
     pub legend: SeriesLabelPosition,
+    /// Shaded bands under the curves.
+    pub bands: Vec<Band>,
 }
 
 impl<'a> Panel<'a> {
@@ -41,6 +50,7 @@ impl<'a> Panel<'a> {
             y_range: None,
             x_range: None,
             legend: SeriesLabelPosition::UpperRight,
+            bands: vec![],
         }
     }
 }
@@ -118,6 +128,22 @@ pub fn figure(path: &Path, x_label: &str, panels: &[Panel]) -> Result<()> {
                     .map_err(err)?
                     .label(label)
                     .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], RGBColor(255, 200, 200).filled()));
+                }
+                for band in &p.bands {
+                    // Each run of finite points one polygon: along the upper edge, back
+                    // along the lower.
+                    let col = COLORS[band.series % COLORS.len()];
+                    for run in band.points.split(|(x, a, b)| !(x.is_finite() && a.is_finite() && b.is_finite())) {
+                        if run.len() < 2 {
+                            continue;
+                        }
+                        let edge: Vec<(f64, f64)> = run
+                            .iter()
+                            .map(|&(x, _, b)| (x, b.clamp(y0, y1)))
+                            .chain(run.iter().rev().map(|&(x, a, _)| (x, a.clamp(y0, y1))))
+                            .collect();
+                        c.draw_series(std::iter::once(Polygon::new(edge, col.mix(0.2).filled()))).map_err(err)?;
+                    }
                 }
                 for (i, s) in p.series.iter().enumerate() {
                     let col = COLORS[i % COLORS.len()];

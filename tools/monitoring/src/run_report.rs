@@ -2,8 +2,10 @@
 //! plots (accelerations, spectra, CCC with the failure area and the alarm).
 
 use crate::plot::{self, Panel, Series};
-use crate::system_run::{Loaded, Pair, Run, Scenario};
+use crate::severity_plot::severity_panel;
+use crate::system_run::{Failure, Loaded, Pair, Run, Scenario};
 use anyhow::Result;
+use detector_core::severity::Estimate;
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -14,6 +16,8 @@ pub struct Verdict {
     pub fault: bool,
     pub axle: i64,
     pub alarm: Option<f64>,
+    /// The detector's severity at the end (if it has the outputs).
+    pub severity: Option<Estimate>,
 }
 
 /// The verdict of the detector of `pair`.
@@ -30,12 +34,18 @@ pub fn verdict(run: &Run, pair: &Pair) -> Result<Verdict> {
     let cv: Vec<f64> = ccc.iter().zip(&valid).filter(|(_, v)| **v != 0.0).map(|(c, _)| *c).collect();
     let mean_ccc = (!cv.is_empty()).then(|| cv.iter().sum::<f64>() / cv.len() as f64);
     let alarm = fault.iter().position(|f| *f != 0.0).map(|i| t[i]);
+    let last = |name: &str| run.series(&format!("{d}.{name}")).ok().and_then(|s| s.last().copied());
+    let severity = match ["degree1", "degree2", "degree1_sd", "degree2_sd", "degree_rate"].map(last) {
+        [Some(d1), Some(d2), Some(s1), Some(s2), Some(rate)] => Some(Estimate { degree: [d1, d2], sd: [s1, s2], rate }),
+        _ => None,
+    };
     Ok(Verdict {
         rms: (rms(&a1), rms(&a2)),
         mean_ccc,
         fault: fault.last().is_some_and(|f| *f != 0.0),
         axle: axle.last().map(|a| *a as i64).unwrap_or(0),
         alarm,
+        severity,
     })
 }
 
@@ -150,8 +160,59 @@ pub fn plots(
         ps.markers.extend(alarm);
         panels.push(ps);
     }
+    if run.col(&col("degree1")).is_ok() {
+        panels.push(severity(run, sc, pair, on, &col)?);
+    }
     plot::figure(&file("ccc.svg"), "time (s)", &panels)?;
     Ok(())
+}
+
+/// The severity panel of `pair`'s detector: the estimated degrees ±σ at every window
+/// change, and the true degree of each axle of the scenario's failures on its bogie.
+fn severity(
+    run: &Run,
+    sc: &Scenario,
+    pair: &Pair,
+    on: &[&str],
+    col: &dyn Fn(&str) -> String,
+) -> Result<Panel<'static>> {
+    let t = run.times();
+    let cols = ["degree1", "degree2", "degree1_sd", "degree2_sd", "degree_rate"].map(col);
+    let series: Vec<Vec<f64>> = cols.iter().map(|c| run.series(c)).collect::<Result<_>>()?;
+    let mut est: Vec<(f64, Estimate)> = Vec::new();
+    for (k, &tk) in t.iter().enumerate() {
+        let e = Estimate { degree: [series[0][k], series[1][k]], sd: [series[2][k], series[3][k]], rate: series[4][k] };
+        // The points where the estimate changes (and the ends), drawn as steps.
+        let last = est.last().map(|p| p.1);
+        if last != Some(e) || k + 1 == t.len() {
+            if let Some(l) = last {
+                est.push((tk, l));
+            }
+            est.push((tk, e));
+        }
+    }
+    let mine: Vec<&Failure> = sc.failures.iter().zip(on).filter(|(_, e)| **e == pair.bogie).map(|(f, _)| f).collect();
+    let truth = (!mine.is_empty()).then(|| {
+        // The degree of each axle over the run (a step or a ramp), sampled finely enough
+        // for a step to show as one.
+        let n = 400usize;
+        let (t0, t1) = (t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(1.0));
+        let mut times: Vec<f64> = (0..=n).map(|i| t0 + (t1 - t0) * i as f64 / n as f64).collect();
+        for f in &mine {
+            times.extend([f.time - 1e-9, f.time]);
+        }
+        times.retain(|x| (t0..=t1).contains(x));
+        times.sort_by(f64::total_cmp);
+        [1u8, 2].map(|axle| {
+            times
+                .iter()
+                .map(|&x| (x, mine.iter().filter(|f| f.axle == axle).map(|f| f.degree_at(x)).fold(0.0, f64::max)))
+                .collect()
+        })
+    });
+    let mut p = severity_panel(&est, truth);
+    p.x_range = Some((t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(1.0)));
+    Ok(p)
 }
 
 /// The points of a signal that holds its value between changes (the detector's outputs

@@ -264,6 +264,103 @@ impl Results {
     }
 }
 
+/// How well the final severity estimates of a group of runs fit the truth: each run
+/// gives two estimates (axle 1 and axle 2), pooled.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SeverityFit {
+    /// Estimates (runs × 2) and those not defined (−1).
+    pub n: usize,
+    pub undefined: usize,
+    /// Mean and 95th percentile of |d̂ − d|, and the largest.
+    pub mae: f64,
+    pub p95: f64,
+    pub max: f64,
+    /// Estimates within one σ (degree*_sd) of the truth.
+    pub within_sd: usize,
+}
+
+impl SeverityFit {
+    /// The fit of the estimates `(estimate, σ, truth)`.
+    pub fn of(est: &[(f64, f64, f64)]) -> SeverityFit {
+        let mut err: Vec<f64> = vec![];
+        let mut f = SeverityFit { n: est.len(), ..Default::default() };
+        for &(d, sd, truth) in est {
+            if d < 0.0 {
+                f.undefined += 1;
+                continue;
+            }
+            err.push((d - truth).abs());
+            f.within_sd += ((d - truth).abs() <= sd) as usize;
+        }
+        err.sort_by(f64::total_cmp);
+        if !err.is_empty() {
+            f.mae = err.iter().sum::<f64>() / err.len() as f64;
+            f.p95 = err[((0.95 * err.len() as f64).ceil() as usize).clamp(1, err.len()) - 1];
+            f.max = err[err.len() - 1];
+        }
+        f
+    }
+}
+
+impl Results {
+    /// The severity's fit on the healthy runs, the single failures of at least
+    /// `min_degree` and the runs with both dampers failed.
+    pub fn severity(&self, min_degree: f64) -> [(String, SeverityFit); 3] {
+        let mut groups: [Vec<(f64, f64, f64)>; 3] = Default::default();
+        for (c, cond) in self.conditions.iter().enumerate() {
+            let g = match cond.axle() {
+                0 => 0,
+                1 | 2 if cond.degree() >= min_degree - 1e-9 => 1,
+                1 | 2 => continue,
+                _ => 2,
+            };
+            for r in self.runs.iter().flat_map(|by_cond| &by_cond[c]) {
+                let e = &r.severity;
+                groups[g].push((e.degree[0], e.sd[0], cond.d1));
+                groups[g].push((e.degree[1], e.sd[1], cond.d2));
+            }
+        }
+        let [h, s, b] = groups.map(|g| SeverityFit::of(&g));
+        [
+            ("healthy".into(), h),
+            (format!("single failures ≥ {:.0} %", min_degree * 100.0), s),
+            ("both failed".into(), b),
+        ]
+    }
+}
+
+/// The markdown table of severity fits (label, fit).
+pub fn severity_markdown(rows: &[(String, SeverityFit)]) -> String {
+    let mut t = String::from(
+        "| runs | estimates | mean error \\|d̂ − d\\| | 95th percentile | largest | within 1 σ |
+|---|---|---|---|---|---|
+",
+    );
+    for (label, f) in rows.iter().filter(|(_, f)| f.n > 0) {
+        let defined = f.n - f.undefined;
+        if defined == 0 {
+            t += &format!(
+                "| {label} | {} (not defined) | – | – | – | – |
+",
+                f.n
+            );
+            continue;
+        }
+        t += &format!(
+            "| {label} | {}{} | {:.3} | {:.3} | {:.3} | {}/{defined} ({:.0} %) |
+",
+            f.n,
+            if f.undefined > 0 { format!(" ({} not defined)", f.undefined) } else { String::new() },
+            f.mae,
+            f.p95,
+            f.max,
+            f.within_sd,
+            100.0 * f.within_sd as f64 / defined as f64
+        );
+    }
+    t
+}
+
 /// A row of the study grid: record index, speed index, condition index, the table's
 /// cells.
 pub type GridRow = (usize, usize, usize, Vec<String>);

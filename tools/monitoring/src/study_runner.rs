@@ -26,8 +26,9 @@ pub struct StudyRunner {
 /// the mean CCC, the bare method's, the damper alarms at any window, the valid windows;
 /// the first faulty sensor named at or after a sensor fault's start (`sensor_fault`:
 /// 0 none, 1 a1, 2 a2, 3 both) and when (`sensor_time`, s), and whether a sensor was
-/// named faulty before (`sensor_false`).
-pub const STUDY_COLUMNS: [&str; 11] = [
+/// named faulty before (`sensor_false`); the severity at the end (`degree1`,
+/// `degree2`, their σ, and `degree_rate` per hour; −1: not defined).
+pub const STUDY_COLUMNS: [&str; 16] = [
     "verdict",
     "suspect_axle",
     "alarm_time",
@@ -39,6 +40,11 @@ pub const STUDY_COLUMNS: [&str; 11] = [
     "sensor_fault",
     "sensor_time",
     "sensor_false",
+    "degree1",
+    "degree2",
+    "degree1_sd",
+    "degree2_sd",
+    "degree_rate",
 ];
 
 /// A study run: its record, its detector and the suspect axle a right verdict names.
@@ -134,6 +140,11 @@ pub fn study_values(o: &Outcome) -> Vec<Option<f64>> {
         Some(o.sensor_first.map_or(0.0, |s| s.1 as f64)),
         o.sensor_first.map(|s| s.0),
         b(o.sensor_false),
+        Some(o.severity.degree[0]),
+        Some(o.severity.degree[1]),
+        Some(o.severity.sd[0]),
+        Some(o.severity.sd[1]),
+        Some(o.severity.rate),
     ]
 }
 

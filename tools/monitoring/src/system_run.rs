@@ -15,13 +15,49 @@ use sweep_engine::Series;
 
 /// A damper failure: the axle's damper loses `degree` (0–1) of its damping from `time` s,
 /// on the BogieTrack element `element` (`None`: the system's first, `bogie` in the
-/// monitoring system, `front` in the whole vehicle).
+/// monitoring system, `front` in the whole vehicle); with a `ramp`, a damper that wears
+/// out: its degree goes linearly from `ramp.from` at `time` to `degree` at `ramp.until`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Failure {
     pub axle: u8,
     pub degree: f64,
     pub time: f64,
     pub element: Option<String>,
+    pub ramp: Option<Ramp>,
+}
+
+/// The start of a wearing damper's ramp: its degree at the failure's `time`, and the
+/// time (s) it reaches the failure's degree.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ramp {
+    pub from: f64,
+    pub until: f64,
+}
+
+/// The time between the degree changes of a wearing damper, s.
+pub const RAMP_STEP: f64 = 0.25;
+
+impl Failure {
+    /// A failure of `degree` from `time` s on (a step).
+    pub fn step(axle: u8, degree: f64, time: f64, element: Option<String>) -> Failure {
+        Failure { axle, degree, time, element, ramp: None }
+    }
+
+    /// The damper's failure degree at `t` (0 before a step failure).
+    pub fn degree_at(&self, t: f64) -> f64 {
+        match self.ramp {
+            None if t >= self.time => self.degree,
+            None => 0.0,
+            Some(r) if t <= self.time => r.from,
+            Some(r) if t >= r.until => self.degree,
+            Some(r) => r.from + (self.degree - r.from) * (t - self.time) / (r.until - self.time),
+        }
+    }
+
+    /// The damper's variable in BogieTrack.
+    pub fn variable(&self) -> String {
+        format!("damper{}_failure", self.axle)
+    }
 }
 
 /// A monitored bogie of a system: a BogieTrack element and the CccDetector element its
@@ -119,11 +155,13 @@ fn bogie_in(loaded: &Loaded, sys: &SystemBogie, run: &SystemRecord, n: usize, h:
     let failures = [(1, run.d1), (2, run.d2)]
         .into_iter()
         .filter(|(_, d)| *d > 0.0)
-        .map(|(axle, degree)| Failure {
-            axle,
-            degree,
-            time: run.onset.max(0.0),
-            element: Some(sys.failing.clone().unwrap_or_else(|| sys.bogie.clone())),
+        .map(|(axle, degree)| {
+            Failure::step(
+                axle,
+                degree,
+                run.onset.max(0.0),
+                Some(sys.failing.clone().unwrap_or_else(|| sys.bogie.clone())),
+            )
         })
         .collect();
     let sc = Scenario {
@@ -365,8 +403,10 @@ impl Loaded {
                 if let Some(e) = sc.eta_adm {
                     put("track.eta_adm", Value::Real(e));
                 }
-                for (f, _) in sc.failures.iter().zip(&on).filter(|(f, e)| f.time <= 0.0 && **e == c.name) {
-                    put(&format!("damper{}_failure", f.axle), Value::Real(f.degree));
+                for (f, _) in
+                    sc.failures.iter().zip(&on).filter(|(f, e)| (f.time <= 0.0 || f.ramp.is_some()) && **e == c.name)
+                {
+                    put(&f.variable(), Value::Real(f.degree_at(0.0)));
                 }
             }
             for (e, var, v) in &sc.sets {
@@ -397,19 +437,26 @@ impl Loaded {
                 vec![Signal { targets, f: Box::new(move |t| speed.at(t)) }]
             }
         };
-        let events = sc
-            .failures
-            .iter()
-            .zip(&on)
-            .filter(|(f, _)| f.time > 0.0)
-            .map(|(f, e)| Event {
-                time: f.time,
+        // A step failure is one change of its damper's (tunable) degree; a wearing damper
+        // one every RAMP_STEP s along its ramp.
+        let mut events: Vec<Event> = Vec::new();
+        for (f, e) in sc.failures.iter().zip(&on) {
+            let change = |time: f64| Event {
+                time,
                 element: e.to_string(),
-                variable: format!("damper{}_failure", f.axle),
-                value: Value::Real(f.degree),
-            })
-            .chain(sc.events.iter().cloned())
-            .collect();
+                variable: f.variable(),
+                value: Value::Real(f.degree_at(time)),
+            };
+            match f.ramp {
+                None if f.time > 0.0 => events.push(change(f.time)),
+                None => {}
+                Some(r) => {
+                    let n = ((r.until - f.time) / RAMP_STEP).ceil() as usize;
+                    events.extend((1..=n).map(|k| change((f.time + k as f64 * RAMP_STEP).min(r.until))));
+                }
+            }
+        }
+        events.extend(sc.events.iter().cloned());
         let mut sys = System::new(&elements, &self.ssd.connections, signals, events)?;
         // The rows are kept for the verdict and the plots: refuse, with the way out,
         // a run whose rows would not fit comfortably in memory.
