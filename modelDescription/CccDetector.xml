@@ -136,7 +136,7 @@
     <!-- 43 --><ScalarVariable name="alarm_degree" valueReference="42" causality="parameter" variability="tunable" description="Raise fault on the estimated severity instead of the scores: when the larger of degree1 and degree2 is at or above alarm_degree in alarm_windows consecutive windows (suspect_axle 3 when both are); 0: off, fault from the scores (ignored, fault from the scores, where the degrees are not defined)">
       <Real unit="1" start="0" min="0" max="1"/></ScalarVariable>
     <!-- 44 --><ScalarVariable name="degree_memory" valueReference="43" causality="parameter" variability="fixed" description="Memory of the severity estimate: degree1 and degree2 fit the mean of the windows of about the last degree_memory seconds (all windows while fewer are in) to the failure signatures; longer is steadier and follows a wearing damper later">
-      <Real unit="s" start="60" min="0"/></ScalarVariable>
+      <Real unit="s" start="30" min="0"/></ScalarVariable>
     <!-- 45 --><ScalarVariable name="trend_time" valueReference="44" causality="parameter" variability="fixed" description="Time constant of degree_rate: the slope of the larger degree over the windows weighted exp(-age/trend_time)">
       <Real unit="s" start="600" min="0"/></ScalarVariable>
     <!-- 46 --><ScalarVariable name="degree1" valueReference="45" causality="output" variability="discrete" description="Estimated loss of damping of the axle-1 damper (0 healthy ... 1 no damping left), from the recent windows fitted to the reference&apos;s failure signatures, updated every window; -1 where not defined: no window yet, learning, or a reference without failure signatures (the vehicle-independent rule)">

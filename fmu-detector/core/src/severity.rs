@@ -13,8 +13,10 @@
 //!   l hops apart share 1 − l·hop/T of their samples, so the mean of K of them has the
 //!   covariance f(K)·I ([`variance_factor`]), and the degrees f(K)·F⁻¹, F the Fisher
 //!   information of one window at the estimate (JᵀJ, J = ∂S/∂(d₁, d₂)); to that
-//!   comes the error of the signatures themselves, [`MODEL_SD`], which no number of
-//!   windows takes away.
+//!   comes the error of the signatures themselves ([`MODEL_SD_SINGLE`],
+//!   [`MODEL_SD_BOTH`]), which no number of windows takes away. The degrees come from
+//!   the two-damper region only where it fits better than the single-damper curves by a
+//!   margin ([`BOTH_SIGMAS`], [`BOTH_RELATIVE`]).
 //! - **The trend.** The larger degree's least-squares slope on time, the windows
 //!   weighted exp(−age/`trend_time`), in degree per hour.
 //!
@@ -23,19 +25,38 @@
 
 use crate::verdict::{Features, Surface, N_FEATURES};
 
+/// How many standard deviations of the mean the two-damper region must fit better than
+/// the single-damper curves before the degrees are taken from it.
+pub const BOTH_SIGMAS: f64 = 2.0;
+
+fn dot(a: &Features, b: &Features) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
 /// The value of `degree1`, `degree2` and their σ while they are not defined (no failure
 /// signatures, learning, no window yet).
 pub const UNDEFINED: f64 = -1.0;
 
 /// The one-sigma error of the signature surface as a model of a failed bogie, in
-/// degree: the spread of the features of a failed bogie beyond the healthy covariance,
-/// the signatures' own noise (a few calibration runs per pair of degrees) and their
-/// interpolation between the reference's speed rows. Chosen on the study of the
-/// paper's vehicle (80–160 km/h, track seeds 1–5: the σ covers the truth in 87 % of
-/// the healthy estimates, 73 % of single failures, 61 % with both failed; 69 % in
-/// all, against 57 % without it), and checked on other seeds and on independent
-/// signals (docs/detector.md, "Severity").
-pub const MODEL_SD: f64 = 0.02;
+/// degree, on the single-damper curves and in the two-damper region: the spread of the
+/// features of a failed bogie beyond the healthy covariance, the signatures' own noise
+/// (a few calibration runs per pair of degrees) and their interpolation between the
+/// reference's speed rows. Chosen on the study of the paper's vehicle (80–160 km/h, track
+/// seeds 1–5) so that σ covers the truth in about 68 % of the estimates where it is
+/// widest, and checked on seeds 6–10, the example vehicles and independent signals
+/// (docs/detector.md, "Severity").
+pub const MODEL_SD_SINGLE: f64 = 0.01;
+pub const MODEL_SD_BOTH: f64 = 0.04;
+
+/// How much better, relative to the deviation, the two-damper region must fit than the
+/// single-damper curves (besides [`BOTH_SIGMAS`] of the mean's noise) before the
+/// degrees are taken from it: signals that are not the model's (another track
+/// spectrum, a speed error, a gain mismatch) are fitted better by the region with one
+/// degree of freedom more, by about a tenth of the deviation. 0.05, as the scores'
+/// margin, left a single failure on independent signals at up to 0.3 on its healthy
+/// axle; 0.15 costs some unequal pairs at one damper's degree (docs/detector.md,
+/// "Severity").
+pub const BOTH_RELATIVE: f64 = 0.15;
 
 /// The relative speed change after which the mean of the windows starts again.
 pub const SPEED_SPAN: f64 = 0.05;
@@ -125,15 +146,30 @@ impl Severity {
             return;
         };
         let f = variance_factor(self.k, mem.windows, mem.overlap);
+        // Both dampers only on clear evidence: the two-damper region has one degree of
+        // freedom more than a curve and fits the noise of the mean (variance f per
+        // coordinate) and a mismatch of the signals (in proportion to the deviation)
+        // better; it must beat the curves by that margin, as in the scores.
+        let margin = BOTH_SIGMAS * BOTH_SIGMAS * f + BOTH_RELATIVE * BOTH_RELATIVE * dot(&self.w, &self.w);
+        let single = near.single.d2 <= near.any.d2 + margin;
+        let near = if single { near.single } else { near.any };
         let [[a11, a12], [_, a22]] = near.info;
         let det = a11 * a22 - a12 * a12;
+        // On a curve the fitted degree has the curve's information alone (the other is
+        // held at 0, its σ the marginal one); in the two-damper region both are marginal.
         // Without information along a degree (a singular F) its σ is the whole range.
-        let m2 = MODEL_SD * MODEL_SD;
-        let sd = if det > 1e-12 * (a11 * a22).max(1e-300) {
+        let (m2, along) = match single {
+            true => (MODEL_SD_SINGLE * MODEL_SD_SINGLE, if near.degree[1] == 0.0 { 0 } else { 1 }),
+            false => (MODEL_SD_BOTH * MODEL_SD_BOTH, 2),
+        };
+        let mut sd = if det > 1e-12 * (a11 * a22).max(1e-300) {
             [(f * a22 / det + m2).sqrt().min(1.0), (f * a11 / det + m2).sqrt().min(1.0)]
         } else {
             [1.0; 2]
         };
+        if along < 2 && near.info[along][along] > 0.0 {
+            sd[along] = (f / near.info[along][along] + m2).sqrt().min(1.0);
+        }
         let degree = near.degree;
         self.add_trend(t, degree[0].max(degree[1]), mem.trend_time);
         self.est = Estimate { degree, sd, rate: self.rate(mem.trend_time) };

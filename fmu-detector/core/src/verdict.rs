@@ -385,12 +385,24 @@ pub struct Surface {
     /// its corners' slopes (the diameter at speed scale ε is at most the sum, the
     /// second times |ε|).
     cell_size: Box<[[(f64, f64); MAX_FINE]; MAX_FINE]>,
+    /// Each fine cell's centre (the mean of its corners, cell (i, j) at i·MAX_FINE + j)
+    /// and its radius: the largest distance of a corner from it, and that of the slopes
+    /// (every point of the cell's triangles lies within the radius at speed scale ε).
+    centres: Box<Points<{ MAX_FINE * MAX_FINE }>>,
+    cell_radius: Box<[[(f64, f64); MAX_FINE]; MAX_FINE]>,
 }
 
 /// The pair of failure degrees whose signature is nearest to a deviation
-/// ([`Surface::nearest`]).
+/// ([`Surface::nearest`]): on the whole surface, and on the single-damper curves alone.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Nearest {
+    pub any: Fitted,
+    pub single: Fitted,
+}
+
+/// A point of the signature surface fitted to a deviation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Fitted {
     /// d₁, d₂ (0: healthy, 1: no damping left).
     pub degree: [f64; 2],
     /// The squared whitened distance, with the gain offset.
@@ -417,6 +429,8 @@ impl Default for Surface {
             n: 0,
             degree: [0.0; MAX_DEGREES + 1],
             cell_size: Box::new([[(0.0, 0.0); MAX_FINE]; MAX_FINE]),
+            centres: Points::zero(),
+            cell_radius: Box::new([[(0.0, 0.0); MAX_FINE]; MAX_FINE]),
         }
     }
 }
@@ -468,9 +482,27 @@ impl Surface {
             }
             d
         };
+        let centre = |g: &[[Features; MAX_FINE]; MAX_FINE], i: usize, j: usize| {
+            let c = [g[i][j], g[i + 1][j], g[i][j + 1], g[i + 1][j + 1]];
+            let mut x = [0.0; N_FEATURES];
+            for k in 0..N_FEATURES {
+                x[k] = 0.25 * (c[0][k] + c[1][k] + c[2][k] + c[3][k]);
+            }
+            let r = c.iter().map(|p| dot(&sub(p, &x), &sub(p, &x)).sqrt()).fold(0.0, f64::max);
+            (x, r)
+        };
         for i in 0..m - 1 {
             for j in 0..m - 1 {
                 self.cell_size[i][j] = (diameter(&self.fine, i, j), diameter(&self.slope, i, j));
+                let ((p, rp), (q, rq)) = (centre(&self.fine, i, j), centre(&self.slope, i, j));
+                let t = i * MAX_FINE + j;
+                for k in 0..N_FEATURES {
+                    self.centres.p[k][t] = p[k];
+                    self.centres.s[k][t] = q[k];
+                }
+                self.centres.pu[t] = dot(&p, &self.u);
+                self.centres.su[t] = dot(&q, &self.u);
+                self.cell_radius[i][j] = (rp, rq);
             }
         }
         let Surface { fine, fine_u, slope, slope_u, line1, knots, all, .. } = self;
@@ -571,6 +603,27 @@ impl Surface {
     /// ε, with its gain offset γ ∈ `gain`: the nearest fine point, then the triangles
     /// of the cells around it. `None` without signatures.
     pub fn nearest(&self, w: &Features, gain: (f64, f64), prior: f64, eps: f64) -> Option<Nearest> {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx") {
+            // SAFETY: AVX is available (checked just above).
+            return unsafe { self.nearest_avx(w, gain, prior, eps) };
+        }
+        self.nearest_portable(w, gain, prior, eps)
+    }
+
+    /// [`Surface::nearest`] compiled for AVX (the runs of [`Points::d2`] four lanes wide,
+    /// the same operations, none fused: the same bits).
+    ///
+    /// # Safety
+    /// The CPU must support AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn nearest_avx(&self, w: &Features, gain: (f64, f64), prior: f64, eps: f64) -> Option<Nearest> {
+        self.nearest_portable(w, gain, prior, eps)
+    }
+
+    #[inline(always)]
+    fn nearest_portable(&self, w: &Features, gain: (f64, f64), prior: f64, eps: f64) -> Option<Nearest> {
         let m = self.m;
         if m < 2 {
             return None;
@@ -633,8 +686,15 @@ impl Surface {
         }
         let ae = eps.abs();
         let mut reach = best.sqrt();
+        let mut dc = [0.0; MAX_FINE];
         for i in 0..m - 1 {
+            self.centres.d2(i * MAX_FINE, i * MAX_FINE + m - 1, &q, &mut dc);
             for j in 0..m - 1 {
+                let (r0, r1) = self.cell_radius[i][j];
+                let rc = reach + r0 + ae * r1;
+                if dc[j] >= rc * rc {
+                    continue;
+                }
                 let dmin = d[i][j].min(d[i + 1][j]).min(d[i][j + 1]).min(d[i + 1][j + 1]);
                 let r = reach + self.cell_size[i][j].0 + ae * self.cell_size[i][j].1;
                 if dmin >= r * r || around(i, j) {
@@ -649,37 +709,65 @@ impl Surface {
                 }
             }
         }
-        // The surface's derivatives per unit degree in the cell of the point.
-        let cell = |f: f64| (f.floor().max(0.0) as usize).min(m - 2);
-        let (ci, cj) = (cell(fi), cell(fj));
-        let step = |k: usize| self.degree_at(k as f64 + 1.0) - self.degree_at(k as f64);
-        let (p, p1, p2) = (at(ci, cj), at(ci + 1, cj), at(ci, cj + 1));
-        let (h1, h2) = (step(ci), step(cj));
-        let mut tangent = [[0.0; N_FEATURES]; 2];
-        for k in 0..N_FEATURES {
-            tangent[0][k] = (p1[k] - p[k]) / h1;
-            tangent[1][k] = (p2[k] - p[k]) / h2;
-        }
-        // Fisher information of (d₁, d₂) in one window (unit whitened noise); where the
-        // gain offset is free it absorbs the part along u (the Schur complement).
-        let mut info = [[0.0; 2]; 2];
-        for a in 0..2 {
-            for b in 0..2 {
-                info[a][b] = dot(&tangent[a], &tangent[b]);
-            }
-        }
-        let (ri, rj) = ((fi.round() as usize).min(m - 1), (fj.round() as usize).min(m - 1));
-        let g = q.offset(q.wu - (self.fine_u[ri][rj] + eps * self.slope_u[ri][rj]));
-        let free = q.uu > 0.0 && g > gain.0 && g < gain.1;
-        if free {
-            let tu = [dot(&tangent[0], &self.u), dot(&tangent[1], &self.u)];
-            for a in 0..2 {
-                for b in 0..2 {
-                    info[a][b] -= tu[a] * tu[b] / q.uu;
+        // The nearest point of the single-damper curves alone: their nearest fine point,
+        // then the segments beside it (with that point's gain offset).
+        let (mut cbest, mut cf) = (f64::INFINITY, (0.0, 0.0));
+        for (axis, run) in [(0usize, (0..m).map(|i| d[i][0]).collect::<Vec<f64>>()), (1, d[0][..m].to_vec())] {
+            let (k, v) = first_min(&run);
+            let ij = |k: usize| if axis == 0 { (k, 0) } else { (0, k) };
+            let (i, j) = ij(k);
+            let ws = shifted(i, j);
+            let mut b = (v, k as f64);
+            for (lo, hi) in [(k.wrapping_sub(1), k), (k, k + 1)] {
+                if lo < m && hi < m {
+                    let (a, c) = (at(ij(lo).0, ij(lo).1), at(ij(hi).0, ij(hi).1));
+                    let dd = dist2_segment(&ws, &a, &c);
+                    if dd < b.0 {
+                        b = (dd, lo as f64 + segment_parameter(&ws, &a, &c));
+                    }
                 }
             }
+            if b.0 < cbest {
+                cbest = b.0;
+                cf = if axis == 0 { (b.1, 0.0) } else { (0.0, b.1) };
+            }
         }
-        Some(Nearest { degree: [self.degree_at(fi), self.degree_at(fj)], d2: best, info })
+        let fisher = |fi: f64, fj: f64| {
+            // The surface's derivatives per unit degree in the cell of the point.
+            let cell = |f: f64| (f.floor().max(0.0) as usize).min(m - 2);
+            let (ci, cj) = (cell(fi), cell(fj));
+            let step = |k: usize| self.degree_at(k as f64 + 1.0) - self.degree_at(k as f64);
+            let (p, p1, p2) = (at(ci, cj), at(ci + 1, cj), at(ci, cj + 1));
+            let (h1, h2) = (step(ci), step(cj));
+            let mut tangent = [[0.0; N_FEATURES]; 2];
+            for k in 0..N_FEATURES {
+                tangent[0][k] = (p1[k] - p[k]) / h1;
+                tangent[1][k] = (p2[k] - p[k]) / h2;
+            }
+            // Fisher information of (d₁, d₂) in one window (unit whitened noise); where
+            // the gain offset is free it absorbs the part along u (the Schur complement).
+            let mut info = [[0.0; 2]; 2];
+            for a in 0..2 {
+                for b in 0..2 {
+                    info[a][b] = dot(&tangent[a], &tangent[b]);
+                }
+            }
+            let (ri, rj) = ((fi.round() as usize).min(m - 1), (fj.round() as usize).min(m - 1));
+            let g = q.offset(q.wu - (self.fine_u[ri][rj] + eps * self.slope_u[ri][rj]));
+            if q.uu > 0.0 && g > gain.0 && g < gain.1 {
+                let tu = [dot(&tangent[0], &self.u), dot(&tangent[1], &self.u)];
+                for a in 0..2 {
+                    for b in 0..2 {
+                        info[a][b] -= tu[a] * tu[b] / q.uu;
+                    }
+                }
+            }
+            info
+        };
+        let single =
+            Fitted { degree: [self.degree_at(cf.0), self.degree_at(cf.1)], d2: cbest, info: fisher(cf.0, cf.1) };
+        let any = Fitted { degree: [self.degree_at(fi), self.degree_at(fj)], d2: best, info: fisher(fi, fj) };
+        Some(Nearest { any, single })
     }
 
     /// The failure degree at fine coordinate `f` (the grid's degrees at multiples of
@@ -1103,8 +1191,16 @@ mod tests {
                 for i in 0..n {
                     for j in 0..n {
                         let w = at(REFINE * i, REFINE * j);
-                        let near = surf.nearest(&w, (0.0, 0.0), 0.0, eps).unwrap();
+                        let both = surf.nearest(&w, (0.0, 0.0), 0.0, eps).unwrap();
+                        let near = both.any;
                         let want = [p.degree[i], p.degree[j]];
+                        // On a curve the single-damper fit is the same point; inside the
+                        // both region it is farther.
+                        if i == 0 || j == 0 {
+                            assert!(both.single.d2 < 1e-18 && both.single.degree == near.degree, "{both:?}");
+                        } else {
+                            assert!(both.single.d2 > 0.0, "{both:?}");
+                        }
                         assert!(near.d2 < 1e-18, "v {v} ({i}, {j}): d2 {}", near.d2);
                         for a in 0..2 {
                             assert!(
@@ -1122,7 +1218,7 @@ mod tests {
                 for k in 0..N_FEATURES {
                     mid[k] = 0.5 * (a[k] + b[k]);
                 }
-                let near = surf.nearest(&mid, (0.0, 0.0), 0.0, eps).unwrap();
+                let near = surf.nearest(&mid, (0.0, 0.0), 0.0, eps).unwrap().single;
                 let step = (p.degree[2] - p.degree[1]) / REFINE as f64;
                 let want = p.degree[1] + 1.5 * step;
                 assert!((near.degree[0] - want).abs() < 1e-9 && near.degree[1].abs() < 1e-9, "{near:?} want {want}");
@@ -1132,7 +1228,7 @@ mod tests {
                 for (k, x) in w.iter_mut().enumerate() {
                     *x += if k % 2 == 0 { 0.05 } else { -0.05 };
                 }
-                let near = surf.nearest(&w, (0.0, 0.0), 0.0, eps).unwrap();
+                let near = surf.nearest(&w, (0.0, 0.0), 0.0, eps).unwrap().any;
                 assert!(
                     (near.degree[0] - p.degree[2]).abs() < 0.03 && (near.degree[1] - p.degree[3]).abs() < 0.03,
                     "{near:?}"
