@@ -408,7 +408,7 @@ def test_the_in_service_variables_are_declared(det_md, name, causality, variabil
 
 @pytest.mark.parametrize("name, causality, variability, start, lo, hi, unit", [
     ("alarm_degree", "tunable", None, 0.0, 0.0, 1.0, "1"),
-    ("degree_memory", "fixed", None, 60.0, 0.0, None, "s"),
+    ("degree_memory", "fixed", None, 30.0, 0.0, None, "s"),
     ("trend_time", "fixed", None, 600.0, 0.0, None, "s"),
     ("degree1", None, "discrete", None, None, None, "1"),
     ("degree2", None, "discrete", None, None, None, "1"),

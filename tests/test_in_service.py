@@ -524,25 +524,15 @@ def test_the_severity_on_independent_signals_is_within_1_5_times_the_study_targe
     """Issue 27: on signals that do not come from BogieTrack (under speed errors, gain
     mismatches, other track shapes, speeds between the reference's rows, 1.2 m/s2 ramps),
     the final degrees stay within 1.5x of the study's targets: single failures (50-90 %)
-    mean error <= 0.075, both failed mean error <= 0.12, healthy 95th percentile <= 0.15.
-    The share of estimates within one sigma is printed."""
+    mean error <= 0.075 and 95th percentile <= 0.18, both failed mean error <= 0.12,
+    healthy 95th percentile <= 0.15. The share of estimates within one sigma is printed."""
     g = severity_groups(bulk)
     for name, e in g.items():
         print(f"{name}: {len(e)} estimates, mean error {e[:, 0].mean():.3f}, 95th percentile "
               f"{np.percentile(e[:, 0], 95):.3f}, within 1 sigma {np.mean(e[:, 0] <= e[:, 1]):.0%}")
-    assert g["single"][:, 0].mean() <= 0.075
+    assert g["single"][:, 0].mean() <= 0.075 and np.percentile(g["single"][:, 0], 95) <= 0.18
     assert g["both"][:, 0].mean() <= 0.12
     assert np.percentile(g["healthy"][:, 0], 95) <= 0.15
-
-
-@pytest.mark.xfail(strict=True, reason=(
-    "not met (issue 27, docs/detector.md \"Severity\"): the 95th percentile of the single failures' error "
-    "is 0.27 on the independent signals (limit 1.5 x 0.12); the large errors are on the 1.2 m/s2 ramps "
-    "(the mean of windows across speeds) and on the track shape of other corner wavenumbers"))
-def test_the_severity_s_95th_percentile_on_independent_signals_is_within_1_5_times_the_target(bulk):
-    """Issue 27: single failures' 95th percentile of the error <= 1.5 x 0.12 on the
-    independent signals."""
-    assert np.percentile(severity_groups(bulk)["single"][:, 0], 95) <= 0.18
 
 
 # ---- failures of 50 % or more: detected, named right, "both" only when both ------------

@@ -27,6 +27,10 @@ pub struct RecordArgs {
     /// Time from which the failure degrees apply, s.
     #[arg(long, default_value_t = 0.0)]
     pub onset: f64,
+    /// A wearing damper: the degrees grow linearly from 0 at the onset to --d1, --d2
+    /// this many seconds later (0: a step at the onset).
+    #[arg(long, default_value_t = 0.0)]
+    pub ramp: f64,
     /// Track seed (the study uses 1 … 5, calibration 101 …).
     #[arg(long, default_value_t = 201)]
     pub seed: i32,
@@ -61,6 +65,7 @@ pub fn run(a: &RecordArgs) -> Result<()> {
         d1: a.d1,
         d2: a.d2,
         onset: a.onset,
+        ramp: a.ramp,
         seed: a.seed,
         duration: a.duration,
         fs: a.fs,

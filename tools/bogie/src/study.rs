@@ -57,6 +57,11 @@ pub struct StudyArgs {
     /// time from onset to alarm.
     #[arg(long, default_value_t = 0.0)]
     pub onset: f64,
+    /// Wearing dampers: the failure degrees grow linearly from 0 at the onset to their
+    /// value this many seconds later (0: a step). The severity table then compares the
+    /// final degrees with the degrees at the end of the record.
+    #[arg(long, default_value_t = 0.0)]
+    pub ramp: f64,
     /// Sample rate, Hz.
     #[arg(long, default_value_t = monitoring::SAMPLE_RATE)]
     pub fs: f64,
@@ -110,6 +115,7 @@ pub fn plan(args: &StudyArgs) -> Result<Plan> {
     let base = RunSpec {
         duration: args.duration,
         onset: args.onset,
+        ramp: args.ramp,
         fs: args.fs,
         nuisance: !args.clean,
         ..RunSpec::default()

@@ -212,14 +212,15 @@ pub fn figure(path: &Path, title: &str, rows: &[(f64, Output)], cfg: &Config) ->
 }
 
 /// The final severity in words: "degree1 0.02 ± 0.02, degree2 0.61 ± 0.02 (trend
-/// +0.1 per hour)", or why it is not defined.
+/// +0.10/h)" (the loss of damping of each damper, 0 healthy … 1 none left; the trend of
+/// the larger per hour), or why it is not defined.
 pub fn severity_text(e: &detector_core::severity::Estimate) -> String {
     if e.degree[0] < 0.0 {
         return "not defined (no failure signatures in the reference: the vehicle-independent rule, or learning)"
             .into();
     }
     format!(
-        "degree1 {:.2} ± {:.2}, degree2 {:.2} ± {:.2} (loss of damping, 0 healthy … 1 none left; trend of the larger {:+.2} per hour)",
+        "degree1 {:.2} ± {:.2}, degree2 {:.2} ± {:.2} (trend {:+.2}/h)",
         e.degree[0], e.sd[0], e.degree[1], e.sd[1], e.rate
     )
 }

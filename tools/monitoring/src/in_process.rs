@@ -32,9 +32,9 @@ pub fn simulate(setup: &Setup, spec: &RunSpec) -> Result<Signals> {
     let speed = |i: usize| steps.as_ref().map_or(profile.v0, |(v, _)| v[i]);
     let (mut a1, mut a2) = match &setup.system {
         Some(sys) => {
-            if spec.accel != 0.0 || spec.joints {
+            if spec.accel != 0.0 || spec.joints || spec.ramp > 0.0 {
                 anyhow::bail!(
-                    "{}: records with a speed profile or rail joints are made with BogieTrack alone, not in an SSP system",
+                    "{}: records with a speed profile, rail joints or a wearing damper are made with BogieTrack alone, not in an SSP system (bogie simulate --ssp takes a wearing damper)",
                     sys.ssp.display()
                 );
             }
@@ -80,7 +80,7 @@ fn run_bogie(
 ) -> Result<(Vec<f64>, Vec<f64>)> {
     let mut p = setup.bogie_params();
     let mut inp = Inputs { V: speed(0), ..setup.bogie_inputs() };
-    let failed_from_start = spec.onset <= 0.0;
+    let failed_from_start = spec.onset <= 0.0 && spec.ramp <= 0.0;
     (p.damper1_failure, p.damper2_failure) = if failed_from_start { (spec.d1, spec.d2) } else { (0.0, 0.0) };
     p.track_seed = spec.seed;
     p.track_external = joints;
@@ -95,10 +95,19 @@ fn run_bogie(
     }
     let mut m = BogieTrack::new(&p, &inp).map_err(|e| anyhow!("BogieTrack: {e}"))?;
     let onset_step = if failed_from_start { usize::MAX } else { (spec.onset * spec.fs).round() as usize };
+    // A wearing damper: its degree changed every RAMP_STEP s (as the master does) until
+    // the ramp's end.
+    let every = ((crate::system_run::RAMP_STEP * spec.fs).round() as usize).max(1);
+    let ramp_end = onset_step.saturating_add((spec.ramp * spec.fs).round() as usize);
     let (mut a1, mut a2) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for i in 0..n {
-        if i == onset_step {
-            (p.damper1_failure, p.damper2_failure) = (spec.d1, spec.d2);
+        let change = if spec.ramp > 0.0 {
+            i >= onset_step && i <= ramp_end.saturating_add(every) && (i - onset_step) % every == 0
+        } else {
+            i == onset_step
+        };
+        if change {
+            (p.damper1_failure, p.damper2_failure) = spec.degrees_at(i as f64 / spec.fs);
             m.tune(&p).map_err(|e| anyhow!("BogieTrack: {e}"))?;
         }
         inp.V = speed(i);

@@ -26,6 +26,7 @@ use sweep_engine::{Col, Row};
 /// [`NUISANCE_COLUMNS`].
 pub const SETTINGS: &[&str] = &[
     "duration",
+    "ramp",
     "step",
     "speed",
     "nuisance",
@@ -59,6 +60,9 @@ pub struct RunSpec {
     pub d2: f64,
     /// Time (s) from which the failure degrees apply (0: from the start).
     pub onset: f64,
+    /// A wearing damper: the degrees grow linearly from 0 at `onset` to `d1`, `d2`
+    /// `ramp` s later (0: a step at `onset`).
+    pub ramp: f64,
     pub seed: i32,
     pub duration: f64,
     pub fs: f64,
@@ -87,6 +91,7 @@ impl Default for RunSpec {
             d1: 0.0,
             d2: 0.0,
             onset: 0.0,
+            ramp: 0.0,
             seed: default_seed(),
             duration: STUDY_DURATION,
             fs: crate::SAMPLE_RATE,
@@ -107,6 +112,19 @@ pub fn default_seed() -> i32 {
 }
 
 impl RunSpec {
+    /// The failure degrees at `t` s: 0 before the onset, then (d1, d2) at once or, with
+    /// a ramp, growing linearly to them over `ramp` s.
+    pub fn degrees_at(&self, t: f64) -> (f64, f64) {
+        let f = if t < self.onset {
+            0.0
+        } else if self.ramp > 0.0 {
+            ((t - self.onset) / self.ramp).min(1.0)
+        } else {
+            1.0
+        };
+        (f * self.d1, f * self.d2)
+    }
+
     /// The spec as a row of a scenario table: (column, cell) in column order (the
     /// failure degrees change at `onset` if it is after the start), with the nuisance
     /// columns where it differs from the default.
@@ -124,13 +142,16 @@ impl RunSpec {
     /// [`RunSpec::cells`] with the nuisance columns `nuisance` (a table of several specs
     /// writes the columns where any of them differs).
     pub fn cells_with(&self, nuisance: &[&str]) -> Vec<(String, String)> {
-        let at = if self.onset > 0.0 { format!("@{}", self.onset) } else { String::new() };
+        let at = if self.onset > 0.0 || self.ramp > 0.0 { format!("@{}", self.onset) } else { String::new() };
         let mut c = vec![
             ("speed".into(), format!("{}", self.speed_kmh)),
             ("duration".into(), format!("{}", self.duration)),
             ("step".into(), format!("{}", 1.0 / self.fs)),
             ("nuisance".into(), format!("{}", self.nuisance as u8)),
         ];
+        if self.ramp > 0.0 {
+            c.push(("ramp".into(), format!("{}", self.ramp)));
+        }
         c.extend(self.nuisance_cells().into_iter().filter(|(n, _)| nuisance.contains(n)).map(|(n, v)| (n.into(), v)));
         c.extend([
             (format!("bogie.damper1_failure{at}"), format!("{}", self.d1)),
@@ -168,12 +189,25 @@ impl RunSpec {
         let speed_error = row.number("speed_error")?.unwrap_or(self.speed_error);
         let gain = [row.number("gain1")?.unwrap_or(self.gain[0]), row.number("gain2")?.unwrap_or(self.gain[1])];
         let noise = row.number("noise")?.unwrap_or(self.noise);
+        let ramp = row.number("ramp")?.unwrap_or(self.ramp);
         let faults = match text(row, "sensor_fault") {
             Some(t) => SensorFault::parse_list(t)?,
             None => self.faults.clone(),
         };
-        let spec =
-            RunSpec { speed_kmh, duration, fs, nuisance, accel, speed_error, gain, joints, noise, faults, ..self };
+        let spec = RunSpec {
+            speed_kmh,
+            duration,
+            fs,
+            nuisance,
+            accel,
+            speed_error,
+            gain,
+            joints,
+            noise,
+            faults,
+            ramp,
+            ..self
+        };
         spec.check()?;
         Ok(spec)
     }
@@ -194,6 +228,9 @@ impl RunSpec {
             if !(g.is_finite() && *g > 0.0) {
                 bail!("gain{} = {g}: must be > 0", i + 1);
             }
+        }
+        if !(self.ramp.is_finite() && self.ramp >= 0.0) {
+            bail!("ramp = {} s: must be ≥ 0 (0: a step failure)", self.ramp);
         }
         if !(self.noise.is_finite() && self.noise >= 0.0) {
             bail!("noise = {}: must be ≥ 0 m/s²", self.noise);
@@ -382,6 +419,23 @@ mod tests {
         assert_eq!(back, spec);
         let at = RunSpec { onset: 8.0, d2: 0.5, ..RunSpec::default() }.cells();
         assert_eq!(at[5], ("bogie.damper2_failure@8".to_string(), "0.5".to_string()));
+    }
+
+    /// A wearing damper: its degrees grow from 0 at the onset to (d1, d2) over the ramp;
+    /// the spec's row carries the ramp and reads back.
+    #[test]
+    fn a_ramp_grows_the_degrees_and_round_trips() {
+        let spec = RunSpec { d1: 0.6, onset: 60.0, ramp: 1200.0, ..RunSpec::default() };
+        let at = |t: f64| spec.degrees_at(t).0;
+        assert_eq!([at(0.0), at(60.0), at(660.0), at(1260.0), at(2000.0)], [0.0, 0.0, 0.3, 0.6, 0.6]);
+        assert_eq!(spec.degrees_at(660.0).1, 0.0);
+        let step = RunSpec { d2: 0.7, onset: 8.0, ..RunSpec::default() };
+        assert_eq!([step.degrees_at(7.9), step.degrees_at(8.0)], [(0.0, 0.0), (0.0, 0.7)]);
+        let (header, back) = read_back(&RunSpec { onset: 0.0, ..spec.clone() });
+        assert!(header.contains(&"ramp".to_string()) && header.contains(&"bogie.damper1_failure@0".to_string()));
+        assert_eq!(back.ramp, 1200.0);
+        let (rows, _) = read_table_text("run,ramp\nr1,-1\n", "t", SETTINGS).unwrap();
+        assert!(format!("{:#}", RunSpec::default().with_settings(&rows[0]).unwrap_err()).contains("ramp = -1"));
     }
 
     /// The nuisance columns appear where a spec has them, and read back.

@@ -314,10 +314,14 @@ impl Results {
                 1 | 2 => continue,
                 _ => 2,
             };
+            // The truth at the end of the record (a wearing damper may not have reached
+            // its degree yet).
+            let end = RunSpec { d1: cond.d1, d2: cond.d2, ..self.record.clone() };
+            let (t1, t2) = end.degrees_at(end.duration);
             for r in self.runs.iter().flat_map(|by_cond| &by_cond[c]) {
                 let e = &r.severity;
-                groups[g].push((e.degree[0], e.sd[0], cond.d1));
-                groups[g].push((e.degree[1], e.sd[1], cond.d2));
+                groups[g].push((e.degree[0], e.sd[0], t1));
+                groups[g].push((e.degree[1], e.sd[1], t2));
             }
         }
         let [h, s, b] = groups.map(|g| SeverityFit::of(&g));
