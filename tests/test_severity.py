@@ -65,3 +65,15 @@ def test_without_alarm_degree_the_alarm_is_the_scores_and_earlier(wear, tmp_path
     first = t[np.argmax(rows["detector.fault"] > 0)]
     print(f"scores' alarm at {first} s")
     assert rows["detector.fault"].any() and first < T0 + 0.3 / DEG * (T1 - T0) - 60
+
+
+@pytest.mark.parametrize("axle, degree", [(2, 0.7), (1, 0.3)])
+def test_a_failure_mid_run_is_read_after_it_not_mixed_with_before(tmp_path, det_fmu, axle, degree):
+    """A damper failing at once at 8 s (137 km/h, 30 s): the mean of the windows starts
+    again at the jump, so the final degree is the new state's (within 0.08), not a mix with
+    the healthy windows before; the other axle reads below 0.1."""
+    rows, _, stdout = simulate(tmp_path, "--speed", 137, "--failure", f"{axle}:{degree}@8", "--duration", 30)
+    got = rows[f"detector.degree{axle}"][-1]
+    other = rows[f"detector.degree{3 - axle}"][-1]
+    print(stdout.strip().splitlines()[-3:])
+    assert abs(got - degree) <= 0.08 and other < 0.1, (got, other)

@@ -8,7 +8,9 @@
 //!   exponential mean of the same memory. The degrees are those of the point of the
 //!   signature surface S(d₁, d₂) nearest to the mean ([`Surface::nearest`]): the
 //!   maximum-likelihood degrees of windows that share one state, since Σₖ|wₖ − S|² =
-//!   K|w̄ − S|² + const.
+//!   K|w̄ − S|² + const. The mean starts again when the speed has moved by
+//!   [`SPEED_SPAN`], and when [`CHANGE_WINDOWS`] windows in a row lie far from it (a
+//!   damper that fails at once).
 //! - **The uncertainty.** One window's noise is unit in whitened coordinates; windows
 //!   l hops apart share 1 − l·hop/T of their samples, so the mean of K of them has the
 //!   covariance f(K)·I ([`variance_factor`]), and the degrees f(K)·F⁻¹, F the Fisher
@@ -58,6 +60,16 @@ pub const MODEL_SD_BOTH: f64 = 0.04;
 /// "Severity").
 pub const BOTH_RELATIVE: f64 = 0.15;
 
+/// A window is far from the mean when its squared whitened distance from it exceeds
+/// this many times its noise (1 + f(K) per coordinate): the χ² of 7 features at about
+/// 6 standard deviations (7 + 6·√14 ≈ 29).
+pub const CHANGE_D2: f64 = 400.0;
+/// ... and this share of the mean's own squared deviation (a failed bogie's windows
+/// scatter in proportion to their deviation, far more than a healthy one's).
+pub const CHANGE_RELATIVE: f64 = 1.0;
+/// Consecutive far windows that start the mean again.
+pub const CHANGE_WINDOWS: u32 = 2;
+
 /// The relative speed change after which the mean of the windows starts again.
 pub const SPEED_SPAN: f64 = 0.05;
 
@@ -100,6 +112,8 @@ pub struct Severity {
     pub t_last: f64,
     /// Consecutive windows with the larger degree at or above `alarm_degree`.
     pub above: u32,
+    /// Consecutive windows far from the mean ([`CHANGE_D2`]).
+    pub jumps: u32,
     pub est: Estimate,
 }
 
@@ -132,8 +146,19 @@ impl Severity {
         // The signatures in whitened coordinates change with the speed: a mean of
         // windows far apart in speed fits none of them. The mean starts again when the
         // speed has moved by SPEED_SPAN from its first window's.
-        if self.k == 0 || (v - self.v0).abs() > SPEED_SPAN * self.v0 {
-            (self.w, self.eps, self.k, self.v0) = ([0.0; N_FEATURES], 0.0, 0, v);
+        // A damper that fails at once moves the windows far from the mean, much farther
+        // than their noise: after CHANGE_WINDOWS such windows the mean starts again (a
+        // slow wear moves a window by far less than its noise, and is followed).
+        let mut r = 0.0;
+        for i in 0..N_FEATURES {
+            r += (w[i] - self.w[i]) * (w[i] - self.w[i]);
+        }
+        let noise = 1.0 + variance_factor(self.k, mem.windows, mem.overlap);
+        let far = CHANGE_D2 * noise + CHANGE_RELATIVE * dot(&self.w, &self.w);
+        self.jumps = if self.k > 0 && r > far { self.jumps.saturating_add(1) } else { 0 };
+        let changed = self.jumps >= CHANGE_WINDOWS;
+        if self.k == 0 || changed || (v - self.v0).abs() > SPEED_SPAN * self.v0 {
+            (self.w, self.eps, self.k, self.v0, self.jumps) = ([0.0; N_FEATURES], 0.0, 0, v, 0);
         }
         self.k = self.k.saturating_add(1);
         let a = 1.0 / (self.k as f64).min(mem.windows.max(1.0));
@@ -317,6 +342,38 @@ mod tests {
         assert!((s.rate(tau) - r * 3600.0).abs() < 1e-9 * r * 3600.0, "{}", s.rate(tau));
         let first = first.unwrap();
         assert!(first > 100.0 && first < 600.0, "the rate is given from {first} s on");
+    }
+
+    /// A damper that fails at once: windows at the healthy point, then at the signature
+    /// of (0, 0.75): the mean starts again after CHANGE_WINDOWS far windows, so the
+    /// estimate reads the new state and not a mix; a small move (noise, a slow wear)
+    /// does not restart it.
+    #[test]
+    fn a_step_failure_starts_the_mean_again() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../resources/reference.toml");
+        let r = crate::reference::Reference::parse(&std::fs::read_to_string(path).unwrap(), path).unwrap();
+        let p = r.at(33.3).unwrap();
+        let mut surf = Surface::default();
+        surf.build(&p);
+        let mem = Memory { windows: 60.0, overlap: 16.0, trend_time: 600.0 };
+        let j = p.degree.iter().position(|d| (d - 0.75).abs() < 1e-9).unwrap();
+        let failed = crate::verdict::whiten(&p.chol, &p.grid[0][j]);
+        let mut s = Severity::default();
+        let mut t = 0.0;
+        for k in 0..40 {
+            let mut w = [0.0; N_FEATURES];
+            w[k % N_FEATURES] = 0.5; // noise-sized moves: no restart
+            s.add(&surf, &w, 0.0, (0.0, 0.0), 0.0, t, 33.3, &mem);
+            t += 0.5;
+        }
+        assert_eq!(s.k, 40, "noise does not restart the mean");
+        assert!(s.est.degree[0] < 0.05 && s.est.degree[1] < 0.05, "{:?}", s.est);
+        for _ in 0..10 {
+            s.add(&surf, &failed, 0.0, (0.0, 0.0), 0.0, t, 33.3, &mem);
+            t += 0.5;
+        }
+        assert_eq!(s.k, 10 - CHANGE_WINDOWS as u64 + 1, "restarted at the second far window");
+        assert!(s.est.degree[0].abs() < 1e-6 && (s.est.degree[1] - 0.75).abs() < 1e-3, "{:?}", s.est);
     }
 
     /// The degree alarm waits for its windows, names both only when both are above,
