@@ -15,8 +15,8 @@
 //!   l hops apart share 1 − l·hop/T of their samples, so the mean of K of them has the
 //!   covariance f(K)·I ([`variance_factor`]), and the degrees f(K)·F⁻¹, F the Fisher
 //!   information of one window at the estimate (JᵀJ, J = ∂S/∂(d₁, d₂)); to that
-//!   comes the error of the signatures themselves ([`MODEL_SD_SINGLE`],
-//!   [`MODEL_SD_BOTH`]), which no number of windows takes away. The degrees come from
+//!   comes, in the two-damper region, the error of the signatures themselves
+//!   ([`MODEL_SD_BOTH`]), which no number of windows takes away. The degrees come from
 //!   the two-damper region only where it fits better than the single-damper curves by a
 //!   margin ([`BOTH_SIGMAS`], [`BOTH_RELATIVE`]).
 //! - **The trend.** The larger degree's least-squares slope on time, the windows
@@ -39,15 +39,15 @@ fn dot(a: &Features, b: &Features) -> f64 {
 /// signatures, learning, no window yet).
 pub const UNDEFINED: f64 = -1.0;
 
-/// The one-sigma error of the signature surface as a model of a failed bogie, in
-/// degree, on the single-damper curves and in the two-damper region: the spread of the
-/// features of a failed bogie beyond the healthy covariance, the signatures' own noise
-/// (a few calibration runs per pair of degrees) and their interpolation between the
-/// reference's speed rows. Chosen on the study of the paper's vehicle (80–160 km/h, track
-/// seeds 1–5) so that σ covers the truth in about 68 % of the estimates where it is
-/// widest, and checked on seeds 6–10, the example vehicles and independent signals
-/// (docs/detector.md, "Severity").
-pub const MODEL_SD_SINGLE: f64 = 0.01;
+/// The one-sigma error of the signature surface in the two-damper region as a model of
+/// a bogie with both dampers failed, in degree: the signatures' own noise (a few
+/// calibration runs per pair of degrees), their interpolation between the grid's degrees
+/// and the reference's speed rows, and the spread of the features of a failed bogie
+/// beyond the healthy covariance. On the single-damper curves the statistical σ alone
+/// covers the truth in 69 % of the study's estimates, and none is added there. Chosen on
+/// the study of the paper's vehicle (80–160 km/h, track seeds 1–5: σ covers 67 % of the
+/// both-failed estimates, 52 % without it), and checked on seeds 6–10 and the example
+/// vehicles (docs/detector.md, "Severity").
 pub const MODEL_SD_BOTH: f64 = 0.04;
 
 /// How much better, relative to the deviation, the two-damper region must fit than the
@@ -184,7 +184,7 @@ impl Severity {
         // held at 0, its σ the marginal one); in the two-damper region both are marginal.
         // Without information along a degree (a singular F) its σ is the whole range.
         let (m2, along) = match single {
-            true => (MODEL_SD_SINGLE * MODEL_SD_SINGLE, if near.degree[1] == 0.0 { 0 } else { 1 }),
+            true => (0.0, if near.degree[1] == 0.0 { 0 } else { 1 }),
             false => (MODEL_SD_BOTH * MODEL_SD_BOTH, 2),
         };
         let mut sd = if det > 1e-12 * (a11 * a22).max(1e-300) {
