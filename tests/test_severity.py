@@ -69,11 +69,12 @@ def test_without_alarm_degree_the_alarm_is_the_scores_and_earlier(wear, tmp_path
 
 @pytest.mark.parametrize("axle, degree", [(2, 0.7), (1, 0.3)])
 def test_a_failure_mid_run_is_read_after_it_not_mixed_with_before(tmp_path, det_fmu, axle, degree):
-    """A damper failing at once at 8 s (137 km/h, 30 s): the mean of the windows starts
-    again at the jump, so the final degree is the new state's (within 0.08), not a mix with
-    the healthy windows before; the other axle reads below 0.1."""
-    rows, _, stdout = simulate(tmp_path, "--speed", 137, "--failure", f"{axle}:{degree}@8", "--duration", 30)
+    """A damper failing at once at 30 s (137 km/h, 60 s): the mean of the windows starts
+    again at the jump and once more when the windows that straddle it have passed, so the
+    final degree is the new state's (within 0.05), not a mix with the healthy windows
+    before; the other axle reads below 0.1."""
+    rows, _, stdout = simulate(tmp_path, "--speed", 137, "--failure", f"{axle}:{degree}@30", "--duration", 60)
     got = rows[f"detector.degree{axle}"][-1]
     other = rows[f"detector.degree{3 - axle}"][-1]
     print(stdout.strip().splitlines()[-3:])
-    assert abs(got - degree) <= 0.08 and other < 0.1, (got, other)
+    assert abs(got - degree) <= 0.05 and other < 0.1, (got, other)

@@ -61,9 +61,10 @@ pub const MODEL_SD_BOTH: f64 = 0.04;
 pub const BOTH_RELATIVE: f64 = 0.15;
 
 /// A window is far from the mean when its squared whitened distance from it exceeds
-/// this many times its noise (1 + f(K) per coordinate): the χ² of 7 features at about
-/// 6 standard deviations (7 + 6·√14 ≈ 29).
-pub const CHANGE_D2: f64 = 400.0;
+/// this many times its noise (1 + f(K) per coordinate), plus [`CHANGE_RELATIVE`] of the
+/// mean's own: far beyond the χ² of 7 features on a healthy bogie (a healthy window is
+/// never that far), and below the jump of a 30 % failure (about 500–900).
+pub const CHANGE_D2: f64 = 200.0;
 /// ... and this share of the mean's own squared deviation (a failed bogie's windows
 /// scatter in proportion to their deviation, far more than a healthy one's).
 pub const CHANGE_RELATIVE: f64 = 1.0;
@@ -112,8 +113,10 @@ pub struct Severity {
     pub t_last: f64,
     /// Consecutive windows with the larger degree at or above `alarm_degree`.
     pub above: u32,
-    /// Consecutive windows far from the mean ([`CHANGE_D2`]).
+    /// Consecutive windows far from the mean ([`CHANGE_D2`]), and after a change the
+    /// windows until the mean starts once more (0: none).
     pub jumps: u32,
+    pub settle: u64,
     pub est: Estimate,
 }
 
@@ -156,9 +159,17 @@ impl Severity {
         let noise = 1.0 + variance_factor(self.k, mem.windows, mem.overlap);
         let far = CHANGE_D2 * noise + CHANGE_RELATIVE * dot(&self.w, &self.w);
         self.jumps = if self.k > 0 && r > far { self.jumps.saturating_add(1) } else { 0 };
+        // The windows of the next T/hop after a jump still hold samples from before it:
+        // the mean follows them (the estimate moves at once) and starts once more when
+        // they have passed.
         let changed = self.jumps >= CHANGE_WINDOWS;
-        if self.k == 0 || changed || (v - self.v0).abs() > SPEED_SPAN * self.v0 {
+        let settled = self.settle == 1;
+        self.settle = self.settle.saturating_sub(1);
+        if self.k == 0 || changed || settled || (v - self.v0).abs() > SPEED_SPAN * self.v0 {
             (self.w, self.eps, self.k, self.v0, self.jumps) = ([0.0; N_FEATURES], 0.0, 0, v, 0);
+            if changed {
+                self.settle_after(mem.overlap);
+            }
         }
         self.k = self.k.saturating_add(1);
         let a = 1.0 / (self.k as f64).min(mem.windows.max(1.0));
@@ -198,6 +209,12 @@ impl Severity {
         let degree = near.degree;
         self.add_trend(t, degree[0].max(degree[1]), mem.trend_time);
         self.est = Estimate { degree, sd, rate: self.rate(mem.trend_time) };
+    }
+
+    /// The state changed in the newest window: the mean starts once more when `windows`
+    /// more have come (those that straddle the change have passed).
+    fn settle_after(&mut self, windows: f64) {
+        self.settle = windows.ceil().max(1.0) as u64;
     }
 
     /// No estimate (the reference has no failure signatures): everything forgotten.
@@ -374,6 +391,15 @@ mod tests {
         }
         assert_eq!(s.k, 10 - CHANGE_WINDOWS as u64 + 1, "restarted at the second far window");
         assert!(s.est.degree[0].abs() < 1e-6 && (s.est.degree[1] - 0.75).abs() < 1e-3, "{:?}", s.est);
+        // Once more when the windows that straddle the jump (16 here) have passed.
+        assert_eq!((s.k, s.settle), (9, 8));
+        for _ in 0..7 {
+            s.add(&surf, &failed, 0.0, (0.0, 0.0), 0.0, t, 33.3, &mem);
+            t += 0.5;
+        }
+        assert_eq!((s.k, s.settle), (16, 1));
+        s.add(&surf, &failed, 0.0, (0.0, 0.0), 0.0, t, 33.3, &mem);
+        assert_eq!((s.k, s.settle), (1, 0), "started once more 16 windows after the jump");
     }
 
     /// The degree alarm waits for its windows, names both only when both are above,

@@ -613,6 +613,7 @@ fn write_fields(w: &mut Writer, st: &SavedState) {
     w.f64(sv.t_last);
     w.u32(sv.above);
     w.u32(sv.jumps);
+    w.u64(sv.settle);
     for est in [&sv.est, e] {
         w.f64s(&est.degree);
         w.f64s(&est.sd);
@@ -723,6 +724,7 @@ fn read_fields(r: &mut Reader) -> Result<SavedState, String> {
     severity.t_last = r.finite("severity time")?;
     severity.above = r.u32()?;
     severity.jumps = r.u32()?;
+    severity.settle = r.u64()?;
     for est in [&mut severity.est, &mut out.severity] {
         r.f64s_into(&mut est.degree, "degrees")?;
         r.f64s_into(&mut est.sd, "degrees' sigma")?;
