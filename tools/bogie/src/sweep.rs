@@ -64,8 +64,9 @@ pub struct RunArgs {
     /// A summary column [NAME=]STAT:ELEMENT.VARIABLE[@ELEMENT.CONDITION], STAT one of
     /// final, mean, rms, min, max, first_true (the first time the output is non-zero);
     /// @CONDITION: mean/rms/min/max only over the rows where CONDITION is true.
-    /// Default: the monitoring system's verdict, suspect axle, alarm time and mean CCC
-    /// (if the system has a detector), else the final value of every output.
+    /// Default: the monitoring system's verdict, suspect axle, alarm time, mean CCC and
+    /// final degree1, degree2 (if the system has a detector), else the final value of
+    /// every output.
     #[arg(long = "output")]
     pub outputs: Vec<String>,
     /// Also write every run's full time series, DIR/series/<run>.parquet.

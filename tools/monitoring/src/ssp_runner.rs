@@ -13,7 +13,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use sweep_engine::series::{parse_output, statistic, OutputSpec};
 use sweep_engine::{Row, Runner, Series};
 
-/// The monitoring system's summary: verdict, suspect axle, alarm time, mean CCC.
+/// The monitoring system's summary: verdict, suspect axle, alarm time, mean CCC (and,
+/// where the detector has them, the final degrees: [`SspRunner::open`]).
 pub fn monitoring_outputs() -> Vec<OutputSpec> {
     [
         "verdict=final:detector.fault",
@@ -50,7 +51,15 @@ impl SspRunner {
         let outputs: Vec<OutputSpec> = if !outputs.is_empty() {
             outputs.iter().map(|s| parse_output(s)).collect::<Result<_>>()?
         } else if ["fault", "suspect_axle", "ccc", "valid"].iter().all(|v| has("detector", v)) {
-            monitoring_outputs()
+            let mut o = monitoring_outputs();
+            // The severity at the end, where the detector has it (CccDetector 3.1 on).
+            if has("detector", "degree1") && has("detector", "degree2") {
+                o.extend(
+                    ["degree1=final:detector.degree1", "degree2=final:detector.degree2"]
+                        .map(|s| parse_output(s).unwrap()),
+                );
+            }
+            o
         } else {
             let mut o = Vec::new();
             for (c, f) in loaded.ssd.components.iter().zip(&loaded.fmus) {
