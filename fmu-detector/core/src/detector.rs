@@ -14,7 +14,8 @@ use crate::severity::{Estimate, Memory, Severity};
 use crate::speed_scale::{refine, Scales, SpeedScale, ACCEPT_D2, MAX_SCALES};
 use crate::variables::Params;
 use crate::verdict::{
-    features, healthy_d2, healthy_gain, scores_of, whiten, Alarm, Candidate, Features, Fit, Surface, Tolerance, Verdict,
+    features, healthy_d2, healthy_gain, scores_of, sub, whiten, Alarm, Candidate, Features, Fit, Surface, Tolerance,
+    Verdict,
 };
 use crate::window::CrossSums;
 use std::sync::Arc;
@@ -378,10 +379,8 @@ pub struct Detector {
     sensor_events: (u8, u8),
     /// Speed at the newest sample.
     v_now: f64,
-    /// The severity estimate's windows and trend, and the latest window's whitened
-    /// deviation, speed scale and tolerance for it (none: no signatures to fit).
+    /// The severity estimate's windows and trend.
     severity: Severity,
-    pending: Option<(Features, f64, Tolerance)>,
 }
 
 /// The least half-width of the speed scales read around a learned speed error: the
@@ -565,7 +564,6 @@ impl Detector {
             sensor_events: (0, 0),
             v_now: 0.0,
             severity: Severity::default(),
-            pending: None,
         })
     }
 
@@ -861,16 +859,16 @@ impl Detector {
             scores_of(r, &self.surface, &scored[..ns], &tol)
         };
         self.fit = fit;
-        self.pending = (!r.rule).then(|| {
+        if r.rule {
+            self.severity.clear();
+        } else {
             // The severity: the window's deviation at the speed scale of its best fit.
             let best = (0..4).fold(0, |b, k| if fit.d2[k] < fit.d2[b] { k } else { b });
             let c = *scored[..ns].iter().find(|c| c.eps == fit.eps[best]).unwrap_or(&scored[0]);
-            let mut dev = c.x;
-            for (d, m) in dev.iter_mut().zip(&c.mean) {
-                *d -= m;
-            }
-            (whiten(&r.chol, &dev), c.eps, tol)
-        });
+            let w = whiten(&r.chol, &sub(&c.x, &c.mean));
+            let (mem, t, v) = (self.memory(), self.out.window_end, self.out.v_window);
+            self.severity.add(&self.surface, &w, c.eps, tol.gain, tol.gain_prior, t, v, &mem);
+        }
         // The speed error: the healthy fit over the whole grid, refined.
         if self.cfg.speed_tolerance > 0.0 && na >= 3 {
             let h: Vec<f64> = all[..na].iter().map(|c| healthy_d2(r, &self.surface, c, &tol)).collect();
@@ -1096,14 +1094,6 @@ impl Detector {
             }
         };
         let mut verdict = self.alarm.update(z, e.ccc, self.cfg.threshold, self.cfg.alarm_windows, self.cfg.bare_limit);
-        match self.pending.take() {
-            Some((w, eps, tol)) => {
-                let mem = self.memory();
-                let (t, v) = (self.out.window_end, self.out.v_window);
-                self.severity.add(&self.surface, &w, eps, tol.gain, tol.gain_prior, t, v, &mem);
-            }
-            None => self.severity.clear(),
-        }
         // With alarm_degree, the fault alarm is on the estimated degrees (where defined).
         if let Some((fault, axle)) = self.severity.alarm(self.cfg.alarm_degree, self.cfg.alarm_windows) {
             verdict.fault = fault;

@@ -25,15 +25,11 @@
 //! With the vehicle-independent rule there is no signature surface: the degrees are
 //! not defined ([`UNDEFINED`]).
 
-use crate::verdict::{Features, Surface, N_FEATURES};
+use crate::verdict::{dot, sub, Features, Surface, N_FEATURES};
 
 /// How many standard deviations of the mean the two-damper region must fit better than
 /// the single-damper curves before the degrees are taken from it.
 pub const BOTH_SIGMAS: f64 = 2.0;
-
-fn dot(a: &Features, b: &Features) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
 
 /// The value of `degree1`, `degree2` and their σ while they are not defined (no failure
 /// signatures, learning, no window yet).
@@ -146,29 +142,27 @@ impl Severity {
         v: f64,
         mem: &Memory,
     ) {
-        // The signatures in whitened coordinates change with the speed: a mean of
-        // windows far apart in speed fits none of them. The mean starts again when the
-        // speed has moved by SPEED_SPAN from its first window's.
         // A damper that fails at once moves the windows far from the mean, much farther
         // than their noise: after CHANGE_WINDOWS such windows the mean starts again (a
         // slow wear moves a window by far less than its noise, and is followed).
-        let mut r = 0.0;
-        for i in 0..N_FEATURES {
-            r += (w[i] - self.w[i]) * (w[i] - self.w[i]);
-        }
+        let jump = sub(w, &self.w);
+        let r = dot(&jump, &jump);
         let noise = 1.0 + variance_factor(self.k, mem.windows, mem.overlap);
         let far = CHANGE_D2 * noise + CHANGE_RELATIVE * dot(&self.w, &self.w);
         self.jumps = if self.k > 0 && r > far { self.jumps.saturating_add(1) } else { 0 };
         // The windows of the next T/hop after a jump still hold samples from before it:
         // the mean follows them (the estimate moves at once) and starts once more when
         // they have passed.
+        // The signatures in whitened coordinates change with the speed: a mean of
+        // windows far apart in speed fits none of them, so it also starts again when the
+        // speed has moved by SPEED_SPAN from its first window's.
         let changed = self.jumps >= CHANGE_WINDOWS;
         let settled = self.settle == 1;
         self.settle = self.settle.saturating_sub(1);
         if self.k == 0 || changed || settled || (v - self.v0).abs() > SPEED_SPAN * self.v0 {
             (self.w, self.eps, self.k, self.v0, self.jumps) = ([0.0; N_FEATURES], 0.0, 0, v, 0);
             if changed {
-                self.settle_after(mem.overlap);
+                self.settle = mem.overlap.ceil().max(1.0) as u64;
             }
         }
         self.k = self.k.saturating_add(1);
@@ -206,15 +200,9 @@ impl Severity {
         if along < 2 && near.info[along][along] > 0.0 {
             sd[along] = (f / near.info[along][along] + m2).sqrt().min(1.0);
         }
-        let degree = near.degree;
-        self.add_trend(t, degree[0].max(degree[1]), mem.trend_time);
-        self.est = Estimate { degree, sd, rate: self.rate(mem.trend_time) };
-    }
-
-    /// The state changed in the newest window: the mean starts once more when `windows`
-    /// more have come (those that straddle the change have passed).
-    fn settle_after(&mut self, windows: f64) {
-        self.settle = windows.ceil().max(1.0) as u64;
+        let est = Estimate { degree: near.degree, sd, rate: 0.0 };
+        self.add_trend(t, est.larger(), mem.trend_time);
+        self.est = Estimate { rate: self.rate(mem.trend_time), ..est };
     }
 
     /// No estimate (the reference has no failure signatures): everything forgotten.
@@ -253,7 +241,7 @@ impl Severity {
             self.above = 0;
             return None;
         }
-        self.above = if d1.max(d2) >= alarm_degree { self.above.saturating_add(1) } else { 0 };
+        self.above = if self.est.larger() >= alarm_degree { self.above.saturating_add(1) } else { 0 };
         let fault = self.above >= windows.max(1);
         let suspect = match (fault, d1 >= alarm_degree, d2 >= alarm_degree) {
             (false, ..) => 0,

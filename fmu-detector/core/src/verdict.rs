@@ -80,11 +80,11 @@ fn forward(l: &[Features; N_FEATURES], b: &Features) -> Features {
     y
 }
 
-fn dot(a: &Features, b: &Features) -> f64 {
+pub(crate) fn dot(a: &Features, b: &Features) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-fn sub(a: &Features, b: &Features) -> Features {
+pub(crate) fn sub(a: &Features, b: &Features) -> Features {
     let mut d = [0.0; N_FEATURES];
     for i in 0..N_FEATURES {
         d[i] = a[i] - b[i];
@@ -92,8 +92,9 @@ fn sub(a: &Features, b: &Features) -> Features {
     d
 }
 
-/// Squared distance from p to the segment a–b.
-fn dist2_segment(p: &Features, a: &Features, b: &Features) -> f64 {
+/// The point of the segment a–b closest to p: its squared distance and its parameter
+/// t ∈ [0, 1] (the point a + t(b − a)).
+fn closest_on_segment(p: &Features, a: &Features, b: &Features) -> (f64, f64) {
     let ab = sub(b, a);
     let ap = sub(p, a);
     let l = dot(&ab, &ab);
@@ -102,24 +103,13 @@ fn dist2_segment(p: &Features, a: &Features, b: &Features) -> f64 {
     for i in 0..N_FEATURES {
         q[i] -= t * ab[i];
     }
-    dot(&q, &q)
+    (dot(&q, &q), t)
 }
 
 /// Squared distance from p to the triangle a, b, c (in any dimension): the closest
 /// point is inside, or on an edge.
 fn dist2_triangle(p: &Features, a: &Features, b: &Features, c: &Features) -> f64 {
     closest_in_triangle(p, a, b, c).0
-}
-
-/// The parameter t ∈ [0, 1] of the point of the segment a–b closest to p (a + t(b − a)).
-fn segment_parameter(p: &Features, a: &Features, b: &Features) -> f64 {
-    let ab = sub(b, a);
-    let l = dot(&ab, &ab);
-    if l > 0.0 {
-        (dot(&sub(p, a), &ab) / l).clamp(0.0, 1.0)
-    } else {
-        0.0
-    }
 }
 
 /// The point of the triangle a, b, c closest to p: its squared distance and its
@@ -142,9 +132,10 @@ fn closest_in_triangle(p: &Features, a: &Features, b: &Features, c: &Features) -
     }
     // On an edge: ab at (t, 0), ac at (0, t), bc at (1 − t, t); the first of equal ones
     // (and, as f64::min, a number before a NaN).
-    let (tab, tac, tbc) = (segment_parameter(p, a, b), segment_parameter(p, a, c), segment_parameter(p, b, c));
-    let mut best = (dist2_segment(p, a, b), tab, 0.0);
-    for (d, s, t) in [(dist2_segment(p, a, c), 0.0, tac), (dist2_segment(p, b, c), 1.0 - tbc, tbc)] {
+    let ((dab, tab), (dac, tac), (dbc, tbc)) =
+        (closest_on_segment(p, a, b), closest_on_segment(p, a, c), closest_on_segment(p, b, c));
+    let mut best = (dab, tab, 0.0);
+    for (d, s, t) in [(dac, 0.0, tac), (dbc, 1.0 - tbc, tbc)] {
         if d < best.0 || best.0.is_nan() {
             best = (d, s, t);
         }
@@ -529,48 +520,16 @@ impl Surface {
     #[inline(always)]
     fn distances(&self, w: &Features, gain: (f64, f64), prior: f64, eps: f64) -> [f64; 3] {
         let m = self.m;
-        // The surface at the speed scale ε: each fine point moved by ε·slope.
-        let at = |i: usize, j: usize| -> Features {
-            let (p, s) = (&self.fine[i][j], &self.slope[i][j]);
-            let mut q = *p;
-            for k in 0..N_FEATURES {
-                q[k] += eps * s[k];
-            }
-            q
-        };
+        let at = |i: usize, j: usize| self.at(i, j, eps);
         let q = Query { w: *w, wu: dot(w, &self.u), eps, uu: self.uu + prior, gain };
-        // The best offset γ at point (i, j) (as in Points::d2).
-        let offset_at = |i: usize, j: usize| q.offset(q.wu - (self.fine_u[i][j] + eps * self.slope_u[i][j]));
-        let shifted = |g: f64| {
-            let mut v = *w;
-            for k in 0..N_FEATURES {
-                v[k] -= g * self.u[k];
-            }
-            v
-        };
         // The distances of one run of points (a curve, the knots or a row).
         const RUN: usize = if MAX_FINE > MAX_DEGREES * MAX_DEGREES { MAX_FINE } else { MAX_DEGREES * MAX_DEGREES };
         let mut d = [0.0; RUN];
         // The polylines: every fine point, then the segments beside the nearest.
-        // `run` fills the distances of the curve's m points into `d`.
-        let line = |run: &dyn Fn(&mut [f64]), d: &mut [f64], ij: &dyn Fn(usize) -> (usize, usize)| {
-            run(d);
-            let (k, best) = first_min(&d[..m]);
-            let (i, j) = ij(k);
-            let ws = shifted(offset_at(i, j));
-            let mut b = best;
-            if k > 0 {
-                let (a, c) = ij(k - 1);
-                b = b.min(dist2_segment(&ws, &at(a, c), &at(i, j)));
-            }
-            if k + 1 < m {
-                let (a, c) = ij(k + 1);
-                b = b.min(dist2_segment(&ws, &at(i, j), &at(a, c)));
-            }
-            b
-        };
-        let d1 = line(&|d| self.line1.d2(0, m, &q, d), &mut d, &|i| (i, 0));
-        let d2 = line(&|d| self.all.d2(0, m, &q, d), &mut d, &|j| (0, j));
+        self.line1.d2(0, m, &q, &mut d);
+        let d1 = self.curve_nearest(&d[..m], &q, &|i| (i, 0)).0;
+        self.all.d2(0, m, &q, &mut d);
+        let d2 = self.curve_nearest(&d[..m], &q, &|j| (0, j)).0;
         // Both: the region from the smallest failure degree on (fine index REFINE),
         // searched at its knots, then at the fine points around the best knot.
         let lo = REFINE;
@@ -587,7 +546,7 @@ impl Surface {
                 (best, bi, bj) = (v, i, j0 + k);
             }
         }
-        let ws = shifted(offset_at(bi, bj));
+        let ws = self.shifted(&q, bi, bj);
         let mut db = best;
         for i in bi.saturating_sub(1).max(lo)..(bi + 1).min(m - 1) {
             for j in bj.saturating_sub(1).max(lo)..(bj + 1).min(m - 1) {
@@ -601,7 +560,8 @@ impl Surface {
     /// The point of the whole signature surface (the healthy point, both curves and the
     /// both region: every pair of degrees of the grid) nearest to `w` at the speed scale
     /// ε, with its gain offset γ ∈ `gain`: the nearest fine point, then the triangles
-    /// of the cells around it. `None` without signatures.
+    /// of the cells around it and of every cell that may hold a nearer point; and the
+    /// nearest point of the single-damper curves alone. `None` without signatures.
     pub fn nearest(&self, w: &Features, gain: (f64, f64), prior: f64, eps: f64) -> Option<Nearest> {
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx") {
@@ -629,14 +589,8 @@ impl Surface {
             return None;
         }
         let q = Query { w: *w, wu: dot(w, &self.u), eps, uu: self.uu + prior, gain };
-        let at = |i: usize, j: usize| -> Features {
-            let (p, s) = (&self.fine[i][j], &self.slope[i][j]);
-            let mut x = *p;
-            for k in 0..N_FEATURES {
-                x[k] += eps * s[k];
-            }
-            x
-        };
+        let at = |i: usize, j: usize| self.at(i, j, eps);
+        let shifted = |i: usize, j: usize| self.shifted(&q, i, j);
         // Every fine point's squared distance (with its own best gain offset).
         let mut d = [[0.0; MAX_FINE]; MAX_FINE];
         let (mut best, mut bi, mut bj) = (f64::INFINITY, 0, 0);
@@ -647,14 +601,6 @@ impl Surface {
                 (best, bi, bj) = (v, i, j);
             }
         }
-        let shifted = |i: usize, j: usize| {
-            let g = q.offset(q.wu - (self.fine_u[i][j] + eps * self.slope_u[i][j]));
-            let mut ws = *w;
-            for k in 0..N_FEATURES {
-                ws[k] -= g * self.u[k];
-            }
-            ws
-        };
         // The two triangles of cell (i, j): (i, j), (i + 1, j), (i, j + 1) and
         // (i + 1, j + 1), (i, j + 1), (i + 1, j), with the fine coordinates of the point.
         let cell = |ws: &Features, i: usize, j: usize| -> (f64, f64, f64) {
@@ -669,10 +615,10 @@ impl Surface {
             }
         };
         // The cells around the nearest fine point first; then every other cell that
-        // may hold a nearer point: its nearest corner less its diameter (a bound that
-        // holds for any gain offset) within the best distance. The surface folds where
-        // one degree's effect turns into the other's, so a near fine point can lie
-        // cells away from the nearest point.
+        // may hold a nearer point: both its centre less its radius and its nearest
+        // corner less its diameter (bounds that hold for any gain offset) within the
+        // best distance. The surface folds where one degree's effect turns into the
+        // other's, so a near fine point can lie cells away from the nearest point.
         let (mut fi, mut fj) = (bi as f64, bj as f64);
         let ws = shifted(bi, bj);
         let around = |i: usize, j: usize| i + 1 >= bi && i <= bi && j + 1 >= bj && j <= bj;
@@ -709,29 +655,14 @@ impl Surface {
                 }
             }
         }
-        // The nearest point of the single-damper curves alone: their nearest fine point,
-        // then the segments beside it (with that point's gain offset).
-        let (mut cbest, mut cf) = (f64::INFINITY, (0.0, 0.0));
-        for (axis, run) in [(0usize, (0..m).map(|i| d[i][0]).collect::<Vec<f64>>()), (1, d[0][..m].to_vec())] {
-            let (k, v) = first_min(&run);
-            let ij = |k: usize| if axis == 0 { (k, 0) } else { (0, k) };
-            let (i, j) = ij(k);
-            let ws = shifted(i, j);
-            let mut b = (v, k as f64);
-            for (lo, hi) in [(k.wrapping_sub(1), k), (k, k + 1)] {
-                if lo < m && hi < m {
-                    let (a, c) = (at(ij(lo).0, ij(lo).1), at(ij(hi).0, ij(hi).1));
-                    let dd = dist2_segment(&ws, &a, &c);
-                    if dd < b.0 {
-                        b = (dd, lo as f64 + segment_parameter(&ws, &a, &c));
-                    }
-                }
-            }
-            if b.0 < cbest {
-                cbest = b.0;
-                cf = if axis == 0 { (b.1, 0.0) } else { (0.0, b.1) };
-            }
+        // The nearest point of the single-damper curves alone (as the scores' polylines).
+        let mut column = [0.0; MAX_FINE];
+        for (i, c) in column[..m].iter_mut().enumerate() {
+            *c = d[i][0];
         }
+        let (c1, f1) = self.curve_nearest(&column[..m], &q, &|i| (i, 0));
+        let (c2, f2) = self.curve_nearest(&d[0][..m], &q, &|j| (0, j));
+        let (cbest, cf) = if c2 < c1 { (c2, (0.0, f2)) } else { (c1, (f1, 0.0)) };
         let fisher = |fi: f64, fj: f64| {
             // The surface's derivatives per unit degree in the cell of the point.
             let cell = |f: f64| (f.floor().max(0.0) as usize).min(m - 2);
@@ -768,6 +699,53 @@ impl Surface {
             Fitted { degree: [self.degree_at(cf.0), self.degree_at(cf.1)], d2: cbest, info: fisher(cf.0, cf.1) };
         let any = Fitted { degree: [self.degree_at(fi), self.degree_at(fj)], d2: best, info: fisher(fi, fj) };
         Some(Nearest { any, single })
+    }
+
+    /// Fine point (i, j) at the speed scale ε: moved by ε·slope.
+    #[inline(always)]
+    fn at(&self, i: usize, j: usize, eps: f64) -> Features {
+        let (p, s) = (&self.fine[i][j], &self.slope[i][j]);
+        let mut x = *p;
+        for k in 0..N_FEATURES {
+            x[k] += eps * s[k];
+        }
+        x
+    }
+
+    /// The query's deviation less the best gain offset γ at fine point (i, j) (as in
+    /// [`Points::d2`]).
+    #[inline(always)]
+    fn shifted(&self, q: &Query, i: usize, j: usize) -> Features {
+        let g = q.offset(q.wu - (self.fine_u[i][j] + q.eps * self.slope_u[i][j]));
+        let mut v = q.w;
+        for k in 0..N_FEATURES {
+            v[k] -= g * self.u[k];
+        }
+        v
+    }
+
+    /// The nearest point of a curve of the surface, from the squared distances `d` of its
+    /// fine points (point k at fine indices `ij(k)`): the nearest fine point, then the
+    /// segments beside it with that point's gain offset. Its squared distance and its
+    /// position along the curve (in fine points).
+    #[inline(always)]
+    fn curve_nearest(&self, d: &[f64], q: &Query, ij: &dyn Fn(usize) -> (usize, usize)) -> (f64, f64) {
+        let m = d.len();
+        let (k, best) = first_min(d);
+        let (i, j) = ij(k);
+        let ws = self.shifted(q, i, j);
+        let at = |(i, j): (usize, usize)| self.at(i, j, q.eps);
+        let (mut b, mut f) = (best, k as f64);
+        for lo in [k.wrapping_sub(1), k] {
+            if lo < m && lo + 1 < m {
+                let (dd, t) = closest_on_segment(&ws, &at(ij(lo)), &at(ij(lo + 1)));
+                if dd < b {
+                    f = lo as f64 + t;
+                }
+                b = b.min(dd);
+            }
+        }
+        (b, f)
     }
 
     /// The failure degree at fine coordinate `f` (the grid's degrees at multiples of
@@ -1081,10 +1059,10 @@ mod tests {
             let ws = shifted(g);
             let mut b = best;
             if k > 0 {
-                b = b.min(dist2_segment(&ws, &pts[k - 1].0, &pts[k].0));
+                b = b.min(closest_on_segment(&ws, &pts[k - 1].0, &pts[k].0).0);
             }
             if k + 1 < pts.len() {
-                b = b.min(dist2_segment(&ws, &pts[k].0, &pts[k + 1].0));
+                b = b.min(closest_on_segment(&ws, &pts[k].0, &pts[k + 1].0).0);
             }
             b
         };
