@@ -13,9 +13,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use sweep_engine::series::{parse_output, statistic, OutputSpec};
 use sweep_engine::{Row, Runner, Series};
 
-/// The monitoring system's summary: verdict, suspect axle, alarm time, mean CCC (and,
-/// where the detector has them, the final degrees: [`SspRunner::open`]).
-pub fn monitoring_outputs() -> Vec<OutputSpec> {
+/// The monitoring system's summary: verdict, suspect axle, alarm time, mean CCC, and
+/// with `severity` (a detector that has them, CccDetector 3.1 on) the final degrees.
+pub fn monitoring_outputs(severity: bool) -> Vec<OutputSpec> {
+    let degrees: &[&str] =
+        if severity { &["degree1=final:detector.degree1", "degree2=final:detector.degree2"] } else { &[] };
     [
         "verdict=final:detector.fault",
         "suspect_axle=final:detector.suspect_axle",
@@ -23,6 +25,7 @@ pub fn monitoring_outputs() -> Vec<OutputSpec> {
         "mean_ccc=mean:detector.ccc@detector.valid",
     ]
     .iter()
+    .chain(degrees)
     .map(|s| parse_output(s).unwrap())
     .collect()
 }
@@ -51,15 +54,7 @@ impl SspRunner {
         let outputs: Vec<OutputSpec> = if !outputs.is_empty() {
             outputs.iter().map(|s| parse_output(s)).collect::<Result<_>>()?
         } else if ["fault", "suspect_axle", "ccc", "valid"].iter().all(|v| has("detector", v)) {
-            let mut o = monitoring_outputs();
-            // The severity at the end, where the detector has it (CccDetector 3.1 on).
-            if has("detector", "degree1") && has("detector", "degree2") {
-                o.extend(
-                    ["degree1=final:detector.degree1", "degree2=final:detector.degree2"]
-                        .map(|s| parse_output(s).unwrap()),
-                );
-            }
-            o
+            monitoring_outputs(has("detector", "degree1") && has("detector", "degree2"))
         } else {
             let mut o = Vec::new();
             for (c, f) in loaded.ssd.components.iter().zip(&loaded.fmus) {
