@@ -16,6 +16,16 @@
   variableNamingConvention="structured"
   numberOfEventIndicators="0">
 
+  <ModelExchange
+    modelIdentifier="BogieTrack"
+    needsExecutionTool="false"
+    completedIntegratorStepNotNeeded="true"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true"
+    canSerializeFMUstate="true"
+    providesDirectionalDerivative="true"/>
+
   <CoSimulation
     modelIdentifier="BogieTrack"
     needsExecutionTool="false"
@@ -36,6 +46,7 @@
     <Unit name="m/s2"><BaseUnit m="1" s="-2"/></Unit>
     <Unit name="rad"><BaseUnit rad="1"/><DisplayUnit name="mrad" factor="1000"/></Unit>
     <Unit name="rad/s"><BaseUnit rad="1" s="-1"/></Unit>
+    <Unit name="rad/s2"><BaseUnit rad="1" s="-2"/></Unit>
     <Unit name="kg"><BaseUnit kg="1"/></Unit>
     <Unit name="kg.m2"><BaseUnit kg="1" m="2"/></Unit>
     <Unit name="N"><BaseUnit kg="1" m="1" s="-2"/><DisplayUnit name="kN" factor="0.001"/></Unit>
@@ -137,28 +148,77 @@
       <Real unit="N" displayUnit="kN"/></ScalarVariable>
     <!-- 42 --><ScalarVariable name="x" valueReference="41" causality="output" variability="continuous" description="Distance run since t = 0">
       <Real unit="m"/></ScalarVariable>
+    <!-- 43 --><ScalarVariable name="v_w1" valueReference="42" causality="local" variability="continuous" description="Wheelset 1 velocity (a continuous state of Model Exchange)">
+      <Real unit="m/s"/></ScalarVariable>
+    <!-- 44 --><ScalarVariable name="v_w2" valueReference="43" causality="local" variability="continuous" description="Wheelset 2 velocity (a continuous state of Model Exchange)">
+      <Real unit="m/s"/></ScalarVariable>
+    <!-- 45 --><ScalarVariable name="v_r1" valueReference="44" causality="local" variability="continuous" description="Rail velocity under axle 1 (a continuous state of Model Exchange)">
+      <Real unit="m/s"/></ScalarVariable>
+    <!-- 46 --><ScalarVariable name="v_r2" valueReference="45" causality="local" variability="continuous" description="Rail velocity under axle 2 (a continuous state of Model Exchange)">
+      <Real unit="m/s"/></ScalarVariable>
+    <!-- 47 --><ScalarVariable name="der(z_b)" valueReference="46" causality="local" variability="continuous" description="Bogie bounce velocity: the derivative of z_b (Model Exchange)">
+      <Real unit="m/s" derivative="28"/></ScalarVariable>
+    <!-- 48 --><ScalarVariable name="der(theta_b)" valueReference="47" causality="local" variability="continuous" description="Bogie pitch rate: the derivative of theta_b (Model Exchange)">
+      <Real unit="rad/s" derivative="30"/></ScalarVariable>
+    <!-- 49 --><ScalarVariable name="der(z_w1)" valueReference="48" causality="local" variability="continuous" description="Wheelset 1 velocity: the derivative of z_w1 (Model Exchange)">
+      <Real unit="m/s" derivative="32"/></ScalarVariable>
+    <!-- 50 --><ScalarVariable name="der(z_w2)" valueReference="49" causality="local" variability="continuous" description="Wheelset 2 velocity: the derivative of z_w2 (Model Exchange)">
+      <Real unit="m/s" derivative="33"/></ScalarVariable>
+    <!-- 51 --><ScalarVariable name="der(z_r1)" valueReference="50" causality="local" variability="continuous" description="Rail velocity under axle 1: the derivative of z_r1 (Model Exchange)">
+      <Real unit="m/s" derivative="34"/></ScalarVariable>
+    <!-- 52 --><ScalarVariable name="der(z_r2)" valueReference="51" causality="local" variability="continuous" description="Rail velocity under axle 2: the derivative of z_r2 (Model Exchange)">
+      <Real unit="m/s" derivative="35"/></ScalarVariable>
+    <!-- 53 --><ScalarVariable name="der(v_b)" valueReference="52" causality="local" variability="continuous" description="Bogie bounce acceleration: the derivative of v_b (Model Exchange)">
+      <Real unit="m/s2" derivative="29"/></ScalarVariable>
+    <!-- 54 --><ScalarVariable name="der(omega_b)" valueReference="53" causality="local" variability="continuous" description="Bogie pitch acceleration: the derivative of omega_b (Model Exchange)">
+      <Real unit="rad/s2" derivative="31"/></ScalarVariable>
+    <!-- 55 --><ScalarVariable name="der(v_w1)" valueReference="54" causality="local" variability="continuous" description="Wheelset 1 acceleration: the derivative of v_w1 (Model Exchange)">
+      <Real unit="m/s2" derivative="43"/></ScalarVariable>
+    <!-- 56 --><ScalarVariable name="der(v_w2)" valueReference="55" causality="local" variability="continuous" description="Wheelset 2 acceleration: the derivative of v_w2 (Model Exchange)">
+      <Real unit="m/s2" derivative="44"/></ScalarVariable>
+    <!-- 57 --><ScalarVariable name="der(v_r1)" valueReference="56" causality="local" variability="continuous" description="Rail acceleration under axle 1: the derivative of v_r1 (Model Exchange)">
+      <Real unit="m/s2" derivative="45"/></ScalarVariable>
+    <!-- 58 --><ScalarVariable name="der(v_r2)" valueReference="57" causality="local" variability="continuous" description="Rail acceleration under axle 2: the derivative of v_r2 (Model Exchange)">
+      <Real unit="m/s2" derivative="46"/></ScalarVariable>
+    <!-- 59 --><ScalarVariable name="der(x)" valueReference="58" causality="local" variability="continuous" description="Speed along the track (= V): the derivative of x (Model Exchange)">
+      <Real unit="m/s" derivative="42"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
     <Outputs>
-      <Unknown index="26" dependencies="23"/>
-      <Unknown index="27" dependencies="23"/>
-      <Unknown index="28" dependencies=""/>
-      <Unknown index="29" dependencies=""/>
-      <Unknown index="30" dependencies=""/>
-      <Unknown index="31" dependencies=""/>
-      <Unknown index="32" dependencies=""/>
-      <Unknown index="33" dependencies=""/>
-      <Unknown index="34" dependencies=""/>
-      <Unknown index="35" dependencies=""/>
-      <Unknown index="36" dependencies="24"/>
-      <Unknown index="37" dependencies="25"/>
-      <Unknown index="38" dependencies="24"/>
-      <Unknown index="39" dependencies="25"/>
-      <Unknown index="40" dependencies=""/>
-      <Unknown index="41" dependencies=""/>
-      <Unknown index="42" dependencies=""/>
+      <Unknown index="26" dependencies="23 28 29 30 31 32 33 43 44"/>
+      <Unknown index="27" dependencies="23 28 29 30 31 32 33 43 44"/>
+      <Unknown index="28" dependencies="28"/>
+      <Unknown index="29" dependencies="29"/>
+      <Unknown index="30" dependencies="30"/>
+      <Unknown index="31" dependencies="31"/>
+      <Unknown index="32" dependencies="32"/>
+      <Unknown index="33" dependencies="33"/>
+      <Unknown index="34" dependencies="34"/>
+      <Unknown index="35" dependencies="35"/>
+      <Unknown index="36" dependencies="24 42"/>
+      <Unknown index="37" dependencies="25 42"/>
+      <Unknown index="38" dependencies="24 32 34 42"/>
+      <Unknown index="39" dependencies="25 33 35 42"/>
+      <Unknown index="40" dependencies="28 29 30 31 32 43"/>
+      <Unknown index="41" dependencies="28 29 30 31 33 44"/>
+      <Unknown index="42" dependencies="42"/>
     </Outputs>
+    <Derivatives>
+      <Unknown index="47" dependencies="29"/>
+      <Unknown index="48" dependencies="31"/>
+      <Unknown index="49" dependencies="43"/>
+      <Unknown index="50" dependencies="44"/>
+      <Unknown index="51" dependencies="45"/>
+      <Unknown index="52" dependencies="46"/>
+      <Unknown index="53" dependencies="23 28 29 31 32 33 43 44"/>
+      <Unknown index="54" dependencies="29 30 31 32 33 43 44"/>
+      <Unknown index="55" dependencies="24 28 29 30 31 32 34 42 43"/>
+      <Unknown index="56" dependencies="25 28 29 30 31 33 35 42 44"/>
+      <Unknown index="57" dependencies="24 32 34 42 45"/>
+      <Unknown index="58" dependencies="25 33 35 42 46"/>
+      <Unknown index="59" dependencies="22"/>
+    </Derivatives>
     <InitialUnknowns>
       <Unknown index="26"/>
       <Unknown index="27"/>
@@ -177,6 +237,23 @@
       <Unknown index="40"/>
       <Unknown index="41"/>
       <Unknown index="42"/>
+      <Unknown index="43"/>
+      <Unknown index="44"/>
+      <Unknown index="45"/>
+      <Unknown index="46"/>
+      <Unknown index="47"/>
+      <Unknown index="48"/>
+      <Unknown index="49"/>
+      <Unknown index="50"/>
+      <Unknown index="51"/>
+      <Unknown index="52"/>
+      <Unknown index="53"/>
+      <Unknown index="54"/>
+      <Unknown index="55"/>
+      <Unknown index="56"/>
+      <Unknown index="57"/>
+      <Unknown index="58"/>
+      <Unknown index="59"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -46,7 +46,9 @@ def test_model_description_contract(bogie_md):
     # F_s feeds through to the accelerations.
     deps = {u.variable.name: [d.name for d in (u.dependencies or [])] for u in bogie_md.outputs}
     assert "F_s" in deps["a_b1"] and "F_s" in deps["a_b2"]
-    assert deps["z_b"] == []
+    # z_b feeds through no input: it is a continuous state (of Model Exchange), its
+    # only dependency itself.
+    assert deps["z_b"] == ["z_b"]
 
 
 def test_default_experiment_gives_finite_outputs(bogie_fmu, bogie_md):

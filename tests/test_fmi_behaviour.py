@@ -115,11 +115,14 @@ def test_fmu_state_of_another_instance_is_refused(bogie_md, bogie_dir):
     a.freeFMUstate(st)
 
 
-def test_model_exchange_is_refused(bogie_md, bogie_dir):
-    s = slave(bogie_md, bogie_dir)  # loads the library
+def test_model_exchange_is_refused_by_a_co_simulation_fmu(det_md, det_dir, bogie_md, bogie_dir):
+    """CccDetector has no ModelExchange element: fmi2ModelExchange is refused, with why.
+    (BogieTrack has both interfaces: tests/test_model_exchange.py.)"""
+    assert det_md.modelExchange is None and bogie_md.modelExchange is not None
+    s = slave(det_md, det_dir)  # loads the library
     rec = Recorder()
     cb = rec.callbacks()
-    c = s.fmi2Instantiate(b"me", fmi2ModelExchange, bogie_md.guid.encode(), b"", ctypes.byref(cb), 0, 0)
+    c = s.fmi2Instantiate(b"me", fmi2ModelExchange, det_md.guid.encode(), b"", ctypes.byref(cb), 0, 0)
     assert not c
     assert "Co-Simulation" in rec.text()
 

@@ -47,7 +47,9 @@ mod tests {
 
     #[test]
     fn a_state_error_names_the_call_the_state_and_where_the_call_is_allowed() {
-        let e = Error::State { func: "fmi2Terminate", state: FmiState::Instantiated, allowed: allowed::TERMINATE };
+        // (What a Co-Simulation instance reports: the allowed states of its interface.)
+        let allowed = allowed::TERMINATE.and(allowed::CO_SIMULATION);
+        let e = Error::State { func: "fmi2Terminate", state: FmiState::Instantiated, allowed };
         assert_eq!(
             e.to_string(),
             "fmi2Terminate is not allowed in state Instantiated (allowed in: StepComplete, StepFailed)"

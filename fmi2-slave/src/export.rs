@@ -208,7 +208,8 @@ pub unsafe fn instantiate<M: Model>(
             logger.error("fmi2Instantiate: instanceName must be a non-empty string");
             return std::ptr::null_mut();
         }
-        if fmu_type != fmi2Type_fmi2CoSimulation {
+        let me = M::MODEL_EXCHANGE && fmu_type == fmi2Type_fmi2ModelExchange;
+        if fmu_type != fmi2Type_fmi2CoSimulation && !me {
             logger.error(&format!(
                 "fmi2Instantiate: {} is a Co-Simulation FMU; fmuType {fmu_type} (Model Exchange) is not supported",
                 info.model_identifier
@@ -238,7 +239,11 @@ pub unsafe fn instantiate<M: Model>(
         let resources = unsafe { opt_str(resource_location) }
             .filter(|s| !s.is_empty())
             .and_then(|s| crate::resources::path_of(s).ok());
-        Component::into_raw(Instance::<M>::with_resources(logger, resources))
+        Component::into_raw(if me {
+            Instance::<M>::model_exchange(logger, resources)
+        } else {
+            Instance::<M>::with_resources(logger, resources)
+        })
     });
     r.unwrap_or(std::ptr::null_mut())
 }
@@ -1067,14 +1072,14 @@ macro_rules! export_fmi2 {
             #[no_mangle]
             pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
                 c: fmi2Component,
-                _u: *const fmi2ValueReference,
-                _nu: usize,
-                _z: *const fmi2ValueReference,
-                _nz: usize,
-                _dv: *const fmi2Real,
-                _dz: *mut fmi2Real,
+                unknowns: *const fmi2ValueReference,
+                n_unknown: usize,
+                knowns: *const fmi2ValueReference,
+                n_known: usize,
+                dv_known: *const fmi2Real,
+                dv_unknown: *mut fmi2Real,
             ) -> fmi2Status {
-                e::unsupported::<M>(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative=\"false\"")
+                $crate::me::directional_derivative::<M>(c, unknowns, n_unknown, knowns, n_known, dv_known, dv_unknown)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2SetRealInputDerivatives(

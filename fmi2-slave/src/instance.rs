@@ -1,4 +1,7 @@
-//! One FMU instance: the FMI 2.0 Co-Simulation state machine around a [`Model`].
+//! One FMU instance: the FMI 2.0 Co-Simulation state machine around a [`Model`], or
+//! that of Model Exchange ([`me`]).
+
+pub mod me;
 
 use crate::serial::{self, Reader, Writer};
 use crate::{Error, Logger, Model, Store, Value};
@@ -6,7 +9,7 @@ use model_description::{Causality, Initial, ModelInfo, ScalarVariable, VarType, 
 use std::fmt;
 
 /// The states of FMI 2.0 section 4.2.4 (a synchronous slave never shows
-/// `stepInProgress`).
+/// `stepInProgress`), and those of Model Exchange (section 3.2.3) after them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FmiState {
     Instantiated,
@@ -17,6 +20,11 @@ pub enum FmiState {
     Terminated,
     Error,
     Fatal,
+    /// Model Exchange: discrete states may change (after initialisation, and whenever
+    /// the host enters it, e.g. to change a tunable parameter).
+    EventMode,
+    /// Model Exchange: the host's solver integrates the continuous states.
+    ContinuousTimeMode,
 }
 
 impl fmt::Display for FmiState {
@@ -30,6 +38,8 @@ impl fmt::Display for FmiState {
             FmiState::Terminated => "Terminated",
             FmiState::Error => "Error",
             FmiState::Fatal => "Fatal",
+            FmiState::EventMode => "EventMode",
+            FmiState::ContinuousTimeMode => "ContinuousTimeMode",
         };
         f.write_str(s)
     }
@@ -41,9 +51,20 @@ impl FmiState {
     }
     fn from_code(c: u8) -> Option<Self> {
         use FmiState::*;
-        [Instantiated, InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error, Fatal]
-            .get(c as usize)
-            .copied()
+        [
+            Instantiated,
+            InitializationMode,
+            StepComplete,
+            StepFailed,
+            StepCanceled,
+            Terminated,
+            Error,
+            Fatal,
+            EventMode,
+            ContinuousTimeMode,
+        ]
+        .get(c as usize)
+        .copied()
     }
 }
 
@@ -64,11 +85,11 @@ use FmiState as S;
 /// A set of [`FmiState`]s, one bit each: the membership test of every call is one
 /// `and`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct States(u8);
+pub struct States(u16);
 
 impl States {
     pub const fn of(states: &[FmiState]) -> Self {
-        let mut bits = 0u8;
+        let mut bits = 0u16;
         let mut i = 0;
         while i < states.len() {
             bits |= 1 << states[i] as u8;
@@ -82,9 +103,28 @@ impl States {
         self.0 & (1 << s as u8) != 0
     }
 
+    /// The states in both sets.
+    pub const fn and(self, other: States) -> States {
+        States(self.0 & other.0)
+    }
+
+    /// The states in either set.
+    pub const fn or(self, other: States) -> States {
+        States(self.0 | other.0)
+    }
+
+    /// The states of `self` not in `other`.
+    pub const fn minus(self, other: States) -> States {
+        States(self.0 & !other.0)
+    }
+
+    pub const fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+
     /// The member states, in the order of [`FmiState`].
     pub fn iter(self) -> impl Iterator<Item = FmiState> {
-        (0..8u8).filter(move |b| self.0 & (1 << b) != 0).filter_map(FmiState::from_code)
+        (0..16u8).filter(move |b| self.0 & (1 << b) != 0).filter_map(FmiState::from_code)
     }
 }
 
@@ -101,23 +141,40 @@ impl fmt::Display for States {
     }
 }
 
-/// States in which a group of functions may be called (FMI 2.0, table in 4.2.4).
+/// States in which a group of functions may be called (FMI 2.0, tables in 4.2.4 and,
+/// for Model Exchange, 3.2.3). An instance is of one interface, so its states are
+/// those of one table only: a set may hold states of both.
 pub mod allowed {
     use super::FmiState::*;
     use super::States;
+    /// The states of one interface only.
+    const STEPPING: States = States::of(&[StepComplete, StepFailed, StepCanceled]);
+    const BETWEEN_EVENTS: States = States::of(&[EventMode, ContinuousTimeMode]);
     pub const SETUP: States = States::of(&[Instantiated]);
     pub const EXIT_INIT: States = States::of(&[InitializationMode]);
-    pub const TERMINATE: States = States::of(&[StepComplete, StepFailed]);
-    pub const RESET: States =
-        States::of(&[Instantiated, InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error]);
-    pub const GET: States =
-        States::of(&[InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error]);
-    pub const SET: States = States::of(&[Instantiated, InitializationMode, StepComplete]);
+    pub const TERMINATE: States = States::of(&[StepComplete, StepFailed, EventMode, ContinuousTimeMode]);
+    pub const GET: States = States::of(&[InitializationMode, Terminated, Error]).or(STEPPING).or(BETWEEN_EVENTS);
+    pub const RESET: States = GET.or(SETUP);
+    pub const SET: States =
+        States::of(&[Instantiated, InitializationMode, StepComplete, EventMode, ContinuousTimeMode]);
     pub const FMU_STATE: States = RESET;
     pub const DO_STEP: States = States::of(&[StepComplete]);
     pub const STATUS: States = States::of(&[StepComplete, StepFailed, Terminated]);
-    pub const DERIVATIVES: States =
-        States::of(&[InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error]);
+    pub const DERIVATIVES: States = GET;
+    /// Every state of a Co-Simulation instance, and of a Model Exchange one.
+    pub const CO_SIMULATION: States = RESET.or(States::of(&[Fatal])).minus(BETWEEN_EVENTS);
+    pub const MODEL_EXCHANGE: States = RESET.or(States::of(&[Fatal])).minus(STEPPING);
+    // Model Exchange only (FMI 2.0, 3.2.3).
+    pub const ENTER_EVENT_MODE: States = States::of(&[EventMode, ContinuousTimeMode]);
+    pub const NEW_DISCRETE_STATES: States = States::of(&[EventMode]);
+    pub const ENTER_CONTINUOUS_TIME_MODE: States = States::of(&[EventMode]);
+    pub const COMPLETED_INTEGRATOR_STEP: States = States::of(&[ContinuousTimeMode]);
+    pub const SET_TIME: States = States::of(&[EventMode, ContinuousTimeMode]);
+    pub const SET_CONTINUOUS_STATES: States = States::of(&[ContinuousTimeMode]);
+    pub const GET_CONTINUOUS_STATES: States =
+        States::of(&[InitializationMode, EventMode, ContinuousTimeMode, Terminated, Error]);
+    pub const GET_DERIVATIVES: States = States::of(&[EventMode, ContinuousTimeMode, Terminated, Error]);
+    pub const GET_NOMINALS: States = States::of(&[Instantiated, EventMode, ContinuousTimeMode, Terminated, Error]);
 }
 
 /// Everything an FMU state snapshot holds.
@@ -133,10 +190,13 @@ struct Core<M> {
     time: f64,
     start_time: f64,
     stop_time: Option<f64>,
+    /// Model Exchange: the continuous states (empty for Co-Simulation).
+    x: Vec<f64>,
 }
 
 impl<M: Model> Core<M> {
-    fn new() -> Self {
+    /// A core with `nx` continuous states (0 for Co-Simulation).
+    fn new(nx: usize) -> Self {
         Core {
             state: S::Instantiated,
             store: Store::from_start(M::info()),
@@ -146,6 +206,7 @@ impl<M: Model> Core<M> {
             time: 0.0,
             start_time: 0.0,
             stop_time: None,
+            x: vec![0.0; nx],
         }
     }
 }
@@ -163,6 +224,8 @@ pub struct Instance<M: Model> {
     pub(crate) string_buf: Vec<std::ffi::CString>,
     /// `fmuResourceLocation` as a path, if the master gave a `file:` URI.
     resources: Option<std::path::PathBuf>,
+    /// Instantiated as `fmi2ModelExchange` (for the life of the instance).
+    me: bool,
 }
 
 #[inline(always)]
@@ -200,7 +263,11 @@ fn settable(state: FmiState, v: &ScalarVariable) -> bool {
     match state {
         S::Instantiated => input || matches!(v.initial, Some(Initial::Exact | Initial::Approx)),
         S::InitializationMode => input || v.initial == Some(Initial::Exact),
-        S::StepComplete => input || (v.causality == Causality::Parameter && v.variability == Variability::Tunable),
+        S::StepComplete | S::EventMode => {
+            input || (v.causality == Causality::Parameter && v.variability == Variability::Tunable)
+        }
+        // Model Exchange between events: continuous-time inputs only.
+        S::ContinuousTimeMode => input && v.variability == Variability::Continuous,
         _ => false,
     }
 }
@@ -277,7 +344,18 @@ impl<M: Model> Instance<M> {
     /// An instance whose model may read files under `resources` (the FMU's
     /// `resources/` folder).
     pub fn with_resources(logger: Logger, resources: Option<std::path::PathBuf>) -> Self {
-        Instance { logger, core: Core::new(), fmu_states: Vec::new(), string_buf: Vec::new(), resources }
+        Instance { logger, core: Core::new(0), fmu_states: Vec::new(), string_buf: Vec::new(), resources, me: false }
+    }
+
+    /// A Model Exchange instance (the model must have [`Model::MODEL_EXCHANGE`]).
+    pub fn model_exchange(logger: Logger, resources: Option<std::path::PathBuf>) -> Self {
+        let core = Core::new(M::STATES.len());
+        Instance { logger, core, fmu_states: Vec::new(), string_buf: Vec::new(), resources, me: true }
+    }
+
+    /// Whether this is a Model Exchange instance.
+    pub fn is_model_exchange(&self) -> bool {
+        self.me
     }
 
     pub fn state(&self) -> FmiState {
@@ -298,7 +376,26 @@ impl<M: Model> Instance<M> {
 
     #[inline(always)]
     pub(crate) fn check_state(&self, allowed: States, func: &'static str) -> Result<(), Error> {
-        state_ok(self.core.state, allowed, func)
+        state_ok(self.core.state, allowed, func).map_err(|e| self.of_interface(e))
+    }
+
+    /// A state error names the allowed states of this instance's interface only; a
+    /// function of the other interface is refused as such.
+    #[cold]
+    #[inline(never)]
+    fn of_interface(&self, e: Error) -> Error {
+        let Error::State { func, state, allowed } = e else { return e };
+        let (mine, kind, other) = if self.me {
+            (allowed::MODEL_EXCHANGE, "Model Exchange", "Co-Simulation")
+        } else {
+            (allowed::CO_SIMULATION, "Co-Simulation", "Model Exchange")
+        };
+        let allowed = allowed.and(mine);
+        if allowed.is_empty() {
+            Error::Unsupported(format!("{func} is a {other} function; this is a {kind} instance (state {state})"))
+        } else {
+            Error::State { func, state, allowed }
+        }
     }
 
     /// Builds the model if parameters changed, then recomputes outputs if inputs did.
@@ -306,13 +403,23 @@ impl<M: Model> Instance<M> {
     fn ensure_outputs(&mut self) -> Result<(), String> {
         let c = &mut self.core;
         if c.model.is_none() || c.model_stale {
-            c.model = Some(M::new_in(&c.store, &self.logger, self.resources.as_deref())?);
+            let mut m = M::new_in(&c.store, &self.logger, self.resources.as_deref())?;
+            if self.me {
+                // The states before initialisation ends are the model's initial ones
+                // (the parameters they follow from may still change).
+                m.initial_states(&c.store, &mut c.x);
+            }
+            c.model = Some(m);
             c.model_stale = false;
             c.outputs_dirty = true;
         }
         if c.outputs_dirty {
             if let Some(m) = c.model.as_mut() {
-                m.outputs(&mut c.store);
+                if self.me {
+                    m.continuous_outputs(&mut c.store, c.time, &c.x);
+                } else {
+                    m.outputs(&mut c.store);
+                }
             }
             c.outputs_dirty = false;
         }
@@ -323,7 +430,7 @@ impl<M: Model> Instance<M> {
     /// (the others stay dirty).
     #[inline(always)]
     fn ensure_outputs_for(&mut self, vrs: &[u32]) -> Result<(), String> {
-        if !M::LAZY_OUTPUTS {
+        if !M::LAZY_OUTPUTS || self.me {
             return self.ensure_outputs();
         }
         let c = &mut self.core;
@@ -374,7 +481,7 @@ impl<M: Model> Instance<M> {
         self.check_state(allowed::EXIT_INIT, "fmi2ExitInitializationMode")?;
         self.ensure_outputs()
             .map_err(|e| Error::Model(format!("fmi2ExitInitializationMode: initialisation failed: {e}")))?;
-        self.core.state = S::StepComplete;
+        self.core.state = if self.me { S::EventMode } else { S::StepComplete };
         Ok(Status::Ok)
     }
 
@@ -386,7 +493,7 @@ impl<M: Model> Instance<M> {
 
     pub fn reset(&mut self) -> Outcome {
         self.check_state(allowed::RESET, "fmi2Reset")?;
-        self.core = Core::new();
+        self.core = Core::new(self.core.x.len());
         Ok(Status::Ok)
     }
 
@@ -405,7 +512,8 @@ impl<M: Model> Instance<M> {
                 && (in_range(v, x) || non_finite_input::<M>(v, vr, x))
                 && (v.causality != Causality::Input || M::check_input(vr, x).is_ok())
             {
-                return Ok((i, state == S::StepComplete && v.causality == Causality::Parameter));
+                let between_steps = matches!(state, S::StepComplete | S::EventMode);
+                return Ok((i, between_steps && v.causality == Causality::Parameter));
             }
         }
         Err(Error::Variable(self.set_error(func, ty, vr, x)))
@@ -503,7 +611,7 @@ impl<M: Model> Instance<M> {
     #[inline(always)]
     fn touched(&mut self) {
         let c = &mut self.core;
-        if c.state != S::StepComplete {
+        if matches!(c.state, S::Instantiated | S::InitializationMode) {
             c.model_stale = true;
         }
         c.outputs_dirty = true;
@@ -535,10 +643,32 @@ impl<M: Model> Instance<M> {
                 .map_err(|e| Error::Model(format!("{func}: cannot compute the outputs: {e}")))?;
         }
         let values = self.core.store.values();
+        if self.me && needs_model {
+            // The host's solver may set any finite states, also ones where a value
+            // overflows: refused by name (a Co-Simulation step refuses such a state).
+            self.finite_values(func, vrs)?;
+        }
         for (k, &vr) in vrs.iter().enumerate() {
             out(k, &values[info.index_of(vr).unwrap_or(0)]);
         }
         Ok(Status::Ok)
+    }
+
+    /// Error if a Real among `vrs` is not finite.
+    fn finite_values(&self, func: &str, vrs: &[u32]) -> Result<(), Error> {
+        let info = M::info();
+        for &vr in vrs {
+            let i = info.index_of(vr).unwrap_or(0);
+            if let Value::Real(x) = self.core.store.values()[i] {
+                if !x.is_finite() {
+                    return Err(Error::Model(format!(
+                        "{func}: \"{}\" = {x} at t = {} s: the continuous states are too large for the model",
+                        info.variables[i].name, self.core.time
+                    )));
+                }
+            }
+        }
+        Ok(())
     }
 
     #[inline(always)]
@@ -698,6 +828,14 @@ impl<M: Model> Instance<M> {
             }
             _ => w.u8(0),
         }
+        if self.me {
+            // Model Exchange: the continuous states after everything else (a
+            // Co-Simulation state has none: its bytes are as they always were).
+            w.u32(core.x.len() as u32);
+            for &x in &core.x {
+                w.f64(x);
+            }
+        }
         Ok(serial::seal_layout(M::info().guid, M::STATE_LAYOUT, &w.buf))
     }
 
@@ -709,6 +847,12 @@ impl<M: Model> Instance<M> {
         let state = FmiState::from_code(r.u8()?).ok_or_else(|| Content("unknown instance state".into()))?;
         if state == S::Fatal {
             return Err(Content("the state was saved from a Fatal instance".into()));
+        }
+        let cs_only = matches!(state, S::StepComplete | S::StepFailed | S::StepCanceled);
+        let me_only = matches!(state, S::EventMode | S::ContinuousTimeMode);
+        if (self.me && cs_only) || (!self.me && me_only) {
+            let kind = if self.me { "Model Exchange" } else { "Co-Simulation" };
+            return Err(Content(format!("state {state} is not one of a {kind} instance")));
         }
         let time = r.finite("time")?;
         let start_time = r.finite("start time")?;
@@ -757,13 +901,23 @@ impl<M: Model> Instance<M> {
             }
             t => return Err(Content(format!("bad model flag {t}"))),
         };
+        let mut x = vec![0.0; if self.me { M::STATES.len() } else { 0 }];
+        if self.me {
+            let n = r.u32()? as usize;
+            if n != x.len() {
+                return Err(Content(format!("{n} continuous states, {} has {}", info.model_name, x.len())));
+            }
+            for (k, slot) in x.iter_mut().enumerate() {
+                *slot = r.finite(&format!("continuous state {k}"))?;
+            }
+        }
         r.end()?;
         let needs_model = !matches!(state, S::Instantiated | S::InitializationMode);
         if needs_model && model.is_none() {
             return Err(Content(format!("state {state} without model data")));
         }
         let model_stale = model.is_none();
-        Ok(Core { state, store, model, model_stale, outputs_dirty: true, time, start_time, stop_time })
+        Ok(Core { state, store, model, model_stale, outputs_dirty: true, time, start_time, stop_time, x })
     }
 
     /// `fmi2DeSerializeFMUstate`: the bytes are fully checked before anything is kept.

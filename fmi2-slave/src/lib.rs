@@ -1,4 +1,5 @@
-//! FMI 2.0 Co-Simulation plumbing shared by the project's FMUs.
+//! FMI 2.0 Co-Simulation plumbing shared by the project's FMUs, and Model Exchange for
+//! a model that has it ([`me`]).
 //!
 //! A model crate supplies physics only: it implements [`Model`] and calls
 //! [`export_fmi2!`] once. This crate provides the exported `fmi2*` C functions, the
@@ -23,6 +24,7 @@ mod error;
 pub mod export;
 pub mod instance;
 pub mod logger;
+pub mod me;
 pub mod resources;
 pub mod serial;
 
@@ -120,6 +122,67 @@ pub trait Model: Sized + Clone + Send + 'static {
         } else {
             Err(Self::unreadable_layout(layout, &[Self::STATE_LAYOUT]))
         }
+    }
+
+    // ---- Model Exchange (FMI 2.0 chapter 3). The defaults: a Co-Simulation model only.
+
+    /// Whether the model has a Model Exchange interface: `fmi2Instantiate` with
+    /// `fmi2ModelExchange` makes an instance that the host's solver integrates, through
+    /// [`Model::derivatives`] and the other methods below (all of which must then be
+    /// implemented); without it, such an instantiation is refused.
+    const MODEL_EXCHANGE: bool = false;
+
+    /// The value references of the continuous states, in the order of the state vector
+    /// (`ModelStructure/Derivatives`).
+    const STATES: &'static [u32] = &[];
+
+    /// The value references of their derivatives, in the same order.
+    const DERIVATIVES: &'static [u32] = &[];
+
+    /// The states' nominal values, in the same order (`fmi2GetNominalsOfContinuousStates`).
+    const NOMINALS: &'static [f64] = &[];
+
+    /// Whether [`Model::directional_derivative`] is implemented
+    /// (`providesDirectionalDerivative` of the ModelExchange element).
+    const DIRECTIONAL_DERIVATIVES: bool = false;
+
+    /// The continuous states when initialisation ends (or when they are read during it),
+    /// from the model just built by [`Model::new_in`]: `x` has [`Model::STATES`]' length.
+    fn initial_states(&mut self, store: &Store, x: &mut [f64]) {
+        let _ = (store, x);
+    }
+
+    /// The state derivatives `dx` at time `t` and states `x` (finite, both of
+    /// [`Model::STATES`]' length), with the inputs and parameters in `store`.
+    fn derivatives(&mut self, store: &Store, t: f64, x: &[f64], dx: &mut [f64]) {
+        let _ = (store, t, x);
+        dx.fill(f64::NAN);
+    }
+
+    /// Writes every output and local variable (the states among them, and their
+    /// derivatives) for time `t` and states `x` into `store`: a Model Exchange
+    /// instance's [`Model::outputs`].
+    fn continuous_outputs(&mut self, store: &mut Store, t: f64, x: &[f64]) {
+        let _ = (t, x);
+        self.outputs(store);
+    }
+
+    /// `dz = (∂unknowns/∂knowns) dv` at time `t`, states `x`: `unknowns` are value
+    /// references of outputs and of [`Model::DERIVATIVES`], `knowns` of inputs and of
+    /// [`Model::STATES`] (the plumbing checked both lists and that `dv` is finite).
+    #[allow(clippy::too_many_arguments)]
+    fn directional_derivative(
+        &mut self,
+        store: &Store,
+        t: f64,
+        x: &[f64],
+        unknowns: &[u32],
+        knowns: &[u32],
+        dv: &[f64],
+        dz: &mut [f64],
+    ) -> Result<(), String> {
+        let _ = (store, t, x, unknowns, knowns, dv, dz);
+        Err("no directional derivatives".into())
     }
 
     /// The message refusing a state in `layout`, naming the layouts this binary

@@ -76,7 +76,17 @@ pub struct ModelDescription {
     pub type_definitions: Vec<SimpleType>,
     pub variables: Vec<ScalarVariable>,
     pub outputs: Vec<Unknown>,
+    /// `ModelStructure/Derivatives`: the state derivatives, in the order of the
+    /// continuous-state vector of Model Exchange.
+    pub derivatives: Vec<Unknown>,
     pub initial_unknowns: Vec<Unknown>,
+    /// Per variable (in `variables`' order): the `derivative` attribute of its Real,
+    /// the 1-based index of the state it is the derivative of.
+    pub derivative_of: Vec<Option<usize>>,
+    /// `ModelExchange/@providesDirectionalDerivative`.
+    pub me_provides_directional_derivative: bool,
+    /// Per variable: the `nominal` attribute of its Real.
+    pub nominal_of: Vec<Option<f64>>,
 }
 
 fn parse_enum<T: Copy>(v: &str, attr: &str, table: &[(&str, T)]) -> Result<T, String> {
@@ -178,16 +188,32 @@ impl ModelDescription {
         }
 
         let mut variables = Vec::new();
+        let mut derivative_of = Vec::new();
+        let mut nominal_of = Vec::new();
         let mv =
             child("ModelVariables").ok_or_else(|| ParseError("modelDescription.xml has no ModelVariables".into()))?;
         for sv in mv.children().filter(|c| c.has_tag_name("ScalarVariable")) {
-            variables.push(parse_variable(sv, &type_definitions)?);
+            let v = parse_variable(sv, &type_definitions)?;
+            let der = sv.children().find(|c| c.is_element()).and_then(|t| t.attribute("derivative"));
+            let der = der
+                .map(|d| parse_indices(d, &format!("variable '{}': derivative", v.name)))
+                .transpose()?
+                .and_then(|d| d.first().copied());
+            derivative_of.push(der);
+            let nominal = sv.children().find(|c| c.is_element()).and_then(|t| t.attribute("nominal"));
+            nominal_of.push(nominal.map(|x| parse_f64(x, &format!("variable '{}': nominal", v.name))).transpose()?);
+            variables.push(v);
         }
 
         let mut outputs = Vec::new();
+        let mut derivatives = Vec::new();
         let mut initial_unknowns = Vec::new();
         if let Some(ms) = child("ModelStructure") {
-            for (list, tag) in [(&mut outputs, "Outputs"), (&mut initial_unknowns, "InitialUnknowns")] {
+            for (list, tag) in [
+                (&mut outputs, "Outputs"),
+                (&mut derivatives, "Derivatives"),
+                (&mut initial_unknowns, "InitialUnknowns"),
+            ] {
                 if let Some(node) = ms.children().find(|c| c.has_tag_name(tag)) {
                     for u in node.children().filter(|c| c.has_tag_name("Unknown")) {
                         let index =
@@ -215,8 +241,22 @@ impl ModelDescription {
             type_definitions,
             variables,
             outputs,
+            derivatives,
             initial_unknowns,
+            derivative_of,
+            me_provides_directional_derivative: flag(me, "providesDirectionalDerivative"),
+            nominal_of,
         })
+    }
+
+    /// The 1-based indices of the continuous states, in the order of
+    /// `ModelStructure/Derivatives` (the state of each listed derivative; 0 where a
+    /// listed variable is no derivative, which [`ModelDescription::check`] refuses).
+    pub fn states(&self) -> Vec<usize> {
+        self.derivatives
+            .iter()
+            .map(|u| self.derivative_of.get(u.index.wrapping_sub(1)).copied().flatten().unwrap_or(0))
+            .collect()
     }
 
     /// The type definition a variable declares (`declaredType`), if it names one.
@@ -315,13 +355,47 @@ impl ModelDescription {
                 problems.push(format!("output \"{}\" (index {}) missing from ModelStructure/Outputs", v.name, i + 1));
             }
         }
+        let states: HashSet<usize> = self.states().into_iter().collect();
+        let real = |i: usize| i >= 1 && i <= n && self.variables[i - 1].ty == VarType::Real;
+        let of = |w: &Unknown| self.derivative_of.get(w.index.wrapping_sub(1)).copied().flatten();
+        for (k, u) in self.derivatives.iter().enumerate() {
+            let state = of(u);
+            match state {
+                None => problems.push(format!(
+                    "ModelStructure/Derivatives entry {} (index {}) is not a variable with a derivative attribute",
+                    k + 1,
+                    u.index
+                )),
+                Some(s) if !real(s) || self.variables[s - 1].variability != Variability::Continuous => problems
+                    .push(format!("the state (index {s}) of derivative index {} is not a continuous Real", u.index)),
+                Some(_) => {}
+            }
+            if state.is_some_and(|s| self.derivatives.iter().filter(|w| of(w) == Some(s)).count() > 1) {
+                problems.push(format!("the state of derivative index {} has more than one derivative", u.index));
+            }
+        }
+        // Knowns (FMI 2.0, 2.2.8): the inputs and, with Model Exchange, the continuous states.
+        let known = |d: usize| is(d, Causality::Input) || states.contains(&d);
         for u in &self.outputs {
             if !is(u.index, Causality::Output) {
                 problems.push(format!("ModelStructure/Outputs index {} is not an output", u.index));
             }
             for d in u.dependencies.iter().flatten() {
-                if !is(*d, Causality::Input) {
-                    problems.push(format!("output index {} depends on index {d}, which is not an input", u.index));
+                if !known(*d) {
+                    problems.push(format!(
+                        "output index {} depends on index {d}, which is not an input or a continuous state",
+                        u.index
+                    ));
+                }
+            }
+        }
+        for u in &self.derivatives {
+            for d in u.dependencies.iter().flatten() {
+                if !known(*d) {
+                    problems.push(format!(
+                        "derivative index {} depends on index {d}, which is not an input or a continuous state",
+                        u.index
+                    ));
                 }
             }
         }
@@ -519,6 +593,7 @@ pub fn codegen(xml: &str) -> Result<String, ParseError> {
     }
     let _ = writeln!(s, "}}");
     default_experiment(&mut s, &md.default_experiment);
+    continuous_states(&mut s, &md);
     interface(&mut s, &md);
     Ok(s)
 }
@@ -540,6 +615,36 @@ fn default_experiment(s: &mut String, de: &DefaultExperiment) {
             let _ = writeln!(s, "pub const {name}: f64 = {x:?};");
         }
     }
+}
+
+/// `pub mod continuous { STATES, DERIVATIVES }`: the value references of the continuous
+/// states of Model Exchange and of their derivatives, in the order of
+/// `ModelStructure/Derivatives` (nothing for a model description without them).
+fn continuous_states(s: &mut String, md: &ModelDescription) {
+    if md.derivatives.is_empty() {
+        return;
+    }
+    let vr = |i: usize| md.variables[i - 1].value_reference.to_string();
+    let states: Vec<String> = md.states().into_iter().map(vr).collect();
+    let ders: Vec<String> = md.derivatives.iter().map(|u| vr(u.index)).collect();
+    let n = states.len();
+    let nominals: Vec<String> =
+        md.states().into_iter().map(|i| format!("{:?}", md.nominal_of[i - 1].unwrap_or(1.0))).collect();
+    let _ =
+        writeln!(s, "/// Model Exchange: the continuous states and their derivatives (`der(...)`), value references");
+    let _ = writeln!(s, "/// in the order of `ModelStructure/Derivatives`, the order of the state vector.");
+    let _ = writeln!(s, "#[allow(dead_code)]");
+    let _ = writeln!(s, "pub mod continuous {{");
+    let _ = writeln!(s, "    pub const STATES: [u32; {n}] = [{}];", states.join(", "));
+    let _ = writeln!(s, "    pub const DERIVATIVES: [u32; {n}] = [{}];", ders.join(", "));
+    let _ = writeln!(s, "    /// The states' `nominal` attributes (1 where there is none).");
+    let _ = writeln!(s, "    pub const NOMINALS: [f64; {n}] = [{}];", nominals.join(", "));
+    let _ = writeln!(
+        s,
+        "    /// `ModelExchange/@providesDirectionalDerivative`.\n    pub const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = {};",
+        md.me_provides_directional_derivative
+    );
+    let _ = writeln!(s, "}}");
 }
 
 /// The body of a build script: reads the model description at `xml` (relative to the

@@ -10,9 +10,18 @@ fn bogie_track_xml_passes_all_checks() {
     let md = ModelDescription::parse(BOGIE).unwrap();
     md.check().unwrap();
     assert_eq!(md.cs_model_identifier.as_deref(), Some("BogieTrack"));
-    assert_eq!(md.variables.len(), 42);
+    assert_eq!(md.me_model_identifier.as_deref(), Some("BogieTrack"));
+    assert_eq!(md.variables.len(), 59);
+    // Model Exchange: 13 states (q and x), each derivative's state in the order of q.
+    let names = |ix: Vec<usize>| ix.into_iter().map(|i| md.variables[i - 1].name.to_string()).collect::<Vec<_>>();
+    assert_eq!(
+        names(md.states()),
+        ["z_b", "theta_b", "z_w1", "z_w2", "z_r1", "z_r2", "v_b", "omega_b", "v_w1", "v_w2", "v_r1", "v_r2", "x"]
+    );
+    assert_eq!(names(md.derivatives.iter().map(|u| u.index).collect())[12], "der(x)");
     let code = codegen(BOGIE).unwrap();
     assert!(code.contains("pub const TRACK_SEED: u32 = 18;"));
+    assert!(code.contains("pub const STATES: [u32; 13] = [27, 29, 31, 32, 33, 34, 28, 30, 42, 43, 44, 45, 41];"));
     // The start values the model code defaults to, typed, from the XML (m_b 2400 kg,
     // the seed 1, track.external false): no hand copy of them is left in the code.
     for line in
@@ -41,13 +50,31 @@ fn inconsistent_descriptions_are_rejected() {
         ("undefined unit", broken(r#"<Real unit="kg.m2""#, r#"<Real unit="kg.m3""#), "not in UnitDefinitions"),
         (
             "output missing from ModelStructure",
-            broken(r#"<Unknown index="42" dependencies=""/>"#, ""),
+            broken(r#"<Unknown index="42" dependencies="42"/>"#, ""),
             "missing from ModelStructure",
         ),
         (
             "dependency on a non-input",
-            broken(r#"<Unknown index="26" dependencies="23"/>"#, r#"<Unknown index="26" dependencies="1"/>"#),
-            "not an input",
+            broken(
+                r#"<Unknown index="26" dependencies="23 28 29 30 31 32 33 43 44"/>"#,
+                r#"<Unknown index="26" dependencies="1"/>"#,
+            ),
+            "not an input or a continuous state",
+        ),
+        (
+            "derivative depending on a derivative",
+            broken(r#"<Unknown index="47" dependencies="29"/>"#, r#"<Unknown index="47" dependencies="48"/>"#),
+            "not an input or a continuous state",
+        ),
+        (
+            "derivative without a derivative attribute",
+            broken(r#"<Unknown index="47" dependencies="29"/>"#, r#"<Unknown index="26" dependencies="29"/>"#),
+            "not a variable with a derivative attribute",
+        ),
+        (
+            "two derivatives of one state",
+            broken(r#"<Real unit="rad/s" derivative="30"/>"#, r#"<Real unit="rad/s" derivative="28"/>"#),
+            "more than one derivative",
         ),
         (
             "start outside range",

@@ -6,6 +6,7 @@
 //! - [`track`]: the synthesised ORE B176 track irregularities (docs/model.md, "Track irregularities"), with
 //!   `sincos`, libm's sin and cos four at a time in AVX, the same bits, and `lanes`,
 //!   the SIMD lane trait its kernel is written against (scalar, SSE2, AVX);
+//! - [`continuous`]: the same model as q̇ = A q + B u(x), ẋ = V, for Model Exchange;
 //! - [`model`]: [`BogieTrack`], built from [`Params`], stepped with [`Inputs`], read out
 //!   as [`Outputs`];
 //! - [`variables`]: the interface generated at build time from
@@ -16,6 +17,7 @@
 //! (`fmu-bogie/fmu`) adapts it to the plumbing of `fmi2-slave`; tools, tests and
 //! benchmarks use it directly.
 
+pub mod continuous;
 pub mod discrete;
 pub mod dynamics;
 mod error;

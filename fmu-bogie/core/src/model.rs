@@ -64,7 +64,7 @@ pub fn track_spec_of(p: &Params) -> TrackSpec {
 /// inputs eta1_ext, eta2_ext (slopes 0) when the track is external. (A free function
 /// so the step loop can borrow the track and the discretisation cache side by side.)
 #[inline(always)]
-fn track_input(track: &mut Option<TrackReader>, x0: f64, a_b: f64, inp: &Inputs, s: f64) -> [f64; 4] {
+pub(crate) fn track_input(track: &mut Option<TrackReader>, x0: f64, a_b: f64, inp: &Inputs, s: f64) -> [f64; 4] {
     match track.as_mut() {
         Some(t) => {
             let x2 = x0 + s;
@@ -73,6 +73,31 @@ fn track_input(track: &mut Option<TrackReader>, x0: f64, a_b: f64, inp: &Inputs,
             [e1, e2, d1, d2]
         }
         None => [inp.eta1_ext, inp.eta2_ext, 0.0, 0.0],
+    }
+}
+
+/// The outputs of the state `q`, the accelerations and forces `o`, the track input
+/// `eta` now and the distance run `x`.
+#[inline(always)]
+pub(crate) fn outputs_of(q: &State, o: &dynamics::Outputs, eta: [f64; 2], x: f64) -> Outputs {
+    Outputs {
+        a_b1: o.a_b1,
+        a_b2: o.a_b2,
+        z_b: q[0],
+        v_b: q[6],
+        theta_b: q[1],
+        omega_b: q[7],
+        z_w1: q[2],
+        z_w2: q[3],
+        z_r1: q[4],
+        z_r2: q[5],
+        eta1: eta[0],
+        eta2: eta[1],
+        Q1: o.q1,
+        Q2: o.q2,
+        F_b1: o.f_b1,
+        F_b2: o.f_b2,
+        x,
     }
 }
 
@@ -651,6 +676,11 @@ impl BogieTrack {
     pub fn track(&self) -> Option<&Arc<Track>> {
         self.track.as_ref().map(|t| &t.track)
     }
+
+    /// The same bogie and track as a continuous-time system (for Model Exchange).
+    pub fn continuous(&self) -> crate::continuous::Continuous {
+        crate::continuous::Continuous::new(self.bogie, self.track().cloned(), self.x0)
+    }
 }
 
 /// The model's life: built, stepped, read out, tuned, saved and restored.
@@ -715,25 +745,14 @@ impl BogieTrack {
         (o.a_b1, o.a_b2) = self.accel_now(&u);
         let so = self.static_out;
         let q = &(self.q_s + dq);
-        Outputs {
-            a_b1: o.a_b1,
-            a_b2: o.a_b2,
-            z_b: q[0],
-            v_b: q[6],
-            theta_b: q[1],
-            omega_b: q[7],
-            z_w1: q[2],
-            z_w2: q[3],
-            z_r1: q[4],
-            z_r2: q[5],
-            eta1: u[0],
-            eta2: u[1],
-            Q1: o.q1 + so.q1,
-            Q2: o.q2 + so.q2,
-            F_b1: o.f_b1 + so.f_b1,
-            F_b2: o.f_b2 + so.f_b2,
-            x: self.s,
-        }
+        let o = dynamics::Outputs {
+            q1: o.q1 + so.q1,
+            q2: o.q2 + so.q2,
+            f_b1: o.f_b1 + so.f_b1,
+            f_b2: o.f_b2 + so.f_b2,
+            ..o
+        };
+        outputs_of(q, &o, [u[0], u[1]], self.s)
     }
 
     /// The accelerometer signals and where they are now: [`BogieTrack::outputs`]'
