@@ -282,13 +282,18 @@ pub fn run_all(f: &Arc<Fmu>, all: &[Arc<Fmu>], opts: &Options) -> Vec<Case> {
         },
         true,
     );
-    cx.instantiate_null(
-        "fmi2ModelExchange requested",
-        // SAFETY: NUL-terminated strings and `cb`, alive during the call; the fmuType is
-        // refused.
-        |a, cb, g| unsafe { (a.instantiate)(name_c("x").as_ptr(), MODEL_EXCHANGE, g.as_ptr(), res.as_ptr(), cb, 0, 0) },
-        true,
-    );
+    if !md.model_exchange {
+        // (An FMU with a ModelExchange element takes it: `hostile::me`'s cases.)
+        cx.instantiate_null(
+            "fmi2ModelExchange requested",
+            // SAFETY: NUL-terminated strings and `cb`, alive during the call; the fmuType is
+            // refused.
+            |a, cb, g| unsafe {
+                (a.instantiate)(name_c("x").as_ptr(), MODEL_EXCHANGE, g.as_ptr(), res.as_ptr(), cb, 0, 0)
+            },
+            true,
+        );
+    }
     cx.instantiate_null(
         "fmuType = 7",
         // SAFETY: NUL-terminated strings and `cb`, alive during the call; the fmuType is

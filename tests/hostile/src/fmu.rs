@@ -253,11 +253,68 @@ api! {
     get_string_status: "fmi2GetStringStatus": fn(Comp, c_int, *mut *const c_char) -> Status;
 }
 
+/// The FMI 2.0 Model Exchange functions of one loaded binary (of an FMU whose model
+/// description has a `<ModelExchange>` element).
+#[derive(Clone, Copy)]
+pub struct MeApi {
+    pub set_time: unsafe extern "C" fn(Comp, f64) -> Status,
+    pub set_continuous_states: unsafe extern "C" fn(Comp, *const f64, usize) -> Status,
+    pub get_continuous_states: unsafe extern "C" fn(Comp, *mut f64, usize) -> Status,
+    pub get_derivatives: unsafe extern "C" fn(Comp, *mut f64, usize) -> Status,
+    pub get_nominals: unsafe extern "C" fn(Comp, *mut f64, usize) -> Status,
+    pub get_event_indicators: unsafe extern "C" fn(Comp, *mut f64, usize) -> Status,
+    pub enter_event_mode: unsafe extern "C" fn(Comp) -> Status,
+    pub new_discrete_states: unsafe extern "C" fn(Comp, *mut EventInfo) -> Status,
+    pub enter_continuous_time_mode: unsafe extern "C" fn(Comp) -> Status,
+    pub completed_integrator_step: unsafe extern "C" fn(Comp, c_int, *mut c_int, *mut c_int) -> Status,
+}
+
+/// `fmi2EventInfo`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default)]
+pub struct EventInfo {
+    pub new_discrete_states_needed: c_int,
+    pub terminate_simulation: c_int,
+    pub nominals_changed: c_int,
+    pub values_changed: c_int,
+    pub next_event_time_defined: c_int,
+    pub next_event_time: f64,
+}
+
+impl MeApi {
+    /// # Safety
+    /// `lib` is an FMI 2.0 binary: each symbol, if present, is the function of the
+    /// standard's signature.
+    unsafe fn load(lib: &libloading::Library) -> Result<MeApi, String> {
+        macro_rules! sym {
+            ($name:literal) => {
+                // SAFETY: the symbol is read as the FMI 2.0 signature of its name (this
+                // function's contract), used only while `lib` is loaded (`Fmu` keeps it).
+                unsafe { *lib.get(concat!($name, "\0").as_bytes()).map_err(|e| format!("{}: {e}", $name))? }
+            };
+        }
+        Ok(MeApi {
+            set_time: sym!("fmi2SetTime"),
+            set_continuous_states: sym!("fmi2SetContinuousStates"),
+            get_continuous_states: sym!("fmi2GetContinuousStates"),
+            get_derivatives: sym!("fmi2GetDerivatives"),
+            get_nominals: sym!("fmi2GetNominalsOfContinuousStates"),
+            get_event_indicators: sym!("fmi2GetEventIndicators"),
+            enter_event_mode: sym!("fmi2EnterEventMode"),
+            new_discrete_states: sym!("fmi2NewDiscreteStates"),
+            enter_continuous_time_mode: sym!("fmi2EnterContinuousTimeMode"),
+            completed_integrator_step: sym!("fmi2CompletedIntegratorStep"),
+        })
+    }
+}
+
 /// One unpacked and loaded FMU.
 pub struct Fmu {
     pub name: String,
     pub md: ModelDesc,
     pub api: Api,
+    /// The Model Exchange functions, if the model description offers Model Exchange.
+    pub me: Option<MeApi>,
     pub so: PathBuf,
     pub guid_c: CString,
     pub resources: CString,
@@ -307,12 +364,15 @@ pub fn load(fmu: &Path, copy_as: Option<&str>) -> Result<Fmu, String> {
     let lib = unsafe { libloading::Library::new(&so) }.map_err(|e| format!("{}: {e}", so.display()))?;
     // SAFETY: `lib` is the FMI 2.0 binary of the FMU's model description.
     let api = unsafe { Api::load(&lib)? };
+    // SAFETY: as for `api`.
+    let me = if md.model_exchange { Some(unsafe { MeApi::load(&lib)? }) } else { None };
     let resources = CString::new(format!("file://{}/resources", dir.path().display())).unwrap();
     Ok(Fmu {
         name: md.model_identifier.clone(),
         guid_c: CString::new(md.guid.clone()).unwrap(),
         md,
         api,
+        me,
         so,
         resources,
         _lib: lib,
@@ -416,13 +476,18 @@ impl Fmu {
 
     /// A valid instantiation; `None` if the FMU refused.
     pub fn instantiate(self: &Arc<Self>, name: &str, keep_all: bool) -> Option<Inst> {
+        self.instantiate_as(name, keep_all, CO_SIMULATION)
+    }
+
+    /// A valid instantiation of `fmu_type` (`CO_SIMULATION` or `MODEL_EXCHANGE`).
+    pub fn instantiate_as(self: &Arc<Self>, name: &str, keep_all: bool, fmu_type: c_int) -> Option<Inst> {
         let rec = Box::new(Recorder { keep_all, ..Default::default() });
         let cb = Box::new(Self::callbacks(&rec));
         let n = CString::new(name).unwrap();
         // SAFETY: NUL-terminated name, GUID and resource URI; `cb` is boxed and moves into
         // the `Inst` with `rec`, so the callbacks and their environment outlive the instance.
         let c = unsafe {
-            (self.api.instantiate)(n.as_ptr(), CO_SIMULATION, self.guid_c.as_ptr(), self.resources.as_ptr(), &*cb, 0, 0)
+            (self.api.instantiate)(n.as_ptr(), fmu_type, self.guid_c.as_ptr(), self.resources.as_ptr(), &*cb, 0, 0)
         };
         if c.is_null() {
             None

@@ -931,7 +931,11 @@ fn bad_instantiation(fmu: &Arc<Fmu>, rng: &mut Rng, tag: &str, rep: &mut Report)
     let name = CString::new("bad").unwrap();
     let wrong = CString::new("{00000000-0000-0000-0000-000000000000}").unwrap();
     let empty = CString::new("").unwrap();
-    let kind = rng.below(8);
+    let mut kind = rng.below(8);
+    if kind == 2 && fmu.md.model_exchange {
+        // fmi2ModelExchange is no bad argument for an FMU that has it (`hostile::me`).
+        kind = 3;
+    }
     if kind == 5 {
         cb.logger = None;
     }

@@ -9,6 +9,8 @@
 //! - [`fuzz`]: random call sequences with random arguments (`tests/suite/fuzz.rs`);
 //! - [`cases`]: the named cases, each with the status and message it produced
 //!   (`tests/suite/named_cases.rs`, printed as a table);
+//! - [`me`]: the same for Model Exchange, on the FMUs that have it
+//!   (`tests/suite/model_exchange.rs`);
 //! - the `hostile` binary runs both, for `tools/memcheck.sh` (valgrind) and for the
 //!   win64 DLLs under Wine.
 //!
@@ -28,6 +30,7 @@ pub mod cases;
 pub mod fmu;
 pub mod fuzz;
 pub mod md;
+pub mod me;
 pub mod probe;
 pub mod rng;
 pub mod serial;

@@ -69,6 +69,11 @@ pub struct ModelDesc {
     pub step_size: Option<f64>,
     pub log_categories: Vec<String>,
     pub vars: Vec<Var>,
+    /// A `<ModelExchange>` element beside `<CoSimulation>`.
+    pub model_exchange: bool,
+    /// The value references of the continuous states (the Reals some `derivative`
+    /// attribute names, by index), in the order of their derivatives.
+    pub states: Vec<u32>,
 }
 
 /// FMI 2.0 default of `initial` (table of section 2.2.7).
@@ -93,6 +98,7 @@ impl ModelDesc {
             .ok_or("no <CoSimulation>: not a Co-Simulation FMU")?;
         let flag = |a: &str| cs.attribute(a) == Some("true");
         let mut vars = Vec::new();
+        let mut derivative_of = Vec::new();
         let mv = root.children().find(|n| n.has_tag_name("ModelVariables")).ok_or("no <ModelVariables>")?;
         for sv in mv.children().filter(|n| n.has_tag_name("ScalarVariable")) {
             let t = sv.children().find(|n| n.is_element()).ok_or("ScalarVariable without a type")?;
@@ -104,6 +110,7 @@ impl ModelDesc {
                 "Enumeration" => Ty::Enumeration,
                 other => return Err(format!("unknown type {other}")),
             };
+            derivative_of.push(t.attribute("derivative").and_then(|d| d.trim().parse::<usize>().ok()));
             let causality = attr(sv, "causality").unwrap_or_else(|| "local".into());
             let variability = attr(sv, "variability").unwrap_or_else(|| "continuous".into());
             let initial = attr(sv, "initial").unwrap_or_else(|| default_initial(&causality, &variability).into());
@@ -132,7 +139,11 @@ impl ModelDesc {
             .find(|n| n.has_tag_name("DefaultExperiment"))
             .and_then(|d| d.attribute("stepSize"))
             .and_then(|s| s.parse().ok());
+        let states =
+            derivative_of.iter().flatten().filter_map(|&i| vars.get(i.wrapping_sub(1)).map(|v| v.vr)).collect();
         Ok(ModelDesc {
+            model_exchange: root.children().any(|n| n.has_tag_name("ModelExchange")),
+            states,
             model_name: attr(root, "modelName").unwrap_or_default(),
             guid: attr(root, "guid").ok_or("no guid")?,
             model_identifier: attr(cs, "modelIdentifier").ok_or("no modelIdentifier")?,

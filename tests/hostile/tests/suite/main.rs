@@ -9,6 +9,7 @@
 mod concurrency;
 mod fuzz;
 mod long_run;
+mod model_exchange;
 mod named_cases;
 mod panic_probe;
 mod track_chunks_bit_identical;
