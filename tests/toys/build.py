@@ -6,7 +6,7 @@ import zipfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-TOYS = ["Stair", "Discard", "Dahlquist", "Feedthrough"]
+TOYS = ["Stair", "Discard", "Dahlquist", "Feedthrough", "Oscillator"]
 
 
 def build(out: Path) -> dict:

@@ -1,4 +1,5 @@
-/* A minimal FMI 2.0 Co-Simulation implementation for the importer's toy FMUs.
+/* A minimal FMI 2.0 Co-Simulation implementation for the importer's toy FMUs (and,
+ * for a toy that defines TOY_ME, Model Exchange: see the end of this file).
  *
  * The toys reproduce, each in a few lines, the behaviours a general FMI 2.0 master
  * has to handle (termination, Discard, all variable types, initial="exact" states);
@@ -89,7 +90,11 @@ EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
 EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String res,
                                      const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean logging) {
     (void)res; (void)visible; (void)logging;
+#ifdef TOY_ME
+    if ((type != fmi2CoSimulation && type != fmi2ModelExchange) || !guid || strcmp(guid, MODEL_GUID) != 0) return NULL;
+#else
     if (type != fmi2CoSimulation || !guid || strcmp(guid, MODEL_GUID) != 0) return NULL;
+#endif
     Inst *m = calloc(1, sizeof(Inst));
     if (!m) return NULL;
     if (cb) m->cb = *cb;
@@ -228,3 +233,70 @@ EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueR
     (void)c; (void)vr; (void)n; (void)o; (void)v;
     return fmi2Error;
 }
+
+#ifdef TOY_ME
+/* Model Exchange: a toy that defines TOY_ME defines N_STATES, the Real value
+ * references of its states in `toy_states`, and
+ *   static void toy_derivatives(Inst *, double dx[])      dx/dt at m->time and the states
+ *   static double toy_event(Inst *)                        the next time event (INFINITY: none)
+ *   static void toy_at_event(Inst *)                       what happens at it
+ * The states live in m->r; fmi2SetContinuousStates writes them there. */
+static const fmi2ValueReference toy_states[N_STATES];
+static void toy_derivatives(Inst *m, double dx[]);
+static double toy_event(Inst *m);
+static void toy_at_event(Inst *m);
+
+typedef struct {
+    fmi2Boolean newDiscreteStatesNeeded, terminateSimulation, nominalsOfContinuousStatesChanged,
+        valuesOfContinuousStatesChanged, nextEventTimeDefined;
+    fmi2Real nextEventTime;
+} fmi2EventInfo;
+
+EXPORT fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) { ((Inst *)c)->time = t; return fmi2OK; }
+EXPORT fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    Inst *m = c;
+    if (nx != N_STATES) { say(m, fmi2Error, "fmi2SetContinuousStates: wrong nx"); return fmi2Error; }
+    for (size_t k = 0; k < nx; k++) m->r[toy_states[k]] = x[k];
+    return fmi2OK;
+}
+EXPORT fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    Inst *m = c;
+    if (nx != N_STATES) { say(m, fmi2Error, "fmi2GetContinuousStates: wrong nx"); return fmi2Error; }
+    for (size_t k = 0; k < nx; k++) x[k] = m->r[toy_states[k]];
+    return fmi2OK;
+}
+EXPORT fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
+    Inst *m = c;
+    if (nx != N_STATES) { say(m, fmi2Error, "fmi2GetDerivatives: wrong nx"); return fmi2Error; }
+    toy_derivatives(m, dx);
+    return fmi2OK;
+}
+EXPORT fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    (void)c;
+    for (size_t k = 0; k < nx; k++) x[k] = 1;
+    return fmi2OK;
+}
+EXPORT fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t n) { (void)c; (void)z; return n == 0 ? fmi2OK : fmi2Error; }
+EXPORT fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
+EXPORT fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return fmi2OK; }
+EXPORT fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e) {
+    Inst *m = c;
+    memset(e, 0, sizeof *e);
+    if (m->time >= toy_event(m)) {
+        toy_at_event(m);
+        e->valuesOfContinuousStatesChanged = 1;
+    }
+    double next = toy_event(m);
+    if (isfinite(next)) {
+        e->nextEventTimeDefined = 1;
+        e->nextEventTime = next;
+    }
+    return fmi2OK;
+}
+EXPORT fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean no_set_prior, fmi2Boolean *enter, fmi2Boolean *stop) {
+    (void)c; (void)no_set_prior;
+    *enter = 0;
+    *stop = 0;
+    return fmi2OK;
+}
+#endif

@@ -1,4 +1,5 @@
-//! `bogie run FMU`: any FMI 2.0 Co-Simulation FMU on its own, outputs to CSV.
+//! `bogie run FMU`: any FMI 2.0 FMU on its own, outputs to CSV: as Co-Simulation, or
+//! with `--solver rk4|rk45` as Model Exchange integrated by the master (`cosim::me`).
 //!
 //! The same results as fmpy's `simulate_fmu` at the same settings: start values of
 //! every variable FMI 2.0 lets a master set (parameters, inputs, `initial="exact"`
@@ -14,7 +15,18 @@ use crate::simulate::progress_bar;
 use cosim::{
     fmu::Fmu,
     master::{CsvRecorder, Element, End, Experiment, System},
+    me::Solver,
+    Instance,
 };
+
+/// The master's solvers for a Model Exchange FMU.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SolverArg {
+    /// Classical Runge-Kutta at a fixed step (--solver-step, default the communication step).
+    Rk4,
+    /// Dormand-Prince 5(4) with step-size control (--tolerance).
+    Rk45,
+}
 
 #[derive(clap::Args)]
 pub struct RunArgs {
@@ -38,6 +50,17 @@ pub struct RunArgs {
     /// Print every message the FMU logs.
     #[arg(long)]
     pub verbose: bool,
+    /// Run the FMU as Model Exchange, integrated by the master with this solver
+    /// (default: Co-Simulation; rk45 for an FMU with Model Exchange only).
+    #[arg(long, value_enum)]
+    pub solver: Option<SolverArg>,
+    /// rk45: the relative tolerance (default: the DefaultExperiment's, else 1e-6).
+    #[arg(long)]
+    pub tolerance: Option<f64>,
+    /// rk4: the solver's step in s (default: the communication step); rk45: its
+    /// largest step (default: the communication step).
+    #[arg(long)]
+    pub solver_step: Option<f64>,
 }
 
 fn parse_kv(s: &str) -> Result<(String, String), String> {
@@ -56,8 +79,31 @@ pub fn run(a: &RunArgs) -> Result<()> {
     }
     let duration = a.duration.or(fmu.default_stop).unwrap_or(1.0);
     let step = a.step.or(fmu.default_step).unwrap_or(duration / 500.0);
-    let el = Element { name: fmu.model_identifier.clone(), fmu: &fmu, start };
-    let mut sys = System::new(&[el], &[], vec![], vec![])?;
+    let solver = a.solver.or((!fmu.co_simulation).then_some(SolverArg::Rk45)).map(|s| match s {
+        SolverArg::Rk4 => Solver::Rk4 { h: a.solver_step.unwrap_or(step) },
+        SolverArg::Rk45 => Solver::Rk45 {
+            rtol: a.tolerance.or(fmu.default_tolerance).unwrap_or(1e-6),
+            h_max: a.solver_step.unwrap_or(step),
+        },
+    });
+    let name = fmu.model_identifier.clone();
+    let ran = match solver {
+        None => {
+            let el = Element { name, fmu: &fmu, start };
+            run_system(a, &fmu, System::new(&[el], &[], vec![], vec![])?, duration, step)?
+        }
+        Some(solver) => {
+            let inst = fmu.instantiate_me(&name, solver, false)?;
+            let sys = System::with_instances(vec![(inst, start)], &[], vec![], vec![])?;
+            format!("{}, as Model Exchange ({})", run_system(a, &fmu, sys, duration, step)?, solver.describe())
+        }
+    };
+    println!("{ran}");
+    Ok(())
+}
+
+/// Runs the system of the one FMU, its rows to the CSV file: the summary line.
+fn run_system<I: Instance>(a: &RunArgs, fmu: &Fmu, mut sys: System<'_, I>, duration: f64, step: f64) -> Result<String> {
     // The rows go to the file as they come (the run's length does not matter to memory);
     // the columns are the outputs' names without the element's.
     let bare = |c: &String| c.split_once('.').map(|x| x.1.to_string()).unwrap_or(c.clone());
@@ -81,13 +127,12 @@ pub fn run(a: &RunArgs) -> Result<()> {
             format!("{time} s of {duration} s")
         }
     };
-    println!(
+    Ok(format!(
         "{} (GUID {}): {ended} in steps of {step} s, {} outputs, {} rows → {}",
         fmu.model_name,
         fmu.guid,
         columns.len() + strings.len(),
         rows,
         a.out.display()
-    );
-    Ok(())
+    ))
 }

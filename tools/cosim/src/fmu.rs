@@ -54,6 +54,12 @@ pub struct Fmu {
     pub guid: String,
     pub default_step: Option<f64>,
     pub default_stop: Option<f64>,
+    /// `DefaultExperiment/@tolerance` (the relative tolerance of a Model Exchange run).
+    pub default_tolerance: Option<f64>,
+    /// Model Exchange, if the FMU offers it: see [`crate::me`].
+    pub model_exchange: Option<crate::me::Interface>,
+    /// Whether the FMU offers Co-Simulation.
+    pub co_simulation: bool,
     pub vars: Vec<Var>,
     by_name: HashMap<String, usize>,
     import: Fmi2Import,
@@ -116,9 +122,10 @@ impl Fmu {
         if !md.fmi_version.starts_with("2.") {
             fail!(Version, "fmiVersion is '{}', this master imports FMI 2.0", md.fmi_version);
         }
-        let id = md.cs_model_identifier.clone().ok_or_else(|| {
+        let model_exchange = crate::me::Interface::of(&md, &xml)?;
+        let id = md.cs_model_identifier.clone().or_else(|| md.me_model_identifier.clone()).ok_or_else(|| {
             Error::new(ErrorKind::ModelDescription(
-                "the FMU has no Co-Simulation interface (Model Exchange is not supported)".into(),
+                "the FMU has neither a Co-Simulation nor a Model Exchange interface".into(),
             ))
         })?;
         if id.is_empty() || id.contains(['/', '\\']) || id.contains("..") {
@@ -143,6 +150,9 @@ impl Fmu {
             guid: md.guid,
             default_step: md.default_experiment.step_size,
             default_stop: md.default_experiment.stop_time,
+            default_tolerance: md.default_experiment.tolerance,
+            co_simulation: md.cs_model_identifier.is_some(),
+            model_exchange,
             vars,
             by_name,
             import,
@@ -162,12 +172,30 @@ impl Fmu {
 
     /// Instantiates the FMU for Co-Simulation under `instance_name`.
     pub fn instantiate(&self, instance_name: &str, logging_on: bool) -> Result<Slave<'_>> {
+        if !self.co_simulation {
+            fail!(
+                ModelDescription,
+                "{}: {} has no Co-Simulation interface: run it as Model Exchange (a solver of the master's)",
+                self.path.display(),
+                self.model_name
+            );
+        }
+        let inst = self.instantiated(instance_name, |i| i.instantiate_cs(instance_name, false, logging_on))?;
+        Ok(Slave { fmu: self, inst, name: instance_name.to_string() })
+    }
+
+    /// `make(import)` under `instance_name`, its failure with what the FMU logged.
+    pub(crate) fn instantiated<T, E: std::fmt::Display>(
+        &self,
+        instance_name: &str,
+        make: impl FnOnce(&Fmi2Import) -> std::result::Result<T, E>,
+    ) -> Result<T> {
         messages::install();
         if instance_name.contains('\0') {
             fail!(Connection, "instance name contains NUL");
         }
         messages::clear(instance_name);
-        let inst = self.import.instantiate_cs(instance_name, false, logging_on).map_err(|e| {
+        make(&self.import).map_err(|e| {
             let said = messages::take(instance_name);
             Error::new(ErrorKind::Status {
                 element: instance_name.to_string(),
@@ -179,8 +207,7 @@ impl Fmu {
                     if said.is_empty() { String::new() } else { format!(": {said}") }
                 ),
             })
-        })?;
-        Ok(Slave { fmu: self, inst, name: instance_name.to_string() })
+        })
     }
 }
 
@@ -207,6 +234,22 @@ fn check_value_references(vars: &[Var]) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The error of `what` returning `e` on instance `name` (`who`: it and its model), with
+/// what the FMU logged.
+#[cold]
+pub(crate) fn status_error(name: &str, who: &str, what: &str, e: Fmi2Error) -> Error {
+    let said = messages::take(name);
+    Error::new(ErrorKind::Status {
+        element: name.to_string(),
+        call: what.to_string(),
+        status: e.to_string(),
+        message: format!(
+            "{who}: {what} returned {e}{}",
+            if said.is_empty() { String::new() } else { format!(": {said}") }
+        ),
+    })
 }
 
 /// A Co-Simulation instance of an [`Fmu`].
@@ -249,17 +292,7 @@ impl Slave<'_> {
     /// Turns an FMI status error into a message with what the FMU logged.
     #[cold]
     fn fail(&self, what: &str, e: Fmi2Error) -> Error {
-        let said = messages::take(&self.name);
-        Error::new(ErrorKind::Status {
-            element: self.name.clone(),
-            call: what.to_string(),
-            status: e.to_string(),
-            message: format!(
-                "{}: {what} returned {e}{}",
-                self.who(),
-                if said.is_empty() { String::new() } else { format!(": {said}") }
-            ),
-        })
+        status_error(&self.name, &self.who(), what, e)
     }
 
     #[inline]

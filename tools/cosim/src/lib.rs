@@ -8,6 +8,8 @@
 //!   step with Jacobi exchange, initialised in the order of its connections; the
 //!   outputs go to a [`master::Recorder`]. It runs anything that implements
 //!   [`Instance`] (the importer's instances, or in-process models).
+//! - [`me`]: a Model Exchange FMU integrated by the master (RK4 at a fixed step, or
+//!   Dormand–Prince 5(4) with step-size control) behind the same [`Instance`];
 //! - [`record`]: recorders: none, in memory, streamed to CSV.
 //! - [`ssp`]: SSP 1.0 system structure (`.ssd`), parameter values (`.ssv`), packages.
 //!
@@ -26,6 +28,7 @@ pub mod error;
 pub mod fmu;
 pub mod instance;
 pub mod master;
+pub mod me;
 pub mod messages;
 pub mod record;
 pub mod ssp;
