@@ -6,10 +6,10 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="BogieTrack"
-  guid="{f51b202e-6bdf-4aa7-b5c7-a2836db52195}"
+  guid="{6fa83c56-ab72-4995-8837-fa2909b60ca7}"
   description="6-DOF vertical bogie-track model (Minden-Deutz bogie, Dumitriu 2019) running over synthesised ORE B176 track irregularities, with a damper-failure degree per axle. Exact (matrix-exponential) integration of the linear system."
   author="Bogie damper monitoring project"
-  version="1.0.0"
+  version="1.1.0"
   copyright="Bogie damper monitoring project"
   license="MIT"
   generationTool="model-description (hand-written XML)"

@@ -79,6 +79,60 @@ pub(crate) fn row_bogie_big(dir: &Path, p: &Plan) -> Result<Row> {
     Ok(Row::timed("bogie-1step", sim, sim / H, &times, "sub-steps of 1/2048 s"))
 }
 
+/// BogieTrack as Model Exchange: one `fmi2SetContinuousStates` + `fmi2GetDerivatives`
+/// per sample, the distance x moving on by V H each time (the track read at a new place
+/// on every call, as a solver's stages do). What a host's solver pays per evaluation of
+/// the right-hand side.
+pub(crate) fn row_me_derivatives(dir: &Path, p: &Plan) -> Result<Row> {
+    use fmi::fmi2::instance::{InstanceME, ModelExchange};
+    let fmu = Fmu::load(&dir.join("BogieTrack.fmu"))?;
+    let sim = p.sim.unwrap_or(if p.quick { 5.0 } else { 20.0 });
+    let n = (sim / H).round() as usize;
+    let mut m = InstanceME::new(&fmu.import, "me", false, false).map_err(|e| anyhow!("instantiating ME: {e}"))?;
+    ok(m.setup_experiment(None, 0.0, None), "fmi2SetupExperiment")?;
+    ok(m.enter_initialization_mode(), "fmi2EnterInitializationMode")?;
+    ok(m.exit_initialization_mode(), "fmi2ExitInitializationMode")?;
+    let mut flags = fmi::EventFlags::default();
+    ok(m.new_discrete_states(&mut flags), "fmi2NewDiscreteStates")?;
+    ok(m.enter_continuous_time_mode(), "fmi2EnterContinuousTimeMode")?;
+    let mut x0 = [0.0; bogie_core::continuous::NX];
+    ok(m.get_continuous_states(&mut x0), "fmi2GetContinuousStates")?;
+    let (mut dx, mut check) = ([0.0; bogie_core::continuous::NX], 0.0);
+    let mut times = Vec::new();
+    for _ in 0..p.repeats {
+        let mut x = x0;
+        let t0 = Clock::start();
+        for k in 0..n {
+            x[bogie_core::continuous::X] = k as f64 * H * V;
+            ok(m.set_continuous_states(&x), "fmi2SetContinuousStates")?;
+            ok(m.get_derivatives(&mut dx), "fmi2GetDerivatives")?;
+            check += dx[8];
+        }
+        times.push(t0.stop());
+    }
+    std::hint::black_box(check);
+    Ok(Row::timed("bogie-me-derivatives", sim, n as f64, &times, "ME: set states, get derivatives (per call)"))
+}
+
+/// BogieTrack as Model Exchange in the master, Dormand–Prince RK45 at a relative
+/// tolerance of 1e-6, outputs at 2048 Hz (`bogie run --solver rk45`).
+pub(crate) fn row_me_rk45(dir: &Path, p: &Plan) -> Result<Row> {
+    use cosim::master::{Experiment, NoRecorder, System};
+    let fmu = cosim::fmu::Fmu::open(dir.join("BogieTrack.fmu"))?;
+    let sim = p.sim.unwrap_or(if p.quick { 5.0 } else { 20.0 });
+    let mut times = Vec::new();
+    for _ in 0..p.repeats {
+        let solver = cosim::me::Solver::Rk45 { rtol: 1e-6, h_max: H };
+        let inst = fmu.instantiate_me("bogie", solver, false)?;
+        let mut sys = System::with_instances(vec![(inst, vec![])], &[], vec![], vec![])?;
+        let t0 = Clock::start();
+        sys.run(&Experiment { start: 0.0, stop: sim, step: H }, &mut NoRecorder, &mut |_, _| {})?;
+        times.push(t0.stop());
+    }
+    let note = "ME in the bogie master, RK45 rtol 1e-6, steps up to 1/2048 s (init included)";
+    Ok(Row::timed("bogie-me-rk45", sim, sim / H, &times, note))
+}
+
 /// The detector's variables the master uses.
 pub(crate) struct DetVars {
     pub(crate) a1: u32,
@@ -371,6 +425,7 @@ pub(crate) fn row_sweep_summary(p: &Plan) -> Result<Row> {
 /// The rows run in child processes, in table order.
 pub(crate) fn rust_rows(quick: bool, detector: Option<&Fmu>) -> Vec<String> {
     let mut r = vec!["bogie-2048".to_string(), "bogie-2048-noset".to_string(), "bogie-1step".to_string()];
+    r.extend(["bogie-me-derivatives", "bogie-me-rk45"].map(String::from));
     r.extend(["sweep-1core", "sweep-2core", "sweep-dask", "sweep-summary"].map(String::from));
     if let Some(det) = detector {
         for s in if quick { vec![20, 200] } else { vec![20, 200, 2000] } {
@@ -400,6 +455,8 @@ pub(crate) fn run_row(dir: &Path, name: &str, p: &Plan) -> Result<Row> {
         "bogie-2048" => row_bogie(dir, p, true)?,
         "bogie-2048-noset" => row_bogie(dir, p, false)?,
         "bogie-1step" => row_bogie_big(dir, p)?,
+        "bogie-me-derivatives" => row_me_derivatives(dir, p)?,
+        "bogie-me-rk45" => row_me_rk45(dir, p)?,
         "detector" => row_detector(dir, p, "detector", &[])?,
         "coupled-20+csv" => row_coupled(dir, p, 20.0, true, false)?,
         "coupled-200-2threads" => row_coupled(dir, p, 200.0, false, true)?,
