@@ -982,3 +982,313 @@ fn serialized_states_carry_the_model_layout() {
     let mut b2 = b;
     new.ok(new.free_state(&mut b2));
 }
+
+// ---- Model Exchange: a toy with both interfaces ----------------------------------
+
+/// x' = −k x + u (k tunable, u an input), x(0) = x0: Model Exchange with one state, and
+/// Co-Simulation by the exact step.
+mod dvr {
+    pub const K: u32 = 0;
+    pub const X0: u32 = 1;
+    pub const U: u32 = 2;
+    pub const X: u32 = 3;
+    pub const DX: u32 = 4;
+}
+
+static DECAY_VARS: [ScalarVariable; 5] = [
+    var(
+        "k",
+        dvr::K,
+        VarType::Real,
+        C::Parameter,
+        V::Tunable,
+        Some(Initial::Exact),
+        Some(Start::Real(2.0)),
+        Some(0.0),
+        None,
+    ),
+    var("x0", dvr::X0, VarType::Real, C::Parameter, V::Fixed, Some(Initial::Exact), Some(Start::Real(1.0)), None, None),
+    var("u", dvr::U, VarType::Real, C::Input, V::Continuous, None, Some(Start::Real(0.0)), None, None),
+    var("x", dvr::X, VarType::Real, C::Output, V::Continuous, Some(Initial::Calculated), None, None, None),
+    var("der(x)", dvr::DX, VarType::Real, C::Local, V::Continuous, Some(Initial::Calculated), None, None, None),
+];
+static DECAY: ModelInfo = ModelInfo {
+    model_name: "Decay",
+    model_identifier: "Decay",
+    guid: "{toy-guid}",
+    log_categories: &["logStatusError", "logStatusWarning", "logCalls", "logEvents"],
+    variables: &DECAY_VARS,
+};
+
+#[derive(Clone)]
+struct Decay {
+    k: f64,
+    x: f64,
+}
+
+impl Model for Decay {
+    fn info() -> &'static ModelInfo {
+        &DECAY
+    }
+    fn new(store: &Store, _log: &Logger) -> Result<Self, String> {
+        Ok(Decay { k: store.real(dvr::K), x: store.real(dvr::X0) })
+    }
+    fn outputs(&mut self, store: &mut Store) {
+        store.set_real(dvr::X, self.x);
+        store.set_real(dvr::DX, -self.k * self.x + store.real(dvr::U));
+    }
+    fn tune(&mut self, store: &Store, _log: &Logger) -> Result<(), String> {
+        self.k = store.real(dvr::K);
+        Ok(())
+    }
+    fn step(&mut self, store: &Store, _t: f64, h: f64, _log: &Logger) -> Result<(), String> {
+        let xs = store.real(dvr::U) / self.k;
+        self.x = xs + (self.x - xs) * (-self.k * h).exp();
+        Ok(())
+    }
+    fn save(&self, w: &mut Writer) {
+        w.f64(self.x);
+    }
+    fn load(&mut self, r: &mut Reader) -> Result<(), String> {
+        self.x = r.finite("x")?;
+        Ok(())
+    }
+    const MODEL_EXCHANGE: bool = true;
+    const STATES: &'static [u32] = &[dvr::X];
+    const DERIVATIVES: &'static [u32] = &[dvr::DX];
+    const NOMINALS: &'static [f64] = &[0.5];
+    const DIRECTIONAL_DERIVATIVES: bool = true;
+    fn initial_states(&mut self, _store: &Store, x: &mut [f64]) {
+        x[0] = self.x;
+    }
+    fn derivatives(&mut self, store: &Store, _t: f64, x: &[f64], dx: &mut [f64]) {
+        dx[0] = -self.k * x[0] + store.real(dvr::U);
+    }
+    fn continuous_outputs(&mut self, store: &mut Store, _t: f64, x: &[f64]) {
+        store.set_real(dvr::X, x[0]);
+        store.set_real(dvr::DX, -self.k * x[0] + store.real(dvr::U));
+    }
+    fn directional_derivative(
+        &mut self,
+        _store: &Store,
+        _t: f64,
+        _x: &[f64],
+        unknowns: &[u32],
+        knowns: &[u32],
+        dv: &[f64],
+        dz: &mut [f64],
+    ) -> Result<(), String> {
+        let (mut d_x, mut d_u) = (0.0, 0.0);
+        for (&k, &v) in knowns.iter().zip(dv) {
+            if k == dvr::X {
+                d_x += v
+            } else {
+                d_u += v
+            }
+        }
+        for (z, &u) in dz.iter_mut().zip(unknowns) {
+            *z = if u == dvr::DX { -self.k * d_x + d_u } else { d_x };
+        }
+        Ok(())
+    }
+}
+
+/// A Model Exchange instance of [`Decay`] and the calls a host's solver makes.
+impl<'a> Sim<'a, Decay> {
+    fn me(env: &'a Env) -> Self {
+        let cb = callbacks(env);
+        // SAFETY: NUL-terminated name and GUID, a NULL resource location, callbacks the
+        // FMU copies; the logger's `env` outlives the instance.
+        let c = unsafe {
+            e::instantiate::<Decay>(c"me".as_ptr(), fmi2Type_fmi2ModelExchange, GUID.as_ptr(), null(), &cb, 0, 0)
+        };
+        assert!(!c.is_null(), "instantiate: {}", env.last());
+        Sim { c, env, model: std::marker::PhantomData }
+    }
+    fn states(&self, n: usize) -> Result<Vec<f64>, fmi2Status> {
+        self.reals_of(n, |c, p, n| {
+            // SAFETY: `c` is live; `p` is valid for `n` writes.
+            unsafe { e_me::get_reals::<Decay>(c, "fmi2GetContinuousStates", p, n, |i, x| i.get_continuous_states(x)) }
+        })
+    }
+    fn derivatives(&self, n: usize) -> Result<Vec<f64>, fmi2Status> {
+        self.reals_of(n, |c, p, n| {
+            // SAFETY: `c` is live; `p` is valid for `n` writes.
+            unsafe { e_me::get_reals::<Decay>(c, "fmi2GetDerivatives", p, n, |i, x| i.get_derivatives(x)) }
+        })
+    }
+    fn reals_of(
+        &self,
+        n: usize,
+        f: impl Fn(fmi2Component, *mut f64, usize) -> fmi2Status,
+    ) -> Result<Vec<f64>, fmi2Status> {
+        let mut out = vec![f64::NAN; n.max(1)];
+        match f(self.c, out.as_mut_ptr(), n) {
+            OK => Ok(out[..n].to_vec()),
+            s => Err(s),
+        }
+    }
+    fn set_states(&self, x: &[f64]) -> fmi2Status {
+        // SAFETY: `self.c` is live; `x` is valid for `x.len()` reads.
+        unsafe { e_me::set_continuous_states::<Decay>(self.c, x.as_ptr(), x.len()) }
+    }
+    fn event_mode(&self) -> fmi2Status {
+        // SAFETY: `self.c` is live.
+        unsafe { e_me::enter_event_mode::<Decay>(self.c) }
+    }
+    fn continuous_mode(&self) -> fmi2Status {
+        // SAFETY: `self.c` is live.
+        unsafe { e_me::enter_continuous_time_mode::<Decay>(self.c) }
+    }
+    fn new_discrete_states(&self) -> (fmi2Status, fmi2EventInfo) {
+        // SAFETY: an all-zero fmi2EventInfo is valid (integers and a double).
+        let mut info: fmi2EventInfo = unsafe { std::mem::zeroed() };
+        // SAFETY: `self.c` is live; `info` is valid for one write.
+        (unsafe { e_me::new_discrete_states::<Decay>(self.c, &mut info) }, info)
+    }
+    fn dd(&self, unknowns: &[u32], knowns: &[u32], dv: &[f64]) -> Result<Vec<f64>, fmi2Status> {
+        let mut dz = vec![f64::NAN; unknowns.len()];
+        // SAFETY: `self.c` is live; the arrays are valid for their lengths.
+        match unsafe {
+            e_me::directional_derivative::<Decay>(
+                self.c,
+                unknowns.as_ptr(),
+                unknowns.len(),
+                knowns.as_ptr(),
+                knowns.len(),
+                dv.as_ptr(),
+                dz.as_mut_ptr(),
+            )
+        } {
+            OK => Ok(dz),
+            s => Err(s),
+        }
+    }
+}
+
+use fmi2_slave::me as e_me;
+
+#[test]
+fn model_exchange_state_machine_and_calls() {
+    let env = Env::default();
+    let s = Sim::me(&env);
+    s.refused(s.derivatives(1).unwrap_err(), "fmi2GetDerivatives is not allowed in state Instantiated");
+    // SAFETY: `s.c` is live.
+    s.ok(unsafe { e::setup_experiment::<Decay>(s.c, 0, 0.0, 0.0, 0, 0.0) });
+    s.ok(s.set_reals(&[dvr::X0], &[3.0]));
+    // SAFETY: `s.c` is live.
+    s.ok(unsafe { e::enter_initialization_mode::<Decay>(s.c) });
+    assert_eq!(s.states(1).unwrap(), [3.0], "the states follow the parameters during initialisation");
+    // SAFETY: `s.c` is live.
+    s.ok(unsafe { e::exit_initialization_mode::<Decay>(s.c) });
+    // Event mode after initialisation; states only in continuous-time mode.
+    s.refused(s.set_states(&[1.0]), "fmi2SetContinuousStates is not allowed in state EventMode");
+    let (st, info) = s.new_discrete_states();
+    s.ok(st);
+    assert_eq!((info.newDiscreteStatesNeeded, info.terminateSimulation, info.nextEventTimeDefined), (0, 0, 0));
+    s.ok(s.continuous_mode());
+    s.refused(s.new_discrete_states().0, "fmi2NewDiscreteStates is not allowed in state ContinuousTimeMode");
+    s.refused(s.step(0.0, H), "fmi2DoStep is a Co-Simulation function; this is a Model Exchange instance");
+    // A solver's evaluations, stepping back too.
+    s.ok(s.set_reals(&[dvr::U], &[1.0]));
+    for (t, x) in [(0.5, 2.0), (0.25, 4.0), (1.0, -1.0)] {
+        // SAFETY: `s.c` is live.
+        s.ok(unsafe { e_me::set_time::<Decay>(s.c, t) });
+        s.ok(s.set_states(&[x]));
+        assert_eq!(s.derivatives(1).unwrap(), [-2.0 * x + 1.0]);
+        assert_eq!(s.reals(&[dvr::X, dvr::DX]).unwrap(), [x, -2.0 * x + 1.0]);
+    }
+    // Wrong lengths, NaN, NULL: refused, the state kept.
+    s.refused(s.set_states(&[1.0, 2.0]), "nx = 2, but Decay has 1 continuous states");
+    s.refused(s.set_states(&[f64::NAN]), "x[0] (\"x\") = NaN is not a finite number; no state was changed");
+    // SAFETY: `s.c` is live; a NULL x with nx = 1 is refused before it is read.
+    s.refused(unsafe { e_me::set_continuous_states::<Decay>(s.c, null(), 1) }, "x is NULL with nx = 1");
+    s.refused(s.derivatives(0).unwrap_err(), "nx = 0, but Decay has 1 continuous states");
+    assert_eq!(s.states(1).unwrap(), [-1.0]);
+    // SAFETY: `s.c` is live; `z` is not read for ni = 0.
+    s.ok(unsafe { e_me::get_event_indicators::<Decay>(s.c, null_mut(), 0) });
+    // SAFETY: `s.c` is live.
+    s.refused(unsafe { e_me::get_event_indicators::<Decay>(s.c, null_mut(), 1) }, "no event indicators");
+    // A tunable parameter: not between events, but in event mode, the states kept.
+    s.refused(s.set_reals(&[dvr::K], &[4.0]), "cannot be set in state ContinuousTimeMode");
+    s.ok(s.event_mode());
+    s.ok(s.set_reals(&[dvr::K], &[4.0]));
+    s.ok(s.new_discrete_states().0);
+    s.ok(s.continuous_mode());
+    assert_eq!(s.states(1).unwrap(), [-1.0]);
+    assert_eq!(s.derivatives(1).unwrap(), [5.0]);
+    // The Jacobian: d der(x)/dx = -k, d der(x)/du = 1, dx/dx = 1.
+    assert_eq!(s.dd(&[dvr::DX, dvr::X], &[dvr::X], &[1.0]).unwrap(), [-4.0, 1.0]);
+    assert_eq!(s.dd(&[dvr::DX], &[dvr::U], &[2.0]).unwrap(), [2.0]);
+    s.refused(s.dd(&[dvr::DX], &[dvr::K], &[1.0]).unwrap_err(), "vKnown_ref 0 is not an input or a continuous state");
+    s.refused(s.dd(&[dvr::U], &[dvr::X], &[1.0]).unwrap_err(), "vUnknown_ref 2 is not an output or a state derivative");
+    s.refused(s.dd(&[dvr::DX], &[dvr::X], &[f64::NAN]).unwrap_err(), "is not finite");
+    let mut nominal = [0.0];
+    // SAFETY: `s.c` is live; `nominal` is valid for one write.
+    s.ok(unsafe {
+        e_me::get_reals::<Decay>(s.c, "fmi2GetNominalsOfContinuousStates", nominal.as_mut_ptr(), 1, |i, x| {
+            i.get_nominals(x)
+        })
+    });
+    assert_eq!(nominal, [0.5]);
+    // SAFETY: `s.c` is live.
+    s.ok(unsafe { e::terminate::<Decay>(s.c) });
+    assert_eq!(s.states(1).unwrap(), [-1.0], "the states can be read after terminate");
+}
+
+#[test]
+fn model_exchange_states_are_in_the_fmu_state_and_cs_states_are_refused() {
+    let env = Env::default();
+    let a = Sim::me(&env);
+    for st in [
+        // SAFETY: `a.c` is live.
+        unsafe { e::setup_experiment::<Decay>(a.c, 0, 0.0, 0.0, 0, 0.0) },
+        // SAFETY: `a.c` is live.
+        unsafe { e::enter_initialization_mode::<Decay>(a.c) },
+        // SAFETY: `a.c` is live.
+        unsafe { e::exit_initialization_mode::<Decay>(a.c) },
+    ] {
+        a.ok(st);
+    }
+    a.ok(a.continuous_mode());
+    a.ok(a.set_states(&[0.75]));
+    let mut st = null_mut();
+    a.ok(a.get_state(&mut st));
+    let bytes = a.serialize(st);
+    a.ok(a.set_states(&[9.0]));
+    a.ok(a.set_state(st));
+    assert_eq!(a.states(1).unwrap(), [0.75], "fmi2SetFMUstate restores the continuous states");
+    a.ok(a.free_state(&mut st));
+    // Into another ME instance: the same states, the same mode.
+    let b = Sim::me(&env);
+    let mut sb = null_mut();
+    b.ok(b.deserialize(&bytes, &mut sb));
+    b.ok(b.set_state(sb));
+    assert_eq!(b.states(1).unwrap(), [0.75]);
+    assert_eq!(b.derivatives(1).unwrap(), [-1.5]);
+    b.ok(b.set_states(&[0.5]));
+    b.ok(b.free_state(&mut sb));
+    // A Co-Simulation instance of the same model beside it steps as it would alone, and
+    // its state is no Model Exchange state.
+    let cs = Sim::<Decay>::initialized_of(&env);
+    cs.ok(cs.step(0.0, H));
+    assert_eq!(cs.real(dvr::X), (-2.0 * H).exp());
+    let mut sc = null_mut();
+    cs.ok(cs.get_state(&mut sc));
+    let cs_bytes = cs.serialize(sc);
+    cs.ok(cs.free_state(&mut sc));
+    let mut sx = null_mut();
+    b.refused(b.deserialize(&cs_bytes, &mut sx), "rejected");
+    cs.refused(cs.deserialize(&bytes, &mut sx), "rejected");
+    assert_eq!(b.states(1).unwrap(), [0.5], "a refused state changes nothing");
+    // The CS instance refuses the ME calls.
+    cs.refused(
+        // SAFETY: `cs.c` is live.
+        unsafe { e_me::set_time::<Decay>(cs.c, 1.0) },
+        "fmi2SetTime is a Model Exchange function; this is a Co-Simulation instance",
+    );
+    cs.refused(
+        cs.dd(&[dvr::DX], &[dvr::X], &[1.0]).unwrap_err(),
+        "fmi2GetDirectionalDerivative: not supported by Decay: providesDirectionalDerivative=\"false\"",
+    );
+}

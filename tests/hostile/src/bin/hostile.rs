@@ -1,7 +1,9 @@
 //! `hostile [fuzz N] [cases] [probe [FILE]] [--reduced]`: the suite as a program, for valgrind
-//! (`tools/memcheck.sh`). Exit status 1 on any violation.
+//! (`tools/memcheck.sh`). Exit status 1 on any violation. `cases` and `fuzz` include the
+//! Model Exchange cases and N sequences of Model Exchange calls (`hostile::me`) for the
+//! FMUs that have it.
 
-use hostile::{cases, fmu, fuzz};
+use hostile::{cases, fmu, fuzz, me};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -42,12 +44,29 @@ fn main() {
                     println!("VIOLATION {v}");
                 }
                 failed |= !rep.violations.is_empty();
+                let progress = Arc::new(AtomicU64::new(0));
+                let done = hostile::watchdog("me fuzz", progress.clone(), Duration::from_secs(600));
+                let rep = me::fuzz(&fmus, n, cfg.max_calls, cfg.seed, &progress);
+                done.store(1, Ordering::Relaxed);
+                println!(
+                    "me fuzz: {} sequences, {} calls, statuses {:?}, {} OK derivatives, {} violations",
+                    rep.sequences,
+                    rep.calls,
+                    rep.statuses,
+                    rep.derivatives_ok,
+                    rep.violations.len()
+                );
+                for v in &rep.violations {
+                    println!("VIOLATION {v}");
+                }
+                failed |= !rep.violations.is_empty();
             }
             "cases" => {
                 let opts = cases::Options { reduced };
                 let mut all = Vec::new();
                 for f in &fmus {
                     all.extend(cases::run_all(f, &fmus, &opts));
+                    all.extend(me::cases(f));
                 }
                 println!("{}", cases::table(&all));
                 let bad: Vec<_> = all.iter().filter(|c| !c.pass).collect();
