@@ -1272,7 +1272,8 @@ fn model_exchange_states_are_in_the_fmu_state_and_cs_states_are_refused() {
     // its state is no Model Exchange state.
     let cs = Sim::<Decay>::initialized_of(&env);
     cs.ok(cs.step(0.0, H));
-    assert_eq!(cs.real(dvr::X), (-2.0 * H).exp());
+    // (To the last bits only: Miri's exp may differ in them.)
+    assert!((cs.real(dvr::X) - (-2.0 * H).exp()).abs() < 1e-15);
     let mut sc = null_mut();
     cs.ok(cs.get_state(&mut sc));
     let cs_bytes = cs.serialize(sc);
