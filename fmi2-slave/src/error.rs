@@ -5,13 +5,13 @@
 //! `String`, which the plumbing puts into [`Error::Model`] with the call it failed in.
 
 use crate::instance::{FmiState, States};
-use crate::serial;
+use crate::{serial, Api};
 
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// The call is not allowed in the instance's state (FMI 2.0, section 4.2.4).
-    #[error("{func} is not allowed in state {state} (allowed in: {allowed})")]
-    State { func: &'static str, state: FmiState, allowed: States },
+    #[error("{func} is not allowed in state {} (allowed in: {})", .api.state_name(*.state), .api.states(*.allowed))]
+    State { api: Api, func: &'static str, state: FmiState, allowed: States },
     /// A call that every state but Fatal allows.
     #[error("{func} is not allowed in state Fatal")]
     Fatal { func: &'static str },
@@ -47,11 +47,23 @@ mod tests {
 
     #[test]
     fn a_state_error_names_the_call_the_state_and_where_the_call_is_allowed() {
-        let e = Error::State { func: "fmi2Terminate", state: FmiState::Instantiated, allowed: allowed::TERMINATE };
+        let e = Error::State {
+            api: Api::Fmi2,
+            func: "fmi2Terminate",
+            state: FmiState::Instantiated,
+            allowed: allowed::TERMINATE,
+        };
         assert_eq!(
             e.to_string(),
             "fmi2Terminate is not allowed in state Instantiated (allowed in: StepComplete, StepFailed)"
         );
+        let e = Error::State {
+            api: Api::Fmi3,
+            func: "fmi3Terminate",
+            state: FmiState::Instantiated,
+            allowed: allowed::TERMINATE,
+        };
+        assert_eq!(e.to_string(), "fmi3Terminate is not allowed in state Instantiated (allowed in: StepMode)");
         let e = Error::Rejected { func: "fmi2DeSerializeFMUstate", reason: Box::new(serial::Error::Checksum) };
         assert_eq!(
             e.to_string(),

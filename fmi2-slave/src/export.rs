@@ -32,7 +32,7 @@ use crate::sys::*;
 use crate::{Error, Logger, Model, Value};
 use model_description::VarType;
 use std::cell::UnsafeCell;
-use std::ffi::{CStr, CString};
+use std::ffi::CStr;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -158,6 +158,7 @@ fn failed<M: Model>(inst: &Instance<M>, e: &Error) -> fmi2Status {
 #[inline(never)]
 fn panicked<M: Model>(inst: &mut Instance<M>, func: &str, panic: Box<dyn std::any::Any + Send>) -> fmi2Status {
     inst.mark_fatal();
+    let func = inst.api().name(func);
     inst.logger.fatal(&format!("{func}: internal error ({}); the instance is unusable, free it", panic_text(&panic)));
     fmi2Status_fmi2Fatal
 }
@@ -278,7 +279,7 @@ pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
     }));
 }
 
-fn call_log<M: Model>(inst: &Instance<M>, text: impl FnOnce() -> String) {
+pub(crate) fn call_log<M: Model>(inst: &Instance<M>, text: impl FnOnce() -> String) {
     if inst.logger.calls_enabled() {
         inst.logger.call(&text());
     }
@@ -298,11 +299,12 @@ pub unsafe fn set_debug_logging<M: Model>(
     // SAFETY: the caller's contract for `c`.
     unsafe {
         with::<M>(c, "fmi2SetDebugLogging", |inst| {
+            let func = inst.api().name("fmi2SetDebugLogging");
             if inst.state() == crate::FmiState::Fatal {
-                return Err(Error::Fatal { func: "fmi2SetDebugLogging" });
+                return Err(Error::Fatal { func });
             }
             if n > 0 && cats.is_null() {
-                return Err(Error::Argument("fmi2SetDebugLogging: nCategories > 0 but categories is NULL".into()));
+                return Err(Error::Argument(format!("{func}: nCategories > 0 but categories is NULL")));
             }
             let mut chosen = Vec::new();
             for k in 0..n {
@@ -313,7 +315,7 @@ pub unsafe fn set_debug_logging<M: Model>(
                     Some(cat) => chosen.push(cat),
                     None => {
                         return Err(Error::Argument(format!(
-                            "fmi2SetDebugLogging: unknown log category \"{name}\" (categories: {})",
+                            "{func}: unknown log category \"{name}\" (categories: {})",
                             M::info().log_categories.join(", ")
                         )))
                     }
@@ -326,7 +328,7 @@ pub unsafe fn set_debug_logging<M: Model>(
                     inst.logger.set(cat, on != 0);
                 }
             }
-            call_log(inst, || format!("fmi2SetDebugLogging(loggingOn={on}, nCategories={n})"));
+            call_log(inst, || format!("{func}(loggingOn={on}, nCategories={n})"));
             Ok(Status::Ok)
         })
     }
@@ -365,7 +367,7 @@ macro_rules! simple {
             // SAFETY: the caller's contract for `c`.
             unsafe {
                 with::<M>(c, $cname, |inst| {
-                    call_log(inst, || concat!($cname, "()").to_string());
+                    call_log(inst, || format!("{}()", inst.api().name($cname)));
                     inst.$method()
                 })
             }
@@ -380,7 +382,7 @@ simple!(reset, "fmi2Reset", reset);
 /// # Safety
 /// `vr` is NULL or valid for reading `n` value references for `'a`.
 #[inline(always)]
-unsafe fn vr_slice<'a>(vr: *const fmi2ValueReference, n: usize, func: &str) -> Result<&'a [u32], Error> {
+pub(crate) unsafe fn vr_slice<'a>(vr: *const fmi2ValueReference, n: usize, func: &str) -> Result<&'a [u32], Error> {
     if n == 0 {
         return Ok(&[]);
     }
@@ -393,7 +395,7 @@ unsafe fn vr_slice<'a>(vr: *const fmi2ValueReference, n: usize, func: &str) -> R
 
 /// `{func}: {what} is NULL with nvr = {n}`.
 #[cold]
-fn null_values(func: &str, what: &str, n: usize) -> Error {
+pub(crate) fn null_values(func: &str, what: &str, n: usize) -> Error {
     Error::Argument(format!("{func}: {what} is NULL with nvr = {n}"))
 }
 
@@ -560,14 +562,8 @@ pub unsafe fn get_string<M: Model>(
             if n > 0 && out.is_null() {
                 return Err(null_values(F, "value", n));
             }
-            let mut texts = Vec::with_capacity(n);
-            let r = inst.get(F, VarType::String, vrs, &mut |_, v| {
-                if let Value::String(s) = v {
-                    texts.push(CString::new(s.replace('\0', "")).unwrap_or_default());
-                }
-            })?;
-            inst.string_buf = texts;
-            for (k, s) in inst.string_buf.iter().enumerate() {
+            let (r, texts) = inst.get_strings(F, vrs)?;
+            for (k, s) in texts.iter().enumerate() {
                 *out.add(k) = s.as_ptr();
             }
             Ok(r)
@@ -738,9 +734,9 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
     unsafe {
         with::<M>(c, "fmi2GetFMUstate", |inst| {
             if state.is_null() {
-                return Err(Error::Argument("fmi2GetFMUstate: FMUstate is NULL".into()));
+                return Err(Error::Argument(format!("{}: FMUstate is NULL", inst.api().name("fmi2GetFMUstate"))));
             }
-            call_log(inst, || "fmi2GetFMUstate()".into());
+            call_log(inst, || format!("{}()", inst.api().name("fmi2GetFMUstate")));
             *state = inst.get_fmu_state(*state)?;
             Ok(Status::Ok)
         })
@@ -756,7 +752,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> 
     // dereferenced only after their NULL checks.
     unsafe {
         with::<M>(c, "fmi2SetFMUstate", |inst| {
-            call_log(inst, || "fmi2SetFMUstate()".into());
+            call_log(inst, || format!("{}()", inst.api().name("fmi2SetFMUstate")));
             inst.set_fmu_state(state)
         })
     }
@@ -772,9 +768,9 @@ pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstat
     unsafe {
         with::<M>(c, "fmi2FreeFMUstate", |inst| {
             if state.is_null() {
-                return Err(Error::Argument("fmi2FreeFMUstate: FMUstate is NULL".into()));
+                return Err(Error::Argument(format!("{}: FMUstate is NULL", inst.api().name("fmi2FreeFMUstate"))));
             }
-            call_log(inst, || "fmi2FreeFMUstate()".into());
+            call_log(inst, || format!("{}()", inst.api().name("fmi2FreeFMUstate")));
             let r = inst.free_fmu_state(*state)?;
             *state = std::ptr::null_mut();
             Ok(r)
@@ -791,15 +787,16 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     state: fmi2FMUstate,
     size: *mut usize,
 ) -> fmi2Status {
-    const F: &str = "fmi2SerializedFMUstateSize";
+    const F2: &str = "fmi2SerializedFMUstateSize";
     // SAFETY: the caller's contract for `c` and for the pointers, which are
     // dereferenced only after their NULL checks.
     unsafe {
-        with::<M>(c, F, |inst| {
+        with::<M>(c, F2, |inst| {
+            let f = inst.api().name(F2);
             if size.is_null() {
-                return Err(Error::Argument(format!("{F}: size is NULL")));
+                return Err(Error::Argument(format!("{f}: size is NULL")));
             }
-            *size = inst.serialize_fmu_state(state, F)?.len();
+            *size = inst.serialize_fmu_state(state, f)?.len();
             Ok(Status::Ok)
         })
     }
@@ -815,19 +812,21 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     buf: *mut fmi2Byte,
     size: usize,
 ) -> fmi2Status {
-    const F: &str = "fmi2SerializeFMUstate";
+    const F2: &str = "fmi2SerializeFMUstate";
     // SAFETY: the caller's contract for `c` and for the pointers, which are
     // dereferenced only after their NULL checks.
     unsafe {
-        with::<M>(c, F, |inst| {
-            let bytes = inst.serialize_fmu_state(state, F)?;
+        with::<M>(c, F2, |inst| {
+            let f = inst.api().name(F2);
+            let bytes = inst.serialize_fmu_state(state, f)?;
             if buf.is_null() {
-                return Err(Error::Argument(format!("{F}: serializedState is NULL")));
+                return Err(Error::Argument(format!("{f}: serializedState is NULL")));
             }
             if size < bytes.len() {
                 return Err(Error::Argument(format!(
-                    "{F}: the buffer has {size} bytes, the state needs {} (ask fmi2SerializedFMUstateSize)",
-                    bytes.len()
+                    "{f}: the buffer has {size} bytes, the state needs {} (ask {})",
+                    bytes.len(),
+                    inst.api().name("fmi2SerializedFMUstateSize")
                 )));
             }
             std::ptr::copy_nonoverlapping(bytes.as_ptr(), buf as *mut u8, bytes.len());
@@ -846,19 +845,20 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
     size: usize,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    const F: &str = "fmi2DeSerializeFMUstate";
+    const F2: &str = "fmi2DeSerializeFMUstate";
     // SAFETY: the caller's contract for `c` and for the pointers, which are
     // dereferenced only after their NULL checks.
     unsafe {
-        with::<M>(c, F, |inst| {
+        with::<M>(c, F2, |inst| {
+            let f = inst.api().name(F2);
             if state.is_null() {
-                return Err(Error::Argument(format!("{F}: FMUstate is NULL")));
+                return Err(Error::Argument(format!("{f}: FMUstate is NULL")));
             }
             if buf.is_null() && size > 0 {
-                return Err(Error::Argument(format!("{F}: serializedState is NULL")));
+                return Err(Error::Argument(format!("{f}: serializedState is NULL")));
             }
             let data: &[u8] = if size == 0 { &[] } else { std::slice::from_raw_parts(buf as *const u8, size) };
-            call_log(inst, || format!("{F}(size={size})"));
+            call_log(inst, || format!("{f}(size={size})"));
             *state = inst.deserialize_fmu_state(data, *state)?;
             Ok(Status::Ok)
         })

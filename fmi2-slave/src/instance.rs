@@ -1,8 +1,10 @@
 //! One FMU instance: the FMI 2.0 Co-Simulation state machine around a [`Model`].
 
 use crate::serial::{self, Reader, Writer};
+use crate::Api;
 use crate::{Error, Logger, Model, Store, Value};
 use model_description::{Causality, Initial, ModelInfo, ScalarVariable, VarType, Variability};
+use std::ffi::CString;
 use std::fmt;
 
 /// The states of FMI 2.0 section 4.2.4 (a synchronous slave never shows
@@ -19,9 +21,10 @@ pub enum FmiState {
     Fatal,
 }
 
-impl fmt::Display for FmiState {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let s = match self {
+impl FmiState {
+    /// The state's name, as FMI 2.0 writes it.
+    pub fn name(self) -> &'static str {
+        match self {
             FmiState::Instantiated => "Instantiated",
             FmiState::InitializationMode => "InitializationMode",
             FmiState::StepComplete => "StepComplete",
@@ -30,8 +33,13 @@ impl fmt::Display for FmiState {
             FmiState::Terminated => "Terminated",
             FmiState::Error => "Error",
             FmiState::Fatal => "Fatal",
-        };
-        f.write_str(s)
+        }
+    }
+}
+
+impl fmt::Display for FmiState {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -160,24 +168,26 @@ pub struct Instance<M: Model> {
     /// the pointers kept here, not the caller's copies, are the ones dereferenced).
     fmu_states: Vec<*mut Core<M>>,
     /// Keeps the strings returned by fmi2GetString alive until the next call.
-    pub(crate) string_buf: Vec<std::ffi::CString>,
+    string_buf: Vec<CString>,
     /// `fmuResourceLocation` as a path, if the master gave a `file:` URI.
     resources: Option<std::path::PathBuf>,
+    /// The C API the instance was made through.
+    api: Api,
 }
 
 #[inline(always)]
-fn state_ok(state: FmiState, allowed: States, func: &'static str) -> Result<(), Error> {
+fn state_ok(api: Api, state: FmiState, allowed: States, func: &'static str) -> Result<(), Error> {
     if allowed.contains(state) {
         Ok(())
     } else {
-        Err(state_error(state, allowed, func))
+        Err(state_error(api, state, allowed, func))
     }
 }
 
 #[cold]
 #[inline(never)]
-fn state_error(state: FmiState, allowed: States, func: &'static str) -> Error {
-    Error::State { func, state, allowed }
+fn state_error(api: Api, state: FmiState, allowed: States, func: &'static str) -> Error {
+    Error::State { api, func: api.name(func), state, allowed }
 }
 
 /// Why a getter refused `vr`.
@@ -277,7 +287,25 @@ impl<M: Model> Instance<M> {
     /// An instance whose model may read files under `resources` (the FMU's
     /// `resources/` folder).
     pub fn with_resources(logger: Logger, resources: Option<std::path::PathBuf>) -> Self {
-        Instance { logger, core: Core::new(), fmu_states: Vec::new(), string_buf: Vec::new(), resources }
+        Instance {
+            logger,
+            core: Core::new(),
+            fmu_states: Vec::new(),
+            string_buf: Vec::new(),
+            resources,
+            api: Api::Fmi2,
+        }
+    }
+
+    /// The instance made through `api` (the default is FMI 2.0): its messages name
+    /// that API's functions and states, and its serialised states carry its magic.
+    pub fn with_api(mut self, api: Api) -> Self {
+        self.api = api;
+        self
+    }
+
+    pub fn api(&self) -> Api {
+        self.api
     }
 
     pub fn state(&self) -> FmiState {
@@ -298,7 +326,7 @@ impl<M: Model> Instance<M> {
 
     #[inline(always)]
     pub(crate) fn check_state(&self, allowed: States, func: &'static str) -> Result<(), Error> {
-        state_ok(self.core.state, allowed, func)
+        state_ok(self.api, self.core.state, allowed, func)
     }
 
     /// Builds the model if parameters changed, then recomputes outputs if inputs did.
@@ -339,14 +367,15 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Outcome {
-        self.check_state(allowed::SETUP, "fmi2SetupExperiment")?;
+        let f = self.api.name("fmi2SetupExperiment");
+        self.check_state(allowed::SETUP, f)?;
         if !start.is_finite() {
-            return Err(Error::Argument(format!("fmi2SetupExperiment: startTime = {start} is not finite")));
+            return Err(Error::Argument(format!("{f}: startTime = {start} is not finite")));
         }
         if let Some(stop) = stop {
             if !stop.is_finite() || stop < start {
                 return Err(Error::Argument(format!(
-                    "fmi2SetupExperiment: stopTime = {stop} is not a finite time after startTime = {start}"
+                    "{f}: stopTime = {stop} is not a finite time after startTime = {start}"
                 )));
             }
         }
@@ -355,7 +384,7 @@ impl<M: Model> Instance<M> {
             // relativeTolerance: taken, as any tolerance is. The models are integrated
             // exactly; a tolerance has nothing to tune.
             if !(t.is_finite() && t >= 0.0) {
-                return Err(Error::Argument(format!("fmi2SetupExperiment: tolerance = {t} must be a number >= 0")));
+                return Err(Error::Argument(format!("{f}: tolerance = {t} must be a number >= 0")));
             }
         }
         self.core.start_time = start;
@@ -371,9 +400,9 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn exit_initialization_mode(&mut self) -> Outcome {
-        self.check_state(allowed::EXIT_INIT, "fmi2ExitInitializationMode")?;
-        self.ensure_outputs()
-            .map_err(|e| Error::Model(format!("fmi2ExitInitializationMode: initialisation failed: {e}")))?;
+        let f = self.api.name("fmi2ExitInitializationMode");
+        self.check_state(allowed::EXIT_INIT, f)?;
+        self.ensure_outputs().map_err(|e| Error::Model(format!("{f}: initialisation failed: {e}")))?;
         self.core.state = S::StepComplete;
         Ok(Status::Ok)
     }
@@ -541,19 +570,32 @@ impl<M: Model> Instance<M> {
         Ok(Status::Ok)
     }
 
+    /// Reads String values into the instance's string buffer, which keeps them alive
+    /// until the next call (what fmi2GetString / fmi3GetString hand out): one
+    /// NUL-terminated copy per value reference, in order.
+    pub(crate) fn get_strings(&mut self, func: &'static str, vrs: &[u32]) -> Result<(Status, &[CString]), Error> {
+        let mut texts = Vec::with_capacity(vrs.len());
+        let r = self.get(func, VarType::String, vrs, &mut |_, v| {
+            if let Value::String(s) = v {
+                texts.push(CString::new(s.replace('\0', "")).unwrap_or_default());
+            }
+        })?;
+        self.string_buf = texts;
+        Ok((r, &self.string_buf))
+    }
+
     #[inline(always)]
     pub fn do_step(&mut self, t: f64, h: f64) -> Outcome {
-        self.check_state(allowed::DO_STEP, "fmi2DoStep")?;
+        let f = self.api.name("fmi2DoStep");
+        self.check_state(allowed::DO_STEP, f)?;
         if !(h.is_finite() && h >= 0.0) {
-            return Err(Error::Argument(format!(
-                "fmi2DoStep: communicationStepSize = {h} must be a finite number >= 0"
-            )));
+            return Err(Error::Argument(format!("{f}: communicationStepSize = {h} must be a finite number >= 0")));
         }
         let c = &mut self.core;
         let tol = 1e-8 * c.time.abs().max(1.0);
         if !t.is_finite() || (t - c.time).abs() > tol {
             return Err(Error::Argument(format!(
-                "fmi2DoStep: currentCommunicationPoint = {t} s does not match the FMU's time {} s",
+                "{f}: currentCommunicationPoint = {t} s does not match the FMU's time {} s",
                 c.time
             )));
         }
@@ -561,10 +603,10 @@ impl<M: Model> Instance<M> {
             // A step of zero length (event iteration in some masters): nothing moves.
             return Ok(Status::Ok);
         }
-        let model = c.model.as_mut().ok_or(Error::Internal("fmi2DoStep: no model after initialisation"))?;
+        let model = c.model.as_mut().ok_or(Error::Internal("no model after initialisation"))?;
         if let Err(e) = model.step(&c.store, t, h, &self.logger) {
             c.state = S::Error;
-            return Err(Error::Model(format!("fmi2DoStep: step from t = {t} s failed: {e}. The instance kept the state of t = {t} s; restore a saved FMU state or reset it")));
+            return Err(Error::Model(format!("{f}: step from t = {t} s failed: {e}. The instance kept the state of t = {t} s; restore a saved FMU state or reset it")));
         }
         if M::LAZY_OUTPUTS {
             c.outputs_dirty = true;
@@ -589,9 +631,10 @@ impl<M: Model> Instance<M> {
 
     /// `fmi2GetFMUstate`: a new snapshot, or an update of one this instance made.
     pub fn get_fmu_state(&mut self, current: *mut std::ffi::c_void) -> Result<*mut std::ffi::c_void, Error> {
-        self.check_state(allowed::FMU_STATE, "fmi2GetFMUstate")?;
+        let f = self.api.name("fmi2GetFMUstate");
+        self.check_state(allowed::FMU_STATE, f)?;
         let snap = self.core.clone();
-        self.keep_snapshot(snap, current, "fmi2GetFMUstate")
+        self.keep_snapshot(snap, current, f)
     }
 
     /// Stores a snapshot in a new FMU state, or in `current` if this instance made it.
@@ -624,14 +667,17 @@ impl<M: Model> Instance<M> {
             Err(Error::Argument(format!("{func}: FMUstate is NULL")))
         } else {
             Err(Error::Argument(format!(
-                "{func}: FMUstate was not created by this instance (or was freed); states move between instances through fmi2SerializeFMUstate / fmi2DeSerializeFMUstate"
+                "{func}: FMUstate was not created by this instance (or was freed); states move between instances through {} / {}",
+                self.api.name("fmi2SerializeFMUstate"),
+                self.api.name("fmi2DeSerializeFMUstate")
             )))
         }
     }
 
     pub fn set_fmu_state(&mut self, p: *mut std::ffi::c_void) -> Outcome {
-        self.check_state(allowed::FMU_STATE, "fmi2SetFMUstate")?;
-        let snap = self.snapshot(p, "fmi2SetFMUstate")?.clone();
+        let f = self.api.name("fmi2SetFMUstate");
+        self.check_state(allowed::FMU_STATE, f)?;
+        let snap = self.snapshot(p, f)?.clone();
         self.core = snap;
         Ok(Status::Ok)
     }
@@ -641,9 +687,10 @@ impl<M: Model> Instance<M> {
             return Ok(Status::Ok);
         }
         let Some(q) = self.owned(p) else {
-            return Err(Error::Argument(
-                "fmi2FreeFMUstate: FMUstate was not created by this instance (or was already freed)".into(),
-            ));
+            return Err(Error::Argument(format!(
+                "{}: FMUstate was not created by this instance (or was already freed)",
+                self.api.name("fmi2FreeFMUstate")
+            )));
         };
         self.fmu_states.retain(|&r| r != q);
         // SAFETY: from `Box::into_raw`, live, and no longer listed: freed exactly once.
@@ -698,13 +745,13 @@ impl<M: Model> Instance<M> {
             }
             _ => w.u8(0),
         }
-        Ok(serial::seal_layout(M::info().guid, M::STATE_LAYOUT, &w.buf))
+        Ok(serial::seal_layout(self.api, M::info().guid, M::STATE_LAYOUT, &w.buf))
     }
 
     fn parse_core(&self, data: &[u8]) -> Result<Core<M>, serial::Error> {
         use serial::Error::Content;
         let info = M::info();
-        let (layout, payload) = serial::unseal_layout(info.guid, data)?;
+        let (layout, payload) = serial::unseal_layout(self.api, info.guid, data)?;
         let mut r = Reader::new(payload);
         let state = FmiState::from_code(r.u8()?).ok_or_else(|| Content("unknown instance state".into()))?;
         if state == S::Fatal {
@@ -772,10 +819,10 @@ impl<M: Model> Instance<M> {
         data: &[u8],
         current: *mut std::ffi::c_void,
     ) -> Result<*mut std::ffi::c_void, Error> {
-        const F: &str = "fmi2DeSerializeFMUstate";
-        self.check_state(allowed::FMU_STATE, F)?;
-        let core = self.parse_core(data).map_err(|e| Error::Rejected { func: F, reason: Box::new(e) })?;
-        self.keep_snapshot(core, current, "fmi2DeSerializeFMUstate")
+        let f = self.api.name("fmi2DeSerializeFMUstate");
+        self.check_state(allowed::FMU_STATE, f)?;
+        let core = self.parse_core(data).map_err(|e| Error::Rejected { func: f, reason: Box::new(e) })?;
+        self.keep_snapshot(core, current, f)
     }
 
     pub(crate) fn mark_fatal(&mut self) {

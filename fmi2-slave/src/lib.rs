@@ -19,16 +19,20 @@
 
 #![deny(clippy::missing_safety_doc)]
 
+mod api;
 mod error;
 pub mod export;
+pub mod export3;
 pub mod instance;
 pub mod logger;
 pub mod resources;
 pub mod serial;
 
+pub use api::Api;
 pub use error::Error;
 pub use export::Component;
 pub use fmi_sys::fmi2 as sys;
+pub use fmi_sys::fmi3 as sys3;
 pub use instance::{FmiState, Instance};
 pub use logger::Logger;
 /// Re-exported for generated code and the export macro.

@@ -1,6 +1,7 @@
-//! The FMU's side of the `fmi2CallbackLogger`.
+//! The FMU's side of the master's logger: FMI 2.0's `fmi2CallbackLogger` or FMI
+//! 3.0's `fmi3LogMessageCallback`.
 
-use crate::sys;
+use crate::{sys, sys3};
 use std::ffi::{c_char, CString};
 
 /// Bit positions of the log categories of our model descriptions. Errors and
@@ -35,9 +36,17 @@ impl Category {
     }
 }
 
+/// The master's callback, as its API defines it.
+#[derive(Clone, Copy)]
+enum Callback {
+    Fmi2(sys::fmi2CallbackLogger),
+    Fmi3(sys3::fmi3LogMessageCallback),
+}
+
 pub struct Logger {
-    callback: sys::fmi2CallbackLogger,
-    env: sys::fmi2ComponentEnvironment,
+    callback: Callback,
+    /// `componentEnvironment` (FMI 2.0) or `instanceEnvironment` (FMI 3.0).
+    env: *mut std::ffi::c_void,
     instance_name: CString,
     enabled: u8,
 }
@@ -55,7 +64,7 @@ impl Logger {
         logging_on: bool,
     ) -> Self {
         let mut l = Logger {
-            callback,
+            callback: Callback::Fmi2(callback),
             env,
             instance_name: CString::new(instance_name.replace('\0', "")).unwrap_or_default(),
             enabled: 0,
@@ -64,9 +73,27 @@ impl Logger {
         l
     }
 
+    /// The logger of an FMI 3.0 instance: `fmi3LogMessageCallback` (NULL: none, which
+    /// FMI 3.0 allows).
+    pub fn new_fmi3(
+        callback: sys3::fmi3LogMessageCallback,
+        env: sys3::fmi3InstanceEnvironment,
+        instance_name: &str,
+        logging_on: bool,
+    ) -> Self {
+        let mut l = Self::new(None, env, instance_name, logging_on);
+        l.callback = Callback::Fmi3(callback);
+        l
+    }
+
     /// A logger that drops everything (for tests and tools that use models directly).
     pub fn silent() -> Self {
-        Logger { callback: None, env: std::ptr::null_mut(), instance_name: CString::default(), enabled: 0 }
+        Logger {
+            callback: Callback::Fmi2(None),
+            env: std::ptr::null_mut(),
+            instance_name: CString::default(),
+            enabled: 0,
+        }
     }
 
     pub fn instance_name(&self) -> &str {
@@ -89,11 +116,17 @@ impl Logger {
         matches!(c, Category::Error | Category::Warning) || self.enabled & c.bit() != 0
     }
 
+    /// `status` is an `fmi2Status`, which has the numbers of `fmi3Status` (OK 0 …
+    /// Fatal 4).
     fn emit(&self, status: sys::fmi2Status, c: Category, msg: &str) {
-        let Some(cb) = self.callback else { return };
         if !self.enabled(c) {
             return;
         }
+        let cb = match self.callback {
+            Callback::Fmi2(Some(cb)) => cb,
+            Callback::Fmi3(Some(cb)) => return self.emit_fmi3(cb, status, c, msg),
+            Callback::Fmi2(None) | Callback::Fmi3(None) => return,
+        };
         let category = CString::new(c.name()).unwrap_or_default();
         let text = CString::new(msg.replace('\0', " ")).unwrap_or_default();
         // The message goes through "%s": a '%' in it is never read as a format.
@@ -111,6 +144,23 @@ impl Logger {
                 text.as_ptr(),
             );
         }
+    }
+
+    /// [`Logger::emit`] through FMI 3.0's callback, which takes the message itself
+    /// (no instance name, no format).
+    fn emit_fmi3(
+        &self,
+        cb: unsafe extern "C" fn(sys3::fmi3InstanceEnvironment, sys3::fmi3Status, sys3::fmi3String, sys3::fmi3String),
+        status: sys::fmi2Status,
+        c: Category,
+        msg: &str,
+    ) {
+        let category = CString::new(c.name()).unwrap_or_default();
+        let text = CString::new(msg.replace('\0', " ")).unwrap_or_default();
+        // SAFETY: `cb` is the master's fmi3LogMessageCallback, called as FMI 3.0 says:
+        // with the instanceEnvironment it gave the instantiate function, a status, and
+        // NUL-terminated strings (the CStrings above, alive until it returns).
+        unsafe { cb(self.env, status as sys3::fmi3Status, category.as_ptr(), text.as_ptr()) }
     }
 
     pub fn error(&self, msg: &str) {

@@ -12,7 +12,13 @@
 //! version `1, 0, 0, 0` (the u32 1): model layout 0, which is what a model writes
 //! unless it says otherwise, so those bytes are unchanged and still load.
 
+use crate::Api;
+
+/// The first bytes of a state serialised through FMI 2.0 (FMI 3.0's are
+/// [`MAGIC_FMI3`]: an edition's state is refused by name by the other).
 pub const MAGIC: &[u8; 8] = b"RBFMU2ST";
+/// The first bytes of a state serialised through FMI 3.0.
+pub const MAGIC_FMI3: &[u8; 8] = b"RBFMU3ST";
 
 /// Why serialised bytes are refused: the envelope's checks, every bounds-checked read,
 /// and what the plumbing and the model find in the payload. `Display` is the reason
@@ -40,6 +46,8 @@ pub enum Error {
     Trailing(usize),
     #[error("not a serialised FMU state of this FMU (bad magic number)")]
     Magic,
+    #[error("the state was serialised by the {theirs} edition of this FMU; the {ours} edition cannot load it (load it with the FMU it came from)")]
+    Edition { theirs: &'static str, ours: &'static str },
     #[error("serialisation format {0}, this binary reads format {FORMAT_VERSION}")]
     Format(u32),
     #[error("model state layout {0}, this reader reads layout 0")]
@@ -199,15 +207,16 @@ impl<'a> Reader<'a> {
     }
 }
 
-/// Wraps a payload with magic, version, GUID and checksum (model layout 0).
+/// Wraps a payload with FMI 2.0's magic, version, GUID and checksum (model layout 0).
 pub fn seal(guid: &str, payload: &[u8]) -> Vec<u8> {
-    seal_layout(guid, 0, payload)
+    seal_layout(Api::Fmi2, guid, 0, payload)
 }
 
-/// [`seal`] for a payload whose model part is in layout `model_layout`.
-pub fn seal_layout(guid: &str, model_layout: u8, payload: &[u8]) -> Vec<u8> {
+/// [`seal`] for a payload whose model part is in layout `model_layout`, serialised
+/// through `api` (its magic number).
+pub fn seal_layout(api: Api, guid: &str, model_layout: u8, payload: &[u8]) -> Vec<u8> {
     let mut w = Writer::default();
-    w.buf.extend_from_slice(MAGIC);
+    w.buf.extend_from_slice(api.state_magic());
     w.u32(FORMAT_VERSION | (model_layout as u32) << 8);
     w.str(guid);
     w.bytes(payload);
@@ -219,17 +228,24 @@ pub fn seal_layout(guid: &str, model_layout: u8, payload: &[u8]) -> Vec<u8> {
 /// Checks magic, version, GUID and checksum and returns the payload of a state whose
 /// model part is in layout 0.
 pub fn unseal<'a>(guid: &str, data: &'a [u8]) -> Result<&'a [u8], Error> {
-    match unseal_layout(guid, data)? {
+    match unseal_layout(Api::Fmi2, guid, data)? {
         (0, payload) => Ok(payload),
         (layout, _) => Err(Error::Layout(layout)),
     }
 }
 
 /// Checks magic, version, GUID and checksum and returns the model layout byte and the
-/// payload.
-pub fn unseal_layout<'a>(guid: &str, data: &'a [u8]) -> Result<(u8, &'a [u8]), Error> {
-    if data.len() < MAGIC.len() + 4 || &data[..MAGIC.len()] != MAGIC {
+/// payload of a state serialised through `api`; one of the other API is refused by name.
+pub fn unseal_layout<'a>(api: Api, guid: &str, data: &'a [u8]) -> Result<(u8, &'a [u8]), Error> {
+    if data.len() < MAGIC.len() + 4 {
         return Err(Error::Magic);
+    }
+    if &data[..MAGIC.len()] != api.state_magic() {
+        let other = [Api::Fmi2, Api::Fmi3].into_iter().find(|a| &data[..MAGIC.len()] == a.state_magic());
+        return Err(match other {
+            Some(theirs) => Error::Edition { theirs: theirs.version(), ours: api.version() },
+            None => Error::Magic,
+        });
     }
     let (body, crc) = data.split_at(data.len() - 4);
     let crc = u32::from_le_bytes([crc[0], crc[1], crc[2], crc[3]]);

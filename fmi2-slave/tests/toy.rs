@@ -967,9 +967,10 @@ fn serialized_states_carry_the_model_layout() {
     assert!(c.is_null());
     // A layout the new one does not know: its own message.
     let v9 = fmi2_slave::serial::seal_layout(
+        fmi2_slave::Api::Fmi2,
         "{toy-guid}",
         9,
-        fmi2_slave::serial::unseal_layout("{toy-guid}", &v1).unwrap().1,
+        fmi2_slave::serial::unseal_layout(fmi2_slave::Api::Fmi2, "{toy-guid}", &v1).unwrap().1,
     );
     new.refused(new.deserialize(&v9, &mut c), "fmi2DeSerializeFMUstate: rejected: layout 9 (unknown) is not readable");
     // The envelope's own byte is not the model's to read.

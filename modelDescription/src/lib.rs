@@ -19,9 +19,13 @@
 use std::borrow::Cow;
 
 #[cfg(feature = "parse")]
+mod fmi3;
+#[cfg(feature = "parse")]
 mod parse;
 mod store;
 mod text;
+#[cfg(feature = "parse")]
+pub use fmi3::{fmi3_model_description, Fmi3Options};
 #[cfg(feature = "parse")]
 pub use parse::{
     codegen, codegen_model_info, fmi_version, generate_into_out_dir, DefaultExperiment, ModelDescription, ParseError,
@@ -276,4 +280,10 @@ pub fn default_initial(c: Causality, v: Variability) -> Option<Initial> {
         (C::Output, V::Constant) | (C::Local, V::Constant) => Some(Initial::Exact),
         (C::Output, _) | (C::Local, _) => Some(Initial::Calculated),
     }
+}
+
+/// The value reference of FMI 3.0's independent variable `time` in the FMI 3.0 edition
+/// of a model whose FMI 2.0 variables are `variables`: the one after the last.
+pub fn time_value_reference(variables: &[ScalarVariable]) -> u32 {
+    variables.iter().map(|v| v.value_reference + 1).max().unwrap_or(0)
 }

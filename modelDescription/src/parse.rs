@@ -111,7 +111,7 @@ fn root<'a, 'i>(doc: &'a roxmltree::Document<'i>) -> Result<roxmltree::Node<'a, 
     Ok(root)
 }
 
-fn document(xml: &str) -> Result<roxmltree::Document<'_>, ParseError> {
+pub(crate) fn document(xml: &str) -> Result<roxmltree::Document<'_>, ParseError> {
     roxmltree::Document::parse(xml)
         .map_err(|e| ParseError(format!("malformed modelDescription.xml: not well-formed XML: {e}")))
 }

@@ -187,3 +187,5 @@ impl BogieTrack {
 }
 
 fmi2_slave::export_fmi2!(crate::BogieTrack);
+// The FMI 3.0 edition, from the same binary (`bogie pack` writes its model description).
+fmi2_slave::export_fmi3!(crate::BogieTrack);

@@ -75,3 +75,5 @@ impl Model for CarBody {
 }
 
 fmi2_slave::export_fmi2!(crate::CarBody);
+// The FMI 3.0 edition, from the same binary (`bogie pack` writes its model description).
+fmi2_slave::export_fmi3!(crate::CarBody);

@@ -755,3 +755,5 @@ fn read_fields(r: &mut Reader) -> Result<SavedState, String> {
 }
 
 fmi2_slave::export_fmi2!(crate::CccDetector);
+// The FMI 3.0 edition, from the same binary (`bogie pack` writes its model description).
+fmi2_slave::export_fmi3!(crate::CccDetector);

@@ -49,3 +49,5 @@ impl Model for Probe {
 }
 
 fmi2_slave::export_fmi2!(crate::Probe);
+// The FMI 3.0 edition, from the same binary (`bogie pack` writes its model description).
+fmi2_slave::export_fmi3!(crate::Probe);

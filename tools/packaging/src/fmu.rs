@@ -1,9 +1,9 @@
 //! One FMU archive: the model description, each platform's binary (checked), the
 //! documentation page, the resources.
 
-use crate::platforms::{self, Platform};
+use crate::platforms::{self, Edition, Platform};
 use anyhow::{Context, Result};
-use model_description::{Causality, ModelDescription, Start, Variability};
+use model_description::{fmi3_model_description, Causality, Fmi3Options, ModelDescription, Start, Variability};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -42,6 +42,14 @@ pub fn model_identifier(xml_path: &Path) -> Result<String> {
     md.cs_model_identifier.context("no CoSimulation modelIdentifier")
 }
 
+/// What FMI 3.0's `<CoSimulation>` says of the FMU of `krate` beyond FMI 2.0's
+/// attributes.
+fn fmi3_options(krate: &str) -> Fmi3Options {
+    let _ = krate;
+    Fmi3Options::default()
+}
+
+#[allow(clippy::too_many_arguments)]
 pub fn pack_one(
     target: &Path,
     krate: &str,
@@ -50,10 +58,17 @@ pub fn pack_one(
     out: &Path,
     plats: &[Platform],
     resources: &[(String, Vec<u8>)],
+    edition: Edition,
 ) -> Result<PathBuf> {
-    let xml = std::fs::read_to_string(xml_path).with_context(|| format!("reading {}", xml_path.display()))?;
-    let md = ModelDescription::parse(&xml).map_err(|e| anyhow::anyhow!("{}: {e}", xml_path.display()))?;
+    let source = std::fs::read_to_string(xml_path).with_context(|| format!("reading {}", xml_path.display()))?;
+    let md = ModelDescription::parse(&source).map_err(|e| anyhow::anyhow!("{}: {e}", xml_path.display()))?;
     md.check().map_err(|e| anyhow::anyhow!("{}: {e}", xml_path.display()))?;
+    // The FMI 2.0 description is the source; FMI 3.0's is generated from it.
+    let xml = match edition {
+        Edition::Fmi2 => source,
+        Edition::Fmi3 => fmi3_model_description(&source, fmi3_options(krate))
+            .map_err(|e| anyhow::anyhow!("{}: FMI 3.0 edition: {e}", xml_path.display()))?,
+    };
     let id = md.cs_model_identifier.clone().context("no CoSimulation modelIdentifier")?;
     // Every binary is checked (format, dependencies, glibc / macOS version, exports, no
     // platform libm) before anything is written.
@@ -65,11 +80,11 @@ pub fn pack_one(
             format!("reading {} (build it first: bogie pack --platforms {})", path.display(), p.name())
         })?;
         let link = platforms::check(p, &bin, &id).with_context(|| format!("{}", path.display()))?;
-        binaries.push((p.archive_path(&id), bin));
+        binaries.push((p.archive_path_in(edition, &id), bin));
         links.push((p, link));
     }
     let model_page = std::fs::read_to_string(doc_path).with_context(|| format!("reading {}", doc_path.display()))?;
-    let html = documentation(&model_page, &md, &links);
+    let html = documentation(&model_page, &md, &links, edition);
 
     let fmu_path = out.join(format!("{id}.fmu"));
     let tmp = out.join(format!(".{id}.fmu.tmp"));
@@ -104,7 +119,16 @@ pub fn esc(s: &str) -> String {
 /// The FMU's documentation page: the model's own page in the [`PAGE`] frame, its
 /// `{{…}}` fields filled from the model description (the variable tables are
 /// generated, never written by hand).
-fn documentation(model_page: &str, md: &ModelDescription, links: &[(Platform, platforms::Linkage)]) -> String {
+fn documentation(
+    model_page: &str,
+    md: &ModelDescription,
+    links: &[(Platform, platforms::Linkage)],
+    edition: Edition,
+) -> String {
+    let plat_name = |p: Platform| match edition {
+        Edition::Fmi2 => p.name(),
+        Edition::Fmi3 => p.fmi3_name(),
+    };
     let template = PAGE.replace("{{MODEL}}", model_page);
     let table = |filter: &dyn Fn(&model_description::ScalarVariable) -> bool| {
         let mut t = String::from("<table>\n<tr><th>name</th><th>unit</th><th>start</th><th>range</th><th>variability</th><th>description</th></tr>\n");
@@ -144,7 +168,7 @@ fn documentation(model_page: &str, md: &ModelDescription, links: &[(Platform, pl
         .replace("{{MODEL_NAME}}", &esc(&md.model_name))
         .replace("{{DESCRIPTION}}", &esc(&md.description))
         .replace("{{GUID}}", &esc(&md.guid))
-        .replace("{{PLATFORMS}}", &esc(&links.iter().map(|(p, _)| p.name()).collect::<Vec<_>>().join(", ")))
+        .replace("{{PLATFORMS}}", &esc(&links.iter().map(|&(p, _)| plat_name(p)).collect::<Vec<_>>().join(", ")))
         .replace(
             "{{LINKAGE}}",
             &links
@@ -152,7 +176,7 @@ fn documentation(model_page: &str, md: &ModelDescription, links: &[(Platform, pl
                 .map(|(p, l)| {
                     format!(
                         "<li><code>{}</code>: {}{}</li>",
-                        p.name(),
+                        plat_name(*p),
                         esc(&l.needed.join(", ")),
                         if l.min_version.is_empty() {
                             String::new()
@@ -180,7 +204,7 @@ mod tests {
         for &(_, xml, doc) in FMUS {
             let md = ModelDescription::parse(&std::fs::read_to_string(root.join(xml)).unwrap()).unwrap();
             let model_page = std::fs::read_to_string(root.join(doc)).unwrap();
-            let html = documentation(&model_page, &md, &[]);
+            let html = documentation(&model_page, &md, &[], Edition::Fmi2);
             assert!(!html.contains("{{"), "{doc}: a field is left: {}", &html[html.find("{{").unwrap()..][..40]);
             assert!(html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"), "{doc}");
             assert!(html.contains(&md.guid), "{doc}: no GUID");

@@ -2,7 +2,7 @@
 //! FMU, and the monitoring system as an SSP package.
 
 use crate::fmu::{model_identifier, pack_one, resources_of, FMUS};
-use crate::platforms::{self, Platform};
+use crate::platforms::{self, Edition, Platform};
 use crate::shipped::shipped_reference;
 use crate::workspace::Workspace;
 use anyhow::{Context, Result};
@@ -52,7 +52,12 @@ pub fn pack(ws: &Workspace, args: &Options) -> Result<()> {
         }
     }
     let t_build = t0.elapsed();
-    for (krate, xml, doc) in FMUS {
+    // The FMI 2.0 FMUs in `out`, their FMI 3.0 editions (the same binaries) in `out/fmi3`.
+    let out3 = out.join("fmi3");
+    std::fs::create_dir_all(&out3).with_context(|| format!("creating {}", out3.display()))?;
+    for ((krate, xml, doc), edition) in
+        FMUS.iter().map(|f| (f, Edition::Fmi2)).chain(FMUS.iter().map(|f| (f, Edition::Fmi3)))
+    {
         let t1 = Instant::now();
         let mut resources = resources_of(&root.join(krate))?;
         if let (Some(r), "fmu-detector") = (&args.reference, *krate) {
@@ -60,7 +65,8 @@ pub fn pack(ws: &Workspace, args: &Options) -> Result<()> {
             resources.retain(|(n, _)| *n != name);
             resources.push((name, bytes));
         }
-        let path = pack_one(&ws.target, krate, &root.join(xml), &root.join(doc), &out, &plats, &resources)?;
+        let dir = if edition == Edition::Fmi2 { &out } else { &out3 };
+        let path = pack_one(&ws.target, krate, &root.join(xml), &root.join(doc), dir, &plats, &resources, edition)?;
         let size = std::fs::metadata(&path)?.len();
         println!(
             "packed {} ({:.1} KiB, {}) in {:.2} s (+ build {:.1} s)",

@@ -27,6 +27,15 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
+/// Which FMI version an archive is for: one binary per platform serves both (it
+/// exports the fmi2* and the fmi3* functions); the model description and the binaries'
+/// folder names differ.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Edition {
+    Fmi2,
+    Fmi3,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Platform {
     Linux64,
@@ -73,14 +82,33 @@ impl Platform {
         })
     }
 
-    /// `binaries/<platform>/<id>.<ext>` inside the archive.
+    /// FMI 3.0's platform tuple (`<arch>-<os>`) for the same binary.
+    pub fn fmi3_name(self) -> &'static str {
+        match self {
+            Platform::Linux64 => "x86_64-linux",
+            Platform::Win64 => "x86_64-windows",
+            Platform::Darwin64 => "x86_64-darwin",
+        }
+    }
+
+    /// `binaries/<platform>/<id>.<ext>` inside an FMI 2.0 archive.
     pub fn archive_path(self, id: &str) -> String {
+        self.archive_path_in(Edition::Fmi2, id)
+    }
+
+    /// `binaries/<platform>/<id>.<ext>` inside an archive of `edition` (FMI 3.0 names
+    /// the folder by its platform tuple).
+    pub fn archive_path_in(self, edition: Edition, id: &str) -> String {
         let ext = match self {
             Platform::Linux64 => "so",
             Platform::Win64 => "dll",
             Platform::Darwin64 => "dylib",
         };
-        format!("binaries/{}/{id}.{ext}", self.name())
+        let folder = match edition {
+            Edition::Fmi2 => self.name(),
+            Edition::Fmi3 => self.fmi3_name(),
+        };
+        format!("binaries/{folder}/{id}.{ext}")
     }
 
     /// Where cargo leaves the cdylib of `krate`.
@@ -452,16 +480,29 @@ pub fn check(p: Platform, bytes: &[u8], id: &str) -> Result<Linkage> {
 fn check_exports(p: Platform, exports: Vec<String>, only: bool) -> Result<()> {
     let names: Vec<&str> =
         exports.iter().map(|e| e.strip_prefix('_').filter(|_| p == Platform::Darwin64).unwrap_or(e)).collect();
-    for f in ["fmi2Instantiate", "fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2FreeInstance", "fmi2GetVersion"] {
+    for f in [
+        "fmi2Instantiate",
+        "fmi2DoStep",
+        "fmi2GetReal",
+        "fmi2SetReal",
+        "fmi2FreeInstance",
+        "fmi2GetVersion",
+        "fmi3InstantiateCoSimulation",
+        "fmi3DoStep",
+        "fmi3GetFloat64",
+        "fmi3SetFloat64",
+        "fmi3FreeInstance",
+        "fmi3GetVersion",
+    ] {
         if !names.contains(&f) {
             bail!("{}: does not export {f}", p.name());
         }
     }
     if only {
-        let other: Vec<&&str> = names.iter().filter(|n| !n.starts_with("fmi2")).collect();
+        let other: Vec<&&str> = names.iter().filter(|n| !n.starts_with("fmi2") && !n.starts_with("fmi3")).collect();
         if !other.is_empty() {
             bail!(
-                "{}: exports {} symbols besides fmi2*, e.g. {:?}",
+                "{}: exports {} symbols besides fmi2* and fmi3*, e.g. {:?}",
                 p.name(),
                 other.len(),
                 &other[..other.len().min(3)]

@@ -1,0 +1,240 @@
+"""The FMI 3.0 editions (target/fmu/fmi3/): the same binaries as the FMI 2.0 FMUs,
+with a model description generated from the FMI 2.0 one. Run through fmpy's FMI 3.0
+path they must be valid, give the FMI 2.0 editions' results bit for bit, and refuse
+what FMI 3.0 says they must refuse."""
+
+import ctypes
+import shutil
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+from fmpy.validation import validate_fmu
+
+from conftest import FMU_DIR, Recorder, vrs
+
+MODELS = ["BogieTrack", "CccDetector", "CarBody"]
+FS = 2048.0
+H = 1.0 / FS
+
+
+def fmu3(name):
+    p = FMU_DIR / "fmi3" / f"{name}.fmu"
+    if not p.exists():
+        pytest.fail(f"{p} missing: run `bogie pack` first")
+    return str(p)
+
+
+def fmu2(name):
+    return str(FMU_DIR / f"{name}.fmu")
+
+
+@pytest.fixture(scope="module")
+def unpacked():
+    """Each edition of each FMU, unpacked once: {(name, 2|3): (md, dir)}."""
+    out = {}
+    for name in ("BogieTrack", "CccDetector"):
+        for ed, path in ((2, fmu2(name)), (3, fmu3(name))):
+            out[(name, ed)] = (read_model_description(path), extract(path))
+    yield out
+    for _, d in out.values():
+        shutil.rmtree(d, ignore_errors=True)
+
+
+class Log3:
+    """An fmi3LogMessageCallback that keeps (status, category, message)."""
+
+    def __init__(self):
+        self.messages = []
+
+    def __call__(self, env, status, category, message):
+        self.messages.append((status, (category or b"").decode(), (message or b"").decode()))
+
+    def text(self):
+        return "\n".join(m for _, _, m in self.messages)
+
+
+def slave3(md, d, name="inst", log=None, **kw):
+    s = FMU3Slave(guid=md.instantiationToken, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    s.log = log or Log3()
+    s.instantiate(logMessage=s.log, **kw)
+    return s
+
+
+def slave2(md, d, name="inst"):
+    s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    s.rec = Recorder()
+    s.instantiate(callbacks=s.rec.callbacks())
+    return s
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_fmi3_editions_are_valid_and_name_the_same_variables(name):
+    assert validate_fmu(fmu3(name)) == []
+    md2, md3 = read_model_description(fmu2(name)), read_model_description(fmu3(name))
+    assert md3.fmiVersion == "3.0" and md3.instantiationToken == md2.guid
+    v2 = {v.name: v for v in md2.modelVariables}
+    v3 = {v.name: v for v in md3.modelVariables}
+    # FMI 3.0 adds its independent variable, after the last value reference.
+    assert set(v3) - set(v2) == {"time"} and v3["time"].causality == "independent"
+    assert v3["time"].valueReference == max(v.valueReference for v in md2.modelVariables) + 1
+    types = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
+    for n, a in v2.items():
+        b = v3[n]
+        assert (b.valueReference, b.causality, b.variability, b.unit, b.description) == (
+            a.valueReference, a.causality, a.variability, a.unit, a.description), n
+        assert b.type == types[a.type], n
+        assert str(b.start) == str(a.start) and b.min == a.min and b.max == a.max, n
+    outs2 = [u.variable.name for u in md2.outputs]
+    outs3 = [u.variable.name for u in md3.outputs]
+    assert outs3 == outs2
+    deps2 = [sorted(x.name for x in (u.dependencies or [])) for u in md2.outputs]
+    deps3 = [sorted(x.name for x in (u.dependencies or [])) for u in md3.outputs]
+    assert deps3 == deps2
+
+
+@pytest.mark.parametrize("kmh,failure", [(80, {}), (123.4, {"damper2_failure": 0.6}), (160, {"damper1_failure": 1.0})])
+def test_bogie_fmi3_outputs_equal_the_fmi2_edition_bit_for_bit(kmh, failure):
+    out = ["a_b1", "a_b2", "eta1", "eta2", "x", "z_b", "theta_b"]
+    start = {"V": kmh / 3.6, **failure}
+    kw = dict(start_values=start, output=out, output_interval=H, stop_time=1.5)
+    r2 = simulate_fmu(fmu2("BogieTrack"), **kw)
+    r3 = simulate_fmu(fmu3("BogieTrack"), **kw)
+    assert len(r2) == len(r3) > 3000
+    for n in out:
+        assert np.array_equal(r2[n], r3[n]), n
+    assert np.ptp(r3["a_b1"]) > 0.1  # the track excites the bogie: not a comparison of zeros
+
+
+def run_pair(unpacked, ed, kmh, degree, seconds=20.0):
+    """BogieTrack → CccDetector at 2048 Hz through edition `ed` (2 or 3): the CCC of
+    every window, the time the alarm rose, and the final verdict."""
+    (bmd, bdir), (dmd, ddir) = unpacked[("BogieTrack", ed)], unpacked[("CccDetector", ed)]
+    bv, dv = vrs(bmd), vrs(dmd)
+    make = slave2 if ed == 2 else slave3
+    b, d = make(bmd, bdir, "bogie"), make(dmd, ddir, "detector")
+    real = (lambda s, r: s.getReal(r)) if ed == 2 else (lambda s, r: s.getFloat64(r))
+    setreal = (lambda s, r, x: s.setReal(r, x)) if ed == 2 else (lambda s, r, x: s.setFloat64(r, x))
+    integer = (lambda s, r: s.getInteger(r)) if ed == 2 else (lambda s, r: s.getInt32(r))
+    for s in (b, d):
+        if ed == 2:
+            s.setupExperiment(startTime=0)
+            s.enterInitializationMode()
+        else:
+            s.enterInitializationMode(startTime=0)
+    v = kmh / 3.6
+    setreal(b, [bv["V"]], [v])
+    setreal(b, [bv["damper2_failure"]], [degree])
+    for s in (b, d):
+        s.exitInitializationMode()
+    acc, din = [bv["a_b1"], bv["a_b2"]], [dv["a1"], dv["a2"], dv["V"]]
+    cccs, alarm, windows = [], None, 0
+    for i in range(int(seconds * FS)):
+        t = i * H
+        a1, a2 = real(b, acc)
+        setreal(d, din, [a1, a2, v])
+        b.doStep(t, H)
+        r = d.doStep(t, H)
+        if ed == 3:
+            event, terminate, early, last = r
+            assert not event and not terminate and not early and last == t + H
+        n, = integer(d, [dv["windows"]])
+        if n != windows:
+            windows = n
+            cccs.append(real(d, [dv["ccc"]])[0])
+        fault, = d.getBoolean([dv["fault"]])
+        if fault and alarm is None:
+            alarm = t + H
+    verdict = (d.getBoolean([dv["fault"]])[0], integer(d, [dv["suspect_axle"]])[0],
+               real(d, [dv["degree2"], dv["score2"]]))
+    for s in (b, d):
+        s.terminate()
+        s.freeInstance()
+    return np.array(cccs), alarm, verdict
+
+
+@pytest.mark.parametrize("kmh,degree", [(100, 0.0), (137, 0.7)])
+def test_the_coupled_fmi3_pair_gives_the_fmi2_pairs_ccc_verdict_and_alarm_exactly(unpacked, kmh, degree):
+    c2, alarm2, verdict2 = run_pair(unpacked, 2, kmh, degree)
+    c3, alarm3, verdict3 = run_pair(unpacked, 3, kmh, degree)
+    assert len(c2) > 20 and np.array_equal(c2, c3)
+    assert alarm3 == alarm2 and verdict3 == verdict2
+    # The runs are what they are said to be: a quiet healthy bogie, an alarm on axle 2.
+    if degree:
+        assert alarm3 is not None and verdict3[:2] == (True, 2)
+    else:
+        assert alarm3 is None and not verdict3[0]
+
+
+def test_fmi3_reads_time_and_refuses_to_set_it(unpacked):
+    md, d = unpacked[("BogieTrack", 3)]
+    v = vrs(md)
+    s = slave3(md, d)
+    s.enterInitializationMode(startTime=2.5)
+    s.exitInitializationMode()
+    assert s.getFloat64([v["time"]]) == [2.5]
+    s.doStep(2.5, 0.125)
+    assert s.getFloat64([v["time"], v["x"]])[0] == 2.625
+    with pytest.raises(Exception):
+        s.setFloat64([v["time"]], [0.0])
+    assert "\"time\", the independent variable" in s.log.text()
+    # nValues must be the number of values the value references hold.
+    vr = (ctypes.c_uint32 * 1)(v["a_b1"])
+    out = (ctypes.c_double * 2)()
+    status = s.dll.fmi3GetFloat64(s.component, vr, 1, out, 2)
+    assert status == 3 and "nValues = 2" in s.log.text()
+    # Types FMI 3.0 adds have no variables here: refused by value reference.
+    assert s.dll.fmi3GetInt64(s.component, vr, 1, (ctypes.c_int64 * 1)(), 1) == 3
+    assert "has no Int64 variables; value reference" in s.log.text() and "\"a_b1\", a Float64 variable" in s.log.text()
+    s.terminate()
+    s.freeInstance()
+
+
+def test_fmi3_instantiation_refuses_a_wrong_token_and_event_mode(unpacked):
+    md, d = unpacked[("BogieTrack", 3)]
+    log = Log3()
+    s = FMU3Slave(guid="{not-this-one}", unzipDirectory=d, modelIdentifier="BogieTrack", instanceName="x")
+    with pytest.raises(Exception):
+        s.instantiate(logMessage=log)
+    assert "instantiationToken mismatch" in log.text()
+    log = Log3()
+    with pytest.raises(Exception):
+        slave3(md, d, log=log, eventModeUsed=True)
+    assert "has no event mode" in log.text()
+    # Calls out of order are refused with FMI 3.0's names for calls and states.
+    s = slave3(md, d)
+    assert s.dll.fmi3DoStep(s.component, ctypes.c_double(0.0), ctypes.c_double(H), ctypes.c_bool(True),
+                            ctypes.byref(ctypes.c_bool()), ctypes.byref(ctypes.c_bool()),
+                            ctypes.byref(ctypes.c_bool()), ctypes.byref(ctypes.c_double())) == 3
+    assert "fmi3DoStep is not allowed in state Instantiated (allowed in: StepMode)" in s.log.text()
+    s.freeInstance()
+
+
+def test_a_state_of_one_edition_is_refused_by_the_other_by_name(unpacked):
+    (md2, d2), (md3, d3) = unpacked[("BogieTrack", 2)], unpacked[("BogieTrack", 3)]
+    s3 = slave3(md3, d3)
+    s3.enterInitializationMode(startTime=0)
+    s3.exitInitializationMode()
+    s3.doStep(0, 0.25)
+    bytes3 = s3.serializeFMUState(s3.getFMUState())
+    # FMI 3.0 loads its own state back: the same outputs after the same step.
+    after = s3.getFloat64([vrs(md3)["a_b1"]])
+    s3.doStep(0.25, 0.25)
+    s3.setFMUState(s3.deserializeFMUState(bytes3))
+    assert s3.getFloat64([vrs(md3)["a_b1"]]) == after
+    s2 = slave2(md2, d2)
+    s2.setupExperiment(startTime=0)
+    s2.enterInitializationMode()
+    s2.exitInitializationMode()
+    bytes2 = s2.serializeFMUstate(s2.getFMUstate())
+    with pytest.raises(Exception):
+        s2.deSerializeFMUstate(bytes3)
+    assert "serialised by the FMI 3.0 edition of this FMU; the FMI 2.0 edition cannot load it" in s2.rec.text()
+    with pytest.raises(Exception):
+        s3.deserializeFMUState(bytes2)
+    assert "serialised by the FMI 2.0 edition of this FMU; the FMI 3.0 edition cannot load it" in s3.log.text()
+    for s in (s2, s3):
+        s.terminate()
+        s.freeInstance()
