@@ -4,7 +4,11 @@ path they must be valid, give the FMI 2.0 editions' results bit for bit, and ref
 what FMI 3.0 says they must refuse."""
 
 import ctypes
+import os
+import re
 import shutil
+import subprocess
+import zipfile
 
 import numpy as np
 import pytest
@@ -13,7 +17,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
-from conftest import FMU_DIR, Recorder, vrs
+from conftest import FMU_DIR, ROOT, Recorder, vrs
 
 MODELS = ["BogieTrack", "CccDetector", "CarBody"]
 FS = 2048.0
@@ -238,3 +242,45 @@ def test_a_state_of_one_edition_is_refused_by_the_other_by_name(unpacked):
     for s in (s2, s3):
         s.terminate()
         s.freeInstance()
+
+
+def test_the_aarch64_linux_binaries_give_the_x86_64_bits_under_qemu(tmp_path):
+    """tests/fmi3-harness/harness.c, a minimal FMI 3.0 master in C, built for the host
+    and for aarch64 (run under qemu-user): BogieTrack into CccDetector, a failing damper
+    on axle 2. Every acceleration and every window's CCC, degree and verdict is printed
+    as a hexadecimal float: the two outputs are equal only if every bit is."""
+    tools = {t: shutil.which(t) for t in ("gcc", "aarch64-linux-gnu-gcc", "qemu-aarch64")}
+    missing = [t for t, p in tools.items() if not p]
+    assert not missing, f"{missing} missing: apt-get install gcc gcc-aarch64-linux-gnu qemu-user (tools/setup.sh does)"
+    sysroot = "/usr/aarch64-linux-gnu"
+    assert os.path.isdir(sysroot), "the aarch64 sysroot is missing: apt-get install libc6-dev-arm64-cross"
+    src = ROOT / "tests" / "fmi3-harness" / "harness.c"
+    host, arm = tmp_path / "harness-x86_64", tmp_path / "harness-aarch64"
+    for cc, exe in ((tools["gcc"], host), (tools["aarch64-linux-gnu-gcc"], arm)):
+        subprocess.run([cc, "-O1", "-o", exe, src, "-ldl"], check=True, capture_output=True)
+    args, dirs = [], {}
+    for name in ("BogieTrack", "CccDetector"):
+        d = tmp_path / name
+        with zipfile.ZipFile(fmu3(name)) as z:
+            z.extractall(d)
+        dirs[name] = d
+    md_b, md_d = (read_model_description(fmu3(n)) for n in ("BogieTrack", "CccDetector"))
+    vb, vd = vrs(md_b), vrs(md_d)
+    refs = [vb[k] for k in ("V", "damper2_failure", "a_b1", "a_b2")] + [
+        vd[k] for k in ("a1", "a2", "V", "ccc", "windows", "fault", "suspect_axle", "degree2")]
+
+    def run(exe, plat, prefix=()):
+        so = lambda n: str(dirs[n] / "binaries" / plat / f"{n}.so")
+        res = lambda n: str(dirs[n] / "resources") + "/"
+        cmd = [*prefix, str(exe), so("BogieTrack"), res("BogieTrack"), md_b.instantiationToken,
+               so("CccDetector"), res("CccDetector"), md_d.instantiationToken, "12", "137", "0.7", *map(str, refs)]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, f"{plat}: {r.stderr[-2000:]}"
+        return r.stdout
+
+    x86 = run(host, "x86_64-linux")
+    aarch64 = run(arm, "aarch64-linux", ("qemu-aarch64", "-L", sysroot))
+    windows = [l for l in x86.splitlines() if l.startswith("window")]
+    assert len(x86.splitlines()) == 12 * 2048 + len(windows) and len(windows) >= 7
+    assert windows[-1].endswith("fault 1 axle 2"), windows[-1]  # the run is the failure it is said to be
+    assert aarch64 == x86

@@ -24,11 +24,15 @@ from test_master import BOGIE, TARGET, bogie
 
 IDS = {"BogieTrack": "fmu_bogie", "CccDetector": "fmu_detector", "CarBody": "fmu_carbody"}
 PLATFORMS = {"linux64": "so", "win64": "dll", "darwin64": "dylib"}
+# The FMI 3.0 editions (target/fmu/fmi3/): the same three binaries under FMI 3.0's
+# platform tuples, and the two ARM platforms FMI 2.0 has no name for.
+PLATFORMS3 = {"x86_64-linux": "so", "x86_64-windows": "dll", "x86_64-darwin": "dylib", "aarch64-linux": "so", "aarch64-darwin": "dylib"}
+SAME_BINARY = {"linux64": "x86_64-linux", "win64": "x86_64-windows", "darwin64": "x86_64-darwin"}
 WIN = TARGET / "x86_64-pc-windows-gnu" / "ship"  # the profile of the shipped binaries (Cargo.toml)
 WIN_TOOLS = TARGET / "x86_64-pc-windows-gnu" / "wine-tools"
 WINE = ROOT / "tests" / "wine" / "run.sh"
 # Shared libraries a linux64 binary may need (glibc's own, libgcc_s).
-ELF_ALLOWED = {"libc.so.6", "libm.so.6", "libpthread.so.0", "libdl.so.2", "librt.so.1", "libgcc_s.so.1", "ld-linux-x86-64.so.2"}
+ELF_ALLOWED = {"libc.so.6", "libm.so.6", "libpthread.so.0", "libdl.so.2", "librt.so.1", "libgcc_s.so.1", "ld-linux-x86-64.so.2", "ld-linux-aarch64.so.1"}
 # Windows' own DLLs; never MinGW's runtime (libgcc_s_seh-1.dll, libwinpthread-1.dll).
 PE_ALLOWED = {"kernel32.dll", "ntdll.dll", "msvcrt.dll", "userenv.dll", "ws2_32.dll", "bcryptprimitives.dll", "api-ms-win-core-synch-l1-2-0.dll", "advapi32.dll"}
 # C math functions whose results differ between C libraries (glibc versions, msvcrt,
@@ -37,10 +41,15 @@ INEXACT_MATH = {"sin", "cos", "tan", "sincos", "asin", "acos", "atan", "atan2", 
 
 
 def binary(tmp_path, model, platform):
-    with zipfile.ZipFile(FMU_DIR / f"{model}.fmu") as z:
-        name = f"binaries/{platform}/{model}.{PLATFORMS[platform]}"
+    """The binary of `platform` (an FMI 2.0 name, or an FMI 3.0 tuple: from the FMI 3.0
+    edition) written to tmp_path."""
+    fmi3 = platform in PLATFORMS3
+    ext = (PLATFORMS3 if fmi3 else PLATFORMS)[platform]
+    with zipfile.ZipFile(FMU_DIR / "fmi3" / f"{model}.fmu" if fmi3 else FMU_DIR / f"{model}.fmu") as z:
+        name = f"binaries/{platform}/{model}.{ext}"
         assert name in z.namelist(), f"{model}.fmu has no {name}: {z.namelist()}"
-        p = tmp_path / f"{model}.{PLATFORMS[platform]}"
+        p = tmp_path / platform / f"{model}.{ext}"
+        p.parent.mkdir(exist_ok=True)
         p.write_bytes(z.read(name))
         return p
 
@@ -60,18 +69,34 @@ def test_every_fmu_carries_the_three_platforms_and_the_same_model_description(mo
         assert z.read("modelDescription.xml") == (ROOT / "modelDescription" / f"{model}.xml").read_bytes()
 
 
-def elf_versions(so):
-    out = run("objdump", "-T", so)
+@pytest.mark.parametrize("model", list(IDS))
+def test_every_fmi3_edition_carries_the_five_platforms_and_the_fmi2_binaries(model):
+    with zipfile.ZipFile(FMU_DIR / "fmi3" / f"{model}.fmu") as z3, zipfile.ZipFile(FMU_DIR / f"{model}.fmu") as z2:
+        names = set(z3.namelist())
+        assert {f"binaries/{p}/{model}.{e}" for p, e in PLATFORMS3.items()} <= names, names
+        assert not any(n.startswith("binaries/") and n.split("/")[1] not in PLATFORMS3 for n in names), names
+        for p2, p3 in SAME_BINARY.items():
+            ext = PLATFORMS[p2]
+            assert z3.read(f"binaries/{p3}/{model}.{ext}") == z2.read(f"binaries/{p2}/{model}.{ext}"), p3
+        assert b'fmiVersion="3.0"' in z3.read("modelDescription.xml")
+
+
+def elf_versions(so, objdump="objdump"):
+    out = run(objdump, "-T", so)
     return sorted({tuple(map(int, v.split("."))) for v in re.findall(r"GLIBC_([0-9.]+)", out)}), out
 
 
 @pytest.mark.parametrize("model", list(IDS))
-def test_linux64_needs_glibc_2_17_at_most_and_only_allowed_libraries(tmp_path, model):
-    so = binary(tmp_path, model, "linux64")
-    versions, dynsyms = elf_versions(so)
+@pytest.mark.parametrize("platform", ["linux64", "aarch64-linux"])
+def test_linux_binaries_need_glibc_2_17_at_most_and_only_allowed_libraries(tmp_path, model, platform):
+    so = binary(tmp_path, model, platform)
+    # Debian's objdump reads x86-64 only; the cross binutils read the aarch64 build.
+    objdump = "objdump" if platform == "linux64" else (shutil.which("aarch64-linux-gnu-objdump") or pytest.fail("aarch64-linux-gnu-objdump missing: apt-get install gcc-aarch64-linux-gnu"))
+    assert ("x86-64" if platform == "linux64" else "ARM aarch64") in run("file", so)
+    versions, dynsyms = elf_versions(so, objdump)
     assert versions, "no GLIBC_ symbol versions read: not a glibc binary?"
     assert max(versions) <= (2, 17), f"{model}.so needs GLIBC_{'.'.join(map(str, max(versions)))}: {versions}"
-    needed = set(re.findall(r"NEEDED\s+(\S+)", run("objdump", "-p", so)))
+    needed = set(re.findall(r"NEEDED\s+(\S+)", run(objdump, "-p", so)))
     assert needed and needed <= ELF_ALLOWED, f"{model}.so needs {needed - ELF_ALLOWED}"
     imported = {l.split()[-1] for l in dynsyms.splitlines() if "*UND*" in l}
     assert not imported & INEXACT_MATH, f"{model}.so takes {imported & INEXACT_MATH} from the platform's libm"
@@ -110,16 +135,18 @@ def test_win64_dll_depends_only_on_windows_dlls(tmp_path, model):
     assert dlls <= PE_ALLOWED, f"{model}.dll imports {dlls - PE_ALLOWED}"
     assert not any("libgcc" in d or "winpthread" in d for d in dlls)
     assert "fmi2DoStep" in out and "fmi2Instantiate" in out, "fmi2* exported"
+    assert "fmi3DoStep" in out and "fmi3InstantiateCoSimulation" in out, "fmi3* exported"
     assert not names & INEXACT_MATH, f"{model}.dll takes {names & INEXACT_MATH} from msvcrt"
     print(f"{model}.dll imports {sorted(dlls)}")
 
 
 @pytest.mark.parametrize("model", list(IDS))
-def test_darwin64_dylib_exports_only_fmi2_and_needs_only_libsystem(tmp_path, model):
-    dylib = binary(tmp_path, model, "darwin64")
+@pytest.mark.parametrize("platform,cpu", [("darwin64", "X86_64"), ("aarch64-darwin", "ARM64")])
+def test_darwin_dylibs_export_only_fmi_functions_and_need_only_libsystem(tmp_path, model, platform, cpu):
+    dylib = binary(tmp_path, model, platform)
     od = shutil.which("llvm-objdump") or pytest.fail("llvm-objdump missing: apt-get install llvm")
     hdr = run(od, "--macho", "--private-header", dylib)
-    assert re.search(r"MH_MAGIC_64\s+X86_64\s+\S+\s+\S+\s+DYLIB", hdr), hdr
+    assert re.search(rf"MH_MAGIC_64\s+{cpu}\s+\S+\s+\S+\s+DYLIB", hdr), hdr
     cmds = run(od, "--macho", "--private-headers", dylib)
     assert re.search(r"LC_BUILD_VERSION[\s\S]*?minos 11\.0", cmds), "built for macOS 11.0"
     loads = re.findall(r"cmd (LC_\w+)\n\s+cmdsize \d+\n\s+name (\S+)", cmds)
@@ -128,12 +155,12 @@ def test_darwin64_dylib_exports_only_fmi2_and_needs_only_libsystem(tmp_path, mod
     dylib_id = [name for cmd, name in loads if cmd == "LC_ID_DYLIB"]
     assert dylib_id == [f"@rpath/{model}.dylib"], dylib_id
     exports = [l.split()[-1] for l in run(od, "--macho", "--exports-trie", dylib).splitlines() if l.startswith("0x")]
-    assert exports and all(e.startswith("_fmi2") for e in exports), [e for e in exports if not e.startswith("_fmi2")][:5]
-    assert "_fmi2DoStep" in exports and len(exports) >= 30, exports
+    assert exports and all(e.startswith(("_fmi2", "_fmi3")) for e in exports), [e for e in exports if not e.startswith(("_fmi2", "_fmi3"))][:5]
+    assert "_fmi2DoStep" in exports and "_fmi3DoStep" in exports and len(exports) >= 30 + 70, exports
     binds = run(od, "--macho", "--bind", "--lazy-bind", "--weak-bind", dylib)
     imported = {l.split()[-1].lstrip("_") for l in binds.splitlines() if l.strip()}
     assert not imported & INEXACT_MATH, f"{model}.dylib takes {imported & INEXACT_MATH} from libSystem"
-    print(f"{model}.dylib: {len(exports)} exports, all fmi2*; install name {dylib_id}; needs {libs}")
+    print(f"{platform} {model}.dylib: {len(exports)} exports, all fmi2* and fmi3*; install name {dylib_id}; needs {libs}")
 
 
 @pytest.mark.parametrize("model", list(IDS))

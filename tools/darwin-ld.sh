@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Linker for the darwin64 FMU dylibs (set by tools/packaging/src/platforms.rs): rust-lld as ld64,
+# Linker for the darwin64 and aarch64-darwin FMU dylibs (set by tools/packaging/src/platforms.rs): rust-lld as ld64,
 # because zig's Mach-O linker ignores -exported_symbols_list and would export every
-# Rust symbol. From rustc's export list only the fmi2* functions are kept; the install
+# Rust symbol. From rustc's export list only the fmi2* and fmi3* functions are kept; the install
 # name is @rpath/<modelIdentifier>.dylib (BOGIE_DARWIN_INSTALL_NAMES maps
 # libfmu_x.dylib=Model.dylib); libSystem's stubs come from BOGIE_DARWIN_SDK.
 set -euo pipefail
@@ -10,8 +10,8 @@ out=""
 prev=""
 for a in "$@"; do
     if [ "$prev" = "-exported_symbols_list" ]; then
-        grep -E '^_?fmi2' "$a" > "$a.fmi2" || true
-        a="$a.fmi2"
+        grep -E '^_?fmi[23]' "$a" > "$a.fmi" || true
+        a="$a.fmi"
     fi
     [ "$prev" = "-o" ] && out="$a"
     args+=("$a")

@@ -28,7 +28,9 @@ fi
 # is tested under Wine; the binaries are inspected with binutils' objdump (ELF, PE) and
 # llvm-objdump (Mach-O).
 missing=()
-for pkg in libclang-dev python3-venv gcc-mingw-w64-x86-64 wine wine64 binutils llvm; do
+# The FMI 3.0 editions also carry aarch64-linux, run here under qemu-user by a C
+# harness built with the aarch64 cross compiler (tests/test_fmi3.py).
+for pkg in libclang-dev python3-venv gcc-mingw-w64-x86-64 wine wine64 binutils llvm qemu-user gcc-aarch64-linux-gnu libc6-dev-arm64-cross; do
   dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
 done
 if [ ${#missing[@]} -gt 0 ]; then
@@ -38,9 +40,9 @@ if [ ${#missing[@]} -gt 0 ]; then
     || fail "could not install ${missing[*]} (win64 needs gcc-mingw-w64-x86-64, its tests wine): apt-get install ${missing[*]}"
 fi
 
-# Rust targets of the win64 and darwin64 binaries (linux64 is the host's target with
-# zig's glibc 2.17 stubs).
-for t in x86_64-pc-windows-gnu x86_64-apple-darwin; do
+# Rust targets of the win64, darwin64 and the two aarch64 binaries (linux64 is the
+# host's target with zig's glibc 2.17 stubs).
+for t in x86_64-pc-windows-gnu x86_64-apple-darwin aarch64-unknown-linux-gnu aarch64-apple-darwin; do
   if ! rustup target list --installed 2>/dev/null | grep -qx "$t"; then
     echo "setup: adding Rust target $t"
     rustup target add "$t" >/dev/null 2>&1 || fail "Rust target $t cannot be installed: rustup target add $t"

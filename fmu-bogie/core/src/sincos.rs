@@ -13,7 +13,9 @@
 //! No fused multiply-add anywhere, like libm built for x86-64.
 
 // The constants are written as libm writes them, digit for digit, so they can be compared.
+// They serve the AVX kernel; other architectures take libm lane by lane.
 #![allow(clippy::excessive_precision, clippy::approx_constant)]
+#![cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;

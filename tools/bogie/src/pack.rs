@@ -19,7 +19,7 @@ pub struct PackArgs {
     #[arg(long)]
     reference: Option<PathBuf>,
     /// The platforms each .fmu carries, comma-separated (default: all of them).
-    #[arg(long, default_value = "linux64,win64,darwin64")]
+    #[arg(long, default_value = "linux64,win64,darwin64,aarch64-linux,aarch64-darwin")]
     platforms: String,
     /// Further crates to build with the same cross toolchains (not packed; tests use it).
     #[arg(long, hide = true)]

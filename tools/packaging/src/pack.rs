@@ -66,13 +66,23 @@ pub fn pack(ws: &Workspace, args: &Options) -> Result<()> {
             resources.push((name, bytes));
         }
         let dir = if edition == Edition::Fmi2 { &out } else { &out3 };
+        // FMI 2.0 has no names for the ARM platforms: its archives carry the others.
+        let plats: Vec<Platform> = plats.iter().copied().filter(|p| edition == Edition::Fmi3 || p.in_fmi2()).collect();
+        if plats.is_empty() {
+            println!("not packing the FMI 2.0 {krate}: none of the platforms has an FMI 2.0 name");
+            continue;
+        }
         let path = pack_one(&ws.target, krate, &root.join(xml), &root.join(doc), dir, &plats, &resources, edition)?;
         let size = std::fs::metadata(&path)?.len();
         println!(
             "packed {} ({:.1} KiB, {}) in {:.2} s (+ build {:.1} s)",
             path.display(),
             size as f64 / 1024.0,
-            plats.iter().map(|p| p.name()).collect::<Vec<_>>().join(", "),
+            plats
+                .iter()
+                .map(|p| if edition == Edition::Fmi2 { p.name() } else { p.fmi3_name() })
+                .collect::<Vec<_>>()
+                .join(", "),
             t1.elapsed().as_secs_f64(),
             t_build.as_secs_f64()
         );

@@ -6,8 +6,11 @@
 //! | `linux64` | `x86_64-unknown-linux-gnu.2.17` | `cargo zigbuild` (glibc ≥ 2.17, the manylinux2014 baseline) | `<id>.so` |
 //! | `win64` | `x86_64-pc-windows-gnu` | cargo, MinGW-w64 linker, `crt-static` | `<id>.dll` |
 //! | `darwin64` | `x86_64-apple-darwin` | `cargo zigbuild` (C parts) + `rust-lld` (ld64), macOS ≥ 11.0 | `<id>.dylib` |
+//! | `aarch64-linux` | `aarch64-unknown-linux-gnu.2.17` | `cargo zigbuild` (glibc ≥ 2.17) | `<id>.so` |
+//! | `aarch64-darwin` | `aarch64-apple-darwin` | as darwin64 (arm64), macOS ≥ 11.0 | `<id>.dylib` |
 //!
-//! FMI 2.0 has no platform name for arm64 macOS, so none is built.
+//! The first three are FMI 2.0's platforms (`linux64` …) and FMI 3.0's (`x86_64-linux`
+//! …). FMI 2.0 has no name for the two ARM ones: only the FMI 3.0 editions carry them.
 //!
 //! The tools: `cargo-zigbuild` and `ziglang` from PyPI live in a virtualenv *outside*
 //! the workspace (`BOGIE_ZIG_VENV`, default `~/.cache/bogie-zig`): zig reports its lib
@@ -18,7 +21,7 @@
 //!
 //! darwin64 links with rust-lld rather than zig's Mach-O linker, which ignores
 //! `-exported_symbols_list` (every Rust symbol would be exported): `tools/darwin-ld.sh`
-//! keeps only the `fmi2*` symbols of rustc's export list and sets the install name
+//! keeps only the `fmi2*` and `fmi3*` symbols of rustc's export list and sets the install name
 //! `@rpath/<id>.dylib`; libSystem comes from zig's `libSystem.tbd`.
 
 use crate::workspace::Workspace;
@@ -41,6 +44,8 @@ pub enum Platform {
     Linux64,
     Win64,
     Darwin64,
+    Aarch64Linux,
+    Aarch64Darwin,
 }
 
 /// The oldest glibc the linux64 binaries load with.
@@ -51,12 +56,34 @@ const ZIG_VERSION: &str = "0.17.0";
 const ZIGBUILD_VERSION: &str = "0.24.1";
 
 impl Platform {
+    /// Every platform, in the order `bogie pack` builds them.
+    pub const ALL: [Platform; 5] =
+        [Platform::Linux64, Platform::Win64, Platform::Darwin64, Platform::Aarch64Linux, Platform::Aarch64Darwin];
+
+    /// The name `--platforms` takes: FMI 2.0's where it has one, FMI 3.0's otherwise.
     pub fn name(self) -> &'static str {
         match self {
             Platform::Linux64 => "linux64",
             Platform::Win64 => "win64",
             Platform::Darwin64 => "darwin64",
+            Platform::Aarch64Linux => "aarch64-linux",
+            Platform::Aarch64Darwin => "aarch64-darwin",
         }
+    }
+
+    /// Whether FMI 2.0 has a name for the platform (its archives carry only those).
+    pub fn in_fmi2(self) -> bool {
+        matches!(self, Platform::Linux64 | Platform::Win64 | Platform::Darwin64)
+    }
+
+    /// A Linux platform (an ELF shared object, built with zig for glibc 2.17).
+    pub fn is_linux(self) -> bool {
+        matches!(self, Platform::Linux64 | Platform::Aarch64Linux)
+    }
+
+    /// A macOS platform (a Mach-O dylib linked by rust-lld, tools/darwin-ld.sh).
+    pub fn is_darwin(self) -> bool {
+        matches!(self, Platform::Darwin64 | Platform::Aarch64Darwin)
     }
 
     /// The `--target` given to cargo (zigbuild's glibc suffix included).
@@ -65,6 +92,8 @@ impl Platform {
             Platform::Linux64 => "x86_64-unknown-linux-gnu.2.17",
             Platform::Win64 => "x86_64-pc-windows-gnu",
             Platform::Darwin64 => "x86_64-apple-darwin",
+            Platform::Aarch64Linux => "aarch64-unknown-linux-gnu.2.17",
+            Platform::Aarch64Darwin => "aarch64-apple-darwin",
         }
     }
 
@@ -78,7 +107,9 @@ impl Platform {
             "linux64" => Platform::Linux64,
             "win64" => Platform::Win64,
             "darwin64" => Platform::Darwin64,
-            _ => bail!("unknown platform '{s}' (FMI 2.0 names: linux64, win64, darwin64)"),
+            "aarch64-linux" => Platform::Aarch64Linux,
+            "aarch64-darwin" => Platform::Aarch64Darwin,
+            _ => bail!("unknown platform '{s}' (linux64, win64, darwin64, aarch64-linux, aarch64-darwin)"),
         })
     }
 
@@ -88,6 +119,8 @@ impl Platform {
             Platform::Linux64 => "x86_64-linux",
             Platform::Win64 => "x86_64-windows",
             Platform::Darwin64 => "x86_64-darwin",
+            Platform::Aarch64Linux => "aarch64-linux",
+            Platform::Aarch64Darwin => "aarch64-darwin",
         }
     }
 
@@ -100,9 +133,9 @@ impl Platform {
     /// the folder by its platform tuple).
     pub fn archive_path_in(self, edition: Edition, id: &str) -> String {
         let ext = match self {
-            Platform::Linux64 => "so",
+            Platform::Linux64 | Platform::Aarch64Linux => "so",
             Platform::Win64 => "dll",
-            Platform::Darwin64 => "dylib",
+            Platform::Darwin64 | Platform::Aarch64Darwin => "dylib",
         };
         let folder = match edition {
             Edition::Fmi2 => self.name(),
@@ -115,9 +148,9 @@ impl Platform {
     pub fn artifact(self, target: &Path, krate: &str) -> PathBuf {
         let stem = krate.replace('-', "_");
         let file = match self {
-            Platform::Linux64 => format!("lib{stem}.so"),
+            Platform::Linux64 | Platform::Aarch64Linux => format!("lib{stem}.so"),
             Platform::Win64 => format!("{stem}.dll"),
-            Platform::Darwin64 => format!("lib{stem}.dylib"),
+            Platform::Darwin64 | Platform::Aarch64Darwin => format!("lib{stem}.dylib"),
         };
         target.join(self.rust_target()).join(SHIP_PROFILE).join(file)
     }
@@ -133,7 +166,7 @@ pub fn parse_list(s: &str) -> Result<Vec<Platform>> {
         }
     }
     if v.is_empty() {
-        bail!("--platforms: no platform given (linux64, win64, darwin64)");
+        bail!("--platforms: no platform given (linux64, win64, darwin64, aarch64-linux, aarch64-darwin)");
     }
     Ok(v)
 }
@@ -210,7 +243,7 @@ pub fn preflight(ws: &Workspace, platforms: &[Platform]) -> Result<()> {
             );
         }
         match p {
-            Platform::Linux64 | Platform::Darwin64 => {
+            Platform::Linux64 | Platform::Darwin64 | Platform::Aarch64Linux | Platform::Aarch64Darwin => {
                 if !zig_venv().join("bin/cargo-zigbuild").is_file() || !zig_venv().join("bin/python-zig").is_file() {
                     bail!(
                         "{}: cargo-zigbuild and zig not found in {}: {}",
@@ -241,7 +274,7 @@ pub fn preflight(ws: &Workspace, platforms: &[Platform]) -> Result<()> {
 /// variables only, so the host build (and its cache) is untouched.
 fn configure(ws: &Workspace, p: Platform, cmd: &mut Command) -> Result<()> {
     match p {
-        Platform::Linux64 => {}
+        Platform::Linux64 | Platform::Aarch64Linux => {}
         Platform::Win64 => {
             let inc = clang_include().context("libclang include folder")?;
             cmd.env("BINDGEN_EXTRA_CLANG_ARGS_x86_64_pc_windows_gnu", format!("-I{}", inc.display()));
@@ -249,16 +282,14 @@ fn configure(ws: &Workspace, p: Platform, cmd: &mut Command) -> Result<()> {
             // Static libgcc and winpthread: the DLL needs only Windows' own DLLs.
             cmd.env("CARGO_TARGET_X86_64_PC_WINDOWS_GNU_RUSTFLAGS", "-C target-feature=+crt-static");
         }
-        Platform::Darwin64 => {
+        Platform::Darwin64 | Platform::Aarch64Darwin => {
             let sdk = darwin_sdk(ws)?;
             let ld = ws.root.join("tools/darwin-ld.sh");
             cmd.env("MACOSX_DEPLOYMENT_TARGET", MACOS_MIN);
             cmd.env("BOGIE_RUST_LLD", rust_lld()?);
             cmd.env("BOGIE_DARWIN_SDK", &sdk);
-            cmd.env(
-                "CARGO_TARGET_X86_64_APPLE_DARWIN_RUSTFLAGS",
-                format!("-C linker={} -C linker-flavor=ld64.lld", ld.display()),
-            );
+            let var = format!("CARGO_TARGET_{}_RUSTFLAGS", p.rust_target().to_uppercase().replace('-', "_"));
+            cmd.env(var, format!("-C linker={} -C linker-flavor=ld64.lld", ld.display()));
         }
     }
     if p != Platform::Win64 {
@@ -352,13 +383,21 @@ pub fn build(ws: &Workspace, p: Platform, crates: &[(&str, &str)], kind: &str) -
 pub struct Linkage {
     /// Shared libraries / DLLs it needs.
     pub needed: Vec<String>,
-    /// linux64: newest GLIBC_ symbol version; darwin64: minimum macOS; win64: empty.
+    /// Linux: newest GLIBC_ symbol version; macOS: minimum macOS; win64: empty.
     pub min_version: String,
 }
 
 /// Shared libraries a linux64 binary may need: glibc's own and libgcc_s.
-pub const ELF_ALLOWED_NEEDED: &[&str] =
-    &["libc.so.6", "libm.so.6", "libpthread.so.0", "libdl.so.2", "librt.so.1", "libgcc_s.so.1", "ld-linux-x86-64.so.2"];
+pub const ELF_ALLOWED_NEEDED: &[&str] = &[
+    "libc.so.6",
+    "libm.so.6",
+    "libpthread.so.0",
+    "libdl.so.2",
+    "librt.so.1",
+    "libgcc_s.so.1",
+    "ld-linux-x86-64.so.2",
+    "ld-linux-aarch64.so.1",
+];
 /// DLLs a win64 binary may import: Windows' own (no MinGW runtime DLLs).
 pub const PE_ALLOWED: &[&str] = &[
     "kernel32.dll",
@@ -384,7 +423,7 @@ pub const INEXACT_MATH: &[&str] = &[
 fn check_math(p: Platform, imports: &[String]) -> Result<()> {
     let bad: Vec<&String> = imports
         .iter()
-        .filter(|s| INEXACT_MATH.contains(&s.trim_start_matches(if p == Platform::Darwin64 { "_" } else { "" })))
+        .filter(|s| INEXACT_MATH.contains(&s.trim_start_matches(if p.is_darwin() { "_" } else { "" })))
         .collect();
     if !bad.is_empty() {
         bail!(
@@ -400,16 +439,18 @@ pub fn check(p: Platform, bytes: &[u8], id: &str) -> Result<Linkage> {
     use goblin::Object;
     let obj = Object::parse(bytes).context("parsing the binary")?;
     match (p, obj) {
-        (Platform::Linux64, Object::Elf(elf)) => {
-            if elf.header.e_machine != goblin::elf::header::EM_X86_64
-                || elf.header.e_type != goblin::elf::header::ET_DYN
-            {
-                bail!("linux64: not an x86-64 shared object");
+        (Platform::Linux64 | Platform::Aarch64Linux, Object::Elf(elf)) => {
+            let (machine, arch) = match p {
+                Platform::Linux64 => (goblin::elf::header::EM_X86_64, "an x86-64"),
+                _ => (goblin::elf::header::EM_AARCH64, "an AArch64"),
+            };
+            if elf.header.e_machine != machine || elf.header.e_type != goblin::elf::header::ET_DYN {
+                bail!("{}: not {arch} shared object", p.name());
             }
             let needed: Vec<String> = elf.libraries.iter().map(|s| s.to_string()).collect();
             let extra: Vec<&String> = needed.iter().filter(|n| !ELF_ALLOWED_NEEDED.contains(&n.as_str())).collect();
             if !extra.is_empty() {
-                bail!("linux64: needs {extra:?}: an FMU binary may only depend on glibc and libgcc_s");
+                bail!("{}: needs {extra:?}: an FMU binary may only depend on glibc and libgcc_s", p.name());
             }
             let mut newest = (0u32, 0u32);
             if let Some(vn) = &elf.verneed {
@@ -423,7 +464,14 @@ pub fn check(p: Platform, bytes: &[u8], id: &str) -> Result<Linkage> {
                 }
             }
             if newest > GLIBC_MIN {
-                bail!("linux64: needs GLIBC_{}.{}, newer than {}.{}", newest.0, newest.1, GLIBC_MIN.0, GLIBC_MIN.1);
+                bail!(
+                    "{}: needs GLIBC_{}.{}, newer than {}.{}",
+                    p.name(),
+                    newest.0,
+                    newest.1,
+                    GLIBC_MIN.0,
+                    GLIBC_MIN.1
+                );
             }
             let imports: Vec<String> = elf
                 .dynsyms
@@ -433,6 +481,14 @@ pub fn check(p: Platform, bytes: &[u8], id: &str) -> Result<Linkage> {
                 .map(str::to_string)
                 .collect();
             check_math(p, &imports)?;
+            let exports: Vec<String> = elf
+                .dynsyms
+                .iter()
+                .filter(|s| !s.is_import() && s.st_bind() == goblin::elf::sym::STB_GLOBAL)
+                .filter_map(|s| elf.dynstrtab.get_at(s.st_name))
+                .map(str::to_string)
+                .collect();
+            check_exports(p, exports, false)?;
             Ok(Linkage { needed, min_version: format!("GLIBC_{}.{}", newest.0, newest.1) })
         }
         (Platform::Win64, Object::PE(pe)) => {
@@ -450,25 +506,34 @@ pub fn check(p: Platform, bytes: &[u8], id: &str) -> Result<Linkage> {
             check_exports(p, pe.exports.iter().filter_map(|e| e.name).map(str::to_string).collect(), false)?;
             Ok(Linkage { needed, min_version: String::new() })
         }
-        (Platform::Darwin64, Object::Mach(goblin::mach::Mach::Binary(m))) => {
-            if m.header.filetype != goblin::mach::header::MH_DYLIB
-                || m.header.cputype != goblin::mach::constants::cputype::CPU_TYPE_X86_64
-            {
-                bail!("darwin64: not an x86_64 Mach-O dylib");
+        (Platform::Darwin64 | Platform::Aarch64Darwin, Object::Mach(goblin::mach::Mach::Binary(m))) => {
+            use goblin::mach::constants::cputype::{CPU_TYPE_ARM64, CPU_TYPE_X86_64};
+            let (cpu, arch) =
+                if p == Platform::Darwin64 { (CPU_TYPE_X86_64, "x86_64") } else { (CPU_TYPE_ARM64, "arm64") };
+            if m.header.filetype != goblin::mach::header::MH_DYLIB || m.header.cputype != cpu {
+                bail!("{}: not an {arch} Mach-O dylib", p.name());
             }
             let libs: Vec<String> = m.libs.iter().skip(1).map(|s| s.to_string()).collect(); // libs[0] is "self"
             if libs != ["/usr/lib/libSystem.B.dylib"] {
-                bail!("darwin64: depends on {libs:?}; only /usr/lib/libSystem.B.dylib is allowed");
+                bail!("{}: depends on {libs:?}; only /usr/lib/libSystem.B.dylib is allowed", p.name());
             }
             let want = format!("@rpath/{id}.dylib");
             if m.name != Some(want.as_str()) {
-                bail!("darwin64: install name {:?}, expected {want}", m.name);
+                bail!("{}: install name {:?}, expected {want}", p.name(), m.name);
             }
-            let imports: Vec<String> =
-                m.imports().context("darwin64: bind info")?.iter().map(|i| i.name.to_string()).collect();
+            let imports: Vec<String> = m
+                .imports()
+                .with_context(|| format!("{}: bind info", p.name()))?
+                .iter()
+                .map(|i| i.name.to_string())
+                .collect();
             check_math(p, &imports)?;
-            let exports: Vec<String> =
-                m.exports().context("darwin64: export trie")?.into_iter().map(|e| e.name).collect();
+            let exports: Vec<String> = m
+                .exports()
+                .with_context(|| format!("{}: export trie", p.name()))?
+                .into_iter()
+                .map(|e| e.name)
+                .collect();
             check_exports(p, exports, true)?;
             Ok(Linkage { needed: libs, min_version: format!("macOS {MACOS_MIN}") })
         }
@@ -478,8 +543,7 @@ pub fn check(p: Platform, bytes: &[u8], id: &str) -> Result<Linkage> {
 
 /// darwin64 (`only`): exports exactly the FMI functions; otherwise at least them.
 fn check_exports(p: Platform, exports: Vec<String>, only: bool) -> Result<()> {
-    let names: Vec<&str> =
-        exports.iter().map(|e| e.strip_prefix('_').filter(|_| p == Platform::Darwin64).unwrap_or(e)).collect();
+    let names: Vec<&str> = exports.iter().map(|e| e.strip_prefix('_').filter(|_| p.is_darwin()).unwrap_or(e)).collect();
     for f in [
         "fmi2Instantiate",
         "fmi2DoStep",
