@@ -48,6 +48,15 @@
 
   <DefaultExperiment startTime="0" stopTime="20" stepSize="0.00048828125"/>
 
+  <!-- What the FMI 3.0 edition (generated from this file by `bogie pack`) says beyond
+       FMI 2.0: fmi3DoStep returns early at the grid sample whose window changes fault or
+       sensor_fault, when the master allows it. -->
+  <VendorAnnotations>
+    <Tool name="fmi3-edition">
+      <CoSimulation mightReturnEarlyFromDoStep="true"/>
+    </Tool>
+  </VendorAnnotations>
+
   <ModelVariables>
     <!-- 1 --><ScalarVariable name="wheelbase" valueReference="0" causality="parameter" variability="fixed" description="Bogie wheelbase 2 a_b: the lag is tau = -wheelbase/V">
       <Real unit="m" start="2.5" min="0"/></ScalarVariable>

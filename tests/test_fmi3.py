@@ -284,3 +284,81 @@ def test_the_aarch64_linux_binaries_give_the_x86_64_bits_under_qemu(tmp_path):
     assert len(x86.splitlines()) == 12 * 2048 + len(windows) and len(windows) >= 7
     assert windows[-1].endswith("fault 1 axle 2"), windows[-1]  # the run is the failure it is said to be
     assert aarch64 == x86
+
+
+def early_return_run(unpacked, h, seconds, probe=None):
+    """BogieTrack → CccDetector (FMI 3.0, the detector with earlyReturnAllowed) at
+    communication steps of `h`; a failing damper on axle 2. When the detector returns
+    early at t_e the master steps BogieTrack to t_e too and goes on to the step's end.
+    Returns the first early return (t, h, t_e) and whether fault was true after it.
+    With `probe` = (t, h): at that step, the detector's state before it is handed to
+    probe_fn instead."""
+    (bmd, bdir), (dmd, ddir) = unpacked[("BogieTrack", 3)], unpacked[("CccDetector", 3)]
+    bv, dv = vrs(bmd), vrs(dmd)
+    b = slave3(bmd, bdir, "bogie")
+    d = slave3(dmd, ddir, "detector", earlyReturnAllowed=True)
+    for s in (b, d):
+        s.enterInitializationMode(startTime=0)
+    v = 137 / 3.6
+    b.setFloat64([bv["V"], bv["damper2_failure"]], [v, 0.7])
+    for s in (b, d):
+        s.exitInitializationMode()
+    t, k, first, probed = 0.0, 0, None, None
+    while t < seconds - 1e-9:
+        end = (k + 1) * h
+        a1, a2 = b.getFloat64([bv["a_b1"], bv["a_b2"]])
+        d.setFloat64([dv["a1"], dv["a2"], dv["V"]], [a1, a2, v])
+        if probe is not None and first is None and abs(t - probe[0]) < 1e-12:
+            probed = probe[1](d, dv, t, end - t)
+        while t < end - 1e-12:
+            _, _, early, last = d.doStep(t, end - t)
+            if not early:
+                assert last == end
+            elif first is None:
+                first = (t, end - t, last, d.getBoolean([dv["fault"]])[0])
+            if last > t:
+                b.doStep(t, last - t)
+            t = last
+            if not early:
+                break
+        k += 1
+        if first is not None and probe is None:
+            break
+    for s in (b, d):
+        s.terminate()
+        s.freeInstance()
+    return first, probed
+
+
+@pytest.mark.parametrize("h", [1 / 2048, 1e-3, 0.1])
+def test_with_early_return_the_alarm_is_stamped_at_its_grid_time(unpacked, h):
+    first, _ = early_return_run(unpacked, h, 20.0)
+    assert first is not None, "no early return: the alarm did not rise"
+    t, step, te, fault = first
+    assert fault, "the early return is the alarm's"
+    assert t <= te < t + step
+    n = te * FS
+    assert abs(n - round(n)) < 1e-9, f"t_e = {te} s is not a time of the 2048 Hz grid"
+
+    def probe(d, dv, t0, step):
+        # From the state before the step: up to t_e the window that raises the alarm is
+        # not complete (no fault); its last sample, at t_e, raises it.
+        state = d.getFMUState()
+        if te > t0:
+            _, _, early, last = d.doStep(t0, te - t0)
+            assert not early and last == te
+            before = d.getBoolean([dv["fault"]])[0]
+        else:
+            before = None
+        _, _, early, last = d.doStep(te, t0 + step - te)
+        after = (early, last, d.getBoolean([dv["fault"]])[0])
+        d.setFMUState(state)
+        d.freeFMUState(state)
+        return before, after
+
+    _, (before, after) = early_return_run(unpacked, h, 20.0, probe=(t, probe))
+    assert before in (False, None) and after == (True, te, True)
+    # The detector's alarm time at these steps is its grid time whatever the step: at
+    # the grid's own step the early return is at the step's start (its only sample).
+    if h == 1 / 2048:
+        assert te == t

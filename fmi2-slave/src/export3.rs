@@ -80,7 +80,7 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
     _visible: u8,
     logging_on: u8,
     event_mode_used: u8,
-    _early_return_allowed: u8,
+    early_return_allowed: u8,
     _required_intermediate: *const fmi3ValueReference,
     _n_required_intermediate: usize,
     env: fmi3InstanceEnvironment,
@@ -124,7 +124,8 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
         // 2.0, only a model that needs it can say what it misses.
         // SAFETY: NULL or NUL-terminated by the contract (copied into a path here).
         let resources = unsafe { opt_str(resource_path) }.filter(|s| !s.is_empty()).map(std::path::PathBuf::from);
-        Component::into_raw(Instance::<M>::with_resources(logger, resources).with_api(Api::Fmi3))
+        let inst = Instance::<M>::with_resources(logger, resources).with_api(Api::Fmi3);
+        Component::into_raw(inst.with_early_return(early_return_allowed != 0))
     });
     r.unwrap_or(std::ptr::null_mut())
 }
@@ -385,9 +386,11 @@ pub unsafe fn no_such_type<M: Model>(
     }
 }
 
-/// `fmi3DoStep`: FMI 2.0's step, with FMI 3.0's report: no event, no termination, no
-/// early return, and `lastSuccessfulTime`, the instance's time after the call (also
-/// when the step failed).
+/// `fmi3DoStep`: FMI 2.0's step, with FMI 3.0's report: no event handling needed (no
+/// event mode), no termination, and `lastSuccessfulTime`, the instance's time after the
+/// call (also when the step failed). With `earlyReturnAllowed` at instantiation the
+/// model may stop at an event inside the step ([`Model::step_to_event`]): `earlyReturn`
+/// is then true and `lastSuccessfulTime` the event's time.
 ///
 /// # Safety
 /// The [module](self) contract; each out-pointer is NULL (refused) or valid for one write.
@@ -417,12 +420,12 @@ pub unsafe fn do_step<M: Model>(
                 )));
             }
             call_log(inst, || format!("{F}(currentCommunicationPoint={t}, communicationStepSize={h})"));
-            let r = inst.do_step(t, h);
+            let r = if inst.early_return() { inst.do_step_early(t, h) } else { inst.do_step(t, h).map(|s| (s, false)) };
             *event_handling_needed = 0;
             *terminate_simulation = 0;
-            *early_return = 0;
+            *early_return = matches!(r, Ok((_, true))) as u8;
             *last_successful_time = inst.time();
-            r
+            r.map(|(s, _)| s)
         })
     }
 }

@@ -173,6 +173,8 @@ pub struct Instance<M: Model> {
     resources: Option<std::path::PathBuf>,
     /// The C API the instance was made through.
     api: Api,
+    /// FMI 3.0's `earlyReturnAllowed`: steps may stop at the model's events.
+    early_return: bool,
 }
 
 #[inline(always)]
@@ -294,6 +296,7 @@ impl<M: Model> Instance<M> {
             string_buf: Vec::new(),
             resources,
             api: Api::Fmi2,
+            early_return: false,
         }
     }
 
@@ -306,6 +309,16 @@ impl<M: Model> Instance<M> {
 
     pub fn api(&self) -> Api {
         self.api
+    }
+
+    /// The instance whose master allows early return from a step (FMI 3.0).
+    pub fn with_early_return(mut self, allowed: bool) -> Self {
+        self.early_return = allowed;
+        self
+    }
+
+    pub fn early_return(&self) -> bool {
+        self.early_return
     }
 
     pub fn state(&self) -> FmiState {
@@ -586,6 +599,18 @@ impl<M: Model> Instance<M> {
 
     #[inline(always)]
     pub fn do_step(&mut self, t: f64, h: f64) -> Outcome {
+        self.step(t, h, false).map(|(s, _)| s)
+    }
+
+    /// FMI 3.0's step with `earlyReturnAllowed`: the model may stop at an event inside
+    /// the step ([`Model::step_to_event`]); returns whether it did. The instance's time
+    /// is then the event's, where the next step starts.
+    pub fn do_step_early(&mut self, t: f64, h: f64) -> Result<(Status, bool), Error> {
+        self.step(t, h, true)
+    }
+
+    #[inline(always)]
+    fn step(&mut self, t: f64, h: f64, early: bool) -> Result<(Status, bool), Error> {
         let f = self.api.name("fmi2DoStep");
         self.check_state(allowed::DO_STEP, f)?;
         if !(h.is_finite() && h >= 0.0) {
@@ -601,22 +626,47 @@ impl<M: Model> Instance<M> {
         }
         if h == 0.0 {
             // A step of zero length (event iteration in some masters): nothing moves.
-            return Ok(Status::Ok);
+            return Ok((Status::Ok, false));
         }
         let model = c.model.as_mut().ok_or(Error::Internal("no model after initialisation"))?;
-        if let Err(e) = model.step(&c.store, t, h, &self.logger) {
-            c.state = S::Error;
-            return Err(Error::Model(format!("{f}: step from t = {t} s failed: {e}. The instance kept the state of t = {t} s; restore a saved FMU state or reset it")));
-        }
+        let stepped = if early {
+            model.step_to_event(&c.store, t, h, &self.logger)
+        } else {
+            model.step(&c.store, t, h, &self.logger).map(|()| None)
+        };
+        let event = match stepped {
+            Ok(event) => event,
+            Err(e) => {
+                c.state = S::Error;
+                return Err(Error::Model(format!("{f}: step from t = {t} s failed: {e}. The instance kept the state of t = {t} s; restore a saved FMU state or reset it")));
+            }
+        };
         if M::LAZY_OUTPUTS {
             c.outputs_dirty = true;
         } else {
             model.outputs(&mut c.store);
             c.outputs_dirty = false;
         }
-        // Take the master's clock as the reference, so rounding cannot accumulate.
-        c.time = t + h;
-        Ok(Status::Ok)
+        match event {
+            // An event inside the step (checked: t <= t_e < t + h).
+            Some(te) if te >= t && te < t + h => {
+                c.time = te;
+                Ok((Status::Ok, true))
+            }
+            Some(te) => {
+                c.state = S::Error;
+                Err(Error::Internal(if te.is_finite() {
+                    "the model returned early at a time outside the step"
+                } else {
+                    "the model returned early at a time that is not a number"
+                }))
+            }
+            None => {
+                // Take the master's clock as the reference, so rounding cannot accumulate.
+                c.time = t + h;
+                Ok((Status::Ok, false))
+            }
+        }
     }
 
     // ---- FMU state -------------------------------------------------------------

@@ -85,6 +85,16 @@ pub trait Model: Sized + Clone + Send + 'static {
     /// On `Err` the model must be left as it was before the call.
     fn step(&mut self, store: &Store, t: f64, h: f64, log: &Logger) -> Result<(), String>;
 
+    /// [`Model::step`] when the master allows early return (FMI 3.0's
+    /// `earlyReturnAllowed`): the model may stop at an event inside the step and return
+    /// its time t_e, t ≤ t_e < t + h (t_e = t: the event is at the step's start); the
+    /// instance's time is then t_e and the next step starts there. `Ok(None)`: the
+    /// step went to t + h. The default never stops early. On `Err` the model must be
+    /// left as it was before the call.
+    fn step_to_event(&mut self, store: &Store, t: f64, h: f64, log: &Logger) -> Result<Option<f64>, String> {
+        self.step(store, t, h, log).map(|()| None)
+    }
+
     /// Checks an input value beyond the min/max of the model description
     /// (called before a setter changes anything).
     fn check_input(_vr: u32, _value: &Value) -> Result<(), String> {

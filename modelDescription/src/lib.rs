@@ -25,7 +25,7 @@ mod parse;
 mod store;
 mod text;
 #[cfg(feature = "parse")]
-pub use fmi3::{fmi3_model_description, Fmi3Options};
+pub use fmi3::{fmi3_model_description, FMI3_TOOL};
 #[cfg(feature = "parse")]
 pub use parse::{
     codegen, codegen_model_info, fmi_version, generate_into_out_dir, DefaultExperiment, ModelDescription, ParseError,

@@ -391,33 +391,15 @@ impl Model for CccDetector {
     }
 
     fn step(&mut self, store: &Store, t: f64, h: f64, log: &Logger) -> Result<(), String> {
-        if self.grid.is_none() {
-            self.first_step(t, h, log)?;
-        }
-        let (Some(d), Some(g)) = (self.det.as_mut(), self.grid.as_mut()) else { return Err("no detector".into()) };
-        let n = g.due(t + h);
-        if n > MAX_SAMPLES_PER_STEP {
-            return Err(format!(
-                "a step of h = {h} s covers {n} samples of the {} Hz grid; one fmi2DoStep may cover at most {MAX_SAMPLES_PER_STEP}",
-                d.fs
-            ));
-        }
-        g.take(n);
-        let (a1, a2, v) = (store.real(vr::A1), store.real(vr::A2), store.real(vr::V));
-        let was_fault = d.out.verdict.fault;
-        let mut evaluated = false;
-        // The first grid sample of a step takes the new inputs; the others hold them.
-        for k in 0..n {
-            evaluated |= if k == 0 { d.push(a1, a2, v) } else { d.push_held(a1, a2, v) };
-        }
-        let fault_changed = evaluated && d.out.verdict.fault != was_fault;
-        let learning_ended = evaluated && d.learning().is_some_and(|l| l.result.is_some());
-        let sensor = evaluated && d.sensor_events_pending();
-        let speed = evaluated && d.speed_warning_pending();
-        if fault_changed || learning_ended || sensor || speed || (d.out.outside && !self.outside_warned) {
-            self.report(store, t, fault_changed, log);
-        }
-        Ok(())
+        self.advance(store, t, h, log, false).map(|_| ())
+    }
+
+    /// Early return (FMI 3.0): the step stops at the grid sample whose window changes
+    /// `fault` or `sensor_fault`, and returns that sample's time: the time of the newest
+    /// sample of the window that raised or cleared the alarm (the step's start if it is
+    /// the step's first sample, whose left and right values the master then both sees).
+    fn step_to_event(&mut self, store: &Store, t: f64, h: f64, log: &Logger) -> Result<Option<f64>, String> {
+        self.advance(store, t, h, log, true)
     }
 
     /// a1 and a2 may be NaN or infinite: a sensor that reads no number, which the
@@ -490,6 +472,50 @@ impl Model for CccDetector {
 }
 
 impl CccDetector {
+    /// One step from `t` to `t + h` on the grid; with `early`, it stops at the grid
+    /// sample whose window changes `fault` or `sensor_fault` and returns its time
+    /// ([`Model::step_to_event`]).
+    fn advance(&mut self, store: &Store, t: f64, h: f64, log: &Logger, early: bool) -> Result<Option<f64>, String> {
+        if self.grid.is_none() {
+            self.first_step(t, h, log)?;
+        }
+        let (Some(d), Some(g)) = (self.det.as_mut(), self.grid.as_mut()) else { return Err("no detector".into()) };
+        let n = g.due(t + h);
+        if n > MAX_SAMPLES_PER_STEP {
+            return Err(format!(
+                "a step of h = {h} s covers {n} samples of the {} Hz grid; one fmi2DoStep may cover at most {MAX_SAMPLES_PER_STEP}",
+                d.fs
+            ));
+        }
+        let (a1, a2, v) = (store.real(vr::A1), store.real(vr::A2), store.real(vr::V));
+        let was_fault = d.out.verdict.fault;
+        let was_sensor = d.out.sensor_fault;
+        let mut evaluated = false;
+        let mut event = None;
+        // The first grid sample of a step takes the new inputs; the others hold them.
+        let mut taken = n;
+        for k in 0..n {
+            let now = if k == 0 { d.push(a1, a2, v) } else { d.push_held(a1, a2, v) };
+            evaluated |= now;
+            if early && now && (d.out.verdict.fault != was_fault || d.out.sensor_fault != was_sensor) {
+                // Sample k's grid time, never before the step's start (a sample within
+                // the grid's tolerance of it belongs to this step).
+                event = Some(g.time(g.taken + k).max(t));
+                taken = k + 1;
+                break;
+            }
+        }
+        g.take(taken);
+        let fault_changed = evaluated && d.out.verdict.fault != was_fault;
+        let learning_ended = evaluated && d.learning().is_some_and(|l| l.result.is_some());
+        let sensor = evaluated && d.sensor_events_pending();
+        let speed = evaluated && d.speed_warning_pending();
+        if fault_changed || learning_ended || sensor || speed || (d.out.outside && !self.outside_warned) {
+            self.report(store, t, fault_changed, log);
+        }
+        Ok(event)
+    }
+
     /// Reads a saved state whose detector part `read_state` reads; changes nothing
     /// unless all of it is consistent.
     fn read(&mut self, r: &mut Reader) -> Result<(), String> {

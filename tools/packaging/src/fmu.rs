@@ -3,7 +3,7 @@
 
 use crate::platforms::{self, Edition, Platform};
 use anyhow::{Context, Result};
-use model_description::{fmi3_model_description, Causality, Fmi3Options, ModelDescription, Start, Variability};
+use model_description::{fmi3_model_description, Causality, ModelDescription, Start, Variability};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -42,13 +42,6 @@ pub fn model_identifier(xml_path: &Path) -> Result<String> {
     md.cs_model_identifier.context("no CoSimulation modelIdentifier")
 }
 
-/// What FMI 3.0's `<CoSimulation>` says of the FMU of `krate` beyond FMI 2.0's
-/// attributes.
-fn fmi3_options(krate: &str) -> Fmi3Options {
-    let _ = krate;
-    Fmi3Options::default()
-}
-
 #[allow(clippy::too_many_arguments)]
 pub fn pack_one(
     target: &Path,
@@ -66,7 +59,7 @@ pub fn pack_one(
     // The FMI 2.0 description is the source; FMI 3.0's is generated from it.
     let xml = match edition {
         Edition::Fmi2 => source,
-        Edition::Fmi3 => fmi3_model_description(&source, fmi3_options(krate))
+        Edition::Fmi3 => fmi3_model_description(&source)
             .map_err(|e| anyhow::anyhow!("{}: FMI 3.0 edition: {e}", xml_path.display()))?,
     };
     let id = md.cs_model_identifier.clone().context("no CoSimulation modelIdentifier")?;
