@@ -362,3 +362,34 @@ def test_with_early_return_the_alarm_is_stamped_at_its_grid_time(unpacked, h):
     # the grid's own step the early return is at the step's start (its only sample).
     if h == 1 / 2048:
         assert te == t
+
+
+def test_our_master_runs_the_fmi3_editions_as_the_fmi2_ones_and_stamps_the_alarm_exactly(tmp_path):
+    """`bogie simulate` on the FMI 3.0 FMUs: the same results.csv as on the FMI 2.0
+    ones, byte for byte; the alarm reported at the detector's early return, the grid
+    sample the FMI 2.0 run shows one communication step later."""
+    from test_master import bogie
+
+    out2, out3 = tmp_path / "fmi2", tmp_path / "fmi3"
+    args = ["simulate", "--failure", "2:0.7@8", "--duration", "14"]
+    r2 = bogie(*args, "--fmu-dir", FMU_DIR, "--out", out2)
+    r3 = bogie(*args, "--fmu-dir", FMU_DIR / "fmi3", "--out", out3)
+    assert (out2 / "results.csv").read_bytes() == (out3 / "results.csv").read_bytes()
+    alarm2 = float(re.search(r"alarm\s+: at t = ([0-9.]+) s\n", r2.stdout).group(1))
+    alarm3 = float(re.search(r"alarm\s+: at t = ([0-9.]+) s \(the detector's grid time", r3.stdout).group(1))
+    assert alarm3 * FS == round(alarm3 * FS) and alarm2 == pytest.approx(alarm3 + H, abs=1e-9)
+    verdict = lambda r: re.search(r"verdict\s+: (.*)\n", r.stdout).group(1)
+    assert verdict(r2) == verdict(r3) == "DAMPER FAILURE, axle 2"
+
+
+def test_bogie_run_on_an_fmi3_fmu_gives_fmpys_rows(tmp_path):
+    from test_master import bogie
+
+    out = tmp_path / "run.csv"
+    bogie("run", fmu3("BogieTrack"), "--duration", "0.5", "--step", H, "--set", "V=30", "--out", out)
+    rows = np.genfromtxt(out, delimiter=",", names=True)
+    ref = simulate_fmu(fmu3("BogieTrack"), stop_time=0.5, output_interval=H, start_values={"V": 30.0},
+                       output=["a_b1", "a_b2", "z_b", "x"])
+    assert len(rows) == len(ref) == 1025
+    for n in ("time", "a_b1", "a_b2", "z_b", "x"):
+        assert np.array_equal(rows[n], ref[n]), n

@@ -1,9 +1,11 @@
-"""The master as a general FMI 2.0 Co-Simulation importer, against fmpy.
+"""The master as a general FMI 2.0 and FMI 3.0 Co-Simulation importer, against fmpy.
 
 Toy FMUs (tests/toys, C, built here with the system compiler) reproduce what a
 general master has to handle: an FMU that asks to terminate (Stair), one that
 discards a step without terminating (Discard), an initial="exact" state a master may
-set (Dahlquist), and every variable type in and out (Feedthrough). For each,
+set (Dahlquist), and every variable type in and out (Feedthrough); FMI 3.0's
+Stair3 (termination, and early return at its events) and Feedthrough3 (the four
+scalar types in and out, and an Int64 and an array the master skips). For each,
 `bogie run` must give what fmpy's `simulate_fmu` gives at the same settings: the same
 rows, the last one included, every common column exactly equal."""
 
@@ -198,18 +200,55 @@ def test_every_bad_set_names_the_variable_and_the_value(toy, tmp_path, assignmen
     assert_refused(run(toy["Feedthrough"], tmp_path, assignment, check=False), assignment, message)
 
 
-@pytest.mark.parametrize(
-    "version, root, what",
-    [
-        ("3.0", '<fmiModelDescription fmiVersion="3.0" modelName="M" instantiationToken="{x}"><CoSimulation modelIdentifier="M"/></fmiModelDescription>', "FMI 3.0 FMU"),
-        ("1.0", '<fmiModelDescription fmiVersion="1.0" modelName="M" modelIdentifier="M" guid="{x}"><Implementation/></fmiModelDescription>', "FMI 1.0 FMU"),
-    ],
-)
-def test_other_fmi_versions_get_one_line_saying_what_they_are(tmp_path, version, root, what):
+def test_other_fmi_versions_get_one_line_saying_what_they_are(tmp_path):
     fmu = tmp_path / "M.fmu"
+    root = '<fmiModelDescription fmiVersion="1.0" modelName="M" modelIdentifier="M" guid="{x}"><Implementation/></fmiModelDescription>'
     with zipfile.ZipFile(fmu, "w") as z:
         z.writestr("modelDescription.xml", '<?xml version="1.0"?>\n' + root)
     r, _, _ = run(fmu, tmp_path, check=False)
     err = error_lines(r)
     assert r.returncode == 1 and len(err) == 1, r.stderr
-    assert what in err[0] and f'fmiVersion="{version}"' in err[0] and "FMI 2.0 Co-Simulation FMUs only" in err[0], err[0]
+    assert "FMI 1.0 FMU" in err[0] and 'fmiVersion="1.0"' in err[0] and "FMI 2.0 and FMI 3.0 Co-Simulation FMUs only" in err[0], err[0]
+
+
+def test_an_fmi3_fmu_without_a_binary_for_this_platform_is_refused_in_one_line(tmp_path):
+    fmu = tmp_path / "M.fmu"
+    root = '<fmiModelDescription fmiVersion="3.0" modelName="M" instantiationToken="{x}"><CoSimulation modelIdentifier="M"/><ModelVariables/><ModelStructure/></fmiModelDescription>'
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("modelDescription.xml", '<?xml version="1.0"?>\n' + root)
+        z.writestr("binaries/x86_64-windows/M.dll", b"MZ")
+    r, _, _ = run(fmu, tmp_path, check=False)
+    err = error_lines(r)
+    assert r.returncode == 1 and len(err) == 1, r.stderr
+    assert "no binary for this platform" in err[0] and "binaries/x86_64-linux/M.so" in err[0], err[0]
+
+
+def test_fmi3_termination_and_early_return_as_fmpy_sees_them(toy, tmp_path):
+    """Stair3 ends the run at 9 s (terminateSimulation), as in fmpy; its early returns
+    at the rises inside steps are reported as events at the times fmpy records them,
+    and the rows at the communication points are fmpy's without early return."""
+    r, header, rows = run(toy["Stair3"], tmp_path)
+    plain = simulate_fmu(str(toy["Stair3"]))
+    assert_same_as_fmpy(header, rows, plain)
+    assert plain["time"][-1] == 9.0 and "Stair3 asked to terminate at t = 9 s" in r.stdout, r.stdout
+    early = simulate_fmu(str(toy["Stair3"]), early_return_allowed=True)
+    grid = {round(t, 9) for t in plain["time"]}
+    event_rows = [t for t in early["time"] if round(t, 9) not in grid]
+    assert event_rows == [1.0, 2.0, 4.0, 5.0, 7.0, 8.0]
+    said = ", ".join(f"{t:g} s" for t in event_rows)
+    assert f"Stair3 returned early from a step at {said} (FMI 3.0 events)" in r.stdout, r.stdout
+
+
+def test_every_fmi3_scalar_type_in_and_out_matches_fmpy_and_the_rest_is_skipped(toy, tmp_path):
+    r, header, rows = run(toy["Feedthrough3"], tmp_path, "x_in=1.5", "n_in=-4", "b_in=false", "s_in=track", "gain=3")
+    start = {"x_in": 1.5, "n_in": -4, "b_in": False, "s_in": "track", "gain": 3}
+    ref = simulate_fmu(str(toy["Feedthrough3"]), start_values=start, output=["x_out", "integral", "n_out", "b_out"])
+    assert_same_as_fmpy(header, rows, ref)
+    assert set(column(header, rows, "x_out")) == {"4.5"} and set(column(header, rows, "n_out")) == {"-8"}
+    assert set(column(header, rows, "b_out")) == {"1"} and set(column(header, rows, "s_out")) == {"track"}
+    assert "not read" in r.stdout and "big (Int64), curve (an array)" in r.stdout, r.stdout
+    assert "big" not in header and "curve" not in header
+    for k, (assignment, reason) in enumerate([("time=1", "the independent variable"), ("x_out=1", 'initial="calculated"')]):
+        d = tmp_path / f"refused{k}"
+        d.mkdir()
+        assert_refused(run(toy["Feedthrough3"], d, assignment, check=False), assignment, reason)

@@ -7,6 +7,8 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 TOYS = ["Stair", "Discard", "Dahlquist", "Feedthrough"]
+# FMI 3.0 toys (toy3.h): their binaries go under FMI 3.0's platform tuple.
+TOYS3 = ["Stair3", "Feedthrough3"]
 
 
 def build(out: Path) -> dict:
@@ -16,14 +18,15 @@ def build(out: Path) -> dict:
     if cc is None:
         raise RuntimeError("no C compiler (cc/gcc) to build the toy FMUs: apt-get install gcc")
     fmus = {}
-    for name in TOYS:
+    for name in TOYS + TOYS3:
         so = out / f"{name}.so"
         subprocess.run([cc, "-shared", "-fPIC", "-O1", "-Wall", "-Werror", "-fvisibility=hidden",
                         "-o", str(so), str(HERE / f"{name}.c"), "-lm"], check=True)
         fmu = out / f"{name}.fmu"
         with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
             z.write(HERE / f"{name}.xml", "modelDescription.xml")
-            z.write(so, f"binaries/linux64/{name}.so")
+            platform = "x86_64-linux" if name in TOYS3 else "linux64"
+            z.write(so, f"binaries/{platform}/{name}.so")
         fmus[name] = fmu
     return fmus
 

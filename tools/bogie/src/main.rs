@@ -48,7 +48,7 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Reproduce the paper's Table 2 and Fig. 8 from the FMUs.
     Paper(paper::PaperArgs),
-    /// Run any FMI 2.0 Co-Simulation FMU on its own and write its outputs to CSV.
+    /// Run any FMI 2.0 or FMI 3.0 Co-Simulation FMU on its own and write its outputs to CSV.
     Run(run_fmu::RunArgs),
     /// Benchmarks: every row of the benchmark table in one run (medians, ratios to ours).
     Bench(bench::BenchArgs),

@@ -47,6 +47,12 @@ fn parse_kv(s: &str) -> Result<(String, String), String> {
 pub fn run(a: &RunArgs) -> Result<()> {
     cosim::fmu::set_verbose(a.verbose);
     let fmu = Fmu::open(&a.fmu)?;
+    if !fmu.skipped.is_empty() {
+        println!(
+            "not read (this master reads scalar Float64, Int32, Boolean and String variables): {}",
+            fmu.skipped.join(", ")
+        );
+    }
     let mut start = Vec::new();
     for (k, v) in &a.sets {
         let bad = |why: String| anyhow!("--set {k}={v}: {why}");
@@ -77,10 +83,15 @@ pub fn run(a: &RunArgs) -> Result<()> {
     let ended = match end {
         End::Stop => format!("{duration} s"),
         End::Terminated { time, .. } => {
-            println!("{} asked to terminate at t = {time} s (fmi2Terminated): the run ends there", fmu.model_name);
+            println!("{} asked to terminate at t = {time} s: the run ends there", fmu.model_name);
             format!("{time} s of {duration} s")
         }
     };
+    for (_, times) in sys.take_instance_events() {
+        let shown: Vec<String> = times.iter().take(10).map(|t| format!("{t} s")).collect();
+        let more = if times.len() > 10 { format!(" and {} more", times.len() - 10) } else { String::new() };
+        println!("{} returned early from a step at {}{more} (FMI 3.0 events)", fmu.model_name, shown.join(", "));
+    }
     println!(
         "{} (GUID {}): {ended} in steps of {step} s, {} outputs, {} rows → {}",
         fmu.model_name,

@@ -272,7 +272,12 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             v.mean_ccc.map(|c| format!("{c:.3} (over valid windows)")).unwrap_or("no valid window".into())
         );
         s += &format!("{ind}verdict   : {}\n", v.text());
-        s += &format!("{ind}alarm     : {}\n", v.alarm.map(|t| format!("at t = {t:.2} s")).unwrap_or("none".into()));
+        let alarm = match (v.alarm, v.alarm_exact) {
+            (Some(t), true) => format!("at t = {t} s (the detector's grid time: it returned early there)"),
+            (Some(t), false) => format!("at t = {t:.2} s"),
+            (None, _) => "none".into(),
+        };
+        s += &format!("{ind}alarm     : {alarm}\n");
         if let Some(e) = &v.severity {
             s += &format!("{ind}severity  : {}\n", monitoring::detect::severity_text(e));
         }

@@ -1,4 +1,4 @@
-//! FMI 2.0 Co-Simulation import: any `.fmu`, not only ours.
+//! FMI 2.0 and FMI 3.0 Co-Simulation import: any `.fmu`, not only ours.
 //!
 //! The model description is read with `model-description`'s schema (the same reader
 //! the FMUs' build uses); the `fmi` crate extracts the archive and loads the binary
@@ -6,14 +6,23 @@
 //! anything is extracted, and the model description after parsing:
 //! - no entry may escape the extraction folder (absolute paths, `..`), be a symlink,
 //!   or make the archive decompress to more than [`MAX_UNPACKED`] bytes;
-//! - `modelDescription.xml` is read for its `fmiVersion` first: an FMI 1.0 or 3.0 FMU
-//!   is named as such; then it must parse (the `fmi` crate, which reads it too for its
+//! - `modelDescription.xml` is read for its `fmiVersion` first: an FMI 1.0 FMU is
+//!   named as such; then it must parse (the `fmi` crate, which reads it too for its
 //!   loader, refuses unknown elements and types), have a Co-Simulation interface,
 //!   unique variable names and no value reference shared between variables that can
 //!   be set (the variables themselves: [`crate::variables`]);
-//! - the binary for this platform (`binaries/linux64/<modelIdentifier>.so`) must exist;
-//! - `fmi2Instantiate` must accept the GUID (an FMU built for another interface version
-//!   returns NULL; the message the FMU logged is reported).
+//! - the binary for this platform (`binaries/linux64/<modelIdentifier>.so`, FMI 3.0:
+//!   `binaries/x86_64-linux/…`) must exist;
+//! - `fmi2Instantiate` must accept the GUID (`fmi3InstantiateCoSimulation` the
+//!   instantiation token; an FMU built for another interface version returns NULL; the
+//!   message the FMU logged is reported).
+//!
+//! FMI 3.0 FMUs are run with FMI 2.0's rules (what may be set when, by causality,
+//! variability and initial): their scalar Float64, Int32, Boolean and String variables
+//! are the Real, Integer, Boolean and String variables of the master; variables of
+//! other types and arrays are not read ([`Fmu::skipped`]). Early return is allowed: a
+//! step that returns early at t_e is continued from there to its end, and t_e is kept
+//! as an event of the instance ([`Instance::take_events`]). No event mode.
 //!
 //! Each failure is one error naming the file and the reason. Extraction goes into a
 //! fresh temporary folder that is removed when the [`Fmu`] is dropped.
@@ -32,8 +41,17 @@ use fmi::{
         instance::{CoSimulation, Common, InstanceCS},
         Fmi2Error, Fmi2Res,
     },
+    fmi3::{import::Fmi3Import, CoSimulation as _, Common as _, Fmi3Model, GetSet as _},
     traits::FmiImport,
 };
+
+use crate::variables::Version;
+
+/// The `fmi` crate's import of either version.
+enum Import {
+    Fmi2(Fmi2Import),
+    Fmi3(Fmi3Import),
+}
 
 use crate::error::{fail, Error, ErrorKind, Result, ResultExt};
 use crate::instance::{scalar, Scalar};
@@ -55,8 +73,12 @@ pub struct Fmu {
     pub default_step: Option<f64>,
     pub default_stop: Option<f64>,
     pub vars: Vec<Var>,
+    /// FMI 3.0: the variables this master does not read (of other types, or arrays),
+    /// each as `name (why)`.
+    pub skipped: Vec<String>,
+    pub version: Version,
     by_name: HashMap<String, usize>,
-    import: Fmi2Import,
+    import: Import,
 }
 
 /// Checks every archive entry before extraction (zip slip, symlinks, size) and that
@@ -108,7 +130,9 @@ impl Fmu {
             .by_name("modelDescription.xml")?
             .read_to_string(&mut xml)
             .ctx("modelDescription.xml is not UTF-8 text")?;
-        crate::variables::check_version(&crate::variables::fmi_version(&xml)?)?;
+        if crate::variables::check_version(&crate::variables::fmi_version(&xml)?)? == Version::Fmi3 {
+            return Self::open_fmi3(path, &xml);
+        }
         let import: Fmi2Import = fmi::import::new(File::open(path)?).map_err(|e| {
             Error::new(ErrorKind::ModelDescription(e.to_string())).context("malformed modelDescription.xml")
         })?;
@@ -124,18 +148,12 @@ impl Fmu {
         if id.is_empty() || id.contains(['/', '\\']) || id.contains("..") {
             fail!(ModelDescription, "modelIdentifier '{id}' is not a valid file name");
         }
-        let lib = import.shared_lib_path(&id).map_err(|e| Error::new(ErrorKind::Archive(e.to_string())))?;
+        let lib = binary_of(&import, &id)?;
         if !import.archive_path().join(&lib).is_file() {
             fail!(Archive, "no binary for this platform: {} is missing", lib.display());
         }
         let vars = crate::variables::vars(&md);
-        let mut by_name = HashMap::new();
-        for (i, v) in vars.iter().enumerate() {
-            if by_name.insert(v.name.clone(), i).is_some() {
-                fail!(ModelDescription, "variable name '{}' is declared twice", v.name);
-            }
-        }
-        check_value_references(&vars)?;
+        let by_name = names_of(&vars)?;
         Ok(Fmu {
             path: path.to_path_buf(),
             model_name: md.model_name,
@@ -144,8 +162,56 @@ impl Fmu {
             default_step: md.default_experiment.step_size,
             default_stop: md.default_experiment.stop_time,
             vars,
+            skipped: Vec::new(),
+            version: Version::Fmi2,
             by_name,
-            import,
+            import: Import::Fmi2(import),
+        })
+    }
+
+    /// [`Fmu::open`] of an FMI 3.0 FMU, whose model description is `xml`.
+    ///
+    /// The model description is read here ([`crate::variables::parse_fmi3`]); the `fmi`
+    /// crate, which loads the binary, is handed only what its loader reads (the name,
+    /// the instantiation token, the Co-Simulation interface): its FMI 3.0 schema
+    /// (`fmi-schema` 0.8) refuses attributes the standard allows, such as `unit` on a
+    /// Float64 variable.
+    fn open_fmi3(path: &Path, xml: &str) -> Result<Fmu> {
+        let md = crate::variables::parse_fmi3(xml)?;
+        let dir = tempfile::Builder::new().prefix("cosim-fmi3").tempdir()?;
+        zip::ZipArchive::new(File::open(path)?)?.extract(dir.path()).ctx("cannot extract the archive")?;
+        let esc = |s: &str| s.replace('&', "&amp;").replace('<', "&lt;").replace('"', "&quot;");
+        let loader_xml = format!(
+            r#"<fmiModelDescription fmiVersion="3.0" modelName="{}" instantiationToken="{}"><CoSimulation modelIdentifier="{}"/><ModelVariables/><ModelStructure/></fmiModelDescription>"#,
+            esc(&md.model_name),
+            esc(&md.instantiation_token),
+            esc(md.cs_model_identifier.as_deref().unwrap_or_default())
+        );
+        let import = Fmi3Import::new(dir, &loader_xml).map_err(|e| {
+            Error::new(ErrorKind::ModelDescription(e.to_string())).context("malformed modelDescription.xml")
+        })?;
+        let id = md.cs_model_identifier.clone().ok_or_else(|| {
+            Error::new(ErrorKind::ModelDescription(
+                "the FMU has no Co-Simulation interface (Model Exchange is not supported)".into(),
+            ))
+        })?;
+        let lib = binary_of(&import, &id)?;
+        if !import.archive_path().join(&lib).is_file() {
+            fail!(Archive, "no binary for this platform: {} is missing", lib.display());
+        }
+        let by_name = names_of(&md.vars)?;
+        Ok(Fmu {
+            path: path.to_path_buf(),
+            model_name: md.model_name,
+            model_identifier: id,
+            guid: md.instantiation_token,
+            default_step: md.default_experiment.step_size,
+            default_stop: md.default_experiment.stop_time,
+            vars: md.vars,
+            skipped: md.skipped,
+            version: Version::Fmi3,
+            by_name,
+            import: Import::Fmi3(import),
         })
     }
 
@@ -167,21 +233,60 @@ impl Fmu {
             fail!(Connection, "instance name contains NUL");
         }
         messages::clear(instance_name);
-        let inst = self.import.instantiate_cs(instance_name, false, logging_on).map_err(|e| {
+        let failed = |call: &str, e: fmi::Error| {
             let said = messages::take(instance_name);
             Error::new(ErrorKind::Status {
                 element: instance_name.to_string(),
-                call: "fmi2Instantiate".into(),
+                call: call.into(),
                 status: e.to_string(),
                 message: format!(
-                    "{}: fmi2Instantiate of '{instance_name}' failed ({e}){}",
+                    "{}: {call} of '{instance_name}' failed ({e}){}",
                     self.path.display(),
                     if said.is_empty() { String::new() } else { format!(": {said}") }
                 ),
             })
-        })?;
-        Ok(Slave { fmu: self, inst, name: instance_name.to_string() })
+        };
+        let inst = match &self.import {
+            Import::Fmi2(import) => Inner::Fmi2(
+                import.instantiate_cs(instance_name, false, logging_on).map_err(|e| failed("fmi2Instantiate", e))?,
+            ),
+            // Early return allowed (this master continues the step from there); no
+            // event mode, no intermediate update.
+            Import::Fmi3(import) => Inner::Fmi3(
+                messages::on_behalf(instance_name, || {
+                    import.instantiate_cs(instance_name, false, logging_on, false, true, &[])
+                })
+                .map_err(|e| failed("fmi3InstantiateCoSimulation", e))?,
+            ),
+        };
+        Ok(Slave { fmu: self, inst, name: instance_name.to_string(), events: Vec::new() })
     }
+}
+
+/// The binary's path in the archive for this platform.
+fn binary_of<I: FmiImport>(import: &I, id: &str) -> Result<PathBuf> {
+    import.shared_lib_path(id).map_err(|e| Error::new(ErrorKind::Archive(e.to_string())))
+}
+
+/// Each variable's position by name; a name declared twice is refused, as is a value
+/// reference shared where it can be set ([`check_value_references`]).
+fn names_of(vars: &[Var]) -> Result<HashMap<String, usize>> {
+    let mut by_name = HashMap::new();
+    for (i, v) in vars.iter().enumerate() {
+        if by_name.insert(v.name.clone(), i).is_some() {
+            fail!(ModelDescription, "variable name '{}' is declared twice", v.name);
+        }
+    }
+    check_value_references(vars)?;
+    Ok(by_name)
+}
+
+/// An instance of either version. Both hold their library's function table (1.5 and
+/// 2.4 kB); there is one per element of a system, so neither is boxed.
+#[allow(clippy::large_enum_variant)]
+enum Inner {
+    Fmi2(InstanceCS),
+    Fmi3(fmi::fmi3::instance::InstanceCS),
 }
 
 /// In FMI 2.0 variables may share a value reference only as aliases of one value: we
@@ -212,8 +317,10 @@ fn check_value_references(vars: &[Var]) -> Result<()> {
 /// A Co-Simulation instance of an [`Fmu`].
 pub struct Slave<'a> {
     pub fmu: &'a Fmu,
-    inst: InstanceCS,
+    inst: Inner,
     pub name: String,
+    /// Times at which an FMI 3.0 step returned early, not yet taken.
+    events: Vec<f64>,
 }
 
 // SAFETY: the component pointer inside `inst` is this instance's alone (made by
@@ -248,7 +355,7 @@ impl Slave<'_> {
 
     /// Turns an FMI status error into a message with what the FMU logged.
     #[cold]
-    fn fail(&self, what: &str, e: Fmi2Error) -> Error {
+    fn fail(&self, what: &str, e: impl std::fmt::Display) -> Error {
         let said = messages::take(&self.name);
         Error::new(ErrorKind::Status {
             element: self.name.clone(),
@@ -263,7 +370,7 @@ impl Slave<'_> {
     }
 
     #[inline]
-    fn check(&self, what: &str, r: std::result::Result<Fmi2Res, Fmi2Error>) -> Result<()> {
+    fn check<R, E: std::fmt::Display>(&self, what: &str, r: std::result::Result<R, E>) -> Result<()> {
         match r {
             Ok(_) => Ok(()),
             Err(e) => Err(self.fail(what, e)),
@@ -271,22 +378,31 @@ impl Slave<'_> {
     }
 
     /// Like [`Slave::check`], the message built only on failure.
-    fn check_with(&self, what: impl FnOnce() -> String, r: std::result::Result<Fmi2Res, Fmi2Error>) -> Result<()> {
+    fn check_with<R, E: std::fmt::Display>(
+        &self,
+        what: impl FnOnce() -> String,
+        r: std::result::Result<R, E>,
+    ) -> Result<()> {
         match r {
             Ok(_) => Ok(()),
             Err(e) => Err(self.fail(&what(), e)),
         }
     }
 
+    /// FMI 2.0: fmi2DoStep returned fmi2Discard.
     #[cold]
     fn discarded(&mut self, t: f64, h: f64) -> Result<StepEnd> {
+        let Inner::Fmi2(inst) = &mut self.inst else {
+            return Err(Error::new(ErrorKind::Failed("fmi2Discard from an FMI 3.0 instance".into())));
+        };
+        let (terminated, last) = (inst.terminated(), inst.last_successful_time());
         let said = messages::take(&self.name);
         let said = if said.is_empty() { String::new() } else { format!(": {said}") };
         let who = self.who();
         let discard =
             |message: String| Err(Error::new(ErrorKind::Discard { element: self.name.clone(), time: t, message }));
-        match self.inst.terminated() {
-            Ok(true) => match self.inst.last_successful_time() {
+        match terminated {
+            Ok(true) => match last {
                 Ok(tl) if tl.is_finite() => Ok(StepEnd::Terminated(tl)),
                 Ok(tl) => {
                     discard(format!("{who}: asked to terminate at t = {t} s, but its fmi2LastSuccessfulTime is {tl}{said}"))
@@ -296,7 +412,7 @@ impl Slave<'_> {
                 )),
             },
             Ok(false) => {
-                let last = match self.inst.last_successful_time() {
+                let last = match last {
                     Ok(tl) => format!(", fmi2LastSuccessfulTime = {tl} s"),
                     Err(_) => String::new(),
                 };
@@ -331,23 +447,48 @@ impl Instance for Slave<'_> {
 
     #[inline]
     fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
-        let r = self.inst.get_real(vrs, out);
-        self.check("fmi2GetReal", r)
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => i.get_real(vrs, out).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => {
+                messages::on_behalf(&self.name, || i.get_float64(vrs, out)).map(|_| ()).map_err(|e| e.to_string())
+            }
+        };
+        self.check(self.call("fmi2GetReal", "fmi3GetFloat64"), r)
     }
     #[inline]
     fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
-        let r = self.inst.get_integer(vrs, out);
-        self.check("fmi2GetInteger", r)
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => i.get_integer(vrs, out).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => {
+                messages::on_behalf(&self.name, || i.get_int32(vrs, out)).map(|_| ()).map_err(|e| e.to_string())
+            }
+        };
+        self.check(self.call("fmi2GetInteger", "fmi3GetInt32"), r)
     }
     #[inline]
     fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
-        let r = self.inst.get_boolean(vrs, out);
-        self.check("fmi2GetBoolean", r)
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => i.get_boolean(vrs, out).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => {
+                let mut b = vec![false; vrs.len()];
+                let r = messages::on_behalf(&self.name, || i.get_boolean(vrs, &mut b));
+                for (o, b) in out.iter_mut().zip(b) {
+                    *o = b as i32;
+                }
+                r.map(|_| ()).map_err(|e| e.to_string())
+            }
+        };
+        self.check(self.call("fmi2GetBoolean", "fmi3GetBoolean"), r)
     }
     fn get_string(&mut self, vrs: &[u32], out: &mut [String]) -> Result<()> {
         let mut buf = vec![CString::default(); vrs.len()];
-        let r = self.inst.get_string(vrs, &mut buf);
-        self.check("fmi2GetString", r.map(|_| Fmi2Res::OK))?;
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => i.get_string(vrs, &mut buf).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => {
+                messages::on_behalf(&self.name, || i.get_string(vrs, &mut buf)).map_err(|e| e.to_string())
+            }
+        };
+        self.check(self.call("fmi2GetString", "fmi3GetString"), r)?;
         for (o, c) in out.iter_mut().zip(buf) {
             *o = c.to_string_lossy().into_owned();
         }
@@ -355,17 +496,33 @@ impl Instance for Slave<'_> {
     }
     #[inline]
     fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
-        let r = self.inst.set_real(vrs, values);
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => i.set_real(vrs, values).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => {
+                messages::on_behalf(&self.name, || i.set_float64(vrs, values)).map(|_| ()).map_err(|e| e.to_string())
+            }
+        };
         self.check("setting the inputs", r)
     }
     #[inline]
     fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
-        let r = self.inst.set_integer(vrs, values);
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => i.set_integer(vrs, values).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => {
+                messages::on_behalf(&self.name, || i.set_int32(vrs, values)).map(|_| ()).map_err(|e| e.to_string())
+            }
+        };
         self.check("setting the inputs", r)
     }
     #[inline]
     fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
-        let r = self.inst.set_boolean(vrs, values);
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => i.set_boolean(vrs, values).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => {
+                let b: Vec<bool> = values.iter().map(|&v| v != 0).collect();
+                messages::on_behalf(&self.name, || i.set_boolean(vrs, &b)).map(|_| ()).map_err(|e| e.to_string())
+            }
+        };
         self.check("setting the inputs", r)
     }
     fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Result<()> {
@@ -378,8 +535,11 @@ impl Instance for Slave<'_> {
                 )))
             })?);
         }
-        let r = self.inst.set_string(vrs, &c);
-        self.check("setting the inputs", r.map(|_| Fmi2Res::OK))
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => i.set_string(vrs, &c).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => messages::on_behalf(&self.name, || i.set_string(vrs, &c)).map_err(|e| e.to_string()),
+        };
+        self.check("setting the inputs", r)
     }
 
     /// One value, its errors naming the variable.
@@ -393,25 +553,39 @@ impl Instance for Slave<'_> {
                         self.name, var.name
                     )))
                 })?;
-                self.inst.set_string(&vr, &[c]).map(|_| Fmi2Res::OK)
+                return self.set_string_as(var, &vr, c);
             }
-            Scalar::Real(x) => self.inst.set_real(&vr, &[x]),
-            Scalar::Integer(i) => self.inst.set_integer(&vr, &[i]),
-            Scalar::Boolean(b) => self.inst.set_boolean(&vr, &[b as i32]),
+            Scalar::Real(x) => self.set_real(&vr, &[x]),
+            Scalar::Integer(i) => self.set_integer(&vr, &[i]),
+            Scalar::Boolean(b) => self.set_boolean(&vr, &[b as i32]),
         };
-        self.check_with(|| format!("setting '{}'", var.name), r)
+        r.map_err(|e| self.named(var, e))
     }
 
     fn setup(&mut self, start: f64, stop: f64) -> Result<()> {
-        let r = self.inst.setup_experiment(None, start, Some(stop));
-        self.check("fmi2SetupExperiment", r)?;
-        let r = Common::enter_initialization_mode(&mut self.inst);
-        self.check("fmi2EnterInitializationMode", r)
+        match &mut self.inst {
+            Inner::Fmi2(i) => {
+                let r = i.setup_experiment(None, start, Some(stop));
+                self.check("fmi2SetupExperiment", r)?;
+                let Inner::Fmi2(i) = &mut self.inst else { unreachable!() };
+                let r = Common::enter_initialization_mode(i);
+                self.check("fmi2EnterInitializationMode", r)
+            }
+            Inner::Fmi3(i) => {
+                let r = messages::on_behalf(&self.name, || i.enter_initialization_mode(None, start, Some(stop)));
+                self.check("fmi3EnterInitializationMode", r)
+            }
+        }
     }
 
     fn exit_init(&mut self) -> Result<()> {
-        let r = Common::exit_initialization_mode(&mut self.inst);
-        self.check("fmi2ExitInitializationMode", r)
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => Common::exit_initialization_mode(i).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => {
+                messages::on_behalf(&self.name, || i.exit_initialization_mode()).map(|_| ()).map_err(|e| e.to_string())
+            }
+        };
+        self.check(self.call("fmi2ExitInitializationMode", "fmi3ExitInitializationMode"), r)
     }
 
     /// One communication step. FMI 2.0 §4.2.3: `fmi2Discard` with
@@ -419,13 +593,18 @@ impl Instance for Slave<'_> {
     /// simulation at `fmi2GetRealStatus(fmi2LastSuccessfulTime)`; a Discard without it
     /// means the FMU could not do this step, which a fixed-step master cannot retry
     /// with a smaller one; `fmi2Pending` (an asynchronous step) is not supported.
+    /// FMI 3.0: `terminateSimulation` ends the simulation at `lastSuccessfulTime`; an
+    /// early return at t_e is kept as an event and the step goes on from t_e.
     // Always inlined into the master's step loops (one call per element and step);
     // everything but the common case is in cold functions.
     #[inline(always)]
     fn do_step(&mut self, t: f64, h: f64) -> Result<StepEnd> {
+        let inst = match &mut self.inst {
+            Inner::Fmi2(inst) => inst,
+            Inner::Fmi3(_) => return self.do_step_fmi3(t, h),
+        };
         // The `fmi` crate knows fmi2OK…fmi2Fatal only: on fmi2Pending (or a status
         // FMI 2.0 does not define) it panics, which is caught here and reported.
-        let inst = &mut self.inst;
         match messages::quietly(|| inst.do_step(t, h, true)) {
             Ok(Ok(Fmi2Res::Pending)) | Err(()) => Err(self.pending(t)),
             Ok(Ok(_)) => Ok(StepEnd::Done),
@@ -435,7 +614,79 @@ impl Instance for Slave<'_> {
     }
 
     fn terminate(&mut self) -> Result<()> {
-        let r = Common::terminate(&mut self.inst);
-        self.check("fmi2Terminate", r)
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => Common::terminate(i).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => messages::on_behalf(&self.name, || i.terminate()).map(|_| ()).map_err(|e| e.to_string()),
+        };
+        self.check(self.call("fmi2Terminate", "fmi3Terminate"), r)
+    }
+
+    fn take_events(&mut self) -> Vec<f64> {
+        std::mem::take(&mut self.events)
+    }
+}
+
+impl Slave<'_> {
+    /// The name of a call in the instance's FMI version.
+    fn call(&self, fmi2: &'static str, fmi3: &'static str) -> &'static str {
+        match self.inst {
+            Inner::Fmi2(_) => fmi2,
+            Inner::Fmi3(_) => fmi3,
+        }
+    }
+
+    /// An error of setting `var`, said as such.
+    fn named(&self, var: &Var, e: Error) -> Error {
+        match e.kind() {
+            ErrorKind::Status { .. } => e.context(format!("setting '{}'", var.name)),
+            _ => e,
+        }
+    }
+
+    fn set_string_as(&mut self, var: &Var, vr: &[u32], c: CString) -> Result<()> {
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => i.set_string(vr, &[c]).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => messages::on_behalf(&self.name, || i.set_string(vr, &[c])).map_err(|e| e.to_string()),
+        };
+        self.check_with(|| format!("setting '{}'", var.name), r)
+    }
+
+    /// FMI 3.0's step: to `t + h`, through any early returns.
+    #[cold]
+    fn do_step_fmi3(&mut self, t: f64, h: f64) -> Result<StepEnd> {
+        let end = t + h;
+        let (mut from, mut stalled) = (t, false);
+        loop {
+            let Inner::Fmi3(inst) = &mut self.inst else { unreachable!() };
+            let (mut event, mut terminate, mut early, mut last) = (false, false, false, from);
+            let r = messages::on_behalf(&self.name, || {
+                inst.do_step(from, end - from, true, &mut event, &mut terminate, &mut early, &mut last)
+            });
+            if let Err(e) = r {
+                return Err(self.fail(&format!("fmi3DoStep at t = {from} s"), e));
+            }
+            if terminate {
+                return Ok(StepEnd::Terminated(last));
+            }
+            if !early {
+                return Ok(StepEnd::Done);
+            }
+            if !(last >= from && last < end) {
+                return Err(self.fail(
+                    &format!("fmi3DoStep at t = {from} s"),
+                    format!("an early return at lastSuccessfulTime = {last} s, outside the step [{from}, {end}) s"),
+                ));
+            }
+            // Two early returns in a row without progress would never end.
+            if last == from && std::mem::replace(&mut stalled, true) {
+                return Err(self.fail(
+                    &format!("fmi3DoStep at t = {from} s"),
+                    "returned early twice at the step's start without advancing",
+                ));
+            }
+            stalled &= last == from;
+            self.events.push(last);
+            from = last;
+        }
     }
 }

@@ -60,6 +60,12 @@ pub trait Instance {
     /// One communication step from `t` by `h`.
     fn do_step(&mut self, t: f64, h: f64) -> Result<StepEnd>;
     fn terminate(&mut self) -> Result<()>;
+
+    /// The times of the events the instance reported since the last call (FMI 3.0: its
+    /// early returns from steps), in order. None for most instances.
+    fn take_events(&mut self) -> Vec<f64> {
+        Vec::new()
+    }
 }
 
 /// A value in the form the variable's type takes.

@@ -1,4 +1,4 @@
-//! FMI 2.0 Co-Simulation for any FMU: the importer, a fixed-step master and SSP
+//! FMI 2.0 and FMI 3.0 Co-Simulation for any FMU: the importer, a fixed-step master and SSP
 //! packages.
 //!
 //! - [`fmu`]: imports an `.fmu` (the archive and model description checked before

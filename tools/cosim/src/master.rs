@@ -539,6 +539,19 @@ impl<I: Instance> System<'_, I> {
         Ok(n)
     }
 
+    /// The events each element reported during the run (FMI 3.0: the times its steps
+    /// returned early), by element name, in system order; elements without events are
+    /// left out. Taken: a second call gives the events since the first.
+    pub fn take_instance_events(&mut self) -> Vec<(String, Vec<f64>)> {
+        self.nodes
+            .iter_mut()
+            .filter_map(|n| {
+                let ev = n.inst.take_events();
+                (!ev.is_empty()).then(|| (n.inst.name().to_string(), ev))
+            })
+            .collect()
+    }
+
     /// fmi2Terminate on every element, in system order.
     fn finish(&mut self) -> Result<()> {
         for node in &mut self.nodes {

@@ -166,15 +166,187 @@ pub fn read(xml: &str) -> Result<Vec<Var>> {
     parse(xml).map(|md| vars(&md))
 }
 
-/// The refusal of a model description that is not FMI 2.0, naming what it is.
-pub fn check_version(version: &str) -> Result<()> {
+/// The FMI versions this master imports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Version {
+    Fmi2,
+    Fmi3,
+}
+
+/// The version of a model description, or its refusal naming what it is.
+pub fn check_version(version: &str) -> Result<Version> {
     let what = match version.split('.').next() {
-        Some("2") => return Ok(()),
+        Some("2") => return Ok(Version::Fmi2),
+        Some("3") => return Ok(Version::Fmi3),
         Some("1") => "an FMI 1.0 FMU",
-        Some("3") => "an FMI 3.0 FMU",
         _ => "an FMU of an unknown FMI version",
     };
-    fail!(Version, "this is {what} (fmiVersion=\"{version}\"); this master imports FMI 2.0 Co-Simulation FMUs only")
+    fail!(
+        Version,
+        "this is {what} (fmiVersion=\"{version}\"); this master imports FMI 2.0 and FMI 3.0 Co-Simulation FMUs only"
+    )
+}
+
+/// What an FMI 3.0 model description says that this master uses: its Co-Simulation
+/// interface and its scalar variables of the four types it reads and sets (Float64,
+/// Int32, Boolean, String), as [`Var`]s with FMI 2.0's kinds (Real, Integer, …: the
+/// same rules of what may be set when). Variables of the other types, and arrays, are
+/// listed in `skipped` (by name and why) and not read.
+#[derive(Clone, Debug)]
+pub struct Fmi3Description {
+    pub model_name: String,
+    pub instantiation_token: String,
+    pub cs_model_identifier: Option<String>,
+    pub default_experiment: model_description::DefaultExperiment,
+    pub vars: Vec<Var>,
+    pub skipped: Vec<String>,
+}
+
+/// Reads the FMI 3.0 model description `xml` ([`Fmi3Description`]).
+pub fn parse_fmi3(xml: &str) -> Result<Fmi3Description> {
+    let doc = roxmltree::Document::parse(xml)
+        .map_err(|e| Error::new(ErrorKind::ModelDescription(format!("not well-formed XML: {e}"))))?;
+    let root = doc.root_element();
+    let child = |name: &str| root.children().find(|c| c.has_tag_name(name));
+    let attr = |n: roxmltree::Node, a: &str| n.attribute(a).map(str::to_string);
+    let Some(token) = attr(root, "instantiationToken") else {
+        fail!(ModelDescription, "the FMI 3.0 model description has no instantiationToken");
+    };
+    let num = |n: Option<roxmltree::Node>, a: &str| -> Result<Option<f64>> {
+        match n.and_then(|n| n.attribute(a)) {
+            None => Ok(None),
+            Some(t) => t
+                .trim()
+                .parse::<f64>()
+                .map(Some)
+                .map_err(|_| Error::new(ErrorKind::ModelDescription(format!("{a}=\"{t}\" is not a number")))),
+        }
+    };
+    let de = child("DefaultExperiment");
+    let default_experiment = model_description::DefaultExperiment {
+        start_time: num(de, "startTime")?,
+        stop_time: num(de, "stopTime")?,
+        tolerance: num(de, "tolerance")?,
+        step_size: num(de, "stepSize")?,
+    };
+    let mut vars = Vec::new();
+    let mut skipped = Vec::new();
+    let mv =
+        child("ModelVariables").ok_or_else(|| Error::new(ErrorKind::ModelDescription("no ModelVariables".into())))?;
+    for v in mv.children().filter(|c| c.is_element()) {
+        let name = attr(v, "name").unwrap_or_default();
+        let kind = match v.tag_name().name() {
+            "Float64" => Kind::Real,
+            "Int32" => Kind::Integer,
+            "Boolean" => Kind::Boolean,
+            "String" => Kind::String,
+            other => {
+                skipped.push(format!("{name} ({other})"));
+                continue;
+            }
+        };
+        if v.children().any(|c| c.has_tag_name("Dimension")) {
+            skipped.push(format!("{name} (an array)"));
+            continue;
+        }
+        let Some(vr) = v.attribute("valueReference").and_then(|t| t.trim().parse::<u32>().ok()) else {
+            fail!(ModelDescription, "variable '{name}' has no valid valueReference");
+        };
+        let causality = match v.attribute("causality").unwrap_or("local") {
+            "parameter" | "structuralParameter" => Causality::Parameter,
+            "calculatedParameter" => Causality::CalculatedParameter,
+            "input" => Causality::Input,
+            "output" => Causality::Output,
+            "local" => Causality::Local,
+            "independent" => Causality::Independent,
+            c => fail!(ModelDescription, "variable '{name}': causality=\"{c}\" is not FMI 3.0's"),
+        };
+        let variability =
+            match v.attribute("variability").unwrap_or(if kind == Kind::Real { "continuous" } else { "discrete" }) {
+                "constant" => Variability::Constant,
+                "fixed" => Variability::Fixed,
+                "tunable" => Variability::Tunable,
+                "discrete" => Variability::Discrete,
+                "continuous" => Variability::Continuous,
+                x => fail!(ModelDescription, "variable '{name}': variability=\"{x}\" is not FMI 3.0's"),
+            };
+        let initial = match v.attribute("initial") {
+            None => default_initial(causality, variability),
+            Some("exact") => Some(Initial::Exact),
+            Some("approx") => Some(Initial::Approx),
+            Some("calculated") => Some(Initial::Calculated),
+            Some(x) => fail!(ModelDescription, "variable '{name}': initial=\"{x}\" is not FMI 3.0's"),
+        };
+        let start_text = match kind {
+            Kind::String => v.children().find(|c| c.has_tag_name("Start")).and_then(|s| s.attribute("value")),
+            _ => v.attribute("start"),
+        };
+        let start = match start_text {
+            None => None,
+            Some(t) => Some(
+                model_description::parse_value(&name, kind, None, &[], t)
+                    .map_err(|why| Error::new(ErrorKind::ModelDescription(format!("start value: {why}"))))?,
+            ),
+        };
+        let some = Some(v);
+        vars.push(Var {
+            name,
+            vr,
+            kind,
+            causality,
+            variability,
+            initial,
+            start,
+            declared_type: attr(v, "declaredType"),
+            items: vec![],
+            min: num(some, "min")?,
+            max: num(some, "max")?,
+        });
+    }
+    Ok(Fmi3Description {
+        model_name: attr(root, "modelName").unwrap_or_default(),
+        instantiation_token: token,
+        cs_model_identifier: child("CoSimulation").and_then(|c| attr(c, "modelIdentifier")),
+        default_experiment,
+        vars,
+        skipped,
+    })
+}
+
+#[cfg(test)]
+mod fmi3_tests {
+    use super::*;
+
+    const MD3: &str = r#"<fmiModelDescription fmiVersion="3.0" modelName="m" instantiationToken="{t}">
+      <CoSimulation modelIdentifier="m"/>
+      <DefaultExperiment stopTime="3" stepSize="0.01"/>
+      <ModelVariables>
+        <Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>
+        <Float64 name="h" valueReference="1" causality="output" variability="continuous" initial="exact" start="1"/>
+        <Int32 name="k" valueReference="3" causality="parameter" variability="fixed" start="3"/>
+        <Boolean name="b" valueReference="8" causality="input" start="false"/>
+        <String name="s" valueReference="7" causality="parameter" variability="fixed"><Start value="a b"/></String>
+        <Int64 name="i64" valueReference="9" causality="output"/>
+        <Float64 name="curve" valueReference="10" causality="output"><Dimension start="3"/></Float64>
+      </ModelVariables></fmiModelDescription>"#;
+
+    /// The FMI 3.0 reader gives FMI 2.0's kinds and rules: an Int32 is an Integer, a
+    /// Boolean input discrete; other types and arrays are listed as skipped.
+    #[test]
+    fn fmi3_variables_read_as_their_fmi2_kinds_and_skip_what_this_master_cannot_read() {
+        let md = parse_fmi3(MD3).unwrap();
+        assert_eq!((md.instantiation_token.as_str(), md.cs_model_identifier.as_deref()), ("{t}", Some("m")));
+        assert_eq!(md.default_experiment.step_size, Some(0.01));
+        let names: Vec<&str> = md.vars.iter().map(|v| v.name.as_str()).collect();
+        assert_eq!(names, ["time", "h", "k", "b", "s"]);
+        assert_eq!(md.skipped, ["i64 (Int64)", "curve (an array)"]);
+        let v = |n: &str| md.vars.iter().find(|v| v.name == n).unwrap();
+        assert_eq!((v("k").kind, v("k").start.clone()), (Kind::Integer, Some(Value::Integer(3))));
+        assert_eq!((v("b").variability, v("b").start.clone()), (Variability::Discrete, Some(Value::Boolean(false))));
+        assert_eq!(v("s").start, Some(Value::String("a b".into())));
+        assert!(v("h").settable(Stage::Initialization).is_ok() && v("h").settable(Stage::Step).is_err());
+        assert!(v("time").settable(Stage::Instantiated).is_err());
+    }
 }
 
 #[cfg(test)]
@@ -250,10 +422,10 @@ mod tests {
 
     #[test]
     fn other_fmi_versions_are_named() {
-        assert!(check_version("2.0").is_ok());
-        let e = check_version("3.0").unwrap_err().to_string();
-        assert!(e.contains("FMI 3.0 FMU") && e.contains("FMI 2.0 Co-Simulation"), "{e}");
-        assert!(check_version("1.0").unwrap_err().to_string().contains("FMI 1.0 FMU"));
+        assert_eq!(check_version("2.0").unwrap(), Version::Fmi2);
+        assert_eq!(check_version("3.0").unwrap(), Version::Fmi3);
+        let e = check_version("1.0").unwrap_err().to_string();
+        assert!(e.contains("FMI 1.0 FMU") && e.contains("FMI 2.0 and FMI 3.0 Co-Simulation"), "{e}");
         let v = fmi_version(r#"<fmiModelDescription fmiVersion="3.0" instantiationToken="x"/>"#).unwrap();
         assert_eq!(v, "3.0");
     }

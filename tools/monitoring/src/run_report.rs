@@ -16,6 +16,9 @@ pub struct Verdict {
     pub fault: bool,
     pub axle: i64,
     pub alarm: Option<f64>,
+    /// The alarm's time is the detector's own (an FMI 3.0 early return at the grid
+    /// sample that raised it), not the communication point after it.
+    pub alarm_exact: bool,
     /// The detector's severity at the end (if it has the outputs).
     pub severity: Option<Estimate>,
 }
@@ -33,7 +36,15 @@ pub fn verdict(run: &Run, pair: &Pair) -> Result<Verdict> {
     let axle = run.series(&format!("{d}.suspect_axle"))?;
     let cv: Vec<f64> = ccc.iter().zip(&valid).filter(|(_, v)| **v != 0.0).map(|(c, _)| *c).collect();
     let mean_ccc = (!cv.is_empty()).then(|| cv.iter().sum::<f64>() / cv.len() as f64);
-    let alarm = fault.iter().position(|f| *f != 0.0).map(|i| t[i]);
+    let first = fault.iter().position(|f| *f != 0.0);
+    // An FMI 3.0 detector returns early at the grid sample that raises the alarm: its
+    // event in the step before the first row that shows it is the alarm's time.
+    let events = run.events.iter().find(|(e, _)| e == d).map(|(_, ev)| ev.as_slice()).unwrap_or_default();
+    let exact = first.and_then(|i| {
+        let from = if i > 0 { t[i - 1] } else { f64::NEG_INFINITY };
+        events.iter().rev().find(|&&e| e >= from && e <= t[i]).copied()
+    });
+    let alarm = exact.or(first.map(|i| t[i]));
     let last = |name: &str| run.series(&format!("{d}.{name}")).ok().and_then(|s| s.last().copied());
     let severity = match ["degree1", "degree2", "degree1_sd", "degree2_sd", "degree_rate"].map(last) {
         [Some(d1), Some(d2), Some(s1), Some(s2), Some(rate)] => Some(Estimate { degree: [d1, d2], sd: [s1, s2], rate }),
@@ -45,6 +56,7 @@ pub fn verdict(run: &Run, pair: &Pair) -> Result<Verdict> {
         fault: fault.last().is_some_and(|f| *f != 0.0),
         axle: axle.last().map(|a| *a as i64).unwrap_or(0),
         alarm,
+        alarm_exact: exact.is_some(),
         severity,
     })
 }

@@ -281,6 +281,9 @@ pub struct Run {
     pub string_columns: Vec<String>,
     pub texts: Vec<Vec<String>>,
     pub error: Option<anyhow::Error>,
+    /// The events each element reported (FMI 3.0: the times its steps returned early,
+    /// e.g. CccDetector at its alarm), by element name.
+    pub events: Vec<(String, Vec<f64>)>,
 }
 
 impl Run {
@@ -485,6 +488,7 @@ impl Loaded {
             string_columns: vec![],
             texts: vec![],
             error: r.err().map(anyhow::Error::from),
+            events: sys.take_instance_events(),
         })
     }
 }
