@@ -9,7 +9,8 @@
 //! - [`fuzz`]: random call sequences with random arguments (`tests/suite/fuzz.rs`);
 //! - [`cases`]: the named cases, each with the status and message it produced
 //!   (`tests/suite/named_cases.rs`, printed as a table);
-//! - the `hostile` binary runs both, for `tools/memcheck.sh` (valgrind) and for the
+//! - [`fmi3`]: the same for the FMI 3.0 editions (`<FMU folder>/fmi3`, `tests/suite/fmi3.rs`);
+//! - the `hostile` binary runs the FMI 2.0 ones, for `tools/memcheck.sh` (valgrind) and for the
 //!   win64 DLLs under Wine.
 //!
 //! It may not reach into an FMU other than through its archive and the C API (no model
@@ -25,6 +26,7 @@
 #![allow(clippy::not_unsafe_ptr_arg_deref)]
 
 pub mod cases;
+pub mod fmi3;
 pub mod fmu;
 pub mod fuzz;
 pub mod md;

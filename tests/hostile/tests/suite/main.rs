@@ -7,6 +7,7 @@
 //! `cargo test --release -p hostile --test suite fuzz` runs one module's tests.
 
 mod concurrency;
+mod fmi3;
 mod fuzz;
 mod long_run;
 mod named_cases;
