@@ -246,9 +246,14 @@ def test_every_fmi3_scalar_type_in_and_out_matches_fmpy_and_the_rest_is_skipped(
     assert_same_as_fmpy(header, rows, ref)
     assert set(column(header, rows, "x_out")) == {"4.5"} and set(column(header, rows, "n_out")) == {"-8"}
     assert set(column(header, rows, "b_out")) == {"1"} and set(column(header, rows, "s_out")) == {"track"}
+    # FMI 3.0 §2.3.1: resourcePath is the resources folder with a trailing separator, as
+    # fmpy gives it (an FMU that appends a file name to it opens the right file).
+    res = set(column(header, rows, "resources"))
+    assert len(res) == 1 and res.pop().endswith("/resources/"), column(header, rows, "resources")[:1]
     assert "not read" in r.stdout and "big (Int64), curve (an array)" in r.stdout, r.stdout
     assert "big" not in header and "curve" not in header
-    for k, (assignment, reason) in enumerate([("time=1", "the independent variable"), ("x_out=1", 'initial="calculated"')]):
+    for k, (assignment, reason) in enumerate([("time=1", "the independent variable"), ("x_out=1", 'initial="calculated"'),
+                                              ("big=3", "'big' is of type Int64, which this master does not read or set")]):
         d = tmp_path / f"refused{k}"
         d.mkdir()
         assert_refused(run(toy["Feedthrough3"], d, assignment, check=False), assignment, reason)

@@ -7,7 +7,7 @@
 #define N_FLOAT64 4 /* vr 1: x_in, 2: x_out, 3: integral, 4: gain */
 #define N_INT32 2   /* vr 5: n_in, 6: n_out */
 #define N_BOOLEAN 2 /* vr 7: b_in, 8: b_out */
-#define N_STRING 2  /* vr 9: s_in, 10: s_out */
+#define N_STRING 3  /* vr 9: s_in, 10: s_out, 11: resources (the resourcePath given) */
 #include "toy3.h"
 
 static void toy_start(Inst *m) {
@@ -23,6 +23,7 @@ static void toy_outputs(Inst *m) {
     m->i[1] = 2 * m->i[0];
     m->b[1] = !m->b[0];
     set_text(&m->s[1], m->s[0]);
+    set_text(&m->s[2], m->resources);
 }
 
 static double toy_step(Inst *m, double t, double h) {

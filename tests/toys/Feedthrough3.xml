@@ -15,8 +15,9 @@
     <Boolean name="b_out" valueReference="8" causality="output" variability="discrete"/>
     <String name="s_in" valueReference="9" causality="input" variability="discrete"><Start value="rail"/></String>
     <String name="s_out" valueReference="10" causality="output" variability="discrete"/>
-    <Int64 name="big" valueReference="11" causality="output" variability="discrete"/>
-    <Float64 name="curve" valueReference="12" causality="output" variability="discrete"><Dimension start="3"/></Float64>
+    <String name="resources" valueReference="11" causality="output" variability="discrete" description="the resourcePath the importer gave"/>
+    <Int64 name="big" valueReference="12" causality="output" variability="discrete"/>
+    <Float64 name="curve" valueReference="13" causality="output" variability="discrete"><Dimension start="3"/></Float64>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="2" dependencies="1 4"/>
@@ -26,6 +27,7 @@
     <Output valueReference="10" dependencies="9"/>
     <Output valueReference="11"/>
     <Output valueReference="12"/>
+    <Output valueReference="13"/>
     <InitialUnknown valueReference="2"/>
     <InitialUnknown valueReference="3"/>
     <InitialUnknown valueReference="6"/>
@@ -33,5 +35,6 @@
     <InitialUnknown valueReference="10"/>
     <InitialUnknown valueReference="11"/>
     <InitialUnknown valueReference="12"/>
+    <InitialUnknown valueReference="13"/>
   </ModelStructure>
 </fmiModelDescription>

@@ -35,6 +35,8 @@ typedef struct {
     bool terminate;
     fmi3LogMessageCallback log;
     fmi3InstanceEnvironment env;
+    /* resourcePath as the importer gave it (NULL: "") */
+    char *resources;
 } Inst;
 
 static void say(Inst *m, const char *msg) {
@@ -57,13 +59,14 @@ EXPORT fmi3Instance fmi3InstantiateCoSimulation(const char *name, const char *to
                                                 const fmi3ValueReference req[], size_t n_req,
                                                 fmi3InstanceEnvironment env, fmi3LogMessageCallback log,
                                                 void *intermediate) {
-    (void)name; (void)res; (void)visible; (void)logging; (void)req; (void)n_req; (void)intermediate;
+    (void)name; (void)visible; (void)logging; (void)req; (void)n_req; (void)intermediate;
     if (!token || strcmp(token, MODEL_TOKEN) != 0 || event_mode_used) return NULL;
     Inst *m = calloc(1, sizeof(Inst));
     if (!m) return NULL;
     m->log = log;
     m->env = env;
     m->early_return_allowed = early_return_allowed;
+    m->resources = strdup(res ? res : "");
     for (int k = 0; k < N_STRING; k++) set_text(&m->s[k], "");
     toy_start(m);
     m->state = INSTANTIATED;
@@ -74,6 +77,7 @@ EXPORT void fmi3FreeInstance(fmi3Instance c) {
     Inst *m = c;
     if (!m) return;
     for (int k = 0; k < N_STRING; k++) free(m->s[k]);
+    free(m->resources);
     free(m);
 }
 

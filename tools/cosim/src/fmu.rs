@@ -41,16 +41,23 @@ use fmi::{
         instance::{CoSimulation, Common, InstanceCS},
         Fmi2Error, Fmi2Res,
     },
-    fmi3::{import::Fmi3Import, CoSimulation as _, Common as _, Fmi3Model, GetSet as _},
     traits::FmiImport,
 };
 
+use crate::fmi3_instance::Fmi3Instance;
 use crate::variables::Version;
 
-/// The `fmi` crate's import of either version.
+/// What an instance is made from: the `fmi` crate's import of an FMI 2.0 FMU, or an FMI
+/// 3.0 FMU's extracted archive ([`crate::fmi3_instance`]). One per `Fmu`: not boxed.
+#[allow(clippy::large_enum_variant)]
 enum Import {
     Fmi2(Fmi2Import),
-    Fmi3(Fmi3Import),
+    Fmi3 {
+        /// The extracted archive, removed with the `Fmu`.
+        _dir: tempfile::TempDir,
+        library: PathBuf,
+        resources: PathBuf,
+    },
 }
 
 use crate::error::{fail, Error, ErrorKind, Result, ResultExt};
@@ -169,36 +176,28 @@ impl Fmu {
         })
     }
 
-    /// [`Fmu::open`] of an FMI 3.0 FMU, whose model description is `xml`.
-    ///
-    /// The model description is read here ([`crate::variables::parse_fmi3`]); the `fmi`
-    /// crate, which loads the binary, is handed only what its loader reads (the name,
-    /// the instantiation token, the Co-Simulation interface): its FMI 3.0 schema
-    /// (`fmi-schema` 0.8) refuses attributes the standard allows, such as `unit` on a
-    /// Float64 variable.
+    /// [`Fmu::open`] of an FMI 3.0 FMU, whose model description is `xml` (read here,
+    /// [`crate::variables::parse_fmi3`]; instances are [`Fmi3Instance`]s).
     fn open_fmi3(path: &Path, xml: &str) -> Result<Fmu> {
         let md = crate::variables::parse_fmi3(xml)?;
-        let dir = tempfile::Builder::new().prefix("cosim-fmi3").tempdir()?;
-        zip::ZipArchive::new(File::open(path)?)?.extract(dir.path()).ctx("cannot extract the archive")?;
-        let esc = |s: &str| s.replace('&', "&amp;").replace('<', "&lt;").replace('"', "&quot;");
-        let loader_xml = format!(
-            r#"<fmiModelDescription fmiVersion="3.0" modelName="{}" instantiationToken="{}"><CoSimulation modelIdentifier="{}"/><ModelVariables/><ModelStructure/></fmiModelDescription>"#,
-            esc(&md.model_name),
-            esc(&md.instantiation_token),
-            esc(md.cs_model_identifier.as_deref().unwrap_or_default())
-        );
-        let import = Fmi3Import::new(dir, &loader_xml).map_err(|e| {
-            Error::new(ErrorKind::ModelDescription(e.to_string())).context("malformed modelDescription.xml")
-        })?;
         let id = md.cs_model_identifier.clone().ok_or_else(|| {
             Error::new(ErrorKind::ModelDescription(
-                "the FMU has no Co-Simulation interface (Model Exchange is not supported)".into(),
+                "the FMU has no Co-Simulation interface (Model Exchange and Scheduled Execution are not supported)"
+                    .into(),
             ))
         })?;
-        let lib = binary_of(&import, &id)?;
-        if !import.archive_path().join(&lib).is_file() {
+        if id.is_empty() || id.contains(['/', '\\']) || id.contains("..") {
+            fail!(ModelDescription, "modelIdentifier '{id}' is not a valid file name");
+        }
+        let folder = fmi::fmi3::platform_folder(std::env::consts::OS, std::env::consts::ARCH)
+            .map_err(|e| Error::new(ErrorKind::Archive(e.to_string())))?;
+        let lib = Path::new("binaries").join(folder).join(format!("{id}{}", std::env::consts::DLL_SUFFIX));
+        let dir = tempfile::Builder::new().prefix("cosim-fmi3").tempdir()?;
+        zip::ZipArchive::new(File::open(path)?)?.extract(dir.path()).ctx("cannot extract the archive")?;
+        if !dir.path().join(&lib).is_file() {
             fail!(Archive, "no binary for this platform: {} is missing", lib.display());
         }
+        let (library, resources) = (dir.path().join(&lib), dir.path().join("resources"));
         let by_name = names_of(&md.vars)?;
         Ok(Fmu {
             path: path.to_path_buf(),
@@ -211,15 +210,23 @@ impl Fmu {
             skipped: md.skipped,
             version: Version::Fmi3,
             by_name,
-            import: Import::Fmi3(import),
+            import: Import::Fmi3 { _dir: dir, library, resources },
         })
     }
 
     pub fn var(&self, name: &str) -> Result<&Var> {
-        self.by_name
-            .get(name)
-            .map(|&i| &self.vars[i])
-            .ok_or_else(|| Error::new(ErrorKind::Connection(format!("{} has no variable '{name}'", self.model_name))))
+        self.by_name.get(name).map(|&i| &self.vars[i]).ok_or_else(|| {
+            let skipped = self.skipped.iter().find_map(|s| s.strip_prefix(name).and_then(|r| r.strip_prefix(" (")));
+            Error::new(ErrorKind::Connection(match skipped {
+                Some(what) => format!(
+                    "{}'s variable '{name}' is {} {}, which this master does not read or set (scalar Float64, Int32, Boolean and String only)",
+                    self.model_name,
+                    if what.starts_with("an ") { "" } else { "of type" },
+                    what.trim_end_matches(')')
+                ),
+                None => format!("{} has no variable '{name}'", self.model_name),
+            }))
+        })
     }
 
     pub fn outputs(&self) -> impl Iterator<Item = &Var> {
@@ -233,7 +240,7 @@ impl Fmu {
             fail!(Connection, "instance name contains NUL");
         }
         messages::clear(instance_name);
-        let failed = |call: &str, e: fmi::Error| {
+        let failed = |call: &str, e: String| {
             let said = messages::take(instance_name);
             Error::new(ErrorKind::Status {
                 element: instance_name.to_string(),
@@ -248,15 +255,15 @@ impl Fmu {
         };
         let inst = match &self.import {
             Import::Fmi2(import) => Inner::Fmi2(
-                import.instantiate_cs(instance_name, false, logging_on).map_err(|e| failed("fmi2Instantiate", e))?,
+                import
+                    .instantiate_cs(instance_name, false, logging_on)
+                    .map_err(|e| failed("fmi2Instantiate", e.to_string()))?,
             ),
             // Early return allowed (this master continues the step from there); no
             // event mode, no intermediate update.
-            Import::Fmi3(import) => Inner::Fmi3(
-                messages::on_behalf(instance_name, || {
-                    import.instantiate_cs(instance_name, false, logging_on, false, true, &[])
-                })
-                .map_err(|e| failed("fmi3InstantiateCoSimulation", e))?,
+            Import::Fmi3 { library, resources, .. } => Inner::Fmi3(
+                Fmi3Instance::new(library, instance_name, &self.guid, resources, logging_on)
+                    .map_err(|why| failed("fmi3InstantiateCoSimulation", why))?,
             ),
         };
         Ok(Slave { fmu: self, inst, name: instance_name.to_string(), events: Vec::new() })
@@ -286,7 +293,7 @@ fn names_of(vars: &[Var]) -> Result<HashMap<String, usize>> {
 #[allow(clippy::large_enum_variant)]
 enum Inner {
     Fmi2(InstanceCS),
-    Fmi3(fmi::fmi3::instance::InstanceCS),
+    Fmi3(Fmi3Instance),
 }
 
 /// In FMI 2.0 variables may share a value reference only as aliases of one value: we
@@ -434,6 +441,18 @@ impl Slave<'_> {
 // the per-step calls below are `#[inline]` so that they inline into its loop across
 // the crate boundary (without it: 39 more instructions per communication point of a
 // two-element system, counted with callgrind).
+/// An FMI 3.0 status as an FMI 2.0 call's result: OK and Warning go on, the others are
+/// named.
+fn st3(status: fmi::fmi3::binding::fmi3Status) -> std::result::Result<(), String> {
+    match status {
+        0 | 1 => Ok(()),
+        2 => Err("fmi3Discard".into()),
+        3 => Err("fmi3Error".into()),
+        4 => Err("fmi3Fatal".into()),
+        s => Err(format!("the status {s}, which FMI 3.0 does not define")),
+    }
+}
+
 impl Instance for Slave<'_> {
     fn name(&self) -> &str {
         &self.name
@@ -449,9 +468,7 @@ impl Instance for Slave<'_> {
     fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
         let r = match &mut self.inst {
             Inner::Fmi2(i) => i.get_real(vrs, out).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => {
-                messages::on_behalf(&self.name, || i.get_float64(vrs, out)).map(|_| ()).map_err(|e| e.to_string())
-            }
+            Inner::Fmi3(i) => st3(i.get_float64(vrs, out)),
         };
         self.check(self.call("fmi2GetReal", "fmi3GetFloat64"), r)
     }
@@ -459,9 +476,7 @@ impl Instance for Slave<'_> {
     fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
         let r = match &mut self.inst {
             Inner::Fmi2(i) => i.get_integer(vrs, out).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => {
-                messages::on_behalf(&self.name, || i.get_int32(vrs, out)).map(|_| ()).map_err(|e| e.to_string())
-            }
+            Inner::Fmi3(i) => st3(i.get_int32(vrs, out)),
         };
         self.check(self.call("fmi2GetInteger", "fmi3GetInt32"), r)
     }
@@ -469,38 +484,29 @@ impl Instance for Slave<'_> {
     fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
         let r = match &mut self.inst {
             Inner::Fmi2(i) => i.get_boolean(vrs, out).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => {
-                let mut b = vec![false; vrs.len()];
-                let r = messages::on_behalf(&self.name, || i.get_boolean(vrs, &mut b));
-                for (o, b) in out.iter_mut().zip(b) {
-                    *o = b as i32;
-                }
-                r.map(|_| ()).map_err(|e| e.to_string())
-            }
+            Inner::Fmi3(i) => st3(i.get_boolean(vrs, out)),
         };
         self.check(self.call("fmi2GetBoolean", "fmi3GetBoolean"), r)
     }
     fn get_string(&mut self, vrs: &[u32], out: &mut [String]) -> Result<()> {
-        let mut buf = vec![CString::default(); vrs.len()];
         let r = match &mut self.inst {
-            Inner::Fmi2(i) => i.get_string(vrs, &mut buf).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => {
-                messages::on_behalf(&self.name, || i.get_string(vrs, &mut buf)).map_err(|e| e.to_string())
+            Inner::Fmi2(i) => {
+                let mut buf = vec![CString::default(); vrs.len()];
+                let r = i.get_string(vrs, &mut buf).map(|_| ()).map_err(|e| e.to_string());
+                for (o, c) in out.iter_mut().zip(buf) {
+                    *o = c.to_string_lossy().into_owned();
+                }
+                r
             }
+            Inner::Fmi3(i) => st3(i.get_string(vrs, out)),
         };
-        self.check(self.call("fmi2GetString", "fmi3GetString"), r)?;
-        for (o, c) in out.iter_mut().zip(buf) {
-            *o = c.to_string_lossy().into_owned();
-        }
-        Ok(())
+        self.check(self.call("fmi2GetString", "fmi3GetString"), r)
     }
     #[inline]
     fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
         let r = match &mut self.inst {
             Inner::Fmi2(i) => i.set_real(vrs, values).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => {
-                messages::on_behalf(&self.name, || i.set_float64(vrs, values)).map(|_| ()).map_err(|e| e.to_string())
-            }
+            Inner::Fmi3(i) => st3(i.set_float64(vrs, values)),
         };
         self.check("setting the inputs", r)
     }
@@ -508,9 +514,7 @@ impl Instance for Slave<'_> {
     fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
         let r = match &mut self.inst {
             Inner::Fmi2(i) => i.set_integer(vrs, values).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => {
-                messages::on_behalf(&self.name, || i.set_int32(vrs, values)).map(|_| ()).map_err(|e| e.to_string())
-            }
+            Inner::Fmi3(i) => st3(i.set_int32(vrs, values)),
         };
         self.check("setting the inputs", r)
     }
@@ -518,10 +522,7 @@ impl Instance for Slave<'_> {
     fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
         let r = match &mut self.inst {
             Inner::Fmi2(i) => i.set_boolean(vrs, values).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => {
-                let b: Vec<bool> = values.iter().map(|&v| v != 0).collect();
-                messages::on_behalf(&self.name, || i.set_boolean(vrs, &b)).map(|_| ()).map_err(|e| e.to_string())
-            }
+            Inner::Fmi3(i) => st3(i.set_boolean(vrs, values)),
         };
         self.check("setting the inputs", r)
     }
@@ -535,10 +536,7 @@ impl Instance for Slave<'_> {
                 )))
             })?);
         }
-        let r = match &mut self.inst {
-            Inner::Fmi2(i) => i.set_string(vrs, &c).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => messages::on_behalf(&self.name, || i.set_string(vrs, &c)).map_err(|e| e.to_string()),
-        };
+        let r = self.set_cstrings(vrs, &c);
         self.check("setting the inputs", r)
     }
 
@@ -553,13 +551,22 @@ impl Instance for Slave<'_> {
                         self.name, var.name
                     )))
                 })?;
-                return self.set_string_as(var, &vr, c);
+                self.set_cstrings(&vr, &[c])
             }
-            Scalar::Real(x) => self.set_real(&vr, &[x]),
-            Scalar::Integer(i) => self.set_integer(&vr, &[i]),
-            Scalar::Boolean(b) => self.set_boolean(&vr, &[b as i32]),
+            Scalar::Real(x) => match &mut self.inst {
+                Inner::Fmi2(i) => i.set_real(&vr, &[x]).map(|_| ()).map_err(|e| e.to_string()),
+                Inner::Fmi3(i) => st3(i.set_float64(&vr, &[x])),
+            },
+            Scalar::Integer(n) => match &mut self.inst {
+                Inner::Fmi2(i) => i.set_integer(&vr, &[n]).map(|_| ()).map_err(|e| e.to_string()),
+                Inner::Fmi3(i) => st3(i.set_int32(&vr, &[n])),
+            },
+            Scalar::Boolean(b) => match &mut self.inst {
+                Inner::Fmi2(i) => i.set_boolean(&vr, &[b as i32]).map(|_| ()).map_err(|e| e.to_string()),
+                Inner::Fmi3(i) => st3(i.set_boolean(&vr, &[b as i32])),
+            },
         };
-        r.map_err(|e| self.named(var, e))
+        self.check_with(|| format!("setting '{}'", var.name), r)
     }
 
     fn setup(&mut self, start: f64, stop: f64) -> Result<()> {
@@ -572,7 +579,7 @@ impl Instance for Slave<'_> {
                 self.check("fmi2EnterInitializationMode", r)
             }
             Inner::Fmi3(i) => {
-                let r = messages::on_behalf(&self.name, || i.enter_initialization_mode(None, start, Some(stop)));
+                let r = st3(i.enter_initialization_mode(start, stop));
                 self.check("fmi3EnterInitializationMode", r)
             }
         }
@@ -581,9 +588,7 @@ impl Instance for Slave<'_> {
     fn exit_init(&mut self) -> Result<()> {
         let r = match &mut self.inst {
             Inner::Fmi2(i) => Common::exit_initialization_mode(i).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => {
-                messages::on_behalf(&self.name, || i.exit_initialization_mode()).map(|_| ()).map_err(|e| e.to_string())
-            }
+            Inner::Fmi3(i) => st3(i.exit_initialization_mode()),
         };
         self.check(self.call("fmi2ExitInitializationMode", "fmi3ExitInitializationMode"), r)
     }
@@ -616,7 +621,7 @@ impl Instance for Slave<'_> {
     fn terminate(&mut self) -> Result<()> {
         let r = match &mut self.inst {
             Inner::Fmi2(i) => Common::terminate(i).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => messages::on_behalf(&self.name, || i.terminate()).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => st3(i.terminate()),
         };
         self.check(self.call("fmi2Terminate", "fmi3Terminate"), r)
     }
@@ -635,46 +640,39 @@ impl Slave<'_> {
         }
     }
 
-    /// An error of setting `var`, said as such.
-    fn named(&self, var: &Var, e: Error) -> Error {
-        match e.kind() {
-            ErrorKind::Status { .. } => e.context(format!("setting '{}'", var.name)),
-            _ => e,
+    fn set_cstrings(&mut self, vrs: &[u32], c: &[CString]) -> std::result::Result<(), String> {
+        match &mut self.inst {
+            Inner::Fmi2(i) => i.set_string(vrs, c).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => st3(i.set_string(vrs, c)),
         }
     }
 
-    fn set_string_as(&mut self, var: &Var, vr: &[u32], c: CString) -> Result<()> {
-        let r = match &mut self.inst {
-            Inner::Fmi2(i) => i.set_string(vr, &[c]).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => messages::on_behalf(&self.name, || i.set_string(vr, &[c])).map_err(|e| e.to_string()),
-        };
-        self.check_with(|| format!("setting '{}'", var.name), r)
-    }
-
-    /// FMI 3.0's step: to `t + h`, through any early returns.
+    /// FMI 3.0's step: to `t + h`, through any early returns. The first call is
+    /// `fmi3DoStep(t, h)` itself (t + h, one addition, is the step's end for the FMU as
+    /// for the master); after an early return at t_e, `(t_e, t + h − t_e)`. An early
+    /// return at or after the step's end (some FMUs report one at the end) completes
+    /// the step.
     #[cold]
     fn do_step_fmi3(&mut self, t: f64, h: f64) -> Result<StepEnd> {
         let end = t + h;
-        let (mut from, mut stalled) = (t, false);
+        let (mut from, mut step, mut stalled) = (t, h, false);
         loop {
             let Inner::Fmi3(inst) = &mut self.inst else { unreachable!() };
-            let (mut event, mut terminate, mut early, mut last) = (false, false, false, from);
-            let r = messages::on_behalf(&self.name, || {
-                inst.do_step(from, end - from, true, &mut event, &mut terminate, &mut early, &mut last)
-            });
-            if let Err(e) = r {
+            let r = inst.do_step(from, step);
+            if let Err(e) = st3(r.status) {
                 return Err(self.fail(&format!("fmi3DoStep at t = {from} s"), e));
             }
-            if terminate {
+            let last = r.last_successful_time;
+            if r.terminate {
                 return Ok(StepEnd::Terminated(last));
             }
-            if !early {
+            if !r.early_return || last >= end - 1e-12 * end.abs().max(1.0) {
                 return Ok(StepEnd::Done);
             }
-            if !(last >= from && last < end) {
+            if !(last >= from) {
                 return Err(self.fail(
                     &format!("fmi3DoStep at t = {from} s"),
-                    format!("an early return at lastSuccessfulTime = {last} s, outside the step [{from}, {end}) s"),
+                    format!("an early return at lastSuccessfulTime = {last} s, before the step's start"),
                 ));
             }
             // Two early returns in a row without progress would never end.
@@ -686,7 +684,7 @@ impl Slave<'_> {
             }
             stalled &= last == from;
             self.events.push(last);
-            from = last;
+            (from, step) = (last, end - last);
         }
     }
 }

@@ -15,14 +15,15 @@
 //! elements, variables and files come from the caller and the model descriptions.
 //! Errors are [`Error`]s, one variant per kind of failure.
 //!
-//! Unsafe code is denied but for one line: the FFI is the `fmi` crate's, and
-//! [`fmu::Slave`] is declared `Send` (its instance may be stepped on another thread,
+//! Unsafe code is denied but in two places: the FFI is the `fmi` crate's for FMI 2.0
+//! and `fmi3_instance`'s own for FMI 3.0 (why: there), and [`fmu::Slave`] is declared `Send` (its instance may be stepped on another thread,
 //! one thread at a time, for [`master::System::run_pipelined`]). The one piece of process-wide
 //! state (the logger the FMUs' messages arrive through) is in [`messages`].
 
 #![deny(unsafe_code)]
 
 pub mod error;
+mod fmi3_instance;
 pub mod fmu;
 pub mod instance;
 pub mod master;

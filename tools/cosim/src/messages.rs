@@ -26,10 +26,7 @@ use std::{
 
 /// The `module_path` of the records `fmi-sys` 0.6 makes from FMU log calls.
 const FMI_SYS_LOGGER: &str = "logger";
-/// The `module_path` of the records the `fmi` crate 0.8 makes from FMI 3.0 FMUs' log
-/// calls: their target is the log category, not the instance (its FMI 3.0 callback
-/// has no instance pointer), so the instance is the one [`on_behalf`] names.
-const FMI3_LOGGER: &str = "fmu";
+
 /// Messages kept per instance (the first ones explain an error best).
 const KEEP: usize = 16;
 
@@ -55,48 +52,52 @@ impl log::Log for FmuLog {
             }
             return;
         }
-        let fmi3 = r.module_path() == Some(FMI3_LOGGER);
-        if r.module_path() != Some(FMI_SYS_LOGGER) && !fmi3 {
+        if r.module_path() != Some(FMI_SYS_LOGGER) {
             return;
         }
-        let msg = r.args().to_string();
-        let target = if fmi3 { CURRENT.with(|c| c.borrow().clone()) } else { r.target().to_string() };
         // fmi-sys logs a message with status fmi2Discard at level Trace (FMI 2.0 has
         // no trace status): it explains a Discard, so it is kept like a warning.
         let discard = r.level() == log::Level::Trace;
-        let level = if discard { "discard" } else { r.level().as_str() };
-        if r.level() <= log::Level::Warn || discard || VERBOSE.load(Ordering::Relaxed) {
-            eprintln!("[{}] {}: {}", level.to_lowercase(), target, msg);
-        }
-        if r.level() <= log::Level::Warn || discard {
-            let mut g = MESSAGES.lock().unwrap_or_else(|p| p.into_inner());
-            let v = g.get_or_insert_with(HashMap::new).entry(target).or_default();
-            if v.len() < KEEP {
-                v.push(msg);
-            }
-        }
+        let status = match r.level() {
+            _ if discard => 2,
+            log::Level::Error => 3,
+            log::Level::Warn => 1,
+            _ => 0,
+        };
+        kept(r.target(), status, &r.args().to_string());
     }
     fn flush(&self) {}
 }
 
 thread_local! {
     static QUIET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-    /// The FMI 3.0 instance whose call is running on this thread.
-    static CURRENT: std::cell::RefCell<String> = const { std::cell::RefCell::new(String::new()) };
 }
 
-/// Runs `f`, a call into the FMI 3.0 instance `instance`: what the FMU logs meanwhile
-/// (on this thread) is kept as that instance's.
-#[inline]
-pub(crate) fn on_behalf<T>(instance: &str, f: impl FnOnce() -> T) -> T {
-    CURRENT.with(|c| {
-        let mut c = c.borrow_mut();
-        if *c != instance {
-            c.clear();
-            c.push_str(instance);
+/// A message `instance` logged with `status` (FMI's numbers: OK 0, Warning 1, Discard 2,
+/// Error 3, Fatal 4): printed if it is a warning or worse (or verbose), kept if it is.
+/// FMI 3.0 instances log here directly ([`crate::fmi3_instance`]); FMI 2.0 ones through
+/// the `log` records above.
+pub(crate) fn keep(instance: &str, status: i32, msg: &str) {
+    kept(instance, status, msg)
+}
+
+fn kept(instance: &str, status: i32, msg: &str) {
+    let level = match status {
+        0 => "info",
+        1 => "warn",
+        2 => "discard",
+        _ => "error",
+    };
+    if status >= 1 || VERBOSE.load(Ordering::Relaxed) {
+        eprintln!("[{level}] {instance}: {msg}");
+    }
+    if status >= 1 {
+        let mut g = MESSAGES.lock().unwrap_or_else(|p| p.into_inner());
+        let v = g.get_or_insert_with(HashMap::new).entry(instance.to_string()).or_default();
+        if v.len() < KEEP {
+            v.push(msg.to_string());
         }
-    });
-    f()
+    }
 }
 
 /// Runs `f`, turning a panic inside it into `Err(())` without printing it (the `fmi`
