@@ -333,3 +333,5 @@ impl BogieTrack {
 
 fmi2_slave::export_fmi2!(crate::BogieTrack);
 fmi2_slave::export_fmi2_me!(crate::BogieTrack);
+// The FMI 3.0 edition, from the same binary (`bogie pack` writes its model description).
+fmi2_slave::export_fmi3!(crate::BogieTrack);

@@ -11,7 +11,8 @@
 //!   (`tests/suite/named_cases.rs`, printed as a table);
 //! - [`me`]: the same for Model Exchange, on the FMUs that have it
 //!   (`tests/suite/model_exchange.rs`);
-//! - the `hostile` binary runs both, for `tools/memcheck.sh` (valgrind) and for the
+//! - [`fmi3`]: the same for the FMI 3.0 editions (`<FMU folder>/fmi3`, `tests/suite/fmi3.rs`);
+//! - the `hostile` binary runs the FMI 2.0 ones (Model Exchange included), for `tools/memcheck.sh` (valgrind) and for the
 //!   win64 DLLs under Wine.
 //!
 //! It may not reach into an FMU other than through its archive and the C API (no model
@@ -27,6 +28,7 @@
 #![allow(clippy::not_unsafe_ptr_arg_deref)]
 
 pub mod cases;
+pub mod fmi3;
 pub mod fmu;
 pub mod fuzz;
 pub mod md;

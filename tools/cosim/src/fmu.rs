@@ -1,4 +1,4 @@
-//! FMI 2.0 Co-Simulation import: any `.fmu`, not only ours.
+//! FMI 2.0 and FMI 3.0 Co-Simulation import: any `.fmu`, not only ours.
 //!
 //! The model description is read with `model-description`'s schema (the same reader
 //! the FMUs' build uses); the `fmi` crate extracts the archive and loads the binary
@@ -6,14 +6,23 @@
 //! anything is extracted, and the model description after parsing:
 //! - no entry may escape the extraction folder (absolute paths, `..`), be a symlink,
 //!   or make the archive decompress to more than [`MAX_UNPACKED`] bytes;
-//! - `modelDescription.xml` is read for its `fmiVersion` first: an FMI 1.0 or 3.0 FMU
-//!   is named as such; then it must parse (the `fmi` crate, which reads it too for its
+//! - `modelDescription.xml` is read for its `fmiVersion` first: an FMI 1.0 FMU is
+//!   named as such; then it must parse (the `fmi` crate, which reads it too for its
 //!   loader, refuses unknown elements and types), have a Co-Simulation interface,
 //!   unique variable names and no value reference shared between variables that can
 //!   be set (the variables themselves: [`crate::variables`]);
-//! - the binary for this platform (`binaries/linux64/<modelIdentifier>.so`) must exist;
-//! - `fmi2Instantiate` must accept the GUID (an FMU built for another interface version
-//!   returns NULL; the message the FMU logged is reported).
+//! - the binary for this platform (`binaries/linux64/<modelIdentifier>.so`, FMI 3.0:
+//!   `binaries/x86_64-linux/…`) must exist;
+//! - `fmi2Instantiate` must accept the GUID (`fmi3InstantiateCoSimulation` the
+//!   instantiation token; an FMU built for another interface version returns NULL; the
+//!   message the FMU logged is reported).
+//!
+//! FMI 3.0 FMUs are run with FMI 2.0's rules (what may be set when, by causality,
+//! variability and initial): their scalar Float64, Int32, Boolean and String variables
+//! are the Real, Integer, Boolean and String variables of the master; variables of
+//! other types and arrays are not read ([`Fmu::skipped`]). Early return is allowed: a
+//! step that returns early at t_e is continued from there to its end, and t_e is kept
+//! as an event of the instance ([`Instance::take_events`]). No event mode.
 //!
 //! Each failure is one error naming the file and the reason. Extraction goes into a
 //! fresh temporary folder that is removed when the [`Fmu`] is dropped.
@@ -34,6 +43,22 @@ use fmi::{
     },
     traits::FmiImport,
 };
+
+use crate::fmi3_instance::Fmi3Instance;
+use crate::variables::Version;
+
+/// What an instance is made from: the `fmi` crate's import of an FMI 2.0 FMU, or an FMI
+/// 3.0 FMU's extracted archive ([`crate::fmi3_instance`]). One per `Fmu`: not boxed.
+#[allow(clippy::large_enum_variant)]
+enum Import {
+    Fmi2(Fmi2Import),
+    Fmi3 {
+        /// The extracted archive, removed with the `Fmu`.
+        _dir: tempfile::TempDir,
+        library: PathBuf,
+        resources: PathBuf,
+    },
+}
 
 use crate::error::{fail, Error, ErrorKind, Result, ResultExt};
 use crate::instance::{scalar, Scalar};
@@ -56,13 +81,17 @@ pub struct Fmu {
     pub default_stop: Option<f64>,
     /// `DefaultExperiment/@tolerance` (the relative tolerance of a Model Exchange run).
     pub default_tolerance: Option<f64>,
-    /// Model Exchange, if the FMU offers it: see [`crate::me`].
+    /// FMI 2.0 Model Exchange, if the FMU offers it: see [`crate::me`].
     pub model_exchange: Option<crate::me::Interface>,
     /// Whether the FMU offers Co-Simulation.
     pub co_simulation: bool,
     pub vars: Vec<Var>,
+    /// FMI 3.0: the variables this master does not read (of other types, or arrays),
+    /// each as `name (why)`.
+    pub skipped: Vec<String>,
+    pub version: Version,
     by_name: HashMap<String, usize>,
-    import: Fmi2Import,
+    import: Import,
 }
 
 /// Checks every archive entry before extraction (zip slip, symlinks, size) and that
@@ -114,7 +143,9 @@ impl Fmu {
             .by_name("modelDescription.xml")?
             .read_to_string(&mut xml)
             .ctx("modelDescription.xml is not UTF-8 text")?;
-        crate::variables::check_version(&crate::variables::fmi_version(&xml)?)?;
+        if crate::variables::check_version(&crate::variables::fmi_version(&xml)?)? == Version::Fmi3 {
+            return Self::open_fmi3(path, &xml);
+        }
         let import: Fmi2Import = fmi::import::new(File::open(path)?).map_err(|e| {
             Error::new(ErrorKind::ModelDescription(e.to_string())).context("malformed modelDescription.xml")
         })?;
@@ -131,18 +162,12 @@ impl Fmu {
         if id.is_empty() || id.contains(['/', '\\']) || id.contains("..") {
             fail!(ModelDescription, "modelIdentifier '{id}' is not a valid file name");
         }
-        let lib = import.shared_lib_path(&id).map_err(|e| Error::new(ErrorKind::Archive(e.to_string())))?;
+        let lib = binary_of(&import, &id)?;
         if !import.archive_path().join(&lib).is_file() {
             fail!(Archive, "no binary for this platform: {} is missing", lib.display());
         }
         let vars = crate::variables::vars(&md);
-        let mut by_name = HashMap::new();
-        for (i, v) in vars.iter().enumerate() {
-            if by_name.insert(v.name.clone(), i).is_some() {
-                fail!(ModelDescription, "variable name '{}' is declared twice", v.name);
-            }
-        }
-        check_value_references(&vars)?;
+        let by_name = names_of(&vars)?;
         Ok(Fmu {
             path: path.to_path_buf(),
             model_name: md.model_name,
@@ -154,16 +179,67 @@ impl Fmu {
             co_simulation: md.cs_model_identifier.is_some(),
             model_exchange,
             vars,
+            skipped: Vec::new(),
+            version: Version::Fmi2,
             by_name,
-            import,
+            import: Import::Fmi2(import),
+        })
+    }
+
+    /// [`Fmu::open`] of an FMI 3.0 FMU, whose model description is `xml` (read here,
+    /// [`crate::variables::parse_fmi3`]; instances are [`Fmi3Instance`]s).
+    fn open_fmi3(path: &Path, xml: &str) -> Result<Fmu> {
+        let md = crate::variables::parse_fmi3(xml)?;
+        let id = md.cs_model_identifier.clone().ok_or_else(|| {
+            Error::new(ErrorKind::ModelDescription(
+                "the FMU has no Co-Simulation interface (Model Exchange and Scheduled Execution are not supported)"
+                    .into(),
+            ))
+        })?;
+        if id.is_empty() || id.contains(['/', '\\']) || id.contains("..") {
+            fail!(ModelDescription, "modelIdentifier '{id}' is not a valid file name");
+        }
+        let folder = fmi::fmi3::platform_folder(std::env::consts::OS, std::env::consts::ARCH)
+            .map_err(|e| Error::new(ErrorKind::Archive(e.to_string())))?;
+        let lib = Path::new("binaries").join(folder).join(format!("{id}{}", std::env::consts::DLL_SUFFIX));
+        let dir = tempfile::Builder::new().prefix("cosim-fmi3").tempdir()?;
+        zip::ZipArchive::new(File::open(path)?)?.extract(dir.path()).ctx("cannot extract the archive")?;
+        if !dir.path().join(&lib).is_file() {
+            fail!(Archive, "no binary for this platform: {} is missing", lib.display());
+        }
+        let (library, resources) = (dir.path().join(&lib), dir.path().join("resources"));
+        let by_name = names_of(&md.vars)?;
+        Ok(Fmu {
+            path: path.to_path_buf(),
+            model_name: md.model_name,
+            model_identifier: id,
+            guid: md.instantiation_token,
+            default_step: md.default_experiment.step_size,
+            default_stop: md.default_experiment.stop_time,
+            default_tolerance: None,
+            co_simulation: true,
+            model_exchange: None,
+            vars: md.vars,
+            skipped: md.skipped,
+            version: Version::Fmi3,
+            by_name,
+            import: Import::Fmi3 { _dir: dir, library, resources },
         })
     }
 
     pub fn var(&self, name: &str) -> Result<&Var> {
-        self.by_name
-            .get(name)
-            .map(|&i| &self.vars[i])
-            .ok_or_else(|| Error::new(ErrorKind::Connection(format!("{} has no variable '{name}'", self.model_name))))
+        self.by_name.get(name).map(|&i| &self.vars[i]).ok_or_else(|| {
+            let skipped = self.skipped.iter().find_map(|s| s.strip_prefix(name).and_then(|r| r.strip_prefix(" (")));
+            Error::new(ErrorKind::Connection(match skipped {
+                Some(what) => format!(
+                    "{}'s variable '{name}' is {} {}, which this master does not read or set (scalar Float64, Int32, Boolean and String only)",
+                    self.model_name,
+                    if what.starts_with("an ") { "" } else { "of type" },
+                    what.trim_end_matches(')')
+                ),
+                None => format!("{} has no variable '{name}'", self.model_name),
+            }))
+        })
     }
 
     pub fn outputs(&self) -> impl Iterator<Item = &Var> {
@@ -180,35 +256,99 @@ impl Fmu {
                 self.model_name
             );
         }
-        let inst = self.instantiated(instance_name, |i| i.instantiate_cs(instance_name, false, logging_on))?;
-        Ok(Slave { fmu: self, inst, name: instance_name.to_string() })
+        self.before_instantiation(instance_name)?;
+        let failed = |call: &str, e: String| self.instantiation_failed(instance_name, call, e);
+        let inst = match &self.import {
+            Import::Fmi2(import) => Inner::Fmi2(
+                import
+                    .instantiate_cs(instance_name, false, logging_on)
+                    .map_err(|e| failed("fmi2Instantiate", e.to_string()))?,
+            ),
+            // Early return allowed (this master continues the step from there); no
+            // event mode, no intermediate update.
+            Import::Fmi3 { library, resources, .. } => Inner::Fmi3(
+                Fmi3Instance::new(library, instance_name, &self.guid, resources, logging_on)
+                    .map_err(|why| failed("fmi3InstantiateCoSimulation", why))?,
+            ),
+        };
+        Ok(Slave { fmu: self, inst, name: instance_name.to_string(), events: Vec::new() })
     }
 
-    /// `make(import)` under `instance_name`, its failure with what the FMU logged.
-    pub(crate) fn instantiated<T, E: std::fmt::Display>(
-        &self,
-        instance_name: &str,
-        make: impl FnOnce(&Fmi2Import) -> std::result::Result<T, E>,
-    ) -> Result<T> {
+    /// What every instantiation does first: the logger installed, the name checked,
+    /// earlier messages of the name dropped.
+    pub(crate) fn before_instantiation(&self, instance_name: &str) -> Result<()> {
         messages::install();
         if instance_name.contains('\0') {
             fail!(Connection, "instance name contains NUL");
         }
         messages::clear(instance_name);
-        make(&self.import).map_err(|e| {
-            let said = messages::take(instance_name);
-            Error::new(ErrorKind::Status {
-                element: instance_name.to_string(),
-                call: "fmi2Instantiate".into(),
-                status: e.to_string(),
-                message: format!(
-                    "{}: fmi2Instantiate of '{instance_name}' failed ({e}){}",
-                    self.path.display(),
-                    if said.is_empty() { String::new() } else { format!(": {said}") }
-                ),
-            })
+        Ok(())
+    }
+
+    /// The error of a failed instantiation (`call` returned `e`), with what the FMU logged.
+    pub(crate) fn instantiation_failed(&self, instance_name: &str, call: &str, e: String) -> Error {
+        let said = messages::take(instance_name);
+        Error::new(ErrorKind::Status {
+            element: instance_name.to_string(),
+            call: call.into(),
+            status: e.to_string(),
+            message: format!(
+                "{}: {call} of '{instance_name}' failed ({e}){}",
+                self.path.display(),
+                if said.is_empty() { String::new() } else { format!(": {said}") }
+            ),
         })
     }
+
+    /// The `fmi` crate's import of an FMI 2.0 FMU (`None` for FMI 3.0).
+    pub(crate) fn fmi2_import(&self) -> Option<&Fmi2Import> {
+        match &self.import {
+            Import::Fmi2(i) => Some(i),
+            _ => None,
+        }
+    }
+}
+
+/// The binary's path in the archive for this platform.
+fn binary_of<I: FmiImport>(import: &I, id: &str) -> Result<PathBuf> {
+    import.shared_lib_path(id).map_err(|e| Error::new(ErrorKind::Archive(e.to_string())))
+}
+
+/// Each variable's position by name; a name declared twice is refused, as is a value
+/// reference shared where it can be set ([`check_value_references`]).
+fn names_of(vars: &[Var]) -> Result<HashMap<String, usize>> {
+    let mut by_name = HashMap::new();
+    for (i, v) in vars.iter().enumerate() {
+        if by_name.insert(v.name.clone(), i).is_some() {
+            fail!(ModelDescription, "variable name '{}' is declared twice", v.name);
+        }
+    }
+    check_value_references(vars)?;
+    Ok(by_name)
+}
+
+/// The error of `what` returning `e` on instance `name` (`who`: it and its model), with
+/// what the FMU logged.
+#[cold]
+pub(crate) fn status_error(name: &str, who: &str, what: &str, e: impl std::fmt::Display) -> Error {
+    let said = messages::take(name);
+    Error::new(ErrorKind::Status {
+        element: name.to_string(),
+        call: what.to_string(),
+        status: e.to_string(),
+        message: format!(
+            "{who}: {what} returned {e}{}",
+            if said.is_empty() { String::new() } else { format!(": {said}") }
+        ),
+    })
+}
+
+/// An instance of either version. Both hold their library's function table (1.5 and
+/// 2.4 kB); there is one per element of a system, so neither is boxed.
+#[allow(clippy::large_enum_variant)]
+enum Inner {
+    Fmi2(InstanceCS),
+    Fmi3(Fmi3Instance),
 }
 
 /// In FMI 2.0 variables may share a value reference only as aliases of one value: we
@@ -236,27 +376,13 @@ fn check_value_references(vars: &[Var]) -> Result<()> {
     Ok(())
 }
 
-/// The error of `what` returning `e` on instance `name` (`who`: it and its model), with
-/// what the FMU logged.
-#[cold]
-pub(crate) fn status_error(name: &str, who: &str, what: &str, e: Fmi2Error) -> Error {
-    let said = messages::take(name);
-    Error::new(ErrorKind::Status {
-        element: name.to_string(),
-        call: what.to_string(),
-        status: e.to_string(),
-        message: format!(
-            "{who}: {what} returned {e}{}",
-            if said.is_empty() { String::new() } else { format!(": {said}") }
-        ),
-    })
-}
-
 /// A Co-Simulation instance of an [`Fmu`].
 pub struct Slave<'a> {
     pub fmu: &'a Fmu,
-    inst: InstanceCS,
+    inst: Inner,
     pub name: String,
+    /// Times at which an FMI 3.0 step returned early, not yet taken.
+    events: Vec<f64>,
 }
 
 // SAFETY: the component pointer inside `inst` is this instance's alone (made by
@@ -291,12 +417,12 @@ impl Slave<'_> {
 
     /// Turns an FMI status error into a message with what the FMU logged.
     #[cold]
-    fn fail(&self, what: &str, e: Fmi2Error) -> Error {
+    fn fail(&self, what: &str, e: impl std::fmt::Display) -> Error {
         status_error(&self.name, &self.who(), what, e)
     }
 
     #[inline]
-    fn check(&self, what: &str, r: std::result::Result<Fmi2Res, Fmi2Error>) -> Result<()> {
+    fn check<R, E: std::fmt::Display>(&self, what: &str, r: std::result::Result<R, E>) -> Result<()> {
         match r {
             Ok(_) => Ok(()),
             Err(e) => Err(self.fail(what, e)),
@@ -304,22 +430,31 @@ impl Slave<'_> {
     }
 
     /// Like [`Slave::check`], the message built only on failure.
-    fn check_with(&self, what: impl FnOnce() -> String, r: std::result::Result<Fmi2Res, Fmi2Error>) -> Result<()> {
+    fn check_with<R, E: std::fmt::Display>(
+        &self,
+        what: impl FnOnce() -> String,
+        r: std::result::Result<R, E>,
+    ) -> Result<()> {
         match r {
             Ok(_) => Ok(()),
             Err(e) => Err(self.fail(&what(), e)),
         }
     }
 
+    /// FMI 2.0: fmi2DoStep returned fmi2Discard.
     #[cold]
     fn discarded(&mut self, t: f64, h: f64) -> Result<StepEnd> {
+        let Inner::Fmi2(inst) = &mut self.inst else {
+            return Err(Error::new(ErrorKind::Failed("fmi2Discard from an FMI 3.0 instance".into())));
+        };
+        let (terminated, last) = (inst.terminated(), inst.last_successful_time());
         let said = messages::take(&self.name);
         let said = if said.is_empty() { String::new() } else { format!(": {said}") };
         let who = self.who();
         let discard =
             |message: String| Err(Error::new(ErrorKind::Discard { element: self.name.clone(), time: t, message }));
-        match self.inst.terminated() {
-            Ok(true) => match self.inst.last_successful_time() {
+        match terminated {
+            Ok(true) => match last {
                 Ok(tl) if tl.is_finite() => Ok(StepEnd::Terminated(tl)),
                 Ok(tl) => {
                     discard(format!("{who}: asked to terminate at t = {t} s, but its fmi2LastSuccessfulTime is {tl}{said}"))
@@ -329,7 +464,7 @@ impl Slave<'_> {
                 )),
             },
             Ok(false) => {
-                let last = match self.inst.last_successful_time() {
+                let last = match last {
                     Ok(tl) => format!(", fmi2LastSuccessfulTime = {tl} s"),
                     Err(_) => String::new(),
                 };
@@ -351,6 +486,18 @@ impl Slave<'_> {
 // the per-step calls below are `#[inline]` so that they inline into its loop across
 // the crate boundary (without it: 39 more instructions per communication point of a
 // two-element system, counted with callgrind).
+/// An FMI 3.0 status as an FMI 2.0 call's result: OK and Warning go on, the others are
+/// named.
+fn st3(status: fmi::fmi3::binding::fmi3Status) -> std::result::Result<(), String> {
+    match status {
+        0 | 1 => Ok(()),
+        2 => Err("fmi3Discard".into()),
+        3 => Err("fmi3Error".into()),
+        4 => Err("fmi3Fatal".into()),
+        s => Err(format!("the status {s}, which FMI 3.0 does not define")),
+    }
+}
+
 impl Instance for Slave<'_> {
     fn name(&self) -> &str {
         &self.name
@@ -364,41 +511,64 @@ impl Instance for Slave<'_> {
 
     #[inline]
     fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
-        let r = self.inst.get_real(vrs, out);
-        self.check("fmi2GetReal", r)
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => i.get_real(vrs, out).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => st3(i.get_float64(vrs, out)),
+        };
+        self.check(self.call("fmi2GetReal", "fmi3GetFloat64"), r)
     }
     #[inline]
     fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
-        let r = self.inst.get_integer(vrs, out);
-        self.check("fmi2GetInteger", r)
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => i.get_integer(vrs, out).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => st3(i.get_int32(vrs, out)),
+        };
+        self.check(self.call("fmi2GetInteger", "fmi3GetInt32"), r)
     }
     #[inline]
     fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
-        let r = self.inst.get_boolean(vrs, out);
-        self.check("fmi2GetBoolean", r)
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => i.get_boolean(vrs, out).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => st3(i.get_boolean(vrs, out)),
+        };
+        self.check(self.call("fmi2GetBoolean", "fmi3GetBoolean"), r)
     }
     fn get_string(&mut self, vrs: &[u32], out: &mut [String]) -> Result<()> {
-        let mut buf = vec![CString::default(); vrs.len()];
-        let r = self.inst.get_string(vrs, &mut buf);
-        self.check("fmi2GetString", r.map(|_| Fmi2Res::OK))?;
-        for (o, c) in out.iter_mut().zip(buf) {
-            *o = c.to_string_lossy().into_owned();
-        }
-        Ok(())
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => {
+                let mut buf = vec![CString::default(); vrs.len()];
+                let r = i.get_string(vrs, &mut buf).map(|_| ()).map_err(|e| e.to_string());
+                for (o, c) in out.iter_mut().zip(buf) {
+                    *o = c.to_string_lossy().into_owned();
+                }
+                r
+            }
+            Inner::Fmi3(i) => st3(i.get_string(vrs, out)),
+        };
+        self.check(self.call("fmi2GetString", "fmi3GetString"), r)
     }
     #[inline]
     fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
-        let r = self.inst.set_real(vrs, values);
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => i.set_real(vrs, values).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => st3(i.set_float64(vrs, values)),
+        };
         self.check("setting the inputs", r)
     }
     #[inline]
     fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
-        let r = self.inst.set_integer(vrs, values);
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => i.set_integer(vrs, values).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => st3(i.set_int32(vrs, values)),
+        };
         self.check("setting the inputs", r)
     }
     #[inline]
     fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
-        let r = self.inst.set_boolean(vrs, values);
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => i.set_boolean(vrs, values).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => st3(i.set_boolean(vrs, values)),
+        };
         self.check("setting the inputs", r)
     }
     fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Result<()> {
@@ -411,8 +581,8 @@ impl Instance for Slave<'_> {
                 )))
             })?);
         }
-        let r = self.inst.set_string(vrs, &c);
-        self.check("setting the inputs", r.map(|_| Fmi2Res::OK))
+        let r = self.set_cstrings(vrs, &c);
+        self.check("setting the inputs", r)
     }
 
     /// One value, its errors naming the variable.
@@ -426,25 +596,46 @@ impl Instance for Slave<'_> {
                         self.name, var.name
                     )))
                 })?;
-                self.inst.set_string(&vr, &[c]).map(|_| Fmi2Res::OK)
+                self.set_cstrings(&vr, &[c])
             }
-            Scalar::Real(x) => self.inst.set_real(&vr, &[x]),
-            Scalar::Integer(i) => self.inst.set_integer(&vr, &[i]),
-            Scalar::Boolean(b) => self.inst.set_boolean(&vr, &[b as i32]),
+            Scalar::Real(x) => match &mut self.inst {
+                Inner::Fmi2(i) => i.set_real(&vr, &[x]).map(|_| ()).map_err(|e| e.to_string()),
+                Inner::Fmi3(i) => st3(i.set_float64(&vr, &[x])),
+            },
+            Scalar::Integer(n) => match &mut self.inst {
+                Inner::Fmi2(i) => i.set_integer(&vr, &[n]).map(|_| ()).map_err(|e| e.to_string()),
+                Inner::Fmi3(i) => st3(i.set_int32(&vr, &[n])),
+            },
+            Scalar::Boolean(b) => match &mut self.inst {
+                Inner::Fmi2(i) => i.set_boolean(&vr, &[b as i32]).map(|_| ()).map_err(|e| e.to_string()),
+                Inner::Fmi3(i) => st3(i.set_boolean(&vr, &[b as i32])),
+            },
         };
         self.check_with(|| format!("setting '{}'", var.name), r)
     }
 
     fn setup(&mut self, start: f64, stop: f64) -> Result<()> {
-        let r = self.inst.setup_experiment(None, start, Some(stop));
-        self.check("fmi2SetupExperiment", r)?;
-        let r = Common::enter_initialization_mode(&mut self.inst);
-        self.check("fmi2EnterInitializationMode", r)
+        match &mut self.inst {
+            Inner::Fmi2(i) => {
+                let r = i.setup_experiment(None, start, Some(stop));
+                self.check("fmi2SetupExperiment", r)?;
+                let Inner::Fmi2(i) = &mut self.inst else { unreachable!() };
+                let r = Common::enter_initialization_mode(i);
+                self.check("fmi2EnterInitializationMode", r)
+            }
+            Inner::Fmi3(i) => {
+                let r = st3(i.enter_initialization_mode(start, stop));
+                self.check("fmi3EnterInitializationMode", r)
+            }
+        }
     }
 
     fn exit_init(&mut self) -> Result<()> {
-        let r = Common::exit_initialization_mode(&mut self.inst);
-        self.check("fmi2ExitInitializationMode", r)
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => Common::exit_initialization_mode(i).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => st3(i.exit_initialization_mode()),
+        };
+        self.check(self.call("fmi2ExitInitializationMode", "fmi3ExitInitializationMode"), r)
     }
 
     /// One communication step. FMI 2.0 §4.2.3: `fmi2Discard` with
@@ -452,13 +643,18 @@ impl Instance for Slave<'_> {
     /// simulation at `fmi2GetRealStatus(fmi2LastSuccessfulTime)`; a Discard without it
     /// means the FMU could not do this step, which a fixed-step master cannot retry
     /// with a smaller one; `fmi2Pending` (an asynchronous step) is not supported.
+    /// FMI 3.0: `terminateSimulation` ends the simulation at `lastSuccessfulTime`; an
+    /// early return at t_e is kept as an event and the step goes on from t_e.
     // Always inlined into the master's step loops (one call per element and step);
     // everything but the common case is in cold functions.
     #[inline(always)]
     fn do_step(&mut self, t: f64, h: f64) -> Result<StepEnd> {
+        let inst = match &mut self.inst {
+            Inner::Fmi2(inst) => inst,
+            Inner::Fmi3(_) => return self.do_step_fmi3(t, h),
+        };
         // The `fmi` crate knows fmi2OK…fmi2Fatal only: on fmi2Pending (or a status
         // FMI 2.0 does not define) it panics, which is caught here and reported.
-        let inst = &mut self.inst;
         match messages::quietly(|| inst.do_step(t, h, true)) {
             Ok(Ok(Fmi2Res::Pending)) | Err(()) => Err(self.pending(t)),
             Ok(Ok(_)) => Ok(StepEnd::Done),
@@ -468,7 +664,72 @@ impl Instance for Slave<'_> {
     }
 
     fn terminate(&mut self) -> Result<()> {
-        let r = Common::terminate(&mut self.inst);
-        self.check("fmi2Terminate", r)
+        let r = match &mut self.inst {
+            Inner::Fmi2(i) => Common::terminate(i).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => st3(i.terminate()),
+        };
+        self.check(self.call("fmi2Terminate", "fmi3Terminate"), r)
+    }
+
+    fn take_events(&mut self) -> Vec<f64> {
+        std::mem::take(&mut self.events)
+    }
+}
+
+impl Slave<'_> {
+    /// The name of a call in the instance's FMI version.
+    fn call(&self, fmi2: &'static str, fmi3: &'static str) -> &'static str {
+        match self.inst {
+            Inner::Fmi2(_) => fmi2,
+            Inner::Fmi3(_) => fmi3,
+        }
+    }
+
+    fn set_cstrings(&mut self, vrs: &[u32], c: &[CString]) -> std::result::Result<(), String> {
+        match &mut self.inst {
+            Inner::Fmi2(i) => i.set_string(vrs, c).map(|_| ()).map_err(|e| e.to_string()),
+            Inner::Fmi3(i) => st3(i.set_string(vrs, c)),
+        }
+    }
+
+    /// FMI 3.0's step: to `t + h`, through any early returns. The first call is
+    /// `fmi3DoStep(t, h)` itself (t + h, one addition, is the step's end for the FMU as
+    /// for the master); after an early return at t_e, `(t_e, t + h − t_e)`. An early
+    /// return at or after the step's end (some FMUs report one at the end) completes
+    /// the step.
+    #[cold]
+    fn do_step_fmi3(&mut self, t: f64, h: f64) -> Result<StepEnd> {
+        let end = t + h;
+        let (mut from, mut step, mut stalled) = (t, h, false);
+        loop {
+            let Inner::Fmi3(inst) = &mut self.inst else { unreachable!() };
+            let r = inst.do_step(from, step);
+            if let Err(e) = st3(r.status) {
+                return Err(self.fail(&format!("fmi3DoStep at t = {from} s"), e));
+            }
+            let last = r.last_successful_time;
+            if r.terminate {
+                return Ok(StepEnd::Terminated(last));
+            }
+            if !r.early_return || last >= end - 1e-12 * end.abs().max(1.0) {
+                return Ok(StepEnd::Done);
+            }
+            if !(last >= from) {
+                return Err(self.fail(
+                    &format!("fmi3DoStep at t = {from} s"),
+                    format!("an early return at lastSuccessfulTime = {last} s, before the step's start"),
+                ));
+            }
+            // Two early returns in a row without progress would never end.
+            if last == from && std::mem::replace(&mut stalled, true) {
+                return Err(self.fail(
+                    &format!("fmi3DoStep at t = {from} s"),
+                    "returned early twice at the step's start without advancing",
+                ));
+            }
+            stalled &= last == from;
+            self.events.push(last);
+            (from, step) = (last, end - last);
+        }
     }
 }

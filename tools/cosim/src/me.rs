@@ -20,7 +20,6 @@
 
 use fmi::{
     fmi2::{
-        import::Fmi2Import,
         instance::{Common, InstanceME, ModelExchange},
         Fmi2Error, Fmi2Res,
     },
@@ -134,8 +133,13 @@ impl Fmu {
             }
             _ => {}
         }
-        let inst =
-            self.instantiated(instance_name, |i: &Fmi2Import| i.instantiate_me(instance_name, false, logging_on))?;
+        let Some(import) = self.fmi2_import() else {
+            fail!(ModelDescription, "{}: Model Exchange of FMI 3.0 is not supported", self.path.display());
+        };
+        self.before_instantiation(instance_name)?;
+        let inst = import
+            .instantiate_me(instance_name, false, logging_on)
+            .map_err(|e| self.instantiation_failed(instance_name, "fmi2Instantiate", e.to_string()))?;
         let n = me.states;
         Ok(Integrated {
             fmu: self,
