@@ -9,7 +9,7 @@
   guid="{3ea763bc-7784-4a45-b036-89c198eaafa9}"
   description="Damper-fault detector for a two-axle bogie: the cross-correlation coefficient of the frame accelerations above the two axles at the wheelbase lag (Dumitriu 2019), speed-tracking band-pass, peak-lag search, and a verdict against a healthy reference by speed (a data file: shipped, calibrated for the user&apos;s vehicle, or learned online) that names the axle or both."
   author="Bogie damper monitoring project"
-  version="3.1.0"
+  version="3.2.0"
   copyright="Bogie damper monitoring project"
   license="MIT"
   generationTool="model-description (hand-written XML)"
@@ -50,10 +50,19 @@
 
   <!-- What the FMI 3.0 edition (generated from this file by `bogie pack`) says beyond
        FMI 2.0: fmi3DoStep returns early at the grid sample whose window changes fault or
-       sensor_fault, when the master allows it. -->
+       sensor_fault, when the master allows it; and its array outputs (FMI 2.0 has no
+       arrays), on value references after FMI 3.0's time (50). FMI 2.0's schema allows
+       one element in a Tool: everything is in <Edition>. -->
   <VendorAnnotations>
     <Tool name="fmi3-edition">
-      <CoSimulation mightReturnEarlyFromDoStep="true"/>
+      <Edition>
+        <CoSimulation mightReturnEarlyFromDoStep="true"/>
+        <Arrays>
+          <Float64 name="ccc_lags" valueReference="51" causality="output" variability="discrete" description="The lags of ccc_curve relative to the wheelbase lag tau: 0.5 to 1.5 in 64 equal steps"><Dimension start="65"/></Float64>
+          <Float64 name="ccc_curve" valueReference="52" causality="output" variability="discrete" description="The correlation coefficient of the latest window at the lags ccc_lags times tau (its value at 1 is ccc; NaN before the first window)"><Dimension start="65"/></Float64>
+          <Float64 name="features" valueReference="53" causality="output" variability="discrete" description="The feature vector of the latest window: ccc, asymmetry C(1.25 tau) - C(0.75 tau), peak shift (tau_peak - tau)/tau, ln(rms2/rms1), C(0), C(tau/2), C(3 tau/2)"><Dimension start="7"/></Float64>
+        </Arrays>
+      </Edition>
     </Tool>
   </VendorAnnotations>
 

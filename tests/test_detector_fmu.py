@@ -312,6 +312,28 @@ def test_fmu_state_get_set_and_serialize_continue_bit_for_bit(det_md, det_dir):
     other.freeInstance()
 
 
+def test_a_state_of_cccdetector_3_1_in_layout_3_still_loads_and_continues_bit_for_bit(det_md, det_dir):
+    """tests/data/detector-state-layout3.bin: fmi2SerializeFMUstate of CccDetector 3.1.0
+    (model layout 3, before the correlation curve of layout 4), 3 s into the run of
+    test_fmu_state_get_set_and_serialize_continue_bit_for_bit (window = 2 s, 140 km/h,
+    seed 4). Today's binary loads it (the same GUID: the FMI 2.0 interface is the same)
+    and continues with the outputs of a run that never stopped, bit for bit."""
+    old = (Path(__file__).parent / "data" / "detector-state-layout3.bin").read_bytes()
+    assert old[8:12] == bytes([1, 3, 0, 0]) and det_md.guid.encode() in old, "the fixture is a layout-3 state"
+    a1, a2 = signals(int(6 * FS), 140, seed=4)
+    half = int(3 * FS)
+    ref_run = state_slave(det_md, det_dir, "ref", 2.0)
+    state_steps(det_md, ref_run, a1, a2, 0, half)
+    ref = state_steps(det_md, ref_run, a1, a2, half, len(a1))
+    assert ref[-1, -1] == 1  # valid windows after the snapshot
+    s = state_slave(det_md, det_dir, "layout3", 2.0)
+    s.setFMUstate(s.deSerializeFMUstate(old))
+    again = state_steps(det_md, s, a1, a2, half, len(a1))
+    assert np.array_equal(ref.view(np.uint64), again.view(np.uint64))
+    for x in (ref_run, s):
+        x.freeInstance()
+
+
 # The interface of CccDetector 2.x, whose states tests/data/detector-state-layout0*.bin are.
 GUID_2 = "{3c5d0f7e-2a41-4f7b-9d1e-6b8a0c2e5f13}"
 
@@ -352,16 +374,19 @@ def test_a_state_of_cccdetector_2_is_refused_with_a_message(det_md, det_dir, fix
     s.freeInstance()
 
 
-def test_todays_state_is_layout_3_and_other_layouts_are_refused_by_name(det_md, det_dir):
-    """Today's states carry model layout 3 (2 until CccDetector 3.0, without the severity). A state of this GUID in a layout this binary
-    does not read (one of a newer binary; the 2.x layouts 0 and 1, hand-made under
-    today's GUID) is refused naming its layout and the one this binary reads."""
+def test_todays_state_is_layout_4_and_other_layouts_are_refused_by_name(det_md, det_dir):
+    """Today's states carry model layout 4 (3 in CccDetector 3.1.0, without the
+    correlation curve of the FMI 3.0 edition's ccc_curve; 2 until 3.0, without the
+    severity). A state of this GUID in a layout this binary does not read (one of a
+    newer binary; 3.0's layout 2; the 2.x layouts 0 and 1, hand-made under today's GUID)
+    is refused naming its layout and the ones this binary reads."""
     a1, a2 = signals(int(2 * FS), 140, seed=4)
     run = state_slave(det_md, det_dir, "run", 1.0)
     state_steps(det_md, run, a1, a2, 0, len(a1))
     new = bytes(run.serializeFMUstate(run.getFMUstate()))
-    assert new[8:12] == bytes([1, 3, 0, 0]), "today's states are model layout 3"
-    reads = "this binary reads layout 3 (the window on travelled distance and the severity, field by field)"
+    assert new[8:12] == bytes([1, 4, 0, 0]), "today's states are model layout 4"
+    reads = ("this binary reads layout 4 (layout 3 and the latest correlation curve) and "
+             "layout 3 (the window on travelled distance and the severity, field by field)")
     for layout, name in [(7, "layout 7 (of a newer binary)"),
                          (2, "layout 2 (CccDetector 3.0: without the severity estimate)"),
                          (0, "layout 0 (CccDetector 2.x: windows on the time samples)"),
@@ -372,9 +397,15 @@ def test_todays_state_is_layout_3_and_other_layouts_are_refused_by_name(det_md, 
         said = other.recorder.text()
         assert f"the model state of CccDetector is in {name}; {reads}" in said, said
         other.freeInstance()
+    # Read as layout 3, today's bytes have the curve left over: refused as such.
+    other = state_slave(det_md, det_dir, "as3", 1.0)
+    with pytest.raises(Exception):
+        other.deSerializeFMUstate(sealed(new, 3))
+    assert "unexpected bytes at the end" in other.recorder.text(), other.recorder.text()
+    other.freeInstance()
     # The same bytes with their own layout load (the refusals above are the layout's).
     other = state_slave(det_md, det_dir, "same", 1.0)
-    other.setFMUstate(other.deSerializeFMUstate(sealed(new, 3)))
+    other.setFMUstate(other.deSerializeFMUstate(sealed(new, 4)))
     assert bytes(other.serializeFMUstate(other.getFMUstate())) == new
     for s in (run, other):
         s.freeInstance()

@@ -81,8 +81,14 @@ def test_fmi3_editions_are_valid_and_name_the_same_variables(name):
     assert md3.fmiVersion == "3.0" and md3.instantiationToken == md2.guid
     v2 = {v.name: v for v in md2.modelVariables}
     v3 = {v.name: v for v in md3.modelVariables}
-    # FMI 3.0 adds its independent variable, after the last value reference.
-    assert set(v3) - set(v2) == {"time"} and v3["time"].causality == "independent"
+    # FMI 3.0 adds its independent variable, after the last value reference, and the
+    # arrays FMI 2.0 cannot have (CccDetector's ccc_lags, ccc_curve, features): outputs
+    # with a fixed dimension, after time.
+    arrays = {n for n, v in v3.items() if v.dimensions}
+    assert set(v3) - set(v2) == {"time"} | arrays and v3["time"].causality == "independent"
+    assert arrays == ({"ccc_lags", "ccc_curve", "features"} if name == "CccDetector" else set())
+    for n in arrays:
+        assert v3[n].type == "Float64" and v3[n].causality == "output" and v3[n].valueReference > v3["time"].valueReference
     assert v3["time"].valueReference == max(v.valueReference for v in md2.modelVariables) + 1
     types = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
     for n, a in v2.items():
@@ -93,10 +99,11 @@ def test_fmi3_editions_are_valid_and_name_the_same_variables(name):
         assert str(b.start) == str(a.start) and b.min == a.min and b.max == a.max, n
     outs2 = [u.variable.name for u in md2.outputs]
     outs3 = [u.variable.name for u in md3.outputs]
-    assert outs3 == outs2
+    by_vr = sorted(arrays, key=lambda n: v3[n].valueReference)
+    assert outs3 == outs2 + by_vr  # the arrays are outputs too, after the scalars
     deps2 = [sorted(x.name for x in (u.dependencies or [])) for u in md2.outputs]
     deps3 = [sorted(x.name for x in (u.dependencies or [])) for u in md3.outputs]
-    assert deps3 == deps2
+    assert deps3 == deps2 + [[]] * len(by_vr)
 
 
 @pytest.mark.parametrize("kmh,failure", [(80, {}), (123.4, {"damper2_failure": 0.6}), (160, {"damper1_failure": 1.0})])
@@ -393,3 +400,62 @@ def test_bogie_run_on_an_fmi3_fmu_gives_fmpys_rows(tmp_path):
     assert len(rows) == len(ref) == 1025
     for n in ("time", "a_b1", "a_b2", "z_b", "x"):
         assert np.array_equal(rows[n], ref[n]), n
+
+
+def test_the_detectors_fmi3_arrays_are_the_correlation_curve_its_lags_and_the_features(unpacked):
+    """ccc_curve over ccc_lags (0.5 … 1.5 of τ): its value at 1 is ccc to the bit, its
+    maximum at tau_peak's relative lag (within a grid step), features[0] = ccc; the
+    curve is part of the saved state; arrays are outputs (never set) and count their
+    length in nValues."""
+    (bmd, bdir), (dmd, ddir) = unpacked[("BogieTrack", 3)], unpacked[("CccDetector", 3)]
+    bv, dv = vrs(bmd), vrs(dmd)
+    b, d = slave3(bmd, bdir, "bogie"), slave3(dmd, ddir, "detector")
+    for s in (b, d):
+        s.enterInitializationMode(startTime=0)
+    v = 118 / 3.6
+    b.setFloat64([bv["V"], bv["damper1_failure"]], [v, 0.5])
+    for s in (b, d):
+        s.exitInitializationMode()
+    lags = d.getFloat64([dv["ccc_lags"]], nValues=65)
+    assert lags == [0.5 + k / 64 for k in range(65)] and lags[32] == 1.0
+    assert all(np.isnan(d.getFloat64([dv["ccc_curve"]], nValues=65)))  # no window yet
+    windows, checked, state, saved = 0, 0, None, None
+    for i in range(int(16 * FS)):
+        t = i * H
+        a1, a2 = b.getFloat64([bv["a_b1"], bv["a_b2"]])
+        d.setFloat64([dv["a1"], dv["a2"], dv["V"]], [a1, a2, v])
+        b.doStep(t, H)
+        d.doStep(t, H)
+        n, = d.getInt32([dv["windows"]])
+        if n == windows:
+            continue
+        windows = n
+        curve = np.array(d.getFloat64([dv["ccc_curve"]], nValues=65))
+        ccc, tau, tau_peak = d.getFloat64([dv["ccc"], dv["tau"], dv["tau_peak"]])
+        features = d.getFloat64([dv["features"]], nValues=7)
+        assert curve[32] == ccc and features[0] == ccc
+        r_peak = tau_peak / tau
+        if 0.5 + 2 / 64 < r_peak < 1.5 - 2 / 64:
+            assert abs(lags[int(np.argmax(curve))] - r_peak) <= 1 / 64 + 1e-9, (lags[int(np.argmax(curve))], r_peak)
+            checked += 1
+        # Scalars and arrays in one call: nValues counts the arrays' lengths.
+        mixed = d.getFloat64([dv["ccc"], dv["ccc_curve"], dv["tau"]], nValues=67)
+        assert mixed[0] == ccc and mixed[1:66] == list(curve) and mixed[66] == tau
+        if windows == 3:
+            state, saved = d.getFMUState(), curve
+    assert checked >= 5, f"only {checked} windows had their peak inside the curve"
+    assert not np.array_equal(saved, curve)  # the curve moves from window to window
+    d.setFMUState(state)
+    assert np.array_equal(d.getFloat64([dv["ccc_curve"]], nValues=65), saved)
+    bytes3 = d.serializeFMUState(state)
+    d.setFMUState(d.deserializeFMUState(bytes3))
+    assert np.array_equal(d.getFloat64([dv["ccc_curve"]], nValues=65), saved)
+    with pytest.raises(Exception):
+        d.getFloat64([dv["ccc_curve"]])  # nValues 1 for 65 values
+    assert "nValues = 1, but the 1 value references hold 65 values" in d.log.text()
+    with pytest.raises(Exception):
+        d.setFloat64([dv["features"]], [0.0] * 7)
+    assert '"features" is an output array: it cannot be set' in d.log.text()
+    for s in (b, d):
+        s.terminate()
+        s.freeInstance()

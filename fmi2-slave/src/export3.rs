@@ -30,7 +30,7 @@ use crate::export::{call_log, null_values, vr_slice, with, Component};
 use crate::instance::{allowed, Outcome, Status};
 use crate::sys3::*;
 use crate::{Api, Error, Instance, Logger, Model, Value};
-use model_description::{time_value_reference, VarType};
+use model_description::{time_value_reference, ArrayVariable, VarType};
 use std::ffi::CStr;
 use std::panic::catch_unwind;
 
@@ -179,13 +179,14 @@ pub unsafe fn enter_initialization_mode<M: Model>(
 
 /// The value references of a getter or setter, after the checks of its arguments:
 /// `vr` NULL with `nvr > 0`, `values` NULL (`values_null`) with values to move, and
-/// `nValues` that is not the number of values the value references hold (one each:
-/// every variable is a scalar) are refused.
+/// `nValues` that is not the number of values the value references hold (one for a
+/// scalar, its length for an array of `arrays`) are refused.
 ///
 /// # Safety
 /// `vr` is NULL or valid for reading `nvr` value references for `'a`.
 unsafe fn value_refs<'a>(
     func: &str,
+    arrays: &[ArrayVariable],
     vr: *const fmi3ValueReference,
     nvr: usize,
     values_null: bool,
@@ -193,17 +194,25 @@ unsafe fn value_refs<'a>(
 ) -> Result<&'a [u32], Error> {
     // SAFETY: the caller's contract for `vr`.
     let vrs = unsafe { vr_slice(vr, nvr, func) }?;
-    if n_values != vrs.len() {
+    let held = values_held(arrays, vrs);
+    if n_values != held {
         return Err(Error::Argument(format!(
-            "{func}: nValues = {n_values}, but the {} value references hold {} values",
-            vrs.len(),
+            "{func}: nValues = {n_values}, but the {} value references hold {held} values",
             vrs.len()
         )));
     }
-    if nvr > 0 && values_null {
+    if held > 0 && values_null {
         return Err(null_values(func, "values", nvr));
     }
     Ok(vrs)
+}
+
+/// How many values `vrs` hold: one per scalar, the length of each array.
+fn values_held(arrays: &[ArrayVariable], vrs: &[u32]) -> usize {
+    if arrays.is_empty() {
+        return vrs.len();
+    }
+    vrs.iter().map(|&r| arrays.iter().find(|a| a.value_reference == r).map_or(1, |a| a.len)).sum()
 }
 
 /// The getters of the four types with variables: `fmi3GetFloat64`, `fmi3GetInt32`,
@@ -230,21 +239,50 @@ pub unsafe fn get<M: Model, T: Copy>(
     // checks, at indices below `nvr` = `n_values`.
     unsafe {
         with3::<M>(c, func, |inst| {
-            let vrs = value_refs(func, vr, nvr, out.is_null(), n_values)?;
+            let vrs = value_refs(func, M::info().arrays, vr, nvr, out.is_null(), n_values)?;
             call_log(inst, || format!("{func}(valueReferences={vrs:?})"));
-            let time_vr = time_value_reference(M::info().variables);
-            if !vrs.contains(&time_vr) {
+            let info = M::info();
+            let time_vr = time_value_reference(info.variables);
+            let special = |r: &u32| *r == time_vr || info.array(*r).is_some();
+            if !vrs.iter().any(special) {
                 return inst.get(func, ty, vrs, &mut |k, v| *out.add(k) = conv(v));
             }
+            // With time or arrays: each value reference in turn, at its offset (all
+            // checked before any is written, as for the scalars).
             inst.check_state(allowed::GET, func)?;
+            for &r in vrs {
+                match info.array(r) {
+                    Some(_) if ty != VarType::Real => {
+                        return Err(Error::Variable(format!("{func}: value reference {r} is a Float64 array")))
+                    }
+                    Some(_) => {}
+                    None if r == time_vr && ty != VarType::Real => {
+                        return Err(Error::Variable(format!(
+                            "{func}: value reference {r} is \"time\", a Float64 variable"
+                        )))
+                    }
+                    None if r == time_vr => {}
+                    None => {
+                        inst.get(func, ty, &[r], &mut |_, _| {})?;
+                    }
+                }
+            }
             let t = inst.time();
-            for (k, &r) in vrs.iter().enumerate() {
-                if r == time_vr {
-                    *out.add(k) = time(t).ok_or_else(|| {
-                        Error::Variable(format!("{func}: value reference {r} is \"time\", a Float64 variable"))
-                    })?;
+            let mut at = 0;
+            for &r in vrs {
+                if let Some(a) = info.array(r) {
+                    let mut values = vec![0.0; a.len];
+                    inst.get_array(func, r, &mut values)?;
+                    for (k, x) in values.into_iter().enumerate() {
+                        *out.add(at + k) = conv(&Value::Real(x));
+                    }
+                    at += a.len;
+                } else if r == time_vr {
+                    *out.add(at) = time(t).ok_or(Error::Internal("time of a non-Float64 getter"))?;
+                    at += 1;
                 } else {
-                    inst.get(func, ty, &[r], &mut |_, v| *out.add(k) = conv(v))?;
+                    inst.get(func, ty, &[r], &mut |_, v| *out.add(at) = conv(v))?;
+                    at += 1;
                 }
             }
             Ok(Status::Ok)
@@ -268,7 +306,7 @@ pub unsafe fn get_string<M: Model>(
     // SAFETY: the caller's contract; `out` is used after its NULL check, one string per vr.
     unsafe {
         with3::<M>(c, F, |inst| {
-            let vrs = value_refs(F, vr, nvr, out.is_null(), n_values)?;
+            let vrs = value_refs(F, M::info().arrays, vr, nvr, out.is_null(), n_values)?;
             let (r, texts) = inst.get_strings(F, vrs)?;
             for (k, s) in texts.iter().enumerate() {
                 *out.add(k) = s.as_ptr();
@@ -278,13 +316,18 @@ pub unsafe fn get_string<M: Model>(
     }
 }
 
-/// Refuses a set of `time`, the independent variable.
+/// Refuses a set of `time`, the independent variable, and of an array (they are
+/// outputs).
 fn refuse_time<M: Model>(func: &str, vrs: &[u32]) -> Result<(), Error> {
-    let time_vr = time_value_reference(M::info().variables);
+    let info = M::info();
+    let time_vr = time_value_reference(info.variables);
     if vrs.contains(&time_vr) {
         return Err(Error::Variable(format!(
             "{func}: value reference {time_vr} is \"time\", the independent variable: it is set by fmi3EnterInitializationMode and advanced by fmi3DoStep"
         )));
+    }
+    if let Some(a) = vrs.iter().find_map(|&r| info.array(r)) {
+        return Err(Error::Variable(format!("{func}: \"{}\" is an output array: it cannot be set", a.name)));
     }
     Ok(())
 }
@@ -305,7 +348,7 @@ pub unsafe fn set_float64<M: Model>(
     // SAFETY: the caller's contract; `input` is read after its NULL check, `nvr` values.
     unsafe {
         with3::<M>(c, F, |inst| {
-            let vrs = value_refs(F, vr, nvr, input.is_null(), n_values)?;
+            let vrs = value_refs(F, M::info().arrays, vr, nvr, input.is_null(), n_values)?;
             refuse_time::<M>(F, vrs)?;
             let xs: &[f64] = if nvr == 0 { &[] } else { std::slice::from_raw_parts(input, nvr) };
             call_log(inst, || format!("{F}(valueReferences={vrs:?}, values={xs:?})"));
@@ -334,7 +377,7 @@ pub unsafe fn set<M: Model, T: Copy>(
     // SAFETY: the caller's contract; `input` is read after its NULL check, `nvr` values.
     unsafe {
         with3::<M>(c, func, |inst| {
-            let vrs = value_refs(func, vr, nvr, input.is_null(), n_values)?;
+            let vrs = value_refs(func, M::info().arrays, vr, nvr, input.is_null(), n_values)?;
             refuse_time::<M>(func, vrs)?;
             let values = (0..nvr)
                 .map(|k| conv(*input.add(k)).map_err(|e| Error::Argument(format!("{func}: {e}"))))

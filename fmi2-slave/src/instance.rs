@@ -716,6 +716,17 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
+    /// Reads the FMI 3.0 array output `vr` into `out` (its length, checked by the
+    /// caller): the model is built and its outputs brought up to date first.
+    pub(crate) fn get_array(&mut self, func: &'static str, vr: u32, out: &mut [f64]) -> Outcome {
+        self.check_state(allowed::GET, func)?;
+        self.ensure_outputs().map_err(|e| Error::Model(format!("{func}: cannot compute the outputs: {e}")))?;
+        let c = &mut self.core;
+        let model = c.model.as_mut().ok_or(Error::Internal("no model after initialisation"))?;
+        model.array(&c.store, vr, out).map_err(|e| Error::Model(format!("{func}: {e}")))?;
+        Ok(Status::Ok)
+    }
+
     /// Reads String values into the instance's string buffer, which keeps them alive
     /// until the next call (what fmi2GetString / fmi3GetString hand out): one
     /// NUL-terminated copy per value reference, in order.

@@ -97,6 +97,14 @@ pub trait Model: Sized + Clone + Send + 'static {
         self.step(store, t, h, log).map(|()| None)
     }
 
+    /// Writes the FMI 3.0 array output `vr` (one of [`ModelInfo::arrays`]) into `out`,
+    /// its length. Called with the model built and its outputs current. The default has
+    /// none.
+    fn array(&mut self, store: &Store, vr: u32, out: &mut [f64]) -> Result<(), String> {
+        let _ = (store, out);
+        Err(format!("value reference {vr} is not an array of this model"))
+    }
+
     /// Checks an input value beyond the min/max of the model description
     /// (called before a setter changes anything).
     fn check_input(_vr: u32, _value: &Value) -> Result<(), String> {

@@ -98,6 +98,7 @@ static INFO: ModelInfo = ModelInfo {
     guid: "{toy-guid}",
     log_categories: &["logStatusError", "logStatusWarning", "logCalls", "logEvents"],
     variables: &VARS,
+    arrays: &[],
 };
 const GUID: &CStr = c"{toy-guid}";
 
@@ -1019,6 +1020,7 @@ static DECAY: ModelInfo = ModelInfo {
     guid: "{toy-guid}",
     log_categories: &["logStatusError", "logStatusWarning", "logCalls", "logEvents"],
     variables: &DECAY_VARS,
+    arrays: &[],
 };
 
 #[derive(Clone)]

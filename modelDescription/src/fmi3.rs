@@ -18,9 +18,10 @@
 //!   both versions and are copied as written.
 //!
 //! What FMI 3.0 says beyond FMI 2.0 is in the FMI 2.0 file too, in its
-//! `<VendorAnnotations><Tool name="fmi3-edition">` (FMI 2.0 readers skip it):
-//! `<CoSimulation mightReturnEarlyFromDoStep="true"/>` for a model that returns early
-//! at its events.
+//! `<VendorAnnotations><Tool name="fmi3-edition"><Edition>` (FMI 2.0 readers skip it;
+//! its schema allows one element in a Tool): `<CoSimulation
+//! mightReturnEarlyFromDoStep="true"/>` for a model that returns early at its events,
+//! and `<Arrays>` of Float64 outputs with a `<Dimension>`.
 
 use super::parse::{document, ParseError};
 use super::{time_value_reference, ModelDescription};
@@ -29,6 +30,62 @@ use std::fmt::Write;
 /// The name of the `<Tool>` in `<VendorAnnotations>` that holds what the FMI 3.0
 /// edition says beyond FMI 2.0.
 pub const FMI3_TOOL: &str = "fmi3-edition";
+
+/// A Float64 array of the FMI 3.0 edition, from [`FMI3_TOOL`]'s `<Arrays>` (not
+/// `<ModelVariables>`: FMI 2.0's schema would validate that name inside the Tool).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Array {
+    pub name: String,
+    pub value_reference: u32,
+    pub len: usize,
+    /// The element as written (copied into the FMI 3.0 description).
+    pub text: String,
+}
+
+/// The FMI 3.0 edition's arrays declared in `xml` (FMI 2.0 has none): each a
+/// `<Float64>` output with one `<Dimension start="N"/>`, on a value reference after
+/// FMI 3.0's `time`.
+pub fn arrays(xml: &str) -> Result<Vec<Array>, ParseError> {
+    let doc = document(xml)?;
+    let root = doc.root_element();
+    let Some(mv) = root
+        .children()
+        .filter(|c| c.has_tag_name("VendorAnnotations"))
+        .flat_map(|va| va.children())
+        .find(|t| t.has_tag_name("Tool") && t.attribute("name") == Some(FMI3_TOOL))
+        .and_then(|t| t.children().find(|c| c.has_tag_name("Edition")))
+        .and_then(|t| t.children().find(|c| c.has_tag_name("Arrays")))
+    else {
+        return Ok(Vec::new());
+    };
+    let md = ModelDescription::parse(xml)?;
+    let time_vr = time_value_reference(&md.variables);
+    let mut out: Vec<Array> = Vec::new();
+    for v in mv.children().filter(|c| c.is_element()) {
+        let name = v.attribute("name").unwrap_or_default().to_string();
+        let bad = |why: &str| Err(ParseError(format!("{FMI3_TOOL}: array \"{name}\": {why}")));
+        if v.tag_name().name() != "Float64" || v.attribute("causality") != Some("output") {
+            return bad("only Float64 outputs are supported");
+        }
+        let dims: Vec<_> = v.children().filter(|c| c.has_tag_name("Dimension")).collect();
+        let len = match dims.as_slice() {
+            [d] => d.attribute("start").and_then(|n| n.parse::<usize>().ok()).filter(|&n| n > 0),
+            _ => None,
+        };
+        let Some(len) = len else { return bad("needs exactly one <Dimension start=\"N\"/>, N > 0") };
+        let Some(vr) = v.attribute("valueReference").and_then(|n| n.parse::<u32>().ok()) else {
+            return bad("no valueReference");
+        };
+        if vr <= time_vr || out.iter().any(|a| a.value_reference == vr || a.name == name) {
+            return bad(&format!("value reference {vr}: must be after time's ({time_vr}) and unique"));
+        }
+        if md.variables.iter().any(|s| s.name == name) {
+            return bad("the name of an FMI 2.0 variable");
+        }
+        out.push(Array { name, value_reference: vr, len, text: xml[v.range()].to_string() });
+    }
+    Ok(out)
+}
 
 /// The `<CoSimulation>` attributes the FMI 3.0 edition may take from [`FMI3_TOOL`].
 const FMI3_CS_ATTRIBUTES: &[&str] = &["mightReturnEarlyFromDoStep"];
@@ -60,7 +117,9 @@ pub fn fmi3_model_description(xml: &str) -> Result<String, ParseError> {
     let flag = |a: &str| cs.attribute(a).unwrap_or("false");
     let tool = child("VendorAnnotations")
         .and_then(|va| va.children().find(|t| t.has_tag_name("Tool") && t.attribute("name") == Some(FMI3_TOOL)));
-    let cs3 = tool.and_then(|t| t.children().find(|c| c.has_tag_name("CoSimulation")));
+    let cs3 = tool
+        .and_then(|t| t.children().find(|c| c.has_tag_name("Edition")))
+        .and_then(|t| t.children().find(|c| c.has_tag_name("CoSimulation")));
     if let Some(cs3) = cs3 {
         if let Some(a) = cs3.attributes().find(|a| !FMI3_CS_ATTRIBUTES.contains(&a.name())) {
             return Err(ParseError(format!(
@@ -172,6 +231,10 @@ pub fn fmi3_model_description(xml: &str) -> Result<String, ParseError> {
             _ => s += "/>\n",
         }
     }
+    let arrays = arrays(xml)?;
+    for a in &arrays {
+        let _ = writeln!(s, "    {}", a.text);
+    }
     s += "  </ModelVariables>\n\n  <ModelStructure>\n";
     let vr_of = |index: usize| -> Result<u32, ParseError> {
         md.variables
@@ -192,6 +255,14 @@ pub fn fmi3_model_description(xml: &str) -> Result<String, ParseError> {
                 let _ = write!(s, " dependencies=\"{}\"", deps.join(" "));
             }
             s += "/>\n";
+        }
+        // The arrays are outputs computed from the model's state (no direct feedthrough),
+        // after the scalars in ModelVariables, so after them here too.
+        if tag != "ContinuousStateDerivative" {
+            for a in &arrays {
+                let deps = if tag == "Output" { " dependencies=\"\"" } else { "" };
+                let _ = writeln!(s, "    <{tag} valueReference=\"{}\"{deps}/>", a.value_reference);
+            }
         }
     }
     s += "  </ModelStructure>\n</fmiModelDescription>\n";

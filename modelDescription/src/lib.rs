@@ -241,6 +241,16 @@ impl ScalarVariable {
     }
 }
 
+/// A Float64 array of the FMI 3.0 edition (FMI 2.0 has no arrays): declared in the
+/// XML's `<VendorAnnotations><Tool name="fmi3-edition"><Arrays>`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArrayVariable {
+    pub name: Str,
+    pub value_reference: u32,
+    /// Its one dimension's fixed size.
+    pub len: usize,
+}
+
 /// What an FMU binary knows about itself: generated from the XML at build time.
 #[derive(Debug)]
 pub struct ModelInfo {
@@ -249,6 +259,8 @@ pub struct ModelInfo {
     pub guid: &'static str,
     pub log_categories: &'static [&'static str],
     pub variables: &'static [ScalarVariable],
+    /// The FMI 3.0 edition's array outputs.
+    pub arrays: &'static [ArrayVariable],
 }
 
 impl ModelInfo {
@@ -265,6 +277,11 @@ impl ModelInfo {
 
     pub fn by_name(&self, name: &str) -> Option<&ScalarVariable> {
         self.variables.iter().find(|v| v.name == name)
+    }
+
+    /// The FMI 3.0 array with value reference `vr`.
+    pub fn array(&self, vr: u32) -> Option<&ArrayVariable> {
+        self.arrays.iter().find(|a| a.value_reference == vr)
     }
 }
 

@@ -567,7 +567,18 @@ pub fn codegen(xml: &str) -> Result<String, ParseError> {
         }
     }
     let mi = md.cs_model_identifier.clone().ok_or_else(|| ParseError("no CoSimulation element".into()))?;
-    let mut s = model_info(&md, &mi);
+    let mut s = model_info(&md, &mi, &crate::fmi3::arrays(xml)?);
+    let arrays = crate::fmi3::arrays(xml)?;
+    if !arrays.is_empty() {
+        let _ = writeln!(s, "/// The FMI 3.0 edition's arrays: value reference and length of each.");
+        let _ = writeln!(s, "#[allow(dead_code)]");
+        let _ = writeln!(s, "pub mod array {{");
+        for a in &arrays {
+            let _ = writeln!(s, "    pub const {}: u32 = {};", const_name(&a.name), a.value_reference);
+            let _ = writeln!(s, "    pub const {}_LEN: usize = {};", const_name(&a.name), a.len);
+        }
+        let _ = writeln!(s, "}}");
+    }
     let _ = writeln!(s, "/// Value references, one constant per variable (`track.seed` → `TRACK_SEED`).");
     let _ = writeln!(s, "#[allow(dead_code)]");
     let _ = writeln!(s, "pub mod vr {{");
@@ -668,10 +679,10 @@ pub fn codegen_model_info(xml: &str) -> Result<String, ParseError> {
     let md = ModelDescription::parse(xml)?;
     md.check()?;
     let mi = md.cs_model_identifier.clone().ok_or_else(|| ParseError("no CoSimulation element".into()))?;
-    Ok(model_info(&md, &mi))
+    Ok(model_info(&md, &mi, &crate::fmi3::arrays(xml)?))
 }
 
-fn model_info(md: &ModelDescription, mi: &str) -> String {
+fn model_info(md: &ModelDescription, mi: &str, fmi3_arrays: &[crate::fmi3::Array]) -> String {
     let lit = |s: &str| format!("{s:?}");
     let cow = |s: &str| format!("::std::borrow::Cow::Borrowed({s:?})");
     let opt_f = |v: Option<f64>| match v {
@@ -688,6 +699,18 @@ fn model_info(md: &ModelDescription, mi: &str) -> String {
     let cats: Vec<String> = md.log_categories.iter().map(|c| lit(c)).collect();
     let _ = writeln!(s, "    log_categories: &[{}],", cats.join(", "));
     let _ = writeln!(s, "    variables: &VARIABLES,");
+    let arrays: Vec<String> = fmi3_arrays
+        .iter()
+        .map(|a| {
+            format!(
+                "ArrayVariable {{ name: {}, value_reference: {}, len: {} }}",
+                cow(&a.name),
+                a.value_reference,
+                a.len
+            )
+        })
+        .collect();
+    let _ = writeln!(s, "    arrays: &[{}],", arrays.join(", "));
     let _ = writeln!(s, "}};");
     let _ = writeln!(s, "static VARIABLES: [ScalarVariable; {}] = [", md.variables.len());
     for v in &md.variables {

@@ -159,6 +159,30 @@ pub fn shape_at<S: Sums>(s: &S, lag: f64) -> Option<[f64; 4]> {
     Some([ccc, asym, c_half, c_3half])
 }
 
+/// Points of the correlation curve [`curve_at`]: the FMI 3.0 edition's `ccc_curve`
+/// length, from the model description.
+pub const CURVE_POINTS: usize = crate::variables::array::CCC_CURVE_LEN;
+
+/// The `k`-th relative lag of the correlation curve: 0.5 to 1.5 in equal steps (1
+/// exactly at the middle point).
+pub fn curve_lag(k: usize) -> f64 {
+    0.5 + k as f64 / (CURVE_POINTS - 1) as f64
+}
+
+/// The correlation function at [`curve_lag`]`(k) × lag` for every k (clipped below
+/// kmax as [`shape_at`] does): at relative lag 1, the bits of `ccc`.
+pub fn curve_at<S: Sums>(s: &S, lag: f64) -> Option<[f64; CURVE_POINTS]> {
+    let kmax = s.kmax();
+    if !(lag >= 0.0 && lag < kmax as f64) {
+        return None;
+    }
+    let mut out = [0.0; CURVE_POINTS];
+    for (k, o) in out.iter_mut().enumerate() {
+        *o = ccc_frac(s, (curve_lag(k) * lag).min((kmax - 1) as f64))?;
+    }
+    Some(out)
+}
+
 /// Evaluates the current window at the fractional lag `lag` (samples, 0 ≤ lag < kmax)
 /// with `rate` samples per second (the time samples, or the distance samples the train
 /// runs through per second). `None` if a channel is constant.

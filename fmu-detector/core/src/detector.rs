@@ -4,7 +4,7 @@
 
 use crate::bandpass::{Design, StereoBandPass};
 use crate::ccc::shape_at;
-use crate::ccc::{evaluate, lags_used, Evaluation};
+use crate::ccc::{curve_at, evaluate, lags_used, Evaluation, CURVE_POINTS};
 use crate::distance_sums::DistanceSums;
 use crate::health::{Health, Kind, RatioRange, GAIN_BLOCKS, GAIN_CHANGE};
 use crate::learn::{reference_from_rows, Bins};
@@ -326,6 +326,9 @@ impl BlockSpeed {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Detector {
     pub cfg: Config,
+    /// The correlation curve of the latest evaluated window at the relative lags
+    /// [`crate::ccc::curve_lag`] (NaN before the first).
+    pub curve: [f64; CURVE_POINTS],
     pub fs: f64,
     n_win: usize,
     /// Largest lag (samples of the window sums: distance or time).
@@ -525,6 +528,7 @@ impl Detector {
         };
         Ok(Detector {
             cfg,
+            curve: [f64::NAN; CURVE_POINTS],
             fs,
             n_win,
             kmax,
@@ -1027,7 +1031,9 @@ impl Detector {
                     let (lo, hi) = lags_used(lag * top, self.kmax);
                     if sums.prepare(lo, hi) {
                         let s = &*sums;
-                        evaluate(s, lag, v / self.dx).filter(|_| read(&|k| shape_at(s, lag * k), &mut shapes))
+                        evaluate(s, lag, v / self.dx)
+                            .filter(|_| read(&|k| shape_at(s, lag * k), &mut shapes))
+                            .map(|e| (e, curve_at(s, lag)))
                     } else {
                         None
                     }
@@ -1037,16 +1043,19 @@ impl Detector {
                     let (lo, hi) = lags_used(lag * top, self.kmax);
                     sums.prepare(lo, hi);
                     let s = &*sums;
-                    evaluate(s, lag, self.fs).filter(|_| read(&|k| shape_at(s, lag * k), &mut shapes))
+                    evaluate(s, lag, self.fs)
+                        .filter(|_| read(&|k| shape_at(s, lag * k), &mut shapes))
+                        .map(|e| (e, curve_at(s, lag)))
                 }
             }
         } else {
             None
         };
-        let Some(e) = e else {
+        let Some((e, curve)) = e else {
             self.out.valid = false;
             return;
         };
+        let curve = curve.unwrap_or([f64::NAN; CURVE_POINTS]);
         let x = features(&e);
         if self.bases.len() > GAIN_BLOCKS {
             self.bases.remove(0);
@@ -1056,6 +1065,7 @@ impl Detector {
             l.bins.add(v, &x);
             self.out.eval = e;
             self.out.features = x;
+            self.curve = curve;
             self.out.verdict = Verdict::default();
             self.out.valid = true;
             self.out.learning = true;
@@ -1102,6 +1112,7 @@ impl Detector {
         self.out.severity = self.severity.est;
         self.out.eval = e;
         self.out.features = x;
+        self.curve = curve;
         self.out.verdict = verdict;
         self.out.valid = true;
         self.out.learning = false;
@@ -1182,6 +1193,7 @@ impl Detector {
             bases: self.bases.clone(),
             gain_spread: self.gain_spread,
             severity: self.severity,
+            curve: self.curve.to_vec(),
         }
     }
 
@@ -1241,6 +1253,13 @@ impl Detector {
         self.bases = st.bases.clone();
         self.gain_spread = st.gain_spread;
         self.severity = st.severity;
+        // A state without the curve (an older layout: empty) leaves it NaN until the
+        // next window.
+        self.curve = match st.curve.len() {
+            0 => [f64::NAN; CURVE_POINTS],
+            n if n == CURVE_POINTS => std::array::from_fn(|k| st.curve[k]),
+            n => return Err(format!("detector state: a curve of {n} points, expected {CURVE_POINTS}")),
+        };
         self.win = win;
         self.v_now = st.v_now;
         for ch in 0..2 {
@@ -1313,6 +1332,9 @@ pub struct SavedState {
     pub gain_spread: (f64, u32),
     /// The severity estimate's mean, trend and degree alarm.
     pub severity: Severity,
+    /// The latest window's correlation curve ([`Detector::curve`]); empty in a state
+    /// saved before it existed.
+    pub curve: Vec<f64>,
 }
 
 /// The learning phase in a [`SavedState`].

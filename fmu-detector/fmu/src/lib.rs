@@ -104,6 +104,12 @@ mod model_info {
 }
 use model_info::MODEL;
 
+// The XML's array lengths are the core's: checked when this compiles.
+const _: () = assert!(
+    detector_core::variables::array::FEATURES_LEN == detector_core::verdict::N_FEATURES
+        && detector_core::variables::array::CCC_LAGS_LEN == detector_core::ccc::CURVE_POINTS
+);
+
 #[derive(Clone)]
 pub struct CccDetector {
     cfg: Config,
@@ -402,6 +408,23 @@ impl Model for CccDetector {
         self.advance(store, t, h, log, true)
     }
 
+    /// The FMI 3.0 edition's arrays: the relative lags of the correlation curve, the
+    /// curve of the latest window, its feature vector (NaN before the first window).
+    fn array(&mut self, _store: &Store, v: u32, out: &mut [f64]) -> Result<(), String> {
+        use detector_core::variables::array;
+        let d = self.det.as_ref();
+        match v {
+            array::CCC_LAGS => out.iter_mut().enumerate().for_each(|(k, o)| *o = detector_core::ccc::curve_lag(k)),
+            array::CCC_CURVE => out.copy_from_slice(d.map_or(&[f64::NAN; array::CCC_CURVE_LEN], |d| &d.curve)),
+            array::FEATURES => match d.filter(|d| d.out.windows > 0) {
+                Some(d) => out.copy_from_slice(&d.out.features),
+                None => out.fill(f64::NAN),
+            },
+            _ => return Err(format!("value reference {v} is not an array of CccDetector")),
+        }
+        Ok(())
+    }
+
     /// a1 and a2 may be NaN or infinite: a sensor that reads no number, which the
     /// detector names as a sensor fault (`sensor_fault`) instead of an error of the master.
     const NON_FINITE_INPUTS: &'static [u32] = &[vr::A1, vr::A2];
@@ -417,26 +440,29 @@ impl Model for CccDetector {
         Ok(())
     }
 
-    /// Layout 3: the reference's CRC, the warnings given, the grid, then the detector's
+    /// Layout 4: the reference's CRC, the warnings given, the grid, then the detector's
     /// [`SavedState`] field by field (the window on travelled distance, the sensors'
-    /// health, the speed error, the severity). States of CccDetector 2.x (layouts 0 and
-    /// 1, windows on the time samples) and 3.0 (layout 2, no severity) carry those
-    /// versions' GUIDs and are refused before this.
-    const STATE_LAYOUT: u8 = 3;
+    /// health, the speed error, the severity, the latest correlation curve). Layout 3
+    /// (CccDetector 3.1.0) is read too: the same without the curve, which stays NaN
+    /// until the next window. States of CccDetector 2.x (layouts 0 and 1, windows on the
+    /// time samples) and 3.0 (layout 2, no severity) carry those versions' GUIDs and are
+    /// refused before this.
+    const STATE_LAYOUT: u8 = 4;
 
     fn layout_name(layout: u8) -> String {
         match layout {
             0 | 1 => format!("layout {layout} (CccDetector 2.x: windows on the time samples)"),
             2 => "layout 2 (CccDetector 3.0: without the severity estimate)".into(),
             3 => "layout 3 (the window on travelled distance and the severity, field by field)".into(),
+            4 => "layout 4 (layout 3 and the latest correlation curve)".into(),
             n => format!("layout {n} (of a newer binary)"),
         }
     }
 
     fn load_layout(&mut self, layout: u8, r: &mut Reader) -> Result<(), String> {
         match layout {
-            3 => self.read(r),
-            _ => Err(Self::unreadable_layout(layout, &[3])),
+            3 | 4 => self.read(r, layout),
+            _ => Err(Self::unreadable_layout(layout, &[4, 3])),
         }
     }
 
@@ -467,7 +493,7 @@ impl Model for CccDetector {
     }
 
     fn load(&mut self, r: &mut Reader) -> Result<(), String> {
-        self.read(r)
+        self.read(r, Self::STATE_LAYOUT)
     }
 }
 
@@ -518,7 +544,7 @@ impl CccDetector {
 
     /// Reads a saved state whose detector part `read_state` reads; changes nothing
     /// unless all of it is consistent.
-    fn read(&mut self, r: &mut Reader) -> Result<(), String> {
+    fn read(&mut self, r: &mut Reader, layout: u8) -> Result<(), String> {
         let crc = r.u32()?;
         if crc != self.chosen.crc {
             return Err(format!(
@@ -551,7 +577,7 @@ impl CccDetector {
                     return Err(format!("grid rate {} Hz in the state, grid_rate = {} Hz", g.fs, self.grid_rate));
                 }
                 let mut d = self.build(g.fs)?;
-                let st = read_fields(r)?;
+                let st = read_fields(r, layout)?;
                 d.load(&st)?;
                 if d.pushed() != g.taken {
                     return Err(format!("the grid took {} samples, the detector has {}", g.taken, d.pushed()));
@@ -567,7 +593,8 @@ impl CccDetector {
     }
 }
 
-/// Layout 3: the [`SavedState`] field by field, in its declaration order.
+/// Layout 4: the [`SavedState`] field by field, in its declaration order (layout 3:
+/// without the curve, the last field).
 fn write_fields(w: &mut Writer, st: &SavedState) {
     let u64s = |w: &mut Writer, v: &[u64]| {
         w.u32(v.len() as u32);
@@ -645,6 +672,7 @@ fn write_fields(w: &mut Writer, st: &SavedState) {
         w.f64s(&est.sd);
         w.f64(est.rate);
     }
+    w.f64s(&st.curve);
 }
 
 /// At most this many values in a counted list of a state (a broken length field must
@@ -652,7 +680,7 @@ fn write_fields(w: &mut Writer, st: &SavedState) {
 const MAX_LIST: u32 = 1 << 24;
 
 /// Reads what [`write_fields`] wrote (the shape is checked by [`Detector::load`]).
-fn read_fields(r: &mut Reader) -> Result<SavedState, String> {
+fn read_fields(r: &mut Reader, layout: u8) -> Result<SavedState, String> {
     let count = |r: &mut Reader, what: &str| -> Result<usize, String> {
         let n = r.u32()?;
         if n > MAX_LIST {
@@ -756,6 +784,17 @@ fn read_fields(r: &mut Reader) -> Result<SavedState, String> {
         r.f64s_into(&mut est.sd, "degrees' sigma")?;
         est.rate = r.finite("degree rate")?;
     }
+    // The curve may hold NaN (no window yet): read as numbers, not as finite values.
+    let curve = if layout >= 4 {
+        let n = count(r, "correlation curve")?;
+        let mut c = vec![0.0; n];
+        for x in c.iter_mut() {
+            *x = r.f64()?;
+        }
+        c
+    } else {
+        Vec::new()
+    };
     Ok(SavedState {
         sums,
         counters,
@@ -777,6 +816,7 @@ fn read_fields(r: &mut Reader) -> Result<SavedState, String> {
         bases,
         gain_spread,
         severity,
+        curve,
     })
 }
 

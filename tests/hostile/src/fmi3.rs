@@ -106,6 +106,8 @@ pub struct Fmu3 {
     pub resources: CString,
     pub api: Api3,
     pub vars: Vec<Var3>,
+    /// The Float64 arrays: value reference and length.
+    pub arrays: Vec<(u32, usize)>,
     pub time_vr: u32,
     _lib: libloading::Library,
     _dir: tempfile::TempDir,
@@ -118,7 +120,9 @@ unsafe impl Send for Fmu3 {}
 // SAFETY: as for Send: shared, an `Fmu3` is only read.
 unsafe impl Sync for Fmu3 {}
 
-fn parse(xml: &str) -> Result<(String, String, String, Vec<Var3>, u32), String> {
+type Parsed = (String, String, String, Vec<Var3>, Vec<(u32, usize)>, u32);
+
+fn parse(xml: &str) -> Result<Parsed, String> {
     let doc = roxmltree::Document::parse(xml).map_err(|e| e.to_string())?;
     let root = doc.root_element();
     if root.attribute("fmiVersion") != Some("3.0") {
@@ -132,11 +136,23 @@ fn parse(xml: &str) -> Result<(String, String, String, Vec<Var3>, u32), String> 
         .ok_or("no CoSimulation modelIdentifier")?
         .to_string();
     let mv = root.children().find(|n| n.has_tag_name("ModelVariables")).ok_or("no ModelVariables")?;
-    let (mut vars, mut time_vr) = (Vec::new(), None);
+    let (mut vars, mut arrays, mut time_vr) = (Vec::new(), Vec::new(), None);
     for v in mv.children().filter(|n| n.is_element()) {
         let vr: u32 = v.attribute("valueReference").and_then(|s| s.parse().ok()).ok_or("a variable without vr")?;
         if v.attribute("causality") == Some("independent") {
             time_vr = Some(vr);
+            continue;
+        }
+        if v.children().any(|c| c.has_tag_name("Dimension")) {
+            // An array: read by the named cases (its length counts in nValues), not by
+            // the scalar calls.
+            let len = v
+                .children()
+                .find(|c| c.has_tag_name("Dimension"))
+                .and_then(|d| d.attribute("start"))
+                .and_then(|n| n.parse().ok())
+                .ok_or("an array without a fixed <Dimension start>")?;
+            arrays.push((vr, len));
             continue;
         }
         let ty = match v.tag_name().name() {
@@ -162,7 +178,7 @@ fn parse(xml: &str) -> Result<(String, String, String, Vec<Var3>, u32), String> 
         });
     }
     let name = root.attribute("modelName").unwrap_or_default().to_string();
-    Ok((name, token, id, vars, time_vr.ok_or("no independent variable")?))
+    Ok((name, token, id, vars, arrays, time_vr.ok_or("no independent variable")?))
 }
 
 /// Unzips `fmu` and loads its x86_64-linux binary.
@@ -171,7 +187,7 @@ pub fn load(fmu: &Path) -> Result<Fmu3, String> {
     let f = std::fs::File::open(fmu).map_err(|e| format!("{}: {e}", fmu.display()))?;
     zip::ZipArchive::new(f).and_then(|mut z| z.extract(dir.path())).map_err(|e| format!("{}: {e}", fmu.display()))?;
     let xml = std::fs::read_to_string(dir.path().join("modelDescription.xml")).map_err(|e| e.to_string())?;
-    let (name, token, id, vars, time_vr) = parse(&xml).map_err(|e| format!("{}: {e}", fmu.display()))?;
+    let (name, token, id, vars, arrays, time_vr) = parse(&xml).map_err(|e| format!("{}: {e}", fmu.display()))?;
     let so = dir.path().join("binaries/x86_64-linux").join(format!("{id}.so"));
     // SAFETY: loading the FMU's own binary runs its initialisers, which an FMU under
     // test is trusted to have (the suite tests its C API, not its loader).
@@ -185,6 +201,7 @@ pub fn load(fmu: &Path) -> Result<Fmu3, String> {
         resources: CString::new(res).map_err(|e| e.to_string())?,
         api,
         vars,
+        arrays,
         time_vr,
         _lib: lib,
         _dir: dir,
@@ -412,6 +429,18 @@ pub fn named(fmus: &[Arc<Fmu3>], fmi2_state_of: &dyn Fn(&str) -> Option<Vec<u8>>
         });
         // SAFETY: a live instance of this FMU; each array holds the count passed with it.
         case("fmi3SetFloat64 on time", true, &|i| unsafe { (api.set_float64)(i.c, &f.time_vr, 1, &0.0, 1) });
+        for &(avr, len) in &f.arrays {
+            case(&format!("fmi3GetFloat64 of array {avr} with nValues = 1 (it holds {len})"), true, &|i| {
+                let mut v = vec![0.0; len];
+                // SAFETY: a live instance; `v` holds `len` ≥ 1 values.
+                unsafe { (api.get_float64)(i.c, &avr, 1, v.as_mut_ptr(), 1) }
+            });
+            case(&format!("fmi3SetFloat64 on the output array {avr}"), true, &|i| {
+                let v = vec![0.0; len];
+                // SAFETY: a live instance; `v` holds `len` values.
+                unsafe { (api.set_float64)(i.c, &avr, 1, v.as_ptr(), len) }
+            });
+        }
         case("fmi3GetInt64 (no Int64 variables)", true, &|i| {
             let mut v = 0i64;
             // SAFETY: a live instance of this FMU; each array holds the count passed with it.
@@ -598,16 +627,19 @@ fn call(i: &I3, rng: &mut Rng, t: &mut f64, states: &mut Vec<*mut c_void>, rep: 
     let api = f.api;
     let h = *rng.pick(&[1.0 / 2048.0, 1e-3, 0.01, 0.1, 0.0, -1e-3, f64::NAN, f64::INFINITY, 1e9]);
     let any_vr = |rng: &mut Rng| -> u32 {
-        match rng.below(4) {
+        match rng.below(5) {
             0 => f.time_vr,
             1 => rng.next_u64() as u32,
+            2 if !f.arrays.is_empty() => f.arrays[rng.below(f.arrays.len())].0,
             _ => f.vars[rng.below(f.vars.len())].vr,
         }
     };
     let number =
         |rng: &mut Rng| *rng.pick(&[0.0, 1.0, -1.0, 1e300, -1e300, f64::NAN, f64::INFINITY, 0.5, 1e-300, 37.0]);
     let vrs: Vec<u32> = (0..rng.range(0, 4)).map(|_| any_vr(rng)).collect();
-    let n_values = if rng.chance(0.85) { vrs.len() } else { rng.below(6) };
+    // Mostly the values the references hold (an array its length), else anything.
+    let held: usize = vrs.iter().map(|r| f.arrays.iter().find(|a| a.0 == *r).map_or(1, |a| a.1)).sum();
+    let n_values = if rng.chance(0.85) { held } else { rng.below(6) };
     // SAFETY (every call below): a live instance; each array holds at least the number
     // of elements passed with it (`vrs.len()` value references, `n_values.max(8)` values).
     // SAFETY: a live instance of this FMU; each array holds the count passed with it.
