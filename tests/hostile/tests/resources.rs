@@ -68,7 +68,12 @@ fn instantiate_free_cycles_do_not_grow_memory() {
         let (r0, r1) = rss_over(f, what, 1000, 10_000, bare_cycle);
         assert!(r1 <= r0 + 256, "{}: RSS grew by {} KiB over 10 000 {what}", f.name, r1 - r0);
         let what = "full cycles (init, 20 steps, 2 FMU states, serialise, deserialise, free)";
-        let (r0, r1) = rss_over(f, what, 20, 100, full_cycle);
+        // 100 cycles of warm-up: glibc raises its mmap threshold to the largest block
+        // freed, and CccDetector's states (with the correlation curve since state layout
+        // 4) then come from the heap, which grows once, by 1.8 MB, in the first ~80 full
+        // cycles and then stays flat (measured: +1808 KiB over 100 or 400 cycles after 20
+        // warm-up cycles, +4 KiB over 100 after 100). A leak grows with the cycles.
+        let (r0, r1) = rss_over(f, what, 100, 100, full_cycle);
         assert!(r1 <= r0 + 1024, "{}: RSS grew by {} KiB over 100 {what}", f.name, r1 - r0);
     }
     let cb = CB_ALLOCS.load(Ordering::Relaxed) - cb0;
