@@ -459,7 +459,7 @@ def test_the_severity_variables_are_declared(det_md, name, causality, variabilit
     else:
         assert (v.causality, v.variability) == ("output", variability)
         assert v in [u.variable for u in det_md.outputs] and v in [u.variable for u in det_md.initialUnknowns]
-    assert det_md.version == "3.1.0"
+    assert det_md.version == "3.2.0"  # 3.1.0 added them; 3.2.0 the state layout 4
 
 
 def test_the_degrees_are_undefined_until_a_window(det_md, det_dir):
