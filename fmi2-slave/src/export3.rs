@@ -233,7 +233,6 @@ pub unsafe fn get<M: Model, T: Copy>(
     out: *mut T,
     n_values: usize,
     conv: fn(&Value) -> T,
-    time: fn(f64) -> Option<T>,
 ) -> fmi3Status {
     // SAFETY: the caller's contract for `c`; `vr` and `out` are used after their NULL
     // checks, at indices below `nvr` = `n_values`.
@@ -278,7 +277,8 @@ pub unsafe fn get<M: Model, T: Copy>(
                     }
                     at += a.len;
                 } else if r == time_vr {
-                    *out.add(at) = time(t).ok_or(Error::Internal("time of a non-Float64 getter"))?;
+                    // A Float64 getter (the first pass refused the others).
+                    *out.add(at) = conv(&Value::Real(t));
                     at += 1;
                 } else {
                     inst.get(func, ty, &[r], &mut |_, v| *out.add(at) = conv(v))?;
@@ -318,7 +318,7 @@ pub unsafe fn get_string<M: Model>(
 
 /// Refuses a set of `time`, the independent variable, and of an array (they are
 /// outputs).
-fn refuse_time<M: Model>(func: &str, vrs: &[u32]) -> Result<(), Error> {
+fn refuse_unsettable<M: Model>(func: &str, vrs: &[u32]) -> Result<(), Error> {
     let info = M::info();
     let time_vr = time_value_reference(info.variables);
     if vrs.contains(&time_vr) {
@@ -349,7 +349,7 @@ pub unsafe fn set_float64<M: Model>(
     unsafe {
         with3::<M>(c, F, |inst| {
             let vrs = value_refs(F, M::info().arrays, vr, nvr, input.is_null(), n_values)?;
-            refuse_time::<M>(F, vrs)?;
+            refuse_unsettable::<M>(F, vrs)?;
             let xs: &[f64] = if nvr == 0 { &[] } else { std::slice::from_raw_parts(input, nvr) };
             call_log(inst, || format!("{F}(valueReferences={vrs:?}, values={xs:?})"));
             inst.set_reals(F, vrs, xs)
@@ -378,7 +378,7 @@ pub unsafe fn set<M: Model, T: Copy>(
     unsafe {
         with3::<M>(c, func, |inst| {
             let vrs = value_refs(func, M::info().arrays, vr, nvr, input.is_null(), n_values)?;
-            refuse_time::<M>(func, vrs)?;
+            refuse_unsettable::<M>(func, vrs)?;
             let values = (0..nvr)
                 .map(|k| conv(*input.add(k)).map_err(|e| Error::Argument(format!("{func}: {e}"))))
                 .collect::<Result<Vec<Value>, Error>>()?;
@@ -489,12 +489,6 @@ pub fn bool_in(x: u8) -> Result<Value, &'static str> {
 }
 pub fn bool_of(v: &Value) -> u8 {
     matches!(v, Value::Boolean(true)) as u8
-}
-pub fn time_real(t: f64) -> Option<f64> {
-    Some(t)
-}
-pub fn time_none<T>(_: f64) -> Option<T> {
-    None
 }
 
 /// In [`export_fmi3!`]: a function of a capability this FMU does not have.
@@ -625,15 +619,15 @@ macro_rules! export_fmi3 {
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetFloat64(c: fmi3Instance, vr: Vr, nvr: usize, v: *mut f64, n: usize) -> fmi3Status {
-                e::get::<M, f64>(c, "fmi3GetFloat64", VarType::Real, vr, nvr, v, n, e2::real_of, e::time_real)
+                e::get::<M, f64>(c, "fmi3GetFloat64", VarType::Real, vr, nvr, v, n, e2::real_of)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetInt32(c: fmi3Instance, vr: Vr, nvr: usize, v: *mut i32, n: usize) -> fmi3Status {
-                e::get::<M, i32>(c, "fmi3GetInt32", VarType::Integer, vr, nvr, v, n, e2::int_of, e::time_none)
+                e::get::<M, i32>(c, "fmi3GetInt32", VarType::Integer, vr, nvr, v, n, e2::int_of)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetBoolean(c: fmi3Instance, vr: Vr, nvr: usize, v: *mut B, n: usize) -> fmi3Status {
-                e::get::<M, B>(c, "fmi3GetBoolean", VarType::Boolean, vr, nvr, v, n, e::bool_of, e::time_none)
+                e::get::<M, B>(c, "fmi3GetBoolean", VarType::Boolean, vr, nvr, v, n, e::bool_of)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetString(c: fmi3Instance, vr: Vr, nvr: usize, v: *mut fmi3String, n: usize) -> fmi3Status {

@@ -47,18 +47,24 @@ pub struct Array {
 /// FMI 3.0's `time`.
 pub fn arrays(xml: &str) -> Result<Vec<Array>, ParseError> {
     let doc = document(xml)?;
-    let root = doc.root_element();
-    let Some(mv) = root
+    arrays_of(xml, &doc, &ModelDescription::parse(xml)?)
+}
+
+/// The `<Edition>` element of [`FMI3_TOOL`] in the document's `<VendorAnnotations>`.
+fn edition<'a, 'i>(doc: &'a roxmltree::Document<'i>) -> Option<roxmltree::Node<'a, 'i>> {
+    doc.root_element()
         .children()
         .filter(|c| c.has_tag_name("VendorAnnotations"))
         .flat_map(|va| va.children())
         .find(|t| t.has_tag_name("Tool") && t.attribute("name") == Some(FMI3_TOOL))
         .and_then(|t| t.children().find(|c| c.has_tag_name("Edition")))
-        .and_then(|t| t.children().find(|c| c.has_tag_name("Arrays")))
-    else {
+}
+
+/// [`arrays`] of `xml`, already parsed as `doc` and `md`.
+fn arrays_of(xml: &str, doc: &roxmltree::Document, md: &ModelDescription) -> Result<Vec<Array>, ParseError> {
+    let Some(mv) = edition(doc).and_then(|e| e.children().find(|c| c.has_tag_name("Arrays"))) else {
         return Ok(Vec::new());
     };
-    let md = ModelDescription::parse(xml)?;
     let time_vr = time_value_reference(&md.variables);
     let mut out: Vec<Array> = Vec::new();
     for v in mv.children().filter(|c| c.is_element()) {
@@ -115,11 +121,7 @@ pub fn fmi3_model_description(xml: &str) -> Result<String, ParseError> {
     }
     let cs = child("CoSimulation").ok_or_else(|| ParseError("no CoSimulation element".into()))?;
     let flag = |a: &str| cs.attribute(a).unwrap_or("false");
-    let tool = child("VendorAnnotations")
-        .and_then(|va| va.children().find(|t| t.has_tag_name("Tool") && t.attribute("name") == Some(FMI3_TOOL)));
-    let cs3 = tool
-        .and_then(|t| t.children().find(|c| c.has_tag_name("Edition")))
-        .and_then(|t| t.children().find(|c| c.has_tag_name("CoSimulation")));
+    let cs3 = edition(&doc).and_then(|e| e.children().find(|c| c.has_tag_name("CoSimulation")));
     if let Some(cs3) = cs3 {
         if let Some(a) = cs3.attributes().find(|a| !FMI3_CS_ATTRIBUTES.contains(&a.name())) {
             return Err(ParseError(format!(
@@ -231,7 +233,7 @@ pub fn fmi3_model_description(xml: &str) -> Result<String, ParseError> {
             _ => s += "/>\n",
         }
     }
-    let arrays = arrays(xml)?;
+    let arrays = arrays_of(xml, &doc, &md)?;
     for a in &arrays {
         let _ = writeln!(s, "    {}", a.text);
     }

@@ -567,8 +567,8 @@ pub fn codegen(xml: &str) -> Result<String, ParseError> {
         }
     }
     let mi = md.cs_model_identifier.clone().ok_or_else(|| ParseError("no CoSimulation element".into()))?;
-    let mut s = model_info(&md, &mi, &crate::fmi3::arrays(xml)?);
     let arrays = crate::fmi3::arrays(xml)?;
+    let mut s = model_info(&md, &mi, &arrays);
     if !arrays.is_empty() {
         let _ = writeln!(s, "/// The FMI 3.0 edition's arrays: value reference and length of each.");
         let _ = writeln!(s, "#[allow(dead_code)]");

@@ -65,42 +65,26 @@ unsafe extern "C" fn log_message(
     messages::keep(&name, status as i32, &text);
 }
 
-/// The functions the instance calls, each checked to exist in the binary.
-const USED: &[&str] = &[
-    "fmi3InstantiateCoSimulation",
-    "fmi3FreeInstance",
-    "fmi3EnterInitializationMode",
-    "fmi3ExitInitializationMode",
-    "fmi3Terminate",
-    "fmi3GetFloat64",
-    "fmi3SetFloat64",
-    "fmi3GetInt32",
-    "fmi3SetInt32",
-    "fmi3GetBoolean",
-    "fmi3SetBoolean",
-    "fmi3GetString",
-    "fmi3SetString",
-    "fmi3DoStep",
-];
-
+/// The first function the instance calls that the binary does not export, if any.
 fn missing(binding: &Fmi3Binding) -> Option<&'static str> {
-    let present = [
-        binding.fmi3InstantiateCoSimulation.is_ok(),
-        binding.fmi3FreeInstance.is_ok(),
-        binding.fmi3EnterInitializationMode.is_ok(),
-        binding.fmi3ExitInitializationMode.is_ok(),
-        binding.fmi3Terminate.is_ok(),
-        binding.fmi3GetFloat64.is_ok(),
-        binding.fmi3SetFloat64.is_ok(),
-        binding.fmi3GetInt32.is_ok(),
-        binding.fmi3SetInt32.is_ok(),
-        binding.fmi3GetBoolean.is_ok(),
-        binding.fmi3SetBoolean.is_ok(),
-        binding.fmi3GetString.is_ok(),
-        binding.fmi3SetString.is_ok(),
-        binding.fmi3DoStep.is_ok(),
-    ];
-    USED.iter().zip(present).find(|(_, ok)| !ok).map(|(name, _)| *name)
+    [
+        ("fmi3InstantiateCoSimulation", binding.fmi3InstantiateCoSimulation.is_ok()),
+        ("fmi3FreeInstance", binding.fmi3FreeInstance.is_ok()),
+        ("fmi3EnterInitializationMode", binding.fmi3EnterInitializationMode.is_ok()),
+        ("fmi3ExitInitializationMode", binding.fmi3ExitInitializationMode.is_ok()),
+        ("fmi3Terminate", binding.fmi3Terminate.is_ok()),
+        ("fmi3GetFloat64", binding.fmi3GetFloat64.is_ok()),
+        ("fmi3SetFloat64", binding.fmi3SetFloat64.is_ok()),
+        ("fmi3GetInt32", binding.fmi3GetInt32.is_ok()),
+        ("fmi3SetInt32", binding.fmi3SetInt32.is_ok()),
+        ("fmi3GetBoolean", binding.fmi3GetBoolean.is_ok()),
+        ("fmi3SetBoolean", binding.fmi3SetBoolean.is_ok()),
+        ("fmi3GetString", binding.fmi3GetString.is_ok()),
+        ("fmi3SetString", binding.fmi3SetString.is_ok()),
+        ("fmi3DoStep", binding.fmi3DoStep.is_ok()),
+    ]
+    .into_iter()
+    .find_map(|(name, present)| (!present).then_some(name))
 }
 
 impl Fmi3Instance {

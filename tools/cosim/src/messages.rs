@@ -64,7 +64,7 @@ impl log::Log for FmuLog {
             log::Level::Warn => 1,
             _ => 0,
         };
-        kept(r.target(), status, &r.args().to_string());
+        keep(r.target(), status, &r.args().to_string());
     }
     fn flush(&self) {}
 }
@@ -78,10 +78,6 @@ thread_local! {
 /// FMI 3.0 instances log here directly ([`crate::fmi3_instance`]); FMI 2.0 ones through
 /// the `log` records above.
 pub(crate) fn keep(instance: &str, status: i32, msg: &str) {
-    kept(instance, status, msg)
-}
-
-fn kept(instance: &str, status: i32, msg: &str) {
     let level = match status {
         0 => "info",
         1 => "warn",
