@@ -131,52 +131,81 @@ def test_cvode_gives_the_cosimulation_accelerations(bogie_fmu, kmh, failure):
     assert np.max(np.abs(cs["a_b2"])) > 1.0
 
 
-def _me_loop(md, unzipdir, sv, times, switch=None):
-    """Our own ME host: scipy's Radau with the FMU's exact Jacobian (directional
-    derivatives), output at `times`; `switch = (t, {name: value})` enters event mode at
-    t and sets tunable parameters there, the states kept."""
-    m = started(md, unzipdir, sv)
+class Host2:
+    """The calls a Model Exchange host makes, on a started FMI 2.0 instance (the FMI 3.0
+    test has the same host for FMI 3.0, so one loop serves both)."""
+
+    def __init__(self, m):
+        self.m = m
+
+    def set_time(self, t):
+        self.m.setTime(t)
+
+    def states(self):
+        return states(self.m)
+
+    def set_states(self, x):
+        set_states(self.m, x)
+
+    def derivatives(self):
+        return derivatives(self.m)
+
+    def get(self, refs):
+        return self.m.getReal(refs)
+
+    def set(self, refs, values):
+        self.m.setReal(refs, values)
+
+    def new_discrete_states_needed(self):
+        return self.m.newDiscreteStates()[0]
+
+
+def _me_loop(md, host, times, switch=None):
+    """Our own ME host on `host` (started): scipy's Radau with the FMU's exact Jacobian
+    (directional derivatives), output at `times`; `switch = (t, {name: value})` enters
+    event mode at t and sets tunable parameters there, the states kept."""
+    m = host.m
     v = vrs(md)
     sv_refs = [v[s] for s in STATES]
     der_refs = [d.variable.valueReference for d in md.derivatives]
     out_refs = [v[o] for o in OUT]
 
     def f(t, x):
-        m.setTime(t)
-        set_states(m, x)
-        return derivatives(m)
+        host.set_time(t)
+        host.set_states(x)
+        return host.derivatives()
 
     def jac(t, x):
-        m.setTime(t)
-        set_states(m, x)
+        host.set_time(t)
+        host.set_states(x)
         return np.array([m.getDirectionalDerivative(der_refs, [k], [1.0]) for k in sv_refs]).T
 
     def outputs(t, x):
-        m.setTime(t)
-        set_states(m, x)
-        return m.getReal(out_refs)
+        host.set_time(t)
+        host.set_states(x)
+        return host.get(out_refs)
 
     rows = []
     pieces = [(times[0], switch[0] if switch else times[-1]), (switch[0], times[-1])] if switch else [
         (times[0], times[-1])]
-    x = states(m)
+    x = host.states()
     for k, (a, b) in enumerate(pieces):
         ts = times[(times >= a - 1e-12) & (times <= b + 1e-12)]
         if k > 0:
             ts = ts[1:]  # the switch time is the last row of the piece before
             m.enterEventMode()
             for name, value in switch[1].items():
-                m.setReal([v[name]], [value])
-            assert not m.newDiscreteStates()[0]
+                host.set([v[name]], [value])
+            assert not host.new_discrete_states_needed()
             m.enterContinuousTimeMode()
             # The states are kept across the event (the host's, untouched by the FMU).
-            assert np.array_equal(states(m), x)
+            assert np.array_equal(host.states(), x)
         sol = solve_ivp(f, (a, b), x, method="Radau", jac=jac, rtol=1e-9, atol=1e-12, t_eval=ts)
         assert sol.success, sol.message
         for j, t in enumerate(sol.t):
             rows.append((t, *outputs(t, sol.y[:, j])))
         x = sol.y[:, -1].copy()
-        set_states(m, x)
+        host.set_states(x)
     m.terminate()
     m.freeInstance()
     r = np.array(rows)
@@ -216,7 +245,7 @@ def test_a_failure_switched_on_mid_run_agrees(bogie_md, bogie_dir):
     steps = 1024  # 0.5 s
     times = np.arange(steps + 1) * H
     switch = (0.25, {"damper2_failure": 0.7})  # a step boundary: 512 H
-    me = _me_loop(bogie_md, bogie_dir, sv, times, switch)
+    me = _me_loop(bogie_md, Host2(started(bogie_md, bogie_dir, sv)), times, switch)
     cs = _cs_loop(bogie_md, bogie_dir, sv, steps, switch)
     assert np.allclose(me["time"], cs["time"], rtol=0, atol=1e-12)
     err = peak_error(me, cs)

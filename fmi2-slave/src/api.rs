@@ -1,5 +1,5 @@
 //! Which FMI version's C API an instance was made through: FMI 2.0 or FMI 3.0
-//! Co-Simulation. One [`Instance`](crate::Instance) serves both; what differs is named
+//! (Co-Simulation or Model Exchange in either). One [`Instance`](crate::Instance) serves both; what differs is named
 //! here: the functions' names in messages, the states' names, and the magic number of
 //! a serialised FMU state (a state of one edition is refused by name by the other).
 
@@ -50,6 +50,18 @@ impl Api {
             "fmi2GetBoolean" => "fmi3GetBoolean",
             "fmi2SetString" => "fmi3SetString",
             "fmi2GetString" => "fmi3GetString",
+            // Model Exchange.
+            "fmi2SetTime" => "fmi3SetTime",
+            "fmi2SetContinuousStates" => "fmi3SetContinuousStates",
+            "fmi2GetContinuousStates" => "fmi3GetContinuousStates",
+            "fmi2GetDerivatives" => "fmi3GetContinuousStateDerivatives",
+            "fmi2GetNominalsOfContinuousStates" => "fmi3GetNominalsOfContinuousStates",
+            "fmi2GetEventIndicators" => "fmi3GetEventIndicators",
+            "fmi2EnterEventMode" => "fmi3EnterEventMode",
+            "fmi2NewDiscreteStates" => "fmi3UpdateDiscreteStates",
+            "fmi2EnterContinuousTimeMode" => "fmi3EnterContinuousTimeMode",
+            "fmi2CompletedIntegratorStep" => "fmi3CompletedIntegratorStep",
+            "fmi2GetDirectionalDerivative" => "fmi3GetDirectionalDerivative",
             other => other,
         }
     }
@@ -109,6 +121,8 @@ mod tests {
         assert_eq!(Api::Fmi3.name("fmi2DoStep"), "fmi3DoStep");
         assert_eq!(Api::Fmi3.name("fmi2SetupExperiment"), "fmi3EnterInitializationMode");
         assert_eq!(Api::Fmi3.name("fmi2DeSerializeFMUstate"), "fmi3DeserializeFMUState");
+        assert_eq!(Api::Fmi3.name("fmi2GetDerivatives"), "fmi3GetContinuousStateDerivatives");
+        assert_eq!(Api::Fmi3.name("fmi2NewDiscreteStates"), "fmi3UpdateDiscreteStates");
         // (The sets a Co-Simulation instance reports: those of its interface, the Model
         // Exchange states left out.)
         let cs_terminate = allowed::TERMINATE.and(allowed::CO_SIMULATION);

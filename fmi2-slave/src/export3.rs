@@ -4,7 +4,7 @@
 //!
 //! What FMI 3.0 changes, and how it maps onto the instance:
 //! - `fmi3InstantiateCoSimulation` takes a native `resourcePath` and an optional
-//!   logger; Model Exchange and Scheduled Execution are refused (NULL);
+//!   logger; Scheduled Execution is refused (NULL);
 //! - `fmi3EnterInitializationMode` is FMI 2.0's `fmi2SetupExperiment` and
 //!   `fmi2EnterInitializationMode` in one call;
 //! - getters and setters carry `nValues`, which must equal the number of values the
@@ -15,8 +15,12 @@
 //!   instance's time and is never settable;
 //! - `fmi3DoStep` reports through out-pointers (no event handling needed, no
 //!   termination, `lastSuccessfulTime`);
-//! - no event mode (`hasEventMode="false"`): the event-mode functions are refused, as
-//!   are those of Model Exchange, Scheduled Execution and clocks.
+//! - no event mode in Co-Simulation (`hasEventMode="false"`): the event-mode functions
+//!   are refused there, as are those of Scheduled Execution and clocks;
+//! - Model Exchange (a model with [`Model::MODEL_EXCHANGE`]): `fmi3InstantiateModelExchange`
+//!   makes the same Model Exchange instance as FMI 2.0's, and the FMI 3.0 calls forward
+//!   to FMI 2.0's ([`me`](crate::me)); `fmi3UpdateDiscreteStates` is `fmi2NewDiscreteStates`
+//!   with out-pointers. A model without Model Exchange refuses them all.
 //!
 //! # Safety
 //!
@@ -32,7 +36,7 @@ use crate::sys3::*;
 use crate::{Api, Error, Instance, Logger, Model, Value};
 use model_description::{time_value_reference, ArrayVariable, VarType};
 use std::ffi::CStr;
-use std::panic::catch_unwind;
+use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// An `fmi2Status` as the `fmi3Status` of the same number (OK 0 … Fatal 4).
 #[inline(always)]
@@ -87,51 +91,109 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
     log_message: fmi3LogMessageCallback,
     _intermediate_update: fmi3IntermediateUpdateCallback,
 ) -> fmi3Instance {
-    const F: &str = "fmi3InstantiateCoSimulation";
-    let r = catch_unwind(|| {
-        let info = M::info();
-        // SAFETY: NULL or NUL-terminated by the contract; copied into the logger.
-        let name = unsafe { opt_str(instance_name) }.unwrap_or("");
-        let logger = Logger::new_fmi3(log_message, env, if name.is_empty() { "?" } else { name }, logging_on != 0);
-        if name.is_empty() {
-            logger.error(&format!("{F}: instanceName must be a non-empty string"));
-            return std::ptr::null_mut();
-        }
-        // SAFETY: NULL or NUL-terminated by the contract (read in this call only).
-        match unsafe { opt_str(token) } {
-            Some(t) if t == info.guid => {}
-            t => {
+    let new = NewInstance { instance_name, token, resource_path, logging_on, env, log_message };
+    // SAFETY: the caller's contract for the strings and the logger.
+    unsafe {
+        new.instantiate::<M>("fmi3InstantiateCoSimulation", event_mode_used != 0, |logger, resources| {
+            Instance::<M>::with_resources(logger, resources).with_early_return(early_return_allowed != 0)
+        })
+    }
+}
+
+/// `fmi3InstantiateModelExchange`: a new Model Exchange instance of a model that has
+/// it ([`Model::MODEL_EXCHANGE`]), or NULL, said through the logger.
+///
+/// # Safety
+/// As [`instantiate_co_simulation`].
+pub unsafe fn instantiate_model_exchange<M: Model>(
+    instance_name: fmi3String,
+    token: fmi3String,
+    resource_path: fmi3String,
+    _visible: u8,
+    logging_on: u8,
+    env: fmi3InstanceEnvironment,
+    log_message: fmi3LogMessageCallback,
+) -> fmi3Instance {
+    const F: &str = "fmi3InstantiateModelExchange";
+    if !M::MODEL_EXCHANGE {
+        // SAFETY: the caller's contract.
+        return unsafe { instantiate_other::<M>(F, instance_name, env, log_message) };
+    }
+    let new = NewInstance { instance_name, token, resource_path, logging_on, env, log_message };
+    // SAFETY: the caller's contract for the strings and the logger.
+    unsafe { new.instantiate::<M>(F, false, Instance::<M>::model_exchange) }
+}
+
+/// The arguments the instantiation functions share.
+struct NewInstance {
+    instance_name: fmi3String,
+    token: fmi3String,
+    resource_path: fmi3String,
+    logging_on: u8,
+    env: fmi3InstanceEnvironment,
+    log_message: fmi3LogMessageCallback,
+}
+
+impl NewInstance {
+    /// The instance `make` builds from the logger and the resources folder, after the
+    /// checks of the name, the token and (Co-Simulation) `eventModeUsed`; NULL if one
+    /// fails (said through the logger) or on a panic.
+    ///
+    /// # Safety
+    /// The strings are NULL or NUL-terminated; `log_message` (if not NULL) may be
+    /// called with `env` for the life of the instance.
+    unsafe fn instantiate<M: Model>(
+        self,
+        func: &str,
+        event_mode_used: bool,
+        make: impl FnOnce(Logger, Option<std::path::PathBuf>) -> Instance<M>,
+    ) -> fmi3Instance {
+        let r = catch_unwind(AssertUnwindSafe(|| {
+            let info = M::info();
+            // SAFETY: NULL or NUL-terminated by the contract; copied into the logger.
+            let name = unsafe { opt_str(self.instance_name) }.unwrap_or("");
+            let shown = if name.is_empty() { "?" } else { name };
+            let logger = Logger::new_fmi3(self.log_message, self.env, shown, self.logging_on != 0);
+            if name.is_empty() {
+                logger.error(&format!("{func}: instanceName must be a non-empty string"));
+                return std::ptr::null_mut();
+            }
+            // SAFETY: NULL or NUL-terminated by the contract (read in this call only).
+            match unsafe { opt_str(self.token) } {
+                Some(t) if t == info.guid => {}
+                t => {
+                    logger.error(&format!(
+                        "{func}: instantiationToken mismatch: this binary implements {} {}, the model description in use says {}",
+                        info.model_identifier,
+                        info.guid,
+                        t.unwrap_or("(none)")
+                    ));
+                    return std::ptr::null_mut();
+                }
+            }
+            if event_mode_used {
                 logger.error(&format!(
-                    "{F}: instantiationToken mismatch: this binary implements {} {}, the model description in use says {}",
-                    info.model_identifier,
-                    info.guid,
-                    t.unwrap_or("(none)")
+                    "{func}: eventModeUsed = true, but {} has no event mode (hasEventMode=\"false\"): instantiate it with eventModeUsed = false",
+                    info.model_identifier
                 ));
                 return std::ptr::null_mut();
             }
-        }
-        if event_mode_used != 0 {
-            logger.error(&format!(
-                "{F}: eventModeUsed = true, but {} has no event mode (hasEventMode=\"false\"): instantiate it with eventModeUsed = false",
-                info.model_identifier
-            ));
-            return std::ptr::null_mut();
-        }
-        if logger.calls_enabled() {
-            logger.call(&format!("{F}(instanceName=\"{name}\")"));
-        }
-        // FMI 3.0 passes the resources folder as a native path (NULL: none). As in FMI
-        // 2.0, only a model that needs it can say what it misses.
-        // SAFETY: NULL or NUL-terminated by the contract (copied into a path here).
-        let resources = unsafe { opt_str(resource_path) }.filter(|s| !s.is_empty()).map(std::path::PathBuf::from);
-        let inst = Instance::<M>::with_resources(logger, resources).with_api(Api::Fmi3);
-        Component::into_raw(inst.with_early_return(early_return_allowed != 0))
-    });
-    r.unwrap_or(std::ptr::null_mut())
+            if logger.calls_enabled() {
+                logger.call(&format!("{func}(instanceName=\"{name}\")"));
+            }
+            // FMI 3.0 passes the resources folder as a native path (NULL: none). As in FMI
+            // 2.0, only a model that needs it can say what it misses.
+            // SAFETY: NULL or NUL-terminated by the contract (copied into a path here).
+            let resources =
+                unsafe { opt_str(self.resource_path) }.filter(|s| !s.is_empty()).map(std::path::PathBuf::from);
+            Component::into_raw(make(logger, resources).with_api(Api::Fmi3))
+        }));
+        r.unwrap_or(std::ptr::null_mut())
+    }
 }
 
-/// `fmi3InstantiateModelExchange` / `fmi3InstantiateScheduledExecution`: NULL, said
-/// through the logger (a Co-Simulation FMU).
+/// `fmi3InstantiateModelExchange` of a model without it, and
+/// `fmi3InstantiateScheduledExecution`: NULL, said through the logger.
 ///
 /// # Safety
 /// `instance_name` is NULL or NUL-terminated; `log_message` may be called with `env`.
@@ -144,10 +206,13 @@ pub unsafe fn instantiate_other<M: Model>(
     let _ = catch_unwind(|| {
         // SAFETY: NULL or NUL-terminated by the contract.
         let name = unsafe { opt_str(instance_name) }.unwrap_or("?");
-        Logger::new_fmi3(log_message, env, name, false).error(&format!(
-            "{func}: {} is a Co-Simulation FMU; use fmi3InstantiateCoSimulation",
-            M::info().model_identifier
-        ));
+        let (kind, use_) = if M::MODEL_EXCHANGE {
+            ("Model Exchange and Co-Simulation", "fmi3InstantiateModelExchange or fmi3InstantiateCoSimulation")
+        } else {
+            ("Co-Simulation", "fmi3InstantiateCoSimulation")
+        };
+        Logger::new_fmi3(log_message, env, name, false)
+            .error(&format!("{func}: {} is a {kind} FMU; use {use_}", M::info().model_identifier));
     });
     std::ptr::null_mut()
 }
@@ -323,7 +388,7 @@ fn refuse_unsettable<M: Model>(func: &str, vrs: &[u32]) -> Result<(), Error> {
     let time_vr = time_value_reference(info.variables);
     if vrs.contains(&time_vr) {
         return Err(Error::Variable(format!(
-            "{func}: value reference {time_vr} is \"time\", the independent variable: it is set by fmi3EnterInitializationMode and advanced by fmi3DoStep"
+            "{func}: value reference {time_vr} is \"time\", the independent variable: it is set by fmi3EnterInitializationMode and advanced by fmi3DoStep (Co-Simulation) or set by fmi3SetTime (Model Exchange)"
         )));
     }
     if let Some(a) = vrs.iter().find_map(|&r| info.array(r)) {
@@ -473,6 +538,180 @@ pub unsafe fn do_step<M: Model>(
     }
 }
 
+// ---- Model Exchange (a model with [`Model::MODEL_EXCHANGE`]; the others refuse) ----
+
+/// Why a model without Model Exchange refuses its functions.
+pub const NO_MODEL_EXCHANGE: &str = "a Co-Simulation FMU (no Model Exchange)";
+
+/// `f()` for a model with Model Exchange; otherwise `func` is refused as unsupported.
+///
+/// # Safety
+/// The [module](self) contract for `c`.
+#[inline(always)]
+pub unsafe fn me<M: Model>(
+    c: fmi3Instance,
+    func: &'static str,
+    f: impl FnOnce() -> crate::sys::fmi2Status,
+) -> fmi3Status {
+    if M::MODEL_EXCHANGE {
+        st(f())
+    } else {
+        // SAFETY: the caller's contract for `c`.
+        unsafe { unsupported::<M>(c, func, NO_MODEL_EXCHANGE) }
+    }
+}
+
+/// `fmi3UpdateDiscreteStates` of a Model Exchange instance (FMI 2.0's
+/// `fmi2NewDiscreteStates`): the model has no discrete states and no time events.
+///
+/// # Safety
+/// The [module](self) contract; each out-pointer is NULL (refused) or valid for one write.
+pub unsafe fn update_discrete_states<M: Model>(
+    c: fmi3Instance,
+    need_update: *mut u8,
+    terminate: *mut u8,
+    nominals_changed: *mut u8,
+    values_changed: *mut u8,
+    next_time_defined: *mut u8,
+    next_time: *mut f64,
+) -> fmi3Status {
+    const F: &str = "fmi3UpdateDiscreteStates";
+    if !M::MODEL_EXCHANGE {
+        // SAFETY: the caller's contract for `c`.
+        return unsafe { unsupported::<M>(c, F, "hasEventMode=\"false\"") };
+    }
+    // SAFETY: the caller's contract; the out-pointers are written after their NULL checks.
+    unsafe {
+        with3::<M>(c, F, |inst| {
+            let outs = [need_update, terminate, nominals_changed, values_changed, next_time_defined];
+            if outs.iter().any(|p| p.is_null()) || next_time.is_null() {
+                return Err(Error::Argument(format!("{F}: none of the six out-pointers may be NULL")));
+            }
+            call_log(inst, || format!("{F}()"));
+            let e = inst.new_discrete_states()?;
+            *need_update = e.new_discrete_states_needed as u8;
+            *terminate = e.terminate_simulation as u8;
+            *nominals_changed = e.nominals_of_continuous_states_changed as u8;
+            *values_changed = e.values_of_continuous_states_changed as u8;
+            *next_time_defined = e.next_event_time.is_some() as u8;
+            *next_time = e.next_event_time.unwrap_or(0.0);
+            Ok(Status::Ok)
+        })
+    }
+}
+
+/// `fmi3EvaluateDiscreteStates`: nothing to evaluate (no discrete states), allowed where
+/// `fmi3UpdateDiscreteStates` is.
+///
+/// # Safety
+/// The [module](self) contract for `c`.
+pub unsafe fn evaluate_discrete_states<M: Model>(c: fmi3Instance) -> fmi3Status {
+    const F: &str = "fmi3EvaluateDiscreteStates";
+    if !M::MODEL_EXCHANGE {
+        // SAFETY: the caller's contract for `c`.
+        return unsafe { unsupported::<M>(c, F, "hasEventMode=\"false\"") };
+    }
+    // SAFETY: the caller's contract for `c`.
+    unsafe {
+        with3::<M>(c, F, |inst| {
+            call_log(inst, || format!("{F}()"));
+            inst.new_discrete_states().map(|_| Status::Ok)
+        })
+    }
+}
+
+/// `fmi3CompletedIntegratorStep`: writes `*enter_event_mode` and `*terminate` (never
+/// either: no step events).
+///
+/// # Safety
+/// The [module](self) contract: both out-pointers NULL (refused) or valid for one write.
+pub unsafe fn completed_integrator_step<M: Model>(
+    c: fmi3Instance,
+    _no_set_prior: u8,
+    enter_event_mode: *mut u8,
+    terminate: *mut u8,
+) -> fmi3Status {
+    const F: &str = "fmi3CompletedIntegratorStep";
+    // SAFETY: the caller's contract; the out-pointers are written after their NULL checks.
+    unsafe {
+        me::<M>(c, F, || {
+            with::<M>(c, F, |inst| {
+                if enter_event_mode.is_null() || terminate.is_null() {
+                    return Err(Error::Argument(format!("{F}: enterEventMode or terminateSimulation is NULL")));
+                }
+                let (event, stop) = inst.completed_integrator_step()?;
+                *enter_event_mode = event as u8;
+                *terminate = stop as u8;
+                Ok(Status::Ok)
+            })
+        })
+    }
+}
+
+/// `fmi3GetNumberOfContinuousStates` (`continuous`) or `fmi3GetNumberOfEventIndicators`
+/// of a Model Exchange instance, in any state.
+///
+/// # Safety
+/// The [module](self) contract: `n` is NULL (refused) or valid for one write.
+pub unsafe fn get_number_of<M: Model>(
+    c: fmi3Instance,
+    func: &'static str,
+    continuous: bool,
+    n: *mut usize,
+) -> fmi3Status {
+    // SAFETY: the caller's contract; `n` is written after its NULL check.
+    unsafe {
+        me::<M>(c, func, || {
+            with::<M>(c, func, |inst| {
+                if !inst.is_model_exchange() {
+                    return Err(Error::Unsupported(format!(
+                        "{func} is a Model Exchange function; this is a Co-Simulation instance"
+                    )));
+                }
+                if n.is_null() {
+                    return Err(Error::Argument(format!("{func}: the out-pointer is NULL")));
+                }
+                *n = if continuous { M::STATES.len() } else { 0 };
+                Ok(Status::Ok)
+            })
+        })
+    }
+}
+
+/// `fmi3GetDirectionalDerivative`: FMI 2.0's, after the check that the seed has one
+/// value per known and the sensitivity one per unknown (all are scalars).
+///
+/// # Safety
+/// The [module](self) contract: `unknowns` valid for `n_unknowns` reads, `knowns` and
+/// `seed` for `n_knowns`, `sensitivity` for `n_unknowns` writes (each or NULL).
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn directional_derivative<M: Model>(
+    c: fmi3Instance,
+    unknowns: *const fmi3ValueReference,
+    n_unknowns: usize,
+    knowns: *const fmi3ValueReference,
+    n_knowns: usize,
+    seed: *const f64,
+    n_seed: usize,
+    sensitivity: *mut f64,
+    n_sensitivity: usize,
+) -> fmi3Status {
+    const F: &str = "fmi3GetDirectionalDerivative";
+    if n_seed != n_knowns || n_sensitivity != n_unknowns {
+        // SAFETY: the caller's contract for `c`.
+        return unsafe {
+            with3::<M>(c, F, |inst| {
+                inst.check_state(allowed::DERIVATIVES, F)?;
+                Err(Error::Argument(format!(
+                    "{F}: nSeed = {n_seed} and nSensitivity = {n_sensitivity} must equal nKnowns = {n_knowns} and nUnknowns = {n_unknowns} (every variable is a scalar)"
+                )))
+            })
+        };
+    }
+    // SAFETY: the caller's contract, with the lengths checked equal.
+    st(unsafe { crate::me::directional_derivative::<M>(c, unknowns, n_unknowns, knowns, n_knowns, seed, sensitivity) })
+}
+
 /// A function whose capability this FMU does not have: refused, with why.
 ///
 /// # Safety
@@ -566,14 +805,14 @@ macro_rules! export_fmi3 {
             #[no_mangle]
             pub unsafe extern "C" fn fmi3InstantiateModelExchange(
                 name: fmi3String,
-                _token: fmi3String,
-                _res: fmi3String,
-                _visible: B,
-                _logging_on: B,
+                token: fmi3String,
+                res: fmi3String,
+                visible: B,
+                logging_on: B,
                 env: fmi3InstanceEnvironment,
                 log: fmi3LogMessageCallback,
             ) -> fmi3Instance {
-                e::instantiate_other::<M>("fmi3InstantiateModelExchange", name, env, log)
+                e::instantiate_model_exchange::<M>(name, token, res, visible, logging_on, env, log)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
@@ -729,22 +968,50 @@ macro_rules! export_fmi3 {
             ) -> fmi3Status {
                 e::do_step::<M>(c, t, h, no_prior, event, terminate, early, last)
             }
-            $crate::__fmi3_unsupported!(fmi3EnterEventMode(), "hasEventMode=\"false\"");
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi3EnterEventMode(c: fmi3Instance) -> fmi3Status {
+                if M::MODEL_EXCHANGE {
+                    $crate::me::enter_event_mode::<M>(c) as fmi3Status
+                } else {
+                    e::unsupported::<M>(c, "fmi3EnterEventMode", "hasEventMode=\"false\"")
+                }
+            }
             $crate::__fmi3_unsupported!(fmi3EnterStepMode(), "hasEventMode=\"false\": the instance is in Step Mode from fmi3ExitInitializationMode on");
-            $crate::__fmi3_unsupported!(fmi3EvaluateDiscreteStates(), "hasEventMode=\"false\"");
-            $crate::__fmi3_unsupported!(
-                fmi3UpdateDiscreteStates(a: *mut B, b: *mut B, c2: *mut B, d: *mut B, e3: *mut B, f: *mut f64),
-                "hasEventMode=\"false\""
-            );
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi3EvaluateDiscreteStates(c: fmi3Instance) -> fmi3Status {
+                e::evaluate_discrete_states::<M>(c)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
+                c: fmi3Instance,
+                need_update: *mut B,
+                terminate: *mut B,
+                nominals_changed: *mut B,
+                values_changed: *mut B,
+                next_defined: *mut B,
+                next_time: *mut f64,
+            ) -> fmi3Status {
+                e::update_discrete_states::<M>(c, need_update, terminate, nominals_changed, values_changed, next_defined, next_time)
+            }
             $crate::__fmi3_unsupported!(fmi3GetNumberOfVariableDependencies(vr: fmi3ValueReference, n: *mut usize), "the dependencies are in the model description's ModelStructure");
             $crate::__fmi3_unsupported!(
                 fmi3GetVariableDependencies(d: fmi3ValueReference, a: *mut usize, b: *mut fmi3ValueReference, c2: *mut usize, k: *mut fmi3DependencyKind, n: usize),
                 "the dependencies are in the model description's ModelStructure"
             );
-            $crate::__fmi3_unsupported!(
-                fmi3GetDirectionalDerivative(u: Vr, nu: usize, k: Vr, nk: usize, s: *const f64, ns: usize, o: *mut f64, no: usize),
-                "providesDirectionalDerivatives=\"false\""
-            );
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
+                c: fmi3Instance,
+                u: Vr,
+                nu: usize,
+                k: Vr,
+                nk: usize,
+                s: *const f64,
+                ns: usize,
+                o: *mut f64,
+                no: usize,
+            ) -> fmi3Status {
+                e::directional_derivative::<M>(c, u, nu, k, nk, s, ns, o, no)
+            }
             $crate::__fmi3_unsupported!(
                 fmi3GetAdjointDerivative(u: Vr, nu: usize, k: Vr, nk: usize, s: *const f64, ns: usize, o: *mut f64, no: usize),
                 "providesAdjointDerivatives=\"false\""
@@ -762,16 +1029,52 @@ macro_rules! export_fmi3 {
             $crate::__fmi3_unsupported!(fmi3SetIntervalFraction(vr: Vr, n: usize, c2: *const u64, r: *const u64), "no clocks");
             $crate::__fmi3_unsupported!(fmi3SetShiftDecimal(vr: Vr, n: usize, s: *const f64), "no clocks");
             $crate::__fmi3_unsupported!(fmi3SetShiftFraction(vr: Vr, n: usize, c2: *const u64, r: *const u64), "no clocks");
-            $crate::__fmi3_unsupported!(fmi3EnterContinuousTimeMode(), "a Co-Simulation FMU (no Model Exchange)");
-            $crate::__fmi3_unsupported!(fmi3CompletedIntegratorStep(n: B, a: *mut B, b: *mut B), "a Co-Simulation FMU (no Model Exchange)");
-            $crate::__fmi3_unsupported!(fmi3SetTime(t: f64), "a Co-Simulation FMU (no Model Exchange)");
-            $crate::__fmi3_unsupported!(fmi3SetContinuousStates(x: *const f64, n: usize), "a Co-Simulation FMU (no Model Exchange)");
-            $crate::__fmi3_unsupported!(fmi3GetContinuousStateDerivatives(x: *mut f64, n: usize), "a Co-Simulation FMU (no Model Exchange)");
-            $crate::__fmi3_unsupported!(fmi3GetEventIndicators(x: *mut f64, n: usize), "a Co-Simulation FMU (no Model Exchange)");
-            $crate::__fmi3_unsupported!(fmi3GetContinuousStates(x: *mut f64, n: usize), "a Co-Simulation FMU (no Model Exchange)");
-            $crate::__fmi3_unsupported!(fmi3GetNominalsOfContinuousStates(x: *mut f64, n: usize), "a Co-Simulation FMU (no Model Exchange)");
-            $crate::__fmi3_unsupported!(fmi3GetNumberOfEventIndicators(n: *mut usize), "a Co-Simulation FMU (no Model Exchange)");
-            $crate::__fmi3_unsupported!(fmi3GetNumberOfContinuousStates(n: *mut usize), "a Co-Simulation FMU (no Model Exchange)");
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(c: fmi3Instance) -> fmi3Status {
+                e::me::<M>(c, "fmi3EnterContinuousTimeMode", || $crate::me::enter_continuous_time_mode::<M>(c))
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi3CompletedIntegratorStep(c: fmi3Instance, n: B, a: *mut B, b: *mut B) -> fmi3Status {
+                e::completed_integrator_step::<M>(c, n, a, b)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi3SetTime(c: fmi3Instance, t: f64) -> fmi3Status {
+                e::me::<M>(c, "fmi3SetTime", || $crate::me::set_time::<M>(c, t))
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi3SetContinuousStates(c: fmi3Instance, x: *const f64, n: usize) -> fmi3Status {
+                e::me::<M>(c, "fmi3SetContinuousStates", || $crate::me::set_continuous_states::<M>(c, x, n))
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(c: fmi3Instance, x: *mut f64, n: usize) -> fmi3Status {
+                e::me::<M>(c, "fmi3GetContinuousStateDerivatives", || {
+                    $crate::me::get_reals::<M>(c, "fmi2GetDerivatives", x, n, |i, x| i.get_derivatives(x))
+                })
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi3GetEventIndicators(c: fmi3Instance, x: *mut f64, n: usize) -> fmi3Status {
+                e::me::<M>(c, "fmi3GetEventIndicators", || $crate::me::get_event_indicators::<M>(c, x, n))
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi3GetContinuousStates(c: fmi3Instance, x: *mut f64, n: usize) -> fmi3Status {
+                e::me::<M>(c, "fmi3GetContinuousStates", || {
+                    $crate::me::get_reals::<M>(c, "fmi2GetContinuousStates", x, n, |i, x| i.get_continuous_states(x))
+                })
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(c: fmi3Instance, x: *mut f64, n: usize) -> fmi3Status {
+                e::me::<M>(c, "fmi3GetNominalsOfContinuousStates", || {
+                    $crate::me::get_reals::<M>(c, "fmi2GetNominalsOfContinuousStates", x, n, |i, x| i.get_nominals(x))
+                })
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(c: fmi3Instance, n: *mut usize) -> fmi3Status {
+                e::get_number_of::<M>(c, "fmi3GetNumberOfEventIndicators", false, n)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(c: fmi3Instance, n: *mut usize) -> fmi3Status {
+                e::get_number_of::<M>(c, "fmi3GetNumberOfContinuousStates", true, n)
+            }
             $crate::__fmi3_unsupported!(
                 fmi3GetOutputDerivatives(vr: Vr, nvr: usize, o: *const i32, v: *mut f64, n: usize),
                 "maxOutputDerivativeOrder=\"0\""

@@ -963,7 +963,7 @@ impl<M: Model> Instance<M> {
         let me_only = matches!(state, S::EventMode | S::ContinuousTimeMode);
         if (self.me && cs_only) || (!self.me && me_only) {
             let kind = if self.me { "Model Exchange" } else { "Co-Simulation" };
-            return Err(Content(format!("state {state} is not one of a {kind} instance")));
+            return Err(Content(format!("state {} is not one of a {kind} instance", self.api.state_name(state))));
         }
         let time = r.finite("time")?;
         let start_time = r.finite("start time")?;

@@ -61,7 +61,7 @@ pub unsafe fn set_time<M: Model>(c: fmi2Component, t: f64) -> fmi2Status {
     // SAFETY: the caller's contract for `c`.
     unsafe {
         with::<M>(c, "fmi2SetTime", |inst| {
-            call_log(inst, || format!("fmi2SetTime(time={t})"));
+            call_log(inst, || format!("{}(time={t})", inst.api().name("fmi2SetTime")));
             inst.set_time(t)
         })
     }
@@ -76,8 +76,9 @@ pub unsafe fn set_continuous_states<M: Model>(c: fmi2Component, x: *const f64, n
     // SAFETY: the caller's contract for `c` and `x`.
     unsafe {
         with::<M>(c, F, |inst| {
-            let xs = slice(x, nx, F, "x", "nx")?;
-            call_log(inst, || format!("{F}(x={xs:?})"));
+            let f = inst.api().name(F);
+            let xs = slice(x, nx, f, "x", "nx")?;
+            call_log(inst, || format!("{f}(x={xs:?})"));
             inst.set_continuous_states(xs)
         })
     }
@@ -98,8 +99,9 @@ pub unsafe fn get_reals<M: Model>(
     // SAFETY: the caller's contract for `c` and `out`.
     unsafe {
         with::<M>(c, func, |inst| {
-            let xs = slice_mut(out, n, func, "the array", "nx")?;
-            call_log(inst, || format!("{func}(nx={n})"));
+            let f = inst.api().name(func);
+            let xs = slice_mut(out, n, f, "the array", "nx")?;
+            call_log(inst, || format!("{f}(nx={n})"));
             get(inst, xs)
         })
     }
@@ -113,7 +115,7 @@ pub unsafe fn get_event_indicators<M: Model>(c: fmi2Component, _z: *mut f64, ni:
     // SAFETY: the caller's contract for `c`.
     unsafe {
         with::<M>(c, "fmi2GetEventIndicators", |inst| {
-            call_log(inst, || format!("fmi2GetEventIndicators(ni={ni})"));
+            call_log(inst, || format!("{}(ni={ni})", inst.api().name("fmi2GetEventIndicators")));
             inst.get_event_indicators(ni)
         })
     }
@@ -127,7 +129,7 @@ pub unsafe fn enter_event_mode<M: Model>(c: fmi2Component) -> fmi2Status {
     // SAFETY: the caller's contract for `c`.
     unsafe {
         with::<M>(c, "fmi2EnterEventMode", |inst| {
-            call_log(inst, || "fmi2EnterEventMode()".into());
+            call_log(inst, || format!("{}()", inst.api().name("fmi2EnterEventMode")));
             inst.enter_event_mode()
         })
     }
@@ -141,7 +143,7 @@ pub unsafe fn enter_continuous_time_mode<M: Model>(c: fmi2Component) -> fmi2Stat
     // SAFETY: the caller's contract for `c`.
     unsafe {
         with::<M>(c, "fmi2EnterContinuousTimeMode", |inst| {
-            call_log(inst, || "fmi2EnterContinuousTimeMode()".into());
+            call_log(inst, || format!("{}()", inst.api().name("fmi2EnterContinuousTimeMode")));
             inst.enter_continuous_time_mode()
         })
     }
@@ -228,15 +230,17 @@ pub unsafe fn directional_derivative<M: Model>(
             if !inst.is_model_exchange() {
                 inst.check_state(crate::instance::allowed::DERIVATIVES, F)?;
                 return Err(Error::Unsupported(format!(
-                    "{F}: not supported by {}: providesDirectionalDerivative=\"false\"",
+                    "{}: not supported by {}: providesDirectionalDerivative=\"false\"",
+                    inst.api().name(F),
                     M::info().model_identifier
                 )));
             }
-            let unknowns = slice(z, nz, F, "vUnknown_ref", "nUnknown")?;
-            let knowns = slice(u, nu, F, "vKnown_ref", "nKnown")?;
-            let dvs = slice(dv, nu, F, "dvKnown", "nKnown")?;
-            let dzs = slice_mut(dz, nz, F, "dvUnknown", "nUnknown")?;
-            call_log(inst, || format!("{F}(vUnknown_ref={unknowns:?}, vKnown_ref={knowns:?}, dvKnown={dvs:?})"));
+            let f = inst.api().name(F);
+            let unknowns = slice(z, nz, f, "vUnknown_ref", "nUnknown")?;
+            let knowns = slice(u, nu, f, "vKnown_ref", "nKnown")?;
+            let dvs = slice(dv, nu, f, "dvKnown", "nKnown")?;
+            let dzs = slice_mut(dz, nz, f, "dvUnknown", "nUnknown")?;
+            call_log(inst, || format!("{f}(vUnknown_ref={unknowns:?}, vKnown_ref={knowns:?}, dvKnown={dvs:?})"));
             inst.directional_derivative(unknowns, knowns, dvs, dzs)
         })
     }

@@ -10,6 +10,8 @@
 //!   with FMI 2.0's default variability written out (FMI 3.0's defaults differ);
 //! - the independent variable FMI 3.0 requires, `time`, is added with the value
 //!   reference after the last variable ([`time_value_reference`](crate::time_value_reference));
+//! - `<ModelExchange>`, when the FMU has it, with the same capabilities
+//!   (`completedIntegratorStepNotNeeded` becomes `needsCompletedIntegratorStep`);
 //! - `<ModelStructure>` lists `<Output>`, `<ContinuousStateDerivative>` and
 //!   `<InitialUnknown>` by value reference, and dependencies by value reference (FMI
 //!   2.0 uses indices); a derivative's `derivative` attribute names its state by value
@@ -109,6 +111,23 @@ fn copy_attrs(out: &mut String, node: roxmltree::Node, names: &[&str]) {
     }
 }
 
+/// The opening of an interface element `<{tag}` with its model identifier and the
+/// capabilities both interfaces have (FMI 3.0's name, FMI 2.0's), then `extra`; each
+/// `"false"` unless the FMI 2.0 element `node` says otherwise. The caller closes it.
+fn interface(s: &mut String, tag: &str, id: Option<&str>, node: roxmltree::Node, extra: &[(&str, &str)]) {
+    let _ = write!(s, "\n  <{tag}\n    modelIdentifier=\"{}\"", esc(id.unwrap_or_default()));
+    let common = [
+        ("needsExecutionTool", "needsExecutionTool"),
+        ("canBeInstantiatedOnlyOncePerProcess", "canBeInstantiatedOnlyOncePerProcess"),
+        ("canGetAndSetFMUState", "canGetAndSetFMUstate"),
+        ("canSerializeFMUState", "canSerializeFMUstate"),
+        ("providesDirectionalDerivatives", "providesDirectionalDerivative"),
+    ];
+    for (a3, a2) in common.iter().chain(extra) {
+        let _ = write!(s, "\n    {a3}=\"{}\"", node.attribute(*a2).unwrap_or("false"));
+    }
+}
+
 /// The FMI 3.0 model description of the FMI 2.0 one in `xml`.
 pub fn fmi3_model_description(xml: &str) -> Result<String, ParseError> {
     let md = ModelDescription::parse(xml)?;
@@ -120,7 +139,6 @@ pub fn fmi3_model_description(xml: &str) -> Result<String, ParseError> {
         return Err(ParseError("the FMI 3.0 edition does not translate TypeDefinitions yet".into()));
     }
     let cs = child("CoSimulation").ok_or_else(|| ParseError("no CoSimulation element".into()))?;
-    let flag = |a: &str| cs.attribute(a).unwrap_or("false");
     let cs3 = edition(&doc).and_then(|e| e.children().find(|c| c.has_tag_name("CoSimulation")));
     if let Some(cs3) = cs3 {
         if let Some(a) = cs3.attributes().find(|a| !FMI3_CS_ATTRIBUTES.contains(&a.name())) {
@@ -150,19 +168,17 @@ pub fn fmi3_model_description(xml: &str) -> Result<String, ParseError> {
     if let Some(v) = root.attribute("variableNamingConvention") {
         let _ = write!(s, "\n  variableNamingConvention=\"{}\"", esc(v));
     }
-    s += ">\n\n  <CoSimulation";
-    let id = md.cs_model_identifier.as_deref().unwrap_or_default();
-    let _ = write!(s, "\n    modelIdentifier=\"{}\"", esc(id));
-    for (a3, a2) in [
-        ("needsExecutionTool", "needsExecutionTool"),
-        ("canBeInstantiatedOnlyOncePerProcess", "canBeInstantiatedOnlyOncePerProcess"),
-        ("canGetAndSetFMUState", "canGetAndSetFMUstate"),
-        ("canSerializeFMUState", "canSerializeFMUstate"),
-        ("providesDirectionalDerivatives", "providesDirectionalDerivative"),
-        ("canHandleVariableCommunicationStepSize", "canHandleVariableCommunicationStepSize"),
-    ] {
-        let _ = write!(s, "\n    {a3}=\"{}\"", flag(a2));
+    s += ">\n";
+    if let Some(me) = child("ModelExchange") {
+        // Model Exchange: the same capabilities; FMI 3.0 asks for the completed
+        // integrator step where FMI 2.0 said it is not needed.
+        interface(&mut s, "ModelExchange", md.me_model_identifier.as_deref(), me, &[]);
+        let needs_step = me.attribute("completedIntegratorStepNotNeeded") != Some("true");
+        let _ = write!(s, "\n    needsCompletedIntegratorStep=\"{needs_step}\"");
+        s += "\n    providesEvaluateDiscreteStates=\"false\"/>\n";
     }
+    let cs_only = [("canHandleVariableCommunicationStepSize", "canHandleVariableCommunicationStepSize")];
+    interface(&mut s, "CoSimulation", md.cs_model_identifier.as_deref(), cs, &cs_only);
     if let Some(v) = cs.attribute("maxOutputDerivativeOrder") {
         let _ = write!(s, "\n    maxOutputDerivativeOrder=\"{v}\"");
     }

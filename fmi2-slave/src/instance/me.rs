@@ -55,9 +55,10 @@ impl<M: Model> Instance<M> {
 
     pub fn set_time(&mut self, t: f64) -> Outcome {
         const F: &str = "fmi2SetTime";
+        let f = self.api.name(F);
         self.check_state(allowed::SET_TIME, F)?;
         if !t.is_finite() {
-            return Err(Error::Argument(format!("{F}: time = {t} is not finite; the time stays {}", self.core.time)));
+            return Err(Error::Argument(format!("{f}: time = {t} is not finite; the time stays {}", self.core.time)));
         }
         // Any time, earlier ones too: a solver steps back to retry or to find an event.
         self.core.time = t;
@@ -67,11 +68,12 @@ impl<M: Model> Instance<M> {
 
     pub fn set_continuous_states(&mut self, x: &[f64]) -> Outcome {
         const F: &str = "fmi2SetContinuousStates";
+        let f = self.api.name(F);
         self.check_state(allowed::SET_CONTINUOUS_STATES, F)?;
-        self.check_nx(F, "nx", x.len())?;
+        self.check_nx(f, "nx", x.len())?;
         if let Some((k, v)) = non_finite(x) {
             return Err(Error::Argument(format!(
-                "{F}: x[{k}] (\"{}\") = {v} is not a finite number; no state was changed",
+                "{f}: x[{k}] (\"{}\") = {v} is not a finite number; no state was changed",
                 state_name::<M>(k)
             )));
         }
@@ -82,8 +84,9 @@ impl<M: Model> Instance<M> {
 
     pub fn get_continuous_states(&mut self, x: &mut [f64]) -> Outcome {
         const F: &str = "fmi2GetContinuousStates";
+        let f = self.api.name(F);
         self.check_state(allowed::GET_CONTINUOUS_STATES, F)?;
-        self.check_nx(F, "nx", x.len())?;
+        self.check_nx(f, "nx", x.len())?;
         let c = self.built(F)?;
         x.copy_from_slice(&c.x);
         Ok(Status::Ok)
@@ -91,14 +94,15 @@ impl<M: Model> Instance<M> {
 
     pub fn get_derivatives(&mut self, dx: &mut [f64]) -> Outcome {
         const F: &str = "fmi2GetDerivatives";
+        let f = self.api.name(F);
         self.check_state(allowed::GET_DERIVATIVES, F)?;
-        self.check_nx(F, "nx", dx.len())?;
+        self.check_nx(f, "nx", dx.len())?;
         let c = self.built(F)?;
         let model = c.model.as_mut().ok_or(Error::Internal("fmi2GetDerivatives: no model"))?;
         model.derivatives(&c.store, c.time, &c.x, dx);
         if let Some((k, v)) = non_finite(dx) {
             return Err(Error::Model(format!(
-                "{F}: the derivative of \"{}\" is {v} at t = {} s (the states are too large for the model)",
+                "{f}: the derivative of \"{}\" is {v} at t = {} s (the states are too large for the model)",
                 state_name::<M>(k),
                 c.time
             )));
@@ -108,10 +112,11 @@ impl<M: Model> Instance<M> {
 
     pub fn get_event_indicators(&mut self, n: usize) -> Outcome {
         const F: &str = "fmi2GetEventIndicators";
+        let f = self.api.name(F);
         self.check_state(allowed::GET_CONTINUOUS_STATES, F)?;
         if n != 0 {
             return Err(Error::Argument(format!(
-                "{F}: ni = {n}, but {} has no event indicators (numberOfEventIndicators=\"0\")",
+                "{f}: ni = {n}, but {} has no event indicators (numberOfEventIndicators=\"0\")",
                 M::info().model_name
             )));
         }
@@ -120,8 +125,9 @@ impl<M: Model> Instance<M> {
 
     pub fn get_nominals(&mut self, nominals: &mut [f64]) -> Outcome {
         const F: &str = "fmi2GetNominalsOfContinuousStates";
+        let f = self.api.name(F);
         self.check_state(allowed::GET_NOMINALS, F)?;
-        self.check_nx(F, "nx", nominals.len())?;
+        self.check_nx(f, "nx", nominals.len())?;
         nominals.copy_from_slice(M::NOMINALS);
         Ok(Status::Ok)
     }
@@ -156,10 +162,11 @@ impl<M: Model> Instance<M> {
     /// unknowns outputs or state derivatives, the knowns inputs or states.
     pub fn directional_derivative(&mut self, unknowns: &[u32], knowns: &[u32], dv: &[f64], dz: &mut [f64]) -> Outcome {
         const F: &str = "fmi2GetDirectionalDerivative";
+        let f = self.api.name(F);
         self.check_state(allowed::DERIVATIVES, F)?;
         if !self.me || !M::DIRECTIONAL_DERIVATIVES {
             return Err(Error::Unsupported(format!(
-                "{F}: not supported by {} as {}: providesDirectionalDerivative=\"false\"",
+                "{f}: not supported by {} as {}: providesDirectionalDerivative=\"false\"",
                 M::info().model_identifier,
                 if self.me { "Model Exchange" } else { "Co-Simulation" }
             )));
@@ -170,7 +177,7 @@ impl<M: Model> Instance<M> {
             let ok = real(vr).is_some_and(|v| v.causality == Causality::Output) || M::DERIVATIVES.contains(&vr);
             if !ok {
                 return Err(Error::Argument(format!(
-                    "{F}: vUnknown_ref {vr} is not an output or a state derivative of {}",
+                    "{f}: vUnknown_ref {vr} is not an output or a state derivative of {}",
                     info.model_name
                 )));
             }
@@ -179,19 +186,19 @@ impl<M: Model> Instance<M> {
             let ok = real(vr).is_some_and(|v| v.causality == Causality::Input) || M::STATES.contains(&vr);
             if !ok {
                 return Err(Error::Argument(format!(
-                    "{F}: vKnown_ref {vr} is not an input or a continuous state of {}",
+                    "{f}: vKnown_ref {vr} is not an input or a continuous state of {}",
                     info.model_name
                 )));
             }
             if !d.is_finite() {
-                return Err(Error::Argument(format!("{F}: dvKnown for value reference {vr} = {d} is not finite")));
+                return Err(Error::Argument(format!("{f}: dvKnown for value reference {vr} = {d} is not finite")));
             }
         }
         let c = self.built(F)?;
         let model = c.model.as_mut().ok_or(Error::Internal("fmi2GetDirectionalDerivative: no model"))?;
         model
             .directional_derivative(&c.store, c.time, &c.x, unknowns, knowns, dv, dz)
-            .map_err(|e| Error::Model(format!("{F}: {e}")))?;
+            .map_err(|e| Error::Model(format!("{f}: {e}")))?;
         Ok(Status::Ok)
     }
 }

@@ -76,6 +76,17 @@ api3! {
     do_step: "fmi3DoStep": fn(Inst3, f64, f64, B, *mut B, *mut B, *mut B, *mut f64) -> Status;
     set_time: "fmi3SetTime": fn(Inst3, f64) -> Status;
     get_directional_derivative: "fmi3GetDirectionalDerivative": fn(Inst3, *const Vr, usize, *const Vr, usize, *const f64, usize, *mut f64, usize) -> Status;
+    // Model Exchange (every binary exports them; one without it refuses them).
+    set_continuous_states: "fmi3SetContinuousStates": fn(Inst3, *const f64, usize) -> Status;
+    get_continuous_states: "fmi3GetContinuousStates": fn(Inst3, *mut f64, usize) -> Status;
+    get_derivatives: "fmi3GetContinuousStateDerivatives": fn(Inst3, *mut f64, usize) -> Status;
+    get_nominals: "fmi3GetNominalsOfContinuousStates": fn(Inst3, *mut f64, usize) -> Status;
+    get_event_indicators: "fmi3GetEventIndicators": fn(Inst3, *mut f64, usize) -> Status;
+    number_of_states: "fmi3GetNumberOfContinuousStates": fn(Inst3, *mut usize) -> Status;
+    number_of_event_indicators: "fmi3GetNumberOfEventIndicators": fn(Inst3, *mut usize) -> Status;
+    enter_continuous_time_mode: "fmi3EnterContinuousTimeMode": fn(Inst3) -> Status;
+    update_discrete_states: "fmi3UpdateDiscreteStates": fn(Inst3, *mut B, *mut B, *mut B, *mut B, *mut B, *mut f64) -> Status;
+    completed_integrator_step: "fmi3CompletedIntegratorStep": fn(Inst3, B, *mut B, *mut B) -> Status;
 }
 
 /// What the suite reads of an FMI 3.0 model description: the scalar variables of the
@@ -109,6 +120,13 @@ pub struct Fmu3 {
     /// The Float64 arrays: value reference and length.
     pub arrays: Vec<(u32, usize)>,
     pub time_vr: u32,
+    /// Whether the description has `<ModelExchange>`.
+    pub me: bool,
+    /// The continuous states' value references, in the order of
+    /// `<ContinuousStateDerivative>` (each derivative's `derivative` attribute), and
+    /// their derivatives'.
+    pub states: Vec<u32>,
+    pub derivatives: Vec<u32>,
     _lib: libloading::Library,
     _dir: tempfile::TempDir,
 }
@@ -120,7 +138,14 @@ unsafe impl Send for Fmu3 {}
 // SAFETY: as for Send: shared, an `Fmu3` is only read.
 unsafe impl Sync for Fmu3 {}
 
-type Parsed = (String, String, String, Vec<Var3>, Vec<(u32, usize)>, u32);
+/// What [`parse`] reads besides the variables: Model Exchange, the states and derivatives.
+struct MeParsed {
+    me: bool,
+    states: Vec<u32>,
+    derivatives: Vec<u32>,
+}
+
+type Parsed = (String, String, String, Vec<Var3>, Vec<(u32, usize)>, u32, MeParsed);
 
 fn parse(xml: &str) -> Result<Parsed, String> {
     let doc = roxmltree::Document::parse(xml).map_err(|e| e.to_string())?;
@@ -178,7 +203,28 @@ fn parse(xml: &str) -> Result<Parsed, String> {
         });
     }
     let name = root.attribute("modelName").unwrap_or_default().to_string();
-    Ok((name, token, id, vars, arrays, time_vr.ok_or("no independent variable")?))
+    let me = root.children().any(|n| n.has_tag_name("ModelExchange"));
+    let derivative_of: std::collections::HashMap<u32, u32> = mv
+        .children()
+        .filter(|n| n.is_element())
+        .filter_map(|v| {
+            let vr = v.attribute("valueReference")?.parse().ok()?;
+            Some((vr, v.attribute("derivative")?.parse().ok()?))
+        })
+        .collect();
+    let derivatives: Vec<u32> = root
+        .children()
+        .filter(|n| n.has_tag_name("ModelStructure"))
+        .flat_map(|n| n.children())
+        .filter(|n| n.has_tag_name("ContinuousStateDerivative"))
+        .filter_map(|n| n.attribute("valueReference")?.parse().ok())
+        .collect();
+    let states = derivatives
+        .iter()
+        .map(|d| derivative_of.get(d).copied().ok_or(format!("derivative {d} names no state")))
+        .collect::<Result<Vec<u32>, String>>()?;
+    let me = MeParsed { me, states, derivatives };
+    Ok((name, token, id, vars, arrays, time_vr.ok_or("no independent variable")?, me))
 }
 
 /// Unzips `fmu` and loads its x86_64-linux binary.
@@ -187,7 +233,7 @@ pub fn load(fmu: &Path) -> Result<Fmu3, String> {
     let f = std::fs::File::open(fmu).map_err(|e| format!("{}: {e}", fmu.display()))?;
     zip::ZipArchive::new(f).and_then(|mut z| z.extract(dir.path())).map_err(|e| format!("{}: {e}", fmu.display()))?;
     let xml = std::fs::read_to_string(dir.path().join("modelDescription.xml")).map_err(|e| e.to_string())?;
-    let (name, token, id, vars, arrays, time_vr) = parse(&xml).map_err(|e| format!("{}: {e}", fmu.display()))?;
+    let (name, token, id, vars, arrays, time_vr, me) = parse(&xml).map_err(|e| format!("{}: {e}", fmu.display()))?;
     let so = dir.path().join("binaries/x86_64-linux").join(format!("{id}.so"));
     // SAFETY: loading the FMU's own binary runs its initialisers, which an FMU under
     // test is trusted to have (the suite tests its C API, not its loader).
@@ -203,6 +249,9 @@ pub fn load(fmu: &Path) -> Result<Fmu3, String> {
         vars,
         arrays,
         time_vr,
+        me: me.me,
+        states: me.states,
+        derivatives: me.derivatives,
         _lib: lib,
         _dir: dir,
     })
@@ -288,6 +337,26 @@ impl Fmu3 {
                 env,
                 Some(record3),
                 std::ptr::null(),
+            )
+        };
+        (!c.is_null()).then(|| I3 { f: self.clone(), c, rec })
+    }
+
+    /// A valid Model Exchange instance; `None` if refused.
+    pub fn instantiate_me(self: &Arc<Self>) -> Option<I3> {
+        let rec = Box::new(Recorder { keep_all: true, ..Default::default() });
+        let env = &*rec as *const Recorder as *mut c_void;
+        // SAFETY: valid NUL-terminated strings; the recorder outlives the instance
+        // (the `I3` owns both and frees the instance first, in its drop).
+        let c = unsafe {
+            (self.api.instantiate_me)(
+                c"hostile-me".as_ptr(),
+                self.token.as_ptr(),
+                self.resources.as_ptr(),
+                0,
+                0,
+                env,
+                Some(record3),
             )
         };
         (!c.is_null()).then(|| I3 { f: self.clone(), c, rec })
@@ -449,7 +518,12 @@ pub fn named(fmus: &[Arc<Fmu3>], fmi2_state_of: &dyn Fn(&str) -> Option<Vec<u8>>
         // SAFETY: a live instance of this FMU; each array holds the count passed with it.
         case("fmi3EnterEventMode (hasEventMode = false)", true, &|i| unsafe { (api.enter_event_mode)(i.c) });
         // SAFETY: a live instance of this FMU; each array holds the count passed with it.
-        case("fmi3SetTime (a Co-Simulation FMU)", true, &|i| unsafe { (api.set_time)(i.c, 0.0) });
+        case("fmi3SetTime (a Co-Simulation instance)", true, &|i| unsafe { (api.set_time)(i.c, 0.0) });
+        case("fmi3GetContinuousStateDerivatives (a Co-Simulation instance)", true, &|i| {
+            let mut dx = vec![0.0; f.states.len().max(1)];
+            // SAFETY: a live instance; `dx` holds the count passed.
+            unsafe { (api.get_derivatives)(i.c, dx.as_mut_ptr(), f.states.len()) }
+        });
         case("fmi3GetDirectionalDerivative (not provided)", true, &|i| {
             let (mut d, s) = (0.0, 1.0);
             // SAFETY: a live instance of this FMU; each array holds the count passed with it.
@@ -520,21 +594,23 @@ pub fn named(fmus: &[Arc<Fmu3>], fmi2_state_of: &dyn Fn(&str) -> Option<Vec<u8>>
                 pass,
             });
         }
-        // SAFETY: a NULL name, a valid token; no logger (FMI 3.0 allows none).
+        // Model Exchange of an FMU without it (and with a wrong token for one with it):
+        // NULL. No logger (FMI 3.0 allows none).
+        let token = if f.me { c"{not-this}" } else { f.token.as_c_str() };
+        // SAFETY: valid strings; no logger.
         let c = unsafe {
-            (api.instantiate_me)(
-                c"x".as_ptr(),
-                f.token.as_ptr(),
-                f.resources.as_ptr(),
-                0,
-                0,
-                std::ptr::null_mut(),
-                None,
-            )
+            (api.instantiate_me)(c"x".as_ptr(), token.as_ptr(), f.resources.as_ptr(), 0, 0, std::ptr::null_mut(), None)
         };
+        if !c.is_null() {
+            // SAFETY: a live instance, freed once.
+            unsafe { (api.free_instance)(c) }
+        }
         out.push(Case3 {
             fmu: f.name.clone(),
-            name: "fmi3InstantiateModelExchange (no logger)".into(),
+            name: format!(
+                "fmi3InstantiateModelExchange ({}, no logger)",
+                if f.me { "a wrong token" } else { "a Co-Simulation FMU" }
+            ),
             status: if c.is_null() { -1 } else { OK },
             message: String::new(),
             pass: c.is_null(),

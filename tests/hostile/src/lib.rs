@@ -11,7 +11,8 @@
 //!   (`tests/suite/named_cases.rs`, printed as a table);
 //! - [`me`]: the same for Model Exchange, on the FMUs that have it
 //!   (`tests/suite/model_exchange.rs`);
-//! - [`fmi3`]: the same for the FMI 3.0 editions (`<FMU folder>/fmi3`, `tests/suite/fmi3.rs`);
+//! - [`fmi3`]: the same for the FMI 3.0 editions (`<FMU folder>/fmi3`, `tests/suite/fmi3.rs`),
+//!   and [`me3`] for their Model Exchange;
 //! - the `hostile` binary runs the FMI 2.0 ones (Model Exchange included), for `tools/memcheck.sh` (valgrind) and for the
 //!   win64 DLLs under Wine.
 //!
@@ -33,6 +34,7 @@ pub mod fmu;
 pub mod fuzz;
 pub mod md;
 pub mod me;
+pub mod me3;
 pub mod probe;
 pub mod rng;
 pub mod serial;

@@ -2,7 +2,7 @@
 //! printed as a table, and 10 000 random call sequences (`HOSTILE_SEQUENCES`,
 //! `HOSTILE_SEED` as for FMI 2.0).
 
-use hostile::{fmi3, fmu, watchdog};
+use hostile::{fmi3, fmu, me3, watchdog};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -71,5 +71,41 @@ fn hostile_random_fmi3_call_sequences() {
     assert_eq!(rep.sequences, n);
     // Not vacuous: steps succeed and every kind of refusal happens.
     assert!(rep.steps_ok > n as u64 && rep.statuses[0] > 0 && rep.statuses[3] > 0, "{rep:?}");
+    assert!(rep.violations.is_empty(), "{} violations:\n{}", rep.violations.len(), rep.violations.join("\n"));
+}
+
+#[test]
+fn named_fmi3_model_exchange_cases() {
+    let fmus = editions();
+    let cases = me3::named(&fmus);
+    eprintln!("{}", fmi3::table(&cases));
+    let failed: Vec<&fmi3::Case3> = cases.iter().filter(|c| !c.pass).collect();
+    assert!(failed.is_empty(), "{} of {} FMI 3.0 ME cases failed:\n{}", failed.len(), cases.len(), fmi3::table(&cases));
+    // BogieTrack has Model Exchange, and every case ran on it.
+    let n = cases.iter().filter(|c| c.fmu == "BogieTrack").count();
+    assert!(n >= 35, "BogieTrack: {n} ME cases");
+}
+
+#[test]
+fn hostile_random_fmi3_model_exchange_sequences() {
+    let fmus = editions();
+    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<u64>().ok());
+    let n = env("HOSTILE_SEQUENCES").map_or(10_000, |v| v as usize);
+    let seed = env("HOSTILE_SEED").unwrap_or(0x5eed_3e3e);
+    let progress = Arc::new(AtomicU64::new(0));
+    let done = watchdog("fmi3 ME fuzz", progress.clone(), Duration::from_secs(60));
+    let rep = me3::fuzz(&fmus, n, 40, seed, &progress);
+    done.store(1, Ordering::Relaxed);
+    eprintln!(
+        "hostile fmi3 ME fuzz (seed {seed:#x}): {} sequences, {} calls, statuses {:?}, {} derivatives OK, {} violations",
+        rep.sequences,
+        rep.calls,
+        rep.statuses,
+        rep.derivatives_ok,
+        rep.violations.len()
+    );
+    assert_eq!(rep.sequences, n);
+    // Not vacuous: derivatives are evaluated and refusals happen.
+    assert!(rep.derivatives_ok > n as u64 && rep.statuses[0] > 0 && rep.statuses[3] > 0, "{rep:?}");
     assert!(rep.violations.is_empty(), "{} violations:\n{}", rep.violations.len(), rep.violations.join("\n"));
 }
