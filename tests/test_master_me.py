@@ -1,6 +1,9 @@
 """`bogie run --solver rk4|rk45`: the master integrates a Model Exchange FMU itself
-(issue 29). Checked on the Oscillator toy (x'' = -w^2 x with a time event: a closed-form
-solution, and fmpy's ME rows with CVode) and on BogieTrack (its Co-Simulation run)."""
+(issue 29), of FMI 2.0 or FMI 3.0. Checked on the Oscillator toys (x'' = -w^2 x with a
+time event: a closed-form solution, and fmpy's ME rows with CVode; Oscillator in FMI
+2.0, Oscillator3 in FMI 3.0, written in C apart from each other and from the project's
+plumbing) and on BogieTrack (its Co-Simulation run; the FMI 3.0 edition's Model
+Exchange gives the FMI 2.0 edition's bits)."""
 
 import sys
 
@@ -8,7 +11,7 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-from conftest import fmu_path
+from conftest import FMU_DIR, fmu_path
 from test_master import H, bogie
 
 sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent / "toys"))
@@ -16,8 +19,13 @@ import build as toys  # noqa: E402
 
 
 @pytest.fixture(scope="module")
-def oscillator(tmp_path_factory):
-    return toys.build(tmp_path_factory.mktemp("toys"))["Oscillator"]
+def built_toys(tmp_path_factory):
+    return toys.build(tmp_path_factory.mktemp("toys"))
+
+
+@pytest.fixture(scope="module", params=["Oscillator", "Oscillator3"])
+def oscillator(built_toys, request):
+    return built_toys[request.param]
 
 
 def exact(t, w=2.0, kick=1.0, t_kick=1.0):
@@ -70,8 +78,44 @@ def test_bogietrack_as_model_exchange_in_the_master(tmp_path):
     for k in ("a_b1", "a_b2", "z_b", "Q1", "x"):
         err = np.max(np.abs(me[k] - cs[k])) / np.max(np.abs(cs[k]))
         assert err < 1e-5, (k, err)
+    # The FMI 3.0 edition through FMI 3.0's Model Exchange calls: the same arithmetic.
+    me3, said3 = run(str(FMU_DIR / "fmi3" / "BogieTrack.fmu"), tmp_path / "me3.csv", *args, "--solver", "rk45",
+                     "--tolerance", "1e-9")
+    assert "as Model Exchange" in said3
+    for k in me.dtype.names:
+        assert np.array_equal(me3[k], me[k]), k
     # RK4 at the communication step H is barely stable for the 711 Hz modes (SPEC);
     # at H/4 it is within 1e-3 of the peak.
     rk4, _ = run(fmu, tmp_path / "rk4.csv", *args, "--solver", "rk4", "--solver-step", H / 4)
     err = np.max(np.abs(rk4["a_b2"] - cs["a_b2"])) / np.max(np.abs(cs["a_b2"]))
     assert err < 1e-3, err
+
+
+def test_the_oscillators_of_both_versions_give_the_same_bits(built_toys, tmp_path):
+    """The master's FMI 2.0 and FMI 3.0 Model Exchange paths do the same arithmetic on
+    the same model (each toy its own C)."""
+    a, _ = run(built_toys["Oscillator"], tmp_path / "o2.csv", "--solver", "rk45", "--tolerance", "1e-10")
+    b, said = run(built_toys["Oscillator3"], tmp_path / "o3.csv", "--solver", "rk45", "--tolerance", "1e-10")
+    assert "Oscillator3" in said and len(a) == len(b) == 301
+    for k in ("time", "x", "v"):
+        assert np.array_equal(a[k], b[k]), k
+
+
+def test_a_cs_only_fmi3_fmu_is_refused_as_model_exchange(tmp_path):
+    r = bogie("run", str(FMU_DIR / "fmi3" / "CccDetector.fmu"), "--solver", "rk45", "--out", tmp_path / "d.csv",
+              check=False)
+    assert r.returncode != 0 and "has no Model Exchange interface" in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("solver", ["rk45", "rk4"])
+def test_a_model_of_events_only_steps_from_event_to_event(built_toys, tmp_path, solver):
+    """Stair3 as Model Exchange: no continuous states, a time event at every whole
+    second (each a rounding error from the grid's 0.3 s steps), termination at 9 s: the
+    rows of its Co-Simulation, the counter risen in the row of each event's time."""
+    me, said = run(built_toys["Stair3"], tmp_path / "me.csv", "--solver", solver)
+    cs, _ = run(built_toys["Stair3"], tmp_path / "cs.csv")
+    assert "as Model Exchange" in said and "9 s of 12 s" in said
+    assert len(me) == len(cs) == 31
+    for k in ("time", "counter"):
+        assert np.array_equal(me[k], cs[k]), k
+    assert list(me["counter"][me["time"] >= 2.99][:2]) == [4, 4]

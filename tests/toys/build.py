@@ -8,7 +8,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 TOYS = ["Stair", "Discard", "Dahlquist", "Feedthrough", "Oscillator"]
 # FMI 3.0 toys (toy3.h): their binaries go under FMI 3.0's platform tuple.
-TOYS3 = ["Stair3", "Feedthrough3"]
+TOYS3 = ["Stair3", "Feedthrough3", "Oscillator3"]
 
 
 def build(out: Path) -> dict:

@@ -7,7 +7,15 @@
  *   static double toy_step(Inst *, double t, double h)   returns where the step ended:
  *       t + h, or an earlier event time (used only when early return is allowed);
  *       a toy sets `terminate` to end the simulation there.
- * Calls out of order and unknown value references are errors. */
+ * Calls out of order and unknown value references are errors.
+ *
+ * A toy that defines TOY_ME is Model Exchange too: it defines N_STATES, the Float64
+ * indices of its states in `toy_states`, and
+ *   static void toy_derivatives(Inst *, double dx[])   dx/dt at m->time and the states
+ *   static double toy_event(Inst *)                     the next time event (INFINITY: none)
+ *   static void toy_at_event(Inst *)                    what happens at it
+ * (ModelExchange's state machine: after initialisation Event Mode, then Continuous-Time
+ * Mode and back.) */
 #include <math.h>
 #include <stdbool.h>
 #include <stdint.h>
@@ -22,7 +30,7 @@ typedef int fmi3Status; /* fmi3OK 0, fmi3Warning 1, fmi3Discard 2, fmi3Error 3, 
 typedef void (*fmi3LogMessageCallback)(fmi3InstanceEnvironment, fmi3Status, const char *, const char *);
 
 #define EXPORT __attribute__((visibility("default")))
-enum { INSTANTIATED, INITIALIZATION, STEPPING, TERMINATED };
+enum { INSTANTIATED, INITIALIZATION, STEPPING, TERMINATED, EVENT, CONTINUOUS };
 
 typedef struct {
     double f[N_FLOAT64 > 0 ? N_FLOAT64 : 1];
@@ -33,6 +41,8 @@ typedef struct {
     int state;
     bool early_return_allowed;
     bool terminate;
+    bool me; /* a Model Exchange instance */
+    int32_t kicked; /* Model Exchange: the toy's own discrete state */
     fmi3LogMessageCallback log;
     fmi3InstanceEnvironment env;
     /* resourcePath as the importer gave it (NULL: "") */
@@ -94,7 +104,7 @@ EXPORT fmi3Status fmi3EnterInitializationMode(fmi3Instance c, bool tol_defined, 
 EXPORT fmi3Status fmi3ExitInitializationMode(fmi3Instance c) {
     Inst *m = c;
     if (m->state != INITIALIZATION) return 3;
-    m->state = STEPPING;
+    m->state = m->me ? EVENT : STEPPING;
     return 0;
 }
 
@@ -142,7 +152,7 @@ EXPORT fmi3Status fmi3DoStep(fmi3Instance c, double t, double h, bool no_prior, 
                              bool *early, double *last) {
     Inst *m = c;
     (void)no_prior;
-    if (m->state != STEPPING || fabs(t - m->time) > 1e-9) return 3;
+    if (m->me || m->state != STEPPING || fabs(t - m->time) > 1e-9) return 3;
     double end = toy_step(m, t, h);
     *event = false;
     *terminate = m->terminate;
@@ -157,9 +167,7 @@ EXPORT fmi3Status fmi3DoStep(fmi3Instance c, double t, double h, bool no_prior, 
  * convention leaves the caller's arguments unread). */
 #define REFUSED(NAME) EXPORT fmi3Status NAME() { return 3; }
 REFUSED(fmi3SetDebugLogging)
-REFUSED(fmi3InstantiateModelExchange)
 REFUSED(fmi3InstantiateScheduledExecution)
-REFUSED(fmi3EnterEventMode)
 REFUSED(fmi3Reset)
 REFUSED(fmi3GetFloat32)
 REFUSED(fmi3GetInt8)
@@ -202,6 +210,96 @@ REFUSED(fmi3SetIntervalFraction)
 REFUSED(fmi3SetShiftDecimal)
 REFUSED(fmi3SetShiftFraction)
 REFUSED(fmi3EvaluateDiscreteStates)
+REFUSED(fmi3EnterStepMode)
+REFUSED(fmi3GetOutputDerivatives)
+REFUSED(fmi3ActivateModelPartition)
+
+#ifdef TOY_ME
+static const int toy_states[N_STATES > 0 ? N_STATES : 1];
+static void toy_derivatives(Inst *m, double dx[]);
+static double toy_event(Inst *m);
+static void toy_at_event(Inst *m);
+
+EXPORT fmi3Instance fmi3InstantiateModelExchange(const char *name, const char *token, const char *res, bool visible,
+                                                 bool logging, fmi3InstanceEnvironment env,
+                                                 fmi3LogMessageCallback log) {
+    Inst *m = fmi3InstantiateCoSimulation(name, token, res, visible, logging, false, false, NULL, 0, env, log, NULL);
+    if (m) m->me = true;
+    return m;
+}
+EXPORT fmi3Status fmi3EnterEventMode(fmi3Instance c) {
+    Inst *m = c;
+    if (m->state != EVENT && m->state != CONTINUOUS) return 3;
+    m->state = EVENT;
+    return 0;
+}
+EXPORT fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, bool *need, bool *terminate, bool *nominals,
+                                           bool *values, bool *next_defined, double *next) {
+    Inst *m = c;
+    if (m->state != EVENT) return 3;
+    *values = false;
+    if (m->time >= toy_event(m) - 1e-12) {
+        toy_at_event(m);
+        *values = true;
+    }
+    *need = false;
+    *terminate = m->terminate;
+    *nominals = false;
+    *next = toy_event(m);
+    *next_defined = isfinite(*next);
+    return 0;
+}
+EXPORT fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) {
+    Inst *m = c;
+    if (m->state != EVENT) return 3;
+    m->state = CONTINUOUS;
+    return 0;
+}
+EXPORT fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, bool no_prior, bool *enter_event, bool *terminate) {
+    Inst *m = c;
+    (void)no_prior;
+    if (m->state != CONTINUOUS) return 3;
+    *enter_event = false;
+    *terminate = false;
+    return 0;
+}
+EXPORT fmi3Status fmi3SetTime(fmi3Instance c, double t) {
+    ((Inst *)c)->time = t;
+    return 0;
+}
+#define ME_ARRAY(NAME, BODY)                                        \
+    EXPORT fmi3Status NAME(fmi3Instance c, double x[], size_t nx) { \
+        Inst *m = c;                                                \
+        if (nx != N_STATES) { say(m, #NAME ": wrong nx"); return 3; } \
+        BODY;                                                       \
+        return 0;                                                   \
+    }
+ME_ARRAY(fmi3GetContinuousStates, for (size_t k = 0; k < nx; k++) x[k] = m->f[toy_states[k]])
+ME_ARRAY(fmi3GetContinuousStateDerivatives, toy_derivatives(m, x))
+ME_ARRAY(fmi3GetNominalsOfContinuousStates, for (size_t k = 0; k < nx; k++) x[k] = 1.0)
+EXPORT fmi3Status fmi3SetContinuousStates(fmi3Instance c, const double x[], size_t nx) {
+    Inst *m = c;
+    if (m->state != CONTINUOUS || nx != N_STATES) { say(m, "fmi3SetContinuousStates: wrong state or nx"); return 3; }
+    for (size_t k = 0; k < nx; k++) m->f[toy_states[k]] = x[k];
+    return 0;
+}
+EXPORT fmi3Status fmi3GetEventIndicators(fmi3Instance c, double z[], size_t n) {
+    (void)c; (void)z;
+    return n == 0 ? 0 : 3;
+}
+EXPORT fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n) {
+    (void)c;
+    *n = N_STATES;
+    return 0;
+}
+EXPORT fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *n) {
+    (void)c;
+    *n = 0;
+    return 0;
+}
+#else
+REFUSED(fmi3InstantiateModelExchange)
+REFUSED(fmi3EnterEventMode)
 REFUSED(fmi3UpdateDiscreteStates)
 REFUSED(fmi3EnterContinuousTimeMode)
 REFUSED(fmi3CompletedIntegratorStep)
@@ -213,6 +311,4 @@ REFUSED(fmi3GetContinuousStates)
 REFUSED(fmi3GetNominalsOfContinuousStates)
 REFUSED(fmi3GetNumberOfEventIndicators)
 REFUSED(fmi3GetNumberOfContinuousStates)
-REFUSED(fmi3EnterStepMode)
-REFUSED(fmi3GetOutputDerivatives)
-REFUSED(fmi3ActivateModelPartition)
+#endif

@@ -1,4 +1,4 @@
-//! An FMI 3.0 Co-Simulation instance over its binary's functions (`fmi-sys`'s
+//! An FMI 3.0 Co-Simulation or Model Exchange instance over its binary's functions (`fmi-sys`'s
 //! `Fmi3Binding`): the one place of this crate that calls FFI directly.
 //!
 //! Why not the `fmi` crate's FMI 3.0 instance, as for FMI 2.0: it passes the resources
@@ -65,44 +65,74 @@ unsafe extern "C" fn log_message(
     messages::keep(&name, status as i32, &text);
 }
 
-/// The first function the instance calls that the binary does not export, if any.
-fn missing(binding: &Fmi3Binding) -> Option<&'static str> {
-    [
-        ("fmi3InstantiateCoSimulation", binding.fmi3InstantiateCoSimulation.is_ok()),
-        ("fmi3FreeInstance", binding.fmi3FreeInstance.is_ok()),
-        ("fmi3EnterInitializationMode", binding.fmi3EnterInitializationMode.is_ok()),
-        ("fmi3ExitInitializationMode", binding.fmi3ExitInitializationMode.is_ok()),
-        ("fmi3Terminate", binding.fmi3Terminate.is_ok()),
-        ("fmi3GetFloat64", binding.fmi3GetFloat64.is_ok()),
-        ("fmi3SetFloat64", binding.fmi3SetFloat64.is_ok()),
-        ("fmi3GetInt32", binding.fmi3GetInt32.is_ok()),
-        ("fmi3SetInt32", binding.fmi3SetInt32.is_ok()),
-        ("fmi3GetBoolean", binding.fmi3GetBoolean.is_ok()),
-        ("fmi3SetBoolean", binding.fmi3SetBoolean.is_ok()),
-        ("fmi3GetString", binding.fmi3GetString.is_ok()),
-        ("fmi3SetString", binding.fmi3SetString.is_ok()),
-        ("fmi3DoStep", binding.fmi3DoStep.is_ok()),
-    ]
-    .into_iter()
-    .find_map(|(name, present)| (!present).then_some(name))
+/// Which interface an instance is of.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    CoSimulation,
+    ModelExchange,
 }
 
+/// The first function an instance of `kind` calls that the binary does not export, if any.
+fn missing(binding: &Fmi3Binding, kind: Kind) -> Option<&'static str> {
+    let of_kind: &[(&str, bool)] = match kind {
+        Kind::CoSimulation => &[
+            ("fmi3InstantiateCoSimulation", binding.fmi3InstantiateCoSimulation.is_ok()),
+            ("fmi3DoStep", binding.fmi3DoStep.is_ok()),
+        ],
+        Kind::ModelExchange => &[
+            ("fmi3InstantiateModelExchange", binding.fmi3InstantiateModelExchange.is_ok()),
+            ("fmi3SetTime", binding.fmi3SetTime.is_ok()),
+            ("fmi3SetContinuousStates", binding.fmi3SetContinuousStates.is_ok()),
+            ("fmi3GetContinuousStates", binding.fmi3GetContinuousStates.is_ok()),
+            ("fmi3GetContinuousStateDerivatives", binding.fmi3GetContinuousStateDerivatives.is_ok()),
+            ("fmi3GetNominalsOfContinuousStates", binding.fmi3GetNominalsOfContinuousStates.is_ok()),
+            ("fmi3EnterEventMode", binding.fmi3EnterEventMode.is_ok()),
+            ("fmi3UpdateDiscreteStates", binding.fmi3UpdateDiscreteStates.is_ok()),
+            ("fmi3EnterContinuousTimeMode", binding.fmi3EnterContinuousTimeMode.is_ok()),
+            ("fmi3CompletedIntegratorStep", binding.fmi3CompletedIntegratorStep.is_ok()),
+            ("fmi3GetNumberOfContinuousStates", binding.fmi3GetNumberOfContinuousStates.is_ok()),
+            ("fmi3GetNumberOfEventIndicators", binding.fmi3GetNumberOfEventIndicators.is_ok()),
+        ],
+    };
+    of_kind
+        .iter()
+        .copied()
+        .chain([
+            ("fmi3FreeInstance", binding.fmi3FreeInstance.is_ok()),
+            ("fmi3EnterInitializationMode", binding.fmi3EnterInitializationMode.is_ok()),
+            ("fmi3ExitInitializationMode", binding.fmi3ExitInitializationMode.is_ok()),
+            ("fmi3Terminate", binding.fmi3Terminate.is_ok()),
+            ("fmi3GetFloat64", binding.fmi3GetFloat64.is_ok()),
+            ("fmi3SetFloat64", binding.fmi3SetFloat64.is_ok()),
+            ("fmi3GetInt32", binding.fmi3GetInt32.is_ok()),
+            ("fmi3SetInt32", binding.fmi3SetInt32.is_ok()),
+            ("fmi3GetBoolean", binding.fmi3GetBoolean.is_ok()),
+            ("fmi3SetBoolean", binding.fmi3SetBoolean.is_ok()),
+            ("fmi3GetString", binding.fmi3GetString.is_ok()),
+            ("fmi3SetString", binding.fmi3SetString.is_ok()),
+        ])
+        .find_map(|(name, present)| (!present).then_some(name))
+}
+
+pub use crate::me_instance::Discrete;
+
 impl Fmi3Instance {
-    /// Loads the binary `library` and instantiates it for Co-Simulation, early return
-    /// allowed, no event mode. `Err`: why (a missing function, a refused instantiation;
-    /// what the FMU logged is kept under `name`).
+    /// Loads the binary `library` and instantiates it as `kind`: Co-Simulation with
+    /// early return allowed and no event mode, or Model Exchange. `Err`: why (a missing
+    /// function, a refused instantiation; what the FMU logged is kept under `name`).
     pub fn new(
         library: &std::path::Path,
         name: &str,
         token: &str,
         resources: &std::path::Path,
         logging_on: bool,
+        kind: Kind,
     ) -> Result<Self, String> {
         // SAFETY: loading the FMU's binary runs its initialisers: importing an FMU means
         // trusting its binary that far (every FMI importer does).
         let binding =
             unsafe { Fmi3Binding::new(library) }.map_err(|e| format!("cannot load {}: {e}", library.display()))?;
-        if let Some(f) = missing(&binding) {
+        if let Some(f) = missing(&binding, kind) {
             return Err(format!("{} does not export {f}", library.display()));
         }
         let env = Box::new(CString::new(name).map_err(|_| "the instance name contains NUL".to_string())?);
@@ -112,34 +142,51 @@ impl Fmi3Instance {
             res.push(std::path::MAIN_SEPARATOR);
         }
         let res = CString::new(res).map_err(|_| "the resource path contains NUL".to_string())?;
+        let env_ptr = &*env as *const CString as *mut c_void;
         // SAFETY: the function exists (checked); the strings are NUL-terminated and live
         // for the call; no intermediate variables; `env` outlives the instance (dropped
         // after fmi3FreeInstance) and is what `log_message` expects.
         let ptr = unsafe {
-            binding.fmi3InstantiateCoSimulation(
-                env.as_ptr(),
-                token.as_ptr(),
-                res.as_ptr(),
-                false,
-                logging_on,
-                false,
-                true,
-                std::ptr::null(),
-                0,
-                &*env as *const CString as *mut c_void,
-                Some(log_message),
-                None,
-            )
+            match kind {
+                Kind::CoSimulation => binding.fmi3InstantiateCoSimulation(
+                    env.as_ptr(),
+                    token.as_ptr(),
+                    res.as_ptr(),
+                    false,
+                    logging_on,
+                    false,
+                    true,
+                    std::ptr::null(),
+                    0,
+                    env_ptr,
+                    Some(log_message),
+                    None,
+                ),
+                Kind::ModelExchange => binding.fmi3InstantiateModelExchange(
+                    env.as_ptr(),
+                    token.as_ptr(),
+                    res.as_ptr(),
+                    false,
+                    logging_on,
+                    env_ptr,
+                    Some(log_message),
+                ),
+            }
         };
         if ptr.is_null() {
-            return Err("fmi3InstantiateCoSimulation returned NULL".into());
+            let f = match kind {
+                Kind::CoSimulation => "fmi3InstantiateCoSimulation",
+                Kind::ModelExchange => "fmi3InstantiateModelExchange",
+            };
+            return Err(format!("{f} returned NULL"));
         }
         Ok(Fmi3Instance { binding, ptr, _env: env })
     }
 
-    pub fn enter_initialization_mode(&mut self, start: f64, stop: f64) -> b::fmi3Status {
+    pub fn enter_initialization_mode(&mut self, tolerance: Option<f64>, start: f64, stop: f64) -> b::fmi3Status {
+        let (defined, tol) = (tolerance.is_some(), tolerance.unwrap_or(0.0));
         // SAFETY: a live instance; the function exists (checked at instantiation).
-        unsafe { self.binding.fmi3EnterInitializationMode(self.ptr, false, 0.0, start, true, stop) }
+        unsafe { self.binding.fmi3EnterInitializationMode(self.ptr, defined, tol, start, true, stop) }
     }
 
     pub fn exit_initialization_mode(&mut self) -> b::fmi3Status {
@@ -240,6 +287,97 @@ impl Fmi3Instance {
             )
         };
         Stepped { status, terminate: terminate != 0, early_return: early != 0, last_successful_time: last }
+    }
+}
+
+/// Model Exchange (an instance made as [`Kind::ModelExchange`]; every
+/// function was checked present then).
+impl Fmi3Instance {
+    /// (continuous states, event indicators), as the instance counts them (an array
+    /// state counts its elements); `Err`: the status of the call that failed.
+    pub fn numbers_of_states_and_event_indicators(&mut self) -> Result<(usize, usize), (&'static str, b::fmi3Status)> {
+        let (mut nx, mut nz) = (0usize, 0usize);
+        // SAFETY: a live instance; the functions exist; valid out-pointers.
+        let s = unsafe { self.binding.fmi3GetNumberOfContinuousStates(self.ptr, &mut nx) };
+        if s > b::fmi3Status_fmi3Warning {
+            return Err(("fmi3GetNumberOfContinuousStates", s));
+        }
+        // SAFETY: as above.
+        let s = unsafe { self.binding.fmi3GetNumberOfEventIndicators(self.ptr, &mut nz) };
+        if s > b::fmi3Status_fmi3Warning {
+            return Err(("fmi3GetNumberOfEventIndicators", s));
+        }
+        Ok((nx, nz))
+    }
+
+    pub fn set_time(&mut self, t: f64) -> b::fmi3Status {
+        // SAFETY: a live instance; the function exists.
+        unsafe { self.binding.fmi3SetTime(self.ptr, t) }
+    }
+
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> b::fmi3Status {
+        // SAFETY: a live instance; `x` holds `x.len()` values.
+        unsafe { self.binding.fmi3SetContinuousStates(self.ptr, x.as_ptr(), x.len()) }
+    }
+
+    pub fn get_continuous_states(&mut self, x: &mut [f64]) -> b::fmi3Status {
+        // SAFETY: a live instance; `x` has room for `x.len()` values.
+        unsafe { self.binding.fmi3GetContinuousStates(self.ptr, x.as_mut_ptr(), x.len()) }
+    }
+
+    pub fn get_derivatives(&mut self, dx: &mut [f64]) -> b::fmi3Status {
+        // SAFETY: as for get_continuous_states.
+        unsafe { self.binding.fmi3GetContinuousStateDerivatives(self.ptr, dx.as_mut_ptr(), dx.len()) }
+    }
+
+    pub fn get_nominals(&mut self, x: &mut [f64]) -> b::fmi3Status {
+        // SAFETY: as for get_continuous_states.
+        unsafe { self.binding.fmi3GetNominalsOfContinuousStates(self.ptr, x.as_mut_ptr(), x.len()) }
+    }
+
+    pub fn enter_event_mode(&mut self) -> b::fmi3Status {
+        // SAFETY: a live instance; the function exists.
+        unsafe { self.binding.fmi3EnterEventMode(self.ptr) }
+    }
+
+    pub fn enter_continuous_time_mode(&mut self) -> b::fmi3Status {
+        // SAFETY: a live instance; the function exists.
+        unsafe { self.binding.fmi3EnterContinuousTimeMode(self.ptr) }
+    }
+
+    pub fn update_discrete_states(&mut self) -> (b::fmi3Status, Discrete) {
+        let (mut need, mut stop, mut nominals, mut values, mut defined) = (0u8, 0u8, 0u8, 0u8, 0u8);
+        let mut next = 0.0;
+        let byte = |p: &mut u8| p as *mut u8 as *mut bool;
+        // SAFETY: a live instance; six valid out-pointers (the Booleans as bytes, read
+        // back as u8).
+        let s = unsafe {
+            self.binding.fmi3UpdateDiscreteStates(
+                self.ptr,
+                byte(&mut need),
+                byte(&mut stop),
+                byte(&mut nominals),
+                byte(&mut values),
+                byte(&mut defined),
+                &mut next,
+            )
+        };
+        (s, Discrete { need_update: need != 0, terminate: stop != 0, next_event_time: (defined != 0).then_some(next) })
+    }
+
+    /// (status, enterEventMode, terminateSimulation).
+    pub fn completed_integrator_step(&mut self) -> (b::fmi3Status, bool, bool) {
+        let (mut event, mut stop) = (0u8, 0u8);
+        // SAFETY: a live instance; two valid out-pointers (bytes, read back as u8).
+        let s = unsafe {
+            self.binding.fmi3CompletedIntegratorStep(
+                self.ptr,
+                true,
+                &mut event as *mut u8 as *mut bool,
+                &mut stop as *mut u8 as *mut bool,
+            )
+        };
+        (s, event != 0, stop != 0)
     }
 }
 

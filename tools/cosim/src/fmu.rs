@@ -44,7 +44,7 @@ use fmi::{
     traits::FmiImport,
 };
 
-use crate::fmi3_instance::Fmi3Instance;
+use crate::fmi3_instance::{self, Fmi3Instance};
 use crate::variables::Version;
 
 /// What an instance is made from: the `fmi` crate's import of an FMI 2.0 FMU, or an FMI
@@ -55,7 +55,10 @@ enum Import {
     Fmi3 {
         /// The extracted archive, removed with the `Fmu`.
         _dir: tempfile::TempDir,
+        /// The binary of the Co-Simulation interface (of Model Exchange if it has none).
         library: PathBuf,
+        /// The binary of the Model Exchange interface, if it has one.
+        me_library: Option<PathBuf>,
         resources: PathBuf,
     },
 }
@@ -190,24 +193,31 @@ impl Fmu {
     /// [`crate::variables::parse_fmi3`]; instances are [`Fmi3Instance`]s).
     fn open_fmi3(path: &Path, xml: &str) -> Result<Fmu> {
         let md = crate::variables::parse_fmi3(xml)?;
-        let id = md.cs_model_identifier.clone().ok_or_else(|| {
+        let me_id = md.model_exchange.as_ref().map(|m| m.model_identifier.clone());
+        let id = md.cs_model_identifier.clone().or(me_id).ok_or_else(|| {
             Error::new(ErrorKind::ModelDescription(
-                "the FMU has no Co-Simulation interface (Model Exchange and Scheduled Execution are not supported)"
+                "the FMU has neither a Co-Simulation nor a Model Exchange interface (Scheduled Execution is not supported)"
                     .into(),
             ))
         })?;
-        if id.is_empty() || id.contains(['/', '\\']) || id.contains("..") {
-            fail!(ModelDescription, "modelIdentifier '{id}' is not a valid file name");
-        }
         let folder = fmi::fmi3::platform_folder(std::env::consts::OS, std::env::consts::ARCH)
             .map_err(|e| Error::new(ErrorKind::Archive(e.to_string())))?;
-        let lib = Path::new("binaries").join(folder).join(format!("{id}{}", std::env::consts::DLL_SUFFIX));
         let dir = tempfile::Builder::new().prefix("cosim-fmi3").tempdir()?;
         zip::ZipArchive::new(File::open(path)?)?.extract(dir.path()).ctx("cannot extract the archive")?;
-        if !dir.path().join(&lib).is_file() {
-            fail!(Archive, "no binary for this platform: {} is missing", lib.display());
-        }
-        let (library, resources) = (dir.path().join(&lib), dir.path().join("resources"));
+        // The binary of a model identifier (each interface names its own).
+        let library_of = |id: &str| -> Result<PathBuf> {
+            if id.is_empty() || id.contains(['/', '\\']) || id.contains("..") {
+                fail!(ModelDescription, "modelIdentifier '{id}' is not a valid file name");
+            }
+            let lib = Path::new("binaries").join(folder).join(format!("{id}{}", std::env::consts::DLL_SUFFIX));
+            if !dir.path().join(&lib).is_file() {
+                fail!(Archive, "no binary for this platform: {} is missing", lib.display());
+            }
+            Ok(dir.path().join(lib))
+        };
+        let library = library_of(&id)?;
+        let me_library = md.model_exchange.as_ref().map(|m| library_of(&m.model_identifier)).transpose()?;
+        let resources = dir.path().join("resources");
         let by_name = names_of(&md.vars)?;
         Ok(Fmu {
             path: path.to_path_buf(),
@@ -216,14 +226,14 @@ impl Fmu {
             guid: md.instantiation_token,
             default_step: md.default_experiment.step_size,
             default_stop: md.default_experiment.stop_time,
-            default_tolerance: None,
-            co_simulation: true,
-            model_exchange: None,
+            default_tolerance: md.default_experiment.tolerance,
+            co_simulation: md.cs_model_identifier.is_some(),
+            model_exchange: md.model_exchange,
             vars: md.vars,
             skipped: md.skipped,
             version: Version::Fmi3,
             by_name,
-            import: Import::Fmi3 { _dir: dir, library, resources },
+            import: Import::Fmi3 { _dir: dir, library, me_library, resources },
         })
     }
 
@@ -267,8 +277,15 @@ impl Fmu {
             // Early return allowed (this master continues the step from there); no
             // event mode, no intermediate update.
             Import::Fmi3 { library, resources, .. } => Inner::Fmi3(
-                Fmi3Instance::new(library, instance_name, &self.guid, resources, logging_on)
-                    .map_err(|why| failed("fmi3InstantiateCoSimulation", why))?,
+                Fmi3Instance::new(
+                    library,
+                    instance_name,
+                    &self.guid,
+                    resources,
+                    logging_on,
+                    fmi3_instance::Kind::CoSimulation,
+                )
+                .map_err(|why| failed("fmi3InstantiateCoSimulation", why))?,
             ),
         };
         Ok(Slave { fmu: self, inst, name: instance_name.to_string(), events: Vec::new() })
@@ -304,6 +321,14 @@ impl Fmu {
     pub(crate) fn fmi2_import(&self) -> Option<&Fmi2Import> {
         match &self.import {
             Import::Fmi2(i) => Some(i),
+            _ => None,
+        }
+    }
+
+    /// FMI 3.0: the Model Exchange binary and the resources folder.
+    pub(crate) fn fmi3_me_library(&self) -> Option<(&Path, &Path)> {
+        match &self.import {
+            Import::Fmi3 { me_library: Some(l), resources, .. } => Some((l, resources)),
             _ => None,
         }
     }
@@ -488,7 +513,7 @@ impl Slave<'_> {
 // two-element system, counted with callgrind).
 /// An FMI 3.0 status as an FMI 2.0 call's result: OK and Warning go on, the others are
 /// named.
-fn st3(status: fmi::fmi3::binding::fmi3Status) -> std::result::Result<(), String> {
+pub(crate) fn st3(status: fmi::fmi3::binding::fmi3Status) -> std::result::Result<(), String> {
     match status {
         0 | 1 => Ok(()),
         2 => Err("fmi3Discard".into()),
@@ -624,7 +649,7 @@ impl Instance for Slave<'_> {
                 self.check("fmi2EnterInitializationMode", r)
             }
             Inner::Fmi3(i) => {
-                let r = st3(i.enter_initialization_mode(start, stop));
+                let r = st3(i.enter_initialization_mode(None, start, stop));
                 self.check("fmi3EnterInitializationMode", r)
             }
         }

@@ -30,6 +30,7 @@ pub mod fmu;
 pub mod instance;
 pub mod master;
 pub mod me;
+pub mod me_instance;
 pub mod messages;
 pub mod record;
 pub mod ssp;

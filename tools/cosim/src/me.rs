@@ -18,18 +18,13 @@
 //! or a discrete input set after initialisation is set in event mode. State events
 //! (event indicators) are not located: an FMU that has any is refused.
 
-use fmi::{
-    fmi2::{
-        instance::{Common, InstanceME, ModelExchange},
-        Fmi2Error, Fmi2Res,
-    },
-    EventFlags,
-};
 use model_description::{Causality, ModelDescription, Variability};
 
 use crate::error::{fail, Error, ErrorKind, Result};
+use crate::fmi3_instance::{Fmi3Instance, Kind};
 use crate::fmu::Fmu;
 use crate::instance::{Instance, StepEnd};
+use crate::me_instance::MeInstance;
 use crate::variables::Var;
 
 /// What an FMU's Model Exchange interface declares.
@@ -93,7 +88,7 @@ pub struct Stats {
 /// A Model Exchange instance of an [`Fmu`], integrated by a [`Solver`].
 pub struct Integrated<'a> {
     pub fmu: &'a Fmu,
-    inst: InstanceME,
+    inst: MeInstance,
     pub name: String,
     solver: Solver,
     /// The states, their nominals; the time the FMU is at.
@@ -133,14 +128,37 @@ impl Fmu {
             }
             _ => {}
         }
-        let Some(import) = self.fmi2_import() else {
-            fail!(ModelDescription, "{}: Model Exchange of FMI 3.0 is not supported", self.path.display());
-        };
         self.before_instantiation(instance_name)?;
-        let inst = import
-            .instantiate_me(instance_name, false, logging_on)
-            .map_err(|e| self.instantiation_failed(instance_name, "fmi2Instantiate", e.to_string()))?;
-        let n = me.states;
+        let mut states = me.states;
+        let inst = if let Some(import) = self.fmi2_import() {
+            MeInstance::Fmi2(
+                import
+                    .instantiate_me(instance_name, false, logging_on)
+                    .map_err(|e| self.instantiation_failed(instance_name, "fmi2Instantiate", e.to_string()))?,
+            )
+        } else {
+            let Some((library, resources)) = self.fmi3_me_library() else {
+                fail!(ModelDescription, "{}: {} has no Model Exchange binary", self.path.display(), self.model_name);
+            };
+            let mut i =
+                Fmi3Instance::new(library, instance_name, &self.guid, resources, logging_on, Kind::ModelExchange)
+                    .map_err(|why| self.instantiation_failed(instance_name, "fmi3InstantiateModelExchange", why))?;
+            // FMI 3.0 counts the states (an array counts its elements): the instance says.
+            let (nx, nz) = i
+                .numbers_of_states_and_event_indicators()
+                .map_err(|(call, s)| self.instantiation_failed(instance_name, call, format!("status {s}")))?;
+            if nz > 0 {
+                fail!(
+                    ModelDescription,
+                    "{}: {} has {nz} event indicators: this master's ME solvers do not locate state events",
+                    self.path.display(),
+                    self.model_name
+                );
+            }
+            states = nx;
+            MeInstance::Fmi3(i)
+        };
+        let n = states;
         Ok(Integrated {
             fmu: self,
             inst,
@@ -180,13 +198,14 @@ impl Integrated<'_> {
     }
 
     #[cold]
-    fn fail(&self, what: &str, e: Fmi2Error) -> Error {
+    fn fail(&self, what: &str, e: String) -> Error {
         crate::fmu::status_error(&self.name, &self.who(), what, e)
     }
 
+    /// `r` of the FMI 2.0 call `what` (named in the instance's version).
     #[inline]
-    fn check(&self, what: &str, r: std::result::Result<Fmi2Res, Fmi2Error>) -> Result<()> {
-        r.map(|_| ()).map_err(|e| self.fail(what, e))
+    fn check(&self, what: &'static str, r: std::result::Result<(), String>) -> Result<()> {
+        r.map_err(|e| self.fail(self.inst.call(what), e))
     }
 
     /// dx = f(t, x) into `out`.
@@ -202,24 +221,23 @@ impl Integrated<'_> {
         self.check_with_time("fmi2GetDerivatives", t, r)
     }
 
-    fn check_with_time(&self, what: &str, t: f64, r: std::result::Result<Fmi2Res, Fmi2Error>) -> Result<()> {
-        r.map(|_| ()).map_err(|e| self.fail(&format!("{what} at t = {t} s"), e))
+    fn check_with_time(&self, what: &'static str, t: f64, r: std::result::Result<(), String>) -> Result<()> {
+        r.map_err(|e| self.fail(&format!("{} at t = {t} s", self.inst.call(what)), e))
     }
 
     /// The event iteration (in event mode), then continuous-time mode; the states
     /// re-read.
     fn event_iteration(&mut self) -> Result<bool> {
-        let mut flags = EventFlags::default();
-        loop {
-            let r = self.inst.new_discrete_states(&mut flags);
-            self.check("fmi2NewDiscreteStates", r)?;
-            if flags.terminate_simulation {
+        let flags = loop {
+            let r = self.inst.update_discrete_states();
+            let flags = r.map_err(|e| self.fail(self.inst.call("fmi2NewDiscreteStates"), e))?;
+            if flags.terminate {
                 return Ok(true);
             }
-            if !flags.discrete_states_need_update {
-                break;
+            if !flags.need_update {
+                break flags;
             }
-        }
+        };
         self.next_event = flags.next_event_time;
         let r = self.inst.enter_continuous_time_mode();
         self.check("fmi2EnterContinuousTimeMode", r)?;
@@ -230,7 +248,7 @@ impl Integrated<'_> {
     fn read_states(&mut self) -> Result<()> {
         let r = self.inst.get_continuous_states(&mut self.x);
         self.check("fmi2GetContinuousStates", r)?;
-        let r = self.inst.get_nominals_of_continuous_states(&mut self.nominal);
+        let r = self.inst.get_nominals(&mut self.nominal);
         self.check("fmi2GetNominalsOfContinuousStates", r)?;
         self.dx_now = None;
         Ok(())
@@ -259,7 +277,7 @@ impl Integrated<'_> {
     fn setting(
         &mut self,
         vrs: &[u32],
-        set: impl FnOnce(&mut InstanceME) -> std::result::Result<Fmi2Res, Fmi2Error>,
+        set: impl FnOnce(&mut MeInstance) -> std::result::Result<(), String>,
     ) -> Result<()> {
         let event = self.needs_event_mode(vrs);
         if event {
@@ -267,7 +285,7 @@ impl Integrated<'_> {
             self.check("fmi2EnterEventMode", r)?;
         }
         let r = set(&mut self.inst);
-        self.check("setting the inputs", r)?;
+        r.map_err(|e| self.fail("setting the inputs", e))?;
         if event {
             self.stats.events += 1;
             if self.event_iteration()? {
@@ -301,6 +319,13 @@ impl Integrated<'_> {
     /// One accepted Dormand–Prince step towards `t_end`, of at most `t_end - t`.
     fn rk45(&mut self, t_end: f64, rtol: f64, h_max: f64) -> Result<()> {
         let n = self.x.len();
+        if n == 0 {
+            // No continuous states (a model of events only): nothing to integrate, and
+            // no error to control the step by.
+            self.t = t_end;
+            self.stats.steps += 1;
+            return Ok(());
+        }
         let (t, x) = (self.t, self.x.clone());
         if self.dx_now.is_none() {
             self.eval(t, &x, 0)?;
@@ -391,9 +416,8 @@ impl Integrated<'_> {
         self.check("fmi2SetTime", r)?;
         let r = self.inst.set_continuous_states(&x);
         self.check("fmi2SetContinuousStates", r)?;
-        let (mut event, mut stop) = (false, false);
-        let r = self.inst.completed_integrator_step(true, &mut event, &mut stop);
-        self.check("fmi2CompletedIntegratorStep", r)?;
+        let r = self.inst.completed_integrator_step();
+        let (event, stop) = r.map_err(|e| self.fail(self.inst.call("fmi2CompletedIntegratorStep"), e))?;
         if stop {
             return Ok(true);
         }
@@ -427,13 +451,8 @@ impl Instance for Integrated<'_> {
         self.check("fmi2GetBoolean", r)
     }
     fn get_string(&mut self, vrs: &[u32], out: &mut [String]) -> Result<()> {
-        let mut buf = vec![std::ffi::CString::default(); vrs.len()];
-        let r = self.inst.get_string(vrs, &mut buf);
-        self.check("fmi2GetString", r.map(|_| Fmi2Res::OK))?;
-        for (o, c) in out.iter_mut().zip(buf) {
-            *o = c.to_string_lossy().into_owned();
-        }
-        Ok(())
+        let r = self.inst.get_string(vrs, out);
+        self.check("fmi2GetString", r)
     }
     fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
         self.setting(vrs, |i| i.set_real(vrs, values))
@@ -446,7 +465,7 @@ impl Instance for Integrated<'_> {
     }
     fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Result<()> {
         let c: Vec<std::ffi::CString> = values.iter().map(|v| std::ffi::CString::new(*v).unwrap_or_default()).collect();
-        self.setting(vrs, |i| i.set_string(vrs, &c).map(|_| Fmi2Res::OK))
+        self.setting(vrs, |i| i.set_string(vrs, &c))
     }
 
     fn setup(&mut self, start: f64, stop: f64) -> Result<()> {
@@ -454,15 +473,13 @@ impl Instance for Integrated<'_> {
             Solver::Rk45 { rtol, .. } => Some(rtol),
             Solver::Rk4 { .. } => None,
         };
-        let r = self.inst.setup_experiment(tol, start, Some(stop));
-        self.check("fmi2SetupExperiment", r)?;
         self.t = start;
-        let r = Common::enter_initialization_mode(&mut self.inst);
-        self.check("fmi2EnterInitializationMode", r)
+        let r = self.inst.enter_initialization_mode(tol, start, stop);
+        r.map_err(|(call, e)| self.fail(call, e))
     }
 
     fn exit_init(&mut self) -> Result<()> {
-        let r = Common::exit_initialization_mode(&mut self.inst);
+        let r = self.inst.exit_initialization_mode();
         self.check("fmi2ExitInitializationMode", r)?;
         if self.event_iteration()? {
             fail!(Experiment, "{} asked to terminate at its initial event", self.who());
@@ -478,14 +495,29 @@ impl Instance for Integrated<'_> {
         self.t = t;
         let end = t + h;
         loop {
+            if let Some(te) = self.next_event.filter(|&te| te <= self.t) {
+                // The event is at the step's start: the step before ended a rounding
+                // error short of it (its end t + h below the next step's t). Now, at
+                // this step's time.
+                self.next_event = None;
+                let r = self.inst.set_time(self.t);
+                self.check("fmi2SetTime", r)?;
+                if self.event()? {
+                    return Ok(StepEnd::Terminated(self.t.max(te)));
+                }
+                continue;
+            }
+            // An event a rounding error after the step's end (t + h computed short of
+            // the grid time it stands for) is this step's: its row shows the event.
+            let in_step = |te: f64| te <= end + 1e-12 * end.abs().max(1.0);
             let to = match self.next_event {
-                Some(te) if te <= end && te > self.t => te,
+                Some(te) if in_step(te) && te > self.t => te,
                 _ => end,
             };
             if self.integrate(to)? {
                 return Ok(StepEnd::Terminated(self.t));
             }
-            if self.next_event == Some(to) && to <= end {
+            if self.next_event == Some(to) && in_step(to) {
                 self.next_event = None;
                 if self.event()? {
                     return Ok(StepEnd::Terminated(self.t));
@@ -506,7 +538,7 @@ impl Instance for Integrated<'_> {
     }
 
     fn terminate(&mut self) -> Result<()> {
-        let r = Common::terminate(&mut self.inst);
+        let r = self.inst.terminate();
         self.check("fmi2Terminate", r)
     }
 }

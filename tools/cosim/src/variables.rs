@@ -197,6 +197,10 @@ pub struct Fmi3Description {
     pub model_name: String,
     pub instantiation_token: String,
     pub cs_model_identifier: Option<String>,
+    /// `ModelExchange/@modelIdentifier`, with the number of continuous states
+    /// (`ModelStructure/ContinuousStateDerivative`) and event indicators
+    /// (`ModelStructure/EventIndicator`).
+    pub model_exchange: Option<crate::me::Interface>,
     pub default_experiment: model_description::DefaultExperiment,
     pub vars: Vec<Var>,
     pub skipped: Vec<String>,
@@ -303,10 +307,19 @@ pub fn parse_fmi3(xml: &str) -> Result<Fmi3Description> {
             max: num(some, "max")?,
         });
     }
+    let structure =
+        |tag: &str| child("ModelStructure").map_or(0, |n| n.children().filter(|c| c.has_tag_name(tag)).count());
+    let model_exchange =
+        child("ModelExchange").and_then(|c| attr(c, "modelIdentifier")).map(|id| crate::me::Interface {
+            model_identifier: id,
+            states: structure("ContinuousStateDerivative"),
+            event_indicators: structure("EventIndicator"),
+        });
     Ok(Fmi3Description {
         model_name: attr(root, "modelName").unwrap_or_default(),
         instantiation_token: token,
         cs_model_identifier: child("CoSimulation").and_then(|c| attr(c, "modelIdentifier")),
+        model_exchange,
         default_experiment,
         vars,
         skipped,
