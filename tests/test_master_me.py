@@ -119,3 +119,42 @@ def test_a_model_of_events_only_steps_from_event_to_event(built_toys, tmp_path, 
     for k in ("time", "counter"):
         assert np.array_equal(me[k], cs[k]), k
     assert list(me["counter"][me["time"] >= 2.99][:2]) == [4, 4]
+
+
+def ball_exact(t, h0=1.0, g=9.81, e=0.7):
+    """h(t), v(t) of the Ball toy in closed form: impacts at t1 = sqrt(2 h0 / g), then
+    every 2 e^k v1 / g; and the impact times."""
+    t1 = np.sqrt(2 * h0 / g)
+    impacts, v = [t1], e * g * t1
+    while impacts[-1] < t.max():
+        impacts.append(impacts[-1] + 2 * v / g)
+        v *= e
+    k = np.searchsorted(impacts, t, side="right")  # impacts at or before t
+    start = np.where(k == 0, 0.0, np.array([0.0] + impacts)[k])
+    v0 = np.where(k == 0, 0.0, e ** k * g * t1)
+    h0s = np.where(k == 0, h0, 0.0)
+    s = t - start
+    return h0s + v0 * s - 0.5 * g * s * s, v0 - g * s, impacts
+
+
+@pytest.mark.parametrize("solver", ["rk45", "rk4"])
+def test_state_events_are_located(built_toys, tmp_path, solver):
+    """The Ball toy (one event indicator): its four impacts before 2 s located by
+    bisection, so the rows are the closed form's to 1e-9 (RK4 and RK45 are exact on the
+    parabola between impacts: what is left is the location of the impacts)."""
+    res, said = run(built_toys["Ball"], tmp_path / "b.csv", "--solver", solver, "--tolerance", "1e-10")
+    assert "as Model Exchange" in said and len(res) == 201
+    h, v, impacts = ball_exact(res["time"])
+    assert sum(1 for t in impacts if t < 2.0) == 4
+    assert np.max(np.abs(res["h"] - h)) < 1e-9 and np.max(np.abs(res["v"] - v)) < 1e-9
+    # A missed or late impact would put the ball below the ground.
+    assert res["h"].min() > -1e-9
+
+
+def test_state_events_give_fmpys_me_rows(built_toys, tmp_path):
+    ours, _ = run(built_toys["Ball"], tmp_path / "b.csv", "--solver", "rk45", "--tolerance", "1e-10")
+    theirs = simulate_fmu(built_toys["Ball"], fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-10,
+                          output_interval=0.01, output=["h", "v"])
+    rows = {round(t, 9): (h, v) for t, h, v in zip(theirs["time"], theirs["h"], theirs["v"])}  # the last at each time
+    got = np.array([rows[round(t, 9)] for t in ours["time"]])
+    assert np.max(np.abs(got[:, 0] - ours["h"])) < 1e-7 and np.max(np.abs(got[:, 1] - ours["v"])) < 1e-6

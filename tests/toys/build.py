@@ -6,7 +6,7 @@ import zipfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-TOYS = ["Stair", "Discard", "Dahlquist", "Feedthrough", "Oscillator"]
+TOYS = ["Stair", "Discard", "Dahlquist", "Feedthrough", "Oscillator", "Ball"]
 # FMI 3.0 toys (toy3.h): their binaries go under FMI 3.0's platform tuple.
 TOYS3 = ["Stair3", "Feedthrough3", "Oscillator3"]
 

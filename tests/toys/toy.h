@@ -240,7 +240,10 @@ EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueR
  *   static void toy_derivatives(Inst *, double dx[])      dx/dt at m->time and the states
  *   static double toy_event(Inst *)                        the next time event (INFINITY: none)
  *   static void toy_at_event(Inst *)                       what happens at it
- * The states live in m->r; fmi2SetContinuousStates writes them there. */
+ * The states live in m->r; fmi2SetContinuousStates writes them there.
+ * A toy that also defines N_INDICATORS has state events:
+ *   static void toy_indicators(Inst *, double z[])        the event indicators
+ *   static void toy_at_state_event(Inst *)                what happens where one changes sign */
 static const fmi2ValueReference toy_states[N_STATES];
 static void toy_derivatives(Inst *m, double dx[]);
 static double toy_event(Inst *m);
@@ -276,7 +279,18 @@ EXPORT fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[
     for (size_t k = 0; k < nx; k++) x[k] = 1;
     return fmi2OK;
 }
+#ifdef N_INDICATORS
+static void toy_indicators(Inst *m, double z[]);
+static void toy_at_state_event(Inst *m);
+EXPORT fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t n) {
+    Inst *m = c;
+    if (n != N_INDICATORS) { say(m, fmi2Error, "fmi2GetEventIndicators: wrong ni"); return fmi2Error; }
+    toy_indicators(m, z);
+    return fmi2OK;
+}
+#else
 EXPORT fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t n) { (void)c; (void)z; return n == 0 ? fmi2OK : fmi2Error; }
+#endif
 EXPORT fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
 EXPORT fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return fmi2OK; }
 EXPORT fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e) {
@@ -286,6 +300,10 @@ EXPORT fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e) {
         toy_at_event(m);
         e->valuesOfContinuousStatesChanged = 1;
     }
+#ifdef N_INDICATORS
+    toy_at_state_event(m);
+    e->valuesOfContinuousStatesChanged = 1;
+#endif
     double next = toy_event(m);
     if (isfinite(next)) {
         e->nextEventTimeDefined = 1;

@@ -92,6 +92,7 @@ fn missing(binding: &Fmi3Binding, kind: Kind) -> Option<&'static str> {
             ("fmi3CompletedIntegratorStep", binding.fmi3CompletedIntegratorStep.is_ok()),
             ("fmi3GetNumberOfContinuousStates", binding.fmi3GetNumberOfContinuousStates.is_ok()),
             ("fmi3GetNumberOfEventIndicators", binding.fmi3GetNumberOfEventIndicators.is_ok()),
+            ("fmi3GetEventIndicators", binding.fmi3GetEventIndicators.is_ok()),
         ],
     };
     of_kind
@@ -333,6 +334,11 @@ impl Fmi3Instance {
     pub fn get_nominals(&mut self, x: &mut [f64]) -> b::fmi3Status {
         // SAFETY: as for get_continuous_states.
         unsafe { self.binding.fmi3GetNominalsOfContinuousStates(self.ptr, x.as_mut_ptr(), x.len()) }
+    }
+
+    pub fn get_event_indicators(&mut self, z: &mut [f64]) -> b::fmi3Status {
+        // SAFETY: a live instance; `z` has room for `z.len()` values.
+        unsafe { self.binding.fmi3GetEventIndicators(self.ptr, z.as_mut_ptr(), z.len()) }
     }
 
     pub fn enter_event_mode(&mut self) -> b::fmi3Status {

@@ -15,8 +15,11 @@
 //! event iteration runs there (`fmi2EnterEventMode`, `fmi2NewDiscreteStates` until no
 //! new discrete states are needed, `fmi2EnterContinuousTimeMode`); so does a step
 //! after which `fmi2CompletedIntegratorStep` asks for event mode. A tunable parameter
-//! or a discrete input set after initialisation is set in event mode. State events
-//! (event indicators) are not located: an FMU that has any is refused.
+//! or a discrete input set after initialisation is set in event mode. State events:
+//! after each accepted step the event indicators are read at its end; where one
+//! changed its domain (z > 0 or z ≤ 0) the step is bisected (each trial a step of the
+//! same method from its start, without step-size control) to the first point past the
+//! crossing, to 10⁻¹³ of the time, and the event iteration runs there.
 
 use model_description::{Causality, ModelDescription, Variability};
 
@@ -83,6 +86,8 @@ pub struct Stats {
     pub rejected: u64,
     pub derivatives: u64,
     pub events: u64,
+    /// Of the events, those located where an event indicator changed its domain.
+    pub state_events: u64,
 }
 
 /// A Model Exchange instance of an [`Fmu`], integrated by a [`Solver`].
@@ -102,6 +107,9 @@ pub struct Integrated<'a> {
     h_try: f64,
     dx_now: Option<Vec<f64>>,
     k: [Vec<f64>; 7],
+    /// The event indicators at (t, x), and at a point tried (state events).
+    z: Vec<f64>,
+    z_new: Vec<f64>,
     pub stats: Stats,
 }
 
@@ -112,15 +120,6 @@ impl Fmu {
         let Some(me) = &self.model_exchange else {
             fail!(ModelDescription, "{}: {} has no Model Exchange interface", self.path.display(), self.model_name);
         };
-        if me.event_indicators > 0 {
-            fail!(
-                ModelDescription,
-                "{}: {} has {} event indicators: this master's ME solvers do not locate state events",
-                self.path.display(),
-                self.model_name,
-                me.event_indicators
-            );
-        }
         match solver {
             Solver::Rk4 { h } if !(h > 0.0 && h.is_finite()) => fail!(Experiment, "RK4 step {h} s must be > 0"),
             Solver::Rk45 { rtol, h_max } if !(rtol > 0.0 && rtol < 1.0 && h_max > 0.0) => {
@@ -129,7 +128,7 @@ impl Fmu {
             _ => {}
         }
         self.before_instantiation(instance_name)?;
-        let mut states = me.states;
+        let (mut states, mut indicators) = (me.states, me.event_indicators);
         let inst = if let Some(import) = self.fmi2_import() {
             MeInstance::Fmi2(
                 import
@@ -147,15 +146,7 @@ impl Fmu {
             let (nx, nz) = i
                 .numbers_of_states_and_event_indicators()
                 .map_err(|(call, s)| self.instantiation_failed(instance_name, call, format!("status {s}")))?;
-            if nz > 0 {
-                fail!(
-                    ModelDescription,
-                    "{}: {} has {nz} event indicators: this master's ME solvers do not locate state events",
-                    self.path.display(),
-                    self.model_name
-                );
-            }
-            states = nx;
+            (states, indicators) = (nx, nz);
             MeInstance::Fmi3(i)
         };
         let n = states;
@@ -172,10 +163,15 @@ impl Fmu {
             h_try: 0.0,
             dx_now: None,
             k: std::array::from_fn(|_| vec![0.0; n]),
+            z: vec![0.0; indicators],
+            z_new: vec![0.0; indicators],
             stats: Stats::default(),
         })
     }
 }
+
+/// The most solver steps (accepted and rejected) one communication step may take.
+const MAX_STEPS: u64 = 1_000_000;
 
 // Dormand–Prince 5(4) (Hairer, Nørsett, Wanner, table 5.2).
 const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
@@ -242,6 +238,10 @@ impl Integrated<'_> {
         let r = self.inst.enter_continuous_time_mode();
         self.check("fmi2EnterContinuousTimeMode", r)?;
         self.read_states()?;
+        let mut z = std::mem::take(&mut self.z);
+        let r = self.inst.get_event_indicators(&mut z);
+        self.z = z;
+        self.check("fmi2GetEventIndicators", r)?;
         Ok(false)
     }
 
@@ -344,12 +344,7 @@ impl Integrated<'_> {
         loop {
             let last = self.h_try >= t_end - t;
             let h = if last { t_end - t } else { self.h_try.min(h_max) };
-            for s in 1..7 {
-                for i in 0..n {
-                    y[i] = x[i] + h * (0..s).map(|j| A[s][j] * self.k[j][i]).sum::<f64>();
-                }
-                self.eval(if s == 6 { t + h } else { t + C[s] * h }, &y, s)?;
-            }
+            self.dp_stages(t, &x, h, &mut y)?;
             // y is the fifth-order solution (the last stage is at it: FSAL).
             let mut err = 0.0;
             for i in 0..n {
@@ -382,24 +377,122 @@ impl Integrated<'_> {
         }
     }
 
-    /// Integrates from self.t to `t_end` (no event inside).
+    /// The stages 2–7 of a Dormand–Prince step of `h` from (t, x), the first (k[0])
+    /// given; `y` the fifth-order solution (the last stage is at it: FSAL).
+    fn dp_stages(&mut self, t: f64, x: &[f64], h: f64, y: &mut [f64]) -> Result<()> {
+        let n = x.len();
+        for s in 1..7 {
+            for i in 0..n {
+                y[i] = x[i] + h * (0..s).map(|j| A[s][j] * self.k[j][i]).sum::<f64>();
+            }
+            self.eval(if s == 6 { t + h } else { t + C[s] * h }, y, s)?;
+        }
+        Ok(())
+    }
+
+    /// The solver's step of `h` from (t0, x0) without step-size control: the point a
+    /// state event is looked for at.
+    fn step_from(&mut self, t0: f64, x0: &[f64], h: f64) -> Result<Vec<f64>> {
+        match self.solver {
+            Solver::Rk4 { .. } => {
+                (self.t, self.x) = (t0, x0.to_vec());
+                self.rk4(h)?;
+                Ok(self.x.clone())
+            }
+            Solver::Rk45 { .. } => {
+                self.eval(t0, x0, 0)?;
+                let mut y = vec![0.0; x0.len()];
+                self.dp_stages(t0, x0, h, &mut y)?;
+                Ok(y)
+            }
+        }
+    }
+
+    /// Whether an event indicator at (t, x) (into `z_new`) is in another domain (z > 0
+    /// or z ≤ 0) than at the last accepted point (`z`).
+    fn crossed(&mut self, t: f64, x: &[f64]) -> Result<bool> {
+        let r = self.inst.set_time(t);
+        self.check("fmi2SetTime", r)?;
+        let r = self.inst.set_continuous_states(x);
+        self.check("fmi2SetContinuousStates", r)?;
+        let mut z = std::mem::take(&mut self.z_new);
+        let r = self.inst.get_event_indicators(&mut z);
+        self.z_new = z;
+        self.check_with_time("fmi2GetEventIndicators", t, r)?;
+        Ok(self.z.iter().zip(&self.z_new).any(|(a, b)| (*a > 0.0) != (*b > 0.0)))
+    }
+
+    /// After a step from (t0, x0) by h to (self.t, self.x): if an event indicator changed
+    /// its domain, the first point where it did, by bisection of the step (to 10⁻¹³ of
+    /// the time), becomes (self.t, self.x). Whether there was one.
+    fn state_event(&mut self, t0: f64, x0: &[f64], h: f64) -> Result<bool> {
+        if self.z.is_empty() {
+            return Ok(false);
+        }
+        let (t1, x1) = (self.t, self.x.clone());
+        if !self.crossed(t1, &x1)? {
+            std::mem::swap(&mut self.z, &mut self.z_new);
+            return Ok(false);
+        }
+        let (mut lo, mut hi, mut x_hi) = (0.0, 1.0, x1);
+        let tol = 1e-13 * t0.abs().max(1.0) / h.abs().max(f64::MIN_POSITIVE);
+        for _ in 0..200 {
+            if hi - lo <= tol {
+                break;
+            }
+            let mid = 0.5 * (lo + hi);
+            let y = self.step_from(t0, x0, mid * h)?;
+            if self.crossed(t0 + mid * h, &y)? {
+                (hi, x_hi) = (mid, y);
+            } else {
+                lo = mid;
+            }
+        }
+        self.t = if hi == 1.0 { t1 } else { t0 + hi * h };
+        self.x = x_hi;
+        self.dx_now = None;
+        self.stats.state_events += 1;
+        Ok(true)
+    }
+
+    /// Integrates from self.t to `t_end` (no time event inside; state events are
+    /// located and handled).
     fn integrate(&mut self, t_end: f64) -> Result<bool> {
+        let (t_start, tried) = (self.t, self.stats.steps + self.stats.rejected);
         while self.t < t_end {
+            if self.stats.steps + self.stats.rejected - tried > MAX_STEPS {
+                fail!(
+                    Experiment,
+                    "{}: RK45 took more than {MAX_STEPS} steps from t = {t_start} s and is at t = {} s of {t_end} s: \
+                     the model is stiff or the tolerance too tight for this master's explicit solvers \
+                     (a stiff model wants an implicit solver, e.g. fmpy's CVode)",
+                    self.who(),
+                    self.t
+                );
+            }
             match self.solver {
                 Solver::Rk4 { h } => {
                     let n = ((t_end - self.t) / h * (1.0 - 1e-12)).ceil().max(1.0);
                     let hs = (t_end - self.t) / n;
                     for _ in 0..n as u64 {
+                        let (t0, x0) = (self.t, if self.z.is_empty() { Vec::new() } else { self.x.clone() });
                         self.rk4(hs)?;
-                        if self.completed()? {
+                        let at_event = self.state_event(t0, &x0, hs)?;
+                        if self.completed()? || (at_event && self.event()?) {
                             return Ok(true);
+                        }
+                        if at_event {
+                            // The rest of the interval in steps from the event on.
+                            return self.integrate(t_end);
                         }
                     }
                     self.t = t_end;
                 }
                 Solver::Rk45 { rtol, h_max } => {
+                    let (t0, x0) = (self.t, if self.z.is_empty() { Vec::new() } else { self.x.clone() });
                     self.rk45(t_end, rtol, h_max)?;
-                    if self.completed()? {
+                    let at_event = self.state_event(t0, &x0, self.t - t0)?;
+                    if self.completed()? || (at_event && self.event()?) {
                         return Ok(true);
                     }
                 }

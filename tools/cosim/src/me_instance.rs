@@ -48,6 +48,7 @@ impl MeInstance {
             "fmi2GetContinuousStates" => "fmi3GetContinuousStates",
             "fmi2GetDerivatives" => "fmi3GetContinuousStateDerivatives",
             "fmi2GetNominalsOfContinuousStates" => "fmi3GetNominalsOfContinuousStates",
+            "fmi2GetEventIndicators" => "fmi3GetEventIndicators",
             "fmi2EnterEventMode" => "fmi3EnterEventMode",
             "fmi2NewDiscreteStates" => "fmi3UpdateDiscreteStates",
             "fmi2EnterContinuousTimeMode" => "fmi3EnterContinuousTimeMode",
@@ -95,6 +96,20 @@ impl MeInstance {
         match self {
             MeInstance::Fmi2(i) => st2(i.get_nominals_of_continuous_states(x)),
             MeInstance::Fmi3(i) => st3(i.get_nominals(x)),
+        }
+    }
+
+    pub fn get_event_indicators(&mut self, z: &mut [f64]) -> R {
+        if z.is_empty() {
+            return Ok(());
+        }
+        match self {
+            MeInstance::Fmi2(i) => match i.get_event_indicators(z) {
+                Ok(true) => Ok(()),
+                Ok(false) => Err("fmi2Discard".into()),
+                Err(e) => Err(e.to_string()),
+            },
+            MeInstance::Fmi3(i) => st3(i.get_event_indicators(z)),
         }
     }
 
