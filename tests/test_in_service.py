@@ -570,8 +570,8 @@ def test_failures_of_50_percent_or_more_are_detected(bulk, both):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "not met (CHANGELOG 0.2.0, docs/validation.md): 87 of 98 named right on the independent signals "
-    "(axle 1 25/28, axle 2 27/28, both 35/42); the misses are single <-> both under a 5 % speed error "
+    "not met (CHANGELOG 0.2.0, docs/validation.md): 89 of 98 named right on the independent signals "
+    "(axle 1 25/28, axle 2 28/28, both 36/42); the misses are single <-> both under a 5 % speed error "
     "or a 10 % gain mismatch, or on another track shape; a 100-200 s healthy run-in first does not help"))
 def test_failures_of_50_percent_or_more_are_named_right(bulk):
     """Issue 24: >= 98 % named right (the suspect axle at the end of the run: 1, 2 or 3 =
@@ -585,7 +585,7 @@ def test_failures_of_50_percent_or_more_are_named_right(bulk):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "not met (CHANGELOG 0.2.0, docs/validation.md): 4 of 56 single failures named both at the end of "
+    "not met (CHANGELOG 0.2.0, docs/validation.md): 3 of 56 single failures named both at the end of "
     "the run on the independent signals (allowed: 0 of 56, i.e. <= 1 %)"))
 def test_a_single_failure_is_rarely_named_both(bulk):
     """Issue 24: a single failure is named "both" in <= 1 % of runs (at the end of the

@@ -1103,7 +1103,10 @@ impl Detector {
                 return;
             }
         };
-        let mut verdict = self.alarm.update(z, e.ccc, self.cfg.threshold, self.cfg.alarm_windows, self.cfg.bare_limit);
+        // The class sums remember at most the windows in one window length.
+        let memory = (self.n_win as u64).div_ceil(self.every).min(u32::MAX as u64) as u32;
+        let mut verdict =
+            self.alarm.update(z, e.ccc, self.cfg.threshold, self.cfg.alarm_windows, memory, self.cfg.bare_limit);
         // With alarm_degree, the fault alarm is on the estimated degrees (where defined).
         if let Some((fault, axle)) = self.severity.alarm(self.cfg.alarm_degree, self.cfg.alarm_windows) {
             verdict.fault = fault;

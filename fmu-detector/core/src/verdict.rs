@@ -954,7 +954,8 @@ fn rule_scores(r: &RefPoint, dev: &Features) -> [f64; 3] {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Alarm {
     /// Consecutive windows in the failure area, and their class scores summed with a
-    /// memory of `alarm_windows` windows.
+    /// memory of `alarm_windows` windows at the alarm, growing by one window per window
+    /// up to the update's `memory` (the windows in one window length).
     pub run: u32,
     pub sums: [f64; 3],
     /// Consecutive windows below the bare method's CCC limit.
@@ -985,15 +986,30 @@ impl Verdict {
 }
 
 impl Alarm {
-    /// Updates with one valid window's scores and CCC.
-    pub fn update(&mut self, z: [f64; 3], ccc: f64, threshold: f64, alarm_windows: u32, bare_limit: f64) -> Verdict {
+    /// Updates with one valid window's scores and CCC. `memory`: the most windows the
+    /// class sums remember (see [`Alarm::sums`]; at least `alarm_windows`).
+    pub fn update(
+        &mut self,
+        z: [f64; 3],
+        ccc: f64,
+        threshold: f64,
+        alarm_windows: u32,
+        memory: u32,
+        bare_limit: f64,
+    ) -> Verdict {
         if z.iter().cloned().fold(f64::NEG_INFINITY, f64::max) > threshold {
             self.run = self.run.saturating_add(1);
-            // The class scores summed with a memory of alarm_windows windows: at the
-            // alarm they weigh the windows that raised it; later the newest, in which
-            // the failure fills the window (the windows of the transition mix two
-            // states, which the two-damper surface fits best).
-            let keep = 1.0 - 1.0 / alarm_windows.max(1) as f64;
+            // The class scores summed with a memory of alarm_windows windows at the
+            // alarm, so that they weigh the windows that raised it; then of one window
+            // more per window in the failure area, up to `memory`: the class choice
+            // accumulates evidence over the run (a single-damper curve that fits one
+            // window's noise or an unmodelled nuisance as well as the two-damper
+            // surface does, or the other way round, rarely does so window after
+            // window), while the windows of the transition (they mix two states, which
+            // the two-damper surface fits best) still fade as the run goes on.
+            let n = alarm_windows.max(1);
+            let mem = self.run.clamp(n, memory.max(n));
+            let keep = 1.0 - 1.0 / mem as f64;
             for (s, x) in self.sums.iter_mut().zip(z) {
                 *s = *s * keep + x;
             }
@@ -1215,6 +1231,42 @@ mod tests {
         }
         // A reference without signatures has no nearest point.
         assert!(Surface::default().nearest(&[0.0; N_FEATURES], (0.0, 0.0), 0.0, 0.0).is_none());
+    }
+
+    /// The class sums: a memory of `alarm_windows` windows up to the alarm (the sums of
+    /// the windows that raised it), then one window longer per window in the failure
+    /// area, up to `memory`; a window outside it clears them.
+    #[test]
+    fn the_class_sums_remember_more_windows_as_the_alarm_run_goes_on() {
+        let (threshold, n, memory) = (6.0, 4, 6);
+        let mut a = Alarm::default();
+        let mut want = [0.0; 3];
+        for k in 1..=10u32 {
+            let z = [10.0 + k as f64, 9.0, 1.0 + 2.0 * k as f64];
+            let v = a.update(z, 0.9, threshold, n, memory, 0.85);
+            let keep = 1.0 - 1.0 / k.clamp(n, memory) as f64;
+            for (w, x) in want.iter_mut().zip(z) {
+                *w = *w * keep + x;
+            }
+            assert_eq!(a.run, k);
+            assert_eq!(a.sums.map(f64::to_bits), want.map(f64::to_bits), "window {k}");
+            assert_eq!(v.fault, k >= n);
+            let best = if want[2] > want[0] { 3 } else { 1 };
+            assert_eq!(v.suspect_axle, if k >= n { best } else { 0 }, "window {k}: {want:?}");
+        }
+        // Up to the alarm and with memory = alarm_windows: the memory of alarm_windows.
+        let (mut b, mut c) = (Alarm::default(), Alarm::default());
+        for k in 1..=8 {
+            let z = [7.0 + k as f64, 8.0, 0.0];
+            b.update(z, 0.9, threshold, n, n, 0.85);
+            c.update(z, 0.9, threshold, n, 16, 0.85);
+            if k <= n {
+                assert_eq!(b, c);
+            }
+        }
+        assert_ne!(b.sums, c.sums);
+        let v = a.update([1.0, 2.0, 3.0], 0.9, threshold, n, memory, 0.85);
+        assert_eq!((a.run, a.sums, v.fault, v.suspect_axle), (0, [0.0; 3], false, 0));
     }
 
     /// [`fit`] takes the AVX path where the CPU has it; its bits are the portable path's.
