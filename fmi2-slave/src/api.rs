@@ -29,41 +29,7 @@ impl Api {
         if self == Api::Fmi2 {
             return fmi2_name;
         }
-        match fmi2_name {
-            "fmi2SetupExperiment" | "fmi2EnterInitializationMode" => "fmi3EnterInitializationMode",
-            "fmi2ExitInitializationMode" => "fmi3ExitInitializationMode",
-            "fmi2Terminate" => "fmi3Terminate",
-            "fmi2Reset" => "fmi3Reset",
-            "fmi2DoStep" => "fmi3DoStep",
-            "fmi2GetFMUstate" => "fmi3GetFMUState",
-            "fmi2SetFMUstate" => "fmi3SetFMUState",
-            "fmi2FreeFMUstate" => "fmi3FreeFMUState",
-            "fmi2SerializedFMUstateSize" => "fmi3SerializedFMUStateSize",
-            "fmi2SerializeFMUstate" => "fmi3SerializeFMUState",
-            "fmi2DeSerializeFMUstate" => "fmi3DeserializeFMUState",
-            "fmi2SetDebugLogging" => "fmi3SetDebugLogging",
-            "fmi2SetReal" => "fmi3SetFloat64",
-            "fmi2GetReal" => "fmi3GetFloat64",
-            "fmi2SetInteger" => "fmi3SetInt32",
-            "fmi2GetInteger" => "fmi3GetInt32",
-            "fmi2SetBoolean" => "fmi3SetBoolean",
-            "fmi2GetBoolean" => "fmi3GetBoolean",
-            "fmi2SetString" => "fmi3SetString",
-            "fmi2GetString" => "fmi3GetString",
-            // Model Exchange.
-            "fmi2SetTime" => "fmi3SetTime",
-            "fmi2SetContinuousStates" => "fmi3SetContinuousStates",
-            "fmi2GetContinuousStates" => "fmi3GetContinuousStates",
-            "fmi2GetDerivatives" => "fmi3GetContinuousStateDerivatives",
-            "fmi2GetNominalsOfContinuousStates" => "fmi3GetNominalsOfContinuousStates",
-            "fmi2GetEventIndicators" => "fmi3GetEventIndicators",
-            "fmi2EnterEventMode" => "fmi3EnterEventMode",
-            "fmi2NewDiscreteStates" => "fmi3UpdateDiscreteStates",
-            "fmi2EnterContinuousTimeMode" => "fmi3EnterContinuousTimeMode",
-            "fmi2CompletedIntegratorStep" => "fmi3CompletedIntegratorStep",
-            "fmi2GetDirectionalDerivative" => "fmi3GetDirectionalDerivative",
-            other => other,
-        }
+        model_description::fmi3_function(fmi2_name)
     }
 
     /// The name of `s` in this API's state machine (FMI 3.0 calls FMI 2.0's

@@ -304,3 +304,45 @@ pub fn default_initial(c: Causality, v: Variability) -> Option<Initial> {
 pub fn time_value_reference(variables: &[ScalarVariable]) -> u32 {
     variables.iter().map(|v| v.value_reference + 1).max().unwrap_or(0)
 }
+
+/// The FMI 3.0 function that does what the FMI 2.0 function `fmi2` does, for messages
+/// of both the export (an FMI 3.0 instance's) and the import side (`fmi2SetupExperiment`
+/// and `fmi2EnterInitializationMode` are one call there, `fmi3EnterInitializationMode`);
+/// a name without an FMI 3.0 counterpart as it is.
+pub fn fmi3_function(fmi2: &str) -> &str {
+    match fmi2 {
+        "fmi2SetupExperiment" | "fmi2EnterInitializationMode" => "fmi3EnterInitializationMode",
+        "fmi2ExitInitializationMode" => "fmi3ExitInitializationMode",
+        "fmi2Terminate" => "fmi3Terminate",
+        "fmi2Reset" => "fmi3Reset",
+        "fmi2DoStep" => "fmi3DoStep",
+        "fmi2GetFMUstate" => "fmi3GetFMUState",
+        "fmi2SetFMUstate" => "fmi3SetFMUState",
+        "fmi2FreeFMUstate" => "fmi3FreeFMUState",
+        "fmi2SerializedFMUstateSize" => "fmi3SerializedFMUStateSize",
+        "fmi2SerializeFMUstate" => "fmi3SerializeFMUState",
+        "fmi2DeSerializeFMUstate" => "fmi3DeserializeFMUState",
+        "fmi2SetDebugLogging" => "fmi3SetDebugLogging",
+        "fmi2SetReal" => "fmi3SetFloat64",
+        "fmi2GetReal" => "fmi3GetFloat64",
+        "fmi2SetInteger" => "fmi3SetInt32",
+        "fmi2GetInteger" => "fmi3GetInt32",
+        "fmi2SetBoolean" => "fmi3SetBoolean",
+        "fmi2GetBoolean" => "fmi3GetBoolean",
+        "fmi2SetString" => "fmi3SetString",
+        "fmi2GetString" => "fmi3GetString",
+        // Model Exchange.
+        "fmi2SetTime" => "fmi3SetTime",
+        "fmi2SetContinuousStates" => "fmi3SetContinuousStates",
+        "fmi2GetContinuousStates" => "fmi3GetContinuousStates",
+        "fmi2GetDerivatives" => "fmi3GetContinuousStateDerivatives",
+        "fmi2GetNominalsOfContinuousStates" => "fmi3GetNominalsOfContinuousStates",
+        "fmi2GetEventIndicators" => "fmi3GetEventIndicators",
+        "fmi2EnterEventMode" => "fmi3EnterEventMode",
+        "fmi2NewDiscreteStates" => "fmi3UpdateDiscreteStates",
+        "fmi2EnterContinuousTimeMode" => "fmi3EnterContinuousTimeMode",
+        "fmi2CompletedIntegratorStep" => "fmi3CompletedIntegratorStep",
+        "fmi2GetDirectionalDerivative" => "fmi3GetDirectionalDerivative",
+        other => other,
+    }
+}

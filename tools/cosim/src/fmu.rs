@@ -38,7 +38,7 @@ use std::{
 use fmi::{
     fmi2::{
         import::Fmi2Import,
-        instance::{CoSimulation, Common, InstanceCS},
+        instance::{CoSimulation, InstanceCS},
         Fmi2Error, Fmi2Res,
     },
     traits::FmiImport,
@@ -46,6 +46,7 @@ use fmi::{
 
 use crate::fmi3_instance::{self, Fmi3Instance};
 use crate::variables::Version;
+use crate::versioned::{st3, Versioned};
 
 /// What an instance is made from: the `fmi` crate's import of an FMI 2.0 FMU, or an FMI
 /// 3.0 FMU's extracted archive ([`crate::fmi3_instance`]). One per `Fmu`: not boxed.
@@ -269,14 +270,14 @@ impl Fmu {
         self.before_instantiation(instance_name)?;
         let failed = |call: &str, e: String| self.instantiation_failed(instance_name, call, e);
         let inst = match &self.import {
-            Import::Fmi2(import) => Inner::Fmi2(
+            Import::Fmi2(import) => Versioned::Fmi2(
                 import
                     .instantiate_cs(instance_name, false, logging_on)
                     .map_err(|e| failed("fmi2Instantiate", e.to_string()))?,
             ),
             // Early return allowed (this master continues the step from there); no
             // event mode, no intermediate update.
-            Import::Fmi3 { library, resources, .. } => Inner::Fmi3(
+            Import::Fmi3 { library, resources, .. } => Versioned::Fmi3(
                 Fmi3Instance::new(
                     library,
                     instance_name,
@@ -368,13 +369,8 @@ pub(crate) fn status_error(name: &str, who: &str, what: &str, e: impl std::fmt::
     })
 }
 
-/// An instance of either version. Both hold their library's function table (1.5 and
-/// 2.4 kB); there is one per element of a system, so neither is boxed.
-#[allow(clippy::large_enum_variant)]
-enum Inner {
-    Fmi2(InstanceCS),
-    Fmi3(Fmi3Instance),
-}
+/// A Co-Simulation instance of either version.
+type Inner = Versioned<InstanceCS>;
 
 /// In FMI 2.0 variables may share a value reference only as aliases of one value: we
 /// accept that for computed values and refuse it where one of them can be set (two
@@ -469,7 +465,7 @@ impl Slave<'_> {
     /// FMI 2.0: fmi2DoStep returned fmi2Discard.
     #[cold]
     fn discarded(&mut self, t: f64, h: f64) -> Result<StepEnd> {
-        let Inner::Fmi2(inst) = &mut self.inst else {
+        let Versioned::Fmi2(inst) = &mut self.inst else {
             return Err(Error::new(ErrorKind::Failed("fmi2Discard from an FMI 3.0 instance".into())));
         };
         let (terminated, last) = (inst.terminated(), inst.last_successful_time());
@@ -511,17 +507,6 @@ impl Slave<'_> {
 // the per-step calls below are `#[inline]` so that they inline into its loop across
 // the crate boundary (without it: 39 more instructions per communication point of a
 // two-element system, counted with callgrind).
-/// An FMI 3.0 status as an FMI 2.0 call's result: OK and Warning go on, the others are
-/// named.
-pub(crate) fn st3(status: fmi::fmi3::binding::fmi3Status) -> std::result::Result<(), String> {
-    match status {
-        0 | 1 => Ok(()),
-        2 => Err("fmi3Discard".into()),
-        3 => Err("fmi3Error".into()),
-        4 => Err("fmi3Fatal".into()),
-        s => Err(format!("the status {s}, which FMI 3.0 does not define")),
-    }
-}
 
 impl Instance for Slave<'_> {
     fn name(&self) -> &str {
@@ -536,64 +521,36 @@ impl Instance for Slave<'_> {
 
     #[inline]
     fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
-        let r = match &mut self.inst {
-            Inner::Fmi2(i) => i.get_real(vrs, out).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => st3(i.get_float64(vrs, out)),
-        };
-        self.check(self.call("fmi2GetReal", "fmi3GetFloat64"), r)
+        let r = self.inst.get_real(vrs, out);
+        self.check(self.inst.call("fmi2GetReal"), r)
     }
     #[inline]
     fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
-        let r = match &mut self.inst {
-            Inner::Fmi2(i) => i.get_integer(vrs, out).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => st3(i.get_int32(vrs, out)),
-        };
-        self.check(self.call("fmi2GetInteger", "fmi3GetInt32"), r)
+        let r = self.inst.get_integer(vrs, out);
+        self.check(self.inst.call("fmi2GetInteger"), r)
     }
     #[inline]
     fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
-        let r = match &mut self.inst {
-            Inner::Fmi2(i) => i.get_boolean(vrs, out).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => st3(i.get_boolean(vrs, out)),
-        };
-        self.check(self.call("fmi2GetBoolean", "fmi3GetBoolean"), r)
+        let r = self.inst.get_boolean(vrs, out);
+        self.check(self.inst.call("fmi2GetBoolean"), r)
     }
     fn get_string(&mut self, vrs: &[u32], out: &mut [String]) -> Result<()> {
-        let r = match &mut self.inst {
-            Inner::Fmi2(i) => {
-                let mut buf = vec![CString::default(); vrs.len()];
-                let r = i.get_string(vrs, &mut buf).map(|_| ()).map_err(|e| e.to_string());
-                for (o, c) in out.iter_mut().zip(buf) {
-                    *o = c.to_string_lossy().into_owned();
-                }
-                r
-            }
-            Inner::Fmi3(i) => st3(i.get_string(vrs, out)),
-        };
-        self.check(self.call("fmi2GetString", "fmi3GetString"), r)
+        let r = self.inst.get_string(vrs, out);
+        self.check(self.inst.call("fmi2GetString"), r)
     }
     #[inline]
     fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
-        let r = match &mut self.inst {
-            Inner::Fmi2(i) => i.set_real(vrs, values).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => st3(i.set_float64(vrs, values)),
-        };
+        let r = self.inst.set_real(vrs, values);
         self.check("setting the inputs", r)
     }
     #[inline]
     fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
-        let r = match &mut self.inst {
-            Inner::Fmi2(i) => i.set_integer(vrs, values).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => st3(i.set_int32(vrs, values)),
-        };
+        let r = self.inst.set_integer(vrs, values);
         self.check("setting the inputs", r)
     }
     #[inline]
     fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
-        let r = match &mut self.inst {
-            Inner::Fmi2(i) => i.set_boolean(vrs, values).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => st3(i.set_boolean(vrs, values)),
-        };
+        let r = self.inst.set_boolean(vrs, values);
         self.check("setting the inputs", r)
     }
     fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Result<()> {
@@ -606,7 +563,7 @@ impl Instance for Slave<'_> {
                 )))
             })?);
         }
-        let r = self.set_cstrings(vrs, &c);
+        let r = self.inst.set_string(vrs, &c);
         self.check("setting the inputs", r)
     }
 
@@ -621,46 +578,23 @@ impl Instance for Slave<'_> {
                         self.name, var.name
                     )))
                 })?;
-                self.set_cstrings(&vr, &[c])
+                self.inst.set_string(&vr, &[c])
             }
-            Scalar::Real(x) => match &mut self.inst {
-                Inner::Fmi2(i) => i.set_real(&vr, &[x]).map(|_| ()).map_err(|e| e.to_string()),
-                Inner::Fmi3(i) => st3(i.set_float64(&vr, &[x])),
-            },
-            Scalar::Integer(n) => match &mut self.inst {
-                Inner::Fmi2(i) => i.set_integer(&vr, &[n]).map(|_| ()).map_err(|e| e.to_string()),
-                Inner::Fmi3(i) => st3(i.set_int32(&vr, &[n])),
-            },
-            Scalar::Boolean(b) => match &mut self.inst {
-                Inner::Fmi2(i) => i.set_boolean(&vr, &[b as i32]).map(|_| ()).map_err(|e| e.to_string()),
-                Inner::Fmi3(i) => st3(i.set_boolean(&vr, &[b as i32])),
-            },
+            Scalar::Real(x) => self.inst.set_real(&vr, &[x]),
+            Scalar::Integer(n) => self.inst.set_integer(&vr, &[n]),
+            Scalar::Boolean(b) => self.inst.set_boolean(&vr, &[b as i32]),
         };
         self.check_with(|| format!("setting '{}'", var.name), r)
     }
 
     fn setup(&mut self, start: f64, stop: f64) -> Result<()> {
-        match &mut self.inst {
-            Inner::Fmi2(i) => {
-                let r = i.setup_experiment(None, start, Some(stop));
-                self.check("fmi2SetupExperiment", r)?;
-                let Inner::Fmi2(i) = &mut self.inst else { unreachable!() };
-                let r = Common::enter_initialization_mode(i);
-                self.check("fmi2EnterInitializationMode", r)
-            }
-            Inner::Fmi3(i) => {
-                let r = st3(i.enter_initialization_mode(None, start, stop));
-                self.check("fmi3EnterInitializationMode", r)
-            }
-        }
+        let r = self.inst.enter_initialization_mode(None, start, stop);
+        r.map_err(|(call, e)| self.fail(call, e))
     }
 
     fn exit_init(&mut self) -> Result<()> {
-        let r = match &mut self.inst {
-            Inner::Fmi2(i) => Common::exit_initialization_mode(i).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => st3(i.exit_initialization_mode()),
-        };
-        self.check(self.call("fmi2ExitInitializationMode", "fmi3ExitInitializationMode"), r)
+        let r = self.inst.exit_initialization_mode();
+        self.check(self.inst.call("fmi2ExitInitializationMode"), r)
     }
 
     /// One communication step. FMI 2.0 §4.2.3: `fmi2Discard` with
@@ -675,8 +609,8 @@ impl Instance for Slave<'_> {
     #[inline(always)]
     fn do_step(&mut self, t: f64, h: f64) -> Result<StepEnd> {
         let inst = match &mut self.inst {
-            Inner::Fmi2(inst) => inst,
-            Inner::Fmi3(_) => return self.do_step_fmi3(t, h),
+            Versioned::Fmi2(inst) => inst,
+            Versioned::Fmi3(_) => return self.do_step_fmi3(t, h),
         };
         // The `fmi` crate knows fmi2OK…fmi2Fatal only: on fmi2Pending (or a status
         // FMI 2.0 does not define) it panics, which is caught here and reported.
@@ -689,11 +623,8 @@ impl Instance for Slave<'_> {
     }
 
     fn terminate(&mut self) -> Result<()> {
-        let r = match &mut self.inst {
-            Inner::Fmi2(i) => Common::terminate(i).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => st3(i.terminate()),
-        };
-        self.check(self.call("fmi2Terminate", "fmi3Terminate"), r)
+        let r = self.inst.terminate();
+        self.check(self.inst.call("fmi2Terminate"), r)
     }
 
     fn take_events(&mut self) -> Vec<f64> {
@@ -702,21 +633,6 @@ impl Instance for Slave<'_> {
 }
 
 impl Slave<'_> {
-    /// The name of a call in the instance's FMI version.
-    fn call(&self, fmi2: &'static str, fmi3: &'static str) -> &'static str {
-        match self.inst {
-            Inner::Fmi2(_) => fmi2,
-            Inner::Fmi3(_) => fmi3,
-        }
-    }
-
-    fn set_cstrings(&mut self, vrs: &[u32], c: &[CString]) -> std::result::Result<(), String> {
-        match &mut self.inst {
-            Inner::Fmi2(i) => i.set_string(vrs, c).map(|_| ()).map_err(|e| e.to_string()),
-            Inner::Fmi3(i) => st3(i.set_string(vrs, c)),
-        }
-    }
-
     /// FMI 3.0's step: to `t + h`, through any early returns. The first call is
     /// `fmi3DoStep(t, h)` itself (t + h, one addition, is the step's end for the FMU as
     /// for the master); after an early return at t_e, `(t_e, t + h − t_e)`. An early
@@ -727,7 +643,7 @@ impl Slave<'_> {
         let end = t + h;
         let (mut from, mut step, mut stalled) = (t, h, false);
         loop {
-            let Inner::Fmi3(inst) = &mut self.inst else { unreachable!() };
+            let Versioned::Fmi3(inst) = &mut self.inst else { unreachable!() };
             let r = inst.do_step(from, step);
             if let Err(e) = st3(r.status) {
                 return Err(self.fail(&format!("fmi3DoStep at t = {from} s"), e));

@@ -35,6 +35,7 @@ pub mod messages;
 pub mod record;
 pub mod ssp;
 pub mod variables;
+pub mod versioned;
 
 pub use error::{Error, ErrorKind, Result};
 pub use instance::{Instance, StepEnd};

@@ -27,7 +27,7 @@ use crate::error::{fail, Error, ErrorKind, Result};
 use crate::fmi3_instance::{Fmi3Instance, Kind};
 use crate::fmu::Fmu;
 use crate::instance::{Instance, StepEnd};
-use crate::me_instance::MeInstance;
+use crate::me_instance::{MeInstance, Versioned};
 use crate::variables::Var;
 
 /// What an FMU's Model Exchange interface declares.
@@ -130,7 +130,7 @@ impl Fmu {
         self.before_instantiation(instance_name)?;
         let (mut states, mut indicators) = (me.states, me.event_indicators);
         let inst = if let Some(import) = self.fmi2_import() {
-            MeInstance::Fmi2(
+            Versioned::Fmi2(
                 import
                     .instantiate_me(instance_name, false, logging_on)
                     .map_err(|e| self.instantiation_failed(instance_name, "fmi2Instantiate", e.to_string()))?,
@@ -147,7 +147,7 @@ impl Fmu {
                 .numbers_of_states_and_event_indicators()
                 .map_err(|(call, s)| self.instantiation_failed(instance_name, call, format!("status {s}")))?;
             (states, indicators) = (nx, nz);
-            MeInstance::Fmi3(i)
+            Versioned::Fmi3(i)
         };
         let n = states;
         Ok(Integrated {
