@@ -136,11 +136,16 @@ pub unsafe fn with<M: Model>(c: fmi2Component, func: &str, f: impl FnOnce(&mut I
     // SAFETY: this call holds the busy flag, so no other `&mut`/`&` to the instance
     // exists until it releases it: a re-entrant call stops at the check above.
     let inst = unsafe { &mut *comp.inner.get() };
-    let r = catch_unwind(AssertUnwindSafe(|| f(inst)));
+    // The outcome becomes an fmi2Status inside the unwind guard: what crosses it is an
+    // integer (or the panic), not the `Outcome` written to memory in pieces and read
+    // back whole, which stalled every call on a failed store forwarding.
+    let r = catch_unwind(AssertUnwindSafe(|| match f(&mut *inst) {
+        Ok(Status::Ok) => fmi2Status_fmi2OK,
+        Ok(s) => status(s),
+        Err(e) => failed(inst, &e),
+    }));
     let s = match r {
-        Ok(Ok(Status::Ok)) => fmi2Status_fmi2OK,
-        Ok(Ok(s)) => status(s),
-        Ok(Err(e)) => failed(inst, &e),
+        Ok(s) => s,
         Err(panic) => panicked(inst, func, panic),
     };
     busy.store(false, Ordering::Relaxed);
