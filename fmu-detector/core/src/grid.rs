@@ -29,6 +29,9 @@ pub const TOLERANCE: f64 = 1e-3;
 /// which bounds the work of one call.
 pub const MAX_SAMPLES_PER_STEP: u64 = 1 << 24;
 
+/// 2⁶³, below which an f64 converts to and from i64 exactly as to and from u64.
+const TWO_63: f64 = 9_223_372_036_854_775_808.0;
+
 /// Highest grid rate the detector accepts, Hz.
 pub const MAX_RATE: f64 = 65536.0;
 
@@ -65,6 +68,16 @@ impl Grid {
     pub fn due(&self, t_end: f64) -> u64 {
         // The grid index of t_end, less the tolerance: every n below it is due.
         let x = (t_end - self.t0) * self.fs - TOLERANCE;
+        // Below 2⁶³ the signed conversions (one instruction each on x86-64, where the
+        // unsigned ones are a branchy sequence on every step) give the same numbers.
+        if x < TWO_63 && self.taken < 1 << 62 {
+            let taken = self.taken as i64;
+            if !(x > taken as f64) {
+                return 0;
+            }
+            let t = x as i64;
+            return (t + ((t as f64) < x) as i64 - taken) as u64;
+        }
         if !(x > self.taken as f64) {
             return 0;
         }
@@ -184,6 +197,44 @@ mod tests {
             s ^= s << 17;
             // Sign bit clear, exponent below that of 2^64: every positive f64 under 2^64.
             check(f64::from_bits(s % 0x43f0_0000_0000_0000));
+        }
+    }
+
+    /// The signed fast path of `due` counts what the unsigned formula counts: random
+    /// step ends and sample counts over every exponent, around 2⁶² and 2⁶³, and the
+    /// neighbours of whole grid indices.
+    #[test]
+    fn due_is_the_unsigned_count() {
+        let unsigned = |g: &Grid, t_end: f64| {
+            let x = (t_end - g.t0) * g.fs - TOLERANCE;
+            if !(x > g.taken as f64) {
+                0
+            } else if x >= u64::MAX as f64 {
+                u64::MAX
+            } else {
+                ceil_positive(x).saturating_sub(g.taken)
+            }
+        };
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        for _ in 0..1_000_000 {
+            let fs = [2048.0, 1000.0, 65536.0, 0.5][(next() % 4) as usize];
+            let t_end = f64::from_bits(next() % 0x4400_0000_0000_0000) * if next() % 8 == 0 { -1.0 } else { 1.0 };
+            let taken = match next() % 4 {
+                0 => next() % 100_000,
+                1 => next() >> (next() % 64),
+                2 => (1u64 << 62) - 2 + next() % 4,
+                _ => ((t_end * fs).abs().min(1.8e19) as u64).wrapping_add(next() % 3).wrapping_sub(1),
+            };
+            let g = Grid { fs, t0: [0.0, 1.5, -3.0][(next() % 3) as usize], taken };
+            for t in [t_end, f64::from_bits(t_end.to_bits() + 1), (taken as f64 + 1.0) / fs] {
+                assert_eq!(g.due(t), unsigned(&g, t), "fs {fs}, t0 {}, taken {taken}, t_end {t:e}", g.t0);
+            }
         }
     }
 

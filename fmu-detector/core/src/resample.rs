@@ -12,7 +12,7 @@
 
 /// The resampler's state: the previous time sample and how far the next distance grid
 /// point lies ahead of it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug)]
 pub struct Resampler {
     /// Grid spacing Δx, m.
     dx: f64,
@@ -21,12 +21,24 @@ pub struct Resampler {
     /// Distance from the previous time sample to the next grid point, in units of Δx,
     /// in (0, 1].
     ahead: f64,
+    /// The speed of the latest [`Resampler::push_at`] and what it gave: the grid steps
+    /// run per sample and their inverse. A master holds the speed, or sends the same
+    /// value, over many samples: the three divisions are then done once. Derived from
+    /// the inputs, so not part of the state (`u64::MAX`, a NaN, matches no speed).
+    speed: (u64, f64, f64),
+}
+
+/// The state is the previous sample and the distance ahead (the speed cache is derived).
+impl PartialEq for Resampler {
+    fn eq(&self, o: &Self) -> bool {
+        (self.dx, self.prev, self.ahead) == (o.dx, o.prev, o.ahead)
+    }
 }
 
 impl Resampler {
     pub fn new(dx: f64) -> Self {
         assert!(dx > 0.0 && dx.is_finite());
-        Resampler { dx, prev: [0.0; 2], ahead: 1.0 }
+        Resampler { dx, prev: [0.0; 2], ahead: 1.0, speed: (u64::MAX, 0.0, 0.0) }
     }
 
     /// The grid spacing Δx, m.
@@ -38,11 +50,28 @@ impl Resampler {
     /// and calls `emit` with the channels at every distance grid point passed (none
     /// when v·h < the distance to the next one; several at high speed).
     #[inline]
-    pub fn push(&mut self, y: [f64; 2], run: f64, mut emit: impl FnMut(f64, f64)) {
+    pub fn push(&mut self, y: [f64; 2], run: f64, emit: impl FnMut(f64, f64)) {
         let du = run / self.dx;
+        self.advance(y, du, 1.0 / du, emit);
+    }
+
+    /// [`Resampler::push`] of a time sample at speed `v` (m/s, the run v·h with
+    /// h = 1/`fs`), the same numbers: the divisions only when `v` changed.
+    #[inline]
+    pub fn push_at(&mut self, y: [f64; 2], v: f64, fs: f64, emit: impl FnMut(f64, f64)) {
+        if v.to_bits() != self.speed.0 {
+            let du = v.max(0.0) / fs / self.dx;
+            self.speed = (v.to_bits(), du, 1.0 / du);
+        }
+        let (_, du, inv) = self.speed;
+        self.advance(y, du, inv, emit);
+    }
+
+    /// The grid points passed in a run of `du` grid steps (`inv` = 1/du).
+    #[inline(always)]
+    fn advance(&mut self, y: [f64; 2], du: f64, inv: f64, mut emit: impl FnMut(f64, f64)) {
         let mut r = self.ahead;
         if r <= du {
-            let inv = 1.0 / du;
             let [p0, p1] = self.prev;
             let (d0, d1) = (y[0] - p0, y[1] - p1);
             while r <= du {
@@ -101,6 +130,29 @@ mod tests {
         }
         let n = out.len() as f64;
         assert!((n * dx - x).abs() < dx, "{n} grid points over {x} m");
+    }
+
+    /// `push_at` gives `push`'s bits for the run v/f_s, with the speed held, changing
+    /// every sample, zero and negative (standing still).
+    #[test]
+    fn push_at_a_speed_is_push_of_its_run() {
+        let (dx, fs) = (0.0256, 2048.0);
+        let (mut a, mut b) = (Resampler::new(dx), Resampler::new(dx));
+        let (mut oa, mut ob) = (vec![], vec![]);
+        for k in 0..20_000 {
+            let v = match k / 5000 {
+                0 => 33.3,
+                1 => 20.0 + 1e-3 * k as f64,
+                2 => [0.0, -1.0, 12.5][k % 3],
+                _ => 97.0 / (1.0 + (k % 7) as f64),
+            };
+            let y = [(k as f64 * 0.01).sin(), (k as f64 * 0.013).cos()];
+            a.push(y, v.max(0.0) / fs, |p, q| oa.push((p.to_bits(), q.to_bits())));
+            b.push_at(y, v, fs, |p, q| ob.push((p.to_bits(), q.to_bits())));
+            assert_eq!(a.state().map(f64::to_bits), b.state().map(f64::to_bits), "sample {k}");
+        }
+        assert_eq!(oa, ob);
+        assert!(oa.len() > 5_000, "{} grid points", oa.len());
     }
 
     #[test]
