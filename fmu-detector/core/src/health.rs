@@ -150,6 +150,33 @@ impl Channel {
     #[inline]
     fn push(&mut self, x: f64) {
         let b = &mut self.block;
+        // The common sample: finite, a new value, strictly inside the block's range
+        // (which holds a finite sample already), with two before it. What the general
+        // path below does to such a sample, without its branches: the run of equal
+        // values restarts (the longest stays, at least 1), neither extreme's run goes
+        // on, and the second difference counts.
+        if self.have >= 2 && b.n > b.nonfinite && x < b.max && x > b.min && x != self.prev[0] {
+            b.n += 1;
+            self.equal = 1;
+            self.equal_time = 1;
+            b.run_max = 0;
+            b.run_min = 0;
+            let d = x - 2.0 * self.prev[0] + self.prev[1];
+            let d2 = d * d;
+            b.d2_sum += d2;
+            b.d2_max = b.d2_max.max(d2);
+            b.loud += (self.levels >= 4 && d2 > BURST_RATIO * self.d2_level) as u32;
+            b.longest_equal = b.longest_equal.max(1);
+            self.prev = [x, self.prev[0]];
+            self.have = 2;
+            return;
+        }
+        self.push_general(x);
+    }
+
+    /// [`Channel::push`] for any sample.
+    fn push_general(&mut self, x: f64) {
+        let b = &mut self.block;
         b.n += 1;
         #[allow(clippy::eq_op)]
         if x - x != 0.0 {
@@ -256,7 +283,8 @@ impl Health {
     #[inline]
     pub fn push(&mut self, a1: f64, a2: f64) {
         let stuck = self.stuck_samples;
-        for (c, x) in self.ch.iter_mut().zip([a1, a2]) {
+        let [c1, c2] = &mut self.ch;
+        for (c, x) in [(c1, a1), (c2, a2)] {
             c.push(x);
             if c.equal >= STUCK_UPDATES && c.equal_time >= stuck {
                 c.block.stuck = true;
@@ -665,6 +693,55 @@ mod tests {
         let joint = |n: usize, at: usize| if n % 1024 == at { 40.0 } else { 0.0 };
         b.run(|n| [sig(n)[0] + joint(n, 100), sig(n)[1] + joint(n, 300)], 3);
         assert_eq!(b.h.sensor_fault(), 0);
+    }
+
+    /// The common-sample path of `push` leaves the state the general one does, sample
+    /// for sample: noise with repeats, plateaus at the extremes (clipping), held runs,
+    /// non-finite samples and block ends.
+    #[test]
+    fn the_fast_path_is_the_general_one() {
+        let mut s = 0x853c_49e6_748f_ea9bu64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        let (mut a, mut b) = (Channel::default(), Channel::default());
+        let mut x = 0.0;
+        let mut fast = 0;
+        for k in 0..400_000 {
+            x = match next() % 16 {
+                0 => x,
+                1 => 1.5,
+                2 => -1.5,
+                3 if k % 1000 < 20 => f64::NAN,
+                _ => ((next() >> 11) as f64 / (1u64 << 53) as f64 * 3.0 - 1.5).clamp(-1.5, 1.5),
+            };
+            let was = a;
+            a.push(x);
+            b.push_general(x);
+            fast += (was.have >= 2
+                && was.block.n > was.block.nonfinite
+                && x < was.block.max
+                && x > was.block.min
+                && x != was.prev[0]) as u32;
+            assert!(
+                a == b || (a.prev[0].is_nan() && format!("{a:?}") == format!("{b:?}")),
+                "sample {k}: {a:?} vs {b:?}"
+            );
+            if k % 2048 == 2047 {
+                a.block = Block::default();
+                b.block = Block::default();
+            }
+            if k % 500 == 0 {
+                a.levels += 1;
+                a.d2_level = 0.01;
+                b.levels = a.levels;
+                b.d2_level = a.d2_level;
+            }
+        }
+        assert!(fast > 200_000, "{fast} samples took the common path");
     }
 
     #[test]
