@@ -238,6 +238,37 @@ pub struct Instance<M: Model> {
     api: Api,
     /// FMI 3.0's `earlyReturnAllowed`: steps may stop at the model's events.
     early_return: bool,
+    /// The Real inputs settable in the current state, for the setters' fast path.
+    inputs: InputBounds,
+}
+
+/// The Real inputs a setter may write in one state, by value reference: the range a
+/// value must lie in, (NaN, NaN) for every other variable (the general path decides
+/// there, and says why it refuses). Derived from the model description and the
+/// state, rebuilt when the state changed: no part of the instance's state.
+struct InputBounds {
+    state: Option<FmiState>,
+    bounds: Vec<(f64, f64)>,
+}
+
+impl InputBounds {
+    fn of<M: Model>(state: FmiState) -> Self {
+        let info = M::info();
+        let bounds = (info.variables.iter().enumerate())
+            .map(|(i, v)| {
+                let plain = v.value_reference as usize == i
+                    && v.ty == VarType::Real
+                    && v.causality == Causality::Input
+                    && allowed::SET.contains(state)
+                    && settable(state, v);
+                match plain {
+                    true => (v.min.unwrap_or(f64::NEG_INFINITY), v.max.unwrap_or(f64::INFINITY)),
+                    false => (f64::NAN, f64::NAN),
+                }
+            })
+            .collect();
+        InputBounds { state: Some(state), bounds }
+    }
 }
 
 #[inline(always)]
@@ -365,6 +396,7 @@ impl<M: Model> Instance<M> {
             me: false,
             api: Api::Fmi2,
             early_return: false,
+            inputs: InputBounds { state: None, bounds: Vec::new() },
         }
     }
 
@@ -618,6 +650,10 @@ impl<M: Model> Instance<M> {
     /// element (the commonest call of a co-simulation: inputs at every step). The same
     /// checks in the same order, the same all-or-nothing rule.
     pub fn set_reals(&mut self, func: &'static str, vrs: &[u32], xs: &[f64]) -> Outcome {
+        if self.set_inputs(vrs, xs) {
+            self.touched();
+            return Ok(Status::Ok);
+        }
         self.check_state(allowed::SET, func)?;
         let mut tunable = false;
         for (&vr, &x) in vrs.iter().zip(xs) {
@@ -634,6 +670,32 @@ impl<M: Model> Instance<M> {
         }
         self.touched();
         Ok(Status::Ok)
+    }
+
+    /// The setters' fast path: when every value is a finite one for a Real input
+    /// settable now, within its range and accepted by the model, writes them all and
+    /// says so; otherwise writes nothing (the general path then checks each value and
+    /// names what it refuses). The same outcome as the general path, with one range
+    /// test per value instead of the variable's declaration read field by field.
+    #[inline(always)]
+    fn set_inputs(&mut self, vrs: &[u32], xs: &[f64]) -> bool {
+        let state = self.core.state;
+        if self.inputs.state != Some(state) {
+            self.inputs = InputBounds::of::<M>(state);
+        }
+        let b = &self.inputs.bounds;
+        for (&vr, &x) in vrs.iter().zip(xs) {
+            let Some(&(lo, hi)) = b.get(vr as usize) else { return false };
+            // x − x is 0 for a finite x only; NaN bounds fail every test.
+            #[allow(clippy::eq_op)]
+            if !(x - x == 0.0 && x >= lo && x <= hi) || M::check_input(vr, &Value::Real(x)).is_err() {
+                return false;
+            }
+        }
+        for (&vr, &x) in vrs.iter().zip(xs) {
+            self.core.store.put_real(vr as usize, x);
+        }
+        true
     }
 
     /// Tunable parameters between steps: the model checks and applies them now, on a
