@@ -381,7 +381,18 @@ pub struct Surface {
     /// (every point of the cell's triangles lies within the radius at speed scale ε).
     centres: Box<Points<{ MAX_FINE * MAX_FINE }>>,
     cell_radius: Box<[[(f64, f64); MAX_FINE]; MAX_FINE]>,
+    /// Each block of BLOCK × BLOCK cells' centre (the mean of its cells' centres; block
+    /// (a, b) at a·BLOCKS + b) and its radius: the largest distance of a cell's centre
+    /// from it plus that cell's radius, and the same of the slopes. No cell of a block
+    /// farther than its radius beyond the reach can pass the cells' test, so the
+    /// search skips the block.
+    blocks: Box<Points<{ BLOCKS * BLOCKS }>>,
+    block_radius: [(f64, f64); BLOCKS * BLOCKS],
 }
+
+/// Cells per side of a block of the search, and blocks per side (of the largest grid).
+const BLOCK: usize = 4;
+const BLOCKS: usize = (MAX_FINE - 1).div_ceil(BLOCK);
 
 /// The pair of failure degrees whose signature is nearest to a deviation
 /// ([`Surface::nearest`]): on the whole surface, and on the single-damper curves alone.
@@ -422,6 +433,8 @@ impl Default for Surface {
             cell_size: Box::new([[(0.0, 0.0); MAX_FINE]; MAX_FINE]),
             centres: Points::zero(),
             cell_radius: Box::new([[(0.0, 0.0); MAX_FINE]; MAX_FINE]),
+            blocks: Points::zero(),
+            block_radius: [(0.0, 0.0); BLOCKS * BLOCKS],
         }
     }
 }
@@ -496,6 +509,38 @@ impl Surface {
                 self.cell_radius[i][j] = (rp, rq);
             }
         }
+        let nb = (m - 1).div_ceil(BLOCK);
+        for (a, b) in (0..nb).flat_map(|a| (0..nb).map(move |b| (a, b))) {
+            let (rows, cols) = (BLOCK * a..(BLOCK * (a + 1)).min(m - 1), BLOCK * b..(BLOCK * (b + 1)).min(m - 1));
+            let cells = || rows.clone().flat_map(|i| cols.clone().map(move |j| (i, j)));
+            let n = cells().count() as f64;
+            let c = &self.centres;
+            let mean = |x: &[[f64; MAX_FINE * MAX_FINE]; N_FEATURES]| {
+                let mut m = [0.0; N_FEATURES];
+                for (k, mk) in m.iter_mut().enumerate() {
+                    *mk = cells().map(|(i, j)| x[k][i * MAX_FINE + j]).sum::<f64>() / n;
+                }
+                m
+            };
+            let (p, q) = (mean(&c.p), mean(&c.s));
+            let from = |x: &[[f64; MAX_FINE * MAX_FINE]; N_FEATURES], y: &Features, t: usize| {
+                (0..N_FEATURES).map(|k| (x[k][t] - y[k]).powi(2)).sum::<f64>().sqrt()
+            };
+            let (mut ra, mut rb) = (0.0f64, 0.0f64);
+            for (i, j) in cells() {
+                let (r0, r1) = self.cell_radius[i][j];
+                ra = ra.max(from(&c.p, &p, i * MAX_FINE + j) + r0);
+                rb = rb.max(from(&c.s, &q, i * MAX_FINE + j) + r1);
+            }
+            let t = a * BLOCKS + b;
+            for k in 0..N_FEATURES {
+                self.blocks.p[k][t] = p[k];
+                self.blocks.s[k][t] = q[k];
+            }
+            self.blocks.pu[t] = dot(&p, &self.u);
+            self.blocks.su[t] = dot(&q, &self.u);
+            self.block_radius[t] = (ra, rb);
+        }
         let Surface { fine, fine_u, slope, slope_u, line1, knots, all, .. } = self;
         let src = Fine { p: fine, pu: fine_u, s: slope, su: slope_u };
         for i in 0..m {
@@ -568,7 +613,7 @@ impl Surface {
             // SAFETY: AVX is available (checked just above).
             return unsafe { self.nearest_avx(w, gain, prior, eps) };
         }
-        self.nearest_portable(w, gain, prior, eps)
+        self.nearest_portable::<true>(w, gain, prior, eps)
     }
 
     /// [`Surface::nearest`] compiled for AVX (the runs of [`Points::d2`] four lanes wide,
@@ -579,11 +624,19 @@ impl Surface {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     unsafe fn nearest_avx(&self, w: &Features, gain: (f64, f64), prior: f64, eps: f64) -> Option<Nearest> {
-        self.nearest_portable(w, gain, prior, eps)
+        self.nearest_portable::<true>(w, gain, prior, eps)
     }
 
+    /// `BLOCKS_PRUNED`: whether the search skips the blocks of cells beyond reach (false
+    /// only in the test that shows the same cells are searched either way).
     #[inline(always)]
-    fn nearest_portable(&self, w: &Features, gain: (f64, f64), prior: f64, eps: f64) -> Option<Nearest> {
+    fn nearest_portable<const BLOCKS_PRUNED: bool>(
+        &self,
+        w: &Features,
+        gain: (f64, f64),
+        prior: f64,
+        eps: f64,
+    ) -> Option<Nearest> {
         let m = self.m;
         if m < 2 {
             return None;
@@ -633,25 +686,46 @@ impl Surface {
         let ae = eps.abs();
         let mut reach = best.sqrt();
         let mut dc = [0.0; MAX_FINE];
+        // The distance with the best gain offset is a Euclidean distance to a set (the
+        // segment of w shifted along u, the prior a coordinate of its own), so it moves
+        // by at most as much as the point does: a row whose centre lies beyond the
+        // reach by its radius holds no cell the test below would take. The margin
+        // covers the rounding of both tests, so the same cells are searched.
+        let nb = (m - 1).div_ceil(BLOCK);
+        let mut dblock = [0.0; BLOCKS * BLOCKS];
+        let blocks = BLOCKS_PRUNED && prior >= 0.0;
+        if blocks {
+            self.blocks.d2(0, BLOCKS * BLOCKS, &q, &mut dblock);
+        }
         for i in 0..m - 1 {
-            self.centres.d2(i * MAX_FINE, i * MAX_FINE + m - 1, &q, &mut dc);
-            for j in 0..m - 1 {
-                let (r0, r1) = self.cell_radius[i][j];
-                let rc = reach + r0 + ae * r1;
-                if dc[j] >= rc * rc {
-                    continue;
+            for b in 0..nb {
+                let (j0, j1) = (BLOCK * b, (BLOCK * (b + 1)).min(m - 1));
+                if blocks {
+                    let (ra, rb) = self.block_radius[(i / BLOCK) * BLOCKS + b];
+                    let r = (reach + ra + ae * rb) * (1.0 + 1e-9) + 1e-9;
+                    if dblock[(i / BLOCK) * BLOCKS + b] >= r * r {
+                        continue;
+                    }
                 }
-                let dmin = d[i][j].min(d[i + 1][j]).min(d[i][j + 1]).min(d[i + 1][j + 1]);
-                let r = reach + self.cell_size[i][j].0 + ae * self.cell_size[i][j].1;
-                if dmin >= r * r || around(i, j) {
-                    continue;
-                }
-                let corners = [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)];
-                let &(x, y) = corners.iter().find(|&&(x, y)| d[x][y] == dmin).unwrap_or(&corners[0]);
-                let (dd, ci, cj) = cell(&shifted(x, y), i, j);
-                if dd < best {
-                    (best, fi, fj) = (dd, ci, cj);
-                    reach = best.sqrt();
+                self.centres.d2(i * MAX_FINE + j0, i * MAX_FINE + j1, &q, &mut dc);
+                for j in j0..j1 {
+                    let (r0, r1) = self.cell_radius[i][j];
+                    let rc = reach + r0 + ae * r1;
+                    if dc[j - j0] >= rc * rc {
+                        continue;
+                    }
+                    let dmin = d[i][j].min(d[i + 1][j]).min(d[i][j + 1]).min(d[i + 1][j + 1]);
+                    let r = reach + self.cell_size[i][j].0 + ae * self.cell_size[i][j].1;
+                    if dmin >= r * r || around(i, j) {
+                        continue;
+                    }
+                    let corners = [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)];
+                    let &(x, y) = corners.iter().find(|&&(x, y)| d[x][y] == dmin).unwrap_or(&corners[0]);
+                    let (dd, ci, cj) = cell(&shifted(x, y), i, j);
+                    if dd < best {
+                        (best, fi, fj) = (dd, ci, cj);
+                        reach = best.sqrt();
+                    }
                 }
             }
         }
@@ -1165,6 +1239,43 @@ mod tests {
     /// speeds and speed scales, the degrees are the knot's; between knots (the middle of
     /// a fine cell's edge) the degrees are interpolated; a small move off the surface
     /// moves them little; and the Fisher information is positive definite.
+    /// Skipping the blocks of cells beyond reach finds the same point, bit for bit, as
+    /// testing every cell: deviations near and far from the surface, on it, at every
+    /// speed scale and gain range, at every speed of the shipped reference.
+    #[test]
+    fn the_block_search_finds_the_point_of_the_cell_by_cell_one() {
+        let r = shipped();
+        let mut surf = Surface::default();
+        let mut s = 0x6a09_e667_f3bc_c908u64;
+        let mut u = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut n = 0;
+        let (lo, hi) = r.speed_range();
+        for p in (0..=6).filter_map(|k| r.at(lo + (hi - lo) * k as f64 / 6.0)).filter(|p| p.n >= 3 && !p.rule) {
+            surf.build(&p);
+            for _ in 0..300 {
+                let eps = 0.1 * (u() - 0.5);
+                let (i, j) = ((u() * surf.m as f64) as usize, (u() * surf.m as f64) as usize);
+                let scale = [0.0, 0.1, 1.0, 5.0][(u() * 4.0) as usize];
+                let mut w = surf.at(i, j, eps);
+                for x in w.iter_mut() {
+                    *x += scale * (u() - 0.5);
+                }
+                let g = 0.2 * u();
+                let (gain, prior) = [((0.0, 0.0), 0.0), ((-g, g), 0.0), ((-g, g), 4.0 * u())][(u() * 3.0) as usize];
+                let pruned = surf.nearest_portable::<true>(&w, gain, prior, eps);
+                let every = surf.nearest_portable::<false>(&w, gain, prior, eps);
+                assert_eq!(format!("{pruned:?}"), format!("{every:?}"), "point ({i}, {j}), eps {eps}, scale {scale}");
+                n += 1;
+            }
+        }
+        assert!(n >= 2100, "{n} queries");
+    }
+
     #[test]
     fn the_nearest_point_of_the_surface_gives_the_degrees_of_its_knots() {
         let r = shipped();
