@@ -160,10 +160,13 @@ def make(run):
     y = simulate(u, run.d1, run.d2)[npre:]
     x = x[npre:]
     k = np.arange(1, 7)
+    noise = np.zeros_like(y)  # each channel's sensor noise as read (for a gain step that leaves it)
     for ch in range(2):
         lines = run.lines / k * np.sin(2 * np.pi * np.outer(x / (np.pi * WHEEL), k) + 2 * np.pi * rng.random(6))
-        y[:, ch] += run.noise * rng.standard_normal(len(x)) + lines.sum(1)
+        nz = run.noise * rng.standard_normal(len(x))
+        y[:, ch] += nz + lines.sum(1)
         y[:, ch] *= run.gain[ch]
+        noise[:, ch] = nz * run.gain[ch]
     # Sensor faults: what each does to its channel from its start (rms: the channel's
     # over the 2 s before).
     for kind, ch, start, end in run.faults:
@@ -188,6 +191,9 @@ def make(run):
             seg *= 0.5
         elif kind == "gain_up":
             seg *= 2.0
+        elif kind in ("gain_down_signal", "gain_up_signal"):  # the same, the noise added after the gain
+            g = 0.5 if kind == "gain_down_signal" else 2.0
+            seg[:] = (seg - noise[i0:i1, ch]) * g + noise[i0:i1, ch]
         elif kind == "nan":  # 1 % of the samples
             seg[rng.random(n) < 0.01] = np.nan
         else:
@@ -667,6 +673,33 @@ def test_a_sensor_fault_is_warned_once_naming_the_channel_and_the_kind(fmu, kind
         if not ok:
             bad.append((run.kmh, f"a{ch + 1}", w))
     assert not bad, f"{kind}: expected one warning naming the channel and {KIND_WORDS[kind]}: {bad}"
+
+
+def gain_step_runs(signal_only):
+    """Gain steps x0.5 and x2 on either channel at every speed from 12 s (16 runs); with
+    `signal_only`, the sensor's noise is added after the gain (it does not step)."""
+    kinds = ("gain_down_signal", "gain_up_signal") if signal_only else ("gain_down", "gain_up")
+    return [Run(kmh, dur=16.0, **variety(3500 + 2 * k + signal_only), faults=((kinds[k % 2], k // 2 % 2, FAULT_START, 16.0),))
+            for k, kmh in enumerate(SPEEDS + SPEEDS)]
+
+
+@pytest.mark.parametrize("signal_only", (False, True), ids=("noise-steps-too", "noise-after-the-gain"))
+def test_a_gain_step_is_put_on_its_channel(fmu, signal_only):
+    """Issue 24: a sudden gain change is named on its channel within 3 s. Which channel
+    stepped, the channels' second-difference energy says where it moves with the gain
+    (the sensor's own noise and the vibration above the track's band: 16 of 16 runs);
+    where it does not (the noise added after the gain), the band energies across the
+    step, against which the track's own changes weigh: here at least 13 of 16."""
+    runs = gain_step_runs(signal_only)
+    wrong = []
+    for run in runs:
+        o, _, _ = fmu(run)
+        ch = run.faults[0][1]
+        if named(o, ch) > 3.0:
+            wrong.append((run.kmh, run.faults[0][0], f"a{ch + 1}", sorted(set(o["sensor_fault"].astype(int).tolist()))))
+    print(f"gain steps (noise after the gain: {signal_only}): {len(runs) - len(wrong)}/{len(runs)} on the right channel within 3 s")
+    need = 13 if signal_only else len(runs)
+    assert len(runs) - len(wrong) >= need, f"wrong or late (km/h, kind, faulty channel, sensor_fault values): {wrong}"
 
 
 def test_the_detector_recovers_by_itself_after_a_sensor_fault(fmu):

@@ -80,6 +80,9 @@ pub const GAIN_CHANGE: f64 = 0.5;
 /// Blocks of the short window the gain check reads.
 pub const GAIN_BLOCKS: usize = 4;
 
+/// A change of a channel's second-difference energy (ln) this large says which channel's
+/// gain stepped.
+const HF_STEP: f64 = 0.4;
 /// Blocks without any sign before a faulty channel counts as good again.
 pub const CLEAR_BLOCKS: u32 = 8;
 /// Weight of a new block in a channel's level (an average over about 16 blocks).
@@ -309,9 +312,10 @@ impl Health {
     /// full window of usable samples: the filters' start and the track's fade-in are
     /// over), and the levels learn from settled blocks only.
     /// `gain`: the detector's short window says one channel's gain changed (see
-    /// [`Kind::Gain`]); which one, the channels' recent energies say: the one whose level
-    /// stepped between the newest blocks and those a few seconds before (a change of the
-    /// track's roughness moves both; a gain step one).
+    /// [`Kind::Gain`]); which one, the channel's second-difference energy says where it
+    /// stepped (the sensor's noise and the vibration above the track's band move with its
+    /// gain and hardly with the track), else its band energy across the block where
+    /// ln(E2/E1) stepped (a change of the track's roughness moves both; a gain step one).
     pub fn close_block(
         &mut self,
         energy: Option<[f64; 2]>,
@@ -401,20 +405,46 @@ impl Health {
             let i = match (0..2).find(|&i| self.ch[i].kinds & Kind::Gain.bit() != 0) {
                 Some(i) => i,
                 None => {
+                    let back = |c: &Channel, k: usize| c.history[(c.at as usize + HISTORY - 1 - k) % HISTORY];
+                    let full = self.ch.iter().all(|c| c.filled as usize == HISTORY);
+                    // Where the step is: the split of the newest blocks from the older
+                    // ones across which ln(E2/E1) moved most (the track's own changes
+                    // move both channels and leave the ratio).
+                    let ratio = |k: usize| back(&self.ch[1], k) - back(&self.ch[0], k);
+                    let mean = |f: &dyn Fn(usize) -> f64, r: std::ops::Range<usize>| {
+                        let n = r.len() as f64;
+                        r.map(f).sum::<f64>() / n
+                    };
+                    let split = (1..HISTORY)
+                        .map(|s| {
+                            let d = mean(&ratio, 0..s) - mean(&ratio, s..HISTORY);
+                            (d.abs() * ((s * (HISTORY - s)) as f64).sqrt(), s)
+                        })
+                        .fold((-1.0, 2), |a, b| if b.0 > a.0 { b } else { a })
+                        .1;
                     let step = |c: &Channel| {
-                        let back = |k: usize| c.history[(c.at as usize + HISTORY - 1 - k) % HISTORY];
-                        let recent = 0.5 * (back(0) + back(1));
-                        let before = 0.25 * (back(4) + back(5) + back(6) + back(7));
-                        if c.filled as usize == HISTORY {
-                            recent - before
+                        let f = |k: usize| back(c, k);
+                        if full {
+                            mean(&f, 0..split) - mean(&f, split..HISTORY)
                         } else {
                             0.0
                         }
                     };
-                    if step(&self.ch[0]).abs() >= step(&self.ch[1]).abs() {
-                        0
-                    } else {
-                        1
+                    // The sensor's own high-frequency content (the second difference:
+                    // its noise and the vibration above the track's band) steps with
+                    // its gain and hardly moves with the track: where it stepped on a
+                    // channel, that channel; else the band energies.
+                    let hf = |c: &Channel| {
+                        let per = |b: &Block| {
+                            let n = b.n.saturating_sub(b.nonfinite + 2);
+                            (n >= 8 && b.d2_sum > 0.0).then(|| libm::log(b.d2_sum / n as f64))
+                        };
+                        let level = (c.levels >= 4 && c.d2_level > 0.0).then(|| libm::log(c.d2_level))?;
+                        Some(0.5 * (per(&c.block)? + per(&c.last)?) - level)
+                    };
+                    match (hf(&self.ch[0]), hf(&self.ch[1])) {
+                        (Some(a), Some(b)) if a.abs().max(b.abs()) > HF_STEP => (b.abs() > a.abs()) as usize,
+                        _ => (step(&self.ch[1]).abs() > step(&self.ch[0]).abs()) as usize,
                     }
                 }
             };
