@@ -434,16 +434,8 @@ impl Health {
                     // its noise and the vibration above the track's band) steps with
                     // its gain and hardly moves with the track: where it stepped on a
                     // channel, that channel; else the band energies.
-                    let hf = |c: &Channel| {
-                        let per = |b: &Block| {
-                            let n = b.n.saturating_sub(b.nonfinite + 2);
-                            (n >= 8 && b.d2_sum > 0.0).then(|| libm::log(b.d2_sum / n as f64))
-                        };
-                        let level = (c.levels >= 4 && c.d2_level > 0.0).then(|| libm::log(c.d2_level))?;
-                        Some(0.5 * (per(&c.block)? + per(&c.last)?) - level)
-                    };
-                    match (hf(&self.ch[0]), hf(&self.ch[1])) {
-                        (Some(a), Some(b)) if a.abs().max(b.abs()) > HF_STEP => (b.abs() > a.abs()) as usize,
+                    match self.hf_steps() {
+                        Some([a, b]) if a.abs().max(b.abs()) > HF_STEP => (b.abs() > a.abs()) as usize,
                         _ => (step(&self.ch[1]).abs() > step(&self.ch[0]).abs()) as usize,
                     }
                 }
@@ -494,6 +486,21 @@ impl Health {
             c.block = Block::default();
         }
         (started, ended)
+    }
+
+    /// How far each channel's second-difference energy per sample (ln) of the block
+    /// being closed and the one before lies from its level: what a gain step moves and
+    /// the track hardly does (`None` before the levels are known).
+    pub fn hf_steps(&self) -> Option<[f64; 2]> {
+        let hf = |c: &Channel| {
+            let per = |b: &Block| {
+                let n = b.n.saturating_sub(b.nonfinite + 2);
+                (n >= 8 && b.d2_sum > 0.0).then(|| libm::log(b.d2_sum / n as f64))
+            };
+            let level = (c.levels >= 4 && c.d2_level > 0.0).then(|| libm::log(c.d2_level))?;
+            Some(0.5 * (per(&c.block)? + per(&c.last)?) - level)
+        };
+        Some([hf(&self.ch[0])?, hf(&self.ch[1])?])
     }
 
     /// The faulty channels as the output `sensor_fault`: 0 none, 1 a1, 2 a2, 3 both.
