@@ -23,8 +23,8 @@
 # 50/50, 70/70, 90/90, 50/90, 90/50) x SEEDS track seeds (default 5), 24 s records with
 # sensor noise and wheel lines; two nuisances at once on PAIR_SEEDS seeds (default 3);
 # sensor faults on healthy runs only (from 12 s on, to the end). The commissioning
-# checks run 5 speeds x 3 seeds (their records are 185 s long). About 13 min of CPU at
-# 25 ms per 24 s run (two free cores: half that).
+# checks run 5 speeds x 3 seeds (their records are 185 s long). About 9 min on two free
+# cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-out/in-service}"
