@@ -192,6 +192,16 @@ impl<const N: usize> Points<N> {
         Box::new(Points { p: [[0.0; N]; N_FEATURES], pu: [0.0; N], s: [[0.0; N]; N_FEATURES], su: [0.0; N] })
     }
 
+    /// Point `t`: `p` moving by `s` per unit speed scale, with their components along u.
+    fn put(&mut self, t: usize, p: &Features, s: &Features, u: &Features) {
+        for k in 0..N_FEATURES {
+            self.p[k][t] = p[k];
+            self.s[k][t] = s[k];
+        }
+        self.pu[t] = dot(p, u);
+        self.su[t] = dot(s, u);
+    }
+
     /// Point `t` from the fine point (i, j) of `src`.
     fn set(&mut self, t: usize, src: &Fine, i: usize, j: usize) {
         for k in 0..N_FEATURES {
@@ -499,13 +509,7 @@ impl Surface {
             for j in 0..m - 1 {
                 self.cell_size[i][j] = (diameter(&self.fine, i, j), diameter(&self.slope, i, j));
                 let ((p, rp), (q, rq)) = (centre(&self.fine, i, j), centre(&self.slope, i, j));
-                let t = i * MAX_FINE + j;
-                for k in 0..N_FEATURES {
-                    self.centres.p[k][t] = p[k];
-                    self.centres.s[k][t] = q[k];
-                }
-                self.centres.pu[t] = dot(&p, &self.u);
-                self.centres.su[t] = dot(&q, &self.u);
+                self.centres.put(i * MAX_FINE + j, &p, &q, &self.u);
                 self.cell_radius[i][j] = (rp, rq);
             }
         }
@@ -532,14 +536,8 @@ impl Surface {
                 ra = ra.max(from(&c.p, &p, i * MAX_FINE + j) + r0);
                 rb = rb.max(from(&c.s, &q, i * MAX_FINE + j) + r1);
             }
-            let t = a * BLOCKS + b;
-            for k in 0..N_FEATURES {
-                self.blocks.p[k][t] = p[k];
-                self.blocks.s[k][t] = q[k];
-            }
-            self.blocks.pu[t] = dot(&p, &self.u);
-            self.blocks.su[t] = dot(&q, &self.u);
-            self.block_radius[t] = (ra, rb);
+            self.blocks.put(a * BLOCKS + b, &p, &q, &self.u);
+            self.block_radius[a * BLOCKS + b] = (ra, rb);
         }
         let Surface { fine, fine_u, slope, slope_u, line1, knots, all, .. } = self;
         let src = Fine { p: fine, pu: fine_u, s: slope, su: slope_u };
