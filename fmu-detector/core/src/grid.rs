@@ -118,6 +118,7 @@ fn ceil_positive(x: f64) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_rng::XorShift;
 
     /// Steps of `hs` from t = 0 the way a master keeps time (t += h); returns the
     /// samples due in each step.
@@ -190,13 +191,10 @@ mod tests {
         for x in [f64::MIN_POSITIVE, 5e-324, 0.5, 0.999_999_999_999_999_9, 1e-13, 20_479.999_999_999_996] {
             check(x);
         }
-        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        let mut r = XorShift::new(0x9e37_79b9_7f4a_7c15);
         for _ in 0..1_000_000 {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
             // Sign bit clear, exponent below that of 2^64: every positive f64 under 2^64.
-            check(f64::from_bits(s % 0x43f0_0000_0000_0000));
+            check(f64::from_bits(r.bits() % 0x43f0_0000_0000_0000));
         }
     }
 
@@ -215,13 +213,8 @@ mod tests {
                 ceil_positive(x).saturating_sub(g.taken)
             }
         };
-        let mut s = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            s
-        };
+        let mut r = XorShift::new(0x2545_f491_4f6c_dd1d);
+        let mut next = || r.bits();
         for _ in 0..1_000_000 {
             let fs = [2048.0, 1000.0, 65536.0, 0.5][(next() % 4) as usize];
             let t_end = f64::from_bits(next() % 0x4400_0000_0000_0000) * if next() % 8 == 0 { -1.0 } else { 1.0 };

@@ -656,6 +656,7 @@ impl Health {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_rng::XorShift;
 
     /// Both channels' health with the sample count the test signals run on.
     struct Bench {
@@ -737,23 +738,17 @@ mod tests {
     /// non-finite samples and block ends.
     #[test]
     fn the_fast_path_is_the_general_one() {
-        let mut s = 0x853c_49e6_748f_ea9bu64;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            s
-        };
+        let mut rng = XorShift::new(0x853c_49e6_748f_ea9b);
         let (mut a, mut b) = (Channel::default(), Channel::default());
         let mut x = 0.0;
         let mut fast = 0;
         for k in 0..400_000 {
-            x = match next() % 16 {
+            x = match rng.bits() % 16 {
                 0 => x,
                 1 => 1.5,
                 2 => -1.5,
                 3 if k % 1000 < 20 => f64::NAN,
-                _ => ((next() >> 11) as f64 / (1u64 << 53) as f64 * 3.0 - 1.5).clamp(-1.5, 1.5),
+                _ => (rng.uniform() * 3.0 - 1.5).clamp(-1.5, 1.5),
             };
             let was = a;
             a.push(x);

@@ -34,6 +34,8 @@ pub mod reference;
 pub mod resample;
 pub mod severity;
 pub mod speed_scale;
+#[cfg(test)]
+mod test_rng;
 pub mod verdict;
 pub mod window;
 

@@ -1109,6 +1109,7 @@ impl Alarm {
 mod tests {
     use super::*;
     use crate::reference::Reference;
+    use crate::test_rng::XorShift;
 
     /// The distances point by point, as they were written before [`Points`]: every fine
     /// point moved and measured in turn, the nearest kept by `d < best`.
@@ -1244,13 +1245,8 @@ mod tests {
     fn the_block_search_finds_the_point_of_the_cell_by_cell_one() {
         let r = shipped();
         let mut surf = Surface::default();
-        let mut s = 0x6a09_e667_f3bc_c908u64;
-        let mut u = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = XorShift::new(0x6a09_e667_f3bc_c908);
+        let mut u = || rng.uniform();
         let mut n = 0;
         let (lo, hi) = r.speed_range();
         for p in (0..=6).filter_map(|k| r.at(lo + (hi - lo) * k as f64 / 6.0)).filter(|p| p.n >= 3 && !p.rule) {
