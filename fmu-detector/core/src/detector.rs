@@ -401,10 +401,6 @@ pub const GAIN_CCC: f64 = 0.05;
 /// the scatter is learned from this many quiet blocks first.
 pub const GAIN_SIGMAS: f64 = 6.0;
 pub const GAIN_WARMUP: u32 = 16;
-/// A channel's second-difference energy (ln) within this of its level has not stepped;
-/// twice this beyond it has (a gain step below the healthy scatter's limit is named
-/// where that energy explains it).
-pub const HF_AGREE: f64 = 0.2;
 
 /// A recent healthy window, the gain check's baseline.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -954,16 +950,9 @@ impl Detector {
         let base_limit = limit;
         let limit = limit.max(GAIN_SIGMAS * sd);
         // Below the scatter's limit, a move the sensors' own high-frequency energy
-        // explains: one channel's stepped by what the ratio moved (ln E = 2 ln rms), the
-        // other's stayed.
-        let explained = || match self.health.hf_steps() {
-            Some([h1, h2]) => {
-                let (own, other, want) = if h1.abs() > h2.abs() { (h1, h2, -0.5 * h1) } else { (h2, h1, 0.5 * h2) };
-                own.abs() > 2.0 * HF_AGREE && other.abs() < HF_AGREE && (moved - want).abs() < 0.3 * moved.abs()
-            }
-            None => false,
-        };
-        let flagged = (moved.abs() > limit && (same || faulty)) || (moved.abs() > base_limit && same && explained());
+        // explains (Health::hf_explains).
+        let flagged = (moved.abs() > limit && (same || faulty))
+            || (moved.abs() > base_limit && same && self.health.hf_explains(moved));
         if !flagged && !faulty && moved.abs() < 0.5 * base_limit {
             let w = 1.0 / (seen as f64 + 1.0).min(64.0);
             self.gain_spread = (spread + w * (moved * moved - spread), seen.saturating_add(1));

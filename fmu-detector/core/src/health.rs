@@ -81,8 +81,9 @@ pub const GAIN_CHANGE: f64 = 0.5;
 pub const GAIN_BLOCKS: usize = 4;
 
 /// A change of a channel's second-difference energy (ln) this large says which channel's
-/// gain stepped.
-const HF_STEP: f64 = 0.4;
+/// gain stepped; one within HF_STILL of its level has not stepped.
+pub const HF_STEP: f64 = 0.4;
+pub const HF_STILL: f64 = 0.2;
 /// Blocks without any sign before a faulty channel counts as good again.
 pub const CLEAR_BLOCKS: u32 = 8;
 /// Weight of a new block in a channel's level (an average over about 16 blocks).
@@ -109,6 +110,18 @@ pub struct Block {
     pub d2_sum: f64,
     pub d2_max: f64,
     pub loud: u32,
+}
+
+/// Counts sample `x`'s second difference (after `prev`, newest first) in block `b`: its
+/// energy, the largest, and whether it is loud against the channel's level `d2_level`
+/// (known after `levels` blocks).
+#[inline(always)]
+fn second_difference(b: &mut Block, x: f64, prev: [f64; 2], levels: u32, d2_level: f64) {
+    let d = x - 2.0 * prev[0] + prev[1];
+    let d2 = d * d;
+    b.d2_sum += d2;
+    b.d2_max = b.d2_max.max(d2);
+    b.loud += (levels >= 4 && d2 > BURST_RATIO * d2_level) as u32;
 }
 
 /// One channel's state.
@@ -164,11 +177,7 @@ impl Channel {
             self.equal_time = 1;
             b.run_max = 0;
             b.run_min = 0;
-            let d = x - 2.0 * self.prev[0] + self.prev[1];
-            let d2 = d * d;
-            b.d2_sum += d2;
-            b.d2_max = b.d2_max.max(d2);
-            b.loud += (self.levels >= 4 && d2 > BURST_RATIO * self.d2_level) as u32;
+            second_difference(b, x, self.prev, self.levels, self.d2_level);
             b.longest_equal = b.longest_equal.max(1);
             self.prev = [x, self.prev[0]];
             self.have = 2;
@@ -221,11 +230,7 @@ impl Channel {
             b.run_min = 0;
         }
         if self.have >= 2 {
-            let d = x - 2.0 * self.prev[0] + self.prev[1];
-            let d2 = d * d;
-            b.d2_sum += d2;
-            b.d2_max = b.d2_max.max(d2);
-            b.loud += (self.levels >= 4 && d2 > BURST_RATIO * self.d2_level) as u32;
+            second_difference(b, x, self.prev, self.levels, self.d2_level);
         }
         self.prev = [x, self.prev[0]];
         self.have = (self.have + 1).min(2);
@@ -501,6 +506,15 @@ impl Health {
             Some(0.5 * (per(&c.block)? + per(&c.last)?) - level)
         };
         Some([hf(&self.ch[0])?, hf(&self.ch[1])?])
+    }
+
+    /// Whether a move of ln(rms2/rms1) by `moved` is one channel's gain change as the
+    /// second-difference energies tell it: one channel's stepped by what the move says
+    /// (ln E = 2 ln rms: −2·moved on a1, +2·moved on a2, to 30 %), the other's stayed.
+    pub fn hf_explains(&self, moved: f64) -> bool {
+        let Some([h1, h2]) = self.hf_steps() else { return false };
+        let (own, other, want) = if h1.abs() > h2.abs() { (h1, h2, -0.5 * h1) } else { (h2, h1, 0.5 * h2) };
+        own.abs() > HF_STEP && other.abs() < HF_STILL && (moved - want).abs() < 0.3 * moved.abs()
     }
 
     /// The faulty channels as the output `sensor_fault`: 0 none, 1 a1, 2 a2, 3 both.
