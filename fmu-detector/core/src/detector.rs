@@ -658,7 +658,7 @@ impl Detector {
                 if finite {
                     let y = self.lp.filter([x1, x2]);
                     let bp = &mut self.bp;
-                    rs.push_at(y, v, self.fs, |y1, y2| {
+                    rs.push(y, v, self.fs, |y1, y2| {
                         let [z1, z2] = bp.filter([y1, y2]);
                         sums.push(z1, z2)
                     });

@@ -21,7 +21,7 @@ pub struct Resampler {
     /// Distance from the previous time sample to the next grid point, in units of Δx,
     /// in (0, 1].
     ahead: f64,
-    /// The speed of the latest [`Resampler::push_at`] and what it gave: the grid steps
+    /// The speed of the latest [`Resampler::push`] and what it gave: the grid steps
     /// run per sample and their inverse. A master holds the speed, or sends the same
     /// value, over many samples: the three divisions are then done once. Derived from
     /// the inputs, so not part of the state (`u64::MAX`, a NaN, matches no speed).
@@ -46,19 +46,12 @@ impl Resampler {
         self.dx
     }
 
-    /// Takes the time sample `y` after the train ran `v·h` metres since the previous one,
-    /// and calls `emit` with the channels at every distance grid point passed (none
-    /// when v·h < the distance to the next one; several at high speed).
+    /// Takes the time sample `y` at speed `v` (m/s), after the train ran v·h metres since
+    /// the previous one (h = 1/`fs`), and calls `emit` with the channels at every
+    /// distance grid point passed (none when v·h < the distance to the next one; several
+    /// at high speed). The divisions are done only when `v` changed.
     #[inline]
-    pub fn push(&mut self, y: [f64; 2], run: f64, emit: impl FnMut(f64, f64)) {
-        let du = run / self.dx;
-        self.advance(y, du, 1.0 / du, emit);
-    }
-
-    /// [`Resampler::push`] of a time sample at speed `v` (m/s, the run v·h with
-    /// h = 1/`fs`), the same numbers: the divisions only when `v` changed.
-    #[inline]
-    pub fn push_at(&mut self, y: [f64; 2], v: f64, fs: f64, emit: impl FnMut(f64, f64)) {
+    pub fn push(&mut self, y: [f64; 2], v: f64, fs: f64, emit: impl FnMut(f64, f64)) {
         if v.to_bits() != self.speed.0 {
             let du = v.max(0.0) / fs / self.dx;
             self.speed = (v.to_bits(), du, 1.0 / du);
@@ -119,7 +112,7 @@ mod tests {
             v += a * h;
             x += v * h;
             let y = (2.0 * std::f64::consts::PI * x / lambda).sin();
-            r.push([y, -y], v * h, |a, b| out.push((a, b)));
+            r.push([y, -y], v, fs, |a, b| out.push((a, b)));
         }
         // Grid point j is at x = j·Δx (the first time sample sits at x = V·h).
         let f = 2.0 * std::f64::consts::PI * 30.0 / lambda / fs;
@@ -132,10 +125,11 @@ mod tests {
         assert!((n * dx - x).abs() < dx, "{n} grid points over {x} m");
     }
 
-    /// `push_at` gives `push`'s bits for the run v/f_s, with the speed held, changing
-    /// every sample, zero and negative (standing still).
+    /// A held speed's divisions, kept, give the bits of the divisions done anew at
+    /// every sample: the speed held, changing every sample, zero and negative (standing
+    /// still).
     #[test]
-    fn push_at_a_speed_is_push_of_its_run() {
+    fn the_kept_divisions_give_the_bits_of_new_ones() {
         let (dx, fs) = (0.0256, 2048.0);
         let (mut a, mut b) = (Resampler::new(dx), Resampler::new(dx));
         let (mut oa, mut ob) = (vec![], vec![]);
@@ -147,8 +141,9 @@ mod tests {
                 _ => 97.0 / (1.0 + (k % 7) as f64),
             };
             let y = [(k as f64 * 0.01).sin(), (k as f64 * 0.013).cos()];
-            a.push(y, v.max(0.0) / fs, |p, q| oa.push((p.to_bits(), q.to_bits())));
-            b.push_at(y, v, fs, |p, q| ob.push((p.to_bits(), q.to_bits())));
+            a.speed.0 = u64::MAX;
+            a.push(y, v, fs, |p, q| oa.push((p.to_bits(), q.to_bits())));
+            b.push(y, v, fs, |p, q| ob.push((p.to_bits(), q.to_bits())));
             assert_eq!(a.state().map(f64::to_bits), b.state().map(f64::to_bits), "sample {k}");
         }
         assert_eq!(oa, ob);
@@ -159,9 +154,9 @@ mod tests {
     fn standing_still_emits_nothing_and_a_long_run_emits_several() {
         let mut r = Resampler::new(0.5);
         let mut n = 0;
-        r.push([1.0, 1.0], 0.0, |_, _| n += 1);
+        r.push([1.0, 1.0], 0.0, 1.0, |_, _| n += 1);
         assert_eq!(n, 0);
-        r.push([2.0, 2.0], 1.6, |_, _| n += 1);
+        r.push([2.0, 2.0], 1.6, 1.0, |_, _| n += 1);
         assert_eq!(n, 3);
         assert!((r.state()[2] - 0.8).abs() < 1e-12);
     }
