@@ -520,31 +520,15 @@ impl CccDetector {
         let mut event = None;
         // The first grid sample of a step takes the new inputs; the others hold them.
         let mut taken = n;
-        if n == 1 {
-            // A step of one grid period (the usual master): most samples end no window,
-            // and then nothing else can have changed.
-            evaluated = d.push(a1, a2, v);
-            if !evaluated {
-                g.take(1);
-                if d.out.outside && !self.outside_warned {
-                    self.report(store, t, false, log);
-                }
-                return Ok(None);
-            }
-            if early && (d.out.verdict.fault != was_fault || d.out.sensor_fault != was_sensor) {
-                event = Some(g.time(g.taken).max(t));
-            }
-        } else {
-            for k in 0..n {
-                let now = if k == 0 { d.push(a1, a2, v) } else { d.push_held(a1, a2, v) };
-                evaluated |= now;
-                if early && now && (d.out.verdict.fault != was_fault || d.out.sensor_fault != was_sensor) {
-                    // Sample k's grid time, never before the step's start (a sample
-                    // within the grid's tolerance of it belongs to this step).
-                    event = Some(g.time(g.taken + k).max(t));
-                    taken = k + 1;
-                    break;
-                }
+        for k in 0..n {
+            let now = if k == 0 { d.push(a1, a2, v) } else { d.push_held(a1, a2, v) };
+            evaluated |= now;
+            if early && now && (d.out.verdict.fault != was_fault || d.out.sensor_fault != was_sensor) {
+                // Sample k's grid time, never before the step's start (a sample within
+                // the grid's tolerance of it belongs to this step).
+                event = Some(g.time(g.taken + k).max(t));
+                taken = k + 1;
+                break;
             }
         }
         g.take(taken);
