@@ -645,15 +645,49 @@ pub fn table(cases: &[Case3]) -> String {
     s
 }
 
-/// What the random sequences did.
+/// What random call sequences did, whatever their calls: how many sequences and calls,
+/// each status returned, and the breaches of the calling contract.
 #[derive(Debug, Default)]
-pub struct Report3 {
+pub struct Tally {
     pub sequences: usize,
     pub calls: u64,
     pub statuses: [u64; 5],
+    pub violations: Vec<String>,
+}
+
+impl Tally {
+    /// Counts call `what` of sequence `k` on `fmu`, which returned `status` and logged an
+    /// error or not (`logged`): the status must be an fmi3Status (false: it is not, and
+    /// the sequence ends), and an error must say why.
+    pub fn call(
+        &mut self,
+        k: usize,
+        fmu: &str,
+        what: &str,
+        status: Status,
+        logged: bool,
+        progress: &AtomicU64,
+    ) -> bool {
+        self.calls += 1;
+        progress.store(self.calls, Ordering::Relaxed);
+        if !(0..=4).contains(&status) {
+            self.violations.push(format!("sequence {k} ({fmu}): {what} returned {status}, not an fmi3Status"));
+            return false;
+        }
+        self.statuses[status as usize] += 1;
+        if status >= ERROR && !logged {
+            self.violations.push(format!("sequence {k} ({fmu}): {what} returned {status} without logging why"));
+        }
+        true
+    }
+}
+
+/// What the random sequences did.
+#[derive(Debug, Default)]
+pub struct Report3 {
+    pub tally: Tally,
     pub steps_ok: u64,
     pub early_returns: u64,
-    pub violations: Vec<String>,
 }
 
 /// `n` random call sequences of up to `max_calls` calls over every FMU of `fmus`.
@@ -663,7 +697,7 @@ pub fn fuzz(fmus: &[Arc<Fmu3>], n: usize, max_calls: usize, seed: u64, progress:
         let f = &fmus[k % fmus.len()];
         let mut rng = Rng::new(seed ^ (k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
         let Some(i) = f.instantiate(rng.chance(0.3)) else {
-            rep.violations.push(format!("sequence {k}: {} refused a valid instantiation", f.name));
+            rep.tally.violations.push(format!("sequence {k}: {} refused a valid instantiation", f.name));
             continue;
         };
         let mut states: Vec<*mut c_void> = Vec::new();
@@ -671,28 +705,21 @@ pub fn fuzz(fmus: &[Arc<Fmu3>], n: usize, max_calls: usize, seed: u64, progress:
         // Most sequences start past initialisation, where the steps and the tunable
         // changes are; the others start in Instantiated.
         if rng.chance(0.7) && i.init() != OK {
-            rep.violations.push(format!("sequence {k}: {} refused a valid initialisation", f.name));
+            rep.tally.violations.push(format!("sequence {k}: {} refused a valid initialisation", f.name));
             continue;
         }
         for _ in 0..rng.range(1, max_calls) {
             let before = i.errors();
             let (what, status) = call(&i, &mut rng, &mut t, &mut states, &mut rep);
-            rep.calls += 1;
-            progress.store(rep.calls, Ordering::Relaxed);
-            if !(0..=4).contains(&status) {
-                rep.violations.push(format!("sequence {k} ({}): {what} returned {status}, not an fmi3Status", f.name));
+            if !rep.tally.call(k, &f.name, &what, status, i.errors() > before, progress) {
                 break;
-            }
-            rep.statuses[status as usize] += 1;
-            if status >= ERROR && i.errors() == before {
-                rep.violations.push(format!("sequence {k} ({}): {what} returned {status} without logging why", f.name));
             }
         }
         for mut s in states {
             // SAFETY: states this instance made (or forged ones, refused by address).
             unsafe { (f.api.free_fmu_state)(i.c, &mut s) };
         }
-        rep.sequences += 1;
+        rep.tally.sequences += 1;
     }
     rep
 }
@@ -742,7 +769,7 @@ fn call(i: &I3, rng: &mut Rng, t: &mut f64, states: &mut Vec<*mut c_void>, rep: 
                     *t = last;
                     if let Ok(o) = i.outputs() {
                         if o.iter().any(|x| !x.is_finite()) {
-                            rep.violations.push(format!("{}: an OK fmi3DoStep left a non-finite output", f.name));
+                            rep.tally.violations.push(format!("{}: an OK fmi3DoStep left a non-finite output", f.name));
                         }
                     }
                 }

@@ -10,11 +10,11 @@
 //! status is an `fmi3Status`, that an error is logged, and that OK derivatives and states
 //! are finite.
 
-use crate::fmi3::{Case3, Fmu3, Status, I3};
+use crate::fmi3::{Case3, Fmu3, Status, Tally, I3};
 use crate::fmu::{ERROR, OK};
 use crate::rng::Rng;
 use std::ffi::c_void;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::AtomicU64;
 use std::sync::Arc;
 
 /// The Model Exchange calls on one FMI 3.0 instance.
@@ -313,11 +313,8 @@ fn named_of(f: &Arc<Fmu3>, out: &mut Vec<Case3>) {
 /// What the random sequences did.
 #[derive(Debug, Default)]
 pub struct Report {
-    pub sequences: usize,
-    pub calls: u64,
-    pub statuses: [u64; 5],
+    pub tally: Tally,
     pub derivatives_ok: u64,
-    pub violations: Vec<String>,
 }
 
 /// `n` random Model Exchange call sequences of up to `max_calls` calls, spread over the
@@ -331,34 +328,27 @@ pub fn fuzz(fmus: &[Arc<Fmu3>], n: usize, max_calls: usize, seed: u64, progress:
         let f = me_fmus[k % me_fmus.len()];
         let mut rng = Rng::new(seed ^ (k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
         let Some(i) = f.instantiate_me() else {
-            rep.violations.push(format!("sequence {k}: {} refused a valid ME instantiation", f.name));
+            rep.tally.violations.push(format!("sequence {k}: {} refused a valid ME instantiation", f.name));
             continue;
         };
         let me = Me3::of(&i);
         if rng.chance(0.7) && me.start() != OK {
-            rep.violations.push(format!("sequence {k}: {} refused a valid ME start", f.name));
+            rep.tally.violations.push(format!("sequence {k}: {} refused a valid ME start", f.name));
             continue;
         }
         let mut states: Vec<*mut c_void> = Vec::new();
         for _ in 0..rng.range(1, max_calls) {
             let before = i.errors();
             let (what, status) = call(&me, &mut rng, &mut states, &mut rep);
-            rep.calls += 1;
-            progress.store(rep.calls, Ordering::Relaxed);
-            if !(0..=4).contains(&status) {
-                rep.violations.push(format!("sequence {k} ({}): {what} returned {status}, not an fmi3Status", f.name));
+            if !rep.tally.call(k, &f.name, &what, status, i.errors() > before, progress) {
                 break;
-            }
-            rep.statuses[status as usize] += 1;
-            if status >= ERROR && i.errors() == before {
-                rep.violations.push(format!("sequence {k} ({}): {what} returned {status} without logging why", f.name));
             }
         }
         for mut s in states {
             // SAFETY: states this instance made.
             unsafe { (f.api.free_fmu_state)(i.c, &mut s) };
         }
-        rep.sequences += 1;
+        rep.tally.sequences += 1;
     }
     rep
 }
@@ -402,7 +392,9 @@ fn call(me: &Me3, rng: &mut Rng, states: &mut Vec<*mut c_void>, rep: &mut Report
             if s == OK {
                 rep.derivatives_ok += 1;
                 if d.iter().any(|v| !v.is_finite()) {
-                    rep.violations.push(format!("{}: OK fmi3GetContinuousStateDerivatives, non-finite {d:?}", f.name));
+                    rep.tally
+                        .violations
+                        .push(format!("{}: OK fmi3GetContinuousStateDerivatives, non-finite {d:?}", f.name));
                 }
             }
             ("fmi3GetContinuousStateDerivatives".into(), s)
@@ -410,7 +402,7 @@ fn call(me: &Me3, rng: &mut Rng, states: &mut Vec<*mut c_void>, rep: &mut Report
         5 => {
             let (s, x) = me.get(api.get_continuous_states, nx);
             if s == OK && x.iter().any(|v| !v.is_finite()) {
-                rep.violations.push(format!("{}: OK fmi3GetContinuousStates, non-finite {x:?}", f.name));
+                rep.tally.violations.push(format!("{}: OK fmi3GetContinuousStates, non-finite {x:?}", f.name));
             }
             ("fmi3GetContinuousStates".into(), s)
         }

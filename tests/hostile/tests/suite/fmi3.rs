@@ -59,19 +59,25 @@ fn hostile_random_fmi3_call_sequences() {
     let done = watchdog("fmi3 fuzz", progress.clone(), Duration::from_secs(60));
     let rep = fmi3::fuzz(&fmus, n, 40, seed, &progress);
     done.store(1, Ordering::Relaxed);
-    eprintln!(
-        "hostile fmi3 fuzz (seed {seed:#x}): {} sequences, {} calls, statuses {:?}, {} steps OK ({} early returns), {} violations",
-        rep.sequences,
-        rep.calls,
-        rep.statuses,
-        rep.steps_ok,
-        rep.early_returns,
-        rep.violations.len()
-    );
-    assert_eq!(rep.sequences, n);
+    let ok = format!("{} steps OK ({} early returns)", rep.steps_ok, rep.early_returns);
     // Not vacuous: steps succeed and every kind of refusal happens.
-    assert!(rep.steps_ok > n as u64 && rep.statuses[0] > 0 && rep.statuses[3] > 0, "{rep:?}");
-    assert!(rep.violations.is_empty(), "{} violations:\n{}", rep.violations.len(), rep.violations.join("\n"));
+    judge("fmi3 fuzz", seed, n, &rep.tally, rep.steps_ok, &ok);
+}
+
+/// Prints what the random sequences did and asserts it: all `n` ran, more than `n` of
+/// the calls that do the work (`ok`, described by `ok_text`) succeeded, both OK and
+/// error statuses came back, and nothing breached the contract.
+fn judge(name: &str, seed: u64, n: usize, t: &fmi3::Tally, ok: u64, ok_text: &str) {
+    eprintln!(
+        "hostile {name} (seed {seed:#x}): {} sequences, {} calls, statuses {:?}, {ok_text}, {} violations",
+        t.sequences,
+        t.calls,
+        t.statuses,
+        t.violations.len()
+    );
+    assert_eq!(t.sequences, n);
+    assert!(ok > n as u64 && t.statuses[0] > 0 && t.statuses[3] > 0, "{ok_text}: {t:?}");
+    assert!(t.violations.is_empty(), "{} violations:\n{}", t.violations.len(), t.violations.join("\n"));
 }
 
 #[test]
@@ -96,16 +102,7 @@ fn hostile_random_fmi3_model_exchange_sequences() {
     let done = watchdog("fmi3 ME fuzz", progress.clone(), Duration::from_secs(60));
     let rep = me3::fuzz(&fmus, n, 40, seed, &progress);
     done.store(1, Ordering::Relaxed);
-    eprintln!(
-        "hostile fmi3 ME fuzz (seed {seed:#x}): {} sequences, {} calls, statuses {:?}, {} derivatives OK, {} violations",
-        rep.sequences,
-        rep.calls,
-        rep.statuses,
-        rep.derivatives_ok,
-        rep.violations.len()
-    );
-    assert_eq!(rep.sequences, n);
     // Not vacuous: derivatives are evaluated and refusals happen.
-    assert!(rep.derivatives_ok > n as u64 && rep.statuses[0] > 0 && rep.statuses[3] > 0, "{rep:?}");
-    assert!(rep.violations.is_empty(), "{} violations:\n{}", rep.violations.len(), rep.violations.join("\n"));
+    let ok = format!("{} derivatives OK", rep.derivatives_ok);
+    judge("fmi3 ME fuzz", seed, n, &rep.tally, rep.derivatives_ok, &ok);
 }
