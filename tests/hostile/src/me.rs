@@ -107,11 +107,39 @@ fn goes_on(me: &Me, x: &[f64]) -> Result<(), String> {
     Ok(())
 }
 
+/// Where a named case's call is made: before the states exist, in event mode, in
+/// continuous-time mode.
 #[derive(Clone, Copy, PartialEq)]
-enum Phase {
+pub(crate) enum Phase {
     Instantiated,
     Event,
     Continuous,
+}
+
+/// What a refused call must leave: the states `x0` of before it (none where there were
+/// none yet) bit for bit as `now` reads them, and an instance that goes on (`goes_on`)
+/// from them, or from the states `start` gives. `Err`: what did not hold, as the
+/// case's message goes on (" [STATES CHANGED]", " [NOT USABLE: ...]").
+pub(crate) fn kept_and_usable(
+    x0: Option<Vec<f64>>,
+    now: impl FnOnce() -> Vec<f64>,
+    start: impl FnOnce() -> Vec<f64>,
+    goes_on: impl FnOnce(&[f64]) -> Result<(), String>,
+) -> Result<(), String> {
+    let mut broken = String::new();
+    if let Some(x0) = &x0 {
+        if now().iter().zip(x0).any(|(a, b)| a.to_bits() != b.to_bits()) {
+            broken += " [STATES CHANGED]";
+        }
+    }
+    if let Err(e) = goes_on(&x0.unwrap_or_else(start)) {
+        broken += &format!(" [NOT USABLE: {e}]");
+    }
+    if broken.is_empty() {
+        Ok(())
+    } else {
+        Err(broken)
+    }
 }
 
 /// The named cases of one FMU (none if it has no Model Exchange).
@@ -136,20 +164,13 @@ pub fn cases(f: &Arc<Fmu>) -> Vec<Case> {
         let msg = i.error_since(n0);
         let mut pass = s == ERROR && msg.is_some();
         let mut message = msg.unwrap_or_else(|| "(nothing logged)".into());
-        if let Some(x0) = &x0 {
-            let (_, x1) = me.states();
-            if x1.iter().zip(x0).any(|(a, b)| a.to_bits() != b.to_bits()) {
-                pass = false;
-                message += " [STATES CHANGED]";
-            }
-        }
-        let x = x0.unwrap_or_else(|| {
+        let started = || {
             let _ = me.start();
             me.states().1
-        });
-        if let Err(e) = goes_on(&me, &x) {
+        };
+        if let Err(e) = kept_and_usable(x0, || me.states().1, started, |x| goes_on(&me, x)) {
             pass = false;
-            message += &format!(" [NOT USABLE: {e}]");
+            message += &e;
         }
         out.push(Case {
             fmu: f.name.clone(),

@@ -12,6 +12,7 @@
 
 use crate::fmi3::{Case3, Fmu3, Status, Tally, I3};
 use crate::fmu::{ERROR, OK};
+use crate::me::{kept_and_usable, Phase};
 use crate::rng::Rng;
 use std::ffi::c_void;
 use std::sync::atomic::AtomicU64;
@@ -122,13 +123,6 @@ fn goes_on(me: &Me3, x: &[f64]) -> Result<(), String> {
     Ok(())
 }
 
-#[derive(Clone, Copy, PartialEq)]
-enum Phase {
-    Instantiated,
-    Event,
-    Continuous,
-}
-
 /// The named Model Exchange cases of every FMU with it (each name starts "ME: ").
 pub fn named(fmus: &[Arc<Fmu3>]) -> Vec<Case3> {
     let mut out = Vec::new();
@@ -156,20 +150,13 @@ fn named_of(f: &Arc<Fmu3>, out: &mut Vec<Case3>) {
         let logged = i.errors() > before;
         let mut message = if logged { i.last_text() } else { "(nothing logged)".into() };
         let mut pass = status == ERROR && logged;
-        if let Some(x0) = &x0 {
-            let (_, x1) = me.states();
-            if x1.iter().zip(x0).any(|(a, b)| a.to_bits() != b.to_bits()) {
-                pass = false;
-                message += " [STATES CHANGED]";
-            }
-        }
-        let x = x0.unwrap_or_else(|| {
+        let started = || {
             let _ = me.start();
             me.states().1
-        });
-        if let Err(e) = goes_on(&me, &x) {
+        };
+        if let Err(e) = kept_and_usable(x0, || me.states().1, started, |x| goes_on(&me, x)) {
             pass = false;
-            message += &format!(" [NOT USABLE: {e}]");
+            message += &e;
         }
         out.push(Case3 { fmu: f.name.clone(), name: format!("ME: {name}"), status, message, pass });
     };
