@@ -23,7 +23,7 @@ from fmpy.fmi3 import FMU3Model, FMU3Slave
 from conftest import vrs
 from test_fmi3 import Log3, fmu3
 from test_model_exchange import (H, INPUTS, KMH, OUT, STATES, X0, Host2, _cs_loop, _me_loop, peak_error, ptr,
-                                 spec_state_matrix)
+                                 set_states, spec_state_matrix)
 from test_model_exchange import started as started2
 from test_model_exchange import states as states2
 
@@ -74,11 +74,6 @@ def derivatives3(m):
     dx = np.zeros(NX)
     m.getContinuousStateDerivatives(ptr(dx), NX)
     return dx
-
-
-def set_states3(m, x):
-    x = np.ascontiguousarray(x, dtype=float)
-    m.setContinuousStates(ptr(x), len(x))
 
 
 def errors(m):
@@ -132,9 +127,6 @@ class Host3(Host2):
     def states(self):
         return states3(self.m)
 
-    def set_states(self, x):
-        set_states3(self.m, x)
-
     def derivatives(self):
         return derivatives3(self.m)
 
@@ -171,7 +163,7 @@ def _unknowns_and_knowns(md):
 
 
 def _evaluate3(m, v, x, inputs, unknowns):
-    set_states3(m, x)
+    set_states(m, x)
     m.setFloat64([v[k] for k in INPUTS], [inputs[k] for k in INPUTS])
     return np.concatenate([derivatives3(m), m.getFloat64(unknowns[NX:])])
 
@@ -239,7 +231,7 @@ def test_bad_fmi3_me_calls_are_refused_and_change_nothing(ed3):
     m = started3(md, d)
     x = states3(m)
     x[12] = 10.0
-    set_states3(m, x)
+    set_states(m, x)
     d0 = derivatives3(m)
     with pytest.raises(Exception):
         m.setContinuousStates(ptr(np.zeros(12)), 12)
@@ -247,7 +239,7 @@ def test_bad_fmi3_me_calls_are_refused_and_change_nothing(ed3):
     bad = x.copy()
     bad[4] = np.nan
     with pytest.raises(Exception):
-        set_states3(m, bad)
+        set_states(m, bad)
     assert '"z_r1"' in errors(m)[-1] and "not a finite number" in errors(m)[-1]
     assert np.array_equal(states3(m), x) and np.array_equal(derivatives3(m), d0)
     with pytest.raises(Exception):
@@ -304,7 +296,7 @@ def test_fmi2_and_fmi3_instances_of_both_interfaces_live_side_by_side(ed3, bogie
     rows = [s.getFloat64([v["a_b1"]])[0]]
     for i in range(300):
         x3[12] = x2[12] = 5.1 * i
-        set_states3(me3, x3)
+        set_states(me3, x3)
         derivatives3(me3)
         me2.setContinuousStates(ptr(x2), NX)
         s.doStep(i * H, H)
