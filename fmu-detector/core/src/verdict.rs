@@ -686,7 +686,7 @@ impl Surface {
         let mut dc = [0.0; MAX_FINE];
         // The distance with the best gain offset is a Euclidean distance to a set (the
         // segment of w shifted along u, the prior a coordinate of its own), so it moves
-        // by at most as much as the point does: a row whose centre lies beyond the
+        // by at most as much as the point does: a block whose centre lies beyond the
         // reach by its radius holds no cell the test below would take. The margin
         // covers the rounding of both tests, so the same cells are searched.
         let nb = (m - 1).div_ceil(BLOCK);
