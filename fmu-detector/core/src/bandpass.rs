@@ -187,6 +187,19 @@ pub fn notch(f0: f64, q: f64, fs: f64) -> Section {
     Section { b: [1.0 / a0, -2.0 * c / a0, 1.0 / a0], a: [-2.0 * c / a0, (1.0 - alpha) / a0] }
 }
 
+/// |H| of [`notch`]`(f0, q, fs)` at `f` Hz: with z·H = (2 cos ω − 2 cos ω₀)/(2 cos ω − 2 cos
+/// ω₀ + 2jα sin ω), |H|² = (cos ω − cos ω₀)² / ((cos ω − cos ω₀)² + α² sin² ω).
+pub fn notch_gain(f0: f64, q: f64, fs: f64, f: f64) -> f64 {
+    let (w0, w) = (2.0 * std::f64::consts::PI * f0 / fs, 2.0 * std::f64::consts::PI * f / fs);
+    let alpha = libm::sin(w0) / (2.0 * q);
+    let d = libm::cos(w) - libm::cos(w0);
+    let s = alpha * libm::sin(w);
+    if d == 0.0 {
+        return 0.0;
+    }
+    (d * d / (d * d + s * s)).sqrt()
+}
+
 impl Design {
     /// Appends a notch at `f0` Hz (if below 0.45 fs) to the cascade.
     pub fn with_notch(mut self, f0: f64, q: f64) -> Design {
@@ -316,6 +329,31 @@ impl StereoBandPass {
         }
     }
 
+    /// [`StereoBandPass::filter`], and also the input of the last section (that of the
+    /// notch, in a design that ends with one): the same operations in the same order.
+    #[inline]
+    pub fn filter_tap(&mut self, x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+        let n = self.n;
+        if n == 0 {
+            return (x, x);
+        }
+        let pre = match n {
+            5 => self.sections(x, 0, 4),
+            n => self.sections(x, 0, n - 1),
+        };
+        (pre, self.sections(pre, n - 1, n))
+    }
+
+    /// New coefficients of section `i` (the notch moved), keeping its state.
+    pub fn set_section(&mut self, i: usize, s: &Section) {
+        if i < self.n {
+            let k = [s.b[0], s.b[1], s.b[2], s.a[0], s.a[1]];
+            for (ci, ki) in self.coef[i].iter_mut().zip(k) {
+                *ci = Pair([ki, ki]);
+            }
+        }
+    }
+
     #[inline(always)]
     fn cascade<const N: usize>(&mut self, x: [f64; 2]) -> [f64; 2] {
         self.cascade_n(x, N)
@@ -323,8 +361,14 @@ impl StereoBandPass {
 
     #[inline(always)]
     fn cascade_n(&mut self, x: [f64; 2], n: usize) -> [f64; 2] {
+        self.sections(x, 0, n)
+    }
+
+    /// Sections `lo..hi` of the cascade.
+    #[inline(always)]
+    fn sections(&mut self, x: [f64; 2], lo: usize, hi: usize) -> [f64; 2] {
         let mut y = x;
-        for (c, st) in self.coef[..n].iter().zip(self.state.iter_mut()) {
+        for (c, st) in self.coef[lo..hi].iter().zip(self.state[lo..hi].iter_mut()) {
             let [b0, b1, b2, a1, a2] = c.map(|p| p.0);
             let [t0, t1] = st.map(|p| p.0);
             let mut out = [0.0; 2];
@@ -413,5 +457,46 @@ mod lowpass_tests {
         assert!((d.magnitude(0.0) - 1.0).abs() < 1e-12);
         assert!(Design::butterworth_lowpass(3, fc, fs).is_err());
         assert!(Design::butterworth_lowpass(4, 1100.0, fs).is_err());
+    }
+}
+
+#[cfg(test)]
+mod tap_tests {
+    use super::*;
+
+    #[test]
+    fn the_notch_gain_is_the_sections_magnitude() {
+        let fs = 40.0;
+        for f in [0.1, 0.3, 0.36, 0.379, 0.4, 1.0, 5.0] {
+            let d = Design { order: 0, f_lo: 0.0, f_hi: 0.0, fs, sections: vec![notch(0.379, 2.0, fs)] };
+            let (got, want) = (notch_gain(0.379, 2.0, fs, f), d.magnitude(f));
+            assert!((got - want).abs() < 1e-12, "{f}: {got} vs {want}");
+        }
+        // 5 % off the notch of Q = 2: about -14 dB.
+        let g = notch_gain(0.379, 2.0, fs, 0.379 / 1.05);
+        assert!((20.0 * g.log10() + 14.0).abs() < 0.5, "{g}");
+    }
+
+    /// The tapped cascade gives the plain cascade's bits, and its tap is the output of
+    /// the sections before the notch alone; a moved notch keeps the sections' states.
+    #[test]
+    fn the_tap_is_the_band_pass_before_the_notch_bit_for_bit() {
+        let band = Design::butterworth(4, 1.0 / 80.0, 0.5, 40.0).unwrap();
+        let with = band.clone().with_notch(0.379, 2.0);
+        let (mut plain, mut tapped, mut alone) =
+            (StereoBandPass::new(&with), StereoBandPass::new(&with), StereoBandPass::new(&band));
+        let mut r = crate::test_rng::XorShift::new(3);
+        for i in 0..20_000 {
+            let x = [r.uniform() - 0.5, r.uniform() - 0.5];
+            if i == 10_000 {
+                let moved = notch(0.36, 2.0, 40.0);
+                plain.set_section(4, &moved);
+                tapped.set_section(4, &moved);
+            }
+            let (pre, out) = tapped.filter_tap(x);
+            let want = plain.filter(x);
+            assert_eq!(out.map(f64::to_bits), want.map(f64::to_bits), "sample {i}");
+            assert_eq!(pre.map(f64::to_bits), alone.filter(x).map(f64::to_bits), "sample {i}");
+        }
     }
 }
