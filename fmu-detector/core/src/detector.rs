@@ -17,6 +17,7 @@ use crate::verdict::{
     features, healthy_d2, healthy_gain, scores_of, sub, whiten, Alarm, Candidate, Features, Fit, Surface, Tolerance,
     Verdict,
 };
+use crate::wheel_line::WheelLine;
 use crate::window::CrossSums;
 use std::sync::Arc;
 
@@ -285,6 +286,11 @@ pub const GRID_PER_LAMBDA_MIN: f64 = 64.0;
 /// products' band needs for alias-free sums.
 pub const PRODUCTS_PER_LAMBDA_MIN: f64 = 8.0;
 
+/// Samples per λ_min the wheel-line search takes of the band-passed channels: the line
+/// lies near λ_min (π·0.84 m against 2–3 m), and what the band-pass leaves above 2/λ_min
+/// folds onto it 30 dB down.
+pub const LINE_SAMPLES_PER_LAMBDA_MIN: f64 = 4.0;
+
 /// Where the window sums live: on the distance grid (filter on: the band-passed
 /// channels resampled on travelled distance), or on the time samples (filter off: the
 /// paper's computation on the raw signals, whose content reaches far above the track
@@ -340,6 +346,11 @@ pub struct Detector {
     lp: StereoBandPass,
     /// Both channels' band-pass by wavelength and the wheel-order notch (on distance).
     bp: StereoBandPass,
+    /// Where the wheel's line is (the notch, the last section of `bp`, follows it); none
+    /// without the notch.
+    line: Option<WheelLine>,
+    /// The notch's move since the last [`Detector::take_line_event`] (for the log).
+    line_event: Option<i32>,
     win: Window,
     /// Distance grid spacing Δx (m), and the wheelbase in grid samples (distance window).
     dx: f64,
@@ -501,7 +512,7 @@ impl Detector {
             (Window::Time(sums), kmax, 0.0, 0.0, need)
         };
         let nb = ((n_win as u64 + every / 2) / every).max(1) as usize;
-        let (lp, bp) = if cfg.filter {
+        let (lp, bp, line) = if cfg.filter {
             let f_aa = ANTI_ALIAS_EDGE * cfg.v_max / cfg.lambda_min;
             if f_aa >= 0.4 * fs {
                 return Err(format!(
@@ -517,14 +528,25 @@ impl Detector {
                 ));
             }
             let lp = Design::butterworth_lowpass(ANTI_ALIAS_ORDER, f_aa, fs)?;
-            let mut bp = Design::butterworth(cfg.filter_order, 1.0 / cfg.lambda_max, 1.0 / cfg.lambda_min, 1.0 / dx)?;
+            let band = Design::butterworth(cfg.filter_order, 1.0 / cfg.lambda_max, 1.0 / cfg.lambda_min, 1.0 / dx)?;
+            let mut bp = band.clone();
+            let mut line = None;
             if cfg.wheel_diameter > 0.0 {
                 bp = bp.with_notch(1.0 / (std::f64::consts::PI * cfg.wheel_diameter), NOTCH_Q);
+                if bp.sections.len() > band.sections.len() {
+                    // The line search reads the band-passed channels
+                    // LINE_SAMPLES_PER_LAMBDA_MIN times per λ_min.
+                    let every = ((cfg.lambda_min / LINE_SAMPLES_PER_LAMBDA_MIN / dx).floor() as u64).max(1);
+                    // The line moves with the speed input's error: the notch follows
+                    // it within the speed tolerance (and half a notch step).
+                    let reach = cfg.speed_tolerance + crate::wheel_line::NOTCH_STEP / 2.0;
+                    line = Some(WheelLine::new(cfg.wheel_diameter, dx, every, reach));
+                }
             }
-            (StereoBandPass::new(&lp), StereoBandPass::new(&bp))
+            (StereoBandPass::new(&lp), StereoBandPass::new(&bp), line)
         } else {
             let none = Design { order: 0, f_lo: 0.0, f_hi: 0.0, fs, sections: vec![] };
-            (StereoBandPass::new(&none), StereoBandPass::new(&none))
+            (StereoBandPass::new(&none), StereoBandPass::new(&none), None)
         };
         Ok(Detector {
             cfg,
@@ -536,6 +558,8 @@ impl Detector {
             until_eval: every,
             lp,
             bp,
+            line,
+            line_event: None,
             win,
             dx,
             lag_grid,
@@ -658,10 +682,24 @@ impl Detector {
                 if finite {
                     let y = self.lp.filter([x1, x2]);
                     let bp = &mut self.bp;
-                    rs.push(y, v, self.fs, |y1, y2| {
-                        let [z1, z2] = bp.filter([y1, y2]);
-                        sums.push(z1, z2)
-                    });
+                    match &mut self.line {
+                        Some(line) => rs.push(y, v, self.fs, |y1, y2| {
+                            // The line search takes a sample of the channels before the
+                            // notch every so often; the filter is the same either way.
+                            let [z1, z2] = if line.tick() {
+                                let ([p1, p2], z) = bp.filter_tap([y1, y2]);
+                                line.take(p1, p2);
+                                z
+                            } else {
+                                bp.filter([y1, y2])
+                            };
+                            sums.push(z1, z2)
+                        }),
+                        None => rs.push(y, v, self.fs, |y1, y2| {
+                            let [z1, z2] = bp.filter([y1, y2]);
+                            sums.push(z1, z2)
+                        }),
+                    }
                 } else {
                     self.lp.reset();
                     self.bp.reset();
@@ -697,6 +735,7 @@ impl Detector {
         let (started, ended) = self.health.close_block(energy, range, settled, gain);
         self.sensor_events.0 |= started;
         self.sensor_events.1 |= ended;
+        self.follow_line();
         if self.health.sensor_fault() != 0 {
             self.since_fault = 0;
         } else {
@@ -705,6 +744,21 @@ impl Detector {
         let nb = self.blocks.len();
         self.blocks[self.blocks_at] = std::mem::take(&mut self.open_speed);
         self.blocks_at = if self.blocks_at + 1 == nb { 0 } else { self.blocks_at + 1 };
+    }
+
+    /// Once per hop: the notch onto the wheel's line where the line search found it
+    /// elsewhere ([`crate::wheel_line`]).
+    fn follow_line(&mut self) {
+        let Some(line) = self.line.as_mut() else { return };
+        line.hop();
+        if !line.due() {
+            return;
+        }
+        let Some(k) = line.analyse() else { return };
+        self.line_event = Some(k);
+        let f = line.notch_frequency(k);
+        let last = self.bp.len() - 1;
+        self.bp.set_section(last, &crate::bandpass::notch(f, NOTCH_Q, 1.0 / self.dx));
     }
 
     /// The window's speed (energy-weighted mean of its blocks' speeds; the newest
@@ -976,6 +1030,18 @@ impl Detector {
         }
     }
 
+    /// Whether the notch moved onto the wheel's line since the last
+    /// [`Detector::take_line_event`].
+    pub fn line_event_pending(&self) -> bool {
+        self.line_event.is_some()
+    }
+
+    /// Once per move: where the notch moved, relative to the nominal line 1/(πD) (the
+    /// line at 1/(πD·(1 + ε)) cycles per metre of the detector's distance).
+    pub fn take_line_event(&mut self) -> Option<f64> {
+        self.line_event.take().map(|k| k as f64 * crate::wheel_line::NOTCH_STEP)
+    }
+
     /// The sensor-fault episodes that started and ended since the last call (channel
     /// bits), with the kinds of each channel's current fault (for the log).
     pub fn take_sensor_events(&mut self) -> (u8, u8) {
@@ -1010,6 +1076,13 @@ impl Detector {
             return;
         }
         if self.good < self.need {
+            self.out.valid = false;
+            return;
+        }
+        // The notch moved onto the wheel's line: the window holds data that passed the
+        // old one, whose leak it carries in proportion ([`WheelLine::holds`]). The
+        // verdict and the alarm stand meanwhile, as while the speed changes.
+        if self.line.as_ref().is_some_and(|l| l.holds(self.blocks.len())) {
             self.out.valid = false;
             return;
         }
@@ -1200,6 +1273,7 @@ impl Detector {
             gain_spread: self.gain_spread,
             severity: self.severity,
             curve: self.curve.to_vec(),
+            wheel_line: self.line.as_ref().map(WheelLine::save).unwrap_or_default(),
         }
     }
 
@@ -1249,10 +1323,28 @@ impl Detector {
         }
         let mut health = self.health;
         health.load(&st.health.0, &st.health.1).map_err(|e| format!("detector state: {e}"))?;
+        // The line search: a state without it (CccDetector 3.1.0) starts it afresh, the
+        // notch at the nominal line.
+        let mut line = self.line.clone().map(|l| l.cleared());
+        let (lx, lc) = &st.wheel_line;
+        match line.as_mut() {
+            Some(l) if !(lx.is_empty() && lc.is_empty()) => {
+                l.load(lx, lc).map_err(|e| format!("detector state: {e}"))?;
+            }
+            None if !(lx.is_empty() && lc.is_empty()) => {
+                return Err("detector state: with a wheel-line search, the detector has none (wheel_diameter = 0 or filter off)".into());
+            }
+            _ => {}
+        }
         if st.bases.len() > GAIN_BLOCKS + 1 {
             return Err(format!("detector state: {} gain baselines, at most {}", st.bases.len(), GAIN_BLOCKS + 1));
         }
         self.health = health;
+        if let Some(l) = &line {
+            let last = self.bp.len() - 1;
+            self.bp.set_section(last, &crate::bandpass::notch(l.notch_frequency(l.notch), NOTCH_Q, 1.0 / self.dx));
+        }
+        self.line = line;
         self.since_fault = st.since_fault;
         self.scale = st.scale;
         self.gain_scale = st.gain_scale;
@@ -1341,6 +1433,9 @@ pub struct SavedState {
     /// The latest window's correlation curve ([`Detector::curve`]); empty in a state
     /// saved before it existed.
     pub curve: Vec<f64>,
+    /// The wheel-line search ([`crate::wheel_line`]: numbers, counters); empty without
+    /// one, and in a state saved before it existed.
+    pub wheel_line: (Vec<f64>, Vec<u64>),
 }
 
 /// The learning phase in a [`SavedState`].
@@ -1378,6 +1473,7 @@ impl SavedState {
             ("the gain scatter", self.gain_spread.0.is_finite()),
             ("the severity", self.severity.non_finite().is_none()),
             ("the severity output", o.severity.degree.iter().chain(&o.severity.sd).all(|x| x.is_finite())),
+            ("the wheel-line search", all(&self.wheel_line.0)),
         ];
         checks.into_iter().find(|(_, ok)| !ok).map(|(what, _)| what)
     }

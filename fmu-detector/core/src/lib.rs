@@ -15,6 +15,7 @@
 //!   signatures over the recent windows), its uncertainty and its trend;
 //! - [`learn`]: healthy statistics from windows, by speed bin (learning, calibration);
 //! - [`detector`]: all of it, one sample at a time;
+//! - [`wheel_line`]: where the wheel's out-of-roundness line is (the notch follows it);
 //! - [`grid`]: the detector's own sample grid under any master's step sizes;
 //! - [`variables`]: the interface generated at build time from
 //!   `modelDescription/CccDetector.xml`: value references, start values, and the
@@ -37,6 +38,7 @@ pub mod speed_scale;
 #[cfg(test)]
 mod test_rng;
 pub mod verdict;
+pub mod wheel_line;
 pub mod window;
 
 pub mod variables {

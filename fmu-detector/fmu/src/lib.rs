@@ -269,6 +269,14 @@ impl CccDetector {
                 self.cfg.speed_tolerance * 100.0
             ));
         }
+        if let Some(eps) = d.take_line_event() {
+            log.event(&format!(
+                "t = {t} s: the wheel's out-of-roundness line is where a speed input V reading {:+.2} % off the true speed puts it (or the wheels are not wheel_diameter = {} m): the notch moved onto it; damper verdicts resume once the data filtered before has left the window ({} s)",
+                eps * 100.0,
+                self.cfg.wheel_diameter,
+                self.cfg.window
+            ));
+        }
         if let Some(r) = d.take_learning_result() {
             match r {
                 Ok(m) => log.event(&format!("t = {t} s: {m}")),
@@ -442,7 +450,8 @@ impl Model for CccDetector {
 
     /// Layout 4: the reference's CRC, the warnings given, the grid, then the detector's
     /// [`SavedState`] field by field (the window on travelled distance, the sensors'
-    /// health, the speed error, the severity, the latest correlation curve). Layout 3
+    /// health, the speed error, the severity, the latest correlation curve, the
+    /// wheel-line search). Layout 3
     /// (CccDetector 3.1.0) is read too: the same without the curve, which stays NaN
     /// until the next window. States of CccDetector 2.x (layouts 0 and 1, windows on the
     /// time samples) and 3.0 (layout 2, no severity) carry those versions' GUIDs and are
@@ -536,7 +545,8 @@ impl CccDetector {
         let learning_ended = evaluated && d.learning().is_some_and(|l| l.result.is_some());
         let sensor = evaluated && d.sensor_events_pending();
         let speed = evaluated && d.speed_warning_pending();
-        if fault_changed || learning_ended || sensor || speed || (d.out.outside && !self.outside_warned) {
+        let line = evaluated && d.line_event_pending();
+        if fault_changed || learning_ended || sensor || speed || line || (d.out.outside && !self.outside_warned) {
             self.report(store, t, fault_changed, log);
         }
         Ok(event)
@@ -673,6 +683,8 @@ fn write_fields(w: &mut Writer, st: &SavedState) {
         w.f64(est.rate);
     }
     w.f64s(&st.curve);
+    w.f64s(&st.wheel_line.0);
+    u64s(w, &st.wheel_line.1);
 }
 
 /// At most this many values in a counted list of a state (a broken length field must
@@ -795,6 +807,11 @@ fn read_fields(r: &mut Reader, layout: u8) -> Result<SavedState, String> {
     } else {
         Vec::new()
     };
+    let wheel_line = if layout >= 4 {
+        (r.f64_vec("wheel-line search")?, u64s(r, "wheel-line counters")?)
+    } else {
+        (Vec::new(), Vec::new())
+    };
     Ok(SavedState {
         sums,
         counters,
@@ -817,6 +834,7 @@ fn read_fields(r: &mut Reader, layout: u8) -> Result<SavedState, String> {
         gain_spread,
         severity,
         curve,
+        wheel_line,
     })
 }
 
