@@ -452,6 +452,42 @@ def test_healthy_runs_raise_no_damper_alarm(bulk, nuisance):
     assert not alarms, f"damper alarm on healthy runs (km/h, m/s2, speed error, gains): {alarms}"
 
 
+OUT_OF_ROUND = [Run(kmh, dur=24.0, seed=seed, lines=0.6, noise=0.1, speed_error=e)
+                for kmh in (80, 85, 95) for e in (0.05, -0.05) for seed in (1, 2)]
+
+
+def test_a_speed_error_leaves_an_out_of_round_wheels_line_in_the_notch(tmp_path):
+    """The wheel's out-of-roundness line lies at 1/(pi D) cycles per metre of true track;
+    with the speed input 5 % off it lies 5 % off the notch in the detector's distance,
+    and a strong line (0.6 m/s2 here, three times the bulk's) at 80-95 km/h then moves
+    the features as a failed damper does: the code before the notch followed the line
+    raised 2 damper alarms in these 12 healthy runs and scored 6 or more in 3. The
+    detector finds the line in its channels and moves the notch onto it: no alarm, and
+    no window scores near the threshold."""
+    results = detect_all(OUT_OF_ROUND, tmp_path)
+    top = {r: max(results[r][c].max() for c in ("score1", "score2", "score_both")) for r in OUT_OF_ROUND}
+    print(" ".join(f"{r.kmh:g}/{r.speed_error:+g}/{r.seed}: {top[r]:.1f}" for r in OUT_OF_ROUND))
+    assert all(len(results[r]["fault"]) >= 11 for r in OUT_OF_ROUND), "every run has its windows"
+    alarms = [(r.kmh, r.speed_error, r.seed) for r in OUT_OF_ROUND if results[r]["fault"].any()]
+    assert not alarms, f"damper alarms (km/h, speed error, seed): {alarms}"
+    high = [(r.kmh, r.speed_error, r.seed, round(top[r], 1)) for r in OUT_OF_ROUND if top[r] >= 6.0]
+    assert not high, f"windows scoring at the threshold (km/h, speed error, seed, score): {high}"
+
+
+def test_the_fmu_says_once_where_it_found_the_wheels_line(fmu):
+    """CccDetector.fmu logs the notch's move once, as an event (not a warning: the
+    verdicts carry on), with the speed error the line's place implies; it says nothing
+    where the line is in the notch (the speed input right)."""
+    _, log, _ = fmu(Run(85, dur=16.0, seed=1, lines=0.6, noise=0.1, speed_error=0.05))
+    said = [(st, m) for st, _, m in log if "out-of-roundness line" in m]
+    assert len(said) == 1, log
+    st, m = said[0]
+    found = float(re.search(r"V reading ([+-][0-9.]+) %", m).group(1))
+    assert st == 0 and abs(found - 5.0) <= 1.25, m
+    _, log, _ = fmu(Run(85, dur=16.0, seed=1, lines=0.6, noise=0.1))
+    assert not [m for _, _, m in log if "out-of-roundness line" in m], log
+
+
 def ramp_windows(run, ends):
     """Of the windows ending at `ends`: those inside the ramp, and their speed change
     (max - min) / mean."""
