@@ -682,10 +682,11 @@ impl Detector {
                 if finite {
                     let y = self.lp.filter([x1, x2]);
                     let bp = &mut self.bp;
+                    // Without the line search (no notch) the cascade runs as it is; with
+                    // it, the search takes a sample of the channels before the notch every
+                    // so often, and the filter is the same either way.
                     match &mut self.line {
                         Some(line) => rs.push(y, v, self.fs, |y1, y2| {
-                            // The line search takes a sample of the channels before the
-                            // notch every so often; the filter is the same either way.
                             let [z1, z2] = if line.tick() {
                                 let ([p1, p2], z) = bp.filter_tap([y1, y2]);
                                 line.take(p1, p2);
@@ -756,9 +757,8 @@ impl Detector {
         }
         let Some(k) = line.analyse() else { return };
         self.line_event = Some(k);
-        let f = line.notch_frequency(k);
         let last = self.bp.len() - 1;
-        self.bp.set_section(last, &crate::bandpass::notch(f, NOTCH_Q, 1.0 / self.dx));
+        self.bp.set_section(last, &line.notch_section());
     }
 
     /// The window's speed (energy-weighted mean of its blocks' speeds; the newest
@@ -1342,7 +1342,7 @@ impl Detector {
         self.health = health;
         if let Some(l) = &line {
             let last = self.bp.len() - 1;
-            self.bp.set_section(last, &crate::bandpass::notch(l.notch_frequency(l.notch), NOTCH_Q, 1.0 / self.dx));
+            self.bp.set_section(last, &l.notch_section());
         }
         self.line = line;
         self.since_fault = st.since_fault;

@@ -35,7 +35,7 @@
 //! the alarm stay as they were. Without a line (round wheels) or with the line where the
 //! notch is, the notch never moves, and every output is what it was without this search.
 
-use crate::bandpass::notch_gain;
+use crate::bandpass::{notch, notch_gain, Section};
 use crate::detector::NOTCH_Q;
 use std::f64::consts::PI;
 
@@ -123,7 +123,7 @@ pub struct WheelLine {
     moved_leak: f64,
 }
 
-/// [`WheelLine::hops_since_move`] of a notch that never moved.
+/// `moved` of a notch that never moved.
 pub const NEVER: u64 = u64::MAX / 2;
 
 impl WheelLine {
@@ -172,6 +172,11 @@ impl WheelLine {
     /// The notch frequency of step `k`, cycles per metre.
     pub fn notch_frequency(&self, k: i32) -> f64 {
         self.f0 / (1.0 + k as f64 * NOTCH_STEP)
+    }
+
+    /// The notch section at the current step, for the band-pass on the grid.
+    pub fn notch_section(&self) -> Section {
+        notch(self.notch_frequency(self.notch), NOTCH_Q, 1.0 / self.dx)
     }
 
     /// One grid sample passed: whether the search takes this one ([`WheelLine::take`]).
@@ -286,12 +291,21 @@ impl WheelLine {
         }
         // And on a fine grid around that (a tenth of the search step): the line's
         // amplitude is read at its top.
-        let fine = |i: i32| at + i as f64 * 0.1 * SEARCH_STEP;
-        let top_fine = (-5..=5).map(|i| (fine(i), Self::power(&b[..n], self.block_turn(fine(i)))));
-        let at = top_fine.fold((at, f64::NEG_INFINITY), |m, c| if c.1 > m.1 { c } else { m }).0;
+        let fine = (-5..=5).map(|i| {
+            let e = at + i as f64 * 0.1 * SEARCH_STEP;
+            let turn = self.block_turn(e);
+            (e, turn, Self::sums(&b[..n], turn))
+        });
+        let power = |x: &[f64; 4]| x.iter().map(|v| v * v).sum::<f64>();
+        let mut best = (at, [1.0, 0.0], [0.0; 4], f64::NEG_INFINITY);
+        for (e, turn, x) in fine {
+            if power(&x) > best.3 {
+                best = (e, turn, x, power(&x));
+            }
+        }
+        let (at, turn, x, _) = best;
         // A wheel's line keeps its phase over the whole span; a lightly damped
         // resonance excited by the track (a narrow band, not a line) does not.
-        let turn = self.block_turn(at);
         if Self::steadiness(&b[..n], turn) < STEADY {
             return None;
         }
@@ -300,11 +314,10 @@ impl WheelLine {
         // (The block sums of a line off f₀ are smaller by the Dirichlet kernel of its
         // turn within a block: that is divided out.)
         let samples = (n as u64 * self.per_block) as f64;
-        let x = Self::sums(&b[..n], turn);
         let u = PI * (self.f0 / (1.0 + at) - self.f0) * self.step;
         let p = self.per_block as f64;
         let kernel = if u.abs() < 1e-12 { 1.0 } else { libm::sin(u * p) / (p * libm::sin(u)) };
-        let line = 2.0 * x.iter().map(|v| v * v).sum::<f64>() / (samples * samples * kernel * kernel);
+        let line = 2.0 * power(&x) / (samples * samples * kernel * kernel);
         let whole = b[..n].iter().map(|c| c[4] + c[5]).sum::<f64>() / samples;
         Some(Line { eps: at, line, rest: (whole - line).max(f64::MIN_POSITIVE) })
     }
@@ -381,11 +394,6 @@ impl WheelLine {
     /// One detector hop passed.
     pub fn hop(&mut self) {
         self.moved = self.moved.saturating_add(1).min(NEVER);
-    }
-
-    /// Detector hops since the notch last moved ([`NEVER`]: it has not).
-    pub fn hops_since_move(&self) -> u64 {
-        self.moved
     }
 
     /// Whether a window of `nb` hops still holds enough data that passed the notch
