@@ -25,6 +25,7 @@ from test_master import BOGIE
 
 FS = 2048.0
 H = 1 / FS
+HOP = 0.5  # s, the detector's update_interval (its windows end every HOP)
 # The vehicle (docs/model.md, Table 1; per wheel, axle = 2x).
 P = dict(m_b=2400.0, J_b=2.28e3, m_w=1400.0, m_r=175.0, a_b=1.25, k_b=0.616e6, c_b=9.05e3,
          k_r=70e6, c_r=60e3, k_H=1500e6)
@@ -736,6 +737,31 @@ def test_a_gain_step_is_put_on_its_channel(fmu, signal_only):
     print(f"gain steps (noise after the gain: {signal_only}): {len(runs) - len(wrong)}/{len(runs)} on the right channel within 3 s")
     need = 13 if signal_only else len(runs)
     assert len(runs) - len(wrong) >= need, f"wrong or late (km/h, kind, faulty channel, sensor_fault values): {wrong}"
+
+
+def test_a_gain_step_raises_no_damper_alarm_before_it_is_named(fmu):
+    """Issue 24: across a x0.5 or x2 gain step the windows mix the two gains, and their
+    rms2/rms1 moves as a failure's does, for the 2-3 s until the gain check has named
+    the step. Where the sensor's noise steps with the gain (the 16 runs above: every
+    speed, either channel), its second-difference energy and its band energy step alone,
+    and from the second block on that holds the verdict: no valid window from the second
+    after the step scores at the threshold (6) or above. Without the hold 9 of the 16
+    did, up to 27. Where the noise does not step (added after the gain), there is no such
+    sign, and windows do score high; there the alarm's four windows in a row keep it
+    quiet: no alarm in any of the 32 runs."""
+    high, alarms = [], []
+    for run in gain_step_runs(False) + gain_step_runs(True):
+        o, _, _ = fmu(run)
+        what = (run.kmh, run.faults[0][0], f"a{run.faults[0][1] + 1}")
+        if o["fault"].any():
+            alarms.append(what + (float(o["t"][np.argmax(o["fault"] > 0)]),))
+        after = (o["t"] >= FAULT_START + 2 * HOP) & (o["valid"] > 0)
+        top = max((float(o[k][after].max()) for k in ("score1", "score2", "score_both")), default=0.0) if after.any() else 0.0
+        if not run.faults[0][0].endswith("_signal") and top >= 6.0:
+            high.append(what + (round(top, 1),))
+    print(f"valid windows at 6 or above from the second window after the step: {len(high)} of 16 runs")
+    assert not alarms, f"damper alarm across a gain step (km/h, kind, channel, from t s): {alarms}"
+    assert not high, f"valid windows at the threshold or above after a gain step (km/h, kind, channel, score): {high}"
 
 
 def test_the_detector_recovers_by_itself_after_a_sensor_fault(fmu):

@@ -1079,6 +1079,13 @@ impl Detector {
             self.out.valid = false;
             return;
         }
+        // A gain step on its way into the gain check ([`Health::gain_suspected`]): the
+        // window mixes the gains before and after it, and its rms2/rms1 moves as a
+        // failure's does. The verdict and the alarm stand until the check has read it.
+        if self.health.gain_suspected() {
+            self.out.valid = false;
+            return;
+        }
         // The notch moved onto the wheel's line: the window holds data that passed the
         // old one, whose leak it carries in proportion ([`WheelLine::holds`]). The
         // verdict and the alarm stand meanwhile, as while the speed changes.

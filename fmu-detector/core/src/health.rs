@@ -86,6 +86,11 @@ pub const HF_STEP: f64 = 0.4;
 pub const HF_STILL: f64 = 0.2;
 /// Blocks without any sign before a faulty channel counts as good again.
 pub const CLEAR_BLOCKS: u32 = 8;
+/// Blocks a step of one channel's second-difference energy alone (beyond HF_STEP, the
+/// other within HF_STILL) holds the damper verdict for, from its second block: a gain
+/// step on its way into the gain check's short window ([`Health::gain_suspected`]); the
+/// check reads it after GAIN_BLOCKS, a block or two later it is named.
+pub const SUSPECT_BLOCKS: u32 = GAIN_BLOCKS as u32 + 2;
 /// Weight of a new block in a channel's level (an average over about 16 blocks).
 const LEVEL_WEIGHT: f64 = 1.0 / 16.0;
 
@@ -160,6 +165,9 @@ pub struct Channel {
     pub signs: u8,
     pub kinds: u8,
     pub clean: u32,
+    /// Blocks in a row in which this channel's second-difference energy stood stepped
+    /// from its level alone (the other's within HF_STILL of its own).
+    pub suspect: u32,
 }
 
 impl Channel {
@@ -329,6 +337,7 @@ impl Health {
         gain: bool,
     ) -> (u8, u8) {
         let energy = energy.filter(|_| settled);
+        let alone = self.hf_alone().zip(self.hf_steps());
         let mut signs = [0u8; 2];
         let ratio = energy.map(|e| 0.5 * (libm::log(e[1].max(1e-300)) - libm::log(e[0].max(1e-300))));
         for i in 0..2 {
@@ -396,6 +405,18 @@ impl Health {
                     }
                 }
             }
+        }
+        // A gain step moves the channel's band energy as its noise: the newest block's
+        // ln(E_own/E_other) against the levels' has moved the same way, by at least half as
+        // much (the track's high frequencies fluctuate without it).
+        let band = |i: usize, h: f64| {
+            let moved = |c: &Channel| c.ln_energy_now - c.ln_energy;
+            let d = moved(&self.ch[i]) - moved(&self.ch[1 - i]);
+            energy.is_some() && self.ch.iter().all(|c| c.energy_levels >= 4) && d * h > 0.0 && d.abs() > 0.5 * h.abs()
+        };
+        let alone = alone.filter(|&(i, h)| band(i, h[i])).map(|(i, _)| i);
+        for (i, c) in self.ch.iter_mut().enumerate() {
+            c.suspect = if alone == Some(i) { c.suspect.saturating_add(1) } else { 0 };
         }
         if let Some(e) = energy {
             for (c, e) in self.ch.iter_mut().zip(e) {
@@ -498,14 +519,16 @@ impl Health {
     /// the track hardly does (`None` before the levels are known).
     pub fn hf_steps(&self) -> Option<[f64; 2]> {
         let hf = |c: &Channel| {
-            let per = |b: &Block| {
-                let n = b.n.saturating_sub(b.nonfinite + 2);
-                (n >= 8 && b.d2_sum > 0.0).then(|| libm::log(b.d2_sum / n as f64))
-            };
             let level = (c.levels >= 4 && c.d2_level > 0.0).then(|| libm::log(c.d2_level))?;
-            Some(0.5 * (per(&c.block)? + per(&c.last)?) - level)
+            Some(0.5 * (Self::ln_d2(&c.block)? + Self::ln_d2(&c.last)?) - level)
         };
         Some([hf(&self.ch[0])?, hf(&self.ch[1])?])
+    }
+
+    /// ln of a block's second-difference energy per sample (`None` for fewer than 8).
+    fn ln_d2(b: &Block) -> Option<f64> {
+        let n = b.n.saturating_sub(b.nonfinite + 2);
+        (n >= 8 && b.d2_sum > 0.0).then(|| libm::log(b.d2_sum / n as f64))
     }
 
     /// Whether a move of ln(rms2/rms1) by `moved` is one channel's gain change as the
@@ -513,8 +536,27 @@ impl Health {
     /// (ln E = 2 ln rms: −2·moved on a1, +2·moved on a2, to 30 %), the other's stayed.
     pub fn hf_explains(&self, moved: f64) -> bool {
         let Some([h1, h2]) = self.hf_steps() else { return false };
-        let (own, other, want) = if h1.abs() > h2.abs() { (h1, h2, -0.5 * h1) } else { (h2, h1, 0.5 * h2) };
-        own.abs() > HF_STEP && other.abs() < HF_STILL && (moved - want).abs() < 0.3 * moved.abs()
+        let want = if h1.abs() > h2.abs() { -0.5 * h1 } else { 0.5 * h2 };
+        self.hf_alone().is_some() && (moved - want).abs() < 0.3 * moved.abs()
+    }
+
+    /// The channel whose second-difference energy stepped from its level by more than
+    /// HF_STEP while the other's stayed within HF_STILL of its own ([`Health::hf_steps`]).
+    pub fn hf_alone(&self) -> Option<usize> {
+        let [h1, h2] = self.hf_steps()?;
+        let (i, own, other) = if h1.abs() > h2.abs() { (0, h1, h2) } else { (1, h2, h1) };
+        (own.abs() > HF_STEP && other.abs() < HF_STILL).then_some(i)
+    }
+
+    /// Whether a gain step is on its way into the gain check: a channel not faulty
+    /// whose second-difference energy and band energy have stood stepped alone
+    /// ([`Channel::suspect`]) in two blocks running, for at most [`SUSPECT_BLOCKS`]
+    /// blocks. A damper failure moves the band's energies, hardly the sensor's noise; the
+    /// windows meanwhile mix the gains before and after the step, and their rms2/rms1
+    /// moves as a failure's does. (One block is not enough: without sensor noise, the
+    /// track's own high frequencies make such a block now and then, never two.)
+    pub fn gain_suspected(&self) -> bool {
+        self.ch.iter().any(|c| c.kinds == 0 && (2..=SUSPECT_BLOCKS + 1).contains(&c.suspect))
     }
 
     /// The faulty channels as the output `sensor_fault`: 0 none, 1 a1, 2 a2, 3 both.
@@ -581,7 +623,7 @@ pub const HISTORY: usize = 8;
 
 /// Numbers and counters per channel in [`Health::save`].
 const CH_F: usize = 14 + HISTORY;
-const CH_U: usize = 29;
+const CH_U: usize = 30;
 
 impl Health {
     /// Everything, for FMU-state serialisation: numbers, then counters.
@@ -605,14 +647,18 @@ impl Health {
                 c.clean as u64,
                 c.at as u64,
                 c.filled as u64,
+                c.suspect as u64,
             ]);
         }
         (f, u)
     }
 
-    /// Restores what [`Health::save`] gave (checked: sizes, finite numbers, flags).
+    /// Restores what [`Health::save`] gave (checked: sizes, finite numbers, flags). A
+    /// state saved before the gain-step suspicion (one counter less per channel) loads
+    /// with nothing suspected.
     pub fn load(&mut self, f: &[f64], u: &[u64]) -> Result<(), String> {
-        if f.len() != 2 * CH_F || u.len() != 2 * CH_U {
+        let cu = u.len() / 2;
+        if f.len() != 2 * CH_F || u.len() % 2 != 0 || !(CH_U - 1..=CH_U).contains(&cu) {
             return Err(format!(
                 "sensor health: {} + {} values, expected {} + {}",
                 f.len(),
@@ -627,7 +673,7 @@ impl Health {
         }
         let mut ch = [Channel::default(); 2];
         for (i, c) in ch.iter_mut().enumerate() {
-            let (f, u) = (&f[i * CH_F..(i + 1) * CH_F], &u[i * CH_U..(i + 1) * CH_U]);
+            let (f, u) = (&f[i * CH_F..(i + 1) * CH_F], &u[i * cu..(i + 1) * cu]);
             let small = |x: u64| x.min(u32::MAX as u64) as u32;
             if u[21] > 1
                 || u[24] > 0x7f
@@ -660,6 +706,7 @@ impl Health {
                 history: f[14..14 + HISTORY].try_into().map_err(|_| "sensor health: history")?,
                 at: u[27] as u32,
                 filled: u[28] as u32,
+                suspect: u.get(29).copied().map_or(0, small),
             };
         }
         self.ch = ch;
@@ -682,16 +729,21 @@ mod tests {
         fn new() -> Self {
             Bench { h: Health::new(2048.0), n: 0 }
         }
-        /// Pushes `blocks` blocks of 1024 samples of `x(n)`; the closes' events.
+        /// Pushes `blocks` blocks of 1024 samples of `x(n)`; the closes' events. The
+        /// blocks' energies (Σx² of the finite samples) stand for the band's.
         fn run(&mut self, x: impl Fn(usize) -> [f64; 2], blocks: usize) -> Vec<(u8, u8)> {
             let mut out = vec![];
             for _ in 0..blocks {
+                let mut e = [0.0; 2];
                 for _ in 0..1024 {
                     let [a1, a2] = x(self.n);
                     self.h.push(a1, a2);
+                    for (e, a) in e.iter_mut().zip([a1, a2]) {
+                        *e += if a.is_finite() { a * a } else { 0.0 };
+                    }
                     self.n += 1;
                 }
-                out.push(self.h.close_block(Some([1.0, 1.0]), None, true, false));
+                out.push(self.h.close_block(Some(e), None, true, false));
             }
             out
         }
@@ -790,6 +842,52 @@ mod tests {
         assert!(fast > 200_000, "{fast} samples took the common path");
     }
 
+    /// A channel's gain step moves its sensor noise (its second difference) alone: held
+    /// from the block after the step's, for SUSPECT_BLOCKS at most; the same step on both
+    /// channels (the track's roughness) and one below HF_STEP are not held. (The
+    /// signal: a slow vibration in noise of about its size, as an accelerometer reads.)
+    #[test]
+    fn a_gain_step_of_one_channel_is_suspected_at_once_and_for_a_while() {
+        let sig =
+            |n: usize| [0.3 * (n as f64 * 0.01).sin() + noise(n, 1), 0.3 * (n as f64 * 0.013).cos() + noise(n, 2)];
+        let held = |g: [f64; 2]| {
+            let mut b = Bench::new();
+            b.run(sig, 8);
+            assert!(!b.h.gain_suspected(), "steady: nothing held");
+            let mut held = vec![];
+            for _ in 0..12 {
+                b.run(|n| [g[0] * sig(n)[0], g[1] * sig(n)[1]], 1);
+                held.push(b.h.gain_suspected());
+            }
+            held
+        };
+        let blocks = SUSPECT_BLOCKS as usize;
+        for g in [[1.0, 2.0], [0.5, 1.0]] {
+            let h = held(g);
+            assert!(
+                !h[0] && h[1..=blocks].iter().all(|&x| x),
+                "gains {g:?}: held from the block after the step's: {h:?}"
+            );
+            assert!(!h[blocks + 1..].iter().any(|&x| x), "gains {g:?}: held no longer than {blocks} blocks: {h:?}");
+        }
+        assert_eq!(held([2.0, 2.0]), vec![false; 12], "both channels stepped: the track");
+        // a2's second difference stepped as by a gain of 2, its band energy did not (the
+        // track's high frequencies): not held.
+        let mut b = Bench::new();
+        b.run(sig, 8);
+        let mut e = [0.0; 2];
+        for _ in 0..1024 {
+            let [a1, a2] = sig(b.n);
+            b.h.push(a1, 2.0 * a2);
+            e = [e[0] + a1 * a1, e[1] + a2 * a2];
+            b.n += 1;
+        }
+        assert_eq!(b.h.hf_alone(), Some(1));
+        b.h.close_block(Some(e), None, true, false);
+        assert_eq!(b.h.ch[1].suspect, 0, "the band energy stayed: no gain step");
+        assert_eq!(held([1.0, 1.15]), vec![false; 12], "a step of 15 %: ln E moves 0.28 < HF_STEP");
+    }
+
     #[test]
     fn the_state_round_trips() {
         let mut b = Bench::new();
@@ -799,5 +897,16 @@ mod tests {
         g.load(&f, &u).unwrap();
         assert_eq!(g, b.h);
         assert!(g.load(&f[1..], &u).is_err());
+        assert!(g.load(&f, &u[1..]).is_err());
+        // A state of the layout before the gain-step suspicion: one counter less per
+        // channel, nothing suspected.
+        b.run(|n| [noise(n, 5), noise(n, 6)], 5);
+        b.run(|n| [noise(n, 5), 2.0 * noise(n, 6)], 1);
+        assert_eq!(b.h.ch[1].suspect, 1, "a2's noise stepped alone");
+        let (f, u) = b.h.save();
+        let old: Vec<u64> = u.chunks(CH_U).flat_map(|c| c[..CH_U - 1].to_vec()).collect();
+        g.load(&f, &old).unwrap();
+        b.h.ch[1].suspect = 0;
+        assert_eq!(g, b.h);
     }
 }
