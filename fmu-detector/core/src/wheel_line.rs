@@ -71,7 +71,8 @@ pub const APART: f64 = 0.02;
 /// The least steadiness of a wheel's line ([`WheelLine::find`]).
 pub const STEADY: f64 = 0.8;
 /// The notch moves only for a line it leaves at this share of the rest's mean square or
-/// more ([`WheelLine::leak`]; 0.4 %, the line's amplitude at −24 dB of the rest's rms).
+/// more ([`WheelLine::leak`]; 0.4 %, the line's amplitude at −24 dB of the rest's rms;
+/// the rest over the span, or over its newest third where that is less).
 /// Measured on independent signals (healthy, 80–125 km/h, speed error ±5 %, lines
 /// 0.2–0.6 m/s²): the code before this search raised its damper alarms at a leak of
 /// 0.6 % and more, and windows scored 6 or more from 0.15 % (2 of 19 runs below 0.4 %,
@@ -318,7 +319,12 @@ impl WheelLine {
         let p = self.per_block as f64;
         let kernel = if u.abs() < 1e-12 { 1.0 } else { libm::sin(u * p) / (p * libm::sin(u)) };
         let line = 2.0 * power(&x) / (samples * samples * kernel * kernel);
-        let whole = b[..n].iter().map(|c| c[4] + c[5]).sum::<f64>() / samples;
+        // The rest: over the whole span, or over its newest third where that is less (a
+        // falling speed brings the track's response down beside the line, and the
+        // windows to come see the newest of it).
+        let mean_square =
+            |b: &[[f64; 6]]| b.iter().map(|c| c[4] + c[5]).sum::<f64>() / (b.len() as u64 * self.per_block) as f64;
+        let whole = mean_square(&b[..n]).min(mean_square(&b[n - n / 3..n]));
         Some(Line { eps: at, line, rest: (whole - line).max(f64::MIN_POSITIVE) })
     }
 
@@ -489,6 +495,11 @@ mod tests {
     /// channels (own phases), plus white noise of σ `sd`, and `extra` lines (position,
     /// amplitude).
     fn fed(eps: f64, amp: f64, sd: f64, extra: &[(f64, f64)], metres: f64) -> WheelLine {
+        fed_by(eps, amp, &|_| sd, extra, metres)
+    }
+
+    /// [`fed`] with the noise's σ at distance x (m) `sd(x)`.
+    fn fed_by(eps: f64, amp: f64, sd: &dyn Fn(f64) -> f64, extra: &[(f64, f64)], metres: f64) -> WheelLine {
         let (d, step) = (0.84, 0.05);
         let mut w = WheelLine::new(d, step, 4, 0.1);
         let mut r = XorShift::new(7);
@@ -497,7 +508,7 @@ mod tests {
             let x = i as f64 * step;
             let mut z = [0.0; 2];
             for (ch, zc) in z.iter_mut().enumerate() {
-                *zc = amp * (2.0 * PI * f0 / (1.0 + eps) * x + 1.3 * ch as f64).sin() + sd * gauss(&mut r);
+                *zc = amp * (2.0 * PI * f0 / (1.0 + eps) * x + 1.3 * ch as f64).sin() + sd(x) * gauss(&mut r);
                 for &(e, a) in extra {
                     *zc += a * (2.0 * PI * f0 / (1.0 + e) * x + 0.4).sin();
                 }
@@ -562,6 +573,29 @@ mod tests {
         let l = strong.find().unwrap();
         assert!(strong.leak(&l, 0) > 10.0 * LEAK, "{}", strong.leak(&l, 0));
         assert!(strong.leak(&l, 4) < 0.01 * LEAK, "on its step the notch takes it out");
+    }
+
+    /// A train braking: the track's response falls beside the line. The weak line of the
+    /// test above, with the noise down from 0.3 to 0.12 m/s² over the newest third of the
+    /// span (253 m): over the whole span the rest's mean square is 0.13 and the leak
+    /// 0.19 %; over the newest third 0.029 and 0.9 %, what the windows to come carry. The
+    /// notch follows it.
+    #[test]
+    fn the_leak_is_read_against_the_newest_third_when_the_rest_falls() {
+        let span = BLOCKS as f64 * BLOCK_TURNS * PI * 0.84;
+        let mut w = fed_by(0.05, 0.08, &|x| if x < span * 2.0 / 3.0 { 0.3 } else { 0.12 }, &[], span + 1.0);
+        let l = w.find().expect("the line is found");
+        assert!((l.rest / (2.0 * 0.12 * 0.12) - 1.0).abs() < 0.25, "rest mean square {}", l.rest);
+        assert!(w.leak(&l, 0) > 2.0 * LEAK, "{}", w.leak(&l, 0));
+        assert_eq!((w.analyse(), w.analyse()), (None, Some(4)));
+        // The other way round (the train accelerating) the whole span is the less.
+        let w = fed_by(0.05, 0.08, &|x| if x < span * 2.0 / 3.0 { 0.12 } else { 0.3 }, &[], span + 1.0);
+        let l = w.find().expect("the line is found");
+        assert!(
+            (l.rest / (2.0 * (0.12f64.powi(2) * 2.0 + 0.09) / 3.0) - 1.0).abs() < 0.25,
+            "rest mean square {}",
+            l.rest
+        );
     }
 
     #[test]
