@@ -437,6 +437,41 @@ fn ratio_range(r: &RefPoint) -> RatioRange {
     RatioRange { healthy: r.mean[k], shift_lo: lo, shift_hi: hi }
 }
 
+/// The features that are the window's normalised correlation (C at τ, the asymmetry,
+/// C(0), C(τ/2), C(3τ/2)): [`crate::verdict::features`].
+const CORRELATION_FEATURES: [usize; 5] = [0, 1, 4, 5, 6];
+
+/// How much smaller a window's normalised correlation is than its blocks' own (each
+/// weighted by √(q₁q₂), as the window's sums weigh them) where the a2/a1 energy ratio R
+/// differs from block to block: κ = Σq₁√R / √(Σq₁·Σq₁R) ≤ 1 (Cauchy–Schwarz; 1 where R
+/// is one number), over the blocks' a1 energies q₁ and ratios R. A speed change across
+/// the window moves a healthy bogie's R: 0.8 to 1.35 on the light high-speed vehicle
+/// between 80 and 140 km/h.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Shrink {
+    /// Σq₁, Σq₁R, Σq₁√R.
+    sums: [f64; 3],
+}
+
+impl Shrink {
+    /// A block of a1 energy `q1` and a2/a1 energy ratio `r`.
+    pub fn add(&mut self, q1: f64, r: f64) {
+        self.sums[0] += q1;
+        self.sums[1] += q1 * r;
+        self.sums[2] += q1 * r.sqrt();
+    }
+
+    /// κ (1 without blocks).
+    pub fn kappa(&self) -> f64 {
+        let [s1, sr, sw] = self.sums;
+        if s1 > 0.0 && sr > 0.0 {
+            (sw / (s1 * sr).sqrt()).min(1.0)
+        } else {
+            1.0
+        }
+    }
+}
+
 /// The window speed at which the reference is read: quantised to 0.05 m/s (0.18 km/h,
 /// 2 % of a 10 km/h row step), so that a steady speed reads one reference point.
 fn quantised(v: f64) -> f64 {
@@ -803,6 +838,9 @@ impl Detector {
         let nb = self.blocks.len();
         let mut mean = [0.0; crate::verdict::N_FEATURES];
         let mut den = 0.0;
+        // The a2/a1 energy ratio R = e^{2·x₃} a healthy bogie has at each block's speed,
+        // with a1's energy there.
+        let mut shrink = Shrink::default();
         for (i, (_, q1, q2)) in sums.block_energies().enumerate() {
             let w = (q1 * q2).sqrt();
             let m = reference.mean_at(self.blocks[(self.blocks_at + i) % nb].mean() * scale)?;
@@ -810,8 +848,20 @@ impl Detector {
                 *a += w * b;
             }
             den += w;
+            shrink.add(q1, libm::exp(2.0 * m[crate::verdict::RULE_AXLE_FEATURE]));
         }
-        (den > 0.0).then(|| mean.map(|m| m / den))
+        if !(den > 0.0) {
+            return None;
+        }
+        let mut mean = mean.map(|m| m / den);
+        // The window's correlations are normalised by its whole energies, not block by
+        // block ([`Shrink`]); a steady window's own scatter of R is in the reference
+        // already.
+        let kappa = shrink.kappa();
+        for k in CORRELATION_FEATURES {
+            mean[k] *= kappa;
+        }
+        Some(mean)
     }
 
     /// The speed input's error learned so far: ε̂ (V = (1 + ε̂)·the true speed) and the

@@ -537,3 +537,49 @@ fn broadband(n: usize, lead: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
     }
     (a1, a2)
 }
+
+/// Under a speed change a healthy bogie's a2/a1 energy ratio R moves from block to block,
+/// and the window's correlation (normalised by its whole energies) is smaller than its
+/// blocks' own: by `Shrink::kappa`, which the healthy mean of such a window takes. Checked
+/// on 16 blocks of correlated noise, each with correlation 0.9, a1's level and R changing
+/// (rms ratio 0.8 → 1.35, as on the light high-speed vehicle from 80 to 140 km/h), against
+/// the Pearson coefficient of the whole window.
+#[test]
+fn a_windows_correlation_shrinks_by_kappa_where_the_energy_ratio_moves() {
+    use detector_core::detector::Shrink;
+    let mut s = 0x9E37_79B9_7F4A_7C15u64;
+    let mut gauss = || {
+        let mut u = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let (a, b) = (u(), u());
+        (-2.0 * a.ln()).sqrt() * (2.0 * std::f64::consts::PI * b).cos()
+    };
+    let c = 0.9;
+    let (mut x1, mut x2) = (vec![], vec![]);
+    let mut shrink = Shrink::default();
+    for b in 0..16 {
+        let rms_ratio = 0.8 + 0.55 * b as f64 / 15.0;
+        let level = 1.0 + 0.3 * (b as f64 * 0.7).sin();
+        let mut q1 = 0.0;
+        for _ in 0..20_000 {
+            let (u, w) = (gauss(), gauss());
+            let a1 = level * u;
+            x1.push(a1);
+            x2.push(rms_ratio * level * (c * u + (1.0 - c * c).sqrt() * w));
+            q1 += a1 * a1;
+        }
+        shrink.add(q1, rms_ratio * rms_ratio);
+    }
+    let window = pearson(&x1, &x2);
+    let kappa = shrink.kappa();
+    assert!(kappa < 0.995 && kappa > 0.98, "κ = {kappa}");
+    assert!((window - kappa * c).abs() < 1.5e-3, "window {window} against κ·c {}", kappa * c);
+    assert!((window - c).abs() > 5e-3, "the blocks' own {c} is off: window {window}");
+    let mut one = Shrink::default();
+    (0..4).for_each(|b| one.add(1.0 + b as f64, 1.7));
+    assert!((one.kappa() - 1.0).abs() < 1e-15, "one ratio: no shrink");
+}
