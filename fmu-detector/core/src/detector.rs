@@ -1131,7 +1131,8 @@ impl Detector {
         }
         // A gain step on its way into the gain check ([`Health::gain_suspected`]): the
         // window mixes the gains before and after it, and its rms2/rms1 moves as a
-        // failure's does. The verdict and the alarm stand until the check has read it.
+        // failure's does. The verdict and the alarm stand meanwhile: until the check has
+        // named the step, or for SUSPECT_BLOCKS hops if it does not.
         if self.health.gain_suspected() {
             self.out.valid = false;
             return;

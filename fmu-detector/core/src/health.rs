@@ -166,7 +166,8 @@ pub struct Channel {
     pub kinds: u8,
     pub clean: u32,
     /// Blocks in a row in which this channel's second-difference energy stood stepped
-    /// from its level alone (the other's within HF_STILL of its own).
+    /// from its level alone (the other's within HF_STILL of its own), and its band
+    /// energy against the other's moved the same way ([`Health::gain_suspected`]).
     pub suspect: u32,
 }
 
@@ -660,11 +661,12 @@ impl Health {
         let cu = u.len() / 2;
         if f.len() != 2 * CH_F || u.len() % 2 != 0 || !(CH_U - 1..=CH_U).contains(&cu) {
             return Err(format!(
-                "sensor health: {} + {} values, expected {} + {}",
+                "sensor health: {} + {} values, expected {} + {} (or + {} of a state before the gain-step suspicion)",
                 f.len(),
                 u.len(),
                 2 * CH_F,
-                2 * CH_U
+                2 * CH_U,
+                2 * (CH_U - 1)
             ));
         }
         // The extremes of an empty block are unset: only the levels must be finite.

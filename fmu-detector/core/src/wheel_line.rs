@@ -325,7 +325,11 @@ impl WheelLine {
         let mean_square =
             |b: &[[f64; 6]]| b.iter().map(|c| c[4] + c[5]).sum::<f64>() / (b.len() as u64 * self.per_block) as f64;
         let whole = mean_square(&b[..n]).min(mean_square(&b[n - n / 3..n]));
-        Some(Line { eps: at, line, rest: (whole - line).max(f64::MIN_POSITIVE) })
+        // The line is measured over the whole span: where it fell in the newest third
+        // with the rest, it may exceed that third's mean square. The rest is then taken
+        // as a thousandth of it, so that the leak stays finite (and a saved state too).
+        let rest = (whole - line).max(1e-3 * whole).max(f64::MIN_POSITIVE);
+        Some(Line { eps: at, line, rest })
     }
 
     /// The share of what the band-passed channels carry that the line leaves behind the
@@ -588,6 +592,30 @@ mod tests {
         assert!((l.rest / (2.0 * 0.12 * 0.12) - 1.0).abs() < 0.25, "rest mean square {}", l.rest);
         assert!(w.leak(&l, 0) > 2.0 * LEAK, "{}", w.leak(&l, 0));
         assert_eq!((w.analyse(), w.analyse()), (None, Some(4)));
+        // A line alone, falling with the rest in the newest third (the line measured over
+        // the span is more than that third holds): the leak stays finite, and the state
+        // saves and loads.
+        let mut w = fed_by(0.05, 0.0, &|_| 0.0, &[], 1.0);
+        let mut r = XorShift::new(3);
+        let f0 = 1.0 / (PI * 0.84);
+        for i in 0..((span + 1.0) / 0.05).round() as usize {
+            let x = i as f64 * 0.05;
+            let a = if x < span * 2.0 / 3.0 { 2.0 } else { 0.2 };
+            let z = a * (2.0 * PI * f0 / 1.05 * x).sin() + 1e-6 * gauss(&mut r);
+            if w.tick() {
+                w.take(z, z);
+            }
+        }
+        let l = w.find().expect("the line is found");
+        assert!(l.line > 2.0 * (2.0 * 0.2 * 0.2) && l.rest > 0.0, "{l:?}");
+        // (The rest at a thousandth of the newest third's mean square: a leak of at most
+        // 1000·|H|²·line/whole; clamped at the smallest float instead, it was 3·10³⁰⁶.)
+        assert!(w.leak(&l, 0) < 1e6, "{}", w.leak(&l, 0));
+        assert_eq!((w.analyse(), w.analyse()), (None, Some(4)));
+        let (x, c) = w.save();
+        assert!(x.iter().all(|v| v.is_finite()));
+        let mut back = WheelLine::new(0.84, 0.05, 4, 0.1);
+        back.load(&x, &c).unwrap();
         // The other way round (the train accelerating) the whole span is the less.
         let w = fed_by(0.05, 0.08, &|x| if x < span * 2.0 / 3.0 { 0.12 } else { 0.3 }, &[], span + 1.0);
         let l = w.find().expect("the line is found");
