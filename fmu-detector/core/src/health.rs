@@ -338,7 +338,10 @@ impl Health {
         gain: bool,
     ) -> (u8, u8) {
         let energy = energy.filter(|_| settled);
-        let alone = self.hf_alone().zip(self.hf_steps());
+        // The second-difference steps of the block being closed (and the one before),
+        // read once: the gain-step suspicion and the gain's channel below.
+        let steps = self.hf_steps();
+        let alone = steps.and_then(|h| Self::alone_in(h).map(|i| (i, h[i])));
         let mut signs = [0u8; 2];
         let ratio = energy.map(|e| 0.5 * (libm::log(e[1].max(1e-300)) - libm::log(e[0].max(1e-300))));
         for i in 0..2 {
@@ -415,7 +418,7 @@ impl Health {
             let d = moved(&self.ch[i]) - moved(&self.ch[1 - i]);
             energy.is_some() && self.ch.iter().all(|c| c.energy_levels >= 4) && d * h > 0.0 && d.abs() > 0.5 * h.abs()
         };
-        let alone = alone.filter(|&(i, h)| band(i, h[i])).map(|(i, _)| i);
+        let alone = alone.filter(|&(i, h)| band(i, h)).map(|(i, _)| i);
         for (i, c) in self.ch.iter_mut().enumerate() {
             c.suspect = if alone == Some(i) { c.suspect.saturating_add(1) } else { 0 };
         }
@@ -461,7 +464,7 @@ impl Health {
                     // its noise and the vibration above the track's band) steps with
                     // its gain and hardly moves with the track: where it stepped on a
                     // channel, that channel; else the band energies.
-                    match self.hf_steps() {
+                    match steps {
                         Some([a, b]) if a.abs().max(b.abs()) > HF_STEP => (b.abs() > a.abs()) as usize,
                         _ => (step(&self.ch[1]).abs() > step(&self.ch[0]).abs()) as usize,
                     }
@@ -536,15 +539,23 @@ impl Health {
     /// second-difference energies tell it: one channel's stepped by what the move says
     /// (ln E = 2 ln rms: −2·moved on a1, +2·moved on a2, to 30 %), the other's stayed.
     pub fn hf_explains(&self, moved: f64) -> bool {
-        let Some([h1, h2]) = self.hf_steps() else { return false };
-        let want = if h1.abs() > h2.abs() { -0.5 * h1 } else { 0.5 * h2 };
-        self.hf_alone().is_some() && (moved - want).abs() < 0.3 * moved.abs()
+        let Some(h) = self.hf_steps() else { return false };
+        let want = match Self::alone_in(h) {
+            Some(0) => -0.5 * h[0],
+            Some(_) => 0.5 * h[1],
+            None => return false,
+        };
+        (moved - want).abs() < 0.3 * moved.abs()
     }
 
     /// The channel whose second-difference energy stepped from its level by more than
     /// HF_STEP while the other's stayed within HF_STILL of its own ([`Health::hf_steps`]).
     pub fn hf_alone(&self) -> Option<usize> {
-        let [h1, h2] = self.hf_steps()?;
+        Self::alone_in(self.hf_steps()?)
+    }
+
+    /// [`Health::hf_alone`] of the steps `h`.
+    fn alone_in([h1, h2]: [f64; 2]) -> Option<usize> {
         let (i, own, other) = if h1.abs() > h2.abs() { (0, h1, h2) } else { (1, h2, h1) };
         (own.abs() > HF_STEP && other.abs() < HF_STILL).then_some(i)
     }
