@@ -68,6 +68,13 @@ impl Grid {
     pub fn due(&self, t_end: f64) -> u64 {
         // The grid index of t_end, less the tolerance: every n below it is due.
         let x = (t_end - self.t0) * self.fs - TOLERANCE;
+        // The commonest step, one grid period: sample `taken` is due and the next is
+        // not (taken < x ≤ taken + 1, exact in f64 below 2⁵²), without the conversion
+        // of x to an integer and back on the step's critical path.
+        let next = self.taken as f64;
+        if self.taken < 1 << 52 && x > next && x <= next + 1.0 {
+            return 1;
+        }
         // Below 2⁶³ the signed conversions (one instruction each on x86-64, where the
         // unsigned ones are a branchy sequence on every step) give the same numbers.
         if x < TWO_63 && self.taken < 1 << 62 {
@@ -198,9 +205,10 @@ mod tests {
         }
     }
 
-    /// The signed fast path of `due` counts what the unsigned formula counts: random
-    /// step ends and sample counts over every exponent, around 2⁶² and 2⁶³, and the
-    /// neighbours of whole grid indices.
+    /// The fast paths of `due` (one sample; signed conversions) count what the unsigned
+    /// formula counts: random step ends and sample counts over every exponent, around
+    /// 2⁵², 2⁶² and 2⁶³, the neighbours of whole grid indices, and the step ends one
+    /// ulp either side of one sample's.
     #[test]
     fn due_is_the_unsigned_count() {
         let unsigned = |g: &Grid, t_end: f64| {
@@ -221,11 +229,18 @@ mod tests {
             let taken = match next() % 4 {
                 0 => next() % 100_000,
                 1 => next() >> (next() % 64),
-                2 => (1u64 << 62) - 2 + next() % 4,
+                2 => [(1u64 << 62), (1u64 << 52)][(next() % 2) as usize] - 2 + next() % 4,
                 _ => ((t_end * fs).abs().min(1.8e19) as u64).wrapping_add(next() % 3).wrapping_sub(1),
             };
             let g = Grid { fs, t0: [0.0, 1.5, -3.0][(next() % 3) as usize], taken };
-            for t in [t_end, f64::from_bits(t_end.to_bits() + 1), (taken as f64 + 1.0) / fs] {
+            // The one-sample fast path's edges: x = taken and x = taken + 1, and the
+            // neighbours of their step ends.
+            let edge = |k: f64| g.t0 + (taken as f64 + k + TOLERANCE) / fs;
+            let (e0, e1) = (edge(0.0), edge(1.0));
+            let near =
+                |t: f64| [t, f64::from_bits(t.to_bits().wrapping_add(1)), f64::from_bits(t.to_bits().wrapping_sub(1))];
+            let ts = [t_end, f64::from_bits(t_end.to_bits() + 1), (taken as f64 + 1.0) / fs, 0.5 * (e0 + e1)];
+            for t in ts.into_iter().chain(near(e0)).chain(near(e1)) {
                 assert_eq!(g.due(t), unsigned(&g, t), "fs {fs}, t0 {}, taken {taken}, t_end {t:e}", g.t0);
             }
         }
