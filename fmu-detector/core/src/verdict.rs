@@ -642,14 +642,23 @@ impl Surface {
         let q = Query { w: *w, wu: dot(w, &self.u), eps, uu: self.uu + prior, gain };
         let at = |i: usize, j: usize| self.at(i, j, eps);
         let shifted = |i: usize, j: usize| self.shifted(&q, i, j);
-        // Every fine point's squared distance (with its own best gain offset).
-        let mut d = [[0.0; MAX_FINE]; MAX_FINE];
+        // Every fine point's squared distance that the search below can read (with its
+        // own best gain offset), and the nearest fine point: the first in row order.
+        let nb = (m - 1).div_ceil(BLOCK);
+        let blocks = BLOCKS_PRUNED && prior >= 0.0;
+        let mut dblock = [0.0; BLOCKS * BLOCKS];
+        let mut d = [[f64::INFINITY; MAX_FINE]; MAX_FINE];
         let (mut best, mut bi, mut bj) = (f64::INFINITY, 0, 0);
-        for i in 0..m {
-            self.all.d2(i * MAX_FINE, i * MAX_FINE + m, &q, &mut d[i]);
-            let (j, v) = first_min(&d[i][..m]);
-            if v < best {
-                (best, bi, bj) = (v, i, j);
+        if blocks {
+            self.blocks.d2(0, BLOCKS * BLOCKS, &q, &mut dblock);
+            self.scan_blocks(&q, &dblock, &mut d, (&mut best, &mut bi, &mut bj));
+        } else {
+            for i in 0..m {
+                self.all.d2(i * MAX_FINE, i * MAX_FINE + m, &q, &mut d[i]);
+                let (j, v) = first_min(&d[i][..m]);
+                if v < best {
+                    (best, bi, bj) = (v, i, j);
+                }
             }
         }
         // The two triangles of cell (i, j): (i, j), (i + 1, j), (i, j + 1) and
@@ -689,12 +698,6 @@ impl Surface {
         // by at most as much as the point does: a block whose centre lies beyond the
         // reach by its radius holds no cell the test below would take. The margin
         // covers the rounding of both tests, so the same cells are searched.
-        let nb = (m - 1).div_ceil(BLOCK);
-        let mut dblock = [0.0; BLOCKS * BLOCKS];
-        let blocks = BLOCKS_PRUNED && prior >= 0.0;
-        if blocks {
-            self.blocks.d2(0, BLOCKS * BLOCKS, &q, &mut dblock);
-        }
         for i in 0..m - 1 {
             for b in 0..nb {
                 let (j0, j1) = (BLOCK * b, (BLOCK * (b + 1)).min(m - 1));
@@ -771,6 +774,60 @@ impl Surface {
             Fitted { degree: [self.degree_at(cf.0), self.degree_at(cf.1)], d2: cbest, info: fisher(cf.0, cf.1) };
         let any = Fitted { degree: [self.degree_at(fi), self.degree_at(fj)], d2: best, info: fisher(fi, fj) };
         Some(Nearest { any, single })
+    }
+
+    /// The fine points' squared distances `d` that [`Surface::nearest`] reads, and the
+    /// nearest fine point (`best`, at the first (i, j) in row order among equals), as
+    /// the scan of every point gives them: the axle-2 curve (row 0) and the axle-1 curve
+    /// (column 0), which the curves' search reads, then the corners of each block of
+    /// cells whose centre (distances `dblock`) lies within its radius of the reach of
+    /// the best point so far. A block beyond holds no point as near as the best (every
+    /// corner of its cells lies within its radius of its centre, and the distance with
+    /// the best gain offset moves by at most as much as the point), and the cells'
+    /// search skips it too (its reach is never longer): its distances stay unread.
+    #[inline(always)]
+    fn scan_blocks(
+        &self,
+        q: &Query,
+        dblock: &[f64; BLOCKS * BLOCKS],
+        d: &mut [[f64; MAX_FINE]; MAX_FINE],
+        (best, bi, bj): (&mut f64, &mut usize, &mut usize),
+    ) {
+        let m = self.m;
+        // Row order's first among equals; NaN never (as the scan's `d < best`).
+        let take = |best: &mut f64, bi: &mut usize, bj: &mut usize, v: f64, i: usize, j: usize| {
+            if v < *best || (v == *best && (i, j) < (*bi, *bj)) {
+                (*best, *bi, *bj) = (v, i, j);
+            }
+        };
+        let mut column = [0.0; MAX_FINE];
+        self.all.d2(0, m, q, &mut d[0]);
+        self.line1.d2(0, m, q, &mut column);
+        for j in 0..m {
+            take(best, bi, bj, d[0][j], 0, j);
+        }
+        for (i, &c) in column[..m].iter().enumerate().skip(1) {
+            d[i][0] = c;
+            take(best, bi, bj, c, i, 0);
+        }
+        let ae = q.eps.abs();
+        let nb = (m - 1).div_ceil(BLOCK);
+        for a in 0..nb {
+            for b in 0..nb {
+                let (ra, rb) = self.block_radius[a * BLOCKS + b];
+                let r = (best.sqrt() + ra + ae * rb) * (1.0 + 1e-9) + 1e-9;
+                if dblock[a * BLOCKS + b] >= r * r {
+                    continue;
+                }
+                // The corners of the block's cells (those of row and column 0 are in).
+                let (j0, j1) = ((BLOCK * b).max(1), (BLOCK * (b + 1)).min(m - 1) + 1);
+                for i in (BLOCK * a).max(1)..(BLOCK * (a + 1)).min(m - 1) + 1 {
+                    self.all.d2(i * MAX_FINE + j0, i * MAX_FINE + j1, q, &mut d[i][j0..]);
+                    let (k, v) = first_min(&d[i][j0..j1]);
+                    take(best, bi, bj, v, i, j0 + k);
+                }
+            }
+        }
     }
 
     /// Fine point (i, j) at the speed scale ε: moved by ε·slope.
@@ -1238,8 +1295,9 @@ mod tests {
     /// speeds and speed scales, the degrees are the knot's; between knots (the middle of
     /// a fine cell's edge) the degrees are interpolated; a small move off the surface
     /// moves them little; and the Fisher information is positive definite.
-    /// Skipping the blocks of cells beyond reach finds the same point, bit for bit, as
-    /// testing every cell: deviations near and far from the surface, on it, at every
+    /// Skipping the blocks of cells beyond reach (in the scan of the fine points and in
+    /// the search of the cells) finds the same point, bit for bit, as scanning every
+    /// point and testing every cell: deviations near and far from the surface, on it, at every
     /// speed scale and gain range, at every speed of the shipped reference.
     #[test]
     fn the_block_search_finds_the_point_of_the_cell_by_cell_one() {
