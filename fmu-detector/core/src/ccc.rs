@@ -14,6 +14,7 @@
 //! parabola through its neighbours.
 
 use crate::window::CrossSums;
+use std::cell::Cell;
 
 /// The window sums a CCC is computed from: over the M pairs of a window, the cross sums
 /// by lag and the sums of each channel (a1 on the lagged index set).
@@ -28,6 +29,79 @@ pub trait Sums {
     fn a1_sums(&self, k: usize) -> (f64, f64);
     /// (Σ a2[g], Σ a2[g]²).
     fn a2_sums(&self) -> (f64, f64);
+    /// C_k ([`ccc_at`]); [`Memo`] computes each once.
+    #[inline]
+    fn ccc(&self, k: usize) -> Option<f64>
+    where
+        Self: Sized,
+    {
+        ccc_at(self, k)
+    }
+}
+
+/// A window's sums whose C_k are each computed once: the peak's search, the features
+/// at every speed scale and the curve read many lags more than once (the same numbers:
+/// [`ccc_at`] of the same sums).
+pub struct Memo<'a, S> {
+    sums: &'a S,
+    c: &'a [Cell<Option<Option<f64>>>],
+}
+
+impl<'a, S: Sums> Memo<'a, S> {
+    /// The sums `sums`, with `buf` to keep their C_k in (lags beyond it are computed at
+    /// each read); forgets what `buf` held.
+    pub fn new(sums: &'a S, buf: &'a mut MemoBuffer) -> Self {
+        let n = sums.kmax() + 1;
+        if buf.0.len() < n {
+            buf.0.resize(n, Cell::new(None));
+        }
+        buf.0.iter_mut().for_each(|c| *c.get_mut() = None);
+        Memo { sums, c: &buf.0 }
+    }
+}
+
+impl<S: Sums> Sums for Memo<'_, S> {
+    #[inline]
+    fn count(&self) -> usize {
+        self.sums.count()
+    }
+    #[inline]
+    fn kmax(&self) -> usize {
+        self.sums.kmax()
+    }
+    #[inline]
+    fn cross(&self, k: usize) -> f64 {
+        self.sums.cross(k)
+    }
+    #[inline]
+    fn a1_sums(&self, k: usize) -> (f64, f64) {
+        self.sums.a1_sums(k)
+    }
+    #[inline]
+    fn a2_sums(&self) -> (f64, f64) {
+        self.sums.a2_sums()
+    }
+    #[inline]
+    fn ccc(&self, k: usize) -> Option<f64> {
+        let Some(cell) = self.c.get(k) else { return ccc_at(self.sums, k) };
+        if let Some(c) = cell.get() {
+            return c;
+        }
+        let c = ccc_at(self.sums, k);
+        cell.set(Some(c));
+        c
+    }
+}
+
+/// Where a [`Memo`] keeps its C_k between the evaluations of a detector (no allocation
+/// per window): scratch, not state (every [`Memo::new`] forgets it; all compare equal).
+#[derive(Clone, Debug, Default)]
+pub struct MemoBuffer(Vec<Cell<Option<Option<f64>>>>);
+
+impl PartialEq for MemoBuffer {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 impl Sums for CrossSums {
@@ -122,7 +196,7 @@ pub fn ccc_frac<S: Sums>(s: &S, lag: f64) -> Option<f64> {
     }
     let k0 = lag.floor() as usize;
     let f = lag - k0 as f64;
-    Some((1.0 - f) * ccc_at(s, k0)? + f * ccc_at(s, k0 + 1)?)
+    Some((1.0 - f) * s.ccc(k0)? + f * s.ccc(k0 + 1)?)
 }
 
 /// The lag range searched for the peak at lag `lag` (samples): ⌊lag/2⌋ ..= ⌈3 lag/2⌉,
@@ -189,11 +263,11 @@ pub fn curve_at<S: Sums>(s: &S, lag: f64) -> Option<[f64; CURVE_POINTS]> {
 pub fn evaluate<S: Sums>(s: &S, lag: f64, rate: f64) -> Option<Evaluation> {
     let kmax = s.kmax();
     let [ccc, asym, c_half, c_3half] = shape_at(s, lag)?;
-    let c0 = ccc_at(s, 0)?;
+    let c0 = s.ccc(0)?;
     let (lo, hi) = search_range(lag, kmax);
     let mut best = (lo, f64::NEG_INFINITY);
     for k in lo..=hi {
-        let c = ccc_at(s, k)?;
+        let c = s.ccc(k)?;
         if c > best.1 {
             best = (k, c);
         }
@@ -201,8 +275,8 @@ pub fn evaluate<S: Sums>(s: &S, lag: f64, rate: f64) -> Option<Evaluation> {
     let (kp, cp) = best;
     let (mut peak_lag, mut peak) = (kp as f64, cp);
     if kp > lo && kp < hi {
-        let cm = ccc_at(s, kp - 1)?;
-        let cq = ccc_at(s, kp + 1)?;
+        let cm = s.ccc(kp - 1)?;
+        let cq = s.ccc(kp + 1)?;
         let den = cm - 2.0 * cp + cq;
         if den < 0.0 {
             let d = (0.5 * (cm - cq) / den).clamp(-0.5, 0.5);

@@ -3,8 +3,8 @@
 //! `bogie detect` (CSV recordings) and by `bogie study`.
 
 use crate::bandpass::{Design, StereoBandPass};
-use crate::ccc::shape_at;
 use crate::ccc::{curve_at, evaluate, lags_used, Evaluation, CURVE_POINTS};
+use crate::ccc::{shape_at, Memo, MemoBuffer};
 use crate::distance_sums::DistanceSums;
 use crate::health::{Health, Kind, RatioRange, GAIN_BLOCKS, GAIN_CHANGE};
 use crate::learn::{reference_from_rows, Bins};
@@ -339,6 +339,8 @@ pub struct Detector {
     n_win: usize,
     /// Largest lag (samples of the window sums: distance or time).
     kmax: usize,
+    /// The C_k of the window being evaluated (scratch, sized kmax + 1 once).
+    memo: MemoBuffer,
     every: u64,
     /// Samples until the next window evaluation (1 ..= every).
     until_eval: u64,
@@ -589,6 +591,7 @@ impl Detector {
             fs,
             n_win,
             kmax,
+            memo: MemoBuffer::default(),
             every,
             until_eval: every,
             lp,
@@ -1164,7 +1167,7 @@ impl Detector {
                     let lag = self.lag_grid;
                     let (lo, hi) = lags_used(lag * top, self.kmax);
                     if sums.prepare(lo, hi) {
-                        let s = &*sums;
+                        let s = &Memo::new(&*sums, &mut self.memo);
                         evaluate(s, lag, v / self.dx)
                             .filter(|_| read(&|k| shape_at(s, lag * k), &mut shapes))
                             .map(|e| (e, curve_at(s, lag)))
@@ -1176,7 +1179,7 @@ impl Detector {
                     let lag = self.cfg.wheelbase / v * self.fs;
                     let (lo, hi) = lags_used(lag * top, self.kmax);
                     sums.prepare(lo, hi);
-                    let s = &*sums;
+                    let s = &Memo::new(&*sums, &mut self.memo);
                     evaluate(s, lag, self.fs)
                         .filter(|_| read(&|k| shape_at(s, lag * k), &mut shapes))
                         .map(|e| (e, curve_at(s, lag)))
