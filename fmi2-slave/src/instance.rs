@@ -706,7 +706,7 @@ impl<M: Model> Instance<M> {
         for (i, x) in values {
             next.put(i, x);
         }
-        let model = c.model.as_mut().ok_or(Error::Internal("no model after initialisation"))?;
+        let Some(model) = c.model.as_mut() else { return Err(Error::Internal("no model after initialisation")) };
         model.tune(&next, &self.logger).map_err(|e| Error::Model(format!("{func}: {e}; value not applied")))?;
         c.store = next;
         self.touched();
@@ -784,7 +784,7 @@ impl<M: Model> Instance<M> {
         self.check_state(allowed::GET, func)?;
         self.ensure_outputs().map_err(|e| Error::Model(format!("{func}: cannot compute the outputs: {e}")))?;
         let c = &mut self.core;
-        let model = c.model.as_mut().ok_or(Error::Internal("no model after initialisation"))?;
+        let Some(model) = c.model.as_mut() else { return Err(Error::Internal("no model after initialisation")) };
         model.array(&c.store, vr, out).map_err(|e| Error::Model(format!("{func}: {e}")))?;
         Ok(Status::Ok)
     }
@@ -834,7 +834,7 @@ impl<M: Model> Instance<M> {
             // A step of zero length (event iteration in some masters): nothing moves.
             return Ok((Status::Ok, false));
         }
-        let model = c.model.as_mut().ok_or(Error::Internal("no model after initialisation"))?;
+        let Some(model) = c.model.as_mut() else { return Err(Error::Internal("no model after initialisation")) };
         let stepped = if early {
             model.step_to_event(&c.store, t, h, &self.logger)
         } else {
