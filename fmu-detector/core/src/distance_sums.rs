@@ -256,13 +256,17 @@ impl DistanceSums {
         if hi < d {
             return true;
         }
-        // W1(k) = W1(k − D) − y1[g_M − (k − D)] + y1[g_1 − k].
-        let len1 = self.len1 as u64;
-        let at = |j: u64| -> f64 { self.y1[(j % len1) as usize] };
+        // W1(k) = W1(k − D) − y1[g_M − (k − D)] + y1[g_1 − k]: both sample numbers
+        // fall by one per lag, their ring indices with them (one modulo each, not two
+        // divisions per lag).
+        let len1 = self.len1;
+        let back = |j: usize| if j == 0 { len1 - 1 } else { j - 1 };
+        let (mut jo, mut ji) = ((g_last % len1 as u64) as usize, ((g_first - d as u64) % len1 as u64) as usize);
         for k in d..=hi {
-            let (o, i) = (at(g_last - (k - d) as u64), at(g_first - k as u64));
+            let (o, i) = (self.y1[jo], self.y1[ji]);
             let p = self.u[k - d];
             self.u[k] = [p[0] - o + i, p[1] - o * o + i * i];
+            (jo, ji) = (back(jo), back(ji));
         }
         true
     }
