@@ -300,3 +300,53 @@ pub fn evaluate<S: Sums>(s: &S, lag: f64, rate: f64) -> Option<Evaluation> {
         c_3half,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_rng::XorShift;
+
+    /// The memo gives ccc_at's bits at every lag, on its first read and on every one
+    /// after; a new memo on the same buffer reads the sums as they are now (nothing of
+    /// the window before); a constant channel gives None through it too.
+    #[test]
+    fn the_memo_reads_what_ccc_at_computes() {
+        let (n_win, kmax) = (400, 60);
+        let mut s = CrossSums::new(n_win, kmax);
+        let mut rng = XorShift::new(0x3c6e_f372_fe94_f82b);
+        let mut buf = MemoBuffer::default();
+        let mut push = |s: &mut CrossSums, n: usize, a2_const: bool| {
+            for _ in 0..n {
+                let a1 = rng.uniform() - 0.5;
+                let a2 = if a2_const { 0.25 } else { 0.7 * a1 + 0.3 * (rng.uniform() - 0.5) };
+                s.push(a1, a2);
+            }
+        };
+        push(&mut s, n_win + kmax, false);
+        let bits = |c: Option<f64>| c.map(f64::to_bits);
+        let direct: Vec<_> = (0..=kmax).map(|k| bits(ccc_at(&s, k))).collect();
+        assert!(direct.iter().all(Option::is_some));
+        {
+            let m = Memo::new(&s, &mut buf);
+            for _ in 0..2 {
+                for k in (0..=kmax).rev() {
+                    assert_eq!(bits(m.ccc(k)), direct[k], "lag {k}");
+                }
+            }
+        }
+        // The window moves on: the same buffer, the new sums' values.
+        push(&mut s, 97, false);
+        let moved: Vec<_> = (0..=kmax).map(|k| bits(ccc_at(&s, k))).collect();
+        assert_ne!(moved, direct);
+        {
+            let m = Memo::new(&s, &mut buf);
+            for k in 0..=kmax {
+                assert_eq!(bits(m.ccc(k)), moved[k], "lag {k} after the window moved");
+            }
+        }
+        // a2 constant over the window: no C_k.
+        push(&mut s, n_win + kmax, true);
+        let m = Memo::new(&s, &mut buf);
+        assert!((0..=kmax).all(|k| m.ccc(k).is_none() && ccc_at(&s, k).is_none()));
+    }
+}
