@@ -566,7 +566,10 @@ impl Health {
     /// blocks. A damper failure moves the band's energies, hardly the sensor's noise; the
     /// windows meanwhile mix the gains before and after the step, and their rms2/rms1
     /// moves as a failure's does. (One block is not enough: without sensor noise, the
-    /// track's own high frequencies make such a block now and then, never two.)
+    /// track's own high frequencies make such a block now and then, never two.) A step
+    /// the check never names holds again whenever the signs come back two blocks running:
+    /// by design, as its windows mix the gains for a whole window length, longer than one
+    /// hold.
     pub fn gain_suspected(&self) -> bool {
         self.ch.iter().any(|c| c.kinds == 0 && (2..=SUSPECT_BLOCKS + 1).contains(&c.suspect))
     }
