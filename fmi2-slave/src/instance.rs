@@ -649,11 +649,19 @@ impl<M: Model> Instance<M> {
     /// `fmi2SetReal`: [`Instance::set`] for Reals, without building a `Value` per
     /// element (the commonest call of a co-simulation: inputs at every step). The same
     /// checks in the same order, the same all-or-nothing rule.
+    #[inline(always)]
     pub fn set_reals(&mut self, func: &'static str, vrs: &[u32], xs: &[f64]) -> Outcome {
         if self.set_inputs(vrs, xs) {
             self.touched();
             return Ok(Status::Ok);
         }
+        self.set_reals_checked(func, vrs, xs)
+    }
+
+    /// [`Instance::set_reals`] beyond the inputs' fast path: every value checked, and
+    /// every refusal explained (out of the common call's way).
+    #[inline(never)]
+    fn set_reals_checked(&mut self, func: &'static str, vrs: &[u32], xs: &[f64]) -> Outcome {
         self.check_state(allowed::SET, func)?;
         let mut tunable = false;
         for (&vr, &x) in vrs.iter().zip(xs) {
