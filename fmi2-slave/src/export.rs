@@ -441,6 +441,34 @@ pub unsafe fn get<M: Model, T: Copy>(
     }
 }
 
+/// `fmi2GetReal`: [`get`] for Reals by [`Instance::get_reals`].
+///
+/// # Safety
+/// The [module](self) contract: `vr` is valid for reading and `out` for writing `n`
+/// elements (or NULL).
+pub unsafe fn get_real<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    out: *mut f64,
+) -> fmi2Status {
+    const F: &str = "fmi2GetReal";
+    // SAFETY: the caller's contract for `c`.
+    unsafe {
+        with::<M>(c, F, |inst| {
+            // SAFETY: `vr` is NULL or valid for `n` elements.
+            let vrs = vr_slice(vr, n, F)?;
+            if n > 0 && out.is_null() {
+                return Err(null_values(F, "value", n));
+            }
+            call_log(inst, || format!("{F}(vr={vrs:?})"));
+            // SAFETY: `out` is non-NULL (or `n` is 0 and this is never called) and valid
+            // for `n` writes; `k < n`.
+            inst.get_reals(F, vrs, &mut |k, x| *out.add(k) = x)
+        })
+    }
+}
+
 /// `fmi2SetInteger`, `fmi2SetBoolean`, `fmi2SetString`: values of type `ty`, each
 /// converted by `conv` (all before any is applied).
 ///
@@ -971,7 +999,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 v: *mut fmi2Real,
             ) -> fmi2Status {
-                e::get::<M, f64>(c, "fmi2GetReal", VarType::Real, vr, n, v, e::real_of)
+                e::get_real::<M>(c, vr, n, v)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2GetInteger(

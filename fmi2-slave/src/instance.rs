@@ -240,6 +240,29 @@ pub struct Instance<M: Model> {
     early_return: bool,
     /// The Real inputs settable in the current state, for the setters' fast path.
     inputs: InputBounds,
+    /// What a Real getter reads, by value reference, for its fast path ([`real_kinds`]).
+    real_kinds: Vec<u8>,
+}
+
+/// A Real a getter reads as it is (a parameter, an input).
+const REAL_AS_IS: u8 = 1;
+/// A Real the model computes before it is read (an output, a local, a calculated
+/// parameter).
+const REAL_COMPUTED: u8 = 2;
+
+/// Per value reference, what [`Instance::get`] makes of a Real there: [`REAL_AS_IS`],
+/// [`REAL_COMPUTED`], or 0 for anything else (not a Real, or a value reference that is not
+/// the variable's index): the general path decides there, and says why it refuses.
+fn real_kinds<M: Model>() -> Vec<u8> {
+    (M::info().variables.iter().enumerate())
+        .map(|(i, v)| match v.value_reference as usize == i && v.ty == VarType::Real {
+            false => 0,
+            true if matches!(v.causality, Causality::Output | Causality::Local | Causality::CalculatedParameter) => {
+                REAL_COMPUTED
+            }
+            true => REAL_AS_IS,
+        })
+        .collect()
 }
 
 /// The Real inputs a setter may write in one state, by value reference: the range a
@@ -397,6 +420,7 @@ impl<M: Model> Instance<M> {
             api: Api::Fmi2,
             early_return: false,
             inputs: InputBounds { state: None, bounds: Vec::new() },
+            real_kinds: real_kinds::<M>(),
         }
     }
 
@@ -730,6 +754,39 @@ impl<M: Model> Instance<M> {
             c.model_stale = true;
         }
         c.outputs_dirty = true;
+    }
+
+    /// `fmi2GetReal`: [`Instance::get`] for Reals, each value handed to `out` as an f64.
+    /// The common call (Co-Simulation, a state that allows it, every value reference a
+    /// Real of the model) takes the same values, the outputs computed first, from a table
+    /// made once instead of each variable's declaration; any other goes the general way.
+    #[inline(always)]
+    pub fn get_reals(&mut self, func: &'static str, vrs: &[u32], out: &mut impl FnMut(usize, f64)) -> Outcome {
+        if !self.me && allowed::GET.contains(self.core.state) {
+            let (mut plain, mut computed) = (true, false);
+            for &vr in vrs {
+                match self.real_kinds.get(vr as usize) {
+                    Some(&REAL_AS_IS) => {}
+                    Some(&REAL_COMPUTED) => computed = true,
+                    _ => {
+                        plain = false;
+                        break;
+                    }
+                }
+            }
+            if plain {
+                if computed {
+                    self.ensure_outputs_for(vrs)
+                        .map_err(|e| Error::Model(format!("{func}: cannot compute the outputs: {e}")))?;
+                }
+                let values = self.core.store.values();
+                for (k, &vr) in vrs.iter().enumerate() {
+                    out(k, crate::export::real_of(&values[vr as usize]));
+                }
+                return Ok(Status::Ok);
+            }
+        }
+        self.get(func, VarType::Real, vrs, &mut |k, v| out(k, crate::export::real_of(v)))
     }
 
     /// Reads values; computes outputs first if anything they depend on changed.

@@ -361,6 +361,15 @@ impl<'a, M: Model> Sim<'a, M> {
         let mut out = vec![f64::NAN; vrs.len()];
         // SAFETY: `self.c` is live; `vrs` is valid for `vrs.len()` reads and `out` for as
         // many writes.
+        match unsafe { e::get_real::<M>(self.c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) } {
+            OK => Ok(out),
+            s => Err(s),
+        }
+    }
+    /// [`Session::reals`] through the general getter (every variable's declaration read).
+    fn reals_general(&self, vrs: &[u32]) -> Result<Vec<f64>, fmi2Status> {
+        let mut out = vec![f64::NAN; vrs.len()];
+        // SAFETY: as in `reals`.
         match unsafe {
             e::get::<M, f64>(
                 self.c,
@@ -1295,4 +1304,53 @@ fn model_exchange_states_are_in_the_fmu_state_and_cs_states_are_refused() {
         cs.dd(&[dvr::DX], &[dvr::X], &[1.0]).unwrap_err(),
         "fmi2GetDirectionalDerivative: not supported by Decay: providesDirectionalDerivative=\"false\"",
     );
+}
+
+/// fmi2GetReal's fast path reads what the general getter reads, value for value and
+/// refusal for refusal: parameters, inputs and computed outputs, repeated and mixed, in
+/// initialisation and between steps, with outputs to recompute after a set; value
+/// references of another type or of no variable, and a state without getting.
+#[test]
+fn the_real_getters_fast_path_reads_what_the_general_one_does() {
+    let env = Env::default();
+    let sets: [&[u32]; 8] = [
+        &[vr::K],
+        &[vr::G, vr::U, vr::Y],
+        &[vr::Y, vr::Y, vr::K],
+        &[],
+        &[vr::Y, vr::N],
+        &[vr::U, 99],
+        &[vr::LABEL],
+        &[vr::BOOM, vr::Y],
+    ];
+    let same = |s: &Sim, when: &str| {
+        for vrs in sets {
+            let (fast, general) = (s.reals(vrs), s.reals_general(vrs));
+            match (&fast, &general) {
+                (Ok(a), Ok(b)) => {
+                    assert_eq!(
+                        a.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                        b.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                        "{when}: {vrs:?}"
+                    )
+                }
+                (Err(a), Err(b)) => assert_eq!(a, b, "{when}: {vrs:?}"),
+                _ => panic!("{when}: {vrs:?}: {fast:?} against {general:?}"),
+            }
+        }
+    };
+    let s = Sim::new(&env);
+    same(&s, "instantiated");
+    assert!(s.reals(&[vr::Y]).is_err());
+    let s = Sim::initialized(&env);
+    same(&s, "initialised");
+    s.ok(s.set_reals(&[vr::U], &[3.0]));
+    same(&s, "after a set");
+    assert_eq!(s.reals(&[vr::Y, vr::U]).unwrap()[1], 3.0);
+    for k in 0..3 {
+        s.ok(s.step(k as f64 * H, H));
+        same(&s, "after a step");
+        s.ok(s.set_reals(&[vr::G, vr::U], &[1.5 + k as f64, -2.0]));
+        same(&s, "after a tunable set");
+    }
 }
