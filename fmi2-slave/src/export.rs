@@ -409,6 +409,36 @@ pub(crate) fn null_values(func: &str, what: &str, n: usize) -> Error {
     Error::Argument(format!("{func}: {what} is NULL with nvr = {n}"))
 }
 
+/// What every getter does before it reads: the value references and the output array
+/// checked (NULL only with n = 0), the call logged; then `read` takes the instance and
+/// the value references.
+///
+/// # Safety
+/// The [module](self) contract: `vr` is valid for reading and `out` for writing `n`
+/// elements (or NULL).
+#[inline(always)]
+unsafe fn reading<M: Model, T>(
+    c: fmi2Component,
+    func: &'static str,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    out: *mut T,
+    read: impl FnOnce(&mut Instance<M>, &[u32]) -> Outcome,
+) -> fmi2Status {
+    // SAFETY: the caller's contract for `c`.
+    unsafe {
+        with::<M>(c, func, |inst| {
+            // SAFETY: `vr` is NULL or valid for `n` elements.
+            let vrs = vr_slice(vr, n, func)?;
+            if n > 0 && out.is_null() {
+                return Err(null_values(func, "value", n));
+            }
+            call_log(inst, || format!("{func}(vr={vrs:?})"));
+            read(inst, vrs)
+        })
+    }
+}
+
 /// `fmi2GetReal`, `fmi2GetInteger`, `fmi2GetBoolean`: values of type `ty`, each
 /// converted by `conv`.
 ///
@@ -425,17 +455,10 @@ pub unsafe fn get<M: Model, T: Copy>(
     out: *mut T,
     conv: fn(&Value) -> T,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract for `c`.
+    // SAFETY: the caller's contract; `out` is non-NULL when written (`reading` checked
+    // it) and valid for `n` writes; `k < n`.
     unsafe {
-        with::<M>(c, func, |inst| {
-            // SAFETY: `vr` is NULL or valid for `n` elements.
-            let vrs = vr_slice(vr, n, func)?;
-            if n > 0 && out.is_null() {
-                return Err(null_values(func, "value", n));
-            }
-            call_log(inst, || format!("{func}(vr={vrs:?})"));
-            // SAFETY: `out` is non-NULL (or `n` is 0 and this is never called) and valid
-            // for `n` writes; `k < n`.
+        reading::<M, T>(c, func, vr, n, out, move |inst, vrs| {
             inst.get(func, ty, vrs, &mut |k, v| *out.add(k) = conv(v))
         })
     }
@@ -446,6 +469,7 @@ pub unsafe fn get<M: Model, T: Copy>(
 /// # Safety
 /// The [module](self) contract: `vr` is valid for reading and `out` for writing `n`
 /// elements (or NULL).
+#[inline(always)]
 pub unsafe fn get_real<M: Model>(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
@@ -453,20 +477,8 @@ pub unsafe fn get_real<M: Model>(
     out: *mut f64,
 ) -> fmi2Status {
     const F: &str = "fmi2GetReal";
-    // SAFETY: the caller's contract for `c`.
-    unsafe {
-        with::<M>(c, F, |inst| {
-            // SAFETY: `vr` is NULL or valid for `n` elements.
-            let vrs = vr_slice(vr, n, F)?;
-            if n > 0 && out.is_null() {
-                return Err(null_values(F, "value", n));
-            }
-            call_log(inst, || format!("{F}(vr={vrs:?})"));
-            // SAFETY: `out` is non-NULL (or `n` is 0 and this is never called) and valid
-            // for `n` writes; `k < n`.
-            inst.get_reals(F, vrs, &mut |k, x| *out.add(k) = x)
-        })
-    }
+    // SAFETY: as in `get`.
+    unsafe { reading::<M, f64>(c, F, vr, n, out, move |inst, vrs| inst.get_reals(F, vrs, &mut |k, x| *out.add(k) = x)) }
 }
 
 /// `fmi2SetInteger`, `fmi2SetBoolean`, `fmi2SetString`: values of type `ty`, each

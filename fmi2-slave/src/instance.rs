@@ -257,12 +257,16 @@ fn real_kinds<M: Model>() -> Vec<u8> {
     (M::info().variables.iter().enumerate())
         .map(|(i, v)| match v.value_reference as usize == i && v.ty == VarType::Real {
             false => 0,
-            true if matches!(v.causality, Causality::Output | Causality::Local | Causality::CalculatedParameter) => {
-                REAL_COMPUTED
-            }
+            true if computed(v) => REAL_COMPUTED,
             true => REAL_AS_IS,
         })
         .collect()
+}
+
+/// Whether the model computes `v` before a getter reads it (an output, a local, a
+/// calculated parameter).
+fn computed(v: &ScalarVariable) -> bool {
+    matches!(v.causality, Causality::Output | Causality::Local | Causality::CalculatedParameter)
 }
 
 /// The Real inputs a setter may write in one state, by value reference: the range a
@@ -803,10 +807,7 @@ impl<M: Model> Instance<M> {
         let mut needs_model = false;
         for &vr in vrs {
             match info.index_of(vr).map(|i| &info.variables[i]) {
-                Some(v) if v.ty == ty => {
-                    needs_model |=
-                        matches!(v.causality, Causality::Output | Causality::Local | Causality::CalculatedParameter)
-                }
+                Some(v) if v.ty == ty => needs_model |= computed(v),
                 _ => return Err(get_error(info, func, vr)),
             }
         }
