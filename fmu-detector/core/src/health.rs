@@ -722,7 +722,7 @@ impl Health {
                 history: f[14..14 + HISTORY].try_into().map_err(|_| "sensor health: history")?,
                 at: u[27] as u32,
                 filled: u[28] as u32,
-                suspect: u.get(29).copied().map_or(0, small),
+                suspect: u.get(CH_U - 1).copied().map_or(0, small),
             };
         }
         self.ch = ch;

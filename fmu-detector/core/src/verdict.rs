@@ -701,12 +701,8 @@ impl Surface {
         for i in 0..m - 1 {
             for b in 0..nb {
                 let (j0, j1) = (BLOCK * b, (BLOCK * (b + 1)).min(m - 1));
-                if blocks {
-                    let (ra, rb) = self.block_radius[(i / BLOCK) * BLOCKS + b];
-                    let r = (reach + ra + ae * rb) * (1.0 + 1e-9) + 1e-9;
-                    if dblock[(i / BLOCK) * BLOCKS + b] >= r * r {
-                        continue;
-                    }
+                if blocks && self.beyond_reach(&dblock, (i / BLOCK) * BLOCKS + b, reach, ae) {
+                    continue;
                 }
                 self.centres.d2(i * MAX_FINE + j0, i * MAX_FINE + j1, &q, &mut dc);
                 for j in j0..j1 {
@@ -814,9 +810,7 @@ impl Surface {
         let nb = (m - 1).div_ceil(BLOCK);
         for a in 0..nb {
             for b in 0..nb {
-                let (ra, rb) = self.block_radius[a * BLOCKS + b];
-                let r = (best.sqrt() + ra + ae * rb) * (1.0 + 1e-9) + 1e-9;
-                if dblock[a * BLOCKS + b] >= r * r {
+                if self.beyond_reach(dblock, a * BLOCKS + b, best.sqrt(), ae) {
                     continue;
                 }
                 // The corners of the block's cells (those of row and column 0 are in).
@@ -828,6 +822,18 @@ impl Surface {
                 }
             }
         }
+    }
+
+    /// Whether block `k` (its centre's squared distance in `dblock`) lies beyond `reach`
+    /// by more than its radius at the speed scale |ε| = `ae`: then none of its cells'
+    /// points comes within the reach. The margin covers the rounding of both distances,
+    /// so the scan of the fine points and the cells' search skip the same blocks for the
+    /// same reach.
+    #[inline(always)]
+    fn beyond_reach(&self, dblock: &[f64; BLOCKS * BLOCKS], k: usize, reach: f64, ae: f64) -> bool {
+        let (ra, rb) = self.block_radius[k];
+        let r = (reach + ra + ae * rb) * (1.0 + 1e-9) + 1e-9;
+        dblock[k] >= r * r
     }
 
     /// Fine point (i, j) at the speed scale ε: moved by ε·slope.
