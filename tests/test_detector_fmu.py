@@ -312,22 +312,27 @@ def test_fmu_state_get_set_and_serialize_continue_bit_for_bit(det_md, det_dir):
     other.freeInstance()
 
 
-def test_a_state_of_cccdetector_3_1_in_layout_3_still_loads_and_continues_bit_for_bit(det_md, det_dir):
-    """tests/data/detector-state-layout3.bin: fmi2SerializeFMUstate of CccDetector 3.1.0
-    (model layout 3, before the correlation curve of layout 4), 3 s into the run of
-    test_fmu_state_get_set_and_serialize_continue_bit_for_bit (window = 2 s, 140 km/h,
-    seed 4). Today's binary loads it (the same GUID: the FMI 2.0 interface is the same)
-    and continues with the outputs of a run that never stopped, bit for bit."""
-    old = (Path(__file__).parent / "data" / "detector-state-layout3.bin").read_bytes()
-    assert old[8:12] == bytes([1, 3, 0, 0]) and det_md.guid.encode() in old, "the fixture is a layout-3 state"
+@pytest.mark.parametrize("layout", (3, 4))
+def test_a_state_of_an_earlier_layout_still_loads_and_continues_bit_for_bit(det_md, det_dir, layout):
+    """tests/data/detector-state-layout{3,4}.bin: fmi2SerializeFMUstate 3 s into the run
+    of test_fmu_state_get_set_and_serialize_continue_bit_for_bit (window = 2 s, 140 km/h,
+    seed 4), by CccDetector 3.1.0 (model layout 3, before the correlation curve of layout
+    4) and by the binary before layout 5 (the gain check's baselines without their
+    correlation features). Today's binary loads each (the same GUID: the FMI 2.0
+    interface is the same) and continues with the outputs of a run that never stopped,
+    bit for bit (what the old layout lacks stays unknown until it is made anew); saved
+    again, the state is layout 5."""
+    old = (Path(__file__).parent / "data" / f"detector-state-layout{layout}.bin").read_bytes()
+    assert old[8:12] == bytes([1, layout, 0, 0]) and det_md.guid.encode() in old, f"the fixture is a layout-{layout} state"
     a1, a2 = signals(int(6 * FS), 140, seed=4)
     half = int(3 * FS)
     ref_run = state_slave(det_md, det_dir, "ref", 2.0)
     state_steps(det_md, ref_run, a1, a2, 0, half)
     ref = state_steps(det_md, ref_run, a1, a2, half, len(a1))
     assert ref[-1, -1] == 1  # valid windows after the snapshot
-    s = state_slave(det_md, det_dir, "layout3", 2.0)
+    s = state_slave(det_md, det_dir, f"layout{layout}", 2.0)
     s.setFMUstate(s.deSerializeFMUstate(old))
+    assert bytes(s.serializeFMUstate(s.getFMUstate()))[8:12] == bytes([1, 5, 0, 0])
     again = state_steps(det_md, s, a1, a2, half, len(a1))
     assert np.array_equal(ref.view(np.uint64), again.view(np.uint64))
     for x in (ref_run, s):
@@ -374,18 +379,19 @@ def test_a_state_of_cccdetector_2_is_refused_with_a_message(det_md, det_dir, fix
     s.freeInstance()
 
 
-def test_todays_state_is_layout_4_and_other_layouts_are_refused_by_name(det_md, det_dir):
-    """Today's states carry model layout 4 (3 in CccDetector 3.1.0, without the
-    correlation curve of the FMI 3.0 edition's ccc_curve; 2 until 3.0, without the
-    severity). A state of this GUID in a layout this binary does not read (one of a
+def test_todays_state_is_layout_5_and_other_layouts_are_refused_by_name(det_md, det_dir):
+    """Today's states carry model layout 5 (4 without the correlation features of the
+    gain check's baselines; 3 in CccDetector 3.1.0, also without the correlation curve
+    of the FMI 3.0 edition's ccc_curve; 2 until 3.0, without the severity). A state of this GUID in a layout this binary does not read (one of a
     newer binary; 3.0's layout 2; the 2.x layouts 0 and 1, hand-made under today's GUID)
     is refused naming its layout and the ones this binary reads."""
     a1, a2 = signals(int(2 * FS), 140, seed=4)
     run = state_slave(det_md, det_dir, "run", 1.0)
     state_steps(det_md, run, a1, a2, 0, len(a1))
     new = bytes(run.serializeFMUstate(run.getFMUstate()))
-    assert new[8:12] == bytes([1, 4, 0, 0]), "today's states are model layout 4"
-    reads = ("this binary reads layout 4 (layout 3 and the latest correlation curve) and "
+    assert new[8:12] == bytes([1, 5, 0, 0]), "today's states are model layout 5"
+    reads = ("this binary reads layout 5 (layout 4 and the gain check's correlation features) and "
+             "layout 4 (layout 3 and the latest correlation curve) and "
              "layout 3 (the window on travelled distance and the severity, field by field)")
     for layout, name in [(7, "layout 7 (of a newer binary)"),
                          (2, "layout 2 (CccDetector 3.0: without the severity estimate)"),
@@ -397,15 +403,17 @@ def test_todays_state_is_layout_4_and_other_layouts_are_refused_by_name(det_md, 
         said = other.recorder.text()
         assert f"the model state of CccDetector is in {name}; {reads}" in said, said
         other.freeInstance()
-    # Read as layout 3, today's bytes have the curve left over: refused as such.
-    other = state_slave(det_md, det_dir, "as3", 1.0)
-    with pytest.raises(Exception):
-        other.deSerializeFMUstate(sealed(new, 3))
-    assert "unexpected bytes at the end" in other.recorder.text(), other.recorder.text()
-    other.freeInstance()
+    # Read as layout 3 or 4, today's bytes do not fit (the baselines' features are
+    # read as what follows them): refused.
+    for layout in (3, 4):
+        other = state_slave(det_md, det_dir, f"as{layout}", 1.0)
+        with pytest.raises(Exception):
+            other.deSerializeFMUstate(sealed(new, layout))
+        assert "fmi2DeSerializeFMUstate: rejected: severity mean:" in other.recorder.text(), other.recorder.text()
+        other.freeInstance()
     # The same bytes with their own layout load (the refusals above are the layout's).
     other = state_slave(det_md, det_dir, "same", 1.0)
-    other.setFMUstate(other.deSerializeFMUstate(sealed(new, 4)))
+    other.setFMUstate(other.deSerializeFMUstate(sealed(new, 5)))
     assert bytes(other.serializeFMUstate(other.getFMUstate())) == new
     for s in (run, other):
         s.freeInstance()

@@ -76,6 +76,26 @@ def discrete(d1, d2, method):
     return lam, np.linalg.solve(V, Bd), Cd @ V, Dd
 
 
+@functools.lru_cache(maxsize=None)
+def physical(d1, d2):
+    """The model discretised at 1/2048 s with a zero-order hold, in its physical state
+    q = [p, p'] (the same coordinates for every damping: a state carries over)."""
+    return signal.cont2discrete(state_space(d1, d2), H, method="zoh")[:4]
+
+
+def simulate_failing(u, onset, d1, d2):
+    """simulate(method="zoh") of dampers failing at sample `onset`: healthy before,
+    (d1, d2) from then on, the bogie's state carried over (a damper that breaks in
+    service)."""
+    out, x = [], np.zeros(12)
+    for (a, b, c, d), part in ((physical(0.0, 0.0), u[:onset]), (physical(float(d1), float(d2)), u[onset:])):
+        if len(part):
+            _, y, xs = signal.dlsim((a, b, c, d, H), part, x0=x)
+            out.append(y)
+            x = a @ xs[-1] + b @ part[-1]
+    return np.vstack(out)
+
+
 def simulate(u, d1=0.0, d2=0.0, method="foh"):
     """[a_b1, a_b2] per sample for the track input u = [eta1, eta2] per sample, from rest:
     x[k+1] = Ad x[k] + Bd u[k], one first-order recursion per mode."""
@@ -123,8 +143,9 @@ def eta_at(shape, x):
 class Run:
     kmh: float  # speed at t = 0
     dur: float = 14.0
-    d1: float = 0.0  # damper failure degrees, from the start
+    d1: float = 0.0  # damper failure degrees, from the start (or from onset)
     d2: float = 0.0
+    onset: float = 0.0  # s: the dampers fail at this time of the record (0: failed throughout)
     seed: int = 1
     shape: int = 0  # the track (TRACKS)
     noise: float = 0.2  # sensor noise, m/s2 rms (white)
@@ -158,7 +179,10 @@ def make(run):
     x = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * H)]) + rng.uniform(0, NX * DX)
     fade = np.clip(np.arange(len(v)) / FS, 0, 1)[:, None]
     u = fade * np.column_stack([eta_at(run.shape, x + 2 * P["a_b"]), eta_at(run.shape, x)])
-    y = simulate(u, run.d1, run.d2)[npre:]
+    if run.onset:
+        y = simulate_failing(u, npre + int(round(run.onset * FS)), run.d1, run.d2)[npre:]
+    else:
+        y = simulate(u, run.d1, run.d2)[npre:]
     x = x[npre:]
     k = np.arange(1, 7)
     noise = np.zeros_like(y)  # each channel's sensor noise as read (for a gain step that leaves it)
@@ -762,6 +786,51 @@ def test_a_gain_step_raises_no_damper_alarm_before_it_is_named(fmu):
     print(f"valid windows at 6 or above from the second window after the step: {len(high)} of 16 runs")
     assert not alarms, f"damper alarm across a gain step (km/h, kind, channel, from t s): {alarms}"
     assert not high, f"valid windows at the threshold or above after a gain step (km/h, kind, channel, score): {high}"
+
+
+def test_a_damper_failing_in_service_is_the_healthy_run_then_the_failed_one():
+    """The independent model of a damper that breaks during the run (the state carried
+    over): before the onset it is the healthy model sample for sample; 1 s after it,
+    the run failed throughout (the transient of the switch gone)."""
+    u = np.random.default_rng(1).standard_normal((3 * 2048, 2)) * 1e-3
+    ref = np.abs(simulate(u, method="zoh")).max()
+    failing = simulate_failing(u, 2048, 0.0, 0.9)
+    assert np.abs(failing[:2048] - simulate(u, method="zoh")[:2048]).max() < 1e-12 * ref
+    late = np.abs(failing[4096:] - simulate(u, 0.0, 0.9, "zoh")[4096:]).max()
+    assert late < 1e-3 * ref, late / ref
+    assert np.abs(failing[2048:2100] - simulate(u, method="zoh")[2048:2100]).max() > 1e-3 * ref
+
+
+def failing_runs():
+    """Single dampers failing at 25 s of 45 s, 70 and 90 % on either axle, at speeds
+    between the reference's rows (16 runs)."""
+    runs, i = [], 5000
+    for kmh in (85, 95, 115, 145):
+        for d1, d2 in ((0, 0.9), (0, 0.7), (0.9, 0), (0.7, 0)):
+            runs.append(Run(kmh, dur=45.0, d1=d1, d2=d2, onset=25.0, **variety(i := i + 1)))
+    return runs
+
+
+def test_a_damper_failing_in_service_is_no_sensor_fault(fmu):
+    """A damper that fails while the detector runs moves rms2/rms1 at once, by as much
+    as a gain step (at 85-95 km/h an axle-2 failure by a factor of 1.5 while the CCC
+    hardly moves): the gain check must not take it for one. It is told apart by the
+    correlation's shape, which a gain leaves and a failure moves. sensor_fault stays 0
+    at every read, no accelerometer is warned about, the damper alarm is raised within
+    5 s of the onset and stands at the end, naming the failed axle (or both; never the
+    other one). The binary before this check named a sensor in 2 of these 16 runs (85
+    km/h axle 2 at 90 %, 95 km/h axle 2 at 70 %) and then gave no damper verdict."""
+    bad = []
+    for run in failing_runs():
+        o, log, _ = fmu(run)
+        axle = 1 if run.d1 else 2
+        raised = o["t"][(o["fault"] > 0) & (o["t"] > run.onset)]
+        late = raised[0] - run.onset if len(raised) else np.inf
+        sensors = [m for m in warnings_of(log) if "accelerometer" in m]
+        if o["sensor_fault"].any() or sensors or late > 5.0 or o["suspect_axle"][-1] not in (axle, 3):
+            bad.append((run.kmh, f"a{axle} {max(run.d1, run.d2):.0%}", sorted(set(o["sensor_fault"].astype(int).tolist())),
+                        round(float(late), 2), int(o["suspect_axle"][-1]), sensors[:1]))
+    assert not bad, f"(km/h, failure, sensor_fault values, onset to alarm s, suspect_axle at the end, warning): {bad}"
 
 
 def test_the_detector_recovers_by_itself_after_a_sensor_fault(fmu):

@@ -415,7 +415,7 @@ pub const GAIN_CCC: f64 = 0.05;
 pub const GAIN_SIGMAS: f64 = 6.0;
 pub const GAIN_WARMUP: u32 = 16;
 
-/// A recent healthy window, the gain check's baseline.
+/// A recent window, the gain check's baseline.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Base {
     /// The window's speed, m/s.
@@ -423,7 +423,21 @@ pub struct Base {
     pub ccc: f64,
     pub ccc_peak: f64,
     pub rms: [f64; 2],
+    /// Its normalised correlation features ([`CORRELATION_FEATURES`]); NaN when not
+    /// known (a state saved before they were kept).
+    pub corr: [f64; CORRELATION_FEATURES.len()],
 }
+
+/// The gain check names a change of rms2/rms1 only while the short window's normalised
+/// correlation features ([`CORRELATION_FEATURES`]) lie within this squared whitened
+/// distance of the baseline window's (in the reference's healthy scatter, scaled to the
+/// two windows' lengths): a gain leaves them where they were, a damper failure moves
+/// them. Measured (`bogie record`, `bogie detect`): healthy short windows reach about
+/// 66, those after a ×2 or ×0.5 gain step 3–26 once the step has passed them (86 while
+/// they still straddle it); an axle-2 failure of 90 % at 80 km/h on the paper's vehicle
+/// 541 (rms2/rms1 up by a factor of 1.6, the CCC by 0.01 down), one of 70 % at 95 km/h on
+/// the tests' independent signals 387.
+pub const GAIN_SHAPE_D2: f64 = 100.0;
 
 /// The range of ln(rms2/rms1) at a reference point: healthy, and shifted by every
 /// failure signature.
@@ -439,9 +453,40 @@ fn ratio_range(r: &RefPoint) -> RatioRange {
     RatioRange { healthy: r.mean[k], shift_lo: lo, shift_hi: hi }
 }
 
+/// Whether the normalised correlation features `x` of the gain check's short window lie
+/// within [`GAIN_SHAPE_D2`] of the baseline window's, in the healthy scatter of the
+/// reference point `r` (its window's covariance, times `short`² for the short window,
+/// plus the baseline's own); true when the baseline's are not known.
+fn correlation_unchanged(r: &RefPoint, x: &Features, base: &Base, short: f64) -> bool {
+    let n = crate::verdict::N_FEATURES;
+    let idx = CORRELATION_FEATURES;
+    if base.corr.iter().any(|c| !c.is_finite()) {
+        return true;
+    }
+    // The features' covariance L Lᵀ on idx, padded with the identity to the reference's
+    // size, and the difference padded with zeros.
+    let cov = |i: usize, j: usize| (0..n).map(|k| r.chol[i][k] * r.chol[j][k]).sum::<f64>();
+    let scale = short * short + 1.0;
+    let mut a = [[0.0; crate::verdict::N_FEATURES]; crate::verdict::N_FEATURES];
+    let mut d = [0.0; crate::verdict::N_FEATURES];
+    for i in 0..n {
+        a[i][i] = 1.0;
+    }
+    for (i, &p) in idx.iter().enumerate() {
+        d[i] = x[p] - base.corr[i];
+        for (j, &q) in idx.iter().enumerate() {
+            a[i][j] = cov(p, q) * scale;
+        }
+    }
+    let Some(l) = crate::reference::cholesky(&a) else { return true };
+    let w = crate::verdict::whiten(&l, &d);
+    let d2 = w.iter().map(|y| y * y).sum::<f64>();
+    d2 < GAIN_SHAPE_D2
+}
+
 /// The features that are the window's normalised correlation (C at τ, the asymmetry,
 /// C(0), C(τ/2), C(3τ/2)): [`crate::verdict::features`].
-const CORRELATION_FEATURES: [usize; 5] = [0, 1, 4, 5, 6];
+pub const CORRELATION_FEATURES: [usize; 5] = [0, 1, 4, 5, 6];
 
 /// How much smaller a window's normalised correlation is than its blocks' own (each
 /// weighted by √(q₁q₂), as the window's sums weigh them) where the a2/a1 energy ratio R
@@ -1056,10 +1101,17 @@ impl Detector {
         };
         let base_limit = limit;
         let limit = limit.max(GAIN_SIGMAS * sd);
+        // A gain leaves the normalised correlation as it was, a damper failure does not
+        // (an axle-2 failure at low speed moves rms2/rms1 as a gain step does and the CCC
+        // hardly): a damper that fails in service is not a sensor fault. With a damper
+        // alarm standing the healthy scatter no longer holds: a failed damper's windows
+        // scatter wider; then only a move the sensors' high-frequency energy explains.
+        let hf = self.health.hf_explains(moved);
+        let shape = self.cached.as_ref().is_none_or(|r| correlation_unchanged(r, &features(&e), &base, short));
         // Below the scatter's limit, a move the sensors' own high-frequency energy
         // explains (Health::hf_explains).
-        let flagged = (moved.abs() > limit && (same || faulty))
-            || (moved.abs() > base_limit && same && self.health.hf_explains(moved));
+        let flagged = (moved.abs() > limit && (faulty || (same && shape && (!self.out.verdict.fault || hf))))
+            || (moved.abs() > base_limit && same && hf);
         if !flagged && !faulty && moved.abs() < 0.5 * base_limit {
             let w = 1.0 / (seen as f64 + 1.0).min(64.0);
             self.gain_spread = (spread + w * (moved * moved - spread), seen.saturating_add(1));
@@ -1197,7 +1249,13 @@ impl Detector {
         if self.bases.len() > GAIN_BLOCKS {
             self.bases.remove(0);
         }
-        self.bases.push(Base { v, ccc: e.ccc, ccc_peak: e.ccc_peak, rms: [e.rms1, e.rms2] });
+        self.bases.push(Base {
+            v,
+            ccc: e.ccc,
+            ccc_peak: e.ccc_peak,
+            rms: [e.rms1, e.rms2],
+            corr: CORRELATION_FEATURES.map(|k| x[k]),
+        });
         if let Some(l) = self.learning.as_mut().filter(|l| !l.done) {
             l.bins.add(v, &x);
             self.out.eval = e;
@@ -1530,7 +1588,13 @@ impl SavedState {
             ("an alarm sum", all(&self.alarm.sums)),
             ("a learning bin", self.learning.as_ref().is_none_or(bins_ok)),
             ("the speed error", all(&[self.scale.sum, self.scale.sum2, self.gain_scale.sum, self.gain_scale.sum2])),
-            ("a gain baseline", self.bases.iter().all(|b| all(&[b.v, b.ccc, b.ccc_peak, b.rms[0], b.rms[1]]))),
+            (
+                "a gain baseline",
+                self.bases.iter().all(|b| {
+                    all(&[b.v, b.ccc, b.ccc_peak, b.rms[0], b.rms[1]])
+                        && (all(&b.corr) || b.corr.iter().all(|c| c.is_nan()))
+                }),
+            ),
             ("the gain scatter", self.gain_spread.0.is_finite()),
             ("the severity", self.severity.non_finite().is_none()),
             ("the severity output", o.severity.degree.iter().chain(&o.severity.sd).all(|x| x.is_finite())),

@@ -16,7 +16,7 @@
 //! | spikes | a second difference above [`SPIKE_RATIO`] times the rest of the block's, in this channel only (a track event, a rail joint, reaches both channels within a block of each other) |
 //! | burst | more than [`BURST_SHARE`] of the block's samples with a squared second difference [`BURST_RATIO`] times the channel's own level, in this channel only |
 //! | dead | the band-passed energy [`DEAD_RATIO`] below the other channel's, or below its own level, where no damper failure puts it |
-//! | gain | over the last [`GAIN_BLOCKS`] blocks, rms2/rms1 moved by a factor beyond 1 ± [`GAIN_CHANGE`] from the window's while the correlation features stayed the window's (the detector checks it; a damper failure changes both); the channel whose own level moved |
+//! | gain | over the last [`GAIN_BLOCKS`] blocks, rms2/rms1 moved by a factor beyond 1 ± [`GAIN_CHANGE`] from the window's while the correlation stayed the window's, its CCC and its shape (the detector checks it; a damper failure changes both, see `Detector`'s gain check); the channel whose own level moved |
 //!
 //! Limits are relative: to the same block, to the channel's own level (a slow average
 //! of its healthy blocks), to the other channel, and, for the energy ratio, to the

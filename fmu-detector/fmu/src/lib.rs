@@ -12,7 +12,7 @@
 //! parameters, or `fmi2ExitInitializationMode` fails naming the file and line.
 //! `"none"`: no verdict (the CCC only).
 
-use detector_core::detector::{Base, BlockSpeed};
+use detector_core::detector::{Base, BlockSpeed, CORRELATION_FEATURES};
 use detector_core::grid::{Grid, MAX_SAMPLES_PER_STEP};
 use detector_core::reference::{Reference, Source, SHIPPED, SHIPPED_FILTER_OFF};
 use detector_core::severity::{Severity, UNDEFINED};
@@ -448,15 +448,16 @@ impl Model for CccDetector {
         Ok(())
     }
 
-    /// Layout 4: the reference's CRC, the warnings given, the grid, then the detector's
+    /// Layout 5: the reference's CRC, the warnings given, the grid, then the detector's
     /// [`SavedState`] field by field (the window on travelled distance, the sensors'
-    /// health, the speed error, the severity, the latest correlation curve, the
-    /// wheel-line search). Layout 3
-    /// (CccDetector 3.1.0) is read too: the same without the curve, which stays NaN
-    /// until the next window. States of CccDetector 2.x (layouts 0 and 1, windows on the
-    /// time samples) and 3.0 (layout 2, no severity) carry those versions' GUIDs and are
-    /// refused before this.
-    const STATE_LAYOUT: u8 = 4;
+    /// health, the speed error, the gain check's baselines with their correlation
+    /// features, the severity, the latest correlation curve, the wheel-line search).
+    /// Layouts 4 (the baselines without their correlation features, which stay unknown
+    /// until the baselines have been replaced, five windows on) and 3 (CccDetector 3.1.0:
+    /// also without the curve, which stays NaN until the next window) are read too.
+    /// States of CccDetector 2.x (layouts 0 and 1, windows on the time samples) and 3.0
+    /// (layout 2, no severity) carry those versions' GUIDs and are refused before this.
+    const STATE_LAYOUT: u8 = 5;
 
     fn layout_name(layout: u8) -> String {
         match layout {
@@ -464,14 +465,15 @@ impl Model for CccDetector {
             2 => "layout 2 (CccDetector 3.0: without the severity estimate)".into(),
             3 => "layout 3 (the window on travelled distance and the severity, field by field)".into(),
             4 => "layout 4 (layout 3 and the latest correlation curve)".into(),
+            5 => "layout 5 (layout 4 and the gain check's correlation features)".into(),
             n => format!("layout {n} (of a newer binary)"),
         }
     }
 
     fn load_layout(&mut self, layout: u8, r: &mut Reader) -> Result<(), String> {
         match layout {
-            3 | 4 => self.read(r, layout),
-            _ => Err(Self::unreadable_layout(layout, &[4, 3])),
+            3..=5 => self.read(r, layout),
+            _ => Err(Self::unreadable_layout(layout, &[5, 4, 3])),
         }
     }
 
@@ -603,8 +605,9 @@ impl CccDetector {
     }
 }
 
-/// Layout 4: the [`SavedState`] field by field, in its declaration order (layout 3:
-/// without the curve, the last field).
+/// Layout 5: the [`SavedState`] field by field, in its declaration order (layout 4: the
+/// gain baselines without their correlation features; layout 3: also without the curve,
+/// the last field).
 fn write_fields(w: &mut Writer, st: &SavedState) {
     let u64s = |w: &mut Writer, v: &[u64]| {
         w.u32(v.len() as u32);
@@ -664,6 +667,8 @@ fn write_fields(w: &mut Writer, st: &SavedState) {
     w.u32(st.bases.len() as u32);
     for b in &st.bases {
         w.f64s(&[b.v, b.ccc, b.ccc_peak, b.rms[0], b.rms[1]]);
+        // Not known (a baseline of a layout-4 state): none.
+        w.f64s(if b.corr.iter().all(|c| c.is_finite()) { &b.corr } else { &[] });
     }
     w.f64(st.gain_spread.0);
     w.u32(st.gain_spread.1);
@@ -778,7 +783,18 @@ fn read_fields(r: &mut Reader, layout: u8) -> Result<SavedState, String> {
     for _ in 0..nbase {
         let mut f = [0.0; 5];
         r.f64s_into(&mut f, "gain baseline")?;
-        bases.push(Base { v: f[0], ccc: f[1], ccc_peak: f[2], rms: [f[3], f[4]] });
+        // Layout 4 and before: the correlation features not known (NaN: the gain check
+        // then goes without them until these baselines are replaced).
+        let mut corr = [f64::NAN; CORRELATION_FEATURES.len()];
+        if layout >= 5 {
+            let c = r.f64_vec("gain baseline's correlation")?;
+            match c.len() {
+                0 => {}
+                n if n == corr.len() => corr.copy_from_slice(&c),
+                n => return Err(format!("gain baseline's correlation: {n} values, expected {} (or none)", corr.len())),
+            }
+        }
+        bases.push(Base { v: f[0], ccc: f[1], ccc_peak: f[2], rms: [f[3], f[4]], corr });
     }
     let gain_spread = (r.finite("gain scatter")?, r.u32()?);
     let mut severity = Severity::default();
