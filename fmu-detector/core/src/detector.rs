@@ -390,6 +390,8 @@ pub struct Detector {
     bases: Vec<Base>,
     /// The gain check's healthy scatter (mean square of its ln-ratio moves) and blocks.
     gain_spread: (f64, u32),
+    /// Consecutive gain checks whose move the correlation's shape says is a gain.
+    gain_passes: u32,
     since_fault: u64,
     /// Sensor-fault episodes that started or ended (channel bits), for the log.
     sensor_events: (u8, u8),
@@ -408,6 +410,12 @@ pub const MIN_BAND: f64 = 0.01;
 /// window against the baseline window: a gain change leaves the correlation as it was;
 /// a damper failure that moves rms2/rms1 as far changes it by much more.
 pub const GAIN_CCC: f64 = 0.05;
+
+/// A failure signature whose shift of ln(rms2/rms1) lies within this many standard
+/// deviations of the short window's scatter of a move, with a change of the
+/// correlation's shape below [`GAIN_SHAPE_D2`], makes that move one the shape cannot
+/// tell from a gain ([`Shape::hidden_failure`]).
+pub const REACH_SIGMAS: f64 = 3.0;
 
 /// The gain check names a change only beyond this many standard deviations of the
 /// short window's healthy scatter (and beyond 1 + GAIN_CHANGE); without a reference
@@ -453,35 +461,60 @@ fn ratio_range(r: &RefPoint) -> RatioRange {
     RatioRange { healthy: r.mean[k], shift_lo: lo, shift_hi: hi }
 }
 
-/// Whether the normalised correlation features `x` of the gain check's short window lie
-/// within [`GAIN_SHAPE_D2`] of the baseline window's, in the healthy scatter of the
-/// reference point `r` (its window's covariance, times `short`² for the short window,
-/// plus the baseline's own); true when the baseline's are not known.
-fn correlation_unchanged(r: &RefPoint, x: &Features, base: &Base, short: f64) -> bool {
-    let n = crate::verdict::N_FEATURES;
-    let idx = CORRELATION_FEATURES;
-    if base.corr.iter().any(|c| !c.is_finite()) {
-        return true;
-    }
-    // The features' covariance L Lᵀ on idx, padded with the identity to the reference's
-    // size, and the difference padded with zeros.
-    let cov = |i: usize, j: usize| (0..n).map(|k| r.chol[i][k] * r.chol[j][k]).sum::<f64>();
-    let scale = short * short + 1.0;
-    let mut a = [[0.0; crate::verdict::N_FEATURES]; crate::verdict::N_FEATURES];
-    let mut d = [0.0; crate::verdict::N_FEATURES];
-    for i in 0..n {
-        a[i][i] = 1.0;
-    }
-    for (i, &p) in idx.iter().enumerate() {
-        d[i] = x[p] - base.corr[i];
-        for (j, &q) in idx.iter().enumerate() {
-            a[i][j] = cov(p, q) * scale;
+/// The metric of the gain check's shape test: the healthy covariance of the normalised
+/// correlation features ([`CORRELATION_FEATURES`]) at a reference point, for the
+/// difference of a short window (the window's covariance times `short`²) and the
+/// baseline window (its own), as a Cholesky factor.
+struct Shape {
+    l: [Features; crate::verdict::N_FEATURES],
+}
+
+impl Shape {
+    fn new(r: &RefPoint, short: f64) -> Self {
+        let n = crate::verdict::N_FEATURES;
+        // The covariance L Lᵀ on the features, padded with the identity to the
+        // reference's size.
+        let cov = |i: usize, j: usize| (0..n).map(|k| r.chol[i][k] * r.chol[j][k]).sum::<f64>();
+        let scale = short * short + 1.0;
+        let mut a = [[0.0; crate::verdict::N_FEATURES]; crate::verdict::N_FEATURES];
+        for (i, row) in a.iter_mut().enumerate() {
+            row[i] = 1.0;
         }
+        for (i, &p) in CORRELATION_FEATURES.iter().enumerate() {
+            for (j, &q) in CORRELATION_FEATURES.iter().enumerate() {
+                a[i][j] = cov(p, q) * scale;
+            }
+        }
+        // Not positive definite (cannot happen for a reference's Cholesky factor):
+        // no shape test, every difference counts as unchanged.
+        let mut l =
+            crate::reference::cholesky(&a).unwrap_or([[0.0; crate::verdict::N_FEATURES]; crate::verdict::N_FEATURES]);
+        if l[0][0] == 0.0 {
+            for (i, row) in l.iter_mut().enumerate() {
+                row[i] = f64::INFINITY;
+            }
+        }
+        Shape { l }
     }
-    let Some(l) = crate::reference::cholesky(&a) else { return true };
-    let w = crate::verdict::whiten(&l, &d);
-    let d2 = w.iter().map(|y| y * y).sum::<f64>();
-    d2 < GAIN_SHAPE_D2
+
+    /// The squared whitened length of a difference `d` of the correlation features.
+    fn d2(&self, d: &[f64; CORRELATION_FEATURES.len()]) -> f64 {
+        let mut x = [0.0; crate::verdict::N_FEATURES];
+        x[..d.len()].copy_from_slice(d);
+        crate::verdict::whiten(&self.l, &x).iter().map(|y| y * y).sum()
+    }
+
+    /// Whether a failure signature of the reference point `r` moves ln(rms2/rms1) by
+    /// `moved` (within `reach`) with a change of the correlation's shape that the test
+    /// would not see (below [`GAIN_SHAPE_D2`]): there, the shape cannot tell a gain from
+    /// a failure.
+    fn hidden_failure(&self, r: &RefPoint, moved: f64, reach: f64) -> bool {
+        let k = crate::verdict::RULE_AXLE_FEATURE;
+        r.grid[..r.n]
+            .iter()
+            .flat_map(|row| &row[..r.n])
+            .any(|s| (s[k] - moved).abs() <= reach && self.d2(&CORRELATION_FEATURES.map(|i| s[i])) < GAIN_SHAPE_D2)
+    }
 }
 
 /// The features that are the window's normalised correlation (C at τ, the asymmetry,
@@ -671,6 +704,7 @@ impl Detector {
             health: Health::new(fs),
             bases: Vec::with_capacity(GAIN_BLOCKS + 1),
             gain_spread: (0.0, 0),
+            gain_passes: 0,
             since_fault: u64::MAX / 2,
             sensor_events: (0, 0),
             v_now: 0.0,
@@ -1101,17 +1135,37 @@ impl Detector {
         };
         let base_limit = limit;
         let limit = limit.max(GAIN_SIGMAS * sd);
-        // A gain leaves the normalised correlation as it was, a damper failure does not
-        // (an axle-2 failure at low speed moves rms2/rms1 as a gain step does and the CCC
-        // hardly): a damper that fails in service is not a sensor fault. With a damper
-        // alarm standing the healthy scatter no longer holds: a failed damper's windows
-        // scatter wider; then only a move the sensors' high-frequency energy explains.
+        // A damper that fails in service is not a sensor fault. An axle-2 failure at low
+        // speed moves rms2/rms1 as a gain step does while the CCC hardly moves. A gain
+        // leaves the whole normalised correlation as it was; a failure moves its shape,
+        // on some vehicles and speeds hardly (the regional DMU at 80 km/h). So a move is
+        // a gain change when the sensors' own high-frequency energy stepped with it (it
+        // does with a gain, hardly with a damper), or when the shape stayed, on two
+        // checks running (the first short window after a failure's onset holds a block
+        // of it only), and no failure signature moves the ratio as far with a shape
+        // change this small. With a damper alarm standing the healthy scatter no longer
+        // holds (a failed damper's windows scatter wider): only the high-frequency sign.
         let hf = self.health.hf_explains(moved);
-        let shape = self.cached.as_ref().is_none_or(|r| correlation_unchanged(r, &features(&e), &base, short));
-        // Below the scatter's limit, a move the sensors' own high-frequency energy
-        // explains (Health::hf_explains).
-        let flagged = (moved.abs() > limit && (faulty || (same && shape && (!self.out.verdict.fault || hf))))
+        let shape = self.cached.as_ref().map(|r| Shape::new(r, short));
+        let still = shape.as_ref().is_none_or(|m| {
+            base.corr.iter().any(|c| !c.is_finite()) || {
+                let x = features(&e);
+                m.d2(&std::array::from_fn(|i| x[CORRELATION_FEATURES[i]] - base.corr[i])) < GAIN_SHAPE_D2
+            }
+        });
+        let pass = moved.abs() > limit && same && still;
+        let failure_like = self.out.verdict.fault
+            || pass
+                && self
+                    .cached
+                    .as_ref()
+                    .zip(shape.as_ref())
+                    .is_some_and(|(r, m)| m.hidden_failure(r, moved, REACH_SIGMAS * sd));
+        let pass = pass && !failure_like;
+        let flagged = (faulty && moved.abs() > limit)
+            || (pass && self.gain_passes >= 1)
             || (moved.abs() > base_limit && same && hf);
+        self.gain_passes = if pass { self.gain_passes.saturating_add(1) } else { 0 };
         if !flagged && !faulty && moved.abs() < 0.5 * base_limit {
             let w = 1.0 / (seen as f64 + 1.0).min(64.0);
             self.gain_spread = (spread + w * (moved * moved - spread), seen.saturating_add(1));
@@ -1390,6 +1444,7 @@ impl Detector {
             gain_scale: self.gain_scale,
             bases: self.bases.clone(),
             gain_spread: self.gain_spread,
+            gain_passes: self.gain_passes,
             severity: self.severity,
             curve: self.curve.to_vec(),
             wheel_line: self.line.as_ref().map(WheelLine::save).unwrap_or_default(),
@@ -1469,6 +1524,7 @@ impl Detector {
         self.gain_scale = st.gain_scale;
         self.bases = st.bases.clone();
         self.gain_spread = st.gain_spread;
+        self.gain_passes = st.gain_passes;
         self.severity = st.severity;
         // A state without the curve (an older layout: empty) leaves it NaN until the
         // next window.
@@ -1547,6 +1603,9 @@ pub struct SavedState {
     /// The gain check's recent healthy windows, oldest first, and its healthy scatter.
     pub bases: Vec<Base>,
     pub gain_spread: (f64, u32),
+    /// Consecutive gain checks whose move the correlation's shape says is a gain (0 in a
+    /// state of layout 4 or before).
+    pub gain_passes: u32,
     /// The severity estimate's mean, trend and degree alarm.
     pub severity: Severity,
     /// The latest window's correlation curve ([`Detector::curve`]); empty in a state
@@ -1601,5 +1660,54 @@ impl SavedState {
             ("the wheel-line search", all(&self.wheel_line.0)),
         ];
         checks.into_iter().find(|(_, ok)| !ok).map(|(what, _)| what)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reference::Reference;
+
+    fn at_80() -> RefPoint {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../resources/reference.toml");
+        let r = Reference::parse(&std::fs::read_to_string(path).unwrap(), path).unwrap();
+        r.at(80.0 / 3.6).unwrap()
+    }
+
+    /// On the paper's vehicle at 80 km/h (the shipped reference) every axle-2 failure of
+    /// 85 % or more changes the correlation's shape far beyond what the gain check's
+    /// test lets pass for a 2 s window (a gain leaves it), so a ratio move of a factor
+    /// 1.57 (ln 0.45, what a 90 % failure gives in 2 s) is no failure the shape could
+    /// miss; small moves are (small failures change the shape little: 65 % below the
+    /// limit, with a ratio move of 0.17). Where a vehicle's
+    /// axle-2 failures hardly change the shape (their correlation shifts a tenth), the
+    /// same move is one the shape cannot tell from a gain.
+    #[test]
+    fn the_shape_test_sees_the_failures_that_move_the_ratio_as_far_as_a_gain_step() {
+        let r = at_80();
+        let short = 2.0; // √(16 blocks / GAIN_BLOCKS)
+        let shape = Shape::new(&r, short);
+        let k = crate::verdict::RULE_AXLE_FEATURE;
+        let sd = r.chol[k][..=k].iter().map(|x| x * x).sum::<f64>().sqrt() * short;
+        for j in 1..r.n {
+            let s = r.grid[0][j];
+            let d2 = shape.d2(&CORRELATION_FEATURES.map(|i| s[i]));
+            if r.degree[j] >= 0.85 {
+                assert!(d2 > 2.0 * GAIN_SHAPE_D2, "axle 2 at {}: shape d² {d2}", r.degree[j]);
+            }
+        }
+        assert!(!shape.hidden_failure(&r, 0.45, REACH_SIGMAS * sd));
+        assert!(shape.hidden_failure(&r, 0.05, REACH_SIGMAS * sd));
+        let mut flat = r;
+        for row in flat.grid.iter_mut() {
+            for s in row.iter_mut() {
+                for i in CORRELATION_FEATURES {
+                    s[i] *= 0.1;
+                }
+            }
+        }
+        assert!(shape.hidden_failure(&flat, 0.45, REACH_SIGMAS * sd));
+        // A gain step leaves the shape: no difference, no distance.
+        assert_eq!(shape.d2(&[0.0; 5]), 0.0);
     }
 }

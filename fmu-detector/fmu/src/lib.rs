@@ -672,6 +672,7 @@ fn write_fields(w: &mut Writer, st: &SavedState) {
     }
     w.f64(st.gain_spread.0);
     w.u32(st.gain_spread.1);
+    w.u32(st.gain_passes);
     let (sv, e) = (&st.severity, &o.severity);
     w.f64s(&sv.w);
     w.f64(sv.eps);
@@ -797,6 +798,7 @@ fn read_fields(r: &mut Reader, layout: u8) -> Result<SavedState, String> {
         bases.push(Base { v: f[0], ccc: f[1], ccc_peak: f[2], rms: [f[3], f[4]], corr });
     }
     let gain_spread = (r.finite("gain scatter")?, r.u32()?);
+    let gain_passes = if layout >= 5 { r.u32()? } else { 0 };
     let mut severity = Severity::default();
     r.f64s_into(&mut severity.w, "severity mean")?;
     severity.eps = r.finite("severity speed scale")?;
@@ -848,6 +850,7 @@ fn read_fields(r: &mut Reader, layout: u8) -> Result<SavedState, String> {
         gain_scale,
         bases,
         gain_spread,
+        gain_passes,
         severity,
         curve,
         wheel_line,
