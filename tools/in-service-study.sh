@@ -22,7 +22,10 @@
 # The grid: 9 speeds (80..160 km/h) x (healthy; 50, 70, 90 % on either axle; both
 # 50/50, 70/70, 90/90, 50/90, 90/50) x SEEDS track seeds (default 5), 24 s records with
 # sensor noise and wheel lines; two nuisances at once on PAIR_SEEDS seeds (default 3);
-# sensor faults on healthy runs only (from 12 s on, to the end). The commissioning
+# sensor faults on healthy runs only (from 12 s on, to the end); and the grid with the
+# dampers failing in service, at 100 s of 124 s records (the detector has run on a
+# healthy bogie first: a failure that starts then must not look like a sensor fault),
+# its line labelled "failing at 100 s". The commissioning
 # checks run 5 speeds x 3 seeds (their records are 185 s long). About 9 min on two free
 # cores.
 set -euo pipefail
@@ -53,6 +56,8 @@ part() {
   fi
   mkdir -p "$OUT/$v"
   bogie study "$@" --summary "$OUT/$v/$p.md.part" > "$OUT/$v/$p.txt"
+  # A part of its own name: its line says so instead of "none".
+  if [ -n "${LABEL:-}" ]; then sed -i "3s/^| none |/| $LABEL |/" "$OUT/$v/$p.md.part"; fi
   mv "$OUT/$v/$p.md.part" "$OUT/$v/$p.md"
   printf '  %-16s %-20s %4d s  %s\n' "$v" "$p" $((SECONDS - t0)) "$(head -1 "$OUT/$v/$p.txt" | cut -d, -f1)"
 }
@@ -61,8 +66,9 @@ part() {
 vehicle() {
   local v="$1" title="$2"; shift 2
   local t0=$SECONDS
-  local parts=(baseline accel speed-error gain joints sensor-faults accel+speed-error gain+joints accel+gain)
+  local parts=(baseline failing accel speed-error gain joints sensor-faults accel+speed-error gain+joints accel+gain)
   part "$v" baseline "${GRID[@]}" "$@"
+  LABEL="failing at 100 s" part "$v" failing "${GRID[@]}" "$@" --onset 100 --duration 124
   part "$v" accel "${GRID[@]}" "$@" --accel 0.3,-0.3,1.2,-1.2
   part "$v" speed-error "${GRID[@]}" "$@" --speed-error 0.05,-0.05
   part "$v" gain "${GRID[@]}" "$@" --gain 1.1/1,0.9/1,1/1.1,1/0.9
@@ -77,7 +83,7 @@ vehicle() {
     head -2 "$OUT/$v/baseline.md"
     for p in "${parts[@]}"; do tail -n +3 "$OUT/$v/$p.md"; done
     echo
-    echo "9 speeds 80–160 km/h × $SEEDS track seeds ($PAIR_SEEDS for two nuisances at once), 24 s records with sensor noise and wheel lines; failures: 50, 70, 90 % on either axle and both 50/50, 70/70, 90/90, 50/90, 90/50 ($((108 * SEEDS)) runs per nuisance, $((9 * SEEDS)) healthy); sensor faults on healthy runs from 12 s to the end ($((9 * SEEDS)) runs per fault). $((SECONDS - t0)) s."
+    echo "9 speeds 80–160 km/h × $SEEDS track seeds ($PAIR_SEEDS for two nuisances at once), 24 s records with sensor noise and wheel lines; failures: 50, 70, 90 % on either axle and both 50/50, 70/70, 90/90, 50/90, 90/50 ($((108 * SEEDS)) runs per nuisance, $((9 * SEEDS)) healthy); sensor faults on healthy runs from 12 s to the end ($((9 * SEEDS)) runs per fault); \"failing at 100 s\": the same grid in 124 s records, the dampers failing at 100 s (the verdict at the end of the record). $((SECONDS - t0)) s."
   } > "$OUT/$v.md"
   echo "$title: $((SECONDS - t0)) s, $OUT/$v.md"
 }
