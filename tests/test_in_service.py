@@ -793,12 +793,13 @@ def test_a_damper_failing_in_service_is_the_healthy_run_then_the_failed_one():
     over): before the onset it is the healthy model sample for sample; 1 s after it,
     the run failed throughout (the transient of the switch gone)."""
     u = np.random.default_rng(1).standard_normal((3 * 2048, 2)) * 1e-3
-    ref = np.abs(simulate(u, method="zoh")).max()
+    healthy = simulate(u, method="zoh")
+    ref = np.abs(healthy).max()
     failing = simulate_failing(u, 2048, 0.0, 0.9)
-    assert np.abs(failing[:2048] - simulate(u, method="zoh")[:2048]).max() < 1e-12 * ref
+    assert np.abs(failing[:2048] - healthy[:2048]).max() < 1e-12 * ref
     late = np.abs(failing[4096:] - simulate(u, 0.0, 0.9, "zoh")[4096:]).max()
     assert late < 1e-3 * ref, late / ref
-    assert np.abs(failing[2048:2100] - simulate(u, method="zoh")[2048:2100]).max() > 1e-3 * ref
+    assert np.abs(failing[2048:2100] - healthy[2048:2100]).max() > 1e-3 * ref
 
 
 def failing_runs():

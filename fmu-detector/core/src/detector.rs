@@ -470,7 +470,9 @@ struct Shape {
 }
 
 impl Shape {
-    fn new(r: &RefPoint, short: f64) -> Self {
+    /// `None` if the covariance is not positive definite (it is for a reference's
+    /// Cholesky factor): then there is no shape test.
+    fn new(r: &RefPoint, short: f64) -> Option<Self> {
         let n = crate::verdict::N_FEATURES;
         // The covariance L Lᵀ on the features, padded with the identity to the
         // reference's size.
@@ -485,16 +487,15 @@ impl Shape {
                 a[i][j] = cov(p, q) * scale;
             }
         }
-        // Not positive definite (cannot happen for a reference's Cholesky factor):
-        // no shape test, every difference counts as unchanged.
-        let mut l =
-            crate::reference::cholesky(&a).unwrap_or([[0.0; crate::verdict::N_FEATURES]; crate::verdict::N_FEATURES]);
-        if l[0][0] == 0.0 {
-            for (i, row) in l.iter_mut().enumerate() {
-                row[i] = f64::INFINITY;
-            }
-        }
-        Shape { l }
+        crate::reference::cholesky(&a).map(|l| Shape { l })
+    }
+
+    /// Whether the window features `x` have the correlation's shape of the baseline
+    /// `base` (within [`GAIN_SHAPE_D2`]); true when the baseline's is not known (a state
+    /// of layout 4).
+    fn unchanged(&self, x: &Features, base: &Base) -> bool {
+        base.corr.iter().any(|c| !c.is_finite())
+            || self.d2(&std::array::from_fn(|i| x[CORRELATION_FEATURES[i]] - base.corr[i])) < GAIN_SHAPE_D2
     }
 
     /// The squared whitened length of a difference `d` of the correlation features.
@@ -1145,26 +1146,16 @@ impl Detector {
         // of it only), and no failure signature moves the ratio as far with a shape
         // change this small. With a damper alarm standing the healthy scatter no longer
         // holds (a failed damper's windows scatter wider): only the high-frequency sign.
-        let hf = self.health.hf_explains(moved);
-        let shape = self.cached.as_ref().map(|r| Shape::new(r, short));
-        let still = shape.as_ref().is_none_or(|m| {
-            base.corr.iter().any(|c| !c.is_finite()) || {
-                let x = features(&e);
-                m.d2(&std::array::from_fn(|i| x[CORRELATION_FEATURES[i]] - base.corr[i])) < GAIN_SHAPE_D2
-            }
-        });
-        let pass = moved.abs() > limit && same && still;
-        let failure_like = self.out.verdict.fault
-            || pass
-                && self
-                    .cached
-                    .as_ref()
-                    .zip(shape.as_ref())
-                    .is_some_and(|(r, m)| m.hidden_failure(r, moved, REACH_SIGMAS * sd));
-        let pass = pass && !failure_like;
+        // (The shape is read only for a move beyond the limit.)
+        let pass = moved.abs() > limit
+            && same
+            && !self.out.verdict.fault
+            && self.cached.as_ref().and_then(|r| Some((r, Shape::new(r, short)?))).is_none_or(|(r, m)| {
+                m.unchanged(&features(&e), &base) && !m.hidden_failure(r, moved, REACH_SIGMAS * sd)
+            });
         let flagged = (faulty && moved.abs() > limit)
             || (pass && self.gain_passes >= 1)
-            || (moved.abs() > base_limit && same && hf);
+            || (moved.abs() > base_limit && same && self.health.hf_explains(moved));
         self.gain_passes = if pass { self.gain_passes.saturating_add(1) } else { 0 };
         if !flagged && !faulty && moved.abs() < 0.5 * base_limit {
             let w = 1.0 / (seen as f64 + 1.0).min(64.0);
@@ -1686,7 +1677,7 @@ mod tests {
     fn the_shape_test_sees_the_failures_that_move_the_ratio_as_far_as_a_gain_step() {
         let r = at_80();
         let short = 2.0; // √(16 blocks / GAIN_BLOCKS)
-        let shape = Shape::new(&r, short);
+        let shape = Shape::new(&r, short).unwrap();
         let k = crate::verdict::RULE_AXLE_FEATURE;
         let sd = r.chol[k][..=k].iter().map(|x| x * x).sum::<f64>().sqrt() * short;
         for j in 1..r.n {
