@@ -83,16 +83,31 @@ def physical(d1, d2):
     return signal.cont2discrete(state_space(d1, d2), H, method="zoh")[:4]
 
 
+@functools.lru_cache(maxsize=None)
+def physical_modes(d1, d2):
+    """physical(d1, d2) in modal form: eigenvalues, eigenvectors V (x = V z), the modal
+    input matrix, C V and D."""
+    a, b, c, d = physical(d1, d2)
+    lam, V = np.linalg.eig(a)
+    return lam, V, np.linalg.solve(V, b), c @ V, d
+
+
 def simulate_failing(u, onset, d1, d2):
     """simulate(method="zoh") of dampers failing at sample `onset`: healthy before,
     (d1, d2) from then on, the bogie's state carried over (a damper that breaks in
-    service)."""
+    service). Each part runs in the modes of its own physical model, from the physical
+    state the part before ended in."""
     out, x = [], np.zeros(12)
-    for (a, b, c, d), part in ((physical(0.0, 0.0), u[:onset]), (physical(float(d1), float(d2)), u[onset:])):
+    for (d1_, d2_), part in (((0.0, 0.0), u[:onset]), ((float(d1), float(d2)), u[onset:])):
         if len(part):
-            _, y, xs = signal.dlsim((a, b, c, d, H), part, x0=x)
-            out.append(y)
-            x = a @ xs[-1] + b @ part[-1]
+            lam, V, Bm, CV, D = physical_modes(d1_, d2_)
+            z0, f = np.linalg.solve(V, x), Bm @ part.T
+            z = np.empty((len(lam), len(part)), complex)
+            for j in range(len(lam)):
+                # z[k+1] = lam z[k] + f[k] from z[0] = z0.
+                z[j] = signal.lfilter([0.0, 1.0], [1.0, -lam[j]], f[j], zi=[z0[j]])[0]
+            out.append((CV @ z).real.T + part @ D.T)
+            x = (V @ (lam * z[:, -1] + f[:, -1])).real
     return np.vstack(out)
 
 
@@ -637,9 +652,9 @@ def test_failures_of_50_percent_or_more_are_detected(bulk, both):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "not met (CHANGELOG 0.2.0, docs/validation.md): 89 of 98 named right on the independent signals "
-    "(axle 1 25/28, axle 2 28/28, both 36/42); the misses are single <-> both under a 5 % speed error "
-    "or a 10 % gain mismatch, or on another track shape; a 100-200 s healthy run-in first does not help"))
+    "not met (CHANGELOG, docs/validation.md): 94 of 98 named right on the independent signals "
+    "(axle 1 28/28, axle 2 28/28, both 38/42); the misses are both dampers under a 5 % speed error "
+    "or a 10 % gain mismatch: two named axle 1, two not detected"))
 def test_failures_of_50_percent_or_more_are_named_right(bulk):
     """Issue 24: >= 98 % named right (the suspect axle at the end of the run: 1, 2 or 3 =
     both), on signals that do not come from BogieTrack."""
@@ -651,12 +666,10 @@ def test_failures_of_50_percent_or_more_are_named_right(bulk):
     assert len(wrong) <= allowed, f"{len(wrong)} of {len(v)} named wrong: {describe(wrong)}"
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "not met (CHANGELOG 0.2.0, docs/validation.md): 3 of 56 single failures named both at the end of "
-    "the run on the independent signals (allowed: 0 of 56, i.e. <= 1 %)"))
 def test_a_single_failure_is_rarely_named_both(bulk):
     """Issue 24: a single failure is named "both" in <= 1 % of runs (at the end of the
-    run; how many runs named both in any alarm window is printed too)."""
+    run; how many runs named both in any alarm window is printed too): 0 of 56 here, 3
+    before the two-damper surface began at 35 % on either damper (verdict::BOTH_FLOOR)."""
     single = [x for x in verdicts(bulk) if x[1] != 3]
     both, allowed = [x for x in single if x[3] == 3], int(0.01 * len(single))
     anywhere = [x for x in single if 3 in x[4]]
@@ -800,6 +813,12 @@ def test_a_damper_failing_in_service_is_the_healthy_run_then_the_failed_one():
     late = np.abs(failing[4096:] - simulate(u, 0.0, 0.9, "zoh")[4096:]).max()
     assert late < 1e-3 * ref, late / ref
     assert np.abs(failing[2048:2100] - healthy[2048:2100]).max() > 1e-3 * ref
+    # The same as scipy's state-space recursion in the physical state, part by part.
+    a, b, c, d = physical(0.0, 0.0)
+    _, y0, xs = signal.dlsim((a, b, c, d, H), u[:2048])
+    a9, b9, c9, d9 = physical(0.0, 0.9)
+    _, y1, _ = signal.dlsim((a9, b9, c9, d9, H), u[2048:], x0=a @ xs[-1] + b @ u[2047])
+    assert np.abs(failing - np.vstack([y0, y1])).max() < 1e-9 * ref
 
 
 def failing_runs():

@@ -24,7 +24,8 @@
 //!
 //! In whitened coordinates (w = L⁻¹(x − μ), the same for S), each class is a part of
 //! that surface: axle 1 the polyline S(d, 0), axle 2 the polyline S(0, d), both the
-//! surface over d₁, d₂ ≥ the smallest degree of D. The score of a class is the
+//! surface over d₁, d₂ ≥ BOTH_FLOOR (0.35; nearer an axis the surface is the single
+//! curve again, to within the scatter). The score of a class is the
 //! generalised likelihood ratio against a healthy bogie,
 //!
 //! z_c = √(max(0, |w|² − dist(w, class c)²)),
@@ -33,8 +34,8 @@
 //! of the first segment), large when the class explains the deviation; the largest
 //! is the likelihood-ratio choice among the classes, which is what the alarm sums.
 //! The two-damper surface has one dimension more than the polylines and fits noise
-//! better; its distance is counted BOTH_MARGIN² (4²) higher, a penalty for the extra
-//! degree of freedom.
+//! better; its distance is counted BOTH_MARGIN² (4²) + (BOTH_RELATIVE·|w|)² higher, a
+//! penalty for the extra degree of freedom and for the signatures' own errors.
 //! Where an effect is not linear in the degree (it rarely is), the polylines and
 //! triangles follow it; rays through single signatures would not.
 //!
@@ -573,11 +574,17 @@ impl Surface {
         let d1 = self.curve_nearest(&d[..m], &q, &|i| (i, 0)).0;
         self.all.d2(0, m, &q, &mut d);
         let d2 = self.curve_nearest(&d[..m], &q, &|j| (0, j)).0;
-        // Both: the region from the smallest failure degree on (fine index REFINE),
-        // searched at its knots, then at the fine points around the best knot.
-        let lo = REFINE;
+        // Both: the region from degree BOTH_FLOOR on either axle (knot k0, fine index
+        // REFINE·k0), searched at its knots, then at the fine points around the best knot.
+        let k0 = self.both_floor();
+        let lo = REFINE * k0;
         let nk = self.n - 1;
         self.knots.d2(0, nk * nk, &q, &mut d);
+        for (kb, x) in d[..nk * nk].iter_mut().enumerate() {
+            if kb / nk + 1 < k0 || kb % nk + 1 < k0 {
+                *x = f64::INFINITY;
+            }
+        }
         let (kb, mut best) = first_min(&d[..nk * nk]);
         let (ci, cj) = (REFINE * (kb / nk + 1), REFINE * (kb % nk + 1));
         let (mut bi, mut bj) = (ci, cj);
@@ -883,6 +890,12 @@ impl Surface {
         (b, f)
     }
 
+    /// The first knot of the two-damper surface the naming reads: the first degree at
+    /// [`BOTH_FLOOR`] or above (the largest where none is).
+    fn both_floor(&self) -> usize {
+        (1..self.n).find(|&k| self.degree[k] >= BOTH_FLOOR - 1e-9).unwrap_or(self.n - 1)
+    }
+
     /// The failure degree at fine coordinate `f` (the grid's degrees at multiples of
     /// REFINE, linear between).
     fn degree_at(&self, f: f64) -> f64 {
@@ -1052,7 +1065,16 @@ pub fn scores(r: &RefPoint, x: &Features) -> [f64; 3] {
 
 /// The relative part of the margin: interpolated and simulated signatures are
 /// uncertain in proportion to the shift.
-pub const BOTH_RELATIVE: f64 = 0.05;
+pub const BOTH_RELATIVE: f64 = 0.02;
+
+/// The smallest degree of each damper on the two-damper surface the naming reads
+/// (the knots of the grid from this degree on). Near an axis, at (d, 0.15), the surface
+/// lies within a few standard deviations of the single curve at (d, 0), so it won the
+/// tie for a single failure wherever noise or a signal the reference was not made from
+/// leaned that way; from 0.35 on the second damper's share is clear of that. A pair with
+/// one damper below the floor is named after the other one (its severity still
+/// estimates both degrees, [`crate::severity`]).
+pub const BOTH_FLOOR: f64 = 0.35;
 
 /// How much better (in whitened distance², as a square root: standard deviations)
 /// the two-damper surface must fit than its distance alone says before it counts:
@@ -1220,7 +1242,7 @@ mod tests {
         };
         let d1 = line((0..m).map(|i| at(i, 0)).collect());
         let d2 = line((0..m).map(|j| at(0, j)).collect());
-        let lo = REFINE;
+        let lo = REFINE * s.both_floor();
         let (mut best, mut bi, mut bj, mut bg) = (f64::INFINITY, lo, lo, 0.0);
         for i in (lo..m).step_by(REFINE) {
             for j in (lo..m).step_by(REFINE) {
@@ -1332,6 +1354,97 @@ mod tests {
             }
         }
         assert!(n >= 2100, "{n} queries");
+    }
+
+    /// The two-damper class is the surface from [`BOTH_FLOOR`] on: at every speed of the
+    /// shipped reference its knots from the floor on lie on it, those with a damper below
+    /// the floor (a slight second failure beside a large one) do not.
+    #[test]
+    fn the_two_damper_class_starts_at_its_floor() {
+        let r = shipped();
+        let mut surf = Surface::default();
+        for v in [22.2, 30.0, 38.9, 44.4] {
+            let p = r.at(v).unwrap();
+            surf.build(&p);
+            let k0 = surf.both_floor();
+            assert!(p.degree[k0] >= BOTH_FLOOR - 1e-9 && p.degree[k0 - 1] < BOTH_FLOOR, "{:?}", p.degree);
+            for i in 1..p.n {
+                for j in 1..p.n {
+                    let [_, _, db] = surf.distances(&surf.fine[REFINE * i][REFINE * j], (0.0, 0.0), 0.0, 0.0);
+                    if i >= k0 && j >= k0 {
+                        assert!(db < 1e-18, "v {v} ({i}, {j}): {db}");
+                    } else {
+                        assert!(db > 1.0, "v {v} ({i}, {j}) is below the floor, yet {db} from it");
+                    }
+                }
+            }
+        }
+    }
+
+    /// Windows of the shipped reference's own failure signatures, each with the scatter
+    /// of a healthy window (unit normal noise in whitened coordinates, 400 per case and
+    /// speed), and the class the scores choose: a single failure of 50-90 % is named
+    /// "both" in no more than 1 % of them, a pair of 50 % or more in 95 % or more; and one
+    /// of 50-90 % beside a slight one (15 %, below the floor) is named after the large one
+    /// in 99 % or more (the surface that reached down to 15 % named 27 % of them "both").
+    #[test]
+    fn noisy_windows_of_the_signatures_are_named_by_their_class() {
+        let r = shipped();
+        let mut surf = Surface::default();
+        let mut rng = XorShift::new(0x3c6e_f372_fe94_f82b);
+        let mut normal = || {
+            let (u1, u2) = (rng.uniform().max(1e-300), rng.uniform());
+            (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+        };
+        // [single, pair, slight second] × [windows, named both, named the larger axle].
+        let mut n = [[0u32; 3]; 3];
+        for v in [22.2, 27.8, 33.3, 38.9, 44.4] {
+            let p = r.at(v).unwrap();
+            surf.build(&p);
+            // The fine point of degree d (0.5, 0.7, 0.9 lie between the knots).
+            let k = |d: f64| (0..surf.m).find(|&f| (surf.degree_at(f as f64) - d).abs() < 1e-9).unwrap();
+            let large = [0.5, 0.7, 0.9];
+            let mut cases: Vec<(f64, f64)> = large.iter().flat_map(|&d| [(d, 0.0), (0.0, d)]).collect();
+            cases.extend([(0.5, 0.5), (0.7, 0.7), (0.9, 0.9), (0.5, 0.9), (0.9, 0.5)]);
+            cases.extend(large.iter().flat_map(|&d| [(d, 0.15), (0.15, d)]));
+            for (d1, d2) in cases {
+                let class = if d1 == 0.0 || d2 == 0.0 {
+                    0
+                } else if d1.min(d2) >= 0.5 {
+                    1
+                } else {
+                    2
+                };
+                let larger = if d1 > d2 { 0 } else { 1 };
+                let s = surf.fine[k(d1)][k(d2)];
+                for _ in 0..400 {
+                    let mut w = s;
+                    for x in w.iter_mut() {
+                        *x += normal();
+                    }
+                    // The features of that whitened deviation.
+                    let mut x = p.mean;
+                    for a in 0..N_FEATURES {
+                        for b in 0..=a {
+                            x[a] += p.chol[a][b] * w[b];
+                        }
+                    }
+                    let z = scores_with(&p, &surf, &x);
+                    let best = (0..3).fold(0, |b, c| if z[c] > z[b] { c } else { b });
+                    n[class][0] += 1;
+                    n[class][1] += (best == 2) as u32;
+                    n[class][2] += (best == larger) as u32;
+                }
+            }
+        }
+        println!(
+            "named both: single failures {}/{}, pairs {}/{}; slight second: named the larger {}/{}",
+            n[0][1], n[0][0], n[1][1], n[1][0], n[2][2], n[2][0]
+        );
+        let share = |k: u32, of: u32| k as f64 / of as f64;
+        assert!(share(n[0][1], n[0][0]) <= 0.01, "{:?}: single failures named both", n[0]);
+        assert!(share(n[1][1], n[1][0]) >= 0.95, "{:?}: pairs named both", n[1]);
+        assert!(share(n[2][2], n[2][0]) >= 0.99, "{:?}: a slight second failure not named after the larger", n[2]);
     }
 
     #[test]
