@@ -44,6 +44,7 @@ FAULTS=""
 for k in dead stuck clip spikes burst gain0.5 gain2 nan; do FAULTS+="$k:1,$k:2,"; done
 FAULTS="${FAULTS%,}"
 t_all=$SECONDS
+LEARNED="failing at 150 s"
 
 # One part of a vehicle's study: VEHICLE PART, then the study's options. Its summary
 # lines join the vehicle's table.
@@ -57,7 +58,10 @@ part() {
   mkdir -p "$OUT/$v"
   bogie study "$@" --summary "$OUT/$v/$p.md.part" > "$OUT/$v/$p.txt"
   # A part of its own name: its line says so instead of "none".
-  if [ -n "${LABEL:-}" ]; then sed -i "3s/^| none |/| $LABEL |/" "$OUT/$v/$p.md.part"; fi
+  # LABEL names the part's lines: "none" becomes LABEL, every other line "LABEL, nuisance".
+  if [ -n "${LABEL:-}" ]; then
+    sed -i -e "3,\$ s/^| none |/| $LABEL |/" -e "3,\$ {/^| $LABEL |/! s/^| /| $LABEL, /}" "$OUT/$v/$p.md.part"
+  fi
   mv "$OUT/$v/$p.md.part" "$OUT/$v/$p.md"
   printf '  %-16s %-20s %4d s  %s\n' "$v" "$p" $((SECONDS - t0)) "$(head -1 "$OUT/$v/$p.txt" | cut -d, -f1)"
 }
@@ -66,7 +70,8 @@ part() {
 vehicle() {
   local v="$1" title="$2"; shift 2
   local t0=$SECONDS
-  local parts=(baseline failing accel speed-error gain joints sensor-faults accel+speed-error gain+joints accel+gain)
+  local parts=(baseline failing accel speed-error gain joints sensor-faults accel+speed-error gain+joints accel+gain
+    learned learned+speed-error learned+gain learned+speed-error+gain)
   part "$v" baseline "${GRID[@]}" "$@"
   LABEL="failing at 100 s" part "$v" failing "${GRID[@]}" "$@" --onset 100 --duration 124
   part "$v" accel "${GRID[@]}" "$@" --accel 0.3,-0.3,1.2,-1.2
@@ -77,13 +82,20 @@ vehicle() {
   part "$v" accel+speed-error "${PAIRS[@]}" "$@" --accel 1.2,-1.2 --speed-error 0.05,-0.05
   part "$v" gain+joints "${PAIRS[@]}" "$@" --gain 1.1/1,1/0.9 --joints
   part "$v" accel+gain "${PAIRS[@]}" "$@" --accel 0.3,-1.2 --gain 1.1/1,1/0.9
+  # A detector in service has learned its speed error and gain mismatch (12 independent
+  # healthy windows, about 100 s) before a damper fails: the grid failing at 150 s.
+  local late=(--onset 150 --duration 174)
+  LABEL="$LEARNED" part "$v" learned "${GRID[@]}" "$@" "${late[@]}"
+  LABEL="$LEARNED" part "$v" learned+speed-error "${PAIRS[@]}" "$@" "${late[@]}" --speed-error 0.05,-0.05
+  LABEL="$LEARNED" part "$v" learned+gain "${PAIRS[@]}" "$@" "${late[@]}" --gain 1.1/1,0.9/1,1/1.1,1/0.9
+  LABEL="$LEARNED" part "$v" learned+speed-error+gain "${PAIRS[@]}" "$@" "${late[@]}" --speed-error 0.05,-0.05 --gain 0.9/1
   {
     echo "### In service: $title"
     echo
     head -2 "$OUT/$v/baseline.md"
     for p in "${parts[@]}"; do tail -n +3 "$OUT/$v/$p.md"; done
     echo
-    echo "9 speeds 80–160 km/h × $SEEDS track seeds ($PAIR_SEEDS for two nuisances at once), 24 s records with sensor noise and wheel lines; failures: 50, 70, 90 % on either axle and both 50/50, 70/70, 90/90, 50/90, 90/50 ($((108 * SEEDS)) runs per nuisance, $((9 * SEEDS)) healthy); sensor faults on healthy runs from 12 s to the end ($((9 * SEEDS)) runs per fault); \"failing at 100 s\": the same grid in 124 s records, the dampers failing at 100 s (the verdict at the end of the record). $((SECONDS - t0)) s."
+    echo "9 speeds 80–160 km/h × $SEEDS track seeds ($PAIR_SEEDS for two nuisances at once), 24 s records with sensor noise and wheel lines; failures: 50, 70, 90 % on either axle and both 50/50, 70/70, 90/90, 50/90, 90/50 ($((108 * SEEDS)) runs per nuisance, $((9 * SEEDS)) healthy); sensor faults on healthy runs from 12 s to the end ($((9 * SEEDS)) runs per fault); \"failing at 100 s\": the same grid in 124 s records, the dampers failing at 100 s (the verdict at the end of the record); \"$LEARNED\": 174 s records, the dampers failing at 150 s, after the detector has learned the speed error and the gain mismatch on the healthy bogie. $((SECONDS - t0)) s."
   } > "$OUT/$v.md"
   echo "$title: $((SECONDS - t0)) s, $OUT/$v.md"
 }

@@ -5,7 +5,8 @@ from the tables `tools/in-service-study.sh OUT` writes (OUT/<vehicle>.md).
     tools/in-service-summary.py OUT
 
 Per vehicle: damper alarms on healthy runs (and the nuisances that raised them), failures
-of 50 % or more named right (and the worst nuisance), single failures named "both",
+of 50 % or more named right (and the worst nuisance; the lines of a detector that has
+learned its speed error and gain mismatch before the dampers fail apart), single failures named "both",
 sensor faults named on the right channel within 3 s (and the kinds below 100 %)."""
 
 import re
@@ -35,16 +36,27 @@ def rows(path):
         yield (cells[0] + (" (line reference)" if line_ref else "")), cells[1:]
 
 
+# The lines of a detector that has learned its speed error and gain mismatch on the
+# healthy bogie before the dampers fail (`tools/in-service-study.sh`'s LEARNED).
+LEARNED = "failing at 150 s"
+
+
 def summary(path):
     alarms, runs, right, fail, both, single, named, faulted = 0, 0, 0, 0, 0, 0, 0, 0
     where, worst, weak = [], (2.0, ""), []
+    late = [0, 0, (2.0, "")]  # right, failures, worst line of the learned lines
     for name, (fa, nr, nb, sf, _) in rows(path):
         if c := count(fa):
             alarms += c[0]
             runs += c[1]
             if c[0]:
                 where.append(f"{name} {c[0]}/{c[1]}")
-        if c := count(nr):
+        if (c := count(nr)) and name.startswith(LEARNED):
+            late[0] += c[0]
+            late[1] += c[1]
+            if c[0] / c[1] < late[2][0]:
+                late[2] = (c[0] / c[1], name.removeprefix(LEARNED).removeprefix(", ") or "none")
+        elif c:
             right += c[0]
             fail += c[1]
             if c[0] / c[1] < worst[0]:
@@ -60,6 +72,7 @@ def summary(path):
     pct = lambda k, n: f"{100 * k / n:.1f} %" if n else "–"
     return (f"{alarms} of {runs}" + (f" ({'; '.join(where)})" if where else ""),
             f"{pct(right, fail)} (worst: {worst[1]}, {pct(worst[0], 1)})",
+            f"{pct(late[0], late[1])} (worst: {late[2][1]}, {pct(late[2][0], 1)})" if late[1] else "–",
             pct(both, single),
             f"{pct(named, faulted)}" + (f" (below 100 %: {', '.join(weak)})" if weak else ""))
 
@@ -67,8 +80,8 @@ def summary(path):
 def main():
     out = Path(sys.argv[1] if len(sys.argv) > 1 else "out/in-service")
     print("| vehicle (reference) | healthy runs: damper alarms | failures ≥ 50 %: right axle "
-          "| single failures named \"both\" | sensor faults: right channel ≤ 3 s |")
-    print("|---|---|---|---|---|")
+          f"| the same, {LEARNED} (learned) | single failures named \"both\" | sensor faults: right channel ≤ 3 s |")
+    print("|---|---|---|---|---|---|")
     for v, title in VEHICLES:
         f = out / f"{v}.md"
         if f.exists():
