@@ -7,7 +7,8 @@
 #
 #   tools/whole-vehicle-study.sh [OUT] [SYSTEM.ssp] [SPEEDS]
 #
-# The calibration takes about 3 minutes per bogie on two cores at 80–160 km/h, the four studies a few more.
+# The calibration takes about 4 minutes per bogie on two cores at 80–160 km/h, the studies a few more
+# (the front bogie failing at 150 s about 6).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-out/whole-vehicle}"
@@ -19,7 +20,8 @@ BIN="$OUT/bogie"            # a copy: rebuilding target/release meanwhile does n
 cp target/release/bogie "$BIN"
 cp "$SSP" "$OUT/system.ssp"
 SYS="$OUT/system.ssp"
-GRID=(--speeds "$SPEEDS" --seeds 5 --failures 0.5,0.7,0.9 --both 0.5/0.5,0.7/0.7,0.9/0.9,0.5/0.9,0.9/0.5)
+CONDITIONS=(--failures 0.5,0.7,0.9 --both 0.5/0.5,0.7/0.7,0.9/0.9,0.5/0.9,0.9/0.5)
+GRID=(--speeds "$SPEEDS" --seeds 5 "${CONDITIONS[@]}")
 M_C=$(python3 -c "import re,sys,zipfile; z=zipfile.ZipFile(sys.argv[1]); x=z.read('resources/CarBody.fmu'); import io; m=zipfile.ZipFile(io.BytesIO(x)).read('modelDescription.xml').decode(); print(float(re.search(r'name=\"m_c\"[^>]*>\s*<Real[^>]*start=\"([^\"]+)\"', m).group(1)))" "$SYS")
 HEAVY=$(python3 -c "print(1.3 * $M_C)")
 run() { # case, then study arguments
@@ -38,6 +40,11 @@ for b in front rear; do
   other=$([ "$b" = front ] && echo rear || echo front)
   "$BIN" calibrate --ssp "$SYS" --bogie "$b" --speeds "$SPEEDS" --out "$OUT/$b-ref.toml" 2>&1 | tail -1
   run "$b-calibrated" --bogie "$b" "${GRID[@]}" --reference "$OUT/$b-ref.toml"
+  # The detector in service has learned its speed error and gain mismatch before a damper
+  # fails: the grid failing at 150 s of 174 s (3 seeds, the front bogie).
+  if [ "$b" = front ]; then
+    run "$b-failing-at-150" --bogie "$b" --speeds "$SPEEDS" --seeds 3 "${CONDITIONS[@]}" --reference "$OUT/$b-ref.toml" --onset 150 --duration 174
+  fi
   run "$b-shipped" --bogie "$b" "${GRID[@]}"
   "$BIN" study --ssp "$SYS" --bogie "$b" --failures-on "$other" "${GRID[@]}" --reference "$OUT/$b-ref.toml" \
     > "$OUT/$b-failures-on-$other.txt" 2>&1 || true
