@@ -1073,7 +1073,9 @@ pub const BOTH_RELATIVE: f64 = 0.02;
 /// tie for a single failure wherever noise or a signal the reference was not made from
 /// leaned that way; from 0.35 on the second damper's share is clear of that. A pair with
 /// one damper below the floor is named after the other one (its severity still
-/// estimates both degrees, [`crate::severity`]).
+/// estimates both degrees, [`crate::severity`]). The region starts at the grid's first
+/// degree at or above the floor (0.35 on the default grid; a grid of 0.3, 0.6, 1 starts it
+/// at 0.6, and one with no degree that high keeps only its corner, both at the largest).
 pub const BOTH_FLOOR: f64 = 0.35;
 
 /// How much better (in whitened distance², as a square root: standard deviations)
