@@ -1657,12 +1657,9 @@ impl SavedState {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::reference::Reference;
 
     fn at_80() -> RefPoint {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../resources/reference.toml");
-        let r = Reference::parse(&std::fs::read_to_string(path).unwrap(), path).unwrap();
-        r.at(80.0 / 3.6).unwrap()
+        crate::reference::shipped_for_tests().at(80.0 / 3.6).unwrap()
     }
 
     /// On the paper's vehicle at 80 km/h (the shipped reference) every axle-2 failure of

@@ -646,6 +646,13 @@ pub fn made_for(cfg: &crate::Config, fs: f64, speed_range_kmh: [f64; 2]) -> Made
     }
 }
 
+/// The shipped reference (`resources/reference.toml`), for the crate's unit tests.
+#[cfg(test)]
+pub(crate) fn shipped_for_tests() -> Reference {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../resources/reference.toml");
+    Reference::parse(&std::fs::read_to_string(path).unwrap(), path).unwrap()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

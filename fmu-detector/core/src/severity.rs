@@ -355,8 +355,7 @@ mod tests {
     /// does not restart it.
     #[test]
     fn a_step_failure_starts_the_mean_again() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../resources/reference.toml");
-        let r = crate::reference::Reference::parse(&std::fs::read_to_string(path).unwrap(), path).unwrap();
+        let r = crate::reference::shipped_for_tests();
         let p = r.at(33.3).unwrap();
         let mut surf = Surface::default();
         surf.build(&p);

@@ -1275,8 +1275,7 @@ mod tests {
     }
 
     fn shipped() -> Reference {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../resources/reference.toml");
-        Reference::parse(&std::fs::read_to_string(path).unwrap(), path).unwrap()
+        crate::reference::shipped_for_tests()
     }
 
     /// Deviations near the healthy point, along the failure curves, inside the both
