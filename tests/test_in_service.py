@@ -70,10 +70,11 @@ def state_space(d1=0.0, d2=0.0, p=P):
 @functools.lru_cache(maxsize=None)
 def discrete(d1, d2, method):
     """The model discretised at 1/2048 s (scipy cont2discrete, zero- or first-order hold
-    on the track input), in modal form: eigenvalues, input and output matrices."""
+    on the track input), in modal form: eigenvalues, eigenvectors V (physical state
+    q = V z), the modal input matrix, C V and D."""
     Ad, Bd, Cd, Dd, _ = signal.cont2discrete(state_space(d1, d2), H, method=method)
     lam, V = np.linalg.eig(Ad)
-    return lam, np.linalg.solve(V, Bd), Cd @ V, Dd
+    return lam, V, np.linalg.solve(V, Bd), Cd @ V, Dd
 
 
 @functools.lru_cache(maxsize=None)
@@ -83,13 +84,19 @@ def physical(d1, d2):
     return signal.cont2discrete(state_space(d1, d2), H, method="zoh")[:4]
 
 
-@functools.lru_cache(maxsize=None)
-def physical_modes(d1, d2):
-    """physical(d1, d2) in modal form: eigenvalues, eigenvectors V (x = V z), the modal
-    input matrix, C V and D."""
-    a, b, c, d = physical(d1, d2)
-    lam, V = np.linalg.eig(a)
-    return lam, V, np.linalg.solve(V, b), c @ V, d
+def run_modes(modes, u, z0=None):
+    """The outputs C V z + D u per sample of the modal model `modes` (discrete()) driven
+    by u, one first-order recursion per mode, z[k+1] = lam z[k] + (Bm u)[k] from z[0] =
+    z0 (None: from rest); and the modal state after the last sample."""
+    lam, _, Bm, CV, D = modes
+    f = Bm @ u.T
+    z = np.empty((len(lam), len(u)), complex)
+    for j in range(len(lam)):
+        if z0 is None:
+            z[j] = signal.lfilter([0.0, 1.0], [1.0, -lam[j]], f[j])
+        else:
+            z[j] = signal.lfilter([0.0, 1.0], [1.0, -lam[j]], f[j], zi=[z0[j]])[0]
+    return (CV @ z).real.T + u @ D.T, lam * z[:, -1] + f[:, -1]
 
 
 def simulate_failing(u, onset, d1, d2):
@@ -100,26 +107,18 @@ def simulate_failing(u, onset, d1, d2):
     out, x = [], np.zeros(12)
     for (d1_, d2_), part in (((0.0, 0.0), u[:onset]), ((float(d1), float(d2)), u[onset:])):
         if len(part):
-            lam, V, Bm, CV, D = physical_modes(d1_, d2_)
-            z0, f = np.linalg.solve(V, x), Bm @ part.T
-            z = np.empty((len(lam), len(part)), complex)
-            for j in range(len(lam)):
-                # z[k+1] = lam z[k] + f[k] from z[0] = z0.
-                z[j] = signal.lfilter([0.0, 1.0], [1.0, -lam[j]], f[j], zi=[z0[j]])[0]
-            out.append((CV @ z).real.T + part @ D.T)
-            x = (V @ (lam * z[:, -1] + f[:, -1])).real
+            modes = discrete(d1_, d2_, "zoh")
+            V = modes[1]
+            y, z_end = run_modes(modes, part, np.linalg.solve(V, x))
+            out.append(y)
+            x = (V @ z_end).real
     return np.vstack(out)
 
 
 def simulate(u, d1=0.0, d2=0.0, method="foh"):
     """[a_b1, a_b2] per sample for the track input u = [eta1, eta2] per sample, from rest:
     x[k+1] = Ad x[k] + Bd u[k], one first-order recursion per mode."""
-    lam, Bm, Cm, Dd = discrete(float(d1), float(d2), method)
-    f = Bm @ u.T
-    z = np.empty((len(lam), len(u)), complex)
-    for j in range(len(lam)):
-        z[j] = signal.lfilter([0.0, 1.0], [1.0, -lam[j]], f[j])
-    return (Cm @ z).real.T + u @ Dd.T
+    return run_modes(discrete(float(d1), float(d2), method), u)[0]
 
 
 # ---- the track, the run and its nuisances --------------------------------------------
