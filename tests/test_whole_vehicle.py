@@ -287,6 +287,21 @@ def test_each_detector_names_its_own_bogie_and_the_other_stays_quiet(tmp_path, v
     assert "healthy" in verdict_of(quiet), text
 
 
+@pytest.mark.parametrize("speed, seed", [(80, 1), (120, 5)])
+def test_a_damper_failing_at_once_is_no_sensor_fault(tmp_path, vehicle_ssp, speed, seed):
+    """The system has no sensor noise: a damper that fails at once steps the bogie's
+    acceleration by its force, a jump far above the signal's sample-to-sample change.
+    It is no spike, since the signal does not come back (these runs named a2 spiky at
+    the onset before the spike check asked for the return)."""
+    r = bogie("simulate", "--quiet", "--ssp", vehicle_ssp, "--duration", 26.0, "--speed", speed, "--seed", seed,
+              "--failure", "front:2:0.9@20", "--out", tmp_path)
+    assert "faulty" not in r.stderr, r.stderr
+    res = read_csv(str(tmp_path / "results.csv"))
+    for d in ("front_detector", "rear_detector"):
+        assert np.all(res[f"{d}.sensor_fault"] == 0), d
+    assert np.any(res["front_detector.valid"][res["time"] > 21.0] > 0), "the damper verdict goes on"
+
+
 def test_the_exchange_of_the_secondary_force_converges_at_first_order_to_the_monolithic_vehicle(tmp_path, vehicle_ssp):
     """Free decay on a flat track from a carbody 10 mm below its equilibrium (the bogies
     start in equilibrium under the force of that carbody, as BogieTrack initialises under

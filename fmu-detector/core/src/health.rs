@@ -13,7 +13,7 @@
 //! | non-finite | a NaN or infinite sample |
 //! | stuck | the same value for [`STUCK_S`] s or more (a frozen reading; a constant) |
 //! | clipping | [`CLIP_PLATEAUS`] or more separate plateaus at exactly the block's maximum or minimum, in two blocks running (a signal clipped at a rail; held inputs of a slow master touch a peak once) |
-//! | spikes | a second difference above [`SPIKE_RATIO`] times the rest of the block's, in this channel only (a track event, a rail joint, reaches both channels within a block of each other) |
+//! | spikes | a second difference above [`SPIKE_RATIO`] times the rest of the block's, at a sample the signal came back from ([`SPIKE_RETURN`]: a step of the signal, a force that changed at once, is none), in this channel only (a track event, a rail joint, reaches both channels within a block of each other) |
 //! | burst | more than [`BURST_SHARE`] of the block's samples with a squared second difference [`BURST_RATIO`] times the channel's own level, in this channel only |
 //! | dead | the band-passed energy [`DEAD_RATIO`] below the other channel's, or below its own level, where no damper failure puts it |
 //! | gain | over the last [`GAIN_BLOCKS`] blocks, rms2/rms1 moved by a factor beyond 1 ± [`GAIN_CHANGE`] from the window's while the correlation stayed the window's, its CCC and its shape (the detector checks it; a damper failure changes both, see `Detector`'s gain check); the channel whose own level moved |
@@ -65,6 +65,12 @@ pub const STUCK_UPDATES: u32 = 8;
 pub const CLIP_PLATEAUS: u32 = 3;
 /// A second difference this many times the RMS of the rest of its block is a spike.
 pub const SPIKE_RATIO: f64 = 12.0;
+/// A spike comes back: the block's largest second difference d has a neighbour of the
+/// opposite sign and at least a quarter of |d| on either side (a single sample off the
+/// signal: a half on each, [`Block::d2_max_return`] = d²/2). A step of the signal has one
+/// such neighbour only: a damper that fails at once, in a simulation without sensor
+/// noise, steps the acceleration by its force, which is no sensor fault.
+pub const SPIKE_RETURN: f64 = 0.25;
 /// A block in which more than [`BURST_SHARE`] of the samples have a second difference
 /// this many times the channel's level (in energy) holds a burst (a few such samples are
 /// spikes).
@@ -115,17 +121,29 @@ pub struct Block {
     pub d2_sum: f64,
     pub d2_max: f64,
     pub loud: u32,
+    /// Whether the signal came back at the largest d²: the smaller of −d·d_before and
+    /// −d·d_after, its neighbours' second differences (a single sample off the signal
+    /// gives d = −2s between two of s: d²/2; a step of the signal has one neighbour of
+    /// −d and one of about 0: 0). The largest is taken one sample late, when both of its
+    /// neighbours are known.
+    pub d2_max_return: f64,
 }
 
 /// Counts sample `x`'s second difference (after `prev`, newest first) in block `b`: its
-/// energy, the largest, and whether it is loud against the channel's level `d2_level`
-/// (known after `levels` blocks).
+/// energy, and whether it is loud against the channel's level `d2_level` (known after
+/// `levels` blocks); and the previous sample's (`dh`: the last two, newest first) as the
+/// largest, with its return, now that its neighbours are known.
 #[inline(always)]
-fn second_difference(b: &mut Block, x: f64, prev: [f64; 2], levels: u32, d2_level: f64) {
+fn second_difference(b: &mut Block, x: f64, prev: [f64; 2], dh: &mut [f64; 2], levels: u32, d2_level: f64) {
     let d = x - 2.0 * prev[0] + prev[1];
     let d2 = d * d;
     b.d2_sum += d2;
-    b.d2_max = b.d2_max.max(d2);
+    let c = dh[0];
+    if c * c > b.d2_max {
+        b.d2_max = c * c;
+        b.d2_max_return = (-c * dh[1]).min(-c * d).max(0.0);
+    }
+    *dh = [d, c];
     b.loud += (levels >= 4 && d2 > BURST_RATIO * d2_level) as u32;
 }
 
@@ -135,6 +153,8 @@ pub struct Channel {
     /// The last two finite samples (for the second difference) and how many there are.
     pub prev: [f64; 2],
     pub have: u32,
+    /// The second differences of the last two samples, newest first (0 where unknown).
+    pub dh: [f64; 2],
     /// Current run of identical values: fresh samples (each a new input), and all
     /// samples (held ones too).
     pub equal: u32,
@@ -186,7 +206,7 @@ impl Channel {
             self.equal_time = 1;
             b.run_max = 0;
             b.run_min = 0;
-            second_difference(b, x, self.prev, self.levels, self.d2_level);
+            second_difference(b, x, self.prev, &mut self.dh, self.levels, self.d2_level);
             b.longest_equal = b.longest_equal.max(1);
             self.prev = [x, self.prev[0]];
             self.have = 2;
@@ -204,6 +224,7 @@ impl Channel {
             b.nonfinite += 1;
             self.equal = 0;
             self.have = 0;
+            self.dh = [0.0; 2];
             return;
         }
         if self.have >= 1 && x == self.prev[0] {
@@ -239,7 +260,7 @@ impl Channel {
             b.run_min = 0;
         }
         if self.have >= 2 {
-            second_difference(b, x, self.prev, self.levels, self.d2_level);
+            second_difference(b, x, self.prev, &mut self.dh, self.levels, self.d2_level);
         }
         self.prev = [x, self.prev[0]];
         self.have = (self.have + 1).min(2);
@@ -367,8 +388,10 @@ impl Health {
             if settled && share(&c.last) > BURST_SHARE && other_burst < 0.25 * BURST_SHARE {
                 s |= Kind::Burst.bit();
             }
-            // Spikes of the previous block: the other channel quiet around it.
-            let sr = Channel::spike_ratio(&c.last);
+            // Spikes of the previous block: a sample the signal came back from, the
+            // other channel quiet around it.
+            let came_back = c.last.d2_max_return >= SPIKE_RETURN * c.last.d2_max;
+            let sr = if came_back { Channel::spike_ratio(&c.last) } else { 0.0 };
             let other = Channel::spike_ratio(&o.last).max(Channel::spike_ratio(&o.block));
             let quiet_before = o.levels > 0;
             if settled && sr > SPIKE_RATIO * SPIKE_RATIO && other < 0.25 * SPIKE_RATIO * SPIKE_RATIO && quiet_before {
@@ -597,8 +620,8 @@ impl Health {
 }
 
 impl Block {
-    fn numbers(&self) -> [f64; 4] {
-        [self.max, self.min, self.d2_sum, self.d2_max]
+    fn numbers(&self) -> [f64; BLOCK_F] {
+        [self.max, self.min, self.d2_sum, self.d2_max, self.d2_max_return]
     }
     fn counters(&self) -> [u64; 9] {
         [
@@ -613,6 +636,9 @@ impl Block {
             self.loud as u64,
         ]
     }
+    /// The block of [`Block::numbers`] and [`Block::counters`]; numbers of a state saved
+    /// before the spike's return was kept (one fewer) count its largest second difference
+    /// as a spike's, as that release did.
     fn from(f: &[f64], u: &[u64]) -> Block {
         let c = |i: usize| u[i].min(u32::MAX as u64) as u32;
         Block {
@@ -620,6 +646,7 @@ impl Block {
             min: f[1],
             d2_sum: f[2],
             d2_max: f[3],
+            d2_max_return: f.get(4).copied().unwrap_or(f[3]),
             n: c(0),
             nonfinite: c(1),
             longest_equal: c(2),
@@ -636,8 +663,12 @@ impl Block {
 /// Blocks of band energy each channel keeps for the gain check's attribution.
 pub const HISTORY: usize = 8;
 
+/// Numbers of a block in [`Health::save`].
+const BLOCK_F: usize = 5;
 /// Numbers and counters per channel in [`Health::save`].
-const CH_F: usize = 14 + HISTORY;
+const CH_F: usize = 8 + 2 * BLOCK_F + HISTORY;
+/// Numbers per channel of a state saved before the spike's return was kept.
+const CH_F_BEFORE_RETURN: usize = 6 + 2 * (BLOCK_F - 1) + HISTORY;
 const CH_U: usize = 30;
 
 impl Health {
@@ -650,6 +681,7 @@ impl Health {
             f.extend_from_slice(&c.last.numbers());
             f.extend_from_slice(&[c.d2_level, c.ln_energy, c.ln_energy_now, c.ln_energy_prev]);
             f.extend_from_slice(&c.history);
+            f.extend_from_slice(&c.dh);
             u.extend_from_slice(&[c.have as u64, c.equal as u64, c.equal_time as u64]);
             u.extend_from_slice(&c.block.counters());
             u.extend_from_slice(&c.last.counters());
@@ -670,16 +702,23 @@ impl Health {
 
     /// Restores what [`Health::save`] gave (checked: sizes, finite numbers, flags). A
     /// state saved before the gain-step suspicion (one counter less per channel) loads
-    /// with nothing suspected.
+    /// with nothing suspected; one saved before the spike's return was kept (one number
+    /// less per block) judges its open blocks' largest second differences as that
+    /// release did.
     pub fn load(&mut self, f: &[f64], u: &[u64]) -> Result<(), String> {
         let cu = u.len() / 2;
-        if f.len() != 2 * CH_F || u.len() % 2 != 0 || !(CH_U - 1..=CH_U).contains(&cu) {
+        let cf = f.len() / 2;
+        // Numbers per block: BLOCK_F, or one fewer in the older layout.
+        let older = cf == CH_F_BEFORE_RETURN;
+        let nb = BLOCK_F - older as usize;
+        if !(cf == CH_F || older) || f.len() % 2 != 0 || u.len() % 2 != 0 || !(CH_U - 1..=CH_U).contains(&cu) {
             return Err(format!(
-                "sensor health: {} + {} values, expected {} + {} (or + {} of a state before the gain-step suspicion)",
+                "sensor health: {} + {} values, expected {} + {} (or {} + {} of an older state)",
                 f.len(),
                 u.len(),
                 2 * CH_F,
                 2 * CH_U,
+                2 * CH_F_BEFORE_RETURN,
                 2 * (CH_U - 1)
             ));
         }
@@ -689,7 +728,9 @@ impl Health {
         }
         let mut ch = [Channel::default(); 2];
         for (i, c) in ch.iter_mut().enumerate() {
-            let (f, u) = (&f[i * CH_F..(i + 1) * CH_F], &u[i * cu..(i + 1) * cu]);
+            let (f, u) = (&f[i * cf..(i + 1) * cf], &u[i * cu..(i + 1) * cu]);
+            // The channel's numbers after its two blocks.
+            let r = &f[2 + 2 * nb..];
             let small = |x: u64| x.min(u32::MAX as u64) as u32;
             if u[21] > 1
                 || u[24] > 0x7f
@@ -707,19 +748,20 @@ impl Health {
                 have: small(u[0]),
                 equal: small(u[1]),
                 equal_time: small(u[2]),
-                block: Block::from(&f[2..6], &u[3..12]),
-                last: Block::from(&f[6..10], &u[12..21]),
+                block: Block::from(&f[2..2 + nb], &u[3..12]),
+                last: Block::from(&f[2 + nb..2 + 2 * nb], &u[12..21]),
                 clipped_before: u[21] != 0,
                 levels: small(u[22]),
                 energy_levels: small(u[23]),
                 signs: u[24] as u8,
                 kinds: u[25] as u8,
                 clean: small(u[26]),
-                d2_level: f[10],
-                ln_energy: f[11],
-                ln_energy_now: f[12],
-                ln_energy_prev: f[13],
-                history: f[14..14 + HISTORY].try_into().map_err(|_| "sensor health: history")?,
+                d2_level: r[0],
+                ln_energy: r[1],
+                ln_energy_now: r[2],
+                ln_energy_prev: r[3],
+                history: r[4..4 + HISTORY].try_into().map_err(|_| "sensor health: history")?,
+                dh: if older { [0.0; 2] } else { [r[4 + HISTORY], r[5 + HISTORY]] },
                 at: u[27] as u32,
                 filled: u[28] as u32,
                 suspect: u.get(CH_U - 1).copied().map_or(0, small),
@@ -813,6 +855,40 @@ mod tests {
         let joint = |n: usize, at: usize| if n % 1024 == at { 40.0 } else { 0.0 };
         b.run(|n| [sig(n)[0] + joint(n, 100), sig(n)[1] + joint(n, 300)], 3);
         assert_eq!(b.h.sensor_fault(), 0);
+    }
+
+    /// A step of the signal (a damper's force that changed at once, which a simulation
+    /// without sensor noise shows as it is) is no spike, on a clean signal and in noise;
+    /// a single sample off the same signal is one, the signal's own step beside it or not.
+    #[test]
+    fn a_step_of_the_signal_is_no_spike_a_sample_off_it_is() {
+        // At the step (sample 4396) a2 falls by 0.0073 a sample.
+        let clean = |n: usize| [(n as f64 * 0.01).sin(), (n as f64 * 0.013).cos()];
+        for (name, signal) in [("clean", &clean as &dyn Fn(usize) -> [f64; 2]), ("in noise", &sig)] {
+            for (what, step, spike) in [
+                ("a step", 0.5, 0.0),
+                // The size of the signal's change over a sample: the first differences
+                // into and out of it have opposite signs, as a spike's.
+                ("a step against the slope", 0.01, 0.0),
+                ("a spike", 0.0, 0.5),
+                ("a step and a spike", 0.5, 0.5),
+            ] {
+                let mut b = Bench::new();
+                b.run(signal, 4);
+                let at = b.n + 300;
+                b.run(
+                    |n| {
+                        let [a1, a2] = signal(n);
+                        let off = if n >= at { step } else { 0.0 } + if n == at + 2000 { spike } else { 0.0 };
+                        [a1, a2 + off]
+                    },
+                    6,
+                );
+                let want = if spike > 0.0 { vec![Kind::Spikes] } else { vec![] };
+                assert_eq!(b.h.kinds(1), want, "{what} on a2, {name}");
+                assert_eq!(b.h.kinds(0), vec![], "{what} on a2, {name}: a1");
+            }
+        }
     }
 
     /// The common-sample path of `push` leaves the state the general one does, sample
@@ -924,5 +1000,21 @@ mod tests {
         g.load(&f, &old).unwrap();
         b.h.ch[1].suspect = 0;
         assert_eq!(g, b.h);
+        // And before the spike's return was kept (a number less per block, and no
+        // second differences of the last samples): the blocks' largest second
+        // differences count as spikes' (the return as large as d²).
+        let (f, u) = b.h.save();
+        let drop: Vec<usize> = (0..2)
+            .flat_map(|c| [c * CH_F + 2 + 4, c * CH_F + 2 + BLOCK_F + 4, (c + 1) * CH_F - 2, (c + 1) * CH_F - 1])
+            .collect();
+        let older: Vec<f64> = f.iter().enumerate().filter(|(i, _)| !drop.contains(i)).map(|(_, x)| *x).collect();
+        g.load(&older, &u).unwrap();
+        for c in &mut b.h.ch {
+            c.dh = [0.0; 2];
+            c.block.d2_max_return = c.block.d2_max;
+            c.last.d2_max_return = c.last.d2_max;
+        }
+        assert_eq!(g, b.h);
+        assert!(g.load(&older[1..], &u).is_err());
     }
 }
