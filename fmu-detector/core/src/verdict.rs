@@ -34,8 +34,12 @@
 //! of the first segment), large when the class explains the deviation; the largest
 //! is the likelihood-ratio choice among the classes, which is what the alarm sums.
 //! The two-damper surface has one dimension more than the polylines and fits noise
-//! better; its distance is counted BOTH_MARGIN² (4²) + (BOTH_RELATIVE·|w|)² higher, a
-//! penalty for the extra degree of freedom and for the signatures' own errors.
+//! better; its distance is counted higher, a penalty for the extra degree of freedom
+//! and for the signatures' own errors: by BOTH_DETECT_MARGIN² (2.5²) +
+//! (BOTH_RELATIVE·|w|)² in its score `score_both`, which the alarm reads as it reads
+//! the others (the 99 % point of a χ² of the one degree of freedom more), and by
+//! BOTH_MARGIN² (4²) + (BOTH_RELATIVE·|w|)² in the class choice ([`naming`]: "both" only
+//! with clear evidence).
 //! Where an effect is not linear in the degree (it rarely is), the polylines and
 //! triangles follow it; rays through single signatures would not.
 //!
@@ -1043,8 +1047,9 @@ pub fn scores_of(r: &RefPoint, surf: &Surface, cands: &[Candidate], tol: &Tolera
     let glr = |d2: f64| (h - d2).max(0.0).sqrt();
     // Both dampers: a surface fits noise and the signatures' own errors better than a
     // curve does (one more degree of freedom), so it must explain the deviation by a
-    // margin: BOTH_MARGIN standard deviations, plus BOTH_RELATIVE of the deviation.
-    let margin = BOTH_MARGIN * BOTH_MARGIN + BOTH_RELATIVE * BOTH_RELATIVE * h;
+    // margin: BOTH_DETECT_MARGIN standard deviations (the class choice asks for
+    // BOTH_MARGIN, [`naming`]), plus BOTH_RELATIVE of the deviation.
+    let margin = BOTH_DETECT_MARGIN * BOTH_DETECT_MARGIN + BOTH_RELATIVE * BOTH_RELATIVE * h;
     ([glr(f.d2[1]), glr(f.d2[2]), glr(f.d2[3] + margin)], f)
 }
 
@@ -1079,9 +1084,28 @@ pub const BOTH_RELATIVE: f64 = 0.02;
 pub const BOTH_FLOOR: f64 = 0.35;
 
 /// How much better (in whitened distance², as a square root: standard deviations)
-/// the two-damper surface must fit than its distance alone says before it counts:
-/// the surface has one degree of freedom more than each single-damper polyline.
+/// the two-damper surface must fit than its distance alone says before it names the
+/// failure ([`naming`]): the surface has one degree of freedom more than each
+/// single-damper polyline, and a single failure's windows that lean towards it must
+/// not be called "both".
 pub const BOTH_MARGIN: f64 = 4.0;
+
+/// The same margin in the two-damper class's score (`score_both`), the evidence the
+/// alarm reads: 2.5² ≈ 6.6, the 99 % point of the χ² of one degree of freedom, what the
+/// surface's extra dimension fits of a healthy window's noise. With the naming's margin
+/// in the score too, a pair of 50 % dampers, whose signature is the faintest (the CCC
+/// hardly moves when both fail alike), often stayed below the threshold: on the paper's
+/// vehicle 2.5 is as low as the shipped reference stays quiet on jointed track (at 2,
+/// one healthy jointed run of 45 raised an alarm).
+pub const BOTH_DETECT_MARGIN: f64 = 2.5;
+
+/// The class scores the naming compares (the alarm's class sums, [`Alarm::sums`]): the
+/// scores with the two-damper class's at [`BOTH_MARGIN`] instead of
+/// [`BOTH_DETECT_MARGIN`].
+pub fn naming(z: [f64; 3]) -> [f64; 3] {
+    let more = BOTH_MARGIN * BOTH_MARGIN - BOTH_DETECT_MARGIN * BOTH_DETECT_MARGIN;
+    [z[0], z[1], (z[2] * z[2] - more).max(0.0).sqrt()]
+}
 
 /// The vehicle-independent rule (see the module documentation).
 fn rule_scores(r: &RefPoint, dev: &Features) -> [f64; 3] {
@@ -1112,9 +1136,10 @@ fn rule_scores(r: &RefPoint, dev: &Features) -> [f64; 3] {
 /// The alarm logic over consecutive windows.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Alarm {
-    /// Consecutive windows in the failure area, and their class scores summed with a
-    /// memory of `alarm_windows` windows at the alarm, growing by one window per window
-    /// up to the update's `memory` (the windows in one window length).
+    /// Consecutive windows in the failure area, and their class scores for the naming
+    /// ([`naming`]) summed with a memory of `alarm_windows` windows at the alarm,
+    /// growing by one window per window up to the update's `memory` (the windows in one
+    /// window length).
     pub run: u32,
     pub sums: [f64; 3],
     /// Consecutive windows below the bare method's CCC limit.
@@ -1169,7 +1194,7 @@ impl Alarm {
             let n = alarm_windows.max(1);
             let mem = self.run.clamp(n, memory.max(n));
             let keep = 1.0 - 1.0 / mem as f64;
-            for (s, x) in self.sums.iter_mut().zip(z) {
+            for (s, x) in self.sums.iter_mut().zip(naming(z)) {
                 *s = *s * keep + x;
             }
         } else {
@@ -1430,7 +1455,7 @@ mod tests {
                             x[a] += p.chol[a][b] * w[b];
                         }
                     }
-                    let z = scores_with(&p, &surf, &x);
+                    let z = naming(scores_with(&p, &surf, &x));
                     let best = (0..3).fold(0, |b, c| if z[c] > z[b] { c } else { b });
                     n[class][0] += 1;
                     n[class][1] += (best == 2) as u32;
@@ -1518,7 +1543,8 @@ mod tests {
 
     /// The class sums: a memory of `alarm_windows` windows up to the alarm (the sums of
     /// the windows that raised it), then one window longer per window in the failure
-    /// area, up to `memory`; a window outside it clears them.
+    /// area, up to `memory`; a window outside it clears them. The two-damper class is
+    /// summed at the naming's margin, and its score alone raises the alarm.
     #[test]
     fn the_class_sums_remember_more_windows_as_the_alarm_run_goes_on() {
         let (threshold, n, memory) = (6.0, 4, 6);
@@ -1528,7 +1554,7 @@ mod tests {
             let z = [10.0 + k as f64, 9.0, 1.0 + 2.0 * k as f64];
             let v = a.update(z, 0.9, threshold, n, memory, 0.85);
             let keep = 1.0 - 1.0 / k.clamp(n, memory) as f64;
-            for (w, x) in want.iter_mut().zip(z) {
+            for (w, x) in want.iter_mut().zip(naming(z)) {
                 *w = *w * keep + x;
             }
             assert_eq!(a.run, k);
@@ -1550,6 +1576,12 @@ mod tests {
         assert_ne!(b.sums, c.sums);
         let v = a.update([1.0, 2.0, 3.0], 0.9, threshold, n, memory, 0.85);
         assert_eq!((a.run, a.sums, v.fault, v.suspect_axle), (0, [0.0; 3], false, 0));
+        // The two-damper score over the threshold raises the alarm, at the naming's margin
+        // it loses to axle 2: 6.5² − (4² − 2.5²) = 32.5, 5.7 < 6.
+        let mut d = Alarm::default();
+        let v = (0..n).map(|_| d.update([0.0, 6.0, 6.5], 0.9, threshold, n, memory, 0.85)).last().unwrap();
+        assert_eq!((v.fault, v.suspect_axle), (true, 2));
+        assert!((naming([0.0, 6.0, 6.5])[2] - 32.5f64.sqrt()).abs() < 1e-12);
     }
 
     /// [`fit`] takes the AVX path where the CPU has it; its bits are the portable path's.
