@@ -68,16 +68,15 @@ def test_calibrate_record_and_detect_with_the_shipped_reference(outside):
 
 def test_the_quick_study(outside):
     """The shipped reference, found without the checkout, meets the study's target on the
-    quick grid. With the speed and gain tolerances off: with them a fresh 24 s run misses
-    both dampers at 70/70 % at 100 km/h (a known limit, docs/validation.md), which the
-    test would report instead of the reference being found."""
+    quick grid, with the speed and gain tolerances off and with the defaults. (With the
+    defaults a fresh 24 s run missed both dampers at 70/70 % at 100 km/h while the alarm
+    read the two-damper class at the naming's margin; docs/validation.md.)"""
     _, bogie = outside
     out = bogie("study", "--quick", "--set", "detector.speed_tolerance=0", "--set", "detector.gain_tolerance=0").stdout
     assert out.startswith("bogie study: 24 runs of 24 s at 2048 Hz"), out
     assert "reference: shipped" in out and "target met" in out, out
-    # The defaults run too, and say what they miss.
     out = bogie("study", "--quick").stdout
-    assert "reference: shipped" in out and "100 km/h both 70/70%" in out, out
+    assert "reference: shipped" in out and "target met" in out, out
 
 
 def test_sweeps_in_process_and_of_an_ssp_system(outside):
