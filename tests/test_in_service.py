@@ -12,6 +12,7 @@ module."""
 
 import dataclasses
 import functools
+import itertools
 import re
 import subprocess
 from concurrent.futures import ThreadPoolExecutor
@@ -957,3 +958,41 @@ def test_a_speed_error_beyond_the_tolerance_is_warned_once(fmu, err):
     assert len(said) == 1, f"{len(said)} warnings about the speed input: {warnings_of(log)}"
     pct = float(re.search(r"reads ([+-][0-9.]+) %", said[0]).group(1))
     assert abs(pct) > 5.0 and abs(pct - 100 * err) <= 2.0, said
+
+
+# ---- the estimates count after 40 s of healthy running -----------------------------------
+
+LEARNING_NUISANCES = ({"gain": (1.1, 1.0)}, {"gain": (1.0, 0.9)}, {"speed_error": 0.05}, {"speed_error": -0.05})
+
+
+def pairs_failing_at(onset, dur):
+    """Both dampers failing (50/50, 50/90, 90/50 %) at `onset` s of `dur` s records, at
+    85-145 km/h, each under a 10 % gain mismatch or a 5 % speed error: the runs of
+    `test_the_learned_estimates_count_after_40_s_of_healthy_running` (the same track
+    sections whatever the onset)."""
+    runs, i = [], 3000
+    for (d1, d2), kmh, nu in itertools.product(((0.5, 0.5), (0.5, 0.9), (0.9, 0.5)), (85, 105, 125, 145),
+                                              LEARNING_NUISANCES):
+        runs.append(Run(kmh, dur=dur, d1=d1, d2=d2, onset=onset, **variety(i := i + 1), **nu))
+    return runs
+
+
+def test_the_learned_estimates_count_after_40_s_of_healthy_running(tmp_path):
+    """A detector that has run on a healthy bogie learns its speed error and gain mismatch
+    (the correlation peak as a speedometer, the healthy rms ratio) and then reads every
+    window at the estimates only, so the pair of dampers that a tolerance of +-5 % and
+    +-10 % partly explains away is seen at full sensitivity. The estimates count after 4
+    independent windows (40 s from the start): dampers failing at 50 s are named "both"
+    as often as those failing at 150 s, and more often than by a fresh detector (failed
+    from the start, 24 s). While they counted only after 12 windows (about 100 s), the
+    pairs failing at 50 s were named as by the fresh detector."""
+    named = {}
+    for label, onset, dur in (("fresh", 0.0, 24.0), ("failing at 50 s", 50.0, 74.0), ("failing at 150 s", 150.0, 174.0)):
+        runs = pairs_failing_at(onset, dur)
+        res = detect_all(runs, tmp_path)
+        got = [int(res[r]["suspect_axle"][-1]) if res[r]["fault"][-1] else 0 for r in runs]
+        named[label] = sum(g == 3 for g in got)
+        print(f"{label}: named both {named[label]}/{len(runs)}; otherwise "
+              f"{[(r.kmh, r.d1, r.d2, r.speed_error, r.gain, g) for r, g in zip(runs, got) if g != 3]}")
+    assert named["failing at 50 s"] >= named["failing at 150 s"], named
+    assert named["failing at 50 s"] > named["fresh"], named

@@ -15,8 +15,15 @@
 //! once: the speed signal is wrong (worn wheels under an odometer, a bad calibration).
 
 /// Independent windows (recorded time / window length) the estimate needs before the
-/// verdict relies on it.
-pub const CONVERGED: f64 = 12.0;
+/// verdict relies on it: 4, that is 32 s of healthy running after the first window
+/// (40 s from the start). The verdict then reads the windows at the estimate ± twice its
+/// standard error, so an estimate that rests on few windows is read with a wider band.
+/// Waiting longer only kept the verdict longer at its blunter fresh sensitivity: with 12
+/// (about 100 s), dampers failing at 100 s were named as if the detector had just
+/// started (light high-speed vehicle: 97.0 % of the failures of 50 % or more named
+/// right; with 4, 99.8 %), and no healthy run of the study in service raised an alarm
+/// with either.
+pub const CONVERGED: f64 = 4.0;
 
 /// Independent windows behind an estimate beyond the tolerance before it is reported.
 pub const REPORTED: f64 = 8.0;
@@ -164,7 +171,7 @@ mod tests {
         // 64 windows overlapping 16-fold: 4 independent ones.
         let se = e.standard_error(1.0 / 16.0);
         assert!((se - 0.004 * (64.0f64 / 63.0).sqrt() / 2.0).abs() < 1e-6, "{se}");
-        assert!(!e.converged(1.0 / 16.0) && e.converged(0.25));
+        assert!(!e.converged(1.0 / 32.0) && e.converged(1.0 / 16.0));
         assert!(e.independent(1.0 / 16.0) < REPORTED);
         assert!((refine(0.0, 0.01, 2.0, 1.0, 2.0)).abs() < 1e-15);
         assert!((refine(0.0, 0.01, 3.0, 1.0, 1.0) - 0.005).abs() < 1e-12);
