@@ -82,8 +82,8 @@ vehicle() {
   part "$v" accel+speed-error "${PAIRS[@]}" "$@" --accel 1.2,-1.2 --speed-error 0.05,-0.05
   part "$v" gain+joints "${PAIRS[@]}" "$@" --gain 1.1/1,1/0.9 --joints
   part "$v" accel+gain "${PAIRS[@]}" "$@" --accel 0.3,-1.2 --gain 1.1/1,1/0.9
-  # A detector in service has learned its speed error and gain mismatch (12 independent
-  # healthy windows, about 100 s) before a damper fails: the grid failing at 150 s.
+  # A detector in service has learned its speed error and gain mismatch (4 independent
+  # healthy windows, 40 s) long before a damper fails: the grid failing at 150 s.
   local late=(--onset 150 --duration 174)
   LABEL="$LEARNED" part "$v" learned "${GRID[@]}" "$@" "${late[@]}"
   LABEL="$LEARNED" part "$v" learned+speed-error "${PAIRS[@]}" "$@" "${late[@]}" --speed-error 0.05,-0.05

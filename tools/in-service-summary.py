@@ -37,8 +37,9 @@ def rows(path):
 
 
 # The lines of a detector that has learned its speed error and gain mismatch on the
-# healthy bogie before the dampers fail (`tools/in-service-study.sh`'s LEARNED).
-LEARNED = "failing at 150 s"
+# healthy bogie before the dampers fail (`tools/in-service-study.sh`'s LEARNED and
+# "failing at 100 s": the estimates count from 40 s on).
+LEARNED = ("failing at 100 s", "failing at 150 s")
 
 
 def summary(path):
@@ -55,7 +56,7 @@ def summary(path):
             late[0] += c[0]
             late[1] += c[1]
             if c[0] / c[1] < late[2][0]:
-                late[2] = (c[0] / c[1], name.removeprefix(LEARNED).removeprefix(", ") or "none")
+                late[2] = (c[0] / c[1], name)
         elif c:
             right += c[0]
             fail += c[1]
@@ -79,8 +80,8 @@ def summary(path):
 
 def main():
     out = Path(sys.argv[1] if len(sys.argv) > 1 else "out/in-service")
-    print("| vehicle (reference) | healthy runs: damper alarms | failures ≥ 50 %: right axle "
-          f"| the same, {LEARNED} (learned) | single failures named \"both\" | sensor faults: right channel ≤ 3 s |")
+    print("| vehicle (reference) | healthy runs: damper alarms | failures ≥ 50 %: right axle (fresh) "
+          f"| the same, {' or '.join(LEARNED)} (learned) | single failures named \"both\" | sensor faults: right channel ≤ 3 s |")
     print("|---|---|---|---|---|---|")
     for v, title in VEHICLES:
         f = out / f"{v}.md"

@@ -8,7 +8,7 @@
 #   tools/whole-vehicle-study.sh [OUT] [SYSTEM.ssp] [SPEEDS]
 #
 # The calibration takes about 4 minutes per bogie on two cores at 80–160 km/h, the studies a few more
-# (the front bogie failing at 150 s about 6).
+# (the front bogie failing at 150 s about 6, at 60 s about 3).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-out/whole-vehicle}"
@@ -41,9 +41,11 @@ for b in front rear; do
   "$BIN" calibrate --ssp "$SYS" --bogie "$b" --speeds "$SPEEDS" --out "$OUT/$b-ref.toml" 2>&1 | tail -1
   run "$b-calibrated" --bogie "$b" "${GRID[@]}" --reference "$OUT/$b-ref.toml"
   # The detector in service has learned its speed error and gain mismatch before a damper
-  # fails: the grid failing at 150 s of 174 s (3 seeds, the front bogie).
+  # fails: the grid failing at 150 s of 174 s, and at 60 s of 84 s (the estimates count
+  # from 40 s on; 3 seeds, the front bogie).
   if [ "$b" = front ]; then
     run "$b-failing-at-150" --bogie "$b" --speeds "$SPEEDS" --seeds 3 "${CONDITIONS[@]}" --reference "$OUT/$b-ref.toml" --onset 150 --duration 174
+    run "$b-failing-at-60" --bogie "$b" --speeds "$SPEEDS" --seeds 3 "${CONDITIONS[@]}" --reference "$OUT/$b-ref.toml" --onset 60 --duration 84
   fi
   run "$b-shipped" --bogie "$b" "${GRID[@]}"
   "$BIN" study --ssp "$SYS" --bogie "$b" --failures-on "$other" "${GRID[@]}" --reference "$OUT/$b-ref.toml" \
