@@ -95,7 +95,7 @@ vehicle() {
     head -2 "$OUT/$v/baseline.md"
     for p in "${parts[@]}"; do tail -n +3 "$OUT/$v/$p.md"; done
     echo
-    echo "9 speeds 80–160 km/h × $SEEDS track seeds ($PAIR_SEEDS for two nuisances at once), 24 s records with sensor noise and wheel lines; failures: 50, 70, 90 % on either axle and both 50/50, 70/70, 90/90, 50/90, 90/50 ($((108 * SEEDS)) runs per nuisance, $((9 * SEEDS)) healthy); sensor faults on healthy runs from 12 s to the end ($((9 * SEEDS)) runs per fault); \"failing at 100 s\": the same grid in 124 s records, the dampers failing at 100 s (the verdict at the end of the record); \"$LEARNED\": 174 s records, the dampers failing at 150 s, after the detector has learned the speed error and the gain mismatch on the healthy bogie. $((SECONDS - t0)) s."
+    echo "9 speeds 80–160 km/h × $SEEDS track seeds ($PAIR_SEEDS for two nuisances at once), 24 s records with sensor noise and wheel lines; failures: 50, 70, 90 % on either axle and both 50/50, 70/70, 90/90, 50/90, 90/50 ($((108 * SEEDS)) runs per nuisance, $((9 * SEEDS)) healthy); sensor faults on healthy runs from 12 s to the end ($((9 * SEEDS)) runs per fault); \"failing at 100 s\": the same grid in 124 s records, the dampers failing at 100 s (the verdict at the end of the record; the estimates count from 40 s on); \"$LEARNED\": 174 s records, the dampers failing at 150 s, after the detector has learned the speed error and the gain mismatch on the healthy bogie. $((SECONDS - t0)) s."
   } > "$OUT/$v.md"
   echo "$title: $((SECONDS - t0)) s, $OUT/$v.md"
 }

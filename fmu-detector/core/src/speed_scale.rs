@@ -172,6 +172,8 @@ mod tests {
         let se = e.standard_error(1.0 / 16.0);
         assert!((se - 0.004 * (64.0f64 / 63.0).sqrt() / 2.0).abs() < 1e-6, "{se}");
         assert!(!e.converged(1.0 / 32.0) && e.converged(1.0 / 16.0));
+        // 3.9 independent windows are not yet 4.
+        assert!(!e.converged(3.9 / 64.0));
         assert!(e.independent(1.0 / 16.0) < REPORTED);
         assert!((refine(0.0, 0.01, 2.0, 1.0, 2.0)).abs() < 1e-15);
         assert!((refine(0.0, 0.01, 3.0, 1.0, 1.0) - 0.005).abs() < 1e-12);
