@@ -622,12 +622,17 @@ def test_the_severity_on_independent_signals_is_within_1_5_times_the_study_targe
 FAILURES = failure_runs()
 
 
+def axle_at_the_end(w):
+    """The suspect axle of a run's last window if its alarm is on, else 0."""
+    return int(w["suspect_axle"][-1]) if w["fault"][-1] else 0
+
+
 def verdicts(bulk):
     """[(run, want, fault at the end, suspect axle at the end, axles named in any alarm window)]."""
     out = []
     for r in FAILURES:
         w = bulk[r]
-        out.append((r, truth(r), bool(w["fault"][-1]), int(w["suspect_axle"][-1]) if w["fault"][-1] else 0,
+        out.append((r, truth(r), bool(w["fault"][-1]), axle_at_the_end(w),
                     set(w["suspect_axle"][w["fault"] > 0].astype(int))))
     return out
 
@@ -962,7 +967,7 @@ def test_a_speed_error_beyond_the_tolerance_is_warned_once(fmu, err):
 
 # ---- the estimates count after 40 s of healthy running -----------------------------------
 
-LEARNING_NUISANCES = ({"gain": (1.1, 1.0)}, {"gain": (1.0, 0.9)}, {"speed_error": 0.05}, {"speed_error": -0.05})
+LEARNING_NUISANCES = [NUISANCES[k] for k in ("a1 gain +10 %", "a2 gain -10 %", "speed +5 %", "speed -5 %")]
 
 
 def pairs_failing_at(onset, dur):
@@ -990,7 +995,7 @@ def test_the_learned_estimates_count_after_40_s_of_healthy_running(tmp_path):
     for label, onset, dur in (("fresh", 0.0, 24.0), ("failing at 50 s", 50.0, 74.0), ("failing at 150 s", 150.0, 174.0)):
         runs = pairs_failing_at(onset, dur)
         res = detect_all(runs, tmp_path)
-        got = [int(res[r]["suspect_axle"][-1]) if res[r]["fault"][-1] else 0 for r in runs]
+        got = [axle_at_the_end(res[r]) for r in runs]
         named[label] = sum(g == 3 for g in got)
         print(f"{label}: named both {named[label]}/{len(runs)}; otherwise "
               f"{[(r.kmh, r.d1, r.d2, r.speed_error, r.gain, g) for r, g in zip(runs, got) if g != 3]}")

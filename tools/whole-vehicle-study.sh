@@ -44,8 +44,9 @@ for b in front rear; do
   # fails: the grid failing at 150 s of 174 s, and at 60 s of 84 s (the estimates count
   # from 40 s on; 3 seeds, the front bogie).
   if [ "$b" = front ]; then
-    run "$b-failing-at-150" --bogie "$b" --speeds "$SPEEDS" --seeds 3 "${CONDITIONS[@]}" --reference "$OUT/$b-ref.toml" --onset 150 --duration 174
-    run "$b-failing-at-60" --bogie "$b" --speeds "$SPEEDS" --seeds 3 "${CONDITIONS[@]}" --reference "$OUT/$b-ref.toml" --onset 60 --duration 84
+    for at in 150 60; do
+      run "$b-failing-at-$at" --bogie "$b" --speeds "$SPEEDS" --seeds 3 "${CONDITIONS[@]}" --reference "$OUT/$b-ref.toml" --onset "$at" --duration $((at + 24))
+    done
   fi
   run "$b-shipped" --bogie "$b" "${GRID[@]}"
   "$BIN" study --ssp "$SYS" --bogie "$b" --failures-on "$other" "${GRID[@]}" --reference "$OUT/$b-ref.toml" \
