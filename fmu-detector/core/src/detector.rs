@@ -14,8 +14,8 @@ use crate::severity::{Estimate, Memory, Severity};
 use crate::speed_scale::{refine, Scales, SpeedScale, ACCEPT_D2, MAX_SCALES};
 use crate::variables::Params;
 use crate::verdict::{
-    features, healthy_d2, healthy_gain, scores_of, sub, whiten, Alarm, Candidate, Features, Fit, Surface, Tolerance,
-    Verdict,
+    features, healthy_d2, healthy_gain, scores_of, scores_with, sub, whiten, Alarm, Candidate, Features, Fit, Surface,
+    Tolerance, Verdict,
 };
 use crate::wheel_line::WheelLine;
 use crate::window::CrossSums;
@@ -1331,9 +1331,7 @@ impl Detector {
                 let r = *r;
                 self.score(reference.clone(), &r, &e, &x, &scales, &shapes)
             }
-            (None, Some(r)) => {
-                scores_of(r, &self.surface, &[Candidate { eps: 0.0, x, mean: r.mean }], &Tolerance::of_gain(0.0)).0
-            }
+            (None, Some(r)) => scores_with(r, &self.surface, &x),
             (None, None) if !learned => [0.0; 3],
             _ => {
                 // Outside the reference's speeds: no verdict.
