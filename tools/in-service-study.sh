@@ -25,7 +25,8 @@
 # sensor faults on healthy runs only (from 12 s on, to the end); and the grid with the
 # dampers failing in service, at 100 s of 124 s records (the detector has run on a
 # healthy bogie first: a failure that starts then must not look like a sensor fault),
-# its line labelled "failing at 100 s". The commissioning
+# its line labelled "failing at 100 s"; and the grid without a nuisance at the speeds between
+# the reference's rows (85, 95, ..., 155 km/h), its line labelled "between the rows". The commissioning
 # checks run 5 speeds x 3 seeds (their records are 185 s long). About 9 min on two free
 # cores.
 set -euo pipefail
@@ -37,6 +38,7 @@ mkdir -p "$OUT"
 bogie() { ./target/release/bogie "$@"; }
 cargo build --release -q -p bogie
 SPEEDS=80,90,100,110,120,130,140,150,160
+BETWEEN=85,95,105,115,125,135,145,155
 CONDITIONS=(--failures 0.5,0.7,0.9 --both 0.5/0.5,0.7/0.7,0.9/0.9,0.5/0.9,0.9/0.5)
 GRID=(--speeds "$SPEEDS" --seeds "$SEEDS" "${CONDITIONS[@]}")
 PAIRS=(--speeds "$SPEEDS" --seeds "$PAIR_SEEDS" "${CONDITIONS[@]}")
@@ -70,9 +72,10 @@ part() {
 vehicle() {
   local v="$1" title="$2"; shift 2
   local t0=$SECONDS
-  local parts=(baseline failing accel speed-error gain joints sensor-faults accel+speed-error gain+joints accel+gain
+  local parts=(baseline between failing accel speed-error gain joints sensor-faults accel+speed-error gain+joints accel+gain
     learned learned+speed-error learned+gain learned+speed-error+gain)
   part "$v" baseline "${GRID[@]}" "$@"
+  LABEL="between the rows" part "$v" between --speeds "$BETWEEN" --seeds "$SEEDS" "${CONDITIONS[@]}" "$@"
   LABEL="failing at 100 s" part "$v" failing "${GRID[@]}" "$@" --onset 100 --duration 124
   part "$v" accel "${GRID[@]}" "$@" --accel 0.3,-0.3,1.2,-1.2
   part "$v" speed-error "${GRID[@]}" "$@" --speed-error 0.05,-0.05
@@ -95,7 +98,7 @@ vehicle() {
     head -2 "$OUT/$v/baseline.md"
     for p in "${parts[@]}"; do tail -n +3 "$OUT/$v/$p.md"; done
     echo
-    echo "9 speeds 80–160 km/h × $SEEDS track seeds ($PAIR_SEEDS for two nuisances at once), 24 s records with sensor noise and wheel lines; failures: 50, 70, 90 % on either axle and both 50/50, 70/70, 90/90, 50/90, 90/50 ($((108 * SEEDS)) runs per nuisance, $((9 * SEEDS)) healthy); sensor faults on healthy runs from 12 s to the end ($((9 * SEEDS)) runs per fault); \"failing at 100 s\": the same grid in 124 s records, the dampers failing at 100 s (the verdict at the end of the record; the estimates count from 40 s on); \"$LEARNED\": 174 s records, the dampers failing at 150 s, after the detector has learned the speed error and the gain mismatch on the healthy bogie. $((SECONDS - t0)) s."
+    echo "9 speeds 80–160 km/h × $SEEDS track seeds ($PAIR_SEEDS for two nuisances at once), 24 s records with sensor noise and wheel lines; failures: 50, 70, 90 % on either axle and both 50/50, 70/70, 90/90, 50/90, 90/50 ($((108 * SEEDS)) runs per nuisance, $((9 * SEEDS)) healthy); sensor faults on healthy runs from 12 s to the end ($((9 * SEEDS)) runs per fault); \"between the rows\": the same grid without a nuisance at 85, 95, …, 155 km/h, between the reference's rows ($((96 * SEEDS)) runs, $((8 * SEEDS)) healthy); \"failing at 100 s\": the same grid in 124 s records, the dampers failing at 100 s (the verdict at the end of the record; the estimates count from 40 s on); \"$LEARNED\": 174 s records, the dampers failing at 150 s, after the detector has learned the speed error and the gain mismatch on the healthy bogie. $((SECONDS - t0)) s."
   } > "$OUT/$v.md"
   echo "$title: $((SECONDS - t0)) s, $OUT/$v.md"
 }
