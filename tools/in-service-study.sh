@@ -41,6 +41,7 @@ SPEEDS=80,90,100,110,120,130,140,150,160
 BETWEEN=85,95,105,115,125,135,145,155
 CONDITIONS=(--failures 0.5,0.7,0.9 --both 0.5/0.5,0.7/0.7,0.9/0.9,0.5/0.9,0.9/0.5)
 GRID=(--speeds "$SPEEDS" --seeds "$SEEDS" "${CONDITIONS[@]}")
+GRID_BETWEEN=(--speeds "$BETWEEN" --seeds "$SEEDS" "${CONDITIONS[@]}")
 PAIRS=(--speeds "$SPEEDS" --seeds "$PAIR_SEEDS" "${CONDITIONS[@]}")
 FAULTS=""
 for k in dead stuck clip spikes burst gain0.5 gain2 nan; do FAULTS+="$k:1,$k:2,"; done
@@ -75,7 +76,7 @@ vehicle() {
   local parts=(baseline between failing accel speed-error gain joints sensor-faults accel+speed-error gain+joints accel+gain
     learned learned+speed-error learned+gain learned+speed-error+gain)
   part "$v" baseline "${GRID[@]}" "$@"
-  LABEL="between the rows" part "$v" between --speeds "$BETWEEN" --seeds "$SEEDS" "${CONDITIONS[@]}" "$@"
+  LABEL="between the rows" part "$v" between "${GRID_BETWEEN[@]}" "$@"
   LABEL="failing at 100 s" part "$v" failing "${GRID[@]}" "$@" --onset 100 --duration 124
   part "$v" accel "${GRID[@]}" "$@" --accel 0.3,-0.3,1.2,-1.2
   part "$v" speed-error "${GRID[@]}" "$@" --speed-error 0.05,-0.05
