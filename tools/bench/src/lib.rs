@@ -35,6 +35,9 @@ pub struct Options {
     pub fmu_dir: Option<PathBuf>,
     /// Skip the fmpy and scipy rows.
     pub no_python: bool,
+    /// Only the rows of these names (the table's; empty: all). The Python rows run
+    /// only if a name is not one of this program's rows.
+    pub rows: Vec<String>,
     /// Run one row in this process and print its result as one line (the child
     /// processes: `bogie bench --row NAME --fmu-dir DIR [--quick]`).
     pub row: Option<String>,
@@ -95,10 +98,17 @@ pub fn run(ws: &Workspace, args: &Options) -> Result<()> {
         println!("note: {} does not exist: the coupled and detector rows are skipped", det_path.display());
     }
     let exe = std::env::current_exe()?;
+    let ours = rust_rows(args.quick, detector.as_ref());
+    let wanted = |name: &str| args.rows.is_empty() || args.rows.iter().any(|r| r == name);
+    let python_wanted = args.rows.iter().any(|r| !ours.contains(r)) || args.rows.is_empty();
+    if python_wanted && args.no_python && !args.rows.is_empty() {
+        let unknown: Vec<&str> = args.rows.iter().filter(|r| !ours.contains(r)).map(|r| r.as_str()).collect();
+        bail!("no row named {} (this run's rows: {})", unknown.join(", "), ours.join(", "));
+    }
     let mut rows = Vec::new();
-    for name in rust_rows(args.quick, detector.as_ref()) {
+    for name in ours.iter().filter(|n| wanted(n)) {
         let mut cmd = Command::new(&exe);
-        cmd.args(["bench", "--row", &name, "--fmu-dir"]).arg(&dir);
+        cmd.args(["bench", "--row", name, "--fmu-dir"]).arg(&dir);
         if args.quick {
             cmd.arg("--quick");
         }
@@ -112,7 +122,7 @@ pub fn run(ws: &Workspace, args: &Options) -> Result<()> {
             _ => println!("row {name} failed: {}", String::from_utf8_lossy(&out.stderr).trim()),
         }
     }
-    if !args.no_python {
+    if !args.no_python && python_wanted {
         let script = ws.root.join("tools/python/bench.py");
         let mut cmd = Command::new(&plan.python);
         cmd.arg(&script).arg("--fmu-dir").arg(&dir);
@@ -122,7 +132,7 @@ pub fn run(ws: &Workspace, args: &Options) -> Result<()> {
         match cmd.output() {
             Ok(out) => {
                 let text = String::from_utf8_lossy(&out.stdout);
-                for r in text.lines().filter_map(Row::parse) {
+                for r in text.lines().filter_map(Row::parse).filter(|r| wanted(&r.name)) {
                     eprintln!("{}", r.progress_line());
                     rows.push(r);
                 }
@@ -139,6 +149,11 @@ pub fn run(ws: &Workspace, args: &Options) -> Result<()> {
             }
             Err(e) => println!("python rows skipped: {} ({e})", plan.python.display()),
         }
+    }
+    let missing: Vec<&str> =
+        args.rows.iter().filter(|n| !rows.iter().any(|r| &r.name == *n)).map(|n| n.as_str()).collect();
+    if !missing.is_empty() {
+        bail!("no row named {} (this run's rows: {})", missing.join(", "), ours.join(", "));
     }
     print_table(&rows);
     println!("load average after: {}; bench took {:.1} s", load_avg(), t_all.elapsed().as_secs_f64());

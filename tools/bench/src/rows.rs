@@ -429,11 +429,11 @@ pub(crate) fn rust_rows(quick: bool, detector: Option<&Fmu>) -> Vec<String> {
     r.extend(["sweep-1core", "sweep-2core", "sweep-dask", "sweep-summary"].map(String::from));
     if let Some(det) = detector {
         for s in if quick { vec![20, 200] } else { vec![20, 200, 2000] } {
-            r.push(format!("coupled-{s}"));
+            r.push(format!("coupled-{s}s"));
         }
-        r.push("coupled-200-2threads".into());
-        r.push("coupled-loop-20".into());
-        r.push("coupled-20+csv".into());
+        r.push("coupled-200s-2threads".into());
+        r.push("coupled-loop-20s".into());
+        r.push("coupled-20s+csv".into());
         r.push("detector".into());
         if det.has("window") {
             for w in [2, 5, 10, 20] {
@@ -458,14 +458,17 @@ pub(crate) fn run_row(dir: &Path, name: &str, p: &Plan) -> Result<Row> {
         "bogie-me-derivatives" => row_me_derivatives(dir, p)?,
         "bogie-me-rk45" => row_me_rk45(dir, p)?,
         "detector" => row_detector(dir, p, "detector", &[])?,
-        "coupled-20+csv" => row_coupled(dir, p, 20.0, true, false)?,
-        "coupled-200-2threads" => row_coupled(dir, p, 200.0, false, true)?,
-        "coupled-loop-20" => row_coupled_loop(dir, p)?,
+        "coupled-20s+csv" => row_coupled(dir, p, 20.0, true, false)?,
+        "coupled-200s-2threads" => row_coupled(dir, p, 200.0, false, true)?,
+        "coupled-loop-20s" => row_coupled_loop(dir, p)?,
         "sweep-1core" => row_sweep(p, 1)?,
         "sweep-2core" => row_sweep(p, 2)?,
         "sweep-dask" => row_sweep_dask(p)?,
         "sweep-summary" => row_sweep_summary(p)?,
-        n if n.starts_with("coupled-") => row_coupled(dir, p, n["coupled-".len()..].parse()?, false, false)?,
+        n if n.starts_with("coupled-") && n.ends_with('s') => {
+            let sim: f64 = n["coupled-".len()..n.len() - 1].parse().map_err(|_| anyhow!("unknown row {name}"))?;
+            row_coupled(dir, p, sim, false, false)?
+        }
         n if n.starts_with("detector-vmin-") => {
             let v: f64 = n["detector-vmin-".len()..].parse()?;
             row_detector(dir, p, n, &[("v_min", v)])?

@@ -16,6 +16,11 @@ pub struct BenchArgs {
     /// Skip the fmpy and scipy rows.
     #[arg(long)]
     pub no_python: bool,
+    /// Only these rows, by the table's names, comma separated (e.g. detector,coupled-200s):
+    /// quicker when comparing two builds row by row. The Python rows run only if one of
+    /// them is named.
+    #[arg(long, value_delimiter = ',')]
+    pub rows: Vec<String>,
     /// Run one row in this process and print its result as one line (internal).
     #[arg(long, hide = true)]
     pub row: Option<String>,
@@ -30,6 +35,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         quick: a.quick,
         fmu_dir: a.fmu_dir.clone(),
         no_python: a.no_python,
+        rows: a.rows.clone(),
         row: a.row.clone(),
         sim: a.sim,
     };
