@@ -15,7 +15,7 @@ mod report;
 mod row;
 mod rows;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use packaging::Workspace;
 use std::path::PathBuf;
 use std::process::Command;
@@ -100,11 +100,18 @@ pub fn run(ws: &Workspace, args: &Options) -> Result<()> {
     let exe = std::env::current_exe()?;
     let ours = rust_rows(args.quick, detector.as_ref());
     let wanted = |name: &str| args.rows.is_empty() || args.rows.iter().any(|r| r == name);
-    let python_wanted = args.rows.iter().any(|r| !ours.contains(r)) || args.rows.is_empty();
-    if python_wanted && args.no_python && !args.rows.is_empty() {
-        let unknown: Vec<&str> = args.rows.iter().filter(|r| !ours.contains(r)).map(|r| r.as_str()).collect();
-        bail!("no row named {} (this run's rows: {})", unknown.join(", "), ours.join(", "));
+    // Every row name this run knows (ours, then the Python rows as they report), for the
+    // message when a requested name is none of them.
+    let mut known = ours.clone();
+    let no_row = |names: Vec<&str>, known: &[String]| {
+        anyhow!("no row named {} (this run's rows: {})", names.join(", "), known.join(", "))
+    };
+    // A requested name that is not ours can only be a Python row.
+    let not_ours: Vec<&str> = args.rows.iter().map(String::as_str).filter(|r| !ours.iter().any(|o| o == r)).collect();
+    if args.no_python && !not_ours.is_empty() {
+        return Err(no_row(not_ours, &known));
     }
+    let python_wanted = !args.no_python && (args.rows.is_empty() || !not_ours.is_empty());
     let mut rows = Vec::new();
     for name in ours.iter().filter(|n| wanted(n)) {
         let mut cmd = Command::new(&exe);
@@ -122,7 +129,7 @@ pub fn run(ws: &Workspace, args: &Options) -> Result<()> {
             _ => println!("row {name} failed: {}", String::from_utf8_lossy(&out.stderr).trim()),
         }
     }
-    if !args.no_python && python_wanted {
+    if python_wanted {
         let script = ws.root.join("tools/python/bench.py");
         let mut cmd = Command::new(&plan.python);
         cmd.arg(&script).arg("--fmu-dir").arg(&dir);
@@ -132,9 +139,12 @@ pub fn run(ws: &Workspace, args: &Options) -> Result<()> {
         match cmd.output() {
             Ok(out) => {
                 let text = String::from_utf8_lossy(&out.stdout);
-                for r in text.lines().filter_map(Row::parse).filter(|r| wanted(&r.name)) {
-                    eprintln!("{}", r.progress_line());
-                    rows.push(r);
+                for r in text.lines().filter_map(Row::parse) {
+                    known.push(r.name.clone());
+                    if wanted(&r.name) {
+                        eprintln!("{}", r.progress_line());
+                        rows.push(r);
+                    }
                 }
                 for l in text.lines().filter(|l| l.starts_with("NOTE")) {
                     println!("{}", l.trim_start_matches("NOTE").trim());
@@ -151,9 +161,9 @@ pub fn run(ws: &Workspace, args: &Options) -> Result<()> {
         }
     }
     let missing: Vec<&str> =
-        args.rows.iter().filter(|n| !rows.iter().any(|r| &r.name == *n)).map(|n| n.as_str()).collect();
+        args.rows.iter().map(String::as_str).filter(|n| !rows.iter().any(|r| r.name == *n)).collect();
     if !missing.is_empty() {
-        bail!("no row named {} (this run's rows: {})", missing.join(", "), ours.join(", "));
+        return Err(no_row(missing, &known));
     }
     print_table(&rows);
     println!("load average after: {}; bench took {:.1} s", load_avg(), t_all.elapsed().as_secs_f64());
